@@ -1,0 +1,341 @@
+"""Compiled inner loop of the compliant-leg (SSL) model: one or a batch of runs from rest, with energy ledgers.
+
+Private: :mod:`costmodel.compliant` validates input, packs parameters into the arrays below and calls these.
+Every function here is plain Python compiled by numba; ``run_one.py_func`` is the same code interpreted, the
+baseline that ``benchmarks/bench_sim.py`` measures against and that the tests cross-check.
+
+Model (Sec. II of the paper; choices recorded in docs/model.md):
+
+* Planar rigid body, state (x, y, theta, vx, vy, omega); world x points up the slope.
+* Stance feet are ground anchors A. Between the rigid leg tip P = hip + L0 e_l and A sit the leg's axial spring
+  k_l, its hip spring k_r (a tangential stiffness k_r / L0^2 at the tip) and the surface's isotropic tangential
+  spring k_s, in series (eq. 26). The series stiffness is diagonal in the leg frame (e_l along the leg, e_r
+  across): k_a = 1 / (1/k_l + 1/k_s), k_b = 1 / (L0^2/k_r + 1/k_s). The force on the robot is
+  f = k_a d_l e_l + k_b d_r e_r with d = A - P.
+* Coulomb stick/slip (eq. 4) by an exact return mapping: if |f| > mu F_n the anchor moves by -gamma f/|f| so that
+  |f| = mu F_n (solved by Newton on the convex secular equation); the sliding work is mu F_n gamma exactly.
+* Moment on the body about the centre of mass, eq. (8), with the deformed leg vector (the leg's own deflection,
+  not the surface's). The motor torque is its reaction, T_z = -(L_leg x f)_z; this is also the derivative of the
+  elastic energy with respect to the leg angle, so the energy balance is exact in continuous time.
+* Time integration: velocity Verlet with a fixed step, ``n_sub`` steps per tripod stance, the stance boundaries on
+  the grid. At liftoff the elastic energy still stored is lost (Sec. V.A); new feet touch down unloaded.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+# Columns of the parameter array (one row per parameter set).
+P_MASS, P_INERTIA, P_KL, P_KR, P_L0, P_A0, P_ASTEP, P_WIDTH, P_FREQ, P_HIPSP, P_MU, P_KS, P_SLOPE = range(13)
+N_PARAMS = 13
+
+# Columns of the per-step energy ledger. All energies in J for one step (one tripod stance).
+(
+    L_INPUT,  # motor work, sum over legs of the integral of T d(alpha), eq. (15)
+    L_INPUT_POS,  # the same with negative instantaneous total motor power discarded (no regeneration)
+    L_SLIDING,  # mu F_n times the slip of every foot, eq. (19)
+    L_GRAVITY,  # m g sin(lambda) dx, eq. (18)
+    L_KINETIC,  # change of kinetic energy (translation and yaw), eq. (21)
+    L_ELASTIC,  # elastic energy still stored at liftoff, lost, eqs. (23)-(28)
+    L_DISTANCE,  # forward (world x) displacement over the step [m]
+    L_SPEED_END,  # world-x speed at the end of the step [m/s]
+    L_YAW_END,  # body yaw at the end of the step [rad]
+) = range(9)
+N_LEDGER = 9
+
+# Exit status of a run.
+ST_CONVERGED, ST_CAP, ST_STALLED, ST_RUNAWAY = 0, 1, 2, 3
+
+# Columns of the optional per-time-step trace (single runs, for figures).
+T_TIME, T_X, T_Y, T_YAW, T_VX, T_VY, T_OMEGA, T_POWER, T_U_LEG, T_U_SURF = range(10)
+T_TORQUE0 = 10  # 6 columns: motor torque of legs 1..6 in the alpha sense [N m] (0 in swing)
+T_ANCHOR_X0 = 16  # 6 columns: anchor x of legs 1..6 [m] (NaN in swing)
+T_ANCHOR_Y0 = 22  # 6 columns: anchor y of legs 1..6 [m] (NaN in swing)
+N_TRACE = 28
+
+# The one leg table. Rows: legs 1..6 (index 0..5). Columns: hip x in units of hip_spacing, hip y in units of
+# width/2, side (+1 left, -1 right), tripod (0 = LT, 1 = RT), share of the tripod's normal load.
+LEGS = np.array(
+    [
+        [+1.0, +1.0, +1.0, 0.0, 0.25],  # 1 left front   (LT)
+        [+1.0, -1.0, -1.0, 1.0, 0.25],  # 2 right front  (RT)
+        [0.0, +1.0, +1.0, 1.0, 0.50],  # 3 left middle  (RT, alone on its side: double load)
+        [0.0, -1.0, -1.0, 0.0, 0.50],  # 4 right middle (LT, alone on its side: double load)
+        [-1.0, +1.0, +1.0, 0.0, 0.25],  # 5 left back    (LT)
+        [-1.0, -1.0, -1.0, 1.0, 0.25],  # 6 right back   (RT)
+    ]
+)
+TRIPODS = np.array([[0, 3, 4], [1, 2, 5]], dtype=np.int64)  # leg indices of LT and RT
+
+G = 9.81
+
+
+@njit(cache=True)
+def _return_map(fl, fr, ka, kb, fmax):
+    """Project a trial force (fl, fr) in the leg frame back onto the friction circle |f| = fmax.
+
+    Solves |(I + c K)^-1 f_trial| = fmax for c >= 0 by Newton's method; the left side is convex and decreasing
+    in c, so Newton from a lower bound converges monotonically. Returns the projected (fl, fr).
+    """
+    norm = math.sqrt(fl * fl + fr * fr)
+    if norm <= fmax:
+        return fl, fr
+    if fmax <= 0.0:
+        return 0.0, 0.0
+    kmax = ka if ka > kb else kb
+    c = (norm / fmax - 1.0) / kmax  # exact for an isotropic spring, a lower bound otherwise
+    for _ in range(50):
+        a = fl / (1.0 + c * ka)
+        b = fr / (1.0 + c * kb)
+        h = math.sqrt(a * a + b * b)
+        # dh/dc = -(a^2 ka / (1 + c ka) + b^2 kb / (1 + c kb)) / h
+        dh = -(a * a * ka / (1.0 + c * ka) + b * b * kb / (1.0 + c * kb)) / h
+        step = (h - fmax) / dh
+        c -= step
+        if abs(step) <= 1e-15 * c:
+            break
+    a = fl / (1.0 + c * ka)
+    b = fr / (1.0 + c * kb)
+    # Remove the last rounding so the force sits on the circle to machine precision.
+    s = fmax / math.sqrt(a * a + b * b)
+    return a * s, b * s
+
+
+@njit(cache=True)
+def _tripod_forces(p, legs, tripod, alpha, x, y, th, ax, ay, trace_row, record):
+    """Forces of one stance tripod on the body at a given state; updates the anchors (stick/slip) in place.
+
+    Returns (Fx, Fy, Mz, motor_power, slip_work, U_leg, U_surf). Writes torques to trace_row when record.
+    """
+    m = p[P_MASS]
+    kl = p[P_KL]
+    kr = p[P_KR]
+    L0 = p[P_L0]
+    ks = p[P_KS]
+    mu = p[P_MU]
+    ka = 1.0 / (1.0 / kl + 1.0 / ks)
+    kb = 1.0 / (L0 * L0 / kr + 1.0 / ks)
+    rate = 2.0 * p[P_FREQ] * p[P_ASTEP]
+    n_total = m * G * math.cos(p[P_SLOPE])
+    c = math.cos(th)
+    s = math.sin(th)
+    sa = math.sin(alpha)
+    ca = math.cos(alpha)
+    fx_sum = 0.0
+    fy_sum = 0.0
+    mz_sum = 0.0
+    power = 0.0
+    slip_work = 0.0
+    u_leg = 0.0
+    u_surf = 0.0
+    for j in range(3):
+        i = tripod[j]
+        side = legs[i, 2]
+        fmax = mu * n_total * legs[i, 4]
+        # Hip in the body and world frames.
+        hbx = legs[i, 0] * p[P_HIPSP]
+        hby = legs[i, 1] * 0.5 * p[P_WIDTH]
+        rhx = c * hbx - s * hby
+        rhy = s * hbx + c * hby
+        # Leg direction: body frame (-sin a, side cos a), rotated to the world.
+        ebx = -sa
+        eby = side * ca
+        elx = c * ebx - s * eby
+        ely = s * ebx + c * eby
+        erx = -ely
+        ery = elx
+        # Rigid tip and spring deflection d = A - P.
+        px = x + rhx + L0 * elx
+        py = y + rhy + L0 * ely
+        dx = ax[j] - px
+        dy = ay[j] - py
+        fl = ka * (dx * elx + dy * ely)
+        fr = kb * (dx * erx + dy * ery)
+        fl_new, fr_new = _return_map(fl, fr, ka, kb, fmax)
+        if fl_new != fl or fr_new != fr:
+            nax = px + (fl_new / ka) * elx + (fr_new / kb) * erx
+            nay = py + (fl_new / ka) * ely + (fr_new / kb) * ery
+            slip_work += fmax * math.sqrt((nax - ax[j]) ** 2 + (nay - ay[j]) ** 2)
+            ax[j] = nax
+            ay[j] = nay
+            fl = fl_new
+            fr = fr_new
+        fx = fl * elx + fr * erx
+        fy = fl * ely + fr * ery
+        # Deformed leg vector: L0 plus the leg's own axial and hip-spring deflection.
+        llen = L0 + fl / kl
+        lt = L0 * L0 * fr / kr
+        lx = llen * elx + lt * erx
+        ly = llen * ely + lt * ery
+        cross = lx * fy - ly * fx  # (L_leg x f)_z
+        mz_sum += (rhx + lx) * fy - (rhy + ly) * fx  # eq. (8)
+        torque = -side * cross  # motor torque in the alpha sense, eq. (16) with the moment arm
+        power += torque * rate
+        fx_sum += fx
+        fy_sum += fy
+        u_leg += 0.5 * (fl * fl / kl + fr * fr * L0 * L0 / kr)
+        u_surf += 0.5 * (fl * fl + fr * fr) / ks
+        if record:
+            trace_row[T_TORQUE0 + i] = torque
+            trace_row[T_ANCHOR_X0 + i] = ax[j]
+            trace_row[T_ANCHOR_Y0 + i] = ay[j]
+    return fx_sum, fy_sum, mz_sum, power, slip_work, u_leg, u_surf
+
+
+@njit(cache=True)
+def _touchdown(p, legs, tripod, x, y, th, ax, ay):
+    """Place the tripod's feet, unloaded, at their rigid tips for alpha = alpha_0."""
+    c = math.cos(th)
+    s = math.sin(th)
+    a0 = p[P_A0]
+    for j in range(3):
+        i = tripod[j]
+        side = legs[i, 2]
+        hbx = legs[i, 0] * p[P_HIPSP]
+        hby = legs[i, 1] * 0.5 * p[P_WIDTH]
+        tbx = hbx - p[P_L0] * math.sin(a0)
+        tby = hby + side * p[P_L0] * math.cos(a0)
+        ax[j] = x + c * tbx - s * tby
+        ay[j] = y + s * tbx + c * tby
+
+
+@njit(cache=True)
+def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledger, trace):
+    """Run one parameter set from rest until steady state; fill ``ledger`` (steps x N_LEDGER).
+
+    Steady state: the cycle-mean forward speed changes by <= tol (relative) between cycles, after at least
+    ``min_cycles``. Stops early when two successive cycle means are <= 0 (stalled: cannot advance) or one
+    exceeds ``runaway`` [m/s] (cannot hold its line downhill; sliding back that fast counts as stalled). ``trace`` (rows x N_TRACE) is filled while it
+    has rows (pass a 0-row array for none). Returns (number of steps run, status, trace rows written).
+    """
+    m = p[P_MASS]
+    inertia = p[P_INERTIA]
+    freq = p[P_FREQ]
+    rate = 2.0 * freq * p[P_ASTEP]
+    t_step = 0.5 / freq
+    dt = t_step / n_sub
+    g_x = -m * G * math.sin(p[P_SLOPE])
+    x = 0.0
+    y = 0.0
+    th = 0.0
+    vx = 0.0
+    vy = 0.0
+    om = 0.0
+    ax = np.zeros(3)
+    ay = np.zeros(3)
+    row = np.zeros(N_TRACE)
+    n_trace = trace.shape[0]
+    k_trace = 0
+    max_steps = 2 * max_cycles
+    status = ST_CAP
+    prev_cycle_speed = 0.0
+    n_nonpos = 0
+    steps_done = 0
+    for step in range(max_steps):
+        tripod = tripods[step % 2]
+        _touchdown(p, legs, tripod, x, y, th, ax, ay)
+        # Unloaded at touchdown: only gravity acts.
+        fx = 0.0
+        fy = 0.0
+        mz = 0.0
+        power = 0.0
+        acc_x = g_x / m
+        acc_y = 0.0
+        acc_th = 0.0
+        x0 = x
+        ke0 = 0.5 * m * (vx * vx + vy * vy) + 0.5 * inertia * om * om
+        w_in = 0.0
+        w_pos = 0.0
+        w_slide = 0.0
+        u_leg = 0.0
+        u_surf = 0.0
+        for k in range(n_sub):
+            # Velocity Verlet: positions, then forces at the new positions, then velocities.
+            x += vx * dt + 0.5 * acc_x * dt * dt
+            y += vy * dt + 0.5 * acc_y * dt * dt
+            th += om * dt + 0.5 * acc_th * dt * dt
+            alpha = p[P_A0] + rate * (k + 1) * dt
+            record = k_trace < n_trace
+            if record:
+                for q in range(6):
+                    row[T_TORQUE0 + q] = 0.0
+                    row[T_ANCHOR_X0 + q] = np.nan
+                    row[T_ANCHOR_Y0 + q] = np.nan
+            fx, fy, mz, new_power, slip, u_leg, u_surf = _tripod_forces(
+                p, legs, tripod, alpha, x, y, th, ax, ay, row, record
+            )
+            w_slide += slip
+            w_in += 0.5 * (power + new_power) * dt
+            w_pos += 0.5 * (max(power, 0.0) + max(new_power, 0.0)) * dt
+            power = new_power
+            new_ax = (fx + g_x) / m
+            new_ay = fy / m
+            new_ath = mz / inertia
+            vx += 0.5 * (acc_x + new_ax) * dt
+            vy += 0.5 * (acc_y + new_ay) * dt
+            om += 0.5 * (acc_th + new_ath) * dt
+            acc_x = new_ax
+            acc_y = new_ay
+            acc_th = new_ath
+            if record:
+                row[T_TIME] = step * t_step + (k + 1) * dt
+                row[T_X] = x
+                row[T_Y] = y
+                row[T_YAW] = th
+                row[T_VX] = vx
+                row[T_VY] = vy
+                row[T_OMEGA] = om
+                row[T_POWER] = power
+                row[T_U_LEG] = u_leg
+                row[T_U_SURF] = u_surf
+                for q in range(N_TRACE):
+                    trace[k_trace, q] = row[q]
+                k_trace += 1
+        ke1 = 0.5 * m * (vx * vx + vy * vy) + 0.5 * inertia * om * om
+        ledger[step, L_INPUT] = w_in
+        ledger[step, L_INPUT_POS] = w_pos
+        ledger[step, L_SLIDING] = w_slide
+        ledger[step, L_GRAVITY] = -g_x * (x - x0)
+        ledger[step, L_KINETIC] = ke1 - ke0
+        ledger[step, L_ELASTIC] = u_leg + u_surf  # lost at liftoff
+        ledger[step, L_DISTANCE] = x - x0
+        ledger[step, L_SPEED_END] = vx
+        ledger[step, L_YAW_END] = th
+        steps_done = step + 1
+        if step % 2 == 1:
+            cycle_speed = (ledger[step, L_DISTANCE] + ledger[step - 1, L_DISTANCE]) * freq
+            n_cycles = (step + 1) // 2
+            if cycle_speed > runaway or not math.isfinite(cycle_speed):
+                status = ST_RUNAWAY
+                break
+            if cycle_speed < -runaway:
+                status = ST_STALLED
+                break
+            if cycle_speed <= 0.0:
+                n_nonpos += 1
+                if n_nonpos >= 2:
+                    status = ST_STALLED
+                    break
+            else:
+                n_nonpos = 0
+            if n_cycles >= min_cycles and cycle_speed > 0.0:
+                if abs(cycle_speed - prev_cycle_speed) <= tol * abs(cycle_speed):
+                    status = ST_CONVERGED
+                    break
+            prev_cycle_speed = cycle_speed
+    return steps_done, status, k_trace
+
+
+@njit(cache=True, parallel=True)
+def run_batch(params, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers, steps, status):
+    """``run_one`` for every row of ``params`` (threads over rows); fills ledgers, steps and status."""
+    empty = np.zeros((0, N_TRACE))
+    for r in prange(params.shape[0]):
+        n, st, _ = run_one(
+            params[r], legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers[r], empty
+        )
+        steps[r] = n
+        status[r] = st

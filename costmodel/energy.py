@@ -1,0 +1,184 @@
+"""Energy ledgers and steady-state results shared by the rigid and compliant models (eqs. 1, 15-22, 23-28).
+
+Both models record one row per step (one tripod stance) in a ledger whose columns are listed in
+:data:`LEDGER_COLUMNS`; :func:`summarise` turns a ledger into a :class:`SteadyState`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ._kernels import (
+    L_DISTANCE,
+    L_ELASTIC,
+    L_GRAVITY,
+    L_INPUT,
+    L_INPUT_POS,
+    L_KINETIC,
+    L_SLIDING,
+    ST_CAP,
+    ST_CONVERGED,
+    ST_RUNAWAY,
+    ST_STALLED,
+)
+from .params import G, RobotParams, Surface
+
+LEDGER_COLUMNS = (
+    "input_j",
+    "input_no_regen_j",
+    "sliding_j",
+    "gravity_j",
+    "kinetic_j",
+    "elastic_j",
+    "distance_m",
+    "speed_end_mps",
+    "yaw_end_rad",
+)
+"""Names of the ledger columns, in order (costmodel._kernels.L_*)."""
+
+STATUS_NAMES = {ST_CONVERGED: "converged", ST_CAP: "cycle cap reached", ST_STALLED: "stalled", ST_RUNAWAY: "runaway"}
+
+
+def balance_error(ledger_rows: np.ndarray) -> np.ndarray:
+    """Relative energy-balance error |W_in - (sliding + gravity + kinetic + elastic)| / |W_in| per row. [-]"""
+    rows = np.atleast_2d(ledger_rows)
+    out = rows[:, L_SLIDING] + rows[:, L_GRAVITY] + rows[:, L_KINETIC] + rows[:, L_ELASTIC]
+    w_in = rows[:, L_INPUT]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.abs(w_in - out) / np.abs(w_in)
+
+
+def cost_of_transport(work: float, mass: float, distance: float) -> float:
+    """COT = W / (m g d), eq. (1); inf when the robot does not advance (d <= 0). [-]"""
+    if not distance > 0:
+        return math.inf
+    return work / (mass * G * distance)
+
+
+def cost_of_climbing(work: float, mass: float, distance: float, slope: float) -> float:
+    """COC = W / (m g d sin(lambda)), eq. (22); inf when no height is gained (d <= 0 or slope <= 0). [-]"""
+    if not distance > 0 or not slope > 0:
+        return math.inf
+    return work / (mass * G * distance * math.sin(slope))
+
+
+@dataclass(frozen=True)
+class SteadyState:
+    """Steady-state locomotion of one robot on one surface and slope, from a run that started at rest.
+
+    Energies are for the last (steady) cycle, two steps, in J. ``ledger`` holds every step from rest
+    (columns :data:`LEDGER_COLUMNS`). ``feasible`` is False when the robot cannot advance (stalled: mean speed
+    <= 0, e.g. beyond the critical slope) or cannot hold its line downhill (runaway); COT and COC are inf then.
+    """
+
+    model: str
+    robot: RobotParams
+    surface: Surface
+    slope: float
+    feasible: bool
+    converged: bool
+    status: str
+    cycles: int
+    speed_mps: float
+    cot: float
+    cot_no_regen: float
+    coc: float
+    input_j: float
+    input_no_regen_j: float
+    sliding_j: float
+    gravity_j: float
+    kinetic_j: float
+    elastic_j: float
+    distance_m: float
+    balance_error: float
+    balance_error_max: float
+    ledger: np.ndarray
+
+    @property
+    def fractions(self) -> dict[str, float]:
+        """Share of the steady-cycle input taken by each output (sliding, gravity, elastic, kinetic). [-]"""
+        w = self.input_j
+        if not (w > 0 and math.isfinite(w)):
+            return {k: math.nan for k in ("sliding", "gravity", "elastic", "kinetic")}
+        return {
+            "sliding": self.sliding_j / w,
+            "gravity": self.gravity_j / w,
+            "elastic": self.elastic_j / w,
+            "kinetic": self.kinetic_j / w,
+        }
+
+    def to_dict(self) -> dict:
+        """JSON-able summary (no ledger); non-finite numbers become None (JSON has no inf)."""
+
+        def num(v):
+            return float(v) if math.isfinite(v) else None
+
+        return {
+            "model": self.model,
+            "slope_rad": self.slope,
+            "mu": self.surface.mu,
+            "k_s_n_per_m": self.surface.k_s,
+            "freq_hz": self.robot.freq,
+            "feasible": self.feasible,
+            "converged": self.converged,
+            "status": self.status,
+            "cycles": self.cycles,
+            "speed_mps": num(self.speed_mps),
+            "cot": num(self.cot),
+            "cot_no_regen": num(self.cot_no_regen),
+            "coc": num(self.coc),
+            "input_j": num(self.input_j),
+            "input_no_regen_j": num(self.input_no_regen_j),
+            "sliding_j": num(self.sliding_j),
+            "gravity_j": num(self.gravity_j),
+            "kinetic_j": num(self.kinetic_j),
+            "elastic_j": num(self.elastic_j),
+            "distance_m": num(self.distance_m),
+            "balance_error": num(self.balance_error),
+            "balance_error_max": num(self.balance_error_max),
+            "fractions": {k: num(v) for k, v in self.fractions.items()},
+        }
+
+
+def summarise(model, robot, surface, slope, ledger, n_steps, status) -> SteadyState:
+    """Build the SteadyState of a run from its ledger (the first ``n_steps`` rows) and exit status."""
+    led = np.array(ledger[:n_steps], dtype=float)
+    n_cycles = n_steps // 2
+    last = led[2 * n_cycles - 2 : 2 * n_cycles].sum(axis=0)
+    distance = last[L_DISTANCE]
+    speed = distance * robot.freq  # two steps last 1/f_c
+    feasible = status in (ST_CONVERGED, ST_CAP) and speed > 0
+    if feasible:
+        cot = cost_of_transport(last[L_INPUT], robot.mass, distance)
+        cot_nr = cost_of_transport(last[L_INPUT_POS], robot.mass, distance)
+        coc = cost_of_climbing(last[L_INPUT], robot.mass, distance, slope)
+    else:
+        cot = cot_nr = coc = math.inf
+    errs = balance_error(led)
+    return SteadyState(
+        model=model,
+        robot=robot,
+        surface=surface,
+        slope=float(slope),
+        feasible=bool(feasible),
+        converged=status == ST_CONVERGED,
+        status=STATUS_NAMES[status],
+        cycles=n_cycles,
+        speed_mps=float(speed),
+        cot=cot,
+        cot_no_regen=cot_nr,
+        coc=coc,
+        input_j=float(last[L_INPUT]),
+        input_no_regen_j=float(last[L_INPUT_POS]),
+        sliding_j=float(last[L_SLIDING]),
+        gravity_j=float(last[L_GRAVITY]),
+        kinetic_j=float(last[L_KINETIC]),
+        elastic_j=float(last[L_ELASTIC]),
+        distance_m=float(distance),
+        balance_error=float(balance_error(last)[0]),
+        balance_error_max=float(np.nanmax(errs)) if errs.size else math.nan,
+        ledger=led,
+    )

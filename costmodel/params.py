@@ -1,0 +1,168 @@
+"""Robot and surface parameters of the sliding-spring-leg model (Zarrouk & Fearing, Sec. II.D), in SI units.
+
+The classes only hold and validate values; the equations live in :mod:`costmodel.rigid` and
+:mod:`costmodel.compliant`. Conventions (also in docs/model.md):
+
+* Body frame: x forward, y to the left, z up; the slope rises along world x.
+* Leg numbering as in the paper's Fig. 1: odd legs on the left, even on the right, 1-2 front, 3-4 middle,
+  5-6 back. Left tripod LT = legs 1, 4, 5; right tripod RT = legs 2, 3, 6.
+* Leg angle alpha [rad] is measured from the outward lateral direction, positive *backward*, so a stance leg
+  sweeps from ``alpha_0`` (= -pi/6, pointing forward) to ``alpha_0 + alpha_step`` (= +pi/6) at the constant rate
+  ``leg_rate = 2 f_c alpha_step``: each tripod is in stance for half a cycle.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+
+from .errors import ParameterError
+
+G = 9.81
+"""Gravitational acceleration [m/s^2]."""
+
+
+def _check_positive(obj, names):
+    for name in names:
+        value = getattr(obj, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ParameterError(f"'{name}' must be a number: {value!r}")
+        if not math.isfinite(value) or value <= 0:
+            raise ParameterError(f"'{name}' must be finite and > 0: {value!r}")
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """A hexapod of the SSL model. Defaults are the paper's (Sec. II.D), plus the geometry it leaves unstated.
+
+    Parameters
+    ----------
+    mass : Body mass m. [kg]
+    k_l : Axial stiffness of one leg. [N/m]
+    k_r : Torsional stiffness of one leg at the hip. [N m/rad]
+    leg_length : Unloaded leg length L0. [m]
+    alpha_0 : Leg angle at touchdown. [rad]
+    alpha_step : Angle swept by a leg during its stance. [rad]
+    width : Lateral distance between the left and right hip rows, the paper's w. [m]
+        (The paper gives w = 0.04 m without saying what it measures; we take it as the hip track width.)
+    freq : Cycle (stride) frequency f_c; one cycle is two steps, LT then RT. [Hz]
+    body_length : Length of the rectangular body, for the inertia and the hip positions. [m]
+        (Not in the paper: chosen, see docs/model.md.)
+    hip_spacing : Longitudinal distance between front and middle (and middle and back) hips. [m]
+        (Not in the paper: chosen, see docs/model.md.)
+    inertia : Yaw moment of inertia I about the centre of mass. [kg m^2]
+        Defaults to a uniform rectangle, m (body_length^2 + width^2) / 12 (not in the paper).
+    """
+
+    mass: float = 0.03
+    k_l: float = 100.0
+    k_r: float = 0.008
+    leg_length: float = 0.02
+    alpha_0: float = -math.pi / 6
+    alpha_step: float = math.pi / 3
+    width: float = 0.04
+    freq: float = 10.0
+    body_length: float = 0.10
+    hip_spacing: float = 0.04
+    inertia: float | None = field(default=None)
+
+    def __post_init__(self):
+        _check_positive(
+            self,
+            ["mass", "k_l", "k_r", "leg_length", "alpha_step", "width", "freq", "body_length", "hip_spacing"],
+        )
+        a0 = self.alpha_0
+        if isinstance(a0, bool) or not isinstance(a0, (int, float)) or not math.isfinite(a0):
+            raise ParameterError(f"'alpha_0' must be a finite number: {a0!r}")
+        if not (-math.pi / 2 < a0 and a0 + self.alpha_step < math.pi / 2):
+            raise ParameterError(
+                "'alpha_0' and 'alpha_0 + alpha_step' must lie in (-pi/2, pi/2) so a leg stays on its side: "
+                f"{a0!r}, {a0 + self.alpha_step!r}"
+            )
+        if self.inertia is None:
+            object.__setattr__(self, "inertia", self.mass * (self.body_length**2 + self.width**2) / 12.0)
+        else:
+            _check_positive(self, ["inertia"])
+
+    # Derived kinematics (eq. 2, and our reading of eq. 3; see docs/model.md).
+    @property
+    def leg_rate(self) -> float:
+        """Angular speed of a stance leg about its hip, 2 f_c alpha_step. [rad/s]"""
+        return 2.0 * self.freq * self.alpha_step
+
+    @property
+    def step_time(self) -> float:
+        """Duration of one step (one tripod's stance), 1 / (2 f_c). [s]"""
+        return 0.5 / self.freq
+
+    @property
+    def step_length(self) -> float:
+        """Nominal step length L_step = 2 L0 sin(alpha_step / 2), eq. (2). [m]"""
+        return 2.0 * self.leg_length * math.sin(self.alpha_step / 2.0)
+
+    @property
+    def nominal_speed(self) -> float:
+        """Tip speed of a leg relative to the body, leg_rate * L0 = 2 f_c alpha_step L0. [m/s]
+
+        The paper's eq. (3) prints 4 f_c alpha_step L0 (0.84 m/s for its robot), which does not fit its own
+        ~0.4 m/s; with each tripod in stance for half a cycle the legs turn at 2 f_c alpha_step, giving 0.42 m/s.
+        """
+        return self.leg_rate * self.leg_length
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "RobotParams":
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ParameterError(f"unknown robot parameter(s) {unknown}; valid: {sorted(known)}")
+        return cls(**data)
+
+    def replace(self, **changes) -> "RobotParams":
+        """A copy with some fields changed; the inertia is re-derived unless given."""
+        if "inertia" not in changes:
+            changes["inertia"] = None
+        return replace(self, **changes)
+
+    def stiffened(self, factor: float) -> "RobotParams":
+        """The same robot with both leg springs ``factor`` times stiffer (for the stiff-limit comparison)."""
+        return replace(self, k_l=self.k_l * factor, k_r=self.k_r * factor)
+
+
+@dataclass(frozen=True)
+class Surface:
+    """Ground contact: Coulomb friction coefficient mu (static = kinetic, as in the paper) and the surface's
+    linear tangential stiffness k_s (Sec. V.A, eq. 25). [-], [N/m]"""
+
+    mu: float = 0.5
+    k_s: float = 100.0
+
+    def __post_init__(self):
+        _check_positive(self, ["mu", "k_s"])
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+ROBOTS: dict[str, RobotParams] = {"paper-30g": RobotParams()}
+"""Named robot presets. ``paper-30g`` is the robot of the paper's Sec. II.D."""
+
+
+def robot_preset(name: str) -> RobotParams:
+    """The named robot preset; an unknown name raises KeyError listing the valid ones."""
+    try:
+        return ROBOTS[name]
+    except KeyError:
+        raise KeyError(f"unknown robot {name!r}; valid: {sorted(ROBOTS)}") from None
+
+
+def normal_loads(robot: RobotParams, slope: float) -> tuple[float, float, float]:
+    """Normal force on the three stance feet (outer, centre, outer). [N]
+
+    The load m g cos(lambda) is split 1/4, 1/2, 1/4: the weight is shared equally by the left and right sides and
+    the tripod's centre leg is alone on its side (Sec. II.B).
+    """
+    n = robot.mass * G * math.cos(slope)
+    return 0.25 * n, 0.5 * n, 0.25 * n
