@@ -71,7 +71,8 @@ class SteadyState:
 
     Energies are for the last (steady) cycle, two steps, in J. ``ledger`` holds every step from rest
     (columns :data:`LEDGER_COLUMNS`). ``feasible`` is False when the robot cannot advance (stalled: mean speed
-    <= 0, e.g. beyond the critical slope) or cannot hold its line downhill (runaway); COT and COC are inf then.
+    <= 0, e.g. beyond the critical slope), cannot hold its line downhill (runaway), or reaches no steady state
+    within the cycle cap; COT and COC are inf then.
     """
 
     model: str
@@ -150,7 +151,8 @@ def summarise(model, robot, surface, slope, ledger, n_steps, status) -> SteadySt
     last = led[2 * n_cycles - 2 : 2 * n_cycles].sum(axis=0)
     distance = last[L_DISTANCE]
     speed = distance * robot.freq  # two steps last 1/f_c
-    feasible = status in (ST_CONVERGED, ST_CAP) and speed > 0
+    # No steady state within the cycle cap (e.g. still accelerating downhill) is not a usable operating point.
+    feasible = status == ST_CONVERGED and speed > 0
     if feasible:
         cot = cost_of_transport(last[L_INPUT], robot.mass, distance)
         cot_nr = cost_of_transport(last[L_INPUT_POS], robot.mass, distance)

@@ -19,7 +19,7 @@ from .params import G, RobotParams, Surface
 
 # Regularisation of |v_tip| in (12) and (16): the Coulomb force is undefined when a foot is exactly at rest,
 # which the rigid model only meets at isolated instants. Relative to the nominal tip speed.
-_V_EPS = 1e-9
+_V_EPS = 1e-7
 
 
 def tip_speed(v_body, leg_rate, leg_angle, leg_length):
@@ -33,7 +33,8 @@ def tip_speed(v_body, leg_rate, leg_angle, leg_length):
     leg_length : Leg length L0. [m]
     """
     wl = leg_rate * leg_length
-    return np.sqrt(v_body**2 + wl**2 - 2.0 * wl * np.cos(leg_angle) * v_body + (_V_EPS * wl) ** 2)
+    # (v - wl cos a)^2 + (wl sin a)^2: the expanded form of (10) cancels badly when the foot nearly stops.
+    return np.sqrt((v_body - wl * np.cos(leg_angle)) ** 2 + (wl * np.sin(leg_angle)) ** 2 + (_V_EPS * wl) ** 2)
 
 
 def thrust_rigid(v_body, leg_rate, leg_angle, *, leg_length, mu, normal_force):
@@ -110,9 +111,14 @@ def simulate_rigid(
     for step in range(2 * options.max_cycles):
         want_trace = step < 2 * trace_cycles
         t_eval = np.linspace(0.0, t_step, options.n_sub + 1)[1:] if want_trace else None
-        sol = solve_ivp(rhs, (0.0, t_step), [v, 0.0, 0.0, 0.0, 0.0], method="DOP853", rtol=rtol,
-                        atol=1e-14, t_eval=t_eval)
-        if not sol.success:  # pragma: no cover - DOP853 on this smooth right-hand side does not fail
+        y0 = [v, 0.0, 0.0, 0.0, 0.0]
+        sol = solve_ivp(rhs, (0.0, t_step), y0, method="DOP853", rtol=rtol, atol=1e-14, t_eval=t_eval)
+        if not sol.success:
+            # A foot that stops at mid-stance (v = leg_rate L0 at alpha = 0, met at low frequencies) makes the
+            # Coulomb force jump; the implicit Radau method steps through it.
+            sol = solve_ivp(rhs, (0.0, t_step), y0, method="Radau", rtol=max(rtol, 1e-9), atol=1e-13,
+                            t_eval=t_eval)
+        if not sol.success:  # pragma: no cover
             raise RuntimeError(f"rigid ODE failed at step {step}: {sol.message}")
         v1, dx, w_in, w_pos, w_slide = sol.y[:, -1]
         ledger[step] = 0.0

@@ -1,0 +1,5 @@
+"""Shared pytest configuration: headless matplotlib, no network."""
+
+import matplotlib
+
+matplotlib.use("Agg")
