@@ -77,8 +77,9 @@ G = 9.81
 def _return_map(fl, fr, ka, kb, fmax):
     """Project a trial force (fl, fr) in the leg frame back onto the friction circle |f| = fmax.
 
-    Solves |(I + c K)^-1 f_trial| = fmax for c >= 0 by Newton's method; the left side is convex and decreasing
-    in c, so Newton from a lower bound converges monotonically. Returns the projected (fl, fr).
+    Solves the secular equation 1 / |(I + c K)^-1 f_trial| = 1 / fmax for c >= 0 by Newton's method. In this
+    form the equation is exactly linear in c for an isotropic spring, and nearly so otherwise: a few
+    iterations from the isotropic estimate. Returns the projected (fl, fr), rescaled onto the circle.
     """
     norm = math.sqrt(fl * fl + fr * fr)
     if norm <= fmax:
@@ -87,16 +88,17 @@ def _return_map(fl, fr, ka, kb, fmax):
         return 0.0, 0.0
     kmax = ka if ka > kb else kb
     c = (norm / fmax - 1.0) / kmax  # exact for an isotropic spring, a lower bound otherwise
-    for _ in range(50):
+    for _ in range(60):
         a = fl / (1.0 + c * ka)
         b = fr / (1.0 + c * kb)
         h = math.sqrt(a * a + b * b)
-        # dh/dc = -(a^2 ka / (1 + c ka) + b^2 kb / (1 + c kb)) / h
-        dh = -(a * a * ka / (1.0 + c * ka) + b * b * kb / (1.0 + c * kb)) / h
-        step = (h - fmax) / dh
-        c -= step
-        if abs(step) <= 1e-15 * c:
+        if abs(h - fmax) <= 1e-13 * fmax:
             break
+        # dh/dc = -(a^2 ka / (1 + c ka) + b^2 kb / (1 + c kb)) / h;  d(1/h)/dc = -dh/dc / h^2
+        dinv = (a * a * ka / (1.0 + c * ka) + b * b * kb / (1.0 + c * kb)) / (h * h * h)
+        c -= (1.0 / h - 1.0 / fmax) / dinv
+        if c < 0.0:
+            c = 0.0
     a = fl / (1.0 + c * ka)
     b = fr / (1.0 + c * kb)
     # Remove the last rounding so the force sits on the circle to machine precision.
@@ -105,21 +107,31 @@ def _return_map(fl, fr, ka, kb, fmax):
 
 
 @njit(cache=True)
-def _tripod_forces(p, legs, tripod, alpha, x, y, th, ax, ay, trace_row, record):
+def _leg_constants(p, legs):
+    """Per-run constants: hip positions in the body frame and friction limits of the six legs (6 x 3)."""
+    out = np.empty((6, 3))
+    n_total = p[P_MASS] * G * math.cos(p[P_SLOPE])
+    for i in range(6):
+        out[i, 0] = legs[i, 0] * p[P_HIPSP]
+        out[i, 1] = legs[i, 1] * 0.5 * p[P_WIDTH]
+        out[i, 2] = p[P_MU] * n_total * legs[i, 4]
+    return out
+
+
+@njit(cache=True)
+def _tripod_forces(p, legs, lc, tripod, alpha, x, y, th, ax, ay, trace_row, record):
     """Forces of one stance tripod on the body at a given state; updates the anchors (stick/slip) in place.
 
-    Returns (Fx, Fy, Mz, motor_power, slip_work, U_leg, U_surf). Writes torques to trace_row when record.
+    ``lc`` is :func:`_leg_constants`. Returns (Fx, Fy, Mz, motor_power, slip_work, U_leg, U_surf); writes
+    torques and anchors to trace_row when record.
     """
-    m = p[P_MASS]
     kl = p[P_KL]
     kr = p[P_KR]
     L0 = p[P_L0]
     ks = p[P_KS]
-    mu = p[P_MU]
     ka = 1.0 / (1.0 / kl + 1.0 / ks)
     kb = 1.0 / (L0 * L0 / kr + 1.0 / ks)
     rate = 2.0 * p[P_FREQ] * p[P_ASTEP]
-    n_total = m * G * math.cos(p[P_SLOPE])
     c = math.cos(th)
     s = math.sin(th)
     sa = math.sin(alpha)
@@ -134,10 +146,10 @@ def _tripod_forces(p, legs, tripod, alpha, x, y, th, ax, ay, trace_row, record):
     for j in range(3):
         i = tripod[j]
         side = legs[i, 2]
-        fmax = mu * n_total * legs[i, 4]
+        fmax = lc[i, 2]
         # Hip in the body and world frames.
-        hbx = legs[i, 0] * p[P_HIPSP]
-        hby = legs[i, 1] * 0.5 * p[P_WIDTH]
+        hbx = lc[i, 0]
+        hby = lc[i, 1]
         rhx = c * hbx - s * hby
         rhy = s * hbx + c * hby
         # Leg direction: body frame (-sin a, side cos a), rotated to the world.
@@ -226,6 +238,7 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
     om = 0.0
     ax = np.zeros(3)
     ay = np.zeros(3)
+    lc = _leg_constants(p, legs)
     row = np.zeros(N_TRACE)
     n_trace = trace.shape[0]
     k_trace = 0
@@ -265,7 +278,7 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
                     row[T_ANCHOR_X0 + q] = np.nan
                     row[T_ANCHOR_Y0 + q] = np.nan
             fx, fy, mz, new_power, slip, u_leg, u_surf = _tripod_forces(
-                p, legs, tripod, alpha, x, y, th, ax, ay, row, record
+                p, legs, lc, tripod, alpha, x, y, th, ax, ay, row, record
             )
             w_slide += slip
             w_in += 0.5 * (power + new_power) * dt
