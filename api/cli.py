@@ -88,6 +88,121 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def _axis(flag: str, log_ok: bool = False):
+    """Parse an axis: a comma list 'a,b,c', a range 'start:stop:step' (stop included), or 'log:start:stop:n'."""
+
+    def parse(text: str) -> tuple[float, ...]:
+        import numpy as np
+
+        try:
+            if text.startswith("log:"):
+                if not log_ok:
+                    raise ValueError
+                a, b, n = text[4:].split(":")
+                values = np.geomspace(float(a), float(b), int(n))
+            elif ":" in text:
+                a, b, step = (float(v) for v in text.split(":"))
+                if not step > 0:
+                    raise ValueError
+                values = np.arange(a, b + step / 2, step)
+            else:
+                values = np.array([float(v) for v in text.split(",")])
+        except ValueError:
+            forms = "'a,b,c', 'start:stop:step'" + (" or 'log:start:stop:n'" if log_ok else "")
+            raise argparse.ArgumentTypeError(f"{flag} must be {forms}: {text!r}") from None
+        return tuple(float(v) for v in np.round(values, 12))
+
+    return parse
+
+
+def _load_robot(args):
+    from costmodel.params import RobotParams, robot_preset
+
+    if args.robot_file:
+        try:
+            with open(args.robot_file, encoding="utf-8") as fh:
+                data = json.load(fh)
+        except ValueError as exc:
+            raise CliError(f"--robot-file {args.robot_file}: not valid JSON ({exc})") from None
+        if not isinstance(data, dict):
+            raise CliError(f"--robot-file {args.robot_file}: must hold a JSON object of RobotParams fields")
+        return RobotParams.from_dict(data)
+    return robot_preset(args.robot)
+
+
+def cmd_table_build(args) -> int:
+    from costmodel.table import TableGrid, build_table, default_table_path
+
+    robot = _load_robot(args)
+    base = TableGrid()
+    grid = TableGrid(slopes=args.slopes or base.slopes, mus=args.mu or base.mus, kss=args.ks or base.kss)
+    out = args.out or default_table_path()
+    command = "hexcot " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("hexcot") else None
+    table = build_table(robot, grid, workers=args.workers, quiet=args.quiet, command=command)
+    path = table.save(out)
+    md = table.metadata
+    if not args.quiet:
+        print(f"wrote {path}: {md['points']} grid points in {md['build_seconds']:.1f} s "
+              f"({md['build_seconds'] / md['points'] * 1e3:.2f} ms per point), model {md['model_version']}")
+    return 0
+
+
+def _table(args):
+    from costmodel.table import CotTable
+
+    return CotTable.load(args.table)
+
+
+def cmd_cot(args) -> int:
+    table = _table(args)
+    if args.curve:
+        curve = table.curve(args.mu, args.ks)
+        if args.plot:
+            _plot_curve(curve, args.plot)
+        if args.json:
+            print(json.dumps(curve, indent=2))
+        else:
+            print(f"COT curve for mu {args.mu:g}, k_s {args.ks:g} N/m: critical slope "
+                  f"{curve['critical_slope_rad']:.4f} rad, optimal climbing slope "
+                  f"{_fmt(curve['optimal_climb_slope_rad'] or math.nan, '.4f')} rad")
+            print(f"  {'slope_rad':>9} {'cot':>8} {'coc':>8} {'speed_mps':>9}")
+            for s, c, k, v in zip(curve["slope_rad"], curve["cot"], curve["coc"], curve["speed_mps"]):
+                print(f"  {s:9.3f} {_fmt(c if c is not None else math.inf, '8.4f'):>8} "
+                      f"{_fmt(k if k is not None else math.inf, '8.4f'):>8} {v:9.4f}")
+            if args.plot:
+                print(f"wrote {args.plot}")
+        return 0
+    if args.slope is None:
+        raise CliError("--slope is required unless --curve is given")
+    cot = table.cot(args.slope, args.mu, args.ks)
+    out = {
+        "slope_rad": args.slope,
+        "mu": args.mu,
+        "k_s_n_per_m": args.ks,
+        "feasible": bool(math.isfinite(cot)),
+        "cot": cot,
+        "cot_regen": table.cot(args.slope, args.mu, args.ks, regen=True),
+        "coc": table.coc(args.slope, args.mu, args.ks),
+        "speed_mps": table.speed(args.slope, args.mu, args.ks),
+    }
+    if args.json:
+        print(json.dumps({k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in out.items()},
+                         indent=2))
+    else:
+        state = "feasible" if out["feasible"] else "impassable"
+        print(f"slope {args.slope:g} rad, mu {args.mu:g}, k_s {args.ks:g} N/m: {state}")
+        print(f"  cot        {_fmt(out['cot'], '.4f')} (no regeneration; with: {_fmt(out['cot_regen'], '.4f')})")
+        print(f"  coc        {_fmt(out['coc'], '.4f')}")
+        print(f"  speed_mps  {out['speed_mps']:.4f}")
+    return 0
+
+
+def _plot_curve(curve, path):
+    from costmodel.plots import plot_cot_curve
+
+    plot_cot_curve(curve, path)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hexcot",
@@ -116,6 +231,36 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="docs", help="output directory (docs)")
     p.add_argument("--quick", action="store_true", help="coarser sweeps (for tests)")
     p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser("table", help="the COT lookup table (build)",
+                       description="Build the COT/COC/speed lookup table over (slope, mu, k_s) from the simulator.")
+    tsub = p.add_subparsers(dest="table_command", metavar="ACTION")
+    tsub.required = True
+    b = tsub.add_parser("build", help="sweep the grid and write the table (.npz)",
+                        description="Sweep the grid with the compliant-leg model and write the table atomically. "
+                        "Default grid: slopes -0.6:0.6:0.02 rad, mu 0.1..1.2 (10 values), k_s 20..1e5 N/m "
+                        "(10 values, 1-2-5 series).")
+    g = b.add_mutually_exclusive_group()
+    g.add_argument("--robot", default="paper-30g", help="robot preset (paper-30g)")
+    g.add_argument("--robot-file", help="JSON file with RobotParams fields (SI units)")
+    b.add_argument("--out", help="output .npz (default: the shipped data/cot_table.npz)")
+    b.add_argument("--slopes", type=_axis("--slopes"), help="slope axis [rad]: a,b,c or start:stop:step; write --slopes=-0.6:0.6:0.02 when it starts with -")
+    b.add_argument("--mu", type=_axis("--mu"), help="mu axis, e.g. 0.1,0.3,0.5")
+    b.add_argument("--ks", type=_axis("--ks", log_ok=True), help="k_s axis [N/m], e.g. log:20:1e5:8")
+    b.add_argument("--workers", type=int, help="threads (default: all cores)")
+    b.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    b.set_defaults(func=cmd_table_build)
+
+    p = sub.add_parser("cot", help="look up COT, COC and speed in the table",
+                       description="Query the COT table at one point, or print/plot the curves against slope.")
+    p.add_argument("--slope", type=_finite("--slope"), help="inclination lambda [rad], + uphill")
+    p.add_argument("--mu", type=_finite("--mu", positive=True), default=0.5, help="friction coefficient (0.5)")
+    p.add_argument("--ks", type=_finite("--ks", positive=True), default=100.0, help="surface stiffness [N/m] (100)")
+    p.add_argument("--curve", action="store_true", help="COT, COC and speed against slope")
+    p.add_argument("--plot", help="with --curve: write the curves to this PNG")
+    p.add_argument("--table", help="table file (default: the shipped one)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_cot)
     return parser
 
 
@@ -124,7 +269,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except (CostModelError, KeyError, CliError) as exc:
+    except (CostModelError, KeyError, CliError, ValueError) as exc:
         msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
         print(f"hexcot {args.command}: error: {msg}", file=sys.stderr)
         return EXIT_USAGE

@@ -1,0 +1,67 @@
+"""Figures of the cost model (matplotlib, Agg backend), saved atomically."""
+
+from __future__ import annotations
+
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+
+def save_figure(fig, path) -> Path:
+    """Save a matplotlib figure to ``path`` via a temporary file in the same folder and a rename."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".png", dir=path.parent)
+    os.close(fd)
+    try:
+        fig.savefig(tmp, dpi=fig.dpi, bbox_inches="tight")
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def plot_cot_curve(curve: dict, path) -> Path:
+    """COT, COC and speed against slope for one surface (a :meth:`CotTable.curve` dict), with the critical and
+    optimal climbing slopes marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    def arr(key):
+        return np.array([math.inf if v is None else v for v in curve[key]], dtype=float)
+
+    s = np.array(curve["slope_rad"])
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6.5), sharex=True, dpi=110)
+    cot, coc = arr("cot"), arr("coc")
+    ax1.plot(s, np.where(np.isfinite(cot), cot, np.nan), "o-", ms=3, label="COT (no regeneration)")
+    ax1.plot(s, np.where(np.isfinite(arr("cot_regen")), arr("cot_regen"), np.nan), "--", label="COT (regeneration)")
+    ax1.plot(s, np.where(np.isfinite(coc), coc, np.nan), "s-", ms=3, label="COC, eq. (22)")
+    regen = arr("cot_regen")
+    finite = np.concatenate([cot[np.isfinite(cot)], coc[np.isfinite(coc)], regen[np.isfinite(regen)]])
+    if finite.size:
+        ax1.set_ylim(min(0.0, float(np.nanmin(finite))), float(np.nanpercentile(finite, 95)) * 1.3)
+    ax2.plot(s, arr("speed_mps"), "o-", ms=3, color="tab:green")
+    for ax in (ax1, ax2):
+        ax.axvline(curve["critical_slope_rad"], color="red", lw=1, ls=":",
+                   label=f"critical slope {curve['critical_slope_rad']:.3f} rad")
+        if curve.get("optimal_climb_slope_rad") is not None:
+            ax.axvline(curve["optimal_climb_slope_rad"], color="purple", lw=1, ls="-.",
+                       label=f"optimal climb {curve['optimal_climb_slope_rad']:.3f} rad")
+        ax.grid(alpha=0.3)
+    ax1.set_ylabel("cost [-]")
+    ax1.legend(fontsize=8)
+    ax2.set_ylabel("speed [m/s]")
+    ax2.set_xlabel("slope lambda [rad] (+ uphill)")
+    ax2.legend(fontsize=8)
+    ax1.set_title(f"hexcot COT table: mu = {curve['mu']:g}, k_s = {curve['k_s_n_per_m']:g} N/m")
+    try:
+        return save_figure(fig, path)
+    finally:
+        plt.close(fig)
