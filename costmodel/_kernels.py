@@ -214,7 +214,7 @@ def _touchdown(p, legs, tripod, x, y, th, ax, ay):
         ay[j] = y + s * tbx + c * tby
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledger, trace):
     """Run one parameter set from rest until steady state; fill ``ledger`` (steps x N_LEDGER).
 
@@ -340,6 +340,18 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
                     break
             prev_cycle_speed = cycle_speed
     return steps_done, status, k_trace
+
+
+@njit(cache=True, nogil=True)
+def run_batch_serial(params, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers, steps, status):
+    """``run_one`` for every row of ``params`` on the calling thread, without the GIL (for thread pools)."""
+    empty = np.zeros((0, N_TRACE))
+    for r in range(params.shape[0]):
+        n, st, _ = run_one(
+            params[r], legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers[r], empty
+        )
+        steps[r] = n
+        status[r] = st
 
 
 @njit(cache=True, parallel=True)

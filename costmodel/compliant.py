@@ -162,10 +162,12 @@ class BatchResult:
     status: np.ndarray
 
 
-def simulate_batch(params: np.ndarray, *, options: SimOptions = DEFAULT_OPTIONS) -> BatchResult:
-    """Run many parameter sets (rows of :func:`pack_params`) in one compiled call, threads over rows.
+def simulate_batch(params: np.ndarray, *, options: SimOptions = DEFAULT_OPTIONS, parallel: bool = True) -> BatchResult:
+    """Run many parameter sets (rows of :func:`pack_params`) in one compiled call.
 
-    The runaway speed is ``options.runaway_factor`` times each row's nominal speed.
+    ``parallel=True`` spreads the rows over numba's threads (static split); ``parallel=False`` runs them on the
+    calling thread without holding the GIL, for callers that schedule chunks on their own thread pool.
+    The runaway speed is ``options.runaway_factor`` times the smallest nominal speed among the rows.
     """
     params = np.ascontiguousarray(params, dtype=float)
     if params.ndim != 2 or params.shape[1] != K.N_PARAMS:
@@ -179,7 +181,8 @@ def simulate_batch(params: np.ndarray, *, options: SimOptions = DEFAULT_OPTIONS)
     nominal = 2.0 * params[:, K.P_FREQ] * params[:, K.P_ASTEP] * params[:, K.P_L0]
     # One runaway bound for the batch (the kernel takes a scalar): the smallest row's, conservative.
     runaway = options.runaway_factor * float(nominal.min()) if n else 1.0
-    K.run_batch(
+    kernel = K.run_batch if parallel else K.run_batch_serial
+    kernel(
         params,
         K.LEGS,
         K.TRIPODS,

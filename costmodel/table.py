@@ -30,6 +30,7 @@ import tempfile
 import time
 import zipfile
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -127,7 +128,7 @@ def run_chunk(robot_dict: dict, rows: np.ndarray, options_dict: dict) -> dict:
     robot = RobotParams.from_dict(robot_dict)
     options = SimOptions(**options_dict)
     params = np.array([pack_params(robot, Surface(mu=m, k_s=k), s) for s, m, k in rows])
-    batch = simulate_batch(params, options=options)
+    batch = simulate_batch(params, options=options, parallel=False)
     out = {key: np.empty(len(rows)) for key in ARRAY_KEYS}
     for r, (s, m, k) in enumerate(rows):
         res = summarise("compliant", robot, Surface(mu=m, k_s=k), s, batch.ledgers[r], batch.steps[r],
@@ -216,28 +217,36 @@ def _critical_slopes(robot, grid, feasible, options, executor) -> np.ndarray:
     return crit
 
 
-def _chunks(rows: np.ndarray, size: int) -> list[np.ndarray]:
-    return [rows[i : i + size] for i in range(0, len(rows), size)]
+def _run_rows(robot, rows, options, executor, progress, chunk=32) -> dict:
+    """Simulate ``rows`` in chunks of ``chunk`` points on ``executor`` (default: a thread pool of numba's thread
+    count; the kernel releases the GIL) and return the per-point arrays in the order of ``rows``.
 
-
-def _run_rows(robot, rows, options, executor, progress, chunk=256) -> dict:
+    Chunks are scheduled dynamically and the rows shuffled (a fixed permutation) so that the slow points, near
+    the critical slopes, spread over the workers; results do not depend on the schedule.
+    """
     robot_dict = robot.to_dict()
     options_dict = {f: getattr(options, f) for f in ("n_sub", "tol", "min_cycles", "max_cycles", "runaway_factor")}
-    parts = _chunks(rows, chunk)
-    if executor is None:
-        results = []
-        for part in parts:
-            results.append(run_chunk(robot_dict, part, options_dict))
+    order = np.random.default_rng(0).permutation(len(rows))
+    parts = [order[i : i + chunk] for i in range(0, len(rows), chunk)]
+    own = executor is None
+    if own:
+        import numba
+
+        executor = ThreadPoolExecutor(max_workers=numba.get_num_threads())
+    try:
+        futures = {executor.submit(run_chunk, robot_dict, rows[idx], options_dict): idx for idx in parts}
+        out = {key: np.empty(len(rows)) for key in ARRAY_KEYS}
+        for fut in as_completed(futures):
+            idx = futures[fut]
+            res = fut.result()
+            for key in ARRAY_KEYS:
+                out[key][idx] = res[key]
             if progress:
-                progress(len(part))
-    else:
-        futures = [executor.submit(run_chunk, robot_dict, part, options_dict) for part in parts]
-        results = []
-        for part, fut in zip(parts, futures):
-            results.append(fut.result())
-            if progress:
-                progress(len(part))
-    return {key: np.concatenate([r[key] for r in results]) if results else np.empty(0) for key in ARRAY_KEYS}
+                progress(len(idx))
+    finally:
+        if own:
+            executor.shutdown(wait=True, cancel_futures=True)
+    return out
 
 
 def build_table(
@@ -257,9 +266,10 @@ def build_table(
     robot : The robot; default the paper's.
     grid : The axes; default :class:`TableGrid` ().
     options : Numerical settings of each run (recorded in the metadata).
-    workers : Threads of the compiled kernel (default: all cores). Ignored with ``executor``.
-    executor : Any ``concurrent.futures.Executor``-like object with ``submit``; chunks of grid points are sent to
-        it as calls of :func:`run_chunk` (plain arrays and dicts only). Default: run in this process.
+    workers : Threads running the compiled kernel (default: all cores). Ignored with ``executor``.
+    executor : Any ``concurrent.futures.Executor``-like object (``submit`` returning futures that
+        ``concurrent.futures.as_completed`` accepts); chunks of grid points are sent to it as calls of
+        :func:`run_chunk` (plain arrays and dicts only). Default: a thread pool in this process.
     quiet : No progress bar (one is drawn on stderr only when it is a terminal).
     command : The command line to record in the metadata.
     """
