@@ -52,14 +52,15 @@ def _fmt(value: float, spec: str) -> str:
 
 
 def cmd_sim(args) -> int:
-    from costmodel.compliant import simulate
+    from costmodel.compliant import SimOptions, simulate
     from costmodel.params import Surface
     from costmodel.rigid import simulate_rigid
 
     robot = _robot_from_args(args)
     surface = Surface(mu=args.mu, k_s=args.ks)
+    options = SimOptions(heading_hold=not args.free_yaw)
     run = simulate_rigid if args.rigid else simulate
-    r = run(robot, surface, args.slope)
+    r = run(robot, surface, args.slope, options=options)
     if args.json:
         print(json.dumps(r.to_dict(), indent=2))
         return 0
@@ -222,6 +223,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--freq", type=_finite("--freq", positive=True), default=None, help="cycle frequency f_c [Hz] (10)")
     p.add_argument("--mass", type=_finite("--mass", positive=True), default=None, help="robot mass [kg] (0.03)")
     p.add_argument("--rigid", action="store_true", help="rigid-leg ODE model (Sec. III) instead of compliant legs")
+    p.add_argument("--free-yaw", action="store_true",
+                   help="let the heading rotate freely (eq. 8) instead of holding it (docs/model.md, item 13)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_sim)
 

@@ -17,6 +17,8 @@ Model (Sec. II of the paper; choices recorded in docs/model.md):
 * Moment on the body about the centre of mass, eq. (8), with the deformed leg vector (the leg's own deflection,
   not the surface's). The motor torque is its reaction, T_z = -(L_leg x f)_z; this is also the derivative of the
   elastic energy with respect to the leg angle, so the energy balance is exact in continuous time.
+* Heading: free (eq. 8, the yaw integrates the legs' moment) or held at zero by an ideal steering torque that
+  does no work (yaw rate 0), the default: the free heading is unstable on slopes (docs/model.md, item 13).
 * Time integration: velocity Verlet with a fixed step, ``n_sub`` steps per tripod stance, the stance boundaries on
   the grid. At liftoff the elastic energy still stored is lost (Sec. V.A); new feet touch down unloaded.
 """
@@ -29,8 +31,8 @@ import numpy as np
 from numba import njit, prange
 
 # Columns of the parameter array (one row per parameter set).
-P_MASS, P_INERTIA, P_KL, P_KR, P_L0, P_A0, P_ASTEP, P_WIDTH, P_FREQ, P_HIPSP, P_MU, P_KS, P_SLOPE = range(13)
-N_PARAMS = 13
+P_MASS, P_INERTIA, P_KL, P_KR, P_L0, P_A0, P_ASTEP, P_WIDTH, P_FREQ, P_HIPSP, P_MU, P_KS, P_SLOPE, P_HOLD = range(14)
+N_PARAMS = 14  # P_HOLD: 1.0 = heading held at 0 by an ideal steering torque (no work), 0.0 = free yaw (eq. 8)
 
 # Columns of the per-step energy ledger. All energies in J for one step (one tripod stance).
 (
@@ -230,6 +232,7 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
     t_step = 0.5 / freq
     dt = t_step / n_sub
     g_x = -m * G * math.sin(p[P_SLOPE])
+    hold = p[P_HOLD] != 0.0
     x = 0.0
     y = 0.0
     th = 0.0
@@ -286,7 +289,7 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
             power = new_power
             new_ax = (fx + g_x) / m
             new_ay = fy / m
-            new_ath = mz / inertia
+            new_ath = 0.0 if hold else mz / inertia
             vx += 0.5 * (acc_x + new_ax) * dt
             vy += 0.5 * (acc_y + new_ay) * dt
             om += 0.5 * (acc_th + new_ath) * dt

@@ -7,7 +7,7 @@ packs parameters, and turns ledgers into :class:`~costmodel.energy.SteadyState` 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -31,6 +31,9 @@ class SimOptions:
     max_cycles : Cap on the cycles run; a run that hits it is reported ``converged=False``.
     runaway_factor : A cycle-mean speed above this many nominal speeds means the robot cannot hold its line
         (downhill beyond the friction limit): infeasible.
+    heading_hold : Hold the heading at zero with an ideal steering torque that does no work (the default: a
+        planned route assumes the robot is steered along it). False lets the yaw integrate the legs' moment,
+        eq. (8), as in the paper; that heading is unstable on slopes (docs/model.md, item 13).
     """
 
     n_sub: int = 200
@@ -38,16 +41,23 @@ class SimOptions:
     min_cycles: int = 3
     max_cycles: int = 200
     runaway_factor: float = 5.0
+    heading_hold: bool = True
 
     def __post_init__(self):
         for name in ("n_sub", "min_cycles", "max_cycles"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ParameterError(f"'{name}' must be an integer >= 1: {v!r}")
+        if not isinstance(self.heading_hold, bool):
+            raise ParameterError(f"'heading_hold' must be a bool: {self.heading_hold!r}")
         for name in ("tol", "runaway_factor"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
                 raise ParameterError(f"'{name}' must be finite and > 0: {v!r}")
+
+
+    def to_dict(self) -> dict:
+        return asdict(self)
 
 
 DEFAULT_OPTIONS = SimOptions()
@@ -63,9 +73,10 @@ def check_slope(slope) -> float:
     return slope
 
 
-def pack_params(robot: RobotParams, surface: Surface, slope: float) -> np.ndarray:
+def pack_params(robot: RobotParams, surface: Surface, slope: float, heading_hold: bool = True) -> np.ndarray:
     """One row of the kernel's parameter array (columns costmodel._kernels.P_*)."""
     row = np.empty(K.N_PARAMS)
+    row[K.P_HOLD] = 1.0 if heading_hold else 0.0
     row[K.P_MASS] = robot.mass
     row[K.P_INERTIA] = robot.inertia
     row[K.P_KL] = robot.k_l
@@ -123,7 +134,8 @@ def simulate(
     surface : The ground; default ``Surface(mu=0.5, k_s=100)``.
     slope : Inclination lambda, positive uphill. [rad]
     options : Numerical settings.
-    trace_cycles : When > 0, also return a :class:`Trace` of the first that many cycles.
+    trace_cycles : When > 0, also return a :class:`Trace` of the first that many cycles (the run then lasts
+        at least that many cycles, even if it reaches steady state sooner).
 
     Returns
     -------
@@ -132,7 +144,9 @@ def simulate(
     robot = RobotParams() if robot is None else robot
     surface = Surface() if surface is None else surface
     slope = check_slope(slope)
-    p = pack_params(robot, surface, slope)
+    if trace_cycles > options.min_cycles:
+        options = replace(options, min_cycles=int(trace_cycles))
+    p = pack_params(robot, surface, slope, options.heading_hold)
     ledger = np.zeros((2 * options.max_cycles, K.N_LEDGER))
     trace = np.zeros((2 * options.n_sub * max(int(trace_cycles), 0), K.N_TRACE))
     n, status, rows = K.run_one(

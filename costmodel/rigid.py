@@ -8,6 +8,7 @@ freedom. All three legs of the stance tripod share the angle alpha(t) = alpha_0 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -89,13 +90,17 @@ def simulate_rigid(
     """Integrate the rigid-leg ODE (13) from rest to steady state, step by step (the thrust jumps at touchdown).
 
     Same result type and steady-state rule as :func:`costmodel.compliant.simulate`; ``elastic_j`` is 0.
-    ``options.n_sub`` is unused (scipy chooses its steps to ``rtol``). With ``trace_cycles`` > 0 also returns
+    ``options.n_sub`` is unused (scipy chooses its steps to ``rtol``); ``options.heading_hold`` is moot (the
+    rigid body moves straight by symmetry). With ``trace_cycles`` > 0 (the run then lasts at least that many
+    cycles) also returns
     a dict of arrays ``time``, ``speed``, ``torque_outer`` (legs 1, 2, 5, 6) and ``torque_centre`` (3, 4),
     sampled at ``options.n_sub`` points per step.
     """
     robot = RobotParams() if robot is None else robot
     surface = Surface() if surface is None else surface
     slope = check_slope(slope)
+    if trace_cycles > options.min_cycles:
+        options = replace(options, min_cycles=int(trace_cycles))
     rhs = _step_rhs(robot, surface, slope)
     t_step = robot.step_time
     m = robot.mass

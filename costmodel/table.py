@@ -11,11 +11,9 @@ giving the range; a slope outside the table, beyond the critical slope, or in a 
 corner is impassable (``inf``, speed 0): never an extrapolated number. Near the critical slope this is
 conservative by at most one slope step (0.02 rad by default); see docs/model.md.
 
-The critical slope of a surface is the first stall above level ground, bisected on the simulator. Near it the
-gait started from rest is bistable (a run settles into a slow gait or stalls, sensitively to the slope), so a
-few grid points above it are flagged feasible by the simulator; ``arrays["feasible"]`` keeps the simulator's
-flag, but queries treat everything above the critical slope as impassable: a slope counts as climbable only if
-every gentler one is.
+The critical slope of a surface is the first stall above level ground, bisected on the simulator; queries
+treat everything above it as impassable (a slope counts as climbable only if every gentler one is), even where
+``arrays["feasible"]``, the simulator's own flag per grid point, finds an isolated gait above it.
 """
 
 from __future__ import annotations
@@ -42,7 +40,7 @@ from .energy import summarise
 from .errors import ParameterError, TableError
 from .params import RobotParams, Surface
 
-MODEL_VERSION = "ssl-1"
+MODEL_VERSION = "ssl-2"
 """Version of the locomotion model the table's numbers come from. Bump it with any change to the physics or
 the numerics of costmodel.compliant / costmodel._kernels / costmodel.energy: a table from another version is
 refused on load, and tests/costmodel/test_table.py re-simulates shipped entries to catch a forgotten bump."""
@@ -127,7 +125,7 @@ def run_chunk(robot_dict: dict, rows: np.ndarray, options_dict: dict) -> dict:
     """
     robot = RobotParams.from_dict(robot_dict)
     options = SimOptions(**options_dict)
-    params = np.array([pack_params(robot, Surface(mu=m, k_s=k), s) for s, m, k in rows])
+    params = np.array([pack_params(robot, Surface(mu=m, k_s=k), s, options.heading_hold) for s, m, k in rows])
     batch = simulate_batch(params, options=options, parallel=False)
     out = {key: np.empty(len(rows)) for key in ARRAY_KEYS}
     for r, (s, m, k) in enumerate(rows):
@@ -225,7 +223,7 @@ def _run_rows(robot, rows, options, executor, progress, chunk=32) -> dict:
     the critical slopes, spread over the workers; results do not depend on the schedule.
     """
     robot_dict = robot.to_dict()
-    options_dict = {f: getattr(options, f) for f in ("n_sub", "tol", "min_cycles", "max_cycles", "runaway_factor")}
+    options_dict = options.to_dict()
     order = np.random.default_rng(0).permutation(len(rows))
     parts = [order[i : i + chunk] for i in range(0, len(rows), chunk)]
     own = executor is None
@@ -295,7 +293,7 @@ def build_table(
         "model": "compliant SSL (Zarrouk & Fearing), costmodel.compliant.simulate",
         "model_version": MODEL_VERSION,
         "robot": robot.to_dict(),
-        "options": {f: getattr(options, f) for f in ("n_sub", "tol", "min_cycles", "max_cycles", "runaway_factor")},
+        "options": options.to_dict(),
         "grid": {"slope_rad": list(grid.slopes), "mu": list(grid.mus), "k_s_n_per_m": list(grid.kss)},
         "built_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
         "build_seconds": round(duration, 3),

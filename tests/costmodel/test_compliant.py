@@ -153,3 +153,25 @@ def test_bad_inputs():
         SimOptions(n_sub=0)
     with pytest.raises(ParameterError, match="'params'"):
         simulate_batch(np.zeros((2, 3)))
+
+
+def test_heading_hold_keeps_yaw_zero_and_free_yaw_drifts_uphill():
+    held = simulate(slope=0.3)
+    assert np.all(held.ledger[:, K.L_YAW_END] == 0.0)
+    free = simulate(slope=0.3, options=SimOptions(heading_hold=False, min_cycles=40))
+    yaw = np.abs(free.ledger[1::2, K.L_YAW_END])
+    assert yaw[-1] > 5 * yaw[2]  # the free heading is unstable on a slope (docs/model.md, item 13)
+    level = simulate(slope=0.0, options=SimOptions(heading_hold=False, min_cycles=40))
+    assert np.abs(level.ledger[1::2, K.L_YAW_END]).max() < 0.05  # and neutral on the level
+    # Before the drift grows, the two agree closely.
+    assert held.cot == pytest.approx(simulate(slope=0.3, options=SimOptions(heading_hold=False)).cot, rel=0.02)
+
+
+def test_heading_hold_makes_speed_fall_smoothly_to_the_critical_slope():
+    speeds = [simulate(slope=s).speed_mps for s in (0.396, 0.400, 0.404, 0.408)]
+    assert all(v > 0 for v in speeds) and np.all(np.diff(speeds) < 0)
+
+
+def test_trace_covers_the_cycles_asked_for():
+    _, trace = simulate(slope=0.0, trace_cycles=8)
+    assert trace.time[-1] == pytest.approx(8 * 0.1, rel=1e-9)

@@ -66,10 +66,10 @@ def test_interpolation_is_exact_at_grid_points(table):
     s, m, k = np.meshgrid(table.slopes, table.mus, table.kss, indexing="ij")
     got = table.cot(s, m, k)
     # A grid point is passable when the simulator found a steady gait there and it is not above the surface's
-    # critical slope (the first stall above level ground: the gait from rest is bistable near it, so a few
-    # isolated feasible points lie above it on soft ground; they are treated as impassable).
+    # critical slope (the first stall above level ground; with the heading held the gait stops cleanly there,
+    # but an isolated gait above it would still count as impassable).
     passable = table.arrays["feasible"] & (s <= table.critical[None, :, :])
-    assert 0 < (table.arrays["feasible"] & ~passable).sum() < 0.01 * passable.size
+    assert (table.arrays["feasible"] & ~passable).sum() <= 0.01 * passable.size
     want = np.where(passable, table.arrays["cot_no_regen"], np.inf)
     np.testing.assert_allclose(got, want, rtol=1e-12)
     np.testing.assert_allclose(table.speed(s, m, k), np.where(passable, table.arrays["speed_mps"], 0), rtol=1e-12)
@@ -188,7 +188,7 @@ def test_bad_files_are_refused_with_the_file_and_the_fix(small, tmp_path):
     with pytest.raises(TableError, match="fails its checksum"):
         CotTable.load(tmp_path / "tampered.npz")
     _rewrite(path, tmp_path / "old.npz", metadata={"model_version": "ssl-0"})
-    with pytest.raises(TableError, match=r"model version 'ssl-0', but this code is 'ssl-1'.*hexcot table build"):
+    with pytest.raises(TableError, match=rf"model version 'ssl-0', but this code is '{MODEL_VERSION}'.*hexcot table build"):
         CotTable.load(tmp_path / "old.npz")
 
 
