@@ -1,4 +1,6 @@
-"""hexcot.planner: terrain grids, and (later) the anisotropic grid graph, search and battery range on them."""
+"""hexcot.planner: terrains, the directed (uphill != downhill) grid graph, exact minimum-energy or minimum-time
+search, and battery range. Public API: Terrain, Cell, load_terrain, save_terrain, plan_route, reachable,
+Battery, prepare (a reusable GridGraph), and the error tree."""
 
 from .errors import (
     BudgetError,
@@ -8,9 +10,20 @@ from .errors import (
     PlannerError,
     TerrainError,
 )
+from .battery import Battery
+from .graph import GridGraph, prepare
+from .reach import Range, reachable
+from .route import Route, plan_route
 from .terrain import MAX_CELLS, Cell, Terrain, load_terrain, save_terrain
 
 __all__ = [
+    "plan_route",
+    "reachable",
+    "prepare",
+    "Battery",
+    "Route",
+    "Range",
+    "GridGraph",
     "Terrain",
     "Cell",
     "MAX_CELLS",

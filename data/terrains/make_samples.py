@@ -73,7 +73,9 @@ def make_jacksboro(path: Path) -> None:
 
 
 def make_cone_hill(path: Path) -> None:
-    """A cone 1.5 m high, falling linearly to 0 at r = 2.5 m (flank slope atan(0.6) = 0.540 rad), flat around."""
+    """A cone 1.5 m high with a flat summit 0.25 m in radius, falling linearly to 0 at r = 2.5 m (flank slope
+    atan(0.6) = 0.540 rad, steeper than the paper's robot can climb straight), flat around. The summit plateau
+    makes the top reachable: on a pointed cone every step into the apex cell has the flank's full grade."""
     from planner import Terrain, save_terrain
 
     n, cell = 121, 0.05
@@ -81,7 +83,8 @@ def make_cone_hill(path: Path) -> None:
     x = np.arange(n) * cell
     xx, yy = np.meshgrid(x, x[::-1])
     r = np.hypot(xx - centre, yy - centre)
-    heights = 1.5 * np.clip(1.0 - r / 2.5, 0.0, None)
+    top, foot = 0.25, 2.5
+    heights = 1.5 * np.clip((foot - np.maximum(r, top)) / (foot - top), 0.0, None)
     save_terrain(Terrain(heights, cell, name="cone_hill"), path)
 
 

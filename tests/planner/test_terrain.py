@@ -441,8 +441,9 @@ def test_robot_scale_samples():
     cone = load_terrain(SAMPLES / "cone_hill.npz")
     assert cone.shape == (121, 121) and cone.cell_size == (0.05, 0.05)
     assert cone.heights[cone.cell_of(3.0, 3.0)] == 1.5 and cone.height_range == (0.0, 1.5)
-    slope = math.atan((cone.heights[60, 60] - cone.heights[60, 70]) / (10 * 0.05))
-    assert slope == pytest.approx(math.atan(1.5 / 2.5))
+    assert cone.heights[60, 65] == 1.5  # flat summit of radius 0.25 m
+    slope = math.atan((cone.heights[60, 70] - cone.heights[60, 80]) / (10 * 0.05))
+    assert slope == pytest.approx(math.atan(1.5 / 2.25))
 
     rubble = load_terrain(SAMPLES / "rubble.npz")
     assert rubble.shape == (128, 128) and rubble.dx == 0.02

@@ -1,0 +1,204 @@
+"""The directed grid graph of a terrain for one robot, surface and objective, prepared once and searched often.
+
+:func:`prepare` gathers what every search needs (heights, the class map of surfaces, the sampled cost curves,
+the neighbour table); :meth:`GridGraph.search` runs the compiled Dijkstra / A* of :mod:`planner._search` and
+returns true costs (the gravitational reweighting undone). Front ends cache GridGraph objects per terrain,
+surface, robot and connectivity.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+
+from costmodel.params import G, RobotParams, Surface
+from costmodel.table import CotTable
+
+from . import _search
+from .costs import CostCurves, TableEdgeCost, check_objective, sample_curves, surface_classes
+from .errors import PlannerError
+from .neighbours import DEFAULT_CONNECTIVITY, NeighbourTable, check_connectivity, neighbour_table
+
+DEFAULT_SURFACE = Surface()
+MAX_SETTLED = 2**62
+"""Default cap on the cells one search may settle (none); the service sets a real one."""
+
+
+@lru_cache(maxsize=4)
+def _load_table(path):
+    return CotTable.load(path)
+
+
+def default_table() -> CotTable:
+    """The shipped COT table (loaded once per process)."""
+    return _load_table(None)
+
+
+@dataclass(frozen=True)
+class SearchResult:
+    """Costs from (or, reversed, to) a source cell: ``cost`` (H x W) true cost [J, s, or J + W s], inf where not
+    reached; ``pred`` (H x W) the move into each cell (-1 none); ``settled`` cells; ``status`` a STATUS_* code."""
+
+    source: int
+    reverse: bool
+    cost: np.ndarray
+    pred: np.ndarray
+    settled: int
+    status: int
+
+
+@dataclass(frozen=True)
+class GridGraph:
+    """A terrain's directed grid graph for one robot, surface assignment, objective and connectivity."""
+
+    terrain: object
+    robot: RobotParams
+    nbr: NeighbourTable
+    classes: np.ndarray
+    surfaces: tuple
+    curves: CostCurves
+    objective: str
+    time_cost_w: float | None
+    weights: np.ndarray  # (C, n) search weight per horizontal metre (the kernel subtracts potential * rise)
+    potential: float  # J per metre of height (m g) for energy objectives, 0 for time
+    h_rate: float  # admissible A* rate per horizontal metre of the reweighted weights
+    edge_cost: object = field(repr=False, default=None)
+
+    @property
+    def shape(self):
+        return self.terrain.shape
+
+    def search(self, source: int, *, target: int = -1, stop_at_target: bool = True, max_cost: float = math.inf,
+               reverse: bool = False, max_settled: int = MAX_SETTLED, heuristic: bool = True) -> SearchResult:
+        """Exact Dijkstra (A* towards ``target`` when ``heuristic``) from node ``source``; true costs back."""
+        t = self.terrain
+        z = t.heights
+        nb = self.nbr
+        h = self.h_rate if (heuristic and target >= 0 and stop_at_target) else 0.0
+        # Keys are reweighted; a true budget B allows reweighted costs up to B + potential * (z_src - z_min).
+        zs = float(z.flat[source])
+        bound = max_cost
+        if math.isfinite(max_cost) and self.potential:
+            drop = (float(t.height_range[1]) - zs) if reverse else (zs - float(t.height_range[0]))
+            bound = max_cost + self.potential * max(drop, 0.0)
+        dist, pred, settled, status = _search.grid_search(
+            z, self.classes, int(source), int(target), bool(stop_at_target), float(bound), int(max_settled),
+            nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells, self.weights, self.curves.grade0,
+            self.curves.step, float(self.potential), bool(reverse), float(h), nb.dx, nb.dy)
+        cost = dist.reshape(t.shape)
+        if self.potential:
+            sign = -1.0 if reverse else 1.0
+            cost = cost + sign * self.potential * (z - zs)
+            cost[~np.isfinite(dist.reshape(t.shape))] = np.inf
+        return SearchResult(int(source), bool(reverse), cost, pred.reshape(t.shape), int(settled), int(status))
+
+    def path(self, result: SearchResult, node: int) -> np.ndarray:
+        """Cells (row, col) of the best path: source -> node (forward) or node -> source (reversed)."""
+        W = self.shape[1]
+        if not math.isfinite(result.cost.flat[node]):
+            raise PlannerError("no path to that cell")
+        out = [node]
+        pred = result.pred.ravel()
+        offs = self.nbr.offsets
+        cur = node
+        while cur != result.source:
+            k = pred[cur]
+            cur = cur - (offs[k, 0] * W + offs[k, 1])
+            out.append(cur)
+        cells = np.array([(c // W, c % W) for c in out], dtype=np.int64)
+        return cells[::-1] if not result.reverse else cells
+
+    def segment_costs(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per-segment (energy [J], time [s], horizontal run [m]) of a path of adjacent cells (forward)."""
+        W = self.shape[1]
+        z = self.terrain.heights.ravel()
+        nb = self.nbr
+        index = {(int(a), int(b)): k for k, (a, b) in enumerate(nb.offsets)}
+        n = len(cells) - 1
+        e = np.empty(n)
+        t = np.empty(n)
+        r = np.empty(n)
+        for i in range(n):
+            (r0, c0), (r1, c1) = cells[i], cells[i + 1]
+            k = index[(int(r1 - r0), int(c1 - c0))]
+            u, v = int(r0 * W + c0), int(r1 * W + c1)
+            args = (z, self.classes, W, u, v, k, nb.run, nb.cells, nb.share, nb.n_cells)
+            e[i] = _search.edge_weight(*args, self.curves.energy, self.curves.grade0, self.curves.step, 0.0, False)
+            t[i] = _search.edge_weight(*args, self.curves.time, self.curves.grade0, self.curves.step, 0.0, False)
+            r[i] = nb.run[k]
+        return e, t, r
+
+    def flat_cost_per_metre(self, surface_index: int = 0) -> float:
+        """Energy per metre on level ground for one surface class [J/m] (COT(0) m g)."""
+        return float(self.curves.lookup(self.curves.energy, np.array([surface_index]), np.array([0.0]))[0])
+
+
+def prepare(terrain, *, robot: RobotParams | None = None, surface: Surface | None = None,
+            objective: str = "energy", time_cost_w: float | None = None, connectivity: int = DEFAULT_CONNECTIVITY,
+            edge_cost=None, regen: bool = False, table: CotTable | None = None) -> GridGraph:
+    """Build the :class:`GridGraph` for a terrain (see :func:`planner.plan_route` for the parameters)."""
+    connectivity = check_connectivity(connectivity)
+    time_cost_w = check_objective(objective, time_cost_w)
+    if edge_cost is None:
+        table = default_table() if table is None else table
+        robot = table.robot if robot is None else robot
+        if robot != table.robot:
+            raise PlannerError("the COT table was built for another robot; build one for this robot with "
+                               "'hexcot table build --robot-file ROBOT.json --out TABLE.npz' and pass it as 'table'")
+        edge_cost = TableEdgeCost(table, robot, regen=regen)
+        max_grade = edge_cost.max_grade
+    else:
+        if not callable(edge_cost):
+            raise PlannerError(f"'edge_cost' must be callable f(run, rise, mu, k_s) -> (energy_j, duration_s): "
+                               f"{edge_cost!r}")
+        robot = RobotParams() if robot is None else robot
+        max_grade = float(getattr(edge_cost, "max_grade", math.tan(1.2)))
+    cls, surfaces = surface_classes(terrain, surface, DEFAULT_SURFACE)
+    curves = _sample(edge_cost, surfaces, max_grade, regen)
+    weights = curves.weights(objective, time_cost_w)
+    potential = robot.mass * G if objective in ("energy", "mix") else 0.0
+    # The kernel subtracts potential * rise per edge; per horizontal metre that is potential * grade, and with
+    # shares summing to 1 the reweighted cost of any edge is >= run * min over classes and grades of this:
+    grades = curves.grade0 + curves.step * np.arange(weights.shape[1])
+    reweighted = weights - potential * grades[None, :]
+    finite = np.isfinite(reweighted)
+    worst = float(reweighted[finite].min()) if finite.any() else 0.0
+    if worst < -1e-6 * max(potential, 1e-300):
+        raise PlannerError("'edge_cost' recovers more energy on a descent than the height released "
+                           f"(weight {worst:.3g} J/m after removing m g dz); exact search needs cost >= m g dz")
+    h_rate = max(worst, 0.0)
+    return GridGraph(terrain, robot, neighbour_table(connectivity, terrain.dx, terrain.dy), cls, tuple(surfaces),
+                     curves, objective, time_cost_w, weights, potential, h_rate, edge_cost)
+
+
+def _sample(edge_cost, surfaces, max_grade, regen):
+    if regen and isinstance(edge_cost, TableEdgeCost):
+        # Regenerating energy may be negative on descents; the search reweights it (never below -m g dz).
+        return _sample_signed(edge_cost, surfaces, max_grade)
+    return sample_curves(edge_cost, surfaces, max_grade)
+
+
+def _sample_signed(edge_cost, surfaces, max_grade):
+    wrapped = _Shifted(edge_cost)
+    c = sample_curves(wrapped, surfaces, max_grade)
+    grades = c.grade0 + c.step * np.arange(c.energy.shape[1])
+    energy = c.energy + wrapped.shift * grades[None, :]
+    energy.setflags(write=False)
+    return CostCurves(c.grade0, c.step, energy, c.time, c.surfaces)
+
+
+class _Shifted:
+    """Subtracts m g * rise from an energy (>= 0 by energy conservation: braking recovers at most the potential
+    energy released) so that sampling, which requires costs >= 0, accepts a regenerating cost."""
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.shift = inner.robot.mass * G
+
+    def __call__(self, run, rise, mu, k_s):
+        e, t = self.inner(run, rise, mu, k_s)
+        e = np.asarray(e, dtype=float) - self.shift * np.asarray(rise, dtype=float)
+        return np.where(np.isfinite(e), np.maximum(e, 0.0), np.inf), t

@@ -1,0 +1,284 @@
+"""Minimum-energy (or minimum-time) routes: :func:`plan_route` and its :class:`Route` result."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from costmodel.params import G
+
+from . import _search
+from .battery import J_PER_WH, Battery
+from .errors import ImpassableError, NoRouteError, PlannerError
+from .graph import MAX_SETTLED, GridGraph, prepare
+from .neighbours import DEFAULT_CONNECTIVITY
+from .terrain import Cell
+
+MECHANICAL_NOTE = ("energies are mechanical energy at the legs (drivetrain efficiency {eff:g}; the paper's "
+                   "figures assume 1.0)")
+
+
+@dataclass(frozen=True)
+class BatteryUse:
+    """What a route does to a battery: energies in J; indices are route vertices."""
+
+    battery: Battery
+    used_j: float
+    used_fraction: float
+    remaining_j: float
+    runs_out: bool
+    runs_out_at: int | None  # first vertex the robot cannot reach on the budget
+    point_of_no_return: int | None  # last vertex from which the robot can still get back to the start
+
+    def to_dict(self, route: "Route") -> dict:
+        def at(i):
+            if i is None:
+                return None
+            return {"index": int(i), "x": float(route.xy[i, 0]), "y": float(route.xy[i, 1]),
+                    "row": int(route.cells[i, 0]), "col": int(route.cells[i, 1]),
+                    "distance_m": float(route.cum_distance_m[i])}
+
+        return {
+            **self.battery.to_dict(),
+            "used_j": self.used_j,
+            "used_wh": self.used_j / J_PER_WH,
+            "used_fraction": self.used_fraction,
+            "remaining_j": self.remaining_j,
+            "remaining_wh": self.remaining_j / J_PER_WH,
+            "runs_out": self.runs_out,
+            "runs_out_at": at(self.runs_out_at),
+            "point_of_no_return": at(self.point_of_no_return),
+        }
+
+
+@dataclass(frozen=True)
+class Route:
+    """A route over a terrain, vertex by vertex, with its totals. SI units; JSON via :meth:`to_dict`.
+
+    Per vertex (N): ``cells`` (row, col), ``xy`` map coordinates [m], ``z`` heights [m], cumulative
+    ``cum_distance_m`` (along the surface), ``cum_energy_j``, ``cum_duration_s``. Per segment (N - 1):
+    ``seg_slope_rad``, ``seg_cot``, ``seg_coc`` (climbing segments only, NaN elsewhere), ``seg_energy_j``,
+    ``seg_duration_s``, ``seg_distance_m``.
+    """
+
+    cells: np.ndarray
+    xy: np.ndarray
+    z: np.ndarray
+    cum_distance_m: np.ndarray
+    cum_energy_j: np.ndarray
+    cum_duration_s: np.ndarray
+    seg_slope_rad: np.ndarray
+    seg_cot: np.ndarray
+    seg_coc: np.ndarray
+    seg_energy_j: np.ndarray
+    seg_duration_s: np.ndarray
+    seg_distance_m: np.ndarray
+    objective: str
+    connectivity: int
+    mass_kg: float
+    efficiency: float = 1.0
+    battery: BatteryUse | None = None
+    crs: str | None = None
+    settled: int = 0
+    meta: dict = field(default_factory=dict)
+
+    # -- totals -------------------------------------------------------------------------------------------------
+    @property
+    def energy_j(self) -> float:
+        return float(self.cum_energy_j[-1])
+
+    @property
+    def energy_wh(self) -> float:
+        return self.energy_j / J_PER_WH
+
+    @property
+    def distance_m(self) -> float:
+        return float(self.cum_distance_m[-1])
+
+    @property
+    def duration_s(self) -> float:
+        return float(self.cum_duration_s[-1])
+
+    @property
+    def mean_cot(self) -> float:
+        """Energy over m g times the distance travelled. [-]"""
+        return self.energy_j / (self.mass_kg * G * self.distance_m) if self.distance_m > 0 else math.nan
+
+    @property
+    def climb_m(self) -> float:
+        dz = np.diff(self.z)
+        return float(dz[dz > 0].sum())
+
+    @property
+    def descent_m(self) -> float:
+        dz = np.diff(self.z)
+        return float(-dz[dz < 0].sum()) + 0.0  # no -0.0
+
+    @property
+    def max_slope_rad(self) -> float:
+        """Steepest segment, uphill or downhill (absolute inclination). [rad]"""
+        return float(np.abs(self.seg_slope_rad).max()) if self.seg_slope_rad.size else 0.0
+
+    @property
+    def max_climb_slope_rad(self) -> float:
+        return float(max(self.seg_slope_rad.max(), 0.0)) if self.seg_slope_rad.size else 0.0
+
+    @property
+    def energy_climbing_j(self) -> float:
+        return float(self.seg_energy_j[self.seg_slope_rad > 0].sum())
+
+    @property
+    def energy_level_descending_j(self) -> float:
+        return float(self.seg_energy_j[self.seg_slope_rad <= 0].sum())
+
+    @property
+    def mean_climb_slope_rad(self) -> float:
+        """Inclination of the climbing segments taken together: atan(height gained / their horizontal run)."""
+        up = self.seg_slope_rad > 0
+        if not up.any():
+            return 0.0
+        dz = np.diff(self.z)[up]
+        run = np.sqrt(np.maximum(self.seg_distance_m[up] ** 2 - dz**2, 0.0))
+        return float(math.atan2(dz.sum(), run.sum()))
+
+    def totals(self) -> dict:
+        return {
+            "energy_j": self.energy_j,
+            "energy_wh": self.energy_wh,
+            "distance_m": self.distance_m,
+            "duration_s": self.duration_s,
+            "mean_cot": self.mean_cot,
+            "climb_m": self.climb_m,
+            "descent_m": self.descent_m,
+            "max_slope_rad": self.max_slope_rad,
+            "max_climb_slope_rad": self.max_climb_slope_rad,
+            "mean_climb_slope_rad": self.mean_climb_slope_rad,
+            "energy_climbing_j": self.energy_climbing_j,
+            "energy_level_descending_j": self.energy_level_descending_j,
+        }
+
+    def to_dict(self, *, profile: bool = True) -> dict:
+        """JSON-able: totals, battery use, and (``profile``) the per-vertex and per-segment arrays."""
+
+        def lst(a):
+            return [None if not math.isfinite(v) else float(v) for v in np.asarray(a, dtype=float)]
+
+        out = {**self.totals(), "objective": self.objective, "connectivity": self.connectivity,
+               "vertices": int(len(self.cells)), "note": MECHANICAL_NOTE.format(eff=self.efficiency),
+               "battery": self.battery.to_dict(self) if self.battery else None, **self.meta}
+        if profile:
+            out["profile"] = {
+                "row": self.cells[:, 0].tolist(), "col": self.cells[:, 1].tolist(),
+                "x_m": lst(self.xy[:, 0]), "y_m": lst(self.xy[:, 1]), "z_m": lst(self.z),
+                "distance_m": lst(self.cum_distance_m), "energy_j": lst(self.cum_energy_j),
+                "duration_s": lst(self.cum_duration_s),
+                "segment_slope_rad": lst(self.seg_slope_rad), "segment_cot": lst(self.seg_cot),
+                "segment_coc": lst(self.seg_coc),
+            }
+        return out
+
+
+def _node(terrain, point, what: str) -> Cell:
+    try:
+        return terrain.resolve(point)
+    except ImpassableError as exc:
+        raise NoRouteError(f"{what} is on an impassable cell: {exc}", f"{what}_impassable") from None
+
+
+def _no_route_reason(graph: GridGraph, source: int, target: int) -> str:
+    nb = graph.nbr
+    seen = _search.reachable_components(graph.classes, source, nb.offsets, nb.cells, nb.n_cells)
+    return "too_steep" if seen[target] else "blocked"
+
+
+def build_route(graph: GridGraph, cells: np.ndarray, *, battery: Battery | None = None,
+                back_cost: np.ndarray | None = None, settled: int = 0) -> Route:
+    """A :class:`Route` along ``cells`` (adjacent moves of the graph), with energies recomputed per segment."""
+    t = graph.terrain
+    e, tm, run = graph.segment_costs(cells)
+    z = t.heights[cells[:, 0], cells[:, 1]].astype(float)
+    dz = np.diff(z)
+    d = np.hypot(run, dz)
+    slope = np.arctan2(dz, run)
+    m = graph.robot.mass
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cot = e / (m * G * d)
+        coc = np.where(dz > 0, e / (m * G * dz), np.nan)
+    x, y = t.xy_of(cells[:, 0], cells[:, 1])
+    cum = lambda a: np.concatenate([[0.0], np.cumsum(a)])  # noqa: E731
+    cum_e = cum(e)
+    use = None
+    eff = 1.0
+    if battery is not None:
+        eff = battery.efficiency
+        budget = battery.budget_j
+        over = np.nonzero(cum_e > budget)[0]
+        pnr = None
+        if back_cost is not None:
+            ok = np.nonzero(cum_e + back_cost[cells[:, 0], cells[:, 1]] <= budget)[0]
+            pnr = int(ok[-1]) if ok.size else None
+        use = BatteryUse(battery, float(cum_e[-1]), float(cum_e[-1] / budget), float(budget - cum_e[-1]),
+                         bool(over.size), int(over[0]) if over.size else None, pnr)
+    return Route(cells=cells, xy=np.column_stack([x, y]), z=z, cum_distance_m=cum(d), cum_energy_j=cum_e,
+                 cum_duration_s=cum(tm), seg_slope_rad=slope, seg_cot=cot, seg_coc=coc, seg_energy_j=e,
+                 seg_duration_s=tm, seg_distance_m=d, objective=graph.objective,
+                 connectivity=graph.nbr.connectivity, mass_kg=m, efficiency=eff, battery=use,
+                 crs=getattr(t, "crs", None), settled=settled)
+
+
+def plan_route(terrain, start, goal, *, robot=None, surface=None, objective: str = "energy",
+               connectivity: int = DEFAULT_CONNECTIVITY, battery: Battery | None = None, edge_cost=None,
+               time_cost_w: float | None = None, regen: bool = False, table=None, graph: GridGraph | None = None,
+               max_settled: int = MAX_SETTLED) -> Route:
+    """The least-cost route from ``start`` to ``goal`` over ``terrain`` (exact: A* with an admissible heuristic).
+
+    Parameters
+    ----------
+    terrain : :class:`planner.Terrain`.
+    start, goal : an ``(x, y)`` tuple of map coordinates [m], or a :class:`planner.Cell` (row, col).
+    robot : :class:`costmodel.params.RobotParams`; default the COT table's robot (the paper's).
+    surface : :class:`costmodel.params.Surface` for every cell; default the terrain's own surface layers, or
+        ``Surface(mu=0.5, k_s=100)`` where it has none.
+    objective : ``"energy"`` (default), ``"time"``, or ``"mix"``: energy + ``time_cost_w`` [W] x time.
+    connectivity : 4, 8, 16 (default) or 32 neighbours.
+    battery : a :class:`planner.Battery`; the route then reports the fraction used, where it runs out, and the
+        point of no return (the last vertex from which the start can still be reached on what is left).
+    edge_cost : a vectorised ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` instead of the COT table.
+    regen : credit braking work on descents (default False: a battery that cannot take energy back).
+    table : a :class:`costmodel.table.CotTable` (default the shipped one).
+    graph : a :class:`planner.graph.GridGraph` from :func:`planner.graph.prepare` with the same settings, to
+        reuse across queries (the other cost arguments are then ignored).
+    max_settled : stop with PlannerError after settling this many cells (a service's per-query limit).
+
+    Raises
+    ------
+    OutOfTerrainError, ImpassableError (via NoRouteError reasons), NoRouteError, PlannerError.
+    """
+    g = graph or prepare(terrain, robot=robot, surface=surface, objective=objective, time_cost_w=time_cost_w,
+                         connectivity=connectivity, edge_cost=edge_cost, regen=regen, table=table)
+    terrain = g.terrain
+    s = _node(terrain, start, "start")
+    t = _node(terrain, goal, "goal")
+    W = terrain.shape[1]
+    src, dst = s.row * W + s.col, t.row * W + t.col
+    res = g.search(src, target=dst, max_settled=max_settled)
+    if res.status == _search.STATUS_LIMIT:
+        raise PlannerError(f"the search settled {res.settled} cells without reaching the goal: over the "
+                           f"per-query limit 'max_settled' = {max_settled}")
+    if not math.isfinite(res.cost.flat[dst]):
+        reason = _no_route_reason(g, src, dst)
+        why = ("every connection has a step too steep for the robot" if reason == "too_steep"
+               else "the goal is not connected to the start through passable cells")
+        raise NoRouteError(f"no route from {tuple(s)} to {tuple(t)}: {why}", reason)
+    cells = g.path(res, dst)
+    back = None
+    if battery is not None:
+        if not isinstance(battery, Battery):
+            raise PlannerError(f"'battery' must be a planner.Battery: {battery!r}")
+        gb = g if g.objective == "energy" else prepare(
+            terrain, robot=g.robot, surface=surface, objective="energy", connectivity=g.nbr.connectivity,
+            edge_cost=edge_cost, regen=regen, table=table)
+        back = gb.search(src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled).cost
+    return build_route(g, cells, battery=battery, back_cost=back, settled=res.settled)

@@ -1,0 +1,280 @@
+"""Routes and ranges: closed-form cases, the cone's switchbacks, networkx cross-checks, and the error reasons."""
+
+import math
+
+import networkx as nx
+import numpy as np
+import pytest
+
+from costmodel.params import G, RobotParams, Surface
+from planner import Battery, Cell, NoRouteError, OutOfTerrainError, Terrain, load_terrain, plan_route, prepare, reachable
+from planner import _search
+from planner.graph import default_table
+from planner.neighbours import max_length_error, neighbour_table, offsets
+
+ROBOT = RobotParams()
+TABLE = default_table()
+COT0 = TABLE.cot(0.0, 0.5, 100.0)
+FLAT_J_PER_M = COT0 * ROBOT.mass * G
+SAMPLES = __import__("pathlib").Path(__file__).resolve().parents[2] / "data" / "terrains"
+
+
+def flat(n=21, m=None, cell=0.1):
+    return Terrain(np.zeros((n, m or n)), cell)
+
+
+def test_neighbourhoods_and_their_length_error():
+    assert [len(offsets(k)) for k in (4, 8, 16, 32)] == [4, 8, 16, 32]
+    assert max_length_error(16) < 1.03  # the issue: 16-connected under 3 %
+    t = neighbour_table(16, 0.1, 0.2)
+    k = [tuple(o) for o in t.offsets].index((1, 2))
+    assert t.run[k] == pytest.approx(math.hypot(0.2, 0.2))
+    assert t.share.sum(axis=1) == pytest.approx(np.ones(16))
+
+
+def test_flat_3x3_diagonal_step_costs_sqrt2_cell_cot_m_g():
+    r = plan_route(flat(3, cell=0.1), Cell(0, 0), Cell(1, 1), connectivity=8)
+    assert len(r.cells) == 2
+    assert r.energy_j == pytest.approx(math.sqrt(2) * 0.1 * FLAT_J_PER_M, rel=1e-6)
+
+
+def test_flat_terrain_energy_is_cot0_m_g_times_length_within_the_neighbourhood_error():
+    t = flat(41, cell=0.05)
+    for goal in (Cell(0, 40), Cell(13, 37), Cell(40, 23), Cell(25, 25)):
+        r = plan_route(t, Cell(40, 0), goal)
+        straight = math.hypot((goal.row - 40) * 0.05, goal.col * 0.05)
+        assert r.energy_j == pytest.approx(FLAT_J_PER_M * r.distance_m, rel=1e-6)
+        assert straight <= r.distance_m + 1e-12 <= straight * max_length_error(16) + 1e-12
+        assert r.climb_m == 0 and r.mean_cot == pytest.approx(COT0, rel=1e-6)
+    axis = plan_route(t, Cell(20, 0), Cell(20, 40))
+    assert axis.distance_m == pytest.approx(2.0) and axis.energy_j == pytest.approx(2.0 * FLAT_J_PER_M, rel=1e-6)
+
+
+def plane(slope, n=30, cell=0.05):
+    y = (n - 1 - np.arange(n)) * cell  # rises to the north (row 0)
+    return Terrain(np.tan(slope) * np.repeat(y[:, None], n, axis=1), cell)
+
+
+def test_inclined_plane_gives_the_tables_value_and_direction_matters():
+    # Below the optimal climbing slope (0.167 here) straight up the fall line is the cheapest way up.
+    slope, cell = 0.1, 0.05
+    t = plane(slope)
+    up = plan_route(t, Cell(29, 10), Cell(0, 10))
+    length = 29 * cell / math.cos(slope)
+    assert up.distance_m == pytest.approx(length)
+    assert up.energy_j == pytest.approx(TABLE.cot(slope, 0.5, 100.0) * ROBOT.mass * G * length, rel=1e-5)
+    assert up.mean_climb_slope_rad == pytest.approx(slope)
+    down = plan_route(t, Cell(0, 10), Cell(29, 10))
+    assert down.energy_j < up.energy_j
+    assert up.duration_s == pytest.approx(length / TABLE.speed(slope, 0.5, 100.0), rel=1e-5)
+
+
+def test_plane_steeper_than_the_optimal_climbing_slope_is_climbed_in_zigzags():
+    t = plane(0.3)
+    up = plan_route(t, Cell(29, 15), Cell(0, 15))
+    straight = 29 * 0.05 / math.cos(0.3)
+    assert up.distance_m > 1.2 * straight
+    assert up.mean_climb_slope_rad < 0.3
+    assert up.energy_j < TABLE.cot(0.3, 0.5, 100.0) * ROBOT.mass * G * straight
+
+
+def test_cone_minimum_energy_route_winds_at_the_optimal_climbing_slope():
+    cone = load_terrain(SAMPLES / "cone_hill.npz")
+    start, summit = Cell(60, 5), Cell(60, 60)
+    e = plan_route(cone, start, summit)
+    opt = TABLE.optimal_climb_slope(0.5, 100.0)
+    # Flanks at 0.588 rad are beyond the critical slope (0.41): a straight climb is impossible, the route winds.
+    assert TABLE.critical_slope(0.5, 100.0) < math.atan(1.5 / 2.25)
+    straight = math.hypot(0, 55 * 0.05)
+    assert e.distance_m > 2 * straight
+    # Its mean climbing slope sits near the COC optimum; the grid's 16 directions and the flat summit approach
+    # keep it from matching exactly.
+    assert abs(e.mean_climb_slope_rad - opt) < 0.06
+    t = plan_route(cone, start, summit, objective="time")
+    assert t.mean_climb_slope_rad > e.mean_climb_slope_rad + 0.02  # the fastest way up is steeper
+    assert t.duration_s <= e.duration_s and e.energy_j <= t.energy_j
+    assert e.climb_m == pytest.approx(1.5)
+
+
+def _nx_graph(graph):
+    nb = graph.nbr
+    us, vs, ws = _search.all_edges(graph.terrain.heights, graph.classes, nb.offsets, nb.run, nb.cells, nb.share,
+                                   nb.n_cells, graph.curves.weights(graph.objective, graph.time_cost_w),
+                                   graph.curves.grade0, graph.curves.step)
+    g = nx.DiGraph()
+    g.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist()))
+    return g
+
+
+def random_terrain(rng, n=14, holes=True):
+    h = np.cumsum(np.cumsum(rng.normal(0, 0.012, (n, n)), axis=0), axis=1) * 0.5
+    if holes:
+        mask = rng.random((n, n)) < 0.08
+        mask[0, 0] = mask[-1, -1] = False
+        h[mask] = np.nan
+    return Terrain(h, 0.05)
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("connectivity", [8, 16, 32])
+def test_costs_equal_networkx_dijkstra_on_the_same_edges(seed, connectivity):
+    rng = np.random.default_rng(seed)
+    t = random_terrain(rng)
+    graph = prepare(t, connectivity=connectivity)
+    g = _nx_graph(graph)
+    W = t.shape[1]
+    passable = np.flatnonzero(t.passable.ravel())
+    src = int(rng.choice(passable))
+    lengths = nx.single_source_dijkstra_path_length(g, src)
+    fwd = graph.search(src).cost.ravel()
+    for v in range(t.shape[0] * W):
+        if v in lengths:
+            assert fwd[v] == pytest.approx(lengths[v], rel=1e-9, abs=1e-15)
+        else:
+            assert fwd[v] == math.inf
+    back = graph.search(src, reverse=True).cost.ravel()
+    back_nx = nx.single_source_dijkstra_path_length(g.reverse(copy=False), src)
+    for v, d in back_nx.items():
+        assert back[v] == pytest.approx(d, rel=1e-9, abs=1e-15)
+    # A* to one goal agrees with Dijkstra, and A->B differs from B->A on this uneven ground.
+    dst = int(rng.choice([v for v in lengths if v != src]))
+    r = plan_route(t, Cell(src // W, src % W), Cell(dst // W, dst % W), connectivity=connectivity, graph=graph)
+    assert r.energy_j == pytest.approx(lengths[dst], rel=1e-9)
+    for a, b in zip(r.cells[:-1], r.cells[1:]):  # every move is an edge of the graph
+        assert g.has_edge(int(a[0] * W + a[1]), int(b[0] * W + b[1]))
+
+
+def test_a_to_b_and_b_to_a_agree_on_flat_ground_and_differ_on_slopes():
+    rng = np.random.default_rng(3)
+    t = random_terrain(rng, holes=False)
+    ab = plan_route(t, Cell(0, 0), Cell(13, 13)).energy_j
+    ba = plan_route(t, Cell(13, 13), Cell(0, 0)).energy_j
+    assert abs(ab - ba) > 1e-3 * ab
+    f = flat(14, cell=0.05)
+    assert plan_route(f, Cell(0, 0), Cell(13, 9)).energy_j == pytest.approx(
+        plan_route(f, Cell(13, 9), Cell(0, 0)).energy_j, rel=1e-12)
+
+
+def test_time_and_mix_objectives():
+    rng = np.random.default_rng(5)
+    t = random_terrain(rng, holes=False)
+    e = plan_route(t, Cell(0, 0), Cell(13, 13))
+    tm = plan_route(t, Cell(0, 0), Cell(13, 13), objective="time")
+    assert tm.duration_s <= e.duration_s + 1e-12 and e.energy_j <= tm.energy_j + 1e-15
+    m0 = plan_route(t, Cell(0, 0), Cell(13, 13), objective="mix", time_cost_w=0.0)
+    assert m0.energy_j == pytest.approx(e.energy_j, rel=1e-12)
+
+
+def test_regeneration_matches_bellman_ford_with_negative_edges():
+    # Downhill steps can recover energy: negative weights. The search reweights them by m g dz (Johnson).
+    n, cell = 12, 0.05
+    y = (n - 1 - np.arange(n)) * cell
+    rng = np.random.default_rng(1)
+    heights = np.tan(0.3) * np.repeat(y[:, None], n, axis=1) + rng.normal(0, 0.002, (n, n))
+    t = Terrain(heights, cell)
+    graph = prepare(t, regen=True)
+    nb = graph.nbr
+    us, vs, ws = _search.all_edges(t.heights, graph.classes, nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
+                                   graph.curves.energy, graph.curves.grade0, graph.curves.step)
+    assert ws.min() < 0
+    g = nx.DiGraph()
+    g.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist()))
+    src = 0
+    bf = nx.single_source_bellman_ford_path_length(g, src)
+    got = graph.search(src).cost.ravel()
+    for v, d in bf.items():
+        assert got[v] == pytest.approx(d, rel=1e-9, abs=1e-12)
+    down = plan_route(t, Cell(0, 0), Cell(11, 11), regen=True)
+    assert down.energy_j < plan_route(t, Cell(0, 0), Cell(11, 11)).energy_j
+
+
+def test_no_move_jumps_over_or_slips_between_impassable_cells():
+    # A diagonal wall of nodata: every neighbourhood's long moves would cross it between cell centres.
+    n = 15
+    h = np.zeros((n, n))
+    for i in range(n):
+        h[i, n - 1 - i] = np.nan
+    t = Terrain(h, 0.1)
+    for k in (4, 8, 16, 32):
+        with pytest.raises(NoRouteError) as exc:
+            plan_route(t, Cell(0, 0), Cell(n - 1, n - 1), connectivity=k)
+        assert exc.value.reason == "blocked"
+    # And with a gap, the route goes through the gap and touches no nodata cell.
+    h[7, 7] = 0.0
+    t = Terrain(h, 0.1)
+    r = plan_route(t, Cell(0, 0), Cell(n - 1, n - 1), connectivity=32)
+    nb = neighbour_table(32, 0.1, 0.1)
+    index = {tuple(o): k for k, o in enumerate(nb.offsets)}
+    for a, b in zip(r.cells[:-1], r.cells[1:]):
+        k = index[tuple(b - a)]
+        for j in range(nb.n_cells[k]):
+            assert t.passable[a[0] + nb.cells[k, j, 0], a[1] + nb.cells[k, j, 1]]
+    assert (7, 7) in {tuple(c) for c in r.cells}
+
+
+def test_no_route_reasons_and_bad_points():
+    h = np.zeros((10, 10))
+    h[5, 5] = np.nan
+    t = Terrain(h, 0.1)
+    with pytest.raises(NoRouteError) as e1:
+        plan_route(t, Cell(5, 5), Cell(0, 0))
+    assert e1.value.reason == "start_impassable"
+    with pytest.raises(NoRouteError) as e2:
+        plan_route(t, Cell(0, 0), Cell(5, 5))
+    assert e2.value.reason == "goal_impassable"
+    pillar = np.zeros((10, 10))
+    pillar[5, 5] = 1.0  # 1 m up in one 0.1 m cell: too steep from every side
+    with pytest.raises(NoRouteError, match="too steep") as e3:
+        plan_route(Terrain(pillar, 0.1), Cell(0, 0), Cell(5, 5))
+    assert e3.value.reason == "too_steep"
+    with pytest.raises(OutOfTerrainError):
+        plan_route(t, (5.0, 0.2), Cell(0, 0))
+
+
+def test_reachable_mask_is_cost_within_budget_and_round_trip_is_smaller_on_slopes():
+    rng = np.random.default_rng(7)
+    t = random_terrain(rng, n=20)
+    start = Cell(int(np.argwhere(t.passable)[0][0]), int(np.argwhere(t.passable)[0][1]))
+    full = prepare(t).search(start.row * 20 + start.col).cost
+    budget_j = float(np.nanmedian(np.where(np.isfinite(full), full, np.nan)))
+    bat = Battery(budget_j / 3600.0)
+    one = reachable(t, start, bat)
+    np.testing.assert_array_equal(one.reachable, full <= budget_j)
+    assert one.area_m2 == pytest.approx(one.reachable.sum() * 0.05**2)
+    rt = reachable(t, start, bat, round_trip=True)
+    back = prepare(t).search(start.row * 20 + start.col, reverse=True).cost
+    np.testing.assert_array_equal(rt.reachable, full + back <= budget_j)
+    assert rt.reachable.sum() < one.reachable.sum()
+    assert np.all(rt.reachable <= one.reachable)
+    far = one.farthest
+    assert one.reachable[far["row"], far["col"]]
+    assert one.flat_range_m == pytest.approx(budget_j / FLAT_J_PER_M, rel=1e-6)
+
+
+def test_battery_on_a_route_runs_out_and_point_of_no_return():
+    t = flat(60, cell=0.05)
+    total = 59 * 0.05 * FLAT_J_PER_M
+    bat = Battery(0.6 * total / 3600.0)
+    r = plan_route(t, Cell(0, 0), Cell(0, 59), battery=bat)
+    use = r.battery
+    assert use.runs_out and use.used_fraction == pytest.approx(1 / 0.6, rel=1e-6)
+    i = use.runs_out_at
+    assert r.cum_energy_j[i] > bat.budget_j >= r.cum_energy_j[i - 1]
+    # On flat ground going back costs what coming did: the point of no return is at half the budget.
+    p = use.point_of_no_return
+    assert 2 * r.cum_energy_j[p] <= bat.budget_j * (1 + 1e-12) < 2 * r.cum_energy_j[p + 1]
+    ok = plan_route(t, Cell(0, 0), Cell(0, 59), battery=Battery(2 * total / 3600.0))
+    assert not ok.battery.runs_out and ok.battery.remaining_j == pytest.approx(total, rel=1e-6)
+
+
+def test_custom_edge_cost_function_is_used():
+    def distance_only(run, rise, mu, k_s):
+        d = np.hypot(run, rise)
+        return d, d / 0.1
+
+    rng = np.random.default_rng(2)
+    t = random_terrain(rng, holes=False)
+    r = plan_route(t, Cell(0, 0), Cell(13, 13), edge_cost=distance_only)
+    # The function is sampled on a grade grid of step 1e-4 and interpolated linearly: error ~ step^2 / 8.
+    assert r.energy_j == pytest.approx(r.distance_m, rel=1e-8)
+    assert r.duration_s == pytest.approx(r.distance_m / 0.1, rel=1e-8)
