@@ -4,8 +4,11 @@
 (:mod:`costmodel.compliant`) with the paper's parameters (Sec. II.D), draws one PNG per figure of Zarrouk & Fearing,
 "Cost of Locomotion of a Dynamic Hexapedal Robot", into ``OUT/figures/``, and writes ``OUT/reproduction.md`` (the
 claims table, every number computed in the same run) and ``OUT/reproduction.json`` (the same, machine-readable).
-Nothing is tuned to the paper: all runs use the package defaults; where hexcot differs from the paper the report
-says by how much and why.
+Nothing is tuned to the paper: all runs use the package defaults (the compliant model with its heading held by an
+ideal steering torque, ``SimOptions(heading_hold=True)``; docs/model.md item 13); where hexcot differs from the paper
+the report says by how much and why. The paper's free yaw (eq. 8, ``heading_hold=False``) appears only in the
+heading study that explains that default: the growth of a free heading on slopes, and free vs held heading side by
+side (critical slope, monotonicity of feasibility, COT, speed near the critical slope).
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -69,11 +72,16 @@ class _Config:
 
 
 class _Runs:
-    """Memoised steady-state runs of both models (sweeps share many points)."""
+    """Memoised steady-state runs of both models (sweeps share many points).
 
-    def __init__(self, robot: RobotParams, surface: Surface):
+    ``options`` applies to the compliant model (the rigid one ignores ``heading_hold``); the default is the
+    package default, heading held.
+    """
+
+    def __init__(self, robot: RobotParams, surface: Surface, options: SimOptions = SimOptions()):
         self.robot = robot
         self.surface = surface
+        self.options = options
         self._cache: dict = {}
         self.count = 0
 
@@ -82,8 +90,10 @@ class _Runs:
         key = (model, round(float(slope), 12), freq)
         if key not in self._cache:
             robot = self.robot if freq == self.robot.freq else self.robot.replace(freq=freq)
-            run = simulate if model == "compliant" else simulate_rigid
-            self._cache[key] = run(robot, self.surface, float(slope))
+            if model == "compliant":
+                self._cache[key] = simulate(robot, self.surface, float(slope), options=self.options)
+            else:
+                self._cache[key] = simulate_rigid(robot, self.surface, float(slope))
             self.count += 1
         return self._cache[key]
 
@@ -160,6 +170,13 @@ def _atomic_savefig(fig, path: Path) -> None:
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def _ends(beyond: dict) -> str:
+    """How a run from rest ends, in words: 'stalls after 2 cycles'."""
+    verb = {"stalled": "stalls", "runaway": "runs away"}.get(beyond["status"], f"ends '{beyond['status']}'")
+    n = beyond["cycles"]
+    return f"{verb} after {n} cycle{'s' if n != 1 else ''}"
 
 
 def _bisect(pred, lo: float, hi: float, tol: float) -> tuple[float, float]:
@@ -247,21 +264,30 @@ def _feasibility_scan(runs: _Runs, model: str, bracket: tuple, cfg):
             "monotone": not above and not below}
 
 
-def _yaw_study(robot, surface, runs: _Runs):
-    """Heading of the compliant robot: long runs (60 cycles) show whether a yaw offset grows on a slope."""
+FREE_YAW = SimOptions(heading_hold=False)  # the paper's free heading (eq. 8): used only in the heading study
+YAW_SLOPES = (0.0, 0.1, 0.2, 0.3, 0.35)
+COMPARE_SLOPES = (0.0, 0.1, 0.2, 0.3, 0.35, 0.38)
+
+
+def _yaw_study(robot, surface, free: _Runs):
+    """Free heading of the compliant robot: long runs (60 cycles) show whether a yaw offset grows on a slope.
+
+    Uses ``heading_hold=False`` (with the default heading hold the yaw is identically 0).
+    """
     n = 60
     res = {}
-    for slope in (0.0, 0.1, 0.2, 0.3, 0.35):
-        r = simulate(robot, surface, slope, options=SimOptions(min_cycles=n, max_cycles=n))
+    for slope in YAW_SLOPES:
+        r = simulate(robot, surface, slope, options=replace(FREE_YAW, min_cycles=n, max_cycles=n))
         led = r.ledger
         m = min(len(led) // 2, n)
         yaw = 0.5 * (led[0 : 2 * m : 2, K.L_YAW_END] + led[1 : 2 * m : 2, K.L_YAW_END])  # cycle means
         a, b = 20, m - 1
-        growth = math.log(abs(yaw[b]) / abs(yaw[a])) / (b - a) if yaw[a] != 0 and yaw[b] != 0 else 0.0
-        steady = runs.get("compliant", slope)
+        growth = math.log(abs(yaw[b]) / abs(yaw[a])) / (b - a) if yaw[a] != 0 and yaw[b] != 0 else math.nan
+        steady = free.get("compliant", slope)
         res[f"{slope:g}"] = {
             "yaw_at_cycle_20": float(yaw[a]),
             "yaw_at_cycle_60": float(yaw[b]),
+            "growth_per_cycle": growth,
             "efold_cycles": 1.0 / growth if growth > 1e-6 else math.inf,
             "steady_cycles": steady.cycles,
             "yaw_when_steady": float(steady.ledger[-1, K.L_YAW_END]),
@@ -269,20 +295,64 @@ def _yaw_study(robot, surface, runs: _Runs):
     return res
 
 
-YAW_FREEZE = 1e4  # diagnostic only: yaw inertia this many times larger, so the heading barely moves
+def _held_yaw(robot, surface):
+    """Check of the default: largest |yaw| over a 60-cycle held-heading run per slope (should be exactly 0)."""
+    n = 60
+    worst = 0.0
+    for slope in YAW_SLOPES:
+        r = simulate(robot, surface, slope, options=SimOptions(min_cycles=n, max_cycles=n))
+        worst = max(worst, float(np.max(np.abs(r.ledger[:, K.L_YAW_END]))))
+    return worst
 
 
-def _frozen_heading(robot, surface, runs: _Runs, cfg):
-    """Diagnostic: the compliant model with the heading effectively frozen (yaw inertia x YAW_FREEZE)."""
-    frozen = _Runs(robot.replace(inertia=robot.inertia * YAW_FREEZE), surface)
-    lo, hi = _critical_slope(frozen, "compliant", surface.mu, cfg.bisect_tol)
-    r = frozen.get("compliant", lo)
-    return {
-        "inertia_factor": YAW_FREEZE,
-        "critical_slope": [lo, hi],
-        "speed_at_critical_mps": r.speed_mps,
-        "cot_rel_change": {f"{s:g}": frozen.cot("compliant", s) / runs.cot("compliant", s) - 1.0 for s in (0.0, 0.2)},
-    }
+INERTIA_CHECK = 10.0  # yaw inertia x this: with the heading held it must not change anything
+
+
+def _heading_comparison(robot, surface, runs: _Runs, free: _Runs, crit: dict, scans: dict, cfg):
+    """Free yaw vs held heading (the default): critical slope, its feasibility scan, COT and speed."""
+    ch = crit["compliant"]
+    cf = _critical_slope(free, "compliant", surface.mu, cfg.bisect_tol)
+    scan_free = _feasibility_scan(free, "compliant", cf, cfg)
+    models = {"held": (runs, ch, scans["compliant"]), "free": (free, cf, scan_free)}
+    out = {}
+    for name, (rr, c, scan) in models.items():
+        lo, hi = c
+        at, beyond = rr.get("compliant", lo), rr.get("compliant", hi)
+        out[name] = {
+            "critical_slope": list(c),
+            "scan": scan,
+            "speed_at_critical_mps": at.speed_mps,
+            "cot_at_critical": at.cot,
+            "yaw_at_critical_rad": float(at.ledger[-1, K.L_YAW_END]),
+            "speed_0.01_below_mps": rr.get("compliant", lo - 0.01).speed_mps,
+            # the first infeasible slope of the bisection: how the run from rest ends there
+            "beyond": {"slope": hi, "status": beyond.status, "cycles": beyond.cycles,
+                       "yaw_end_rad": float(beyond.ledger[-1, K.L_YAW_END])},
+        }
+    # COT and speed of both at the same slopes: a few reference slopes plus those near either critical slope.
+    near = {ch[0], ch[0] - 0.003, ch[0] - 0.01, cf[0], cf[0] - 0.01}
+    if not scan_free["monotone"]:
+        near.add(scan_free["largest_feasible"])
+    rows = []
+    for s in sorted(set(COMPARE_SLOPES) | {round(x, 6) for x in near if x > 0}):
+        h, f = runs.get("compliant", s), free.get("compliant", s)
+        rows.append({
+            "slope": float(s), "near_critical": s not in COMPARE_SLOPES,
+            "cot_held": h.cot, "cot_free": f.cot, "speed_held_mps": h.speed_mps, "speed_free_mps": f.speed_mps,
+            "cot_rel": f.cot / h.cot - 1.0 if h.feasible and f.feasible else math.nan,
+            "yaw_free_end_rad": float(f.ledger[-1, K.L_YAW_END]), "cycles_held": h.cycles, "cycles_free": f.cycles,
+        })
+    both = [abs(r["cot_rel"]) for r in rows if not r["near_critical"] and math.isfinite(r["cot_rel"])]
+    near_rel = [abs(r["cot_rel"]) for r in rows if r["near_critical"] and math.isfinite(r["cot_rel"])]
+    out["rows"] = rows
+    out["cot_rel_near_critical_max_abs"] = max(near_rel) if near_rel else math.nan
+    out["cot_rel_max_abs"] = max(both) if both else math.nan
+    out["cot_rel_slopes"] = [r["slope"] for r in rows if not r["near_critical"] and math.isfinite(r["cot_rel"])]
+    heavy = simulate(robot.replace(inertia=robot.inertia * INERTIA_CHECK), surface, DEFAULT_SLOPE)
+    out["inertia_check"] = {"factor": INERTIA_CHECK,
+                            "cot_rel": heavy.cot / runs.cot("compliant", DEFAULT_SLOPE) - 1.0}
+    out["held_max_abs_yaw"] = _held_yaw(robot, surface)
+    return out
 
 
 def _slope_sweep(runs: _Runs, crit: dict, cfg):
@@ -505,16 +575,15 @@ def _stick_study(robot, surface):
 
 def _traces(robot, surface):
     """Five cycles from rest for Figs. 3-4: rigid ODE, compliant stiff limit, default compliant (slopes 0.2, -0.1)."""
-    five = SimOptions(min_cycles=5)
     stiff_robot = robot.stiffened(STIFF_FACTOR)
-    stiff_opt = SimOptions(n_sub=STIFF_NSUB, min_cycles=5)
+    stiff_opt = SimOptions(n_sub=STIFF_NSUB)
     out = {}
     for slope in (DEFAULT_SLOPE, -0.1):
-        rr, d = simulate_rigid(robot, surface, slope, options=five, trace_cycles=5)
+        rr, d = simulate_rigid(robot, surface, slope, trace_cycles=5)  # a trace runs at least the cycles asked for
         rs, ts = simulate(stiff_robot, STIFF_SURFACE, slope, options=stiff_opt, trace_cycles=5)
-        rc, tc = simulate(robot, surface, slope, options=five, trace_cycles=5)
+        rc, tc = simulate(robot, surface, slope, trace_cycles=5)
         rig_leg1, _ = _leg1_rigid(d, robot.step_time)
-        stride = STIFF_NSUB // five.n_sub
+        stride = STIFF_NSUB // SimOptions().n_sub
         stiff_on_grid = ts.torque(1)[stride - 1 :: stride]
         n = min(len(stiff_on_grid), len(rig_leg1))
         peak = float(np.max(np.abs(rig_leg1[:n])))
@@ -647,7 +716,8 @@ def _fig6(plt, path, sweep, crit, coc_opt):
     ax.set_ylim(0.04, 30)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=8, loc="upper center", ncol=2)
-    ax.set_title("Paper Fig. 6: cost of transport and cost of climbing vs slope (steady state)")
+    ax.set_title("Paper Fig. 6: cost of transport and cost of climbing vs slope (steady state)\n"
+                 "compliant model with the heading held (hexcot's default)", fontsize=11)
     fig.tight_layout()
     _atomic_savefig(fig, path)
     plt.close(fig)
@@ -714,7 +784,8 @@ def _fig8(plt, path, sweep, crit, cross):
     b.set_title("(b) COT, rigid vs compliant legs")
     b.grid(alpha=0.3, which="both")
     b.legend(fontsize=8)
-    fig.suptitle("Paper Fig. 8: energy per steady cycle by consumption factor vs slope")
+    fig.suptitle("Paper Fig. 8: energy per steady cycle by consumption factor vs slope "
+                 "(compliant model: heading held, hexcot's default)")
     fig.tight_layout()
     _atomic_savefig(fig, path)
     plt.close(fig)
@@ -783,7 +854,9 @@ def _claims(v) -> list[dict]:
                   f"{_f(order['0'], '.2f')} (slope 0)",
         "agrees": "yes" if bal["default_max"] < 0.004 else "no",
         "note": f"{_f(0.004 / bal['default_max'], '.0f')}x below the paper's bound; the error is the time-stepping "
-                "error of velocity Verlet + trapezoidal power and falls as dt^2 (table below). The rigid ODE's "
+                "error of velocity Verlet + trapezoidal power and falls "
+                + ("roughly as dt^2" if all(1.6 <= order[k] <= 2.4 for k in order) else "with dt")
+                + " (table below). The rigid ODE's "
                 "ledger closes to the integrator's tolerance.",
     })
 
@@ -806,37 +879,52 @@ def _claims(v) -> list[dict]:
 
     # 3. COT vs slope
     r2 = {m: lin[m]["r2_0_0.3"] for m in lin}
+    hc = v["heading_comparison"]
+    held, free = hc["held"], hc["free"]
+    ch, cf = held["critical_slope"][0], free["critical_slope"][0]
+
+    def mono(d):
+        sc = d["scan"]
+        return (f"monotone on a {sc['grid_step']:g} grid around it" if sc["monotone"] else
+                f"not monotone on a {sc['grid_step']:g} grid around it, largest feasible slope there "
+                f"{sc['largest_feasible']:.4f}")
+
     claims.append({
         "id": "cot_linear_then_critical",
         "claim": "COT rises almost linearly with the slope (until ~0.4), then blows up at a critical slope where "
                  "the robot cannot advance (Figs. 6, 8).",
         "paper": "linear to ~0.4, then exponential",
-        "hexcot": f"critical slope (bisection on feasibility): rigid {crit['rigid'][0]:.4f}, compliant "
-                  f"{crit['compliant'][0]:.4f} rad (rigid closed form atan(mu sinc(alpha_step/2)) = "
-                  f"{v['critical_slope_rigid_closed_form']:.4f})"
-                  + ("" if v["feasibility_scan"]["compliant"]["monotone"] else
-                     f"; the compliant model's feasibility is not monotone there (largest feasible slope on a "
-                     f"{v['feasibility_scan']['compliant']['grid_step']:g} grid: "
-                     f"{v['feasibility_scan']['compliant']['largest_feasible']:.4f})")
-                  + f"; R^2 of a line through COT over "
-                  f"0..0.3: rigid {_f(r2['rigid'], '.4f')}, compliant {_f(r2['compliant'], '.4f')}; COT rises >10 % above the "
-                  f"0..0.2 line (extrapolated) from slope rigid {_f(lin['rigid']['departs_10pct'], '.3f')}, compliant "
-                  f"{_f(lin['compliant']['departs_10pct'], '.3f')}",
+        "hexcot": f"critical slope (bisection on feasibility): rigid {crit['rigid'][0]:.4f} rad (closed form "
+                  f"atan(mu sinc(alpha_step/2)) = {v['critical_slope_rigid_closed_form']:.4f}; feasibility "
+                  + ("monotone" if v["feasibility_scan"]["rigid"]["monotone"] else "not monotone")
+                  + f"), compliant {ch:.4f} rad (heading held; feasibility {mono(held)}); for comparison, "
+                  f"compliant with the paper's free yaw {cf:.4f} rad (feasibility {mono(free)}); R^2 of a line "
+                  f"through COT over 0..0.3: rigid {_f(r2['rigid'], '.4f')}, compliant {_f(r2['compliant'], '.4f')}; "
+                  f"COT rises >10 % above the 0..0.2 line (extrapolated) from slope rigid "
+                  f"{_f(lin['rigid']['departs_10pct'], '.3f')}, "
+                  f"compliant {_f(lin['compliant']['departs_10pct'], '.3f')}",
         "agrees": "yes" if min(r2.values()) > 0.98 and all(math.isfinite(crit[m][0]) for m in crit)
         else "partly",
-        "note": "Same shape. In the rigid model the blow-up is COT ~ 1/speed as the speed falls to 0 at the "
-                "critical slope, which is the quasi-static limit where the sweep-averaged Coulomb thrust "
-                "mu N sin(a_s/2)/(a_s/2) equals m g sin(lambda). The compliant robot stalls earlier, for two "
-                "reasons: after each touchdown its tripod's force has to build up through the springs, so its mean "
-                "thrust stays below that limit (with the heading frozen, yaw inertia "
-                f"x{v['frozen_heading']['inertia_factor']:g} as a diagnostic, its critical slope is "
-                f"{v['frozen_heading']['critical_slope'][0]:.4f} and the speed falls to "
-                f"{v['frozen_heading']['speed_at_critical_mps']:.3f} m/s there); and a heading instability on "
-                "slopes (see 'Observations') stops it earlier still. The paper's rigid curve stays linear a little further (to ~0.4); "
-                "hexcot's COT is convex from the start, more so with compliant legs. Unlike the rigid model's, "
-                "the compliant robot's speed does not fall to 0: its last steady gait runs at "
-                f"{v['crit_speed']['compliant']:.3f} m/s (COT {_f(v['crit_cot']['compliant'], '.2f')}); just "
-                "beyond, the robot turns off the fall line before it settles.",
+        "note": "Same shape. In the rigid model the blow-up is COT ~ 1/speed as the speed falls towards 0 at the "
+                f"critical slope ({_f(v['crit_speed']['rigid'], '.2g')} m/s at the last feasible slope), "
+                "the quasi-static limit where the sweep-averaged Coulomb thrust mu N sin(a_s/2)/(a_s/2) equals "
+                "m g sin(lambda). The compliant robot "
+                + ("stalls earlier" if ch < crit["rigid"][0] else "stalls at a slope no gentler than the rigid one")
+                + ": after each touchdown its tripod's force has to build up through the springs, so its mean "
+                "thrust stays below that limit. With the heading held (hexcot's default) its speed falls "
+                + ("steadily " if held["speed_0.01_below_mps"] > held["speed_at_critical_mps"] > 0 else "")
+                + f"with the slope, from {held['speed_0.01_below_mps']:.3f} m/s 0.01 rad below the critical slope to "
+                f"{held['speed_at_critical_mps']:.3f} m/s (COT {_f(held['cot_at_critical'], '.2f')}) at it; just "
+                f"beyond, the run from rest {_ends(held['beyond'])}. With the paper's free yaw (eq. 8; comparison, "
+                "see 'Observations') a heading offset grows on slopes and "
+                + (f"the critical slope drops to {cf:.4f}, where the robot still runs at "
+                   f"{free['speed_at_critical_mps']:.3f} m/s with its body turned "
+                   f"{abs(free['yaw_at_critical_rad']):.2f} rad off the fall line; just beyond, the run turns "
+                   f"further ({abs(free['beyond']['yaw_end_rad']):.2f} rad) and {_ends(free['beyond'])}"
+                   if cf < ch else
+                   f"the critical slope is {cf:.4f} (speed {free['speed_at_critical_mps']:.3f} m/s there)")
+                + ". The paper's rigid curve stays linear a little further (to ~0.4); hexcot's COT is convex from "
+                "the start, more so with compliant legs.",
     })
 
     # 4. COC optimum
@@ -860,8 +948,11 @@ def _claims(v) -> list[dict]:
         "note": "Both models have an interior COC optimum (COC is infinite on the level and at the critical slope). "
                 f"The rigid optimum is within {abs(o['rigid']['argmin'] - 0.3):.3f} of the paper's 0.3, but the "
                 "curve is lopsided: flatter towards gentle slopes and steeper towards 0.4, which is close to "
-                "hexcot's critical slope. The compliant optimum is lower because its critical slope is lower. "
-                f"(Fine sweep step {o['rigid']['grid_step']:g}, parabola through the points around the minimum.)",
+                "hexcot's critical slope. "
+                + ("The compliant optimum is lower because its critical slope is lower. "
+                   if o["compliant"]["argmin"] < o["rigid"]["argmin"] and crit["compliant"][0] < crit["rigid"][0]
+                   else "")
+                + f"(Fine sweep step {o['rigid']['grid_step']:g}, parabola through the points around the minimum.)",
     })
 
     # 5. elastic fraction
@@ -874,9 +965,13 @@ def _claims(v) -> list[dict]:
                   f"slope 0.2; {_pct(el['min_over_sweep'])} .. {_pct(el['max_over_sweep'])} over 0..critical",
         "agrees": "yes" if 0.095 <= el["fraction_0"] <= 0.155 and 0.095 <= el["fraction_0.2"] <= 0.155
         else "partly",
-        "note": "Elastic energy still stored at liftoff, lost. Within the paper's range at its two reference "
-                "slopes; it dips a little below 10 % at intermediate slopes."
-                if el["min_over_sweep"] < 0.095 else "Elastic energy still stored at liftoff, lost.",
+        "note": "Elastic energy still stored at liftoff, lost. "
+                + "".join(f"At slope {k}, {_pct(el['fraction_' + k])}: "
+                          + ("within the paper's range. " if 0.095 <= el["fraction_" + k] <= 0.155 else
+                             ("below" if el["fraction_" + k] < 0.095 else "above") + " the paper's range. ")
+                          for k in ("0", "0.2"))
+                + (f"Over the sweep it ranges from {_pct(el['min_over_sweep'])} to {_pct(el['max_over_sweep'])}, "
+                   "dipping below 10 % at intermediate slopes." if el["min_over_sweep"] < 0.095 else ""),
     })
 
     # 6. frequency
@@ -978,9 +1073,12 @@ def _markdown(v, claims, cfg, runtime_s) -> str:
         "alpha_0 = -pi/6, alpha_step = pi/3, w = 0.04 m, f_c = 10 Hz, mu = 0.5, k_s = 100 N/m; slope 0.2 rad unless "
         "stated. The paper leaves the hip positions and the yaw inertia open; hexcot uses hips 0.04 m apart "
         "along a 0.10 m body (a uniform rectangle for the inertia). \"Rigid\" is the rigid-leg ODE (13) with "
-        "torque (16); \"compliant\" is the sliding-spring-leg model (eqs. 4-8, 23-28) at its default time step "
+        "torque (16); \"compliant\" is the sliding-spring-leg model (eqs. 4-8, 23-28) with the heading held by an "
+        "ideal steering torque, the default (see docs/model.md item 13), at its default time step "
         f"(n_sub = {bal['n_sub_default']} per step); \"stiff limit\" is the compliant model with both leg springs "
-        f"x{STIFF_FACTOR:g} on k_s = 1e5 N/m (n_sub = {STIFF_NSUB}).")
+        f"x{STIFF_FACTOR:g} on k_s = 1e5 N/m (n_sub = {STIFF_NSUB}). All claims and figures use these defaults; "
+        "the paper's free yaw (eq. 8) appears only in the heading study under 'Observations', which shows why "
+        "hexcot holds the heading.")
     add("")
     add("## Claims")
     add("")
@@ -998,8 +1096,19 @@ def _markdown(v, claims, cfg, runtime_s) -> str:
     add("* Eq. (16) as printed has no moment arm (force times a unit cross product); hexcot's torque is the "
         "moment of the foot's friction force about the hip, mu F_n L0 x (unit cross product).")
     add("* Eq. (11)-(12) use m g as the normal load; hexcot uses m g cos(lambda) on a slope.")
-    add("* The hip positions and the yaw inertia are not in the paper; they only matter for the compliant model "
-        "(the rigid tripod's lateral forces and moments cancel).")
+    hc = v["heading_comparison"]
+    add("* Eq. (8) lets the yaw integrate the legs' moment; hexcot holds the heading at zero by default (an ideal "
+        "steering torque that does no work, since the yaw rate is 0; docs/model.md item 13), because the free "
+        "heading is unstable on slopes (see 'Observations'). Lateral motion stays free. Free yaw changes COT by "
+        f"at most {_pct(hc['cot_rel_max_abs'], '.2f')} at slopes "
+        + ", ".join(f"{x:g}" for x in hc["cot_rel_slopes"])
+        + f", but moves the compliant critical slope ({hc['free']['critical_slope'][0]:.4f} rad free vs "
+        f"{hc['held']['critical_slope'][0]:.4f} held).")
+    add("* The hip positions and the yaw inertia are not in the paper. The hips only matter for the compliant "
+        "model (the rigid tripod's lateral forces and moments cancel); with the heading held the yaw inertia "
+        + ("has no effect" if abs(hc["inertia_check"]["cot_rel"]) < 1e-9 else "has a small effect")
+        + f" (x{hc['inertia_check']['factor']:g} changes COT at slope {DEFAULT_SLOPE:g} by "
+        f"{_f(hc['inertia_check']['cot_rel'], '.1e')}); it matters with free yaw.")
     add("")
 
     add("## 1. Energy balance and its convergence in the time step")
@@ -1065,8 +1174,8 @@ def _markdown(v, claims, cfg, runtime_s) -> str:
     add("")
     crit = v["critical_slope"]
     add(f"Critical slope (largest feasible, bisection to {cfg.bisect_tol:g}): rigid {crit['rigid'][0]:.4f}, "
-        f"compliant {crit['compliant'][0]:.4f} rad. COC optimum: rigid {coc['rigid']['argmin']:.3f}, compliant "
-        f"{coc['compliant']['argmin']:.3f}. Compliant/rigid COT crossover: {_f(v['crossover']['slope'], '.3f')}.")
+        f"compliant {crit['compliant'][0]:.4f} rad (heading held). COC optimum: rigid "
+        f"{coc['rigid']['argmin']:.3f}, compliant {coc['compliant']['argmin']:.3f}. Compliant/rigid COT crossover: {_f(v['crossover']['slope'], '.3f')}.")
     add("")
     add("| slope | speed rigid [m/s] | COT rigid | COC rigid | speed compliant [m/s] | COT compliant | "
         "COC compliant | elastic share (compliant) |")
@@ -1119,10 +1228,21 @@ def _markdown(v, claims, cfg, runtime_s) -> str:
 
     add("## Observations on the simulator")
     add("")
-    yaw = v["yaw"]
-    add("**Heading instability on slopes (compliant model).** The left tripod steps first, so the body starts "
-        "with a small yaw offset. On level ground the offset stays constant (heading is neutral), but on a slope "
-        "it grows exponentially: cycle-mean yaw after 20 and 60 cycles, and the e-folding time of its growth:")
+    yaw = v["yaw_free"]
+    hc = v["heading_comparison"]
+    held, free = hc["held"], hc["free"]
+    add("### Why hexcot holds the heading")
+    add("")
+    finite = {k: d for k, d in yaw.items() if math.isfinite(d["efold_cycles"])}
+    grows = [k for k, d in finite.items() if float(k) > 0]
+    add("**Free yaw (the paper's eq. 8, `SimOptions(heading_hold=False)`) is unstable on slopes.** The left tripod "
+        "steps first, so the body starts with a small yaw offset. The table follows the cycle-mean yaw over 60 "
+        "cycles from rest; the e-folding time is that of its growth between cycles 20 and 60"
+        + (f" (it grows on slopes {', '.join(grows)}" if grows else " (it does not grow on any slope here")
+        + (f"; on level ground it stays constant, e-folding {_f(yaw['0']['efold_cycles'], '.0f')})."
+           if "0" in yaw and not math.isfinite(yaw["0"]["efold_cycles"]) else ").")
+        + " 'Cycles to steady' and the yaw then are those of a normal free-yaw run, stopped by the steady-state "
+        "test (cycle-mean speed change <= 1e-4).")
     add("")
     add("| slope | yaw at cycle 20 [rad] | yaw at cycle 60 [rad] | e-folding [cycles] | cycles to 'steady' | "
         "yaw when declared steady [rad] |")
@@ -1131,32 +1251,106 @@ def _markdown(v, claims, cfg, runtime_s) -> str:
         add(f"| {sl} | {d['yaw_at_cycle_20']:.4f} | {d['yaw_at_cycle_60']:.4f} | {_f(d['efold_cycles'], '.0f')} | "
             f"{d['steady_cycles']} | {d['yaw_when_steady']:.4f} |")
     add("")
-    add("The steady-state test (cycle-mean speed change <= 1e-4) fires long before the heading diverges at the "
-        "slopes that matter, so the COT values above are those of the straight climb the paper analyses, with "
-        "the yaw still below a few hundredths of a radian. Near the compliant critical slope the two time scales "
-        "meet: a run either settles first (feasible) or turns across the slope and stalls, which makes "
-        "feasibility non-monotone in the slope:")
-    fs = v["feasibility_scan"]["compliant"]
+    worst = max(abs(d["yaw_when_steady"]) for d in yaw.values())
+    fs_free, fs_held = free["scan"], held["scan"]
+    text = ("With free yaw the steady-state test fires before the heading diverges at these slopes (|yaw| at most "
+            f"{worst:.3f} rad when declared steady), so free-yaw COT differs little from the held heading's "
+            f"(at most {_pct(hc['cot_rel_max_abs'], '.2f')} at slopes "
+            + ", ".join(f"{x:g}" for x in hc["cot_rel_slopes"]) + "). Near the critical slope the two time scales "
+            "meet: a run either settles first or turns across the slope and stalls")
+    if not fs_free["monotone"]:
+        text += (", which makes free-yaw feasibility non-monotone in the slope (feasible above the bisection "
+                 f"result {free['critical_slope'][0]:.4f} at: "
+                 + (", ".join(f"{x:.4f}" for x in fs_free["feasible_above"]) or "none")
+                 + "; infeasible below it at: "
+                 + (", ".join(f"{x:.4f}" for x in fs_free["infeasible_below"]) or "none")
+                 + f"; grid step {fs_free['grid_step']:g}).")
+    else:
+        text += (f"; on a {fs_free['grid_step']:g} grid around the free-yaw bisection result this run found "
+                 "feasibility monotone all the same.")
+    add(text)
     add("")
-    add(f"* compliant, grid step {fs['grid_step']:g} around the bisection result "
-        f"{v['critical_slope']['compliant'][0]:.4f}: feasible above it at: "
-        + (", ".join(f"{x:.4f}" for x in fs["feasible_above"]) or "none")
-        + "; infeasible below it at: " + (", ".join(f"{x:.4f}" for x in fs["infeasible_below"]) or "none") + ".")
+    add("**Held heading (the default).** The yaw stays "
+        + ("exactly 0" if hc["held_max_abs_yaw"] == 0 else "near 0")
+        + " (largest |yaw| over 60-cycle runs at slopes " + ", ".join(f"{x:g}" for x in YAW_SLOPES)
+        + f": {_f(hc['held_max_abs_yaw'], '.1e')} rad). Side by side:")
+    add("")
+    add("| | heading held (default) | free yaw (eq. 8) |")
+    add("|---|---|---|")
+
+    def scan_txt(d):
+        sc = d["scan"]
+        if sc["monotone"]:
+            return f"monotone (step {sc['grid_step']:g})"
+        return (f"not monotone (step {sc['grid_step']:g}): feasible above at "
+                + (", ".join(f"{x:.4f}" for x in sc["feasible_above"]) or "none") + "; infeasible below at "
+                + (", ".join(f"{x:.4f}" for x in sc["infeasible_below"]) or "none"))
+
+    add(f"| critical slope (bisection to {cfg.bisect_tol:g}) [rad] | {held['critical_slope'][0]:.4f} | "
+        f"{free['critical_slope'][0]:.4f} |")
+    add(f"| feasibility on a fine grid around it | {scan_txt(held)} | {scan_txt(free)} |")
+    add(f"| largest feasible slope on that grid [rad] | {_f(fs_held['largest_feasible'], '.4f')} | "
+        f"{_f(fs_free['largest_feasible'], '.4f')} |")
+    add(f"| speed 0.01 rad below the critical slope [m/s] | {held['speed_0.01_below_mps']:.3f} | "
+        f"{free['speed_0.01_below_mps']:.3f} |")
+    add(f"| speed at the critical slope [m/s] | {held['speed_at_critical_mps']:.3f} | "
+        f"{free['speed_at_critical_mps']:.3f} |")
+    add(f"| COT at the critical slope | {_f(held['cot_at_critical'], '.2f')} | {_f(free['cot_at_critical'], '.2f')} |")
+    add(f"| yaw when steady at the critical slope [rad] | {held['yaw_at_critical_rad']:.3f} | "
+        f"{free['yaw_at_critical_rad']:.3f} |")
+    add("| first infeasible slope of the bisection: run from rest | "
+        + " | ".join(f"{d['beyond']['slope']:.4f}: {_ends(d['beyond'])}, "
+                     f"yaw {d['beyond']['yaw_end_rad']:.3f} rad" for d in (held, free)) + " |")
+    add("")
+    add("| slope [rad] | COT held | COT free | free vs held | speed held [m/s] | speed free [m/s] | "
+        "free: yaw at the end [rad] | cycles held / free |")
+    add("|---|---|---|---|---|---|---|---|")
+    for r in hc["rows"]:
+        add(f"| {r['slope']:.4f}{' *' if r['near_critical'] else ''} | {_f(r['cot_held'], '.4f')} | "
+            f"{_f(r['cot_free'], '.4f')} | {_pct(r['cot_rel'], '+.2f')} | {_f(r['speed_held_mps'], '.4f')} | "
+            f"{_f(r['speed_free_mps'], '.4f')} | {r['yaw_free_end_rad']:.3f} | {r['cycles_held']} / "
+            f"{r['cycles_free']} |")
+    add("")
+    add("(* slopes near either critical slope: 0.01 and 0.003 rad below and at the held one, 0.01 below and at the "
+        "free one" + (", and the free-yaw scan's largest feasible slope" if not fs_free["monotone"] else "")
+        + "; inf: the robot cannot advance. Yaw and cycles are at the end of the run: steady state, or the "
+        "stall.)")
+    add("")
+    sm = held["speed_0.01_below_mps"] > held["speed_at_critical_mps"] > 0
+    row_at = {round(r["slope"], 6): r for r in hc["rows"]}
+
+    def runs_speed(x):
+        return row_at[round(x, 6)]["speed_held_mps"]
+
+    add("With the heading held the speed falls "
+        + ("steadily" if sm else "(not monotonically)")
+        + f" to {held['speed_at_critical_mps']:.3f} m/s at the critical slope; just above it the run from rest "
+        f"{_ends(held['beyond'])}, with the heading straight; feasibility is "
+        + ("monotone, so the bisection is sound" if fs_held["monotone"] else
+           "still not monotone on the fine grid: the bisection result is only one of several edges")
+        + ". With free yaw the last steady gait of the bisection "
+        + (f"still runs at {free['speed_at_critical_mps']:.3f} m/s (held heading at that slope: "
+           f"{runs_speed(free['critical_slope'][0]):.3f} m/s), and at {free['critical_slope'][1]:.4f} the run "
+           f"{_ends(free['beyond'])}, turned {abs(free['beyond']['yaw_end_rad']):.2f} rad: the speed drops to 0 "
+           "in a jump"
+           if free["speed_at_critical_mps"] > held["speed_at_critical_mps"] else
+           f"runs at {free['speed_at_critical_mps']:.3f} m/s")
+        + ". The free-yaw gaits near the critical slopes (rows marked *) settle with the body turned off the "
+        "fall line (up to "
+        + _f(max([abs(r["yaw_free_end_rad"]) for r in hc["rows"]
+                  if r["near_critical"] and math.isfinite(r["cot_rel"])], default=math.nan), ".2f")
+        + " rad), so they are no longer the straight climb the paper analyses, and their COT is up to "
+        + _pct(hc["cot_rel_near_critical_max_abs"], ".1f") + " off the held heading's"
+        + ". A route planner assumes the robot is steered along its route, so hexcot's default (and its "
+        "table) is the held heading.")
+    add("")
     fr = v["feasibility_scan"]["rigid"]
-    add(f"* rigid (one degree of freedom, no yaw): {'monotone' if fr['monotone'] else 'not monotone'} on the same "
-        "kind of grid.")
+    add(f"The rigid model (one degree of freedom, no yaw) is {'monotone' if fr['monotone'] else 'not monotone'} on "
+        f"the same kind of grid (step {fr['grid_step']:g}).")
     add("")
-    fh = v["frozen_heading"]
-    add(f"Diagnostic (not used for the headline numbers): with the yaw inertia x{fh['inertia_factor']:g} the heading barely "
-        f"moves; the compliant critical slope becomes {fh['critical_slope'][0]:.4f} (speed "
-        f"{fh['speed_at_critical_mps']:.3f} m/s there, falling continuously to 0 as in the rigid model), and COT "
-        f"changes by {_pct(fh['cot_rel_change']['0'], '+.2f')} at slope 0 and "
-        f"{_pct(fh['cot_rel_change']['0.2'], '+.2f')} at slope 0.2. So the heading matters only near the "
-        "critical slope.")
-    add("")
-    add("Whether the heading instability is physical (a yaw moment from the uneven fore-aft friction of a "
+    add("Whether the free heading's instability is physical (a yaw moment from the uneven fore-aft friction of a "
         "tripod on a slope) or an artefact of the model's choices (hip positions, inertia, the LT-first start) "
-        "is not settled here; the paper's model assumes a straight climb.")
+        "is not settled here; the paper's model assumes a straight climb, which the held heading enforces.")
     add("")
     return "\n".join(lines)
 
@@ -1174,7 +1368,7 @@ def reproduce(out_dir, quick: bool = False) -> Path:
     Parameters
     ----------
     out_dir : Output directory (created); figures go to ``out_dir/figures/``.
-    quick : Coarser sweeps (for tests, well under 40 s); the full run takes about a minute.
+    quick : Coarser sweeps (for tests, about 10 s); the full run takes about 20 s.
 
     Returns
     -------
@@ -1192,7 +1386,8 @@ def reproduce(out_dir, quick: bool = False) -> Path:
     figdir.mkdir(parents=True, exist_ok=True)
     robot = RobotParams()
     surface = Surface()
-    runs = _Runs(robot, surface)
+    runs = _Runs(robot, surface)  # package defaults: heading held
+    free = _Runs(robot, surface, FREE_YAW)  # the paper's free yaw, for the heading study only
 
     v: dict = {}
     v["balance"] = _balance_study(robot, surface, cfg)
@@ -1202,8 +1397,8 @@ def reproduce(out_dir, quick: bool = False) -> Path:
     crit = {m: _critical_slope(runs, m, surface.mu, cfg.bisect_tol) for m in ("rigid", "compliant")}
     v["critical_slope"] = crit
     v["feasibility_scan"] = {m: _feasibility_scan(runs, m, crit[m], cfg) for m in ("rigid", "compliant")}
-    v["yaw"] = _yaw_study(robot, surface, runs)
-    v["frozen_heading"] = _frozen_heading(robot, surface, runs, cfg)
+    v["yaw_free"] = _yaw_study(robot, surface, free)
+    v["heading_comparison"] = _heading_comparison(robot, surface, runs, free, crit, v["feasibility_scan"], cfg)
     half = 0.5 * robot.alpha_step
     # Quasi-static limit of the rigid model (v -> 0): the tripod's thrust mu N cos(alpha), averaged over the
     # sweep, is mu N sin(a_s/2) / (a_s/2); it balances m g sin(lambda) when tan(lambda) = mu sinc(a_s/2).
@@ -1241,7 +1436,7 @@ def reproduce(out_dir, quick: bool = False) -> Path:
     _fig9(plt, figdir / FIGURES[6], v["frequency"])
 
     claims = _claims(v)
-    v["n_runs"] = runs.count
+    v["n_runs"] = runs.count + free.count
     v["runs_obj"] = runs
     runtime = time.perf_counter() - t0
     md = _markdown(v, claims, cfg, runtime)
@@ -1261,6 +1456,7 @@ def reproduce(out_dir, quick: bool = False) -> Path:
         "values": {
             "balance": v["balance"],
             "speed_mps": v["speed"],
+            "heading_hold": SimOptions().heading_hold,
             "critical_slope": {m: {"feasible_up_to": c[0], "infeasible_from": c[1]} for m, c in crit.items()},
             "critical_slope_rigid_closed_form": v["critical_slope_rigid_closed_form"],
             "at_critical_slope": {"speed_mps": v["crit_speed"], "cot": v["crit_cot"]},
@@ -1273,8 +1469,8 @@ def reproduce(out_dir, quick: bool = False) -> Path:
             "stiff_limit": v["stiff_limit"],
             "stick": v["stick"],
             "feasibility_scan": v["feasibility_scan"],
-            "yaw": v["yaw"],
-            "frozen_heading": v["frozen_heading"],
+            "yaw_free": v["yaw_free"],
+            "heading_comparison": v["heading_comparison"],
             "fig7": v["fig7"],
             "sweep": v["sweep"],
         },

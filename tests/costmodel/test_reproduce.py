@@ -56,3 +56,35 @@ def test_reproduce_writes_report_figures_and_sane_json(quick_run):
             assert 0.3 < v["speed_mps"][model][slope] < 0.45
     assert 0.05 < v["elastic"]["fraction_0.2"] < 0.2
     assert v["stiff_limit"]["max_torque_rel"]["0.2"] < 0.02
+
+
+def test_reproduce_heading_held_by_default_free_yaw_only_in_the_study(quick_run):
+    _, out = quick_run
+    text = (out / "reproduction.md").read_text(encoding="utf-8")
+    assert "heading held by an ideal steering torque, the default" in text
+    assert "docs/model.md item 13" in text
+    assert "frozen" not in text.lower() and "inertia x10000" not in text  # the old diagnostic is gone
+
+    v = json.loads((out / "reproduction.json").read_text(encoding="utf-8"))["values"]
+    assert v["heading_hold"] is True
+    assert "frozen_heading" not in v and "yaw" not in v
+    hc = v["heading_comparison"]
+    # The headline compliant critical slope is the held heading's, and its feasibility is monotone around it.
+    held = hc["held"]
+    assert held["critical_slope"][0] == v["critical_slope"]["compliant"]["feasible_up_to"]
+    assert 0.40 < held["critical_slope"][0] < 0.42
+    assert held["scan"]["monotone"] is True
+    assert v["feasibility_scan"]["compliant"]["monotone"] is True
+    # Speed falls smoothly towards 0 with the heading held.
+    assert 0.0 < held["speed_at_critical_mps"] < held["speed_0.01_below_mps"] < 0.15
+    # Free yaw: its own critical slope (a finite number below atan(mu)); COT close to the held heading's.
+    free = hc["free"]
+    assert 0.3 < free["critical_slope"][0] < free["critical_slope"][1] <= math.atan(0.5) + 0.1
+    assert hc["cot_rel_max_abs"] < 0.02
+    assert hc["held_max_abs_yaw"] == 0.0
+    assert hc["inertia_check"]["cot_rel"] == pytest.approx(0.0, abs=1e-12)
+    # The yaw study runs with free yaw: the offset grows on slope 0.3 with a finite, positive e-folding time.
+    yaw = v["yaw_free"]
+    assert 0.0 < yaw["0.3"]["efold_cycles"] < 100.0
+    assert abs(yaw["0.3"]["yaw_at_cycle_60"]) > abs(yaw["0.3"]["yaw_at_cycle_20"]) > 0.0
+    assert yaw["0"]["efold_cycles"] is None  # level ground: constant offset, e-folding infinite (null in JSON)
