@@ -72,91 +72,90 @@ def edge_weight(z, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, st
 
 
 @njit(cache=True)
-def _push(keys, nodes, size, key, node):
-    if size >= keys.shape[0]:
-        nk = np.empty(keys.shape[0] * 2)
-        nn = np.empty(keys.shape[0] * 2, dtype=np.int64)
-        nk[:size] = keys[:size]
-        nn[:size] = nodes[:size]
-        keys = nk
-        nodes = nn
-    i = size
-    size += 1
-    while i > 0:
-        p = (i - 1) >> 1
-        if keys[p] <= key:
-            break
-        keys[i] = keys[p]
-        nodes[i] = nodes[p]
-        i = p
-    keys[i] = key
-    nodes[i] = node
-    return keys, nodes, size
-
-
-@njit(cache=True)
-def _pop(keys, nodes, size):
-    key = keys[0]
-    node = nodes[0]
-    size -= 1
-    if size > 0:
-        lk = keys[size]
-        ln = nodes[size]
-        i = 0
-        while True:
-            l = 2 * i + 1
-            if l >= size:
-                break
-            r = l + 1
-            m = l
-            if r < size and keys[r] < keys[l]:
-                m = r
-            if keys[m] >= lk:
-                break
-            keys[i] = keys[m]
-            nodes[i] = nodes[m]
-            i = m
-        keys[i] = lk
-        nodes[i] = ln
-    return key, node, size
-
-
-@njit(cache=True)
-def grid_search(z, cls, source, target, stop_at_target, max_cost, max_settled, offsets, run, cells, share, ncell,
-                curves, grade0, step, potential, reverse, h_rate, dx, dy):
+def grid_search(z, cls, clear, source, target, stop_at_target, max_cost, max_settled, offsets, run, cells, share,
+                ncell, curves, grade0, step, potential, reverse, h_rate, dx, dy):
     """Dijkstra (h_rate = 0) or A* (h_rate > 0, straight-line distance to ``target`` times h_rate) from source.
 
     Returns (dist, pred, settled, status): dist (H*W) reweighted cost, inf where not reached; pred (H*W, int8)
     the move index into each node (-1 for none); the number of nodes settled; and a STATUS_* code. Stops when
     the queue is empty, when ``target`` is settled and ``stop_at_target``, when the smallest key exceeds
     ``max_cost`` (keys are dist + heuristic), or after ``max_settled`` nodes.
+
+    ``clear`` (H x W bool) marks cells whose every move stays inside the grid and touches only passable cells
+    (planner.graph computes it once per graph); their moves skip the bounds and passability checks.
+    The edge weight is :func:`edge_weight`, written out inline here with the heap for speed; tests check the two
+    against each other through networkx.
     """
     H, W = z.shape
     N = H * W
     zf = z.ravel()
+    clsf = cls.ravel()
+    clearf = clear.ravel()
     dist = np.full(N, np.inf)
     pred = np.full(N, -1, dtype=np.int8)
     done = np.zeros(N, dtype=np.bool_)
-    cap = 1024
-    keys = np.empty(cap)
-    nodes = np.empty(cap, dtype=np.int64)
-    size = 0
     K = offsets.shape[0]
+    M = cells.shape[1]
+    n = curves.shape[1]
+    uniform = curves.shape[0] == 1
+    # Per move: flat offsets of the touched cells, 1 / (run * step), and the integer move.
+    coff = np.empty((K, M), dtype=np.int64)
+    for k in range(K):
+        for j in range(M):
+            coff[k, j] = cells[k, j, 0] * W + cells[k, j, 1]
+    inv = np.empty(K)
+    for k in range(K):
+        inv[k] = 1.0 / (run[k] * step)
+    x0 = grade0 / step
+    sgn = -1.0 if reverse else 1.0
+    # Indexed 4-ary heap with decrease-key: every node is popped once (lazy deletion popped ~4x as many).
+    keys = np.empty(N)
+    nodes = np.empty(N, dtype=np.int32)
+    pos = np.full(N, -1, dtype=np.int32)  # heap slot of a node, -1 when not in the heap
+    size = 0
     tr = target // W if target >= 0 else 0
     tc = target - tr * W if target >= 0 else 0
+    use_h = h_rate > 0.0 and target >= 0
     dist[source] = 0.0
     h0 = 0.0
-    if h_rate > 0.0 and target >= 0:
-        sr = source // W
-        sc = source - sr * W
-        h0 = h_rate * math.hypot((sr - tr) * dy, (sc - tc) * dx)
-    keys, nodes, size = _push(keys, nodes, size, h0, source)
+    if use_h:
+        h0 = h_rate * math.hypot((source // W - tr) * dy, (source % W - tc) * dx)
+    keys[0] = h0
+    nodes[0] = source
+    pos[source] = 0
+    size = 1
     settled = 0
     status = STATUS_DONE
     while size > 0:
-        key, u, size = _pop(keys, nodes, size)
-        if done[u]:
-            continue
+        # pop the root
+        key = keys[0]
+        u = nodes[0]
+        pos[u] = -1
+        size -= 1
+        if size > 0:
+            lk = keys[size]
+            ln = nodes[size]
+            i = 0
+            while True:
+                l = 4 * i + 1  # 4-ary heap: half the depth of a binary one, children share a cache line
+                if l >= size:
+                    break
+                m = l
+                mk = keys[l]
+                e = l + 4 if l + 4 <= size else size
+                for q in range(l + 1, e):
+                    if keys[q] < mk:
+                        mk = keys[q]
+                        m = q
+                if mk >= lk:
+                    break
+                keys[i] = keys[m]
+                nodes[i] = nodes[m]
+                pos[nodes[i]] = i
+                i = m
+            keys[i] = lk
+            nodes[i] = ln
+            pos[ln] = i
         if key > max_cost:
             status = STATUS_BUDGET
             break
@@ -171,25 +170,86 @@ def grid_search(z, cls, source, target, stop_at_target, max_cost, max_settled, o
         ru = u // W
         cu = u - ru * W
         du = dist[u]
+        zu = zf[u]
+        free = clearf[u]
         for k in range(K):
             rv = ru + offsets[k, 0]
             cv = cu + offsets[k, 1]
-            if rv < 0 or rv >= H or cv < 0 or cv >= W:
-                continue
+            if not free:
+                if rv < 0 or rv >= H or cv < 0 or cv >= W:
+                    continue
+                ok = True
+                for j in range(ncell[k]):
+                    if clsf[u + coff[k, j]] < 0:
+                        ok = False
+                        break
+                if not ok:
+                    continue
             v = rv * W + cv
             if done[v]:
                 continue
-            w = edge_weight(zf, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, step, potential, reverse)
-            if w == np.inf:
+            rise = sgn * (zf[v] - zu)
+            x = rise * inv[k] - x0
+            if not (x >= 0.0 and x <= n - 1):
                 continue
+            i = int(x)
+            if i >= n - 1:
+                i = n - 2
+            t = x - i
+            if uniform:
+                a = curves[0, i]
+                b = curves[0, i + 1]
+                if t == 0.0:
+                    wpm = a
+                elif a == np.inf or b == np.inf:
+                    continue
+                else:
+                    wpm = a + t * (b - a)
+                if wpm == np.inf:
+                    continue
+            else:
+                wpm = 0.0
+                for j in range(ncell[k]):
+                    f = share[k, j]
+                    if f > 0.0:
+                        c = clsf[u + coff[k, j]]
+                        a = curves[c, i]
+                        b = curves[c, i + 1]
+                        if t == 0.0:
+                            wc = a
+                        elif a == np.inf or b == np.inf:
+                            wc = np.inf
+                        else:
+                            wc = a + t * (b - a)
+                        wpm += f * wc
+                if wpm == np.inf:
+                    continue
+            w = run[k] * wpm - potential * rise
+            if potential != 0.0 and w < 0.0:
+                w = 0.0
             nd = du + w
             if nd < dist[v]:
                 dist[v] = nd
                 pred[v] = k
-                h = 0.0
-                if h_rate > 0.0 and target >= 0:
-                    h = h_rate * math.hypot((rv - tr) * dy, (cv - tc) * dx)
-                keys, nodes, size = _push(keys, nodes, size, nd + h, v)
+                hk = nd
+                if use_h:
+                    hk += h_rate * math.hypot((rv - tr) * dy, (cv - tc) * dx)
+                # insert, or decrease the key in place; then sift up
+                i = pos[v]
+                if i < 0:
+                    i = size
+                    size += 1
+                while i > 0:
+                    p = (i - 1) >> 2
+                    if keys[p] <= hk:
+                        break
+                    keys[i] = keys[p]
+                    nodes[i] = nodes[p]
+                    pos[nodes[i]] = i
+                    i = p
+                keys[i] = hk
+                nodes[i] = v
+                pos[v] = i
     return dist, pred, settled, status
 
 

@@ -65,6 +65,7 @@ class GridGraph:
     weights: np.ndarray  # (C, n) search weight per horizontal metre (the kernel subtracts potential * rise)
     potential: float  # J per metre of height (m g) for energy objectives, 0 for time
     h_rate: float  # admissible A* rate per horizontal metre of the reweighted weights
+    clear: np.ndarray = field(repr=False, default=None)  # cells whose every move is in bounds and passable
     edge_cost: object = field(repr=False, default=None)
 
     @property
@@ -85,7 +86,7 @@ class GridGraph:
             drop = (float(t.height_range[1]) - zs) if reverse else (zs - float(t.height_range[0]))
             bound = max_cost + self.potential * max(drop, 0.0)
         dist, pred, settled, status = _search.grid_search(
-            z, self.classes, int(source), int(target), bool(stop_at_target), float(bound), int(max_settled),
+            z, self.classes, self.clear, int(source), int(target), bool(stop_at_target), float(bound), int(max_settled),
             nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells, self.weights, self.curves.grade0,
             self.curves.step, float(self.potential), bool(reverse), float(h), nb.dx, nb.dy)
         cost = dist.reshape(t.shape)
@@ -170,8 +171,19 @@ def prepare(terrain, *, robot: RobotParams | None = None, surface: Surface | Non
         raise PlannerError("'edge_cost' recovers more energy on a descent than the height released "
                            f"(weight {worst:.3g} J/m after removing m g dz); exact search needs cost >= m g dz")
     h_rate = max(worst, 0.0)
-    return GridGraph(terrain, robot, neighbour_table(connectivity, terrain.dx, terrain.dy), cls, tuple(surfaces),
-                     curves, objective, time_cost_w, weights, potential, h_rate, edge_cost)
+    nbr = neighbour_table(connectivity, terrain.dx, terrain.dy)
+    return GridGraph(terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w, weights, potential,
+                     h_rate, _clear_cells(cls, nbr), edge_cost)
+
+
+def _clear_cells(cls: np.ndarray, nbr: NeighbourTable) -> np.ndarray:
+    """Cells whose whole move neighbourhood (radius = the longest move) lies inside the grid and is passable."""
+    from scipy.ndimage import minimum_filter
+
+    radius = int(np.abs(nbr.offsets).max())
+    ok = minimum_filter((cls >= 0).astype(np.uint8), size=2 * radius + 1, mode="constant", cval=0).astype(bool)
+    ok.setflags(write=False)
+    return ok
 
 
 def _sample(edge_cost, surfaces, max_grade, regen):

@@ -1,0 +1,142 @@
+"""Benchmark the planner: a route plus the full one-way range in one search, on 1024^2 (and 2048^2) terrains.
+
+Each measurement runs in a fresh subprocess, which reports its wall time and its peak resident memory
+(ru_maxrss, which also counts numba's allocations that tracemalloc cannot see). Baselines, on the same edges
+(planner._search.all_edges gives every edge with the same weights):
+  * scipy.sparse.csgraph.dijkstra from the start, graph build (edge list + CSR matrix) included;
+  * networkx single_source_dijkstra_path_length, on 256^2 and extrapolated to 1024^2 by N log N, since the
+    full size takes tens of minutes.
+The terrain is seeded random rough ground at robot scale (0.02 m cells, +-0.2 rad typical slopes) with a few
+impassable holes; the surface is the default; the budget covers the whole terrain ("full range").
+
+    python benchmarks/bench_planner.py [--sizes 1024,2048] [--nx-size 256]
+
+Targets (issue 4): <= 0.4 s and <= 300 MB peak at 1024^2, 16-connected; 2048^2 in <= 2 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import subprocess
+import sys
+
+WORKER = r"""
+import json, resource, sys, time
+import numpy as np
+from planner import Cell, Terrain, prepare
+from planner.graph import default_table
+mode, n = sys.argv[1], int(sys.argv[2])
+
+def terrain(n, seed=0):
+    rng = np.random.default_rng(seed)
+    k = np.fft.fftfreq(n)[:, None] ** 2 + np.fft.fftfreq(n)[None, :] ** 2
+    spec = (rng.normal(size=(n, n)) + 1j * rng.normal(size=(n, n))) / np.maximum(k, 1.0 / n**2) ** 0.9
+    h = np.real(np.fft.ifft2(spec))
+    h *= 0.6 * 0.02 / np.std(np.diff(h, axis=1))  # typical grade 0.6 / 3 ~ 0.2 rad at 0.02 m cells
+    holes = rng.random((n, n)) < 0.002
+    holes[0, 0] = holes[-1, -1] = False
+    h[holes] = np.nan
+    return Terrain(h, 0.02)
+
+t = terrain(n)
+default_table()
+small = terrain(16)
+g0 = prepare(small); g0.search(0, target=255, stop_at_target=False)  # compile outside the timing
+out = {}
+if mode == "ours":
+    t0 = time.perf_counter()
+    g = prepare(t)
+    t1 = time.perf_counter()
+    goal = n * n - 1
+    res = g.search(0, target=goal, stop_at_target=False)  # route to goal and the full range in one search
+    if not np.isfinite(res.cost.flat[goal]):  # the far corner walled off: route to the costliest reached cell
+        goal = int(np.argmax(np.where(np.isfinite(res.cost), res.cost, -1).ravel()))
+    cells = g.path(res, goal)
+    t2 = time.perf_counter()
+    out = {"prepare_s": t1 - t0, "search_s": t2 - t1, "total_s": t2 - t0, "settled": res.settled,
+           "goal_cost": float(res.cost.flat[goal]), "route_vertices": len(cells),
+           "costs": [float(np.nanmax(np.where(np.isfinite(res.cost), res.cost, np.nan)))],
+           "reached_fraction": float(np.isfinite(res.cost).mean())}
+elif mode == "scipy":
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import dijkstra
+    from planner import _search
+    g = prepare(t)
+    nb = g.nbr
+    t0 = time.perf_counter()
+    us, vs, ws = _search.all_edges(t.heights, g.classes, nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
+                                   g.weights, g.curves.grade0, g.curves.step)
+    ws = np.maximum(ws, 1e-300)  # csgraph drops explicit zeros
+    m = csr_matrix((ws, (us, vs)), shape=(n * n, n * n))
+    t1 = time.perf_counter()
+    d = dijkstra(m, directed=True, indices=0)
+    t2 = time.perf_counter()
+    out = {"build_s": t1 - t0, "search_s": t2 - t1, "total_s": t2 - t0, "edges": int(len(ws)),
+           "costs": [float(np.nanmax(np.where(np.isfinite(d), d, np.nan)))]}
+elif mode == "networkx":
+    import networkx as nx
+    from planner import _search
+    g = prepare(t)
+    nb = g.nbr
+    t0 = time.perf_counter()
+    us, vs, ws = _search.all_edges(t.heights, g.classes, nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
+                                   g.weights, g.curves.grade0, g.curves.step)
+    G = nx.DiGraph()
+    G.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist()))
+    t1 = time.perf_counter()
+    d = nx.single_source_dijkstra_path_length(G, 0)
+    t2 = time.perf_counter()
+    out = {"build_s": t1 - t0, "search_s": t2 - t1, "total_s": t2 - t0, "costs": [max(d.values())]}
+out["peak_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(json.dumps(out))
+"""
+
+
+def run(mode: str, n: int) -> dict:
+    proc = subprocess.run([sys.executable, "-c", WORKER, mode, str(n)], capture_output=True, text=True, check=True)
+    return json.loads(proc.stdout)
+
+
+def baseline_rss() -> float:
+    code = ("import resource; import numpy, scipy, numba; from planner import prepare; "
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
+    return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--sizes", default="1024,2048")
+    ap.add_argument("--nx-size", type=int, default=256)
+    args = ap.parse_args()
+    sizes = [int(s) for s in args.sizes.split(",")]
+    base_mb = baseline_rss()
+    print(f"interpreter + numpy/scipy/numba/planner imported: {base_mb:.0f} MB resident")
+    for n in sizes:
+        ours = run("ours", n)
+        print(f"{n}^2, 16-connected, route + full one-way range in one search: {ours['total_s']:.3f} s "
+              f"(prepare {ours['prepare_s']:.3f} s, search {ours['search_s']:.3f} s, {ours['settled']:,} cells "
+              f"settled, {ours['reached_fraction']:.1%} of the terrain reachable), peak {ours['peak_mb']:.0f} MB ({ours['peak_mb'] - base_mb:.0f} MB above the imports)")
+        if n == 1024:
+            sc = run("scipy", n)
+            same = math.isclose(sc["costs"][0], ours["costs"][0], rel_tol=1e-9)
+            print(f"  baseline scipy.sparse.csgraph.dijkstra, build included: {sc['total_s']:.3f} s (build "
+                  f"{sc['build_s']:.3f} s, search {sc['search_s']:.3f} s, {sc['edges']:,} edges), peak "
+                  f"{sc['peak_mb']:.0f} MB; same goal cost: {same}; ratio scipy / ours {sc['total_s'] / ours['total_s']:.1f}x")
+            m = args.nx_size
+            nxr = run("networkx", m)
+            ours_m = run("ours", m)
+            scale = (n * n * math.log(n * n)) / (m * m * math.log(m * m))
+            est = nxr["total_s"] * scale
+            print(f"  baseline networkx on {m}^2: {nxr['total_s']:.2f} s (ours there {ours_m['total_s']:.4f} s; same "
+                  f"largest cost: {math.isclose(nxr['costs'][0], ours_m['costs'][0], rel_tol=1e-9)}); extrapolated "
+                  f"to {n}^2 by N log N: {est:.0f} s; ratio networkx / ours {est / ours['total_s']:.0f}x")
+            ok = ours["total_s"] <= 0.4 and ours["peak_mb"] - base_mb <= 300
+            print(f"  target <= 0.4 s and <= 300 MB at 1024^2: {'met' if ok else 'NOT met'}")
+        if n == 2048:
+            print(f"  target 2048^2 in <= 2 s: {'met' if ours['total_s'] <= 2 else 'NOT met'}")
+
+
+if __name__ == "__main__":
+    main()
