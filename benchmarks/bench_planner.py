@@ -123,7 +123,7 @@ def main() -> None:
             same = math.isclose(sc["costs"][0], ours["costs"][0], rel_tol=1e-9)
             print(f"  baseline scipy.sparse.csgraph.dijkstra, build included: {sc['total_s']:.3f} s (build "
                   f"{sc['build_s']:.3f} s, search {sc['search_s']:.3f} s, {sc['edges']:,} edges), peak "
-                  f"{sc['peak_mb']:.0f} MB; same goal cost: {same}; ratio scipy / ours {sc['total_s'] / ours['total_s']:.1f}x")
+                  f"{sc['peak_mb']:.0f} MB; same largest reached cost: {same}; ratio scipy / ours {sc['total_s'] / ours['total_s']:.1f}x")
             m = args.nx_size
             nxr = run("networkx", m)
             ours_m = run("ours", m)
