@@ -146,6 +146,47 @@ class Surface:
         return asdict(self)
 
 
+@dataclass(frozen=True)
+class SurfacePreset:
+    """A named ground type: its :class:`Surface` and where the numbers come from."""
+
+    name: str
+    surface: Surface
+    description: str
+    source: str
+
+    def to_dict(self) -> dict:
+        return {"name": self.name, "mu": self.surface.mu, "k_s_n_per_m": self.surface.k_s,
+                "description": self.description, "source": self.source}
+
+
+# Friction coefficients of small plastic/rubber-tipped feet and the surface's tangential stiffness are not
+# measured in the paper beyond its defaults; the other values are order-of-magnitude choices within the COT
+# table's range (mu 0.1..1.2, k_s 20..1e5 N/m), stated as assumed.
+SURFACES: dict[str, SurfacePreset] = {
+    p.name: p
+    for p in (
+        SurfacePreset("paper", Surface(0.5, 100.0), "the paper's default contact (Sec. II.D)",
+                      "Zarrouk & Fearing, Sec. II.D"),
+        SurfacePreset("concrete", Surface(0.8, 1e5), "dry concrete or rock: stiff, high friction", "assumed"),
+        SurfacePreset("grass", Surface(0.5, 100.0),
+                      "short grass: compliant (a Winkler-like foundation, Sec. V.A), moderate friction", "assumed"),
+        SurfacePreset("gravel", Surface(0.45, 2e3), "loose gravel: fairly stiff, lower friction", "assumed"),
+        SurfacePreset("sand", Surface(0.4, 300.0), "dry sand: soft, low friction", "assumed"),
+        SurfacePreset("ice", Surface(0.1, 1e5), "ice or wet polished stone: stiff, very low friction", "assumed"),
+    )
+}
+"""Named surfaces for the planner's front ends (``--surface NAME``, ``GET /surfaces``)."""
+
+
+def surface_preset(name: str) -> Surface:
+    """The named surface; an unknown name raises KeyError listing the valid ones."""
+    try:
+        return SURFACES[name].surface
+    except KeyError:
+        raise KeyError(f"unknown surface {name!r}; valid: {sorted(SURFACES)}") from None
+
+
 ROBOTS: dict[str, RobotParams] = {"paper-30g": RobotParams()}
 """Named robot presets. ``paper-30g`` is the robot of the paper's Sec. II.D."""
 

@@ -79,3 +79,17 @@ def test_from_dict_round_trip_and_unknown_key():
     assert RobotParams.from_dict(r.to_dict()) == r
     with pytest.raises(ParameterError, match="unknown robot parameter"):
         RobotParams.from_dict({"mass": 0.03, "legs": 8})
+
+
+def test_surface_presets_are_within_the_table_and_unknown_names_list_the_valid_ones():
+    from costmodel.params import SURFACES, surface_preset
+    from costmodel.table import CotTable
+
+    table = CotTable.load()
+    for preset in SURFACES.values():
+        s = preset.surface
+        assert table.mus[0] <= s.mu <= table.mus[-1] and table.kss[0] <= s.k_s <= table.kss[-1]
+        assert preset.source
+    assert surface_preset("paper") == Surface()
+    with pytest.raises(KeyError, match="concrete"):
+        surface_preset("lava")
