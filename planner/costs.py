@@ -156,7 +156,6 @@ def surface_classes(terrain, surface: Surface | None, default: Surface):
             keys = sorted(int(k) for k in terrain.legend)
             index = {k: i for i, k in enumerate(keys)}
             surfaces = [Surface(mu=float(terrain.legend[k]["mu"]), k_s=float(terrain.legend[k]["k_s"])) for k in keys]
-            lut = np.full(max(keys) + 1 - min(0, min(keys)), -1, dtype=np.int32)
             cls = np.full(terrain.shape, -1, dtype=np.int32)
             raw = np.asarray(terrain.classes)
             for k, i in index.items():

@@ -278,3 +278,34 @@ def test_custom_edge_cost_function_is_used():
     # The function is sampled on a grade grid of step 1e-4 and interpolated linearly: error ~ step^2 / 8.
     assert r.energy_j == pytest.approx(r.distance_m, rel=1e-8)
     assert r.duration_s == pytest.approx(r.distance_m / 0.1, rel=1e-8)
+
+
+def test_surface_layers_are_costed_per_cell_and_steer_the_route():
+    # Level ground, a band of high-friction ground across the middle except a gap at one side. On the level the
+    # sliding losses dominate and scale with mu, so the grippy band costs more to cross (sand would cost less).
+    n = 21
+    classes = np.zeros((n, n), dtype=np.int64)
+    classes[8:13, :] = 1
+    classes[8:13, 17:] = 0
+    legend = {0: {"mu": 0.3, "k_s": 1e4, "name": "smooth (assumed)"}, 1: {"mu": 1.0, "k_s": 1e4, "name": "grippy"}}
+    t = Terrain(np.zeros((n, n)), 0.05, classes=classes, legend=legend)
+    firm, sand = (TABLE.cot(0.0, d["mu"], d["k_s"]) for d in legend.values())  # cheap, expensive
+    assert sand > 1.5 * firm
+    r = plan_route(t, Cell(0, 3), Cell(20, 3))
+    on_sand = classes[r.cells[:, 0], r.cells[:, 1]] == 1
+    straight_sand = 5 * 0.05 * sand + 15 * 0.05 * firm
+    assert r.energy_j < straight_sand * ROBOT.mass * G  # cheaper than ploughing through the sand
+    assert on_sand.sum() <= 1  # it detours through the firm gap
+    # A straight move inside one class costs that class's COT exactly; a uniform override ignores the layers.
+    one = plan_route(t, Cell(0, 3), Cell(0, 10))
+    assert one.energy_j == pytest.approx(7 * 0.05 * firm * ROBOT.mass * G, rel=1e-6)
+    u = plan_route(t, Cell(0, 3), Cell(20, 3), surface=Surface(1.0, 1e4))
+    assert u.energy_j == pytest.approx(20 * 0.05 * sand * ROBOT.mass * G, rel=1e-6)
+
+
+def test_rubble_sample_plans_with_its_surface_classes():
+    rubble = load_terrain(SAMPLES / "rubble.npz")
+    r = plan_route(rubble, Cell(5, 5), Cell(120, 120))
+    assert r.energy_j > 0 and np.all(rubble.passable[r.cells[:, 0], r.cells[:, 1]])
+    graph = prepare(rubble)
+    assert len(graph.surfaces) == 3
