@@ -285,17 +285,17 @@ def test_surface_layers_are_costed_per_cell_and_steer_the_route():
     # sliding losses dominate and scale with mu, so the grippy band costs more to cross (sand would cost less).
     n = 21
     classes = np.zeros((n, n), dtype=np.int64)
-    classes[8:13, :] = 1
-    classes[8:13, 17:] = 0
+    classes[5:16, :] = 1  # 11 rows of grippy ground ...
+    classes[5:16, 6:] = 0  # ... with a smooth gap three columns east of the straight line
     legend = {0: {"mu": 0.3, "k_s": 1e4, "name": "smooth (assumed)"}, 1: {"mu": 1.0, "k_s": 1e4, "name": "grippy"}}
     t = Terrain(np.zeros((n, n)), 0.05, classes=classes, legend=legend)
     firm, sand = (TABLE.cot(0.0, d["mu"], d["k_s"]) for d in legend.values())  # cheap, expensive
     assert sand > 1.5 * firm
     r = plan_route(t, Cell(0, 3), Cell(20, 3))
     on_sand = classes[r.cells[:, 0], r.cells[:, 1]] == 1
-    straight_sand = 5 * 0.05 * sand + 15 * 0.05 * firm
-    assert r.energy_j < straight_sand * ROBOT.mass * G  # cheaper than ploughing through the sand
-    assert on_sand.sum() <= 1  # it detours through the firm gap
+    straight = (11 * 0.05 * sand + 9 * 0.05 * firm) * ROBOT.mass * G
+    assert r.energy_j < straight  # cheaper than ploughing straight through the band
+    assert on_sand.sum() == 0  # it detours through the gap
     # A straight move inside one class costs that class's COT exactly; a uniform override ignores the layers.
     one = plan_route(t, Cell(0, 3), Cell(0, 10))
     assert one.energy_j == pytest.approx(7 * 0.05 * firm * ROBOT.mass * G, rel=1e-6)
