@@ -3,27 +3,18 @@
 from __future__ import annotations
 
 import math
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from ._io import atomic_savefig
+
 
 def save_figure(fig, path) -> Path:
-    """Save a matplotlib figure to ``path`` via a temporary file in the same folder and a rename."""
+    """Save a matplotlib figure to ``path`` atomically (costmodel._io), creating its folder."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=path.suffix or ".png", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=fig.dpi, bbox_inches="tight")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+    return atomic_savefig(fig, path, dpi=fig.dpi, bbox_inches="tight")
 
 
 def plot_cot_curve(curve: dict, path) -> Path:

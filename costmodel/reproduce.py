@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _kernels as K
+from ._io import atomic_savefig, atomic_write_text
 from .compliant import SimOptions, simulate
 from .params import RobotParams, Surface, normal_loads
 from .rigid import simulate_rigid
@@ -143,33 +144,6 @@ def _pct(v, spec=".1f") -> str:
     if v is None or not math.isfinite(float(v)):
         return _f(v)
     return format(100.0 * float(v), spec) + " %"
-
-
-def _tmp_name(path: Path) -> Path:
-    return path.with_name(f".{path.name}.{os.getpid()}.tmp")
-
-
-def _atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to a temporary file next to ``path``, then rename it over ``path``."""
-    tmp = _tmp_name(path)
-    try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def _atomic_savefig(fig, path: Path) -> None:
-    """Save a PNG to a temporary file next to ``path``, then rename it over ``path``."""
-    tmp = _tmp_name(path)
-    try:
-        fig.savefig(tmp, format="png", dpi=120)
-        os.replace(tmp, path)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
 
 
 def _ends(beyond: dict) -> str:
@@ -624,7 +598,7 @@ def _fig3(plt, path, traces, robot):
     axes[-1].set_xlabel("time from rest [s]  (grey lines: step boundaries; leg 1 is in stance in odd intervals)")
     fig.suptitle("Paper Fig. 3: torque of one leg (leg 1) during five cycles from rest")
     fig.tight_layout()
-    _atomic_savefig(fig, path)
+    atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -664,7 +638,7 @@ def _fig4(plt, path, traces):
                  f"slope {DEFAULT_SLOPE:g} rad; each print drawn from its touchdown point (black dot) to liftoff "
                  "(square), true aspect", fontsize=11)
     fig.tight_layout()
-    _atomic_savefig(fig, path)
+    atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -691,7 +665,7 @@ def _fig5(plt, path, run):
     b.grid(alpha=0.3, which="both")
     fig.suptitle(f"Paper Fig. 5: energy per step from rest (compliant model, slope {DEFAULT_SLOPE:g} rad)")
     fig.tight_layout()
-    _atomic_savefig(fig, path)
+    atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -719,7 +693,7 @@ def _fig6(plt, path, sweep, crit, coc_opt):
     ax.set_title("Paper Fig. 6: cost of transport and cost of climbing vs slope (steady state)\n"
                  "compliant model with the heading held (hexcot's default)", fontsize=11)
     fig.tight_layout()
-    _atomic_savefig(fig, path)
+    atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -739,7 +713,7 @@ def _fig7(plt, path, trace, robot, step):
     ax.legend(fontsize=9)
     ax.set_title(f"Paper Fig. 7: elastic energy during one steady step (compliant, slope {DEFAULT_SLOPE:g} rad)")
     fig.tight_layout()
-    _atomic_savefig(fig, path)
+    atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -787,7 +761,7 @@ def _fig8(plt, path, sweep, crit, cross):
     fig.suptitle("Paper Fig. 8: energy per steady cycle by consumption factor vs slope "
                  "(compliant model: heading held, hexcot's default)")
     fig.tight_layout()
-    _atomic_savefig(fig, path)
+    atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -812,7 +786,7 @@ def _fig9(plt, path, freq):
     ax.legend(fontsize=8)
     ax.set_title("Paper Fig. 9: cost of transport vs actuation frequency (steady state)")
     fig.tight_layout()
-    _atomic_savefig(fig, path)
+    atomic_savefig(fig, path, dpi=120)
     plt.close(fig)
 
 
@@ -1442,7 +1416,7 @@ def reproduce(out_dir, quick: bool = False) -> Path:
     md = _markdown(v, claims, cfg, runtime)
     del v["runs_obj"]
     report = out / "reproduction.md"
-    _atomic_write_text(report, md + "\n")
+    atomic_write_text(report, md + "\n")
 
     coc_public = {m: {k: val for k, val in d.items() if k not in ("grid", "coc_grid")}
                   for m, d in v["coc_optimum"].items()}
@@ -1475,5 +1449,5 @@ def reproduce(out_dir, quick: bool = False) -> Path:
             "sweep": v["sweep"],
         },
     }
-    _atomic_write_text(out / "reproduction.json", json.dumps(_jsonable(payload), indent=1) + "\n")
+    atomic_write_text(out / "reproduction.json", json.dumps(_jsonable(payload), indent=1) + "\n")
     return report

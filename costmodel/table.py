@@ -24,7 +24,6 @@ import json
 import math
 import os
 import sys
-import tempfile
 import time
 import zipfile
 from collections.abc import Sequence
@@ -35,6 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _interp
+from ._io import atomic_write
 from .compliant import DEFAULT_OPTIONS, SimOptions, pack_params, simulate_batch
 from .energy import summarise
 from .errors import ParameterError, TableError
@@ -348,18 +348,14 @@ class CotTable:
         payload = {"slope": self.slopes, "mu": self.mus, "k_s": self.kss, "critical_slope": self.critical,
                    "metadata": np.array(json.dumps(self.metadata, sort_keys=True))}
         payload.update(self.arrays)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh:
+
+        def write(tmp):
+            with open(tmp, "wb") as fh:
                 np.savez_compressed(fh, **payload)
                 fh.flush()
                 os.fsync(fh.fileno())
-            os.chmod(tmp, 0o644)  # mkstemp creates 0600; a table is a shareable data file
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+
+        atomic_write(path, write)
         return path
 
     @classmethod

@@ -57,7 +57,7 @@ class Range:
             "area_m2": self.area_m2,
             "reachable_cells": int(self.reachable.sum()),
             "farthest": self.farthest,
-            "flat_range_m": self.flat_range_m,
+            "flat_range_m": self.flat_range_m if math.isfinite(self.flat_range_m) else None,
             "note": "energies are mechanical energy at the legs (drivetrain efficiency "
                     f"{self.battery.efficiency:g}); flat_range_m = budget / (COT(0) m g)",
         }

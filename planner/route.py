@@ -165,7 +165,7 @@ class Route:
         def lst(a):
             return [None if not math.isfinite(v) else float(v) for v in np.asarray(a, dtype=float)]
 
-        out = {**self.totals(), "objective": self.objective, "connectivity": self.connectivity,
+        out = {**_finite_or_none(self.totals()), "objective": self.objective, "connectivity": self.connectivity,
                "vertices": int(len(self.cells)), "note": MECHANICAL_NOTE.format(eff=self.efficiency),
                "battery": self.battery.to_dict(self) if self.battery else None, **self.meta}
         if profile:
@@ -178,6 +178,11 @@ class Route:
                 "segment_coc": lst(self.seg_coc),
             }
         return out
+
+
+def _finite_or_none(d: dict) -> dict:
+    """JSON has no NaN or inf: non-finite numbers become None."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
 
 
 def _node(terrain, point, what: str) -> Cell:

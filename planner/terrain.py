@@ -33,6 +33,7 @@ from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
+from costmodel._io import atomic_write
 from costmodel.errors import ParameterError
 from costmodel.params import Surface
 
@@ -990,32 +991,6 @@ def load_asc(path, *, crs=None, name: str | None = None, max_cells: int = MAX_CE
 # Writers
 
 
-def _atomic_write(path: Path, write) -> None:
-    """Call ``write(tmp_path)`` on a temporary name in the target's directory, then rename it over ``path``.
-
-    The temporary file is created with O_EXCL and mode 0o666 filtered by the umask, so the result gets the same
-    permissions as any file the process creates (tempfile.mkstemp would give 0o600).
-    """
-    directory = path.parent
-    while True:
-        tmp = directory / f".{path.name}.{secrets.token_hex(6)}.tmp{path.suffix}"
-        try:
-            fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-        except FileExistsError:
-            continue
-        os.close(fd)
-        break
-    try:
-        write(str(tmp))
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-
-
 def save_terrain(terrain: Terrain, path) -> None:
     """Write a terrain to .npz (every layer, the legend as JSON, no pickle) or .tif (heights only), atomically.
 
@@ -1081,4 +1056,4 @@ def save_terrain(terrain: Terrain, path) -> None:
     else:
         raise TerrainError(f"{path}: save_terrain writes .npz or .tif, not {path.suffix!r}")
     with _about(path, "could not be written"):
-        _atomic_write(path, write)
+        atomic_write(path, write)
