@@ -416,7 +416,7 @@ class CotTable:
         for name, v, axis in (("mu", mu, self.mus), ("k_s", k_s, self.kss)):
             bad = ~((v >= axis[0]) & (v <= axis[-1]))  # NaN counts as out of range
             if np.any(bad):
-                first = v[bad].flat[0] if v.ndim else float(v)
+                first = float(v[bad].flat[0] if v.ndim else v)
                 raise ValueError(f"'{name}' must be within the table's range [{axis[0]:g}, {axis[-1]:g}]: {first!r}")
         return mu, k_s
 
