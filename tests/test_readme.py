@@ -1,0 +1,151 @@
+"""The README cannot rot: every command in its ```console blocks is run here and its shown output checked.
+
+* `$ hexcot ...`: run through the installed entry point (cwd: a temporary folder with `data/` linked in);
+  stdout must equal the lines shown under it, exactly.
+* `$ curl ...`: run against a real `hexcot serve` on a free port; the JSON shown (possibly a subset of the
+  response's keys) must match the real response, numbers to 1e-9 relative.
+* ```python blocks: executed (same cwd).
+* `$ make run` / `$ make test`: the set-up commands; CI runs `make test` itself, and `make run` is the service
+  the e2e tests start. Any other command fails this test.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import re
+import shlex
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+SETUP = {"make run", "make test"}
+
+
+def console_blocks(text: str) -> list[list[tuple[str, list[str]]]]:
+    blocks = []
+    for body in re.findall(r"```console\n(.*?)```", text, flags=re.S):
+        cmds: list[tuple[str, list[str]]] = []
+        for line in body.splitlines():
+            if line.startswith("$ "):
+                cmds.append((line[2:].strip(), []))
+            elif cmds:
+                cmds[-1][1].append(line.rstrip())
+        blocks.append(cmds)
+    return blocks
+
+
+def commands():
+    return [c for block in console_blocks(README.read_text()) for c in block]
+
+
+def hexcot_argv() -> list[str]:
+    exe = Path(sys.executable).with_name("hexcot")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "api.cli"]
+
+
+def test_readme_has_only_checked_commands():
+    cmds = commands()
+    assert any(c.startswith("hexcot plan") for c, _ in cmds)
+    assert {c for c, _ in cmds if c.startswith("make")} <= SETUP
+    for c, _ in cmds:
+        assert c.startswith(("hexcot ", "curl ", "make ")), f"README command nobody checks: {c}"
+
+
+@pytest.fixture(scope="module")
+def workdir(tmp_path_factory):
+    d = tmp_path_factory.mktemp("readme")
+    (d / "data").symlink_to(ROOT / "data")
+    return d
+
+
+@pytest.mark.parametrize("cmd, expected", [c for c in commands() if c[0].startswith("hexcot ")],
+                         ids=lambda v: v if isinstance(v, str) else "")
+def test_readme_hexcot_command_output(cmd, expected, workdir):
+    argv = hexcot_argv() + shlex.split(cmd)[1:]
+    proc = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    got = [line.rstrip() for line in proc.stdout.rstrip("\n").splitlines()]
+    want = list(expected)
+    while want and want[-1] == "":
+        want.pop()
+    assert got == want
+
+
+def test_readme_python_blocks_run(workdir):
+    for code in re.findall(r"```python\n(.*?)```", README.read_text(), flags=re.S):
+        cwd = os.getcwd()
+        os.chdir(workdir)
+        try:
+            exec(compile(code, "README.md", "exec"), {"__name__": "readme"})
+        finally:
+            os.chdir(cwd)
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    port = _free_port()
+    data = tmp_path_factory.mktemp("readme-data")
+    proc = subprocess.Popen(hexcot_argv() + ["serve", "--port", str(port), "--data-dir", str(data)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    base = f"http://127.0.0.1:{port}"
+    import httpx
+
+    deadline = time.monotonic() + 60
+    while True:
+        try:
+            if httpx.get(base + "/health", timeout=2).status_code == 200:
+                break
+        except httpx.HTTPError:
+            pass
+        if proc.poll() is not None or time.monotonic() > deadline:
+            proc.kill()
+            pytest.fail(f"hexcot serve did not come up: {proc.stderr.read() if proc.stderr else ''}")
+        time.sleep(0.2)
+    yield base
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
+def _subset(want, got, path="$"):
+    if isinstance(want, dict):
+        assert isinstance(got, dict), path
+        for k, v in want.items():
+            assert k in got, f"{path}.{k} missing"
+            _subset(v, got[k], f"{path}.{k}")
+    elif isinstance(want, list):
+        assert isinstance(got, list) and len(got) == len(want), path
+        for i, (a, b) in enumerate(zip(want, got)):
+            _subset(a, b, f"{path}[{i}]")
+    elif isinstance(want, float) and isinstance(got, (int, float)):
+        assert math.isclose(want, got, rel_tol=1e-9, abs_tol=1e-12), f"{path}: {want} != {got}"
+    else:
+        assert want == got, f"{path}: {want!r} != {got!r}"
+
+
+@pytest.mark.skipif(shutil.which("curl") is None, reason="curl is not installed")
+@pytest.mark.parametrize("cmd, expected", [c for c in commands() if c[0].startswith("curl ")],
+                         ids=lambda v: v[:60] if isinstance(v, str) else "")
+def test_readme_curl_command_output(cmd, expected, server, workdir):
+    cmd = cmd.replace("http://127.0.0.1:8000", server)
+    proc = subprocess.run(cmd, shell=True, cwd=workdir, capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}"))
+    assert proc.returncode == 0, proc.stderr
+    _subset(json.loads("\n".join(expected)), json.loads(proc.stdout))
