@@ -1,4 +1,5 @@
 # The two commands of the README. Both create .venv on a fresh clone (Python 3.11+ on PATH as python3).
+# make run [PORT=8000] [DATA_DIR=...]: the HTTP service on the bundled COT table and sample terrains.
 PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
@@ -14,7 +15,7 @@ $(STAMP): pyproject.toml
 	@touch $@
 
 run: $(STAMP)
-	$(BIN)/hexcot sim
+	$(BIN)/hexcot serve $(if $(PORT),--port $(PORT)) $(if $(DATA_DIR),--data-dir $(DATA_DIR))
 
 test: $(STAMP)
 	$(BIN)/python -m pytest -q

@@ -690,7 +690,7 @@ def _add_planner_commands(sub) -> None:
     p.add_argument("--host", help="interface to listen on (default 127.0.0.1, this machine only)")
     p.add_argument("--port", type=_int_in("--port", 1, 65535), help="TCP port (default 8000)")
     p.add_argument("--workers", type=_int_in("--workers", 1, 1024), help="worker processes (default 1)")
-    p.add_argument("--data-dir", metavar="DIR", help="folder of terrain files the service offers by name")
+    p.add_argument("--data-dir", metavar="DIR", help="where the service keeps uploaded terrains (DIR/terrains; default ~/.local/share/hexcot)")
     p.set_defaults(func=cmd_serve)
 
 

@@ -8,6 +8,7 @@ from .errors import (
     NoRouteError,
     OutOfTerrainError,
     PlannerError,
+    SearchLimitError,
     TerrainError,
 )
 from .battery import Battery
@@ -35,4 +36,5 @@ __all__ = [
     "ImpassableError",
     "NoRouteError",
     "BudgetError",
+    "SearchLimitError",
 ]

@@ -12,7 +12,8 @@ energy objectives, 0 for time) keeps every weight >= 0 even when downhill steps 
 exact; callers add ``potential * (z_v - z_start)`` back. A move is absent when any cell it touches is impassable
 (class < 0) or its grade is outside the curves or where they are inf.
 
-``reverse=True`` searches the reversed graph: dist[v] is then the cost of the best path from v TO the source.
+The kernels release the GIL (nogil): searches in a service's thread pool run in parallel and leave the event
+loop free. ``reverse=True`` searches the reversed graph: dist[v] is then the cost of the best path from v TO the source.
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ def edge_weight(z, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, st
     return w
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def grid_search(z, cls, clear, source, target, stop_at_target, max_cost, max_settled, offsets, run, cells, share,
                 ncell, curves, grade0, step, potential, reverse, h_rate, dx, dy):
     """Dijkstra (h_rate = 0) or A* (h_rate > 0, straight-line distance to ``target`` times h_rate) from source.
@@ -253,7 +254,7 @@ def grid_search(z, cls, clear, source, target, stop_at_target, max_cost, max_set
     return dist, pred, settled, status
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def reachable_components(cls, source, offsets, cells, ncell):
     """Cells connected to ``source`` through moves whose touched cells are all passable (slope ignored)."""
     H, W = cls.shape
@@ -290,7 +291,7 @@ def reachable_components(cls, source, offsets, cells, ncell):
     return seen
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def all_edges(z, cls, offsets, run, cells, share, ncell, curves, grade0, step):
     """Every finite edge (u, v, weight) of the graph with potential 0: for cross-checks (networkx, scipy)."""
     H, W = z.shape

@@ -41,3 +41,7 @@ class NoRouteError(PlannerError):
 
 class BudgetError(PlannerError):
     """A battery or energy budget input breaks its rule (e.g. ``'battery_wh' must be finite and > 0``)."""
+
+
+class SearchLimitError(PlannerError):
+    """A search settled more cells than its per-query limit (``max_settled``) allows, and was stopped."""

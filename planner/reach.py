@@ -9,7 +9,7 @@ import numpy as np
 
 from . import _search
 from .battery import J_PER_WH, Battery
-from .errors import BudgetError, PlannerError
+from .errors import BudgetError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, prepare
 from .neighbours import DEFAULT_CONNECTIVITY
 from .route import _node
@@ -93,7 +93,7 @@ def reachable(terrain, start, battery: Battery, *, round_trip: bool = False, rob
     budget = battery.budget_j
     out = g.search(src, max_cost=budget, max_settled=max_settled)
     if out.status == _search.STATUS_LIMIT:
-        raise PlannerError(f"the range search settled {out.settled} cells: over the per-query limit "
+        raise SearchLimitError(f"the range search settled {out.settled} cells: over the per-query limit "
                            f"'max_settled' = {max_settled}")
     to_reach = out.cost
     back = None

@@ -11,7 +11,7 @@ from costmodel.params import G
 
 from . import _search
 from .battery import J_PER_WH, Battery
-from .errors import ImpassableError, NoRouteError, PlannerError
+from .errors import ImpassableError, NoRouteError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, prepare
 from .neighbours import DEFAULT_CONNECTIVITY
 from .terrain import Cell
@@ -236,7 +236,7 @@ def build_route(graph: GridGraph, cells: np.ndarray, *, battery: Battery | None 
 def plan_route(terrain, start, goal, *, robot=None, surface=None, objective: str = "energy",
                connectivity: int = DEFAULT_CONNECTIVITY, battery: Battery | None = None, edge_cost=None,
                time_cost_w: float | None = None, regen: bool = False, table=None, graph: GridGraph | None = None,
-               max_settled: int = MAX_SETTLED) -> Route:
+               energy_graph: GridGraph | None = None, max_settled: int = MAX_SETTLED) -> Route:
     """The least-cost route from ``start`` to ``goal`` over ``terrain`` (exact: A* with an admissible heuristic).
 
     Parameters
@@ -255,7 +255,9 @@ def plan_route(terrain, start, goal, *, robot=None, surface=None, objective: str
     table : a :class:`costmodel.table.CotTable` (default the shipped one).
     graph : a :class:`planner.graph.GridGraph` from :func:`planner.graph.prepare` with the same settings, to
         reuse across queries (the other cost arguments are then ignored).
-    max_settled : stop with PlannerError after settling this many cells (a service's per-query limit).
+    energy_graph : with a battery and a non-energy objective, the energy graph for the way back (prepared
+        with the same settings and objective "energy"), to reuse across queries; default: prepared here.
+    max_settled : stop with SearchLimitError after settling this many cells (a service's per-query limit).
 
     Raises
     ------
@@ -270,7 +272,7 @@ def plan_route(terrain, start, goal, *, robot=None, surface=None, objective: str
     src, dst = s.row * W + s.col, t.row * W + t.col
     res = g.search(src, target=dst, max_settled=max_settled)
     if res.status == _search.STATUS_LIMIT:
-        raise PlannerError(f"the search settled {res.settled} cells without reaching the goal: over the "
+        raise SearchLimitError(f"the search settled {res.settled} cells without reaching the goal: over the "
                            f"per-query limit 'max_settled' = {max_settled}")
     if not math.isfinite(res.cost.flat[dst]):
         reason = _no_route_reason(g, src, dst)
@@ -282,7 +284,7 @@ def plan_route(terrain, start, goal, *, robot=None, surface=None, objective: str
     if battery is not None:
         if not isinstance(battery, Battery):
             raise PlannerError(f"'battery' must be a planner.Battery: {battery!r}")
-        gb = g if g.objective == "energy" else prepare(
+        gb = g if g.objective == "energy" else energy_graph or prepare(
             terrain, robot=g.robot, surface=surface, objective="energy", connectivity=g.nbr.connectivity,
             edge_cost=edge_cost, regen=regen, table=table)
         back = gb.search(src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled).cost

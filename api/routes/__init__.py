@@ -1,0 +1,1 @@
+"""One APIRouter per resource: health, catalog (robots, surfaces), cot, terrains, plan (route, range)."""

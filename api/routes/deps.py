@@ -1,0 +1,42 @@
+"""Dependencies of the routes: the app's settings, COT table, terrain store and graph cache (built once by
+:func:`api.app.create_app` and kept on ``app.state``)."""
+
+from __future__ import annotations
+
+import threading
+from typing import Annotated
+
+from fastapi import Depends, Request
+
+from costmodel.table import CotTable
+
+from ..settings import Settings
+from ..store import LruCache, TerrainStore
+
+
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def get_table(request: Request) -> CotTable:
+    return request.app.state.table
+
+
+def get_store(request: Request) -> TerrainStore:
+    return request.app.state.store
+
+
+def get_graphs(request: Request) -> LruCache:
+    return request.app.state.graphs
+
+
+def get_query_slots(request: Request) -> threading.BoundedSemaphore:
+    """The ``max_concurrent_queries`` slots: a route or range search holds one while it runs."""
+    return request.app.state.queries
+
+
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+TableDep = Annotated[CotTable, Depends(get_table)]
+StoreDep = Annotated[TerrainStore, Depends(get_store)]
+GraphsDep = Annotated[LruCache, Depends(get_graphs)]
+QuerySlotsDep = Annotated[threading.BoundedSemaphore, Depends(get_query_slots)]

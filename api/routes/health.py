@@ -1,0 +1,33 @@
+"""``GET /health``: the service is up, which COT table it runs on, the graph cache's counters and the limits."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter
+
+from ..schemas import Health
+from .deps import GraphsDep, SettingsDep, StoreDep, TableDep
+from .errors import responses
+
+router = APIRouter(tags=["health"])
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("hexcot")
+    except PackageNotFoundError:  # pragma: no cover - running from a bare checkout
+        return "0+unknown"
+
+
+VERSION = _version()
+
+
+@router.get("/health", response_model=Health, responses=responses(500))
+def health(table: TableDep, graphs: GraphsDep, store: StoreDep, settings: SettingsDep) -> dict:
+    """Status, the loaded COT table (robot, model version, grid; no file path), the prepared-graph cache's
+    counters, the number of terrains, and the limits."""
+    info = table.info()
+    info.pop("path", None)
+    return {"status": "ok", "version": VERSION, "table": info, "graph_cache": graphs.stats(),
+            "terrains": store.counts(), "limits": settings.limits()}

@@ -1,0 +1,91 @@
+"""``GET /terrains``, ``GET /terrains/{terrain_id}`` and ``POST /terrains`` (multipart upload)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import APIRouter, File, Form, UploadFile
+
+from planner import Terrain
+
+from ..schemas import TerrainOut, TerrainsOut
+from ..store import UPLOAD_OPTIONS, UPLOAD_REQUIRED, StoreError, UploadError, clean_filename, surface_ranges_ok
+from .deps import SettingsDep, StoreDep, TableDep
+from .errors import ApiError, from_store, responses
+
+router = APIRouter(prefix="/terrains", tags=["terrains"])
+
+
+@router.get("", response_model=TerrainsOut, responses=responses(500))
+def list_terrains(store: StoreDep) -> dict:
+    """The bundled terrains, then the uploaded ones (oldest first), each with its summary."""
+    data = [r.to_dict() for r in store.records()]
+    return {"data": data, "count": len(data)}
+
+
+@router.get("/{terrain_id}", response_model=TerrainOut, responses=responses(404, 422, 500))
+def get_terrain(terrain_id: str, store: StoreDep) -> dict:
+    """One terrain's summary: shape, cell size [m], bounds [m], CRS, height range [m], surface classes."""
+    try:
+        return store.record(terrain_id).to_dict()
+    except StoreError as exc:
+        raise from_store(exc) from None
+
+
+def _number(description: str, **rules):
+    return Form(allow_inf_nan=False, description=description, **rules)
+
+
+@router.post("", status_code=201, response_model=TerrainOut, responses=responses(413, 422, 500))
+def upload_terrain(
+    store: StoreDep,
+    settings: SettingsDep,
+    table: TableDep,
+    file: Annotated[UploadFile, File(description="the terrain: GeoTIFF (.tif/.tiff), 8/16-bit greyscale PNG, "
+                                     ".npy, .npz (planner.save_terrain's format) or ESRI ASCII grid (.asc); the "
+                                     "format comes from the file name's suffix")],
+    cell_size: Annotated[float | None, _number("cell size [m]: required for .png and .npy, and for a .tif "
+                                               "without georeferencing", gt=0)] = None,
+    z_scale: Annotated[float | None, _number("height per file unit [m]: required for .png (per grey level); "
+                                             "optional for .tif (e.g. 0.3048 for feet)", gt=0)] = None,
+    z_offset: Annotated[float | None, _number(".png: height of grey level 0 [m]")] = None,
+    nodata: Annotated[float | None, _number(".png: the grey level meaning 'no data'; .npy: the height value "
+                                            "meaning 'no data'")] = None,
+    crs: Annotated[str | None, Form(min_length=1, max_length=4000, pattern=r"^[^\x00-\x1f\x7f]+$",
+                                    description=".npy, .asc: the grid's metric CRS, e.g. 'EPSG:32616'")] = None,
+    name: Annotated[str | None, Form(min_length=1, max_length=100, pattern=r"^[^\x00-\x1f\x7f]+$",
+                                     description="a label; default the file name's stem")] = None,
+) -> dict:
+    """Upload a terrain. It is parsed by ``planner.load_terrain``, stored as .npz with a JSON sidecar, and
+    answered with its id (201). Files over ``max_upload_bytes`` get 413; unreadable ones 422 ``bad_terrain``;
+    a refused upload leaves nothing on disk."""
+    filename = clean_filename(file.filename)
+    suffix = Path(filename).suffix.lower()
+    given = {k: v for k, v in (("cell_size", cell_size), ("z_scale", z_scale), ("z_offset", z_offset),
+                               ("nodata", nodata), ("crs", crs)) if v is not None}
+    if not filename:
+        raise ApiError(422, "invalid_input", "'file' must have a file name with a suffix (.tif, .png, .npy, .npz "
+                       "or .asc)", field="file")
+    if suffix in UPLOAD_OPTIONS:
+        for key in given:
+            if key not in UPLOAD_OPTIONS[suffix]:
+                takes = sorted(s for s, opts in UPLOAD_OPTIONS.items() if key in opts)
+                raise ApiError(422, "invalid_input", f"'{key}' does not apply to {suffix} files (only to "
+                               f"{', '.join(takes)})", field=key)
+        for key in UPLOAD_REQUIRED.get(suffix, ()):
+            if key not in given:
+                raise ApiError(422, "invalid_input", f"'{key}' is required for {suffix} files", field=key)
+
+    def check(terrain: Terrain) -> None:
+        problem = surface_ranges_ok(terrain, (float(table.mus[0]), float(table.mus[-1])),
+                                    (float(table.kss[0]), float(table.kss[-1])))
+        if problem:
+            raise UploadError("bad_terrain", f"{filename}: {problem}", "file")
+
+    try:
+        record = store.add(file.file, filename=filename, options=given, name=name,
+                           max_bytes=settings.max_upload_bytes, check=check)
+    except StoreError as exc:
+        raise from_store(exc) from None
+    return record.to_dict()

@@ -1,0 +1,415 @@
+"""Request and response models of the HTTP service, with their rules in ``Field(...)``.
+
+Numbers are strict: a JSON boolean or a string is refused where a number is expected, and NaN or infinity
+(which Python's JSON parser accepts) are refused everywhere. Unknown fields are refused. Units are in the field
+names (``_m``, ``_j``, ``_wh``, ``_s``, ``_rad``, ``_mps``, ``_n_per_m``); bare mu and cot are dimensionless.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, StrictStr, field_validator, model_validator
+
+from costmodel.params import SURFACES
+
+
+def number(default: Any = ..., *, description: str, **rules) -> Any:
+    """A strict, finite float field (ints accepted, booleans and strings refused)."""
+    return Field(default, strict=True, allow_inf_nan=False, description=description, **rules)
+
+
+class _Request(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Errors
+
+
+class ErrorBody(BaseModel):
+    code: str = Field(description="machine-readable error code, e.g. 'not_found', 'invalid_input', 'no_route'")
+    message: str = Field(description="what is wrong, naming the field and the rule")
+    field: str | None = Field(None, description="the request field at fault, dotted ('start.x'), when there is one")
+    reason: str | None = Field(None, description="for 'no_route': blocked, too_steep, start_impassable or "
+                               "goal_impassable")
+
+
+class ErrorResponse(BaseModel):
+    """The body of every error response."""
+
+    error: ErrorBody
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Requests
+
+
+class Point(_Request):
+    """A point on a terrain: map coordinates ``{"x", "y"}`` [m], or a grid cell ``{"row", "col"}``."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"x": 0.25, "y": 3.0},
+                                                                              {"row": 60, "col": 5}]})
+
+    x: float | None = number(None, description="map x (east) [m]")
+    y: float | None = number(None, description="map y (north) [m]")
+    row: StrictInt | None = Field(None, ge=0, description="grid row, 0 at the north edge")
+    col: StrictInt | None = Field(None, ge=0, description="grid column, 0 at the west edge")
+
+    @model_validator(mode="after")
+    def _one_form(self):
+        xy = (self.x is not None, self.y is not None)
+        rc = (self.row is not None, self.col is not None)
+        if any(xy) and any(rc):
+            raise ValueError("must be {\"x\", \"y\"} (map coordinates [m]) or {\"row\", \"col\"} (grid cell), "
+                             "not both")
+        if any(xy) and not all(xy):
+            raise ValueError("must give both 'x' and 'y' [m]")
+        if any(rc) and not all(rc):
+            raise ValueError("must give both 'row' and 'col'")
+        if not any(xy) and not any(rc):
+            raise ValueError("must be {\"x\", \"y\"} (map coordinates [m]) or {\"row\", \"col\"} (grid cell)")
+        return self
+
+
+class SurfaceSpec(_Request):
+    """The ground: a named preset, a uniform (mu, k_s), or the terrain's own per-cell layers."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"preset": "grass"},
+                                                                              {"mu": 0.5, "k_s": 100},
+                                                                              {"layers": True}]})
+
+    preset: StrictStr | None = Field(None, description=f"a surface preset (GET /surfaces): {', '.join(SURFACES)}")
+    mu: float | None = number(None, gt=0, description="Coulomb friction coefficient [-], within the COT table's "
+                              "range")
+    k_s: float | None = number(None, gt=0, description="surface tangential stiffness [N/m], within the COT "
+                               "table's range")
+    layers: Literal[True] | None = Field(None, description="true: the terrain's own per-cell surface layers")
+
+    @field_validator("preset")
+    @classmethod
+    def _known_preset(cls, value):
+        if value is not None and value not in SURFACES:
+            raise ValueError(f"must be one of {sorted(SURFACES)}: {value[:40]!r}")
+        return value
+
+    @model_validator(mode="after")
+    def _one_form(self):
+        forms = [self.preset is not None, self.mu is not None or self.k_s is not None, self.layers is not None]
+        if sum(forms) != 1:
+            raise ValueError("must be exactly one of {\"preset\": NAME}, {\"mu\": .., \"k_s\": ..} or "
+                             "{\"layers\": true}")
+        if forms[1] and (self.mu is None or self.k_s is None):
+            raise ValueError("must give both 'mu' and 'k_s' [N/m]")
+        return self
+
+
+class BatterySpec(_Request):
+    """A battery: ``capacity_wh`` [Wh], of which ``usable_fraction`` may be drawn, through a drivetrain of
+    ``efficiency``; the mechanical budget is capacity_wh * 3600 * usable_fraction * efficiency [J]."""
+
+    capacity_wh: float = number(gt=0, description="battery capacity [Wh]")
+    usable_fraction: float = number(1.0, gt=0, le=1, description="fraction of the capacity that may be drawn")
+    efficiency: float = number(1.0, gt=0, le=1, description="drivetrain efficiency (1: the paper's mechanical "
+                               "energy)")
+
+
+Connectivity = Literal[4, 8, 16, 32]
+
+_TERRAIN = Field(description="terrain id (GET /terrains)", examples=["cone_hill"])
+_ROBOT = Field(None, description="robot preset (GET /robots); default the COT table's robot. Only the "
+               "table's robot can be planned for.")
+_SURFACE = Field(None, description="default: the terrain's own layers if it has them, else the 'paper' surface "
+                 "(mu 0.5, k_s 100 N/m)")
+_CONNECTIVITY = Field(16, description="neighbours per cell: 4, 8, 16 or 32")
+_REGEN = Field(False, description="credit braking work on descents (a battery that takes energy back)")
+
+
+class RouteRequest(_Request):
+    """``POST /route``: the least-energy (or least-time) route between two points of a terrain."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60},
+         "battery": {"capacity_wh": 0.0005}, "profile": False}]})
+
+    terrain: StrictStr = _TERRAIN
+    start: Point
+    goal: Point
+    surface: SurfaceSpec | None = _SURFACE
+    robot: StrictStr | None = _ROBOT
+    objective: Literal["energy", "time", "mix"] = Field("energy", description="minimise energy, time, or energy "
+                                                        "+ time_cost_w * time ('mix')")
+    time_cost_w: float | None = number(None, ge=0, description="for objective 'mix': the price of time [W = J/s]")
+    connectivity: Connectivity = _CONNECTIVITY
+    battery: BatterySpec | None = Field(None, description="report the battery use along the route")
+    regen: StrictBool = _REGEN
+    profile: StrictBool = Field(True, description="include the per-vertex profile")
+
+    @model_validator(mode="after")
+    def _mix_needs_price(self):
+        if self.objective == "mix" and self.time_cost_w is None:
+            raise ValueError("'time_cost_w' [W] is required with objective 'mix'")
+        if self.objective != "mix" and self.time_cost_w is not None:
+            raise ValueError("'time_cost_w' applies only to objective 'mix'")
+        return self
+
+
+class RangeRequest(_Request):
+    """``POST /range``: the cells reachable from a start on a battery, one way or out and back."""
+
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
+        {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 0.0001},
+         "round_trip": True}]})
+
+    terrain: StrictStr = _TERRAIN
+    start: Point
+    battery: BatterySpec
+    round_trip: StrictBool = Field(False, description="out and back to the start on the one battery")
+    surface: SurfaceSpec | None = _SURFACE
+    robot: StrictStr | None = _ROBOT
+    connectivity: Connectivity = _CONNECTIVITY
+    regen: StrictBool = _REGEN
+    raster: Literal["array", "png"] | None = Field(None, description="also return the energy-to-reach raster: "
+                                                   "nested lists, or a base64 16-bit greyscale PNG")
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Responses
+
+
+class TableInfo(BaseModel):
+    model_version: str | None
+    robot: dict | None = Field(description="the robot the table was built for (RobotParams fields, SI units)")
+    grid: dict = Field(description="per axis [first, last, count]: slope_rad, mu, k_s_n_per_m")
+    built_utc: str | None
+    checksum: str | None
+
+
+class CacheStats(BaseModel):
+    capacity: int
+    size: int
+    hits: int
+    misses: int
+    evictions: int
+
+
+class Health(BaseModel):
+    status: Literal["ok"]
+    version: str
+    table: TableInfo
+    graph_cache: CacheStats = Field(description="the prepared-graph cache: a repeated query on one terrain with "
+                                    "the same settings is a hit")
+    terrains: dict[str, int] = Field(description="how many terrains there are of each kind")
+    limits: dict[str, int] = Field(description="max_upload_bytes, max_cells, max_settled, max_raster_cells, "
+                                   "graph_cache_size, max_concurrent_queries")
+
+
+class RobotOut(BaseModel):
+    name: str
+    table: bool = Field(description="the COT table was built for this robot (routes can be planned for it)")
+    params: dict = Field(description="RobotParams fields: mass [kg], k_l [N/m], k_r [N m/rad], leg_length [m], "
+                         "alpha_0 and alpha_step [rad], width [m], freq [Hz], body_length [m], hip_spacing [m], "
+                         "inertia [kg m^2]")
+
+
+class RobotsOut(BaseModel):
+    data: list[RobotOut]
+    count: int
+
+
+class SurfaceOut(BaseModel):
+    name: str
+    mu: float
+    k_s_n_per_m: float
+    description: str
+    source: str
+
+
+class SurfacesOut(BaseModel):
+    data: list[SurfaceOut]
+    count: int
+
+
+class CotOut(BaseModel):
+    slope_rad: float
+    mu: float
+    k_s_n_per_m: float
+    feasible: bool
+    cot: float | None = Field(description="cost of transport without regeneration [-]; null: impassable")
+    cot_regen: float | None = Field(description="cost of transport with braking work credited [-]")
+    coc: float | None = Field(description="cost of climbing, eq. (22) [-]; null unless climbing and feasible")
+    speed_mps: float = Field(description="steady forward speed [m/s]; 0 where impassable")
+    critical_slope_rad: float = Field(description="steepest climbable slope on this surface [rad]")
+
+
+class CotCurveOut(BaseModel):
+    mu: float
+    k_s_n_per_m: float
+    slope_rad: list[float]
+    cot: list[float | None]
+    cot_regen: list[float | None]
+    coc: list[float | None]
+    speed_mps: list[float | None]
+    critical_slope_rad: float
+    optimal_climb_slope_rad: float | None
+
+
+class SurfaceClass(BaseModel):
+    class_id: int
+    mu: float
+    k_s_n_per_m: float
+    name: str | None
+
+
+class TerrainOut(BaseModel):
+    id: str
+    kind: Literal["bundled", "uploaded"]
+    name: str | None
+    shape: list[int] = Field(description="[rows, cols]")
+    cell_size_m: list[float] = Field(description="[dx, dy] [m]")
+    bounds_m: list[float] = Field(description="[xmin, ymin, xmax, ymax] of the outer cell edges, map coordinates "
+                                  "[m]")
+    crs: str | None = Field(description="the map CRS (metric), or null: local coordinates, origin at the centre "
+                            "of the lower-left cell")
+    height_range_m: list[float]
+    passable_fraction: float
+    has_surface_layers: bool
+    surface_classes: list[SurfaceClass] | None = Field(description="the class map's legend, when the terrain has "
+                                                       "one")
+    source_filename: str | None = Field(description="uploaded: the client's file name")
+    uploaded_utc: str | None
+    sha256: str | None = Field(description="uploaded: SHA-256 of the stored .npz")
+    size_bytes: int | None = Field(description="uploaded: size of the file as uploaded [bytes]")
+
+
+class TerrainsOut(BaseModel):
+    data: list[TerrainOut]
+    count: int
+
+
+class SurfaceUsed(BaseModel):
+    kind: Literal["uniform", "layers"]
+    preset: str | None = None
+    mu: float | None = None
+    k_s_n_per_m: float | None = None
+
+
+class RouteVertex(BaseModel):
+    index: int
+    x: float
+    y: float
+    row: int
+    col: int
+    distance_m: float
+
+
+class BatteryUseOut(BaseModel):
+    capacity_wh: float
+    usable_fraction: float
+    efficiency: float
+    budget_j: float
+    budget_wh: float
+    used_j: float
+    used_wh: float
+    used_fraction: float
+    remaining_j: float
+    remaining_wh: float
+    runs_out: bool
+    runs_out_at: RouteVertex | None = Field(description="the first vertex the budget does not reach")
+    point_of_no_return: RouteVertex | None = Field(description="the last vertex from which the start can still be "
+                                                   "reached on what is left")
+
+
+class RouteProfile(BaseModel):
+    row: list[int]
+    col: list[int]
+    x_m: list[float | None]
+    y_m: list[float | None]
+    z_m: list[float | None]
+    distance_m: list[float | None] = Field(description="cumulative, along the surface [m]")
+    energy_j: list[float | None] = Field(description="cumulative [J]")
+    duration_s: list[float | None] = Field(description="cumulative [s]")
+    segment_slope_rad: list[float | None]
+    segment_cot: list[float | None]
+    segment_coc: list[float | None] = Field(description="climbing segments only, else null")
+
+
+class RouteOut(BaseModel):
+    terrain: str
+    energy_j: float = Field(description="mechanical energy at the legs [J]")
+    energy_wh: float
+    distance_m: float = Field(description="along the surface [m]")
+    duration_s: float
+    mean_cot: float | None = Field(description="energy / (m g distance) [-]; null for a zero-length route")
+    climb_m: float
+    descent_m: float
+    max_slope_rad: float
+    max_climb_slope_rad: float
+    mean_climb_slope_rad: float
+    energy_climbing_j: float
+    energy_level_descending_j: float
+    objective: str
+    connectivity: int
+    vertices: int
+    surface: SurfaceUsed
+    settled_cells: int = Field(description="cells the search settled (the per-query limit counts these)")
+    note: str
+    battery: BatteryUseOut | None
+    profile: RouteProfile | None = Field(description="per vertex and per segment; null with \"profile\": false")
+    geojson: dict = Field(description="a GeoJSON Feature (LineString) of the route, planner.geojson.route_feature")
+
+
+class StartOut(BaseModel):
+    row: int
+    col: int
+    x: float
+    y: float
+
+
+class FarthestOut(BaseModel):
+    row: int
+    col: int
+    x: float
+    y: float
+    distance_m: float = Field(description="straight-line map distance from the start [m]")
+    energy_j: float = Field(description="least energy to get there [J]")
+
+
+class BatteryOut(BaseModel):
+    capacity_wh: float
+    usable_fraction: float
+    efficiency: float
+    budget_j: float
+    budget_wh: float
+
+
+class RasterOut(BaseModel):
+    format: Literal["array", "png"]
+    shape: list[int] = Field(description="[rows, cols], row 0 at the north edge")
+    energy_to_reach_j: list[list[float | None]] | None = Field(
+        None, description="array: least energy from the start to each cell [J]; null outside the range")
+    png_base64: str | None = Field(None, description="png: 16-bit greyscale PNG, base64; level 0 outside the "
+                                   "range, else energy_j = offset_j + (level - 1) * level_j")
+    offset_j: float | None = None
+    level_j: float | None = None
+
+
+class RangeOut(BaseModel):
+    terrain: str
+    start: StartOut
+    round_trip: bool
+    battery: BatteryOut
+    budget_j: float
+    budget_wh: float
+    area_m2: float = Field(description="planimetric (map) area of the reachable cells [m^2]")
+    reachable_cells: int
+    farthest: FarthestOut | None = Field(description="the reachable cell farthest from the start in a straight "
+                                         "line; null when none is")
+    flat_range_m: float | None = Field(description="what the budget buys on level ground on the start's surface "
+                                       "[m]: budget / (COT(0) m g)")
+    surface: SurfaceUsed
+    settled_cells: int
+    note: str
+    geojson: dict = Field(description="a GeoJSON FeatureCollection: reachable area, start, farthest point "
+                          "(planner.geojson.range_features)")
+    raster: RasterOut | None = None

@@ -1,0 +1,120 @@
+"""Settings of the HTTP service: a frozen dataclass read from ``HEXCOT_*`` environment variables, with defaults.
+
+=========================  ===========================  =====================================================
+field                      environment variable         default
+=========================  ===========================  =====================================================
+``data_dir``               ``HEXCOT_DATA_DIR``          ``$XDG_DATA_HOME/hexcot`` (``~/.local/share/hexcot``)
+``max_upload_bytes``       ``HEXCOT_MAX_UPLOAD_BYTES``  33_554_432 (32 MiB)
+``max_cells``              ``HEXCOT_MAX_CELLS``         :data:`planner.MAX_CELLS` (4096^2 = 16_777_216)
+``graph_cache_size``       ``HEXCOT_GRAPH_CACHE_SIZE``  8
+``max_settled``            ``HEXCOT_MAX_SETTLED``       20_000_000
+``max_raster_cells``       ``HEXCOT_MAX_RASTER_CELLS``  1_048_576 (1024^2)
+``max_concurrent_queries`` ``HEXCOT_MAX_QUERIES``       the number of CPUs
+``table_path``             ``HEXCOT_TABLE``             None: the shipped ``data/cot_table.npz``
+=========================  ===========================  =====================================================
+
+* ``data_dir``: uploaded terrains live in ``data_dir/terrains/<id>.npz`` with a ``<id>.json`` sidecar.
+* ``max_upload_bytes``: the largest terrain file ``POST /terrains`` accepts [bytes]; the whole request body may
+  exceed it by :data:`FORM_OVERHEAD_BYTES` (form fields, multipart framing).
+* ``max_cells``: the largest grid (rows x cols) an upload may declare, checked before its data are read.
+* ``graph_cache_size``: how many prepared search graphs (``planner.prepare``) are kept, least recently used out.
+* ``max_settled``: cells one search may settle before the query is refused (``over_limit``).
+* ``max_raster_cells``: the largest terrain ``POST /range`` returns as a nested-list raster (``"raster": "array"``).
+* ``max_concurrent_queries``: route and range searches running at once per worker; more wait their turn (a search
+  is CPU-bound and needs ~40 bytes per cell of the terrain, so more at once would only cost memory).
+* ``table_path``: the COT table; the same variable as :func:`costmodel.table.default_table_path` reads.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+
+from planner import MAX_CELLS
+
+FORM_OVERHEAD_BYTES = 65_536
+"""Bytes a terrain upload's request body may carry beyond ``max_upload_bytes`` (form fields, multipart framing)."""
+
+ENV = {
+    "data_dir": "HEXCOT_DATA_DIR",
+    "max_upload_bytes": "HEXCOT_MAX_UPLOAD_BYTES",
+    "max_cells": "HEXCOT_MAX_CELLS",
+    "graph_cache_size": "HEXCOT_GRAPH_CACHE_SIZE",
+    "max_settled": "HEXCOT_MAX_SETTLED",
+    "max_raster_cells": "HEXCOT_MAX_RASTER_CELLS",
+    "max_concurrent_queries": "HEXCOT_MAX_QUERIES",
+    "table_path": "HEXCOT_TABLE",
+}
+"""The environment variable of each field."""
+
+_MINIMUM = {"max_upload_bytes": 1, "max_cells": 4, "graph_cache_size": 1, "max_settled": 1, "max_raster_cells": 4,
+            "max_concurrent_queries": 1}
+
+
+def default_data_dir(environ: Mapping[str, str] | None = None) -> Path:
+    """``$XDG_DATA_HOME/hexcot``, or ``~/.local/share/hexcot`` when XDG_DATA_HOME is unset."""
+    environ = os.environ if environ is None else environ
+    base = environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
+    return Path(base) / "hexcot"
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The service's limits and locations (see the module docstring for each field and its variable)."""
+
+    data_dir: Path = None  # type: ignore[assignment]  # None: default_data_dir()
+    max_upload_bytes: int = 32 * 1024 * 1024
+    max_cells: int = MAX_CELLS
+    graph_cache_size: int = 8
+    max_settled: int = 20_000_000
+    max_raster_cells: int = 1024 * 1024
+    max_concurrent_queries: int = field(default_factory=lambda: os.cpu_count() or 2)
+    table_path: Path | None = None
+
+    def __post_init__(self):
+        put = object.__setattr__
+        put(self, "data_dir", default_data_dir() if self.data_dir is None else Path(self.data_dir))
+        if self.table_path is not None:
+            put(self, "table_path", Path(self.table_path))
+        for name, lo in _MINIMUM.items():
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+                raise ValueError(f"'{name}' must be an integer >= {lo}: {value!r}")
+
+    @classmethod
+    def from_env(cls, environ: Mapping[str, str] | None = None, **overrides) -> "Settings":
+        """Settings from ``HEXCOT_*`` variables (``environ``, default ``os.environ``); ``overrides`` win.
+
+        A variable that is set but malformed raises ValueError naming it.
+        """
+        environ = os.environ if environ is None else environ
+        values: dict = {}
+        for f in fields(cls):
+            var = ENV[f.name]
+            text = environ.get(var)
+            if text is None or text.strip() == "":
+                continue
+            if f.name in _MINIMUM:
+                try:
+                    values[f.name] = int(text.replace("_", ""))
+                except ValueError:
+                    raise ValueError(f"{var} must be an integer >= {_MINIMUM[f.name]}: {text!r}") from None
+                if values[f.name] < _MINIMUM[f.name]:
+                    raise ValueError(f"{var} must be an integer >= {_MINIMUM[f.name]}: {text!r}")
+            else:
+                values[f.name] = Path(text)
+        values.update({k: v for k, v in overrides.items() if v is not None})
+        return cls(**values)
+
+    @property
+    def max_body_bytes(self) -> int:
+        """The largest request body of a terrain upload [bytes]: max_upload_bytes + FORM_OVERHEAD_BYTES."""
+        return self.max_upload_bytes + FORM_OVERHEAD_BYTES
+
+    def limits(self) -> dict:
+        """The client-visible limits (no paths), for ``GET /health``."""
+        return {"max_upload_bytes": self.max_upload_bytes, "max_cells": self.max_cells,
+                "max_settled": self.max_settled, "max_raster_cells": self.max_raster_cells,
+                "graph_cache_size": self.graph_cache_size, "max_concurrent_queries": self.max_concurrent_queries}

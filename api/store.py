@@ -1,0 +1,462 @@
+"""The service's terrains and caches: bundled samples, uploaded terrains under ``data_dir/terrains``, and a
+bounded, thread-safe LRU cache (used for loaded terrains and for prepared search graphs).
+
+Uploaded terrain ``<id>`` is two files in ``data_dir/terrains``: ``<id>.npz`` (written by
+:func:`planner.save_terrain`) and ``<id>.json``, a sidecar with the name, the client's file name, the upload
+time, the SHA-256 of the .npz and the terrain's summary. Both are written atomically (a temporary name in the
+same folder, then ``os.replace``), the .npz first: a terrain exists once its sidecar does. The store keeps no
+index of its own, it reads the folder, so it survives a restart and several worker processes see each other's
+uploads. Ids match :data:`ID_PATTERN`; anything else is "not found" without touching the filesystem.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import hashlib
+import json
+import logging
+import os
+import re
+import secrets
+import tempfile
+import threading
+import time
+from collections import OrderedDict
+from collections.abc import Callable, Hashable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import numpy as np
+
+from planner import Terrain, TerrainError, load_terrain, save_terrain
+
+log = logging.getLogger("hexcot.api")
+
+ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")
+"""Terrain ids: 1-64 characters, lower-case letters, digits, '_' and '-', starting with a letter or digit."""
+
+BUNDLED_DIR = Path(__file__).resolve().parent.parent / "data" / "terrains"
+BUNDLED = {"cone_hill": "cone_hill.npz", "rubble": "rubble.npz", "jacksboro": "jacksboro.tif"}
+"""The bundled sample terrains (read-only): id -> file in :data:`BUNDLED_DIR` (see data/README.md)."""
+
+UPLOAD_SUFFIXES = (".asc", ".npy", ".npz", ".png", ".tif", ".tiff")
+UPLOAD_OPTIONS = {
+    ".tif": ("cell_size", "z_scale"),
+    ".tiff": ("cell_size", "z_scale"),
+    ".png": ("cell_size", "z_scale", "z_offset", "nodata"),
+    ".npy": ("cell_size", "nodata", "crs"),
+    ".npz": (),
+    ".asc": ("crs",),
+}
+"""The loader options (form fields) each upload format takes, besides ``name``."""
+UPLOAD_REQUIRED = {".png": ("cell_size", "z_scale"), ".npy": ("cell_size",)}
+
+STALE_TEMP_SECONDS = 3600.0
+"""Temporary files older than this (left by a crash) are removed when a store opens its folder."""
+
+_SIDECAR_VERSION = 1
+_STORED_MAX_CELLS = 2**62  # our own files were checked against max_cells on upload
+_CHUNK = 1 << 20
+
+
+class StoreError(Exception):
+    """Base class of the store's errors."""
+
+
+class TerrainNotFound(StoreError):
+    """No terrain has this id (or the id is not a valid one)."""
+
+    def __init__(self, terrain_id: str):
+        shown = terrain_id if len(terrain_id) <= 80 else terrain_id[:77] + "..."
+        super().__init__(f"no terrain {shown!r}; GET /terrains lists them")
+        self.terrain_id = terrain_id
+
+
+class UploadError(StoreError):
+    """An upload is refused. ``code`` is ``"too_large"``, ``"bad_terrain"`` or ``"invalid_input"``; ``field``
+    names the form field at fault, if one is."""
+
+    def __init__(self, code: str, message: str, field: str | None = None):
+        super().__init__(message)
+        self.code = code
+        self.field = field
+
+
+# --------------------------------------------------------------------------------------------------------------
+# The cache
+
+
+class LruCache:
+    """A bounded, thread-safe least-recently-used cache whose values are built on a miss.
+
+    :meth:`get_or_build` builds a missing value once even when several threads ask for it at the same time (the
+    others wait for it and count as hits); building happens outside the cache's lock, so other keys stay served.
+    """
+
+    def __init__(self, capacity: int):
+        if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
+            raise ValueError(f"'capacity' must be an integer >= 1: {capacity!r}")
+        self.capacity = capacity
+        self._data: OrderedDict[Hashable, Any] = OrderedDict()
+        self._building: dict[Hashable, threading.Lock] = {}
+        self._lock = threading.Lock()
+        self.hits = 0
+        self.misses = 0
+        self.evictions = 0
+
+    def _lookup(self, key):
+        if key in self._data:
+            self._data.move_to_end(key)
+            self.hits += 1
+            return True, self._data[key]
+        return False, None
+
+    def get_or_build(self, key: Hashable, build: Callable[[], Any]) -> tuple[Any, bool]:
+        """The value for ``key`` and whether it was cached (``build()`` makes it on a miss)."""
+        with self._lock:
+            found, value = self._lookup(key)
+            if found:
+                return value, True
+            key_lock = self._building.setdefault(key, threading.Lock())
+        with key_lock:
+            with self._lock:
+                found, value = self._lookup(key)
+                if found:
+                    return value, True
+                self.misses += 1
+            try:
+                value = build()
+                with self._lock:
+                    self._data[key] = value
+                    self._data.move_to_end(key)
+                    while len(self._data) > self.capacity:
+                        self._data.popitem(last=False)
+                        self.evictions += 1
+            finally:
+                with self._lock:
+                    self._building.pop(key, None)
+        return value, False
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def stats(self) -> dict:
+        with self._lock:
+            return {"capacity": self.capacity, "size": len(self._data), "hits": self.hits, "misses": self.misses,
+                    "evictions": self.evictions}
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Records
+
+
+@dataclass(frozen=True)
+class TerrainRecord:
+    """What the service says about a terrain: its id, kind, summary and (uploaded) provenance.
+
+    ``version`` distinguishes the contents behind an id (``"bundled"``, or the SHA-256 of the uploaded .npz);
+    caches key on it.
+    """
+
+    id: str
+    kind: str  # "bundled" | "uploaded"
+    info: dict
+    version: str
+    source_filename: str | None = None
+    uploaded_utc: str | None = None
+    sha256: str | None = None
+    size_bytes: int | None = field(default=None)
+
+    def to_dict(self) -> dict:
+        return {"id": self.id, "kind": self.kind, **self.info, "source_filename": self.source_filename,
+                "uploaded_utc": self.uploaded_utc, "sha256": self.sha256, "size_bytes": self.size_bytes}
+
+
+def terrain_summary(terrain: Terrain) -> dict:
+    """:meth:`Terrain.info` plus the surface classes of a terrain with a class map (else None)."""
+    info = terrain.info()
+    classes = None
+    if terrain.legend:
+        classes = [{"class_id": int(k), "mu": float(v["mu"]), "k_s_n_per_m": float(v["k_s"]),
+                    "name": v.get("name")} for k, v in terrain.legend.items()]
+    info["surface_classes"] = classes
+    return info
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(_CHUNK):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def _write_json_atomic(path: Path, obj: dict) -> None:
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(obj, fh, indent=2, sort_keys=True, allow_nan=False)
+            fh.write("\n")
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def clean_filename(filename: str | None) -> str:
+    """The client's file name without any directory part or control characters, at most 255 characters."""
+    name = (filename or "").replace("\\", "/").rsplit("/", 1)[-1]
+    name = "".join(ch for ch in name if ch.isprintable())
+    return name[-255:]
+
+
+def _slug(text: str) -> str:
+    s = re.sub(r"[^a-z0-9_-]+", "-", text.lower()).strip("-_")
+    return re.sub(r"-{2,}", "-", s)[:48].strip("-_")
+
+
+# --------------------------------------------------------------------------------------------------------------
+# The store
+
+
+class TerrainStore:
+    """Bundled terrains (loaded on first use and kept) and uploaded ones (kept in an LRU of ``keep_loaded``).
+
+    Parameters
+    ----------
+    data_dir : The service's data folder; uploads go to ``data_dir/terrains`` (created if missing).
+    max_cells : Largest grid an upload may declare (rows x cols).
+    keep_loaded : How many uploaded terrains stay loaded in memory.
+    bundled_dir : Where the bundled files are (default :data:`BUNDLED_DIR`).
+    """
+
+    def __init__(self, data_dir, *, max_cells: int, keep_loaded: int = 8, bundled_dir: Path = BUNDLED_DIR):
+        self.dir = Path(data_dir) / "terrains"
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.max_cells = max_cells
+        self.bundled_dir = Path(bundled_dir)
+        self._bundled = LruCache(len(BUNDLED))
+        self._uploaded = LruCache(keep_loaded)
+        self._remove_stale_temporaries()
+
+    # -- lookup ------------------------------------------------------------------------------------------------
+    @staticmethod
+    def valid_id(terrain_id) -> bool:
+        return isinstance(terrain_id, str) and ID_PATTERN.fullmatch(terrain_id) is not None
+
+    def _bundled_path(self, terrain_id: str) -> Path | None:
+        name = BUNDLED.get(terrain_id)
+        if name is None:
+            return None
+        path = self.bundled_dir / name
+        return path if path.is_file() else None
+
+    def _load_bundled(self, terrain_id: str) -> tuple[Terrain, TerrainRecord]:
+        path = self._bundled_path(terrain_id)
+
+        def build():
+            terrain = load_terrain(path)
+            return terrain, TerrainRecord(terrain_id, "bundled", terrain_summary(terrain), "bundled")
+
+        value, _ = self._bundled.get_or_build(terrain_id, build)
+        return value
+
+    def _sidecar(self, terrain_id: str) -> dict | None:
+        path = self.dir / f"{terrain_id}.json"
+        try:
+            with open(path, encoding="utf-8") as fh:
+                data = json.load(fh)
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError) as exc:
+            log.warning("terrain sidecar %s is unreadable: %s", path, exc)
+            return None
+        if not isinstance(data, dict) or data.get("id") != terrain_id:
+            log.warning("terrain sidecar %s does not describe terrain %r", path, terrain_id)
+            return None
+        return data
+
+    @staticmethod
+    def _record(data: dict) -> TerrainRecord:
+        return TerrainRecord(data["id"], "uploaded", data["info"], data["sha256"], data.get("source_filename"),
+                             data.get("uploaded_utc"), data["sha256"], data.get("size_bytes"))
+
+    def record(self, terrain_id: str) -> TerrainRecord:
+        """The record of a terrain; TerrainNotFound for an unknown or invalid id."""
+        if not self.valid_id(terrain_id):
+            raise TerrainNotFound(str(terrain_id))
+        if self._bundled_path(terrain_id) is not None:
+            return self._load_bundled(terrain_id)[1]
+        data = self._sidecar(terrain_id)
+        if data is None:
+            raise TerrainNotFound(terrain_id)
+        return self._record(data)
+
+    def terrain(self, terrain_id: str) -> tuple[Terrain, TerrainRecord]:
+        """The loaded terrain and its record; TerrainNotFound for an unknown or invalid id.
+
+        An uploaded terrain's .npz is checked against the SHA-256 in its sidecar when it is loaded.
+        """
+        if not self.valid_id(terrain_id):
+            raise TerrainNotFound(str(terrain_id))
+        if self._bundled_path(terrain_id) is not None:
+            return self._load_bundled(terrain_id)
+        data = self._sidecar(terrain_id)
+        if data is None:
+            raise TerrainNotFound(terrain_id)
+        record = self._record(data)
+        path = self.dir / f"{terrain_id}.npz"
+
+        def build():
+            if not path.is_file():
+                raise RuntimeError(f"stored terrain {path} is missing")
+            digest = _sha256(path)
+            if digest != record.sha256:
+                raise RuntimeError(f"stored terrain {path} fails its checksum ({digest} != {record.sha256})")
+            return load_terrain(path, max_cells=_STORED_MAX_CELLS)
+
+        terrain, _ = self._uploaded.get_or_build((terrain_id, record.version), build)
+        return terrain, record
+
+    def records(self) -> list[TerrainRecord]:
+        """Every terrain: the bundled ones (in :data:`BUNDLED` order), then the uploaded ones, oldest first."""
+        out = [self._load_bundled(tid)[1] for tid in BUNDLED if self._bundled_path(tid) is not None]
+        uploaded = []
+        for path in self.dir.glob("*.json"):
+            tid = path.stem
+            if not self.valid_id(tid) or tid in BUNDLED or not (self.dir / f"{tid}.npz").is_file():
+                continue
+            data = self._sidecar(tid)
+            if data is not None:
+                uploaded.append(self._record(data))
+        uploaded.sort(key=lambda r: (r.uploaded_utc or "", r.id))
+        return out + uploaded
+
+    def counts(self) -> dict:
+        """How many terrains there are of each kind (without loading any)."""
+        bundled = sum(self._bundled_path(t) is not None for t in BUNDLED)
+        uploaded = sum(1 for p in self.dir.glob("*.json")
+                       if self.valid_id(p.stem) and p.stem not in BUNDLED and (self.dir / f"{p.stem}.npz").is_file())
+        return {"bundled": bundled, "uploaded": uploaded}
+
+    # -- uploads -----------------------------------------------------------------------------------------------
+    def _new_id(self, name: str) -> str:
+        base = _slug(name) or "terrain"
+        while True:
+            tid = f"{base}-{secrets.token_hex(4)}"
+            taken = (self.dir / f"{tid}.json").exists() or (self.dir / f"{tid}.npz").exists()
+            if tid not in BUNDLED and not taken:
+                return tid
+
+    def add(self, fileobj: BinaryIO, *, filename: str, options: dict, name: str | None = None,
+            max_bytes: int, check: Callable[[Terrain], None] | None = None) -> TerrainRecord:
+        """Store an uploaded terrain file and return its record.
+
+        ``fileobj`` is copied to a temporary file in the store's folder (refused with ``too_large`` past
+        ``max_bytes``), parsed by :func:`planner.load_terrain` with ``options`` (the format from the suffix of
+        ``filename``), checked by ``check`` (which raises UploadError), saved as .npz and described by its
+        sidecar. Raises UploadError; whatever happens, no temporary file is left behind, and a refused upload
+        leaves nothing at all.
+        """
+        filename = clean_filename(filename)
+        suffix = Path(filename).suffix.lower()
+        if suffix not in UPLOAD_SUFFIXES:
+            shown = suffix or "(none)"
+            raise UploadError("bad_terrain", f"unsupported terrain file type {shown!r} of {filename!r}; supported: "
+                              f"{', '.join(UPLOAD_SUFFIXES)}", "file")
+        fd, tmp_name = tempfile.mkstemp(prefix=".upload-", suffix=suffix, dir=self.dir)
+        tmp = Path(tmp_name)
+        try:
+            size = 0
+            with os.fdopen(fd, "wb") as out:
+                while chunk := fileobj.read(_CHUNK):
+                    size += len(chunk)
+                    if size > max_bytes:
+                        raise UploadError("too_large", f"the file is larger than max_upload_bytes = {max_bytes} "
+                                          "bytes", "file")
+                    out.write(chunk)
+            if size == 0:
+                raise UploadError("bad_terrain", f"{filename}: the file is empty", "file")
+            label = name if name is not None else Path(filename).stem
+            try:
+                terrain = load_terrain(tmp, max_cells=self.max_cells, name=label, **options)
+            except TerrainError as exc:
+                raise UploadError("bad_terrain", self._scrub(str(exc), tmp, filename), "file") from None
+            except (MemoryError, RecursionError):
+                raise UploadError("bad_terrain", f"{filename}: the file could not be read within the server's "
+                                  "memory", "file") from None
+            except Exception:  # a reader's unexpected failure on a hostile file: the file's fault, not ours
+                log.exception("reading an uploaded %s file failed", suffix)
+                raise UploadError("bad_terrain", f"{filename}: could not be read as a {suffix} terrain",
+                                  "file") from None
+            if check is not None:
+                check(terrain)
+            return self._save(terrain, filename, size)
+        finally:
+            try:
+                tmp.unlink()
+            except FileNotFoundError:
+                pass
+
+    def _save(self, terrain: Terrain, filename: str, size: int) -> TerrainRecord:
+        tid = self._new_id(terrain.name or Path(filename).stem)
+        npz = self.dir / f"{tid}.npz"
+        sidecar = self.dir / f"{tid}.json"
+        try:
+            save_terrain(terrain, npz)
+            data = {
+                "format": _SIDECAR_VERSION,
+                "id": tid,
+                "name": terrain.name,
+                "source_filename": filename,
+                "size_bytes": size,
+                "uploaded_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds"),
+                "sha256": _sha256(npz),
+                "info": terrain_summary(terrain),
+            }
+            _write_json_atomic(sidecar, data)
+        except BaseException:
+            for path in (sidecar, npz):
+                try:
+                    path.unlink()
+                except FileNotFoundError:
+                    pass
+            raise
+        return self._record(data)
+
+    def _scrub(self, message: str, tmp: Path, filename: str) -> str:
+        """A loader's message with the temporary file's path (and the store's folder) replaced by the client's
+        file name: no server path reaches a client."""
+        for text in (str(tmp), tmp.name):
+            message = message.replace(text, filename)
+        return message.replace(str(self.dir), "<data>")
+
+    def _remove_stale_temporaries(self) -> None:
+        now = time.time()
+        for path in self.dir.glob(".*"):
+            try:
+                if path.is_file() and now - path.stat().st_mtime > STALE_TEMP_SECONDS:
+                    path.unlink()
+            except OSError:
+                pass
+
+
+def surface_ranges_ok(terrain: Terrain, mu_range, ks_range) -> str | None:
+    """None when the terrain's surface layers (if any) lie within the table's ranges, else what is wrong."""
+    layers = terrain.surface_arrays()
+    if layers is None:
+        return None
+    for key, arr, (lo, hi), unit in (("mu", layers[0], mu_range, ""), ("k_s", layers[1], ks_range, " N/m")):
+        vals = arr[np.isfinite(arr)]
+        if vals.size and (vals.min() < lo or vals.max() > hi):
+            bad = vals[(vals < lo) | (vals > hi)][0]
+            return (f"the terrain's '{key}' layer must lie within the COT table's range [{lo:g}, {hi:g}]{unit}: "
+                    f"{float(bad)!r}")
+    return None

@@ -1,0 +1,158 @@
+"""End to end: ``hexcot serve`` as a real process on a loopback port, driven with httpx, then stopped."""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+
+from api.store import BUNDLED_DIR
+from planner import Battery, Cell, load_terrain, plan_route, reachable
+
+HOST = "127.0.0.1"
+START_TIMEOUT_S = 30.0
+REL = 1e-12
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((HOST, 0))
+        return s.getsockname()[1]
+
+
+def _hexcot() -> list[str] | None:
+    """The installed ``hexcot`` entry point, when it has the ``serve`` subcommand."""
+    exe = shutil.which("hexcot", path=str(Path(sys.executable).parent)) or shutil.which("hexcot")
+    if exe is None:
+        return None
+    ok = subprocess.run([exe, "serve", "--help"], capture_output=True, timeout=30).returncode == 0
+    return [exe] if ok else None
+
+
+def _command(port: int, data_dir: Path) -> list[str]:
+    cli = _hexcot()
+    if cli:
+        return cli + ["serve", "--host", HOST, "--port", str(port), "--data-dir", str(data_dir)]
+    return [sys.executable, "-c", f"from api.server import serve; serve(host={HOST!r}, port={port}, "
+            f"data_dir={str(data_dir)!r})"]
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT if os.name == "posix" else signal.SIGTERM)  # uvicorn's graceful stop
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.terminate()
+            proc.wait(timeout=10)
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    data_dir = tmp_path_factory.mktemp("e2e-data")
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("HEXCOT_")}
+    proc = subprocess.Popen(_command(port, data_dir), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
+    base = f"http://{HOST}:{port}"
+    deadline = time.monotonic() + START_TIMEOUT_S
+    try:
+        while True:
+            if proc.poll() is not None:
+                out = proc.stdout.read().decode(errors="replace")
+                pytest.fail(f"the server exited with {proc.returncode} before answering /health:\n{out}")
+            try:
+                if httpx.get(f"{base}/health", timeout=1.0).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            if time.monotonic() > deadline:
+                pytest.fail(f"the server did not answer /health within {START_TIMEOUT_S} s")
+            time.sleep(0.1)
+        yield base, data_dir, proc
+    finally:
+        _stop(proc)
+
+
+def test_route_and_range_over_http(server):
+    base, _, _ = server
+    with httpx.Client(base_url=base, timeout=30) as http:
+        r = http.post("/route", json={"terrain": "cone_hill", "start": {"row": 60, "col": 5},
+                                      "goal": {"row": 60, "col": 60}, "battery": {"capacity_wh": 0.0005}})
+        assert r.status_code == 200, r.text
+        route = r.json()
+        cone = load_terrain(BUNDLED_DIR / "cone_hill.npz")
+        want = plan_route(cone, Cell(60, 5), Cell(60, 60), battery=Battery(0.0005))
+        assert route["energy_j"] == pytest.approx(want.energy_j, rel=REL)
+        assert route["distance_m"] == pytest.approx(want.distance_m, rel=REL)
+        assert route["battery"]["used_fraction"] == pytest.approx(want.battery.used_fraction, rel=REL)
+        assert route["geojson"]["geometry"]["type"] == "LineString"
+
+        r = http.post("/range", json={"terrain": "cone_hill", "start": {"x": 0.25, "y": 3.0},
+                                      "battery": {"capacity_wh": 5e-5}, "round_trip": True})
+        assert r.status_code == 200, r.text
+        rng = r.json()
+        want = reachable(cone, (0.25, 3.0), Battery(5e-5), round_trip=True)
+        assert rng["area_m2"] == pytest.approx(want.area_m2, rel=REL)
+        assert rng["farthest"]["distance_m"] == pytest.approx(want.farthest["distance_m"], rel=REL)
+
+        health = http.get("/health").json()
+        assert health["graph_cache"]["misses"] == 1 and health["graph_cache"]["hits"] == 1
+
+
+def test_upload_and_errors_over_http(server):
+    base, data_dir, _ = server
+    buf = io.BytesIO()
+    np.save(buf, np.zeros((8, 9)))
+    with httpx.Client(base_url=base, timeout=30) as http:
+        r = http.post("/terrains", files={"file": ("flat.npy", buf.getvalue())}, data={"cell_size": "0.05"})
+        assert r.status_code == 201, r.text
+        tid = r.json()["id"]
+        assert (data_dir / "terrains" / f"{tid}.npz").is_file()
+        r = http.post("/route", json={"terrain": tid, "start": {"row": 0, "col": 0}, "goal": {"row": 7, "col": 8}})
+        assert r.status_code == 200 and r.json()["energy_j"] > 0
+        r = http.post("/route", json={"terrain": "cone_hill", "start": {"x": True, "y": 0}, "goal": {"x": 1, "y": 1}})
+        assert r.status_code == 422 and r.json()["error"]["field"] == "start.x"
+        assert http.get("/terrains/nope").json()["error"]["code"] == "not_found"
+
+
+def test_a_huge_declared_body_is_refused_before_it_is_sent(server):
+    base, _, _ = server
+    port = int(base.rsplit(":", 1)[1])
+    with socket.create_connection((HOST, port), timeout=10) as s:
+        s.sendall(b"POST /terrains HTTP/1.1\r\nHost: x\r\nContent-Type: multipart/form-data; boundary=b\r\n"
+                  b"Content-Length: 10000000000\r\n\r\n")  # 10 GB promised, nothing sent
+        reply = b""
+        while b"\r\n\r\n" not in reply or not reply.rstrip().endswith(b"}"):
+            chunk = s.recv(65536)
+            if not chunk:
+                break
+            reply += chunk
+    head, _, body = reply.partition(b"\r\n\r\n")
+    assert head.startswith(b"HTTP/1.1 413") and b'"too_large"' in body
+
+
+def test_the_server_stops_cleanly(server):
+    _, _, proc = server
+    _stop(proc)
+    assert proc.returncode in (0, -signal.SIGINT)
+    out = proc.stdout.read().decode(errors="replace")
+    assert "Traceback" not in out
+
+
+def test_serve_refuses_to_start_without_a_table(tmp_path):
+    env = {**{k: v for k, v in os.environ.items() if not k.startswith("HEXCOT_")},
+           "HEXCOT_TABLE": str(tmp_path / "missing.npz")}
+    proc = subprocess.run(_command(_free_port(), tmp_path), capture_output=True, text=True, env=env, timeout=60)
+    assert proc.returncode == 1
+    assert "COT table not found" in proc.stderr and "hexcot table build" in proc.stderr
+    assert "Traceback" not in proc.stderr + proc.stdout
