@@ -74,7 +74,7 @@ def edge_weight(z, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, st
 
 @njit(cache=True, nogil=True)
 def grid_search(z, cls, clear, source, target, stop_at_target, max_cost, max_settled, offsets, run, cells, share,
-                ncell, curves, grade0, step, potential, reverse, h_rate, dx, dy):
+                ncell, curves, grade0, step, potential, reverse, h_rate, dx, dy, true_max):
     """Dijkstra (h_rate = 0) or A* (h_rate > 0, straight-line distance to ``target`` times h_rate) from source.
 
     Returns (dist, pred, settled, status): dist (H*W) reweighted cost, inf where not reached; pred (H*W, int8)
@@ -82,6 +82,9 @@ def grid_search(z, cls, clear, source, target, stop_at_target, max_cost, max_set
     the queue is empty, when ``target`` is settled and ``stop_at_target``, when the smallest key exceeds
     ``max_cost`` (keys are dist + heuristic), or after ``max_settled`` nodes.
 
+    ``true_max``: when every true (not reweighted) edge cost is >= 0, true costs only grow along a path, so a
+    cell whose true cost, dist + potential * (z - z_source) (sign flipped in reverse), exceeds ``true_max`` can
+    be dropped without losing any cell within it (pass inf when edges may recover energy).
     ``clear`` (H x W bool) marks cells whose every move stays inside the grid and touches only passable cells
     (planner.graph computes it once per graph); their moves skip the bounds and passability checks.
     The edge weight is :func:`edge_weight`, written out inline here with the heap for speed; tests check the two
@@ -109,6 +112,8 @@ def grid_search(z, cls, clear, source, target, stop_at_target, max_cost, max_set
         inv[k] = 1.0 / (run[k] * step)
     x0 = grade0 / step
     sgn = -1.0 if reverse else 1.0
+    zsrc = zf[source]
+    prune = true_max < np.inf and potential != 0.0
     # Indexed 4-ary heap with decrease-key: every node is popped once (lazy deletion popped ~4x as many).
     keys = np.empty(N)
     nodes = np.empty(N, dtype=np.int32)
@@ -229,6 +234,8 @@ def grid_search(z, cls, clear, source, target, stop_at_target, max_cost, max_set
             if potential != 0.0 and w < 0.0:
                 w = 0.0
             nd = du + w
+            if prune and nd + sgn * potential * (zf[v] - zsrc) > true_max:
+                continue
             if nd < dist[v]:
                 dist[v] = nd
                 pred[v] = k

@@ -66,6 +66,7 @@ class GridGraph:
     potential: float  # J per metre of height (m g) for energy objectives, 0 for time
     h_rate: float  # admissible A* rate per horizontal metre of the reweighted weights
     clear: np.ndarray = field(repr=False, default=None)  # cells whose every move is in bounds and passable
+    nonnegative: bool = True  # every true edge cost >= 0 (no energy recovered on descents)
     edge_cost: object = field(repr=False, default=None)
 
     @property
@@ -85,10 +86,12 @@ class GridGraph:
         if math.isfinite(max_cost) and self.potential:
             drop = (float(t.height_range[1]) - zs) if reverse else (zs - float(t.height_range[0]))
             bound = max_cost + self.potential * max(drop, 0.0)
+        # Without energy-recovering edges true costs only grow along a path: prune on the true budget too.
+        true_max = max_cost if self.nonnegative else math.inf
         dist, pred, settled, status = _search.grid_search(
             z, self.classes, self.clear, int(source), int(target), bool(stop_at_target), float(bound), int(max_settled),
             nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells, self.weights, self.curves.grade0,
-            self.curves.step, float(self.potential), bool(reverse), float(h), nb.dx, nb.dy)
+            self.curves.step, float(self.potential), bool(reverse), float(h), nb.dx, nb.dy, float(true_max))
         cost = dist.reshape(t.shape)
         if self.potential:
             sign = -1.0 if reverse else 1.0
@@ -172,8 +175,9 @@ def prepare(terrain, *, robot: RobotParams | None = None, surface: Surface | Non
                            f"(weight {worst:.3g} J/m after removing m g dz); exact search needs cost >= m g dz")
     h_rate = max(worst, 0.0)
     nbr = neighbour_table(connectivity, terrain.dx, terrain.dy)
+    nonnegative = bool(np.all(weights[np.isfinite(weights)] >= 0))
     return GridGraph(terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w, weights, potential,
-                     h_rate, _clear_cells(cls, nbr), edge_cost)
+                     h_rate, _clear_cells(cls, nbr), nonnegative, edge_cost)
 
 
 def _clear_cells(cls: np.ndarray, nbr: NeighbourTable) -> np.ndarray:
