@@ -11,13 +11,19 @@ import threading
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
+from fastapi.staticfiles import StaticFiles
 from starlette.exceptions import HTTPException as StarletteHTTPException
+from starlette.routing import Match
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from costmodel.params import ROBOTS
 from costmodel.table import CotTable
 
 from .routes import catalog, cot, health, plan, terrains
+from .routes import web
+from .routes.budget import measured_settle_rate
 from .routes.errors import ERRORS, ApiError, validation_error
 from .settings import Settings
 from .store import LruCache, TerrainStore
@@ -91,6 +97,19 @@ class BodyLimit:
             await self._response()(scope, receive, send)
 
 
+_METHODS = ("GET", "HEAD", "POST", "PUT", "PATCH", "DELETE", "OPTIONS")
+
+
+def _allowed_methods(request: Request) -> str:
+    """The methods some route of the app takes on this request's path, for a 405's ``Allow`` header."""
+    methods = []
+    for method in _METHODS:  # ask the router itself (included routers nest), one method at a time
+        scope = {**request.scope, "method": method}
+        if any(route.matches(scope)[0] == Match.FULL for route in request.app.router.routes):
+            methods.append(method)
+    return ", ".join(methods)
+
+
 def _install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(ApiError)
     async def api_error(request: Request, exc: ApiError):
@@ -112,6 +131,10 @@ def _install_error_handlers(app: FastAPI) -> None:
             message = f"no such endpoint: {request.method} {request.url.path[:200]}"
         elif status == 405:
             message = f"{request.method} is not allowed on {request.url.path[:200]}"
+            allowed = _allowed_methods(request)
+            if allowed:  # every route on this path, not only the first one Starlette tried (RFC 9110 15.5.6)
+                return JSONResponse(ApiError(status, code, message).body(), status_code=status,
+                                    headers={"Allow": allowed})
         elif status == 413:
             message = "the request body is too large"
         else:
@@ -125,6 +148,58 @@ def _install_error_handlers(app: FastAPI) -> None:
         return _json_error(500, "internal", "internal error")
 
 
+def _branch(prop: dict, kind: str) -> dict | None:
+    """The part of a property's schema of JSON type ``kind``: the property itself, or its ``anyOf`` branch."""
+    if prop.get("type") == kind:
+        return prop
+    return next((b for b in prop.get("anyOf", ()) if b.get("type") == kind), None)
+
+
+def _table_range(schema: dict, lo: float, hi: float) -> None:
+    schema.pop("exclusiveMinimum", None)
+    schema.update(minimum=lo, maximum=hi)
+
+
+def refine_openapi(schema: dict, table: CotTable) -> dict:
+    """Put into the OpenAPI schema the rules only the loaded COT table knows, so that a request the schema
+    accepts is not refused for a rule it does not state (found by the fuzzer, tests/api/test_fuzz.py):
+
+    * ``mu`` and ``k_s`` (queries of ``/cot``, ``/cot/curve``; a route's or range's uniform surface) lie within
+      the table's axes;
+    * ``robot`` is one of the presets the table was built for;
+    * an upload's optional form fields are absent rather than null: a multipart form has no null, so a client
+      that sent the text ``null`` (as a generator reading ``anyOf [number, null]`` does) was told it is not a
+      number; and the form takes no other fields (``additionalProperties: false``), as the route enforces.
+    """
+    ranges = {"mu": (float(table.mus[0]), float(table.mus[-1])),
+              "ks": (float(table.kss[0]), float(table.kss[-1]))}
+    ranges["k_s"] = ranges["ks"]
+    for path in ("/cot", "/cot/curve"):
+        for param in schema["paths"][path]["get"].get("parameters", ()):
+            if param["name"] in ranges:
+                _table_range(param["schema"], *ranges[param["name"]])
+    components = schema["components"]["schemas"]
+    for name in ("mu", "k_s"):
+        number = _branch(components["SurfaceSpec"]["properties"][name], "number")
+        if number is not None:
+            _table_range(number, *ranges[name])
+    robots = sorted(name for name, params in ROBOTS.items() if params == table.robot)
+    for model in ("RouteRequest", "RangeRequest"):
+        text = _branch(components[model]["properties"]["robot"], "string")
+        if text is not None:
+            text["enum"] = robots
+    for name, model in components.items():
+        if not name.startswith("Body_upload_terrain"):
+            continue
+        model["additionalProperties"] = False
+        for key, prop in model["properties"].items():
+            branches = [b for b in prop.get("anyOf", ()) if b.get("type") != "null"]
+            if len(branches) == 1 and key not in model.get("required", ()):
+                prop.pop("anyOf")
+                prop.update(branches[0])
+    return schema
+
+
 def create_app(settings: Settings | None = None) -> FastAPI:
     """Build the service: load the COT table (raises costmodel.errors.TableError when it is missing, corrupt or
     from another model version), open the terrain store in ``settings.data_dir``, and mount the routers.
@@ -134,7 +209,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """
     settings = Settings.from_env() if settings is None else settings
     table = CotTable.load(settings.table_path)
-    store = TerrainStore(settings.data_dir, max_cells=settings.max_cells, keep_loaded=settings.graph_cache_size)
+    store = TerrainStore(settings.data_dir, max_cells=settings.max_cells, keep_loaded=settings.graph_cache_size,
+                         max_storage_bytes=settings.max_storage_bytes)
 
     app = FastAPI(title="hexcot", version=health.VERSION, summary="energy-aware route planning for small hexapods",
                   description=DESCRIPTION)
@@ -143,10 +219,24 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.store = store
     app.state.graphs = LruCache(settings.graph_cache_size)
     app.state.queries = threading.BoundedSemaphore(settings.max_concurrent_queries)
+    app.state.settle_rate = settings.settle_rate or measured_settle_rate(table)
 
     _install_error_handlers(app)
+    build_openapi = app.openapi
+
+    def openapi() -> dict:
+        if app.openapi_schema is None:
+            app.openapi_schema = refine_openapi(build_openapi(), table)
+        return app.openapi_schema
+
+    app.openapi = openapi
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
+    if settings.cors_origins:  # off unless configured: no Access-Control-Allow-Origin header at all
+        app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins), allow_methods=["GET", "POST"],
+                           allow_headers=["content-type"], allow_credentials=False, max_age=600)
     for module in (health, catalog, cot, terrains, plan):
         app.include_router(module.router)
+    app.include_router(web.router)
+    app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")
     return app
 

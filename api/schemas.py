@@ -7,9 +7,10 @@ names (``_m``, ``_j``, ``_wh``, ``_s``, ``_rad``, ``_mps``, ``_n_per_m``); bare 
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, StrictBool, StrictInt, StrictStr, field_validator, model_validator
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, StrictInt, StrictStr,
+                      field_validator, model_validator)
 
 from costmodel.params import SURFACES
 
@@ -21,6 +22,28 @@ def number(default: Any = ..., *, description: str, **rules) -> Any:
 
 class _Request(BaseModel):
     model_config = ConfigDict(extra="forbid")
+
+
+def _integral(value):
+    """JSON Schema's integers include 2.0 (a number with no fraction): accept it as 2; booleans, strings and
+    fractions still fail StrictInt (found by the fuzzer: ``{"row": 182.0}`` was refused)."""
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    return value
+
+
+GridIndex = Annotated[StrictInt, Field(ge=0), BeforeValidator(_integral)]
+
+
+_NUMBER = {"type": "number"}
+_INDEX = {"type": "integer"}
+
+
+def _form(given: dict, absent: tuple[str, ...]) -> dict:
+    """One form of a model whose fields come in exclusive groups (a JSON Schema ``oneOf`` branch): the fields
+    ``given`` are required with these schemas, the ``absent`` ones are missing or null. The model's validator
+    enforces the same; the branch only tells clients (and the fuzzer) which combinations are valid."""
+    return {"required": list(given), "properties": {**given, **{k: {"type": "null"} for k in absent}}}
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -48,13 +71,15 @@ class ErrorResponse(BaseModel):
 class Point(_Request):
     """A point on a terrain: map coordinates ``{"x", "y"}`` [m], or a grid cell ``{"row", "col"}``."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"x": 0.25, "y": 3.0},
-                                                                              {"row": 60, "col": 5}]})
+    model_config = ConfigDict(extra="forbid", json_schema_extra={
+        "examples": [{"x": 0.25, "y": 3.0}, {"row": 60, "col": 5}],
+        "oneOf": [_form({"x": _NUMBER, "y": _NUMBER}, ("row", "col")),
+                  _form({"row": _INDEX, "col": _INDEX}, ("x", "y"))]})
 
     x: float | None = number(None, description="map x (east) [m]")
     y: float | None = number(None, description="map y (north) [m]")
-    row: StrictInt | None = Field(None, ge=0, description="grid row, 0 at the north edge")
-    col: StrictInt | None = Field(None, ge=0, description="grid column, 0 at the west edge")
+    row: GridIndex | None = Field(None, description="grid row, 0 at the north edge")
+    col: GridIndex | None = Field(None, description="grid column, 0 at the west edge")
 
     @model_validator(mode="after")
     def _one_form(self):
@@ -75,11 +100,14 @@ class Point(_Request):
 class SurfaceSpec(_Request):
     """The ground: a named preset, a uniform (mu, k_s), or the terrain's own per-cell layers."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"preset": "grass"},
-                                                                              {"mu": 0.5, "k_s": 100},
-                                                                              {"layers": True}]})
+    model_config = ConfigDict(extra="forbid", json_schema_extra={
+        "examples": [{"preset": "grass"}, {"mu": 0.5, "k_s": 100}, {"layers": True}],
+        "oneOf": [_form({"preset": {"type": "string"}}, ("mu", "k_s", "layers")),
+                  _form({"mu": _NUMBER, "k_s": _NUMBER}, ("preset", "layers")),
+                  _form({"layers": {"const": True}}, ("preset", "mu", "k_s"))]})
 
-    preset: StrictStr | None = Field(None, description=f"a surface preset (GET /surfaces): {', '.join(SURFACES)}")
+    preset: StrictStr | None = Field(None, description=f"a surface preset (GET /surfaces): {', '.join(SURFACES)}",
+                                     json_schema_extra={"enum": [*SURFACES, None]})
     mu: float | None = number(None, gt=0, description="Coulomb friction coefficient [-], within the COT table's "
                               "range")
     k_s: float | None = number(None, gt=0, description="surface tangential stiffness [N/m], within the COT "
@@ -104,14 +132,25 @@ class SurfaceSpec(_Request):
         return self
 
 
+MIN_CAPACITY_WH = 1e-9
+MAX_CAPACITY_WH = 1e6
+MIN_FRACTION = 1e-3
+"""Battery bounds: 1 nWh .. 1 MWh, usable fraction and efficiency >= 0.1 %. Found by the fuzzer: 1e308 Wh made an
+infinite budget and 5e-324 Wh an infinite ``used_fraction`` (both a 500, a non-finite number where the answer's
+schema has a number); within these bounds every budget and ratio is finite."""
+MAX_TIME_COST_W = 1e6
+"""The price of time of objective "mix" is at most 1 MW, so energy + price * time stays finite."""
+
+
 class BatterySpec(_Request):
     """A battery: ``capacity_wh`` [Wh], of which ``usable_fraction`` may be drawn, through a drivetrain of
     ``efficiency``; the mechanical budget is capacity_wh * 3600 * usable_fraction * efficiency [J]."""
 
-    capacity_wh: float = number(gt=0, description="battery capacity [Wh]")
-    usable_fraction: float = number(1.0, gt=0, le=1, description="fraction of the capacity that may be drawn")
-    efficiency: float = number(1.0, gt=0, le=1, description="drivetrain efficiency (1: the paper's mechanical "
-                               "energy)")
+    capacity_wh: float = number(ge=MIN_CAPACITY_WH, le=MAX_CAPACITY_WH, description="battery capacity [Wh]")
+    usable_fraction: float = number(1.0, ge=MIN_FRACTION, le=1, description="fraction of the capacity that may "
+                                    "be drawn")
+    efficiency: float = number(1.0, ge=MIN_FRACTION, le=1, description="drivetrain efficiency (1: the paper's "
+                               "mechanical energy)")
 
 
 Connectivity = Literal[4, 8, 16, 32]
@@ -128,9 +167,13 @@ _REGEN = Field(False, description="credit braking work on descents (a battery th
 class RouteRequest(_Request):
     """``POST /route``: the least-energy (or least-time) route between two points of a terrain."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
-        {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60},
-         "battery": {"capacity_wh": 0.0005}, "profile": False}]})
+    model_config = ConfigDict(extra="forbid", json_schema_extra={
+        "examples": [{"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60},
+                      "battery": {"capacity_wh": 0.0005}, "profile": False}],
+        # time_cost_w goes with objective "mix", and only with it
+        "anyOf": [{"required": ["objective", "time_cost_w"],
+                   "properties": {"objective": {"const": "mix"}, "time_cost_w": _NUMBER}},
+                  {"properties": {"objective": {"enum": ["energy", "time"]}, "time_cost_w": {"type": "null"}}}]})
 
     terrain: StrictStr = _TERRAIN
     start: Point
@@ -139,7 +182,8 @@ class RouteRequest(_Request):
     robot: StrictStr | None = _ROBOT
     objective: Literal["energy", "time", "mix"] = Field("energy", description="minimise energy, time, or energy "
                                                         "+ time_cost_w * time ('mix')")
-    time_cost_w: float | None = number(None, ge=0, description="for objective 'mix': the price of time [W = J/s]")
+    time_cost_w: float | None = number(None, ge=0, le=MAX_TIME_COST_W, description="for objective 'mix': the "
+                                       "price of time [W = J/s]")
     connectivity: Connectivity = _CONNECTIVITY
     battery: BatterySpec | None = Field(None, description="report the battery use along the route")
     regen: StrictBool = _REGEN
@@ -200,8 +244,10 @@ class Health(BaseModel):
     graph_cache: CacheStats = Field(description="the prepared-graph cache: a repeated query on one terrain with "
                                     "the same settings is a hit")
     terrains: dict[str, int] = Field(description="how many terrains there are of each kind")
-    limits: dict[str, int] = Field(description="max_upload_bytes, max_cells, max_settled, max_raster_cells, "
-                                   "graph_cache_size, max_concurrent_queries")
+    limits: dict[str, int | float] = Field(description="max_upload_bytes, max_cells, max_settled, "
+                                           "max_raster_cells, graph_cache_size, max_concurrent_queries, "
+                                           "max_storage_bytes, time_budget_s [s], settle_rate_cells_per_s (what "
+                                           "the time budget is converted to cells with)")
 
 
 class RobotOut(BaseModel):

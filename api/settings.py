@@ -10,6 +10,10 @@ field                      environment variable         default
 ``max_settled``            ``HEXCOT_MAX_SETTLED``       20_000_000
 ``max_raster_cells``       ``HEXCOT_MAX_RASTER_CELLS``  1_048_576 (1024^2)
 ``max_concurrent_queries`` ``HEXCOT_MAX_QUERIES``       the number of CPUs
+``max_storage_bytes``      ``HEXCOT_MAX_STORAGE_BYTES`` 1_073_741_824 (1 GiB)
+``time_budget_s``          ``HEXCOT_TIME_BUDGET_S``     10.0
+``settle_rate``            ``HEXCOT_SETTLE_RATE``       None: measured once per process
+``cors_origins``           ``HEXCOT_CORS_ORIGINS``      none (no CORS headers)
 ``table_path``             ``HEXCOT_TABLE``             None: the shipped ``data/cot_table.npz``
 =========================  ===========================  =====================================================
 
@@ -22,12 +26,23 @@ field                      environment variable         default
 * ``max_raster_cells``: the largest terrain ``POST /range`` returns as a nested-list raster (``"raster": "array"``).
 * ``max_concurrent_queries``: route and range searches running at once per worker; more wait their turn (a search
   is CPU-bound and needs ~40 bytes per cell of the terrain, so more at once would only cost memory).
+* ``max_storage_bytes``: the most the stored terrains (``data_dir/terrains``) may take on disk [bytes]; an upload
+  that would pass it is refused with 507 ``storage_full``.
+* ``time_budget_s``: the search time one route or range request may take [s]. It is enforced as a cell budget,
+  ``time_budget_s * settle_rate`` cells shared by the request's searches (two for a route with a battery or an
+  out-and-back range), each also under ``max_settled``; a request over it is refused with 422 ``over_limit``.
+* ``settle_rate``: cells per second a search settles [1/s]; None: measured once per process
+  (:func:`api.routes.budget.measured_settle_rate`).
+* ``cors_origins``: browser origins allowed to call the API cross-site (comma-separated in the variable, e.g.
+  ``https://a.example,http://localhost:5173``, or ``*``); empty: no ``Access-Control-Allow-Origin`` header.
 * ``table_path``: the COT table; the same variable as :func:`costmodel.table.default_table_path` reads.
 """
 
 from __future__ import annotations
 
+import math
 import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -45,12 +60,19 @@ ENV = {
     "max_settled": "HEXCOT_MAX_SETTLED",
     "max_raster_cells": "HEXCOT_MAX_RASTER_CELLS",
     "max_concurrent_queries": "HEXCOT_MAX_QUERIES",
+    "max_storage_bytes": "HEXCOT_MAX_STORAGE_BYTES",
+    "time_budget_s": "HEXCOT_TIME_BUDGET_S",
+    "settle_rate": "HEXCOT_SETTLE_RATE",
+    "cors_origins": "HEXCOT_CORS_ORIGINS",
     "table_path": "HEXCOT_TABLE",
 }
 """The environment variable of each field."""
 
 _MINIMUM = {"max_upload_bytes": 1, "max_cells": 4, "graph_cache_size": 1, "max_settled": 1, "max_raster_cells": 4,
-            "max_concurrent_queries": 1}
+            "max_concurrent_queries": 1, "max_storage_bytes": 1}
+_POSITIVE = ("time_budget_s", "settle_rate")  # finite numbers > 0 (settle_rate may be None: measured)
+_ORIGIN = re.compile(r"\*|https?://[A-Za-z0-9.-]+(:[0-9]{1,5})?|https?://\[[0-9A-Fa-f:.]+\](:[0-9]{1,5})?")
+"""A CORS origin: ``*``, or scheme://host[:port] (no path, no trailing slash)."""
 
 
 def default_data_dir(environ: Mapping[str, str] | None = None) -> Path:
@@ -71,6 +93,10 @@ class Settings:
     max_settled: int = 20_000_000
     max_raster_cells: int = 1024 * 1024
     max_concurrent_queries: int = field(default_factory=lambda: os.cpu_count() or 2)
+    max_storage_bytes: int = 1024**3
+    time_budget_s: float = 10.0
+    settle_rate: float | None = None
+    cors_origins: tuple[str, ...] = ()
     table_path: Path | None = None
 
     def __post_init__(self):
@@ -82,6 +108,21 @@ class Settings:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < lo:
                 raise ValueError(f"'{name}' must be an integer >= {lo}: {value!r}")
+        for name in _POSITIVE:
+            value = getattr(self, name)
+            if value is None and name == "settle_rate":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
+                    or value <= 0:
+                raise ValueError(f"'{name}' must be a finite number > 0: {value!r}")
+            put(self, name, float(value))
+        origins = self.cors_origins
+        if isinstance(origins, str) or not all(isinstance(o, str) for o in origins):
+            raise ValueError(f"'cors_origins' must be a sequence of origins: {origins!r}")
+        for origin in origins:
+            if not _ORIGIN.fullmatch(origin):
+                raise ValueError(f"'cors_origins' must be '*' or scheme://host[:port] origins (no path): {origin!r}")
+        put(self, "cors_origins", tuple(origins))
 
     @classmethod
     def from_env(cls, environ: Mapping[str, str] | None = None, **overrides) -> "Settings":
@@ -103,6 +144,19 @@ class Settings:
                     raise ValueError(f"{var} must be an integer >= {_MINIMUM[f.name]}: {text!r}") from None
                 if values[f.name] < _MINIMUM[f.name]:
                     raise ValueError(f"{var} must be an integer >= {_MINIMUM[f.name]}: {text!r}")
+            elif f.name in _POSITIVE:
+                try:
+                    values[f.name] = float(text)
+                except ValueError:
+                    raise ValueError(f"{var} must be a finite number > 0: {text!r}") from None
+                if not (math.isfinite(values[f.name]) and values[f.name] > 0):
+                    raise ValueError(f"{var} must be a finite number > 0: {text!r}")
+            elif f.name == "cors_origins":
+                values[f.name] = tuple(o.strip() for o in text.split(",") if o.strip())
+                bad = [o for o in values[f.name] if not _ORIGIN.fullmatch(o)]
+                if bad:
+                    raise ValueError(f"{var} must be '*' or comma-separated scheme://host[:port] origins: "
+                                     f"{bad[0]!r}")
             else:
                 values[f.name] = Path(text)
         values.update({k: v for k, v in overrides.items() if v is not None})
@@ -117,4 +171,5 @@ class Settings:
         """The client-visible limits (no paths), for ``GET /health``."""
         return {"max_upload_bytes": self.max_upload_bytes, "max_cells": self.max_cells,
                 "max_settled": self.max_settled, "max_raster_cells": self.max_raster_cells,
-                "graph_cache_size": self.graph_cache_size, "max_concurrent_queries": self.max_concurrent_queries}
+                "graph_cache_size": self.graph_cache_size, "max_concurrent_queries": self.max_concurrent_queries,
+                "max_storage_bytes": self.max_storage_bytes, "time_budget_s": self.time_budget_s}

@@ -74,8 +74,8 @@ class TerrainNotFound(StoreError):
 
 
 class UploadError(StoreError):
-    """An upload is refused. ``code`` is ``"too_large"``, ``"bad_terrain"`` or ``"invalid_input"``; ``field``
-    names the form field at fault, if one is."""
+    """An upload is refused. ``code`` is ``"too_large"``, ``"bad_terrain"``, ``"invalid_input"`` or
+    ``"storage_full"``; ``field`` names the form field at fault, if one is."""
 
     def __init__(self, code: str, message: str, field: str | None = None):
         super().__init__(message)
@@ -192,6 +192,20 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+def _fsync(path: Path, *, directory: bool = False) -> None:
+    """Flush a file (or a folder's entries) to the disk, so an acknowledged upload survives a power cut too."""
+    try:
+        fd = os.open(path, os.O_RDONLY | (getattr(os, "O_DIRECTORY", 0) if directory else 0))
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # a file system that cannot sync a folder
+        pass
+    finally:
+        os.close(fd)
+
+
 def _write_json_atomic(path: Path, obj: dict) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
@@ -235,12 +249,18 @@ class TerrainStore:
     max_cells : Largest grid an upload may declare (rows x cols).
     keep_loaded : How many uploaded terrains stay loaded in memory.
     bundled_dir : Where the bundled files are (default :data:`BUNDLED_DIR`).
+    max_storage_bytes : The most the folder's files may take [bytes]; an upload that would pass it is refused
+        with ``storage_full`` (None: no cap). Checked under a lock of this store, so within one process the cap
+        holds exactly; several worker processes may each pass it by at most the upload they have in flight.
     """
 
-    def __init__(self, data_dir, *, max_cells: int, keep_loaded: int = 8, bundled_dir: Path = BUNDLED_DIR):
+    def __init__(self, data_dir, *, max_cells: int, keep_loaded: int = 8, bundled_dir: Path = BUNDLED_DIR,
+                 max_storage_bytes: int | None = None):
         self.dir = Path(data_dir) / "terrains"
         self.dir.mkdir(parents=True, exist_ok=True)
         self.max_cells = max_cells
+        self.max_storage_bytes = max_storage_bytes
+        self._commit = threading.Lock()
         self.bundled_dir = Path(bundled_dir)
         self._bundled = LruCache(len(BUNDLED))
         self._uploaded = LruCache(keep_loaded)
@@ -346,6 +366,25 @@ class TerrainStore:
                        if self.valid_id(p.stem) and p.stem not in BUNDLED and (self.dir / f"{p.stem}.npz").is_file())
         return {"bundled": bundled, "uploaded": uploaded}
 
+    def usage_bytes(self, *, exclude: tuple[Path, ...] = ()) -> int:
+        """Bytes the folder's files take (terrains, sidecars and temporaries), except ``exclude``."""
+        total = 0
+        skip = {p.name for p in exclude}
+        for entry in os.scandir(self.dir):
+            if entry.name in skip:
+                continue
+            try:
+                if entry.is_file(follow_symlinks=False):
+                    total += entry.stat(follow_symlinks=False).st_size
+            except OSError:  # removed while we counted
+                pass
+        return total
+
+    def _full(self, needed: int, used: int) -> UploadError:
+        return UploadError("storage_full", f"the terrain store is full: this upload needs about {needed} bytes, "
+                           f"{used} of max_storage_bytes = {self.max_storage_bytes} are in use; delete stored "
+                           "terrains (both files of an id) or raise HEXCOT_MAX_STORAGE_BYTES", "file")
+
     # -- uploads -----------------------------------------------------------------------------------------------
     def _new_id(self, name: str) -> str:
         base = _slug(name) or "terrain"
@@ -371,6 +410,11 @@ class TerrainStore:
             shown = suffix or "(none)"
             raise UploadError("bad_terrain", f"unsupported terrain file type {shown!r} of {filename!r}; supported: "
                               f"{', '.join(UPLOAD_SUFFIXES)}", "file")
+        self._remove_stale_temporaries()  # a crashed upload's leftovers go within the hour, not at a restart
+        cap = self.max_storage_bytes
+        used = self.usage_bytes() if cap is not None else 0
+        if cap is not None and used >= cap:
+            raise self._full(1, used)
         fd, tmp_name = tempfile.mkstemp(prefix=".upload-", suffix=suffix, dir=self.dir)
         tmp = Path(tmp_name)
         try:
@@ -381,6 +425,8 @@ class TerrainStore:
                     if size > max_bytes:
                         raise UploadError("too_large", f"the file is larger than max_upload_bytes = {max_bytes} "
                                           "bytes", "file")
+                    if cap is not None and used + size > cap:  # not even room to stage the upload
+                        raise self._full(size, used)
                     out.write(chunk)
             if size == 0:
                 raise UploadError("bad_terrain", f"{filename}: the file is empty", "file")
@@ -398,19 +444,20 @@ class TerrainStore:
                                   "file") from None
             if check is not None:
                 check(terrain)
-            return self._save(terrain, filename, size)
+            return self._save(terrain, filename, size, staged=tmp)
         finally:
             try:
                 tmp.unlink()
             except FileNotFoundError:
                 pass
 
-    def _save(self, terrain: Terrain, filename: str, size: int) -> TerrainRecord:
+    def _save(self, terrain: Terrain, filename: str, size: int, staged: Path | None = None) -> TerrainRecord:
         tid = self._new_id(terrain.name or Path(filename).stem)
         npz = self.dir / f"{tid}.npz"
         sidecar = self.dir / f"{tid}.json"
         try:
             save_terrain(terrain, npz)
+            _fsync(npz)  # the .npz is on disk before the sidecar that makes it a terrain
             data = {
                 "format": _SIDECAR_VERSION,
                 "id": tid,
@@ -421,7 +468,17 @@ class TerrainStore:
                 "sha256": _sha256(npz),
                 "info": terrain_summary(terrain),
             }
-            _write_json_atomic(sidecar, data)
+            with self._commit:  # the storage cap is checked and the terrain committed as one step
+                if self.max_storage_bytes is not None:
+                    # the staged upload is removed next; the sidecar is counted at its size
+                    used = self.usage_bytes(exclude=(staged,) if staged is not None else ())
+                    sidecar_bytes = len(json.dumps(data, indent=2, sort_keys=True)) + 1
+                    if used + sidecar_bytes > self.max_storage_bytes:
+                        new = npz.stat().st_size + sidecar_bytes
+                        npz.unlink()  # before the next commit counts it
+                        raise self._full(new, used + sidecar_bytes - new)
+                _write_json_atomic(sidecar, data)
+            _fsync(self.dir, directory=True)
         except BaseException:
             for path in (sidecar, npz):
                 try:

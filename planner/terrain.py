@@ -14,7 +14,9 @@ Conventions (SI units throughout):
 Loaders: :func:`load_terrain` dispatches on the suffix to :func:`load_geotiff` (.tif/.tiff), :func:`load_png`,
 :func:`load_npy`, :func:`load_npz` and :func:`load_asc`; :func:`save_terrain` writes .npz or .tif atomically.
 Every loader checks the size a file declares against ``max_cells`` (default :data:`MAX_CELLS`) before reading
-its data, and never unpickles anything.
+its data, and never unpickles anything. Physical sanity bounds hold for every terrain however it was made: cell
+sizes within [:data:`MIN_CELL_SIZE`, :data:`MAX_CELL_SIZE`], passable heights within +/-:data:`MAX_ABS_HEIGHT`
+and map bounds within +/-:data:`MAX_ABS_COORDINATE` (beyond them the search's arithmetic over- or underflows).
 """
 
 from __future__ import annotations
@@ -41,6 +43,10 @@ from .errors import ImpassableError, OutOfTerrainError, TerrainError
 
 __all__ = [
     "MAX_CELLS",
+    "MIN_CELL_SIZE",
+    "MAX_CELL_SIZE",
+    "MAX_ABS_HEIGHT",
+    "MAX_ABS_COORDINATE",
     "Cell",
     "Terrain",
     "load_terrain",
@@ -54,6 +60,15 @@ __all__ = [
 
 MAX_CELLS = 16_777_216
 """Largest grid (rows x cols) a loader accepts unless told otherwise: 4096^2 cells, 128 MiB of float64."""
+
+MIN_CELL_SIZE = 1e-4
+MAX_CELL_SIZE = 1e5
+"""Cell sizes outside [0.1 mm, 100 km] are refused: a 5e-324 m cell divides by zero in the search, a 1e300 m one
+overflows the range's area (both found by tests/api/test_bad_input.py)."""
+MAX_ABS_HEIGHT = 1e5
+"""Passable heights must lie within +/-100 km: m g z of a 1e308 m height is infinite."""
+MAX_ABS_COORDINATE = 1e9
+"""Map bounds must lie within +/-1e9 m (projected coordinates reach ~2e7 m)."""
 
 _LEGEND_KEYS = ("mu", "k_s", "name")
 _NPZ_KEYS = ("heights", "cell_size", "mu", "k_s", "classes", "nodata", "transform", "crs", "legend_json", "name")
@@ -88,6 +103,8 @@ def _cell_size_pair(cell_size) -> tuple[float, float]:
     dx, dy = (float(v) for v in pair)
     if not (math.isfinite(dx) and dx > 0 and math.isfinite(dy) and dy > 0):
         raise TerrainError(f"'cell_size' must be finite and > 0: {cell_size!r}")
+    if not (MIN_CELL_SIZE <= dx <= MAX_CELL_SIZE and MIN_CELL_SIZE <= dy <= MAX_CELL_SIZE):
+        raise TerrainError(f"'cell_size' must be within [{MIN_CELL_SIZE:g}, {MAX_CELL_SIZE:g}] m: {cell_size!r}")
     return dx, dy
 
 
@@ -257,6 +274,12 @@ class Terrain:
             )
         if not passable.any():
             raise TerrainError(f"'heights' has no passable cell: all {heights.size} cells are nodata or NaN")
+        if np.abs(heights[passable]).max() > MAX_ABS_HEIGHT:
+            bad = np.argwhere((np.abs(heights) > MAX_ABS_HEIGHT) & passable)[0]
+            raise TerrainError(
+                f"'heights' must lie within +/-{MAX_ABS_HEIGHT:g} m on passable cells (check 'z_scale', or mark "
+                f"no-data cells with 'nodata'): {float(heights[tuple(bad)])!r} at cell ({bad[0]}, {bad[1]})"
+            )
         passable.setflags(write=False)
         put(self, "passable", passable)
 
@@ -270,6 +293,9 @@ class Terrain:
                     f"({dx!r}, {dy!r})"
                 )
             put(self, "transform", t)
+        bounds = self.bounds
+        if not all(math.isfinite(b) and abs(b) <= MAX_ABS_COORDINATE for b in bounds):
+            raise TerrainError(f"the terrain's bounds must lie within +/-{MAX_ABS_COORDINATE:g} m: {bounds!r}")
         if self.crs is not None:
             put(self, "crs", _crs_string(self.crs))
         if self.name is not None and not isinstance(self.name, str):
@@ -630,6 +656,13 @@ def load_geotiff(path, *, z_scale: float = 1.0, cell_size=None, name: str | None
             if ds.count < 1:
                 raise TerrainError(f"{path}: the file has no raster band")
             _check_size(path, ds.height, ds.width, max_cells)
+            band_dtype = ds.dtypes[0]
+            try:
+                kind = np.dtype(band_dtype).kind
+            except TypeError:  # GDAL-only types: complex integers ('complex_int16')
+                kind = "c"
+            if kind not in "iuf":  # a complex band would silently lose its imaginary part in the cast
+                raise TerrainError(f"{path}: band 1 must be real-valued heights: dtype {band_dtype}")
             src_crs = ds.crs
             src_transform = ds.transform
             nodata = ds.nodata
@@ -735,6 +768,11 @@ def load_png(path, *, cell_size=None, z_scale=None, z_offset: float = 0.0, nodat
         try:
             im = Image.open(path)
         except Image.DecompressionBombError as exc:
+            with open(path, "rb") as fh:  # name the declared size and max_cells, as the other formats do
+                head = fh.read(24)
+            if head[12:16] == b"IHDR":
+                ncols, nrows = (int.from_bytes(head[i:i + 4], "big") for i in (16, 20))
+                _check_size(path, nrows, ncols, max_cells)
             raise TerrainError(f"{path}: the image is too large to decode safely: {exc}") from None
         with im:
             if im.format != "PNG":
@@ -777,6 +815,15 @@ def load_npy(path, *, cell_size=None, nodata=None, transform=None, crs=None, nam
         with open(path, "rb") as fh:
             if fh.read(6) != b"\x93NUMPY":
                 raise TerrainError(f"{path}: not a .npy file (no NumPy magic number)")
+            fh.seek(0)
+            shape, _, dtype = _npy_header(fh)
+        if dtype.hasobject:
+            raise TerrainError(
+                f"{path}: object arrays and pickled data are refused (allow_pickle=False): dtype {dtype}"
+            )
+        if len(shape) != 2:
+            raise TerrainError(f"{path}: 'heights' must be a 2-D array: shape {shape}")
+        _check_size(path, *shape, max_cells)  # on the header: before the data are mapped or read
         try:
             mapped = np.load(path, mmap_mode="r", allow_pickle=False)
         except ValueError as exc:
@@ -802,13 +849,17 @@ def load_npy(path, *, cell_size=None, nodata=None, transform=None, crs=None, nam
         return Terrain(heights, cell_size, nodata=nodata, transform=transform, crs=crs, name=name)
 
 
+def _npy_header(fh) -> tuple[tuple[int, ...], bool, np.dtype]:
+    """(shape, fortran_order, dtype) of the .npy stream ``fh``, read from its header alone."""
+    version = np.lib.format.read_magic(fh)
+    if version == (1, 0):
+        return np.lib.format.read_array_header_1_0(fh)
+    return np.lib.format.read_array_header_2_0(fh)
+
+
 def _npz_member_shape(archive: zipfile.ZipFile, member: str) -> tuple[tuple[int, ...], np.dtype]:
     with archive.open(member) as fh:
-        version = np.lib.format.read_magic(fh)
-        if version == (1, 0):
-            shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
-        else:
-            shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+        shape, _, dtype = _npy_header(fh)
     return shape, dtype
 
 
@@ -894,6 +945,53 @@ _ASC_KEYS = ("ncols", "nrows", "xllcorner", "xllcenter", "yllcorner", "yllcenter
              "nodata_value")
 
 
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+_ASC_CHUNK = 1 << 18
+
+
+def _asc_values(fh, count: int, path: Path) -> np.ndarray:
+    """The whitespace-separated numbers after an .asc header, into one array of ``count`` float64 (already
+    checked against max_cells), read in 1 MiB pieces: memory stays ~8 bytes per declared cell plus one piece,
+    however long the file (``np.loadtxt`` held ~25x the text). More values than declared stop the reading with
+    TerrainError; fewer give a shorter array (the caller names both counts)."""
+    out = np.empty(count, dtype=np.float64)
+    n = 0
+    tail = ""
+    while True:
+        chunk = fh.read(_ASC_CHUNK)
+        text = tail + chunk
+        if chunk:
+            cut = max(text.rfind(" "), text.rfind("\n"), text.rfind("\t"), text.rfind("\r"))
+            if cut < 0:  # one token longer than a piece: no number is that long
+                if len(text) > 2 * _ASC_CHUNK:
+                    raise TerrainError(f"{path}: a data value is longer than {2 * _ASC_CHUNK} characters")
+                tail = text
+                continue
+            text, tail = text[:cut], text[cut:]
+        else:
+            tail = ""
+        tokens = text.split()
+        if tokens:
+            if n + len(tokens) > count:
+                raise TerrainError(f"{path}: the data have more than the ncols * nrows = {count} values the header "
+                                   "declares")
+            try:
+                out[n:n + len(tokens)] = np.array(tokens, dtype=np.float64)
+            except ValueError:
+                bad = next(t for t in tokens if not _is_number(t))
+                raise TerrainError(f"{path}: could not be read: the data must be numbers: {bad[:40]!r}") from None
+            n += len(tokens)
+        if not chunk:
+            return out[:n]
+
+
 def load_asc(path, *, crs=None, name: str | None = None, max_cells: int = MAX_CELLS) -> Terrain:
     """Load an ESRI ASCII grid (.asc), parsed strictly.
 
@@ -926,8 +1024,8 @@ def load_asc(path, *, crs=None, name: str | None = None, max_cells: int = MAX_CE
                 tokens = line.split()
                 if not tokens:
                     continue
-                if not tokens[0][0].isalpha():
-                    data_start = pos
+                if not tokens[0][0].isalpha() or tokens[0].lower() not in _ASC_KEYS and _is_number(tokens[0]):
+                    data_start = pos  # data, also a first value 'nan' or 'inf'
                     break
                 key = tokens[0].lower()
                 if key not in _ASC_KEYS:
@@ -976,7 +1074,7 @@ def load_asc(path, *, crs=None, name: str | None = None, max_cells: int = MAX_CE
             if data_start is None:
                 raise TerrainError(f"{path}: the file has a header but no data")
             fh.seek(data_start)
-            values = np.loadtxt(fh, dtype=np.float64, ndmin=1, comments=None)
+            values = _asc_values(fh, nrows * ncols, path)
         if values.size != nrows * ncols:
             raise TerrainError(
                 f"{path}: the header declares ncols * nrows = {ncols} * {nrows} = {ncols * nrows} values, the data "

@@ -30,6 +30,11 @@ def get_graphs(request: Request) -> LruCache:
     return request.app.state.graphs
 
 
+def get_settle_rate(request: Request) -> float:
+    """Cells per second a search settles (``settle_rate``, or measured when the app started) [1/s]."""
+    return request.app.state.settle_rate
+
+
 def get_query_slots(request: Request) -> threading.BoundedSemaphore:
     """The ``max_concurrent_queries`` slots: a route or range search holds one while it runs."""
     return request.app.state.queries
@@ -40,3 +45,4 @@ TableDep = Annotated[CotTable, Depends(get_table)]
 StoreDep = Annotated[TerrainStore, Depends(get_store)]
 GraphsDep = Annotated[LruCache, Depends(get_graphs)]
 QuerySlotsDep = Annotated[threading.BoundedSemaphore, Depends(get_query_slots)]
+SettleRateDep = Annotated[float, Depends(get_settle_rate)]

@@ -25,6 +25,7 @@ ERRORS = {
           "terrain, no route (with the reason), an unreadable or unsupported terrain file, or a query over the "
           "per-query search limit"),
     500: ("internal", "an unexpected server error (no details are given)"),
+    507: ("storage_full", "storing the upload would pass max_storage_bytes (the stored terrains' disk cap)"),
 }
 """Status -> (code(s), when): the error table of docs/api.md."""
 
@@ -67,7 +68,7 @@ def from_store(exc: Exception) -> ApiError:
     if isinstance(exc, TerrainNotFound):
         return ApiError(404, "not_found", str(exc), field="terrain")
     if isinstance(exc, UploadError):
-        status = 413 if exc.code == "too_large" else 422
+        status = {"too_large": 413, "storage_full": 507}.get(exc.code, 422)
         return ApiError(status, exc.code, str(exc), field=exc.field)
     raise exc
 
@@ -150,7 +151,7 @@ def _rule(err: dict) -> tuple[str, bool]:
     if kind == "string_too_long":
         return f"must have at most {ctx.get('max_length')} characters", False
     if kind == "string_pattern_mismatch":
-        return "must not contain control characters", False
+        return "must not contain control characters or bidirectional controls", False
     if kind == "value_error":
         text = str(ctx.get("error", err.get("msg", "")))
         if text.startswith("Expected UploadFile"):  # a plain form field where a file part belongs

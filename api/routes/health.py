@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter
 
 from ..schemas import Health
-from .deps import GraphsDep, SettingsDep, StoreDep, TableDep
+from .deps import GraphsDep, SettingsDep, SettleRateDep, StoreDep, TableDep
 from .errors import responses
 
 router = APIRouter(tags=["health"])
@@ -24,10 +24,12 @@ VERSION = _version()
 
 
 @router.get("/health", response_model=Health, responses=responses(500))
-def health(table: TableDep, graphs: GraphsDep, store: StoreDep, settings: SettingsDep) -> dict:
+def health(table: TableDep, graphs: GraphsDep, store: StoreDep, settings: SettingsDep,
+           settle_rate: SettleRateDep) -> dict:
     """Status, the loaded COT table (robot, model version, grid; no file path), the prepared-graph cache's
     counters, the number of terrains, and the limits."""
     info = table.info()
     info.pop("path", None)
     return {"status": "ok", "version": VERSION, "table": info, "graph_cache": graphs.stats(),
-            "terrains": store.counts(), "limits": settings.limits()}
+            "terrains": store.counts(),
+            "limits": {**settings.limits(), "settle_rate_cells_per_s": round(settle_rate)}}

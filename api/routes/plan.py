@@ -12,14 +12,15 @@ from fastapi import APIRouter
 
 from costmodel.params import ROBOTS, SURFACES, RobotParams, Surface
 from costmodel.table import CotTable
-from planner import (Battery, Cell, GridGraph, ImpassableError, OutOfTerrainError, PlannerError, Terrain,
-                     plan_route, prepare, reachable)
+from planner import (Battery, Cell, GridGraph, ImpassableError, OutOfTerrainError, PlannerError, SearchLimitError,
+                     Terrain, plan_route, prepare, reachable)
 from planner.geojson import range_features, route_feature
 
 from ..schemas import Point, RangeOut, RangeRequest, RouteOut, RouteRequest, SurfaceSpec
 from ..store import LruCache, StoreError, TerrainRecord, TerrainStore
+from .budget import cell_budget
 from .cot import check_surface
-from .deps import GraphsDep, QuerySlotsDep, SettingsDep, StoreDep, TableDep
+from .deps import GraphsDep, QuerySlotsDep, SettingsDep, SettleRateDep, StoreDep, TableDep
 from .errors import ApiError, from_planner, from_store, responses
 
 router = APIRouter(tags=["plan"])
@@ -106,6 +107,25 @@ def get_graph(graphs: LruCache, record: TerrainRecord, terrain: Terrain, *, surf
     return graph
 
 
+class _Budget:
+    """The cells each search of one request may settle: ``max_settled``, or less when the time budget
+    (``time_budget_s`` at the measured settle rate, shared by the request's searches) is tighter."""
+
+    def __init__(self, settings, settle_rate: float, searches: int):
+        self.settings = settings
+        self.rate = settle_rate
+        self.cells, self.by_time = cell_budget(settings.max_settled, settings.time_budget_s, settle_rate, searches)
+        self.searches = searches
+
+    def error(self, exc: SearchLimitError) -> ApiError:
+        if not self.by_time:
+            return from_planner(exc)
+        return ApiError(422, "over_limit", f"the query is over the per-request time budget 'time_budget_s' = "
+                        f"{self.settings.time_budget_s:g} s: at {self.rate:.3g} cells/s that is {self.cells} cells "
+                        f"for each of its {self.searches} search(es), and the search needed more; ask for a "
+                        "shorter route, a smaller battery or a smaller terrain")
+
+
 def _clean(value):
     """JSON-able: numpy scalars to Python, NaN and inf to None."""
     if isinstance(value, dict):
@@ -123,7 +143,7 @@ def _clean(value):
 
 @router.post("/route", response_model=RouteOut, responses=responses(404, 413, 422, 500))
 def route(body: RouteRequest, store: StoreDep, graphs: GraphsDep, table: TableDep, settings: SettingsDep,
-          slots: QuerySlotsDep) -> dict:
+          slots: QuerySlotsDep, settle_rate: SettleRateDep) -> dict:
     """The least-energy (``objective`` "energy"), least-time ("time") or mixed route between two points, with
     its totals, battery use, profile and a GeoJSON Feature. Energies are mechanical energy at the legs [J]."""
     terrain, record = _terrain(store, body.terrain)
@@ -132,6 +152,7 @@ def route(body: RouteRequest, store: StoreDep, graphs: GraphsDep, table: TableDe
     surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, table)
     robot, robot_key = resolve_robot(body.robot, table)
     battery = Battery(**body.battery.model_dump()) if body.battery else None
+    budget = _Budget(settings, settle_rate, 2 if battery is not None else 1)  # the way back is a search too
     with slots:
         graph = get_graph(graphs, record, terrain, surface=surface, surface_key=surface_key, robot=robot,
                           robot_key=robot_key, connectivity=body.connectivity, objective=body.objective,
@@ -146,8 +167,10 @@ def route(body: RouteRequest, store: StoreDep, graphs: GraphsDep, table: TableDe
             result = plan_route(terrain, start, goal, robot=robot, surface=surface, objective=body.objective,
                                 connectivity=body.connectivity, battery=battery, time_cost_w=body.time_cost_w,
                                 regen=body.regen, table=table, graph=graph, energy_graph=energy_graph,
-                                max_settled=settings.max_settled)
+                                max_settled=budget.cells)
             geojson = route_feature(result, terrain)
+        except SearchLimitError as exc:
+            raise budget.error(exc) from None
         except PlannerError as exc:
             raise from_planner(exc) from None
     out = result.to_dict(profile=body.profile)
@@ -167,6 +190,8 @@ def _raster(rng, kind: str) -> dict:
     ok = np.isfinite(energy)
     offset = min(0.0, float(energy[ok].min())) if ok.any() else 0.0  # < 0 only with regen
     level = (rng.budget_j - offset) / PNG_LEVELS
+    if not (math.isfinite(level) and level > 0):  # a budget so small that a level underflows to 0
+        level = float(np.finfo(float).tiny)
     levels = np.zeros(energy.shape, dtype=np.uint16)
     levels[ok] = np.clip(1 + np.rint((energy[ok] - offset) / level), 1, PNG_LEVELS + 1).astype(np.uint16)
     buf = io.BytesIO()
@@ -177,7 +202,7 @@ def _raster(rng, kind: str) -> dict:
 
 @router.post("/range", response_model=RangeOut, responses=responses(404, 413, 422, 500))
 def battery_range(body: RangeRequest, store: StoreDep, graphs: GraphsDep, table: TableDep,
-                  settings: SettingsDep, slots: QuerySlotsDep) -> dict:
+                  settings: SettingsDep, slots: QuerySlotsDep, settle_rate: SettleRateDep) -> dict:
     """The cells reachable from ``start`` on ``battery`` (one way, or out and back with ``round_trip``): the
     area, the farthest point, a GeoJSON FeatureCollection, and optionally the energy-to-reach raster."""
     terrain, record = _terrain(store, body.terrain)
@@ -189,14 +214,17 @@ def battery_range(body: RangeRequest, store: StoreDep, graphs: GraphsDep, table:
     surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, table)
     robot, robot_key = resolve_robot(body.robot, table)
     battery = Battery(**body.battery.model_dump())
+    budget = _Budget(settings, settle_rate, 2 if body.round_trip else 1)
     with slots:
         graph = get_graph(graphs, record, terrain, surface=surface, surface_key=surface_key, robot=robot,
                           robot_key=robot_key, connectivity=body.connectivity, objective="energy",
                           regen=body.regen, time_cost_w=None, table=table)
         try:
             rng = reachable(terrain, start, battery, round_trip=body.round_trip, graph=graph,
-                            max_settled=settings.max_settled)
+                            max_settled=budget.cells)
             geojson = range_features(rng, terrain)
+        except SearchLimitError as exc:
+            raise budget.error(exc) from None
         except PlannerError as exc:
             raise from_planner(exc) from None
         raster = _raster(rng, body.raster) if body.raster else None

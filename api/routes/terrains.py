@@ -5,9 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-from fastapi import APIRouter, File, Form, UploadFile
+from fastapi import APIRouter, Depends, File, Form, Request, UploadFile
 
 from planner import Terrain
+from planner.terrain import MAX_CELL_SIZE, MIN_CELL_SIZE
 
 from ..schemas import TerrainOut, TerrainsOut
 from ..store import UPLOAD_OPTIONS, UPLOAD_REQUIRED, StoreError, UploadError, clean_filename, surface_ranges_ok
@@ -37,7 +38,34 @@ def _number(description: str, **rules):
     return Form(allow_inf_nan=False, description=description, **rules)
 
 
-@router.post("", status_code=201, response_model=TerrainOut, responses=responses(413, 422, 500))
+TEXT_PATTERN = r"^[^\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069]+$"
+"""Form text (``name``, ``crs``): no control characters (C0, DEL, C1) and no bidirectional controls (which would
+make a listed name display as something else)."""
+
+
+UPLOAD_FIELDS = ("file", "name", "cell_size", "z_scale", "z_offset", "nodata", "crs")
+
+
+async def each_field_once(request: Request) -> None:
+    """422 for a form field given twice or one the upload does not know, as a JSON body's unknown field is:
+    the form parser would silently keep the last of two ``file`` parts or ``cell_size`` values and drop a
+    misspelt ``cellsize`` (found probing multipart edge cases, tests/api/test_bad_input.py). The form is
+    parsed once; this reads FastAPI's parsed copy."""
+    form = await request.form()
+    seen: dict[str, int] = {}
+    for key, _ in form.multi_items():
+        seen[key] = seen.get(key, 0) + 1
+    for key, count in seen.items():
+        shown = key if len(key) <= 40 else key[:37] + "..."
+        if key not in UPLOAD_FIELDS:
+            raise ApiError(422, "invalid_input", f"{shown!r} is not a known field of an upload; the fields are "
+                           f"{', '.join(UPLOAD_FIELDS)}", field=shown)
+        if count > 1:
+            raise ApiError(422, "invalid_input", f"'{key}' is given {count} times; give it once", field=key)
+
+
+@router.post("", status_code=201, response_model=TerrainOut, responses=responses(413, 422, 500, 507),
+             dependencies=[Depends(each_field_once)])
 def upload_terrain(
     store: StoreDep,
     settings: SettingsDep,
@@ -46,15 +74,16 @@ def upload_terrain(
                                      ".npy, .npz (planner.save_terrain's format) or ESRI ASCII grid (.asc); the "
                                      "format comes from the file name's suffix")],
     cell_size: Annotated[float | None, _number("cell size [m]: required for .png and .npy, and for a .tif "
-                                               "without georeferencing", gt=0)] = None,
+                                               "without georeferencing", ge=MIN_CELL_SIZE,
+                                               le=MAX_CELL_SIZE)] = None,
     z_scale: Annotated[float | None, _number("height per file unit [m]: required for .png (per grey level); "
                                              "optional for .tif (e.g. 0.3048 for feet)", gt=0)] = None,
     z_offset: Annotated[float | None, _number(".png: height of grey level 0 [m]")] = None,
     nodata: Annotated[float | None, _number(".png: the grey level meaning 'no data'; .npy: the height value "
                                             "meaning 'no data'")] = None,
-    crs: Annotated[str | None, Form(min_length=1, max_length=4000, pattern=r"^[^\x00-\x1f\x7f]+$",
+    crs: Annotated[str | None, Form(min_length=1, max_length=4000, pattern=TEXT_PATTERN,
                                     description=".npy, .asc: the grid's metric CRS, e.g. 'EPSG:32616'")] = None,
-    name: Annotated[str | None, Form(min_length=1, max_length=100, pattern=r"^[^\x00-\x1f\x7f]+$",
+    name: Annotated[str | None, Form(min_length=1, max_length=100, pattern=TEXT_PATTERN,
                                      description="a label; default the file name's stem")] = None,
 ) -> dict:
     """Upload a terrain. It is parsed by ``planner.load_terrain``, stored as .npz with a JSON sidecar, and

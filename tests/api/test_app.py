@@ -141,7 +141,7 @@ def test_openapi_documents_every_error_with_the_error_model(client):
                 assert ref.endswith("/ErrorResponse"), (path, c)
     assert documented[("POST", "/route")] == {"404", "413", "422", "500"}
     assert documented[("POST", "/range")] == {"404", "413", "422", "500"}
-    assert documented[("POST", "/terrains")] == {"413", "422", "500"}
+    assert documented[("POST", "/terrains")] == {"413", "422", "500", "507"}
     assert documented[("GET", "/terrains/{terrain_id}")] >= {"404", "500"}
     assert documented[("GET", "/cot")] == {"422", "500"}
     assert "HTTPValidationError" not in json.dumps(spec["paths"])
@@ -220,7 +220,7 @@ def test_bundled_terrains_are_listed_with_their_info(client):
     assert client.get("/terrains/jacksboro").json()["crs"] == "EPSG:32616"
 
 
-@pytest.mark.parametrize("tid", ["nope", "Cone_Hill", "..", "a" * 65, "-x", "cone_hill.npz", "%2e%2e%2fetc"])
+@pytest.mark.parametrize("tid", ["nope", "Cone_Hill", "%2E%2E", "a" * 65, "-x", "cone_hill.npz", "%2e%2e%2fetc"])
 def test_unknown_or_invalid_terrain_ids_are_404(client, app, monkeypatch, tid):
     if tid != "nope":  # an invalid id must not reach the filesystem
         def untouchable(*a, **k):
@@ -228,7 +228,7 @@ def test_unknown_or_invalid_terrain_ids_are_404(client, app, monkeypatch, tid):
 
         monkeypatch.setattr(app.state.store, "_sidecar", untouchable)
         monkeypatch.setattr(app.state.store, "_bundled_path", untouchable)
-    assert_error(client.get(f"/terrains/{tid}"), 404, "not_found")  # ('..' is resolved by the client's URL)
+    assert_error(client.get(f"/terrains/{tid}"), 404, "not_found")  # (a literal ".." would be resolved to / by the client)
     body = {"terrain": tid, "start": {"row": 0, "col": 0}, "goal": {"row": 1, "col": 1}}
     assert_error(client.post("/route", json=body), 404, "not_found", "terrain")
 

@@ -1,0 +1,62 @@
+"""The per-request time budget, enforced as a cell budget: ``time_budget_s`` times the rate at which a search
+settles cells, measured once per process.
+
+Why cells and not a clock: the search is a compiled loop (``planner._search``) that cannot be interrupted from
+outside, but it stops by itself after ``max_settled`` cells and frees its thread. Its cost is close to linear in
+the cells it settles, so a cell budget derived from a measured rate bounds its time; the request then ends with
+422 ``over_limit`` and the worker is free again. Measured on the development machine (2 cores), connectivity 32:
+4.6 M cells/s on a 256^2 grid, 3.8 M/s at 1024^2, 3.1 M/s at 2048^2 (connectivity 16 is ~1.4x faster, 4 ~3x);
+the calibration runs on 256^2 at connectivity 32 (the slowest) and is halved for the larger grids and a busy
+machine, so the budget errs on the side of refusing early. Checked: calibrated 2.26 M cells/s, and a full search
+of 1500^2 at connectivity 32 ran at 2.34 M/s; with time_budget_s = 0.05 / 0.1 / 0.2 s the refused request took
+0.08 / 0.13 / 0.18 s in all (the full search: 0.96 s).
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from planner import Terrain, prepare
+
+CALIBRATION_SIDE = 256
+"""Rows (and columns) of the calibration grid."""
+CALIBRATION_CONNECTIVITY = 32
+SAFETY = 0.5
+"""The measured rate is multiplied by this: larger grids settle slower (cache misses, a deeper heap)."""
+
+_rate: float | None = None
+_lock = threading.Lock()
+
+
+def measured_settle_rate(table=None) -> float:
+    """Cells per second a search settles on this machine [1/s], conservatively (see the module docstring).
+
+    Measured once per process and then remembered: preparing a 256 x 256 grid and searching it fully, best of
+    three, ~0.5 s here, most of it loading the compiled search (which the first query would pay anyway).
+    """
+    global _rate
+    with _lock:
+        if _rate is None:
+            rng = np.random.default_rng(0)
+            side = CALIBRATION_SIDE
+            heights = np.cumsum(rng.normal(0.0, 2e-4, (side, side)), axis=0)  # gentle, everywhere passable
+            graph = prepare(Terrain(heights, 0.05), connectivity=CALIBRATION_CONNECTIVITY, table=table)
+            best = float("inf")
+            settled = 1
+            for _ in range(3):
+                t0 = time.perf_counter()
+                result = graph.search(0, stop_at_target=False)
+                best = min(best, time.perf_counter() - t0)
+                settled = max(result.settled, 1)
+            _rate = SAFETY * settled / max(best, 1e-6)
+        return _rate
+
+
+def cell_budget(max_settled: int, time_budget_s: float, settle_rate: float, searches: int) -> tuple[int, bool]:
+    """Cells each of a request's ``searches`` may settle, and whether the time budget (rather than
+    ``max_settled``) set that number."""
+    by_time = max(int(time_budget_s * settle_rate / max(searches, 1)), 1)
+    return (by_time, True) if by_time < max_settled else (max_settled, False)
