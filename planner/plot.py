@@ -22,7 +22,7 @@ stride that brings them under it; the figure is about 1000 px wide, so nothing v
 
 _COT_CMAP = "plasma"
 _RANGE_COLOUR = "#0050c8"
-_IMPASSABLE_RGBA = (0.42, 0.42, 0.45, 1.0)
+IMPASSABLE_RGBA = (0.42, 0.42, 0.45, 1.0)
 
 
 def _terrain_cmap():
@@ -44,6 +44,29 @@ def _fill_holes(heights: np.ndarray, passable: np.ndarray) -> np.ndarray:
 
     idx = distance_transform_edt(~passable, return_distances=False, return_indices=True)
     return heights[idx[0], idx[1]]
+
+
+def shaded_relief(terrain: Terrain, max_px: int | None = None):
+    """The terrain as RGBA colours: a height ramp shaded by the true-scale relief, impassable cells grey.
+
+    Grids larger than ``max_px`` (default :data:`MAX_IMAGE_PX`) on a side are sampled every ``stride`` cells.
+    Returns (rgba (H', W', 4) floats in 0..1, stride, the colour map, (low, high) heights of the ramp [m]).
+    Shared by :func:`plot_route` and the web page's hillshade image, so both look the same.
+    """
+    from matplotlib.colors import Normalize
+
+    nrows, ncols = terrain.shape
+    stride = max(1, math.ceil(max(nrows, ncols) / (max_px or MAX_IMAGE_PX)))
+    heights = terrain.heights[::stride, ::stride]
+    passable = terrain.passable[::stride, ::stride]
+    lo, hi = terrain.height_range
+    if hi - lo <= 0:
+        lo, hi = lo - 0.5, hi + 0.5  # a level terrain: the ramp's middle colour
+    cmap = _terrain_cmap()
+    rgba = cmap(Normalize(lo, hi)(np.where(passable, heights, lo)))
+    rgba[..., :3] = _hillshade(rgba[..., :3], _fill_holes(heights, passable), terrain.dx * stride, terrain.dy * stride)
+    rgba[~passable] = IMPASSABLE_RGBA
+    return rgba, stride, cmap, (lo, hi)
 
 
 def _hillshade(rgb: np.ndarray, heights: np.ndarray, dx: float, dy: float) -> np.ndarray:
@@ -170,16 +193,8 @@ def plot_route(terrain: Terrain, route: Route | None = None, rng: Range | None =
 
     # ---- terrain: hillshade tinted by height, at a stride for very large grids --------------------------------
     nrows, ncols = terrain.shape
-    step = max(1, math.ceil(max(nrows, ncols) / MAX_IMAGE_PX))
-    heights = terrain.heights[::step, ::step]
+    rgb, step, cmap, (lo, hi) = shaded_relief(terrain)
     passable = terrain.passable[::step, ::step]
-    lo, hi = terrain.height_range
-    if hi - lo <= 0:
-        lo, hi = lo - 0.5, hi + 0.5
-    cmap = _terrain_cmap()
-    rgb = cmap(Normalize(lo, hi)(heights))
-    rgb[..., :3] = _hillshade(rgb[..., :3], _fill_holes(heights, passable), terrain.dx * step, terrain.dy * step)
-    rgb[~passable] = _IMPASSABLE_RGBA
     xmin, ymin, xmax, ymax = terrain.bounds
     extent = (xmin, xmax, ymin, ymax)
     ax.imshow(rgb, extent=extent, origin="upper", interpolation="nearest" if step == 1 else "antialiased",
@@ -192,7 +207,7 @@ def plot_route(terrain: Terrain, route: Route | None = None, rng: Range | None =
     if not passable.all():
         ax.contourf(xs, ys, (~passable).astype(float), levels=[0.5, 1.5], colors="none", hatches=["////"],
                     zorder=1)
-        legend.append(Patch(facecolor=_IMPASSABLE_RGBA, edgecolor="0.15", hatch="////", label="impassable"))
+        legend.append(Patch(facecolor=IMPASSABLE_RGBA, edgecolor="0.15", hatch="////", label="impassable"))
 
     # ---- range: tint, outline, start and farthest cell ---------------------------------------------
     if rng is not None:

@@ -1,0 +1,147 @@
+"""The web page: ``GET /`` (the page, its files under ``/static``) and the hillshade it draws the terrain with,
+``GET /terrains/{terrain_id}/hillshade.png`` and its companion ``GET /terrains/{terrain_id}/hillshade.json``
+(where the image lies in map coordinates, and its colour ramp). See docs/web.md."""
+
+from __future__ import annotations
+
+import io
+import math
+import threading
+from pathlib import Path
+
+import numpy as np
+from fastapi import APIRouter, Request
+from fastapi.responses import FileResponse, Response
+from pydantic import BaseModel, Field
+
+from planner import Terrain
+
+from ..store import LruCache, StoreError, TerrainStore
+from .deps import StoreDep
+from .errors import from_store, responses
+
+router = APIRouter(tags=["web"])
+
+STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
+"""The page's files (HTML, CSS, JavaScript), served under ``/static``; nothing is fetched from elsewhere."""
+
+MAX_IMAGE_PX = 1024
+"""A terrain with more rows or columns than this is drawn at a stride (every n-th cell) that brings it under it."""
+
+HILLSHADE_CACHE_SIZE = 16
+"""Rendered hillshades kept per worker (LRU), keyed by terrain id and version."""
+
+RAMP_STOPS = 9
+"""Colours of the height ramp given to the page for its legend (low to high)."""
+
+_STYLE = "1"  # bump when the rendering changes, so that clients' cached images (ETag) are refetched
+
+
+class HillshadeOut(BaseModel):
+    terrain: str
+    bounds_m: list[float] = Field(description="[xmin, ymin, xmax, ymax] of the terrain's outer cell edges [m] "
+                                  "(as in GET /terrains/{terrain_id})")
+    image_bounds_m: list[float] = Field(description="[xmin, ymin, xmax, ymax] [m] that the image covers: the "
+                                        "terrain's bounds, or a little more when it is drawn at a stride that "
+                                        "does not divide its size (the last pixels stand for whole blocks)")
+    image_size: list[int] = Field(description="[width, height] of the image [px]; pixel (0, 0) is the north-west "
+                                  "corner")
+    stride: int = Field(description="cells per pixel along each axis (1 up to MAX_IMAGE_PX cells)")
+    height_range_m: list[float] = Field(description="[min, max] height of the passable cells [m], the ends of "
+                                        "the colour ramp")
+    ramp: list[str] = Field(description="the height colour ramp, low to high, as '#rrggbb'")
+    impassable_colour: str = Field(description="the colour of impassable cells, '#rrggbb'")
+    png_url: str
+
+
+def _hex(rgb) -> str:
+    return "#" + "".join(f"{round(float(c) * 255):02x}" for c in rgb[:3])
+
+
+def render_hillshade(terrain: Terrain) -> tuple[bytes, dict]:
+    """The terrain as a hillshade tinted by height (planner.plot's ramp and lighting, so the page looks like
+    ``hexcot plan --plot``), one pixel per cell or per ``stride`` cells, as PNG bytes, and where it lies.
+
+    Encoded with Pillow straight from the shaded array: one pixel per sample exactly, with no figure layout.
+    """
+    from PIL import Image
+
+    from planner.plot import IMPASSABLE_RGBA, shaded_relief
+
+    nrows, ncols = terrain.shape
+    rgba, stride, cmap, (lo, hi) = shaded_relief(terrain, MAX_IMAGE_PX)
+    rgb = rgba[..., :3]
+    pixels = np.ascontiguousarray(np.rint(rgb * 255.0), dtype=np.uint8)
+    buf = io.BytesIO()
+    Image.fromarray(pixels, mode="RGB").save(buf, format="PNG", compress_level=3)
+    height_px, width_px = pixels.shape[:2]
+    xmin, ymin, xmax, ymax = terrain.bounds
+    # the last row / column of samples stands for a whole block of cells, which may reach past the edge
+    image_bounds = [xmin, ymin if height_px * stride == nrows else ymax - height_px * stride * terrain.dy,
+                    xmax if width_px * stride == ncols else xmin + width_px * stride * terrain.dx, ymax]
+    meta = {
+        "bounds_m": [float(v) for v in terrain.bounds],
+        "image_bounds_m": [float(v) for v in image_bounds],
+        "image_size": [int(width_px), int(height_px)],
+        "stride": int(stride),
+        "height_range_m": [float(lo), float(hi)],
+        "ramp": [_hex(cmap(i / (RAMP_STOPS - 1))) for i in range(RAMP_STOPS)],
+        "impassable_colour": _hex(IMPASSABLE_RGBA),
+    }
+    return buf.getvalue(), meta
+
+
+_CACHE_LOCK = threading.Lock()
+
+
+def _cache(request: Request) -> LruCache:
+    """The app's hillshade cache, made on first use (kept on ``app.state`` beside the graph cache)."""
+    state = request.app.state
+    with _CACHE_LOCK:
+        cache = getattr(state, "hillshades", None)
+        if cache is None:
+            cache = state.hillshades = LruCache(HILLSHADE_CACHE_SIZE)
+    return cache
+
+
+def _hillshade(request: Request, store: TerrainStore, terrain_id: str) -> tuple[bytes, dict, str]:
+    """(PNG bytes, placement, ETag) of a terrain's hillshade, rendered once per terrain version."""
+    try:
+        terrain, record = store.terrain(terrain_id)
+    except StoreError as exc:
+        raise from_store(exc) from None
+    key = (record.id, record.version, str(store.bundled_dir), _STYLE)
+    (png, meta), _ = _cache(request).get_or_build(key, lambda: render_hillshade(terrain))
+    etag = f'"{record.version[:16]}-{len(png)}-{_STYLE}"'
+    return png, {"terrain": record.id, **meta, "png_url": f"/terrains/{record.id}/hillshade.png"}, etag
+
+
+@router.get("/", include_in_schema=False)
+def page() -> FileResponse:
+    """The web page (static HTML; its script and style sheet are under /static)."""
+    return FileResponse(STATIC_DIR / "index.html", media_type="text/html; charset=utf-8",
+                        headers={"Cache-Control": "no-cache"})
+
+
+@router.get("/terrains/{terrain_id}/hillshade.png", response_class=Response, responses={
+    200: {"content": {"image/png": {}}, "description": "the hillshade, one pixel per cell (or per `stride` cells; "
+          "see hillshade.json), north up"},
+    304: {"description": "not modified (If-None-Match matched the ETag)"},
+    **responses(404, 422, 500)})
+def hillshade_png(terrain_id: str, request: Request, store: StoreDep) -> Response:
+    """The terrain as a hillshade (light from the north-west, true vertical scale) tinted by height, impassable
+    cells grey: the page's map. Its placement in map coordinates and its colour ramp are in hillshade.json."""
+    png, _, etag = _hillshade(request, store, terrain_id)
+    headers = {"ETag": etag, "Cache-Control": "no-cache"}
+    if etag in [t.strip() for t in request.headers.get("if-none-match", "").split(",")]:
+        return Response(status_code=304, headers=headers)
+    return Response(png, media_type="image/png", headers=headers)
+
+
+@router.get("/terrains/{terrain_id}/hillshade.json", response_model=HillshadeOut,
+            responses=responses(404, 422, 500))
+def hillshade_json(terrain_id: str, request: Request, store: StoreDep) -> dict:
+    """Where the hillshade lies in map coordinates [m] (to turn clicks into points), its size and stride, and its
+    height colour ramp."""
+    _, meta, _ = _hillshade(request, store, terrain_id)
+    return meta

@@ -1,0 +1,623 @@
+// hexcot's web page: pick a terrain, click a start and a goal (or a start in range mode), and see what the
+// service answers (POST /route, POST /range) drawn over the terrain's hillshade. Only this service's own
+// endpoints are called. For tests and for the curious, the last request bodies are kept in data-request
+// attributes and every total shown carries its exact value in data-value; <body data-state data-seq> tells
+// when the page is busy and counts finished actions.
+
+import { drawProfile } from "./chart.js";
+import { fmtArea, fmtDuration, fmtHeight, fmtLength, fmtNumber, fmtPercent, si } from "./format.js";
+import { MapView, RANGE_STYLE, rangeLayer } from "./map.js";
+import { decodeGreyPng } from "./png.js";
+
+const $ = (id) => document.getElementById(id);
+
+// ---- the API ------------------------------------------------------------------------------------------------
+
+class ApiProblem extends Error {
+  constructor(code, message, { reason = null, field = null, status = 0 } = {}) {
+    super(message);
+    Object.assign(this, { code, reason, field, status });
+  }
+}
+
+const TITLES = {
+  no_route: "No route",
+  invalid_input: "Invalid input",
+  out_of_terrain: "Outside the terrain",
+  not_found: "Not found",
+  bad_terrain: "Unreadable terrain",
+  too_large: "Too large",
+  over_limit: "Over the limit",
+  internal: "Server error",
+  network: "No answer",
+};
+
+const REASONS = {
+  blocked: "the goal cannot be reached from the start",
+  too_steep: "every way there is too steep for the robot",
+  start_impassable: "the start is on an impassable cell",
+  goal_impassable: "the goal is on an impassable cell",
+};
+
+async function api(path, { method = "GET", json = undefined, form = undefined } = {}) {
+  let response;
+  try {
+    response = await fetch(path, {
+      method,
+      headers: json === undefined ? {} : { "content-type": "application/json" },
+      body: form !== undefined ? form : json === undefined ? undefined : JSON.stringify(json),
+    });
+  } catch (err) {
+    throw new ApiProblem("network", "the service did not answer (is `hexcot serve` still running?)");
+  }
+  let data = null;
+  try {
+    data = await response.json();
+  } catch (err) {
+    data = null;
+  }
+  if (!response.ok) {
+    const e = data && data.error ? data.error : { code: `http_${response.status}`, message: `HTTP ${response.status}` };
+    throw new ApiProblem(e.code, e.message, { reason: e.reason, field: e.field, status: response.status });
+  }
+  if (data === null) throw new ApiProblem("internal", `${path}: the answer is not JSON`);
+  return data;
+}
+
+// ---- state ------------------------------------------------------------------------------------------------
+
+const state = {
+  terrains: [],
+  surfaces: [],
+  terrain: null,     // GET /terrains/{id}
+  shade: null,       // GET /terrains/{id}/hillshade.json
+  mode: "route",
+  start: null,       // {x, y} [m], as sent
+  goal: null,
+  route: null,       // the last POST /route answer for the current points and settings
+  routeKey: null,
+  ranges: null,      // [{answer, layer}] one way, out and back
+  rangeKey: null,
+  seq: 0,            // the latest action started; answers to older ones are dropped
+  done: 0,
+  pending: 0,
+  lastOk: true,
+};
+
+const map = new MapView($("map"));
+
+function begin() {
+  state.pending++;
+  $("busy").hidden = false;
+  document.body.dataset.state = "busy";
+  return ++state.seq;
+}
+
+function end(seq, ok) {
+  state.pending--;
+  if (seq === state.seq) state.lastOk = ok;
+  if (!state.pending) {
+    $("busy").hidden = true;
+    document.body.dataset.state = state.lastOk ? "ready" : "error";
+  }
+  document.body.dataset.seq = String(++state.done);
+}
+
+// ---- messages ---------------------------------------------------------------------------------------------
+
+function showMessage(kind, title, text, code = "") {
+  const box = $("message");
+  box.className = `message ${kind}`;
+  box.dataset.code = code;
+  const strong = document.createElement("strong");
+  strong.textContent = title;
+  box.replaceChildren(strong, document.createTextNode(` ${text}`));
+  box.hidden = false;
+}
+
+function clearMessage() {
+  const box = $("message");
+  box.hidden = true;
+  box.dataset.code = "";
+  box.replaceChildren();
+}
+
+function showProblem(err, what = "") {
+  if (!(err instanceof ApiProblem)) {
+    console.error(err);
+    showMessage("error", "Error", `${what}${err && err.message ? err.message : String(err)}`, "page");
+    return;
+  }
+  let title = TITLES[err.code] || `Error (${err.code})`;
+  if (err.code === "no_route" && REASONS[err.reason]) title += `: ${REASONS[err.reason]}.`;
+  showMessage("error", title, `${what}${err.message}`, err.code);
+}
+
+// ---- the query from the form --------------------------------------------------------------------------------
+
+function numberOf(input) {
+  const text = input.value.trim();
+  return text === "" ? null : Number(text);
+}
+
+function surfaceSpec() {
+  const choice = $("surface").value;
+  if (choice === "") return undefined;  // the terrain's layers if it has them, else the 'paper' surface
+  if (choice === "layers") return { layers: true };
+  if (choice === "custom") return { mu: numberOf($("mu")), k_s: numberOf($("k_s")) };
+  return { preset: choice };
+}
+
+function batterySpec() {
+  const wh = numberOf($("battery"));
+  return wh === null ? undefined : { capacity_wh: wh };
+}
+
+function common() {
+  const body = { terrain: state.terrain.id };
+  const surface = surfaceSpec();
+  if (surface) body.surface = surface;
+  body.connectivity = Number($("connectivity").value);
+  return body;
+}
+
+function routeBody() {
+  const body = { ...common(), start: state.start, goal: state.goal, objective: $("objective").value };
+  if (body.objective === "mix") body.time_cost_w = numberOf($("time_cost_w"));
+  const battery = batterySpec();
+  if (battery) body.battery = battery;
+  return body;
+}
+
+function rangeBody(roundTrip) {
+  const body = { ...common(), start: state.start, round_trip: roundTrip, raster: "png" };
+  const battery = batterySpec();
+  if (battery) body.battery = battery;  // without one the service says it is required
+  return body;
+}
+
+// A clicked point, rounded to a hundredth of a cell (the request stays readable; the cell is the same).
+function roundPoint({ x, y }) {
+  const [dx, dy] = state.terrain.cell_size_m;
+  const [xmin, ymin, xmax, ymax] = state.terrain.bounds_m;
+  const round = (v, cell, lo, hi) => {
+    const digits = Math.max(0, Math.min(12, Math.ceil(-Math.log10(cell / 100))));
+    return Math.min(hi, Math.max(lo, Number(v.toFixed(digits))));
+  };
+  return { x: round(x, dx, xmin, xmax), y: round(y, dy, ymin, ymax) };
+}
+
+// ---- actions ----------------------------------------------------------------------------------------------
+
+async function planRoute() {
+  const body = routeBody();
+  const key = JSON.stringify(body);
+  if (key === state.routeKey) return render();
+  state.routeKey = key;
+  state.route = null;
+  $("route-totals").dataset.request = key;
+  const seq = begin();
+  let ok = false;
+  try {
+    const answer = await api("/route", { method: "POST", json: body });
+    if (seq !== state.seq) return;
+    state.route = answer;
+    clearMessage();
+    ok = true;
+  } catch (err) {
+    if (seq !== state.seq) return;
+    state.routeKey = null;  // so that asking again asks the service again
+    showProblem(err);
+  } finally {
+    if (seq === state.seq) render();
+    end(seq, ok);
+  }
+}
+
+async function planRange() {
+  const bodies = [rangeBody(false), rangeBody(true)];
+  const key = JSON.stringify(bodies);
+  if (key === state.rangeKey) return render();
+  state.rangeKey = key;
+  state.ranges = null;
+  $("range-totals").dataset.requestOneWay = JSON.stringify(bodies[0]);
+  $("range-totals").dataset.requestRoundTrip = JSON.stringify(bodies[1]);
+  const seq = begin();
+  let ok = false;
+  try {
+    const answers = await Promise.all(bodies.map((b) => api("/range", { method: "POST", json: b })));
+    const styles = [RANGE_STYLE.oneWay, RANGE_STYLE.roundTrip];
+    const layers = [];
+    for (let i = 0; i < answers.length; i++) {
+      const decoded = await decodeGreyPng(answers[i].raster.png_base64);
+      layers.push({ answer: answers[i], layer: rangeLayer(answers[i].raster, decoded, styles[i]) });
+    }
+    if (seq !== state.seq) return;
+    state.ranges = layers;
+    clearMessage();
+    ok = true;
+  } catch (err) {
+    if (seq !== state.seq) return;
+    state.rangeKey = null;
+    showProblem(err);
+  } finally {
+    if (seq === state.seq) render();
+    end(seq, ok);
+  }
+}
+
+// Ask the service for what the current mode, points and settings need (nothing when it is already shown).
+function refresh() {
+  if (!state.terrain) return;
+  if (state.mode === "route" && state.start && state.goal) return planRoute();
+  if (state.mode === "range" && state.start) return planRange();
+  render();
+}
+
+async function loadTerrain(id) {
+  const seq = begin();
+  let ok = false;
+  try {
+    const [terrain, shade] = await Promise.all([api(`/terrains/${encodeURIComponent(id)}`),
+      api(`/terrains/${encodeURIComponent(id)}/hillshade.json`)]);
+    const image = new Image();
+    image.src = shade.png_url;
+    await image.decode();
+    if (seq !== state.seq) return;
+    Object.assign(state, { terrain, shade, start: null, goal: null, route: null, routeKey: null, ranges: null,
+                           rangeKey: null });
+    $("terrain").value = id;
+    const [xmin, ymin, xmax, ymax] = terrain.bounds_m;
+    $("map-wrap").style.setProperty("--map-aspect", `${xmax - xmin} / ${ymax - ymin}`);
+    fillSurfaces();
+    setPick("start");
+    map.setTerrain(terrain, shade, image);
+    clearMessage();
+    ok = true;
+  } catch (err) {
+    if (seq !== state.seq) return;
+    showProblem(err, `terrain ${id}: `);
+  } finally {
+    if (seq === state.seq) render();
+    end(seq, ok);
+  }
+}
+
+async function upload(event) {
+  event.preventDefault();
+  const form = $("upload-form");
+  const data = new FormData();
+  const file = $("upload-file").files[0];
+  if (!file) return showMessage("error", "Upload", "choose a terrain file first", "page");
+  data.append("file", file, file.name);
+  for (const name of ["cell_size", "z_scale", "name"]) {
+    const value = form.elements[name].value.trim();
+    if (value !== "") data.append(name, value);
+  }
+  const seq = begin();  // one action, the terrain's loading included
+  let ok = false;
+  try {
+    const record = await api("/terrains", { method: "POST", form: data });
+    await loadTerrains(record.id);
+    if (state.terrain && state.terrain.id === record.id) {
+      showMessage("info", "Uploaded", `${file.name} is terrain ${record.id} (${record.shape[0]} × ${record.shape[1]} ` +
+                  "cells).", "uploaded");
+      ok = true;
+    }
+  } catch (err) {
+    showProblem(err, `${file.name}: `);
+  } finally {
+    end(seq, ok);
+  }
+}
+
+async function loadTerrains(select) {
+  const list = await api("/terrains");
+  state.terrains = list.data;
+  const menu = $("terrain");
+  menu.replaceChildren(...list.data.map((t) => {
+    const option = document.createElement("option");
+    option.value = t.id;
+    option.textContent = t.kind === "uploaded" ? `${t.name || t.id} (uploaded, ${t.id})` : t.id;
+    return option;
+  }));
+  const id = select && list.data.some((t) => t.id === select) ? select : list.data.length ? list.data[0].id : null;
+  if (id) await loadTerrain(id);
+}
+
+function fillSurfaces() {
+  const menu = $("surface");
+  const previous = menu.value;
+  const layered = state.terrain && state.terrain.has_surface_layers;
+  const options = [["", layered ? "the terrain's own (per-cell layers)" : "default: paper (mu 0.5, k_s 100 N/m)"]];
+  for (const s of state.surfaces) options.push([s.name, `${s.name} (mu ${s.mu}, k_s ${fmtNumber(s.k_s_n_per_m)} N/m)`]);
+  options.push(["custom", "custom mu and k_s"]);
+  menu.replaceChildren(...options.map(([value, text]) => {
+    const o = document.createElement("option");
+    o.value = value;
+    o.textContent = text;
+    return o;
+  }));
+  menu.value = options.some(([v]) => v === previous) ? previous : "";
+  $("custom-surface").hidden = menu.value !== "custom";
+}
+
+// ---- drawing the answers ---------------------------------------------------------------------------------
+
+function value(key, v, text) {
+  const span = document.createElement("span");
+  span.dataset.key = key;
+  span.dataset.value = v === null || v === undefined ? "" : String(v);
+  span.textContent = text;
+  return span;
+}
+
+function sub(text, cls = "sub") {
+  const span = document.createElement("span");
+  span.className = cls;
+  span.textContent = text;
+  return span;
+}
+
+function row(dl, label, ...items) {
+  const dt = document.createElement("dt");
+  dt.textContent = label;
+  const dd = document.createElement("dd");
+  dd.append(...items.map((i) => (typeof i === "string" ? document.createTextNode(i) : i)));
+  dl.append(dt, dd);
+}
+
+function note(dl, text, cls = "empty") {
+  const p = document.createElement("div");
+  p.className = cls;
+  p.textContent = text;
+  dl.append(p);
+}
+
+function renderRouteTotals() {
+  const dl = $("route-totals");
+  dl.replaceChildren();
+  const r = state.route;
+  if (!r) {
+    note(dl, state.start && state.goal ? "no route for these points and settings" : "Click a start and a goal on the map.");
+    return;
+  }
+  row(dl, "energy", value("energy_j", r.energy_j, si(r.energy_j, "J")), " = ",
+      value("energy_wh", r.energy_wh, si(r.energy_wh, "Wh")));
+  row(dl, "distance", value("distance_m", r.distance_m, fmtLength(r.distance_m)), " ",
+      sub(`along the ground, ${r.vertices} cells`));
+  row(dl, "time", value("duration_s", r.duration_s, fmtDuration(r.duration_s)), " ",
+      sub(r.duration_s > 0 ? `mean speed ${fmtNumber(r.distance_m / r.duration_s, 3)} m/s` : ""));
+  row(dl, "mean COT", value("mean_cot", r.mean_cot, fmtNumber(r.mean_cot)));
+  row(dl, "climb", value("climb_m", r.climb_m, fmtHeight(r.climb_m)), " up, ",
+      value("descent_m", r.descent_m, fmtHeight(r.descent_m)), " down");
+  const deg = (r.max_slope_rad * 180) / Math.PI;
+  row(dl, "max slope", value("max_slope_rad", r.max_slope_rad, `${fmtNumber(r.max_slope_rad, 3)} rad`), " ",
+      sub(`(${deg.toFixed(1)}°)`));
+  const use = r.battery;
+  if (use) {
+    row(dl, "battery used", value("battery.used_fraction", use.used_fraction, fmtPercent(use.used_fraction)),
+        " of ", value("battery.budget_j", use.budget_j, si(use.budget_j, "J")));
+    row(dl, "remaining", value("battery.remaining_j", use.remaining_j, si(use.remaining_j, "J")), " = ",
+        value("battery.remaining_wh", use.remaining_wh, si(use.remaining_wh, "Wh")));
+    if (use.runs_out) {
+      row(dl, "runs out", sub(`after ${fmtLength(use.runs_out_at.distance_m)}, ` +
+          `${si(-use.remaining_j, "J")} short of the goal`, "warn"));
+    }
+    const last = r.vertices - 1;
+    const pnr = use.point_of_no_return;
+    row(dl, "no return", sub(pnr === null ? "the start cannot be reached again from any point of the route"
+      : pnr.index === last ? "none: the robot can still get back to the start from the goal"
+        : `after ${fmtLength(pnr.distance_m)} (yellow diamond)`, pnr !== null && pnr.index === last ? "sub" : "warn"));
+  } else {
+    row(dl, "battery", sub("give a capacity [Wh] to see its use"));
+  }
+  const s = r.surface;
+  row(dl, "surface", sub(s.kind === "layers" ? "the terrain's per-cell layers"
+    : `${s.preset || "custom"}: mu ${fmtNumber(s.mu)}, k_s ${fmtNumber(s.k_s_n_per_m)} N/m`));
+}
+
+function renderRangeTotals() {
+  const dl = $("range-totals");
+  dl.replaceChildren();
+  if (!state.ranges) {
+    note(dl, state.start ? "no range for this start and settings" : "Click a start on the map; give a battery.");
+    return;
+  }
+  const first = state.ranges[0].answer;
+  row(dl, "budget", value("budget_j", first.budget_j, si(first.budget_j, "J")), " = ",
+      value("budget_wh", first.budget_wh, si(first.budget_wh, "Wh")));
+  row(dl, "level ground", value("flat_range_m", first.flat_range_m, fmtLength(first.flat_range_m)), " ",
+      sub("one way on the same budget"));
+  for (const [i, prefix] of [[0, "one_way"], [1, "round_trip"]]) {
+    const { answer, layer } = state.ranges[i];
+    const head = document.createElement("div");
+    head.className = "group";
+    const swatch = document.createElement("span");
+    swatch.className = "swatch";
+    swatch.style.borderColor = layer.style.colour;
+    swatch.style.background = layer.style.outside ? "#fff" : `rgba(${layer.style.rgb.join(",")},${layer.style.alpha})`;
+    head.append(swatch, document.createTextNode(layer.style.label));
+    dl.append(head);
+    row(dl, "area", value(`${prefix}.area_m2`, answer.area_m2, fmtArea(answer.area_m2)), " ",
+        sub(`${answer.reachable_cells} cells`));
+    const cells = value(`${prefix}.drawn_cells`, layer.cells, `${layer.cells} cells drawn`);
+    cells.className = "sub";
+    row(dl, "drawn", cells);
+    const far = answer.farthest;
+    row(dl, "farthest", far ? value(`${prefix}.farthest_m`, far.distance_m, fmtLength(far.distance_m))
+      : sub("nowhere: the start alone"), far ? sub(` straight, ${si(far.energy_j, "J")} to get there`) : "");
+  }
+}
+
+function render() {
+  const routeMode = state.mode === "route";
+  map.start = state.start;
+  map.goal = routeMode ? state.goal : null;
+  map.route = routeMode ? state.route : null;
+  map.ranges = !routeMode && state.ranges ? state.ranges : [];
+  const t = state.terrain;
+  const name = t ? t.name || t.id : "";
+  if (routeMode && state.route) {
+    const r = state.route;
+    map.title = `${name}: ${si(r.energy_j, "J")}, ${fmtLength(r.distance_m)}, ${fmtDuration(r.duration_s)}` +
+      (r.battery ? `, battery ${fmtPercent(r.battery.used_fraction)}` : "");
+  } else if (!routeMode && state.ranges) {
+    map.title = `${name}: range on ${si(state.ranges[0].answer.budget_j, "J")}`;
+  } else {
+    map.title = name;
+  }
+  map.draw();
+  $("route-results").hidden = !routeMode;
+  $("range-results").hidden = routeMode;
+  $("pick").hidden = !routeMode;
+  renderRouteTotals();
+  renderRangeTotals();
+  drawProfile($("profile"), state.route);
+  $("dl-route").disabled = !state.route;
+  $("dl-range-one-way").disabled = !state.ranges;
+  $("dl-range-round-trip").disabled = !state.ranges;
+  $("hint").textContent = routeMode
+    ? `Click the map to set the ${currentPick()}${state.start && state.goal ? " (or pick start above to move it)" : ""}.`
+    : "Click the map to set the start; the battery sets how far it reaches.";
+  if (t) {
+    $("terrain-info").textContent = `${t.shape[0]} × ${t.shape[1]} cells of ${fmtLength(t.cell_size_m[0])}; ` +
+      `${fmtLength(t.bounds_m[2] - t.bounds_m[0])} × ${fmtLength(t.bounds_m[3] - t.bounds_m[1])}; heights ` +
+      `${fmtHeight(t.height_range_m[0])} – ${fmtHeight(t.height_range_m[1])}; ` +
+      `${fmtPercent(t.passable_fraction)} passable${t.crs ? `; ${t.crs}` : ""}`;
+  }
+}
+
+// ---- input ------------------------------------------------------------------------------------------------
+
+function currentPick() {
+  return document.querySelector('input[name="pick"]:checked').value;
+}
+
+function setPick(which) {
+  document.querySelector(`input[name="pick"][value="${which}"]`).checked = true;
+}
+
+function onMapClick(event) {
+  if (!state.terrain) return;
+  const p = map.toMap(event.clientX, event.clientY);
+  if (!p) return;
+  const point = roundPoint(p);
+  if (state.mode === "range" || currentPick() === "start") {
+    state.start = point;
+    if (state.mode === "route") setPick("goal");
+  } else {
+    state.goal = point;
+  }
+  refresh();
+}
+
+function onMapMove(event) {
+  const readout = $("readout");
+  const p = state.terrain && map.toMap(event.clientX, event.clientY);
+  if (!p) {
+    readout.textContent = "";
+    return;
+  }
+  const digits = Math.max(0, Math.min(6, Math.ceil(-Math.log10(state.terrain.cell_size_m[0] / 10))));
+  let text = `x ${p.x.toFixed(digits)} m, y ${p.y.toFixed(digits)} m`;
+  const cell = map.cellAt(p.x, p.y);
+  if (cell && state.mode === "range" && state.ranges) {
+    const { answer, layer } = state.ranges[0];
+    const level = layer.levels[cell.row * layer.cols + cell.col];
+    const r = answer.raster;
+    text += level ? ` · ${si(r.offset_j + (level - 1) * r.level_j, "J", { digits: 3 })} to get here` : " · out of range";
+  }
+  readout.textContent = text;
+}
+
+function download(name, text, type) {
+  const url = URL.createObjectURL(new Blob([text], { type }));
+  const a = document.createElement("a");
+  a.href = url;
+  a.download = name;
+  document.body.append(a);
+  a.click();
+  a.remove();
+  setTimeout(() => URL.revokeObjectURL(url), 1000);
+}
+
+function wire() {
+  $("map").addEventListener("click", onMapClick);
+  $("map").addEventListener("mousemove", onMapMove);
+  $("map").addEventListener("mouseleave", () => { $("readout").textContent = ""; });
+  $("terrain").addEventListener("change", (e) => loadTerrain(e.target.value));
+  for (const input of document.querySelectorAll('input[name="mode"]')) {
+    input.addEventListener("change", () => {
+      state.mode = document.querySelector('input[name="mode"]:checked').value;
+      clearMessage();
+      refresh();
+    });
+  }
+  for (const input of document.querySelectorAll('input[name="pick"]')) input.addEventListener("change", render);
+  $("surface").addEventListener("change", () => {
+    $("custom-surface").hidden = $("surface").value !== "custom";
+    refresh();
+  });
+  $("objective").addEventListener("change", () => {
+    $("time-cost").hidden = $("objective").value !== "mix";
+    refresh();
+  });
+  for (const id of ["mu", "k_s", "time_cost_w", "battery", "connectivity"]) $(id).addEventListener("change", refresh);
+  $("clear").addEventListener("click", () => {
+    Object.assign(state, { start: null, goal: null, route: null, routeKey: null, ranges: null, rangeKey: null });
+    state.seq++;  // answers still on their way are for the old points
+    setPick("start");
+    clearMessage();
+    render();
+  });
+  $("upload-form").addEventListener("submit", upload);
+  const id = () => (state.terrain ? state.terrain.id : "terrain");
+  $("dl-route").addEventListener("click", () => state.route &&
+    download(`${id()}-route.geojson`, JSON.stringify(state.route.geojson, null, 1), "application/geo+json"));
+  $("dl-range-one-way").addEventListener("click", () => state.ranges &&
+    download(`${id()}-range-one-way.geojson`, JSON.stringify(state.ranges[0].answer.geojson, null, 1), "application/geo+json"));
+  $("dl-range-round-trip").addEventListener("click", () => state.ranges &&
+    download(`${id()}-range-out-and-back.geojson`, JSON.stringify(state.ranges[1].answer.geojson, null, 1), "application/geo+json"));
+  $("dl-png").addEventListener("click", () => {
+    const a = document.createElement("a");
+    a.href = $("map").toDataURL("image/png");
+    a.download = `${id()}-${state.mode}.png`;
+    document.body.append(a);
+    a.click();
+    a.remove();
+  });
+  new ResizeObserver(() => map.draw()).observe($("map-wrap"));
+  new ResizeObserver(() => drawProfile($("profile"), state.route)).observe($("profile").parentElement);
+}
+
+async function main() {
+  wire();
+  render();
+  const seq = begin();
+  let ok = false;
+  try {
+    const surfaces = await api("/surfaces");
+    state.surfaces = surfaces.data;
+    ok = true;
+  } catch (err) {
+    showProblem(err, "GET /surfaces: ");
+  } finally {
+    end(seq, ok);
+  }
+  try {
+    await loadTerrains(new URLSearchParams(location.search).get("terrain") || "cone_hill");
+  } catch (err) {
+    showProblem(err, "GET /terrains: ");
+    document.body.dataset.state = "error";
+  }
+}
+
+// For tests and the console: map coordinates [m] <-> page points.
+window.hexcot = {
+  toClient: (x, y) => map.toClient(x, y),
+  toMap: (clientX, clientY) => map.toMap(clientX, clientY),
+  state,
+};
+
+main();

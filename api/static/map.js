@@ -1,0 +1,390 @@
+// The map: the terrain's hillshade fitted into the canvas (north up, one scale for x and y), the reachable areas,
+// the route coloured by each segment's COT, the points, a scale bar in metres and a legend. Everything is drawn
+// into the one canvas, so that "view PNG" (canvas.toDataURL) carries the legend and the scale too.
+
+import { fmtArea, fmtHeight, fmtLength, fmtNumber } from "./format.js";
+
+// matplotlib's "plasma" colour map (CC0), sampled at 9 points: the COT colours of `hexcot plan --plot`.
+const PLASMA = ["#0d0887", "#4c02a1", "#7e03a8", "#aa2395", "#cc4778", "#e66c5c", "#f89540", "#fdc527", "#f0f921"];
+// The one-way area is drawn by fading what lies outside it (a white veil) and outlining it; the out-and-back
+// area, inside it, by a tint and an outline.
+export const RANGE_STYLE = {
+  oneWay: { colour: "#0050c8", rgb: [255, 255, 255], alpha: 0.5, outside: true, label: "one way" },
+  roundTrip: { colour: "#d9480f", rgb: [217, 72, 15], alpha: 0.25, outside: false, label: "out and back" },
+};
+const MARGIN = 10;
+
+function hexRgb(hex) {
+  const n = parseInt(hex.slice(1), 16);
+  return [(n >> 16) & 255, (n >> 8) & 255, n & 255];
+}
+
+// The colour at t in [0, 1] along a list of '#rrggbb' stops.
+export function rampColour(stops, t) {
+  const u = Math.min(1, Math.max(0, Number.isFinite(t) ? t : 0)) * (stops.length - 1);
+  const i = Math.min(stops.length - 2, Math.floor(u));
+  const a = hexRgb(stops[i]), b = hexRgb(stops[i + 1]), f = u - i;
+  return `rgb(${a.map((v, k) => Math.round(v + (b[k] - v) * f)).join(",")})`;
+}
+
+function gradient(ctx, x, y, w, stops) {
+  const g = ctx.createLinearGradient(x, y, x + w, y);
+  stops.forEach((s, i) => g.addColorStop(i / (stops.length - 1), s));
+  return g;
+}
+
+// The cell edges between reachable and unreachable cells, as runs [r0, c0, r1, c1] in cell-corner units.
+function outline(levels, rows, cols) {
+  const at = (r, c) => (r >= 0 && r < rows && c >= 0 && c < cols && levels[r * cols + c] > 0 ? 1 : 0);
+  const runs = [];
+  for (let r = 0; r <= rows; r++) {  // horizontal edges, above row r
+    let start = -1;
+    for (let c = 0; c <= cols; c++) {
+      const edge = c < cols && at(r - 1, c) !== at(r, c);
+      if (edge && start < 0) start = c;
+      if (!edge && start >= 0) { runs.push([r, start, r, c]); start = -1; }
+    }
+  }
+  for (let c = 0; c <= cols; c++) {  // vertical edges, left of column c
+    let start = -1;
+    for (let r = 0; r <= rows; r++) {
+      const edge = r < rows && at(r, c - 1) !== at(r, c);
+      if (edge && start < 0) start = r;
+      if (!edge && start >= 0) { runs.push([start, c, r, c]); start = -1; }
+    }
+  }
+  return runs;
+}
+
+// A reachable area to draw: a tinted cell image and its outline, from a decoded /range PNG raster.
+export function rangeLayer(raster, decoded, style) {
+  const [rows, cols] = raster.shape;
+  const image = document.createElement("canvas");
+  image.width = cols;
+  image.height = rows;
+  const ctx = image.getContext("2d");
+  const pixels = ctx.createImageData(cols, rows);
+  let cells = 0;
+  const rgba = [...style.rgb, Math.round(style.alpha * 255)];
+  for (let i = 0; i < decoded.levels.length; i++) {
+    const inside = decoded.levels[i] > 0;
+    cells += inside;
+    if (inside !== style.outside) pixels.data.set(rgba, 4 * i);
+  }
+  ctx.putImageData(pixels, 0, 0);
+  return { rows, cols, image, cells, runs: outline(decoded.levels, rows, cols), levels: decoded.levels, raster,
+           style };
+}
+
+export class MapView {
+  constructor(canvas) {
+    this.canvas = canvas;
+    this.ctx = canvas.getContext("2d");
+    this.terrain = null;   // GET /terrains/{id}
+    this.shade = null;     // GET /terrains/{id}/hillshade.json
+    this.image = null;     // the hillshade, an HTMLImageElement
+    this.start = null;     // {x, y} [m]
+    this.goal = null;
+    this.route = null;     // POST /route answer
+    this.ranges = [];      // rangeLayer()s with their answers: [{layer, answer}]
+    this.title = "";
+    this.view = null;      // {s, ox, oy}: css px = o + s * metres
+  }
+
+  setTerrain(terrain, shade, image) {
+    Object.assign(this, { terrain, shade, image, start: null, goal: null, route: null, ranges: [] });
+    this.draw();
+  }
+
+  // Fit the terrain's bounds into the canvas (css px), margins kept.
+  layout() {
+    const w = this.canvas.clientWidth, h = this.canvas.clientHeight;
+    if (!this.terrain) return null;
+    const [xmin, ymin, xmax, ymax] = this.terrain.bounds_m;
+    const s = Math.min((w - 2 * MARGIN) / (xmax - xmin), (h - 2 * MARGIN) / (ymax - ymin));
+    const ox = (w - s * (xmax - xmin)) / 2, oy = (h - s * (ymax - ymin)) / 2;
+    return { s, ox, oy, xmin, ymax, w, h };
+  }
+
+  toCanvas(x, y) {
+    const v = this.view;
+    return [v.ox + (x - v.xmin) * v.s, v.oy + (v.ymax - y) * v.s];
+  }
+
+  // Map coordinates [m] of a point of the page (clientX, clientY), or null off the terrain.
+  toMap(clientX, clientY) {
+    if (!this.view) return null;
+    const box = this.canvas.getBoundingClientRect();
+    const v = this.view;
+    const x = v.xmin + (clientX - box.left - v.ox) / v.s;
+    const y = v.ymax - (clientY - box.top - v.oy) / v.s;
+    const [xmin, ymin, xmax, ymax] = this.terrain.bounds_m;
+    if (!(x >= xmin && x <= xmax && y >= ymin && y <= ymax)) return null;
+    return { x, y };
+  }
+
+  // The page point (clientX, clientY) of map coordinates [m].
+  toClient(x, y) {
+    const box = this.canvas.getBoundingClientRect();
+    const [cx, cy] = this.toCanvas(x, y);
+    return { x: box.left + cx, y: box.top + cy };
+  }
+
+  // The cell (row, col) under map coordinates, or null.
+  cellAt(x, y) {
+    if (!this.terrain) return null;
+    const [xmin, ymin, xmax, ymax] = this.terrain.bounds_m;
+    const [rows, cols] = this.terrain.shape;
+    const col = Math.min(cols - 1, Math.floor(((x - xmin) / (xmax - xmin)) * cols));
+    const row = Math.min(rows - 1, Math.floor(((ymax - y) / (ymax - ymin)) * rows));
+    return row >= 0 && col >= 0 ? { row, col } : null;
+  }
+
+  draw() {
+    const dpr = window.devicePixelRatio || 1;
+    const c = this.canvas, ctx = this.ctx;
+    const w = c.clientWidth, h = c.clientHeight;
+    if (c.width !== Math.round(w * dpr) || c.height !== Math.round(h * dpr)) {
+      c.width = Math.max(1, Math.round(w * dpr));
+      c.height = Math.max(1, Math.round(h * dpr));
+    }
+    ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    ctx.fillStyle = "#e9ecee";
+    ctx.fillRect(0, 0, w, h);
+    this.view = this.layout();
+    if (!this.view || !(this.view.s > 0)) return;
+    this.drawTerrain(ctx);
+    for (const { layer } of this.ranges) this.drawRange(ctx, layer);
+    if (this.route) this.drawRoute(ctx, this.route);
+    this.drawPoints(ctx);
+    this.drawScaleBar(ctx);
+    this.drawLegend(ctx);
+    this.drawTitle(ctx);
+  }
+
+  drawTerrain(ctx) {
+    const [bx0, by0, bx1, by1] = this.terrain.bounds_m;
+    const [x0, y0] = this.toCanvas(bx0, by1), [x1, y1] = this.toCanvas(bx1, by0);
+    ctx.save();
+    ctx.fillStyle = "#fff";
+    ctx.fillRect(x0, y0, x1 - x0, y1 - y0);
+    if (this.image && this.shade) {
+      const [ix0, iy0, ix1, iy1] = this.shade.image_bounds_m;
+      const [px0, py0] = this.toCanvas(ix0, iy1), [px1, py1] = this.toCanvas(ix1, iy0);
+      ctx.beginPath();
+      ctx.rect(x0, y0, x1 - x0, y1 - y0);
+      ctx.clip();
+      ctx.imageSmoothingEnabled = false;  // one block per cell, as the planner sees it
+      ctx.drawImage(this.image, px0, py0, px1 - px0, py1 - py0);
+    }
+    ctx.restore();
+    ctx.strokeStyle = "rgba(0,0,0,0.35)";
+    ctx.lineWidth = 1;
+    ctx.strokeRect(x0 - 0.5, y0 - 0.5, x1 - x0 + 1, y1 - y0 + 1);
+  }
+
+  drawRange(ctx, layer) {
+    const [bx0, by0, bx1, by1] = this.terrain.bounds_m;
+    const [x0, y0] = this.toCanvas(bx0, by1), [x1, y1] = this.toCanvas(bx1, by0);
+    ctx.save();
+    ctx.imageSmoothingEnabled = false;
+    ctx.drawImage(layer.image, x0, y0, x1 - x0, y1 - y0);
+    const sx = (x1 - x0) / layer.cols, sy = (y1 - y0) / layer.rows;
+    ctx.strokeStyle = layer.style.colour;
+    ctx.lineWidth = 2;
+    ctx.lineCap = "square";
+    ctx.beginPath();
+    for (const [r0, c0, r1, c1] of layer.runs) {
+      ctx.moveTo(x0 + c0 * sx, y0 + r0 * sy);
+      ctx.lineTo(x0 + c1 * sx, y0 + r1 * sy);
+    }
+    ctx.stroke();
+    ctx.restore();
+  }
+
+  cotRange(route) {
+    const cot = (route.profile ? route.profile.segment_cot : []).filter((v) => v !== null && Number.isFinite(v));
+    if (!cot.length) return [0, 1];
+    let lo = Math.min(...cot), hi = Math.max(...cot);
+    if (hi - lo < 1e-9 * Math.max(1, Math.abs(hi))) { lo -= 0.05; hi += 0.05; }
+    return [lo, hi];
+  }
+
+  drawRoute(ctx, route) {
+    const p = route.profile;
+    if (!p || p.x_m.length < 1) return;
+    const pts = p.x_m.map((x, i) => this.toCanvas(x, p.y_m[i]));
+    const [lo, hi] = this.cotRange(route);
+    ctx.save();
+    ctx.lineCap = "round";
+    ctx.lineJoin = "round";
+    ctx.strokeStyle = "#000";
+    ctx.lineWidth = 5.5;
+    ctx.beginPath();
+    pts.forEach(([x, y], i) => (i ? ctx.lineTo(x, y) : ctx.moveTo(x, y)));
+    ctx.stroke();
+    ctx.lineWidth = 3.2;
+    for (let i = 0; i + 1 < pts.length; i++) {
+      const cot = p.segment_cot[i];
+      ctx.strokeStyle = cot === null ? "#9aa0a6" : rampColour(PLASMA, (cot - lo) / (hi - lo));
+      ctx.beginPath();
+      ctx.moveTo(...pts[i]);
+      ctx.lineTo(...pts[i + 1]);
+      ctx.stroke();
+    }
+    const use = route.battery;
+    if (use) {
+      for (const [where, shape] of [[use.point_of_no_return, "diamond"], [use.runs_out_at, "square"]]) {
+        if (where) this.marker(ctx, this.toCanvas(where.x, where.y), shape, "#ffdd00", "#000");
+      }
+    }
+    ctx.restore();
+  }
+
+  marker(ctx, [x, y], shape, fill, stroke, size = 7) {
+    ctx.save();
+    ctx.fillStyle = fill;
+    ctx.strokeStyle = stroke;
+    ctx.lineWidth = 1.6;
+    ctx.beginPath();
+    if (shape === "circle") {
+      ctx.arc(x, y, size, 0, 2 * Math.PI);
+    } else if (shape === "star") {
+      for (let k = 0; k < 10; k++) {
+        const r = k % 2 ? size * 0.45 : size * 1.25, a = -Math.PI / 2 + (k * Math.PI) / 5;
+        k ? ctx.lineTo(x + r * Math.cos(a), y + r * Math.sin(a)) : ctx.moveTo(x + r * Math.cos(a), y + r * Math.sin(a));
+      }
+      ctx.closePath();
+    } else if (shape === "diamond") {
+      ctx.moveTo(x, y - size); ctx.lineTo(x + size, y); ctx.lineTo(x, y + size); ctx.lineTo(x - size, y);
+      ctx.closePath();
+    } else if (shape === "square") {
+      ctx.rect(x - size * 0.8, y - size * 0.8, size * 1.6, size * 1.6);
+    } else if (shape === "cross") {
+      const s = size * 0.8;
+      ctx.lineWidth = 4;
+      ctx.strokeStyle = "#fff";
+      ctx.moveTo(x - s, y - s); ctx.lineTo(x + s, y + s); ctx.moveTo(x + s, y - s); ctx.lineTo(x - s, y + s);
+      ctx.stroke();
+      ctx.lineWidth = 2.2;
+      ctx.strokeStyle = fill;
+      ctx.beginPath();
+      ctx.moveTo(x - s, y - s); ctx.lineTo(x + s, y + s); ctx.moveTo(x + s, y - s); ctx.lineTo(x - s, y + s);
+      ctx.stroke();
+      ctx.restore();
+      return;
+    }
+    ctx.fill();
+    ctx.stroke();
+    ctx.restore();
+  }
+
+  drawPoints(ctx) {
+    for (const { answer, layer } of this.ranges) {
+      if (answer.farthest) {
+        this.marker(ctx, this.toCanvas(answer.farthest.x, answer.farthest.y), "cross", layer.style.colour, "#fff");
+      }
+    }
+    if (this.start) {
+      const ranging = this.ranges.length > 0 && !this.route;
+      this.marker(ctx, this.toCanvas(this.start.x, this.start.y), "circle", ranging ? "#fff" : "#2ca02c",
+                  ranging ? RANGE_STYLE.oneWay.colour : "#000");
+    }
+    if (this.goal) this.marker(ctx, this.toCanvas(this.goal.x, this.goal.y), "star", "#d62728", "#000");
+  }
+
+  box(ctx, x, y, w, h) {
+    ctx.fillStyle = "rgba(255,255,255,0.86)";
+    ctx.strokeStyle = "rgba(0,0,0,0.25)";
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    ctx.rect(x + 0.5, y + 0.5, w, h);
+    ctx.fill();
+    ctx.stroke();
+  }
+
+  drawScaleBar(ctx) {
+    const v = this.view;
+    const [xmin, , xmax] = this.terrain.bounds_m;
+    const visible = Math.min(xmax - xmin, (v.w - 2 * MARGIN) / v.s);
+    const target = visible / 5;
+    const k = 10 ** Math.floor(Math.log10(target));
+    const length = [5, 2, 1].map((m) => m * k).find((len) => len <= target) || k;
+    const px = length * v.s;
+    const x = MARGIN + 6, y = v.h - MARGIN - 10;
+    ctx.font = "11px system-ui, sans-serif";
+    const label = fmtLength(length).replace(/\.?0+ /, " ");
+    this.box(ctx, x - 6, y - 20, Math.max(px, ctx.measureText(label).width) + 12, 26);
+    ctx.fillStyle = "#111";
+    ctx.fillRect(x, y, px, 4);
+    ctx.fillStyle = "#fff";
+    ctx.fillRect(x + px / 2, y + 1, px / 2 - 1, 2);
+    ctx.fillStyle = "#111";
+    ctx.textAlign = "left";
+    ctx.textBaseline = "alphabetic";
+    ctx.fillText(label, x, y - 5);
+  }
+
+  legendRows() {
+    const rows = [];
+    const shade = this.shade;
+    if (shade) {
+      const [lo, hi] = shade.height_range_m;
+      rows.push({ kind: "ramp", stops: shade.ramp, text: `height ${fmtHeight(lo)} – ${fmtHeight(hi)}` });
+    }
+    if (this.route && this.route.profile && this.route.profile.segment_cot.length) {
+      const [lo, hi] = this.cotRange(this.route);
+      rows.push({ kind: "ramp", stops: PLASMA, text: `COT ${fmtNumber(lo, 3)} – ${fmtNumber(hi, 3)}` });
+    }
+    for (const { answer, layer } of this.ranges) {
+      rows.push({ kind: "swatch", style: layer.style, text: `${layer.style.label}: ${fmtArea(answer.area_m2)}` });
+    }
+    if (this.terrain && this.terrain.passable_fraction < 1 && shade) {
+      rows.push({ kind: "swatch", style: { colour: "#333", fill: shade.impassable_colour }, text: "impassable" });
+    }
+    return rows;
+  }
+
+  drawLegend(ctx) {
+    const rows = this.legendRows();
+    if (!rows.length) return;
+    ctx.font = "11px system-ui, sans-serif";
+    const rampW = 56, pad = 6, lineH = 17;
+    const width = pad * 2 + rampW + 6 + Math.max(...rows.map((r) => ctx.measureText(r.text).width));
+    const x = this.view.w - MARGIN - width, y = MARGIN;
+    this.box(ctx, x, y, width, pad * 2 + rows.length * lineH - 4);
+    rows.forEach((row, i) => {
+      const ry = y + pad + i * lineH;
+      if (row.kind === "ramp") {
+        ctx.fillStyle = gradient(ctx, x + pad, ry, rampW, row.stops);
+        ctx.fillRect(x + pad, ry + 2, rampW, 9);
+      } else {
+        const st = row.style;
+        ctx.fillStyle = st.fill || (st.outside ? "#fff" : `rgba(${st.rgb.join(",")},${Math.min(1, st.alpha * 2)})`);
+        ctx.fillRect(x + pad, ry + 1, rampW, 11);
+        ctx.strokeStyle = st.colour;
+        ctx.lineWidth = 2;
+        ctx.strokeRect(x + pad + 1, ry + 2, rampW - 2, 9);
+      }
+      ctx.fillStyle = "#111";
+      ctx.textAlign = "left";
+      ctx.textBaseline = "middle";
+      ctx.fillText(row.text, x + pad + rampW + 6, ry + 7);
+    });
+  }
+
+  drawTitle(ctx) {
+    if (!this.title) return;
+    ctx.font = "12px system-ui, sans-serif";
+    const lines = this.title.split("\n");
+    const w = Math.max(...lines.map((l) => ctx.measureText(l).width)) + 12;
+    const legendW = this.legendRows().length ? 190 : 0;
+    if (w > this.view.w - legendW - 2 * MARGIN) return;  // no room beside the legend (a narrow window)
+    this.box(ctx, MARGIN, MARGIN, w, lines.length * 16 + 6);
+    ctx.fillStyle = "#111";
+    ctx.textAlign = "left";
+    ctx.textBaseline = "top";
+    lines.forEach((l, i) => ctx.fillText(l, MARGIN + 6, MARGIN + 5 + i * 16));
+  }
+}
+

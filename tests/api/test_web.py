@@ -1,0 +1,458 @@
+"""The web page (``GET /``): its hillshade endpoints in process, then the page itself end to end in headless
+Chromium (playwright's sync API) against a real ``hexcot serve`` on a free loopback port.
+
+The browser tests need Chromium and the playwright package. Without them they are skipped with a message saying
+how to get them, except when the ``CI`` variable is set: there a missing piece fails them (``.ci/run`` installs
+both). ``HEXCOT_WEB_FIGURE=docs/figures/web.png`` also saves the 1280 x 800 route screenshot of the README there.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import re
+import shutil
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import httpx
+import numpy as np
+import pytest
+from PIL import Image
+
+with warnings.catch_warnings():  # starlette's TestClient warns about its httpx dependency, not about our code
+    warnings.simplefilter("ignore")
+    from fastapi.testclient import TestClient
+
+from api.app import create_app
+from api.routes.web import MAX_IMAGE_PX, STATIC_DIR, render_hillshade
+from api.settings import Settings
+from api.store import BUNDLED, BUNDLED_DIR
+from planner import Terrain, load_terrain
+
+HOST = "127.0.0.1"
+START_TIMEOUT_S = 30.0
+WAIT_MS = 20_000  # the slowest step (an out-and-back range on cone_hill) takes well under a second
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+HOW_TO = "to run it: apt-get install chromium, and pip install playwright (in .venv: pip install -e '.[test]')"
+DESKTOP = {"width": 1280, "height": 800}
+PHONE = {"width": 390, "height": 844}
+# The route of the README's first example: from the foot of the cone to its summit.
+START, GOAL = (0.25, 3.0), (3.0, 3.0)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# In process: the page's files and the hillshade endpoints
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return TestClient(create_app(Settings(data_dir=tmp_path_factory.mktemp("web-data"))))
+
+
+def test_the_page_and_its_files_are_served_and_fetch_nothing_from_elsewhere(client):
+    r = client.get("/")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")
+    assert '<canvas id="map"' in r.text
+    files = sorted(p.name for p in STATIC_DIR.iterdir())
+    assert {"index.html", "app.js", "style.css"} <= set(files)
+    for name in files:
+        text = (STATIC_DIR / name).read_text(encoding="utf-8")
+        # no script, style, font or image from another host: no absolute URL, no protocol-relative one
+        assert not re.search(r"(https?:)?//[a-z0-9.-]+\.[a-z]{2,}/", text, flags=re.I), name
+        assert "@import" not in text and "url(" not in text.replace("createObjectURL(", ""), name
+        if name != "index.html":
+            r = client.get(f"/static/{name}")
+            assert r.status_code == 200 and r.content == (STATIC_DIR / name).read_bytes()
+    r = client.get("/static/nope.js")
+    assert r.status_code == 404 and r.json()["error"]["code"] == "not_found"
+
+
+@pytest.mark.parametrize("name", list(BUNDLED))
+def test_hillshade_covers_the_terrain_bounds(client, name):
+    info = client.get(f"/terrains/{name}").json()
+    meta = client.get(f"/terrains/{name}/hillshade.json")
+    assert meta.status_code == 200, meta.text
+    meta = meta.json()
+    assert meta["bounds_m"] == info["bounds_m"]
+    assert meta["image_bounds_m"] == info["bounds_m"]  # small terrains: one pixel per cell
+    assert meta["stride"] == 1 and meta["image_size"] == info["shape"][::-1]
+    assert meta["height_range_m"] == info["height_range_m"]
+    assert len(meta["ramp"]) >= 2 and all(re.fullmatch(r"#[0-9a-f]{6}", c) for c in meta["ramp"])
+    r = client.get(meta["png_url"])
+    assert r.status_code == 200 and r.headers["content-type"] == "image/png"
+    image = Image.open(io.BytesIO(r.content))
+    assert image.size == tuple(meta["image_size"]) and image.mode == "RGB"
+    pixels = np.asarray(image)
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED[name])
+    grey = tuple(int(meta["impassable_colour"][i:i + 2], 16) for i in (1, 3, 5))
+    assert (np.all(pixels == grey, axis=-1) == ~terrain.passable).all()  # grey exactly on the impassable cells
+    assert pixels.std() > 5  # shaded, not one flat colour
+    # the second request is served from the cache, and a client holding it is told it has not changed
+    again = client.get(meta["png_url"], headers={"If-None-Match": r.headers["etag"]})
+    assert again.status_code == 304 and again.content == b""
+
+
+def test_hillshade_of_a_large_terrain_is_drawn_at_a_stride():
+    rng = np.random.default_rng(0)
+    terrain = Terrain(np.cumsum(rng.normal(0.0, 0.01, (2100, 1000)), axis=0), 0.1)
+    t0 = time.perf_counter()
+    png, meta = render_hillshade(terrain)
+    elapsed = time.perf_counter() - t0
+    assert meta["stride"] == 3 and meta["image_size"] == [334, 700]  # ceil(2100 / 1024) = 3
+    assert max(meta["image_size"]) <= MAX_IMAGE_PX
+    xmin, ymin, xmax, ymax = terrain.bounds
+    # 700 * 3 rows is exactly the grid; 334 * 3 = 1002 columns reach 2 cells past its east edge
+    assert meta["image_bounds_m"] == [xmin, ymin, pytest.approx(xmax + 2 * 0.1, rel=1e-12), ymax]
+    assert Image.open(io.BytesIO(png)).size == (334, 700)
+    assert elapsed < 5.0  # about 0.1 s on the 2-core development machine; generous for a loaded CI box
+
+
+def test_hillshade_errors_are_the_standard_ones(client):
+    for path in ("/terrains/nope/hillshade.png", "/terrains/nope/hillshade.json", "/terrains/NOT..valid/hillshade.png"):
+        r = client.get(path)
+        assert r.status_code == 404, path
+        assert r.json() == {"error": {"code": "not_found", "message": r.json()["error"]["message"],
+                                      "field": "terrain"}}
+        assert "GET /terrains lists them" in r.json()["error"]["message"]
+    spec = client.get("/openapi.json").json()["paths"]
+    for path in ("/terrains/{terrain_id}/hillshade.png", "/terrains/{terrain_id}/hillshade.json"):
+        responses = spec[path]["get"]["responses"]
+        # as GET /terrains/{terrain_id}: FastAPI lists a 422 for any route with a parameter; ours has the error model
+        assert {"404", "422", "500"} <= set(responses) <= {"200", "304", "404", "422", "500"}
+        for code in ("404", "422", "500"):
+            assert responses[code]["content"]["application/json"]["schema"]["$ref"].endswith("/ErrorResponse")
+    assert "image/png" in spec["/terrains/{terrain_id}/hillshade.png"]["get"]["responses"]["200"]["content"]
+    assert "/" not in spec  # the page is not an API endpoint
+
+
+# --------------------------------------------------------------------------------------------------------------
+# In the browser
+
+
+def _in_ci() -> bool:
+    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+
+
+def _chromium() -> str | None:
+    for candidate in (shutil.which("chromium"), shutil.which("chromium-browser"), "/usr/bin/chromium"):
+        if candidate and os.access(candidate, os.X_OK):
+            return candidate
+    return None
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """A headless Chromium (the system's, never a downloaded one) with a fresh profile, for the module."""
+    missing = []
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        missing.append("the playwright package")
+    exe = _chromium()
+    if exe is None:
+        missing.append("Chromium (/usr/bin/chromium)")
+    if missing:
+        message = f"the browser test needs {' and '.join(missing)}; {HOW_TO}"
+        if _in_ci():
+            pytest.fail(f"CI is set, so the browser test must run: {message}")
+        pytest.skip(message)
+    with tempfile.TemporaryDirectory(prefix="hexcot-chromium-") as profile, sync_playwright() as pw:
+        context = pw.chromium.launch_persistent_context(profile, executable_path=exe, headless=True,
+                                                        args=CHROMIUM_ARGS, viewport=DESKTOP)
+        try:
+            yield context
+        finally:
+            context.close()
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind((HOST, 0))
+        return s.getsockname()[1]
+
+
+def _serve_command(port: int, data_dir: Path) -> list[str]:
+    exe = Path(sys.executable).with_name("hexcot")
+    if exe.exists():
+        return [str(exe), "serve", "--host", HOST, "--port", str(port), "--data-dir", str(data_dir)]
+    return [sys.executable, "-c", f"from api.server import serve; serve(host={HOST!r}, port={port}, "
+            f"data_dir={str(data_dir)!r})"]
+
+
+@pytest.fixture(scope="module")
+def server(browser, tmp_path_factory):
+    """``hexcot serve`` on a free loopback port with an empty data dir; its base URL. Stopped at the end."""
+    data_dir = tmp_path_factory.mktemp("web-e2e-data")
+    log = data_dir.parent / "server.log"  # a file, not a pipe nobody reads: the access log cannot block it
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("HEXCOT_")}
+    out = open(log, "wb")
+    proc = subprocess.Popen(_serve_command(port, data_dir), stdout=out, stderr=subprocess.STDOUT, env=env)
+    base = f"http://{HOST}:{port}"
+    try:
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while True:
+            if proc.poll() is not None:
+                pytest.fail(f"the server exited with {proc.returncode}:\n{log.read_text(errors='replace')}")
+            try:
+                if httpx.get(f"{base}/health", timeout=1.0).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            if time.monotonic() > deadline:
+                pytest.fail(f"the server did not answer /health within {START_TIMEOUT_S} s")
+            time.sleep(0.1)
+        yield base
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)  # uvicorn's graceful stop
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait(timeout=10)
+        out.close()
+
+
+@pytest.fixture
+def page(browser, server):
+    """A fresh tab on the page, loaded (cone_hill shown); console errors and page errors fail the test."""
+    tab = browser.new_page()
+    tab.set_viewport_size(DESKTOP)
+    problems = []
+    tab.on("pageerror", lambda exc: problems.append(f"page error: {exc}"))
+    tab.on("console", lambda msg: problems.append(f"console {msg.type}: {msg.text}") if msg.type == "error" else None)
+    tab.set_default_timeout(WAIT_MS)
+    tab.goto(f"{server}/")
+    tab.wait_for_function("window.hexcot && window.hexcot.state.terrain && document.body.dataset.state === 'ready'")
+    yield tab
+    tab.close()
+    # the no-route and invalid-input answers are 422s, which Chromium logs as failed resources: not our errors
+    problems = [p for p in problems if "status of 422" not in p]
+    assert not problems, problems
+
+
+def _settled(tab) -> int:
+    return int(tab.get_attribute("body", "data-seq"))
+
+
+def _wait(tab, seq: int) -> str:
+    """Wait until the page has finished an action begun after ``seq`` actions; its state ('ready' or 'error')."""
+    tab.wait_for_function(f"Number(document.body.dataset.seq) > {seq} && document.body.dataset.state !== 'busy'")
+    return tab.get_attribute("body", "data-state")
+
+
+def _click_map(tab, x: float, y: float) -> None:
+    """A real mouse click on the map at map coordinates (x, y) [m]."""
+    point = tab.evaluate("([x, y]) => window.hexcot.toClient(x, y)", [x, y])
+    tab.mouse.click(point["x"], point["y"])
+
+
+def _act(tab, action) -> str:
+    seq = _settled(tab)
+    action()
+    return _wait(tab, seq)
+
+
+def _select_terrain(tab, terrain_id: str) -> None:
+    assert _act(tab, lambda: tab.select_option("#terrain", terrain_id)) == "ready"
+    assert tab.evaluate("window.hexcot.state.terrain.id") == terrain_id
+
+
+def _set(tab, selector: str, value: str) -> None:
+    tab.fill(selector, value)
+    tab.dispatch_event(selector, "change")
+
+
+def _shown(tab, root: str) -> dict[str, tuple[float | None, str]]:
+    """The totals under ``root``: data-key -> (exact value, text shown)."""
+    items = tab.eval_on_selector_all(f"{root} [data-key]",
+                                     "els => els.map(e => [e.dataset.key, e.dataset.value, e.textContent])")
+    return {k: (float(v) if v else None, text) for k, v, text in items}
+
+
+_PREFIX = {"G": 1e9, "M": 1e6, "k": 1e3, "": 1.0, "m": 1e-3, "µ": 1e-6, "n": 1e-9, "p": 1e-12}
+_UNIT = {"J": 1.0, "Wh": 1.0, "m": 1.0, "m²": 1.0, "s": 1.0, "min": 60.0, "h": 3600.0, "%": 0.01, "rad": 1.0}
+
+
+def _read(text: str) -> float:
+    """The number a total's text shows, in SI units: '57.20 mJ' -> 0.0572, '65.3 %' -> 0.653, '2.5 min' -> 150."""
+    text = text.replace("km²", "Mm²")  # km² = 1e6 m²
+    m = re.fullmatch(r"(-?[0-9.]+(?:e[-+]?[0-9]+)?)\s*(G|M|k|m|µ|n|p)?(J|Wh|m²|min|m|s|h|%|rad)?", text.strip())
+    assert m, f"not a number with a unit: {text!r}"
+    number, prefix, unit = m.groups()
+    if unit is None and prefix == "m":  # a bare 'm' is metres
+        prefix, unit = "", "m"
+    return float(number) * _PREFIX[prefix or ""] * _UNIT.get(unit or "", 1.0)
+
+
+def _pixel(tab, selector: str, fx: float, fy: float) -> list[int]:
+    """The RGBA of a canvas at the fractions (fx, fy) of its width and height."""
+    return tab.eval_on_selector(selector, """(c, [fx, fy]) => Array.from(
+        c.getContext('2d').getImageData(Math.floor(c.width * fx), Math.floor(c.height * fy), 1, 1).data)""",
+                                [fx, fy])
+
+
+def _inked(tab, selector: str) -> float:
+    """The fraction of a canvas's pixels that something was drawn on (not transparent)."""
+    return tab.eval_on_selector(selector, """c => {
+        const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+        let n = 0;
+        for (let i = 3; i < d.length; i += 4) n += d[i] > 0;
+        return n / (c.width * c.height);
+    }""")
+
+
+def _map_is_drawn(tab) -> None:
+    """The map shows the terrain (not the empty background) in the middle of the canvas."""
+    assert _pixel(tab, "#map", 0.5, 0.5)[:3] != [0xe9, 0xec, 0xee]
+
+
+def test_route_on_the_page_shows_the_service_totals(page, server, tmp_path):
+    assert page.input_value("#terrain") == "cone_hill"  # the page opens on the cone
+    _set(page, "#battery", "0.0003")
+    _click_map(page, *START)
+    assert page.evaluate("window.hexcot.state.start") is not None
+    assert _act(page, lambda: _click_map(page, *GOAL)) == "ready"
+    page.wait_for_selector("#route-totals [data-key='energy_j']")
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["terrain"] == "cone_hill" and sent["battery"] == {"capacity_wh": 0.0003}
+    assert math.dist((sent["start"]["x"], sent["start"]["y"]), START) < 0.05  # within a cell of the click
+    assert math.dist((sent["goal"]["x"], sent["goal"]["y"]), GOAL) < 0.05
+    want = httpx.post(f"{server}/route", json=sent, timeout=30)
+    assert want.status_code == 200, want.text
+    want = want.json()
+    shown = _shown(page, "#route-totals")
+    for key in ("energy_j", "energy_wh", "distance_m", "duration_s", "mean_cot", "climb_m",
+                "battery.used_fraction", "battery.budget_j", "battery.remaining_j"):
+        exact = want
+        for part in key.split("."):
+            exact = exact[part]
+        value, text = shown[key]
+        assert value == exact, key  # the same query, the same deterministic search: the same float
+        if key != "mean_cot":
+            # 4 significant digits (3 for a percentage): within half a unit of the last digit shown
+            assert _read(text) == pytest.approx(exact, rel=1e-3 if key.startswith("battery.used") else 5e-4), (key, text)
+    assert 0.6 < shown["energy_j"][0] < 0.8  # the README's 0.705 J up the cone
+    assert page.is_hidden("#message")
+    _map_is_drawn(page)
+    assert _inked(page, "#profile") > 0.02  # the chart's axes, labels and two lines
+
+    with page.expect_download() as dl:
+        page.click("#dl-route")
+    assert json.loads(Path(dl.value.path()).read_text()) == want["geojson"]
+    with page.expect_download() as dl:
+        page.click("#dl-png")
+    png = Path(dl.value.path()).read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and Image.open(io.BytesIO(png)).size[0] >= DESKTOP["width"] // 2
+
+    page.mouse.move(0, 0)  # no hover readout in the picture
+    page.screenshot(path=str(tmp_path / "route-1280x800.png"))
+    figure = os.environ.get("HEXCOT_WEB_FIGURE")
+    if figure:
+        page.screenshot(path=figure)
+
+
+def test_no_route_and_bad_input_are_readable_messages(page, server, tmp_path):
+    # A flat field cut in two by a wall of nodata, uploaded from the page.
+    heights = np.zeros((20, 30))
+    heights[:, 15] = np.nan
+    upload = tmp_path / "walled.npy"
+    np.save(upload, heights)
+    page.click("#upload summary")
+    page.set_input_files("#upload-file", str(upload))
+    page.fill("#upload-form input[name='cell_size']", "0.05")
+    assert _act(page, lambda: page.click("#upload-button")) == "ready"
+    page.wait_for_function("window.hexcot.state.terrain.id.startsWith('walled-')")
+    terrain_id = page.evaluate("window.hexcot.state.terrain.id")
+    assert page.get_attribute("#message", "data-code") == "uploaded"
+
+    _click_map(page, 0.2, 0.5)
+    assert _act(page, lambda: _click_map(page, 1.3, 0.5)) == "error"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["terrain"] == terrain_id
+    want = httpx.post(f"{server}/route", json=sent, timeout=30)
+    assert want.status_code == 422 and want.json()["error"]["code"] == "no_route"
+    message = page.locator("#message")
+    assert message.is_visible() and message.get_attribute("data-code") == "no_route"
+    assert "No route" in message.inner_text() and want.json()["error"]["message"] in message.inner_text()
+    assert "no route for these points" in page.inner_text("#route-totals")
+    _map_is_drawn(page)  # the message sits above the map; the map stays
+    page.screenshot(path=str(tmp_path / "no-route.png"))
+
+    # A goal on one of rubble's holes.
+    rubble = load_terrain(BUNDLED_DIR / BUNDLED["rubble"])
+    hole = tuple(int(v) for v in np.argwhere(~rubble.passable)[len(np.argwhere(~rubble.passable)) // 2])
+    _select_terrain(page, "rubble")
+    _click_map(page, 0.3, 0.3)
+    assert _act(page, lambda: _click_map(page, *rubble.xy_of(*hole))) == "error"
+    assert page.get_attribute("#message", "data-code") == "no_route"
+    assert "impassable" in page.inner_text("#message")
+
+    # A battery the service refuses: its rule, word for word.
+    assert _act(page, lambda: _set(page, "#battery", "-1")) == "error"
+    assert page.get_attribute("#message", "data-code") == "invalid_input"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["battery"] == {"capacity_wh": -1}
+    want = httpx.post(f"{server}/route", json=sent, timeout=30).json()["error"]
+    assert want["field"] == "battery.capacity_wh"
+    assert page.inner_text("#message") == f"Invalid input {want['message']}"
+    _map_is_drawn(page)
+
+
+def test_range_mode_draws_both_areas_and_reports_them(page, server, tmp_path):
+    _set(page, "#battery", "0.00004")
+    page.check("input[name='mode'][value='range']")
+    assert page.is_hidden("#pick") and page.is_visible("#range-results")
+    assert _act(page, lambda: _click_map(page, *START)) == "ready"
+    page.wait_for_selector("#range-totals [data-key='round_trip.area_m2']")
+    shown = _shown(page, "#range-totals")
+    for prefix, attribute, round_trip in (("one_way", "data-request-one-way", False),
+                                          ("round_trip", "data-request-round-trip", True)):
+        sent = json.loads(page.get_attribute("#range-totals", attribute))
+        assert sent["round_trip"] is round_trip and sent["raster"] == "png"
+        want = httpx.post(f"{server}/range", json=sent, timeout=30).json()
+        area, text = shown[f"{prefix}.area_m2"]
+        assert area == want["area_m2"] > 0
+        assert _read(text) == pytest.approx(want["area_m2"], rel=5e-4)
+        # the page decoded the 16-bit PNG itself: every reachable cell, no more, is drawn
+        assert shown[f"{prefix}.drawn_cells"][0] == want["reachable_cells"] > 0
+        assert shown[f"{prefix}.farthest_m"][0] == want["farthest"]["distance_m"]
+    assert shown["one_way.area_m2"][0] > shown["round_trip.area_m2"][0]  # coming back costs
+    assert shown["budget_j"][0] == pytest.approx(0.144, rel=1e-12)
+    _map_is_drawn(page)
+    for which in ("one-way", "round-trip"):
+        with page.expect_download() as dl:
+            page.click(f"#dl-range-{which}")
+        features = json.loads(Path(dl.value.path()).read_text())["features"]
+        assert features[0]["properties"]["role"] == "reachable_area"
+        assert features[0]["properties"]["round_trip"] is (which == "round-trip")
+    page.screenshot(path=str(tmp_path / "range-1280x800.png"))
+
+
+def test_a_phone_width_window_fits_without_horizontal_scrolling(page, tmp_path):
+    page.set_viewport_size(PHONE)
+    page.evaluate("new Promise(done => requestAnimationFrame(() => requestAnimationFrame(done)))")  # re-laid out
+    _click_map(page, *START)
+    assert _act(page, lambda: _click_map(page, *GOAL)) == "ready"
+    widths = page.evaluate("[document.documentElement.scrollWidth, document.body.scrollWidth, window.innerWidth]")
+    assert max(widths[:2]) <= widths[2] == PHONE["width"], widths
+    boxes = {sel: page.locator(sel).bounding_box() for sel in ("#map-wrap", ".results", ".controls")}
+    for sel, box in boxes.items():
+        assert box["x"] >= 0 and box["x"] + box["width"] <= PHONE["width"] + 0.5, (sel, box)
+    assert boxes["#map-wrap"]["height"] > 200  # the map keeps its (square) shape
+    assert boxes["#map-wrap"]["y"] + boxes["#map-wrap"]["height"] <= boxes[".results"]["y"] <= boxes[".controls"]["y"]
+    _map_is_drawn(page)
+    page.screenshot(path=str(tmp_path / "route-390x844.png"), full_page=True)
