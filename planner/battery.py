@@ -32,6 +32,8 @@ class Battery:
             if not (0 < v <= hi):
                 rule = "> 0" if hi == math.inf else f"in (0, {hi:g}]"
                 raise BudgetError(f"'{name}' must be {rule}: {v!r}")
+        if not math.isfinite(self.budget_j):
+            raise BudgetError(f"'capacity_wh' is too large (the energy in J overflows): {self.capacity_wh!r}")
 
     @property
     def budget_j(self) -> float:

@@ -287,5 +287,9 @@ def plan_route(terrain, start, goal, *, robot=None, surface=None, objective: str
         gb = g if g.objective == "energy" else energy_graph or prepare(
             terrain, robot=g.robot, surface=surface, objective="energy", connectivity=g.nbr.connectivity,
             edge_cost=edge_cost, regen=regen, table=table)
-        back = gb.search(src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled).cost
+        rev = gb.search(src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled)
+        if rev.status == _search.STATUS_LIMIT:  # a partial search would misplace the point of no return
+            raise SearchLimitError(f"the search for the way back settled {rev.settled} cells: over the "
+                                   f"per-query limit 'max_settled' = {max_settled}")
+        back = rev.cost
     return build_route(g, cells, battery=battery, back_cost=back, settled=res.settled)

@@ -309,3 +309,17 @@ def test_rubble_sample_plans_with_its_surface_classes():
     assert r.energy_j > 0 and np.all(rubble.passable[r.cells[:, 0], r.cells[:, 1]])
     graph = prepare(rubble)
     assert len(graph.surfaces) == 3
+
+
+def test_search_limits_are_enforced_on_the_way_back_too():
+    from planner import SearchLimitError
+
+    t = flat(40, cell=0.05)
+    with pytest.raises(SearchLimitError, match="max_settled"):
+        plan_route(t, Cell(0, 0), Cell(0, 39), max_settled=10)
+    # The forward A* needs few cells on flat ground; the reversed search for the way back needs many more.
+    r = plan_route(t, Cell(0, 0), Cell(0, 3), battery=Battery(1.0))
+    with pytest.raises(SearchLimitError, match="way back"):
+        plan_route(t, Cell(0, 0), Cell(0, 3), battery=Battery(1.0), max_settled=r.settled + 1)
+    with pytest.raises(Exception, match="overflows"):
+        Battery(1e308)
