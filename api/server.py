@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import socket
 from pathlib import Path
 
 from costmodel.errors import TableError
@@ -52,5 +53,84 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1, data_dir=
 
     import uvicorn
 
-    uvicorn.run("api.app:create_app", factory=True, host=host, port=port, workers=workers, log_level="info",
-                server_header=False)
+    if workers == 1 or not hasattr(socket, "SO_REUSEPORT"):
+        uvicorn.run("api.app:create_app", factory=True, host=host, port=port, workers=workers, log_level="info",
+                    server_header=False)
+        return
+    _serve_reuseport(host, port, workers)
+
+
+def _listen(host: str, port: int) -> socket.socket:
+    """A listening socket on (host, port) with SO_REUSEPORT, so that several processes can each hold one."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+    try:
+        sock.bind((host, port))
+    except OSError as exc:
+        sock.close()
+        raise SystemExit(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
+    sock.listen(2048)
+    return sock
+
+
+def _die_with_parent() -> None:
+    """On Linux, have the kernel send this process SIGTERM when its parent dies (even by kill -9), so that no
+    orphaned worker keeps the port."""
+    import ctypes
+    import signal
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        PR_SET_PDEATHSIG = 1
+        libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    except (OSError, AttributeError):  # not Linux: the supervisor's signal handler is all there is
+        pass
+
+
+def _worker(host: str, port: int) -> None:
+    import uvicorn
+
+    _die_with_parent()
+    sock = _listen(host, port)
+    config = uvicorn.Config("api.app:create_app", factory=True, log_level="info", server_header=False)
+    uvicorn.Server(config).run(sockets=[sock])
+
+
+def _serve_reuseport(host: str, port: int, workers: int) -> None:
+    """Run ``workers`` processes, each with its own SO_REUSEPORT socket on the port.
+
+    uvicorn's own multi-worker mode shares one listening socket; a client's keep-alive connections then tend
+    to pile onto whichever worker accepts first (benchmarks/load.py saw all 16 on one of two workers). With a
+    socket per process the kernel spreads new connections across them (as gunicorn's --reuse-port does).
+    A worker that dies stops the service: the supervisor does not restart it.
+    """
+    import multiprocessing as mp
+    import signal
+
+    probe = _listen(host, port)  # fail fast, in the parent, when the port is taken
+    ctx = mp.get_context("spawn")
+    procs = [ctx.Process(target=_worker, args=(host, port), name=f"hexcot-worker-{i}") for i in range(workers)]
+    for p in procs:
+        p.start()
+    probe.close()
+
+    def stop(signum, frame):
+        for p in procs:
+            if p.is_alive():
+                p.terminate()
+
+    signal.signal(signal.SIGTERM, stop)
+    signal.signal(signal.SIGINT, stop)
+    try:
+        while all(p.is_alive() for p in procs):
+            for p in procs:
+                p.join(timeout=0.5)
+    finally:
+        stop(None, None)
+        for p in procs:
+            p.join(timeout=10)
+    codes = [p.exitcode for p in procs]
+    if any(c not in (0, -signal.SIGTERM, None) for c in codes):
+        raise SystemExit(f"a worker stopped unexpectedly (exit codes {codes})")

@@ -156,3 +156,46 @@ def test_serve_refuses_to_start_without_a_table(tmp_path):
     assert proc.returncode == 1
     assert "COT table not found" in proc.stderr and "hexcot table build" in proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout
+
+
+def test_two_workers_share_uploads_and_die_with_the_parent(tmp_path):
+    """--workers 2 runs a process per worker, each with its own SO_REUSEPORT socket (api/server.py)."""
+    if not _hexcot():
+        pytest.skip("needs the hexcot entry point")
+    port = _free_port()
+    env = {k: v for k, v in os.environ.items() if not k.startswith("HEXCOT_")}
+    cmd = _command(port, tmp_path) + ["--workers", "2"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    base = f"http://{HOST}:{port}"
+    try:
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while True:
+            try:
+                if httpx.get(f"{base}/health", timeout=1.0).status_code == 200:
+                    break
+            except httpx.TransportError:
+                pass
+            assert proc.poll() is None and time.monotonic() < deadline, "server did not start"
+            time.sleep(0.1)
+        buf = io.BytesIO()
+        np.save(buf, np.zeros((20, 20)))
+        up = httpx.post(f"{base}/terrains", files={"file": ("flat.npy", buf.getvalue())},
+                        data={"cell_size": "0.05", "name": "flat"}, timeout=30)
+        assert up.status_code == 201, up.text
+        tid = up.json()["id"]
+        for _ in range(12):  # fresh connections: the kernel spreads them over both workers' sockets
+            with httpx.Client(base_url=base, timeout=30) as http:
+                assert tid in [t["id"] for t in http.get("/terrains").json()["data"]]
+                r = http.post("/route", json={"terrain": tid, "start": {"row": 0, "col": 0},
+                                              "goal": {"row": 19, "col": 19}, "profile": False})
+                assert r.status_code == 200, r.text
+    finally:
+        proc.kill()  # kill -9 of the supervisor: its workers must not keep the port
+        proc.wait(timeout=10)
+    deadline = time.monotonic() + 10
+    while True:
+        with socket.socket() as s:
+            if s.connect_ex((HOST, port)) != 0:
+                break
+        assert time.monotonic() < deadline, "a worker outlived its parent and still holds the port"
+        time.sleep(0.2)
