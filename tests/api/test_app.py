@@ -751,9 +751,10 @@ def test_serve_runs_the_factory_with_the_data_dir(tmp_path, monkeypatch):
     seen = {}
     monkeypatch.setenv(ENV["data_dir"], "/nonexistent-before")
     monkeypatch.setattr(uvicorn, "run", lambda app, **kw: seen.update(app=app, env=os.environ[ENV["data_dir"]], **kw))
-    serve(host="127.0.0.1", port=8124, workers=2, data_dir=tmp_path / "d")
+    # One worker goes through uvicorn.run; several get a SO_REUSEPORT socket each (tests/api/test_e2e.py).
+    serve(host="127.0.0.1", port=8124, workers=1, data_dir=tmp_path / "d")
     assert seen["app"] == "api.app:create_app" and seen["factory"] is True
-    assert seen["workers"] == 2 and seen["port"] == 8124 and seen["host"] == "127.0.0.1"
+    assert seen["workers"] == 1 and seen["port"] == 8124 and seen["host"] == "127.0.0.1"
     assert seen["env"] == str((tmp_path / "d").resolve()) and (tmp_path / "d" / "terrains").is_dir()
 
 
