@@ -3,84 +3,27 @@
 from __future__ import annotations
 
 import io
-import os
-import shutil
 import signal
 import socket
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import httpx
+from live_server import HOST, LiveServer, clean_env, free_port, serve_command
 import numpy as np
 import pytest
 
 from api.store import BUNDLED_DIR
 from planner import Battery, Cell, load_terrain, plan_route, reachable
 
-HOST = "127.0.0.1"
-START_TIMEOUT_S = 30.0
 REL = 1e-12
-
-
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((HOST, 0))
-        return s.getsockname()[1]
-
-
-def _hexcot() -> list[str] | None:
-    """The installed ``hexcot`` entry point, when it has the ``serve`` subcommand."""
-    exe = shutil.which("hexcot", path=str(Path(sys.executable).parent)) or shutil.which("hexcot")
-    if exe is None:
-        return None
-    ok = subprocess.run([exe, "serve", "--help"], capture_output=True, timeout=30).returncode == 0
-    return [exe] if ok else None
-
-
-def _command(port: int, data_dir: Path) -> list[str]:
-    cli = _hexcot()
-    if cli:
-        return cli + ["serve", "--host", HOST, "--port", str(port), "--data-dir", str(data_dir)]
-    return [sys.executable, "-c", f"from api.server import serve; serve(host={HOST!r}, port={port}, "
-            f"data_dir={str(data_dir)!r})"]
-
-
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT if os.name == "posix" else signal.SIGTERM)  # uvicorn's graceful stop
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.terminate()
-            proc.wait(timeout=10)
 
 
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
     data_dir = tmp_path_factory.mktemp("e2e-data")
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("HEXCOT_")}
-    proc = subprocess.Popen(_command(port, data_dir), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=env)
-    base = f"http://{HOST}:{port}"
-    deadline = time.monotonic() + START_TIMEOUT_S
-    try:
-        while True:
-            if proc.poll() is not None:
-                out = proc.stdout.read().decode(errors="replace")
-                pytest.fail(f"the server exited with {proc.returncode} before answering /health:\n{out}")
-            try:
-                if httpx.get(f"{base}/health", timeout=1.0).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if time.monotonic() > deadline:
-                pytest.fail(f"the server did not answer /health within {START_TIMEOUT_S} s")
-            time.sleep(0.1)
-        yield base, data_dir, proc
-    finally:
-        _stop(proc)
+    with LiveServer(data_dir) as srv:
+        yield srv.base, data_dir, srv
 
 
 def test_route_and_range_over_http(server):
@@ -142,17 +85,15 @@ def test_a_huge_declared_body_is_refused_before_it_is_sent(server):
 
 
 def test_the_server_stops_cleanly(server):
-    _, _, proc = server
-    _stop(proc)
-    assert proc.returncode in (0, -signal.SIGINT)
-    out = proc.stdout.read().decode(errors="replace")
-    assert "Traceback" not in out
+    _, _, srv = server
+    srv.stop()
+    assert srv.proc.returncode in (0, -signal.SIGINT)
+    assert "Traceback" not in srv.output()
 
 
 def test_serve_refuses_to_start_without_a_table(tmp_path):
-    env = {**{k: v for k, v in os.environ.items() if not k.startswith("HEXCOT_")},
-           "HEXCOT_TABLE": str(tmp_path / "missing.npz")}
-    proc = subprocess.run(_command(_free_port(), tmp_path), capture_output=True, text=True, env=env, timeout=60)
+    env = clean_env(HEXCOT_TABLE=str(tmp_path / "missing.npz"))
+    proc = subprocess.run(serve_command(free_port(), tmp_path), capture_output=True, text=True, env=env, timeout=60)
     assert proc.returncode == 1
     assert "COT table not found" in proc.stderr and "hexcot table build" in proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout
@@ -160,23 +101,9 @@ def test_serve_refuses_to_start_without_a_table(tmp_path):
 
 def test_two_workers_share_uploads_and_die_with_the_parent(tmp_path):
     """--workers 2 runs a process per worker, each with its own SO_REUSEPORT socket (api/server.py)."""
-    if not _hexcot():
-        pytest.skip("needs the hexcot entry point")
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("HEXCOT_")}
-    cmd = _command(port, tmp_path) + ["--workers", "2"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
-    base = f"http://{HOST}:{port}"
+    srv = LiveServer(tmp_path / "data", "--workers", "2")
+    base, port, proc = srv.base, srv.port, srv.proc
     try:
-        deadline = time.monotonic() + START_TIMEOUT_S
-        while True:
-            try:
-                if httpx.get(f"{base}/health", timeout=1.0).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            assert proc.poll() is None and time.monotonic() < deadline, "server did not start"
-            time.sleep(0.1)
         buf = io.BytesIO()
         np.save(buf, np.zeros((20, 20)))
         up = httpx.post(f"{base}/terrains", files={"file": ("flat.npy", buf.getvalue())},
@@ -190,8 +117,7 @@ def test_two_workers_share_uploads_and_die_with_the_parent(tmp_path):
                                               "goal": {"row": 19, "col": 19}, "profile": False})
                 assert r.status_code == 200, r.text
     finally:
-        proc.kill()  # kill -9 of the supervisor: its workers must not keep the port
-        proc.wait(timeout=10)
+        srv.kill()  # kill -9 of the supervisor: its workers must not keep the port
     deadline = time.monotonic() + 10
     while True:
         with socket.socket() as s:

@@ -11,13 +11,9 @@ import asyncio
 import hashlib
 import io
 import json
-import os
 import re
-import shutil
-import signal
 import socket
 import subprocess
-import sys
 import threading
 import time
 import warnings
@@ -25,6 +21,7 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+from live_server import HOST, LiveServer, clean_env, free_port, serve_command
 import pytest
 
 with warnings.catch_warnings():
@@ -35,8 +32,6 @@ from api.app import create_app
 from api.settings import FORM_OVERHEAD_BYTES, Settings
 from costmodel.table import default_table_path
 
-HOST = "127.0.0.1"
-START_TIMEOUT_S = 60.0
 REPO = Path(__file__).resolve().parents[2]
 
 
@@ -66,64 +61,7 @@ def assert_clean(r) -> None:
 # A real `hexcot serve`
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((HOST, 0))
-        return s.getsockname()[1]
-
-
-def _serve_command(port: int, data_dir: Path) -> list[str]:
-    exe = shutil.which("hexcot", path=str(Path(sys.executable).parent))
-    if exe:
-        return [exe, "serve", "--host", HOST, "--port", str(port), "--data-dir", str(data_dir)]
-    return [sys.executable, "-m", "api.cli", "serve", "--host", HOST, "--port", str(port), "--data-dir",
-            str(data_dir)]
-
-
-def _env(**extra) -> dict:
-    env = {k: v for k, v in os.environ.items() if not k.startswith("HEXCOT_")}
-    env.update(extra)
-    return env
-
-
-class Server:
-    """``hexcot serve`` on a free loopback port; stopped gracefully or with SIGKILL."""
-
-    def __init__(self, data_dir: Path, **env):
-        self.data_dir = data_dir
-        self.port = _free_port()
-        self.base = f"http://{HOST}:{self.port}"
-        self.proc = subprocess.Popen(_serve_command(self.port, data_dir), stdout=subprocess.DEVNULL,
-                                     stderr=subprocess.PIPE, env=_env(**env))
-        deadline = time.monotonic() + START_TIMEOUT_S
-        while True:
-            if self.proc.poll() is not None:
-                pytest.fail(f"hexcot serve exited with {self.proc.returncode}: {self.proc.stderr.read().decode()}")
-            try:
-                if httpx.get(f"{self.base}/health", timeout=1.0).status_code == 200:
-                    return
-            except httpx.TransportError:
-                pass
-            if time.monotonic() > deadline:
-                self.kill()
-                pytest.fail(f"hexcot serve did not answer /health within {START_TIMEOUT_S} s")
-            time.sleep(0.1)
-
-    def kill(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGKILL)
-        self.proc.wait(timeout=10)
-        self.proc.stderr.close()
-
-    def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait(timeout=10)
-        self.proc.stderr.close()
+Server = LiveServer
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -160,9 +98,9 @@ def test_serve_refuses_to_start_on_a_bad_table_and_says_how_to_rebuild(tmp_path,
     make, needle = TABLE_FAULTS[fault]
     table = tmp_path / "table.npz"
     make(table)
-    port = _free_port()
-    proc = subprocess.run(_serve_command(port, tmp_path / "data"), capture_output=True, text=True, timeout=60,
-                          env=_env(HEXCOT_TABLE=str(table)))
+    port = free_port()
+    proc = subprocess.run(serve_command(port, tmp_path / "data"), capture_output=True, text=True, timeout=60,
+                          env=clean_env(HEXCOT_TABLE=str(table)))
     assert proc.returncode == 1, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr  # one line, no traceback, no uvicorn start-up

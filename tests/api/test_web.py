@@ -14,16 +14,13 @@ import math
 import os
 import re
 import shutil
-import signal
-import socket
-import subprocess
-import sys
 import tempfile
 import time
 import warnings
 from pathlib import Path
 
 import httpx
+from live_server import LiveServer
 import numpy as np
 import pytest
 from PIL import Image
@@ -177,53 +174,11 @@ def browser():
             context.close()
 
 
-def _free_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
-        s.bind((HOST, 0))
-        return s.getsockname()[1]
-
-
-def _serve_command(port: int, data_dir: Path) -> list[str]:
-    exe = Path(sys.executable).with_name("hexcot")
-    if exe.exists():
-        return [str(exe), "serve", "--host", HOST, "--port", str(port), "--data-dir", str(data_dir)]
-    return [sys.executable, "-c", f"from api.server import serve; serve(host={HOST!r}, port={port}, "
-            f"data_dir={str(data_dir)!r})"]
-
-
 @pytest.fixture(scope="module")
 def server(browser, tmp_path_factory):
     """``hexcot serve`` on a free loopback port with an empty data dir; its base URL. Stopped at the end."""
-    data_dir = tmp_path_factory.mktemp("web-e2e-data")
-    log = data_dir.parent / "server.log"  # a file, not a pipe nobody reads: the access log cannot block it
-    port = _free_port()
-    env = {k: v for k, v in os.environ.items() if not k.startswith("HEXCOT_")}
-    out = open(log, "wb")
-    proc = subprocess.Popen(_serve_command(port, data_dir), stdout=out, stderr=subprocess.STDOUT, env=env)
-    base = f"http://{HOST}:{port}"
-    try:
-        deadline = time.monotonic() + START_TIMEOUT_S
-        while True:
-            if proc.poll() is not None:
-                pytest.fail(f"the server exited with {proc.returncode}:\n{log.read_text(errors='replace')}")
-            try:
-                if httpx.get(f"{base}/health", timeout=1.0).status_code == 200:
-                    break
-            except httpx.TransportError:
-                pass
-            if time.monotonic() > deadline:
-                pytest.fail(f"the server did not answer /health within {START_TIMEOUT_S} s")
-            time.sleep(0.1)
-        yield base
-    finally:
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)  # uvicorn's graceful stop
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(timeout=10)
-        out.close()
+    with LiveServer(tmp_path_factory.mktemp("web-e2e-data")) as srv:
+        yield srv.base
 
 
 @pytest.fixture
