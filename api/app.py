@@ -18,8 +18,8 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from costmodel.params import ROBOTS
-from costmodel.table import CotTable
+from hexcot.costmodel.params import ROBOTS
+from hexcot.costmodel.table import CotTable
 
 from .routes import catalog, cot, health, plan, terrains
 from .routes import web
@@ -205,7 +205,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     from another model version), open the terrain store in ``settings.data_dir``, and mount the routers.
 
     ``settings`` default: :meth:`Settings.from_env` (``HEXCOT_*`` variables). Also uvicorn's factory:
-    ``uvicorn.run("api.app:create_app", factory=True)``.
+    ``uvicorn.run("hexcot.api.app:create_app", factory=True)``.
     """
     settings = Settings.from_env() if settings is None else settings
     table = CotTable.load(settings.table_path)

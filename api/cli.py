@@ -14,7 +14,7 @@ import json
 import math
 import sys
 
-from costmodel.errors import CostModelError
+from hexcot.costmodel.errors import CostModelError
 
 EXIT_USAGE = 2
 
@@ -46,7 +46,7 @@ def _finite(flag: str, positive: bool = False):
 
 
 def _robot_from_args(args):
-    from costmodel.params import RobotParams, robot_preset
+    from hexcot.costmodel.params import RobotParams, robot_preset
 
     robot = robot_preset(getattr(args, "robot", None) or "paper-30g")
     changes = {}
@@ -62,9 +62,9 @@ def _fmt(value: float, spec: str) -> str:
 
 
 def cmd_sim(args) -> int:
-    from costmodel.compliant import SimOptions, simulate
-    from costmodel.params import Surface
-    from costmodel.rigid import simulate_rigid
+    from hexcot.costmodel.compliant import SimOptions, simulate
+    from hexcot.costmodel.params import Surface
+    from hexcot.costmodel.rigid import simulate_rigid
 
     robot = _robot_from_args(args)
     surface = Surface(mu=args.mu, k_s=args.ks)
@@ -92,7 +92,7 @@ def cmd_sim(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from costmodel.reproduce import reproduce
+    from hexcot.costmodel.reproduce import reproduce
 
     report = reproduce(args.out, quick=args.quick)
     print(f"wrote {report}")
@@ -127,7 +127,7 @@ def _axis(flag: str, log_ok: bool = False):
 
 
 def _load_robot(args):
-    from costmodel.params import RobotParams, robot_preset
+    from hexcot.costmodel.params import RobotParams, robot_preset
 
     if args.robot_file:
         try:
@@ -142,7 +142,7 @@ def _load_robot(args):
 
 
 def cmd_table_build(args) -> int:
-    from costmodel.table import TableGrid, build_table, default_table_path
+    from hexcot.costmodel.table import TableGrid, build_table, default_table_path
 
     robot = _load_robot(args)
     base = TableGrid()
@@ -159,7 +159,7 @@ def cmd_table_build(args) -> int:
 
 
 def _table(args):
-    from costmodel.table import CotTable
+    from hexcot.costmodel.table import CotTable
 
     return CotTable.load(args.table)
 
@@ -209,7 +209,7 @@ def cmd_cot(args) -> int:
 
 
 def _plot_curve(curve, path):
-    from costmodel.plots import plot_cot_curve
+    from hexcot.costmodel.plots import plot_cot_curve
 
     plot_cot_curve(curve, path)
 
@@ -271,7 +271,7 @@ def _int_in(flag: str, lo: int, hi: int):
 
 
 def _load_terrain(args):
-    from planner import TerrainError, load_terrain
+    from hexcot.planner import TerrainError, load_terrain
 
     options = {}
     if args.cell_size is not None:
@@ -289,7 +289,7 @@ def _load_terrain(args):
 
 def _point(terrain, args, flag: str, what: str):
     """The point a --start/--goal flag names, checked against the terrain so errors name the flag."""
-    from planner import Cell, ImpassableError, NoRouteError, OutOfTerrainError
+    from hexcot.planner import Cell, ImpassableError, NoRouteError, OutOfTerrainError
 
     a, b = getattr(args, what)
     text = f"{a:g},{b:g}"
@@ -310,7 +310,7 @@ def _point(terrain, args, flag: str, what: str):
 
 def _surface(args):
     """(Surface or None, description): --surface NAME, or --mu with --ks, or None (the terrain's own layers)."""
-    from costmodel.params import Surface, surface_preset
+    from hexcot.costmodel.params import Surface, surface_preset
 
     if args.surface is not None:
         if args.mu is not None or args.ks is not None:
@@ -332,13 +332,13 @@ def _surface_label(terrain, label):
         return label
     if terrain.has_surface_layers:
         return "the terrain's surface layers"
-    from planner.graph import DEFAULT_SURFACE as s
+    from hexcot.planner.graph import DEFAULT_SURFACE as s
 
     return f"default (mu {s.mu:g}, k_s {s.k_s:g} N/m)"
 
 
 def _battery(args):
-    from planner import Battery
+    from hexcot.planner import Battery
 
     optional = {"usable_fraction": args.usable_fraction, "efficiency": args.efficiency}
     if args.battery_wh is None:
@@ -371,7 +371,7 @@ def _outputs(args) -> dict:
 @contextlib.contextmanager
 def _surface_flags_named(typed: bool):
     """Name --mu/--ks when the COT table refuses a surface the user typed (its ValueError about 'mu' or 'k_s')."""
-    from planner import PlannerError
+    from hexcot.planner import PlannerError
 
     try:
         yield
@@ -423,7 +423,7 @@ def _wrote(written: dict) -> None:
 
 
 def cmd_plan(args) -> int:
-    from planner import plan_route
+    from hexcot.planner import plan_route
 
     outputs = _outputs(args)
     surface, label = _surface(args)
@@ -438,11 +438,11 @@ def cmd_plan(args) -> int:
         route = plan_route(terrain, start, goal, **options)
     written = {}
     if "geojson" in outputs:
-        from planner.geojson import route_feature, write_geojson
+        from hexcot.planner.geojson import route_feature, write_geojson
 
         written["geojson"] = str(write_geojson(route_feature(route, terrain), outputs["geojson"]))
     if "plot" in outputs:
-        from planner.plot import plot_route
+        from hexcot.planner.plot import plot_route
 
         written["plot"] = str(plot_route(terrain, route=route, path=outputs["plot"]))
     if args.json:
@@ -498,7 +498,7 @@ def _print_route(route, terrain, surface_label: str) -> None:
 
 
 def cmd_range(args) -> int:
-    from planner import reachable
+    from hexcot.planner import reachable
 
     outputs = _outputs(args)
     surface, label = _surface(args)
@@ -512,11 +512,11 @@ def cmd_range(args) -> int:
         rng = reachable(terrain, start, battery, **options)
     written = {}
     if "geojson" in outputs:
-        from planner.geojson import range_features, write_geojson
+        from hexcot.planner.geojson import range_features, write_geojson
 
         written["geojson"] = str(write_geojson(range_features(rng, terrain), outputs["geojson"]))
     if "plot" in outputs:
-        from planner.plot import plot_route
+        from hexcot.planner.plot import plot_route
 
         written["plot"] = str(plot_route(terrain, rng=rng, path=outputs["plot"]))
     if args.json:
@@ -568,7 +568,7 @@ def cmd_terrain_info(args) -> int:
 
 def cmd_serve(args) -> int:
     try:
-        from api.server import serve
+        from hexcot.api.server import serve
     except ImportError as exc:
         print(f"hexcot serve: error: the HTTP service is not available: {exc}", file=sys.stderr)
         return EXIT_OTHER
@@ -606,7 +606,7 @@ def _add_point_args(p, goal: bool) -> None:
 
 
 def _add_cost_args(p, battery_required: bool) -> None:
-    from costmodel.params import SURFACES
+    from hexcot.costmodel.params import SURFACES
 
     names = ", ".join(f"{n} (mu {s.surface.mu:g}, k_s {s.surface.k_s:g})" for n, s in SURFACES.items())
     p.add_argument("--surface", metavar="NAME",
@@ -786,7 +786,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return args.func(args)
     except (CostModelError, KeyError, CliError, ValueError) as exc:
-        errors = sys.modules.get("planner.errors")  # loaded whenever a planner error can exist
+        errors = sys.modules.get("hexcot.planner.errors")  # loaded whenever a planner error can exist
         if errors is not None and isinstance(exc, errors.NoRouteError):
             return fail(f"{exc} (reason: {exc.reason})", EXIT_NO_ROUTE)
         return fail(exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc), EXIT_USAGE)

@@ -12,7 +12,7 @@ from typing import Annotated, Any, Literal
 from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, StrictInt, StrictStr,
                       field_validator, model_validator)
 
-from costmodel.params import SURFACES
+from hexcot.costmodel.params import SURFACES
 
 
 def number(default: Any = ..., *, description: str, **rules) -> Any:

@@ -6,8 +6,8 @@ import os
 import socket
 from pathlib import Path
 
-from costmodel.errors import TableError
-from costmodel.table import CotTable
+from hexcot.costmodel.errors import TableError
+from hexcot.costmodel.table import CotTable
 
 from .settings import ENV, Settings
 
@@ -54,7 +54,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1, data_dir=
     import uvicorn
 
     if workers == 1 or not hasattr(socket, "SO_REUSEPORT"):
-        uvicorn.run("api.app:create_app", factory=True, host=host, port=port, workers=workers, log_level="info",
+        uvicorn.run("hexcot.api.app:create_app", factory=True, host=host, port=port, workers=workers, log_level="info",
                     server_header=False)
         return
     _serve_reuseport(host, port, workers)
@@ -94,7 +94,7 @@ def _worker(host: str, port: int) -> None:
 
     _die_with_parent()
     sock = _listen(host, port)
-    config = uvicorn.Config("api.app:create_app", factory=True, log_level="info", server_header=False)
+    config = uvicorn.Config("hexcot.api.app:create_app", factory=True, log_level="info", server_header=False)
     uvicorn.Server(config).run(sockets=[sock])
 
 

@@ -47,7 +47,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
-from planner import MAX_CELLS
+from hexcot.planner import MAX_CELLS
 
 FORM_OVERHEAD_BYTES = 65_536
 """Bytes a terrain upload's request body may carry beyond ``max_upload_bytes`` (form fields, multipart framing)."""

@@ -29,17 +29,17 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from costmodel._io import atomic_write_text
-from planner import Terrain, TerrainError, load_terrain, save_terrain
+from hexcot.costmodel.util import atomic_write_text
+from hexcot.planner import SAMPLES, Terrain, TerrainError, load_terrain, samples_dir, save_terrain
 
 log = logging.getLogger("hexcot.api")
 
 ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")
 """Terrain ids: 1-64 characters, lower-case letters, digits, '_' and '-', starting with a letter or digit."""
 
-BUNDLED_DIR = Path(__file__).resolve().parent.parent / "data" / "terrains"
-BUNDLED = {"cone_hill": "cone_hill.npz", "rubble": "rubble.npz", "jacksboro": "jacksboro.tif"}
-"""The bundled sample terrains (read-only): id -> file in :data:`BUNDLED_DIR` (see data/README.md)."""
+BUNDLED_DIR = samples_dir()
+BUNDLED = SAMPLES
+"""The bundled sample terrains (read-only): id -> file in :data:`BUNDLED_DIR` (hexcot.planner's samples)."""
 
 UPLOAD_SUFFIXES = (".asc", ".npy", ".npz", ".png", ".tif", ".tiff")
 UPLOAD_OPTIONS = {

@@ -25,8 +25,8 @@ import sys
 WORKER = r"""
 import json, resource, sys, time
 import numpy as np
-from planner import Cell, Terrain, prepare
-from planner.graph import default_table
+from hexcot.planner import Cell, Terrain, prepare
+from hexcot.planner.graph import default_table
 mode, n = sys.argv[1], int(sys.argv[2])
 
 def terrain(n, seed=0):
@@ -62,7 +62,7 @@ if mode == "ours":
 elif mode == "scipy":
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
-    from planner import _search
+    from hexcot.planner import _search
     g = prepare(t)
     nb = g.nbr
     t0 = time.perf_counter()
@@ -77,7 +77,7 @@ elif mode == "scipy":
            "costs": [float(np.nanmax(np.where(np.isfinite(d), d, np.nan)))]}
 elif mode == "networkx":
     import networkx as nx
-    from planner import _search
+    from hexcot.planner import _search
     g = prepare(t)
     nb = g.nbr
     t0 = time.perf_counter()

@@ -26,7 +26,7 @@ import numpy as np
 BASELINE_CODE = r"""
 import json, sys, time
 import numpy as np
-from costmodel import _kernels as K
+from hexcot.costmodel import _kernels as K
 params = np.array(json.loads(sys.argv[1]))
 n_sub, cycles = int(sys.argv[2]), int(sys.argv[3])
 steps = 0
@@ -40,8 +40,8 @@ print(json.dumps({"seconds": time.perf_counter() - t0, "steps": steps}))
 
 
 def random_sets(n: int, seed: int = 0) -> np.ndarray:
-    from costmodel.compliant import pack_params
-    from costmodel.params import RobotParams, Surface
+    from hexcot.costmodel.compliant import pack_params
+    from hexcot.costmodel.params import RobotParams, Surface
 
     rng = np.random.default_rng(seed)
     rows = []
@@ -60,7 +60,7 @@ def main() -> None:
 
     import numba
 
-    from costmodel.compliant import DEFAULT_OPTIONS, simulate_batch
+    from hexcot.costmodel.compliant import DEFAULT_OPTIONS, simulate_batch
 
     params = random_sets(args.sets)
     simulate_batch(params[:2])  # compile (or load the cache) outside the timing

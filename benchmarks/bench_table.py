@@ -28,9 +28,9 @@ def main() -> None:
     import numba
     from scipy.interpolate import RegularGridInterpolator
 
-    from costmodel.compliant import simulate
-    from costmodel.params import RobotParams, Surface
-    from costmodel.table import TableGrid, build_table
+    from hexcot.costmodel.compliant import simulate
+    from hexcot.costmodel.params import RobotParams, Surface
+    from hexcot.costmodel.table import TableGrid, build_table
 
     grid = TableGrid()
     simulate()  # compile / load the numba cache outside the timings

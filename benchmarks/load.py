@@ -323,7 +323,7 @@ class Server:
 
     def command(self) -> list[str]:
         exe = Path(sys.executable).parent / "hexcot"
-        head = [str(exe)] if exe.exists() else [sys.executable, "-m", "api.cli"]
+        head = [str(exe)] if exe.exists() else [sys.executable, "-m", "hexcot.api.cli"]
         return head + ["serve", "--host", HOST, "--port", str(self.port), "--workers", str(self.workers),
                        "--data-dir", str(self.data_dir)]
 

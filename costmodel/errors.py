@@ -1,8 +1,18 @@
-"""The costmodel error tree: every error the package raises on bad input derives from CostModelError."""
+"""hexcot's error root and the costmodel error tree.
+
+Every error hexcot raises on bad input or an impossible request derives from :class:`HexcotError` (a ValueError,
+so callers may catch either); each package hangs its own small tree from it (``costmodel``: CostModelError,
+``planner``: PlannerError, ``api``: ApiError and StoreError). Anything else that escapes is a bug.
+"""
 
 
-class CostModelError(ValueError):
-    """Base class of costmodel's errors (a ValueError, so callers may catch either)."""
+class HexcotError(ValueError):
+    """Root of every error hexcot raises on bad input or an impossible request; the message names the field, the
+    rule and the value."""
+
+
+class CostModelError(HexcotError):
+    """Base class of costmodel's errors."""
 
 
 class ParameterError(CostModelError):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._io import atomic_savefig
+from .util import atomic_savefig
 
 
 def save_figure(fig, path) -> Path:

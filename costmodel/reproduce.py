@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _kernels as K
-from ._io import atomic_savefig, atomic_write_text
+from .util import atomic_savefig, atomic_write_text
 from .compliant import SimOptions, simulate
 from .params import RobotParams, Surface, normal_loads
 from .rigid import simulate_rigid

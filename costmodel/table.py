@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _interp
-from ._io import atomic_write
+from .util import atomic_write, data_file
 from .compliant import DEFAULT_OPTIONS, SimOptions, pack_params, simulate_batch
 from .energy import summarise
 from .errors import ParameterError, TableError
@@ -72,11 +72,11 @@ CRITICAL_BISECTIONS = 7  # 0.02 rad / 2^7 = 1.6e-4 rad
 
 
 def default_table_path() -> Path:
-    """The shipped table: $HEXCOT_TABLE if set, else data/cot_table.npz of this checkout."""
+    """The shipped table: $HEXCOT_TABLE if set, else ``cot_table.npz`` of the ``hexcot.data`` package."""
     env = os.environ.get("HEXCOT_TABLE")
     if env:
         return Path(env)
-    return Path(__file__).resolve().parent.parent / "data" / "cot_table.npz"
+    return data_file("cot_table.npz")
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ from .battery import Battery
 from .graph import GridGraph, prepare
 from .reach import Range, reachable
 from .route import Route, plan_route
+from .samples import SAMPLES, sample_path, samples_dir
 from .terrain import MAX_CELLS, Cell, Terrain, load_terrain, save_terrain
 
 __all__ = [
@@ -30,6 +31,9 @@ __all__ = [
     "MAX_CELLS",
     "load_terrain",
     "save_terrain",
+    "SAMPLES",
+    "sample_path",
+    "samples_dir",
     "PlannerError",
     "TerrainError",
     "OutOfTerrainError",

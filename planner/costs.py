@@ -22,8 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from costmodel.params import G, RobotParams, Surface
-from costmodel.table import CotTable
+from hexcot.costmodel.params import G, RobotParams, Surface
+from hexcot.costmodel.table import CotTable
 
 from .errors import PlannerError
 

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from costmodel._io import atomic_write
+from hexcot.costmodel.util import atomic_write
 
 from .errors import PlannerError
 from .reach import Range

@@ -14,8 +14,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from costmodel.params import G, RobotParams, Surface
-from costmodel.table import CotTable
+from hexcot.costmodel.params import G, RobotParams, Surface
+from hexcot.costmodel.table import CotTable
 
 from . import _search
 from .costs import CostCurves, TableEdgeCost, check_objective, sample_curves, surface_classes

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from costmodel._io import atomic_savefig
+from hexcot.costmodel.util import atomic_savefig
 
 from .errors import PlannerError
 from .reach import Range

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from costmodel.params import G
+from hexcot.costmodel.params import G
 
 from . import _search
 from .battery import J_PER_WH, Battery

@@ -35,9 +35,9 @@ from typing import Any, Mapping, NamedTuple
 
 import numpy as np
 
-from costmodel._io import atomic_write
-from costmodel.errors import ParameterError
-from costmodel.params import Surface
+from hexcot.costmodel.util import atomic_write
+from hexcot.costmodel.errors import ParameterError
+from hexcot.costmodel.params import Surface
 
 from .errors import ImpassableError, OutOfTerrainError, TerrainError
 

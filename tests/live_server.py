@@ -29,7 +29,7 @@ def free_port() -> int:
 
 def serve_command(port: int, data_dir: Path, *extra: str) -> list[str]:
     exe = shutil.which("hexcot", path=str(Path(sys.executable).parent))
-    head = [exe] if exe else [sys.executable, "-m", "api.cli"]
+    head = [exe] if exe else [sys.executable, "-m", "hexcot.api.cli"]
     return head + ["serve", "--host", HOST, "--port", str(port), "--data-dir", str(data_dir), *extra]
 
 

@@ -48,7 +48,7 @@ def commands():
 
 def hexcot_argv() -> list[str]:
     exe = Path(sys.executable).with_name("hexcot")
-    return [str(exe)] if exe.exists() else [sys.executable, "-m", "api.cli"]
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "hexcot.api.cli"]
 
 
 def test_readme_has_only_checked_commands():

@@ -19,7 +19,7 @@ import time
 
 import numpy as np
 
-from planner import Terrain, prepare
+from hexcot.planner import Terrain, prepare
 
 CALIBRATION_SIDE = 256
 """Rows (and columns) of the calibration grid."""

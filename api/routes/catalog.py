@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from costmodel.params import ROBOTS, SURFACES
+from hexcot.costmodel.params import ROBOTS, SURFACES
 
 from ..schemas import RobotsOut, SurfacesOut
 from .deps import TableDep

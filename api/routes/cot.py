@@ -7,7 +7,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, Query
 
-from costmodel.table import CotTable
+from hexcot.costmodel.table import CotTable
 
 from ..schemas import CotCurveOut, CotOut
 from .deps import TableDep

@@ -8,7 +8,7 @@ from typing import Annotated
 
 from fastapi import Depends, Request
 
-from costmodel.table import CotTable
+from hexcot.costmodel.table import CotTable
 
 from ..settings import Settings
 from ..store import LruCache, TerrainStore

@@ -10,7 +10,7 @@ import json
 import math
 import re
 
-from planner import BudgetError, ImpassableError, NoRouteError, OutOfTerrainError, PlannerError, SearchLimitError
+from hexcot.planner import BudgetError, ImpassableError, NoRouteError, OutOfTerrainError, PlannerError, SearchLimitError
 
 from ..schemas import ErrorResponse
 from ..store import TerrainNotFound, UploadError

@@ -10,11 +10,11 @@ import math
 import numpy as np
 from fastapi import APIRouter
 
-from costmodel.params import ROBOTS, SURFACES, RobotParams, Surface
-from costmodel.table import CotTable
-from planner import (Battery, Cell, GridGraph, ImpassableError, OutOfTerrainError, PlannerError, SearchLimitError,
+from hexcot.costmodel.params import ROBOTS, SURFACES, RobotParams, Surface
+from hexcot.costmodel.table import CotTable
+from hexcot.planner import (Battery, Cell, GridGraph, ImpassableError, OutOfTerrainError, PlannerError, SearchLimitError,
                      Terrain, plan_route, prepare, reachable)
-from planner.geojson import range_features, route_feature
+from hexcot.planner.geojson import range_features, route_feature
 
 from ..schemas import Point, RangeOut, RangeRequest, RouteOut, RouteRequest, SurfaceSpec
 from ..store import LruCache, StoreError, TerrainRecord, TerrainStore

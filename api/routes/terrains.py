@@ -7,8 +7,8 @@ from typing import Annotated
 
 from fastapi import APIRouter, Depends, File, Form, Request, UploadFile
 
-from planner import Terrain
-from planner.terrain import MAX_CELL_SIZE, MIN_CELL_SIZE
+from hexcot.planner import Terrain
+from hexcot.planner.terrain import MAX_CELL_SIZE, MIN_CELL_SIZE
 
 from ..schemas import TerrainOut, TerrainsOut
 from ..store import UPLOAD_OPTIONS, UPLOAD_REQUIRED, StoreError, UploadError, clean_filename, surface_ranges_ok

@@ -7,6 +7,7 @@ from __future__ import annotations
 import io
 import math
 import threading
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ from fastapi import APIRouter, Request
 from fastapi.responses import FileResponse, Response
 from pydantic import BaseModel, Field
 
-from planner import Terrain
+from hexcot.planner import Terrain
 
 from ..store import LruCache, StoreError, TerrainStore
 from .deps import StoreDep
@@ -22,7 +23,7 @@ from .errors import from_store, responses
 
 router = APIRouter(tags=["web"])
 
-STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
+STATIC_DIR = Path(str(resources.files("hexcot.api").joinpath("static")))
 """The page's files (HTML, CSS, JavaScript), served under ``/static``; nothing is fetched from elsewhere."""
 
 MAX_IMAGE_PX = 1024
@@ -66,7 +67,7 @@ def render_hillshade(terrain: Terrain) -> tuple[bytes, dict]:
     """
     from PIL import Image
 
-    from planner.plot import IMPASSABLE_RGBA, shaded_relief
+    from hexcot.planner.plot import IMPASSABLE_RGBA, shaded_relief
 
     nrows, ncols = terrain.shape
     rgba, stride, cmap, (lo, hi) = shaded_relief(terrain, MAX_IMAGE_PX)

@@ -76,7 +76,7 @@ def make_cone_hill(path: Path) -> None:
     """A cone 1.5 m high with a flat summit 0.25 m in radius, falling linearly to 0 at r = 2.5 m (flank slope
     atan(0.6) = 0.540 rad, steeper than the paper's robot can climb straight), flat around. The summit plateau
     makes the top reachable: on a pointed cone every step into the apex cell has the flank's full grade."""
-    from planner import Terrain, save_terrain
+    from hexcot.planner import Terrain, save_terrain
 
     n, cell = 121, 0.05
     centre = (n - 1) / 2 * cell  # 3.0 m: the centre cell (60, 60) in the no-transform convention
@@ -92,7 +92,7 @@ def make_rubble(path: Path, seed: int = 20240601) -> None:
     """Seeded boulders (smooth Gaussian bumps 1-6 cm high) on a 2-degree tilt, NaN holes, and surface classes."""
     from scipy import ndimage
 
-    from planner import Terrain, save_terrain
+    from hexcot.planner import Terrain, save_terrain
 
     rng = np.random.default_rng(seed)
     n, cell = 128, 0.02
@@ -120,7 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     make_jacksboro(out / "jacksboro.tif")
     make_cone_hill(out / "cone_hill.npz")
     make_rubble(out / "rubble.npz")
-    from planner import load_terrain
+    from hexcot.planner import load_terrain
 
     for name in ("jacksboro.tif", "cone_hill.npz", "rubble.npz"):
         t = load_terrain(out / name)

@@ -22,13 +22,13 @@ with warnings.catch_warnings():  # starlette's TestClient warns about its httpx 
     warnings.simplefilter("ignore")
     from fastapi.testclient import TestClient
 
-from api.app import BodyLimit, create_app
-from api.settings import ENV, FORM_OVERHEAD_BYTES, Settings
-from api.store import BUNDLED, BUNDLED_DIR, LruCache
-from costmodel.errors import TableError
-from costmodel.params import ROBOTS, SURFACES, Surface
-from costmodel.table import MODEL_VERSION, CotTable
-from planner import Battery, Cell, Terrain, load_terrain, plan_route, reachable, save_terrain
+from hexcot.api.app import BodyLimit, create_app
+from hexcot.api.settings import ENV, FORM_OVERHEAD_BYTES, Settings
+from hexcot.api.store import BUNDLED, BUNDLED_DIR, LruCache
+from hexcot.costmodel.errors import TableError
+from hexcot.costmodel.params import ROBOTS, SURFACES, Surface
+from hexcot.costmodel.table import MODEL_VERSION, CotTable
+from hexcot.planner import Battery, Cell, Terrain, load_terrain, plan_route, reachable, save_terrain
 
 REL = 1e-12  # the service calls the same planner functions: only float summation order could differ (it doesn't)
 
@@ -729,7 +729,7 @@ def test_the_app_refuses_a_missing_or_corrupt_table(tmp_path):
 def test_serve_refuses_to_start_without_a_table(tmp_path, monkeypatch):
     import uvicorn
 
-    from api.server import serve
+    from hexcot.api.server import serve
 
     monkeypatch.setattr(uvicorn, "run", lambda *a, **k: pytest.fail("uvicorn must not start"))
     monkeypatch.setenv(ENV["table_path"], str(tmp_path / "missing.npz"))
@@ -746,14 +746,14 @@ def test_serve_runs_the_factory_with_the_data_dir(tmp_path, monkeypatch):
 
     import uvicorn
 
-    from api.server import serve
+    from hexcot.api.server import serve
 
     seen = {}
     monkeypatch.setenv(ENV["data_dir"], "/nonexistent-before")
     monkeypatch.setattr(uvicorn, "run", lambda app, **kw: seen.update(app=app, env=os.environ[ENV["data_dir"]], **kw))
     # One worker goes through uvicorn.run; several get a SO_REUSEPORT socket each (tests/api/test_e2e.py).
     serve(host="127.0.0.1", port=8124, workers=1, data_dir=tmp_path / "d")
-    assert seen["app"] == "api.app:create_app" and seen["factory"] is True
+    assert seen["app"] == "hexcot.api.app:create_app" and seen["factory"] is True
     assert seen["workers"] == 1 and seen["port"] == 8124 and seen["host"] == "127.0.0.1"
     assert seen["env"] == str((tmp_path / "d").resolve()) and (tmp_path / "d" / "terrains").is_dir()
 

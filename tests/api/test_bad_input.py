@@ -25,10 +25,10 @@ with warnings.catch_warnings():
     warnings.simplefilter("ignore")
     from fastapi.testclient import TestClient
 
-from api.app import create_app
-from api.cli import main as cli
-from api.settings import Settings
-from api.store import ID_PATTERN
+from hexcot.api.app import create_app
+from hexcot.api.cli import main as cli
+from hexcot.api.settings import Settings
+from hexcot.api.store import ID_PATTERN
 
 HUGE = 100_000  # rows and columns a hostile header declares: 10^10 cells, 80 GB of float64
 MEMORY_LIMIT = 16 * 1024 * 1024  # [bytes] traced allocations and RSS growth allowed while refusing one such file

@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from api.cli import main
+from hexcot.api.cli import main
 
 SIM_KEYS = {"speed_mps", "cot", "cot_no_regen", "coc", "input_j", "sliding_j", "gravity_j", "kinetic_j",
             "elastic_j", "balance_error", "cycles", "feasible"}
@@ -41,7 +41,7 @@ def test_sim_rigid_and_infeasible(capsys):
     ],
 )
 def test_bad_values_exit_nonzero_naming_the_flag(argv, flag):
-    proc = subprocess.run([sys.executable, "-m", "api.cli", *argv], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "hexcot.api.cli", *argv], capture_output=True, text=True)
     assert proc.returncode == 2
     assert flag in proc.stderr and "Traceback" not in proc.stderr
     assert proc.stderr.strip().splitlines()[-1].startswith("hexcot sim: error:")

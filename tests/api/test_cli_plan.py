@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import planner
-from api.cli import main
-from costmodel.params import SURFACES, Surface, surface_preset
+import hexcot.planner as planner
+from hexcot.api.cli import main
+from hexcot.costmodel.params import SURFACES, Surface, surface_preset
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "terrains"
 CONE = str(DATA / "cone_hill.npz")
@@ -46,7 +46,7 @@ def jsonable(obj):
 
 
 def hexcot(*argv):
-    return subprocess.run([sys.executable, "-m", "api.cli", *argv], capture_output=True, text=True, timeout=60)
+    return subprocess.run([sys.executable, "-m", "hexcot.api.cli", *argv], capture_output=True, text=True, timeout=60)
 
 
 # ---- plan -------------------------------------------------------------------------------------------------------
@@ -313,7 +313,7 @@ def test_plan_help_says_which_order_px_takes(capsys):
 def fake_server(monkeypatch):
     """api.server stand-in (the real one starts uvicorn): records the call, or fails like serve() does."""
     calls = []
-    module = types.ModuleType("api.server")
+    module = types.ModuleType("hexcot.api.server")
 
     def serve(**kwargs):
         calls.append(kwargs)
@@ -321,7 +321,7 @@ def fake_server(monkeypatch):
             raise SystemExit(module.fail)
 
     module.serve, module.fail = serve, None
-    monkeypatch.setitem(sys.modules, "api.server", module)
+    monkeypatch.setitem(sys.modules, "hexcot.api.server", module)
     return module, calls
 
 

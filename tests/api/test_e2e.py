@@ -13,8 +13,8 @@ from live_server import HOST, LiveServer, clean_env, free_port, serve_command
 import numpy as np
 import pytest
 
-from api.store import BUNDLED_DIR
-from planner import Battery, Cell, load_terrain, plan_route, reachable
+from hexcot.api.store import BUNDLED_DIR
+from hexcot.planner import Battery, Cell, load_terrain, plan_route, reachable
 
 REL = 1e-12
 

@@ -28,9 +28,9 @@ with warnings.catch_warnings():
     warnings.simplefilter("ignore")
     from fastapi.testclient import TestClient
 
-from api.app import create_app
-from api.settings import FORM_OVERHEAD_BYTES, Settings
-from costmodel.table import default_table_path
+from hexcot.api.app import create_app
+from hexcot.api.settings import FORM_OVERHEAD_BYTES, Settings
+from hexcot.costmodel.table import default_table_path
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -546,7 +546,7 @@ def test_no_pickle_anywhere():
 
 def test_forced_errors_carry_no_trace_or_path(tmp_path, monkeypatch):
     client = _client(create_app(Settings(data_dir=tmp_path)))
-    import api.routes.plan as plan
+    import hexcot.api.routes.plan as plan
 
     def boom(*a, **k):
         raise RuntimeError(f"secret detail at {tmp_path}/x.py line 3")

@@ -27,8 +27,8 @@ from hypothesis import HealthCheck, given, settings as hyp_settings, strategies 
 from hypothesis.extra import numpy as hnp  # noqa: E402
 from schemathesis.specs.openapi.checks import positive_data_acceptance  # noqa: E402
 
-from api.app import create_app  # noqa: E402
-from api.settings import Settings  # noqa: E402
+from hexcot.api.app import create_app  # noqa: E402
+from hexcot.api.settings import Settings  # noqa: E402
 
 MAX_EXAMPLES = 60
 """Hypothesis examples per operation and phase (the coverage phase adds its boundary cases on top)."""

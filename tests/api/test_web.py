@@ -29,11 +29,11 @@ with warnings.catch_warnings():  # starlette's TestClient warns about its httpx 
     warnings.simplefilter("ignore")
     from fastapi.testclient import TestClient
 
-from api.app import create_app
-from api.routes.web import MAX_IMAGE_PX, STATIC_DIR, render_hillshade
-from api.settings import Settings
-from api.store import BUNDLED, BUNDLED_DIR
-from planner import Terrain, load_terrain
+from hexcot.api.app import create_app
+from hexcot.api.routes.web import MAX_IMAGE_PX, STATIC_DIR, render_hillshade
+from hexcot.api.settings import Settings
+from hexcot.api.store import BUNDLED, BUNDLED_DIR
+from hexcot.planner import Terrain, load_terrain
 
 HOST = "127.0.0.1"
 START_TIMEOUT_S = 30.0

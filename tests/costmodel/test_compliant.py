@@ -8,11 +8,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from costmodel import _kernels as K
-from costmodel.compliant import SimOptions, pack_params, simulate, simulate_batch
-from costmodel.errors import ParameterError
-from costmodel.params import RobotParams, Surface
-from costmodel.rigid import simulate_rigid
+from hexcot.costmodel import _kernels as K
+from hexcot.costmodel.compliant import SimOptions, pack_params, simulate, simulate_batch
+from hexcot.costmodel.errors import ParameterError
+from hexcot.costmodel.params import RobotParams, Surface
+from hexcot.costmodel.rigid import simulate_rigid
 
 STIFF = 1000.0
 STIFF_OPTIONS = SimOptions(n_sub=6000)

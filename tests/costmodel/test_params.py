@@ -4,8 +4,8 @@ import math
 
 import pytest
 
-from costmodel.errors import ParameterError
-from costmodel.params import ROBOTS, RobotParams, Surface, normal_loads, robot_preset
+from hexcot.costmodel.errors import ParameterError
+from hexcot.costmodel.params import ROBOTS, RobotParams, Surface, normal_loads, robot_preset
 
 
 def test_defaults_are_the_papers():
@@ -82,8 +82,8 @@ def test_from_dict_round_trip_and_unknown_key():
 
 
 def test_surface_presets_are_within_the_table_and_unknown_names_list_the_valid_ones():
-    from costmodel.params import SURFACES, surface_preset
-    from costmodel.table import CotTable
+    from hexcot.costmodel.params import SURFACES, surface_preset
+    from hexcot.costmodel.table import CotTable
 
     table = CotTable.load()
     for preset in SURFACES.values():

@@ -5,8 +5,8 @@ import math
 
 import pytest
 
-from api.cli import main
-from costmodel.reproduce import FIGURES
+from hexcot.api.cli import main
+from hexcot.costmodel.reproduce import FIGURES
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

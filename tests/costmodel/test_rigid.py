@@ -7,8 +7,8 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from costmodel.params import G, RobotParams, Surface
-from costmodel.rigid import simulate_rigid, thrust_rigid, tip_speed, torque_rigid
+from hexcot.costmodel.params import G, RobotParams, Surface
+from hexcot.costmodel.rigid import simulate_rigid, thrust_rigid, tip_speed, torque_rigid
 
 ROBOT = RobotParams()
 W = ROBOT.leg_rate

@@ -8,11 +8,11 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
-from api.cli import main
-from costmodel.compliant import simulate
-from costmodel.errors import TableError
-from costmodel.params import RobotParams, Surface
-from costmodel.table import MODEL_VERSION, CotTable, TableGrid, build_table, default_table_path
+from hexcot.api.cli import main
+from hexcot.costmodel.compliant import simulate
+from hexcot.costmodel.errors import TableError
+from hexcot.costmodel.params import RobotParams, Surface
+from hexcot.costmodel.table import MODEL_VERSION, CotTable, TableGrid, build_table, default_table_path
 
 
 @pytest.fixture(scope="module")

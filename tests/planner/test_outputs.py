@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from rasterio.warp import transform as warp
 
-from planner import Battery, Cell, PlannerError, Terrain, load_terrain, plan_route, reachable
-from planner.geojson import CRS_NOTE, mask_polygons, range_features, route_feature, write_geojson
-from planner.plot import plot_route
+from hexcot.planner import Battery, Cell, PlannerError, Terrain, load_terrain, plan_route, reachable
+from hexcot.planner.geojson import CRS_NOTE, mask_polygons, range_features, route_feature, write_geojson
+from hexcot.planner.plot import plot_route
 
 SAMPLES = Path(__file__).resolve().parents[2] / "data" / "terrains"
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

@@ -6,11 +6,11 @@ import networkx as nx
 import numpy as np
 import pytest
 
-from costmodel.params import G, RobotParams, Surface
-from planner import Battery, Cell, NoRouteError, OutOfTerrainError, Terrain, load_terrain, plan_route, prepare, reachable
-from planner import _search
-from planner.graph import default_table
-from planner.neighbours import max_length_error, neighbour_table, offsets
+from hexcot.costmodel.params import G, RobotParams, Surface
+from hexcot.planner import Battery, Cell, NoRouteError, OutOfTerrainError, Terrain, load_terrain, plan_route, prepare, reachable
+from hexcot.planner import _search
+from hexcot.planner.graph import default_table
+from hexcot.planner.neighbours import max_length_error, neighbour_table, offsets
 
 ROBOT = RobotParams()
 TABLE = default_table()
@@ -312,7 +312,7 @@ def test_rubble_sample_plans_with_its_surface_classes():
 
 
 def test_search_limits_are_enforced_on_the_way_back_too():
-    from planner import SearchLimitError
+    from hexcot.planner import SearchLimitError
 
     t = flat(40, cell=0.05)
     with pytest.raises(SearchLimitError, match="max_settled"):

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 from PIL import Image
 from affine import Affine
 
-from planner import (
+from hexcot.planner import (
     Cell,
     ImpassableError,
     NoRouteError,
@@ -24,7 +24,7 @@ from planner import (
     load_terrain,
     save_terrain,
 )
-from planner.terrain import MAX_CELLS
+from hexcot.planner.terrain import MAX_CELLS
 
 SAMPLES = Path(__file__).resolve().parents[2] / "data" / "terrains"
 LEGEND = {0: {"mu": 0.6, "k_s": 1e4, "name": "concrete"}, 1: {"mu": 0.4, "k_s": 300.0}}

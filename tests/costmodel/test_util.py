@@ -1,11 +1,12 @@
-"""costmodel._io: atomic writes keep the old file on failure, leave no temporary, and use normal permissions."""
+"""costmodel.util: atomic writes keep the old file on failure, leave no temporary, and use normal permissions;
+jsonable, check_number and data_file."""
 
 import os
 import stat
 
 import pytest
 
-from costmodel._io import atomic_write, atomic_write_text
+from hexcot.costmodel.util import atomic_write, atomic_write_text
 
 
 def test_atomic_write_text_mode_and_replace(tmp_path):

@@ -1,0 +1,29 @@
+"""The sample terrains shipped with hexcot (data/terrains/, see data/README.md), by name.
+
+``hexcot plan cone_hill ...`` and the service's bundled terrains both resolve names here, so a name means the same
+file everywhere; the files are found through ``importlib.resources`` and work from an installed wheel.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hexcot.costmodel.util import data_file
+
+from .errors import TerrainError
+
+SAMPLES: dict[str, str] = {"cone_hill": "cone_hill.npz", "rubble": "rubble.npz", "jacksboro": "jacksboro.tif"}
+"""Sample terrain name -> file in the ``hexcot.data`` package's ``terrains/`` folder."""
+
+
+def samples_dir() -> Path:
+    """The folder that holds the sample terrain files."""
+    return data_file("terrains")
+
+
+def sample_path(name: str) -> Path:
+    """The file of the sample terrain ``name`` (one of :data:`SAMPLES`); TerrainError naming the valid names."""
+    try:
+        return samples_dir() / SAMPLES[name]
+    except (KeyError, TypeError):
+        raise TerrainError(f"unknown sample terrain {name!r}; valid: {sorted(SAMPLES)}") from None
