@@ -14,7 +14,7 @@ import json
 import math
 import sys
 
-from hexcot.costmodel.errors import CostModelError
+from hexcot.costmodel.errors import CostModelError, ParameterError
 
 EXIT_USAGE = 2
 
@@ -317,8 +317,8 @@ def _surface(args):
             raise CliError("give --surface NAME or --mu MU --ks KS, not both")
         try:
             s = surface_preset(args.surface)
-        except KeyError as exc:
-            raise CliError(f"--surface: {exc.args[0]}") from None
+        except ParameterError as exc:
+            raise CliError(f"--surface: {exc}") from None
         return s, f"{args.surface} (mu {s.mu:g}, k_s {s.k_s:g} N/m)"
     if (args.mu is None) != (args.ks is None):
         raise CliError("--mu and --ks go together: give both, or --surface NAME")

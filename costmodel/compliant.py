@@ -15,6 +15,7 @@ from . import _kernels as K
 from .energy import SteadyState, summarise
 from .errors import ParameterError
 from .params import RobotParams, Surface
+from .util import check_number
 
 
 @dataclass(frozen=True)
@@ -124,9 +125,8 @@ def simulate(
     slope: float = 0.2,
     *,
     options: SimOptions = DEFAULT_OPTIONS,
-    trace_cycles: int = 0,
-) -> SteadyState | tuple[SteadyState, Trace]:
-    """Run the compliant-leg model from rest to steady state.
+) -> SteadyState:
+    """Run the compliant-leg model (the SSL model of Sec. II) from rest to steady state.
 
     Parameters
     ----------
@@ -134,13 +134,32 @@ def simulate(
     surface : The ground; default ``Surface(mu=0.5, k_s=100)``.
     slope : Inclination lambda, positive uphill. [rad]
     options : Numerical settings.
-    trace_cycles : When > 0, also return a :class:`Trace` of the first that many cycles (the run then lasts
-        at least that many cycles, even if it reaches steady state sooner).
 
     Returns
     -------
-    SteadyState, or (SteadyState, Trace) when ``trace_cycles`` > 0.
+    SteadyState: speed, COT, COC and the energy ledger; COT is inf when the robot cannot advance.
+    :func:`simulate_trace` also returns the time series.
     """
+    return _simulate(robot, surface, slope, options, 0)[0]
+
+
+def simulate_trace(
+    robot: RobotParams | None = None,
+    surface: Surface | None = None,
+    slope: float = 0.2,
+    *,
+    cycles: int,
+    options: SimOptions = DEFAULT_OPTIONS,
+) -> tuple[SteadyState, Trace]:
+    """:func:`simulate`, plus a :class:`Trace` of the first ``cycles`` gait cycles (>= 1; the run then lasts at
+    least that many cycles, even if it reaches steady state sooner)."""
+    cycles = int(check_number("cycles", cycles, error=ParameterError, integer=True, ge=1))
+    result, trace = _simulate(robot, surface, slope, options, cycles)
+    assert trace is not None
+    return result, trace
+
+
+def _simulate(robot, surface, slope, options: SimOptions, trace_cycles: int) -> tuple[SteadyState, Trace | None]:
     robot = RobotParams() if robot is None else robot
     surface = Surface() if surface is None else surface
     slope = check_slope(slope)
@@ -162,9 +181,7 @@ def simulate(
         trace,
     )
     result = summarise("compliant", robot, surface, slope, ledger, n, status)
-    if trace_cycles > 0:
-        return result, Trace(trace[:rows].copy())
-    return result
+    return result, (Trace(trace[:rows].copy()) if trace_cycles > 0 else None)
 
 
 @dataclass(frozen=True)

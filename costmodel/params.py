@@ -180,11 +180,11 @@ SURFACES: dict[str, SurfacePreset] = {
 
 
 def surface_preset(name: str) -> Surface:
-    """The named surface; an unknown name raises KeyError listing the valid ones."""
+    """The named surface; an unknown name raises ParameterError listing the valid ones."""
     try:
         return SURFACES[name].surface
-    except KeyError:
-        raise KeyError(f"unknown surface {name!r}; valid: {sorted(SURFACES)}") from None
+    except (KeyError, TypeError):
+        raise ParameterError(f"unknown surface {name!r}; valid: {sorted(SURFACES)}") from None
 
 
 ROBOTS: dict[str, RobotParams] = {"paper-30g": RobotParams()}
@@ -192,11 +192,11 @@ ROBOTS: dict[str, RobotParams] = {"paper-30g": RobotParams()}
 
 
 def robot_preset(name: str) -> RobotParams:
-    """The named robot preset; an unknown name raises KeyError listing the valid ones."""
+    """The named robot preset; an unknown name raises ParameterError listing the valid ones."""
     try:
         return ROBOTS[name]
-    except KeyError:
-        raise KeyError(f"unknown robot {name!r}; valid: {sorted(ROBOTS)}") from None
+    except (KeyError, TypeError):
+        raise ParameterError(f"unknown robot {name!r}; valid: {sorted(ROBOTS)}") from None
 
 
 def normal_loads(robot: RobotParams, slope: float) -> tuple[float, float, float]:

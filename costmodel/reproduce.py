@@ -24,9 +24,9 @@ import numpy as np
 
 from . import _kernels as K
 from .util import atomic_savefig, atomic_write_text
-from .compliant import SimOptions, simulate
+from .compliant import SimOptions, simulate, simulate_trace
 from .params import RobotParams, Surface, normal_loads
-from .rigid import simulate_rigid
+from .rigid import simulate_rigid, simulate_rigid_trace
 
 PAPER = 'D. Zarrouk and R. S. Fearing, "Cost of Locomotion of a Dynamic Hexapedal Robot"'
 FIGURES = (
@@ -477,14 +477,14 @@ def _steady_torque(robot, surface, slope, model):
         r0 = simulate_rigid(robot, surface, slope)
         if not r0.feasible:
             return None
-        _, d = simulate_rigid(robot, surface, slope, trace_cycles=r0.cycles)
+        _, d = simulate_rigid_trace(robot, surface, slope, cycles=r0.cycles)
         torque, step = _leg1_rigid(d, t_step)
         time_s = d["time"]
     else:
         r0 = simulate(robot, surface, slope)
         if not r0.feasible:
             return None
-        _, tr = simulate(robot, surface, slope, trace_cycles=r0.cycles)
+        _, tr = simulate_trace(robot, surface, slope, cycles=r0.cycles)
         time_s, torque = tr.time, tr.torque(1)
     return _torque_stats(time_s, torque, t_step, 2 * r0.cycles - 2)
 
@@ -512,7 +512,7 @@ def _torque_study(robot, surface, cfg):
     fwd = {}
     for slope in (0.0, DEFAULT_SLOPE):
         r0 = simulate_rigid(robot, surface, slope)
-        _, d = simulate_rigid(robot, surface, slope, trace_cycles=r0.cycles)
+        _, d = simulate_rigid_trace(robot, surface, slope, cycles=r0.cycles)
         step = _step_index(d["time"], robot.step_time)
         sel = step == 2 * r0.cycles - 2
         t_in = d["time"][sel] - (2 * r0.cycles - 2) * robot.step_time
@@ -537,7 +537,7 @@ def _stick_study(robot, surface):
         for name, rob, sur, n_sub in (("compliant", robot, surface, SimOptions().n_sub),
                                       ("stiff", robot.stiffened(STIFF_FACTOR), STIFF_SURFACE, STIFF_NSUB)):
             r0 = simulate(rob, sur, slope, options=SimOptions(n_sub=n_sub))
-            _, tr = simulate(rob, sur, slope, options=SimOptions(n_sub=n_sub), trace_cycles=r0.cycles)
+            _, tr = simulate_trace(rob, sur, slope, options=SimOptions(n_sub=n_sub), cycles=r0.cycles)
             step = 2 * r0.cycles - 2  # last steady LT stance
             fr = []
             for leg in (1, 4, 5):
@@ -553,9 +553,9 @@ def _traces(robot, surface):
     stiff_opt = SimOptions(n_sub=STIFF_NSUB)
     out = {}
     for slope in (DEFAULT_SLOPE, -0.1):
-        rr, d = simulate_rigid(robot, surface, slope, trace_cycles=5)  # a trace runs at least the cycles asked for
-        rs, ts = simulate(stiff_robot, STIFF_SURFACE, slope, options=stiff_opt, trace_cycles=5)
-        rc, tc = simulate(robot, surface, slope, trace_cycles=5)
+        rr, d = simulate_rigid_trace(robot, surface, slope, cycles=5)  # a trace runs at least the cycles asked for
+        rs, ts = simulate_trace(stiff_robot, STIFF_SURFACE, slope, options=stiff_opt, cycles=5)
+        rc, tc = simulate_trace(robot, surface, slope, cycles=5)
         rig_leg1, _ = _leg1_rigid(d, robot.step_time)
         stride = STIFF_NSUB // SimOptions().n_sub
         stiff_on_grid = ts.torque(1)[stride - 1 :: stride]
@@ -1403,7 +1403,7 @@ def reproduce(out_dir, quick: bool = False) -> Path:
     _fig5(plt, figdir / FIGURES[2], fig5_run)
     _fig6(plt, figdir / FIGURES[3], v["sweep"], crit, v["coc_optimum"])
     steady = simulate(robot, surface, DEFAULT_SLOPE)
-    _, tr7 = simulate(robot, surface, DEFAULT_SLOPE, trace_cycles=steady.cycles)
+    _, tr7 = simulate_trace(robot, surface, DEFAULT_SLOPE, cycles=steady.cycles)
     _fig7(plt, figdir / FIGURES[4], tr7, robot, 2 * steady.cycles - 2)
     v["fig7"] = _fig7_stats(tr7, robot, surface, 2 * steady.cycles - 2)
     _fig8(plt, figdir / FIGURES[5], v["sweep"], crit, v["crossover"])

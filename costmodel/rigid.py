@@ -16,7 +16,9 @@ from scipy.integrate import solve_ivp
 from . import _kernels as K
 from .compliant import DEFAULT_OPTIONS, SimOptions, check_slope
 from .energy import SteadyState, summarise
+from .errors import ParameterError
 from .params import G, RobotParams, Surface
+from .util import check_number
 
 # Regularisation of |v_tip| in (12) and (16): the Coulomb force is undefined when a foot is exactly at rest,
 # which the rigid model only meets at isolated instants. Relative to the nominal tip speed.
@@ -85,17 +87,35 @@ def simulate_rigid(
     *,
     options: SimOptions = DEFAULT_OPTIONS,
     rtol: float = 1e-10,
-    trace_cycles: int = 0,
-):
+) -> SteadyState:
     """Integrate the rigid-leg ODE (13) from rest to steady state, step by step (the thrust jumps at touchdown).
 
-    Same result type and steady-state rule as :func:`costmodel.compliant.simulate`; ``elastic_j`` is 0.
+    Same result type and steady-state rule as :func:`hexcot.costmodel.compliant.simulate`; ``elastic_j`` is 0.
     ``options.n_sub`` is unused (scipy chooses its steps to ``rtol``); ``options.heading_hold`` is moot (the
-    rigid body moves straight by symmetry). With ``trace_cycles`` > 0 (the run then lasts at least that many
-    cycles) also returns
-    a dict of arrays ``time``, ``speed``, ``torque_outer`` (legs 1, 2, 5, 6) and ``torque_centre`` (3, 4),
-    sampled at ``options.n_sub`` points per step.
+    rigid body moves straight by symmetry). :func:`simulate_rigid_trace` also returns the time series.
     """
+    return _simulate_rigid(robot, surface, slope, options, rtol, 0)[0]
+
+
+def simulate_rigid_trace(
+    robot: RobotParams | None = None,
+    surface: Surface | None = None,
+    slope: float = 0.2,
+    *,
+    cycles: int,
+    options: SimOptions = DEFAULT_OPTIONS,
+    rtol: float = 1e-10,
+) -> tuple[SteadyState, dict[str, np.ndarray]]:
+    """:func:`simulate_rigid`, plus a dict of arrays ``time``, ``speed``, ``torque_outer`` (legs 1, 2, 5, 6) and
+    ``torque_centre`` (3, 4) over the first ``cycles`` gait cycles (>= 1; the run then lasts at least that many),
+    sampled at ``options.n_sub`` points per step."""
+    cycles = int(check_number("cycles", cycles, error=ParameterError, integer=True, ge=1))
+    result, trace = _simulate_rigid(robot, surface, slope, options, rtol, cycles)
+    assert trace is not None
+    return result, trace
+
+
+def _simulate_rigid(robot, surface, slope, options: SimOptions, rtol: float, trace_cycles: int):
     robot = RobotParams() if robot is None else robot
     surface = Surface() if surface is None else surface
     slope = check_slope(slope)
@@ -160,7 +180,7 @@ def simulate_rigid(
                 break
             prev = speed
     result = summarise("rigid", robot, surface, slope, ledger, n_steps, status)
-    if trace_cycles > 0:
-        cat = [np.concatenate([s[i] for s in samples]) for i in range(4)]
-        return result, {"time": cat[0], "speed": cat[1], "torque_outer": cat[2], "torque_centre": cat[3]}
-    return result
+    if trace_cycles <= 0:
+        return result, None
+    cat = [np.concatenate([s[i] for s in samples]) for i in range(4)]
+    return result, {"time": cat[0], "speed": cat[1], "torque_outer": cat[2], "torque_centre": cat[3]}

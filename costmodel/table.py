@@ -417,7 +417,7 @@ class CotTable:
             bad = ~((v >= axis[0]) & (v <= axis[-1]))  # NaN counts as out of range
             if np.any(bad):
                 first = float(v[bad].flat[0] if v.ndim else v)
-                raise ValueError(f"'{name}' must be within the table's range [{axis[0]:g}, {axis[-1]:g}]: {first!r}")
+                raise ParameterError(f"'{name}' must be within the table's range [{axis[0]:g}, {axis[-1]:g}]: {first!r}")
         return mu, k_s
 
     def _query(self, key, slope, mu, k_s, fill):

@@ -1,8 +1,10 @@
 """The planner error tree: every error the package raises on bad input or an impossible request derives from
-PlannerError (a ValueError, so callers may catch either)."""
+PlannerError, itself a :class:`hexcot.costmodel.errors.HexcotError` (a ValueError, so callers may catch either)."""
+
+from hexcot.costmodel.errors import HexcotError
 
 
-class PlannerError(ValueError):
+class PlannerError(HexcotError):
     """Base class of the planner's errors."""
 
 

@@ -10,6 +10,7 @@ import math
 import numpy as np
 from fastapi import APIRouter
 
+from hexcot.costmodel.errors import CostModelError
 from hexcot.costmodel.params import ROBOTS, SURFACES, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 from hexcot.planner import (Battery, Cell, GridGraph, ImpassableError, OutOfTerrainError, PlannerError, SearchLimitError,
@@ -102,7 +103,7 @@ def get_graph(graphs: LruCache, record: TerrainRecord, terrain: Terrain, *, surf
         graph, _ = graphs.get_or_build(key, build)
     except PlannerError as exc:
         raise from_planner(exc, field="surface") from None
-    except ValueError as exc:  # a surface layer outside the table's range
+    except CostModelError as exc:  # a surface layer outside the table's range (ParameterError)
         raise ApiError(422, "invalid_input", f"'surface': {exc}", field="surface") from None
     return graph
 

@@ -9,18 +9,20 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from hexcot.costmodel import _kernels as K
-from hexcot.costmodel.compliant import SimOptions, pack_params, simulate, simulate_batch
+from hexcot.costmodel.compliant import SimOptions, pack_params, simulate, simulate_batch, simulate_trace
 from hexcot.costmodel.errors import ParameterError
 from hexcot.costmodel.params import RobotParams, Surface
-from hexcot.costmodel.rigid import simulate_rigid
+from hexcot.costmodel.rigid import simulate_rigid, simulate_rigid_trace
 
 STIFF = 1000.0
 STIFF_OPTIONS = SimOptions(n_sub=6000)
 
 
-def stiff_limit(slope, trace_cycles=0):
-    return simulate(RobotParams().stiffened(STIFF), Surface(0.5, 100.0 * STIFF), slope, options=STIFF_OPTIONS,
-                    trace_cycles=trace_cycles)
+STIFF_ROBOT, STIFF_SURFACE = RobotParams().stiffened(STIFF), Surface(0.5, 100.0 * STIFF)
+
+
+def stiff_limit(slope):
+    return simulate(STIFF_ROBOT, STIFF_SURFACE, slope, options=STIFF_OPTIONS)
 
 
 @settings(max_examples=200, deadline=None)
@@ -78,8 +80,8 @@ def test_stiff_limit_agrees_with_rigid_ode_speed_and_cot():
 
 
 def test_stiff_limit_torque_trace_matches_rigid_over_five_cycles():
-    c, trace = stiff_limit(0.2, trace_cycles=5)
-    r, rt = simulate_rigid(slope=0.2, options=SimOptions(n_sub=STIFF_OPTIONS.n_sub), trace_cycles=5)
+    c, trace = simulate_trace(STIFF_ROBOT, STIFF_SURFACE, 0.2, options=STIFF_OPTIONS, cycles=5)
+    r, rt = simulate_rigid_trace(slope=0.2, options=SimOptions(n_sub=STIFF_OPTIONS.n_sub), cycles=5)
     n_step = STIFF_OPTIONS.n_sub
     # Leg 1 is an outer leg of LT, in stance on even steps (0, 2, ...).
     rigid_leg1 = np.where((np.arange(rt["time"].size) // n_step) % 2 == 0, rt["torque_outer"], 0.0)
@@ -173,5 +175,5 @@ def test_heading_hold_makes_speed_fall_smoothly_to_the_critical_slope():
 
 
 def test_trace_covers_the_cycles_asked_for():
-    _, trace = simulate(slope=0.0, trace_cycles=8)
+    _, trace = simulate_trace(slope=0.0, cycles=8)
     assert trace.time[-1] == pytest.approx(8 * 0.1, rel=1e-9)

@@ -62,7 +62,7 @@ def test_bad_surface(field, value):
 
 def test_presets_and_unknown_name():
     assert robot_preset("paper-30g") == RobotParams()
-    with pytest.raises(KeyError, match="paper-30g"):
+    with pytest.raises(ParameterError, match="paper-30g"):
         robot_preset("nope")
     assert set(ROBOTS) == {"paper-30g"}
 
@@ -91,5 +91,5 @@ def test_surface_presets_are_within_the_table_and_unknown_names_list_the_valid_o
         assert table.mus[0] <= s.mu <= table.mus[-1] and table.kss[0] <= s.k_s <= table.kss[-1]
         assert preset.source
     assert surface_preset("paper") == Surface()
-    with pytest.raises(KeyError, match="concrete"):
+    with pytest.raises(ParameterError, match="concrete"):
         surface_preset("lava")
