@@ -30,7 +30,16 @@ from typing import Any, BinaryIO
 import numpy as np
 
 from hexcot.costmodel.util import atomic_write_text
-from hexcot.planner import SAMPLES, Terrain, TerrainError, load_terrain, samples_dir, save_terrain
+from hexcot.planner import (
+    FORMATS,
+    SAMPLES,
+    Format,
+    Terrain,
+    TerrainError,
+    load_terrain,
+    samples_dir,
+    save_terrain,
+)
 
 log = logging.getLogger("hexcot.api")
 
@@ -41,17 +50,29 @@ BUNDLED_DIR = samples_dir()
 BUNDLED = SAMPLES
 """The bundled sample terrains (read-only): id -> file in :data:`BUNDLED_DIR` (hexcot.planner's samples)."""
 
-UPLOAD_SUFFIXES = (".asc", ".npy", ".npz", ".png", ".tif", ".tiff")
-UPLOAD_OPTIONS = {
-    ".tif": ("cell_size", "z_scale"),
-    ".tiff": ("cell_size", "z_scale"),
-    ".png": ("cell_size", "z_scale", "z_offset", "nodata"),
-    ".npy": ("cell_size", "nodata", "crs"),
-    ".npz": (),
-    ".asc": ("crs",),
-}
+FORM_OPTIONS = ("cell_size", "z_scale", "z_offset", "nodata", "crs")
+"""The loader options an upload may give as form fields (one number or string each), besides ``name``; a
+``transform`` cannot be uploaded. Which of them each format takes comes from the planner's registry."""
+
+
+def _form_required(fmt: Format) -> tuple[str, ...]:
+    """The form options an upload in ``fmt`` cannot do without: one for each of the format's required groups that
+    the form offers a single option of (.npy needs 'cell_size' or 'transform'; the form offers only 'cell_size')."""
+    out = []
+    for group in fmt.required:
+        offered = [key for key in group if key in FORM_OPTIONS]
+        if len(offered) == 1:
+            out.append(offered[0])
+    return tuple(out)
+
+
+UPLOAD_SUFFIXES = tuple(sorted(FORMATS))
+"""The suffixes an upload may have: every format of :data:`hexcot.planner.io.FORMATS`."""
+UPLOAD_OPTIONS = {suffix: tuple(key for key in FORM_OPTIONS if key in fmt.options)
+                  for suffix, fmt in sorted(FORMATS.items())}
 """The loader options (form fields) each upload format takes, besides ``name``."""
-UPLOAD_REQUIRED = {".png": ("cell_size", "z_scale"), ".npy": ("cell_size",)}
+UPLOAD_REQUIRED = {suffix: required for suffix, fmt in sorted(FORMATS.items()) if (required := _form_required(fmt))}
+"""The form fields an upload in a format must give (.png: 'cell_size' and 'z_scale'; .npy: 'cell_size')."""
 
 STALE_TEMP_SECONDS = 3600.0
 """Temporary files older than this (left by a crash) are removed when a store opens its folder."""
@@ -451,7 +472,7 @@ class TerrainStore:
                 "name": terrain.name,
                 "source_filename": filename,
                 "size_bytes": size,
-                "uploaded_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="milliseconds"),
+                "uploaded_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds"),
                 "sha256": _sha256(npz),
                 "info": terrain_summary(terrain),
             }

@@ -2,6 +2,7 @@
 search, and battery range. Public API: Terrain, Cell, load_terrain, save_terrain, plan_route, reachable,
 Battery, prepare (a reusable GridGraph), and the error tree."""
 
+from .battery import Battery
 from .errors import (
     BudgetError,
     ImpassableError,
@@ -11,12 +12,12 @@ from .errors import (
     SearchLimitError,
     TerrainError,
 )
-from .battery import Battery
 from .graph import GridGraph, prepare
+from .io import FORMATS, Format, load_terrain, save_terrain
 from .reach import Range, reachable
 from .route import Route, plan_route
 from .samples import SAMPLES, sample_path, samples_dir
-from .terrain import MAX_CELLS, Cell, Terrain, load_terrain, save_terrain
+from .terrain import MAX_CELLS, Cell, Terrain
 
 __all__ = [
     "plan_route",
@@ -31,6 +32,8 @@ __all__ = [
     "MAX_CELLS",
     "load_terrain",
     "save_terrain",
+    "FORMATS",
+    "Format",
     "SAMPLES",
     "sample_path",
     "samples_dir",

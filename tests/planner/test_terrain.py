@@ -1,5 +1,7 @@
-"""Tests of planner.terrain: the Terrain grid, its coordinates, the loaders and writers, and the sample terrains."""
+"""Tests of planner.terrain and planner.io: the Terrain grid, its coordinates, the loaders and writers and their
+registry, and the sample terrains."""
 
+import inspect
 import json
 import math
 import time
@@ -8,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rasterio
+from affine import Affine
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
-from affine import Affine
 
 from hexcot.planner import (
     Cell,
@@ -24,6 +26,7 @@ from hexcot.planner import (
     load_terrain,
     save_terrain,
 )
+from hexcot.planner import io as terrain_io
 from hexcot.planner.terrain import MAX_CELLS
 
 SAMPLES = Path(__file__).resolve().parents[2] / "data" / "terrains"
@@ -400,6 +403,40 @@ def test_load_terrain_refuses_unknown_suffixes_and_options(tmp_path):
     with pytest.raises(TerrainError, match=r"x.png.*unknown option.*'zscale'"):
         load_terrain(tmp_path / "x.png", zscale=1)
     assert MAX_CELLS == 4096**2
+
+
+def test_registry_matches_the_loaders():
+    """Each format's declared options are exactly its loader's keyword options (besides max_cells), so
+    load_terrain and the service's upload form refuse and accept the same options the loader does."""
+    assert sorted(terrain_io.FORMATS) == [".asc", ".npy", ".npz", ".png", ".tif", ".tiff"]
+    assert terrain_io.FORMATS[".tif"] is terrain_io.FORMATS[".tiff"]
+    for suffix, fmt in terrain_io.FORMATS.items():
+        params = inspect.signature(fmt.load).parameters
+        keywords = [k for k, p in params.items() if p.kind is inspect.Parameter.KEYWORD_ONLY]
+        assert keywords == [*fmt.options, "max_cells"], suffix
+        assert params["max_cells"].default == MAX_CELLS
+    assert {s for s, f in terrain_io.FORMATS.items() if f.save is not None} == {".npz", ".tif", ".tiff"}
+    for name in ("load_geotiff", "load_png", "load_npy", "load_npz", "load_asc", "load_terrain", "save_terrain"):
+        assert callable(getattr(terrain_io, name))
+
+
+def test_loaders_check_their_arguments(tmp_path):
+    np.save(tmp_path / "h.npy", ramp())
+    with pytest.raises(TerrainError, match="'max_cells' must be an integer >= 4: 3"):
+        load_terrain(tmp_path / "h.npy", cell_size=1.0, max_cells=3)
+    with pytest.raises(TerrainError, match="'max_cells' must be an integer"):
+        load_terrain(tmp_path / "h.npy", cell_size=1.0, max_cells=True)
+    Image.fromarray(ramp().astype(np.uint8)).save(tmp_path / "g.png")
+    with pytest.raises(TerrainError, match="'z_scale' must be finite and > 0: -1"):
+        load_terrain(tmp_path / "g.png", cell_size=1.0, z_scale=-1)
+    with pytest.raises(TerrainError, match="'z_offset' must be finite: inf"):
+        load_terrain(tmp_path / "g.png", cell_size=1.0, z_scale=1.0, z_offset=math.inf)
+    with pytest.raises(TerrainError, match="'nodata' must be a grey level"):
+        load_terrain(tmp_path / "g.png", cell_size=1.0, z_scale=1.0, nodata="0")
+    with pytest.raises(TerrainError, match=r"x.csv: save_terrain writes .npz or .tif, not '.csv'"):
+        save_terrain(Terrain(ramp(), 1.0), tmp_path / "x.csv")
+    with pytest.raises(TerrainError, match="'terrain' must be a Terrain"):
+        save_terrain(ramp(), tmp_path / "x.npz")
 
 
 # ---- the sample terrains --------------------------------------------------------------------------------------
