@@ -13,11 +13,18 @@ fine grid of grades (rise / run) with run = 1 m, and interpolates those curves i
 for any cost proportional to length at a fixed grade (as the table's is); a function that is not must say so by
 not being used here. The grade grid spans the table's slopes with a step of 1e-4 (COT is linear in the slope
 between table nodes 0.02 rad apart; the curves reproduce the table to ~1e-7, see tests/planner/test_costs.py).
+
+References
+----------
+Zarrouk, D. and Fearing, R. S., "Cost of Locomotion of a Dynamic Hexapedal Robot", IEEE International Conference
+on Robotics and Automation (ICRA), Karlsruhe, Germany, 2013, pp. 2548-2553 (equation and section numbers here
+are the paper's).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,6 +33,9 @@ from hexcot.costmodel.params import G, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 
 from .errors import PlannerError
+
+EdgeCost = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
+"""The type of an edge cost function: ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` on numpy arrays."""
 
 GRADE_STEP = 1e-4
 OBJECTIVES = ("energy", "time", "mix")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -18,9 +19,15 @@ from hexcot.costmodel.params import G, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 
 from . import _search
-from .costs import CostCurves, TableEdgeCost, check_objective, sample_curves, surface_classes
-from .errors import PlannerError
+from .battery import Battery
+from .costs import CostCurves, EdgeCost, TableEdgeCost, check_objective, sample_curves, surface_classes
+from .errors import ImpassableError, NoRouteError, PlannerError
 from .neighbours import DEFAULT_CONNECTIVITY, NeighbourTable, check_connectivity, neighbour_table
+from .terrain import Cell, Terrain
+
+if TYPE_CHECKING:
+    from .reach import Range
+    from .route import Route
 
 DEFAULT_SURFACE = Surface()
 MAX_SETTLED = 2**62
@@ -54,7 +61,7 @@ class SearchResult:
 class GridGraph:
     """A terrain's directed grid graph for one robot, surface assignment, objective and connectivity."""
 
-    terrain: object
+    terrain: Terrain
     robot: RobotParams
     nbr: NeighbourTable
     classes: np.ndarray
@@ -65,9 +72,9 @@ class GridGraph:
     weights: np.ndarray  # (C, n) search weight per horizontal metre (the kernel subtracts potential * rise)
     potential: float  # J per metre of height (m g) for energy objectives, 0 for time
     h_rate: float  # admissible A* rate per horizontal metre of the reweighted weights
-    clear: np.ndarray = field(repr=False, default=None)  # cells whose every move is in bounds and passable
+    clear: np.ndarray = field(repr=False)  # cells whose every move is in bounds and passable
     nonnegative: bool = True  # every true edge cost >= 0 (no energy recovered on descents)
-    edge_cost: object = field(repr=False, default=None)
+    edge_cost: EdgeCost | None = field(repr=False, default=None)
 
     @property
     def shape(self):
@@ -139,11 +146,80 @@ class GridGraph:
         """Energy per metre on level ground for one surface class [J/m] (COT(0) m g)."""
         return float(self.curves.lookup(self.curves.energy, np.array([surface_index]), np.array([0.0]))[0])
 
+    def node_of(self, point, what: str) -> tuple[Cell, int]:
+        """The cell of ``point`` (an ``(x, y)`` [m] tuple or a :class:`Cell`) and its node index.
+
+        Raises OutOfTerrainError outside the grid, and NoRouteError (reason ``"<what>_impassable"``) on a cell
+        that cannot be entered.
+        """
+        try:
+            cell = self.terrain.resolve(point)
+        except ImpassableError as exc:
+            raise NoRouteError(f"{what} is on an impassable cell: {exc}", f"{what}_impassable") from None
+        return cell, cell.row * self.shape[1] + cell.col
+
+    def for_objective(self, objective: str, time_cost_w: float | None = None) -> GridGraph:
+        """The same graph (terrain, robot, surfaces, sampled costs, neighbours) searched for another objective,
+        without sampling the costs again; ``self`` when nothing changes."""
+        time_cost_w = check_objective(objective, time_cost_w)
+        if objective == self.objective and time_cost_w == self.time_cost_w:
+            return self
+        return _assemble(self.terrain, self.robot, self.nbr, self.classes, self.surfaces, self.curves, objective,
+                         time_cost_w, self.clear, self.edge_cost)
+
+    def route(self, start, goal, *, battery: Battery | None = None, energy_graph: GridGraph | None = None,
+              max_settled: int = MAX_SETTLED) -> Route:
+        """The least-cost route from ``start`` to ``goal`` on this graph (exact: A* with an admissible heuristic).
+
+        Parameters
+        ----------
+        start, goal : an ``(x, y)`` tuple of map coordinates [m], or a :class:`Cell` (row, col).
+        battery : a :class:`Battery`; the route then reports the fraction used, where it runs out, and the point
+            of no return (the last vertex from which the start can still be reached on what is left).
+        energy_graph : with a battery and a non-energy objective, the energy graph for the way back; default
+            :meth:`for_objective` ("energy") of this one. A front end that caches graphs passes its own.
+        max_settled : stop with SearchLimitError after settling this many cells (a service's per-query limit).
+
+        Raises
+        ------
+        OutOfTerrainError, NoRouteError (with a reason), SearchLimitError, PlannerError.
+        """
+        from .route import route_on  # route.py builds on this module; imported here to keep the import one-way
+
+        return route_on(self, start, goal, battery=battery, energy_graph=energy_graph, max_settled=max_settled)
+
+    def reach(self, start, battery: Battery, *, round_trip: bool = False, max_settled: int = MAX_SETTLED) -> Range:
+        """Cells the robot can reach from ``start`` on ``battery``, one way or (``round_trip``) out and back; the
+        graph's objective must be energy. See :func:`hexcot.planner.reachable`."""
+        from .reach import range_on  # reach.py builds on this module; imported here to keep the import one-way
+
+        return range_on(self, start, battery, round_trip=round_trip, max_settled=max_settled)
+
 
 def prepare(terrain, *, robot: RobotParams | None = None, surface: Surface | None = None,
             objective: str = "energy", time_cost_w: float | None = None, connectivity: int = DEFAULT_CONNECTIVITY,
-            edge_cost=None, regen: bool = False, table: CotTable | None = None) -> GridGraph:
-    """Build the :class:`GridGraph` for a terrain (see :func:`planner.plan_route` for the parameters)."""
+            edge_cost: EdgeCost | None = None, regen: bool = False, table: CotTable | None = None) -> GridGraph:
+    """Build the :class:`GridGraph` of a terrain once, to search it often (:meth:`GridGraph.route`,
+    :meth:`GridGraph.reach`).
+
+    Parameters
+    ----------
+    terrain : :class:`hexcot.planner.Terrain`.
+    robot : :class:`hexcot.costmodel.RobotParams`; default the COT table's robot (the paper's).
+    surface : :class:`hexcot.costmodel.Surface` for every cell; default the terrain's own surface layers, or
+        ``Surface(mu=0.5, k_s=100)`` where it has none.
+    objective : ``"energy"`` (default), ``"time"``, or ``"mix"``: energy + ``time_cost_w`` [W] x time.
+    time_cost_w : the price of time for ``"mix"``. [W]
+    connectivity : 4, 8, 16 (default) or 32 neighbours.
+    edge_cost : a vectorised ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` instead of the COT table;
+        ``np.inf`` marks an impassable step.
+    regen : credit braking work on descents (default False: a battery that cannot take energy back).
+    table : a :class:`hexcot.costmodel.CotTable` (default the shipped one); it must be the robot's.
+
+    Raises
+    ------
+    PlannerError on a bad setting (the message names it), e.g. a table built for another robot.
+    """
     connectivity = check_connectivity(connectivity)
     time_cost_w = check_objective(objective, time_cost_w)
     if edge_cost is None:
@@ -162,6 +238,15 @@ def prepare(terrain, *, robot: RobotParams | None = None, surface: Surface | Non
         max_grade = float(getattr(edge_cost, "max_grade", math.tan(1.2)))
     cls, surfaces = surface_classes(terrain, surface, DEFAULT_SURFACE)
     curves = _sample(edge_cost, surfaces, max_grade, regen)
+    nbr = neighbour_table(connectivity, terrain.dx, terrain.dy)
+    return _assemble(terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w,
+                     _clear_cells(cls, nbr), edge_cost)
+
+
+def _assemble(terrain, robot: RobotParams, nbr: NeighbourTable, cls: np.ndarray, surfaces: tuple,
+              curves: CostCurves, objective: str, time_cost_w: float | None, clear: np.ndarray,
+              edge_cost) -> GridGraph:
+    """The GridGraph of sampled costs for one objective: search weights, potential and the A* rate."""
     weights = curves.weights(objective, time_cost_w)
     potential = robot.mass * G if objective in ("energy", "mix") else 0.0
     # The kernel subtracts potential * rise per edge; per horizontal metre that is potential * grade, and with
@@ -174,10 +259,9 @@ def prepare(terrain, *, robot: RobotParams | None = None, surface: Surface | Non
         raise PlannerError("'edge_cost' recovers more energy on a descent than the height released "
                            f"(weight {worst:.3g} J/m after removing m g dz); exact search needs cost >= m g dz")
     h_rate = max(worst, 0.0)
-    nbr = neighbour_table(connectivity, terrain.dx, terrain.dy)
     nonnegative = bool(np.all(weights[np.isfinite(weights)] >= 0))
-    return GridGraph(terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w, weights, potential,
-                     h_rate, _clear_cells(cls, nbr), nonnegative, edge_cost)
+    return GridGraph(terrain, robot, nbr, cls, surfaces, curves, objective, time_cost_w, weights, potential,
+                     h_rate, clear, nonnegative, edge_cost)
 
 
 def _clear_cells(cls: np.ndarray, nbr: NeighbourTable) -> np.ndarray:

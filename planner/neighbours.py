@@ -59,12 +59,12 @@ def check_connectivity(connectivity) -> int:
 
 def _segment_cells(dr: int, dc: int) -> list[tuple[int, int, Fraction]]:
     """Cells (row, col) touched by the segment from cell (0, 0) to (dr, dc), with the share of its length."""
-    ts = {Fraction(0), Fraction(1)}
+    crossings = {Fraction(0), Fraction(1)}
     for d in (dr, dc):
         if d:
             for k in range(min(0, d), max(0, d)):
-                ts.add(Fraction(2 * k + 1, 2 * d))  # where the coordinate crosses k + 1/2
-    ts = sorted(t for t in ts if 0 <= t <= 1)
+                crossings.add(Fraction(2 * k + 1, 2 * d))  # where the coordinate crosses k + 1/2
+    ts = sorted(t for t in crossings if 0 <= t <= 1)
     cells: dict[tuple[int, int], Fraction] = {}
 
     def at(t):

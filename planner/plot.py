@@ -243,7 +243,7 @@ def plot_route(terrain: Terrain, route: Route | None = None, rng: Range | None =
             vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
             if vmax - vmin < 1e-9 * max(1.0, abs(vmax)):
                 vmin, vmax = vmin - 0.05, vmax + 0.05
-            lc = LineCollection(np.stack([xy[:-1], xy[1:]], axis=1), cmap=_COT_CMAP, norm=Normalize(vmin, vmax),
+            lc = LineCollection(list(np.stack([xy[:-1], xy[1:]], axis=1)), cmap=_COT_CMAP, norm=Normalize(vmin, vmax),
                                 linewidths=2.6, capstyle="round", joinstyle="round", zorder=4,
                                 path_effects=[pe.Stroke(linewidth=4.6, foreground="black"), pe.Normal()])
             lc.set_array(np.where(np.isfinite(cot), cot, np.nan))

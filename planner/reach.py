@@ -7,12 +7,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from hexcot.costmodel.params import RobotParams, Surface
+from hexcot.costmodel.table import CotTable
+from hexcot.costmodel.util import jsonable
+
 from . import _search
 from .battery import J_PER_WH, Battery
+from .costs import EdgeCost
 from .errors import BudgetError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, prepare
 from .neighbours import DEFAULT_CONNECTIVITY
-from .route import _node
+from .terrain import Terrain
 
 
 @dataclass(frozen=True)
@@ -63,33 +68,42 @@ class Range:
         }
         if raster:
             e = self.energy_to_reach
-            out["energy_to_reach_j"] = [[None if not math.isfinite(v) else float(v) for v in row] for row in e]
+            out["energy_to_reach_j"] = jsonable(e)
         return out
 
 
-def reachable(terrain, start, battery: Battery, *, round_trip: bool = False, robot=None, surface=None,
-              connectivity: int = DEFAULT_CONNECTIVITY, edge_cost=None, regen: bool = False, table=None,
-              graph: GridGraph | None = None, max_settled: int = MAX_SETTLED) -> Range:
+def reachable(terrain: Terrain, start, battery: Battery, *, round_trip: bool = False,
+              robot: RobotParams | None = None, surface: Surface | None = None,
+              connectivity: int = DEFAULT_CONNECTIVITY, edge_cost: EdgeCost | None = None, regen: bool = False,
+              table: CotTable | None = None, max_settled: int = MAX_SETTLED) -> Range:
     """Cells the robot can reach from ``start`` on ``battery``, one way or (``round_trip``) out and back.
 
     One search from the start gives the energy to reach every cell within the budget; out and back adds a search
     on the reversed graph (the energy from each cell back to the start, different from the way out on slopes).
-    Parameters as for :func:`planner.plan_route`; the objective is energy. The farthest point is the reachable
-    cell with the largest straight-line (map) distance from the start; ``flat_range_m`` is what the same budget
-    buys on level ground on the start cell's surface, budget / (COT(0) m g), for comparison.
+    The farthest point is the reachable cell with the largest straight-line (map) distance from the start;
+    ``flat_range_m`` is what the same budget buys on level ground on the start cell's surface,
+    budget / (COT(0) m g), for comparison.
+
+    A thin wrapper: ``prepare(terrain, ..., objective="energy").reach(start, battery, ...)``; the graph's
+    settings are those of :func:`prepare`. Reuse a prepared graph with :meth:`GridGraph.reach`.
     """
+    graph = prepare(terrain, robot=robot, surface=surface, objective="energy", connectivity=connectivity,
+                    edge_cost=edge_cost, regen=regen, table=table)
+    return graph.reach(start, battery, round_trip=round_trip, max_settled=max_settled)
+
+
+def range_on(graph: GridGraph, start, battery: Battery, *, round_trip: bool = False,
+             max_settled: int = MAX_SETTLED) -> Range:
+    """The battery range on a prepared energy graph: the body of :meth:`GridGraph.reach` (see :func:`reachable`)."""
     if not isinstance(battery, Battery):
         raise BudgetError(f"'battery' must be a planner.Battery: {battery!r}")
     if not isinstance(round_trip, bool):
         raise PlannerError(f"'round_trip' must be a bool: {round_trip!r}")
-    g = graph or prepare(terrain, robot=robot, surface=surface, objective="energy", connectivity=connectivity,
-                         edge_cost=edge_cost, regen=regen, table=table)
+    g = graph
     if g.objective != "energy":
-        raise PlannerError("'graph' must be prepared with objective 'energy' for a range")
+        raise PlannerError(f"a range needs a graph prepared with objective 'energy': {g.objective!r}")
     terrain = g.terrain
-    s = _node(terrain, start, "start")
-    W = terrain.shape[1]
-    src = s.row * W + s.col
+    s, src = g.node_of(start, "start")
     budget = battery.budget_j
     out = g.search(src, max_cost=budget, max_settled=max_settled)
     if out.status == _search.STATUS_LIMIT:
@@ -100,6 +114,9 @@ def reachable(terrain, start, battery: Battery, *, round_trip: bool = False, rob
     settled = out.settled
     if round_trip:
         rev = g.search(src, max_cost=budget, reverse=True, max_settled=max_settled)
+        if rev.status == _search.STATUS_LIMIT:  # a partial way back would shrink the area without saying so
+            raise SearchLimitError(f"the search for the way back settled {rev.settled} cells: over the "
+                                   f"per-query limit 'max_settled' = {max_settled}")
         back = rev.cost
         settled += rev.settled
         mask = (to_reach + back) <= budget

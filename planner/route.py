@@ -1,4 +1,5 @@
-"""Minimum-energy (or minimum-time) routes: :func:`plan_route` and its :class:`Route` result."""
+"""Minimum-energy (or minimum-time) routes: :class:`Route`, the search on a prepared graph (:func:`route_on`,
+behind :meth:`GridGraph.route`) and the one-call wrapper :func:`plan_route`."""
 
 from __future__ import annotations
 
@@ -7,14 +8,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from hexcot.costmodel.params import G
+from hexcot.costmodel.params import G, RobotParams, Surface
+from hexcot.costmodel.table import CotTable
+from hexcot.costmodel.util import jsonable
 
 from . import _search
 from .battery import J_PER_WH, Battery
-from .errors import ImpassableError, NoRouteError, PlannerError, SearchLimitError
+from .costs import EdgeCost
+from .errors import NoRouteError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, prepare
 from .neighbours import DEFAULT_CONNECTIVITY
-from .terrain import Cell
+from .terrain import Terrain
 
 MECHANICAL_NOTE = ("energies are mechanical energy at the legs (drivetrain efficiency {eff:g}; the paper's "
                    "figures assume 1.0)")
@@ -163,9 +167,9 @@ class Route:
         """JSON-able: totals, battery use, and (``profile``) the per-vertex and per-segment arrays."""
 
         def lst(a):
-            return [None if not math.isfinite(v) else float(v) for v in np.asarray(a, dtype=float)]
+            return jsonable(np.asarray(a, dtype=float))
 
-        out = {**_finite_or_none(self.totals()), "objective": self.objective, "connectivity": self.connectivity,
+        out = {**jsonable(self.totals()), "objective": self.objective, "connectivity": self.connectivity,
                "vertices": int(len(self.cells)), "note": MECHANICAL_NOTE.format(eff=self.efficiency),
                "battery": self.battery.to_dict(self) if self.battery else None, **self.meta}
         if profile:
@@ -178,18 +182,6 @@ class Route:
                 "segment_coc": lst(self.seg_coc),
             }
         return out
-
-
-def _finite_or_none(d: dict) -> dict:
-    """JSON has no NaN or inf: non-finite numbers become None."""
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
-
-
-def _node(terrain, point, what: str) -> Cell:
-    try:
-        return terrain.resolve(point)
-    except ImpassableError as exc:
-        raise NoRouteError(f"{what} is on an impassable cell: {exc}", f"{what}_impassable") from None
 
 
 def _no_route_reason(graph: GridGraph, source: int, target: int) -> str:
@@ -233,63 +225,68 @@ def build_route(graph: GridGraph, cells: np.ndarray, *, battery: Battery | None 
                  crs=getattr(t, "crs", None), settled=settled)
 
 
-def plan_route(terrain, start, goal, *, robot=None, surface=None, objective: str = "energy",
-               connectivity: int = DEFAULT_CONNECTIVITY, battery: Battery | None = None, edge_cost=None,
-               time_cost_w: float | None = None, regen: bool = False, table=None, graph: GridGraph | None = None,
-               energy_graph: GridGraph | None = None, max_settled: int = MAX_SETTLED) -> Route:
-    """The least-cost route from ``start`` to ``goal`` over ``terrain`` (exact: A* with an admissible heuristic).
-
-    Parameters
-    ----------
-    terrain : :class:`planner.Terrain`.
-    start, goal : an ``(x, y)`` tuple of map coordinates [m], or a :class:`planner.Cell` (row, col).
-    robot : :class:`costmodel.params.RobotParams`; default the COT table's robot (the paper's).
-    surface : :class:`costmodel.params.Surface` for every cell; default the terrain's own surface layers, or
-        ``Surface(mu=0.5, k_s=100)`` where it has none.
-    objective : ``"energy"`` (default), ``"time"``, or ``"mix"``: energy + ``time_cost_w`` [W] x time.
-    connectivity : 4, 8, 16 (default) or 32 neighbours.
-    battery : a :class:`planner.Battery`; the route then reports the fraction used, where it runs out, and the
-        point of no return (the last vertex from which the start can still be reached on what is left).
-    edge_cost : a vectorised ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` instead of the COT table.
-    regen : credit braking work on descents (default False: a battery that cannot take energy back).
-    table : a :class:`costmodel.table.CotTable` (default the shipped one).
-    graph : a :class:`planner.graph.GridGraph` from :func:`planner.graph.prepare` with the same settings, to
-        reuse across queries (the other cost arguments are then ignored).
-    energy_graph : with a battery and a non-energy objective, the energy graph for the way back (prepared
-        with the same settings and objective "energy"), to reuse across queries; default: prepared here.
-    max_settled : stop with SearchLimitError after settling this many cells (a service's per-query limit).
-
-    Raises
-    ------
-    OutOfTerrainError, ImpassableError (via NoRouteError reasons), NoRouteError, PlannerError.
-    """
-    g = graph or prepare(terrain, robot=robot, surface=surface, objective=objective, time_cost_w=time_cost_w,
-                         connectivity=connectivity, edge_cost=edge_cost, regen=regen, table=table)
-    terrain = g.terrain
-    s = _node(terrain, start, "start")
-    t = _node(terrain, goal, "goal")
-    W = terrain.shape[1]
-    src, dst = s.row * W + s.col, t.row * W + t.col
-    res = g.search(src, target=dst, max_settled=max_settled)
+def route_on(graph: GridGraph, start, goal, *, battery: Battery | None = None,
+             energy_graph: GridGraph | None = None, max_settled: int = MAX_SETTLED) -> Route:
+    """The least-cost route on a prepared graph: the body of :meth:`GridGraph.route` (see there)."""
+    s, src = graph.node_of(start, "start")
+    t, dst = graph.node_of(goal, "goal")
+    if battery is not None and not isinstance(battery, Battery):
+        raise PlannerError(f"'battery' must be a planner.Battery: {battery!r}")
+    res = graph.search(src, target=dst, max_settled=max_settled)
     if res.status == _search.STATUS_LIMIT:
         raise SearchLimitError(f"the search settled {res.settled} cells without reaching the goal: over the "
-                           f"per-query limit 'max_settled' = {max_settled}")
+                               f"per-query limit 'max_settled' = {max_settled}")
     if not math.isfinite(res.cost.flat[dst]):
-        reason = _no_route_reason(g, src, dst)
+        reason = _no_route_reason(graph, src, dst)
         why = ("every connection has a step too steep for the robot" if reason == "too_steep"
                else "the goal is not connected to the start through passable cells")
         raise NoRouteError(f"no route from {tuple(s)} to {tuple(t)}: {why}", reason)
-    cells = g.path(res, dst)
+    cells = graph.path(res, dst)
     back = None
     if battery is not None:
-        if not isinstance(battery, Battery):
-            raise PlannerError(f"'battery' must be a planner.Battery: {battery!r}")
-        gb = g if g.objective == "energy" else energy_graph or prepare(
-            terrain, robot=g.robot, surface=surface, objective="energy", connectivity=g.nbr.connectivity,
-            edge_cost=edge_cost, regen=regen, table=table)
+        gb = energy_graph if energy_graph is not None else graph.for_objective("energy")
+        if gb.objective != "energy":
+            raise PlannerError(f"'energy_graph' must be prepared with objective 'energy': {gb.objective!r}")
         rev = gb.search(src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled)
         if rev.status == _search.STATUS_LIMIT:  # a partial search would misplace the point of no return
             raise SearchLimitError(f"the search for the way back settled {rev.settled} cells: over the "
                                    f"per-query limit 'max_settled' = {max_settled}")
         back = rev.cost
-    return build_route(g, cells, battery=battery, back_cost=back, settled=res.settled)
+    return build_route(graph, cells, battery=battery, back_cost=back, settled=res.settled)
+
+
+def plan_route(terrain: Terrain, start, goal, *, robot: RobotParams | None = None, surface: Surface | None = None,
+               objective: str = "energy", connectivity: int = DEFAULT_CONNECTIVITY, battery: Battery | None = None,
+               edge_cost: EdgeCost | None = None, time_cost_w: float | None = None, regen: bool = False,
+               table: CotTable | None = None, max_settled: int = MAX_SETTLED) -> Route:
+    """The least-cost route from ``start`` to ``goal`` over ``terrain`` (exact: A* with an admissible heuristic).
+
+    A thin wrapper: ``prepare(terrain, ...).route(start, goal, ...)``. To answer many queries on one terrain,
+    prepare the graph once with :func:`prepare` and call :meth:`GridGraph.route` on it.
+
+    Parameters
+    ----------
+    terrain : :class:`hexcot.planner.Terrain`.
+    start, goal : an ``(x, y)`` tuple of map coordinates [m], or a :class:`hexcot.planner.Cell` (row, col).
+    robot, surface, objective, connectivity, edge_cost, time_cost_w, regen, table : the graph's settings, as for
+        :func:`prepare`.
+    battery : a :class:`hexcot.planner.Battery`; the route then reports the fraction used, where it runs out,
+        and the point of no return (the last vertex from which the start can still be reached on what is left).
+    max_settled : stop with SearchLimitError after settling this many cells (a service's per-query limit).
+
+    Raises
+    ------
+    OutOfTerrainError, NoRouteError (with a reason, e.g. ``"start_impassable"``), SearchLimitError, PlannerError.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from hexcot.planner import Terrain, Cell, plan_route
+    >>> flat = Terrain(np.zeros((3, 3)), cell_size=1.0)
+    >>> r = plan_route(flat, Cell(0, 0), Cell(2, 2), connectivity=8)
+    >>> round(r.distance_m, 6)  # two diagonal steps
+    2.828427
+    """
+    graph = prepare(terrain, robot=robot, surface=surface, objective=objective, time_cost_w=time_cost_w,
+                    connectivity=connectivity, edge_cost=edge_cost, regen=regen, table=table)
+    return graph.route(start, goal, battery=battery, max_settled=max_settled)

@@ -138,7 +138,7 @@ def test_costs_equal_networkx_dijkstra_on_the_same_edges(seed, connectivity):
         assert back[v] == pytest.approx(d, rel=1e-9, abs=1e-15)
     # A* to one goal agrees with Dijkstra, and A->B differs from B->A on this uneven ground.
     dst = int(rng.choice([v for v in lengths if v != src]))
-    r = plan_route(t, Cell(src // W, src % W), Cell(dst // W, dst % W), connectivity=connectivity, graph=graph)
+    r = graph.route(Cell(src // W, src % W), Cell(dst // W, dst % W))
     assert r.energy_j == pytest.approx(lengths[dst], rel=1e-9)
     for a, b in zip(r.cells[:-1], r.cells[1:]):  # every move is an edge of the graph
         assert g.has_edge(int(a[0] * W + a[1]), int(b[0] * W + b[1]))
