@@ -23,8 +23,8 @@ from hexcot.costmodel.table import CotTable
 
 from .routes import catalog, cot, health, plan, terrains
 from .routes import web
-from .routes.budget import measured_settle_rate
-from .routes.errors import ERRORS, ApiError, validation_error
+from .budget import measured_settle_rate
+from .errors import ERRORS, ApiError, validation_error
 from .settings import Settings
 from .store import LruCache, TerrainStore
 
@@ -229,7 +229,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
             app.openapi_schema = refine_openapi(build_openapi(), table)
         return app.openapi_schema
 
-    app.openapi = openapi
+    app.openapi = openapi  # type: ignore[method-assign]  # FastAPI's documented way to extend the schema
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     if settings.cors_origins:  # off unless configured: no Access-Control-Allow-Origin header at all
         app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins), allow_methods=["GET", "POST"],

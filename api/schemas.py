@@ -35,8 +35,8 @@ def _integral(value):
 GridIndex = Annotated[StrictInt, Field(ge=0), BeforeValidator(_integral)]
 
 
-_NUMBER = {"type": "number"}
-_INDEX = {"type": "integer"}
+_NUMBER: dict[str, Any] = {"type": "number"}
+_INDEX: dict[str, Any] = {"type": "integer"}
 
 
 def _form(given: dict, absent: tuple[str, ...]) -> dict:
@@ -160,7 +160,7 @@ _ROBOT = Field(None, description="robot preset (GET /robots); default the COT ta
                "table's robot can be planned for.")
 _SURFACE = Field(None, description="default: the terrain's own layers if it has them, else the 'paper' surface "
                  "(mu 0.5, k_s 100 N/m)")
-_CONNECTIVITY = Field(16, description="neighbours per cell: 4, 8, 16 or 32")
+_CONNECTIVITY: Any = Field(16, description="neighbours per cell: 4, 8, 16 or 32")
 _REGEN = Field(False, description="credit braking work on descents (a battery that takes energy back)")
 
 

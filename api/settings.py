@@ -32,7 +32,7 @@ field                      environment variable         default
   ``time_budget_s * settle_rate`` cells shared by the request's searches (two for a route with a battery or an
   out-and-back range), each also under ``max_settled``; a request over it is refused with 422 ``over_limit``.
 * ``settle_rate``: cells per second a search settles [1/s]; None: measured once per process
-  (:func:`api.routes.budget.measured_settle_rate`).
+  (:func:`hexcot.api.budget.measured_settle_rate`).
 * ``cors_origins``: browser origins allowed to call the API cross-site (comma-separated in the variable, e.g.
   ``https://a.example,http://localhost:5173``, or ``*``); empty: no ``Access-Control-Allow-Origin`` header.
 * ``table_path``: the COT table; the same variable as :func:`costmodel.table.default_table_path` reads.

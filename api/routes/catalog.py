@@ -6,9 +6,9 @@ from fastapi import APIRouter
 
 from hexcot.costmodel.params import ROBOTS, SURFACES
 
+from ..deps import TableDep
+from ..errors import responses
 from ..schemas import RobotsOut, SurfacesOut
-from .deps import TableDep
-from .errors import responses
 
 router = APIRouter(tags=["catalog"])
 

@@ -9,9 +9,9 @@ from fastapi import APIRouter, Query
 
 from hexcot.costmodel.table import CotTable
 
+from ..deps import TableDep
+from ..errors import ApiError, responses
 from ..schemas import CotCurveOut, CotOut
-from .deps import TableDep
-from .errors import ApiError, responses
 
 router = APIRouter(prefix="/cot", tags=["cot"])
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
+from ..deps import GraphsDep, SettingsDep, SettleRateDep, StoreDep, TableDep
+from ..errors import responses
 from ..schemas import Health
-from .deps import GraphsDep, SettingsDep, SettleRateDep, StoreDep, TableDep
-from .errors import responses
 
 router = APIRouter(tags=["health"])
 

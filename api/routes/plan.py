@@ -1,35 +1,33 @@
-"""``POST /route`` and ``POST /range``: thin wrappers of :func:`planner.plan_route` and :func:`planner.reachable`
-on cached prepared graphs, with GeoJSON from :mod:`planner.geojson`."""
+"""``POST /route`` and ``POST /range``: thin wrappers of :meth:`hexcot.planner.GridGraph.route` and
+:meth:`~hexcot.planner.GridGraph.reach` on cached prepared graphs (:mod:`hexcot.api.graphs`), with GeoJSON from
+:mod:`hexcot.planner.geojson`."""
 
 from __future__ import annotations
 
-import base64
-import io
-import math
+import contextlib
+from collections.abc import Iterator
 
-import numpy as np
 from fastapi import APIRouter
 
-from hexcot.costmodel.errors import CostModelError
 from hexcot.costmodel.params import ROBOTS, SURFACES, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
-from hexcot.planner import (Battery, Cell, GridGraph, ImpassableError, OutOfTerrainError, PlannerError, SearchLimitError,
-                     Terrain, plan_route, prepare, reachable)
+from hexcot.costmodel.util import jsonable
+from hexcot.planner import Battery, Cell, ImpassableError, OutOfTerrainError, PlannerError, SearchLimitError, Terrain
 from hexcot.planner.geojson import range_features, route_feature
 
+from ..budget import RequestBudget
+from ..deps import GraphsDep, QuerySlotsDep, SettingsDep, SettleRateDep, StoreDep, TableDep
+from ..errors import ApiError, from_planner, from_store, responses
+from ..graphs import get_graph
+from ..images import range_raster
 from ..schemas import Point, RangeOut, RangeRequest, RouteOut, RouteRequest, SurfaceSpec
-from ..store import LruCache, StoreError, TerrainRecord, TerrainStore
-from .budget import cell_budget
+from ..store import StoreError, TerrainRecord, TerrainStore
 from .cot import check_surface
-from .deps import GraphsDep, QuerySlotsDep, SettingsDep, SettleRateDep, StoreDep, TableDep
-from .errors import ApiError, from_planner, from_store, responses
 
 router = APIRouter(tags=["plan"])
 
 DEFAULT_SURFACE = "paper"
 """The surface of a terrain without layers when the request names none (planner's default, mu 0.5, k_s 100)."""
-
-PNG_LEVELS = 65534  # 16-bit levels 1..65535 for energies; 0 marks cells outside the range
 
 
 def _terrain(store: TerrainStore, terrain_id: str) -> tuple[Terrain, TerrainRecord]:
@@ -39,9 +37,14 @@ def _terrain(store: TerrainStore, terrain_id: str) -> tuple[Terrain, TerrainReco
         raise from_store(exc) from None
 
 
-def resolve_point(terrain: Terrain, point: Point, field: str):
+def resolve_point(terrain: Terrain, point: Point, field: str) -> Cell | tuple[float, float]:
     """The planner's form of a request point, checked on the terrain: (x, y) [m] or Cell(row, col)."""
-    p = Cell(point.row, point.col) if point.row is not None else (point.x, point.y)
+    p: Cell | tuple[float, float]
+    if point.row is not None and point.col is not None:  # the schema gives both or neither
+        p = Cell(point.row, point.col)
+    else:
+        assert point.x is not None and point.y is not None  # checked by Point's validator
+        p = (point.x, point.y)
     try:
         terrain.resolve(p)
     except OutOfTerrainError as exc:
@@ -57,7 +60,7 @@ def resolve_surface(spec: SurfaceSpec | None, terrain: Terrain, record: TerrainR
     if spec is None:
         if terrain.has_surface_layers:
             return None, ("layers",), {"kind": "layers"}
-        spec = SurfaceSpec(preset=DEFAULT_SURFACE)
+        spec = SurfaceSpec.model_validate({"preset": DEFAULT_SURFACE})
     if spec.layers:
         if not terrain.has_surface_layers:
             raise ApiError(422, "invalid_input", f"'surface.layers': terrain {record.id!r} has no surface layers; "
@@ -66,6 +69,7 @@ def resolve_surface(spec: SurfaceSpec | None, terrain: Terrain, record: TerrainR
     if spec.preset is not None:
         surface = SURFACES[spec.preset].surface
     else:
+        assert spec.mu is not None and spec.k_s is not None  # SurfaceSpec's validator: both or a preset/layers
         check_surface(table, spec.mu, spec.k_s, ("surface.mu", "surface.k_s"))
         surface = Surface(mu=spec.mu, k_s=spec.k_s)
     out = {"kind": "uniform", "preset": spec.preset, "mu": surface.mu, "k_s_n_per_m": surface.k_s}
@@ -86,60 +90,15 @@ def resolve_robot(name: str | None, table: CotTable) -> tuple[RobotParams, str]:
     return robot, "table"
 
 
-def get_graph(graphs: LruCache, record: TerrainRecord, terrain: Terrain, *, surface: Surface | None,
-              surface_key: tuple, robot: RobotParams, robot_key: str, connectivity: int, objective: str,
-              regen: bool, time_cost_w: float | None, table: CotTable) -> GridGraph:
-    """The prepared graph for these settings, from the LRU cache (built with ``planner.prepare`` on a miss).
-
-    Key: (terrain id, terrain version, surface, robot, connectivity, objective, regen, time_cost_w).
-    """
-    key = (record.id, record.version, surface_key, robot_key, connectivity, objective, regen, time_cost_w)
-
-    def build():
-        return prepare(terrain, robot=robot, surface=surface, objective=objective, time_cost_w=time_cost_w,
-                       connectivity=connectivity, regen=regen, table=table)
-
+@contextlib.contextmanager
+def planner_errors(budget: RequestBudget) -> Iterator[None]:
+    """Translate the planner's errors inside a search into the service's (over the budget: ``over_limit``)."""
     try:
-        graph, _ = graphs.get_or_build(key, build)
+        yield
+    except SearchLimitError as exc:
+        raise budget.error(exc) from None
     except PlannerError as exc:
-        raise from_planner(exc, field="surface") from None
-    except CostModelError as exc:  # a surface layer outside the table's range (ParameterError)
-        raise ApiError(422, "invalid_input", f"'surface': {exc}", field="surface") from None
-    return graph
-
-
-class _Budget:
-    """The cells each search of one request may settle: ``max_settled``, or less when the time budget
-    (``time_budget_s`` at the measured settle rate, shared by the request's searches) is tighter."""
-
-    def __init__(self, settings, settle_rate: float, searches: int):
-        self.settings = settings
-        self.rate = settle_rate
-        self.cells, self.by_time = cell_budget(settings.max_settled, settings.time_budget_s, settle_rate, searches)
-        self.searches = searches
-
-    def error(self, exc: SearchLimitError) -> ApiError:
-        if not self.by_time:
-            return from_planner(exc)
-        return ApiError(422, "over_limit", f"the query is over the per-request time budget 'time_budget_s' = "
-                        f"{self.settings.time_budget_s:g} s: at {self.rate:.3g} cells/s that is {self.cells} cells "
-                        f"for each of its {self.searches} search(es), and the search needed more; ask for a "
-                        "shorter route, a smaller battery or a smaller terrain")
-
-
-def _clean(value):
-    """JSON-able: numpy scalars to Python, NaN and inf to None."""
-    if isinstance(value, dict):
-        return {k: _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
+        raise from_planner(exc) from None
 
 
 @router.post("/route", response_model=RouteOut, responses=responses(404, 413, 422, 500))
@@ -153,7 +112,7 @@ def route(body: RouteRequest, store: StoreDep, graphs: GraphsDep, table: TableDe
     surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, table)
     robot, robot_key = resolve_robot(body.robot, table)
     battery = Battery(**body.battery.model_dump()) if body.battery else None
-    budget = _Budget(settings, settle_rate, 2 if battery is not None else 1)  # the way back is a search too
+    budget = RequestBudget(settings, settle_rate, 2 if battery is not None else 1)  # the way back is a search too
     with slots:
         graph = get_graph(graphs, record, terrain, surface=surface, surface_key=surface_key, robot=robot,
                           robot_key=robot_key, connectivity=body.connectivity, objective=body.objective,
@@ -164,41 +123,13 @@ def route(body: RouteRequest, store: StoreDep, graphs: GraphsDep, table: TableDe
             energy_graph = get_graph(graphs, record, terrain, surface=surface, surface_key=surface_key,
                                      robot=robot, robot_key=robot_key, connectivity=body.connectivity,
                                      objective="energy", regen=body.regen, time_cost_w=None, table=table)
-        try:
-            result = plan_route(terrain, start, goal, robot=robot, surface=surface, objective=body.objective,
-                                connectivity=body.connectivity, battery=battery, time_cost_w=body.time_cost_w,
-                                regen=body.regen, table=table, graph=graph, energy_graph=energy_graph,
-                                max_settled=budget.cells)
+        with planner_errors(budget):
+            result = graph.route(start, goal, battery=battery, energy_graph=energy_graph, max_settled=budget.cells)
             geojson = route_feature(result, terrain)
-        except SearchLimitError as exc:
-            raise budget.error(exc) from None
-        except PlannerError as exc:
-            raise from_planner(exc) from None
     out = result.to_dict(profile=body.profile)
     out.update(terrain=record.id, surface=surface_out, settled_cells=result.settled, geojson=geojson)
     out.setdefault("profile", None)
-    return _clean(out)
-
-
-def _raster(rng, kind: str) -> dict:
-    energy = np.where(rng.reachable, rng.energy_to_reach, np.nan)
-    shape = list(energy.shape)
-    if kind == "array":
-        rows = [[v if math.isfinite(v) else None for v in row] for row in energy.tolist()]
-        return {"format": "array", "shape": shape, "energy_to_reach_j": rows}
-    from PIL import Image
-
-    ok = np.isfinite(energy)
-    offset = min(0.0, float(energy[ok].min())) if ok.any() else 0.0  # < 0 only with regen
-    level = (rng.budget_j - offset) / PNG_LEVELS
-    if not (math.isfinite(level) and level > 0):  # a budget so small that a level underflows to 0
-        level = float(np.finfo(float).tiny)
-    levels = np.zeros(energy.shape, dtype=np.uint16)
-    levels[ok] = np.clip(1 + np.rint((energy[ok] - offset) / level), 1, PNG_LEVELS + 1).astype(np.uint16)
-    buf = io.BytesIO()
-    Image.fromarray(levels).save(buf, format="PNG", optimize=False)
-    return {"format": "png", "shape": shape, "png_base64": base64.b64encode(buf.getvalue()).decode("ascii"),
-            "offset_j": offset, "level_j": level}
+    return jsonable(out)
 
 
 @router.post("/range", response_model=RangeOut, responses=responses(404, 413, 422, 500))
@@ -215,20 +146,15 @@ def battery_range(body: RangeRequest, store: StoreDep, graphs: GraphsDep, table:
     surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, table)
     robot, robot_key = resolve_robot(body.robot, table)
     battery = Battery(**body.battery.model_dump())
-    budget = _Budget(settings, settle_rate, 2 if body.round_trip else 1)
+    budget = RequestBudget(settings, settle_rate, 2 if body.round_trip else 1)
     with slots:
         graph = get_graph(graphs, record, terrain, surface=surface, surface_key=surface_key, robot=robot,
                           robot_key=robot_key, connectivity=body.connectivity, objective="energy",
                           regen=body.regen, time_cost_w=None, table=table)
-        try:
-            rng = reachable(terrain, start, battery, round_trip=body.round_trip, graph=graph,
-                            max_settled=budget.cells)
+        with planner_errors(budget):
+            rng = graph.reach(start, battery, round_trip=body.round_trip, max_settled=budget.cells)
             geojson = range_features(rng, terrain)
-        except SearchLimitError as exc:
-            raise budget.error(exc) from None
-        except PlannerError as exc:
-            raise from_planner(exc) from None
-        raster = _raster(rng, body.raster) if body.raster else None
+        raster = range_raster(rng, body.raster) if body.raster else None
     out = rng.to_dict()
     out.update(terrain=record.id, surface=surface_out, settled_cells=rng.settled, geojson=geojson, raster=raster)
-    return _clean(out)
+    return jsonable(out)

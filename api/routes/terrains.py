@@ -10,10 +10,10 @@ from fastapi import APIRouter, Depends, File, Form, Request, UploadFile
 from hexcot.planner import Terrain
 from hexcot.planner.terrain import MAX_CELL_SIZE, MIN_CELL_SIZE
 
+from ..deps import SettingsDep, StoreDep, TableDep
+from ..errors import ApiError, from_store, responses
 from ..schemas import TerrainOut, TerrainsOut
 from ..store import UPLOAD_OPTIONS, UPLOAD_REQUIRED, StoreError, UploadError, clean_filename, surface_ranges_ok
-from .deps import SettingsDep, StoreDep, TableDep
-from .errors import ApiError, from_store, responses
 
 router = APIRouter(prefix="/terrains", tags=["terrains"])
 

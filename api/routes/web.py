@@ -4,36 +4,26 @@
 
 from __future__ import annotations
 
-import io
-import math
 import threading
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
 from fastapi import APIRouter, Request
 from fastapi.responses import FileResponse, Response
 from pydantic import BaseModel, Field
 
-from hexcot.planner import Terrain
-
+from ..deps import StoreDep
+from ..errors import from_store, responses
+from ..images import render_hillshade
 from ..store import LruCache, StoreError, TerrainStore
-from .deps import StoreDep
-from .errors import from_store, responses
 
 router = APIRouter(tags=["web"])
 
 STATIC_DIR = Path(str(resources.files("hexcot.api").joinpath("static")))
 """The page's files (HTML, CSS, JavaScript), served under ``/static``; nothing is fetched from elsewhere."""
 
-MAX_IMAGE_PX = 1024
-"""A terrain with more rows or columns than this is drawn at a stride (every n-th cell) that brings it under it."""
-
 HILLSHADE_CACHE_SIZE = 16
 """Rendered hillshades kept per worker (LRU), keyed by terrain id and version."""
-
-RAMP_STOPS = 9
-"""Colours of the height ramp given to the page for its legend (low to high)."""
 
 _STYLE = "1"  # bump when the rendering changes, so that clients' cached images (ETag) are refetched
 
@@ -53,43 +43,6 @@ class HillshadeOut(BaseModel):
     ramp: list[str] = Field(description="the height colour ramp, low to high, as '#rrggbb'")
     impassable_colour: str = Field(description="the colour of impassable cells, '#rrggbb'")
     png_url: str
-
-
-def _hex(rgb) -> str:
-    return "#" + "".join(f"{round(float(c) * 255):02x}" for c in rgb[:3])
-
-
-def render_hillshade(terrain: Terrain) -> tuple[bytes, dict]:
-    """The terrain as a hillshade tinted by height (planner.plot's ramp and lighting, so the page looks like
-    ``hexcot plan --plot``), one pixel per cell or per ``stride`` cells, as PNG bytes, and where it lies.
-
-    Encoded with Pillow straight from the shaded array: one pixel per sample exactly, with no figure layout.
-    """
-    from PIL import Image
-
-    from hexcot.planner.plot import IMPASSABLE_RGBA, shaded_relief
-
-    nrows, ncols = terrain.shape
-    rgba, stride, cmap, (lo, hi) = shaded_relief(terrain, MAX_IMAGE_PX)
-    rgb = rgba[..., :3]
-    pixels = np.ascontiguousarray(np.rint(rgb * 255.0), dtype=np.uint8)
-    buf = io.BytesIO()
-    Image.fromarray(pixels, mode="RGB").save(buf, format="PNG", compress_level=3)
-    height_px, width_px = pixels.shape[:2]
-    xmin, ymin, xmax, ymax = terrain.bounds
-    # the last row / column of samples stands for a whole block of cells, which may reach past the edge
-    image_bounds = [xmin, ymin if height_px * stride == nrows else ymax - height_px * stride * terrain.dy,
-                    xmax if width_px * stride == ncols else xmin + width_px * stride * terrain.dx, ymax]
-    meta = {
-        "bounds_m": [float(v) for v in terrain.bounds],
-        "image_bounds_m": [float(v) for v in image_bounds],
-        "image_size": [int(width_px), int(height_px)],
-        "stride": int(stride),
-        "height_range_m": [float(lo), float(hi)],
-        "ramp": [_hex(cmap(i / (RAMP_STOPS - 1))) for i in range(RAMP_STOPS)],
-        "impassable_colour": _hex(IMPASSABLE_RGBA),
-    }
-    return buf.getvalue(), meta
 
 
 _CACHE_LOCK = threading.Lock()

@@ -546,12 +546,12 @@ def test_no_pickle_anywhere():
 
 def test_forced_errors_carry_no_trace_or_path(tmp_path, monkeypatch):
     client = _client(create_app(Settings(data_dir=tmp_path)))
-    import hexcot.api.routes.plan as plan
+    from hexcot.planner import GridGraph
 
     def boom(*a, **k):
         raise RuntimeError(f"secret detail at {tmp_path}/x.py line 3")
 
-    monkeypatch.setattr(plan, "plan_route", boom)
+    monkeypatch.setattr(GridGraph, "route", boom)
     r = client.post("/route", json={"terrain": "cone_hill", "start": {"row": 1, "col": 1},
                                     "goal": {"row": 5, "col": 5}})
     assert r.status_code == 500 and r.json() == {"error": {"code": "internal", "message": "internal error"}}

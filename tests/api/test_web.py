@@ -30,7 +30,8 @@ with warnings.catch_warnings():  # starlette's TestClient warns about its httpx 
     from fastapi.testclient import TestClient
 
 from hexcot.api.app import create_app
-from hexcot.api.routes.web import MAX_IMAGE_PX, STATIC_DIR, render_hillshade
+from hexcot.api.images import MAX_IMAGE_PX, render_hillshade
+from hexcot.api.routes.web import STATIC_DIR
 from hexcot.api.settings import Settings
 from hexcot.api.store import BUNDLED, BUNDLED_DIR
 from hexcot.planner import Terrain, load_terrain

@@ -12,9 +12,8 @@ import re
 
 from hexcot.planner import BudgetError, ImpassableError, NoRouteError, OutOfTerrainError, PlannerError, SearchLimitError
 
-from ..schemas import ErrorResponse
-from ..store import TerrainNotFound, UploadError
-
+from .schemas import ErrorResponse
+from .store import TerrainNotFound, UploadError
 
 ERRORS = {
     404: ("not_found", "unknown terrain id or endpoint"),

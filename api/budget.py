@@ -19,7 +19,9 @@ import time
 
 import numpy as np
 
-from hexcot.planner import Terrain, prepare
+from hexcot.planner import SearchLimitError, Terrain, prepare
+
+from .errors import ApiError, from_planner
 
 CALIBRATION_SIDE = 256
 """Rows (and columns) of the calibration grid."""
@@ -60,3 +62,22 @@ def cell_budget(max_settled: int, time_budget_s: float, settle_rate: float, sear
     ``max_settled``) set that number."""
     by_time = max(int(time_budget_s * settle_rate / max(searches, 1)), 1)
     return (by_time, True) if by_time < max_settled else (max_settled, False)
+
+
+class RequestBudget:
+    """The cells each search of one request may settle: ``max_settled``, or less when the time budget
+    (``time_budget_s`` at the measured settle rate, shared by the request's searches) is tighter."""
+
+    def __init__(self, settings, settle_rate: float, searches: int):
+        self.settings = settings
+        self.rate = settle_rate
+        self.cells, self.by_time = cell_budget(settings.max_settled, settings.time_budget_s, settle_rate, searches)
+        self.searches = searches
+
+    def error(self, exc: SearchLimitError) -> ApiError:
+        if not self.by_time:
+            return from_planner(exc)
+        return ApiError(422, "over_limit", f"the query is over the per-request time budget 'time_budget_s' = "
+                        f"{self.settings.time_budget_s:g} s: at {self.rate:.3g} cells/s that is {self.cells} cells "
+                        f"for each of its {self.searches} search(es), and the search needed more; ask for a "
+                        "shorter route, a smaller battery or a smaller terrain")

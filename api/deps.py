@@ -10,8 +10,8 @@ from fastapi import Depends, Request
 
 from hexcot.costmodel.table import CotTable
 
-from ..settings import Settings
-from ..store import LruCache, TerrainStore
+from .settings import Settings
+from .store import LruCache, TerrainStore
 
 
 def get_settings(request: Request) -> Settings:

@@ -1,0 +1,39 @@
+"""The service's cache of prepared graphs: which settings make a graph, and building one on a miss.
+
+A prepared graph (:class:`hexcot.planner.GridGraph`) costs a terrain-sized sampling and neighbour table; the
+service keeps the most recently used ones per worker (``LruCache``, its size ``graph_cache_size``) and shares them
+between the route and range endpoints. The key names everything the graph depends on, so a changed terrain
+(a new version) or other settings never reuse a stale graph.
+"""
+
+from __future__ import annotations
+
+from hexcot.costmodel.errors import CostModelError
+from hexcot.costmodel.params import RobotParams, Surface
+from hexcot.costmodel.table import CotTable
+from hexcot.planner import GridGraph, PlannerError, Terrain, prepare
+
+from .errors import ApiError, from_planner
+from .store import LruCache, TerrainRecord
+
+
+def get_graph(graphs: LruCache, record: TerrainRecord, terrain: Terrain, *, surface: Surface | None,
+              surface_key: tuple, robot: RobotParams, robot_key: str, connectivity: int, objective: str,
+              regen: bool, time_cost_w: float | None, table: CotTable) -> GridGraph:
+    """The prepared graph for these settings, from the LRU cache (built with ``planner.prepare`` on a miss).
+
+    Key: (terrain id, terrain version, surface, robot, connectivity, objective, regen, time_cost_w).
+    """
+    key = (record.id, record.version, surface_key, robot_key, connectivity, objective, regen, time_cost_w)
+
+    def build():
+        return prepare(terrain, robot=robot, surface=surface, objective=objective, time_cost_w=time_cost_w,
+                       connectivity=connectivity, regen=regen, table=table)
+
+    try:
+        graph, _ = graphs.get_or_build(key, build)
+    except PlannerError as exc:
+        raise from_planner(exc, field="surface") from None
+    except CostModelError as exc:  # a surface layer outside the table's range (ParameterError)
+        raise ApiError(422, "invalid_input", f"'surface': {exc}", field="surface") from None
+    return graph

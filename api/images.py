@@ -1,0 +1,82 @@
+"""PNG images the service sends: a range's energy-to-reach raster and a terrain's hillshade (Pillow, one pixel per
+cell or per stride of cells, no figure layout)."""
+
+from __future__ import annotations
+
+import base64
+import io
+import math
+
+import numpy as np
+
+from hexcot.planner import Range, Terrain
+
+PNG_LEVELS = 65534
+"""16-bit levels 1..65535 for energies; 0 marks cells outside the range."""
+
+MAX_IMAGE_PX = 1024
+"""A terrain with more rows or columns than this is drawn at a stride (every n-th cell) that brings it under it."""
+
+RAMP_STOPS = 9
+"""Colours of the height ramp given to the page for its legend (low to high)."""
+
+
+def range_raster(rng: Range, kind: str) -> dict:
+    """The energy-to-reach raster of a range for the JSON response: ``kind`` "array" (rows of J, None outside the
+    range) or "png" (a 16-bit grey PNG, base64: level 0 outside the range, else
+    ``energy = offset_j + (level - 1) * level_j``), with the grid's shape."""
+    energy = np.where(rng.reachable, rng.energy_to_reach, np.nan)
+    shape = list(energy.shape)
+    if kind == "array":
+        rows = [[v if math.isfinite(v) else None for v in row] for row in energy.tolist()]
+        return {"format": "array", "shape": shape, "energy_to_reach_j": rows}
+    from PIL import Image
+
+    ok = np.isfinite(energy)
+    offset = min(0.0, float(energy[ok].min())) if ok.any() else 0.0  # < 0 only with regen
+    level = (rng.budget_j - offset) / PNG_LEVELS
+    if not (math.isfinite(level) and level > 0):  # a budget so small that a level underflows to 0
+        level = float(np.finfo(float).tiny)
+    levels = np.zeros(energy.shape, dtype=np.uint16)
+    levels[ok] = np.clip(1 + np.rint((energy[ok] - offset) / level), 1, PNG_LEVELS + 1).astype(np.uint16)
+    buf = io.BytesIO()
+    Image.fromarray(levels).save(buf, format="PNG", optimize=False)
+    return {"format": "png", "shape": shape, "png_base64": base64.b64encode(buf.getvalue()).decode("ascii"),
+            "offset_j": offset, "level_j": level}
+
+
+def _hex(rgb) -> str:
+    return "#" + "".join(f"{round(float(c) * 255):02x}" for c in rgb[:3])
+
+
+def render_hillshade(terrain: Terrain) -> tuple[bytes, dict]:
+    """The terrain as a hillshade tinted by height (planner.plot's ramp and lighting, so the page looks like
+    ``hexcot plan --plot``), one pixel per cell or per ``stride`` cells, as PNG bytes, and where it lies.
+
+    Encoded with Pillow straight from the shaded array: one pixel per sample exactly, with no figure layout.
+    """
+    from PIL import Image
+
+    from hexcot.planner.plot import IMPASSABLE_RGBA, shaded_relief
+
+    nrows, ncols = terrain.shape
+    rgba, stride, cmap, (lo, hi) = shaded_relief(terrain, MAX_IMAGE_PX)
+    rgb = rgba[..., :3]
+    pixels = np.ascontiguousarray(np.rint(rgb * 255.0), dtype=np.uint8)
+    buf = io.BytesIO()
+    Image.fromarray(pixels, mode="RGB").save(buf, format="PNG", compress_level=3)
+    height_px, width_px = pixels.shape[:2]
+    xmin, ymin, xmax, ymax = terrain.bounds
+    # the last row / column of samples stands for a whole block of cells, which may reach past the edge
+    image_bounds = [xmin, ymin if height_px * stride == nrows else ymax - height_px * stride * terrain.dy,
+                    xmax if width_px * stride == ncols else xmin + width_px * stride * terrain.dx, ymax]
+    meta = {
+        "bounds_m": [float(v) for v in terrain.bounds],
+        "image_bounds_m": [float(v) for v in image_bounds],
+        "image_size": [int(width_px), int(height_px)],
+        "stride": int(stride),
+        "height_range_m": [float(lo), float(hi)],
+        "ramp": [_hex(cmap(i / (RAMP_STOPS - 1))) for i in range(RAMP_STOPS)],
+        "impassable_colour": _hex(IMPASSABLE_RGBA),
+    }
+    return buf.getvalue(), meta
