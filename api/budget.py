@@ -1,15 +1,12 @@
 """The per-request time budget, enforced as a cell budget: ``time_budget_s`` times the rate at which a search
 settles cells, measured once per process.
 
-Why cells and not a clock: the search is a compiled loop (``planner._search``) that cannot be interrupted from
-outside, but it stops by itself after ``max_settled`` cells and frees its thread. Its cost is close to linear in
-the cells it settles, so a cell budget derived from a measured rate bounds its time; the request then ends with
-422 ``over_limit`` and the worker is free again. Measured on the development machine (2 cores), connectivity 32:
-4.6 M cells/s on a 256^2 grid, 3.8 M/s at 1024^2, 3.1 M/s at 2048^2 (connectivity 16 is ~1.4x faster, 4 ~3x);
-the calibration runs on 256^2 at connectivity 32 (the slowest) and is halved for the larger grids and a busy
-machine, so the budget errs on the side of refusing early. Checked: calibrated 2.26 M cells/s, and a full search
-of 1500^2 at connectivity 32 ran at 2.34 M/s; with time_budget_s = 0.05 / 0.1 / 0.2 s the refused request took
-0.08 / 0.13 / 0.18 s in all (the full search: 0.96 s).
+Why cells and not a clock: the search is a compiled loop (``hexcot.planner._search``) that cannot be interrupted
+from outside, but it stops by itself after ``max_settled`` cells and frees its thread. Its cost is close to linear
+in the cells it settles, so a cell budget derived from a measured rate bounds its time; the request then ends with
+422 ``over_limit`` and the worker is free again. The calibration runs on a 256^2 grid at connectivity 32 (the
+slowest) and is halved (:data:`SAFETY`) for larger grids and a busy machine, so the budget errs on the side of
+refusing early. The measured rates and refusal times are in docs/hardening.md ("Limits").
 """
 
 from __future__ import annotations
