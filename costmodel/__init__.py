@@ -1,1 +1,83 @@
-"""hexcot.costmodel"""
+"""hexcot.costmodel: the physics of a small hexapedal robot's locomotion, and its cost-of-transport table.
+
+The robot is the paper's sliding-spring-leg (SSL) model: a rigid body on six massless compliant legs in two
+alternating tripods, with Coulomb stick/slip at the feet (:func:`simulate`), and its rigid-leg limit, the ODE (13)
+(:func:`simulate_rigid`). Both run from rest to steady state and keep a full energy ledger (motor input, sliding,
+gravity, kinetic and elastic losses), summarised in a :class:`SteadyState` (speed, COT eq. (1), COC eq. (22)).
+:func:`build_table` sweeps the model over slope, friction and ground stiffness into a :class:`CotTable`, the
+planner's source of edge costs; one ships with hexcot (:func:`default_table_path`).
+
+Parameters are frozen dataclasses with the paper's defaults (:class:`RobotParams`, :class:`Surface`, the named
+presets :data:`ROBOTS` and :data:`SURFACES`); bad values raise :class:`ParameterError`, a table that cannot be
+used :class:`TableError`, both :class:`HexcotError`. SI units throughout; slopes are inclination angles [rad],
+positive uphill.
+
+References
+----------
+Zarrouk, D. and Fearing, R. S., "Cost of Locomotion of a Dynamic Hexapedal Robot", IEEE International Conference
+on Robotics and Automation (ICRA), Karlsruhe, Germany, 2013, pp. 2548-2553. Equation numbers in hexcot's
+docstrings are this paper's; docs/model.md records where hexcot had to choose.
+
+Examples
+--------
+>>> from hexcot.costmodel import CotTable
+>>> table = CotTable.load()
+>>> round(float(table.cot(0.0, 0.5, 100.0)), 3)  # level ground, mu 0.5, k_s 100 N/m
+0.065
+"""
+
+from .compliant import (
+    DEFAULT_OPTIONS,
+    BatchResult,
+    SimOptions,
+    Trace,
+    pack_params,
+    simulate,
+    simulate_batch,
+    simulate_trace,
+)
+from .energy import SteadyState, cost_of_climbing, cost_of_transport
+from .errors import CostModelError, HexcotError, ParameterError, TableError
+from .params import ROBOTS, SURFACES, G, RobotParams, Surface, SurfacePreset, normal_loads, robot_preset, surface_preset
+from .rigid import simulate_rigid, simulate_rigid_trace, thrust_rigid, torque_rigid
+from .table import MODEL_VERSION, CotTable, TableGrid, build_table, default_table_path
+
+__all__ = [
+    # parameters and presets
+    "RobotParams",
+    "Surface",
+    "SurfacePreset",
+    "ROBOTS",
+    "SURFACES",
+    "robot_preset",
+    "surface_preset",
+    "normal_loads",
+    "G",
+    # the models
+    "SimOptions",
+    "DEFAULT_OPTIONS",
+    "simulate",
+    "simulate_trace",
+    "simulate_batch",
+    "pack_params",
+    "BatchResult",
+    "Trace",
+    "simulate_rigid",
+    "simulate_rigid_trace",
+    "thrust_rigid",
+    "torque_rigid",
+    "SteadyState",
+    "cost_of_transport",
+    "cost_of_climbing",
+    # the table
+    "CotTable",
+    "TableGrid",
+    "build_table",
+    "default_table_path",
+    "MODEL_VERSION",
+    # errors
+    "HexcotError",
+    "CostModelError",
+    "ParameterError",
+    "TableError",
+]

@@ -21,6 +21,12 @@ Model (Sec. II of the paper; choices recorded in docs/model.md):
   does no work (yaw rate 0), the default: the free heading is unstable on slopes (docs/model.md, item 13).
 * Time integration: velocity Verlet with a fixed step, ``n_sub`` steps per tripod stance, the stance boundaries on
   the grid. At liftoff the elastic energy still stored is lost (Sec. V.A); new feet touch down unloaded.
+
+References
+----------
+Zarrouk, D. and Fearing, R. S., "Cost of Locomotion of a Dynamic Hexapedal Robot", IEEE International Conference
+on Robotics and Automation (ICRA), Karlsruhe, Germany, 2013, pp. 2548-2553 (equation and section numbers here
+are the paper's).
 """
 
 from __future__ import annotations

@@ -2,6 +2,12 @@
 
 The physics and the time loop live in :mod:`costmodel._kernels` (compiled with numba); this module checks input,
 packs parameters, and turns ledgers into :class:`~costmodel.energy.SteadyState` results.
+
+References
+----------
+Zarrouk, D. and Fearing, R. S., "Cost of Locomotion of a Dynamic Hexapedal Robot", IEEE International Conference
+on Robotics and Automation (ICRA), Karlsruhe, Germany, 2013, pp. 2548-2553 (equation and section numbers here
+are the paper's).
 """
 
 from __future__ import annotations

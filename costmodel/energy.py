@@ -2,6 +2,12 @@
 
 Both models record one row per step (one tripod stance) in a ledger whose columns are listed in
 :data:`LEDGER_COLUMNS`; :func:`summarise` turns a ledger into a :class:`SteadyState`.
+
+References
+----------
+Zarrouk, D. and Fearing, R. S., "Cost of Locomotion of a Dynamic Hexapedal Robot", IEEE International Conference
+on Robotics and Automation (ICRA), Karlsruhe, Germany, 2013, pp. 2548-2553 (equation and section numbers here
+are the paper's).
 """
 
 from __future__ import annotations

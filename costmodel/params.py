@@ -9,6 +9,12 @@ The classes only hold and validate values; the equations live in :mod:`costmodel
 * Leg angle alpha [rad] is measured from the outward lateral direction, positive *backward*, so a stance leg
   sweeps from ``alpha_0`` (= -pi/6, pointing forward) to ``alpha_0 + alpha_step`` (= +pi/6) at the constant rate
   ``leg_rate = 2 f_c alpha_step``: each tripod is in stance for half a cycle.
+
+References
+----------
+Zarrouk, D. and Fearing, R. S., "Cost of Locomotion of a Dynamic Hexapedal Robot", IEEE International Conference
+on Robotics and Automation (ICRA), Karlsruhe, Germany, 2013, pp. 2548-2553 (equation and section numbers here
+are the paper's).
 """
 
 from __future__ import annotations

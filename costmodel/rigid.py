@@ -3,6 +3,12 @@
 With rigid legs and ground every stance foot slides, and by the tripod's symmetry (loads 1/4, 1/2, 1/4, all three
 legs at the same angle) the lateral forces and the yaw moment cancel: the body moves straight, one degree of
 freedom. All three legs of the stance tripod share the angle alpha(t) = alpha_0 + leg_rate t within a step.
+
+References
+----------
+Zarrouk, D. and Fearing, R. S., "Cost of Locomotion of a Dynamic Hexapedal Robot", IEEE International Conference
+on Robotics and Automation (ICRA), Karlsruhe, Germany, 2013, pp. 2548-2553 (equation and section numbers here
+are the paper's).
 """
 
 from __future__ import annotations

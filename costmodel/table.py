@@ -14,6 +14,12 @@ conservative by at most one slope step (0.02 rad by default); see docs/model.md.
 The critical slope of a surface is the first stall above level ground, bisected on the simulator; queries
 treat everything above it as impassable (a slope counts as climbable only if every gentler one is), even where
 ``arrays["feasible"]``, the simulator's own flag per grid point, finds an isolated gait above it.
+
+References
+----------
+Zarrouk, D. and Fearing, R. S., "Cost of Locomotion of a Dynamic Hexapedal Robot", IEEE International Conference
+on Robotics and Automation (ICRA), Karlsruhe, Germany, 2013, pp. 2548-2553 (equation and section numbers here
+are the paper's).
 """
 
 from __future__ import annotations
@@ -278,7 +284,7 @@ def build_table(
             raise ParameterError(f"'workers' must be an integer >= 1: {workers!r}")
         import numba
 
-        numba.set_num_threads(min(workers, numba.config.NUMBA_NUM_THREADS))
+        numba.set_num_threads(min(workers, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
     t0 = time.perf_counter()
     rows = grid.points()
     progress = _Progress(rows.shape[0], quiet)
@@ -330,7 +336,7 @@ class CotTable:
     critical: np.ndarray
     metadata: dict
     path: Path | None = None
-    _logk: np.ndarray = field(default=None, repr=False)
+    _logk: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def _from_parts(cls, slopes, mus, kss, arrays, crit, metadata, path):

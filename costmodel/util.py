@@ -134,7 +134,7 @@ def check_number(
     lt: float | None = None,
     integer: bool = False,
     unit: str = "",
-) -> float:
+) -> Any:
     """``value`` as a float (an int with ``integer=True``) if it is a finite number within the bounds, else
     ``error`` with a message that names the field, the rule and the value: ``'mass' must be finite and > 0: -1``.
 
@@ -154,10 +154,10 @@ def check_number(
             raise error(f"'{name}' must be {kind}{unit_txt}: {value!r}")
     elif not is_real(value):
         raise error(f"'{name}' must be {kind}{unit_txt}: {value!r}")
-    v = float(value)
+    v: float | int = int(value) if integer else float(value)  # ints compared exactly (no overflow to float)
     rules = [f"{op} {bound:g}" for op, bound in ((">", gt), (">=", ge), ("<=", le), ("<", lt)) if bound is not None]
     ok = (
-        math.isfinite(v)
+        (integer or math.isfinite(v))
         and (gt is None or v > gt)
         and (ge is None or v >= ge)
         and (le is None or v <= le)
@@ -167,4 +167,4 @@ def check_number(
         rule = " and ".join((["finite"] if not integer else []) + rules) or "finite"
         prefix = f"{kind} " if integer else ""
         raise error(f"'{name}' must be {prefix}{rule}{unit_txt}: {value!r}")
-    return int(value) if integer else v
+    return v

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -41,7 +42,8 @@ def make_jacksboro(path: Path) -> None:
     from matplotlib import cbook
     from affine import Affine
 
-    with cbook.get_sample_data("jacksboro_fault_dem.npz") as dem:
+    sample: Any = cbook.get_sample_data("jacksboro_fault_dem.npz")  # an NpzFile for .npz (typed as IO or array)
+    with sample as dem:
         elevation = np.asarray(dem["elevation"])
         west, east = float(dem["xmin"]), float(dem["xmax"])
         north, south = max(float(dem["ymin"]), float(dem["ymax"])), min(float(dem["ymin"]), float(dem["ymax"]))
