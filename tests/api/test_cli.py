@@ -1,12 +1,16 @@
-"""The hexcot CLI through its real entry point: sim output, JSON keys, and one-line errors for bad flags."""
+"""The hexcot CLI through its real entry point: sim output, JSON keys, one-line errors for bad flags, and the
+mapping of exceptions to exit statuses (bad input 2, no route 3, I/O 1, a bug 1 "internal error")."""
 
 import json
+import os
 import subprocess
 import sys
 
 import pytest
 
-from hexcot.api.cli import main
+from hexcot.api.cli import CliError, main
+from hexcot.costmodel.errors import HexcotError, ParameterError
+from hexcot.planner import NoRouteError
 
 SIM_KEYS = {"speed_mps", "cot", "cot_no_regen", "coc", "input_j", "sliding_j", "gravity_j", "kinetic_j",
             "elastic_j", "balance_error", "cycles", "feasible"}
@@ -45,3 +49,59 @@ def test_bad_values_exit_nonzero_naming_the_flag(argv, flag):
     assert proc.returncode == 2
     assert flag in proc.stderr and "Traceback" not in proc.stderr
     assert proc.stderr.strip().splitlines()[-1].startswith("hexcot sim: error:")
+
+
+ERR, BUG = "hexcot sim: error: ", "hexcot sim: internal error, please report: "
+
+
+@pytest.mark.parametrize(
+    "error, status, line",
+    [
+        (ParameterError("'mass' must be finite and > 0: -1.0"), 2, ERR + "'mass' must be finite and > 0: -1.0"),
+        (CliError("--robot-file r.json: not valid JSON"), 2, ERR + "--robot-file r.json: not valid JSON"),
+        (NoRouteError("no route: walled in", "blocked"), 3, ERR + "no route: walled in (reason: blocked)"),
+        (FileNotFoundError(2, "No such file or directory", "r.json"), 1, ERR + "No such file or directory: r.json"),
+        (KeyboardInterrupt(), 130, ERR + "interrupted"),
+        (ValueError("boom"), 1, BUG + "ValueError: boom"),  # a bare ValueError is a bug, not bad input
+        (KeyError("mass"), 1, BUG + "KeyError: 'mass'"),
+        (TypeError("unsupported operand\n  on two lines"), 1, BUG + "TypeError: unsupported operand on two lines"),
+    ],
+    ids=["parameter-error", "cli-error", "no-route", "os-error", "interrupt", "value-error", "key-error", "type-error"],
+)
+def test_exceptions_map_to_exit_statuses(capsys, monkeypatch, error, status, line):
+    def fail(args):
+        raise error
+
+    monkeypatch.setattr("hexcot.api.cli.model.cmd_sim", fail)
+    monkeypatch.delenv("HEXCOT_DEBUG", raising=False)
+    assert main(["sim"]) == status
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err == line + "\n"  # one line, no traceback
+
+
+def test_cli_error_is_a_hexcot_error():
+    assert issubclass(CliError, HexcotError) and issubclass(CliError, ValueError)
+
+
+def test_hexcot_debug_lets_a_bug_through(capsys, monkeypatch):
+    def fail(args):
+        raise ValueError("boom")
+
+    monkeypatch.setattr("hexcot.api.cli.model.cmd_sim", fail)
+    monkeypatch.setenv("HEXCOT_DEBUG", "1")
+    with pytest.raises(ValueError, match="boom"):
+        main(["sim"])
+    monkeypatch.setenv("HEXCOT_DEBUG", "0")  # only 1 turns it on
+    assert main(["sim"]) == 1
+    assert capsys.readouterr().err == BUG + "ValueError: boom\n"
+
+
+def test_hexcot_debug_changes_nothing_for_bad_input(tmp_path):
+    robot = tmp_path / "robot.json"
+    robot.write_text('{"no_such_field": 1}')
+    argv = [sys.executable, "-m", "hexcot.api.cli", "table", "build", "--robot-file", str(robot), "--quiet",
+            "--out", str(tmp_path / "t.npz")]
+    for env in ({}, {"HEXCOT_DEBUG": "1"}):
+        proc = subprocess.run(argv, capture_output=True, text=True, env={**os.environ, **env})
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr
+        assert proc.stderr.startswith("hexcot table build: error: unknown robot parameter(s)")

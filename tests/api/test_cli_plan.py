@@ -3,6 +3,7 @@ functions, battery reports, output files, and one-line errors with the documente
 
 import json
 import math
+import shutil
 import subprocess
 import sys
 import types
@@ -14,6 +15,7 @@ import pytest
 import hexcot.planner as planner
 from hexcot.api.cli import main
 from hexcot.costmodel.params import SURFACES, Surface, surface_preset
+from hexcot.costmodel.util import jsonable  # what the CLI prints for a planner dict: strict JSON, NaN as null
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "terrains"
 CONE = str(DATA / "cone_hill.npz")
@@ -34,19 +36,9 @@ def run_json(capsys, argv):
     return json.loads(captured.out)  # stdout is exactly one JSON object
 
 
-def jsonable(obj):
-    """What the CLI prints for a planner dict: strict JSON, non-finite floats as null."""
-    if isinstance(obj, dict):
-        return {k: jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
-
-
-def hexcot(*argv):
-    return subprocess.run([sys.executable, "-m", "hexcot.api.cli", *argv], capture_output=True, text=True, timeout=60)
+def hexcot(*argv, cwd=None):
+    return subprocess.run([sys.executable, "-m", "hexcot.api.cli", *argv], capture_output=True, text=True, timeout=60,
+                          cwd=cwd)
 
 
 # ---- plan -------------------------------------------------------------------------------------------------------
@@ -284,6 +276,44 @@ def test_flag_errors_from_argparse_are_one_line(capsys):
     with pytest.raises(SystemExit):
         main(["range", CONE, "--start", START])  # --battery-wh is required
     assert "--battery-wh" in one_line_error(capsys.readouterr().err, "range")
+
+
+# ---- sample terrains by name ------------------------------------------------------------------------------------
+
+
+def test_a_sample_terrain_by_name_works_from_any_folder(capsys, monkeypatch, tmp_path):
+    monkeypatch.chdir(tmp_path)  # no data/ here: the name resolves to the shipped file
+    by_name = run_json(capsys, ["plan", "cone_hill", "--start", START, "--goal", GOAL])
+    assert by_name == run_json(capsys, ["plan", CONE, "--start", START, "--goal", GOAL])
+    base = ["--start", START, "--battery-wh", str(TINY_WH)]
+    assert run_json(capsys, ["range", "cone_hill", *base]) == run_json(capsys, ["range", CONE, *base])
+    for name in planner.SAMPLES:
+        info = run_json(capsys, ["terrain", "info", name])
+        assert info["path"] == str(planner.sample_path(name)) and info["name"] == name
+
+
+def test_a_sample_terrain_by_name_through_the_entry_point(tmp_path):
+    proc = hexcot("terrain", "info", "jacksboro", cwd=tmp_path)
+    assert proc.returncode == 0 and proc.stderr == ""
+    assert proc.stdout.startswith(f"jacksboro: {planner.sample_path('jacksboro')}\n")
+    assert "EPSG:32616" in proc.stdout
+
+
+def test_an_existing_path_wins_over_a_sample_name(capsys, monkeypatch, tmp_path):
+    shutil.copy(DATA / "rubble.npz", tmp_path / "cone_hill")  # a file called cone_hill, without a suffix
+    monkeypatch.chdir(tmp_path)
+    assert main(["terrain", "info", "cone_hill"]) == 2  # the loader reads this file (and refuses its name) ...
+    line = one_line_error(capsys.readouterr().err, "terrain info")
+    assert line.startswith("hexcot terrain info: error: cone_hill:") and "sample" not in line  # ... not the sample
+
+
+def test_neither_a_file_nor_a_sample_name_lists_the_sample_names(tmp_path):
+    proc = hexcot("plan", "cone_hil", "--start", START, "--goal", GOAL, cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stdout == ""
+    line = one_line_error(proc.stderr, "plan")
+    assert "cone_hil: no such file" in line
+    for name in planner.SAMPLES:
+        assert name in line
 
 
 # ---- help and serve ---------------------------------------------------------------------------------------------

@@ -1,0 +1,234 @@
+"""argparse pieces shared by the commands: one-line parse errors, value types that name their flag, the flag groups
+of plan/range/terrain info, and the help text's conventions."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import textwrap
+from collections.abc import Callable
+from typing import NoReturn
+
+from .errors import EXIT_USAGE
+
+CONVENTIONS = (
+    "Coordinates are the terrain's map coordinates in metres: x east, y north (a terrain without a CRS has its "
+    "origin at the centre of the lower-left cell). Slopes are inclination angles in radians, positive uphill. "
+    "Energies are mechanical energy at the legs; a battery supplies capacity x --usable-fraction x "
+    "--efficiency of it. "
+    "Write a value that starts with '-' as --flag=-1,2."
+)
+EXIT_CODES = "Exit status: 0 ok, 2 bad input, 3 no route / not reachable, 1 other errors."
+RAW = argparse.RawDescriptionHelpFormatter  # keeps the paragraphs of para()
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with one-line errors: 'hexcot CMD: error: ...' and exit status 2, without the usage block."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+
+def para(*paragraphs: str) -> str:
+    """Help text: each paragraph filled to 79 columns, a blank line between them (for :data:`RAW`)."""
+    return "\n\n".join(textwrap.fill(p, 79, break_on_hyphens=False) for p in paragraphs)
+
+
+# ---- value types: each names its flag in the message -------------------------------------------------------------
+
+
+def finite(flag: str, positive: bool = False) -> Callable[[str], float]:
+    """A finite float (and > 0 when ``positive``)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be a number: {text!r}") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{flag} must be finite: {text!r}")
+        if positive and value <= 0:
+            raise argparse.ArgumentTypeError(f"{flag} must be > 0: {text!r}")
+        return value
+
+    return parse
+
+
+def fraction(flag: str) -> Callable[[str], float]:
+    """A finite float in (0, 1]."""
+
+    def parse(text: str) -> float:
+        value = finite(flag)(text)
+        if not 0 < value <= 1:
+            raise argparse.ArgumentTypeError(f"{flag} must be in (0, 1]: {text!r}")
+        return value
+
+    return parse
+
+
+def int_in(flag: str, lo: int, hi: int) -> Callable[[str], int]:
+    """An integer in [lo, hi]."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be an integer: {text!r}") from None
+        if not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"{flag} must be in [{lo}, {hi}]: {text!r}")
+        return value
+
+    return parse
+
+
+def pair(flag: str) -> Callable[[str], tuple[float, float]]:
+    """'A,B' as two finite floats (X,Y map coordinates [m], or ROW,COL with --px)."""
+
+    def parse(text: str) -> tuple[float, float]:
+        parts = text.split(",")
+        try:
+            if len(parts) != 2:
+                raise ValueError
+            a, b = (float(p) for p in parts)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{flag} must be two numbers X,Y [m] (ROW,COL with --px): {text!r}"
+            ) from None
+        if not (math.isfinite(a) and math.isfinite(b)):
+            raise argparse.ArgumentTypeError(f"{flag} must be finite: {text!r}")
+        return a, b
+
+    return parse
+
+
+def axis(flag: str, log_ok: bool = False) -> Callable[[str], tuple[float, ...]]:
+    """An axis: a comma list 'a,b,c', a range 'start:stop:step' (stop included), or 'log:start:stop:n'."""
+
+    def parse(text: str) -> tuple[float, ...]:
+        import numpy as np
+
+        try:
+            if text.startswith("log:"):
+                if not log_ok:
+                    raise ValueError
+                lo, hi, n = text[4:].split(":")
+                values = np.geomspace(float(lo), float(hi), int(n))
+            elif ":" in text:
+                start, stop, step = (float(v) for v in text.split(":"))
+                if not step > 0:
+                    raise ValueError
+                values = np.arange(start, stop + step / 2, step)
+            else:
+                values = np.array([float(v) for v in text.split(",")])
+        except ValueError:
+            forms = "'a,b,c', 'start:stop:step'" + (" or 'log:start:stop:n'" if log_ok else "")
+            raise argparse.ArgumentTypeError(f"{flag} must be {forms}: {text!r}") from None
+        return tuple(float(v) for v in np.round(values, 12))
+
+    return parse
+
+
+# ---- flag groups of plan, range and terrain info -----------------------------------------------------------------
+
+
+def add_terrain_args(p: argparse.ArgumentParser) -> None:
+    """TERRAIN (a file, or a sample terrain's name), --cell-size, --z-scale."""
+    p.add_argument(
+        "terrain",
+        metavar="TERRAIN",
+        help="terrain file: GeoTIFF (.tif), PNG heightmap (.png: needs --cell-size and --z-scale), "
+        ".npy heights (needs --cell-size), .npz (hexcot's own, with optional surface layers) or ESRI "
+        "ASCII grid (.asc); or the name of a sample terrain shipped with hexcot, e.g. cone_hill",
+    )
+    p.add_argument(
+        "--cell-size",
+        type=finite("--cell-size", positive=True),
+        metavar="M",
+        help="cell size [m], for .png and .npy files (the others carry their own)",
+    )
+    p.add_argument(
+        "--z-scale",
+        type=finite("--z-scale", positive=True),
+        metavar="M",
+        help="height per grey level [m] for .png; a factor on the heights for .tif (default 1)",
+    )
+
+
+def add_point_args(p: argparse.ArgumentParser, goal: bool) -> None:
+    """--start (and --goal when ``goal``), --px."""
+    for what in ("start", "goal") if goal else ("start",):
+        help = f"{what} point: map coordinates x (east), y (north) [m]; ROW,COL with --px"
+        p.add_argument(f"--{what}", type=pair(f"--{what}"), required=True, metavar="X,Y", help=help)
+    p.add_argument(
+        "--px",
+        action="store_true",
+        help="read the points as grid indices ROW,COL instead (row first; row 0 is the top, northern, "
+        "row of the raster, col 0 the western column)",
+    )
+
+
+def add_cost_args(p: argparse.ArgumentParser, battery_required: bool) -> None:
+    """--surface or --mu/--ks, --connectivity, --regen, and the battery's --battery-wh, --usable-fraction,
+    --efficiency."""
+    from hexcot.costmodel.params import SURFACES
+
+    names = ", ".join(f"{n} (mu {s.surface.mu:g}, k_s {s.surface.k_s:g})" for n, s in SURFACES.items())
+    p.add_argument(
+        "--surface",
+        metavar="NAME",
+        help=f"one surface for every cell: {names}. Default: the terrain's own surface layers, or "
+        "the paper's contact where it has none",
+    )
+    p.add_argument(
+        "--mu",
+        type=finite("--mu", positive=True),
+        help="with --ks instead of --surface: friction coefficient, within the COT table's range",
+    )
+    p.add_argument(
+        "--ks",
+        type=finite("--ks", positive=True),
+        help="with --mu: surface tangential stiffness k_s [N/m], within the COT table's range",
+    )
+    p.add_argument(
+        "--connectivity",
+        type=int,
+        choices=(4, 8, 16, 32),
+        help="moves per cell: 4, 8, 16 or 32 neighbours (default: the planner's, 16)",
+    )
+    p.add_argument(
+        "--regen",
+        action="store_true",
+        help="credit braking work on descents (default: none, a battery that takes no energy back)",
+    )
+    p.add_argument(
+        "--battery-wh",
+        type=finite("--battery-wh", positive=True),
+        required=battery_required,
+        metavar="WH",
+        help="battery capacity [Wh]"
+        + ("" if battery_required else ": report the fraction used, where it runs out and the point of no return"),
+    )
+    p.add_argument(
+        "--usable-fraction",
+        type=fraction("--usable-fraction"),
+        metavar="F",
+        help="share of the capacity that may be drawn, in (0, 1] (default 1.0)",
+    )
+    p.add_argument(
+        "--efficiency",
+        type=fraction("--efficiency"),
+        metavar="ETA",
+        help="drivetrain efficiency, battery to legs, in (0, 1] (default 1.0, as in the paper: "
+        "the battery's figures are then mechanical energy at the legs)",
+    )
+
+
+def add_output_args(p: argparse.ArgumentParser) -> None:
+    """--geojson, --plot, --json."""
+    p.add_argument(
+        "--geojson",
+        metavar="OUT",
+        help="also write a GeoJSON file (lon/lat when the terrain has a CRS, else map metres), atomically",
+    )
+    p.add_argument("--plot", metavar="OUT.png", help="also draw a map over the hillshaded terrain (PNG), atomically")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")

@@ -1,0 +1,203 @@
+"""What the commands print: the readable summaries, and JSON (strict: non-finite numbers become null)."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Mapping
+from typing import TYPE_CHECKING, Any
+
+from hexcot.costmodel.util import jsonable
+
+if TYPE_CHECKING:
+    from hexcot.costmodel.energy import SteadyState
+    from hexcot.costmodel.params import RobotParams, Surface
+    from hexcot.planner import Range, Route, Terrain
+
+
+def print_json(obj: Any) -> None:
+    """Print ``obj`` as one strict JSON object (:func:`~hexcot.costmodel.util.jsonable`: NaN and infinity as null)."""
+    print(json.dumps(jsonable(obj), indent=2, allow_nan=False))
+
+
+def fmt(value: float, spec: str, missing: str = "inf") -> str:
+    """``format(value, spec)``, or ``missing`` for a NaN or an infinity."""
+    return format(value, spec) if math.isfinite(value) else missing
+
+
+def quantity(value: float, unit: str) -> str:
+    """A readable quantity, 4 significant figures, in a larger unit when large: J -> kJ/MJ, m -> km,
+    m^2 -> km^2, s -> min/h."""
+    if not math.isfinite(value):
+        return f"{value} {unit}"
+    larger = {
+        "J": ((1e6, 1e6, "MJ"), (1e3, 1e3, "kJ")),
+        "m": ((1e3, 1e3, "km"),),
+        "m^2": ((1e6, 1e6, "km^2"),),
+        "s": ((3600.0, 3600.0, "h"), (120.0, 60.0, "min")),
+    }[unit]
+    for above, per, name in larger:
+        if abs(value) >= above:
+            return f"{value / per:.4g} {name}"
+    return f"{value:.4g} {unit}"
+
+
+def xy(x: float, y: float) -> str:
+    """Map coordinates [m]."""
+    return f"({x:.8g}, {y:.8g}) m"
+
+
+def print_written(written: Mapping[str, str]) -> None:
+    """One 'wrote PATH' line per output file."""
+    for path in written.values():
+        print(f"wrote {path}")
+
+
+# ---- model commands ----------------------------------------------------------------------------------------------
+
+
+def print_sim(r: SteadyState, robot: RobotParams, surface: Surface) -> None:
+    """``hexcot sim``: the steady state and the energy breakdown of its cycle."""
+    fr = r.fractions
+    print(
+        f"hexcot sim: {r.model} legs, slope {r.slope:g} rad, mu {surface.mu:g}, k_s {surface.k_s:g} N/m, "
+        f"f_c {robot.freq:g} Hz"
+    )
+    if not r.feasible:
+        print(f"  infeasible: {r.status} after {r.cycles} cycles (mean speed {r.speed_mps:.4g} m/s); COT = inf")
+        return
+    print(f"  steady after {r.cycles} cycles ({r.status})")
+    print(f"  speed_mps        {r.speed_mps:.4f}")
+    print(f"  cot              {fmt(r.cot, '.4f')}   (no regeneration: {fmt(r.cot_no_regen, '.4f')})")
+    print(f"  coc              {fmt(r.coc, '.4f')}")
+    print(f"  per steady cycle: input_j {r.input_j:.4e}, distance_m {r.distance_m:.4e}")
+    print(f"    sliding_j {r.sliding_j:.4e} ({fr['sliding']:.1%})  gravity_j {r.gravity_j:.4e} ({fr['gravity']:.1%})")
+    print(f"    elastic_j {r.elastic_j:.4e} ({fr['elastic']:.1%})  kinetic_j {r.kinetic_j:.4e} ({fr['kinetic']:.2%})")
+    print(f"  balance_error    {r.balance_error:.2e} (max over all steps {r.balance_error_max:.2e})")
+
+
+def print_cot_point(out: Mapping[str, Any]) -> None:
+    """``hexcot cot --slope``: one point of the table (the dict ``cot --json`` prints)."""
+    state = "feasible" if out["feasible"] else "impassable"
+    print(f"slope {out['slope_rad']:g} rad, mu {out['mu']:g}, k_s {out['k_s_n_per_m']:g} N/m: {state}")
+    print(f"  cot        {fmt(out['cot'], '.4f')} (no regeneration; with: {fmt(out['cot_regen'], '.4f')})")
+    print(f"  coc        {fmt(out['coc'], '.4f')}")
+    print(f"  speed_mps  {out['speed_mps']:.4f}")
+
+
+def print_cot_curve(curve: Mapping[str, Any], mu: float, ks: float) -> None:
+    """``hexcot cot --curve``: the table's COT, COC and speed against slope for one surface."""
+
+    def cell(value: float | None) -> str:
+        return fmt(value if value is not None else math.inf, "8.4f")
+
+    print(
+        f"COT curve for mu {mu:g}, k_s {ks:g} N/m: critical slope "
+        f"{curve['critical_slope_rad']:.4f} rad, optimal climbing slope "
+        f"{fmt(curve['optimal_climb_slope_rad'] or math.nan, '.4f')} rad"
+    )
+    print(f"  {'slope_rad':>9} {'cot':>8} {'coc':>8} {'speed_mps':>9}")
+    for s, c, k, v in zip(curve["slope_rad"], curve["cot"], curve["coc"], curve["speed_mps"], strict=True):
+        print(f"  {s:9.3f} {cell(c):>8} {cell(k):>8} {v:9.4f}")
+
+
+# ---- planner commands --------------------------------------------------------------------------------------------
+
+
+def print_route(route: Route, terrain: Terrain, surface: str) -> None:
+    """``hexcot plan``: the route's totals and, with a battery, its use, where it runs out, the point of no return."""
+    t = route.totals()
+    (r0, c0), (r1, c1) = route.cells[0], route.cells[-1]
+    straight = math.dist(route.xy[0], route.xy[-1])
+    speed = t["distance_m"] / t["duration_s"] if t["duration_s"] > 0 else math.nan
+    print(
+        f"hexcot plan: {terrain.name or 'terrain'}, least {route.objective}, {route.connectivity} neighbours; "
+        f"surface: {surface}"
+    )
+    print(f"  from         {xy(*route.xy[0])}, cell ({r0}, {c0}), z {route.z[0]:.4g} m")
+    print(f"  to           {xy(*route.xy[-1])}, cell ({r1}, {c1}), z {route.z[-1]:.4g} m")
+    print(f"  energy       {quantity(t['energy_j'], 'J')} ({t['energy_wh']:.4g} Wh)")
+    print(
+        f"  distance     {quantity(t['distance_m'], 'm')} along the ground ({quantity(straight, 'm')} straight), "
+        f"{len(route.cells)} vertices"
+    )
+    print(f"  time         {quantity(t['duration_s'], 's')} (mean speed {fmt(speed, '.3g', 'n/a')} m/s)")
+    print(f"  mean COT     {fmt(t['mean_cot'], '.4g', 'n/a')}")
+    print(f"  climb        {t['climb_m']:.4g} m up, {t['descent_m']:.4g} m down")
+    print(
+        f"  max slope    {t['max_slope_rad']:.4f} rad ({math.degrees(t['max_slope_rad']):.1f} deg); steepest "
+        f"climb {t['max_climb_slope_rad']:.4f} rad"
+    )
+    use = route.battery
+    if use is not None:
+        b = use.battery
+        print(
+            f"  battery      {b.capacity_wh:g} Wh x usable {b.usable_fraction:g} x efficiency {b.efficiency:g} "
+            f"= {quantity(b.budget_j, 'J')}: the route uses {use.used_fraction:.1%}"
+        )
+
+        def at(i: int) -> str:
+            return (
+                f"vertex {i}, {xy(*route.xy[i])}, cell ({route.cells[i, 0]}, {route.cells[i, 1]}), "
+                f"{quantity(float(route.cum_distance_m[i]), 'm')} along"
+            )
+
+        if use.runs_out_at is not None:  # it runs out (runs_out), at that vertex
+            print(f"  RUNS OUT     at {at(use.runs_out_at)} ({quantity(-use.remaining_j, 'J')} short of the goal)")
+        else:
+            wh = use.to_dict(route)["remaining_wh"]
+            print(f"  remaining    {quantity(use.remaining_j, 'J')} ({wh:.4g} Wh) at the goal")
+        last = len(route.cells) - 1
+        if use.point_of_no_return is None:
+            print("  no return    the start cannot be reached again from any vertex")
+        elif use.point_of_no_return == last:
+            print("  no return    none: the robot can still get back to the start from the goal")
+        else:
+            print(f"  no return    after {at(use.point_of_no_return)}")
+    print(f"  note: {route.to_dict(profile=False)['note']}")
+
+
+def print_range(rng: Range, terrain: Terrain, surface: str) -> None:
+    """``hexcot range``: the reachable area, the farthest cell, and the same budget's range on level ground."""
+    b = rng.battery
+    kind = "out and back" if rng.round_trip else "one way"
+    print(
+        f"hexcot range: {terrain.name or 'terrain'}, {kind} from {xy(*rng.start_xy)}, cell {rng.start}; "
+        f"surface: {surface}"
+    )
+    print(
+        f"  battery      {b.capacity_wh:g} Wh x usable {b.usable_fraction:g} x efficiency {b.efficiency:g} "
+        f"= {quantity(rng.budget_j, 'J')}"
+    )
+    cells = int(rng.reachable.sum())
+    passable = int(terrain.passable.sum())
+    print(
+        f"  reachable    {quantity(rng.area_m2, 'm^2')} ({cells} of {passable} passable cells, {cells / passable:.1%})"
+    )
+    far = rng.farthest
+    if far is not None:
+        print(
+            f"  farthest     {xy(far['x'], far['y'])}, cell ({far['row']}, {far['col']}): "
+            f"{quantity(far['distance_m'], 'm')} in a straight line, {quantity(far['energy_j'], 'J')} to get there"
+        )
+    flat = rng.flat_range_m
+    half = f"; {quantity(flat / 2, 'm')} out and back" if rng.round_trip else ""
+    print(f"  flat ground  {quantity(flat, 'm')} of level walking on the same budget (start cell's surface{half})")
+    print(f"  note: {rng.to_dict()['note']}")
+
+
+def print_terrain_info(info: Mapping[str, Any], source: str) -> None:
+    """``hexcot terrain info``: a terrain's :meth:`~hexcot.planner.Terrain.info`, read from the file ``source``."""
+    xmin, ymin, xmax, ymax = info["bounds_m"]
+    lo, hi = info["height_range_m"]
+    dx, dy = info["cell_size_m"]
+    crs = info["crs"] or "none (map metres, origin at the centre of the lower-left cell)"
+    layers = "yes (per-cell mu and k_s)" if info["has_surface_layers"] else "no (one surface for every cell)"
+    print(f"{info['name'] or 'terrain'}: {source}")
+    print(f"  shape           {info['shape'][0]} rows x {info['shape'][1]} cols")
+    print(f"  cell size       {dx:.6g} m (x, east) x {dy:.6g} m (y, north)")
+    print(f"  bounds          x {xmin:.10g} .. {xmax:.10g} m, y {ymin:.10g} .. {ymax:.10g} m")
+    print(f"  crs             {crs}")
+    print(f"  heights         {lo:.6g} .. {hi:.6g} m")
+    print(f"  passable        {info['passable_fraction']:.2%} of the cells")
+    print(f"  surface layers  {layers}")

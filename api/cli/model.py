@@ -1,0 +1,198 @@
+"""The model commands: ``sim`` (one steady state), ``reproduce`` (the paper's figures), ``table build`` and ``cot``
+(the COT lookup table)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from typing import TYPE_CHECKING, Any
+
+from .args import Parser, axis, finite
+from .errors import EXIT_OK, CliError
+from .format import print_cot_curve, print_cot_point, print_json, print_sim
+
+if TYPE_CHECKING:
+    from hexcot.costmodel.params import RobotParams
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    """``hexcot sim``: run the hexapod model from rest to steady state on one slope and surface."""
+    from hexcot.costmodel.compliant import SimOptions, simulate
+    from hexcot.costmodel.params import Surface, robot_preset
+    from hexcot.costmodel.rigid import simulate_rigid
+
+    robot = robot_preset("paper-30g")
+    changes = {key: getattr(args, key) for key in ("freq", "mass") if getattr(args, key) is not None}
+    if changes:
+        robot = robot.replace(**changes)
+    surface = Surface(mu=args.mu, k_s=args.ks)
+    run = simulate_rigid if args.rigid else simulate
+    r = run(robot, surface, args.slope, options=SimOptions(heading_hold=not args.free_yaw))
+    if args.json:
+        print_json(r.to_dict())
+    else:
+        print_sim(r, robot, surface)
+    return EXIT_OK
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """``hexcot reproduce``: write the paper's figures and the claims table."""
+    from hexcot.costmodel.reproduce import reproduce
+
+    report = reproduce(args.out, quick=args.quick)
+    print(f"wrote {report}")
+    return EXIT_OK
+
+
+def _load_robot(args: argparse.Namespace) -> RobotParams:
+    """--robot-file (a JSON object of RobotParams fields) or the --robot preset."""
+    from hexcot.costmodel.params import RobotParams, robot_preset
+
+    if args.robot_file:
+        try:
+            with open(args.robot_file, encoding="utf-8") as fh:
+                data = json.load(fh)
+        except ValueError as exc:  # JSONDecodeError, or bytes that are not UTF-8
+            raise CliError(f"--robot-file {args.robot_file}: not valid JSON ({exc})") from None
+        if not isinstance(data, dict):
+            raise CliError(f"--robot-file {args.robot_file}: must hold a JSON object of RobotParams fields")
+        return RobotParams.from_dict(data)
+    return robot_preset(args.robot)
+
+
+def cmd_table_build(args: argparse.Namespace) -> int:
+    """``hexcot table build``: sweep the grid with the simulator and write the table."""
+    from hexcot.costmodel.table import TableGrid, build_table, default_table_path
+
+    robot = _load_robot(args)
+    base = TableGrid()
+    grid = TableGrid(slopes=args.slopes or base.slopes, mus=args.mu or base.mus, kss=args.ks or base.kss)
+    out = args.out or default_table_path()
+    command = "hexcot " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("hexcot") else None
+    table = build_table(robot, grid, workers=args.workers, quiet=args.quiet, command=command)
+    path = table.save(out)
+    md = table.metadata
+    if not args.quiet:
+        print(
+            f"wrote {path}: {md['points']} grid points in {md['build_seconds']:.1f} s "
+            f"({md['build_seconds'] / md['points'] * 1e3:.2f} ms per point), model {md['model_version']}"
+        )
+    return EXIT_OK
+
+
+def cmd_cot(args: argparse.Namespace) -> int:
+    """``hexcot cot``: look up one point of the COT table, or its curves against slope (``--curve``)."""
+    from hexcot.costmodel.table import CotTable
+
+    table = CotTable.load(args.table)
+    if args.curve:
+        curve = table.curve(args.mu, args.ks)
+        if args.plot:
+            from hexcot.costmodel.plots import plot_cot_curve
+
+            plot_cot_curve(curve, args.plot)
+        if args.json:
+            print_json(curve)
+        else:
+            print_cot_curve(curve, args.mu, args.ks)
+            if args.plot:
+                print(f"wrote {args.plot}")
+        return EXIT_OK
+    if args.slope is None:
+        raise CliError("--slope is required unless --curve is given")
+    cot = table.cot(args.slope, args.mu, args.ks)
+    out: dict[str, Any] = {
+        "slope_rad": args.slope,
+        "mu": args.mu,
+        "k_s_n_per_m": args.ks,
+        "feasible": bool(math.isfinite(cot)),
+        "cot": cot,
+        "cot_regen": table.cot(args.slope, args.mu, args.ks, regen=True),
+        "coc": table.coc(args.slope, args.mu, args.ks),
+        "speed_mps": table.speed(args.slope, args.mu, args.ks),
+    }
+    if args.json:
+        print_json(out)
+    else:
+        print_cot_point(out)
+    return EXIT_OK
+
+
+def add_model_commands(sub: argparse._SubParsersAction[Parser]) -> None:
+    """Register sim, reproduce, table build and cot."""
+    p = sub.add_parser(
+        "sim",
+        help="steady-state locomotion of the robot on one slope and surface",
+        description="Run the hexapod model from rest to steady state and print speed, COT, COC and "
+        "the energy breakdown of the steady cycle.",
+    )
+    p.add_argument("--slope", type=finite("--slope"), default=0.2, help="inclination lambda [rad], + uphill (0.2)")
+    p.add_argument("--mu", type=finite("--mu", positive=True), default=0.5, help="friction coefficient (0.5)")
+    p.add_argument(
+        "--ks", type=finite("--ks", positive=True), default=100.0, help="surface tangential stiffness k_s [N/m] (100)"
+    )
+    p.add_argument("--freq", type=finite("--freq", positive=True), default=None, help="cycle frequency f_c [Hz] (10)")
+    p.add_argument("--mass", type=finite("--mass", positive=True), default=None, help="robot mass [kg] (0.03)")
+    p.add_argument("--rigid", action="store_true", help="rigid-leg ODE model (Sec. III) instead of compliant legs")
+    p.add_argument(
+        "--free-yaw",
+        action="store_true",
+        help="let the heading rotate freely (eq. 8) instead of holding it (docs/model.md, item 13)",
+    )
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_sim)
+
+    p = sub.add_parser(
+        "reproduce",
+        help="reproduce the paper's figures 3-9 and claims table",
+        description="Write PNG figures matching the paper's Figs. 3-9 and reproduction.md, a table of "
+        "the paper's quantitative claims with hexcot's values.",
+    )
+    p.add_argument("--out", default="docs", help="output directory (docs)")
+    p.add_argument("--quick", action="store_true", help="coarser sweeps (for tests)")
+    p.set_defaults(func=cmd_reproduce)
+
+    p = sub.add_parser(
+        "table",
+        help="the COT lookup table (build)",
+        description="Build the COT/COC/speed lookup table over (slope, mu, k_s) from the simulator.",
+    )
+    tsub = p.add_subparsers(dest="table_command", metavar="ACTION")
+    tsub.required = True
+    b = tsub.add_parser(
+        "build",
+        help="sweep the grid and write the table (.npz)",
+        description="Sweep the grid with the compliant-leg model and write the table atomically. "
+        "Default grid: slopes -0.6:0.6:0.02 rad, mu 0.1..1.2 (10 values), k_s 20..1e5 N/m "
+        "(10 values, 1-2-5 series).",
+    )
+    g = b.add_mutually_exclusive_group()
+    g.add_argument("--robot", default="paper-30g", help="robot preset (paper-30g)")
+    g.add_argument("--robot-file", help="JSON file with RobotParams fields (SI units)")
+    b.add_argument("--out", help="output .npz (default: the shipped data/cot_table.npz)")
+    b.add_argument(
+        "--slopes",
+        type=axis("--slopes"),
+        help="slope axis [rad]: a,b,c or start:stop:step; write --slopes=-0.6:0.6:0.02 when it starts with -",
+    )
+    b.add_argument("--mu", type=axis("--mu"), help="mu axis, e.g. 0.1,0.3,0.5")
+    b.add_argument("--ks", type=axis("--ks", log_ok=True), help="k_s axis [N/m], e.g. log:20:1e5:8")
+    b.add_argument("--workers", type=int, help="threads (default: all cores)")
+    b.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    b.set_defaults(func=cmd_table_build)
+
+    p = sub.add_parser(
+        "cot",
+        help="look up COT, COC and speed in the table",
+        description="Query the COT table at one point, or print/plot the curves against slope.",
+    )
+    p.add_argument("--slope", type=finite("--slope"), help="inclination lambda [rad], + uphill")
+    p.add_argument("--mu", type=finite("--mu", positive=True), default=0.5, help="friction coefficient (0.5)")
+    p.add_argument("--ks", type=finite("--ks", positive=True), default=100.0, help="surface stiffness [N/m] (100)")
+    p.add_argument("--curve", action="store_true", help="COT, COC and speed against slope")
+    p.add_argument("--plot", help="with --curve: write the curves to this PNG")
+    p.add_argument("--table", help="table file (default: the shipped one)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_cot)

@@ -1,0 +1,335 @@
+"""The planner commands: ``plan`` (a route), ``range`` (what a battery reaches) and ``terrain info``."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, TypeVar
+
+from hexcot.costmodel.errors import HexcotError
+
+from .args import (
+    CONVENTIONS,
+    EXIT_CODES,
+    RAW,
+    Parser,
+    add_cost_args,
+    add_output_args,
+    add_point_args,
+    add_terrain_args,
+    para,
+)
+from .errors import EXIT_OK, CliError
+from .format import print_json, print_range, print_route, print_terrain_info, print_written
+
+if TYPE_CHECKING:
+    from hexcot.costmodel.params import Surface
+    from hexcot.planner import Battery, Cell, Range, Route, Terrain
+
+_Result = TypeVar("_Result", "Route", "Range")  # what plan and range report
+
+
+# ---- the terrain: a file, or a sample terrain's name -------------------------------------------------------------
+
+
+def terrain_source(text: str) -> str | Path:
+    """The file a TERRAIN argument names: a path that exists wins; else the file of the sample terrain of that name
+    (:data:`hexcot.planner.SAMPLES`); else CliError saying there is no such file, with the valid sample names."""
+    if Path(text).exists():
+        return text
+    from hexcot.planner import SAMPLES, sample_path
+
+    if text in SAMPLES:
+        return sample_path(text)
+    raise CliError(f"{text}: no such file, nor a sample terrain (valid names: {', '.join(sorted(SAMPLES))})")
+
+
+def _load_terrain(args: argparse.Namespace) -> tuple[Terrain, str | Path]:
+    """The terrain TERRAIN names, with --cell-size and --z-scale, and the file it was read from."""
+    from hexcot.planner import TerrainError, load_terrain
+
+    source = terrain_source(args.terrain)
+    options = {}
+    if args.cell_size is not None:
+        options["cell_size"] = args.cell_size
+    if args.z_scale is not None:
+        options["z_scale"] = args.z_scale
+    try:
+        return load_terrain(source, **options), source
+    except TerrainError as exc:  # the loader names its options; say which flags they are
+        flags = [flag for key, flag in (("cell_size", "--cell-size"), ("z_scale", "--z-scale")) if key in str(exc)]
+        if flags:
+            raise TerrainError(f"{exc} (flag {', '.join(flags)})") from None
+        raise
+
+
+# ---- the flags of plan and range, checked before any work --------------------------------------------------------
+
+
+def _point(terrain: Terrain, args: argparse.Namespace, what: str) -> Cell | tuple[float, float]:
+    """The point --start or --goal (``what``) names, checked against the terrain so that errors name the flag."""
+    from hexcot.planner import Cell, ImpassableError, NoRouteError, OutOfTerrainError
+
+    flag = f"--{what}"
+    a, b = getattr(args, what)
+    text = f"{a:g},{b:g}"
+    point: Cell | tuple[float, float]
+    if args.px:
+        if not (a.is_integer() and b.is_integer()):
+            raise CliError(f"{flag} must be integer grid indices ROW,COL with --px: {text!r}")
+        point = Cell(int(a), int(b))
+    else:
+        point = (a, b)
+    try:
+        terrain.resolve(point)
+    except OutOfTerrainError as exc:
+        raise CliError(f"{flag} {text}: {exc}") from None
+    except ImpassableError as exc:
+        raise NoRouteError(f"{flag} {text}: {exc}", f"{what}_impassable") from None
+    return point
+
+
+def _surface(args: argparse.Namespace) -> tuple[Surface | None, str | None]:
+    """(Surface or None, description): --surface NAME, or --mu with --ks, or None (the terrain's own layers)."""
+    from hexcot.costmodel.errors import ParameterError
+    from hexcot.costmodel.params import Surface, surface_preset
+
+    if args.surface is not None:
+        if args.mu is not None or args.ks is not None:
+            raise CliError("give --surface NAME or --mu MU --ks KS, not both")
+        try:
+            s = surface_preset(args.surface)
+        except ParameterError as exc:
+            raise CliError(f"--surface: {exc}") from None
+        return s, f"{args.surface} (mu {s.mu:g}, k_s {s.k_s:g} N/m)"
+    if (args.mu is None) != (args.ks is None):
+        raise CliError("--mu and --ks go together: give both, or --surface NAME")
+    if args.mu is not None:
+        return Surface(mu=args.mu, k_s=args.ks), f"mu {args.mu:g}, k_s {args.ks:g} N/m"
+    return None, None
+
+
+def _surface_label(terrain: Terrain, label: str | None) -> str:
+    if label is not None:
+        return label
+    if terrain.has_surface_layers:
+        return "the terrain's surface layers"
+    from hexcot.planner.graph import DEFAULT_SURFACE as s
+
+    return f"default (mu {s.mu:g}, k_s {s.k_s:g} N/m)"
+
+
+def _battery(args: argparse.Namespace) -> Battery | None:
+    from hexcot.planner import Battery
+
+    optional = {"usable_fraction": args.usable_fraction, "efficiency": args.efficiency}
+    if args.battery_wh is None:
+        if any(v is not None for v in optional.values()):
+            raise CliError("--usable-fraction and --efficiency need --battery-wh")
+        return None
+    return Battery(args.battery_wh, **{k: v for k, v in optional.items() if v is not None})
+
+
+def _outputs(args: argparse.Namespace) -> dict[str, Path]:
+    """Check --geojson/--plot before any work: the folder must exist; a plot is a .png."""
+    out = {}
+    for flag, key in (("--geojson", "geojson"), ("--plot", "plot")):
+        value = getattr(args, key)
+        if value is None:
+            continue
+        path = Path(value)
+        if path.is_dir():
+            raise CliError(f"{flag} {value}: is a directory, not a file name")
+        if not path.parent.is_dir():
+            raise CliError(f"{flag} {value}: folder {str(path.parent)!r} does not exist")
+        if key == "plot" and path.suffix.lower() != ".png":
+            raise CliError(f"{flag} must name a .png file: {value!r}")
+        out[key] = path
+    return out
+
+
+@contextlib.contextmanager
+def _surface_flags_named(typed: bool) -> Iterator[None]:
+    """Name --mu/--ks when the COT table refuses a surface the user typed (its error about 'mu' or 'k_s')."""
+    from hexcot.planner import PlannerError
+
+    try:
+        yield
+    except HexcotError as exc:
+        if typed and not isinstance(exc, PlannerError) and str(exc).startswith(("'mu'", "'k_s'")):
+            raise CliError(f"--mu/--ks: {exc}") from None
+        raise
+
+
+# ---- plan and range: one flow -------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class _Query:
+    """What plan and range share, from their flags: the terrain, the start, and the planner's options."""
+
+    terrain: Terrain
+    start: Cell | tuple[float, float]
+    battery: Battery | None
+    options: dict[str, Any]  # surface, regen and (when given) connectivity, for plan_route and reachable
+    surface: str  # the surface, described
+    outputs: dict[str, Path]  # --geojson, --plot
+
+
+def _query(args: argparse.Namespace) -> _Query:
+    """Check the flags (cheap ones first), load the terrain and resolve --start."""
+    outputs = _outputs(args)
+    surface, label = _surface(args)
+    battery = _battery(args)
+    terrain, _ = _load_terrain(args)
+    start = _point(terrain, args, "start")
+    options: dict[str, Any] = {"surface": surface, "regen": args.regen}
+    if args.connectivity is not None:
+        options["connectivity"] = args.connectivity
+    return _Query(terrain, start, battery, options, _surface_label(terrain, label), outputs)
+
+
+def _report(
+    args: argparse.Namespace,
+    q: _Query,
+    result: _Result,
+    *,
+    features: Callable[[_Result, Terrain], dict[str, Any]],
+    summary: Callable[[_Result, Terrain, str], None],
+    plot_as: str,
+) -> int:
+    """What plan and range do with their result (a Route or a Range): write --geojson (``features(result,
+    terrain)``) and --plot (plot_route with ``plot_as=result``), then print the result's to_dict() with the
+    surface, regen, terrain and files written under --json, else ``summary(result, terrain, surface)``."""
+    written = {}
+    if "geojson" in q.outputs:
+        from hexcot.planner.geojson import write_geojson
+
+        written["geojson"] = str(write_geojson(features(result, q.terrain), q.outputs["geojson"]))
+    if "plot" in q.outputs:
+        from hexcot.planner.plot import plot_route
+
+        drawn: dict[str, Any] = {plot_as: result}  # route= or rng=
+        written["plot"] = str(plot_route(q.terrain, path=q.outputs["plot"], **drawn))
+    if args.json:
+        print_json(
+            {
+                **result.to_dict(),
+                "surface": q.surface,
+                "regen": args.regen,
+                "terrain": q.terrain.info(),
+                "written": written,
+            }
+        )
+        return EXIT_OK
+    summary(result, q.terrain, q.surface + ("; braking work regenerated" if args.regen else ""))
+    print_written(written)
+    return EXIT_OK
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    """``hexcot plan``: the least-energy (or least-time) route from --start to --goal."""
+    from hexcot.planner import plan_route
+    from hexcot.planner.geojson import route_feature
+
+    q = _query(args)
+    goal = _point(q.terrain, args, "goal")
+    with _surface_flags_named(args.mu is not None):
+        route = plan_route(q.terrain, q.start, goal, objective=args.objective, battery=q.battery, **q.options)
+    return _report(args, q, route, features=route_feature, summary=print_route, plot_as="route")
+
+
+def cmd_range(args: argparse.Namespace) -> int:
+    """``hexcot range``: the cells --battery-wh reaches from --start, one way or out and back."""
+    from hexcot.planner import reachable
+    from hexcot.planner.geojson import range_features
+
+    q = _query(args)
+    if q.battery is None:  # argparse requires --battery-wh for range
+        raise CliError("--battery-wh is required")
+    with _surface_flags_named(args.mu is not None):
+        rng = reachable(q.terrain, q.start, q.battery, round_trip=args.round_trip, **q.options)
+    return _report(args, q, rng, features=range_features, summary=print_range, plot_as="rng")
+
+
+def cmd_terrain_info(args: argparse.Namespace) -> int:
+    """``hexcot terrain info``: shape, cell size, bounds, CRS, heights and surface layers of a terrain."""
+    terrain, source = _load_terrain(args)
+    info = terrain.info()
+    if args.json:
+        print_json({"path": str(source), **info})
+    else:
+        print_terrain_info(info, str(source))
+    return EXIT_OK
+
+
+def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
+    """Register plan, range and terrain info."""
+    p = sub.add_parser(
+        "plan",
+        help="least-energy (or least-time) route between two points on a terrain",
+        formatter_class=RAW,
+        description=para(
+            "Plan the exact least-energy (or least-time) route from --start to --goal over a terrain "
+            "and print energy [J, Wh], distance along the ground [m], time [s], mean COT, climb and "
+            "descent [m], the steepest slope [rad] and, with --battery-wh, the battery used and "
+            "remaining, where it runs out and the point of no return. --json prints the route's "
+            "totals, battery use and per-vertex profile (Route.to_dict()).",
+            CONVENTIONS,
+            EXIT_CODES,
+        ),
+    )
+    add_terrain_args(p)
+    add_point_args(p, goal=True)
+    p.add_argument(
+        "--objective", choices=("energy", "time"), default="energy", help="minimise energy (default) or time"
+    )
+    add_cost_args(p, battery_required=False)
+    add_output_args(p)
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser(
+        "range",
+        help="where a battery can take the robot from a start point",
+        formatter_class=RAW,
+        description=para(
+            "The cells the robot can reach from --start on --battery-wh, one way or (--return) out "
+            "and back, by least energy: the reachable area [m^2, planimetric], the farthest "
+            "reachable cell in a straight line, and the distance the same budget buys on level "
+            "ground.",
+            CONVENTIONS,
+            EXIT_CODES,
+        ),
+    )
+    add_terrain_args(p)
+    add_point_args(p, goal=False)
+    p.add_argument(
+        "--return",
+        dest="round_trip",
+        action="store_true",
+        help="out and back: count only cells from which the robot also gets back to the start",
+    )
+    add_cost_args(p, battery_required=True)
+    add_output_args(p)
+    p.set_defaults(func=cmd_range)
+
+    p = sub.add_parser("terrain", help="terrain files (info)", description="Inspect terrain files.")
+    tsub = p.add_subparsers(dest="terrain_command", metavar="ACTION")
+    tsub.required = True
+    i = tsub.add_parser(
+        "info",
+        help="shape, cell size, bounds, CRS, heights and surface layers of a terrain file",
+        formatter_class=RAW,
+        description=para(
+            "Load a terrain file and print its shape, cell size [m], bounds [m], CRS, height range "
+            "[m], passable fraction and whether it has per-cell surface layers.",
+            CONVENTIONS,
+            EXIT_CODES,
+        ),
+    )
+    add_terrain_args(i)
+    i.add_argument("--json", action="store_true", help="print one JSON object (Terrain.info() and the path)")
+    i.set_defaults(func=cmd_terrain_info)
