@@ -10,10 +10,10 @@ import json
 import math
 import re
 
+from hexcot.costmodel.errors import HexcotError
 from hexcot.planner import BudgetError, ImpassableError, NoRouteError, OutOfTerrainError, PlannerError, SearchLimitError
 
 from .schemas import ErrorResponse
-from .store import TerrainNotFound, UploadError
 
 ERRORS = {
     404: ("not_found", "unknown terrain id or endpoint"),
@@ -29,7 +29,40 @@ ERRORS = {
 """Status -> (code(s), when): the error table of docs/api.md."""
 
 
-class ApiError(Exception):
+class InterfaceError(HexcotError):
+    """Base class of hexcot.api's errors: the service's (:class:`ApiError`), its terrain store's
+    (:class:`StoreError`) and its settings' (:class:`SettingsError`); the CLI's CliError (kept light, in
+    hexcot.api.cli.errors) derives from HexcotError directly."""
+
+
+class SettingsError(InterfaceError):
+    """A service setting (an argument or a HEXCOT_* variable) breaks its rule; the message names it."""
+
+
+class StoreError(InterfaceError):
+    """Base class of the store's errors."""
+
+
+class TerrainNotFound(StoreError):
+    """No terrain has this id (or the id is not a valid one)."""
+
+    def __init__(self, terrain_id: str):
+        shown = terrain_id if len(terrain_id) <= 80 else terrain_id[:77] + "..."
+        super().__init__(f"no terrain {shown!r}; GET /terrains lists them")
+        self.terrain_id = terrain_id
+
+
+class UploadError(StoreError):
+    """An upload is refused. ``code`` is ``"too_large"``, ``"bad_terrain"``, ``"invalid_input"`` or
+    ``"storage_full"``; ``field`` names the form field at fault, if one is."""
+
+    def __init__(self, code: str, message: str, field: str | None = None):
+        super().__init__(message)
+        self.code = code
+        self.field = field
+
+
+class ApiError(InterfaceError):
     """An error the service reports: HTTP ``status``, a ``code``, a message naming the field and the rule."""
 
     def __init__(self, status: int, code: str, message: str, *, field: str | None = None,

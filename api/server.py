@@ -9,6 +9,7 @@ from pathlib import Path
 from hexcot.costmodel.errors import TableError
 from hexcot.costmodel.table import CotTable
 
+from .errors import SettingsError
 from .settings import ENV, Settings
 
 
@@ -39,7 +40,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1, data_dir=
         os.environ[ENV["data_dir"]] = str(Path(data_dir).expanduser().resolve())
     try:
         settings = Settings.from_env()
-    except ValueError as exc:
+    except SettingsError as exc:
         raise SystemExit(f"{exc}") from None
     try:
         CotTable.load(settings.table_path)

@@ -49,6 +49,8 @@ from pathlib import Path
 
 from hexcot.planner import MAX_CELLS
 
+from .errors import SettingsError
+
 FORM_OVERHEAD_BYTES = 65_536
 """Bytes a terrain upload's request body may carry beyond ``max_upload_bytes`` (form fields, multipart framing)."""
 
@@ -107,28 +109,28 @@ class Settings:
         for name, lo in _MINIMUM.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < lo:
-                raise ValueError(f"'{name}' must be an integer >= {lo}: {value!r}")
+                raise SettingsError(f"'{name}' must be an integer >= {lo}: {value!r}")
         for name in _POSITIVE:
             value = getattr(self, name)
             if value is None and name == "settle_rate":
                 continue
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
                     or value <= 0:
-                raise ValueError(f"'{name}' must be a finite number > 0: {value!r}")
+                raise SettingsError(f"'{name}' must be a finite number > 0: {value!r}")
             put(self, name, float(value))
         origins = self.cors_origins
         if isinstance(origins, str) or not all(isinstance(o, str) for o in origins):
-            raise ValueError(f"'cors_origins' must be a sequence of origins: {origins!r}")
+            raise SettingsError(f"'cors_origins' must be a sequence of origins: {origins!r}")
         for origin in origins:
             if not _ORIGIN.fullmatch(origin):
-                raise ValueError(f"'cors_origins' must be '*' or scheme://host[:port] origins (no path): {origin!r}")
+                raise SettingsError(f"'cors_origins' must be '*' or scheme://host[:port] origins (no path): {origin!r}")
         put(self, "cors_origins", tuple(origins))
 
     @classmethod
-    def from_env(cls, environ: Mapping[str, str] | None = None, **overrides) -> "Settings":
+    def from_env(cls, environ: Mapping[str, str] | None = None, **overrides) -> Settings:
         """Settings from ``HEXCOT_*`` variables (``environ``, default ``os.environ``); ``overrides`` win.
 
-        A variable that is set but malformed raises ValueError naming it.
+        A variable that is set but malformed raises SettingsError naming it.
         """
         environ = os.environ if environ is None else environ
         values: dict = {}
@@ -141,21 +143,21 @@ class Settings:
                 try:
                     values[f.name] = int(text.replace("_", ""))
                 except ValueError:
-                    raise ValueError(f"{var} must be an integer >= {_MINIMUM[f.name]}: {text!r}") from None
+                    raise SettingsError(f"{var} must be an integer >= {_MINIMUM[f.name]}: {text!r}") from None
                 if values[f.name] < _MINIMUM[f.name]:
-                    raise ValueError(f"{var} must be an integer >= {_MINIMUM[f.name]}: {text!r}")
+                    raise SettingsError(f"{var} must be an integer >= {_MINIMUM[f.name]}: {text!r}")
             elif f.name in _POSITIVE:
                 try:
                     values[f.name] = float(text)
                 except ValueError:
-                    raise ValueError(f"{var} must be a finite number > 0: {text!r}") from None
+                    raise SettingsError(f"{var} must be a finite number > 0: {text!r}") from None
                 if not (math.isfinite(values[f.name]) and values[f.name] > 0):
-                    raise ValueError(f"{var} must be a finite number > 0: {text!r}")
+                    raise SettingsError(f"{var} must be a finite number > 0: {text!r}")
             elif f.name == "cors_origins":
                 values[f.name] = tuple(o.strip() for o in text.split(",") if o.strip())
                 bad = [o for o in values[f.name] if not _ORIGIN.fullmatch(o)]
                 if bad:
-                    raise ValueError(f"{var} must be '*' or comma-separated scheme://host[:port] origins: "
+                    raise SettingsError(f"{var} must be '*' or comma-separated scheme://host[:port] origins: "
                                      f"{bad[0]!r}")
             else:
                 values[f.name] = Path(text)

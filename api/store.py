@@ -41,6 +41,10 @@ from hexcot.planner import (
     save_terrain,
 )
 
+from .errors import StoreError, TerrainNotFound, UploadError
+
+__all__ = ["LruCache", "StoreError", "TerrainNotFound", "TerrainRecord", "TerrainStore", "UploadError"]
+
 log = logging.getLogger("hexcot.api")
 
 ID_PATTERN = re.compile(r"[a-z0-9][a-z0-9_-]{0,63}")
@@ -82,29 +86,6 @@ _STORED_MAX_CELLS = 2**62  # our own files were checked against max_cells on upl
 _CHUNK = 1 << 20
 
 
-class StoreError(Exception):
-    """Base class of the store's errors."""
-
-
-class TerrainNotFound(StoreError):
-    """No terrain has this id (or the id is not a valid one)."""
-
-    def __init__(self, terrain_id: str):
-        shown = terrain_id if len(terrain_id) <= 80 else terrain_id[:77] + "..."
-        super().__init__(f"no terrain {shown!r}; GET /terrains lists them")
-        self.terrain_id = terrain_id
-
-
-class UploadError(StoreError):
-    """An upload is refused. ``code`` is ``"too_large"``, ``"bad_terrain"``, ``"invalid_input"`` or
-    ``"storage_full"``; ``field`` names the form field at fault, if one is."""
-
-    def __init__(self, code: str, message: str, field: str | None = None):
-        super().__init__(message)
-        self.code = code
-        self.field = field
-
-
 # --------------------------------------------------------------------------------------------------------------
 # The cache
 
@@ -118,7 +99,7 @@ class LruCache:
 
     def __init__(self, capacity: int):
         if isinstance(capacity, bool) or not isinstance(capacity, int) or capacity < 1:
-            raise ValueError(f"'capacity' must be an integer >= 1: {capacity!r}")
+            raise StoreError(f"'capacity' must be an integer >= 1: {capacity!r}")
         self.capacity = capacity
         self._data: OrderedDict[Hashable, Any] = OrderedDict()
         self._building: dict[Hashable, threading.Lock] = {}

@@ -23,6 +23,7 @@ with warnings.catch_warnings():  # starlette's TestClient warns about its httpx 
     from fastapi.testclient import TestClient
 
 from hexcot.api.app import BodyLimit, create_app
+from hexcot.api.errors import SettingsError
 from hexcot.api.settings import ENV, FORM_OVERHEAD_BYTES, Settings
 from hexcot.api.store import BUNDLED, BUNDLED_DIR, LruCache
 from hexcot.costmodel.errors import TableError
@@ -765,11 +766,11 @@ def test_settings_from_the_environment(tmp_path):
     assert s.data_dir == tmp_path and s.max_upload_bytes == 1000 and s.graph_cache_size == 3
     assert s.max_settled == 99 and s.max_cells == 4096**2 and s.table_path is None
     assert Settings.from_env({}, max_settled=5).max_settled == 5
-    with pytest.raises(ValueError, match=ENV["max_settled"]):
+    with pytest.raises(SettingsError, match=ENV["max_settled"]):
         Settings.from_env({ENV["max_settled"]: "lots"})
-    with pytest.raises(ValueError, match=ENV["graph_cache_size"]):
+    with pytest.raises(SettingsError, match=ENV["graph_cache_size"]):
         Settings.from_env({ENV["graph_cache_size"]: "0"})
-    with pytest.raises(ValueError, match="max_upload_bytes"):
+    with pytest.raises(SettingsError, match="max_upload_bytes"):
         Settings(max_upload_bytes=True)
 
 

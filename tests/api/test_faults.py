@@ -29,6 +29,7 @@ with warnings.catch_warnings():
     from fastapi.testclient import TestClient
 
 from hexcot.api.app import create_app
+from hexcot.api.errors import SettingsError
 from hexcot.api.settings import FORM_OVERHEAD_BYTES, Settings
 from hexcot.costmodel.table import default_table_path
 
@@ -497,7 +498,7 @@ def test_limits_come_from_the_environment_and_bad_values_name_the_variable():
     for var, value in (("HEXCOT_TIME_BUDGET_S", "0"), ("HEXCOT_TIME_BUDGET_S", "nan"),
                        ("HEXCOT_MAX_STORAGE_BYTES", "lots"), ("HEXCOT_CORS_ORIGINS", "https://a.example/path"),
                        ("HEXCOT_SETTLE_RATE", "-1")):
-        with pytest.raises(ValueError, match=var):
+        with pytest.raises(SettingsError, match=var):
             Settings.from_env({var: value})
 
 
