@@ -32,7 +32,7 @@ import os
 import sys
 import time
 import zipfile
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -152,34 +152,6 @@ def run_chunk(robot_dict: dict, rows: np.ndarray, options_dict: dict) -> dict:
     return out
 
 
-class _Progress:
-    """A one-line progress bar with an ETA on a terminal (stderr); silent otherwise or when quiet."""
-
-    def __init__(self, total: int, quiet: bool, stream=None):
-        self.total = total
-        self.stream = stream or sys.stderr
-        self.enabled = not quiet and hasattr(self.stream, "isatty") and self.stream.isatty()
-        self.t0 = time.perf_counter()
-        self.done = 0
-
-    def __call__(self, n: int, label: str = "grid points"):
-        self.done += n
-        if not self.enabled:
-            return
-        elapsed = time.perf_counter() - self.t0
-        frac = self.done / self.total if self.total else 1.0
-        eta = elapsed / frac - elapsed if frac > 0 else float("nan")
-        bar = "#" * int(30 * frac)
-        self.stream.write(f"\r[{bar:<30}] {frac:6.1%} {self.done}/{self.total} {label}, "
-                          f"{elapsed:5.1f} s, ETA {eta:5.1f} s ")
-        self.stream.flush()
-
-    def close(self):
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
-
-
 def _critical_slopes(robot, grid, feasible, options, executor) -> np.ndarray:
     """Per surface, the steepest uphill slope at which the robot still advances, by bisection on the simulator.
 
@@ -260,9 +232,9 @@ def build_table(
     options: SimOptions = DEFAULT_OPTIONS,
     workers: int | None = None,
     executor=None,
-    quiet: bool = True,
+    progress: Callable[[int, int], None] | None = None,
     command: str | None = None,
-) -> "CotTable":
+) -> CotTable:
     """Sweep the grid with the compliant model and return the table (not yet saved).
 
     Parameters
@@ -274,7 +246,8 @@ def build_table(
     executor : Any ``concurrent.futures.Executor``-like object (``submit`` returning futures that
         ``concurrent.futures.as_completed`` accepts); chunks of grid points are sent to it as calls of
         :func:`run_chunk` (plain arrays and dicts only). Default: a thread pool in this process.
-    quiet : No progress bar (one is drawn on stderr only when it is a terminal).
+    progress : Called as ``progress(done, total)`` after each chunk of grid points (a front end draws a bar with
+        it; the library prints nothing).
     command : The command line to record in the metadata.
     """
     robot = RobotParams() if robot is None else robot
@@ -287,13 +260,20 @@ def build_table(
         numba.set_num_threads(min(workers, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]
     t0 = time.perf_counter()
     rows = grid.points()
-    progress = _Progress(rows.shape[0], quiet)
-    flat = _run_rows(robot, rows, options, executor, progress)
+    total = int(rows.shape[0])
+    done = 0
+
+    def advance(n: int) -> None:
+        nonlocal done
+        done += n
+        if progress is not None:
+            progress(done, total)
+
+    flat = _run_rows(robot, rows, options, executor, advance)
     arrays = {key: flat[key].reshape(grid.shape) for key in ARRAY_KEYS}
     arrays["feasible"] = arrays["feasible"].astype(bool)
     arrays["cycles"] = arrays["cycles"].astype(np.int64)
     crit = _critical_slopes(robot, grid, arrays["feasible"], options, executor)
-    progress.close()
     duration = time.perf_counter() - t0
     metadata = {
         "model": "compliant SSL (Zarrouk & Fearing), costmodel.compliant.simulate",

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 from .args import Parser, axis, finite
 from .errors import EXIT_OK, CliError
 from .format import print_cot_curve, print_cot_point, print_json, print_sim
+from .progress import ProgressBar
 
 if TYPE_CHECKING:
     from hexcot.costmodel.params import RobotParams
@@ -71,7 +72,11 @@ def cmd_table_build(args: argparse.Namespace) -> int:
     grid = TableGrid(slopes=args.slopes or base.slopes, mus=args.mu or base.mus, kss=args.ks or base.kss)
     out = args.out or default_table_path()
     command = "hexcot " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("hexcot") else None
-    table = build_table(robot, grid, workers=args.workers, quiet=args.quiet, command=command)
+    bar = ProgressBar(quiet=args.quiet)
+    try:
+        table = build_table(robot, grid, workers=args.workers, progress=bar, command=command)
+    finally:
+        bar.close()
     path = table.save(out)
     md = table.metadata
     if not args.quiet:
