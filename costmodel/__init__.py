@@ -26,24 +26,47 @@ Examples
 0.065
 """
 
-from .compliant import (
-    DEFAULT_OPTIONS,
-    BatchResult,
-    SimOptions,
-    Trace,
-    pack_params,
-    simulate,
-    simulate_batch,
-    simulate_trace,
-)
-from .energy import SteadyState, cost_of_climbing, cost_of_transport
+from importlib import import_module
+from typing import TYPE_CHECKING, Any
+
+# The errors are light and everything else imports them: loaded at once. The rest loads on first use (PEP 562), so
+# that importing one submodule (or the CLI's error classes) does not compile the simulators.
 from .errors import CostModelError, HexcotError, ParameterError, TableError
-from .params import ROBOTS, SURFACES, G, RobotParams, Surface, SurfacePreset, normal_loads, robot_preset, surface_preset
-from .rigid import simulate_rigid, simulate_rigid_trace, thrust_rigid, torque_rigid
-from .table import MODEL_VERSION, CotTable, TableGrid, build_table, default_table_path
+
+_LAZY = {
+    "RobotParams": "params",
+    "Surface": "params",
+    "SurfacePreset": "params",
+    "ROBOTS": "params",
+    "SURFACES": "params",
+    "robot_preset": "params",
+    "surface_preset": "params",
+    "normal_loads": "params",
+    "G": "params",
+    "SimOptions": "compliant",
+    "DEFAULT_OPTIONS": "compliant",
+    "simulate": "compliant",
+    "simulate_trace": "compliant",
+    "simulate_batch": "compliant",
+    "pack_params": "compliant",
+    "BatchResult": "compliant",
+    "Trace": "compliant",
+    "simulate_rigid": "rigid",
+    "simulate_rigid_trace": "rigid",
+    "thrust_rigid": "rigid",
+    "torque_rigid": "rigid",
+    "SteadyState": "energy",
+    "cost_of_transport": "energy",
+    "cost_of_climbing": "energy",
+    "CotTable": "table",
+    "TableGrid": "table",
+    "build_table": "table",
+    "default_table_path": "table",
+    "MODEL_VERSION": "table",
+}
+"""Public name -> the submodule that defines it (imported when the name is first used)."""
 
 __all__ = [
-    # parameters and presets
     "RobotParams",
     "Surface",
     "SurfacePreset",
@@ -53,7 +76,6 @@ __all__ = [
     "surface_preset",
     "normal_loads",
     "G",
-    # the models
     "SimOptions",
     "DEFAULT_OPTIONS",
     "simulate",
@@ -69,15 +91,54 @@ __all__ = [
     "SteadyState",
     "cost_of_transport",
     "cost_of_climbing",
-    # the table
     "CotTable",
     "TableGrid",
     "build_table",
     "default_table_path",
     "MODEL_VERSION",
-    # errors
     "HexcotError",
     "CostModelError",
     "ParameterError",
     "TableError",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    value = getattr(import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
+
+
+if TYPE_CHECKING:
+    from .compliant import (
+        DEFAULT_OPTIONS,
+        BatchResult,
+        SimOptions,
+        Trace,
+        pack_params,
+        simulate,
+        simulate_batch,
+        simulate_trace,
+    )
+    from .energy import SteadyState, cost_of_climbing, cost_of_transport
+    from .params import (
+        ROBOTS,
+        SURFACES,
+        G,
+        RobotParams,
+        Surface,
+        SurfacePreset,
+        normal_loads,
+        robot_preset,
+        surface_preset,
+    )
+    from .rigid import simulate_rigid, simulate_rigid_trace, thrust_rigid, torque_rigid
+    from .table import MODEL_VERSION, CotTable, TableGrid, build_table, default_table_path
