@@ -21,10 +21,9 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from hexcot.costmodel.params import ROBOTS
 from hexcot.costmodel.table import CotTable
 
-from .routes import catalog, cot, health, plan, terrains
-from .routes import web
 from .budget import measured_settle_rate
 from .errors import ERRORS, ApiError, validation_error
+from .routes import catalog, cot, health, plan, terrains, web
 from .settings import Settings
 from .store import LruCache, TerrainStore
 
@@ -52,8 +51,11 @@ class BodyLimit:
         self.max_bytes = max_bytes
 
     def _response(self) -> JSONResponse:
-        return _json_error(413, "too_large", f"the request body exceeds {self.max_bytes} bytes (max_upload_bytes "
-                           "plus the form's overhead)")
+        return _json_error(
+            413,
+            "too_large",
+            f"the request body exceeds {self.max_bytes} bytes (max_upload_bytes plus the form's overhead)",
+        )
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -124,8 +126,9 @@ def _install_error_handlers(app: FastAPI) -> None:
     async def http_error(request: Request, exc: StarletteHTTPException):
         status = exc.status_code
         if status == 400:  # FastAPI's "There was an error parsing the body": invalid input like any other
-            return _json_error(422, "invalid_input", "the request body could not be parsed (malformed JSON or "
-                               "multipart form)")
+            return _json_error(
+                422, "invalid_input", "the request body could not be parsed (malformed JSON or multipart form)"
+            )
         code = ERRORS.get(status, ("http_error",))[0].split(" ")[0]
         if status == 404:
             message = f"no such endpoint: {request.method} {request.url.path[:200]}"
@@ -133,14 +136,16 @@ def _install_error_handlers(app: FastAPI) -> None:
             message = f"{request.method} is not allowed on {request.url.path[:200]}"
             allowed = _allowed_methods(request)
             if allowed:  # every route on this path, not only the first one Starlette tried (RFC 9110 15.5.6)
-                return JSONResponse(ApiError(status, code, message).body(), status_code=status,
-                                    headers={"Allow": allowed})
+                return JSONResponse(
+                    ApiError(status, code, message).body(), status_code=status, headers={"Allow": allowed}
+                )
         elif status == 413:
             message = "the request body is too large"
         else:
             message = str(exc.detail) if isinstance(exc.detail, str) else "HTTP error"
-        return JSONResponse(ApiError(status, code, message).body(), status_code=status,
-                            headers=getattr(exc, "headers", None))
+        return JSONResponse(
+            ApiError(status, code, message).body(), status_code=status, headers=getattr(exc, "headers", None)
+        )
 
     @app.exception_handler(Exception)
     async def internal_error(request: Request, exc: Exception):
@@ -171,8 +176,7 @@ def refine_openapi(schema: dict, table: CotTable) -> dict:
       that sent the text ``null`` (as a generator reading ``anyOf [number, null]`` does) was told it is not a
       number; and the form takes no other fields (``additionalProperties: false``), as the route enforces.
     """
-    ranges = {"mu": (float(table.mus[0]), float(table.mus[-1])),
-              "ks": (float(table.kss[0]), float(table.kss[-1]))}
+    ranges = {"mu": (float(table.mus[0]), float(table.mus[-1])), "ks": (float(table.kss[0]), float(table.kss[-1]))}
     ranges["k_s"] = ranges["ks"]
     for path in ("/cot", "/cot/curve"):
         for param in schema["paths"][path]["get"].get("parameters", ()):
@@ -209,11 +213,19 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     """
     settings = Settings.from_env() if settings is None else settings
     table = CotTable.load(settings.table_path)
-    store = TerrainStore(settings.data_dir, max_cells=settings.max_cells, keep_loaded=settings.graph_cache_size,
-                         max_storage_bytes=settings.max_storage_bytes)
+    store = TerrainStore(
+        settings.data_dir,
+        max_cells=settings.max_cells,
+        keep_loaded=settings.graph_cache_size,
+        max_storage_bytes=settings.max_storage_bytes,
+    )
 
-    app = FastAPI(title="hexcot", version=health.VERSION, summary="energy-aware route planning for small hexapods",
-                  description=DESCRIPTION)
+    app = FastAPI(
+        title="hexcot",
+        version=health.VERSION,
+        summary="energy-aware route planning for small hexapods",
+        description=DESCRIPTION,
+    )
     app.state.settings = settings
     app.state.table = table
     app.state.store = store
@@ -232,11 +244,16 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.openapi = openapi  # type: ignore[method-assign]  # FastAPI's documented way to extend the schema
     app.add_middleware(BodyLimit, max_bytes=settings.max_body_bytes)
     if settings.cors_origins:  # off unless configured: no Access-Control-Allow-Origin header at all
-        app.add_middleware(CORSMiddleware, allow_origins=list(settings.cors_origins), allow_methods=["GET", "POST"],
-                           allow_headers=["content-type"], allow_credentials=False, max_age=600)
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=list(settings.cors_origins),
+            allow_methods=["GET", "POST"],
+            allow_headers=["content-type"],
+            allow_credentials=False,
+            max_age=600,
+        )
     for module in (health, catalog, cot, terrains, plan):
         app.include_router(module.router)
     app.include_router(web.router)
     app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")
     return app
-

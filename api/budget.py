@@ -74,7 +74,11 @@ class RequestBudget:
     def error(self, exc: SearchLimitError) -> ApiError:
         if not self.by_time:
             return from_planner(exc)
-        return ApiError(422, "over_limit", f"the query is over the per-request time budget 'time_budget_s' = "
-                        f"{self.settings.time_budget_s:g} s: at {self.rate:.3g} cells/s that is {self.cells} cells "
-                        f"for each of its {self.searches} search(es), and the search needed more; ask for a "
-                        "shorter route, a smaller battery or a smaller terrain")
+        return ApiError(
+            422,
+            "over_limit",
+            f"the query is over the per-request time budget 'time_budget_s' = "
+            f"{self.settings.time_budget_s:g} s: at {self.rate:.3g} cells/s that is {self.cells} cells "
+            f"for each of its {self.searches} search(es), and the search needed more; ask for a "
+            "shorter route, a smaller battery or a smaller terrain",
+        )

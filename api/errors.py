@@ -19,10 +19,12 @@ ERRORS = {
     404: ("not_found", "unknown terrain id or endpoint"),
     405: ("method_not_allowed", "the endpoint does not take this method"),
     413: ("too_large", "the upload (or request body) exceeds max_upload_bytes"),
-    422: ("invalid_input | out_of_terrain | no_route | bad_terrain | over_limit",
-          "invalid input (naming the field and the rule; also a body that cannot be parsed), a point outside the "
-          "terrain, no route (with the reason), an unreadable or unsupported terrain file, or a query over the "
-          "per-query search limit"),
+    422: (
+        "invalid_input | out_of_terrain | no_route | bad_terrain | over_limit",
+        "invalid input (naming the field and the rule; also a body that cannot be parsed), a point outside the "
+        "terrain, no route (with the reason), an unreadable or unsupported terrain file, or a query over the "
+        "per-query search limit",
+    ),
     500: ("internal", "an unexpected server error (no details are given)"),
     507: ("storage_full", "storing the upload would pass max_storage_bytes (the stored terrains' disk cap)"),
 }
@@ -65,8 +67,7 @@ class UploadError(StoreError):
 class ApiError(InterfaceError):
     """An error the service reports: HTTP ``status``, a ``code``, a message naming the field and the rule."""
 
-    def __init__(self, status: int, code: str, message: str, *, field: str | None = None,
-                 reason: str | None = None):
+    def __init__(self, status: int, code: str, message: str, *, field: str | None = None, reason: str | None = None):
         super().__init__(message)
         self.status = status
         self.code = code
@@ -110,8 +111,13 @@ def from_planner(exc: PlannerError, *, field: str | None = None) -> ApiError:
     terrain's name, never a file: terrains are loaded before a query starts)."""
     msg = str(exc)
     if isinstance(exc, NoRouteError):
-        return ApiError(422, "no_route", msg, reason=exc.reason,
-                        field=field or {"start_impassable": "start", "goal_impassable": "goal"}.get(exc.reason))
+        return ApiError(
+            422,
+            "no_route",
+            msg,
+            reason=exc.reason,
+            field=field or {"start_impassable": "start", "goal_impassable": "goal"}.get(exc.reason),
+        )
     if isinstance(exc, ImpassableError):
         return ApiError(422, "no_route", msg, reason=f"{field or 'start'}_impassable", field=field)
     if isinstance(exc, OutOfTerrainError):
@@ -196,14 +202,16 @@ def describe(err: dict) -> tuple[str, str | None]:
     """One validation error as (message, field)."""
     if err.get("type") == "json_invalid":
         detail = (err.get("ctx") or {}).get("error")
-        return f"the request body is not valid JSON ({detail})" if detail else "the request body is not valid JSON", \
-            None
+        return (
+            f"the request body is not valid JSON ({detail})" if detail else "the request body is not valid JSON",
+            None,
+        )
     field = _field(err.get("loc", ()))
     rule, show = _rule(err)
     named = re.match(r"'([A-Za-z_][\w.]*)'", rule)
     if named and err.get("type") == "value_error":  # a validator's message naming its own field
         field = f"{field}.{named.group(1)}" if field else named.group(1)
-        msg = f"'{field}'{rule[named.end():]}"
+        msg = f"'{field}'{rule[named.end() :]}"
     else:
         msg = f"'{field}' {rule}" if field else f"the request body {rule}"
     if show and "input" in err:

@@ -17,9 +17,21 @@ from .errors import ApiError, from_planner
 from .store import LruCache, TerrainRecord
 
 
-def get_graph(graphs: LruCache, record: TerrainRecord, terrain: Terrain, *, surface: Surface | None,
-              surface_key: tuple, robot: RobotParams, robot_key: str, connectivity: int, objective: str,
-              regen: bool, time_cost_w: float | None, table: CotTable) -> GridGraph:
+def get_graph(
+    graphs: LruCache,
+    record: TerrainRecord,
+    terrain: Terrain,
+    *,
+    surface: Surface | None,
+    surface_key: tuple,
+    robot: RobotParams,
+    robot_key: str,
+    connectivity: int,
+    objective: str,
+    regen: bool,
+    time_cost_w: float | None,
+    table: CotTable,
+) -> GridGraph:
     """The prepared graph for these settings, from the LRU cache (built with ``planner.prepare`` on a miss).
 
     Key: (terrain id, terrain version, surface, robot, connectivity, objective, regen, time_cost_w).
@@ -27,8 +39,16 @@ def get_graph(graphs: LruCache, record: TerrainRecord, terrain: Terrain, *, surf
     key = (record.id, record.version, surface_key, robot_key, connectivity, objective, regen, time_cost_w)
 
     def build():
-        return prepare(terrain, robot=robot, surface=surface, objective=objective, time_cost_w=time_cost_w,
-                       connectivity=connectivity, regen=regen, table=table)
+        return prepare(
+            terrain,
+            robot=robot,
+            surface=surface,
+            objective=objective,
+            time_cost_w=time_cost_w,
+            connectivity=connectivity,
+            regen=regen,
+            table=table,
+        )
 
     try:
         graph, _ = graphs.get_or_build(key, build)

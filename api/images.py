@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from hexcot.costmodel.util import jsonable
 from hexcot.planner import Range, Terrain
 
 PNG_LEVELS = 65534
@@ -28,7 +29,7 @@ def range_raster(rng: Range, kind: str) -> dict:
     energy = np.where(rng.reachable, rng.energy_to_reach, np.nan)
     shape = list(energy.shape)
     if kind == "array":
-        rows = [[v if math.isfinite(v) else None for v in row] for row in energy.tolist()]
+        rows = jsonable(energy)
         return {"format": "array", "shape": shape, "energy_to_reach_j": rows}
     from PIL import Image
 
@@ -41,8 +42,13 @@ def range_raster(rng: Range, kind: str) -> dict:
     levels[ok] = np.clip(1 + np.rint((energy[ok] - offset) / level), 1, PNG_LEVELS + 1).astype(np.uint16)
     buf = io.BytesIO()
     Image.fromarray(levels).save(buf, format="PNG", optimize=False)
-    return {"format": "png", "shape": shape, "png_base64": base64.b64encode(buf.getvalue()).decode("ascii"),
-            "offset_j": offset, "level_j": level}
+    return {
+        "format": "png",
+        "shape": shape,
+        "png_base64": base64.b64encode(buf.getvalue()).decode("ascii"),
+        "offset_j": offset,
+        "level_j": level,
+    }
 
 
 def _hex(rgb) -> str:
@@ -68,8 +74,12 @@ def render_hillshade(terrain: Terrain) -> tuple[bytes, dict]:
     height_px, width_px = pixels.shape[:2]
     xmin, ymin, xmax, ymax = terrain.bounds
     # the last row / column of samples stands for a whole block of cells, which may reach past the edge
-    image_bounds = [xmin, ymin if height_px * stride == nrows else ymax - height_px * stride * terrain.dy,
-                    xmax if width_px * stride == ncols else xmin + width_px * stride * terrain.dx, ymax]
+    image_bounds = [
+        xmin,
+        ymin if height_px * stride == nrows else ymax - height_px * stride * terrain.dy,
+        xmax if width_px * stride == ncols else xmin + width_px * stride * terrain.dx,
+        ymax,
+    ]
     meta = {
         "bounds_m": [float(v) for v in terrain.bounds],
         "image_bounds_m": [float(v) for v in image_bounds],

@@ -9,8 +9,17 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import (BaseModel, BeforeValidator, ConfigDict, Field, StrictBool, StrictInt, StrictStr,
-                      field_validator, model_validator)
+from pydantic import (
+    BaseModel,
+    BeforeValidator,
+    ConfigDict,
+    Field,
+    StrictBool,
+    StrictInt,
+    StrictStr,
+    field_validator,
+    model_validator,
+)
 
 from hexcot.costmodel.params import SURFACES
 
@@ -54,8 +63,9 @@ class ErrorBody(BaseModel):
     code: str = Field(description="machine-readable error code, e.g. 'not_found', 'invalid_input', 'no_route'")
     message: str = Field(description="what is wrong, naming the field and the rule")
     field: str | None = Field(None, description="the request field at fault, dotted ('start.x'), when there is one")
-    reason: str | None = Field(None, description="for 'no_route': blocked, too_steep, start_impassable or "
-                               "goal_impassable")
+    reason: str | None = Field(
+        None, description="for 'no_route': blocked, too_steep, start_impassable or goal_impassable"
+    )
 
 
 class ErrorResponse(BaseModel):
@@ -71,10 +81,16 @@ class ErrorResponse(BaseModel):
 class Point(_Request):
     """A point on a terrain: map coordinates ``{"x", "y"}`` [m], or a grid cell ``{"row", "col"}``."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={
-        "examples": [{"x": 0.25, "y": 3.0}, {"row": 60, "col": 5}],
-        "oneOf": [_form({"x": _NUMBER, "y": _NUMBER}, ("row", "col")),
-                  _form({"row": _INDEX, "col": _INDEX}, ("x", "y"))]})
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [{"x": 0.25, "y": 3.0}, {"row": 60, "col": 5}],
+            "oneOf": [
+                _form({"x": _NUMBER, "y": _NUMBER}, ("row", "col")),
+                _form({"row": _INDEX, "col": _INDEX}, ("x", "y")),
+            ],
+        },
+    )
 
     x: float | None = number(None, description="map x (east) [m]")
     y: float | None = number(None, description="map y (north) [m]")
@@ -86,32 +102,40 @@ class Point(_Request):
         xy = (self.x is not None, self.y is not None)
         rc = (self.row is not None, self.col is not None)
         if any(xy) and any(rc):
-            raise ValueError("must be {\"x\", \"y\"} (map coordinates [m]) or {\"row\", \"col\"} (grid cell), "
-                             "not both")
+            raise ValueError('must be {"x", "y"} (map coordinates [m]) or {"row", "col"} (grid cell), not both')
         if any(xy) and not all(xy):
             raise ValueError("must give both 'x' and 'y' [m]")
         if any(rc) and not all(rc):
             raise ValueError("must give both 'row' and 'col'")
         if not any(xy) and not any(rc):
-            raise ValueError("must be {\"x\", \"y\"} (map coordinates [m]) or {\"row\", \"col\"} (grid cell)")
+            raise ValueError('must be {"x", "y"} (map coordinates [m]) or {"row", "col"} (grid cell)')
         return self
 
 
 class SurfaceSpec(_Request):
     """The ground: a named preset, a uniform (mu, k_s), or the terrain's own per-cell layers."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={
-        "examples": [{"preset": "grass"}, {"mu": 0.5, "k_s": 100}, {"layers": True}],
-        "oneOf": [_form({"preset": {"type": "string"}}, ("mu", "k_s", "layers")),
-                  _form({"mu": _NUMBER, "k_s": _NUMBER}, ("preset", "layers")),
-                  _form({"layers": {"const": True}}, ("preset", "mu", "k_s"))]})
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [{"preset": "grass"}, {"mu": 0.5, "k_s": 100}, {"layers": True}],
+            "oneOf": [
+                _form({"preset": {"type": "string"}}, ("mu", "k_s", "layers")),
+                _form({"mu": _NUMBER, "k_s": _NUMBER}, ("preset", "layers")),
+                _form({"layers": {"const": True}}, ("preset", "mu", "k_s")),
+            ],
+        },
+    )
 
-    preset: StrictStr | None = Field(None, description=f"a surface preset (GET /surfaces): {', '.join(SURFACES)}",
-                                     json_schema_extra={"enum": [*SURFACES, None]})
-    mu: float | None = number(None, gt=0, description="Coulomb friction coefficient [-], within the COT table's "
-                              "range")
-    k_s: float | None = number(None, gt=0, description="surface tangential stiffness [N/m], within the COT "
-                               "table's range")
+    preset: StrictStr | None = Field(
+        None,
+        description=f"a surface preset (GET /surfaces): {', '.join(SURFACES)}",
+        json_schema_extra={"enum": [*SURFACES, None]},
+    )
+    mu: float | None = number(None, gt=0, description="Coulomb friction coefficient [-], within the COT table's range")
+    k_s: float | None = number(
+        None, gt=0, description="surface tangential stiffness [N/m], within the COT table's range"
+    )
     layers: Literal[True] | None = Field(None, description="true: the terrain's own per-cell surface layers")
 
     @field_validator("preset")
@@ -125,8 +149,7 @@ class SurfaceSpec(_Request):
     def _one_form(self):
         forms = [self.preset is not None, self.mu is not None or self.k_s is not None, self.layers is not None]
         if sum(forms) != 1:
-            raise ValueError("must be exactly one of {\"preset\": NAME}, {\"mu\": .., \"k_s\": ..} or "
-                             "{\"layers\": true}")
+            raise ValueError('must be exactly one of {"preset": NAME}, {"mu": .., "k_s": ..} or {"layers": true}')
         if forms[1] and (self.mu is None or self.k_s is None):
             raise ValueError("must give both 'mu' and 'k_s' [N/m]")
         return self
@@ -147,19 +170,24 @@ class BatterySpec(_Request):
     ``efficiency``; the mechanical budget is capacity_wh * 3600 * usable_fraction * efficiency [J]."""
 
     capacity_wh: float = number(ge=MIN_CAPACITY_WH, le=MAX_CAPACITY_WH, description="battery capacity [Wh]")
-    usable_fraction: float = number(1.0, ge=MIN_FRACTION, le=1, description="fraction of the capacity that may "
-                                    "be drawn")
-    efficiency: float = number(1.0, ge=MIN_FRACTION, le=1, description="drivetrain efficiency (1: the paper's "
-                               "mechanical energy)")
+    usable_fraction: float = number(
+        1.0, ge=MIN_FRACTION, le=1, description="fraction of the capacity that may be drawn"
+    )
+    efficiency: float = number(
+        1.0, ge=MIN_FRACTION, le=1, description="drivetrain efficiency (1: the paper's mechanical energy)"
+    )
 
 
 Connectivity = Literal[4, 8, 16, 32]
 
 _TERRAIN = Field(description="terrain id (GET /terrains)", examples=["cone_hill"])
-_ROBOT = Field(None, description="robot preset (GET /robots); default the COT table's robot. Only the "
-               "table's robot can be planned for.")
-_SURFACE = Field(None, description="default: the terrain's own layers if it has them, else the 'paper' surface "
-                 "(mu 0.5, k_s 100 N/m)")
+_ROBOT = Field(
+    None,
+    description="robot preset (GET /robots); default the COT table's robot. Only the table's robot can be planned for.",
+)
+_SURFACE = Field(
+    None, description="default: the terrain's own layers if it has them, else the 'paper' surface (mu 0.5, k_s 100 N/m)"
+)
 _CONNECTIVITY: Any = Field(16, description="neighbours per cell: 4, 8, 16 or 32")
 _REGEN = Field(False, description="credit braking work on descents (a battery that takes energy back)")
 
@@ -167,23 +195,40 @@ _REGEN = Field(False, description="credit braking work on descents (a battery th
 class RouteRequest(_Request):
     """``POST /route``: the least-energy (or least-time) route between two points of a terrain."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={
-        "examples": [{"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60},
-                      "battery": {"capacity_wh": 0.0005}, "profile": False}],
-        # time_cost_w goes with objective "mix", and only with it
-        "anyOf": [{"required": ["objective", "time_cost_w"],
-                   "properties": {"objective": {"const": "mix"}, "time_cost_w": _NUMBER}},
-                  {"properties": {"objective": {"enum": ["energy", "time"]}, "time_cost_w": {"type": "null"}}}]})
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [
+                {
+                    "terrain": "cone_hill",
+                    "start": {"row": 60, "col": 5},
+                    "goal": {"row": 60, "col": 60},
+                    "battery": {"capacity_wh": 0.0005},
+                    "profile": False,
+                }
+            ],
+            # time_cost_w goes with objective "mix", and only with it
+            "anyOf": [
+                {
+                    "required": ["objective", "time_cost_w"],
+                    "properties": {"objective": {"const": "mix"}, "time_cost_w": _NUMBER},
+                },
+                {"properties": {"objective": {"enum": ["energy", "time"]}, "time_cost_w": {"type": "null"}}},
+            ],
+        },
+    )
 
     terrain: StrictStr = _TERRAIN
     start: Point
     goal: Point
     surface: SurfaceSpec | None = _SURFACE
     robot: StrictStr | None = _ROBOT
-    objective: Literal["energy", "time", "mix"] = Field("energy", description="minimise energy, time, or energy "
-                                                        "+ time_cost_w * time ('mix')")
-    time_cost_w: float | None = number(None, ge=0, le=MAX_TIME_COST_W, description="for objective 'mix': the "
-                                       "price of time [W = J/s]")
+    objective: Literal["energy", "time", "mix"] = Field(
+        "energy", description="minimise energy, time, or energy + time_cost_w * time ('mix')"
+    )
+    time_cost_w: float | None = number(
+        None, ge=0, le=MAX_TIME_COST_W, description="for objective 'mix': the price of time [W = J/s]"
+    )
     connectivity: Connectivity = _CONNECTIVITY
     battery: BatterySpec | None = Field(None, description="report the battery use along the route")
     regen: StrictBool = _REGEN
@@ -201,9 +246,19 @@ class RouteRequest(_Request):
 class RangeRequest(_Request):
     """``POST /range``: the cells reachable from a start on a battery, one way or out and back."""
 
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [
-        {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 0.0001},
-         "round_trip": True}]})
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [
+                {
+                    "terrain": "cone_hill",
+                    "start": {"row": 60, "col": 5},
+                    "battery": {"capacity_wh": 0.0001},
+                    "round_trip": True,
+                }
+            ]
+        },
+    )
 
     terrain: StrictStr = _TERRAIN
     start: Point
@@ -213,8 +268,9 @@ class RangeRequest(_Request):
     robot: StrictStr | None = _ROBOT
     connectivity: Connectivity = _CONNECTIVITY
     regen: StrictBool = _REGEN
-    raster: Literal["array", "png"] | None = Field(None, description="also return the energy-to-reach raster: "
-                                                   "nested lists, or a base64 16-bit greyscale PNG")
+    raster: Literal["array", "png"] | None = Field(
+        None, description="also return the energy-to-reach raster: nested lists, or a base64 16-bit greyscale PNG"
+    )
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -241,21 +297,26 @@ class Health(BaseModel):
     status: Literal["ok"]
     version: str
     table: TableInfo
-    graph_cache: CacheStats = Field(description="the prepared-graph cache: a repeated query on one terrain with "
-                                    "the same settings is a hit")
+    graph_cache: CacheStats = Field(
+        description="the prepared-graph cache: a repeated query on one terrain with the same settings is a hit"
+    )
     terrains: dict[str, int] = Field(description="how many terrains there are of each kind")
-    limits: dict[str, int | float] = Field(description="max_upload_bytes, max_cells, max_settled, "
-                                           "max_raster_cells, graph_cache_size, max_concurrent_queries, "
-                                           "max_storage_bytes, time_budget_s [s], settle_rate_cells_per_s (what "
-                                           "the time budget is converted to cells with)")
+    limits: dict[str, int | float] = Field(
+        description="max_upload_bytes, max_cells, max_settled, "
+        "max_raster_cells, graph_cache_size, max_concurrent_queries, "
+        "max_storage_bytes, time_budget_s [s], settle_rate_cells_per_s (what "
+        "the time budget is converted to cells with)"
+    )
 
 
 class RobotOut(BaseModel):
     name: str
     table: bool = Field(description="the COT table was built for this robot (routes can be planned for it)")
-    params: dict = Field(description="RobotParams fields: mass [kg], k_l [N/m], k_r [N m/rad], leg_length [m], "
-                         "alpha_0 and alpha_step [rad], width [m], freq [Hz], body_length [m], hip_spacing [m], "
-                         "inertia [kg m^2]")
+    params: dict = Field(
+        description="RobotParams fields: mass [kg], k_l [N/m], k_r [N m/rad], leg_length [m], "
+        "alpha_0 and alpha_step [rad], width [m], freq [Hz], body_length [m], hip_spacing [m], "
+        "inertia [kg m^2]"
+    )
 
 
 class RobotsOut(BaseModel):
@@ -313,15 +374,14 @@ class TerrainOut(BaseModel):
     name: str | None
     shape: list[int] = Field(description="[rows, cols]")
     cell_size_m: list[float] = Field(description="[dx, dy] [m]")
-    bounds_m: list[float] = Field(description="[xmin, ymin, xmax, ymax] of the outer cell edges, map coordinates "
-                                  "[m]")
-    crs: str | None = Field(description="the map CRS (metric), or null: local coordinates, origin at the centre "
-                            "of the lower-left cell")
+    bounds_m: list[float] = Field(description="[xmin, ymin, xmax, ymax] of the outer cell edges, map coordinates [m]")
+    crs: str | None = Field(
+        description="the map CRS (metric), or null: local coordinates, origin at the centre of the lower-left cell"
+    )
     height_range_m: list[float]
     passable_fraction: float
     has_surface_layers: bool
-    surface_classes: list[SurfaceClass] | None = Field(description="the class map's legend, when the terrain has "
-                                                       "one")
+    surface_classes: list[SurfaceClass] | None = Field(description="the class map's legend, when the terrain has one")
     source_filename: str | None = Field(description="uploaded: the client's file name")
     uploaded_utc: str | None
     sha256: str | None = Field(description="uploaded: SHA-256 of the stored .npz")
@@ -362,8 +422,9 @@ class BatteryUseOut(BaseModel):
     remaining_wh: float
     runs_out: bool
     runs_out_at: RouteVertex | None = Field(description="the first vertex the budget does not reach")
-    point_of_no_return: RouteVertex | None = Field(description="the last vertex from which the start can still be "
-                                                   "reached on what is left")
+    point_of_no_return: RouteVertex | None = Field(
+        description="the last vertex from which the start can still be reached on what is left"
+    )
 
 
 class RouteProfile(BaseModel):
@@ -401,7 +462,7 @@ class RouteOut(BaseModel):
     settled_cells: int = Field(description="cells the search settled (the per-query limit counts these)")
     note: str
     battery: BatteryUseOut | None
-    profile: RouteProfile | None = Field(description="per vertex and per segment; null with \"profile\": false")
+    profile: RouteProfile | None = Field(description='per vertex and per segment; null with "profile": false')
     geojson: dict = Field(description="a GeoJSON Feature (LineString) of the route, planner.geojson.route_feature")
 
 
@@ -433,9 +494,13 @@ class RasterOut(BaseModel):
     format: Literal["array", "png"]
     shape: list[int] = Field(description="[rows, cols], row 0 at the north edge")
     energy_to_reach_j: list[list[float | None]] | None = Field(
-        None, description="array: least energy from the start to each cell [J]; null outside the range")
-    png_base64: str | None = Field(None, description="png: 16-bit greyscale PNG, base64; level 0 outside the "
-                                   "range, else energy_j = offset_j + (level - 1) * level_j")
+        None, description="array: least energy from the start to each cell [J]; null outside the range"
+    )
+    png_base64: str | None = Field(
+        None,
+        description="png: 16-bit greyscale PNG, base64; level 0 outside the "
+        "range, else energy_j = offset_j + (level - 1) * level_j",
+    )
     offset_j: float | None = None
     level_j: float | None = None
 
@@ -449,13 +514,17 @@ class RangeOut(BaseModel):
     budget_wh: float
     area_m2: float = Field(description="planimetric (map) area of the reachable cells [m^2]")
     reachable_cells: int
-    farthest: FarthestOut | None = Field(description="the reachable cell farthest from the start in a straight "
-                                         "line; null when none is")
-    flat_range_m: float | None = Field(description="what the budget buys on level ground on the start's surface "
-                                       "[m]: budget / (COT(0) m g)")
+    farthest: FarthestOut | None = Field(
+        description="the reachable cell farthest from the start in a straight line; null when none is"
+    )
+    flat_range_m: float | None = Field(
+        description="what the budget buys on level ground on the start's surface [m]: budget / (COT(0) m g)"
+    )
     surface: SurfaceUsed
     settled_cells: int
     note: str
-    geojson: dict = Field(description="a GeoJSON FeatureCollection: reachable area, start, farthest point "
-                          "(planner.geojson.range_features)")
+    geojson: dict = Field(
+        description="a GeoJSON FeatureCollection: reachable area, start, farthest point "
+        "(planner.geojson.range_features)"
+    )
     raster: RasterOut | None = None

@@ -49,14 +49,20 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1, data_dir=
     try:
         (settings.data_dir / "terrains").mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise SystemExit(f"cannot use the data dir {settings.data_dir}: "
-                         f"{exc.strerror or exc}") from None
+        raise SystemExit(f"cannot use the data dir {settings.data_dir}: {exc.strerror or exc}") from None
 
     import uvicorn
 
     if workers == 1 or not hasattr(socket, "SO_REUSEPORT"):
-        uvicorn.run("hexcot.api.app:create_app", factory=True, host=host, port=port, workers=workers, log_level="info",
-                    server_header=False)
+        uvicorn.run(
+            "hexcot.api.app:create_app",
+            factory=True,
+            host=host,
+            port=port,
+            workers=workers,
+            log_level="info",
+            server_header=False,
+        )
         return
     _serve_reuseport(host, port, workers)
 

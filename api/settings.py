@@ -47,6 +47,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
+from hexcot.costmodel.util import check_number
 from hexcot.planner import MAX_CELLS
 
 from .errors import SettingsError
@@ -70,8 +71,15 @@ ENV = {
 }
 """The environment variable of each field."""
 
-_MINIMUM = {"max_upload_bytes": 1, "max_cells": 4, "graph_cache_size": 1, "max_settled": 1, "max_raster_cells": 4,
-            "max_concurrent_queries": 1, "max_storage_bytes": 1}
+_MINIMUM = {
+    "max_upload_bytes": 1,
+    "max_cells": 4,
+    "graph_cache_size": 1,
+    "max_settled": 1,
+    "max_raster_cells": 4,
+    "max_concurrent_queries": 1,
+    "max_storage_bytes": 1,
+}
 _POSITIVE = ("time_budget_s", "settle_rate")  # finite numbers > 0 (settle_rate may be None: measured)
 _ORIGIN = re.compile(r"\*|https?://[A-Za-z0-9.-]+(:[0-9]{1,5})?|https?://\[[0-9A-Fa-f:.]+\](:[0-9]{1,5})?")
 """A CORS origin: ``*``, or scheme://host[:port] (no path, no trailing slash)."""
@@ -107,17 +115,12 @@ class Settings:
         if self.table_path is not None:
             put(self, "table_path", Path(self.table_path))
         for name, lo in _MINIMUM.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < lo:
-                raise SettingsError(f"'{name}' must be an integer >= {lo}: {value!r}")
+            check_number(name, getattr(self, name), error=SettingsError, integer=True, ge=lo)
         for name in _POSITIVE:
             value = getattr(self, name)
             if value is None and name == "settle_rate":
                 continue
-            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) \
-                    or value <= 0:
-                raise SettingsError(f"'{name}' must be a finite number > 0: {value!r}")
-            put(self, name, float(value))
+            put(self, name, check_number(name, value, error=SettingsError, gt=0))
         origins = self.cors_origins
         if isinstance(origins, str) or not all(isinstance(o, str) for o in origins):
             raise SettingsError(f"'cors_origins' must be a sequence of origins: {origins!r}")
@@ -157,8 +160,9 @@ class Settings:
                 values[f.name] = tuple(o.strip() for o in text.split(",") if o.strip())
                 bad = [o for o in values[f.name] if not _ORIGIN.fullmatch(o)]
                 if bad:
-                    raise SettingsError(f"{var} must be '*' or comma-separated scheme://host[:port] origins: "
-                                     f"{bad[0]!r}")
+                    raise SettingsError(
+                        f"{var} must be '*' or comma-separated scheme://host[:port] origins: {bad[0]!r}"
+                    )
             else:
                 values[f.name] = Path(text)
         values.update({k: v for k, v in overrides.items() if v is not None})
@@ -171,7 +175,13 @@ class Settings:
 
     def limits(self) -> dict:
         """The client-visible limits (no paths), for ``GET /health``."""
-        return {"max_upload_bytes": self.max_upload_bytes, "max_cells": self.max_cells,
-                "max_settled": self.max_settled, "max_raster_cells": self.max_raster_cells,
-                "graph_cache_size": self.graph_cache_size, "max_concurrent_queries": self.max_concurrent_queries,
-                "max_storage_bytes": self.max_storage_bytes, "time_budget_s": self.time_budget_s}
+        return {
+            "max_upload_bytes": self.max_upload_bytes,
+            "max_cells": self.max_cells,
+            "max_settled": self.max_settled,
+            "max_raster_cells": self.max_raster_cells,
+            "graph_cache_size": self.graph_cache_size,
+            "max_concurrent_queries": self.max_concurrent_queries,
+            "max_storage_bytes": self.max_storage_bytes,
+            "time_budget_s": self.time_budget_s,
+        }

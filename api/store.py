@@ -72,8 +72,9 @@ def _form_required(fmt: Format) -> tuple[str, ...]:
 
 UPLOAD_SUFFIXES = tuple(sorted(FORMATS))
 """The suffixes an upload may have: every format of :data:`hexcot.planner.io.FORMATS`."""
-UPLOAD_OPTIONS = {suffix: tuple(key for key in FORM_OPTIONS if key in fmt.options)
-                  for suffix, fmt in sorted(FORMATS.items())}
+UPLOAD_OPTIONS = {
+    suffix: tuple(key for key in FORM_OPTIONS if key in fmt.options) for suffix, fmt in sorted(FORMATS.items())
+}
 """The loader options (form fields) each upload format takes, besides ``name``."""
 UPLOAD_REQUIRED = {suffix: required for suffix, fmt in sorted(FORMATS.items()) if (required := _form_required(fmt))}
 """The form fields an upload in a format must give (.png: 'cell_size' and 'z_scale'; .npy: 'cell_size')."""
@@ -146,8 +147,13 @@ class LruCache:
 
     def stats(self) -> dict:
         with self._lock:
-            return {"capacity": self.capacity, "size": len(self._data), "hits": self.hits, "misses": self.misses,
-                    "evictions": self.evictions}
+            return {
+                "capacity": self.capacity,
+                "size": len(self._data),
+                "hits": self.hits,
+                "misses": self.misses,
+                "evictions": self.evictions,
+            }
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -172,8 +178,15 @@ class TerrainRecord:
     size_bytes: int | None = field(default=None)
 
     def to_dict(self) -> dict:
-        return {"id": self.id, "kind": self.kind, **self.info, "source_filename": self.source_filename,
-                "uploaded_utc": self.uploaded_utc, "sha256": self.sha256, "size_bytes": self.size_bytes}
+        return {
+            "id": self.id,
+            "kind": self.kind,
+            **self.info,
+            "source_filename": self.source_filename,
+            "uploaded_utc": self.uploaded_utc,
+            "sha256": self.sha256,
+            "size_bytes": self.size_bytes,
+        }
 
 
 def terrain_summary(terrain: Terrain) -> dict:
@@ -181,8 +194,10 @@ def terrain_summary(terrain: Terrain) -> dict:
     info = terrain.info()
     classes = None
     if terrain.legend:
-        classes = [{"class_id": int(k), "mu": float(v["mu"]), "k_s_n_per_m": float(v["k_s"]),
-                    "name": v.get("name")} for k, v in terrain.legend.items()]
+        classes = [
+            {"class_id": int(k), "mu": float(v["mu"]), "k_s_n_per_m": float(v["k_s"]), "name": v.get("name")}
+            for k, v in terrain.legend.items()
+        ]
     info["surface_classes"] = classes
     return info
 
@@ -243,8 +258,15 @@ class TerrainStore:
         holds exactly; several worker processes may each pass it by at most the upload they have in flight.
     """
 
-    def __init__(self, data_dir, *, max_cells: int, keep_loaded: int = 8, bundled_dir: Path = BUNDLED_DIR,
-                 max_storage_bytes: int | None = None):
+    def __init__(
+        self,
+        data_dir,
+        *,
+        max_cells: int,
+        keep_loaded: int = 8,
+        bundled_dir: Path = BUNDLED_DIR,
+        max_storage_bytes: int | None = None,
+    ):
         self.dir = Path(data_dir) / "terrains"
         self.dir.mkdir(parents=True, exist_ok=True)
         self.max_cells = max_cells
@@ -294,8 +316,16 @@ class TerrainStore:
 
     @staticmethod
     def _record(data: dict) -> TerrainRecord:
-        return TerrainRecord(data["id"], "uploaded", data["info"], data["sha256"], data.get("source_filename"),
-                             data.get("uploaded_utc"), data["sha256"], data.get("size_bytes"))
+        return TerrainRecord(
+            data["id"],
+            "uploaded",
+            data["info"],
+            data["sha256"],
+            data.get("source_filename"),
+            data.get("uploaded_utc"),
+            data["sha256"],
+            data.get("size_bytes"),
+        )
 
     def record(self, terrain_id: str) -> TerrainRecord:
         """The record of a terrain; TerrainNotFound for an unknown or invalid id."""
@@ -351,8 +381,11 @@ class TerrainStore:
     def counts(self) -> dict:
         """How many terrains there are of each kind (without loading any)."""
         bundled = sum(self._bundled_path(t) is not None for t in BUNDLED)
-        uploaded = sum(1 for p in self.dir.glob("*.json")
-                       if self.valid_id(p.stem) and p.stem not in BUNDLED and (self.dir / f"{p.stem}.npz").is_file())
+        uploaded = sum(
+            1
+            for p in self.dir.glob("*.json")
+            if self.valid_id(p.stem) and p.stem not in BUNDLED and (self.dir / f"{p.stem}.npz").is_file()
+        )
         return {"bundled": bundled, "uploaded": uploaded}
 
     def usage_bytes(self, *, exclude: tuple[Path, ...] = ()) -> int:
@@ -370,9 +403,13 @@ class TerrainStore:
         return total
 
     def _full(self, needed: int, used: int) -> UploadError:
-        return UploadError("storage_full", f"the terrain store is full: this upload needs about {needed} bytes, "
-                           f"{used} of max_storage_bytes = {self.max_storage_bytes} are in use; delete stored "
-                           "terrains (both files of an id) or raise HEXCOT_MAX_STORAGE_BYTES", "file")
+        return UploadError(
+            "storage_full",
+            f"the terrain store is full: this upload needs about {needed} bytes, "
+            f"{used} of max_storage_bytes = {self.max_storage_bytes} are in use; delete stored "
+            "terrains (both files of an id) or raise HEXCOT_MAX_STORAGE_BYTES",
+            "file",
+        )
 
     # -- uploads -----------------------------------------------------------------------------------------------
     def _new_id(self, name: str) -> str:
@@ -383,8 +420,16 @@ class TerrainStore:
             if tid not in BUNDLED and not taken:
                 return tid
 
-    def add(self, fileobj: BinaryIO, *, filename: str, options: dict, name: str | None = None,
-            max_bytes: int, check: Callable[[Terrain], None] | None = None) -> TerrainRecord:
+    def add(
+        self,
+        fileobj: BinaryIO,
+        *,
+        filename: str,
+        options: dict,
+        name: str | None = None,
+        max_bytes: int,
+        check: Callable[[Terrain], None] | None = None,
+    ) -> TerrainRecord:
         """Store an uploaded terrain file and return its record.
 
         ``fileobj`` is copied to a temporary file in the store's folder (refused with ``too_large`` past
@@ -397,8 +442,11 @@ class TerrainStore:
         suffix = Path(filename).suffix.lower()
         if suffix not in UPLOAD_SUFFIXES:
             shown = suffix or "(none)"
-            raise UploadError("bad_terrain", f"unsupported terrain file type {shown!r} of {filename!r}; supported: "
-                              f"{', '.join(UPLOAD_SUFFIXES)}", "file")
+            raise UploadError(
+                "bad_terrain",
+                f"unsupported terrain file type {shown!r} of {filename!r}; supported: {', '.join(UPLOAD_SUFFIXES)}",
+                "file",
+            )
         self._remove_stale_temporaries()  # a crashed upload's leftovers go within the hour, not at a restart
         cap = self.max_storage_bytes
         used = self.usage_bytes() if cap is not None else 0
@@ -412,8 +460,9 @@ class TerrainStore:
                 while chunk := fileobj.read(_CHUNK):
                     size += len(chunk)
                     if size > max_bytes:
-                        raise UploadError("too_large", f"the file is larger than max_upload_bytes = {max_bytes} "
-                                          "bytes", "file")
+                        raise UploadError(
+                            "too_large", f"the file is larger than max_upload_bytes = {max_bytes} bytes", "file"
+                        )
                     if cap is not None and used + size > cap:  # not even room to stage the upload
                         raise self._full(size, used)
                     out.write(chunk)
@@ -425,12 +474,14 @@ class TerrainStore:
             except TerrainError as exc:
                 raise UploadError("bad_terrain", self._scrub(str(exc), tmp, filename), "file") from None
             except (MemoryError, RecursionError):
-                raise UploadError("bad_terrain", f"{filename}: the file could not be read within the server's "
-                                  "memory", "file") from None
+                raise UploadError(
+                    "bad_terrain", f"{filename}: the file could not be read within the server's memory", "file"
+                ) from None
             except Exception:  # a reader's unexpected failure on a hostile file: the file's fault, not ours
                 log.exception("reading an uploaded %s file failed", suffix)
-                raise UploadError("bad_terrain", f"{filename}: could not be read as a {suffix} terrain",
-                                  "file") from None
+                raise UploadError(
+                    "bad_terrain", f"{filename}: could not be read as a {suffix} terrain", "file"
+                ) from None
             if check is not None:
                 check(terrain)
             return self._save(terrain, filename, size, staged=tmp)
@@ -503,6 +554,8 @@ def surface_ranges_ok(terrain: Terrain, mu_range, ks_range) -> str | None:
         vals = arr[np.isfinite(arr)]
         if vals.size and (vals.min() < lo or vals.max() > hi):
             bad = vals[(vals < lo) | (vals > hi)][0]
-            return (f"the terrain's '{key}' layer must lie within the COT table's range [{lo:g}, {hi:g}]{unit}: "
-                    f"{float(bad)!r}")
+            return (
+                f"the terrain's '{key}' layer must lie within the COT table's range [{lo:g}, {hi:g}]{unit}: "
+                f"{float(bad)!r}"
+            )
     return None

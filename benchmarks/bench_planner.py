@@ -100,8 +100,10 @@ def run(mode: str, n: int) -> dict:
 
 
 def baseline_rss() -> float:
-    code = ("import resource; import numpy, scipy, numba; from planner import prepare; "
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)")
+    code = (
+        "import resource; import numpy, scipy, numba; from planner import prepare; "
+        "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"
+    )
     return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
 
 
@@ -115,23 +117,31 @@ def main() -> None:
     print(f"interpreter + numpy/scipy/numba/planner imported: {base_mb:.0f} MB resident")
     for n in sizes:
         ours = run("ours", n)
-        print(f"{n}^2, 16-connected, route + full one-way range in one search: {ours['total_s']:.3f} s "
-              f"(prepare {ours['prepare_s']:.3f} s, search {ours['search_s']:.3f} s, {ours['settled']:,} cells "
-              f"settled, {ours['reached_fraction']:.1%} of the terrain reachable), peak {ours['peak_mb']:.0f} MB ({ours['peak_mb'] - base_mb:.0f} MB above the imports)")
+        print(
+            f"{n}^2, 16-connected, route + full one-way range in one search: {ours['total_s']:.3f} s "
+            f"(prepare {ours['prepare_s']:.3f} s, search {ours['search_s']:.3f} s, {ours['settled']:,} cells "
+            f"settled, {ours['reached_fraction']:.1%} of the terrain reachable), peak {ours['peak_mb']:.0f} MB "
+            f"({ours['peak_mb'] - base_mb:.0f} MB above the imports)"
+        )
         if n == 1024:
             sc = run("scipy", n)
             same = math.isclose(sc["costs"][0], ours["costs"][0], rel_tol=1e-9)
-            print(f"  baseline scipy.sparse.csgraph.dijkstra, build included: {sc['total_s']:.3f} s (build "
-                  f"{sc['build_s']:.3f} s, search {sc['search_s']:.3f} s, {sc['edges']:,} edges), peak "
-                  f"{sc['peak_mb']:.0f} MB; same largest reached cost: {same}; ratio scipy / ours {sc['total_s'] / ours['total_s']:.1f}x")
+            print(
+                f"  baseline scipy.sparse.csgraph.dijkstra, build included: {sc['total_s']:.3f} s (build "
+                f"{sc['build_s']:.3f} s, search {sc['search_s']:.3f} s, {sc['edges']:,} edges), peak "
+                f"{sc['peak_mb']:.0f} MB; same largest reached cost: {same}; "
+                f"ratio scipy / ours {sc['total_s'] / ours['total_s']:.1f}x"
+            )
             m = args.nx_size
             nxr = run("networkx", m)
             ours_m = run("ours", m)
             scale = (n * n * math.log(n * n)) / (m * m * math.log(m * m))
             est = nxr["total_s"] * scale
-            print(f"  baseline networkx on {m}^2: {nxr['total_s']:.2f} s (ours there {ours_m['total_s']:.4f} s; same "
-                  f"largest cost: {math.isclose(nxr['costs'][0], ours_m['costs'][0], rel_tol=1e-9)}); extrapolated "
-                  f"to {n}^2 by N log N: {est:.0f} s; ratio networkx / ours {est / ours['total_s']:.0f}x")
+            print(
+                f"  baseline networkx on {m}^2: {nxr['total_s']:.2f} s (ours there {ours_m['total_s']:.4f} s; same "
+                f"largest cost: {math.isclose(nxr['costs'][0], ours_m['costs'][0], rel_tol=1e-9)}); extrapolated "
+                f"to {n}^2 by N log N: {est:.0f} s; ratio networkx / ours {est / ours['total_s']:.0f}x"
+            )
             ok = ours["total_s"] <= 0.4 and ours["peak_mb"] - base_mb <= 300
             print(f"  target <= 0.4 s and <= 300 MB at 1024^2: {'met' if ok else 'NOT met'}")
         if n == 2048:

@@ -74,20 +74,27 @@ def main() -> None:
         dt = time.perf_counter() - t0
         steps = int(batch.steps.sum()) * n_sub
         results[threads] = (dt, steps)
-        print(f"compiled, {threads} thread(s): {args.sets} sets, {steps:,} set-steps in {dt:.3f} s "
-              f"= {dt / steps * 1e6:.3f} us per set per step")
+        print(
+            f"compiled, {threads} thread(s): {args.sets} sets, {steps:,} set-steps in {dt:.3f} s "
+            f"= {dt / steps * 1e6:.3f} us per set per step"
+        )
 
     sample = params[: args.baseline_sets]
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
     proc = subprocess.run(
         [sys.executable, "-c", BASELINE_CODE, json.dumps(sample.tolist()), str(n_sub), str(args.baseline_cycles)],
-        capture_output=True, text=True, env=env, check=True,
+        capture_output=True,
+        text=True,
+        env=env,
+        check=True,
     )
     base = json.loads(proc.stdout)
     base_us = base["seconds"] / base["steps"] * 1e6
-    print(f"baseline, plain per-set Python loop (same code, NUMBA_DISABLE_JIT=1): {base['steps']:,} set-steps "
-          f"on {len(sample)} sets x {args.baseline_cycles} cycles in {base['seconds']:.2f} s = {base_us:.2f} us "
-          "per set per step (extrapolated to the batch)")
+    print(
+        f"baseline, plain per-set Python loop (same code, NUMBA_DISABLE_JIT=1): {base['steps']:,} set-steps "
+        f"on {len(sample)} sets x {args.baseline_cycles} cycles in {base['seconds']:.2f} s = {base_us:.2f} us "
+        "per set per step (extrapolated to the batch)"
+    )
     for threads, (dt, steps) in results.items():
         us = dt / steps * 1e6
         print(f"ratio baseline / compiled ({threads} thread(s)): {base_us / us:,.0f}x")

@@ -39,8 +39,10 @@ def main() -> None:
     t0 = time.perf_counter()
     table = build_table(grid=grid)
     build = time.perf_counter() - t0
-    print(f"build, default grid {grid.shape} = {grid.size} points + critical-slope bisection, "
-          f"{numba.get_num_threads()} threads: {build:.2f} s ({build / grid.size * 1e3:.2f} ms per point)")
+    print(
+        f"build, default grid {grid.shape} = {grid.size} points + critical-slope bisection, "
+        f"{numba.get_num_threads()} threads: {build:.2f} s ({build / grid.size * 1e3:.2f} ms per point)"
+    )
 
     rng = np.random.default_rng(0)
     pts = grid.points()[rng.choice(grid.size, args.sample, replace=False)]
@@ -51,10 +53,14 @@ def main() -> None:
     loop = time.perf_counter() - t0
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     per = loop / args.sample
-    print(f"baseline, plain loop of simulate() one point at a time (1 thread): {args.sample} sampled points in "
-          f"{loop:.2f} s = {per * 1e3:.2f} ms per point, extrapolated to {grid.size} points: {per * grid.size:.1f} s")
-    print(f"ratio loop / build: {per * grid.size / build:.2f}x  (target: build <= 30 s: "
-          f"{'met' if build <= 30 else 'NOT met'})")
+    print(
+        f"baseline, plain loop of simulate() one point at a time (1 thread): {args.sample} sampled points in "
+        f"{loop:.2f} s = {per * 1e3:.2f} ms per point, extrapolated to {grid.size} points: {per * grid.size:.1f} s"
+    )
+    print(
+        f"ratio loop / build: {per * grid.size / build:.2f}x  (target: build <= 30 s: "
+        f"{'met' if build <= 30 else 'NOT met'})"
+    )
 
     n = args.lookups
     s = rng.uniform(-0.6, 0.6, n)
@@ -72,9 +78,11 @@ def main() -> None:
     both = np.isfinite(ours) & np.isfinite(theirs)
     both &= theirs != 0
     err = np.max(np.abs(ours[both] - theirs[both]) / np.abs(theirs[both]))
-    print(f"lookup of {n:,} points: {look:.3f} s; baseline RegularGridInterpolator: {base:.3f} s; "
-          f"ratio {base / look:.1f}x; max relative difference where both finite {err:.1e}; "
-          f"target <= 0.2 s: {'met' if look <= 0.2 else 'NOT met'}")
+    print(
+        f"lookup of {n:,} points: {look:.3f} s; baseline RegularGridInterpolator: {base:.3f} s; "
+        f"ratio {base / look:.1f}x; max relative difference where both finite {err:.1e}; "
+        f"target <= 0.2 s: {'met' if look <= 0.2 else 'NOT met'}"
+    )
 
 
 if __name__ == "__main__":

@@ -80,6 +80,7 @@ TICK = os.sysconf("SC_CLK_TCK")
 
 # ---- the terrain and the queries ------------------------------------------------------------------------------
 
+
 def make_terrain(n: int = 256, seed: int = 0, grade: float = 0.3, holes: float = 0.001) -> np.ndarray:
     """Seeded rough ground (1/f^1.8 spectrum) at robot scale: typical grade ``grade`` between 0.02 m cells
     (about +-0.1 rad slopes), with a fraction ``holes`` of nodata (NaN) cells. Heights [m], float64."""
@@ -92,8 +93,9 @@ def make_terrain(n: int = 256, seed: int = 0, grade: float = 0.3, holes: float =
     return h
 
 
-def http(method: str, url: str, body: bytes | None = None, headers: dict | None = None,
-         timeout: float = 30.0) -> tuple[int, dict]:
+def http(
+    method: str, url: str, body: bytes | None = None, headers: dict | None = None, timeout: float = 30.0
+) -> tuple[int, dict]:
     """(status, JSON body) of one request; HTTP errors are returned, not raised."""
     req = urllib.request.Request(url, data=body, method=method, headers=headers or {})
     try:
@@ -120,18 +122,28 @@ def upload_npy(base: str, heights: np.ndarray, cell_size: float, name: str) -> s
     parts = []
     for field, value in (("cell_size", repr(cell_size)), ("name", name)):
         parts.append(f'--{boundary}\r\nContent-Disposition: form-data; name="{field}"\r\n\r\n{value}\r\n'.encode())
-    parts.append(f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="{name}.npy"\r\n'
-                 f'Content-Type: application/octet-stream\r\n\r\n'.encode() + buf.getvalue() + b"\r\n")
+    parts.append(
+        f'--{boundary}\r\nContent-Disposition: form-data; name="file"; filename="{name}.npy"\r\n'
+        f"Content-Type: application/octet-stream\r\n\r\n".encode()
+        + buf.getvalue()
+        + b"\r\n"
+    )
     parts.append(f"--{boundary}--\r\n".encode())
-    status, out = http("POST", base + "/terrains", b"".join(parts),
-                       {"Content-Type": f"multipart/form-data; boundary={boundary}"}, timeout=120)
+    status, out = http(
+        "POST",
+        base + "/terrains",
+        b"".join(parts),
+        {"Content-Type": f"multipart/form-data; boundary={boundary}"},
+        timeout=120,
+    )
     if status != 201:
         raise RuntimeError(f"upload failed: {status} {out}")
     return out["id"]
 
 
-def pick_queries(base: str, terrain_id: str, heights: np.ndarray, seed: int, n_pairs: int, n_starts: int,
-                 profile: bool) -> dict:
+def pick_queries(
+    base: str, terrain_id: str, heights: np.ndarray, seed: int, n_pairs: int, n_starts: int, profile: bool
+) -> dict:
     """Seeded route pairs, range starts and COT queries, each checked once against the server (so every
     request of the load is one that succeeds). Bounded: at most 4x the wanted number of candidates."""
     rng = np.random.default_rng(seed + 1)
@@ -168,7 +180,7 @@ def pick_queries(base: str, terrain_id: str, heights: np.ndarray, seed: int, n_p
         else:
             info["range_rejected"] += 1
     cots = []
-    for i in range(32):
+    for _ in range(32):
         slope = float(np.round(rng.uniform(-0.35, 0.35), 4))
         mu = float(np.round(rng.uniform(0.3, 1.0), 3))
         ks = float(rng.choice([50.0, 100.0, 1000.0, 10000.0]))
@@ -177,12 +189,14 @@ def pick_queries(base: str, terrain_id: str, heights: np.ndarray, seed: int, n_p
         if status == 200:
             cots.append(path)
     if len(routes) < n_pairs or len(ranges) < n_starts or not cots:
-        raise RuntimeError(f"too few valid queries: {len(routes)} routes, {len(ranges)} ranges, {len(cots)} COT "
-                           f"queries ({info})")
+        raise RuntimeError(
+            f"too few valid queries: {len(routes)} routes, {len(ranges)} ranges, {len(cots)} COT queries ({info})"
+        )
     return {"routes": routes, "ranges": ranges, "cots": cots, "info": info}
 
 
 # ---- the server and its memory ---------------------------------------------------------------------------------
+
 
 def free_port() -> int:
     with socket.socket() as s:
@@ -197,7 +211,7 @@ def _proc_stat(pid: int) -> tuple[int, int, int] | None:
             data = f.read()
     except OSError:
         return None
-    fields = data[data.rindex(b")") + 2:].split()  # after "pid (comm) "; fields[0] is the state
+    fields = data[data.rindex(b")") + 2 :].split()  # after "pid (comm) "; fields[0] is the state
     return int(fields[1]), int(fields[21]) * PAGE, int(fields[11]) + int(fields[12])
 
 
@@ -238,7 +252,7 @@ class MemorySampler:
         while not self._stop.wait(self.interval):
             self._sample()
 
-    def start(self) -> "MemorySampler":
+    def start(self) -> MemorySampler:
         self.pss_start = tree_pss_mb(self.root)
         self._sample()
         self._thread.start()
@@ -253,10 +267,19 @@ class MemorySampler:
         t = np.array([s[0] for s in self.samples]) - self.samples[0][0]
         slope = float(np.polyfit(t, rss, 1)[0] * 60) if len(rss) > 2 and t[-1] > 0 else 0.0
         mid = rss[int(np.searchsorted(t, t[-1] / 2))]
-        return {"rss_start_mb": rss[0], "rss_mid_mb": mid, "rss_peak_mb": max(rss), "rss_end_mb": rss[-1],
-                "rss_growth_first_half_mb": mid - rss[0], "rss_growth_second_half_mb": rss[-1] - mid,
-                "rss_slope_mb_per_min": slope, "pss_start_mb": self.pss_start, "pss_end_mb": pss_end,
-                "samples": len(rss), "processes": self.samples[-1][2]}
+        return {
+            "rss_start_mb": rss[0],
+            "rss_mid_mb": mid,
+            "rss_peak_mb": max(rss),
+            "rss_end_mb": rss[-1],
+            "rss_growth_first_half_mb": mid - rss[0],
+            "rss_growth_second_half_mb": rss[-1] - mid,
+            "rss_slope_mb_per_min": slope,
+            "pss_start_mb": self.pss_start,
+            "pss_end_mb": pss_end,
+            "samples": len(rss),
+            "processes": self.samples[-1][2],
+        }
 
 
 def tree_pss_mb(root: int) -> float | None:
@@ -324,13 +347,23 @@ class Server:
     def command(self) -> list[str]:
         exe = Path(sys.executable).parent / "hexcot"
         head = [str(exe)] if exe.exists() else [sys.executable, "-m", "hexcot.api.cli"]
-        return head + ["serve", "--host", HOST, "--port", str(self.port), "--workers", str(self.workers),
-                       "--data-dir", str(self.data_dir)]
+        return head + [
+            "serve",
+            "--host",
+            HOST,
+            "--port",
+            str(self.port),
+            "--workers",
+            str(self.workers),
+            "--data-dir",
+            str(self.data_dir),
+        ]
 
-    def __enter__(self) -> "Server":
+    def __enter__(self) -> Server:
         self._log = open(self.log_path, "wb")
-        self.proc = subprocess.Popen(self.command(), stdout=self._log, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
+        self.proc = subprocess.Popen(
+            self.command(), stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True
+        )
         deadline = time.monotonic() + self.start_timeout
         while True:
             if self.proc.poll() is not None:
@@ -462,21 +495,38 @@ def _lua_list(items: list[str]) -> str:
     return ", ".join(f"[==[{s}]==]" for s in items)
 
 
-def write_lua(path: Path, out: Path, queries: dict, mix: tuple[float, float, float], seed: int,
-              close: bool = False) -> None:
-    path.write_text(LUA % {
-        "routes": _lua_list([json.dumps(b, separators=(",", ":")) for b in queries["routes"]]),
-        "ranges": _lua_list([json.dumps(b, separators=(",", ":")) for b in queries["ranges"]]),
-        "cots": _lua_list(queries["cots"]),
-        "p_route": mix[0], "p_range": mix[1], "out": str(out), "seed": seed,
-        "close": "true" if close else "false"})
+def write_lua(
+    path: Path, out: Path, queries: dict, mix: tuple[float, float, float], seed: int, close: bool = False
+) -> None:
+    path.write_text(
+        LUA
+        % {
+            "routes": _lua_list([json.dumps(b, separators=(",", ":")) for b in queries["routes"]]),
+            "ranges": _lua_list([json.dumps(b, separators=(",", ":")) for b in queries["ranges"]]),
+            "cots": _lua_list(queries["cots"]),
+            "p_route": mix[0],
+            "p_range": mix[1],
+            "out": str(out),
+            "seed": seed,
+            "close": "true" if close else "false",
+        }
+    )
 
 
 def run_wrk(wrk: str, base: str, script: Path, out: Path, duration: float, clients: int, threads: int) -> dict:
     """One bounded wrk run; returns its JSON summary plus the generator's CPU time."""
     out.unlink(missing_ok=True)
-    cmd = [wrk, f"-t{threads}", f"-c{clients}", f"-d{max(1, round(duration))}s", "--timeout", "10s",
-           "-s", str(script), base]
+    cmd = [
+        wrk,
+        f"-t{threads}",
+        f"-c{clients}",
+        f"-d{max(1, round(duration))}s",
+        "--timeout",
+        "10s",
+        "-s",
+        str(script),
+        base,
+    ]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=duration + 60)
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -488,6 +538,7 @@ def run_wrk(wrk: str, base: str, script: Path, out: Path, duration: float, clien
 
 
 # ---- one scenario -------------------------------------------------------------------------------------------------
+
 
 def run_scenario(name: str, server: Server, wrk: str, queries: dict, tmp: Path, args) -> dict:
     mix = (1.0, 0.0, 0.0) if name == "route" else tuple(args.mix)
@@ -524,16 +575,33 @@ def run_scenario(name: str, server: Server, wrk: str, queries: dict, tmp: Path, 
     errors = sum(res["errors"].values())
     sent = res["sent"]
     route_share = sent["route"] / max(1, sum(sent.values()))
-    row = {"scenario": name, "workers": server.workers, "clients": args.clients, "requests": res["requests"],
-           "seconds": seconds, "rps": res["requests"] / seconds, "route_rps": res["requests"] / seconds * route_share,
-           "p50_ms": lat["p50"], "p90_ms": lat["p90"], "p95_ms": lat["p95"], "p99_ms": lat["p99"],
-           "p999_ms": lat["p999"], "max_ms": lat["max"], "mean_ms": lat["mean"], "errors": errors,
-           "error_detail": res["errors"], "statuses": res["statuses"], "sent": sent,
-           "kb_per_response": res["bytes"] / max(1, res["requests"]) / 1024,
-           "server_cpu_pct": 100 * server_cpu / wall, "gen_cpu_pct": 100 * res["gen_cpu_s"] / wall,
-           # per process, busiest first (with --workers > 1 the master is the one near 0 %)
-           "cpu_pct_by_process": sorted((round(100 * c / wall, 1) for c in cpu_by_pid.values()), reverse=True),
-           "connections_by_process": sorted(conns.values(), reverse=True), **mem}
+    row = {
+        "scenario": name,
+        "workers": server.workers,
+        "clients": args.clients,
+        "requests": res["requests"],
+        "seconds": seconds,
+        "rps": res["requests"] / seconds,
+        "route_rps": res["requests"] / seconds * route_share,
+        "p50_ms": lat["p50"],
+        "p90_ms": lat["p90"],
+        "p95_ms": lat["p95"],
+        "p99_ms": lat["p99"],
+        "p999_ms": lat["p999"],
+        "max_ms": lat["max"],
+        "mean_ms": lat["mean"],
+        "errors": errors,
+        "error_detail": res["errors"],
+        "statuses": res["statuses"],
+        "sent": sent,
+        "kb_per_response": res["bytes"] / max(1, res["requests"]) / 1024,
+        "server_cpu_pct": 100 * server_cpu / wall,
+        "gen_cpu_pct": 100 * res["gen_cpu_s"] / wall,
+        # per process, busiest first (with --workers > 1 the master is the one near 0 %)
+        "cpu_pct_by_process": sorted((round(100 * c / wall, 1) for c in cpu_by_pid.values()), reverse=True),
+        "connections_by_process": sorted(conns.values(), reverse=True),
+        **mem,
+    }
     flat = mem["rss_end_mb"] - mem["rss_start_mb"] <= max(FLAT_ABS_MB, FLAT_REL * mem["rss_start_mb"])
     misses = []
     if name == "route" and row["rps"] < TARGET_RPS:
@@ -555,19 +623,24 @@ def run_scenario(name: str, server: Server, wrk: str, queries: dict, tmp: Path, 
 
 
 def print_table(rows: list[dict]) -> None:
-    head = (f"{'scenario':8} {'wk':>2} {'requests':>8} {'req/s':>7} {'p50 ms':>7} {'p95 ms':>7} {'p99 ms':>7} "
-            f"{'max ms':>7} {'errors':>6} {'RSS start/peak/end MB':>22} {'srv CPU':>7} {'gen CPU':>7}  target")
+    head = (
+        f"{'scenario':8} {'wk':>2} {'requests':>8} {'req/s':>7} {'p50 ms':>7} {'p95 ms':>7} {'p99 ms':>7} "
+        f"{'max ms':>7} {'errors':>6} {'RSS start/peak/end MB':>22} {'srv CPU':>7} {'gen CPU':>7}  target"
+    )
     print(head)
     print("-" * len(head))
     for r in rows:
         rss = f"{r['rss_start_mb']:.0f}/{r['rss_peak_mb']:.0f}/{r['rss_end_mb']:.0f}"
         target = "met" if r["target_met"] else "NOT met: " + ", ".join(r["target_misses"])
-        print(f"{r['scenario']:8} {r['workers']:>2} {r['requests']:>8} {r['rps']:>7.1f} {r['p50_ms']:>7.1f} "
-              f"{r['p95_ms']:>7.1f} {r['p99_ms']:>7.1f} {r['max_ms']:>7.1f} {r['errors']:>6} {rss:>22} "
-              f"{r['server_cpu_pct']:>6.0f}% {r['gen_cpu_pct']:>6.1f}%  {target}")
+        print(
+            f"{r['scenario']:8} {r['workers']:>2} {r['requests']:>8} {r['rps']:>7.1f} {r['p50_ms']:>7.1f} "
+            f"{r['p95_ms']:>7.1f} {r['p99_ms']:>7.1f} {r['max_ms']:>7.1f} {r['errors']:>6} {rss:>22} "
+            f"{r['server_cpu_pct']:>6.0f}% {r['gen_cpu_pct']:>6.1f}%  {target}"
+        )
 
 
 # ---- main ---------------------------------------------------------------------------------------------------------
+
 
 def _int_list(text: str) -> list[int]:
     try:
@@ -598,9 +671,11 @@ def _mix(text: str) -> list[float]:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
-                                epilog="Needs wrk (apt-get install -y wrk). Method and figures: docs/reliability.md.",
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        description=__doc__.split("\n\n")[0],
+        epilog="Needs wrk (apt-get install -y wrk). Method and figures: docs/reliability.md.",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--duration", type=float, default=30.0, help="measured seconds per run (default 30)")
     p.add_argument("--warmup", type=float, default=3.0, help="unmeasured seconds before each run (default 3)")
     p.add_argument("--workers", type=_int_list, default=[1, 2], help="worker counts, e.g. 1,2 (default)")
@@ -611,11 +686,18 @@ def main(argv=None) -> int:
     p.add_argument("--cell-size", type=float, default=0.02, help="terrain cell size [m] (default 0.02)")
     p.add_argument("--pairs", type=int, default=64, help="distinct route start/goal pairs (default 64)")
     p.add_argument("--seed", type=int, default=0, help="seed of the terrain and the queries (default 0)")
-    p.add_argument("--no-profile", dest="profile", action="store_false",
-                   help='send "profile": false with the routes (smaller responses; the API default is true)')
-    p.add_argument("--new-connections", action="store_true",
-                   help="send 'Connection: close' so that every request opens a new connection (default: 16 "
-                   "keep-alive connections, which uvicorn's workers do not rebalance)")
+    p.add_argument(
+        "--no-profile",
+        dest="profile",
+        action="store_false",
+        help='send "profile": false with the routes (smaller responses; the API default is true)',
+    )
+    p.add_argument(
+        "--new-connections",
+        action="store_true",
+        help="send 'Connection: close' so that every request opens a new connection (default: 16 "
+        "keep-alive connections, which uvicorn's workers do not rebalance)",
+    )
     p.add_argument("--wrk-threads", type=int, default=1, help="wrk threads (default 1: ample at these rates)")
     p.add_argument("--start-timeout", type=float, default=90.0, help="seconds to wait for /health (default 90)")
     p.add_argument("--json", type=Path, help="also write the results to this JSON file")
@@ -631,14 +713,32 @@ def main(argv=None) -> int:
         p.error("wrk is not installed: apt-get install -y wrk")
 
     heights = make_terrain(args.size, args.seed)
-    rows, meta = [], {"terrain": {"shape": list(heights.shape), "cell_size_m": args.cell_size, "seed": args.seed,
-                                  "nodata_cells": int(np.isnan(heights).sum())},
-                      "profile": args.profile, "new_connections": args.new_connections, "clients": args.clients,
-                      "duration_s": args.duration, "warmup_s": args.warmup, "mix": args.mix,
-                      "range_battery_wh": RANGE_BATTERY_WH, "cpus": os.cpu_count(), "load_avg_before": os.getloadavg()}
-    print(f"terrain {args.size}x{args.size} at {args.cell_size} m, seed {args.seed}; {args.clients} clients, "
-          f"{args.duration:g} s per run (+{args.warmup:g} s warm-up); wrk {wrk}; load average "
-          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs", flush=True)
+    rows, meta = (
+        [],
+        {
+            "terrain": {
+                "shape": list(heights.shape),
+                "cell_size_m": args.cell_size,
+                "seed": args.seed,
+                "nodata_cells": int(np.isnan(heights).sum()),
+            },
+            "profile": args.profile,
+            "new_connections": args.new_connections,
+            "clients": args.clients,
+            "duration_s": args.duration,
+            "warmup_s": args.warmup,
+            "mix": args.mix,
+            "range_battery_wh": RANGE_BATTERY_WH,
+            "cpus": os.cpu_count(),
+            "load_avg_before": os.getloadavg(),
+        },
+    )
+    print(
+        f"terrain {args.size}x{args.size} at {args.cell_size} m, seed {args.seed}; {args.clients} clients, "
+        f"{args.duration:g} s per run (+{args.warmup:g} s warm-up); wrk {wrk}; load average "
+        f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs",
+        flush=True,
+    )
     with tempfile.TemporaryDirectory(prefix="hexcot-load-") as tmpdir:
         tmp = Path(tmpdir)
         for workers in args.workers:
@@ -648,18 +748,24 @@ def main(argv=None) -> int:
                 tid = upload_npy(server.base, heights, args.cell_size, f"load-{args.size}")
                 queries = pick_queries(server.base, tid, heights, args.seed, args.pairs, 16, args.profile)
                 info = queries["info"]
-                print(f"workers {workers}: server up on {server.base} (RSS {rss0:.0f} MB), terrain {tid}; "
-                      f"{len(queries['routes'])} route pairs ({info['route_rejected']} candidates without a "
-                      f"route dropped; median {np.median(info['vertices']):.0f} vertices, "
-                      f"{np.median(info['settled']):.0f} cells settled)", flush=True)
+                print(
+                    f"workers {workers}: server up on {server.base} (RSS {rss0:.0f} MB), terrain {tid}; "
+                    f"{len(queries['routes'])} route pairs ({info['route_rejected']} candidates without a "
+                    f"route dropped; median {np.median(info['vertices']):.0f} vertices, "
+                    f"{np.median(info['settled']):.0f} cells settled)",
+                    flush=True,
+                )
                 for name in args.scenarios:
                     row = run_scenario(name, server, wrk, queries, tmp, args)
                     row["rss_idle_mb"] = rss0
                     rows.append(row)
-                    print(f"  {name}: {row['rps']:.1f} req/s, p99 {row['p99_ms']:.1f} ms, {row['errors']} errors, "
-                          f"statuses {row['statuses']}; RSS {row['rss_start_mb']:.0f} -> {row['rss_mid_mb']:.0f} "
-                          f"(half-way) -> {row['rss_end_mb']:.0f} MB; CPU % by process {row['cpu_pct_by_process']}, "
-                          f"connections by process {row['connections_by_process']}", flush=True)
+                    print(
+                        f"  {name}: {row['rps']:.1f} req/s, p99 {row['p99_ms']:.1f} ms, {row['errors']} errors, "
+                        f"statuses {row['statuses']}; RSS {row['rss_start_mb']:.0f} -> {row['rss_mid_mb']:.0f} "
+                        f"(half-way) -> {row['rss_end_mb']:.0f} MB; CPU % by process {row['cpu_pct_by_process']}, "
+                        f"connections by process {row['connections_by_process']}",
+                        flush=True,
+                    )
                 log_errors = server.log_errors()
             for r in rows:
                 if r["workers"] == workers:

@@ -228,8 +228,9 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
 
     Steady state: the cycle-mean forward speed changes by <= tol (relative) between cycles, after at least
     ``min_cycles``. Stops early when two successive cycle means are <= 0 (stalled: cannot advance) or one
-    exceeds ``runaway`` [m/s] (cannot hold its line downhill; sliding back that fast counts as stalled). ``trace`` (rows x N_TRACE) is filled while it
-    has rows (pass a 0-row array for none). Returns (number of steps run, status, trace rows written).
+    exceeds ``runaway`` [m/s] (cannot hold its line downhill; sliding back that fast counts as stalled).
+    ``trace`` (rows x N_TRACE) is filled while it has rows (pass a 0-row array for none). Returns (number of steps
+    run, status, trace rows written).
     """
     m = p[P_MASS]
     inertia = p[P_INERTIA]
@@ -354,22 +355,21 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
 @njit(cache=True, nogil=True)
 def run_batch_serial(params, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers, steps, status):
     """``run_one`` for every row of ``params`` on the calling thread, without the GIL (for thread pools)."""
-    empty = np.zeros((0, N_TRACE))
     for r in range(params.shape[0]):
-        n, st, _ = run_one(
-            params[r], legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers[r], empty
-        )
-        steps[r] = n
-        status[r] = st
+        _run_row(r, params, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers, steps, status)
 
 
 @njit(cache=True, parallel=True)
 def run_batch(params, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers, steps, status):
     """``run_one`` for every row of ``params`` (threads over rows); fills ledgers, steps and status."""
-    empty = np.zeros((0, N_TRACE))
     for r in prange(params.shape[0]):
-        n, st, _ = run_one(
-            params[r], legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers[r], empty
-        )
-        steps[r] = n
-        status[r] = st
+        _run_row(r, params, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers, steps, status)
+
+
+@njit(cache=True, nogil=True)
+def _run_row(r, params, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers, steps, status):
+    """Row ``r`` of a batch: its steady-state run, without a trace, into ``ledgers[r]``, ``steps[r]``, ``status[r]``."""
+    n, st, _ = run_one(params[r], legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers[r],
+                       np.zeros((0, N_TRACE)))
+    steps[r] = n
+    status[r] = st

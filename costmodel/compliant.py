@@ -52,16 +52,11 @@ class SimOptions:
 
     def __post_init__(self):
         for name in ("n_sub", "min_cycles", "max_cycles"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
-                raise ParameterError(f"'{name}' must be an integer >= 1: {v!r}")
+            check_number(name, getattr(self, name), error=ParameterError, integer=True, ge=1)
         if not isinstance(self.heading_hold, bool):
             raise ParameterError(f"'heading_hold' must be a bool: {self.heading_hold!r}")
         for name in ("tol", "runaway_factor"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not (math.isfinite(v) and v > 0):
-                raise ParameterError(f"'{name}' must be finite and > 0: {v!r}")
-
+            check_number(name, getattr(self, name), error=ParameterError, gt=0)
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -31,6 +31,7 @@ from ._kernels import (
     ST_STALLED,
 )
 from .params import G, RobotParams, Surface
+from .util import finite_or_none
 
 LEDGER_COLUMNS = (
     "input_j",
@@ -119,9 +120,7 @@ class SteadyState:
 
     def to_dict(self) -> dict:
         """JSON-able summary (no ledger); non-finite numbers become None (JSON has no inf)."""
-
-        def num(v):
-            return float(v) if math.isfinite(v) else None
+        num = finite_or_none
 
         return {
             "model": self.model,

@@ -23,6 +23,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 
 from .errors import ParameterError
+from .util import check_number
 
 G = 9.81
 """Gravitational acceleration [m/s^2]."""
@@ -30,11 +31,7 @@ G = 9.81
 
 def _check_positive(obj, names):
     for name in names:
-        value = getattr(obj, name)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ParameterError(f"'{name}' must be a number: {value!r}")
-        if not math.isfinite(value) or value <= 0:
-            raise ParameterError(f"'{name}' must be finite and > 0: {value!r}")
+        check_number(name, getattr(obj, name), error=ParameterError, gt=0)
 
 
 @dataclass(frozen=True)
@@ -77,9 +74,7 @@ class RobotParams:
             self,
             ["mass", "k_l", "k_r", "leg_length", "alpha_step", "width", "freq", "body_length", "hip_spacing"],
         )
-        a0 = self.alpha_0
-        if isinstance(a0, bool) or not isinstance(a0, (int, float)) or not math.isfinite(a0):
-            raise ParameterError(f"'alpha_0' must be a finite number: {a0!r}")
+        a0 = check_number("alpha_0", self.alpha_0, error=ParameterError)
         if not (-math.pi / 2 < a0 and a0 + self.alpha_step < math.pi / 2):
             raise ParameterError(
                 "'alpha_0' and 'alpha_0 + alpha_step' must lie in (-pi/2, pi/2) so a leg stays on its side: "
@@ -119,20 +114,20 @@ class RobotParams:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict) -> "RobotParams":
+    def from_dict(cls, data: dict) -> RobotParams:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ParameterError(f"unknown robot parameter(s) {unknown}; valid: {sorted(known)}")
         return cls(**data)
 
-    def replace(self, **changes) -> "RobotParams":
+    def replace(self, **changes) -> RobotParams:
         """A copy with some fields changed; the inertia is re-derived unless given."""
         if "inertia" not in changes:
             changes["inertia"] = None
         return replace(self, **changes)
 
-    def stiffened(self, factor: float) -> "RobotParams":
+    def stiffened(self, factor: float) -> RobotParams:
         """The same robot with both leg springs ``factor`` times stiffer (for the stiff-limit comparison)."""
         return replace(self, k_l=self.k_l * factor, k_r=self.k_r * factor)
 
@@ -162,8 +157,13 @@ class SurfacePreset:
     source: str
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "mu": self.surface.mu, "k_s_n_per_m": self.surface.k_s,
-                "description": self.description, "source": self.source}
+        return {
+            "name": self.name,
+            "mu": self.surface.mu,
+            "k_s_n_per_m": self.surface.k_s,
+            "description": self.description,
+            "source": self.source,
+        }
 
 
 # Friction coefficients of small plastic/rubber-tipped feet and the surface's tangential stiffness are not
@@ -172,11 +172,16 @@ class SurfacePreset:
 SURFACES: dict[str, SurfacePreset] = {
     p.name: p
     for p in (
-        SurfacePreset("paper", Surface(0.5, 100.0), "the paper's default contact (Sec. II.D)",
-                      "Zarrouk & Fearing, Sec. II.D"),
+        SurfacePreset(
+            "paper", Surface(0.5, 100.0), "the paper's default contact (Sec. II.D)", "Zarrouk & Fearing, Sec. II.D"
+        ),
         SurfacePreset("concrete", Surface(0.8, 1e5), "dry concrete or rock: stiff, high friction", "assumed"),
-        SurfacePreset("grass", Surface(0.5, 100.0),
-                      "short grass: compliant (a Winkler-like foundation, Sec. V.A), moderate friction", "assumed"),
+        SurfacePreset(
+            "grass",
+            Surface(0.5, 100.0),
+            "short grass: compliant (a Winkler-like foundation, Sec. V.A), moderate friction",
+            "assumed",
+        ),
         SurfacePreset("gravel", Surface(0.45, 2e3), "loose gravel: fairly stiff, lower friction", "assumed"),
         SurfacePreset("sand", Surface(0.4, 300.0), "dry sand: soft, low friction", "assumed"),
         SurfacePreset("ice", Surface(0.1, 1e5), "ice or wet polished stone: stiff, very low friction", "assumed"),

@@ -147,8 +147,7 @@ def _simulate_rigid(robot, surface, slope, options: SimOptions, rtol: float, tra
         if not sol.success:
             # A foot that stops at mid-stance (v = leg_rate L0 at alpha = 0, met at low frequencies) makes the
             # Coulomb force jump; the implicit Radau method steps through it.
-            sol = solve_ivp(rhs, (0.0, t_step), y0, method="Radau", rtol=max(rtol, 1e-9), atol=1e-13,
-                            t_eval=t_eval)
+            sol = solve_ivp(rhs, (0.0, t_step), y0, method="Radau", rtol=max(rtol, 1e-9), atol=1e-13, t_eval=t_eval)
         if not sol.success:  # pragma: no cover
             raise RuntimeError(f"rigid ODE failed at step {step}: {sol.message}")
         v1, dx, w_in, w_pos, w_slide = sol.y[:, -1]
@@ -163,8 +162,9 @@ def _simulate_rigid(robot, surface, slope, options: SimOptions, rtol: float, tra
         if want_trace:
             alpha = robot.alpha_0 + robot.leg_rate * sol.t
             n_total = m * G * math.cos(slope)
-            tq = torque_rigid(sol.y[0], robot.leg_rate, alpha, leg_length=robot.leg_length, mu=surface.mu,
-                              normal_force=n_total)
+            tq = torque_rigid(
+                sol.y[0], robot.leg_rate, alpha, leg_length=robot.leg_length, mu=surface.mu, normal_force=n_total
+            )
             samples.append((step * t_step + sol.t, sol.y[0], 0.25 * tq, 0.5 * tq))
         v = v1
         n_steps = step + 1

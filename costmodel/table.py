@@ -29,7 +29,6 @@ import hashlib
 import json
 import math
 import os
-import sys
 import time
 import zipfile
 from collections.abc import Callable, Sequence
@@ -40,11 +39,11 @@ from pathlib import Path
 import numpy as np
 
 from . import _interp
-from .util import atomic_write, data_file
 from .compliant import DEFAULT_OPTIONS, SimOptions, pack_params, simulate_batch
 from .energy import summarise
 from .errors import ParameterError, TableError
 from .params import RobotParams, Surface
+from .util import atomic_write, data_file, finite_or_none, jsonable
 
 MODEL_VERSION = "ssl-2"
 """Version of the locomotion model the table's numbers come from. Bump it with any change to the physics or
@@ -135,8 +134,7 @@ def run_chunk(robot_dict: dict, rows: np.ndarray, options_dict: dict) -> dict:
     batch = simulate_batch(params, options=options, parallel=False)
     out = {key: np.empty(len(rows)) for key in ARRAY_KEYS}
     for r, (s, m, k) in enumerate(rows):
-        res = summarise("compliant", robot, Surface(mu=m, k_s=k), s, batch.ledgers[r], batch.steps[r],
-                        batch.status[r])
+        res = summarise("compliant", robot, Surface(mu=m, k_s=k), s, batch.ledgers[r], batch.steps[r], batch.status[r])
         fr = res.fractions
         out["speed_mps"][r] = res.speed_mps if res.feasible else 0.0
         out["cot_regen"][r] = res.cot
@@ -281,14 +279,15 @@ def build_table(
         "robot": robot.to_dict(),
         "options": options.to_dict(),
         "grid": {"slope_rad": list(grid.slopes), "mu": list(grid.mus), "k_s_n_per_m": list(grid.kss)},
-        "built_utc": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "built_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "build_seconds": round(duration, 3),
         "points": grid.size,
         "command": command,
         "numpy": np.__version__,
     }
-    return CotTable._from_parts(np.asarray(grid.slopes), np.asarray(grid.mus), np.asarray(grid.kss), arrays, crit,
-                                metadata, path=None)
+    return CotTable._from_parts(
+        np.asarray(grid.slopes), np.asarray(grid.mus), np.asarray(grid.kss), arrays, crit, metadata, path=None
+    )
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -331,8 +330,13 @@ class CotTable:
         """Write the table to ``path`` (.npz) atomically: a temporary file in the same folder, then a rename."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        payload = {"slope": self.slopes, "mu": self.mus, "k_s": self.kss, "critical_slope": self.critical,
-                   "metadata": np.array(json.dumps(self.metadata, sort_keys=True))}
+        payload = {
+            "slope": self.slopes,
+            "mu": self.mus,
+            "k_s": self.kss,
+            "critical_slope": self.critical,
+            "metadata": np.array(json.dumps(self.metadata, sort_keys=True)),
+        }
         payload.update(self.arrays)
 
         def write(tmp):
@@ -345,7 +349,7 @@ class CotTable:
         return path
 
     @classmethod
-    def load(cls, path=None) -> "CotTable":
+    def load(cls, path=None) -> CotTable:
         """Load and validate a table (default: the shipped one, :func:`default_table_path`).
 
         Raises TableError naming the file and the command to rebuild it when the file is missing, unreadable,
@@ -364,15 +368,18 @@ class CotTable:
         except TableError:
             raise
         except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:
-            raise TableError(f"COT table {path} is unreadable or corrupt ({type(exc).__name__}: {exc}); {hint}") from None
+            raise TableError(
+                f"COT table {path} is unreadable or corrupt ({type(exc).__name__}: {exc}); {hint}"
+            ) from None
         try:
             metadata = json.loads(str(data["metadata"]))
         except (ValueError, TypeError):
             raise TableError(f"COT table {path} has unreadable metadata; {hint}") from None
         version = metadata.get("model_version")
         if version != MODEL_VERSION:
-            raise TableError(f"COT table {path} was built with model version {version!r}, but this code is "
-                             f"{MODEL_VERSION!r}; {hint}")
+            raise TableError(
+                f"COT table {path} was built with model version {version!r}, but this code is {MODEL_VERSION!r}; {hint}"
+            )
         slopes, mus, kss = (np.asarray(data[k], dtype=float) for k in AXIS_KEYS)
         shape = (slopes.size, mus.size, kss.size)
         arrays = {}
@@ -387,8 +394,9 @@ class CotTable:
         expected = metadata.get("checksum")
         table = cls._from_parts(slopes, mus, kss, arrays, crit, metadata, path)
         if table.metadata["checksum"] != expected:
-            raise TableError(f"COT table {path} fails its checksum (stored {expected!r}); the file was altered or "
-                             f"damaged; {hint}")
+            raise TableError(
+                f"COT table {path} fails its checksum (stored {expected!r}); the file was altered or damaged; {hint}"
+            )
         return table
 
     # -- queries -------------------------------------------------------------------------------------------------
@@ -403,7 +411,9 @@ class CotTable:
             bad = ~((v >= axis[0]) & (v <= axis[-1]))  # NaN counts as out of range
             if np.any(bad):
                 first = float(v[bad].flat[0] if v.ndim else v)
-                raise ParameterError(f"'{name}' must be within the table's range [{axis[0]:g}, {axis[-1]:g}]: {first!r}")
+                raise ParameterError(
+                    f"'{name}' must be within the table's range [{axis[0]:g}, {axis[-1]:g}]: {first!r}"
+                )
         return mu, k_s
 
     def _query(self, key, slope, mu, k_s, fill):
@@ -415,8 +425,9 @@ class CotTable:
         m = np.ascontiguousarray(m, dtype=float).ravel()
         lk = np.log(np.ascontiguousarray(k, dtype=float).ravel())
         out = np.empty(s.size)
-        _interp.interp3(self.slopes, self.mus, self._logk, self.arrays[key], self.arrays["feasible"], s, m, lk,
-                        fill, out)
+        _interp.interp3(
+            self.slopes, self.mus, self._logk, self.arrays[key], self.arrays["feasible"], s, m, lk, fill, out
+        )
         crit = np.empty(s.size)
         _interp.interp2(self.mus, self._logk, self.critical, m, lk, crit)
         out[~(s <= crit)] = fill  # beyond the critical slope (NaN slope too)
@@ -448,8 +459,14 @@ class CotTable:
         mu, k_s = self._surface_args(mu, k_s)
         m, k = np.broadcast_arrays(mu, k_s)
         out = np.empty(m.size)
-        _interp.interp2(self.mus, self._logk, self.critical, np.ascontiguousarray(m, dtype=float).ravel(),
-                        np.log(np.ascontiguousarray(k, dtype=float).ravel()), out)
+        _interp.interp2(
+            self.mus,
+            self._logk,
+            self.critical,
+            np.ascontiguousarray(m, dtype=float).ravel(),
+            np.log(np.ascontiguousarray(k, dtype=float).ravel()),
+            out,
+        )
         return out.reshape(m.shape) if m.shape else float(out[0])
 
     def min_cot_per_metre(self, mu, k_s, *, regen: bool = False) -> float:
@@ -463,7 +480,7 @@ class CotTable:
         m, k = np.broadcast_arrays(mu, k_s)
         res = np.empty(m.size)
         pos = self.slopes[self.slopes > 0]
-        for q, (mq, kq) in enumerate(zip(m.ravel(), k.ravel())):
+        for q, (mq, kq) in enumerate(zip(m.ravel(), k.ravel(), strict=True)):
             c = np.asarray(self.coc(pos, mq, kq))
             if not np.any(np.isfinite(c)):
                 res[q] = math.nan
@@ -485,7 +502,7 @@ class CotTable:
         s = np.asarray(self.slopes if slopes is None else slopes, dtype=float)
 
         def lst(a):
-            return [float(v) if math.isfinite(v) else None for v in np.atleast_1d(a)]
+            return jsonable(np.atleast_1d(np.asarray(a, dtype=float)))
 
         opt = self.optimal_climb_slope(mu, k_s)
         return {
@@ -497,7 +514,7 @@ class CotTable:
             "coc": lst(self.coc(s, mu, k_s)),
             "speed_mps": lst(self.speed(s, mu, k_s)),
             "critical_slope_rad": float(self.critical_slope(mu, k_s)),
-            "optimal_climb_slope_rad": float(opt) if math.isfinite(opt) else None,
+            "optimal_climb_slope_rad": finite_or_none(opt),
         }
 
     def info(self) -> dict:
@@ -506,11 +523,12 @@ class CotTable:
             "path": str(self.path) if self.path else None,
             "model_version": md.get("model_version"),
             "robot": md.get("robot"),
-            "grid": {"slope_rad": [float(self.slopes[0]), float(self.slopes[-1]), int(self.slopes.size)],
-                     "mu": [float(self.mus[0]), float(self.mus[-1]), int(self.mus.size)],
-                     "k_s_n_per_m": [float(self.kss[0]), float(self.kss[-1]), int(self.kss.size)]},
+            "grid": {
+                "slope_rad": [float(self.slopes[0]), float(self.slopes[-1]), int(self.slopes.size)],
+                "mu": [float(self.mus[0]), float(self.mus[-1]), int(self.mus.size)],
+                "k_s_n_per_m": [float(self.kss[0]), float(self.kss[-1]), int(self.kss.size)],
+            },
             "built_utc": md.get("built_utc"),
             "build_seconds": md.get("build_seconds"),
             "checksum": md.get("checksum"),
         }
-

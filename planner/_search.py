@@ -73,8 +73,30 @@ def edge_weight(z, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, st
 
 
 @njit(cache=True, nogil=True)
-def grid_search(z, cls, clear, source, target, stop_at_target, max_cost, max_settled, offsets, run, cells, share,
-                ncell, curves, grade0, step, potential, reverse, h_rate, dx, dy, true_max):
+def grid_search(
+    z,
+    cls,
+    clear,
+    source,
+    target,
+    stop_at_target,
+    max_cost,
+    max_settled,
+    offsets,
+    run,
+    cells,
+    share,
+    ncell,
+    curves,
+    grade0,
+    step,
+    potential,
+    reverse,
+    h_rate,
+    dx,
+    dy,
+    true_max,
+):
     """Dijkstra (h_rate = 0) or A* (h_rate > 0, straight-line distance to ``target`` times h_rate) from source.
 
     Returns (dist, pred, settled, status): dist (H*W) reweighted cost, inf where not reached; pred (H*W, int8)
@@ -143,13 +165,13 @@ def grid_search(z, cls, clear, source, target, stop_at_target, max_cost, max_set
             ln = nodes[size]
             i = 0
             while True:
-                l = 4 * i + 1  # 4-ary heap: half the depth of a binary one, children share a cache line
-                if l >= size:
+                first = 4 * i + 1  # 4-ary heap: half the depth of a binary one, children share a cache line
+                if first >= size:
                     break
-                m = l
-                mk = keys[l]
-                e = l + 4 if l + 4 <= size else size
-                for q in range(l + 1, e):
+                m = first
+                mk = keys[first]
+                e = first + 4 if first + 4 <= size else size
+                for q in range(first + 1, e):
                     if keys[q] < mk:
                         mk = keys[q]
                         m = q

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
+from hexcot.costmodel.util import check_number
+
 from .errors import BudgetError
 
 J_PER_WH = 3600.0
@@ -24,14 +26,9 @@ class Battery:
     efficiency: float = 1.0
 
     def __post_init__(self):
-        for name, lo_open, hi in (("capacity_wh", True, math.inf), ("usable_fraction", True, 1.0),
-                                  ("efficiency", True, 1.0)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise BudgetError(f"'{name}' must be a finite number: {v!r}")
-            if not (0 < v <= hi):
-                rule = "> 0" if hi == math.inf else f"in (0, {hi:g}]"
-                raise BudgetError(f"'{name}' must be {rule}: {v!r}")
+        check_number("capacity_wh", self.capacity_wh, error=BudgetError, gt=0, unit="Wh")
+        for name in ("usable_fraction", "efficiency"):
+            check_number(name, getattr(self, name), error=BudgetError, gt=0, le=1)
         if not math.isfinite(self.budget_j):
             raise BudgetError(f"'capacity_wh' is too large (the energy in J overflows): {self.capacity_wh!r}")
 

@@ -119,8 +119,10 @@ def check_objective(objective, time_cost_w):
     if objective not in OBJECTIVES:
         raise PlannerError(f"'objective' must be one of {list(OBJECTIVES)}: {objective!r}")
     if objective == "mix":
-        if time_cost_w is None or isinstance(time_cost_w, bool) or not (
-            isinstance(time_cost_w, (int, float)) and math.isfinite(time_cost_w) and time_cost_w >= 0
+        if (
+            time_cost_w is None
+            or isinstance(time_cost_w, bool)
+            or not (isinstance(time_cost_w, (int, float)) and math.isfinite(time_cost_w) and time_cost_w >= 0)
         ):
             raise PlannerError(f"'time_cost_w' must be a finite number >= 0 [W] for objective 'mix': {time_cost_w!r}")
         return float(time_cost_w)
@@ -142,8 +144,10 @@ def sample_curves(edge_cost, surfaces, max_grade: float, step: float = GRADE_STE
         if np.any(np.isnan(e)) or np.any(np.isnan(t)):
             raise PlannerError("'edge_cost' returned NaN; use np.inf for impassable steps")
         if np.any(e < 0) or np.any(t < 0):
-            raise PlannerError("'edge_cost' returned a negative cost; exact search needs costs >= 0 "
-                               "(a regenerating robot's energy must be clipped at 0 for routing)")
+            raise PlannerError(
+                "'edge_cost' returned a negative cost; exact search needs costs >= 0 "
+                "(a regenerating robot's energy must be clipped at 0 for routing)"
+            )
         bad = ~(np.isfinite(e) & np.isfinite(t))
         e[bad] = np.inf
         t[bad] = np.inf
@@ -176,8 +180,10 @@ def surface_classes(terrain, surface: Surface | None, default: Surface):
         flat = pairs[passable]
         uniq, inv = np.unique(flat, axis=0, return_inverse=True)
         if len(uniq) > 4096:
-            raise PlannerError(f"terrain has {len(uniq)} distinct (mu, k_s) pairs; at most 4096 are supported "
-                               "(use a class map with a legend)")
+            raise PlannerError(
+                f"terrain has {len(uniq)} distinct (mu, k_s) pairs; at most 4096 are supported "
+                "(use a class map with a legend)"
+            )
         cls = np.full(terrain.shape, -1, dtype=np.int32)
         cls[passable] = inv.ravel().astype(np.int32)
         return cls, [Surface(mu=float(m), k_s=float(k)) for m, k in uniq]

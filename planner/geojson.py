@@ -13,12 +13,11 @@ from __future__ import annotations
 
 import json
 import math
-import numbers
 from pathlib import Path
 
 import numpy as np
 
-from hexcot.costmodel.util import atomic_write
+from hexcot.costmodel.util import atomic_write, jsonable
 
 from .errors import PlannerError
 from .reach import Range
@@ -52,25 +51,6 @@ _WGS84 = "EPSG:4326"
 # Helpers
 
 
-def _clean(value):
-    """A JSON-able copy of ``value``: numpy scalars and arrays to Python, tuples to lists, non-finite floats to
-    None (JSON has no NaN or infinity)."""
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_clean(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _clean(value.tolist())
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, numbers.Integral):
-        return int(value)
-    if isinstance(value, numbers.Real):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    return value
-
-
 def _rounded(values: np.ndarray, decimals: int) -> list:
     # Python's round() is correctly rounded, so the JSON text is short (np.round can leave ...0000001 tails).
     return [round(v, decimals) if math.isfinite(v) else None for v in np.asarray(values, dtype=float).tolist()]
@@ -102,8 +82,8 @@ class _Coords:
     def positions(self, x, y, z=None) -> list:
         u, v = self.xy(x, y)
         if z is None:
-            return [[a, b] for a, b in zip(u, v)]
-        return [[a, b, c] for a, b, c in zip(u, v, _rounded(z, METRE_DECIMALS))]
+            return [[a, b] for a, b in zip(u, v, strict=True)]
+        return [[a, b, c] for a, b, c in zip(u, v, _rounded(z, METRE_DECIMALS), strict=True)]
 
     def lonlat_of(self, x: float, y: float) -> dict:
         """``{"lon": .., "lat": ..}`` of one map point when converting, else ``{}``."""
@@ -116,7 +96,7 @@ class _Coords:
         """Clean the features' properties (the coordinates are clean already: rounded floats or None) and add
         the ``"crs_note"`` without a CRS."""
         for feature in obj["features"] if obj["type"] == "FeatureCollection" else [obj]:
-            feature["properties"] = _clean(feature["properties"])
+            feature["properties"] = jsonable(feature["properties"])
         if not self.lonlat:
             obj["crs_note"] = CRS_NOTE
         return obj
@@ -130,8 +110,9 @@ def _check_terrain(terrain) -> Terrain:
 
 def _check_crs(what: str, crs, terrain: Terrain) -> None:
     if crs != terrain.crs:
-        raise PlannerError(f"the {what}'s crs {crs!r} is not the terrain's {terrain.crs!r}: pass the terrain it was "
-                           "computed on")
+        raise PlannerError(
+            f"the {what}'s crs {crs!r} is not the terrain's {terrain.crs!r}: pass the terrain it was computed on"
+        )
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -270,7 +251,7 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
     for rings in polygons:
         out_rings = []
         for ring in rings:
-            out_rings.append([[a, b] for a, b in zip(u[i:i + len(ring)], v[i:i + len(ring)])])
+            out_rings.append([[a, b] for a, b in zip(u[i : i + len(ring)], v[i : i + len(ring)], strict=True)])
             i += len(ring)
         out_polygons.append(out_rings)
     if len(out_polygons) == 1:
@@ -309,8 +290,16 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
     (srow, scol), (sx, sy) = rng.start, rng.start_xy
     features = [area, point("start", srow, scol, sx, sy, {})]
     if far:
-        features.append(point("farthest", far["row"], far["col"], far["x"], far["y"],
-                              {"distance_m": far["distance_m"], "energy_j": far.get("energy_j")}))
+        features.append(
+            point(
+                "farthest",
+                far["row"],
+                far["col"],
+                far["x"],
+                far["y"],
+                {"distance_m": far["distance_m"], "energy_j": far.get("energy_j")},
+            )
+        )
     return coords.finish({"type": "FeatureCollection", "features": features})
 
 

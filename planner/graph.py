@@ -80,8 +80,17 @@ class GridGraph:
     def shape(self):
         return self.terrain.shape
 
-    def search(self, source: int, *, target: int = -1, stop_at_target: bool = True, max_cost: float = math.inf,
-               reverse: bool = False, max_settled: int = MAX_SETTLED, heuristic: bool = True) -> SearchResult:
+    def search(
+        self,
+        source: int,
+        *,
+        target: int = -1,
+        stop_at_target: bool = True,
+        max_cost: float = math.inf,
+        reverse: bool = False,
+        max_settled: int = MAX_SETTLED,
+        heuristic: bool = True,
+    ) -> SearchResult:
         """Exact Dijkstra (A* towards ``target`` when ``heuristic``) from node ``source``; true costs back."""
         t = self.terrain
         z = t.heights
@@ -96,9 +105,29 @@ class GridGraph:
         # Without energy-recovering edges true costs only grow along a path: prune on the true budget too.
         true_max = max_cost if self.nonnegative else math.inf
         dist, pred, settled, status = _search.grid_search(
-            z, self.classes, self.clear, int(source), int(target), bool(stop_at_target), float(bound), int(max_settled),
-            nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells, self.weights, self.curves.grade0,
-            self.curves.step, float(self.potential), bool(reverse), float(h), nb.dx, nb.dy, float(true_max))
+            z,
+            self.classes,
+            self.clear,
+            int(source),
+            int(target),
+            bool(stop_at_target),
+            float(bound),
+            int(max_settled),
+            nb.offsets,
+            nb.run,
+            nb.cells,
+            nb.share,
+            nb.n_cells,
+            self.weights,
+            self.curves.grade0,
+            self.curves.step,
+            float(self.potential),
+            bool(reverse),
+            float(h),
+            nb.dx,
+            nb.dy,
+            float(true_max),
+        )
         cost = dist.reshape(t.shape)
         if self.potential:
             sign = -1.0 if reverse else 1.0
@@ -164,11 +193,28 @@ class GridGraph:
         time_cost_w = check_objective(objective, time_cost_w)
         if objective == self.objective and time_cost_w == self.time_cost_w:
             return self
-        return _assemble(self.terrain, self.robot, self.nbr, self.classes, self.surfaces, self.curves, objective,
-                         time_cost_w, self.clear, self.edge_cost)
+        return _assemble(
+            self.terrain,
+            self.robot,
+            self.nbr,
+            self.classes,
+            self.surfaces,
+            self.curves,
+            objective,
+            time_cost_w,
+            self.clear,
+            self.edge_cost,
+        )
 
-    def route(self, start, goal, *, battery: Battery | None = None, energy_graph: GridGraph | None = None,
-              max_settled: int = MAX_SETTLED) -> Route:
+    def route(
+        self,
+        start,
+        goal,
+        *,
+        battery: Battery | None = None,
+        energy_graph: GridGraph | None = None,
+        max_settled: int = MAX_SETTLED,
+    ) -> Route:
         """The least-cost route from ``start`` to ``goal`` on this graph (exact: A* with an admissible heuristic).
 
         Parameters
@@ -196,9 +242,18 @@ class GridGraph:
         return range_on(self, start, battery, round_trip=round_trip, max_settled=max_settled)
 
 
-def prepare(terrain, *, robot: RobotParams | None = None, surface: Surface | None = None,
-            objective: str = "energy", time_cost_w: float | None = None, connectivity: int = DEFAULT_CONNECTIVITY,
-            edge_cost: EdgeCost | None = None, regen: bool = False, table: CotTable | None = None) -> GridGraph:
+def prepare(
+    terrain,
+    *,
+    robot: RobotParams | None = None,
+    surface: Surface | None = None,
+    objective: str = "energy",
+    time_cost_w: float | None = None,
+    connectivity: int = DEFAULT_CONNECTIVITY,
+    edge_cost: EdgeCost | None = None,
+    regen: bool = False,
+    table: CotTable | None = None,
+) -> GridGraph:
     """Build the :class:`GridGraph` of a terrain once, to search it often (:meth:`GridGraph.route`,
     :meth:`GridGraph.reach`).
 
@@ -226,26 +281,39 @@ def prepare(terrain, *, robot: RobotParams | None = None, surface: Surface | Non
         table = default_table() if table is None else table
         robot = table.robot if robot is None else robot
         if robot != table.robot:
-            raise PlannerError("the COT table was built for another robot; build one for this robot with "
-                               "'hexcot table build --robot-file ROBOT.json --out TABLE.npz' and pass it as 'table'")
+            raise PlannerError(
+                "the COT table was built for another robot; build one for this robot with "
+                "'hexcot table build --robot-file ROBOT.json --out TABLE.npz' and pass it as 'table'"
+            )
         edge_cost = TableEdgeCost(table, robot, regen=regen)
         max_grade = edge_cost.max_grade
     else:
         if not callable(edge_cost):
-            raise PlannerError(f"'edge_cost' must be callable f(run, rise, mu, k_s) -> (energy_j, duration_s): "
-                               f"{edge_cost!r}")
+            raise PlannerError(
+                f"'edge_cost' must be callable f(run, rise, mu, k_s) -> (energy_j, duration_s): {edge_cost!r}"
+            )
         robot = RobotParams() if robot is None else robot
         max_grade = float(getattr(edge_cost, "max_grade", math.tan(1.2)))
     cls, surfaces = surface_classes(terrain, surface, DEFAULT_SURFACE)
     curves = _sample(edge_cost, surfaces, max_grade, regen)
     nbr = neighbour_table(connectivity, terrain.dx, terrain.dy)
-    return _assemble(terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w,
-                     _clear_cells(cls, nbr), edge_cost)
+    return _assemble(
+        terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w, _clear_cells(cls, nbr), edge_cost
+    )
 
 
-def _assemble(terrain, robot: RobotParams, nbr: NeighbourTable, cls: np.ndarray, surfaces: tuple,
-              curves: CostCurves, objective: str, time_cost_w: float | None, clear: np.ndarray,
-              edge_cost) -> GridGraph:
+def _assemble(
+    terrain,
+    robot: RobotParams,
+    nbr: NeighbourTable,
+    cls: np.ndarray,
+    surfaces: tuple,
+    curves: CostCurves,
+    objective: str,
+    time_cost_w: float | None,
+    clear: np.ndarray,
+    edge_cost,
+) -> GridGraph:
     """The GridGraph of sampled costs for one objective: search weights, potential and the A* rate."""
     weights = curves.weights(objective, time_cost_w)
     potential = robot.mass * G if objective in ("energy", "mix") else 0.0
@@ -256,12 +324,28 @@ def _assemble(terrain, robot: RobotParams, nbr: NeighbourTable, cls: np.ndarray,
     finite = np.isfinite(reweighted)
     worst = float(reweighted[finite].min()) if finite.any() else 0.0
     if worst < -1e-6 * max(potential, 1e-300):
-        raise PlannerError("'edge_cost' recovers more energy on a descent than the height released "
-                           f"(weight {worst:.3g} J/m after removing m g dz); exact search needs cost >= m g dz")
+        raise PlannerError(
+            "'edge_cost' recovers more energy on a descent than the height released "
+            f"(weight {worst:.3g} J/m after removing m g dz); exact search needs cost >= m g dz"
+        )
     h_rate = max(worst, 0.0)
     nonnegative = bool(np.all(weights[np.isfinite(weights)] >= 0))
-    return GridGraph(terrain, robot, nbr, cls, surfaces, curves, objective, time_cost_w, weights, potential,
-                     h_rate, clear, nonnegative, edge_cost)
+    return GridGraph(
+        terrain,
+        robot,
+        nbr,
+        cls,
+        surfaces,
+        curves,
+        objective,
+        time_cost_w,
+        weights,
+        potential,
+        h_rate,
+        clear,
+        nonnegative,
+        edge_cost,
+    )
 
 
 def _clear_cells(cls: np.ndarray, nbr: NeighbourTable) -> np.ndarray:

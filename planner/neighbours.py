@@ -73,7 +73,7 @@ def _segment_cells(dr: int, dc: int) -> list[tuple[int, int, Fraction]]:
     def cell_of(r, c):
         return int(np.floor(r + Fraction(1, 2))), int(np.floor(c + Fraction(1, 2)))
 
-    for a, b in zip(ts[:-1], ts[1:]):
+    for a, b in zip(ts[:-1], ts[1:], strict=True):
         cell = cell_of(*at((a + b) / 2))
         cells[cell] = cells.get(cell, Fraction(0)) + (b - a)
     # Corner passes: both coordinates cross a half-integer at the same t.

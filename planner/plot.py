@@ -32,7 +32,8 @@ def _terrain_cmap():
     from matplotlib.colors import LinearSegmentedColormap
 
     return LinearSegmentedColormap.from_list(
-        "hexcot_terrain", ["#3f7f4a", "#8fb866", "#d9d08e", "#c9a27a", "#f4f0ea"], N=256)
+        "hexcot_terrain", ["#3f7f4a", "#8fb866", "#d9d08e", "#c9a27a", "#f4f0ea"], N=256
+    )
 
 
 def _fill_holes(heights: np.ndarray, passable: np.ndarray) -> np.ndarray:
@@ -106,14 +107,16 @@ def _check(terrain, route, rng):
             raise PlannerError(f"'route' must be a planner.Route or None: {type(route).__name__}")
         cells = np.asarray(route.cells)
         if route.crs != terrain.crs or cells[:, 0].max() >= terrain.shape[0] or cells[:, 1].max() >= terrain.shape[1]:
-            raise PlannerError("'route' was not planned on this terrain (its CRS or cells do not fit the grid "
-                               f"{terrain.shape})")
+            raise PlannerError(
+                f"'route' was not planned on this terrain (its CRS or cells do not fit the grid {terrain.shape})"
+            )
     if rng is not None:
         if not isinstance(rng, Range):
             raise PlannerError(f"'rng' must be a planner.Range or None: {type(rng).__name__}")
         if rng.reachable.shape != terrain.shape or rng.crs != terrain.crs:
-            raise PlannerError(f"'rng' was not computed on this terrain: mask shape {rng.reachable.shape}, terrain "
-                               f"{terrain.shape}")
+            raise PlannerError(
+                f"'rng' was not computed on this terrain: mask shape {rng.reachable.shape}, terrain {terrain.shape}"
+            )
 
 
 def _fmt(value: float, kind: str) -> str:
@@ -140,8 +143,10 @@ def _default_title(terrain, route, rng) -> str:
     if route is not None:
         t = route.totals()
         cot = f", mean COT {t['mean_cot']:.3g}" if math.isfinite(t["mean_cot"]) else ""
-        lines.append(f"route: {_fmt(t['distance_m'], 'm')}, {_fmt(t['energy_j'], 'J')}, "
-                     f"{_fmt(t['duration_s'], 's')}, climb {_fmt(t['climb_m'], 'm')}{cot}")
+        lines.append(
+            f"route: {_fmt(t['distance_m'], 'm')}, {_fmt(t['energy_j'], 'J')}, "
+            f"{_fmt(t['duration_s'], 's')}, climb {_fmt(t['climb_m'], 'm')}{cot}"
+        )
     if rng is not None:
         kind = "out and back" if rng.round_trip else "one way"
         far = f", farthest {_fmt(rng.farthest['distance_m'], 'm')}" if rng.farthest else ""
@@ -149,8 +154,15 @@ def _default_title(terrain, route, rng) -> str:
     return "\n".join(lines)
 
 
-def plot_route(terrain: Terrain, route: Route | None = None, rng: Range | None = None, *, path,
-               title: str | None = None, dpi: int = 110) -> Path:
+def plot_route(
+    terrain: Terrain,
+    route: Route | None = None,
+    rng: Range | None = None,
+    *,
+    path,
+    title: str | None = None,
+    dpi: int = 110,
+) -> Path:
     """Draw a route and/or a battery range over the terrain and save the figure as a PNG.
 
     The terrain is a hillshade (light from the north-west, true vertical scale) tinted by height, with impassable
@@ -177,6 +189,7 @@ def plot_route(terrain: Terrain, route: Route | None = None, rng: Range | None =
     _check(terrain, route, rng)
     # A bare Figure with its own Agg canvas: no pyplot, so no global backend switch and no shared state
     # between threads (the API may draw in a thread pool).
+    import matplotlib.patheffects as pe
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.cm import ScalarMappable
     from matplotlib.collections import LineCollection
@@ -184,7 +197,6 @@ def plot_route(terrain: Terrain, route: Route | None = None, rng: Range | None =
     from matplotlib.figure import Figure
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
-    import matplotlib.patheffects as pe
     from mpl_toolkits.axes_grid1.anchored_artists import AnchoredSizeBar
 
     fig = Figure(figsize=(8.5, 7.5), dpi=dpi)
@@ -197,16 +209,14 @@ def plot_route(terrain: Terrain, route: Route | None = None, rng: Range | None =
     passable = terrain.passable[::step, ::step]
     xmin, ymin, xmax, ymax = terrain.bounds
     extent = (xmin, xmax, ymin, ymax)
-    ax.imshow(rgb, extent=extent, origin="upper", interpolation="nearest" if step == 1 else "antialiased",
-              zorder=0)
+    ax.imshow(rgb, extent=extent, origin="upper", interpolation="nearest" if step == 1 else "antialiased", zorder=0)
     legend: list = []
     shared = False  # the route and the range start on the same cell
     # cell centres of the (strided) display grid, for contours
     xs = xmin + (np.arange(0, ncols, step) + 0.5) * terrain.dx
     ys = ymax - (np.arange(0, nrows, step) + 0.5) * terrain.dy
     if not passable.all():
-        ax.contourf(xs, ys, (~passable).astype(float), levels=[0.5, 1.5], colors="none", hatches=["////"],
-                    zorder=1)
+        ax.contourf(xs, ys, (~passable).astype(float), levels=[0.5, 1.5], colors="none", hatches=["////"], zorder=1)
         legend.append(Patch(facecolor=IMPASSABLE_RGBA, edgecolor="0.15", hatch="////", label="impassable"))
 
     # ---- range: tint, outline, start and farthest cell ---------------------------------------------
@@ -219,20 +229,37 @@ def plot_route(terrain: Terrain, route: Route | None = None, rng: Range | None =
         ax.contourf(px, py, mask, levels=[0.5, 1.5], colors=[_RANGE_COLOUR], alpha=0.16, zorder=2)
         ax.contour(px, py, mask, levels=[0.5], colors=[_RANGE_COLOUR], linewidths=1.8, zorder=3)
         kind = "out and back" if rng.round_trip else "one way"
-        legend.append(Patch(facecolor=to_rgba(_RANGE_COLOUR, 0.16), edgecolor=_RANGE_COLOUR, lw=1.8,
-                            label=f"reachable ({kind}), {_fmt(rng.area_m2, 'm2')}"))
+        legend.append(
+            Patch(
+                facecolor=to_rgba(_RANGE_COLOUR, 0.16),
+                edgecolor=_RANGE_COLOUR,
+                lw=1.8,
+                label=f"reachable ({kind}), {_fmt(rng.area_m2, 'm2')}",
+            )
+        )
         sx, sy = rng.start_xy
         shared = route is not None and tuple(int(v) for v in route.cells[0]) == tuple(rng.start)
         if not shared:  # else the route's start marker stands for both
             ax.plot([sx], [sy], "o", ms=9, mfc="white", mec=_RANGE_COLOUR, mew=2.2, zorder=6, clip_on=False)
-            legend.append(Line2D([], [], ls="", marker="o", ms=8, mfc="white", mec=_RANGE_COLOUR, mew=2.2,
-                                 label="range start"))
+            legend.append(
+                Line2D([], [], ls="", marker="o", ms=8, mfc="white", mec=_RANGE_COLOUR, mew=2.2, label="range start")
+            )
         if rng.farthest:
             f = rng.farthest
-            ax.plot([f["x"]], [f["y"]], "X", ms=10, mfc=_RANGE_COLOUR, mec="white", mew=1.2, zorder=6,
-                    clip_on=False)
-            legend.append(Line2D([], [], ls="", marker="X", ms=9, mfc=_RANGE_COLOUR, mec="white", mew=1.2,
-                                 label=f"farthest reachable, {_fmt(f['distance_m'], 'm')}"))
+            ax.plot([f["x"]], [f["y"]], "X", ms=10, mfc=_RANGE_COLOUR, mec="white", mew=1.2, zorder=6, clip_on=False)
+            legend.append(
+                Line2D(
+                    [],
+                    [],
+                    ls="",
+                    marker="X",
+                    ms=9,
+                    mfc=_RANGE_COLOUR,
+                    mec="white",
+                    mew=1.2,
+                    label=f"farthest reachable, {_fmt(f['distance_m'], 'm')}",
+                )
+            )
 
     # ---- route: a line coloured by segment COT ---------------------------------------------------------------
     if route is not None:
@@ -243,27 +270,57 @@ def plot_route(terrain: Terrain, route: Route | None = None, rng: Range | None =
             vmin, vmax = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
             if vmax - vmin < 1e-9 * max(1.0, abs(vmax)):
                 vmin, vmax = vmin - 0.05, vmax + 0.05
-            lc = LineCollection(list(np.stack([xy[:-1], xy[1:]], axis=1)), cmap=_COT_CMAP, norm=Normalize(vmin, vmax),
-                                linewidths=2.6, capstyle="round", joinstyle="round", zorder=4,
-                                path_effects=[pe.Stroke(linewidth=4.6, foreground="black"), pe.Normal()])
+            lc = LineCollection(
+                list(np.stack([xy[:-1], xy[1:]], axis=1)),
+                cmap=_COT_CMAP,
+                norm=Normalize(vmin, vmax),
+                linewidths=2.6,
+                capstyle="round",
+                joinstyle="round",
+                zorder=4,
+                path_effects=[pe.Stroke(linewidth=4.6, foreground="black"), pe.Normal()],
+            )
             lc.set_array(np.where(np.isfinite(cot), cot, np.nan))
             ax.add_collection(lc)
             cot_bar = fig.colorbar(lc, ax=ax, shrink=0.7, pad=0.02, aspect=30)
             cot_bar.set_label("COT [-]")
         ax.plot(xy[0, 0], xy[0, 1], "o", ms=11, mfc="#2ca02c", mec="black", mew=1.5, zorder=7, clip_on=False)
         ax.plot(xy[-1, 0], xy[-1, 1], "*", ms=17, mfc="#d62728", mec="black", mew=1.2, zorder=7, clip_on=False)
-        legend.append(Line2D([], [], ls="", marker="o", ms=9, mfc="#2ca02c", mec="black", mew=1.5,
-                             label="start (route and range)" if shared else "start"))
+        legend.append(
+            Line2D(
+                [],
+                [],
+                ls="",
+                marker="o",
+                ms=9,
+                mfc="#2ca02c",
+                mec="black",
+                mew=1.5,
+                label="start (route and range)" if shared else "start",
+            )
+        )
         legend.append(Line2D([], [], ls="", marker="*", ms=13, mfc="#d62728", mec="black", mew=1.2, label="goal"))
         use = route.battery
         if use is not None:
-            for index, marker, label in ((use.point_of_no_return, "D", "point of no return"),
-                                         (use.runs_out_at, "s", "battery runs out")):
+            for index, marker, label in (
+                (use.point_of_no_return, "D", "point of no return"),
+                (use.runs_out_at, "s", "battery runs out"),
+            ):
                 if index is not None:
-                    ax.plot(xy[index, 0], xy[index, 1], marker, ms=8, mfc="#ffdd00", mec="black", mew=1.3,
-                            zorder=7, clip_on=False)
-                    legend.append(Line2D([], [], ls="", marker=marker, ms=7, mfc="#ffdd00", mec="black", mew=1.3,
-                                         label=label))
+                    ax.plot(
+                        xy[index, 0],
+                        xy[index, 1],
+                        marker,
+                        ms=8,
+                        mfc="#ffdd00",
+                        mec="black",
+                        mew=1.3,
+                        zorder=7,
+                        clip_on=False,
+                    )
+                    legend.append(
+                        Line2D([], [], ls="", marker=marker, ms=7, mfc="#ffdd00", mec="black", mew=1.3, label=label)
+                    )
 
     # ---- frame: map axes, scale bar, legend, title ------------------------------------------------------------
     ax.set_xlim(xmin, xmax)
@@ -274,15 +331,31 @@ def plot_route(terrain: Terrain, route: Route | None = None, rng: Range | None =
     ax.set_xlabel(f"x, east [m]{where}")
     ax.set_ylabel(f"y, north [m]{where}")
     bar = _nice_length(xmax - xmin)
-    ax.add_artist(AnchoredSizeBar(ax.transData, bar, _fmt(bar, "m"), "lower left", pad=0.5, sep=4,
-                                  borderpad=0.6, frameon=True, size_vertical=(ymax - ymin) / 150,
-                                  fontproperties={"size": 9}))
-    height_bar = fig.colorbar(ScalarMappable(norm=Normalize(lo, hi), cmap=cmap), ax=ax, shrink=0.7, pad=0.03,
-                              aspect=30)
+    ax.add_artist(
+        AnchoredSizeBar(
+            ax.transData,
+            bar,
+            _fmt(bar, "m"),
+            "lower left",
+            pad=0.5,
+            sep=4,
+            borderpad=0.6,
+            frameon=True,
+            size_vertical=(ymax - ymin) / 150,
+            fontproperties={"size": 9},
+        )
+    )
+    height_bar = fig.colorbar(ScalarMappable(norm=Normalize(lo, hi), cmap=cmap), ax=ax, shrink=0.7, pad=0.03, aspect=30)
     height_bar.set_label("height [m]")
     if legend:
-        ax.legend(handles=legend, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=min(3, len(legend)),
-                  fontsize=8, frameon=False)
+        ax.legend(
+            handles=legend,
+            loc="upper center",
+            bbox_to_anchor=(0.5, -0.09),
+            ncol=min(3, len(legend)),
+            fontsize=8,
+            frameon=False,
+        )
     ax.set_title(_default_title(terrain, route, rng) if title is None else title, fontsize=10)
     path = Path(path)
     atomic_savefig(fig, path, dpi=fig.dpi, bbox_inches="tight")

@@ -9,7 +9,7 @@ import numpy as np
 
 from hexcot.costmodel.params import RobotParams, Surface
 from hexcot.costmodel.table import CotTable
-from hexcot.costmodel.util import jsonable
+from hexcot.costmodel.util import finite_or_none, jsonable
 
 from . import _search
 from .battery import J_PER_WH, Battery
@@ -62,9 +62,9 @@ class Range:
             "area_m2": self.area_m2,
             "reachable_cells": int(self.reachable.sum()),
             "farthest": self.farthest,
-            "flat_range_m": self.flat_range_m if math.isfinite(self.flat_range_m) else None,
+            "flat_range_m": finite_or_none(self.flat_range_m),
             "note": "energies are mechanical energy at the legs (drivetrain efficiency "
-                    f"{self.battery.efficiency:g}); flat_range_m = budget / (COT(0) m g)",
+            f"{self.battery.efficiency:g}); flat_range_m = budget / (COT(0) m g)",
         }
         if raster:
             e = self.energy_to_reach
@@ -72,10 +72,20 @@ class Range:
         return out
 
 
-def reachable(terrain: Terrain, start, battery: Battery, *, round_trip: bool = False,
-              robot: RobotParams | None = None, surface: Surface | None = None,
-              connectivity: int = DEFAULT_CONNECTIVITY, edge_cost: EdgeCost | None = None, regen: bool = False,
-              table: CotTable | None = None, max_settled: int = MAX_SETTLED) -> Range:
+def reachable(
+    terrain: Terrain,
+    start,
+    battery: Battery,
+    *,
+    round_trip: bool = False,
+    robot: RobotParams | None = None,
+    surface: Surface | None = None,
+    connectivity: int = DEFAULT_CONNECTIVITY,
+    edge_cost: EdgeCost | None = None,
+    regen: bool = False,
+    table: CotTable | None = None,
+    max_settled: int = MAX_SETTLED,
+) -> Range:
     """Cells the robot can reach from ``start`` on ``battery``, one way or (``round_trip``) out and back.
 
     One search from the start gives the energy to reach every cell within the budget; out and back adds a search
@@ -87,13 +97,22 @@ def reachable(terrain: Terrain, start, battery: Battery, *, round_trip: bool = F
     A thin wrapper: ``prepare(terrain, ..., objective="energy").reach(start, battery, ...)``; the graph's
     settings are those of :func:`prepare`. Reuse a prepared graph with :meth:`GridGraph.reach`.
     """
-    graph = prepare(terrain, robot=robot, surface=surface, objective="energy", connectivity=connectivity,
-                    edge_cost=edge_cost, regen=regen, table=table)
+    graph = prepare(
+        terrain,
+        robot=robot,
+        surface=surface,
+        objective="energy",
+        connectivity=connectivity,
+        edge_cost=edge_cost,
+        regen=regen,
+        table=table,
+    )
     return graph.reach(start, battery, round_trip=round_trip, max_settled=max_settled)
 
 
-def range_on(graph: GridGraph, start, battery: Battery, *, round_trip: bool = False,
-             max_settled: int = MAX_SETTLED) -> Range:
+def range_on(
+    graph: GridGraph, start, battery: Battery, *, round_trip: bool = False, max_settled: int = MAX_SETTLED
+) -> Range:
     """The battery range on a prepared energy graph: the body of :meth:`GridGraph.reach` (see :func:`reachable`)."""
     if not isinstance(battery, Battery):
         raise BudgetError(f"'battery' must be a planner.Battery: {battery!r}")
@@ -107,16 +126,19 @@ def range_on(graph: GridGraph, start, battery: Battery, *, round_trip: bool = Fa
     budget = battery.budget_j
     out = g.search(src, max_cost=budget, max_settled=max_settled)
     if out.status == _search.STATUS_LIMIT:
-        raise SearchLimitError(f"the range search settled {out.settled} cells: over the per-query limit "
-                           f"'max_settled' = {max_settled}")
+        raise SearchLimitError(
+            f"the range search settled {out.settled} cells: over the per-query limit 'max_settled' = {max_settled}"
+        )
     to_reach = out.cost
     back = None
     settled = out.settled
     if round_trip:
         rev = g.search(src, max_cost=budget, reverse=True, max_settled=max_settled)
         if rev.status == _search.STATUS_LIMIT:  # a partial way back would shrink the area without saying so
-            raise SearchLimitError(f"the search for the way back settled {rev.settled} cells: over the "
-                                   f"per-query limit 'max_settled' = {max_settled}")
+            raise SearchLimitError(
+                f"the search for the way back settled {rev.settled} cells: over the "
+                f"per-query limit 'max_settled' = {max_settled}"
+            )
         back = rev.cost
         settled += rev.settled
         mask = (to_reach + back) <= budget
@@ -129,12 +151,27 @@ def range_on(graph: GridGraph, start, battery: Battery, *, round_trip: bool = Fa
         xs, ys = terrain.xy_of(rows, cols)
         dist = np.hypot(xs - sx, ys - sy)
         i = int(np.argmax(dist))
-        far = {"row": int(rows[i]), "col": int(cols[i]), "x": float(xs[i]), "y": float(ys[i]),
-               "distance_m": float(dist[i]), "energy_j": float(to_reach[rows[i], cols[i]])}
+        far = {
+            "row": int(rows[i]),
+            "col": int(cols[i]),
+            "x": float(xs[i]),
+            "y": float(ys[i]),
+            "distance_m": float(dist[i]),
+            "energy_j": float(to_reach[rows[i], cols[i]]),
+        }
     flat = g.flat_cost_per_metre(int(g.classes[s.row, s.col]))  # on the start cell's surface
     flat_range = budget / flat if flat > 0 and math.isfinite(flat) else math.inf
-    return Range(start=(s.row, s.col), start_xy=(sx, sy), battery=battery, round_trip=round_trip,
-                 energy_to_reach=to_reach, energy_to_return=back, reachable=mask,
-                 cell_area_m2=terrain.dx * terrain.dy, farthest=far, flat_range_m=float(flat_range),
-                 settled=settled, crs=getattr(terrain, "crs", None))
-
+    return Range(
+        start=(s.row, s.col),
+        start_xy=(sx, sy),
+        battery=battery,
+        round_trip=round_trip,
+        energy_to_reach=to_reach,
+        energy_to_return=back,
+        reachable=mask,
+        cell_area_m2=terrain.dx * terrain.dy,
+        farthest=far,
+        flat_range_m=float(flat_range),
+        settled=settled,
+        crs=getattr(terrain, "crs", None),
+    )

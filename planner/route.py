@@ -20,8 +20,9 @@ from .graph import MAX_SETTLED, GridGraph, prepare
 from .neighbours import DEFAULT_CONNECTIVITY
 from .terrain import Terrain
 
-MECHANICAL_NOTE = ("energies are mechanical energy at the legs (drivetrain efficiency {eff:g}; the paper's "
-                   "figures assume 1.0)")
+MECHANICAL_NOTE = (
+    "energies are mechanical energy at the legs (drivetrain efficiency {eff:g}; the paper's figures assume 1.0)"
+)
 
 
 @dataclass(frozen=True)
@@ -36,13 +37,18 @@ class BatteryUse:
     runs_out_at: int | None  # first vertex the robot cannot reach on the budget
     point_of_no_return: int | None  # last vertex from which the robot can still get back to the start
 
-    def to_dict(self, route: "Route") -> dict:
+    def to_dict(self, route: Route) -> dict:
         def at(i):
             if i is None:
                 return None
-            return {"index": int(i), "x": float(route.xy[i, 0]), "y": float(route.xy[i, 1]),
-                    "row": int(route.cells[i, 0]), "col": int(route.cells[i, 1]),
-                    "distance_m": float(route.cum_distance_m[i])}
+            return {
+                "index": int(i),
+                "x": float(route.xy[i, 0]),
+                "y": float(route.xy[i, 1]),
+                "row": int(route.cells[i, 0]),
+                "col": int(route.cells[i, 1]),
+                "distance_m": float(route.cum_distance_m[i]),
+            }
 
         return {
             **self.battery.to_dict(),
@@ -169,16 +175,27 @@ class Route:
         def lst(a):
             return jsonable(np.asarray(a, dtype=float))
 
-        out = {**jsonable(self.totals()), "objective": self.objective, "connectivity": self.connectivity,
-               "vertices": int(len(self.cells)), "note": MECHANICAL_NOTE.format(eff=self.efficiency),
-               "battery": self.battery.to_dict(self) if self.battery else None, **self.meta}
+        out = {
+            **jsonable(self.totals()),
+            "objective": self.objective,
+            "connectivity": self.connectivity,
+            "vertices": int(len(self.cells)),
+            "note": MECHANICAL_NOTE.format(eff=self.efficiency),
+            "battery": self.battery.to_dict(self) if self.battery else None,
+            **self.meta,
+        }
         if profile:
             out["profile"] = {
-                "row": self.cells[:, 0].tolist(), "col": self.cells[:, 1].tolist(),
-                "x_m": lst(self.xy[:, 0]), "y_m": lst(self.xy[:, 1]), "z_m": lst(self.z),
-                "distance_m": lst(self.cum_distance_m), "energy_j": lst(self.cum_energy_j),
+                "row": self.cells[:, 0].tolist(),
+                "col": self.cells[:, 1].tolist(),
+                "x_m": lst(self.xy[:, 0]),
+                "y_m": lst(self.xy[:, 1]),
+                "z_m": lst(self.z),
+                "distance_m": lst(self.cum_distance_m),
+                "energy_j": lst(self.cum_energy_j),
                 "duration_s": lst(self.cum_duration_s),
-                "segment_slope_rad": lst(self.seg_slope_rad), "segment_cot": lst(self.seg_cot),
+                "segment_slope_rad": lst(self.seg_slope_rad),
+                "segment_cot": lst(self.seg_cot),
                 "segment_coc": lst(self.seg_coc),
             }
         return out
@@ -190,8 +207,14 @@ def _no_route_reason(graph: GridGraph, source: int, target: int) -> str:
     return "too_steep" if seen[target] else "blocked"
 
 
-def build_route(graph: GridGraph, cells: np.ndarray, *, battery: Battery | None = None,
-                back_cost: np.ndarray | None = None, settled: int = 0) -> Route:
+def build_route(
+    graph: GridGraph,
+    cells: np.ndarray,
+    *,
+    battery: Battery | None = None,
+    back_cost: np.ndarray | None = None,
+    settled: int = 0,
+) -> Route:
     """A :class:`Route` along ``cells`` (adjacent moves of the graph), with energies recomputed per segment."""
     t = graph.terrain
     e, tm, run = graph.segment_costs(cells)
@@ -204,7 +227,7 @@ def build_route(graph: GridGraph, cells: np.ndarray, *, battery: Battery | None 
         cot = e / (m * G * d)
         coc = np.where(dz > 0, e / (m * G * dz), np.nan)
     x, y = t.xy_of(cells[:, 0], cells[:, 1])
-    cum = lambda a: np.concatenate([[0.0], np.cumsum(a)])  # noqa: E731
+    cum = lambda a: np.concatenate([[0.0], np.cumsum(a)])
     cum_e = cum(e)
     use = None
     eff = 1.0
@@ -216,17 +239,47 @@ def build_route(graph: GridGraph, cells: np.ndarray, *, battery: Battery | None 
         if back_cost is not None:
             ok = np.nonzero(cum_e + back_cost[cells[:, 0], cells[:, 1]] <= budget)[0]
             pnr = int(ok[-1]) if ok.size else None
-        use = BatteryUse(battery, float(cum_e[-1]), float(cum_e[-1] / budget), float(budget - cum_e[-1]),
-                         bool(over.size), int(over[0]) if over.size else None, pnr)
-    return Route(cells=cells, xy=np.column_stack([x, y]), z=z, cum_distance_m=cum(d), cum_energy_j=cum_e,
-                 cum_duration_s=cum(tm), seg_slope_rad=slope, seg_cot=cot, seg_coc=coc, seg_energy_j=e,
-                 seg_duration_s=tm, seg_distance_m=d, objective=graph.objective,
-                 connectivity=graph.nbr.connectivity, mass_kg=m, efficiency=eff, battery=use,
-                 crs=getattr(t, "crs", None), settled=settled)
+        use = BatteryUse(
+            battery,
+            float(cum_e[-1]),
+            float(cum_e[-1] / budget),
+            float(budget - cum_e[-1]),
+            bool(over.size),
+            int(over[0]) if over.size else None,
+            pnr,
+        )
+    return Route(
+        cells=cells,
+        xy=np.column_stack([x, y]),
+        z=z,
+        cum_distance_m=cum(d),
+        cum_energy_j=cum_e,
+        cum_duration_s=cum(tm),
+        seg_slope_rad=slope,
+        seg_cot=cot,
+        seg_coc=coc,
+        seg_energy_j=e,
+        seg_duration_s=tm,
+        seg_distance_m=d,
+        objective=graph.objective,
+        connectivity=graph.nbr.connectivity,
+        mass_kg=m,
+        efficiency=eff,
+        battery=use,
+        crs=getattr(t, "crs", None),
+        settled=settled,
+    )
 
 
-def route_on(graph: GridGraph, start, goal, *, battery: Battery | None = None,
-             energy_graph: GridGraph | None = None, max_settled: int = MAX_SETTLED) -> Route:
+def route_on(
+    graph: GridGraph,
+    start,
+    goal,
+    *,
+    battery: Battery | None = None,
+    energy_graph: GridGraph | None = None,
+    max_settled: int = MAX_SETTLED,
+) -> Route:
     """The least-cost route on a prepared graph: the body of :meth:`GridGraph.route` (see there)."""
     s, src = graph.node_of(start, "start")
     t, dst = graph.node_of(goal, "goal")
@@ -234,12 +287,17 @@ def route_on(graph: GridGraph, start, goal, *, battery: Battery | None = None,
         raise PlannerError(f"'battery' must be a planner.Battery: {battery!r}")
     res = graph.search(src, target=dst, max_settled=max_settled)
     if res.status == _search.STATUS_LIMIT:
-        raise SearchLimitError(f"the search settled {res.settled} cells without reaching the goal: over the "
-                               f"per-query limit 'max_settled' = {max_settled}")
+        raise SearchLimitError(
+            f"the search settled {res.settled} cells without reaching the goal: over the "
+            f"per-query limit 'max_settled' = {max_settled}"
+        )
     if not math.isfinite(res.cost.flat[dst]):
         reason = _no_route_reason(graph, src, dst)
-        why = ("every connection has a step too steep for the robot" if reason == "too_steep"
-               else "the goal is not connected to the start through passable cells")
+        why = (
+            "every connection has a step too steep for the robot"
+            if reason == "too_steep"
+            else "the goal is not connected to the start through passable cells"
+        )
         raise NoRouteError(f"no route from {tuple(s)} to {tuple(t)}: {why}", reason)
     cells = graph.path(res, dst)
     back = None
@@ -249,16 +307,30 @@ def route_on(graph: GridGraph, start, goal, *, battery: Battery | None = None,
             raise PlannerError(f"'energy_graph' must be prepared with objective 'energy': {gb.objective!r}")
         rev = gb.search(src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled)
         if rev.status == _search.STATUS_LIMIT:  # a partial search would misplace the point of no return
-            raise SearchLimitError(f"the search for the way back settled {rev.settled} cells: over the "
-                                   f"per-query limit 'max_settled' = {max_settled}")
+            raise SearchLimitError(
+                f"the search for the way back settled {rev.settled} cells: over the "
+                f"per-query limit 'max_settled' = {max_settled}"
+            )
         back = rev.cost
     return build_route(graph, cells, battery=battery, back_cost=back, settled=res.settled)
 
 
-def plan_route(terrain: Terrain, start, goal, *, robot: RobotParams | None = None, surface: Surface | None = None,
-               objective: str = "energy", connectivity: int = DEFAULT_CONNECTIVITY, battery: Battery | None = None,
-               edge_cost: EdgeCost | None = None, time_cost_w: float | None = None, regen: bool = False,
-               table: CotTable | None = None, max_settled: int = MAX_SETTLED) -> Route:
+def plan_route(
+    terrain: Terrain,
+    start,
+    goal,
+    *,
+    robot: RobotParams | None = None,
+    surface: Surface | None = None,
+    objective: str = "energy",
+    connectivity: int = DEFAULT_CONNECTIVITY,
+    battery: Battery | None = None,
+    edge_cost: EdgeCost | None = None,
+    time_cost_w: float | None = None,
+    regen: bool = False,
+    table: CotTable | None = None,
+    max_settled: int = MAX_SETTLED,
+) -> Route:
     """The least-cost route from ``start`` to ``goal`` over ``terrain`` (exact: A* with an admissible heuristic).
 
     A thin wrapper: ``prepare(terrain, ...).route(start, goal, ...)``. To answer many queries on one terrain,
@@ -287,6 +359,15 @@ def plan_route(terrain: Terrain, start, goal, *, robot: RobotParams | None = Non
     >>> round(r.distance_m, 6)  # two diagonal steps
     2.828427
     """
-    graph = prepare(terrain, robot=robot, surface=surface, objective=objective, time_cost_w=time_cost_w,
-                    connectivity=connectivity, edge_cost=edge_cost, regen=regen, table=table)
+    graph = prepare(
+        terrain,
+        robot=robot,
+        surface=surface,
+        objective=objective,
+        time_cost_w=time_cost_w,
+        connectivity=connectivity,
+        edge_cost=edge_cost,
+        regen=regen,
+        table=table,
+    )
     return graph.route(start, goal, battery=battery, max_settled=max_settled)

@@ -214,7 +214,7 @@ class Terrain:
     """
 
     heights: np.ndarray
-    cell_size: tuple[float, float]
+    cell_size: tuple[float, float] | float  # one number is normalised to (dx, dy) in __post_init__
     transform: tuple[float, ...] | None = field(default=None, kw_only=True)
     crs: str | None = field(default=None, kw_only=True)
     nodata: float | None = field(default=None, kw_only=True)
@@ -340,12 +340,12 @@ class Terrain:
     @property
     def dx(self) -> float:
         """Cell size east-west. [m]"""
-        return self.cell_size[0]
+        return self.cell_size[0]  # type: ignore[index]  # always a pair after __post_init__
 
     @property
     def dy(self) -> float:
         """Cell size north-south. [m]"""
-        return self.cell_size[1]
+        return self.cell_size[1]  # type: ignore[index]  # always a pair after __post_init__
 
     @property
     def affine(self) -> tuple[float, ...]:

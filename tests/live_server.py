@@ -50,8 +50,12 @@ class LiveServer:
         self.base = f"http://{HOST}:{self.port}"
         self.log = log or self.data_dir.parent / f"serve-{self.port}.log"
         self._out = open(self.log, "wb")
-        self.proc = subprocess.Popen(serve_command(self.port, self.data_dir, *args), stdout=self._out,
-                                     stderr=subprocess.STDOUT, env=clean_env(**env))
+        self.proc = subprocess.Popen(
+            serve_command(self.port, self.data_dir, *args),
+            stdout=self._out,
+            stderr=subprocess.STDOUT,
+            env=clean_env(**env),
+        )
         deadline = time.monotonic() + START_TIMEOUT_S
         while True:
             if self.proc.poll() is not None:

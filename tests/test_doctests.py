@@ -5,7 +5,13 @@ import importlib
 
 import pytest
 
-MODULES = ["hexcot.costmodel", "hexcot.costmodel.util", "hexcot.planner", "hexcot.planner.route", "hexcot.planner.io.registry"]
+MODULES = [
+    "hexcot.costmodel",
+    "hexcot.costmodel.util",
+    "hexcot.planner",
+    "hexcot.planner.route",
+    "hexcot.planner.io.registry",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

@@ -77,6 +77,10 @@ def test_costmodel_front_door_exports_resolve_and_load_lazily():
     for name in costmodel.__all__:
         assert getattr(costmodel, name) is not None
     # Importing the error classes (as every front end does first) does not compile the simulators.
-    proc = subprocess.run([sys.executable, "-c", "import sys, hexcot.costmodel.errors; print('numba' in sys.modules)"],
-                          capture_output=True, text=True, timeout=60)
+    proc = subprocess.run(
+        [sys.executable, "-c", "import sys, hexcot.costmodel.errors; print('numba' in sys.modules)"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert proc.stdout.strip() == "False", proc.stderr

@@ -66,8 +66,11 @@ def workdir(tmp_path_factory):
     return d
 
 
-@pytest.mark.parametrize("cmd, expected", [c for c in commands() if c[0].startswith("hexcot ")],
-                         ids=lambda v: v if isinstance(v, str) else "")
+@pytest.mark.parametrize(
+    "cmd, expected",
+    [c for c in commands() if c[0].startswith("hexcot ")],
+    ids=lambda v: v if isinstance(v, str) else "",
+)
 def test_readme_hexcot_command_output(cmd, expected, workdir):
     argv = hexcot_argv() + shlex.split(cmd)[1:]
     proc = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=120)
@@ -103,7 +106,7 @@ def _subset(want, got, path="$"):
             _subset(v, got[k], f"{path}.{k}")
     elif isinstance(want, list):
         assert isinstance(got, list) and len(got) == len(want), path
-        for i, (a, b) in enumerate(zip(want, got)):
+        for i, (a, b) in enumerate(zip(want, got, strict=True)):
             _subset(a, b, f"{path}[{i}]")
     elif isinstance(want, float) and isinstance(got, (int, float)):
         assert math.isclose(want, got, rel_tol=1e-9, abs_tol=1e-12), f"{path}: {want} != {got}"
@@ -112,11 +115,21 @@ def _subset(want, got, path="$"):
 
 
 @pytest.mark.skipif(shutil.which("curl") is None, reason="curl is not installed")
-@pytest.mark.parametrize("cmd, expected", [c for c in commands() if c[0].startswith("curl ")],
-                         ids=lambda v: v[:60] if isinstance(v, str) else "")
+@pytest.mark.parametrize(
+    "cmd, expected",
+    [c for c in commands() if c[0].startswith("curl ")],
+    ids=lambda v: v[:60] if isinstance(v, str) else "",
+)
 def test_readme_curl_command_output(cmd, expected, server, workdir):
     cmd = cmd.replace("http://127.0.0.1:8000", server)
-    proc = subprocess.run(cmd, shell=True, cwd=workdir, capture_output=True, text=True, timeout=120,
-                          env=dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}"))
+    proc = subprocess.run(
+        cmd,
+        shell=True,
+        cwd=workdir,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=dict(os.environ, PATH=f"{Path(sys.executable).parent}:{os.environ['PATH']}"),
+    )
     assert proc.returncode == 0, proc.stderr
     _subset(json.loads("\n".join(expected)), json.loads(proc.stdout))

@@ -30,8 +30,9 @@ class ProgressBar:
         frac = self.done / self.total if self.total else 1.0
         eta = elapsed / frac - elapsed if frac > 0 else float("nan")
         bar = "#" * int(30 * frac)
-        self.stream.write(f"\r[{bar:<30}] {frac:6.1%} {self.done}/{self.total} {label}, "
-                          f"{elapsed:5.1f} s, ETA {eta:5.1f} s ")
+        self.stream.write(
+            f"\r[{bar:<30}] {frac:6.1%} {self.done}/{self.total} {label}, {elapsed:5.1f} s, ETA {eta:5.1f} s "
+        )
         self.stream.flush()
 
     def close(self) -> None:

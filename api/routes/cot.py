@@ -8,6 +8,7 @@ from typing import Annotated
 from fastapi import APIRouter, Query
 
 from hexcot.costmodel.table import CotTable
+from hexcot.costmodel.util import finite_or_none
 
 from ..deps import TableDep
 from ..errors import ApiError, responses
@@ -17,8 +18,9 @@ router = APIRouter(prefix="/cot", tags=["cot"])
 
 Mu = Annotated[float, Query(gt=0, allow_inf_nan=False, description="Coulomb friction coefficient [-]")]
 Ks = Annotated[float, Query(gt=0, allow_inf_nan=False, description="surface tangential stiffness k_s [N/m]")]
-Slope = Annotated[float, Query(gt=-math.pi / 2, lt=math.pi / 2, allow_inf_nan=False,
-                               description="inclination [rad], positive uphill")]
+Slope = Annotated[
+    float, Query(gt=-math.pi / 2, lt=math.pi / 2, allow_inf_nan=False, description="inclination [rad], positive uphill")
+]
 
 
 def check_surface(table: CotTable, mu: float, k_s: float, fields: tuple[str, str] = ("mu", "ks")) -> None:
@@ -26,12 +28,12 @@ def check_surface(table: CotTable, mu: float, k_s: float, fields: tuple[str, str
     for name, value, axis, unit in ((fields[0], mu, table.mus, ""), (fields[1], k_s, table.kss, " N/m")):
         lo, hi = float(axis[0]), float(axis[-1])
         if not lo <= value <= hi:
-            raise ApiError(422, "invalid_input", f"'{name}' must be within the COT table's range [{lo:g}, {hi:g}]"
-                           f"{unit}: {value!r}", field=name)
-
-
-def _finite(v: float) -> float | None:
-    return float(v) if math.isfinite(v) else None
+            raise ApiError(
+                422,
+                "invalid_input",
+                f"'{name}' must be within the COT table's range [{lo:g}, {hi:g}]{unit}: {value!r}",
+                field=name,
+            )
 
 
 @router.get("", response_model=CotOut, responses=responses(422, 500))
@@ -40,10 +42,17 @@ def cot_point(table: TableDep, slope: Slope, mu: Mu, ks: Ks) -> dict:
     impassable (the table's inf)."""
     check_surface(table, mu, ks)
     cot = table.cot(slope, mu, ks)
-    return {"slope_rad": slope, "mu": mu, "k_s_n_per_m": ks, "feasible": bool(math.isfinite(cot)),
-            "cot": _finite(cot), "cot_regen": _finite(table.cot(slope, mu, ks, regen=True)),
-            "coc": _finite(table.coc(slope, mu, ks)), "speed_mps": float(table.speed(slope, mu, ks)),
-            "critical_slope_rad": float(table.critical_slope(mu, ks))}
+    return {
+        "slope_rad": slope,
+        "mu": mu,
+        "k_s_n_per_m": ks,
+        "feasible": bool(math.isfinite(cot)),
+        "cot": finite_or_none(cot),
+        "cot_regen": finite_or_none(table.cot(slope, mu, ks, regen=True)),
+        "coc": finite_or_none(table.coc(slope, mu, ks)),
+        "speed_mps": float(table.speed(slope, mu, ks)),
+        "critical_slope_rad": float(table.critical_slope(mu, ks)),
+    }
 
 
 @router.get("/curve", response_model=CotCurveOut, responses=responses(422, 500))

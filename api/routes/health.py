@@ -24,12 +24,18 @@ VERSION = _version()
 
 
 @router.get("/health", response_model=Health, responses=responses(500))
-def health(table: TableDep, graphs: GraphsDep, store: StoreDep, settings: SettingsDep,
-           settle_rate: SettleRateDep) -> dict:
+def health(
+    table: TableDep, graphs: GraphsDep, store: StoreDep, settings: SettingsDep, settle_rate: SettleRateDep
+) -> dict:
     """Status, the loaded COT table (robot, model version, grid; no file path), the prepared-graph cache's
     counters, the number of terrains, and the limits."""
     info = table.info()
     info.pop("path", None)
-    return {"status": "ok", "version": VERSION, "table": info, "graph_cache": graphs.stats(),
-            "terrains": store.counts(),
-            "limits": {**settings.limits(), "settle_rate_cells_per_s": round(settle_rate)}}
+    return {
+        "status": "ok",
+        "version": VERSION,
+        "table": info,
+        "graph_cache": graphs.stats(),
+        "terrains": store.counts(),
+        "limits": {**settings.limits(), "settle_rate_cells_per_s": round(settle_rate)},
+    }

@@ -54,8 +54,9 @@ def resolve_point(terrain: Terrain, point: Point, field: str) -> Cell | tuple[fl
     return p
 
 
-def resolve_surface(spec: SurfaceSpec | None, terrain: Terrain, record: TerrainRecord,
-                    table: CotTable) -> tuple[Surface | None, tuple, dict]:
+def resolve_surface(
+    spec: SurfaceSpec | None, terrain: Terrain, record: TerrainRecord, table: CotTable
+) -> tuple[Surface | None, tuple, dict]:
     """(the planner's ``surface`` argument, its cache key, its description in the response)."""
     if spec is None:
         if terrain.has_surface_layers:
@@ -63,8 +64,12 @@ def resolve_surface(spec: SurfaceSpec | None, terrain: Terrain, record: TerrainR
         spec = SurfaceSpec.model_validate({"preset": DEFAULT_SURFACE})
     if spec.layers:
         if not terrain.has_surface_layers:
-            raise ApiError(422, "invalid_input", f"'surface.layers': terrain {record.id!r} has no surface layers; "
-                           "give a preset or 'mu' and 'k_s'", field="surface.layers")
+            raise ApiError(
+                422,
+                "invalid_input",
+                f"'surface.layers': terrain {record.id!r} has no surface layers; give a preset or 'mu' and 'k_s'",
+                field="surface.layers",
+            )
         return None, ("layers",), {"kind": "layers"}
     if spec.preset is not None:
         surface = SURFACES[spec.preset].surface
@@ -82,11 +87,15 @@ def resolve_robot(name: str | None, table: CotTable) -> tuple[RobotParams, str]:
     if name is None:
         return robot, "table"
     if name not in ROBOTS:
-        raise ApiError(422, "invalid_input", f"'robot' must be one of {sorted(ROBOTS)}: {name[:40]!r}",
-                       field="robot")
+        raise ApiError(422, "invalid_input", f"'robot' must be one of {sorted(ROBOTS)}: {name[:40]!r}", field="robot")
     if ROBOTS[name] != robot:
-        raise ApiError(422, "invalid_input", f"'robot': the COT table was built for another robot than {name!r}; "
-                       "only the table's robot can be planned for (GET /robots)", field="robot")
+        raise ApiError(
+            422,
+            "invalid_input",
+            f"'robot': the COT table was built for another robot than {name!r}; "
+            "only the table's robot can be planned for (GET /robots)",
+            field="robot",
+        )
     return robot, "table"
 
 
@@ -102,8 +111,15 @@ def planner_errors(budget: RequestBudget) -> Iterator[None]:
 
 
 @router.post("/route", response_model=RouteOut, responses=responses(404, 413, 422, 500))
-def route(body: RouteRequest, store: StoreDep, graphs: GraphsDep, table: TableDep, settings: SettingsDep,
-          slots: QuerySlotsDep, settle_rate: SettleRateDep) -> dict:
+def route(
+    body: RouteRequest,
+    store: StoreDep,
+    graphs: GraphsDep,
+    table: TableDep,
+    settings: SettingsDep,
+    slots: QuerySlotsDep,
+    settle_rate: SettleRateDep,
+) -> dict:
     """The least-energy (``objective`` "energy"), least-time ("time") or mixed route between two points, with
     its totals, battery use, profile and a GeoJSON Feature. Energies are mechanical energy at the legs [J]."""
     terrain, record = _terrain(store, body.terrain)
@@ -114,15 +130,37 @@ def route(body: RouteRequest, store: StoreDep, graphs: GraphsDep, table: TableDe
     battery = Battery(**body.battery.model_dump()) if body.battery else None
     budget = RequestBudget(settings, settle_rate, 2 if battery is not None else 1)  # the way back is a search too
     with slots:
-        graph = get_graph(graphs, record, terrain, surface=surface, surface_key=surface_key, robot=robot,
-                          robot_key=robot_key, connectivity=body.connectivity, objective=body.objective,
-                          regen=body.regen, time_cost_w=body.time_cost_w, table=table)
+        graph = get_graph(
+            graphs,
+            record,
+            terrain,
+            surface=surface,
+            surface_key=surface_key,
+            robot=robot,
+            robot_key=robot_key,
+            connectivity=body.connectivity,
+            objective=body.objective,
+            regen=body.regen,
+            time_cost_w=body.time_cost_w,
+            table=table,
+        )
         energy_graph = None
         if battery is not None and body.objective != "energy":
             # The way back (point of no return) is costed in energy: the cached energy graph serves it.
-            energy_graph = get_graph(graphs, record, terrain, surface=surface, surface_key=surface_key,
-                                     robot=robot, robot_key=robot_key, connectivity=body.connectivity,
-                                     objective="energy", regen=body.regen, time_cost_w=None, table=table)
+            energy_graph = get_graph(
+                graphs,
+                record,
+                terrain,
+                surface=surface,
+                surface_key=surface_key,
+                robot=robot,
+                robot_key=robot_key,
+                connectivity=body.connectivity,
+                objective="energy",
+                regen=body.regen,
+                time_cost_w=None,
+                table=table,
+            )
         with planner_errors(budget):
             result = graph.route(start, goal, battery=battery, energy_graph=energy_graph, max_settled=budget.cells)
             geojson = route_feature(result, terrain)
@@ -133,24 +171,47 @@ def route(body: RouteRequest, store: StoreDep, graphs: GraphsDep, table: TableDe
 
 
 @router.post("/range", response_model=RangeOut, responses=responses(404, 413, 422, 500))
-def battery_range(body: RangeRequest, store: StoreDep, graphs: GraphsDep, table: TableDep,
-                  settings: SettingsDep, slots: QuerySlotsDep, settle_rate: SettleRateDep) -> dict:
+def battery_range(
+    body: RangeRequest,
+    store: StoreDep,
+    graphs: GraphsDep,
+    table: TableDep,
+    settings: SettingsDep,
+    slots: QuerySlotsDep,
+    settle_rate: SettleRateDep,
+) -> dict:
     """The cells reachable from ``start`` on ``battery`` (one way, or out and back with ``round_trip``): the
     area, the farthest point, a GeoJSON FeatureCollection, and optionally the energy-to-reach raster."""
     terrain, record = _terrain(store, body.terrain)
     if body.raster == "array" and terrain.heights.size > settings.max_raster_cells:
-        raise ApiError(422, "over_limit", f"'raster': 'array' is limited to max_raster_cells = "
-                       f"{settings.max_raster_cells} cells, terrain {record.id!r} has {terrain.heights.size}; "
-                       "ask for 'png'", field="raster")
+        raise ApiError(
+            422,
+            "over_limit",
+            f"'raster': 'array' is limited to max_raster_cells = "
+            f"{settings.max_raster_cells} cells, terrain {record.id!r} has {terrain.heights.size}; "
+            "ask for 'png'",
+            field="raster",
+        )
     start = resolve_point(terrain, body.start, "start")
     surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, table)
     robot, robot_key = resolve_robot(body.robot, table)
     battery = Battery(**body.battery.model_dump())
     budget = RequestBudget(settings, settle_rate, 2 if body.round_trip else 1)
     with slots:
-        graph = get_graph(graphs, record, terrain, surface=surface, surface_key=surface_key, robot=robot,
-                          robot_key=robot_key, connectivity=body.connectivity, objective="energy",
-                          regen=body.regen, time_cost_w=None, table=table)
+        graph = get_graph(
+            graphs,
+            record,
+            terrain,
+            surface=surface,
+            surface_key=surface_key,
+            robot=robot,
+            robot_key=robot_key,
+            connectivity=body.connectivity,
+            objective="energy",
+            regen=body.regen,
+            time_cost_w=None,
+            table=table,
+        )
         with planner_errors(budget):
             rng = graph.reach(start, battery, round_trip=body.round_trip, max_settled=budget.cells)
             geojson = range_features(rng, terrain)

@@ -58,63 +58,116 @@ async def each_field_once(request: Request) -> None:
     for key, count in seen.items():
         shown = key if len(key) <= 40 else key[:37] + "..."
         if key not in UPLOAD_FIELDS:
-            raise ApiError(422, "invalid_input", f"{shown!r} is not a known field of an upload; the fields are "
-                           f"{', '.join(UPLOAD_FIELDS)}", field=shown)
+            raise ApiError(
+                422,
+                "invalid_input",
+                f"{shown!r} is not a known field of an upload; the fields are {', '.join(UPLOAD_FIELDS)}",
+                field=shown,
+            )
         if count > 1:
             raise ApiError(422, "invalid_input", f"'{key}' is given {count} times; give it once", field=key)
 
 
-@router.post("", status_code=201, response_model=TerrainOut, responses=responses(413, 422, 500, 507),
-             dependencies=[Depends(each_field_once)])
+@router.post(
+    "",
+    status_code=201,
+    response_model=TerrainOut,
+    responses=responses(413, 422, 500, 507),
+    dependencies=[Depends(each_field_once)],
+)
 def upload_terrain(
     store: StoreDep,
     settings: SettingsDep,
     table: TableDep,
-    file: Annotated[UploadFile, File(description="the terrain: GeoTIFF (.tif/.tiff), 8/16-bit greyscale PNG, "
-                                     ".npy, .npz (planner.save_terrain's format) or ESRI ASCII grid (.asc); the "
-                                     "format comes from the file name's suffix")],
-    cell_size: Annotated[float | None, _number("cell size [m]: required for .png and .npy, and for a .tif "
-                                               "without georeferencing", ge=MIN_CELL_SIZE,
-                                               le=MAX_CELL_SIZE)] = None,
-    z_scale: Annotated[float | None, _number("height per file unit [m]: required for .png (per grey level); "
-                                             "optional for .tif (e.g. 0.3048 for feet)", gt=0)] = None,
+    file: Annotated[
+        UploadFile,
+        File(
+            description="the terrain: GeoTIFF (.tif/.tiff), 8/16-bit greyscale PNG, "
+            ".npy, .npz (planner.save_terrain's format) or ESRI ASCII grid (.asc); the "
+            "format comes from the file name's suffix"
+        ),
+    ],
+    cell_size: Annotated[
+        float | None,
+        _number(
+            "cell size [m]: required for .png and .npy, and for a .tif without georeferencing",
+            ge=MIN_CELL_SIZE,
+            le=MAX_CELL_SIZE,
+        ),
+    ] = None,
+    z_scale: Annotated[
+        float | None,
+        _number(
+            "height per file unit [m]: required for .png (per grey level); optional for .tif (e.g. 0.3048 for feet)",
+            gt=0,
+        ),
+    ] = None,
     z_offset: Annotated[float | None, _number(".png: height of grey level 0 [m]")] = None,
-    nodata: Annotated[float | None, _number(".png: the grey level meaning 'no data'; .npy: the height value "
-                                            "meaning 'no data'")] = None,
-    crs: Annotated[str | None, Form(min_length=1, max_length=4000, pattern=TEXT_PATTERN,
-                                    description=".npy, .asc: the grid's metric CRS, e.g. 'EPSG:32616'")] = None,
-    name: Annotated[str | None, Form(min_length=1, max_length=100, pattern=TEXT_PATTERN,
-                                     description="a label; default the file name's stem")] = None,
+    nodata: Annotated[
+        float | None, _number(".png: the grey level meaning 'no data'; .npy: the height value meaning 'no data'")
+    ] = None,
+    crs: Annotated[
+        str | None,
+        Form(
+            min_length=1,
+            max_length=4000,
+            pattern=TEXT_PATTERN,
+            description=".npy, .asc: the grid's metric CRS, e.g. 'EPSG:32616'",
+        ),
+    ] = None,
+    name: Annotated[
+        str | None,
+        Form(min_length=1, max_length=100, pattern=TEXT_PATTERN, description="a label; default the file name's stem"),
+    ] = None,
 ) -> dict:
     """Upload a terrain. It is parsed by ``planner.load_terrain``, stored as .npz with a JSON sidecar, and
     answered with its id (201). Files over ``max_upload_bytes`` get 413; unreadable ones 422 ``bad_terrain``;
     a refused upload leaves nothing on disk."""
     filename = clean_filename(file.filename)
     suffix = Path(filename).suffix.lower()
-    given = {k: v for k, v in (("cell_size", cell_size), ("z_scale", z_scale), ("z_offset", z_offset),
-                               ("nodata", nodata), ("crs", crs)) if v is not None}
+    given = {
+        k: v
+        for k, v in (
+            ("cell_size", cell_size),
+            ("z_scale", z_scale),
+            ("z_offset", z_offset),
+            ("nodata", nodata),
+            ("crs", crs),
+        )
+        if v is not None
+    }
     if not filename:
-        raise ApiError(422, "invalid_input", "'file' must have a file name with a suffix (.tif, .png, .npy, .npz "
-                       "or .asc)", field="file")
+        raise ApiError(
+            422,
+            "invalid_input",
+            "'file' must have a file name with a suffix (.tif, .png, .npy, .npz or .asc)",
+            field="file",
+        )
     if suffix in UPLOAD_OPTIONS:
         for key in given:
             if key not in UPLOAD_OPTIONS[suffix]:
                 takes = sorted(s for s, opts in UPLOAD_OPTIONS.items() if key in opts)
-                raise ApiError(422, "invalid_input", f"'{key}' does not apply to {suffix} files (only to "
-                               f"{', '.join(takes)})", field=key)
+                raise ApiError(
+                    422,
+                    "invalid_input",
+                    f"'{key}' does not apply to {suffix} files (only to {', '.join(takes)})",
+                    field=key,
+                )
         for key in UPLOAD_REQUIRED.get(suffix, ()):
             if key not in given:
                 raise ApiError(422, "invalid_input", f"'{key}' is required for {suffix} files", field=key)
 
     def check(terrain: Terrain) -> None:
-        problem = surface_ranges_ok(terrain, (float(table.mus[0]), float(table.mus[-1])),
-                                    (float(table.kss[0]), float(table.kss[-1])))
+        problem = surface_ranges_ok(
+            terrain, (float(table.mus[0]), float(table.mus[-1])), (float(table.kss[0]), float(table.kss[-1]))
+        )
         if problem:
             raise UploadError("bad_terrain", f"{filename}: {problem}", "file")
 
     try:
-        record = store.add(file.file, filename=filename, options=given, name=name,
-                           max_bytes=settings.max_upload_bytes, check=check)
+        record = store.add(
+            file.file, filename=filename, options=given, name=name, max_bytes=settings.max_upload_bytes, check=check
+        )
     except StoreError as exc:
         raise from_store(exc) from None
     return record.to_dict()

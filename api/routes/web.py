@@ -30,16 +30,21 @@ _STYLE = "1"  # bump when the rendering changes, so that clients' cached images 
 
 class HillshadeOut(BaseModel):
     terrain: str
-    bounds_m: list[float] = Field(description="[xmin, ymin, xmax, ymax] of the terrain's outer cell edges [m] "
-                                  "(as in GET /terrains/{terrain_id})")
-    image_bounds_m: list[float] = Field(description="[xmin, ymin, xmax, ymax] [m] that the image covers: the "
-                                        "terrain's bounds, or a little more when it is drawn at a stride that "
-                                        "does not divide its size (the last pixels stand for whole blocks)")
-    image_size: list[int] = Field(description="[width, height] of the image [px]; pixel (0, 0) is the north-west "
-                                  "corner")
+    bounds_m: list[float] = Field(
+        description="[xmin, ymin, xmax, ymax] of the terrain's outer cell edges [m] (as in GET /terrains/{terrain_id})"
+    )
+    image_bounds_m: list[float] = Field(
+        description="[xmin, ymin, xmax, ymax] [m] that the image covers: the "
+        "terrain's bounds, or a little more when it is drawn at a stride that "
+        "does not divide its size (the last pixels stand for whole blocks)"
+    )
+    image_size: list[int] = Field(
+        description="[width, height] of the image [px]; pixel (0, 0) is the north-west corner"
+    )
     stride: int = Field(description="cells per pixel along each axis (1 up to MAX_IMAGE_PX cells)")
-    height_range_m: list[float] = Field(description="[min, max] height of the passable cells [m], the ends of "
-                                        "the colour ramp")
+    height_range_m: list[float] = Field(
+        description="[min, max] height of the passable cells [m], the ends of the colour ramp"
+    )
     ramp: list[str] = Field(description="the height colour ramp, low to high, as '#rrggbb'")
     impassable_colour: str = Field(description="the colour of impassable cells, '#rrggbb'")
     png_url: str
@@ -73,15 +78,23 @@ def _hillshade(request: Request, store: TerrainStore, terrain_id: str) -> tuple[
 @router.get("/", include_in_schema=False)
 def page() -> FileResponse:
     """The web page (static HTML; its script and style sheet are under /static)."""
-    return FileResponse(STATIC_DIR / "index.html", media_type="text/html; charset=utf-8",
-                        headers={"Cache-Control": "no-cache"})
+    return FileResponse(
+        STATIC_DIR / "index.html", media_type="text/html; charset=utf-8", headers={"Cache-Control": "no-cache"}
+    )
 
 
-@router.get("/terrains/{terrain_id}/hillshade.png", response_class=Response, responses={
-    200: {"content": {"image/png": {}}, "description": "the hillshade, one pixel per cell (or per `stride` cells; "
-          "see hillshade.json), north up"},
-    304: {"description": "not modified (If-None-Match matched the ETag)"},
-    **responses(404, 422, 500)})
+@router.get(
+    "/terrains/{terrain_id}/hillshade.png",
+    response_class=Response,
+    responses={
+        200: {
+            "content": {"image/png": {}},
+            "description": "the hillshade, one pixel per cell (or per `stride` cells; see hillshade.json), north up",
+        },
+        304: {"description": "not modified (If-None-Match matched the ETag)"},
+        **responses(404, 422, 500),
+    },
+)
 def hillshade_png(terrain_id: str, request: Request, store: StoreDep) -> Response:
     """The terrain as a hillshade (light from the north-west, true vertical scale) tinted by height, impassable
     cells grey: the page's map. Its placement in map coordinates and its colour ramp are in hillshade.json."""
@@ -92,8 +105,7 @@ def hillshade_png(terrain_id: str, request: Request, store: StoreDep) -> Respons
     return Response(png, media_type="image/png", headers=headers)
 
 
-@router.get("/terrains/{terrain_id}/hillshade.json", response_model=HillshadeOut,
-            responses=responses(404, 422, 500))
+@router.get("/terrains/{terrain_id}/hillshade.json", response_model=HillshadeOut, responses=responses(404, 422, 500))
 def hillshade_json(terrain_id: str, request: Request, store: StoreDep) -> dict:
     """Where the hillshade lies in map coordinates [m] (to turn clicks into points), its size and stride, and its
     height colour ramp."""

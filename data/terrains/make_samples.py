@@ -39,8 +39,8 @@ def make_jacksboro(path: Path) -> None:
     (xmax - xmin) / dx = 403 and |ymax - ymin| / dy = 344 exactly.
     """
     import rasterio
-    from matplotlib import cbook
     from affine import Affine
+    from matplotlib import cbook
 
     sample: Any = cbook.get_sample_data("jacksboro_fault_dem.npz")  # an NpzFile for .npz (typed as IO or array)
     with sample as dem:
@@ -49,8 +49,10 @@ def make_jacksboro(path: Path) -> None:
         north, south = max(float(dem["ymin"]), float(dem["ymax"])), min(float(dem["ymin"]), float(dem["ymax"]))
         dx, dy = float(dem["dx"]), float(dem["dy"])
     nrows, ncols = elevation.shape
-    if not (math.isclose((east - west) / dx, ncols, rel_tol=1e-9) and math.isclose((north - south) / dy, nrows,
-                                                                                    rel_tol=1e-9)):
+    if not (
+        math.isclose((east - west) / dx, ncols, rel_tol=1e-9)
+        and math.isclose((north - south) / dy, nrows, rel_tol=1e-9)
+    ):
         raise SystemExit(f"jacksboro: the extent does not match the grid {elevation.shape}; inspect the file")
     profile = dict(
         driver="GTiff",
@@ -127,8 +129,10 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("jacksboro.tif", "cone_hill.npz", "rubble.npz"):
         t = load_terrain(out / name)
         info = t.info()
-        print(f"{name}: {(out / name).stat().st_size} bytes, shape {info['shape']}, cell {info['cell_size_m']} m, "
-              f"crs {info['crs']}, heights {info['height_range_m']} m, passable {info['passable_fraction']:.4f}")
+        print(
+            f"{name}: {(out / name).stat().st_size} bytes, shape {info['shape']}, cell {info['cell_size_m']} m, "
+            f"crs {info['crs']}, heights {info['height_range_m']} m, passable {info['passable_fraction']:.4f}"
+        )
     return 0
 
 

@@ -14,9 +14,20 @@ from ._common import PathLike, check_size, reading, start
 
 __all__ = ["ASC_KEYS", "load_asc"]
 
-ASC_KEYS = ("ncols", "nrows", "xllcorner", "xllcenter", "yllcorner", "yllcenter", "cellsize", "dx", "dy",
-            "nodata_value")
+ASC_KEYS = (
+    "ncols",
+    "nrows",
+    "xllcorner",
+    "xllcenter",
+    "yllcorner",
+    "yllcenter",
+    "cellsize",
+    "dx",
+    "dy",
+    "nodata_value",
+)
 """The header keys an .asc file may have (case-insensitive); any other is refused."""
+
 
 def _is_number(token: str) -> bool:
     try:
@@ -53,10 +64,11 @@ def _values(fh: TextIO, count: int, path: Path) -> np.ndarray:
         tokens = text.split()
         if tokens:
             if n + len(tokens) > count:
-                raise TerrainError(f"{path}: the data have more than the ncols * nrows = {count} values the header "
-                                   "declares")
+                raise TerrainError(
+                    f"{path}: the data have more than the ncols * nrows = {count} values the header declares"
+                )
             try:
-                out[n:n + len(tokens)] = np.array(tokens, dtype=np.float64)
+                out[n : n + len(tokens)] = np.array(tokens, dtype=np.float64)
             except ValueError:
                 bad = next(t for t in tokens if not _is_number(t))
                 raise TerrainError(f"{path}: could not be read: the data must be numbers: {bad[:40]!r}") from None
@@ -65,8 +77,7 @@ def _values(fh: TextIO, count: int, path: Path) -> np.ndarray:
             return out[:n]
 
 
-def load_asc(path: PathLike, *, crs: str | None = None, name: str | None = None,
-             max_cells: int = MAX_CELLS) -> Terrain:
+def load_asc(path: PathLike, *, crs: str | None = None, name: str | None = None, max_cells: int = MAX_CELLS) -> Terrain:
     """Load an ESRI ASCII grid (.asc), parsed strictly.
 
     The header (case-insensitive keys, one per line) must give ``ncols``, ``nrows``, ``xllcorner`` or

@@ -98,7 +98,7 @@ def load_geotiff(
                 )
             # Terrain takes one number as (dx, dx): its field's annotation is the normalised pair
             heights = scaled(heights, nodata, z_scale)
-            return Terrain(heights, cell_size, nodata=nodata, name=name)  # type: ignore[arg-type]
+            return Terrain(heights, cell_size, nodata=nodata, name=name)
         if cell_size is not None:
             raise TerrainError(f"{path}: 'cell_size' is taken from the GeoTIFF's transform; do not pass it")
         if src_transform.b != 0 or src_transform.d != 0:
@@ -151,7 +151,6 @@ def load_geotiff(
             nodata=nodata,
             name=name,
         )
-
 
 
 def save_geotiff(terrain: Terrain, path: PathLike) -> None:

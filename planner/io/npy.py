@@ -92,7 +92,7 @@ def load_npy(
         # Terrain takes one number as (dx, dx): its field's annotation is the normalised pair
         return Terrain(
             heights,
-            cell_size,  # type: ignore[arg-type]
+            cell_size,
             nodata=nodata,
             transform=transform,
             crs=crs,

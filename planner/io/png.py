@@ -69,7 +69,7 @@ def load_png(
             with open(path, "rb") as fh:  # name the declared size and max_cells, as the other formats do
                 head = fh.read(24)
             if head[12:16] == b"IHDR":
-                ncols, nrows = (int.from_bytes(head[i:i + 4], "big") for i in (16, 20))
+                ncols, nrows = (int.from_bytes(head[i : i + 4], "big") for i in (16, 20))
                 check_size(path, nrows, ncols, max_cells)
             raise TerrainError(f"{path}: the image is too large to decode safely: {exc}") from None
         with im:
@@ -90,4 +90,4 @@ def load_png(
         if nodata is not None:
             heights[levels == nodata] = np.nan
         # Terrain takes one number as (dx, dx): its field's annotation is the normalised pair
-        return Terrain(heights, cell_size, name=name)  # type: ignore[arg-type]
+        return Terrain(heights, cell_size, name=name)

@@ -55,10 +55,20 @@ class Format:
 
 _ALL = (
     Format("GeoTIFF", (".tif", ".tiff"), load_geotiff, ("z_scale", "cell_size", "name"), save=save_geotiff),
-    Format("PNG heightmap", (".png",), load_png, ("cell_size", "z_scale", "z_offset", "nodata", "name"),
-           required=(("cell_size",), ("z_scale",))),
-    Format("NumPy array", (".npy",), load_npy, ("cell_size", "nodata", "transform", "crs", "name"),
-           required=(("cell_size", "transform"),)),
+    Format(
+        "PNG heightmap",
+        (".png",),
+        load_png,
+        ("cell_size", "z_scale", "z_offset", "nodata", "name"),
+        required=(("cell_size",), ("z_scale",)),
+    ),
+    Format(
+        "NumPy array",
+        (".npy",),
+        load_npy,
+        ("cell_size", "nodata", "transform", "crs", "name"),
+        required=(("cell_size", "transform"),),
+    ),
     Format("NumPy archive", (".npz",), load_npz, ("name",), save=save_npz),
     Format("ESRI ASCII grid", (".asc",), load_asc, ("crs", "name")),
 )

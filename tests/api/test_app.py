@@ -15,7 +15,9 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings as hyp_settings, strategies as st
+from hypothesis import HealthCheck, given
+from hypothesis import settings as hyp_settings
+from hypothesis import strategies as st
 from PIL import Image
 
 with warnings.catch_warnings():  # starlette's TestClient warns about its httpx dependency, not about our code
@@ -59,8 +61,9 @@ def client(app):
 def small(tmp_path_factory):
     """An app with tiny limits: 4 KiB uploads, 200 settled cells per search, 100-cell array rasters."""
     d = tmp_path_factory.mktemp("hexcot-small")
-    app = create_app(Settings(data_dir=d, max_upload_bytes=4096, max_settled=200, max_raster_cells=100,
-                              graph_cache_size=2))
+    app = create_app(
+        Settings(data_dir=d, max_upload_bytes=4096, max_settled=200, max_raster_cells=100, graph_cache_size=2)
+    )
     return _client(app), d
 
 
@@ -103,8 +106,7 @@ def asc_text(heights: np.ndarray, cell: float) -> str:
 
 
 def upload(client, filename: str, content: bytes, **form):
-    return client.post("/terrains", files={"file": (filename, content)},
-                       data={k: str(v) for k, v in form.items()})
+    return client.post("/terrains", files={"file": (filename, content)}, data={k: str(v) for k, v in form.items()})
 
 
 def files_in(d) -> set[str]:
@@ -166,8 +168,11 @@ def test_cot_point_is_the_table(client, table, slope, mu, ks):
     out = client.get("/cot", params={"slope": slope, "mu": mu, "ks": ks}).json()
     cot = table.cot(slope, mu, ks)
     assert out["feasible"] is math.isfinite(cot)
-    for key, want in (("cot", cot), ("cot_regen", table.cot(slope, mu, ks, regen=True)),
-                      ("coc", table.coc(slope, mu, ks))):
+    for key, want in (
+        ("cot", cot),
+        ("cot_regen", table.cot(slope, mu, ks, regen=True)),
+        ("coc", table.coc(slope, mu, ks)),
+    ):
         assert out[key] == (want if math.isfinite(want) else None), key  # inf -> null
     assert out["speed_mps"] == table.speed(slope, mu, ks)
     assert out["critical_slope_rad"] == table.critical_slope(mu, ks)
@@ -183,16 +188,19 @@ def test_cot_curve_is_the_table_curve(client, table):
     assert out == json.loads(json.dumps(table.curve(0.45, 2000.0)))
 
 
-@pytest.mark.parametrize("params, field", [
-    ({"slope": "nan", "mu": 0.5, "ks": 100}, "slope"),
-    ({"slope": "inf", "mu": 0.5, "ks": 100}, "slope"),
-    ({"slope": "true", "mu": 0.5, "ks": 100}, "slope"),
-    ({"slope": 2.0, "mu": 0.5, "ks": 100}, "slope"),
-    ({"slope": 0.1, "mu": 5.0, "ks": 100}, "mu"),
-    ({"slope": 0.1, "mu": -1, "ks": 100}, "mu"),
-    ({"slope": 0.1, "mu": 0.5, "ks": 1e7}, "ks"),
-    ({"slope": 0.1, "ks": 100}, "mu"),
-])
+@pytest.mark.parametrize(
+    "params, field",
+    [
+        ({"slope": "nan", "mu": 0.5, "ks": 100}, "slope"),
+        ({"slope": "inf", "mu": 0.5, "ks": 100}, "slope"),
+        ({"slope": "true", "mu": 0.5, "ks": 100}, "slope"),
+        ({"slope": 2.0, "mu": 0.5, "ks": 100}, "slope"),
+        ({"slope": 0.1, "mu": 5.0, "ks": 100}, "mu"),
+        ({"slope": 0.1, "mu": -1, "ks": 100}, "mu"),
+        ({"slope": 0.1, "mu": 0.5, "ks": 1e7}, "ks"),
+        ({"slope": 0.1, "ks": 100}, "mu"),
+    ],
+)
 def test_cot_rejects_bad_queries(client, params, field):
     assert_error(client.get("/cot", params=params), 422, "invalid_input", field)
 
@@ -224,12 +232,15 @@ def test_bundled_terrains_are_listed_with_their_info(client):
 @pytest.mark.parametrize("tid", ["nope", "Cone_Hill", "%2E%2E", "a" * 65, "-x", "cone_hill.npz", "%2e%2e%2fetc"])
 def test_unknown_or_invalid_terrain_ids_are_404(client, app, monkeypatch, tid):
     if tid != "nope":  # an invalid id must not reach the filesystem
+
         def untouchable(*a, **k):
             raise AssertionError("the store touched the filesystem for an invalid id")
 
         monkeypatch.setattr(app.state.store, "_sidecar", untouchable)
         monkeypatch.setattr(app.state.store, "_bundled_path", untouchable)
-    assert_error(client.get(f"/terrains/{tid}"), 404, "not_found")  # (a literal ".." would be resolved to / by the client)
+    assert_error(
+        client.get(f"/terrains/{tid}"), 404, "not_found"
+    )  # (a literal ".." would be resolved to / by the client)
     body = {"terrain": tid, "start": {"row": 0, "col": 0}, "goal": {"row": 1, "col": 1}}
     assert_error(client.post("/route", json=body), 404, "not_found", "terrain")
 
@@ -246,14 +257,27 @@ def test_unknown_endpoint_and_method_use_the_error_shape(client):
 ROUTE_CASES = [
     # (terrain, start, goal, request extras, planner kwargs)
     ("cone_hill", {"row": 60, "col": 5}, {"row": 60, "col": 60}, {}, {}),
-    ("cone_hill", {"x": 0.25, "y": 3.0}, {"x": 4.0, "y": 5.0},
-     {"surface": {"preset": "gravel"}, "connectivity": 8, "battery": {"capacity_wh": 0.0002}},
-     {"surface": SURFACES["gravel"].surface, "connectivity": 8, "battery": Battery(0.0002)}),
-    ("cone_hill", {"row": 60, "col": 5}, {"row": 60, "col": 115},
-     {"surface": {"mu": 0.6, "k_s": 500}, "regen": True}, {"surface": Surface(0.6, 500.0), "regen": True}),
-    ("cone_hill", {"row": 10, "col": 10}, {"row": 100, "col": 70},
-     {"objective": "time", "battery": {"capacity_wh": 0.001, "usable_fraction": 0.8, "efficiency": 0.5}},
-     {"objective": "time", "battery": Battery(0.001, 0.8, 0.5)}),
+    (
+        "cone_hill",
+        {"x": 0.25, "y": 3.0},
+        {"x": 4.0, "y": 5.0},
+        {"surface": {"preset": "gravel"}, "connectivity": 8, "battery": {"capacity_wh": 0.0002}},
+        {"surface": SURFACES["gravel"].surface, "connectivity": 8, "battery": Battery(0.0002)},
+    ),
+    (
+        "cone_hill",
+        {"row": 60, "col": 5},
+        {"row": 60, "col": 115},
+        {"surface": {"mu": 0.6, "k_s": 500}, "regen": True},
+        {"surface": Surface(0.6, 500.0), "regen": True},
+    ),
+    (
+        "cone_hill",
+        {"row": 10, "col": 10},
+        {"row": 100, "col": 70},
+        {"objective": "time", "battery": {"capacity_wh": 0.001, "usable_fraction": 0.8, "efficiency": 0.5}},
+        {"objective": "time", "battery": Battery(0.001, 0.8, 0.5)},
+    ),
     ("rubble", {"row": 5, "col": 5}, {"row": 120, "col": 120}, {}, {}),
     ("jacksboro", {"row": 100, "col": 100}, {"row": 300, "col": 300}, {"connectivity": 32}, {"connectivity": 32}),
 ]
@@ -294,29 +318,37 @@ def test_route_equals_the_planner(client, tid, start, goal, extra, kwargs):
 
 
 def test_route_default_surface_is_layers_or_paper(client):
-    cone = client.post("/route", json={"terrain": "cone_hill", "start": {"row": 60, "col": 5},
-                                       "goal": {"row": 60, "col": 60}, "profile": False}).json()
+    cone = client.post(
+        "/route",
+        json={"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60}, "profile": False},
+    ).json()
     assert cone["surface"] == {"kind": "uniform", "preset": "paper", "mu": 0.5, "k_s_n_per_m": 100.0}
     assert cone["profile"] is None
-    rubble = client.post("/route", json={"terrain": "rubble", "start": {"row": 5, "col": 5},
-                                         "goal": {"row": 9, "col": 9}, "surface": {"layers": True}}).json()
+    rubble = client.post(
+        "/route",
+        json={
+            "terrain": "rubble",
+            "start": {"row": 5, "col": 5},
+            "goal": {"row": 9, "col": 9},
+            "surface": {"layers": True},
+        },
+    ).json()
     assert rubble["surface"] == {"kind": "layers", "preset": None, "mu": None, "k_s_n_per_m": None}
 
 
 def test_a_zero_length_route_has_null_mean_cot(client):
-    out = client.post("/route", json={"terrain": "cone_hill", "start": {"row": 3, "col": 3},
-                                      "goal": {"x": 0.15, "y": 5.85}}).json()
+    out = client.post(
+        "/route", json={"terrain": "cone_hill", "start": {"row": 3, "col": 3}, "goal": {"x": 0.15, "y": 5.85}}
+    ).json()
     assert out["energy_j"] == 0.0 and out["distance_m"] == 0.0 and out["mean_cot"] is None
     assert out["geojson"]["geometry"]["type"] == "Point"
 
 
 def test_the_second_query_reuses_the_cached_graph(data_dir, tmp_path):
     c = _client(create_app(Settings(data_dir=tmp_path, graph_cache_size=2)))
-    body = {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60},
-            "profile": False}
+    body = {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60}, "profile": False}
     first = c.post("/route", json=body).json()
-    assert c.get("/health").json()["graph_cache"] == {"capacity": 2, "size": 1, "hits": 0, "misses": 1,
-                                                       "evictions": 0}
+    assert c.get("/health").json()["graph_cache"] == {"capacity": 2, "size": 1, "hits": 0, "misses": 1, "evictions": 0}
     second = c.post("/route", json={**body, "goal": {"row": 30, "col": 90}}).json()
     assert c.get("/health").json()["graph_cache"]["hits"] == 1  # same terrain and settings: same graph
     # a range on the same terrain, surface and connectivity shares the energy graph too
@@ -336,8 +368,11 @@ GOOD = {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 
 
 def test_concurrent_queries_agree_with_sequential_ones(tmp_path):
     c = _client(create_app(Settings(data_dir=tmp_path, max_concurrent_queries=1, graph_cache_size=4)))
-    bodies = [{**GOOD, "profile": False, "goal": {"row": 60, "col": 60 + k}, "terrain": tid}
-              for k in range(4) for tid in ("cone_hill", "rubble")]
+    bodies = [
+        {**GOOD, "profile": False, "goal": {"row": 60, "col": 60 + k}, "terrain": tid}
+        for k in range(4)
+        for tid in ("cone_hill", "rubble")
+    ]
     want = [c.post("/route", json=b).json()["energy_j"] for b in bodies]
     got = [None] * len(bodies)
 
@@ -354,41 +389,44 @@ def test_concurrent_queries_agree_with_sequential_ones(tmp_path):
     assert stats["graph_cache"]["misses"] == 2 and stats["limits"]["max_concurrent_queries"] == 1
 
 
-@pytest.mark.parametrize("change, field", [
-    ({"start": {"x": True, "y": 1.0}}, "start.x"),
-    ({"start": {"row": True, "col": 3}}, "start.row"),
-    ({"start": {"row": 1.5, "col": 3}}, "start.row"),
-    ({"start": {"x": "1", "y": 1.0}}, "start.x"),
-    ({"start": {"x": 1.0}}, "start"),
-    ({"start": {"x": 1.0, "y": 1.0, "row": 2, "col": 2}}, "start"),
-    ({"start": {}}, "start"),
-    ({"start": {"row": -1, "col": 3}}, "start.row"),
-    ({"goal": None}, "goal"),
-    ({"connectivity": 12}, "connectivity"),
-    ({"connectivity": True}, "connectivity"),
-    ({"connectivity": "16"}, "connectivity"),
-    ({"battery": {"capacity_wh": True}}, "battery.capacity_wh"),
-    ({"battery": {"capacity_wh": 0}}, "battery.capacity_wh"),
-    ({"battery": {"capacity_wh": 1, "usable_fraction": 1.5}}, "battery.usable_fraction"),
-    ({"battery": {"capacity_wh": 1, "efficiency": 0}}, "battery.efficiency"),
-    ({"battery": {"capacity_wh": 1, "volts": 3.7}}, "battery.volts"),
-    ({"regen": 1}, "regen"),
-    ({"profile": "yes"}, "profile"),
-    ({"objective": "fast"}, "objective"),
-    ({"objective": "mix"}, "time_cost_w"),
-    ({"time_cost_w": 1.0}, "time_cost_w"),
-    ({"surface": {"preset": "lava"}}, "surface.preset"),
-    ({"surface": {"mu": 0.5}}, "surface"),
-    ({"surface": {"mu": True, "k_s": 100}}, "surface.mu"),
-    ({"surface": {"mu": 0.05, "k_s": 100}}, "surface.mu"),
-    ({"surface": {"mu": 0.5, "k_s": 1e9}}, "surface.k_s"),
-    ({"surface": {"preset": "ice", "mu": 0.5, "k_s": 100}}, "surface"),
-    ({"surface": {"layers": False}}, "surface.layers"),
-    ({"surface": {"layers": True}}, "surface.layers"),  # cone_hill has none
-    ({"robot": "hexapod-9000"}, "robot"),
-    ({"terrain": 7}, "terrain"),
-    ({"speed": 3}, "speed"),
-])
+@pytest.mark.parametrize(
+    "change, field",
+    [
+        ({"start": {"x": True, "y": 1.0}}, "start.x"),
+        ({"start": {"row": True, "col": 3}}, "start.row"),
+        ({"start": {"row": 1.5, "col": 3}}, "start.row"),
+        ({"start": {"x": "1", "y": 1.0}}, "start.x"),
+        ({"start": {"x": 1.0}}, "start"),
+        ({"start": {"x": 1.0, "y": 1.0, "row": 2, "col": 2}}, "start"),
+        ({"start": {}}, "start"),
+        ({"start": {"row": -1, "col": 3}}, "start.row"),
+        ({"goal": None}, "goal"),
+        ({"connectivity": 12}, "connectivity"),
+        ({"connectivity": True}, "connectivity"),
+        ({"connectivity": "16"}, "connectivity"),
+        ({"battery": {"capacity_wh": True}}, "battery.capacity_wh"),
+        ({"battery": {"capacity_wh": 0}}, "battery.capacity_wh"),
+        ({"battery": {"capacity_wh": 1, "usable_fraction": 1.5}}, "battery.usable_fraction"),
+        ({"battery": {"capacity_wh": 1, "efficiency": 0}}, "battery.efficiency"),
+        ({"battery": {"capacity_wh": 1, "volts": 3.7}}, "battery.volts"),
+        ({"regen": 1}, "regen"),
+        ({"profile": "yes"}, "profile"),
+        ({"objective": "fast"}, "objective"),
+        ({"objective": "mix"}, "time_cost_w"),
+        ({"time_cost_w": 1.0}, "time_cost_w"),
+        ({"surface": {"preset": "lava"}}, "surface.preset"),
+        ({"surface": {"mu": 0.5}}, "surface"),
+        ({"surface": {"mu": True, "k_s": 100}}, "surface.mu"),
+        ({"surface": {"mu": 0.05, "k_s": 100}}, "surface.mu"),
+        ({"surface": {"mu": 0.5, "k_s": 1e9}}, "surface.k_s"),
+        ({"surface": {"preset": "ice", "mu": 0.5, "k_s": 100}}, "surface"),
+        ({"surface": {"layers": False}}, "surface.layers"),
+        ({"surface": {"layers": True}}, "surface.layers"),  # cone_hill has none
+        ({"robot": "hexapod-9000"}, "robot"),
+        ({"terrain": 7}, "terrain"),
+        ({"speed": 3}, "speed"),
+    ],
+)
 def test_route_rejects_invalid_input(client, change, field):
     body = {**GOOD, **change}
     if change.get("goal", 0) is None:
@@ -396,12 +434,15 @@ def test_route_rejects_invalid_input(client, change, field):
     assert_error(client.post("/route", json=body), 422, "invalid_input", field)
 
 
-@pytest.mark.parametrize("text", [
-    '{"terrain": "cone_hill", "start": {"x": NaN, "y": 1}, "goal": {"row": 60, "col": 60}}',
-    '{"terrain": "cone_hill", "start": {"x": Infinity, "y": 1}, "goal": {"row": 60, "col": 60}}',
-    '{"terrain": "cone_hill", "start": {"x": 1, "y": 1}, "goal": {"row": 60, "col": 60}, '
-    '"battery": {"capacity_wh": -Infinity}}',
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        '{"terrain": "cone_hill", "start": {"x": NaN, "y": 1}, "goal": {"row": 60, "col": 60}}',
+        '{"terrain": "cone_hill", "start": {"x": Infinity, "y": 1}, "goal": {"row": 60, "col": 60}}',
+        '{"terrain": "cone_hill", "start": {"x": 1, "y": 1}, "goal": {"row": 60, "col": 60}, '
+        '"battery": {"capacity_wh": -Infinity}}',
+    ],
+)
 def test_route_rejects_nan_and_infinity(client, text):
     r = client.post("/route", content=text, headers={"content-type": "application/json"})
     err = assert_error(r, 422, "invalid_input")
@@ -414,8 +455,15 @@ def test_route_rejects_a_body_that_is_not_an_object(client, text):
     assert_error(r, 422, "invalid_input")
 
 
-@pytest.mark.parametrize("point, field", [({"x": 100.0, "y": 1.0}, "start"), ({"x": -1.0, "y": 1.0}, "start"),
-                                          ({"row": 121, "col": 0}, "goal"), ({"row": 0, "col": 500}, "goal")])
+@pytest.mark.parametrize(
+    "point, field",
+    [
+        ({"x": 100.0, "y": 1.0}, "start"),
+        ({"x": -1.0, "y": 1.0}, "start"),
+        ({"row": 121, "col": 0}, "goal"),
+        ({"row": 0, "col": 500}, "goal"),
+    ],
+)
 def test_a_point_outside_the_terrain_is_out_of_terrain(client, point, field):
     body = {**GOOD, field: point}
     err = assert_error(client.post("/route", json=body), 422, "out_of_terrain", field)
@@ -435,11 +483,13 @@ def test_no_route_on_a_blocked_uploaded_terrain(client, data_dir):
     tid = r.json()["id"]
     body = {"terrain": tid, "start": {"row": 5, "col": 2}, "goal": {"row": 5, "col": 17}}
     assert_error(client.post("/route", json=body), 422, "no_route", reason="blocked")
-    err = assert_error(client.post("/route", json={**body, "start": {"row": 3, "col": 10}}), 422, "no_route",
-                       reason="start_impassable")
+    err = assert_error(
+        client.post("/route", json={**body, "start": {"row": 3, "col": 10}}), 422, "no_route", reason="start_impassable"
+    )
     assert err["field"] == "start"
-    assert_error(client.post("/route", json={**body, "goal": {"row": 3, "col": 10}}), 422, "no_route",
-                 reason="goal_impassable")
+    assert_error(
+        client.post("/route", json={**body, "goal": {"row": 3, "col": 10}}), 422, "no_route", reason="goal_impassable"
+    )
     rng = {"terrain": tid, "start": {"row": 3, "col": 10}, "battery": {"capacity_wh": 1e-4}}
     assert_error(client.post("/range", json=rng), 422, "no_route", reason="start_impassable")
     ok = client.post("/range", json={**rng, "start": {"row": 5, "col": 2}}).json()
@@ -457,19 +507,34 @@ def test_over_the_per_query_search_limit(small):
 
 
 @hyp_settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(point=st.one_of(
-    st.dictionaries(st.sampled_from(["x", "y", "row", "col", "z"]),
-                    st.one_of(st.none(), st.booleans(), st.integers(-5, 200), st.floats(allow_nan=False,
-                              allow_infinity=False, min_value=-10, max_value=10), st.text(max_size=3)),
-                    max_size=4),
-    st.integers(), st.text(max_size=5), st.lists(st.integers(), max_size=2)),
-    connectivity=st.one_of(st.sampled_from([4, 8, 16, 32, 5]), st.booleans(), st.floats(0, 40)))
+@given(
+    point=st.one_of(
+        st.dictionaries(
+            st.sampled_from(["x", "y", "row", "col", "z"]),
+            st.one_of(
+                st.none(),
+                st.booleans(),
+                st.integers(-5, 200),
+                st.floats(allow_nan=False, allow_infinity=False, min_value=-10, max_value=10),
+                st.text(max_size=3),
+            ),
+            max_size=4,
+        ),
+        st.integers(),
+        st.text(max_size=5),
+        st.lists(st.integers(), max_size=2),
+    ),
+    connectivity=st.one_of(st.sampled_from([4, 8, 16, 32, 5]), st.booleans(), st.floats(0, 40)),
+)
 def test_arbitrary_points_never_give_a_server_error(client, point, connectivity):
     r = client.post("/route", json={**GOOD, "goal": point, "connectivity": connectivity, "profile": False})
     assert r.status_code in (200, 422), r.text
     body = r.json()
-    assert ("energy_j" in body) if r.status_code == 200 else body["error"]["code"] in (
-        "invalid_input", "out_of_terrain", "no_route")
+    assert (
+        ("energy_j" in body)
+        if r.status_code == 200
+        else body["error"]["code"] in ("invalid_input", "out_of_terrain", "no_route")
+    )
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -478,8 +543,12 @@ def test_arbitrary_points_never_give_a_server_error(client, point, connectivity)
 
 @pytest.mark.parametrize("round_trip", [False, True])
 def test_range_equals_the_planner(client, round_trip):
-    body = {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 5e-5},
-            "round_trip": round_trip}
+    body = {
+        "terrain": "cone_hill",
+        "start": {"row": 60, "col": 5},
+        "battery": {"capacity_wh": 5e-5},
+        "round_trip": round_trip,
+    }
     r = client.post("/range", json=body)
     assert r.status_code == 200, r.text
     out = r.json()
@@ -517,12 +586,12 @@ def test_range_rasters_array_and_png(client):
 
 def test_range_limits_and_required_fields(client, small):
     body = {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 1e-5}}
-    assert_error(client.post("/range", json={k: v for k, v in body.items() if k != "battery"}), 422,
-                 "invalid_input", "battery")
+    assert_error(
+        client.post("/range", json={k: v for k, v in body.items() if k != "battery"}), 422, "invalid_input", "battery"
+    )
     assert_error(client.post("/range", json={**body, "raster": "tiff"}), 422, "invalid_input", "raster")
     assert_error(client.post("/range", json={**body, "round_trip": "yes"}), 422, "invalid_input", "round_trip")
-    assert_error(client.post("/range", json={**body, "start": {"x": 9.0, "y": 1.0}}), 422, "out_of_terrain",
-                 "start")
+    assert_error(client.post("/range", json={**body, "start": {"x": 9.0, "y": 1.0}}), 422, "out_of_terrain", "start")
     c, _ = small  # max_raster_cells = 100 < 121^2
     assert_error(c.post("/range", json={**body, "raster": "array"}), 422, "over_limit", "raster")
 
@@ -561,7 +630,7 @@ def test_upload_round_trip_survives_a_restart(tmp_path):
 
 
 def test_uploads_of_each_format(client, tmp_path):
-    levels = (np.arange(64, dtype=np.uint16).reshape(8, 8) * 100)
+    levels = np.arange(64, dtype=np.uint16).reshape(8, 8) * 100
     buf = io.BytesIO()
     Image.fromarray(levels).save(buf, format="PNG")
     r = upload(client, "hill.png", buf.getvalue(), cell_size=0.05, z_scale=0.001)
@@ -569,8 +638,9 @@ def test_uploads_of_each_format(client, tmp_path):
     assert r.json()["height_range_m"] == pytest.approx([0.0, 6.3])
 
     tif = tmp_path / "utm.tif"
-    save_terrain(Terrain(np.zeros((6, 7)), 10.0, transform=(10.0, 0.0, 730000.0, 0.0, -10.0, 4040000.0),
-                         crs="EPSG:32616"), tif)
+    save_terrain(
+        Terrain(np.zeros((6, 7)), 10.0, transform=(10.0, 0.0, 730000.0, 0.0, -10.0, 4040000.0), crs="EPSG:32616"), tif
+    )
     r = upload(client, "utm.tif", tif.read_bytes())
     assert r.status_code == 201, r.text
     assert r.json()["crs"] == "EPSG:32616" and r.json()["bounds_m"] == [730000.0, 4039940.0, 730070.0, 4040000.0]
@@ -600,25 +670,34 @@ def _bad_layers_npz(tmp_path) -> bytes:
 FLAT = npy_bytes(np.zeros((10, 10)))
 
 
-@pytest.mark.parametrize("filename, content, form, status, code, field", [
-    ("junk.npy", b"not a numpy file", {"cell_size": 1}, 422, "bad_terrain", "file"),
-    ("junk.npz", b"PK\x03\x04 broken zip", {}, 422, "bad_terrain", "file"),
-    ("junk.tif", b"II*\x00 broken tiff", {}, 422, "bad_terrain", "file"),
-    ("junk.asc", b"ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n", {}, 422, "bad_terrain",
-     "file"),
-    ("colour.png", _rgb_png(), {"cell_size": 1, "z_scale": 1}, 422, "bad_terrain", "file"),
-    ("picture.jpg", b"\xff\xd8\xff", {}, 422, "bad_terrain", "file"),
-    ("noext", FLAT, {}, 422, "bad_terrain", "file"),
-    ("empty.npy", b"", {"cell_size": 1}, 422, "bad_terrain", "file"),
-    ("flat.npy", FLAT, {}, 422, "invalid_input", "cell_size"),
-    ("flat.npy", FLAT, {"cell_size": "nan"}, 422, "invalid_input", "cell_size"),
-    ("flat.npy", FLAT, {"cell_size": "true"}, 422, "invalid_input", "cell_size"),
-    ("flat.npy", FLAT, {"cell_size": -1}, 422, "invalid_input", "cell_size"),
-    ("flat.npy", FLAT, {"cell_size": 1, "z_scale": 2}, 422, "invalid_input", "z_scale"),
-    ("flat.png", FLAT, {"cell_size": 1}, 422, "invalid_input", "z_scale"),
-    ("flat.npy", FLAT, {"cell_size": 1, "name": "bad\x01name"}, 422, "invalid_input", "name"),
-    ("flat.npy", npy_bytes(np.zeros((70, 70))), {"cell_size": 1}, 422, "bad_terrain", "file"),  # > max_cells
-])
+@pytest.mark.parametrize(
+    "filename, content, form, status, code, field",
+    [
+        ("junk.npy", b"not a numpy file", {"cell_size": 1}, 422, "bad_terrain", "file"),
+        ("junk.npz", b"PK\x03\x04 broken zip", {}, 422, "bad_terrain", "file"),
+        ("junk.tif", b"II*\x00 broken tiff", {}, 422, "bad_terrain", "file"),
+        (
+            "junk.asc",
+            b"ncols 2\nnrows 2\nxllcorner 0\nyllcorner 0\ncellsize 1\n1 2 3\n",
+            {},
+            422,
+            "bad_terrain",
+            "file",
+        ),
+        ("colour.png", _rgb_png(), {"cell_size": 1, "z_scale": 1}, 422, "bad_terrain", "file"),
+        ("picture.jpg", b"\xff\xd8\xff", {}, 422, "bad_terrain", "file"),
+        ("noext", FLAT, {}, 422, "bad_terrain", "file"),
+        ("empty.npy", b"", {"cell_size": 1}, 422, "bad_terrain", "file"),
+        ("flat.npy", FLAT, {}, 422, "invalid_input", "cell_size"),
+        ("flat.npy", FLAT, {"cell_size": "nan"}, 422, "invalid_input", "cell_size"),
+        ("flat.npy", FLAT, {"cell_size": "true"}, 422, "invalid_input", "cell_size"),
+        ("flat.npy", FLAT, {"cell_size": -1}, 422, "invalid_input", "cell_size"),
+        ("flat.npy", FLAT, {"cell_size": 1, "z_scale": 2}, 422, "invalid_input", "z_scale"),
+        ("flat.png", FLAT, {"cell_size": 1}, 422, "invalid_input", "z_scale"),
+        ("flat.npy", FLAT, {"cell_size": 1, "name": "bad\x01name"}, 422, "invalid_input", "name"),
+        ("flat.npy", npy_bytes(np.zeros((70, 70))), {"cell_size": 1}, 422, "bad_terrain", "file"),  # > max_cells
+    ],
+)
 def test_failed_uploads_leave_nothing_behind(tmp_path, filename, content, form, status, code, field):
     data = tmp_path / "data"
     c = _client(create_app(Settings(data_dir=data, max_cells=64 * 64)))
@@ -647,10 +726,16 @@ def test_too_large_uploads_are_413_and_leave_nothing(small):
     err = assert_error(upload(c, "big.npy", npy_bytes(np.zeros((30, 30))), cell_size=1), 413, "too_large", "file")
     assert "4096" in err["message"]
     # the body is over max_upload_bytes + FORM_OVERHEAD_BYTES: refused on its Content-Length
-    assert_error(upload(c, "huge.npy", b"\x00" * (4096 + FORM_OVERHEAD_BYTES + 1), cell_size=1), 413,
-                 "too_large")
-    assert_error(c.post("/route", content=b"{" + b" " * (4096 + FORM_OVERHEAD_BYTES) + b"}",
-                        headers={"content-type": "application/json"}), 413, "too_large")
+    assert_error(upload(c, "huge.npy", b"\x00" * (4096 + FORM_OVERHEAD_BYTES + 1), cell_size=1), 413, "too_large")
+    assert_error(
+        c.post(
+            "/route",
+            content=b"{" + b" " * (4096 + FORM_OVERHEAD_BYTES) + b"}",
+            headers={"content-type": "application/json"},
+        ),
+        413,
+        "too_large",
+    )
     assert files_in(d) == before
     ok = upload(c, "tiny.npy", npy_bytes(np.zeros((5, 5))), cell_size=1)  # small files still go through
     assert ok.status_code == 201
@@ -672,9 +757,19 @@ def _asgi_call(app, headers, chunks):
     async def send(message):
         sent.append(message)
 
-    scope = {"type": "http", "method": "POST", "path": "/terrains", "headers": headers, "query_string": b"",
-             "http_version": "1.1", "scheme": "http", "server": ("127.0.0.1", 80), "client": ("127.0.0.1", 1),
-             "root_path": "", "raw_path": b"/terrains"}
+    scope = {
+        "type": "http",
+        "method": "POST",
+        "path": "/terrains",
+        "headers": headers,
+        "query_string": b"",
+        "http_version": "1.1",
+        "scheme": "http",
+        "server": ("127.0.0.1", 80),
+        "client": ("127.0.0.1", 1),
+        "root_path": "",
+        "raw_path": b"/terrains",
+    }
     asyncio.run(app(scope, receive, send))
     status = next(m["status"] for m in sent if m["type"] == "http.response.start")
     body = b"".join(m.get("body", b"") for m in sent if m["type"] == "http.response.body")
@@ -760,8 +855,14 @@ def test_serve_runs_the_factory_with_the_data_dir(tmp_path, monkeypatch):
 
 
 def test_settings_from_the_environment(tmp_path):
-    env = {ENV["data_dir"]: str(tmp_path), ENV["max_upload_bytes"]: "1_000", ENV["graph_cache_size"]: "3",
-           ENV["max_settled"]: "99", ENV["max_cells"]: "", "XDG_DATA_HOME": "/ignored"}
+    env = {
+        ENV["data_dir"]: str(tmp_path),
+        ENV["max_upload_bytes"]: "1_000",
+        ENV["graph_cache_size"]: "3",
+        ENV["max_settled"]: "99",
+        ENV["max_cells"]: "",
+        "XDG_DATA_HOME": "/ignored",
+    }
     s = Settings.from_env(env)
     assert s.data_dir == tmp_path and s.max_upload_bytes == 1000 and s.graph_cache_size == 3
     assert s.max_settled == 99 and s.max_cells == 4096**2 and s.table_path is None
@@ -783,6 +884,7 @@ def test_the_lru_cache_builds_once_and_evicts_the_oldest():
             builds.append(key)
             time.sleep(0.05)
             return key * 2
+
         return build
 
     threads = [threading.Thread(target=cache.get_or_build, args=("a", slow("a"))) for _ in range(6)]

@@ -57,7 +57,7 @@ def assert_clean_error(r, status: int, code: str, field: str | None = None) -> d
     assert set(body) == {"error"} and body["error"]["code"] == code, body
     message = body["error"]["message"]
     assert message and "\n" not in message
-    for leak in ("Traceback", "/tmp", "/work/", "site-packages", ".upload-", "File \""):
+    for leak in ("Traceback", "/tmp", "/work/", "site-packages", ".upload-", 'File "'):
         assert leak not in r.text, (leak, r.text)
     if field is not None:
         assert body["error"].get("field") == field, body
@@ -136,8 +136,9 @@ def png_declaring(width, height, bits=16) -> bytes:
         return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
     ihdr = struct.pack(">IIBBBBB", width, height, bits, 0, 0, 0, 0)
-    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 1024))
-            + chunk(b"IEND", b""))
+    return (
+        b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", ihdr) + chunk(b"IDAT", zlib.compress(b"\0" * 1024)) + chunk(b"IEND", b"")
+    )
 
 
 def png(arr, mode=None) -> bytes:
@@ -148,8 +149,18 @@ def png(arr, mode=None) -> bytes:
 
 def tif_declaring(width, height) -> bytes:
     """A minimal little-endian TIFF: 64-bit float, one strip that is not there."""
-    entries = [(256, 4, 1, width), (257, 4, 1, height), (258, 3, 1, 64), (259, 3, 1, 1), (262, 3, 1, 1),
-               (273, 4, 1, 8), (277, 3, 1, 1), (278, 4, 1, height), (279, 4, 1, 2**31), (339, 3, 1, 3)]
+    entries = [
+        (256, 4, 1, width),
+        (257, 4, 1, height),
+        (258, 3, 1, 64),
+        (259, 3, 1, 1),
+        (262, 3, 1, 1),
+        (273, 4, 1, 8),
+        (277, 3, 1, 1),
+        (278, 4, 1, height),
+        (279, 4, 1, 2**31),
+        (339, 3, 1, 3),
+    ]
     ifd = struct.pack("<H", len(entries)) + b"".join(struct.pack("<HHII", *e) for e in entries) + b"\0" * 4
     return b"II*\x00" + struct.pack("<I", 8) + ifd
 
@@ -161,8 +172,16 @@ def tif(arr, *, transform=(1.0, 0.0, 0.0, 0.0, -1.0, 10.0), crs="EPSG:32616", no
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # NotGeoreferencedWarning for the identity transforms
         with MemoryFile() as mem:
-            with mem.open(driver="GTiff", width=arr.shape[1], height=arr.shape[0], count=1, dtype=arr.dtype,
-                          transform=Affine(*transform), crs=crs, nodata=nodata) as ds:
+            with mem.open(
+                driver="GTiff",
+                width=arr.shape[1],
+                height=arr.shape[0],
+                count=1,
+                dtype=arr.dtype,
+                transform=Affine(*transform),
+                crs=crs,
+                nodata=nodata,
+            ) as ds:
                 ds.write(arr, 1)
             return mem.read()
 
@@ -172,7 +191,7 @@ GOOD_TIF = tif(np.arange(64, dtype="float32").reshape(8, 8))
 
 def corrupt(data: bytes) -> bytes:
     mid = len(data) // 3
-    return data[:mid] + bytes(b ^ 0xFF for b in data[mid:mid + 64]) + data[mid + 64:]
+    return data[:mid] + bytes(b ^ 0xFF for b in data[mid : mid + 64]) + data[mid + 64 :]
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -187,31 +206,90 @@ BAD_FILES = [
     ("tif-complex", "t.tif", tif(np.zeros((8, 8), "complex64")), {}, [], "real-valued"),
     ("tif-1x1", "t.tif", tif(np.zeros((1, 1), "float32")), {}, [], "at least 2 x 2"),
     ("tif-all-nodata", "t.tif", tif(np.full((4, 4), -1, "float32"), nodata=-1), {}, [], "no passable cell"),
-    ("tif-cell-1e300", "t.tif", tif(np.zeros((4, 4), "float32"), transform=(1e300, 0, 0, 0, -1e300, 1)), {}, [],
-     "cell_size"),
-    ("tif-cell-nan", "t.tif", tif(np.zeros((4, 4), "float32"), transform=(float("nan"), 0, 0, 0, -1, 1)), {}, [],
-     "cell_size"),
-    ("npy-complex", "a.npy", npy(np.zeros((4, 4), complex)), {"cell_size": "1"}, ["--cell-size", "1"],
-     "real-valued"),
+    (
+        "tif-cell-1e300",
+        "t.tif",
+        tif(np.zeros((4, 4), "float32"), transform=(1e300, 0, 0, 0, -1e300, 1)),
+        {},
+        [],
+        "cell_size",
+    ),
+    (
+        "tif-cell-nan",
+        "t.tif",
+        tif(np.zeros((4, 4), "float32"), transform=(float("nan"), 0, 0, 0, -1, 1)),
+        {},
+        [],
+        "cell_size",
+    ),
+    ("npy-complex", "a.npy", npy(np.zeros((4, 4), complex)), {"cell_size": "1"}, ["--cell-size", "1"], "real-valued"),
     ("npy-bool", "a.npy", npy(np.zeros((4, 4), bool)), {"cell_size": "1"}, ["--cell-size", "1"], "real-valued"),
-    ("npy-object", "a.npy", npy(np.array([[1, None], [2, 3]], dtype=object)), {"cell_size": "1"},
-     ["--cell-size", "1"], "pickle"),
-    ("npy-strings", "a.npy", npy(np.array([["a", "b"], ["c", "d"]])), {"cell_size": "1"}, ["--cell-size", "1"],
-     "real-valued"),
-    ("npy-structured", "a.npy", npy(np.zeros((4, 4), dtype=[("z", "f8")])), {"cell_size": "1"},
-     ["--cell-size", "1"], "real-valued"),
+    (
+        "npy-object",
+        "a.npy",
+        npy(np.array([[1, None], [2, 3]], dtype=object)),
+        {"cell_size": "1"},
+        ["--cell-size", "1"],
+        "pickle",
+    ),
+    (
+        "npy-strings",
+        "a.npy",
+        npy(np.array([["a", "b"], ["c", "d"]])),
+        {"cell_size": "1"},
+        ["--cell-size", "1"],
+        "real-valued",
+    ),
+    (
+        "npy-structured",
+        "a.npy",
+        npy(np.zeros((4, 4), dtype=[("z", "f8")])),
+        {"cell_size": "1"},
+        ["--cell-size", "1"],
+        "real-valued",
+    ),
     ("npy-1xN", "a.npy", npy(np.zeros((1, 10))), {"cell_size": "1"}, ["--cell-size", "1"], "at least 2 x 2"),
     ("npy-1d", "a.npy", npy(np.zeros(10)), {"cell_size": "1"}, ["--cell-size", "1"], "2-D"),
-    ("npy-all-nan", "a.npy", npy(np.full((4, 4), np.nan)), {"cell_size": "1"}, ["--cell-size", "1"],
-     "no passable cell"),
-    ("npy-all-nodata", "a.npy", npy(np.full((4, 4), -9999.0)), {"cell_size": "1", "nodata": "-9999"}, None,
-     "no passable cell"),
-    ("npy-inf", "a.npy", npy(np.array([[0.0, np.inf], [0.0, 0.0]])), {"cell_size": "1"}, ["--cell-size", "1"],
-     "finite"),
-    ("npy-1e308", "a.npy", npy(np.array([[0.0, 1e308], [-1e308, 0.0]])), {"cell_size": "1"},
-     ["--cell-size", "1"], "100000 m"),
-    ("npy-truncated", "a.npy", npy(np.zeros((40, 40)))[:500], {"cell_size": "1"}, ["--cell-size", "1"],
-     "could not be read"),
+    (
+        "npy-all-nan",
+        "a.npy",
+        npy(np.full((4, 4), np.nan)),
+        {"cell_size": "1"},
+        ["--cell-size", "1"],
+        "no passable cell",
+    ),
+    (
+        "npy-all-nodata",
+        "a.npy",
+        npy(np.full((4, 4), -9999.0)),
+        {"cell_size": "1", "nodata": "-9999"},
+        None,
+        "no passable cell",
+    ),
+    (
+        "npy-inf",
+        "a.npy",
+        npy(np.array([[0.0, np.inf], [0.0, 0.0]])),
+        {"cell_size": "1"},
+        ["--cell-size", "1"],
+        "finite",
+    ),
+    (
+        "npy-1e308",
+        "a.npy",
+        npy(np.array([[0.0, 1e308], [-1e308, 0.0]])),
+        {"cell_size": "1"},
+        ["--cell-size", "1"],
+        "100000 m",
+    ),
+    (
+        "npy-truncated",
+        "a.npy",
+        npy(np.zeros((40, 40)))[:500],
+        {"cell_size": "1"},
+        ["--cell-size", "1"],
+        "could not be read",
+    ),
     ("npy-no-magic", "a.npy", b"\x00" * 200, {"cell_size": "1"}, ["--cell-size", "1"], "magic"),
     ("npz-not-zip", "a.npz", b"PK\x03\x04 broken", {}, [], "npz"),
     ("npz-object", "a.npz", None, {}, [], "pickle"),
@@ -226,12 +304,30 @@ BAD_FILES = [
     ("asc-words", "g.asc", asc(2, 2, data="0 0\n0 zero"), {}, [], "numbers"),
     ("asc-binary", "g.asc", b"\x00\xff" * 100, {}, [], "could not be read"),
     ("asc-negative-rows", "g.asc", asc(-2, 2), {}, [], "rows and columns"),
-    ("png-rgb", "h.png", png(np.zeros((4, 4, 3), np.uint8)), {"cell_size": "1", "z_scale": "1"},
-     ["--cell-size", "1", "--z-scale", "1"], "greyscale"),
-    ("png-not-png", "h.png", b"\x89PNG\r\n\x1a\n garbage", {"cell_size": "1", "z_scale": "1"},
-     ["--cell-size", "1", "--z-scale", "1"], "h.png"),
-    ("png-1xN", "h.png", png(np.zeros((1, 9), np.uint8)), {"cell_size": "1", "z_scale": "1"},
-     ["--cell-size", "1", "--z-scale", "1"], "at least 2 x 2"),
+    (
+        "png-rgb",
+        "h.png",
+        png(np.zeros((4, 4, 3), np.uint8)),
+        {"cell_size": "1", "z_scale": "1"},
+        ["--cell-size", "1", "--z-scale", "1"],
+        "greyscale",
+    ),
+    (
+        "png-not-png",
+        "h.png",
+        b"\x89PNG\r\n\x1a\n garbage",
+        {"cell_size": "1", "z_scale": "1"},
+        ["--cell-size", "1", "--z-scale", "1"],
+        "h.png",
+    ),
+    (
+        "png-1xN",
+        "h.png",
+        png(np.zeros((1, 9), np.uint8)),
+        {"cell_size": "1", "z_scale": "1"},
+        ["--cell-size", "1", "--z-scale", "1"],
+        "at least 2 x 2",
+    ),
     ("empty", "e.asc", b"", {}, None, "empty"),
     ("unknown-suffix", "e.exe", b"MZ\x90\x00", {}, None, "unsupported"),
 ]
@@ -243,13 +339,13 @@ def _npz_with_object() -> bytes:
     return buf.getvalue()
 
 
-BAD_FILES = [(*case[:2], _npz_with_object() if case[0] == "npz-object" else case[2], *case[3:])
-             for case in BAD_FILES]
+BAD_FILES = [(*case[:2], _npz_with_object() if case[0] == "npz-object" else case[2], *case[3:]) for case in BAD_FILES]
 
 
 @pytest.mark.parametrize("name, filename, content, form, flags, needle", BAD_FILES, ids=[c[0] for c in BAD_FILES])
-def test_a_bad_file_is_a_clear_422_and_leaves_nothing(client, data_dir, tmp_path, capsys, name, filename, content,
-                                                       form, flags, needle):
+def test_a_bad_file_is_a_clear_422_and_leaves_nothing(
+    client, data_dir, tmp_path, capsys, name, filename, content, form, flags, needle
+):
     before = stored(data_dir)
     r = client.post("/terrains", files={"file": (filename, content)}, data=form)
     err = assert_clean_error(r, 422, "bad_terrain", "file")
@@ -263,10 +359,20 @@ def test_a_bad_file_is_a_clear_422_and_leaves_nothing(client, data_dir, tmp_path
         assert needle in line
 
 
-@pytest.mark.parametrize("field, value", [("cell_size", "0"), ("cell_size", "-1"), ("cell_size", "nan"),
-                                          ("cell_size", "inf"), ("cell_size", "1e300"), ("cell_size", "5e-324"),
-                                          ("cell_size", "true"),
-                                          ("z_scale", "0"), ("z_scale", "-inf")])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("cell_size", "0"),
+        ("cell_size", "-1"),
+        ("cell_size", "nan"),
+        ("cell_size", "inf"),
+        ("cell_size", "1e300"),
+        ("cell_size", "5e-324"),
+        ("cell_size", "true"),
+        ("z_scale", "0"),
+        ("z_scale", "-inf"),
+    ],
+)
 def test_absurd_form_numbers_are_invalid_input(client, data_dir, field, value):
     before = stored(data_dir)
     form = {"cell_size": "1", "z_scale": "1", field: value}
@@ -291,17 +397,28 @@ HUGE_FILES = [
     ("asc", "big.asc", asc(HUGE, HUGE), {}, []),
     ("npy", "big.npy", npy_header((HUGE, HUGE)), {"cell_size": "1"}, ["--cell-size", "1"]),
     ("npz", "big.npz", npz_declaring((HUGE, HUGE)), {}, []),
-    ("png", "big.png", png_declaring(HUGE, HUGE), {"cell_size": "1", "z_scale": "1"},
-     ["--cell-size", "1", "--z-scale", "1"]),
-    ("png-just-over", "big.png", png_declaring(4097, 4096), {"cell_size": "1", "z_scale": "1"},
-     ["--cell-size", "1", "--z-scale", "1"]),
+    (
+        "png",
+        "big.png",
+        png_declaring(HUGE, HUGE),
+        {"cell_size": "1", "z_scale": "1"},
+        ["--cell-size", "1", "--z-scale", "1"],
+    ),
+    (
+        "png-just-over",
+        "big.png",
+        png_declaring(4097, 4096),
+        {"cell_size": "1", "z_scale": "1"},
+        ["--cell-size", "1", "--z-scale", "1"],
+    ),
     ("tif", "big.tif", tif_declaring(HUGE, HUGE), {}, []),
 ]
 
 
 @pytest.mark.parametrize("kind, filename, content, form, flags", HUGE_FILES, ids=[c[0] for c in HUGE_FILES])
-def test_a_huge_declared_grid_is_refused_before_allocating(client, data_dir, tmp_path, capsys, kind, filename,
-                                                            content, form, flags):
+def test_a_huge_declared_grid_is_refused_before_allocating(
+    client, data_dir, tmp_path, capsys, kind, filename, content, form, flags
+):
     assert len(content) < 64 * 1024  # a small file ...
     before = stored(data_dir)
     with bounded_memory():
@@ -320,15 +437,18 @@ def test_a_huge_declared_grid_is_refused_before_allocating(client, data_dir, tmp
 # NaN and infinity where numbers are expected (Python's JSON parser would accept them)
 
 
-@pytest.mark.parametrize("text", [
-    '{"terrain": "cone_hill", "start": {"x": NaN, "y": 3}, "goal": {"x": 1, "y": 1}}',
-    '{"terrain": "cone_hill", "start": {"x": 0.25, "y": Infinity}, "goal": {"x": 1, "y": 1}}',
-    '{"terrain": "cone_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 2, "col": 2}, '
-    '"battery": {"capacity_wh": -Infinity}}',
-    '{"terrain": "cone_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 2, "col": 2}, '
-    '"surface": {"mu": NaN, "k_s": 100}}',
-    '{"terrain": "cone_hill", "start": {"row": 1e400, "col": 1}, "goal": {"row": 2, "col": 2}}',
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        '{"terrain": "cone_hill", "start": {"x": NaN, "y": 3}, "goal": {"x": 1, "y": 1}}',
+        '{"terrain": "cone_hill", "start": {"x": 0.25, "y": Infinity}, "goal": {"x": 1, "y": 1}}',
+        '{"terrain": "cone_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 2, "col": 2}, '
+        '"battery": {"capacity_wh": -Infinity}}',
+        '{"terrain": "cone_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 2, "col": 2}, '
+        '"surface": {"mu": NaN, "k_s": 100}}',
+        '{"terrain": "cone_hill", "start": {"row": 1e400, "col": 1}, "goal": {"row": 2, "col": 2}}',
+    ],
+)
 def test_non_finite_json_numbers_are_invalid_input(client, text):
     r = client.post("/route", content=text, headers={"content-type": "application/json"})
     assert_clean_error(r, 422, "invalid_input")
@@ -337,9 +457,24 @@ def test_non_finite_json_numbers_are_invalid_input(client, text):
 # --------------------------------------------------------------------------------------------------------------
 # Path-like and unicode ids, names and file names
 
-HOSTILE_IDS = ["../../etc/passwd", "..", ".", "%2e%2e", "..%2f..%2fetc%2fpasswd", "a\x00b", "x" * 5000,
-               "\u202etxt.exe", "cone_hill/../rubble", "CONE_HILL", "cone_hill.npz", "/etc/passwd", "~root",
-               "terrains", " cone_hill", "c:\\windows"]
+HOSTILE_IDS = [
+    "../../etc/passwd",
+    "..",
+    ".",
+    "%2e%2e",
+    "..%2f..%2fetc%2fpasswd",
+    "a\x00b",
+    "x" * 5000,
+    "\u202etxt.exe",
+    "cone_hill/../rubble",
+    "CONE_HILL",
+    "cone_hill.npz",
+    "/etc/passwd",
+    "~root",
+    "terrains",
+    " cone_hill",
+    "c:\\windows",
+]
 
 
 @pytest.mark.parametrize("tid", HOSTILE_IDS, ids=range(len(HOSTILE_IDS)))
@@ -363,10 +498,19 @@ def test_hostile_names_are_invalid_input(client, data_dir, name):
     assert stored(data_dir) == before
 
 
-@pytest.mark.parametrize("name, filename", [
-    ("../../etc/passwd", "f.npy"), ("שלום עולם", "f.npy"), ("🏔️ hill", "f.npy"), (None, "../../../etc/x.npy"),
-    (None, "..\\..\\boot.npy"), (None, "\u202eyp.npy"), (None, "x" * 300 + ".npy"), (None, "%2e%2e%2fa.npy"),
-])
+@pytest.mark.parametrize(
+    "name, filename",
+    [
+        ("../../etc/passwd", "f.npy"),
+        ("שלום עולם", "f.npy"),
+        ("🏔️ hill", "f.npy"),
+        (None, "../../../etc/x.npy"),
+        (None, "..\\..\\boot.npy"),
+        (None, "\u202eyp.npy"),
+        (None, "x" * 300 + ".npy"),
+        (None, "%2e%2e%2fa.npy"),
+    ],
+)
 def test_path_like_names_stay_labels_and_files_stay_in_the_store(client, data_dir, tmp_path, name, filename):
     before = stored(data_dir)
     form = {"cell_size": "1"} | ({"name": name} if name is not None else {})
@@ -396,21 +540,49 @@ _NPY = npy(ZEROS)
 MULTIPART = [
     ("no-boundary", _part("file", _NPY, "a.npy") + b"--B--\r\n", "multipart/form-data", None),
     ("wrong-boundary", _part("file", _NPY, "a.npy") + b"--B--\r\n", "multipart/form-data; boundary=C", None),
-    ("two-files", _part("file", _NPY, "a.npy") + _part("file", _NPY, "b.npy") + _part("cell_size", b"1")
-     + b"--B--\r\n", "multipart/form-data; boundary=B", "file"),
-    ("two-cell-sizes", _part("file", _NPY, "a.npy") + _part("cell_size", b"1") + _part("cell_size", b"2")
-     + b"--B--\r\n", "multipart/form-data; boundary=B", "cell_size"),
-    ("misspelt-field", _part("file", _NPY, "a.npy") + _part("cellsize", b"1") + b"--B--\r\n",
-     "multipart/form-data; boundary=B", "cellsize"),
-    ("file-without-filename", _part("file", _NPY) + _part("cell_size", b"1") + b"--B--\r\n",
-     "multipart/form-data; boundary=B", "file"),
-    ("2000-fields", b"".join(_part(f"f{i}", b"x") for i in range(2000)) + b"--B--\r\n",
-     "multipart/form-data; boundary=B", None),
-    ("1200-files", b"".join(_part(f"f{i}", b"x", "x.npy") for i in range(1200)) + b"--B--\r\n",
-     "multipart/form-data; boundary=B", None),
+    (
+        "two-files",
+        _part("file", _NPY, "a.npy") + _part("file", _NPY, "b.npy") + _part("cell_size", b"1") + b"--B--\r\n",
+        "multipart/form-data; boundary=B",
+        "file",
+    ),
+    (
+        "two-cell-sizes",
+        _part("file", _NPY, "a.npy") + _part("cell_size", b"1") + _part("cell_size", b"2") + b"--B--\r\n",
+        "multipart/form-data; boundary=B",
+        "cell_size",
+    ),
+    (
+        "misspelt-field",
+        _part("file", _NPY, "a.npy") + _part("cellsize", b"1") + b"--B--\r\n",
+        "multipart/form-data; boundary=B",
+        "cellsize",
+    ),
+    (
+        "file-without-filename",
+        _part("file", _NPY) + _part("cell_size", b"1") + b"--B--\r\n",
+        "multipart/form-data; boundary=B",
+        "file",
+    ),
+    (
+        "2000-fields",
+        b"".join(_part(f"f{i}", b"x") for i in range(2000)) + b"--B--\r\n",
+        "multipart/form-data; boundary=B",
+        None,
+    ),
+    (
+        "1200-files",
+        b"".join(_part(f"f{i}", b"x", "x.npy") for i in range(1200)) + b"--B--\r\n",
+        "multipart/form-data; boundary=B",
+        None,
+    ),
     ("no-closing-boundary", _part("file", _NPY, "a.npy")[:-30], "multipart/form-data; boundary=B", "file"),
-    ("not-utf8-number", _part("file", _NPY, "a.npy") + _part("cell_size", b"\xff\xfe") + b"--B--\r\n",
-     "multipart/form-data; boundary=B", "cell_size"),
+    (
+        "not-utf8-number",
+        _part("file", _NPY, "a.npy") + _part("cell_size", b"\xff\xfe") + b"--B--\r\n",
+        "multipart/form-data; boundary=B",
+        "cell_size",
+    ),
     ("urlencoded", b"file=abc&cell_size=1", "application/x-www-form-urlencoded", "file"),
     ("json", b'{"file": "abc", "cell_size": 1}', "application/json", "file"),
 ]

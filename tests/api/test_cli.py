@@ -12,8 +12,20 @@ from hexcot.api.cli import CliError, main
 from hexcot.costmodel.errors import HexcotError, ParameterError
 from hexcot.planner import NoRouteError
 
-SIM_KEYS = {"speed_mps", "cot", "cot_no_regen", "coc", "input_j", "sliding_j", "gravity_j", "kinetic_j",
-            "elastic_j", "balance_error", "cycles", "feasible"}
+SIM_KEYS = {
+    "speed_mps",
+    "cot",
+    "cot_no_regen",
+    "coc",
+    "input_j",
+    "sliding_j",
+    "gravity_j",
+    "kinetic_j",
+    "elastic_j",
+    "balance_error",
+    "cycles",
+    "feasible",
+}
 
 
 def test_sim_json_has_the_documented_fields(capsys):
@@ -99,8 +111,18 @@ def test_hexcot_debug_lets_a_bug_through(capsys, monkeypatch):
 def test_hexcot_debug_changes_nothing_for_bad_input(tmp_path):
     robot = tmp_path / "robot.json"
     robot.write_text('{"no_such_field": 1}')
-    argv = [sys.executable, "-m", "hexcot.api.cli", "table", "build", "--robot-file", str(robot), "--quiet",
-            "--out", str(tmp_path / "t.npz")]
+    argv = [
+        sys.executable,
+        "-m",
+        "hexcot.api.cli",
+        "table",
+        "build",
+        "--robot-file",
+        str(robot),
+        "--quiet",
+        "--out",
+        str(tmp_path / "t.npz"),
+    ]
     for env in ({}, {"HEXCOT_DEBUG": "1"}):
         proc = subprocess.run(argv, capture_output=True, text=True, env={**os.environ, **env})
         assert proc.returncode == 2 and "Traceback" not in proc.stderr

@@ -37,8 +37,9 @@ def run_json(capsys, argv):
 
 
 def hexcot(*argv, cwd=None):
-    return subprocess.run([sys.executable, "-m", "hexcot.api.cli", *argv], capture_output=True, text=True, timeout=60,
-                          cwd=cwd)
+    return subprocess.run(
+        [sys.executable, "-m", "hexcot.api.cli", *argv], capture_output=True, text=True, timeout=60, cwd=cwd
+    )
 
 
 # ---- plan -------------------------------------------------------------------------------------------------------
@@ -57,8 +58,10 @@ def test_plan_in_map_coordinates_and_in_grid_indices_is_the_same_route(capsys):
     "flags, kwargs",
     [
         ([], {}),
-        (["--surface", "sand", "--objective", "time", "--connectivity", "8"],
-         {"surface": surface_preset("sand"), "objective": "time", "connectivity": 8}),
+        (
+            ["--surface", "sand", "--objective", "time", "--connectivity", "8"],
+            {"surface": surface_preset("sand"), "objective": "time", "connectivity": 8},
+        ),
         (["--mu", "0.3", "--ks", "500", "--regen"], {"surface": Surface(0.3, 500.0), "regen": True}),
     ],
 )
@@ -101,16 +104,46 @@ def test_a_tiny_battery_runs_out_and_a_big_one_does_not(capsys):
 
 
 def test_usable_fraction_and_efficiency_scale_the_budget(capsys):
-    out = run_json(capsys, ["plan", CONE, "--start", START, "--goal", GOAL, "--battery-wh", "1",
-                            "--usable-fraction", "0.5", "--efficiency", "0.6"])
+    out = run_json(
+        capsys,
+        [
+            "plan",
+            CONE,
+            "--start",
+            START,
+            "--goal",
+            GOAL,
+            "--battery-wh",
+            "1",
+            "--usable-fraction",
+            "0.5",
+            "--efficiency",
+            "0.6",
+        ],
+    )
     assert out["battery"]["budget_j"] == pytest.approx(3600 * 0.5 * 0.6, rel=1e-12)
     assert "efficiency 0.6" in out["note"]
 
 
 def test_geojson_and_plot_files_are_written(capsys, tmp_path):
     gj, png = tmp_path / "route.geojson", tmp_path / "route.png"
-    out = run_json(capsys, ["plan", CONE, "--start", START, "--goal", GOAL, "--battery-wh", str(TINY_WH),
-                            "--geojson", str(gj), "--plot", str(png)])
+    out = run_json(
+        capsys,
+        [
+            "plan",
+            CONE,
+            "--start",
+            START,
+            "--goal",
+            GOAL,
+            "--battery-wh",
+            str(TINY_WH),
+            "--geojson",
+            str(gj),
+            "--plot",
+            str(png),
+        ],
+    )
     feature = json.loads(gj.read_text())
     assert feature["type"] == "Feature" and feature["geometry"]["type"] == "LineString"
     coords = feature["geometry"]["coordinates"]
@@ -210,8 +243,11 @@ def one_line_error(stderr: str, command: str) -> str:
         (["plan", CONE, "--start", "0.25;3", "--goal", GOAL], 2, ["--start", "X,Y"]),
         (["plan", CONE, "--start", START, "--goal", "3,nan"], 2, ["--goal", "finite"]),
         (["plan", CONE, "--start", "9,3", "--goal", GOAL], 2, ["--start", "outside the terrain"]),
-        (["plan", CONE, "--start", START, "--goal", GOAL, "--surface", "mud"], 2,
-         ["--surface", "mud", *sorted(SURFACES)]),
+        (
+            ["plan", CONE, "--start", START, "--goal", GOAL, "--surface", "mud"],
+            2,
+            ["--surface", "mud", *sorted(SURFACES)],
+        ),
         (["plan", "no/such/terrain.npz", "--start", START, "--goal", GOAL], 2, ["no/such/terrain.npz", "no such file"]),
         (["range", CONE, "--start", START, "--battery-wh", "-1"], 2, ["--battery-wh", "> 0"]),
     ],
@@ -242,12 +278,18 @@ def test_no_route_exits_3_with_the_reason(walled):
         (["plan", "--start", "1.5,0", "--goal", "5,4", "--px"], 2, ["--start", "integer"]),
         (["plan", "--start", "0.1,0.1", "--goal", "0.2,0.2", "--mu", "0.5"], 2, ["--mu", "--ks"]),
         (["plan", "--start", "0.1,0.1", "--goal", "0.2,0.2", "--mu", "5", "--ks", "100"], 2, ["--mu", "range"]),
-        (["plan", "--start", "0.1,0.1", "--goal", "0.2,0.2", "--surface", "ice", "--mu", "0.5", "--ks", "9"], 2,
-         ["--surface", "--mu"]),
+        (
+            ["plan", "--start", "0.1,0.1", "--goal", "0.2,0.2", "--surface", "ice", "--mu", "0.5", "--ks", "9"],
+            2,
+            ["--surface", "--mu"],
+        ),
         (["plan", "--start", "0.1,0.1", "--goal", "0.2,0.2", "--efficiency", "0.5"], 2, ["--battery-wh"]),
         (["plan", "--start", "0.1,0.1", "--goal", "0.2,0.2", "--plot", "map.jpg"], 2, ["--plot", ".png"]),
-        (["plan", "--start", "0.1,0.1", "--goal", "0.2,0.2", "--geojson", "no/such/dir/r.json"], 2,
-         ["--geojson", "does not exist"]),
+        (
+            ["plan", "--start", "0.1,0.1", "--goal", "0.2,0.2", "--geojson", "no/such/dir/r.json"],
+            2,
+            ["--geojson", "does not exist"],
+        ),
     ],
 )
 def test_errors_in_process(capsys, walled, argv, status, needles):
@@ -322,8 +364,7 @@ def test_neither_a_file_nor_a_sample_name_lists_the_sample_names(tmp_path):
 def test_help_documents_units_conventions_and_exit_statuses():
     top = hexcot("--help")
     assert top.returncode == 0
-    for needle in ("plan", "range", "terrain", "serve", "x east, y north", "radians, positive uphill",
-                   "3 no route"):
+    for needle in ("plan", "range", "terrain", "serve", "x east, y north", "radians, positive uphill", "3 no route"):
         assert needle in " ".join(top.stdout.split()), needle
     proc = hexcot("serve", "--help")
     assert proc.returncode == 0 and proc.stderr == ""

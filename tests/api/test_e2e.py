@@ -9,9 +9,9 @@ import subprocess
 import time
 
 import httpx
-from live_server import HOST, LiveServer, clean_env, free_port, serve_command
 import numpy as np
 import pytest
+from live_server import HOST, LiveServer, clean_env, free_port, serve_command
 
 from hexcot.api.store import BUNDLED_DIR
 from hexcot.planner import Battery, Cell, load_terrain, plan_route, reachable
@@ -29,8 +29,15 @@ def server(tmp_path_factory):
 def test_route_and_range_over_http(server):
     base, _, _ = server
     with httpx.Client(base_url=base, timeout=30) as http:
-        r = http.post("/route", json={"terrain": "cone_hill", "start": {"row": 60, "col": 5},
-                                      "goal": {"row": 60, "col": 60}, "battery": {"capacity_wh": 0.0005}})
+        r = http.post(
+            "/route",
+            json={
+                "terrain": "cone_hill",
+                "start": {"row": 60, "col": 5},
+                "goal": {"row": 60, "col": 60},
+                "battery": {"capacity_wh": 0.0005},
+            },
+        )
         assert r.status_code == 200, r.text
         route = r.json()
         cone = load_terrain(BUNDLED_DIR / "cone_hill.npz")
@@ -40,8 +47,15 @@ def test_route_and_range_over_http(server):
         assert route["battery"]["used_fraction"] == pytest.approx(want.battery.used_fraction, rel=REL)
         assert route["geojson"]["geometry"]["type"] == "LineString"
 
-        r = http.post("/range", json={"terrain": "cone_hill", "start": {"x": 0.25, "y": 3.0},
-                                      "battery": {"capacity_wh": 5e-5}, "round_trip": True})
+        r = http.post(
+            "/range",
+            json={
+                "terrain": "cone_hill",
+                "start": {"x": 0.25, "y": 3.0},
+                "battery": {"capacity_wh": 5e-5},
+                "round_trip": True,
+            },
+        )
         assert r.status_code == 200, r.text
         rng = r.json()
         want = reachable(cone, (0.25, 3.0), Battery(5e-5), round_trip=True)
@@ -72,8 +86,10 @@ def test_a_huge_declared_body_is_refused_before_it_is_sent(server):
     base, _, _ = server
     port = int(base.rsplit(":", 1)[1])
     with socket.create_connection((HOST, port), timeout=10) as s:
-        s.sendall(b"POST /terrains HTTP/1.1\r\nHost: x\r\nContent-Type: multipart/form-data; boundary=b\r\n"
-                  b"Content-Length: 10000000000\r\n\r\n")  # 10 GB promised, nothing sent
+        s.sendall(
+            b"POST /terrains HTTP/1.1\r\nHost: x\r\nContent-Type: multipart/form-data; boundary=b\r\n"
+            b"Content-Length: 10000000000\r\n\r\n"
+        )  # 10 GB promised, nothing sent
         reply = b""
         while b"\r\n\r\n" not in reply or not reply.rstrip().endswith(b"}"):
             chunk = s.recv(65536)
@@ -102,19 +118,30 @@ def test_serve_refuses_to_start_without_a_table(tmp_path):
 def test_two_workers_share_uploads_and_die_with_the_parent(tmp_path):
     """--workers 2 runs a process per worker, each with its own SO_REUSEPORT socket (api/server.py)."""
     srv = LiveServer(tmp_path / "data", "--workers", "2")
-    base, port, proc = srv.base, srv.port, srv.proc
+    base, port = srv.base, srv.port
     try:
         buf = io.BytesIO()
         np.save(buf, np.zeros((20, 20)))
-        up = httpx.post(f"{base}/terrains", files={"file": ("flat.npy", buf.getvalue())},
-                        data={"cell_size": "0.05", "name": "flat"}, timeout=30)
+        up = httpx.post(
+            f"{base}/terrains",
+            files={"file": ("flat.npy", buf.getvalue())},
+            data={"cell_size": "0.05", "name": "flat"},
+            timeout=30,
+        )
         assert up.status_code == 201, up.text
         tid = up.json()["id"]
         for _ in range(12):  # fresh connections: the kernel spreads them over both workers' sockets
             with httpx.Client(base_url=base, timeout=30) as http:
                 assert tid in [t["id"] for t in http.get("/terrains").json()["data"]]
-                r = http.post("/route", json={"terrain": tid, "start": {"row": 0, "col": 0},
-                                              "goal": {"row": 19, "col": 19}, "profile": False})
+                r = http.post(
+                    "/route",
+                    json={
+                        "terrain": tid,
+                        "start": {"row": 0, "col": 0},
+                        "goal": {"row": 19, "col": 19},
+                        "profile": False,
+                    },
+                )
                 assert r.status_code == 200, r.text
     finally:
         srv.kill()  # kill -9 of the supervisor: its workers must not keep the port

@@ -21,8 +21,8 @@ from pathlib import Path
 
 import httpx
 import numpy as np
-from live_server import HOST, LiveServer, clean_env, free_port, serve_command
 import pytest
+from live_server import HOST, LiveServer, clean_env, free_port, serve_command
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")
@@ -100,8 +100,13 @@ def test_serve_refuses_to_start_on_a_bad_table_and_says_how_to_rebuild(tmp_path,
     table = tmp_path / "table.npz"
     make(table)
     port = free_port()
-    proc = subprocess.run(serve_command(port, tmp_path / "data"), capture_output=True, text=True, timeout=60,
-                          env=clean_env(HEXCOT_TABLE=str(table)))
+    proc = subprocess.run(
+        serve_command(port, tmp_path / "data"),
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=clean_env(HEXCOT_TABLE=str(table)),
+    )
     assert proc.returncode == 1, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1, proc.stderr  # one line, no traceback, no uvicorn start-up
@@ -118,16 +123,25 @@ def test_serve_refuses_to_start_on_a_bad_table_and_says_how_to_rebuild(tmp_path,
 
 def _multipart(content: bytes, filename: str = "a.npy", boundary: str = "hexcot-test") -> tuple[bytes, str]:
     b = boundary.encode()
-    body = (b"--" + b + b'\r\nContent-Disposition: form-data; name="cell_size"\r\n\r\n0.1\r\n'
-            b"--" + b + b'\r\nContent-Disposition: form-data; name="file"; filename="' + filename.encode()
-            + b'"\r\nContent-Type: application/octet-stream\r\n\r\n' + content + b"\r\n--" + b + b"--\r\n")
+    body = (
+        b"--" + b + b'\r\nContent-Disposition: form-data; name="cell_size"\r\n\r\n0.1\r\n'
+        b"--"
+        + b
+        + b'\r\nContent-Disposition: form-data; name="file"; filename="'
+        + filename.encode()
+        + b'"\r\nContent-Type: application/octet-stream\r\n\r\n'
+        + content
+        + b"\r\n--"
+        + b
+        + b"--\r\n"
+    )
     return body, f"multipart/form-data; boundary={boundary}"
 
 
 def _asgi_post(app, body: bytes, content_type: str, *, cut: int, disconnect: bool) -> list[dict]:
     """POST /terrains straight to the ASGI app: the first ``cut`` bytes of ``body`` in 64 KiB pieces, then
     either the client disconnects, or the body just ends there (a truncated multipart form)."""
-    pieces = [body[i:min(i + 65536, cut)] for i in range(0, cut, 65536)]
+    pieces = [body[i : min(i + 65536, cut)] for i in range(0, cut, 65536)]
     sent: list[dict] = []
 
     async def receive():
@@ -140,10 +154,21 @@ def _asgi_post(app, body: bytes, content_type: str, *, cut: int, disconnect: boo
     async def send(message):
         sent.append(message)
 
-    scope = {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST", "scheme": "http",
-             "path": "/terrains", "raw_path": b"/terrains", "query_string": b"", "root_path": "",
-             "headers": [(b"content-type", content_type.encode()), (b"content-length", str(len(body)).encode())],
-             "client": ("127.0.0.1", 1), "server": ("127.0.0.1", 80), "state": {}}
+    scope = {
+        "type": "http",
+        "asgi": {"version": "3.0"},
+        "http_version": "1.1",
+        "method": "POST",
+        "scheme": "http",
+        "path": "/terrains",
+        "raw_path": b"/terrains",
+        "query_string": b"",
+        "root_path": "",
+        "headers": [(b"content-type", content_type.encode()), (b"content-length", str(len(body)).encode())],
+        "client": ("127.0.0.1", 1),
+        "server": ("127.0.0.1", 80),
+        "state": {},
+    }
     asyncio.run(app(scope, receive, send))
     return sent
 
@@ -164,8 +189,9 @@ def test_a_client_that_hangs_up_mid_upload_leaves_nothing_on_a_real_server(tmp_p
     server = Server(tmp_path)
     try:
         body, ctype = _multipart(npy_bytes(np.random.default_rng(1).random((400, 400))))  # 1.3 MB
-        head = (f"POST /terrains HTTP/1.1\r\nHost: {HOST}\r\nContent-Type: {ctype}\r\n"
-                f"Content-Length: {len(body)}\r\n\r\n").encode()
+        head = (
+            f"POST /terrains HTTP/1.1\r\nHost: {HOST}\r\nContent-Type: {ctype}\r\nContent-Length: {len(body)}\r\n\r\n"
+        ).encode()
         for cut in (len(body) // 3, len(body) - 100):
             with socket.create_connection((HOST, server.port), timeout=10) as s:
                 s.sendall(head + body[:cut])
@@ -174,8 +200,12 @@ def test_a_client_that_hangs_up_mid_upload_leaves_nothing_on_a_real_server(tmp_p
             while time.monotonic() < deadline and terrain_files(tmp_path):
                 time.sleep(0.05)
             assert terrain_files(tmp_path) == set()
-        r = httpx.post(f"{server.base}/terrains", files={"file": ("ok.npy", npy_bytes(np.zeros((5, 5))))},
-                       data={"cell_size": "0.1"}, timeout=30)
+        r = httpx.post(
+            f"{server.base}/terrains",
+            files={"file": ("ok.npy", npy_bytes(np.zeros((5, 5))))},
+            data={"cell_size": "0.1"},
+            timeout=30,
+        )
         assert r.status_code == 201, r.text  # and it still serves
     finally:
         server.stop()
@@ -201,8 +231,11 @@ def test_acknowledged_uploads_survive_kill_9_and_concurrency_is_safe(tmp_path):
     try:
         with httpx.Client(base_url=server.base, timeout=30) as http:
             for i in range(4):
-                r = http.post("/terrains", files={"file": (f"t{i}.npy", npy_bytes(rng.random((60, 60)) * 0.05))},
-                              data={"cell_size": "0.05"})
+                r = http.post(
+                    "/terrains",
+                    files={"file": (f"t{i}.npy", npy_bytes(rng.random((60, 60)) * 0.05))},
+                    data={"cell_size": "0.05"},
+                )
                 assert r.status_code == 201, r.text
                 acknowledged[r.json()["id"]] = r.json()["sha256"]
 
@@ -214,8 +247,11 @@ def test_acknowledged_uploads_survive_kill_9_and_concurrency_is_safe(tmp_path):
             with httpx.Client(base_url=server.base, timeout=10) as http:
                 while not stop.is_set():
                     try:
-                        r = http.post("/terrains", data={"cell_size": "0.05"},
-                                      files={"file": ("f.npy", npy_bytes(local.random((250, 250)) * 0.05))})
+                        r = http.post(
+                            "/terrains",
+                            data={"cell_size": "0.05"},
+                            files={"file": ("f.npy", npy_bytes(local.random((250, 250)) * 0.05))},
+                        )
                     except httpx.TransportError:
                         return
                     if r.status_code == 201:
@@ -250,8 +286,15 @@ def test_acknowledged_uploads_survive_kill_9_and_concurrency_is_safe(tmp_path):
             for tid in uploaded:
                 _sidecar_matches(tmp_path, tid)
             for tid in list(acknowledged)[:3]:  # loads, checksum verified by the store, and plans
-                r = http.post("/route", json={"terrain": tid, "start": {"row": 0, "col": 0},
-                                              "goal": {"row": 59, "col": 59}, "profile": False})
+                r = http.post(
+                    "/route",
+                    json={
+                        "terrain": tid,
+                        "start": {"row": 0, "col": 0},
+                        "goal": {"row": 59, "col": 59},
+                        "profile": False,
+                    },
+                )
                 assert r.status_code == 200, r.text
             _hammer(server.base, next(iter(acknowledged)), tmp_path)
     finally:
@@ -274,8 +317,11 @@ def _hammer(base: str, tid: str, data_dir: Path) -> None:
         local = np.random.default_rng(seed)
         with httpx.Client(base_url=base, timeout=30) as http:
             for _ in range(6):
-                r = http.post("/terrains", files={"file": ("c.npy", npy_bytes(local.random((40, 40)) * 0.02))},
-                              data={"cell_size": "0.05"})
+                r = http.post(
+                    "/terrains",
+                    files={"file": ("c.npy", npy_bytes(local.random((40, 40)) * 0.02))},
+                    data={"cell_size": "0.05"},
+                )
                 note("upload", r)
                 if r.status_code == 201:
                     with lock:
@@ -286,11 +332,24 @@ def _hammer(base: str, tid: str, data_dir: Path) -> None:
         with httpx.Client(base_url=base, timeout=30) as http:
             for _ in range(8):
                 start, goal = local.integers(0, 60, 2).tolist(), local.integers(0, 60, 2).tolist()
-                r = http.post("/route", json={"terrain": tid, "start": {"row": start[0], "col": start[1]},
-                                              "goal": {"row": goal[0], "col": goal[1]}, "profile": False})
+                r = http.post(
+                    "/route",
+                    json={
+                        "terrain": tid,
+                        "start": {"row": start[0], "col": start[1]},
+                        "goal": {"row": goal[0], "col": goal[1]},
+                        "profile": False,
+                    },
+                )
                 note("route", r)
-                r = http.post("/range", json={"terrain": tid, "start": {"row": start[0], "col": start[1]},
-                                              "battery": {"capacity_wh": 1e-5}})
+                r = http.post(
+                    "/range",
+                    json={
+                        "terrain": tid,
+                        "start": {"row": start[0], "col": start[1]},
+                        "battery": {"capacity_wh": 1e-5},
+                    },
+                )
                 note("range", r)
 
     def lister() -> None:
@@ -308,8 +367,11 @@ def _hammer(base: str, tid: str, data_dir: Path) -> None:
                 for t in body["data"][-2:]:  # each listed terrain is fully there
                     note("get", http.get(f"/terrains/{t['id']}"), ok=(200,))
 
-    threads = ([threading.Thread(target=uploader, args=(s,)) for s in (20, 21)]
-               + [threading.Thread(target=router, args=(s,)) for s in (30, 31)] + [threading.Thread(target=lister)])
+    threads = (
+        [threading.Thread(target=uploader, args=(s,)) for s in (20, 21)]
+        + [threading.Thread(target=router, args=(s,)) for s in (30, 31)]
+        + [threading.Thread(target=lister)]
+    )
     t0 = time.monotonic()
     for t in threads:
         t.start()
@@ -339,8 +401,9 @@ def test_an_upload_over_the_storage_cap_is_507_and_leaves_nothing(tmp_path):
     accepted = 0
     for i in range(20):
         before = terrain_files(tmp_path)
-        r = client.post("/terrains", files={"file": (f"s{i}.npy", npy_bytes(rng.random((40, 40))))},
-                        data={"cell_size": "0.05"})
+        r = client.post(
+            "/terrains", files={"file": (f"s{i}.npy", npy_bytes(rng.random((40, 40))))}, data={"cell_size": "0.05"}
+        )
         if r.status_code == 507:
             break
         assert r.status_code == 201, r.text
@@ -369,8 +432,9 @@ def test_concurrent_uploads_never_pass_the_storage_cap(tmp_path):
         client = _client(app)
         rng = np.random.default_rng(seed)
         for _ in range(3):
-            r = client.post("/terrains", files={"file": ("c.npy", npy_bytes(rng.random((40, 40))))},
-                            data={"cell_size": "0.05"})
+            r = client.post(
+                "/terrains", files={"file": ("c.npy", npy_bytes(rng.random((40, 40))))}, data={"cell_size": "0.05"}
+            )
             with lock:
                 codes.append(r.status_code)
                 if r.status_code == 201:
@@ -387,14 +451,15 @@ def test_concurrent_uploads_never_pass_the_storage_cap(tmp_path):
 
 
 def _over_budget_query(client, terrain: str = "cone_hill") -> httpx.Response:
-    return client.post("/route", json={"terrain": terrain, "start": {"row": 0, "col": 0},
-                                       "goal": {"row": 120, "col": 120}, "profile": False})
+    return client.post(
+        "/route",
+        json={"terrain": terrain, "start": {"row": 0, "col": 0}, "goal": {"row": 120, "col": 120}, "profile": False},
+    )
 
 
 def test_a_query_over_the_time_budget_ends_with_over_limit_and_frees_the_worker(tmp_path):
     # a fixed settle rate makes the cell budget exact: 0.5 s at 2000 cells/s = 1000 cells
-    app = create_app(Settings(data_dir=tmp_path, time_budget_s=0.5, settle_rate=2000.0,
-                              max_concurrent_queries=1))
+    app = create_app(Settings(data_dir=tmp_path, time_budget_s=0.5, settle_rate=2000.0, max_concurrent_queries=1))
     client = _client(app)
     assert client.get("/health").json()["limits"]["time_budget_s"] == 0.5
     r = _over_budget_query(client)
@@ -403,13 +468,22 @@ def test_a_query_over_the_time_budget_ends_with_over_limit_and_frees_the_worker(
     assert "time_budget_s" in err["message"] and "1000 cells" in err["message"]
     # the only query slot is free again: a small query is answered at once
     t0 = time.perf_counter()
-    r = client.post("/route", json={"terrain": "cone_hill", "start": {"row": 5, "col": 5},
-                                    "goal": {"row": 8, "col": 9}, "profile": False})
+    r = client.post(
+        "/route",
+        json={"terrain": "cone_hill", "start": {"row": 5, "col": 5}, "goal": {"row": 8, "col": 9}, "profile": False},
+    )
     assert r.status_code == 200 and r.json()["settled_cells"] <= 1000, r.text
     assert time.perf_counter() - t0 < 5.0
     # a battery adds the way-back search: the budget is shared, 500 cells each
-    r = client.post("/route", json={"terrain": "cone_hill", "start": {"row": 5, "col": 5},
-                                    "goal": {"row": 60, "col": 60}, "battery": {"capacity_wh": 1}})
+    r = client.post(
+        "/route",
+        json={
+            "terrain": "cone_hill",
+            "start": {"row": 5, "col": 5},
+            "goal": {"row": 60, "col": 60},
+            "battery": {"capacity_wh": 1},
+        },
+    )
     assert r.status_code == 422 and "500 cells for each of its 2 search(es)" in r.json()["error"]["message"]
 
 
@@ -419,11 +493,11 @@ def test_the_measured_time_budget_bounds_the_search_time(tmp_path):
     heights = np.cumsum(rng.normal(0, 2e-4, (700, 700)), axis=0)
     big = Settings(data_dir=tmp_path, time_budget_s=60.0)
     client = _client(create_app(big))
-    tid = client.post("/terrains", files={"file": ("big.npy", npy_bytes(heights))},
-                      data={"cell_size": "0.05"}).json()["id"]
+    tid = client.post("/terrains", files={"file": ("big.npy", npy_bytes(heights))}, data={"cell_size": "0.05"}).json()[
+        "id"
+    ]
     # a one-way range on a large battery settles every cell: the search's worst case
-    query = {"terrain": tid, "start": {"row": 350, "col": 350}, "battery": {"capacity_wh": 1.0},
-             "connectivity": 32}
+    query = {"terrain": tid, "start": {"row": 350, "col": 350}, "battery": {"capacity_wh": 1.0}, "connectivity": 32}
     assert client.post("/range", json=query).status_code == 200  # prepares (and caches) the graph
     t0 = time.perf_counter()
     full = client.post("/range", json=query)
@@ -447,10 +521,13 @@ def test_the_body_limit_applies_before_parsing(tmp_path):
     limit = 1000 + FORM_OVERHEAD_BYTES
     for path, ctype in (("/route", "application/json"), ("/terrains", "multipart/form-data; boundary=x")):
         read = 0
-        first = (b'--x\r\nContent-Disposition: form-data; name="file"; filename="a.npy"\r\n\r\n'
-                 if path == "/terrains" else b"")
+        first = (
+            b'--x\r\nContent-Disposition: form-data; name="file"; filename="a.npy"\r\n\r\n'
+            if path == "/terrains"
+            else b""
+        )
 
-        async def receive():
+        async def receive(first=first):  # bound per iteration (the closures run within it)
             nonlocal read
             piece = (first if read == 0 else b"") + b" " * 65536
             read += len(piece)
@@ -458,17 +535,28 @@ def test_the_body_limit_applies_before_parsing(tmp_path):
 
         sent = []
 
-        async def send(message):
+        async def send(message, sent=sent):
             sent.append(message)
 
-        def scope(length: int | None) -> dict:
+        def scope(length: int | None, path=path, ctype=ctype) -> dict:
             headers = [(b"content-type", ctype.encode())]
             if length is not None:
                 headers.append((b"content-length", str(length).encode()))
-            return {"type": "http", "asgi": {"version": "3.0"}, "http_version": "1.1", "method": "POST",
-                    "scheme": "http", "path": path, "raw_path": path.encode(), "query_string": b"",
-                    "root_path": "", "headers": headers, "client": ("127.0.0.1", 1),
-                    "server": ("127.0.0.1", 80), "state": {}}
+            return {
+                "type": "http",
+                "asgi": {"version": "3.0"},
+                "http_version": "1.1",
+                "method": "POST",
+                "scheme": "http",
+                "path": path,
+                "raw_path": path.encode(),
+                "query_string": b"",
+                "root_path": "",
+                "headers": headers,
+                "client": ("127.0.0.1", 1),
+                "server": ("127.0.0.1", 80),
+                "state": {},
+            }
 
         asyncio.run(app(scope(10**10), receive, send))  # declared too large: refused unread
         assert read == 0 and sent[0]["status"] == 413
@@ -491,13 +579,23 @@ def test_max_cells_is_configurable_and_refuses_before_reading(tmp_path):
 
 
 def test_limits_come_from_the_environment_and_bad_values_name_the_variable():
-    s = Settings.from_env({"HEXCOT_MAX_STORAGE_BYTES": "1_000_000", "HEXCOT_TIME_BUDGET_S": "2.5",
-                           "HEXCOT_SETTLE_RATE": "1e6", "HEXCOT_CORS_ORIGINS": "https://a.example, http://x:8080"})
+    s = Settings.from_env(
+        {
+            "HEXCOT_MAX_STORAGE_BYTES": "1_000_000",
+            "HEXCOT_TIME_BUDGET_S": "2.5",
+            "HEXCOT_SETTLE_RATE": "1e6",
+            "HEXCOT_CORS_ORIGINS": "https://a.example, http://x:8080",
+        }
+    )
     assert (s.max_storage_bytes, s.time_budget_s, s.settle_rate) == (1_000_000, 2.5, 1e6)
     assert s.cors_origins == ("https://a.example", "http://x:8080")
-    for var, value in (("HEXCOT_TIME_BUDGET_S", "0"), ("HEXCOT_TIME_BUDGET_S", "nan"),
-                       ("HEXCOT_MAX_STORAGE_BYTES", "lots"), ("HEXCOT_CORS_ORIGINS", "https://a.example/path"),
-                       ("HEXCOT_SETTLE_RATE", "-1")):
+    for var, value in (
+        ("HEXCOT_TIME_BUDGET_S", "0"),
+        ("HEXCOT_TIME_BUDGET_S", "nan"),
+        ("HEXCOT_MAX_STORAGE_BYTES", "lots"),
+        ("HEXCOT_CORS_ORIGINS", "https://a.example/path"),
+        ("HEXCOT_SETTLE_RATE", "-1"),
+    ):
         with pytest.raises(SettingsError, match=var):
             Settings.from_env({var: value})
 
@@ -542,7 +640,7 @@ def test_no_pickle_anywhere():
                 if depth == 0:
                     break
                 i += 1
-            assert "allow_pickle=False" in text[call.start():i], f"{rel}: {text[call.start():i + 1]}"
+            assert "allow_pickle=False" in text[call.start() : i], f"{rel}: {text[call.start() : i + 1]}"
 
 
 def test_forced_errors_carry_no_trace_or_path(tmp_path, monkeypatch):
@@ -553,18 +651,22 @@ def test_forced_errors_carry_no_trace_or_path(tmp_path, monkeypatch):
         raise RuntimeError(f"secret detail at {tmp_path}/x.py line 3")
 
     monkeypatch.setattr(GridGraph, "route", boom)
-    r = client.post("/route", json={"terrain": "cone_hill", "start": {"row": 1, "col": 1},
-                                    "goal": {"row": 5, "col": 5}})
+    r = client.post(
+        "/route", json={"terrain": "cone_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 5, "col": 5}}
+    )
     assert r.status_code == 500 and r.json() == {"error": {"code": "internal", "message": "internal error"}}
-    tid = client.post("/terrains", files={"file": ("a.npy", npy_bytes(np.zeros((5, 5))))},
-                      data={"cell_size": "1"}).json()["id"]
+    tid = client.post(
+        "/terrains", files={"file": ("a.npy", npy_bytes(np.zeros((5, 5))))}, data={"cell_size": "1"}
+    ).json()["id"]
     (tmp_path / "terrains" / f"{tid}.npz").write_bytes(b"damaged")  # fails its checksum when loaded
-    for r in (client.post("/route", json={"terrain": tid, "start": {"row": 0, "col": 0},
-                                          "goal": {"row": 1, "col": 1}}),
-              client.post("/terrains", files={"file": ("x.tif", b"II*\x00junk")}),
-              client.post("/terrains", files={"file": ("x.npz", b"PK\x03\x04junk")}),
-              client.post("/route", content=b"{bad json", headers={"content-type": "application/json"}),
-              client.get("/terrains/" + "a" * 300), client.delete("/terrains")):
+    for r in (
+        client.post("/route", json={"terrain": tid, "start": {"row": 0, "col": 0}, "goal": {"row": 1, "col": 1}}),
+        client.post("/terrains", files={"file": ("x.tif", b"II*\x00junk")}),
+        client.post("/terrains", files={"file": ("x.npz", b"PK\x03\x04junk")}),
+        client.post("/route", content=b"{bad json", headers={"content-type": "application/json"}),
+        client.get("/terrains/" + "a" * 300),
+        client.delete("/terrains"),
+    ):
         assert r.status_code in (404, 405, 422, 500), r.text
         assert set(r.json()) == {"error"}
         assert_clean(r)

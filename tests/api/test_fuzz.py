@@ -23,7 +23,9 @@ import pytest
 from PIL import Image
 
 schemathesis = pytest.importorskip("schemathesis")
-from hypothesis import HealthCheck, given, settings as hyp_settings, strategies as st  # noqa: E402
+from hypothesis import HealthCheck, given  # noqa: E402
+from hypothesis import settings as hyp_settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
 from hypothesis.extra import numpy as hnp  # noqa: E402
 from schemathesis.specs.openapi.checks import positive_data_acceptance  # noqa: E402
 
@@ -36,9 +38,17 @@ MAX_EXAMPLES = 60
 _DATA_DIR = Path(tempfile.mkdtemp(prefix="hexcot-fuzz-"))
 atexit.register(shutil.rmtree, _DATA_DIR, ignore_errors=True)
 
-SETTINGS = Settings(data_dir=_DATA_DIR, max_upload_bytes=65536, max_cells=4096, max_settled=50_000,
-                    max_raster_cells=400, graph_cache_size=4, max_concurrent_queries=2,
-                    max_storage_bytes=64 * 1024 * 1024, time_budget_s=5.0)
+SETTINGS = Settings(
+    data_dir=_DATA_DIR,
+    max_upload_bytes=65536,
+    max_cells=4096,
+    max_settled=50_000,
+    max_raster_cells=400,
+    graph_cache_size=4,
+    max_concurrent_queries=2,
+    max_storage_bytes=64 * 1024 * 1024,
+    time_budget_s=5.0,
+)
 APP = create_app(SETTINGS)
 
 with warnings.catch_warnings():
@@ -47,16 +57,36 @@ with warnings.catch_warnings():
 
 SEMANTIC = {
     # operation: {(code, field or None)} a schema-valid request may be refused with (422 unless noted)
-    "POST /route": {("out_of_terrain", "start"), ("out_of_terrain", "goal"), ("no_route", None),
-                    ("no_route", "start"), ("no_route", "goal"), ("over_limit", None),
-                    ("invalid_input", "surface.layers")},
-    "POST /range": {("out_of_terrain", "start"), ("no_route", "start"), ("no_route", None),
-                    ("over_limit", None), ("over_limit", "raster"), ("invalid_input", "surface.layers")},
+    "POST /route": {
+        ("out_of_terrain", "start"),
+        ("out_of_terrain", "goal"),
+        ("no_route", None),
+        ("no_route", "start"),
+        ("no_route", "goal"),
+        ("over_limit", None),
+        ("invalid_input", "surface.layers"),
+    },
+    "POST /range": {
+        ("out_of_terrain", "start"),
+        ("no_route", "start"),
+        ("no_route", None),
+        ("over_limit", None),
+        ("over_limit", "raster"),
+        ("invalid_input", "surface.layers"),
+    },
     # A terrain file's content and which options its format takes (the suffix is in the part's file name)
     # are beyond a JSON schema.
-    "POST /terrains": {("bad_terrain", "file"), ("invalid_input", "file"), ("invalid_input", "cell_size"),
-                       ("invalid_input", "z_scale"), ("invalid_input", "z_offset"), ("invalid_input", "nodata"),
-                       ("invalid_input", "crs"), ("too_large", "file"), ("storage_full", "file")},
+    "POST /terrains": {
+        ("bad_terrain", "file"),
+        ("invalid_input", "file"),
+        ("invalid_input", "cell_size"),
+        ("invalid_input", "z_scale"),
+        ("invalid_input", "z_offset"),
+        ("invalid_input", "nodata"),
+        ("invalid_input", "crs"),
+        ("too_large", "file"),
+        ("storage_full", "file"),
+    },
 }
 """Refusals of schema-valid requests that are the service working as documented (docs/api.md, Errors)."""
 
@@ -72,7 +102,8 @@ def _positive_refusals_are_semantic(ctx, response, case) -> None:
     allowed = SEMANTIC.get(case.operation.label, set())
     assert (err["code"], err.get("field")) in allowed, (
         f"{case.operation.label}: a schema-valid request was refused with {response.status_code} "
-        f"{err['code']} (field {err.get('field')!r}): {err['message']}")
+        f"{err['code']} (field {err.get('field')!r}): {err['message']}"
+    )
     return None
 
 
@@ -83,18 +114,22 @@ def _errors_are_clean(ctx, response, case) -> None:
     body = response.json()
     assert set(body) == {"error"} and {"code", "message"} <= set(body["error"]), body
     text = response.text
-    for leak in ("Traceback", str(_DATA_DIR), "/work/", "site-packages", ".py\""):
+    for leak in ("Traceback", str(_DATA_DIR), "/work/", "site-packages", '.py"'):
         assert leak not in text, (leak, text)
     return None
 
 
 @schema.parametrize()
-@hyp_settings(max_examples=MAX_EXAMPLES, derandomize=True, deadline=None, database=None,
-              suppress_health_check=list(HealthCheck))
+@hyp_settings(
+    max_examples=MAX_EXAMPLES, derandomize=True, deadline=None, database=None, suppress_health_check=list(HealthCheck)
+)
 def test_every_answer_is_documented(case):
     response = case.call()
-    case.validate_response(response, excluded_checks=[positive_data_acceptance],
-                           additional_checks=[_positive_refusals_are_semantic, _errors_are_clean])
+    case.validate_response(
+        response,
+        excluded_checks=[positive_data_acceptance],
+        additional_checks=[_positive_refusals_are_semantic, _errors_are_clean],
+    )
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -113,14 +148,22 @@ def _on_bundled(case, data) -> None:
             body[key] = data.draw(_IN_GRID, label=key)
 
 
-@hyp_settings(max_examples=3 * MAX_EXAMPLES, derandomize=True, deadline=None, database=None,
-              suppress_health_check=list(HealthCheck))
+@hyp_settings(
+    max_examples=3 * MAX_EXAMPLES,
+    derandomize=True,
+    deadline=None,
+    database=None,
+    suppress_health_check=list(HealthCheck),
+)
 @given(case=schema["/route"]["POST"].as_strategy() | schema["/range"]["POST"].as_strategy(), data=st.data())
 def test_queries_on_the_bundled_terrains(case, data):
     _on_bundled(case, data)
     response = case.call()
-    case.validate_response(response, excluded_checks=[positive_data_acceptance],
-                           additional_checks=[_positive_refusals_are_semantic, _errors_are_clean])
+    case.validate_response(
+        response,
+        excluded_checks=[positive_data_acceptance],
+        additional_checks=[_positive_refusals_are_semantic, _errors_are_clean],
+    )
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -128,10 +171,14 @@ def test_queries_on_the_bundled_terrains(case, data):
 # reads): shapes from 1 x 1 past max_cells, any float (NaN, inf, 1e308, subnormals) or integer dtype, and
 # any cell size, through each format. Every answer is 201 or a documented refusal, and only a 201 leaves files.
 
-_ARRAYS = st.tuples(st.integers(1, 70), st.integers(1, 70)).flatmap(lambda shape: st.one_of(
-    hnp.arrays(np.float64, shape, elements=st.floats(allow_nan=True, allow_infinity=True)),
-    hnp.arrays(np.float32, shape, elements=st.floats(-1e4, 1e4, width=32)),
-    hnp.arrays(np.int16, shape), hnp.arrays(np.uint16, shape)))
+_ARRAYS = st.tuples(st.integers(1, 70), st.integers(1, 70)).flatmap(
+    lambda shape: st.one_of(
+        hnp.arrays(np.float64, shape, elements=st.floats(allow_nan=True, allow_infinity=True)),
+        hnp.arrays(np.float32, shape, elements=st.floats(-1e4, 1e4, width=32)),
+        hnp.arrays(np.int16, shape),
+        hnp.arrays(np.uint16, shape),
+    )
+)
 _CELL = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.sampled_from([0.05, 1.0, 30.0]))
 
 
@@ -152,8 +199,13 @@ def _file(kind: str, heights: np.ndarray, cell: float) -> tuple[str, bytes, dict
     return "f.png", buf.getvalue(), {"cell_size": text, "z_scale": "0.001"}
 
 
-@hyp_settings(max_examples=2 * MAX_EXAMPLES, derandomize=True, deadline=None, database=None,
-              suppress_health_check=list(HealthCheck))
+@hyp_settings(
+    max_examples=2 * MAX_EXAMPLES,
+    derandomize=True,
+    deadline=None,
+    database=None,
+    suppress_health_check=list(HealthCheck),
+)
 @given(kind=st.sampled_from(["npy", "asc", "png"]), heights=_ARRAYS, cell=_CELL)
 def test_uploads_of_fuzzed_files(kind, heights, cell):
     filename, content, form = _file(kind, heights, cell)

@@ -20,9 +20,9 @@ import warnings
 from pathlib import Path
 
 import httpx
-from live_server import LiveServer
 import numpy as np
 import pytest
+from live_server import LiveServer
 from PIL import Image
 
 with warnings.catch_warnings():  # starlette's TestClient warns about its httpx dependency, not about our code
@@ -39,8 +39,16 @@ from hexcot.planner import Terrain, load_terrain
 HOST = "127.0.0.1"
 START_TIMEOUT_S = 30.0
 WAIT_MS = 20_000  # the slowest step (an out-and-back range on cone_hill) takes well under a second
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 HOW_TO = "to run it: apt-get install chromium, and pip install playwright (in .venv: pip install -e '.[test]')"
 DESKTOP = {"width": 1280, "height": 800}
 PHONE = {"width": 390, "height": 844}
@@ -94,7 +102,7 @@ def test_hillshade_covers_the_terrain_bounds(client, name):
     assert image.size == tuple(meta["image_size"]) and image.mode == "RGB"
     pixels = np.asarray(image)
     terrain = load_terrain(BUNDLED_DIR / BUNDLED[name])
-    grey = tuple(int(meta["impassable_colour"][i:i + 2], 16) for i in (1, 3, 5))
+    grey = tuple(int(meta["impassable_colour"][i : i + 2], 16) for i in (1, 3, 5))
     assert (np.all(pixels == grey, axis=-1) == ~terrain.passable).all()  # grey exactly on the impassable cells
     assert pixels.std() > 5  # shaded, not one flat colour
     # the second request is served from the cache, and a client holding it is told it has not changed
@@ -121,8 +129,7 @@ def test_hillshade_errors_are_the_standard_ones(client):
     for path in ("/terrains/nope/hillshade.png", "/terrains/nope/hillshade.json", "/terrains/NOT..valid/hillshade.png"):
         r = client.get(path)
         assert r.status_code == 404, path
-        assert r.json() == {"error": {"code": "not_found", "message": r.json()["error"]["message"],
-                                      "field": "terrain"}}
+        assert r.json() == {"error": {"code": "not_found", "message": r.json()["error"]["message"], "field": "terrain"}}
         assert "GET /terrains lists them" in r.json()["error"]["message"]
     spec = client.get("/openapi.json").json()["paths"]
     for path in ("/terrains/{terrain_id}/hillshade.png", "/terrains/{terrain_id}/hillshade.json"):
@@ -167,8 +174,9 @@ def browser():
             pytest.fail(f"CI is set, so the browser test must run: {message}")
         pytest.skip(message)
     with tempfile.TemporaryDirectory(prefix="hexcot-chromium-") as profile, sync_playwright() as pw:
-        context = pw.chromium.launch_persistent_context(profile, executable_path=exe, headless=True,
-                                                        args=CHROMIUM_ARGS, viewport=DESKTOP)
+        context = pw.chromium.launch_persistent_context(
+            profile, executable_path=exe, headless=True, args=CHROMIUM_ARGS, viewport=DESKTOP
+        )
         try:
             yield context
         finally:
@@ -234,8 +242,9 @@ def _set(tab, selector: str, value: str) -> None:
 
 def _shown(tab, root: str) -> dict[str, tuple[float | None, str]]:
     """The totals under ``root``: data-key -> (exact value, text shown)."""
-    items = tab.eval_on_selector_all(f"{root} [data-key]",
-                                     "els => els.map(e => [e.dataset.key, e.dataset.value, e.textContent])")
+    items = tab.eval_on_selector_all(
+        f"{root} [data-key]", "els => els.map(e => [e.dataset.key, e.dataset.value, e.textContent])"
+    )
     return {k: (float(v) if v else None, text) for k, v, text in items}
 
 
@@ -256,24 +265,30 @@ def _read(text: str) -> float:
 
 def _pixel(tab, selector: str, fx: float, fy: float) -> list[int]:
     """The RGBA of a canvas at the fractions (fx, fy) of its width and height."""
-    return tab.eval_on_selector(selector, """(c, [fx, fy]) => Array.from(
+    return tab.eval_on_selector(
+        selector,
+        """(c, [fx, fy]) => Array.from(
         c.getContext('2d').getImageData(Math.floor(c.width * fx), Math.floor(c.height * fy), 1, 1).data)""",
-                                [fx, fy])
+        [fx, fy],
+    )
 
 
 def _inked(tab, selector: str) -> float:
     """The fraction of a canvas's pixels that something was drawn on (not transparent)."""
-    return tab.eval_on_selector(selector, """c => {
+    return tab.eval_on_selector(
+        selector,
+        """c => {
         const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
         let n = 0;
         for (let i = 3; i < d.length; i += 4) n += d[i] > 0;
         return n / (c.width * c.height);
-    }""")
+    }""",
+    )
 
 
 def _map_is_drawn(tab) -> None:
     """The map shows the terrain (not the empty background) in the middle of the canvas."""
-    assert _pixel(tab, "#map", 0.5, 0.5)[:3] != [0xe9, 0xec, 0xee]
+    assert _pixel(tab, "#map", 0.5, 0.5)[:3] != [0xE9, 0xEC, 0xEE]
 
 
 def test_route_on_the_page_shows_the_service_totals(page, server, tmp_path):
@@ -291,8 +306,17 @@ def test_route_on_the_page_shows_the_service_totals(page, server, tmp_path):
     assert want.status_code == 200, want.text
     want = want.json()
     shown = _shown(page, "#route-totals")
-    for key in ("energy_j", "energy_wh", "distance_m", "duration_s", "mean_cot", "climb_m",
-                "battery.used_fraction", "battery.budget_j", "battery.remaining_j"):
+    for key in (
+        "energy_j",
+        "energy_wh",
+        "distance_m",
+        "duration_s",
+        "mean_cot",
+        "climb_m",
+        "battery.used_fraction",
+        "battery.budget_j",
+        "battery.remaining_j",
+    ):
         exact = want
         for part in key.split("."):
             exact = exact[part]
@@ -300,7 +324,10 @@ def test_route_on_the_page_shows_the_service_totals(page, server, tmp_path):
         assert value == exact, key  # the same query, the same deterministic search: the same float
         if key != "mean_cot":
             # 4 significant digits (3 for a percentage): within half a unit of the last digit shown
-            assert _read(text) == pytest.approx(exact, rel=1e-3 if key.startswith("battery.used") else 5e-4), (key, text)
+            assert _read(text) == pytest.approx(exact, rel=1e-3 if key.startswith("battery.used") else 5e-4), (
+                key,
+                text,
+            )
     assert 0.6 < shown["energy_j"][0] < 0.8  # the README's 0.705 J up the cone
     assert page.is_hidden("#message")
     _map_is_drawn(page)
@@ -375,8 +402,10 @@ def test_range_mode_draws_both_areas_and_reports_them(page, server, tmp_path):
     assert _act(page, lambda: _click_map(page, *START)) == "ready"
     page.wait_for_selector("#range-totals [data-key='round_trip.area_m2']")
     shown = _shown(page, "#range-totals")
-    for prefix, attribute, round_trip in (("one_way", "data-request-one-way", False),
-                                          ("round_trip", "data-request-round-trip", True)):
+    for prefix, attribute, round_trip in (
+        ("one_way", "data-request-one-way", False),
+        ("round_trip", "data-request-round-trip", True),
+    ):
         sent = json.loads(page.get_attribute("#range-totals", attribute))
         assert sent["round_trip"] is round_trip and sent["raster"] == "png"
         want = httpx.post(f"{server}/range", json=sent, timeout=30).json()

@@ -27,8 +27,11 @@ def stiff_limit(slope):
 
 @settings(max_examples=200, deadline=None)
 @given(
-    fl=st.floats(-10, 10), fr=st.floats(-10, 10),
-    ka=st.floats(0.1, 1e5), kb=st.floats(0.1, 1e5), fmax=st.floats(1e-3, 5),
+    fl=st.floats(-10, 10),
+    fr=st.floats(-10, 10),
+    ka=st.floats(0.1, 1e5),
+    kb=st.floats(0.1, 1e5),
+    fmax=st.floats(1e-3, 5),
 )
 def test_return_map_lands_on_the_friction_circle_with_slip_along_the_force(fl, fr, ka, kb, fmax):
     a, b = K._return_map(fl, fr, ka, kb, fmax)

@@ -39,8 +39,16 @@ def test_reproduce_writes_report_figures_and_sane_json(quick_run):
     payload = json.loads((out / "reproduction.json").read_text(encoding="utf-8"))
     assert payload["quick"] is True
     ids = {c["id"] for c in payload["claims"]}
-    assert {"energy_balance", "speed", "cot_linear_then_critical", "coc_optimum", "elastic_fraction",
-            "frequency", "compliant_vs_rigid", "torque_shape"} <= ids
+    assert {
+        "energy_balance",
+        "speed",
+        "cot_linear_then_critical",
+        "coc_optimum",
+        "elastic_fraction",
+        "frequency",
+        "compliant_vs_rigid",
+        "torque_shape",
+    } <= ids
     assert all(c["agrees"] in ("yes", "partly", "no") for c in payload["claims"])
     assert all(f"| **{c['agrees']}** |" in text for c in payload["claims"])
 

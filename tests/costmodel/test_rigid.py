@@ -53,8 +53,11 @@ def test_steady_speed_matches_quasi_static_balance_at_high_frequency():
     w = robot.leg_rate
 
     def mean_net(v):
-        f = quad(lambda a: thrust_rigid(v, w, a, leg_length=L0, mu=mu, normal_force=n), robot.alpha_0,
-                 robot.alpha_0 + robot.alpha_step)[0]
+        f = quad(
+            lambda a: thrust_rigid(v, w, a, leg_length=L0, mu=mu, normal_force=n),
+            robot.alpha_0,
+            robot.alpha_0 + robot.alpha_step,
+        )[0]
         return f / robot.alpha_step - robot.mass * G * math.sin(slope)
 
     v_qs = brentq(mean_net, 1e-6, w * L0)

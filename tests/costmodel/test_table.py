@@ -48,8 +48,12 @@ def test_shipped_entries_are_exactly_what_the_simulator_gives(table):
         s, m, ks = table.slopes[i], table.mus[j], table.kss[k]
         r = simulate(RobotParams(), Surface(mu=m, k_s=ks), s)
         assert table.arrays["feasible"][i, j, k] == r.feasible
-        pairs = {"cot_no_regen": r.cot_no_regen, "cot_regen": r.cot, "coc": r.coc,
-                 "speed_mps": r.speed_mps if r.feasible else 0.0}
+        pairs = {
+            "cot_no_regen": r.cot_no_regen,
+            "cot_regen": r.cot,
+            "coc": r.coc,
+            "speed_mps": r.speed_mps if r.feasible else 0.0,
+        }
         if r.feasible:
             pairs.update({f"frac_{n}": v for n, v in r.fractions.items()})
         for key, value in pairs.items():
@@ -146,8 +150,9 @@ def test_small_build_round_trip_and_executor_gives_identical_arrays(small):
     loaded = CotTable.load(path)
     assert loaded.metadata["checksum"] == built.metadata["checksum"]
     with ThreadPoolExecutor(max_workers=2) as ex:
-        again = build_table(grid=TableGrid(slopes=tuple(built.slopes), mus=tuple(built.mus), kss=tuple(built.kss)),
-                            executor=ex)
+        again = build_table(
+            grid=TableGrid(slopes=tuple(built.slopes), mus=tuple(built.mus), kss=tuple(built.kss)), executor=ex
+        )
     assert again.metadata["checksum"] == built.metadata["checksum"]
     r = simulate(surface=Surface(0.6, 500.0), slope=0.2)
     assert loaded.cot(0.2, 0.6, 500.0) == pytest.approx(r.cot_no_regen, rel=1e-12)
@@ -188,7 +193,9 @@ def test_bad_files_are_refused_with_the_file_and_the_fix(small, tmp_path):
     with pytest.raises(TableError, match="fails its checksum"):
         CotTable.load(tmp_path / "tampered.npz")
     _rewrite(path, tmp_path / "old.npz", metadata={"model_version": "ssl-0"})
-    with pytest.raises(TableError, match=rf"model version 'ssl-0', but this code is '{MODEL_VERSION}'.*hexcot table build"):
+    with pytest.raises(
+        TableError, match=rf"model version 'ssl-0', but this code is '{MODEL_VERSION}'.*hexcot table build"
+    ):
         CotTable.load(tmp_path / "old.npz")
 
 
@@ -210,8 +217,24 @@ def test_failed_save_leaves_the_old_file_and_no_temporary(small, tmp_path, monke
 
 def test_cli_table_build_and_cot(tmp_path, capsys):
     out = tmp_path / "cli.npz"
-    assert main(["table", "build", "--out", str(out), "--slopes", "0,0.1,0.2", "--mu", "0.5,0.7",
-                 "--ks", "log:100:1000:2", "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "table",
+                "build",
+                "--out",
+                str(out),
+                "--slopes",
+                "0,0.1,0.2",
+                "--mu",
+                "0.5,0.7",
+                "--ks",
+                "log:100:1000:2",
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     t = CotTable.load(out)
     assert t.slopes.tolist() == [0.0, 0.1, 0.2] and t.kss.tolist() == [100.0, 1000.0]
     assert main(["cot", "--slope", "0.1", "--mu", "0.5", "--ks", "100", "--table", str(out), "--json"]) == 0

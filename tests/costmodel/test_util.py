@@ -37,23 +37,31 @@ def test_failed_write_keeps_the_old_file_and_leaves_nothing(tmp_path):
     assert p.read_text() == "old"
     assert [q.name for q in tmp_path.iterdir()] == ["b.bin"]
 
+
 def test_jsonable_turns_numpy_and_non_finite_values_into_json():
-    value = {1: (np.float64(1.5), np.int32(2), np.bool_(True)), "a": np.array([[math.inf, -1.0], [math.nan, 0]]),
-             "s": "x", "n": None}
+    value = {
+        1: (np.float64(1.5), np.int32(2), np.bool_(True)),
+        "a": np.array([[math.inf, -1.0], [math.nan, 0]]),
+        "s": "x",
+        "n": None,
+    }
     assert jsonable(value) == {"1": [1.5, 2, True], "a": [[None, -1.0], [None, 0.0]], "s": "x", "n": None}
     out = jsonable(value)
     assert type(out["1"][1]) is int and type(out["1"][2]) is bool
 
 
-@pytest.mark.parametrize("kwargs, value, message", [
-    ({"gt": 0}, -1, "'x' must be finite and > 0: -1"),
-    ({"gt": 0}, math.inf, "'x' must be finite and > 0: inf"),
-    ({}, "3", "'x' must be a number: '3'"),
-    ({}, True, "'x' must be a number: True"),
-    ({"integer": True, "ge": 1}, 0, "'x' must be an integer >= 1: 0"),
-    ({"integer": True, "ge": 1}, 2.0, "'x' must be an integer: 2.0"),
-    ({"ge": 0, "le": 1, "unit": "-"}, 1.5, "'x' must be finite and >= 0 and <= 1 [-]: 1.5"),
-])
+@pytest.mark.parametrize(
+    "kwargs, value, message",
+    [
+        ({"gt": 0}, -1, "'x' must be finite and > 0: -1"),
+        ({"gt": 0}, math.inf, "'x' must be finite and > 0: inf"),
+        ({}, "3", "'x' must be a number: '3'"),
+        ({}, True, "'x' must be a number: True"),
+        ({"integer": True, "ge": 1}, 0, "'x' must be an integer >= 1: 0"),
+        ({"integer": True, "ge": 1}, 2.0, "'x' must be an integer: 2.0"),
+        ({"ge": 0, "le": 1, "unit": "-"}, 1.5, "'x' must be finite and >= 0 and <= 1 [-]: 1.5"),
+    ],
+)
 def test_check_number_names_the_field_the_rule_and_the_value(kwargs, value, message):
     with pytest.raises(ParameterError) as err:
         check_number("x", value, error=ParameterError, **kwargs)

@@ -92,8 +92,9 @@ def test_route_feature_without_crs_is_a_linestring_in_map_metres(cone, cone_rout
     assert props["battery"]["runs_out_at"]["index"] == cone_route.battery.runs_out_at
     assert "lon" not in props["battery"]["runs_out_at"]  # no CRS, no lon/lat
     assert "profile" not in props
-    assert len(route_feature(cone_route, cone, profile=True)["properties"]["profile"]["segment_cot"]) == \
-        len(cone_route.seg_cot)
+    assert len(route_feature(cone_route, cone, profile=True)["properties"]["profile"]["segment_cot"]) == len(
+        cone_route.seg_cot
+    )
 
 
 def test_one_vertex_route_is_a_point_and_its_nan_mean_cot_is_null(cone):
@@ -155,8 +156,9 @@ def test_range_polygons_area_equals_area_m2_without_crs(cone, cone_range):
     assert p["round_trip"] is False and p["flat_range_m"] == cone_range.flat_range_m
     assert p["farthest_distance_m"] == cone_range.farthest["distance_m"]
     assert start["geometry"]["coordinates"][:2] == list(cone_range.start_xy)
-    assert far["geometry"]["coordinates"][:2] == pytest.approx([cone_range.farthest["x"], cone_range.farthest["y"]],
-                                                                abs=5.1e-5)
+    assert far["geometry"]["coordinates"][:2] == pytest.approx(
+        [cone_range.farthest["x"], cone_range.farthest["y"]], abs=5.1e-5
+    )
     assert far["properties"]["distance_m"] == cone_range.farthest["distance_m"]
 
 
@@ -174,8 +176,9 @@ def test_range_with_crs_is_lon_lat_and_its_map_polygons_carry_the_area(utm):
     lonlat = np.concatenate([np.asarray(r) for p in out for r in p])
     assert np.all((-84.3 < lonlat[:, 0]) & (lonlat[:, 0] < -84.2) & (36.5 < lonlat[:, 1]) & (lonlat[:, 1] < 36.7))
     x, y = warp("EPSG:4326", UTM, lonlat[:, 0].tolist(), lonlat[:, 1].tolist())
-    np.testing.assert_allclose(np.column_stack([x, y]), np.concatenate([r for p in polys for r in p]),
-                               rtol=0, atol=1e-3)
+    np.testing.assert_allclose(
+        np.column_stack([x, y]), np.concatenate([r for p in polys for r in p]), rtol=0, atol=1e-3
+    )
     assert fc["features"][0]["properties"]["round_trip"] is True
 
 

@@ -7,8 +7,18 @@ import numpy as np
 import pytest
 
 from hexcot.costmodel.params import G, RobotParams, Surface
-from hexcot.planner import Battery, Cell, NoRouteError, OutOfTerrainError, Terrain, load_terrain, plan_route, prepare, reachable
-from hexcot.planner import _search
+from hexcot.planner import (
+    Battery,
+    Cell,
+    NoRouteError,
+    OutOfTerrainError,
+    Terrain,
+    _search,
+    load_terrain,
+    plan_route,
+    prepare,
+    reachable,
+)
 from hexcot.planner.graph import default_table
 from hexcot.planner.neighbours import max_length_error, neighbour_table, offsets
 
@@ -98,11 +108,20 @@ def test_cone_minimum_energy_route_winds_at_the_optimal_climbing_slope():
 
 def _nx_graph(graph):
     nb = graph.nbr
-    us, vs, ws = _search.all_edges(graph.terrain.heights, graph.classes, nb.offsets, nb.run, nb.cells, nb.share,
-                                   nb.n_cells, graph.curves.weights(graph.objective, graph.time_cost_w),
-                                   graph.curves.grade0, graph.curves.step)
+    us, vs, ws = _search.all_edges(
+        graph.terrain.heights,
+        graph.classes,
+        nb.offsets,
+        nb.run,
+        nb.cells,
+        nb.share,
+        nb.n_cells,
+        graph.curves.weights(graph.objective, graph.time_cost_w),
+        graph.curves.grade0,
+        graph.curves.step,
+    )
     g = nx.DiGraph()
-    g.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist()))
+    g.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist(), strict=True))
     return g
 
 
@@ -140,7 +159,7 @@ def test_costs_equal_networkx_dijkstra_on_the_same_edges(seed, connectivity):
     dst = int(rng.choice([v for v in lengths if v != src]))
     r = graph.route(Cell(src // W, src % W), Cell(dst // W, dst % W))
     assert r.energy_j == pytest.approx(lengths[dst], rel=1e-9)
-    for a, b in zip(r.cells[:-1], r.cells[1:]):  # every move is an edge of the graph
+    for a, b in zip(r.cells[:-1], r.cells[1:], strict=True):  # every move is an edge of the graph
         assert g.has_edge(int(a[0] * W + a[1]), int(b[0] * W + b[1]))
 
 
@@ -152,7 +171,8 @@ def test_a_to_b_and_b_to_a_agree_on_flat_ground_and_differ_on_slopes():
     assert abs(ab - ba) > 1e-3 * ab
     f = flat(14, cell=0.05)
     assert plan_route(f, Cell(0, 0), Cell(13, 9)).energy_j == pytest.approx(
-        plan_route(f, Cell(13, 9), Cell(0, 0)).energy_j, rel=1e-12)
+        plan_route(f, Cell(13, 9), Cell(0, 0)).energy_j, rel=1e-12
+    )
 
 
 def test_time_and_mix_objectives():
@@ -174,11 +194,21 @@ def test_regeneration_matches_bellman_ford_with_negative_edges():
     t = Terrain(heights, cell)
     graph = prepare(t, regen=True)
     nb = graph.nbr
-    us, vs, ws = _search.all_edges(t.heights, graph.classes, nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
-                                   graph.curves.energy, graph.curves.grade0, graph.curves.step)
+    us, vs, ws = _search.all_edges(
+        t.heights,
+        graph.classes,
+        nb.offsets,
+        nb.run,
+        nb.cells,
+        nb.share,
+        nb.n_cells,
+        graph.curves.energy,
+        graph.curves.grade0,
+        graph.curves.step,
+    )
     assert ws.min() < 0
     g = nx.DiGraph()
-    g.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist()))
+    g.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist(), strict=True))
     src = 0
     bf = nx.single_source_bellman_ford_path_length(g, src)
     got = graph.search(src).cost.ravel()
@@ -205,7 +235,7 @@ def test_no_move_jumps_over_or_slips_between_impassable_cells():
     r = plan_route(t, Cell(0, 0), Cell(n - 1, n - 1), connectivity=32)
     nb = neighbour_table(32, 0.1, 0.1)
     index = {tuple(o): k for k, o in enumerate(nb.offsets)}
-    for a, b in zip(r.cells[:-1], r.cells[1:]):
+    for a, b in zip(r.cells[:-1], r.cells[1:], strict=True):
         k = index[tuple(b - a)]
         for j in range(nb.n_cells[k]):
             assert t.passable[a[0] + nb.cells[k, j, 0], a[1] + nb.cells[k, j, 1]]

@@ -44,8 +44,16 @@ def from_origin(west, north, dx, dy):
 
 
 def write_tif(path, heights, *, transform, crs="EPSG:32614", nodata=None, dtype="float64"):
-    profile = dict(driver="GTiff", width=heights.shape[1], height=heights.shape[0], count=1, dtype=dtype,
-                   transform=transform, crs=crs, nodata=nodata)
+    profile = dict(
+        driver="GTiff",
+        width=heights.shape[1],
+        height=heights.shape[0],
+        count=1,
+        dtype=dtype,
+        transform=transform,
+        crs=crs,
+        nodata=nodata,
+    )
     with rasterio.open(path, "w", **profile) as ds:
         ds.write(heights.astype(dtype), 1)
 
@@ -82,7 +90,7 @@ def test_xy_of_and_cell_of_are_inverse_with_a_transform():
     rows, cols = np.meshgrid(np.arange(6), np.arange(7), indexing="ij")
     x, y = t.xy_of(rows, cols)
     assert x[0, 0] == 501.0 and y[0, 0] == 998.5  # corner (500, 1000) plus half a cell
-    for r, c, xx, yy in zip(rows.ravel(), cols.ravel(), x.ravel(), y.ravel()):
+    for r, c, xx, yy in zip(rows.ravel(), cols.ravel(), x.ravel(), y.ravel(), strict=True):
         assert t.cell_of(float(xx), float(yy)) == Cell(r, c)
         # any point inside the cell maps to it
         assert t.cell_of(float(xx) + 0.99, float(yy) - 1.49) == Cell(r, c)
@@ -213,8 +221,16 @@ def test_npz_round_trip_keeps_every_layer(tmp_path):
     h[1, 1] = -1.0
     classes = np.zeros(h.shape, int)
     classes[2:] = 1
-    t = Terrain(h, (0.5, 0.25), transform=(0.5, 0, 100.0, 0, -0.25, 200.0), crs="EPSG:32614", nodata=-1.0,
-                classes=classes, legend=LEGEND, name="r")
+    t = Terrain(
+        h,
+        (0.5, 0.25),
+        transform=(0.5, 0, 100.0, 0, -0.25, 200.0),
+        crs="EPSG:32614",
+        nodata=-1.0,
+        classes=classes,
+        legend=LEGEND,
+        name="r",
+    )
     save_terrain(t, tmp_path / "r.npz")
     u = load_terrain(tmp_path / "r.npz")
     assert np.array_equal(u.heights, t.heights) and u.cell_size == (0.5, 0.25) and u.transform == t.transform
@@ -275,10 +291,7 @@ def test_png_round_trip(tmp_path, bits):
 
 
 def test_asc_round_trip(tmp_path):
-    text = (
-        "ncols 3\nNROWS 2\nxllcenter 100.5\nyllcorner 200\ncellsize 1.0\nNODATA_value -9999\n"
-        "1 2 3\n4 -9999 6\n"
-    )
+    text = "ncols 3\nNROWS 2\nxllcenter 100.5\nyllcorner 200\ncellsize 1.0\nNODATA_value -9999\n1 2 3\n4 -9999 6\n"
     (tmp_path / "g.asc").write_text(text)
     t = load_terrain(tmp_path / "g.asc", crs="EPSG:32614")
     assert np.array_equal(t.heights, [[1, 2, 3], [4, -9999, 6]]) and not t.passable[1, 1]
