@@ -1,17 +1,19 @@
 # The two commands of the README. Both create .venv on a fresh clone (Python 3.11+ on PATH as python3).
 # make run [PORT=8000] [DATA_DIR=...]: the HTTP service on the bundled COT table and sample terrains.
+# make test: the whole suite. make lint: ruff (lint + format check) and mypy. make wheel-smoke: the built wheel
+# in a fresh venv, run from outside the checkout (.ci/smoke-wheel).
 PYTHON ?= python3
 VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.hexcot-installed
 
-.PHONY: run test bench reproduce clean
+.PHONY: run test lint format wheel-smoke bench reproduce clean
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "hexcot needs Python >= 3.11, found " + sys.version.split()[0])'
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[test]'
+	$(BIN)/python -m pip install --quiet -e '.[test,lint]'
 	@touch $@
 
 run: $(STAMP)
@@ -20,6 +22,18 @@ run: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+	MYPY=$(BIN)/mypy .ci/typecheck
+
+format: $(STAMP)
+	$(BIN)/ruff check --fix .
+	$(BIN)/ruff format .
+
+wheel-smoke: $(STAMP)
+	PYTHON=$(BIN)/python .ci/smoke-wheel
+
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_sim.py
 
@@ -27,4 +41,4 @@ reproduce: $(STAMP)
 	$(BIN)/hexcot reproduce --out docs
 
 clean:
-	rm -rf $(VENV) build *.egg-info
+	rm -rf $(VENV) build dist *.egg-info

@@ -369,7 +369,8 @@ def run_batch(params, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway
 @njit(cache=True, nogil=True)
 def _run_row(r, params, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers, steps, status):
     """Row ``r`` of a batch: its steady-state run, without a trace, into ``ledgers[r]``, ``steps[r]``, ``status[r]``."""
-    n, st, _ = run_one(params[r], legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers[r],
-                       np.zeros((0, N_TRACE)))
+    n, st, _ = run_one(
+        params[r], legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledgers[r], np.zeros((0, N_TRACE))
+    )
     steps[r] = n
     status[r] = st

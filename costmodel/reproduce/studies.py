@@ -470,9 +470,9 @@ def _steady_torque(robot, surface, slope, model):
     return _torque_stats(time_s, torque, t_step, 2 * r0.cycles - 2)
 
 
-def _torque_study(robot, surface, cfg):
+def _torque_study(robot: RobotParams, surface: Surface, cfg: Config) -> dict:
     """Claim 8 (and the Fig. 3 stiff-limit check): torque of leg 1 from rest; sign of the steady torque."""
-    res = {}
+    res: dict[str, Any] = {}
     for model in ("rigid", "compliant"):
         m: dict[str, Any] = {}
         for slope in (0.0, DEFAULT_SLOPE, -0.1):
