@@ -9,10 +9,13 @@ of the energy [J] and time [s] to traverse that step; ``np.inf`` means impassabl
     energy = COT(lambda, mu, k_s) m g d,   time = d / speed(lambda, mu, k_s).
 
 The search does not call the function per edge: for each surface in play it samples the function once on a
-fine grid of grades (rise / run) with run = 1 m, and interpolates those curves in compiled code. This is exact
-for any cost proportional to length at a fixed grade (as the table's is); a function that is not must say so by
-not being used here. The grade grid spans the table's slopes with a step of 1e-4 (COT is linear in the slope
-between table nodes 0.02 rad apart; the curves reproduce the table to ~1e-7, see tests/planner/test_costs.py).
+fine grid of grades (rise / run) with run = 1 m, and interpolates those curves linearly in compiled code. That
+assumes a cost proportional to length at a fixed grade (as the table's is) and continuous in the grade. The grade
+grid spans the table's slopes with a step of 1e-4. Measured against the table (tests/planner/test_costs.py): away
+from the table's kinks (its nodes every 0.02 rad, where the slope of COT changes, and the critical slope) the
+curves reproduce it to ~1e-9 relative; within one sample step (1e-4 in grade) of a kink the interpolation cuts
+the kink's corner, by at most one step times the curve's steepest change, and the last step below the critical
+slope may read as impassable. A custom function with a jump between two samples is smoothed over that step.
 
 References
 ----------

@@ -1,12 +1,12 @@
-"""hexcot reproduce: figures, report and machine-readable claims (quick mode, one run shared by the tests)."""
+"""costmodel.reproduce: figures, report and machine-readable claims (quick mode, one run shared by the tests;
+the CLI command is tested in tests/api/test_cli_model.py)."""
 
 import json
 import math
 
 import pytest
 
-from hexcot.api.cli import main
-from hexcot.costmodel.reproduce import FIGURES
+from hexcot.costmodel.reproduce import FIGURES, reproduce
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -14,13 +14,13 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture(scope="module")
 def quick_run(tmp_path_factory):
     out = tmp_path_factory.mktemp("reproduce")
-    status = main(["reproduce", "--out", str(out), "--quick"])
-    return status, out
+    report = reproduce(out, quick=True)
+    return report, out
 
 
-def test_cli_reproduce_quick_returns_0(quick_run):
-    status, _ = quick_run
-    assert status == 0
+def test_reproduce_returns_the_report_it_wrote(quick_run):
+    report, out = quick_run
+    assert report == out / "reproduction.md" and report.is_file()
 
 
 def test_reproduce_writes_report_figures_and_sane_json(quick_run):

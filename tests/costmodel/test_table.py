@@ -2,13 +2,11 @@
 
 import json
 import math
-import zipfile
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
 
-from hexcot.api.cli import main
 from hexcot.costmodel.compliant import simulate
 from hexcot.costmodel.errors import TableError
 from hexcot.costmodel.params import RobotParams, Surface
@@ -213,37 +211,3 @@ def test_failed_save_leaves_the_old_file_and_no_temporary(small, tmp_path, monke
         built.save(target)
     assert target.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.npz"]
-
-
-def test_cli_table_build_and_cot(tmp_path, capsys):
-    out = tmp_path / "cli.npz"
-    assert (
-        main(
-            [
-                "table",
-                "build",
-                "--out",
-                str(out),
-                "--slopes",
-                "0,0.1,0.2",
-                "--mu",
-                "0.5,0.7",
-                "--ks",
-                "log:100:1000:2",
-                "--quiet",
-            ]
-        )
-        == 0
-    )
-    t = CotTable.load(out)
-    assert t.slopes.tolist() == [0.0, 0.1, 0.2] and t.kss.tolist() == [100.0, 1000.0]
-    assert main(["cot", "--slope", "0.1", "--mu", "0.5", "--ks", "100", "--table", str(out), "--json"]) == 0
-    got = json.loads(capsys.readouterr().out)
-    assert got["cot"] == pytest.approx(simulate(slope=0.1).cot_no_regen, rel=1e-12) and got["feasible"]
-    png = tmp_path / "curve.png"
-    assert main(["cot", "--curve", "--plot", str(png)]) == 0
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert main(["cot", "--slope", "0.1", "--mu", "3"]) == 2
-    assert "'mu' must be within" in capsys.readouterr().err
-    with zipfile.ZipFile(out) as zf:  # no pickled object arrays inside
-        assert all(name.endswith(".npy") for name in zf.namelist())

@@ -12,6 +12,8 @@ from hexcot.planner import (
     Cell,
     NoRouteError,
     OutOfTerrainError,
+    PlannerError,
+    SearchLimitError,
     Terrain,
     _search,
     load_terrain,
@@ -353,3 +355,44 @@ def test_search_limits_are_enforced_on_the_way_back_too():
         plan_route(t, Cell(0, 0), Cell(0, 3), battery=Battery(1.0), max_settled=r.settled + 1)
     with pytest.raises(Exception, match="overflows"):
         Battery(1e308)
+
+
+def test_round_trip_range_refuses_a_way_back_search_cut_by_the_limit():
+    # At the foot of a plane the way out climbs (dear: few cells within the budget) and the way back descends
+    # (cheap: many cells), so a limit between the two counts stops only the way-back search.
+    z = np.tile(np.arange(30) * 0.05 * 0.15, (30, 1)).T  # rows climb at grade 0.15
+    graph = prepare(Terrain(z, 0.05))
+    battery = Battery(1e-5)  # 0.036 J: about a quarter of the plane uphill of the start, all of it downhill
+    budget = battery.budget_j
+    out = graph.search(0, max_cost=budget)
+    back = graph.search(0, max_cost=budget, reverse=True)
+    assert out.settled < back.settled
+    full = graph.reach(Cell(0, 0), battery, round_trip=True)
+    assert full.settled == out.settled + back.settled
+    with pytest.raises(SearchLimitError, match="way back"):
+        graph.reach(Cell(0, 0), battery, round_trip=True, max_settled=out.settled + 1)
+    one_way = graph.reach(Cell(0, 0), battery, max_settled=out.settled + 1)  # the way out alone fits
+    assert one_way.reachable.sum() > 0
+
+
+def test_prepared_graph_methods_equal_the_one_call_wrappers():
+    t = load_terrain(SAMPLES / "cone_hill.npz")
+    graph = prepare(t, objective="time")
+    battery = Battery(0.0003)
+    a = graph.route((0.25, 3.0), (3.0, 3.0), battery=battery)
+    b = plan_route(t, (0.25, 3.0), (3.0, 3.0), objective="time", battery=battery)
+    assert np.array_equal(a.cells, b.cells) and a.energy_j == b.energy_j
+    assert a.battery.point_of_no_return == b.battery.point_of_no_return
+    # The way back is costed in energy: the derived energy graph equals one prepared for it.
+    energy = graph.for_objective("energy")
+    assert energy.objective == "energy" and energy.curves is graph.curves
+    fresh = prepare(t)
+    assert np.array_equal(energy.weights, fresh.weights) and energy.h_rate == fresh.h_rate
+    assert graph.for_objective("time") is graph
+    r1 = energy.reach((0.25, 3.0), battery, round_trip=True)
+    r2 = reachable(t, (0.25, 3.0), battery, round_trip=True)
+    assert np.array_equal(r1.reachable, r2.reachable) and r1.area_m2 == r2.area_m2
+    with pytest.raises(PlannerError, match="objective 'energy'"):
+        graph.reach((0.25, 3.0), battery)
+    with pytest.raises(TypeError):
+        plan_route(t, (0.25, 3.0), (3.0, 3.0), graph=graph)  # no silently ignored cost arguments any more
