@@ -189,6 +189,28 @@ function roundPoint({ x, y }) {
 
 // ---- actions ----------------------------------------------------------------------------------------------
 
+// One request's life: a fresh sequence number, the answer kept only if no newer request started meanwhile, a
+// problem shown over the map, and the page drawn again. `fetchAnswer` does the asking; `keep(answer)` stores it;
+// `forget()` clears the request's key so that asking again asks the service again.
+async function request(fetchAnswer, keep, forget) {
+  const seq = begin();
+  let ok = false;
+  try {
+    const answer = await fetchAnswer();
+    if (seq !== state.seq) return;
+    keep(answer);
+    clearMessage();
+    ok = true;
+  } catch (err) {
+    if (seq !== state.seq) return;
+    forget();
+    showProblem(err);
+  } finally {
+    if (seq === state.seq) render();
+    end(seq, ok);
+  }
+}
+
 async function planRoute() {
   const body = routeBody();
   const key = JSON.stringify(body);
@@ -196,22 +218,11 @@ async function planRoute() {
   state.routeKey = key;
   state.route = null;
   $("route-totals").dataset.request = key;
-  const seq = begin();
-  let ok = false;
-  try {
-    const answer = await api("/route", { method: "POST", json: body });
-    if (seq !== state.seq) return;
-    state.route = answer;
-    clearMessage();
-    ok = true;
-  } catch (err) {
-    if (seq !== state.seq) return;
-    state.routeKey = null;  // so that asking again asks the service again
-    showProblem(err);
-  } finally {
-    if (seq === state.seq) render();
-    end(seq, ok);
-  }
+  await request(
+    () => api("/route", { method: "POST", json: body }),
+    (answer) => { state.route = answer; },
+    () => { state.routeKey = null; },
+  );
 }
 
 async function planRange() {
@@ -222,28 +233,20 @@ async function planRange() {
   state.ranges = null;
   $("range-totals").dataset.requestOneWay = JSON.stringify(bodies[0]);
   $("range-totals").dataset.requestRoundTrip = JSON.stringify(bodies[1]);
-  const seq = begin();
-  let ok = false;
-  try {
-    const answers = await Promise.all(bodies.map((b) => api("/range", { method: "POST", json: b })));
-    const styles = [RANGE_STYLE.oneWay, RANGE_STYLE.roundTrip];
-    const layers = [];
-    for (let i = 0; i < answers.length; i++) {
-      const decoded = await decodeGreyPng(answers[i].raster.png_base64);
-      layers.push({ answer: answers[i], layer: rangeLayer(answers[i].raster, decoded, styles[i]) });
-    }
-    if (seq !== state.seq) return;
-    state.ranges = layers;
-    clearMessage();
-    ok = true;
-  } catch (err) {
-    if (seq !== state.seq) return;
-    state.rangeKey = null;
-    showProblem(err);
-  } finally {
-    if (seq === state.seq) render();
-    end(seq, ok);
-  }
+  const styles = [RANGE_STYLE.oneWay, RANGE_STYLE.roundTrip];
+  await request(
+    async () => {
+      const answers = await Promise.all(bodies.map((b) => api("/range", { method: "POST", json: b })));
+      const layers = [];
+      for (let i = 0; i < answers.length; i++) {
+        const decoded = await decodeGreyPng(answers[i].raster.png_base64);
+        layers.push({ answer: answers[i], layer: rangeLayer(answers[i].raster, decoded, styles[i]) });
+      }
+      return layers;
+    },
+    (layers) => { state.ranges = layers; },
+    () => { state.rangeKey = null; },
+  );
 }
 
 // Ask the service for what the current mode, points and settings need (nothing when it is already shown).
