@@ -212,7 +212,6 @@ class GridGraph:
         goal,
         *,
         battery: Battery | None = None,
-        energy_graph: GridGraph | None = None,
         max_settled: int = MAX_SETTLED,
     ) -> Route:
         """The least-cost route from ``start`` to ``goal`` on this graph (exact: A* with an admissible heuristic).
@@ -221,9 +220,8 @@ class GridGraph:
         ----------
         start, goal : an ``(x, y)`` tuple of map coordinates [m], or a :class:`Cell` (row, col).
         battery : a :class:`Battery`; the route then reports the fraction used, where it runs out, and the point
-            of no return (the last vertex from which the start can still be reached on what is left).
-        energy_graph : with a battery and a non-energy objective, the energy graph for the way back; default
-            :meth:`for_objective` ("energy") of this one. A front end that caches graphs passes its own.
+            of no return (the last vertex from which the start can still be reached on what is left), searched on
+            :meth:`for_objective` ("energy") of this graph whatever its objective.
         max_settled : stop with SearchLimitError after settling this many cells (a service's per-query limit).
 
         Raises
@@ -232,7 +230,7 @@ class GridGraph:
         """
         from .route import route_on  # route.py builds on this module; imported here to keep the import one-way
 
-        return route_on(self, start, goal, battery=battery, energy_graph=energy_graph, max_settled=max_settled)
+        return route_on(self, start, goal, battery=battery, max_settled=max_settled)
 
     def reach(self, start, battery: Battery, *, round_trip: bool = False, max_settled: int = MAX_SETTLED) -> Range:
         """Cells the robot can reach from ``start`` on ``battery``, one way or (``round_trip``) out and back; the

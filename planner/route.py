@@ -277,7 +277,6 @@ def route_on(
     goal,
     *,
     battery: Battery | None = None,
-    energy_graph: GridGraph | None = None,
     max_settled: int = MAX_SETTLED,
 ) -> Route:
     """The least-cost route on a prepared graph: the body of :meth:`GridGraph.route` (see there)."""
@@ -302,10 +301,10 @@ def route_on(
     cells = graph.path(res, dst)
     back = None
     if battery is not None:
-        gb = energy_graph if energy_graph is not None else graph.for_objective("energy")
-        if gb.objective != "energy":
-            raise PlannerError(f"'energy_graph' must be prepared with objective 'energy': {gb.objective!r}")
-        rev = gb.search(src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled)
+        # The way back is costed in energy whatever the route's objective (the battery holds energy).
+        rev = graph.for_objective("energy").search(
+            src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled
+        )
         if rev.status == _search.STATUS_LIMIT:  # a partial search would misplace the point of no return
             raise SearchLimitError(
                 f"the search for the way back settled {rev.settled} cells: over the "

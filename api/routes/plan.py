@@ -144,25 +144,10 @@ def route(
             time_cost_w=body.time_cost_w,
             table=table,
         )
-        energy_graph = None
-        if battery is not None and body.objective != "energy":
-            # The way back (point of no return) is costed in energy: the cached energy graph serves it.
-            energy_graph = get_graph(
-                graphs,
-                record,
-                terrain,
-                surface=surface,
-                surface_key=surface_key,
-                robot=robot,
-                robot_key=robot_key,
-                connectivity=body.connectivity,
-                objective="energy",
-                regen=body.regen,
-                time_cost_w=None,
-                table=table,
-            )
         with planner_errors(budget):
-            result = graph.route(start, goal, battery=battery, energy_graph=energy_graph, max_settled=budget.cells)
+            # The way back (point of no return) is costed in energy: graph.route derives that graph from this one's
+            # sampled costs (GridGraph.for_objective), at no cost worth caching.
+            result = graph.route(start, goal, battery=battery, max_settled=budget.cells)
             geojson = route_feature(result, terrain)
     out = result.to_dict(profile=body.profile)
     out.update(terrain=record.id, surface=surface_out, settled_cells=result.settled, geojson=geojson)
