@@ -6,7 +6,17 @@ baseline that ``benchmarks/bench_sim.py`` measures against and that the tests cr
 
 Model (Sec. II of the paper; choices recorded in docs/model.md):
 
-* Planar rigid body, state (x, y, theta, vx, vy, omega); world x points up the slope.
+* Planar rigid body on an inclined plane, state (x, y, theta, vx, vy, omega) in the plane; world x points along
+  the course (the direction the robot is to travel over the ground), y to its left. The plane rises at
+  ``incline`` along the fall line, which makes the angle ``course`` with the travel direction (0 straight up,
+  pi/2 level across with the uphill side on the right, pi straight down). Gravity's in-plane component
+  m g sin(incline) acts down the fall line: -m g (sin(incline) cos(course), -sin(incline) sin(course)) in the
+  world frame; the normal load is m g cos(incline).
+* Normal loads per foot (docs/model.md): the tripod's three feet share m g cos(incline) so that, with the weight's
+  in-plane component balanced by the feet's in-plane forces at the centre-of-mass height h below the body, the
+  roll and pitch moments vanish: sum N = m g cos, sum x N = -h F_x, sum y N = -h F_y (body frame, mid-stance
+  feet). With h = 0 (the paper's planar model) this is the paper's 1/4, 1/2, 1/4 split. A negative share means
+  the robot tips; the loads are set at each touchdown for the heading of that step.
 * Stance feet are ground anchors A. Between the rigid leg tip P = hip + L0 e_l and A sit the leg's axial spring
   k_l, its hip spring k_r (a tangential stiffness k_r / L0^2 at the tip) and the surface's isotropic tangential
   spring k_s, in series (eq. 26). The series stiffness is diagonal in the leg frame (e_l along the leg, e_r
@@ -17,8 +27,12 @@ Model (Sec. II of the paper; choices recorded in docs/model.md):
 * Moment on the body about the centre of mass, eq. (8), with the deformed leg vector (the leg's own deflection,
   not the surface's). The motor torque is its reaction, T_z = -(L_leg x f)_z; this is also the derivative of the
   elastic energy with respect to the leg angle, so the energy balance is exact in continuous time.
-* Heading: free (eq. 8, the yaw integrates the legs' moment) or held at zero by an ideal steering torque that
-  does no work (yaw rate 0), the default: the free heading is unstable on slopes (docs/model.md, item 13).
+* Heading: free (eq. 8, the yaw integrates the legs' moment) or held by an ideal steering torque that does no
+  work (yaw rate 0), the default: the free heading is unstable on slopes (docs/model.md, item 13). A held heading
+  also holds the course: after each gait cycle the heading turns by minus the angle of that cycle's displacement
+  to the course, so the robot crabs into a cross-slope until it drifts no more (the crab angle).
+* Sliding work is split along the course and across it by the friction force's components: mu F_n s_x^2 / |s|
+  and mu F_n s_y^2 / |s| (they add up to mu F_n |s|).
 * Time integration: velocity Verlet with a fixed step, ``n_sub`` steps per tripod stance, the stance boundaries on
   the grid. At liftoff the elastic energy still stored is lost (Sec. V.A); new feet touch down unloaded.
 
@@ -37,8 +51,29 @@ import numpy as np
 from numba import njit, prange
 
 # Columns of the parameter array (one row per parameter set).
-P_MASS, P_INERTIA, P_KL, P_KR, P_L0, P_A0, P_ASTEP, P_WIDTH, P_FREQ, P_HIPSP, P_MU, P_KS, P_SLOPE, P_HOLD = range(14)
-N_PARAMS = 14  # P_HOLD: 1.0 = heading held at 0 by an ideal steering torque (no work), 0.0 = free yaw (eq. 8)
+(
+    P_MASS,
+    P_INERTIA,
+    P_KL,
+    P_KR,
+    P_L0,
+    P_A0,
+    P_ASTEP,
+    P_WIDTH,
+    P_FREQ,
+    P_HIPSP,
+    P_MU,
+    P_KS,
+    P_HOLD,
+    P_SIN_ALONG,
+    P_SIN_LAT,
+    P_COS_INC,
+    P_COMH,
+) = range(17)
+N_PARAMS = 17
+# P_HOLD: 1.0 = heading held by an ideal steering torque (no work) that also holds the course, 0.0 = free yaw
+# (eq. 8). P_SIN_ALONG = sin(incline) cos(course), P_SIN_LAT = sin(incline) sin(course) (exactly 0 on the fall
+# line), P_COS_INC = cos(incline); P_COMH: centre-of-mass height above the feet [m] (0: no load transfer).
 
 # Columns of the per-step energy ledger. All energies in J for one step (one tripod stance).
 (
@@ -50,12 +85,20 @@ N_PARAMS = 14  # P_HOLD: 1.0 = heading held at 0 by an ideal steering torque (no
     L_ELASTIC,  # elastic energy still stored at liftoff, lost, eqs. (23)-(28)
     L_DISTANCE,  # forward (world x) displacement over the step [m]
     L_SPEED_END,  # world-x speed at the end of the step [m/s]
-    L_YAW_END,  # body yaw at the end of the step [rad]
-) = range(9)
-N_LEDGER = 9
+    L_YAW_END,  # body yaw at the end of the step [rad] (the crab angle when the course is held)
+    L_DRIFT,  # lateral (world y) displacement over the step [m]
+    L_SLIDING_LAT,  # the part of L_SLIDING done by the friction force's lateral (world y) component
+) = range(11)
+N_LEDGER = 11
 
-# Exit status of a run.
-ST_CONVERGED, ST_CAP, ST_STALLED, ST_RUNAWAY = 0, 1, 2, 3
+# Exit status of a run. ST_TIPS: a foot's normal load would be negative (checked before walking);
+# ST_COURSE: the crab angle needed to hold the course passed MAX_CRAB (the robot cannot hold its course).
+ST_CONVERGED, ST_CAP, ST_STALLED, ST_RUNAWAY, ST_TIPS, ST_COURSE = 0, 1, 2, 3, 4, 5
+MAX_CRAB = 1.2  # rad (69 deg): beyond this the robot walks more sideways than along its course
+CRAB_GAIN = 0.6  # share of a cycle's drift angle the heading turns by: a damped fixed-point iteration (a full
+# turn overshoots in the first cycles from rest, where the robot drifts more than it will at steady state)
+MAX_TURN = 0.1  # rad: the most the heading turns in one cycle (from rest the first cycles drift widely)
+SETTLING_CYCLES = 10  # on a cross-slope, a stall is judged only once the crab has settled or after this many
 
 # Columns of the optional per-time-step trace (single runs, for figures).
 T_TIME, T_X, T_Y, T_YAW, T_VX, T_VY, T_OMEGA, T_POWER, T_U_LEG, T_U_SURF = range(10)
@@ -116,9 +159,10 @@ def _return_map(fl, fr, ka, kb, fmax):
 
 @njit(cache=True)
 def _leg_constants(p, legs):
-    """Per-run constants: hip positions in the body frame and friction limits of the six legs (6 x 3)."""
+    """Per-run constants: hip positions in the body frame and friction limits of the six legs (6 x 3); the
+    limits are those of the paper's load split, replaced at each touchdown by :func:`_set_loads`."""
     out = np.empty((6, 3))
-    n_total = p[P_MASS] * G * math.cos(p[P_SLOPE])
+    n_total = p[P_MASS] * G * p[P_COS_INC]
     for i in range(6):
         out[i, 0] = legs[i, 0] * p[P_HIPSP]
         out[i, 1] = legs[i, 1] * 0.5 * p[P_WIDTH]
@@ -127,11 +171,76 @@ def _leg_constants(p, legs):
 
 
 @njit(cache=True)
+def tripod_loads(p, legs, tripod, th, out):
+    """Normal loads of one tripod's feet [N] for heading ``th`` (into ``out``, 3 values, the tripod's order).
+
+    Solves sum N = m g cos(incline), sum x N = -h F_x, sum y N = -h F_y for the mid-stance feet (hip + L0 across),
+    F the in-plane force the feet must give to balance gravity's in-plane component, in the body frame. With
+    h = 0 it returns the paper's shares exactly. Returns the smallest load (< 0: the robot tips).
+    """
+    m = p[P_MASS]
+    n_total = m * G * p[P_COS_INC]
+    h = p[P_COMH]
+    if h == 0.0:
+        low = n_total
+        for j in range(3):
+            out[j] = n_total * legs[tripod[j], 4]
+            if out[j] < low:
+                low = out[j]
+        return low
+    # The feet hold the robot against gravity: F = -(gravity in the plane) = m g (sa, -sl) in the world frame.
+    fx_w = m * G * p[P_SIN_ALONG]
+    fy_w = -m * G * p[P_SIN_LAT]
+    c = math.cos(th)
+    s = math.sin(th)
+    fbx = c * fx_w + s * fy_w
+    fby = -s * fx_w + c * fy_w
+    # 3 x 3 system [1 1 1; x; y] N = [n_total, -h fbx, -h fby] by Cramer's rule.
+    x0 = legs[tripod[0], 0] * p[P_HIPSP]
+    x1 = legs[tripod[1], 0] * p[P_HIPSP]
+    x2 = legs[tripod[2], 0] * p[P_HIPSP]
+    y0 = legs[tripod[0], 1] * 0.5 * p[P_WIDTH] + legs[tripod[0], 2] * p[P_L0]
+    y1 = legs[tripod[1], 1] * 0.5 * p[P_WIDTH] + legs[tripod[1], 2] * p[P_L0]
+    y2 = legs[tripod[2], 1] * 0.5 * p[P_WIDTH] + legs[tripod[2], 2] * p[P_L0]
+    bx = -h * fbx
+    by = -h * fby
+    det = (x1 * y2 - x2 * y1) - (x0 * y2 - x2 * y0) + (x0 * y1 - x1 * y0)
+    out[0] = (n_total * (x1 * y2 - x2 * y1) - (bx * y2 - x2 * by) + (bx * y1 - x1 * by)) / det
+    out[1] = ((bx * y2 - x2 * by) - n_total * (x0 * y2 - x2 * y0) + (x0 * by - bx * y0)) / det
+    out[2] = n_total - out[0] - out[1]
+    low = out[0]
+    if out[1] < low:
+        low = out[1]
+    if out[2] < low:
+        low = out[2]
+    return low
+
+
+@njit(cache=True)
+def min_foot_load(p, legs, tripods, th):
+    """The smallest normal load of any foot of either tripod at heading ``th`` [N] (< 0: the robot tips)."""
+    loads = np.empty(3)
+    low = tripod_loads(p, legs, tripods[0], th, loads)
+    other = tripod_loads(p, legs, tripods[1], th, loads)
+    return low if low < other else other
+
+
+@njit(cache=True)
+def _set_loads(p, legs, lc, tripod, th):
+    """Friction limits mu N of the tripod's feet for heading ``th`` (into ``lc[:, 2]``); returns the least load."""
+    loads = np.empty(3)
+    low = tripod_loads(p, legs, tripod, th, loads)
+    for j in range(3):
+        lc[tripod[j], 2] = p[P_MU] * max(loads[j], 0.0)
+    return low
+
+
+@njit(cache=True)
 def _tripod_forces(p, legs, lc, tripod, alpha, x, y, th, ax, ay, trace_row, record):
     """Forces of one stance tripod on the body at a given state; updates the anchors (stick/slip) in place.
 
-    ``lc`` is :func:`_leg_constants`. Returns (Fx, Fy, Mz, motor_power, slip_work, U_leg, U_surf); writes
-    torques and anchors to trace_row when record.
+    ``lc`` is :func:`_leg_constants`. Returns (Fx, Fy, Mz, motor_power, slip_work, slip_work_lateral, U_leg,
+    U_surf); writes torques and anchors to trace_row when record.
     """
     kl = p[P_KL]
     kr = p[P_KR]
@@ -149,6 +258,7 @@ def _tripod_forces(p, legs, lc, tripod, alpha, x, y, th, ax, ay, trace_row, reco
     mz_sum = 0.0
     power = 0.0
     slip_work = 0.0
+    slip_lat = 0.0
     u_leg = 0.0
     u_surf = 0.0
     for j in range(3):
@@ -178,7 +288,12 @@ def _tripod_forces(p, legs, lc, tripod, alpha, x, y, th, ax, ay, trace_row, reco
         if fl_new != fl or fr_new != fr:
             nax = px + (fl_new / ka) * elx + (fr_new / kb) * erx
             nay = py + (fl_new / ka) * ely + (fr_new / kb) * ery
-            slip_work += fmax * math.sqrt((nax - ax[j]) ** 2 + (nay - ay[j]) ** 2)
+            sx = nax - ax[j]
+            sy = nay - ay[j]
+            slip = math.sqrt(sx * sx + sy * sy)
+            slip_work += fmax * slip
+            if slip > 0.0:
+                slip_lat += fmax * sy * sy / slip
             ax[j] = nax
             ay[j] = nay
             fl = fl_new
@@ -202,7 +317,7 @@ def _tripod_forces(p, legs, lc, tripod, alpha, x, y, th, ax, ay, trace_row, reco
             trace_row[T_TORQUE0 + i] = torque
             trace_row[T_ANCHOR_X0 + i] = ax[j]
             trace_row[T_ANCHOR_Y0 + i] = ay[j]
-    return fx_sum, fy_sum, mz_sum, power, slip_work, u_leg, u_surf
+    return fx_sum, fy_sum, mz_sum, power, slip_work, slip_lat, u_leg, u_surf
 
 
 @njit(cache=True)
@@ -238,7 +353,8 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
     rate = 2.0 * freq * p[P_ASTEP]
     t_step = 0.5 / freq
     dt = t_step / n_sub
-    g_x = -m * G * math.sin(p[P_SLOPE])
+    g_x = -m * G * p[P_SIN_ALONG]
+    g_y = m * G * p[P_SIN_LAT]
     hold = p[P_HOLD] != 0.0
     x = 0.0
     y = 0.0
@@ -249,6 +365,8 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
     ax = np.zeros(3)
     ay = np.zeros(3)
     lc = _leg_constants(p, legs)
+    if min_foot_load(p, legs, tripods, 0.0) < 0.0:
+        return 0, ST_TIPS, 0
     row = np.zeros(N_TRACE)
     n_trace = trace.shape[0]
     k_trace = 0
@@ -257,8 +375,12 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
     prev_cycle_speed = 0.0
     n_nonpos = 0
     steps_done = 0
+    drift = 0.0
     for step in range(max_steps):
         tripod = tripods[step % 2]
+        if _set_loads(p, legs, lc, tripod, th) < 0.0:
+            status = ST_TIPS
+            break
         _touchdown(p, legs, tripod, x, y, th, ax, ay)
         # Unloaded at touchdown: only gravity acts.
         fx = 0.0
@@ -266,13 +388,15 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
         mz = 0.0
         power = 0.0
         acc_x = g_x / m
-        acc_y = 0.0
+        acc_y = g_y / m
         acc_th = 0.0
         x0 = x
+        y0 = y
         ke0 = 0.5 * m * (vx * vx + vy * vy) + 0.5 * inertia * om * om
         w_in = 0.0
         w_pos = 0.0
         w_slide = 0.0
+        w_slide_lat = 0.0
         u_leg = 0.0
         u_surf = 0.0
         for k in range(n_sub):
@@ -287,15 +411,16 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
                     row[T_TORQUE0 + q] = 0.0
                     row[T_ANCHOR_X0 + q] = np.nan
                     row[T_ANCHOR_Y0 + q] = np.nan
-            fx, fy, mz, new_power, slip, u_leg, u_surf = _tripod_forces(
+            fx, fy, mz, new_power, slip, slip_lat, u_leg, u_surf = _tripod_forces(
                 p, legs, lc, tripod, alpha, x, y, th, ax, ay, row, record
             )
             w_slide += slip
+            w_slide_lat += slip_lat
             w_in += 0.5 * (power + new_power) * dt
             w_pos += 0.5 * (max(power, 0.0) + max(new_power, 0.0)) * dt
             power = new_power
             new_ax = (fx + g_x) / m
-            new_ay = fy / m
+            new_ay = (fy + g_y) / m
             new_ath = 0.0 if hold else mz / inertia
             vx += 0.5 * (acc_x + new_ax) * dt
             vy += 0.5 * (acc_y + new_ay) * dt
@@ -321,15 +446,31 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
         ledger[step, L_INPUT] = w_in
         ledger[step, L_INPUT_POS] = w_pos
         ledger[step, L_SLIDING] = w_slide
-        ledger[step, L_GRAVITY] = -g_x * (x - x0)
+        ledger[step, L_GRAVITY] = -g_x * (x - x0) - g_y * (y - y0)
         ledger[step, L_KINETIC] = ke1 - ke0
         ledger[step, L_ELASTIC] = u_leg + u_surf  # lost at liftoff
         ledger[step, L_DISTANCE] = x - x0
         ledger[step, L_SPEED_END] = vx
         ledger[step, L_YAW_END] = th
+        ledger[step, L_DRIFT] = y - y0
+        ledger[step, L_SLIDING_LAT] = w_slide_lat
         steps_done = step + 1
         if step % 2 == 1:
-            cycle_speed = (ledger[step, L_DISTANCE] + ledger[step - 1, L_DISTANCE]) * freq
+            cycle_dx = ledger[step, L_DISTANCE] + ledger[step - 1, L_DISTANCE]
+            cycle_dy = ledger[step, L_DRIFT] + ledger[step - 1, L_DRIFT]
+            cycle_speed = cycle_dx * freq
+            # Hold the course: turn the held heading by minus the cycle's drift angle. On the fall line with the
+            # paper's symmetric gait there is none to speak of, and none is corrected (g_y == 0: today's model).
+            drift = math.atan2(cycle_dy, cycle_dx) if (hold and g_y != 0.0 and cycle_dx > 0.0) else 0.0
+            turn = CRAB_GAIN * drift
+            if turn > MAX_TURN:
+                turn = MAX_TURN
+            elif turn < -MAX_TURN:
+                turn = -MAX_TURN
+            th -= turn
+            if abs(th) > MAX_CRAB:
+                status = ST_COURSE
+                break
             n_cycles = (step + 1) // 2
             if cycle_speed > runaway or not math.isfinite(cycle_speed):
                 status = ST_RUNAWAY
@@ -337,7 +478,8 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
             if cycle_speed < -runaway:
                 status = ST_STALLED
                 break
-            if cycle_speed <= 0.0:
+            settled = g_y == 0.0 or n_cycles >= SETTLING_CYCLES or (cycle_dx > 0.0 and abs(drift) < 0.01)
+            if cycle_speed <= 0.0 and settled:
                 n_nonpos += 1
                 if n_nonpos >= 2:
                     status = ST_STALLED
@@ -345,7 +487,7 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
             else:
                 n_nonpos = 0
             if n_cycles >= min_cycles and cycle_speed > 0.0:
-                if abs(cycle_speed - prev_cycle_speed) <= tol * abs(cycle_speed):
+                if abs(cycle_speed - prev_cycle_speed) <= tol * abs(cycle_speed) and abs(drift) <= tol:
                     status = ST_CONVERGED
                     break
             prev_cycle_speed = cycle_speed
@@ -374,3 +516,65 @@ def _run_row(r, params, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaw
     )
     steps[r] = n
     status[r] = st
+
+
+@njit(cache=True, nogil=True)
+def slides(p, legs, tripods, n_sub, seconds):
+    """Whether the feet cannot hold the robot on the plane: a tripod stands still at mid-stance (no leg motion)
+    from rest for ``seconds``; the robot slides when, in the second half of that time, it moves down the fall line
+    by more than five times the largest elastic excursion its springs allow. Below the friction limit the springs
+    load up (slipping at most during the first swings of the undamped stance, which shed energy) and the feet then
+    stick; above it they slip for good and the robot accelerates, a = g (sin - mu cos) at least.
+    """
+    m = p[P_MASS]
+    g_x = -m * G * p[P_SIN_ALONG]
+    g_y = m * G * p[P_SIN_LAT]
+    lc = _leg_constants(p, legs)
+    tripod = tripods[0]
+    _set_loads(p, legs, lc, tripod, 0.0)
+    ax = np.zeros(3)
+    ay = np.zeros(3)
+    x = 0.0
+    y = 0.0
+    vx = 0.0
+    vy = 0.0
+    alpha = 0.0  # mid-stance; the tripod stands on springs at rest, with no leg motion
+    q = p.copy()
+    q[P_A0] = 0.0
+    _touchdown(q, legs, tripod, x, y, 0.0, ax, ay)
+    dt = 0.5 / p[P_FREQ] / n_sub
+    n = int(seconds / dt) + 1
+    row = np.zeros(N_TRACE)
+    acc_x = g_x / m
+    acc_y = g_y / m
+    down_x = -p[P_SIN_ALONG]  # down the fall line, in the world frame (|down| = sin(incline))
+    down_y = p[P_SIN_LAT]
+    late_from = n // 2
+    x_late = 0.0
+    y_late = 0.0
+    # The largest elastic excursion the stance can show without slipping: the whole in-plane load on the softest
+    # spring, twice (the overshoot of an undamped start from rest).
+    kl = p[P_KL]
+    ks = p[P_KS]
+    ka = 1.0 / (1.0 / kl + 1.0 / ks)
+    kb = 1.0 / (p[P_L0] * p[P_L0] / p[P_KR] + 1.0 / ks)
+    k_soft = ka if ka < kb else kb
+    excursion = 2.0 * m * G * math.sqrt(p[P_SIN_ALONG] ** 2 + p[P_SIN_LAT] ** 2) / k_soft
+    for k in range(n):
+        x += vx * dt + 0.5 * acc_x * dt * dt
+        y += vy * dt + 0.5 * acc_y * dt * dt
+        fx, fy, _, _, slip, _, _, _ = _tripod_forces(q, legs, lc, tripod, alpha, x, y, 0.0, ax, ay, row, False)
+        new_ax = (fx + g_x) / m
+        new_ay = (fy + g_y) / m
+        vx += 0.5 * (acc_x + new_ax) * dt
+        vy += 0.5 * (acc_y + new_ay) * dt
+        acc_x = new_ax
+        acc_y = new_ay
+        if k == late_from:
+            x_late = x
+            y_late = y
+    sin_inc = math.sqrt(down_x * down_x + down_y * down_y)
+    if sin_inc == 0.0:
+        return False
+    moved = ((x - x_late) * down_x + (y - y_late) * down_y) / sin_inc  # down the fall line, second half
+    return moved > 5.0 * excursion

@@ -75,8 +75,85 @@ def check_slope(slope) -> float:
     return slope
 
 
-def pack_params(robot: RobotParams, surface: Surface, slope: float, heading_hold: bool = True) -> np.ndarray:
-    """One row of the kernel's parameter array (columns costmodel._kernels.P_*)."""
+@dataclass(frozen=True)
+class Plane:
+    """The ground the robot walks on: a plane of inclination ``incline`` [rad] (>= 0, its steepest slope) walked
+    on a course ``course`` [rad] measured on the map from the uphill fall line: 0 straight up, pi/2 level across
+    (the uphill side on the robot's right), pi straight down; -c is the mirror image of c.
+
+    The along-path slope is atan(tan(incline) cos(course)) and the cross-slope atan(tan(incline) sin(course)).
+    In the plane itself the course makes the angle :attr:`course_in_plane` with the fall line (the two agree on
+    the fall line and straight across).
+    """
+
+    incline: float = 0.0
+    course: float = 0.0
+
+    def __post_init__(self):
+        inc = check_number("incline", self.incline, error=ParameterError, ge=0, lt=math.pi / 2, unit="rad")
+        c = check_number("course", self.course, error=ParameterError, ge=-math.pi, le=math.pi, unit="rad")
+        object.__setattr__(self, "incline", inc)
+        object.__setattr__(self, "course", c)
+
+    @classmethod
+    def from_slope(cls, slope: float) -> Plane:
+        """The fall line of a 1-D slope: lambda >= 0 uphill (course 0), < 0 downhill (course pi)."""
+        slope = check_slope(slope)
+        return cls(abs(slope), 0.0 if slope >= 0 else math.pi)
+
+    @property
+    def on_fall_line(self) -> bool:
+        """Straight up or down (or level ground): no cross-slope."""
+        return self.incline == 0.0 or self.course in (0.0, math.pi, -math.pi)
+
+    @property
+    def course_in_plane(self) -> float:
+        """The course's angle to the fall line measured in the inclined plane. [rad]"""
+        if self.on_fall_line:
+            return self.course
+        return math.atan2(math.sin(self.course) * math.cos(self.incline), math.cos(self.course))
+
+    @property
+    def along_slope(self) -> float:
+        """The along-path slope lambda = atan(tan(incline) cos(course)), positive uphill. [rad]"""
+        if self.on_fall_line:
+            return self.incline if abs(self.course) < 1.0 else -self.incline
+        return math.atan(math.tan(self.incline) * math.cos(self.course))
+
+    @property
+    def cross_slope(self) -> float:
+        """The roll, atan(tan(incline) sin(course)) (> 0: uphill on the robot's right). [rad]"""
+        if self.on_fall_line:
+            return 0.0
+        return math.atan(math.tan(self.incline) * math.sin(self.course))
+
+    def gravity_components(self) -> tuple[float, float, float]:
+        """(sin(incline) cos(c'), sin(incline) sin(c'), cos(incline)) with c' the course in the plane: gravity's
+        in-plane share along the course and across it, and its normal share. Exactly (sin lambda, 0, cos lambda)
+        on the fall line (the 1-D model's numbers)."""
+        if self.on_fall_line:
+            lam = self.along_slope
+            return math.sin(lam), 0.0, math.cos(lam)
+        c = self.course_in_plane
+        return math.sin(self.incline) * math.cos(c), math.sin(self.incline) * math.sin(c), math.cos(self.incline)
+
+
+def plane_of(slope=None, incline=None, course=None) -> Plane:
+    """The :class:`Plane` of a call that gives either a 1-D ``slope`` or an ``incline`` (and ``course``)."""
+    if slope is not None and (incline is not None or course is not None):
+        raise ParameterError("give 'slope' (the 1-D model: course 0 up, pi down) or 'incline' and 'course', not both")
+    if incline is None:
+        if course is not None:
+            raise ParameterError(f"'course' needs 'incline' [rad]: course = {course!r}")
+        return Plane.from_slope(0.2 if slope is None else slope)
+    return Plane(incline, 0.0 if course is None else course)
+
+
+def pack_params(robot: RobotParams, surface: Surface, slope: float | Plane, heading_hold: bool = True) -> np.ndarray:
+    """One row of the kernel's parameter array (columns hexcot.costmodel._kernels.P_*); ``slope`` a 1-D slope
+    [rad] or a :class:`Plane`."""
+    plane = slope if isinstance(slope, Plane) else Plane.from_slope(slope)
+    sin_along, sin_lat, cos_inc = plane.gravity_components()
     row = np.empty(K.N_PARAMS)
     row[K.P_HOLD] = 1.0 if heading_hold else 0.0
     row[K.P_MASS] = robot.mass
@@ -91,7 +168,10 @@ def pack_params(robot: RobotParams, surface: Surface, slope: float, heading_hold
     row[K.P_HIPSP] = robot.hip_spacing
     row[K.P_MU] = surface.mu
     row[K.P_KS] = surface.k_s
-    row[K.P_SLOPE] = slope
+    row[K.P_SIN_ALONG] = sin_along
+    row[K.P_SIN_LAT] = sin_lat
+    row[K.P_COS_INC] = cos_inc
+    row[K.P_COMH] = robot.com_height
     return row
 
 
@@ -120,11 +200,17 @@ class Trace:
         return self.data[:, [K.T_ANCHOR_X0 + leg - 1, K.T_ANCHOR_Y0 + leg - 1]]
 
 
+SLIDE_TEST_SECONDS = 3.0
+"""How long a standing tripod is simulated to find whether the feet can hold the robot (:func:`infeasible_reason`)."""
+
+
 def simulate(
     robot: RobotParams | None = None,
     surface: Surface | None = None,
-    slope: float = 0.2,
+    slope: float | None = None,
     *,
+    incline: float | None = None,
+    course: float | None = None,
     options: SimOptions = DEFAULT_OPTIONS,
 ) -> SteadyState:
     """Run the compliant-leg model (the SSL model of Sec. II) from rest to steady state.
@@ -133,40 +219,55 @@ def simulate(
     ----------
     robot : The robot; default the paper's (``RobotParams()``).
     surface : The ground; default ``Surface(mu=0.5, k_s=100)``.
-    slope : Inclination lambda, positive uphill. [rad]
+    slope : Inclination lambda of the 1-D model, positive uphill (course 0 up, pi down); default 0.2. [rad]
+    incline, course : Instead of ``slope``: the plane's inclination (>= 0) and the course on it, 0 straight up,
+        pi/2 level across, pi straight down (:class:`Plane`). [rad]
     options : Numerical settings.
 
     Returns
     -------
-    SteadyState: speed, COT, COC and the energy ledger; COT is inf when the robot cannot advance.
-    :func:`simulate_trace` also returns the time series.
+    SteadyState: speed along the course, COT, COC, the crab angle and the energy ledger; COT is inf when the
+    robot cannot walk there, and ``reason`` says why ("stalls", "slides" or "tips"). :func:`simulate_trace` also
+    returns the time series.
     """
-    return _simulate(robot, surface, slope, options, 0)[0]
+    return _simulate(robot, surface, plane_of(slope, incline, course), options, 0)[0]
 
 
 def simulate_trace(
     robot: RobotParams | None = None,
     surface: Surface | None = None,
-    slope: float = 0.2,
+    slope: float | None = None,
     *,
+    incline: float | None = None,
+    course: float | None = None,
     cycles: int,
     options: SimOptions = DEFAULT_OPTIONS,
 ) -> tuple[SteadyState, Trace]:
     """:func:`simulate`, plus a :class:`Trace` of the first ``cycles`` gait cycles (>= 1; the run then lasts at
     least that many cycles, even if it reaches steady state sooner)."""
     cycles = int(check_number("cycles", cycles, error=ParameterError, integer=True, ge=1))
-    result, trace = _simulate(robot, surface, slope, options, cycles)
+    result, trace = _simulate(robot, surface, plane_of(slope, incline, course), options, cycles)
     assert trace is not None
     return result, trace
 
 
-def _simulate(robot, surface, slope, options: SimOptions, trace_cycles: int) -> tuple[SteadyState, Trace | None]:
+def infeasible_reason(params: np.ndarray, status: int, options: SimOptions = DEFAULT_OPTIONS) -> str:
+    """Why a run that did not reach a steady state on its course failed: "tips" (a foot's load would be
+    negative), "slides" (a standing tripod cannot hold the robot on the plane: simulated, see
+    :func:`hexcot.costmodel._kernels.slides`), else "stalls" (it cannot advance on the course)."""
+    if status == K.ST_TIPS:
+        return "tips"
+    if K.slides(params, K.LEGS, K.TRIPODS, options.n_sub, SLIDE_TEST_SECONDS):
+        return "slides"
+    return "stalls"
+
+
+def _simulate(robot, surface, plane: Plane, options: SimOptions, trace_cycles: int) -> tuple[SteadyState, Trace | None]:
     robot = RobotParams() if robot is None else robot
     surface = Surface() if surface is None else surface
-    slope = check_slope(slope)
     if trace_cycles > options.min_cycles:
         options = replace(options, min_cycles=int(trace_cycles))
-    p = pack_params(robot, surface, slope, options.heading_hold)
+    p = pack_params(robot, surface, plane, options.heading_hold)
     ledger = np.zeros((2 * options.max_cycles, K.N_LEDGER))
     trace = np.zeros((2 * options.n_sub * max(int(trace_cycles), 0), K.N_TRACE))
     n, status, rows = K.run_one(
@@ -181,8 +282,29 @@ def _simulate(robot, surface, slope, options: SimOptions, trace_cycles: int) -> 
         ledger,
         trace,
     )
-    result = summarise("compliant", robot, surface, slope, ledger, n, status)
+    result = summarise_run(robot, surface, plane, p, ledger, n, status, options)
     return result, (Trace(trace[:rows].copy()) if trace_cycles > 0 else None)
+
+
+def summarise_run(
+    robot: RobotParams,
+    surface: Surface,
+    plane: Plane,
+    params: np.ndarray,
+    ledger: np.ndarray,
+    n_steps: int,
+    status: int,
+    options: SimOptions = DEFAULT_OPTIONS,
+) -> SteadyState:
+    """The SteadyState of one compliant run (its kernel ``params`` row, ledger and status), with the reason
+    when it is infeasible."""
+    result = summarise(
+        "compliant", robot, surface, plane.along_slope, ledger, n_steps, status,
+        incline=plane.incline, course=plane.course,
+    )  # fmt: skip
+    if not result.feasible:
+        result = replace(result, reason=infeasible_reason(params, status, options))
+    return result
 
 
 @dataclass(frozen=True)

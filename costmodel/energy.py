@@ -25,10 +25,14 @@ from ._kernels import (
     L_INPUT_POS,
     L_KINETIC,
     L_SLIDING,
+    L_SLIDING_LAT,
+    L_YAW_END,
     ST_CAP,
     ST_CONVERGED,
+    ST_COURSE,
     ST_RUNAWAY,
     ST_STALLED,
+    ST_TIPS,
 )
 from .params import G, RobotParams, Surface
 from .util import finite_or_none
@@ -43,10 +47,25 @@ LEDGER_COLUMNS = (
     "distance_m",
     "speed_end_mps",
     "yaw_end_rad",
+    "drift_m",
+    "sliding_lateral_j",
 )
 """Names of the ledger columns, in order (costmodel._kernels.L_*)."""
 
-STATUS_NAMES = {ST_CONVERGED: "converged", ST_CAP: "cycle cap reached", ST_STALLED: "stalled", ST_RUNAWAY: "runaway"}
+STATUS_NAMES = {
+    ST_CONVERGED: "converged",
+    ST_CAP: "cycle cap reached",
+    ST_STALLED: "stalled",
+    ST_RUNAWAY: "runaway",
+    ST_TIPS: "tips",
+    ST_COURSE: "cannot hold the course",
+}
+
+REASONS = ("stalls", "slides", "tips")
+"""Why a run is infeasible (``SteadyState.reason``): ``"stalls"``, it cannot advance on its course (stalled,
+runaway downhill, no steady state, or a crab angle beyond the limit); ``"slides"``, its feet cannot hold it on the
+plane at all (the static friction limit, tan(incline) > mu, found by simulating a standing tripod); ``"tips"``, a
+stance foot's normal load would be negative."""
 
 
 def balance_error(ledger_rows: np.ndarray) -> np.ndarray:
@@ -74,12 +93,18 @@ def cost_of_climbing(work: float, mass: float, distance: float, slope: float) ->
 
 @dataclass(frozen=True)
 class SteadyState:
-    """Steady-state locomotion of one robot on one surface and slope, from a run that started at rest.
+    """Steady-state locomotion of one robot on one surface and plane, from a run that started at rest.
 
     Energies are for the last (steady) cycle, two steps, in J. ``ledger`` holds every step from rest
-    (columns :data:`LEDGER_COLUMNS`). ``feasible`` is False when the robot cannot advance (stalled: mean speed
-    <= 0, e.g. beyond the critical slope), cannot hold its line downhill (runaway), or reaches no steady state
-    within the cycle cap; COT and COC are inf then.
+    (columns :data:`LEDGER_COLUMNS`). ``feasible`` is False when the robot cannot advance on its course (stalled:
+    mean speed <= 0, e.g. beyond the critical slope; runaway downhill; no steady state within the cycle cap; or
+    the course cannot be held), its feet cannot hold it on the plane, or it tips; ``reason`` then says which of
+    :data:`REASONS`, and COT and COC are inf.
+
+    ``slope`` is the along-path slope lambda, atan(tan(incline) cos(course)) [rad]; ``incline`` and ``course``
+    the plane and the course on it (docs/model.md); ``crab`` the heading offset the robot holds to stay on its
+    course (0 on the fall line) [rad]; ``speed_mps`` the speed along the course; ``sliding_lateral_j`` the part of
+    ``sliding_j`` done across the course (``sliding_along_j`` the rest).
     """
 
     model: str
@@ -104,6 +129,16 @@ class SteadyState:
     balance_error: float
     balance_error_max: float
     ledger: np.ndarray
+    incline: float = 0.0
+    course: float = 0.0
+    crab: float = 0.0
+    sliding_lateral_j: float = 0.0
+    reason: str | None = None
+
+    @property
+    def sliding_along_j(self) -> float:
+        """The part of the sliding work done along the course. [J]"""
+        return self.sliding_j - self.sliding_lateral_j
 
     @property
     def fractions(self) -> dict[str, float]:
@@ -125,20 +160,26 @@ class SteadyState:
         return {
             "model": self.model,
             "slope_rad": self.slope,
+            "incline_rad": self.incline,
+            "course_rad": self.course,
             "mu": self.surface.mu,
             "k_s_n_per_m": self.surface.k_s,
             "freq_hz": self.robot.freq,
             "feasible": self.feasible,
+            "reason": self.reason,
             "converged": self.converged,
             "status": self.status,
             "cycles": self.cycles,
             "speed_mps": num(self.speed_mps),
+            "crab_rad": num(self.crab),
             "cot": num(self.cot),
             "cot_no_regen": num(self.cot_no_regen),
             "coc": num(self.coc),
             "input_j": num(self.input_j),
             "input_no_regen_j": num(self.input_no_regen_j),
             "sliding_j": num(self.sliding_j),
+            "sliding_along_j": num(self.sliding_along_j),
+            "sliding_lateral_j": num(self.sliding_lateral_j),
             "gravity_j": num(self.gravity_j),
             "kinetic_j": num(self.kinetic_j),
             "elastic_j": num(self.elastic_j),
@@ -149,8 +190,24 @@ class SteadyState:
         }
 
 
-def summarise(model, robot, surface, slope, ledger, n_steps, status) -> SteadyState:
-    """Build the SteadyState of a run from its ledger (the first ``n_steps`` rows) and exit status."""
+def summarise(
+    model: str,
+    robot: RobotParams,
+    surface: Surface,
+    slope: float,
+    ledger: np.ndarray,
+    n_steps: int,
+    status: int,
+    *,
+    incline: float | None = None,
+    course: float = 0.0,
+    reason: str | None = None,
+) -> SteadyState:
+    """Build the SteadyState of a run from its ledger (the first ``n_steps`` rows) and exit status.
+
+    ``slope`` is the along-path slope (for the COC); ``incline`` and ``course`` the plane (default: the fall line
+    of ``slope``); ``reason`` why an infeasible run is infeasible (default "stalls", or "tips").
+    """
     led = np.array(ledger[:n_steps], dtype=float)
     n_cycles = n_steps // 2
     last = led[2 * n_cycles - 2 : 2 * n_cycles].sum(axis=0)
@@ -162,9 +219,14 @@ def summarise(model, robot, surface, slope, ledger, n_steps, status) -> SteadySt
         cot = cost_of_transport(last[L_INPUT], robot.mass, distance)
         cot_nr = cost_of_transport(last[L_INPUT_POS], robot.mass, distance)
         coc = cost_of_climbing(last[L_INPUT], robot.mass, distance, slope)
+        reason = None
     else:
         cot = cot_nr = coc = math.inf
+        reason = reason or ("tips" if status == ST_TIPS else "stalls")
     errs = balance_error(led)
+    if incline is None:
+        incline, course = abs(float(slope)), (0.0 if slope >= 0 else math.pi)
+    crab = float(led[n_steps - 1, L_YAW_END]) if n_steps else 0.0
     return SteadyState(
         model=model,
         robot=robot,
@@ -185,7 +247,12 @@ def summarise(model, robot, surface, slope, ledger, n_steps, status) -> SteadySt
         kinetic_j=float(last[L_KINETIC]),
         elastic_j=float(last[L_ELASTIC]),
         distance_m=float(distance),
-        balance_error=float(balance_error(last)[0]),
+        balance_error=float(balance_error(last)[0]) if n_steps else math.nan,
         balance_error_max=float(np.nanmax(errs)) if errs.size else math.nan,
         ledger=led,
+        incline=float(incline),
+        course=float(course),
+        crab=crab,
+        sliding_lateral_j=float(last[L_SLIDING_LAT]),
+        reason=reason,
     )

@@ -55,6 +55,10 @@ class RobotParams:
         (Not in the paper: chosen, see docs/model.md.)
     inertia : Yaw moment of inertia I about the centre of mass. [kg m^2]
         Defaults to a uniform rectangle, m (body_length^2 + width^2) / 12 (not in the paper).
+    com_height : Height of the centre of mass above the feet' plane, for the load transfer between the feet on a
+        slope (pitch and roll moments of the weight). [m] (Not in the paper, whose model is planar: chosen as
+        0.01 m, half the leg length, for a sprawled centimetre-scale hexapod; 0 gives the paper's equal load
+        split, :data:`PAPER_MODE`. See docs/model.md.)
     """
 
     mass: float = 0.03
@@ -68,6 +72,7 @@ class RobotParams:
     body_length: float = 0.10
     hip_spacing: float = 0.04
     inertia: float | None = field(default=None)
+    com_height: float = 0.01
 
     def __post_init__(self):
         _check_positive(
@@ -84,6 +89,7 @@ class RobotParams:
             object.__setattr__(self, "inertia", self.mass * (self.body_length**2 + self.width**2) / 12.0)
         else:
             _check_positive(self, ["inertia"])
+        check_number("com_height", self.com_height, error=ParameterError, ge=0, le=1, unit="m")
 
     # Derived kinematics (eq. 2, and our reading of eq. 3; see docs/model.md).
     @property
@@ -197,6 +203,10 @@ def surface_preset(name: str) -> Surface:
     except (KeyError, TypeError):
         raise ParameterError(f"unknown surface {name!r}; valid: {sorted(SURFACES)}") from None
 
+
+PAPER_MODE = {"com_height": 0.0}
+"""The fields that make a robot the paper's planar model: no load transfer between the feet (the paper's
+1/4, 1/2, 1/4 split on any slope). ``RobotParams(**PAPER_MODE)`` is the robot ``hexcot reproduce`` uses."""
 
 ROBOTS: dict[str, RobotParams] = {"paper-30g": RobotParams()}
 """Named robot presets. ``paper-30g`` is the robot of the paper's Sec. II.D."""

@@ -45,7 +45,7 @@ from .errors import ParameterError, TableError
 from .params import RobotParams, Surface
 from .util import atomic_write, data_file, finite_or_none, jsonable
 
-MODEL_VERSION = "ssl-2"
+MODEL_VERSION = "ssl-3"
 """Version of the locomotion model the table's numbers come from. Bump it with any change to the physics or
 the numerics of costmodel.compliant / costmodel._kernels / costmodel.energy: a table from another version is
 refused on load, and tests/costmodel/test_table.py re-simulates shipped entries to catch a forgotten bump."""

@@ -59,19 +59,29 @@ def print_written(written: Mapping[str, str]) -> None:
 def print_sim(r: SteadyState, robot: RobotParams, surface: Surface) -> None:
     """``hexcot sim``: the steady state and the energy breakdown of its cycle."""
     fr = r.fractions
-    print(
-        f"hexcot sim: {r.model} legs, slope {r.slope:g} rad, mu {surface.mu:g}, k_s {surface.k_s:g} N/m, "
-        f"f_c {robot.freq:g} Hz"
+    on_fall_line = r.course in (0.0, math.pi) or r.incline == 0.0
+    where = (
+        f"slope {r.slope:g} rad"
+        if on_fall_line
+        else f"incline {r.incline:g} rad, course {r.course:g} rad (along-path slope {r.slope:.4g}, cross-slope "
+        f"{math.atan(math.tan(r.incline) * math.sin(r.course)):.4g} rad)"
     )
+    print(f"hexcot sim: {r.model} legs, {where}, mu {surface.mu:g}, k_s {surface.k_s:g} N/m, f_c {robot.freq:g} Hz")
     if not r.feasible:
-        print(f"  infeasible: {r.status} after {r.cycles} cycles (mean speed {r.speed_mps:.4g} m/s); COT = inf")
+        print(
+            f"  infeasible ({r.reason}): {r.status} after {r.cycles} cycles (mean speed {r.speed_mps:.4g} m/s); "
+            "COT = inf"
+        )
         return
     print(f"  steady after {r.cycles} cycles ({r.status})")
-    print(f"  speed_mps        {r.speed_mps:.4f}")
+    print(f"  speed_mps        {r.speed_mps:.4f}" + ("" if on_fall_line else " (along the course)"))
+    if not on_fall_line:
+        print(f"  crab_rad         {r.crab:+.4f} (heading offset that holds the course)")
     print(f"  cot              {fmt(r.cot, '.4f')}   (no regeneration: {fmt(r.cot_no_regen, '.4f')})")
     print(f"  coc              {fmt(r.coc, '.4f')}")
     print(f"  per steady cycle: input_j {r.input_j:.4e}, distance_m {r.distance_m:.4e}")
     print(f"    sliding_j {r.sliding_j:.4e} ({fr['sliding']:.1%})  gravity_j {r.gravity_j:.4e} ({fr['gravity']:.1%})")
+    print(f"      sliding along the course {r.sliding_along_j:.4e}, across it {r.sliding_lateral_j:.4e}")
     print(f"    elastic_j {r.elastic_j:.4e} ({fr['elastic']:.1%})  kinetic_j {r.kinetic_j:.4e} ({fr['kinetic']:.2%})")
     print(f"  balance_error    {r.balance_error:.2e} (max over all steps {r.balance_error_max:.2e})")
 

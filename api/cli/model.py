@@ -19,7 +19,7 @@ if TYPE_CHECKING:
 
 
 def cmd_sim(args: argparse.Namespace) -> int:
-    """``hexcot sim``: run the hexapod model from rest to steady state on one slope and surface."""
+    """``hexcot sim``: run the hexapod model from rest to steady state on one slope (or plane) and surface."""
     from hexcot.costmodel.compliant import SimOptions, simulate
     from hexcot.costmodel.params import Surface, robot_preset
     from hexcot.costmodel.rigid import simulate_rigid
@@ -29,8 +29,18 @@ def cmd_sim(args: argparse.Namespace) -> int:
     if changes:
         robot = robot.replace(**changes)
     surface = Surface(mu=args.mu, k_s=args.ks)
-    run = simulate_rigid if args.rigid else simulate
-    r = run(robot, surface, args.slope, options=SimOptions(heading_hold=not args.free_yaw))
+    options = SimOptions(heading_hold=not args.free_yaw)
+    if args.incline is None and args.course is not None:
+        raise CliError("--course goes with --incline (the plane's inclination [rad]); --slope is the 1-D model")
+    if args.incline is not None:
+        if args.slope is not None:
+            raise CliError("give --slope (course 0 up, negative down) or --incline and --course, not both")
+        if args.rigid:
+            raise CliError("--rigid is the paper's 1-D model (Sec. III): give --slope, not --incline")
+        r = simulate(robot, surface, incline=args.incline, course=args.course or 0.0, options=options)
+    else:
+        slope = 0.2 if args.slope is None else args.slope
+        r = (simulate_rigid if args.rigid else simulate)(robot, surface, slope, options=options)
     if args.json:
         print_json(r.to_dict())
     else:
@@ -133,7 +143,20 @@ def add_model_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         description="Run the hexapod model from rest to steady state and print speed, COT, COC and "
         "the energy breakdown of the steady cycle.",
     )
-    p.add_argument("--slope", type=finite("--slope"), default=0.2, help="inclination lambda [rad], + uphill (0.2)")
+    p.add_argument("--slope", type=finite("--slope"), default=None, help="inclination lambda [rad], + uphill (0.2)")
+    p.add_argument(
+        "--incline",
+        type=finite("--incline"),
+        default=None,
+        help="instead of --slope: the plane's inclination [rad], >= 0",
+    )
+    p.add_argument(
+        "--course",
+        type=finite("--course"),
+        default=None,
+        help="with --incline: the course from the uphill fall line [rad]: 0 up, 1.571 across (uphill on the right), "
+        "3.142 down (0)",
+    )
     p.add_argument("--mu", type=finite("--mu", positive=True), default=0.5, help="friction coefficient (0.5)")
     p.add_argument(
         "--ks", type=finite("--ks", positive=True), default=100.0, help="surface tangential stiffness k_s [N/m] (100)"

@@ -17,7 +17,7 @@ import numpy as np
 from .. import _kernels as K
 from ..compliant import SimOptions, Trace, simulate, simulate_trace
 from ..energy import SteadyState
-from ..params import RobotParams, Surface, normal_loads
+from ..params import PAPER_MODE, RobotParams, Surface, normal_loads
 from ..rigid import simulate_rigid, simulate_rigid_trace
 
 Progress = Callable[[str], None]
@@ -620,7 +620,7 @@ def run_studies(cfg: Config, *, progress: Progress | None = None) -> Studies:
     The :class:`Studies`: values for the claims and the report, runs and traces for the figures.
     """
     say = progress if progress is not None else (lambda message: None)
-    robot = RobotParams()
+    robot = RobotParams(**PAPER_MODE)  # the paper's planar model: no load transfer between the feet
     surface = Surface()
     runs = Runs(robot, surface)  # package defaults: heading held
     free = Runs(robot, surface, FREE_YAW)  # the paper's free yaw, for the heading study only

@@ -11,14 +11,15 @@ from hypothesis import strategies as st
 from hexcot.costmodel import _kernels as K
 from hexcot.costmodel.compliant import SimOptions, pack_params, simulate, simulate_batch, simulate_trace
 from hexcot.costmodel.errors import ParameterError
-from hexcot.costmodel.params import RobotParams, Surface
+from hexcot.costmodel.params import PAPER_MODE, RobotParams, Surface
 from hexcot.costmodel.rigid import simulate_rigid, simulate_rigid_trace
 
+PAPER = RobotParams(**PAPER_MODE)  # the paper's planar model (no load transfer): its claims are tested here
 STIFF = 1000.0
 STIFF_OPTIONS = SimOptions(n_sub=6000)
 
 
-STIFF_ROBOT, STIFF_SURFACE = RobotParams().stiffened(STIFF), Surface(0.5, 100.0 * STIFF)
+STIFF_ROBOT, STIFF_SURFACE = PAPER.stiffened(STIFF), Surface(0.5, 100.0 * STIFF)
 
 
 def stiff_limit(slope):
@@ -49,14 +50,14 @@ def test_return_map_lands_on_the_friction_circle_with_slip_along_the_force(fl, f
 
 
 def test_energy_balance_from_rest_meets_the_paper_and_its_aim():
-    r = simulate(slope=0.2)
+    r = simulate(PAPER, slope=0.2)
     assert r.converged and r.feasible
     assert r.balance_error_max < 5e-4  # the paper's aim of 0.05 %; its own simulation: 0.4 %
     assert r.balance_error < 5e-5
 
 
 def test_energy_balance_converges_as_the_step_shrinks():
-    errs = [simulate(slope=0.2, options=SimOptions(n_sub=n)).balance_error for n in (50, 100, 200)]
+    errs = [simulate(PAPER, slope=0.2, options=SimOptions(n_sub=n)).balance_error for n in (50, 100, 200)]
     assert errs[0] > errs[1] > errs[2]
     # Velocity Verlet and the trapezoidal torque integral are second order: halving dt divides the error ~4x.
     assert errs[0] / errs[1] > 3 and errs[1] / errs[2] > 3
@@ -64,7 +65,7 @@ def test_energy_balance_converges_as_the_step_shrinks():
 
 def test_without_slip_all_input_goes_to_springs_and_motion():
     # With a friction coefficient too high to slip, the sliding work is exactly zero and the balance still holds.
-    r = simulate(surface=Surface(mu=50.0, k_s=100.0), slope=0.0)
+    r = simulate(PAPER, surface=Surface(mu=50.0, k_s=100.0), slope=0.0)
     assert r.feasible
     assert np.all(r.ledger[:, K.L_SLIDING] == 0.0)
     assert r.balance_error_max < 5e-4
@@ -101,49 +102,49 @@ def test_stiff_limit_torque_trace_matches_rigid_over_five_cycles():
 
 def test_compliant_cot_below_rigid_on_small_slopes_above_on_large():
     # Paper Sec. V.B: compliant COT slightly lower than rigid for small slopes, substantially larger for large.
-    assert simulate(slope=0.1).cot < simulate_rigid(slope=0.1).cot
-    assert simulate(slope=0.35).cot > simulate_rigid(slope=0.35).cot
+    assert simulate(PAPER, slope=0.1).cot < simulate_rigid(slope=0.1).cot
+    assert simulate(PAPER, slope=0.35).cot > simulate_rigid(slope=0.35).cot
 
 
 def test_elastic_losses_are_a_tenth_to_a_sixth_of_the_input():
     # Paper: elastic losses 10-15 % of the input; hexcot finds 14 % on the level and 10 % at slope 0.2.
     for slope, lo, hi in ((0.0, 0.10, 0.17), (0.2, 0.08, 0.15)):
-        f = simulate(slope=slope).fractions["elastic"]
+        f = simulate(PAPER, slope=slope).fractions["elastic"]
         assert lo < f < hi
 
 
 def test_cot_nearly_independent_of_frequency():
-    cots = [simulate(RobotParams(freq=f), slope=0.2).cot for f in (5.0, 10.0, 20.0)]
+    cots = [simulate(RobotParams(freq=f, **PAPER_MODE), slope=0.2).cot for f in (5.0, 10.0, 20.0)]
     assert max(cots) / min(cots) - 1 < 0.06
 
 
 def test_steady_speed_about_nominal_on_level_ground():
-    r = simulate(slope=0.0)
+    r = simulate(PAPER, slope=0.0)
     assert r.speed_mps == pytest.approx(0.4, rel=0.03)  # the paper: roughly 0.4 m/s
     assert np.abs(r.ledger[:, K.L_YAW_END]).max() < 0.05  # alternating tripods keep it straight
 
 
 def test_infeasible_slopes():
-    up = simulate(slope=0.5)
+    up = simulate(PAPER, slope=0.5)
     assert not up.feasible and up.status == "stalled" and math.isinf(up.cot) and math.isinf(up.coc)
-    down = simulate(slope=-0.6)
+    down = simulate(PAPER, slope=-0.6)
     assert not down.feasible and down.status == "runaway"
-    assert simulate(slope=0.0).coc == math.inf  # no height gained
+    assert simulate(PAPER, slope=0.0).coc == math.inf  # no height gained
 
 
 def test_regeneration_only_matters_when_braking():
-    down = simulate(slope=-0.2)
+    down = simulate(PAPER, slope=-0.2)
     assert down.cot < down.cot_no_regen
-    up = simulate(slope=0.2)
+    up = simulate(PAPER, slope=0.2)
     assert up.cot_no_regen >= up.cot
 
 
 def test_batch_equals_single_runs():
     cases = [(0.0, Surface(0.5, 100.0)), (0.2, Surface(0.8, 1e4)), (0.5, Surface(0.5, 100.0))]
-    params = np.array([pack_params(RobotParams(), s, lam) for lam, s in cases])
+    params = np.array([pack_params(PAPER, s, lam) for lam, s in cases])
     batch = simulate_batch(params)
     for i, (lam, s) in enumerate(cases):
-        single = simulate(surface=s, slope=lam)
+        single = simulate(PAPER, surface=s, slope=lam)
         n = batch.steps[i]
         assert n == single.ledger.shape[0]
         np.testing.assert_array_equal(batch.ledgers[i, :n], single.ledger)
@@ -151,9 +152,9 @@ def test_batch_equals_single_runs():
 
 def test_bad_inputs():
     with pytest.raises(ParameterError, match="'slope'"):
-        simulate(slope=math.nan)
+        simulate(PAPER, slope=math.nan)
     with pytest.raises(ParameterError, match="'slope'"):
-        simulate(slope=2.0)
+        simulate(PAPER, slope=2.0)
     with pytest.raises(ParameterError, match="'n_sub'"):
         SimOptions(n_sub=0)
     with pytest.raises(ParameterError, match="'params'"):
@@ -161,19 +162,19 @@ def test_bad_inputs():
 
 
 def test_heading_hold_keeps_yaw_zero_and_free_yaw_drifts_uphill():
-    held = simulate(slope=0.3)
+    held = simulate(PAPER, slope=0.3)
     assert np.all(held.ledger[:, K.L_YAW_END] == 0.0)
-    free = simulate(slope=0.3, options=SimOptions(heading_hold=False, min_cycles=40))
+    free = simulate(PAPER, slope=0.3, options=SimOptions(heading_hold=False, min_cycles=40))
     yaw = np.abs(free.ledger[1::2, K.L_YAW_END])
     assert yaw[-1] > 5 * yaw[2]  # the free heading is unstable on a slope (docs/model.md, item 13)
-    level = simulate(slope=0.0, options=SimOptions(heading_hold=False, min_cycles=40))
+    level = simulate(PAPER, slope=0.0, options=SimOptions(heading_hold=False, min_cycles=40))
     assert np.abs(level.ledger[1::2, K.L_YAW_END]).max() < 0.05  # and neutral on the level
     # Before the drift grows, the two agree closely.
-    assert held.cot == pytest.approx(simulate(slope=0.3, options=SimOptions(heading_hold=False)).cot, rel=0.02)
+    assert held.cot == pytest.approx(simulate(PAPER, slope=0.3, options=SimOptions(heading_hold=False)).cot, rel=0.02)
 
 
 def test_heading_hold_makes_speed_fall_smoothly_to_the_critical_slope():
-    speeds = [simulate(slope=s).speed_mps for s in (0.396, 0.400, 0.404, 0.408)]
+    speeds = [simulate(PAPER, slope=s).speed_mps for s in (0.396, 0.400, 0.404, 0.408)]
     assert all(v > 0 for v in speeds) and np.all(np.diff(speeds) < 0)
 
 

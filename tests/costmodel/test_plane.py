@@ -1,0 +1,127 @@
+"""Slopes are surfaces: the compliant model on a plane (incline, course), with load transfer, a held course
+(crab), and the three reasons a point is infeasible. Closed forms where there are any; today's 1-D model as a
+regression fixture on the fall line."""
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hexcot.costmodel import ParameterError, RobotParams, Surface, simulate
+from hexcot.costmodel import _kernels as K
+from hexcot.costmodel.compliant import Plane, pack_params, plane_of
+from hexcot.costmodel.params import PAPER_MODE, G
+
+FIXTURE = json.loads((Path(__file__).parent / "fixtures" / "course0_regression.json").read_text())
+PAPER = RobotParams(**PAPER_MODE)
+
+
+@pytest.mark.parametrize("case", FIXTURE["cases"], ids=lambda c: f"{c['slope_rad']}-{c['mu']}-{c.get('freq_hz', 10)}")
+def test_fall_line_without_load_transfer_is_the_1d_model_bit_for_bit(case):
+    robot = PAPER.replace(freq=case.get("freq_hz", 10.0))
+    surface = Surface(case["mu"], case["k_s_n_per_m"])
+    lam = case["slope_rad"]
+    on_plane = simulate(robot, surface, incline=abs(lam), course=0 if lam >= 0 else math.pi)
+    for r in (simulate(robot, surface, lam), on_plane):
+        assert r.feasible == case["feasible"] and r.cycles == case["cycles"]
+        for key in ("speed_mps", "cot", "cot_no_regen", "coc", "input_j", "sliding_j", "gravity_j", "elastic_j"):
+            want = case[key]
+            got = getattr(r, key)
+            assert (not math.isfinite(got)) if want is None else got == want, key
+        assert r.crab == 0.0
+
+
+def test_plane_geometry_follows_the_conventions():
+    p = Plane(0.3, 1.0)
+    assert p.along_slope == pytest.approx(math.atan(math.tan(0.3) * math.cos(1.0)), rel=1e-15)
+    assert p.cross_slope == pytest.approx(math.atan(math.tan(0.3) * math.sin(1.0)), rel=1e-15)
+    sa, sl, cn = p.gravity_components()
+    # Per metre walked in the plane the robot rises sin(incline) cos(c'); its map slope is the along-path slope.
+    assert sa == pytest.approx(math.sin(p.along_slope), rel=1e-12)
+    assert sa**2 + sl**2 == pytest.approx(math.sin(0.3) ** 2, rel=1e-12) and cn == math.cos(0.3)
+    assert Plane.from_slope(-0.2) == Plane(0.2, math.pi) and plane_of(0.2) == Plane(0.2, 0.0)
+    with pytest.raises(ParameterError, match="'incline' must be finite and >= 0"):
+        Plane(-0.1, 0.0)
+    with pytest.raises(ParameterError, match="not both"):
+        simulate(slope=0.1, incline=0.1)
+
+
+@pytest.mark.parametrize("course", [0.0, math.pi / 4, math.pi / 2, -math.pi / 2, 3 * math.pi / 4, math.pi])
+@pytest.mark.parametrize("mu", [0.3, 0.5])
+def test_static_sliding_limit_is_tan_incline_equal_mu_on_every_course(mu, course):
+    limit = math.atan(mu)
+    surface = Surface(mu, 100.0)
+    params = [pack_params(RobotParams(), surface, Plane(limit * f, course)) for f in (0.98, 1.02)]
+    below, above = (K.slides(p, K.LEGS, K.TRIPODS, 200, 3.0) for p in params)
+    assert not below and above
+    assert simulate(surface=surface, incline=limit * 1.02, course=course).reason == "slides"
+
+
+def test_tripod_loads_balance_the_weight_and_its_moments():
+    robot = RobotParams(com_height=0.02)
+    p = pack_params(robot, Surface(), Plane(0.3, 1.0))
+    loads = np.empty(3)
+    for tripod in K.TRIPODS:
+        for th in (0.0, -0.3):
+            K.tripod_loads(p, K.LEGS, tripod, th, loads)
+            x = K.LEGS[tripod, 0] * robot.hip_spacing
+            y = K.LEGS[tripod, 1] * robot.width / 2 + K.LEGS[tripod, 2] * robot.leg_length
+            f_world = robot.mass * G * np.array([p[K.P_SIN_ALONG], -p[K.P_SIN_LAT]])
+            c, s = math.cos(th), math.sin(th)
+            fb = np.array([c * f_world[0] + s * f_world[1], -s * f_world[0] + c * f_world[1]])
+            assert loads.sum() == pytest.approx(robot.mass * G * math.cos(0.3), rel=1e-12)
+            assert x @ loads == pytest.approx(-robot.com_height * fb[0], abs=1e-15)
+            assert y @ loads == pytest.approx(-robot.com_height * fb[1], abs=1e-15)
+    # No centre-of-mass height: the paper's 1/4, 1/2, 1/4 on any plane.
+    K.tripod_loads(pack_params(PAPER, Surface(), Plane(0.3, 1.0)), K.LEGS, K.TRIPODS[0], 0.0, loads)
+    n = PAPER.mass * G * math.cos(0.3)
+    np.testing.assert_allclose(loads, [0.25 * n, 0.5 * n, 0.25 * n], rtol=1e-15)
+
+
+@pytest.mark.parametrize(
+    "course, tan_limit",
+    [(math.pi / 2, "roll"), (0.0, "pitch")],
+)
+def test_a_tall_robot_tips_where_the_closed_form_says(course, tan_limit):
+    tall = RobotParams(com_height=0.05)
+    Y = tall.width / 2 + tall.leg_length
+    # Roll: the lone downhill-side foot unloads at tan(incline) = Y / h; pitch: the front outer foot at s / (2 h).
+    limit = math.atan(Y / tall.com_height if tan_limit == "roll" else tall.hip_spacing / (2 * tall.com_height))
+    surface = Surface(1.2, 100.0)  # friction enough that it would not slide first (atan 1.2 = 0.876 rad)
+    assert limit < math.atan(1.2)
+    for factor, tips in ((0.99, False), (1.01, True)):  # standing, heading along the course
+        p = pack_params(tall, surface, Plane(limit * factor, course))
+        assert (K.min_foot_load(p, K.LEGS, K.TRIPODS, 0.0) < 0) == tips
+    assert simulate(tall, surface, incline=limit * 1.01, course=course).reason == "tips"
+    # Walking, the crab into a cross-slope adds pitch to the roll, so the robot tips a little earlier than it
+    # would standing; well below the limit it walks.
+    assert simulate(tall, surface, incline=limit * 0.8, course=course).feasible
+
+
+def test_walking_across_a_slope_crabs_into_it_and_costs_more_than_level_ground():
+    level = simulate(slope=0.0)
+    prev = level.cot_no_regen
+    for incline in (0.1, 0.2, 0.3):
+        right = simulate(incline=incline, course=math.pi / 2)  # uphill on the right: turn right, into the slope
+        left = simulate(incline=incline, course=-math.pi / 2)
+        assert right.feasible and left.feasible
+        assert right.crab < 0 < left.crab
+        assert right.cot_no_regen > prev  # the steeper the cross-slope, the dearer the traverse
+        prev = right.cot_no_regen
+        # Mirror images within the asymmetry of the LT-first gait (measured: < 0.2 % in COT, 1e-3 rad in crab).
+        assert left.cot_no_regen == pytest.approx(right.cot_no_regen, rel=2e-3)
+        assert left.crab == pytest.approx(-right.crab, abs=2e-3)
+        # The course is held: no drift at steady state, and the energy balance still closes.
+        assert abs(right.ledger[-2:, K.L_DRIFT].sum()) < 1e-3 * right.distance_m
+        assert right.balance_error < 1e-3
+        # Across a slope most of the sliding is across the course.
+        assert right.sliding_lateral_j > right.sliding_along_j > 0
+
+
+def test_walking_on_a_cross_slope_the_robot_stalls_before_it_slides():
+    # At incline 0.44 rad on mu 0.5 the feet still hold a standing robot (tan 0.44 = 0.47 < 0.5) but walking
+    # across needs more lateral friction than the feet can give while they sweep: it cannot hold its course.
+    r = simulate(incline=0.44, course=math.pi / 2)
+    assert not r.feasible and r.reason == "stalls"
