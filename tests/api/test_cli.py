@@ -45,6 +45,34 @@ def test_sim_rigid_and_infeasible(capsys):
     assert "infeasible" in capsys.readouterr().out
 
 
+def test_sim_on_a_plane_prints_the_course_fields_and_the_reason(capsys):
+    from hexcot.costmodel import simulate
+
+    assert main(["sim", "--incline", "0.3", "--course", "1.5707963267948966", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    r = simulate(incline=0.3, course=1.5707963267948966)
+    assert out["incline_rad"] == 0.3 and out["crab_rad"] == r.crab < 0 and out["cot"] == r.cot
+    assert out["sliding_along_j"] + out["sliding_lateral_j"] == pytest.approx(out["sliding_j"], rel=1e-12)
+    assert main(["sim", "--incline", "0.47", "--course", "0.5"]) == 0
+    assert "infeasible (slides)" in capsys.readouterr().out
+    assert main(["sim", "--incline", "0.2"]) == 0  # course 0: the fall line, as --slope 0.2
+    assert "slope 0.2 rad" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["sim", "--course", "1"], "--course goes with --incline"),
+        (["sim", "--slope", "0.1", "--incline", "0.1"], "not both"),
+        (["sim", "--rigid", "--incline", "0.1"], "--rigid"),
+        (["sim", "--incline", "-0.1"], "'incline' must be finite and >= 0"),
+    ],
+)
+def test_sim_plane_flags_that_do_not_go_together(argv, message, capsys):
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     "argv, flag",
     [
