@@ -10,10 +10,14 @@ how much and why. The paper's free yaw (eq. 8, ``heading_hold=False``) appears o
 explains that default: the growth of a free heading on slopes, and free vs held heading side by side (critical
 slope, monotonicity of feasibility, COT, speed near the critical slope).
 
+One section goes beyond the paper: slopes as surfaces (Figs. 10-12), hexcot's default robot (``RobotParams()``,
+with its load transfer) walking on a plane at any course: COT, speed and crab against the course, and where it
+stalls, slides or tips (docs/model.md items 15-19). The paper's figures and claims keep the paper's planar robot.
+
 The package is split at its seams:
 
 * :mod:`~hexcot.costmodel.reproduce.studies`: the computations (sweep resolution, memoised runs, every study);
-* :mod:`~hexcot.costmodel.reproduce.figures`: Figs. 3-9, drawn on bare matplotlib Figures (no pyplot);
+* :mod:`~hexcot.costmodel.reproduce.figures`: Figs. 3-12, drawn on bare matplotlib Figures (no pyplot);
 * :mod:`~hexcot.costmodel.reproduce.claims`: the paper's claims as data, and their evaluation;
 * :mod:`~hexcot.costmodel.reproduce.report`: the Markdown report (prose in ``report.md.tmpl``) and the JSON.
 
@@ -40,12 +44,13 @@ __all__ = ["FIGURES", "reproduce"]
 
 
 def reproduce(out_dir: str | os.PathLike[str], quick: bool = False, *, progress: Progress | None = None) -> Path:
-    """Recompute the paper's Figs. 3-9 and claims; write figures, reproduction.md and reproduction.json.
+    """Recompute the paper's Figs. 3-9 and claims, and hexcot's slopes as surfaces (Figs. 10-12); write figures,
+    reproduction.md and reproduction.json.
 
     Parameters
     ----------
     out_dir : Output directory (created); figures go to ``out_dir/figures/``.
-    quick : Coarser sweeps (for tests, about 10 s); the full run takes about 20 s.
+    quick : Coarser sweeps (for tests, about 13 s); the full run takes about 25 s.
     progress : Called with one short line of text per stage (each study, each figure), e.g. ``progress=print``;
         None (the default) keeps the library quiet.
 

@@ -1,4 +1,5 @@
-"""The paper's Figs. 3-9, drawn from the studies' results (one function per figure, one PNG each).
+"""The paper's Figs. 3-9 and hexcot's slopes as surfaces (Figs. 10-12), drawn from the studies' results (one
+function per figure, one PNG each).
 
 Each figure is a bare :class:`matplotlib.figure.Figure` on its own ``FigureCanvasAgg`` (as
 :mod:`hexcot.planner.plot` does): no pyplot, so drawing never switches the backend of a notebook or a GUI that
@@ -32,19 +33,29 @@ FIGURES = (
     "fig7_elastic.png",
     "fig8_energy_by_factor.png",
     "fig9_cot_vs_freq.png",
+    "fig10_cot_vs_course.png",
+    "fig11_feasible_region.png",
+    "fig12_crab.png",
 )
-"""File names of Figs. 3-9 in ``OUT/figures/``, in the paper's order (the report links them by these names)."""
+"""File names of the figures in ``OUT/figures/`` (the report links them by these names): the paper's Figs. 3-9
+in its order, then hexcot's slopes as surfaces, Figs. 10-12 (not in the paper)."""
 
 DPI = 120  # resolution of the PNGs [dots per inch]
 
 
-def _figure(figsize: tuple[float, float], nrows: int = 1, ncols: int = 1, **subplots_kw: Any) -> tuple[Any, Any]:
-    """A new Figure with its own Agg canvas and its axes (as ``pyplot.subplots`` returns them, without pyplot)."""
+def _new_figure(figsize: tuple[float, float]) -> Any:
+    """A new, empty Figure on its own Agg canvas (no pyplot)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=figsize)
     FigureCanvasAgg(fig)
+    return fig
+
+
+def _figure(figsize: tuple[float, float], nrows: int = 1, ncols: int = 1, **subplots_kw: Any) -> tuple[Any, Any]:
+    """A new Figure with its own Agg canvas and its axes (as ``pyplot.subplots`` returns them, without pyplot)."""
+    fig = _new_figure(figsize)
     return fig, fig.subplots(nrows, ncols, **subplots_kw)
 
 
@@ -296,8 +307,179 @@ def fig9_cot_vs_freq(path: PathLike, freq: dict) -> Path:
     return atomic_savefig(fig, path, dpi=DPI)
 
 
+# ------------------------------------------------------------------------------ slopes as surfaces (not in the paper)
+REASON_COLORS = {"feasible": "#9fd89f", "stalls": "#f2b25c", "slides": "#d9534f", "tips": "#8e6bbf"}
+"""Fill colour of each label of the feasible region (Fig. 11)."""
+
+
+def _incline_colors(inclines: list[float]) -> dict[str, Any]:
+    """One colour per incline (key as the study writes it), light to dark with the incline."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["viridis"]
+    n = len(inclines)
+    return {f"{i:g}": cmap(0.85 * (1 - k / max(n - 1, 1))) for k, i in enumerate(inclines)}
+
+
+def _course_ticks(ax: Any) -> None:
+    """Course axis in rad from 0 (up) to pi (down), ticked at multiples of pi/4."""
+    ax.set_xticks([k * math.pi / 4 for k in range(5)])
+    ax.set_xticklabels(["0\n(up)", "pi/4", "pi/2\n(across)", "3pi/4", "pi\n(down)"])
+    ax.set_xlim(0.0, math.pi)
+
+
+def fig10_cot_vs_course(path: PathLike, surf: dict) -> Path:
+    """Fig. 10: COT (no regeneration) [-] against the course on a plane, a polar plot with one curve per incline
+    (``surf`` as :func:`~hexcot.costmodel.reproduce.studies.surfaces_study` returns it). Courses 0..pi are
+    computed; -c is drawn as the mirror of c. Returns ``path``."""
+    fig = _new_figure((8.5, 8.5))
+    ax = fig.add_subplot(projection="polar")
+    ax.set_theta_zero_location("N")  # the map with the uphill fall line at the top
+    rmax = 0.0
+    colors = _incline_colors(surf["inclines"])
+    for key, rows in surf["curves"].items():
+        c = np.array([r["course"] for r in rows])
+        cot = np.array([r["cot_no_regen"] if r["feasible"] else np.nan for r in rows])
+        rmax = max(rmax, float(np.nanmax(cot)))
+        ax.plot(c, cot, "o-", color=colors[key], ms=3.5, lw=1.6, label=f"incline {key} rad")
+        ax.plot(-c, cot, "-", color=colors[key], lw=1.0, alpha=0.55)
+        bad = ~np.isfinite(cot)
+        if bad.any():
+            ax.plot(
+                c[bad], np.full(bad.sum(), rmax), "x", color=colors[key], ms=8, mew=2, label=f"{key} rad: infeasible"
+            )
+    th = np.linspace(-math.pi, math.pi, 361)
+    ax.plot(th, np.full_like(th, surf["level"]["cot_no_regen"]), "k--", lw=1.0, label="level ground")
+    ax.set_rscale("function", functions=(np.sqrt, np.square))
+    ticks = [t for t in (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0) if t <= 1.15 * rmax]
+    ax.set_rticks(ticks)
+    ax.set_yticklabels([f"{t:g}" for t in ticks], fontsize=8)
+    ax.set_rlim(0.0, 1.15 * rmax)
+    ax.set_rlabel_position(200)
+    names = [
+        "0\nup",
+        "pi/4",
+        "pi/2 across\n(uphill on\nthe right)",
+        "3pi/4",
+        "pi\ndown",
+        "-3pi/4",
+        "-pi/2\nacross",
+        "-pi/4",
+    ]
+    ax.set_thetagrids(np.arange(0, 360, 45), names)
+    ax.legend(loc="lower left", bbox_to_anchor=(-0.16, -0.14), fontsize=8)
+    ax.set_title(
+        "Slopes as surfaces (not in the paper): COT (no regeneration) against the course\n"
+        f"default robot (load transfer, com_height {surf['robot']['com_height_m']:g} m), "
+        f"mu {surf['surface']['mu']:g}, k_s {surf['surface']['k_s_n_per_m']:g} N/m\n"
+        "map view, uphill at the top; r on a square-root scale; faint: the mirror course -c",
+        fontsize=10,
+        pad=30,
+    )
+    fig.tight_layout()
+    return atomic_savefig(fig, path, dpi=DPI)
+
+
+def fig11_feasible_region(path: PathLike, surf: dict) -> Path:
+    """Fig. 11: the (course, incline) plane coloured by what the model says there: feasible, stalls, slides or tips;
+    with the sliding limit atan(mu) and the fall line's stall limits at the same along-path slope. Returns
+    ``path``."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    reg = surf["region"]
+    names = list(REASON_COLORS)
+    code = np.array([[names.index(x) for x in row] for row in reg["labels"]], float)
+    c = np.array(reg["courses"])
+    inc = np.array(reg["inclines"])
+    fig, ax = _figure((10, 6.5))
+    cmap = ListedColormap([REASON_COLORS[n] for n in names])
+    ax.pcolormesh(_edges(c), _edges(inc), code, cmap=cmap, norm=BoundaryNorm(np.arange(-0.5, len(names)), cmap.N))
+    handles = [Patch(color=REASON_COLORS[n], label=f"{n} ({reg['counts'][n]} points)") for n in names]
+    atan_mu = surf["sliding"]["atan_mu"]
+    handles.append(ax.axhline(atan_mu, color="k", lw=1.6, label=f"atan(mu) = {atan_mu:.4f} rad: sliding limit"))
+    # The 1-D model (a table indexed by the along-path slope) stalls where atan(tan(incline) |cos(course)|)
+    # passes the fall line's limit, up (cos > 0) or down (cos < 0).
+    lim = surf["fall_line_limits"]
+    cc = np.linspace(0.0, math.pi, 721)
+    for name, sign, ls in (("up", 1.0, "--"), ("down", -1.0, ":")):
+        cos = sign * np.cos(cc)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            edge = np.where(cos > 0, np.arctan(math.tan(lim[name][0]) / cos), np.nan)
+        (h,) = ax.plot(
+            cc,
+            edge,
+            "k",
+            ls=ls,
+            lw=1.2,
+            label=f"1-D model at the along-path slope: stalls {name}hill beyond {lim[name][0]:.3f} rad",
+        )
+        handles.append(h)
+    _course_ticks(ax)
+    # Every point below the lowest infeasible incline is feasible: show the band above it, and say so.
+    lowest = float(np.nanmin([p["first_infeasible"] for p in reg["per_course"]]))
+    y0 = max(inc[0], math.floor(20 * (lowest - 0.06)) / 20)
+    ax.set_ylim(y0, inc[-1] + 0.5 * (inc[1] - inc[0]))
+    ax.set_xlabel("course on the map from the uphill fall line [rad] (-c mirrors c)")
+    ax.set_ylabel("incline of the plane [rad]")
+    ax.legend(handles=handles, fontsize=8, loc="lower center", framealpha=0.9)
+    ax.set_title(
+        "Slopes as surfaces (not in the paper): where the default robot can walk, mu "
+        f"{surf['surface']['mu']:g}, k_s {surf['surface']['k_s_n_per_m']:g} N/m\n"
+        f"grid {len(c)} courses x {len(inc)} inclines from {inc[0]:g} rad, each cell one run labelled by its reason; "
+        f"all feasible below {lowest:g} rad",
+        fontsize=10,
+    )
+    fig.tight_layout()
+    return atomic_savefig(fig, path, dpi=DPI)
+
+
+def _edges(x: np.ndarray) -> np.ndarray:
+    """Cell edges around the points ``x`` (midpoints, and half a step beyond the ends)."""
+    mid = 0.5 * (x[1:] + x[:-1])
+    return np.r_[x[0] - (mid[0] - x[0]), mid, x[-1] + (x[-1] - mid[-1])]
+
+
+def fig12_crab(path: PathLike, surf: dict) -> Path:
+    """Fig. 12: (a) crab angle [rad] and (b) speed along the course [m/s] against the course, one curve per
+    incline. Returns ``path``."""
+    fig, (a, b) = _figure((13, 5.5), 1, 2)
+    colors = _incline_colors(surf["inclines"])
+    for key, rows in surf["curves"].items():
+        c = np.array([r["course"] for r in rows])
+        ok = np.array([r["feasible"] for r in rows])
+        crab = np.array([r["crab"] if r["feasible"] else np.nan for r in rows])
+        speed = np.array([r["speed_mps"] if r["feasible"] else np.nan for r in rows])
+        a.plot(c, crab, "o-", color=colors[key], ms=3.5, lw=1.5, label=f"incline {key} rad")
+        b.plot(c, speed, "o-", color=colors[key], ms=3.5, lw=1.5, label=f"incline {key} rad")
+        if not ok.all():
+            for ax in (a, b):
+                ax.plot(
+                    c[~ok], np.zeros((~ok).sum()), "x", color=colors[key], ms=8, mew=2, label=f"{key} rad: infeasible"
+                )
+    b.axhline(surf["level"]["speed_mps"], color="k", ls="--", lw=1, label="level ground")
+    a.axhline(0.0, color="0.5", lw=0.6)
+    a.set_ylabel("crab: heading minus course [rad]")
+    a.set_title("(a) crab angle that holds the course (< 0: turned right, into the slope)")
+    b.set_ylabel("speed along the course [m/s]")
+    b.set_title("(b) speed along the course")
+    b.set_ylim(0.0, None)
+    for ax in (a, b):
+        _course_ticks(ax)
+        ax.set_xlabel("course on the map from the uphill fall line [rad]")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(
+        "Slopes as surfaces (not in the paper): holding a course across the slope, default robot (load transfer), "
+        f"mu {surf['surface']['mu']:g}, k_s {surf['surface']['k_s_n_per_m']:g} N/m"
+    )
+    fig.tight_layout()
+    return atomic_savefig(fig, path, dpi=DPI)
+
+
 def draw_figures(studies: Studies, figdir: PathLike, *, progress: Progress | None = None) -> list[Path]:
-    """Draw Figs. 3-9 from ``studies`` into ``figdir`` (which must exist) as :data:`FIGURES`; returns their paths."""
+    """Draw the figures from ``studies`` into ``figdir`` (which must exist) as :data:`FIGURES`; returns their
+    paths."""
     say = progress if progress is not None else (lambda message: None)
     figdir = Path(figdir)
     v, robot = studies.values, studies.robot
@@ -310,6 +492,9 @@ def draw_figures(studies: Studies, figdir: PathLike, *, progress: Progress | Non
         lambda p: fig7_elastic(p, studies.elastic_trace, robot, studies.elastic_step),
         lambda p: fig8_energy_by_factor(p, v["sweep"], crit, v["crossover"]),
         lambda p: fig9_cot_vs_freq(p, v["frequency"]),
+        lambda p: fig10_cot_vs_course(p, v["surfaces"]),
+        lambda p: fig11_feasible_region(p, v["surfaces"]),
+        lambda p: fig12_crab(p, v["surfaces"]),
     )
     paths = []
     for name, fn in zip(FIGURES, draw, strict=True):

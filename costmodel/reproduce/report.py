@@ -10,6 +10,7 @@ results (where the report says "steadily" or "(not monotonically)", for instance
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 from importlib import resources
 from string import Template
 
@@ -60,6 +61,7 @@ def render_markdown(
     fields |= _elastic_step(values)
     fields["frequency_rows"] = _frequency_rows(values["frequency"])
     fields |= _heading(values, cfg)
+    fields |= _surfaces(values["surfaces"])
     return template().substitute(fields) + "\n"
 
 
@@ -294,9 +296,178 @@ def _heading(v: dict, cfg: Config) -> dict:
     return out
 
 
+def _course(c: float) -> str:
+    """A course [rad] as a multiple of pi when it is one of the grid's (``"pi/12"``, ``"3pi/4"``), else decimal."""
+    f = Fraction(c / math.pi).limit_denominator(48)
+    if abs(float(f) * math.pi - c) > 1e-9:
+        return f"{c:.4f}"
+    if f == 0:
+        return "0"
+    top = "pi" if f.numerator == 1 else f"{f.numerator}pi"
+    return top if f.denominator == 1 else f"{top}/{f.denominator}"
+
+
+def _surfaces(sf: dict) -> dict:
+    """'Slopes as surfaces': COT, speed and crab against the course, and the feasible region (Figs. 10-12)."""
+    ref, reg, sl, lim = sf["reference"], sf["region"], sf["sliding"], sf["fall_line_limits"]
+    keys = list(sf["curves"])
+    curves = [sf["curves"][k] for k in keys]
+    out: dict = {
+        "surf_com_height": f"{sf['robot']['com_height_m']:g}",
+        "surf_mu": f"{sf['surface']['mu']:g}",
+        "surf_k_s": f"{sf['surface']['k_s_n_per_m']:g}",
+        "surf_n_runs": sf["n_runs"],
+        "surf_inclines": slopes(sf["inclines"]),
+        "surf_n_courses": len(sf["courses"]),
+        "surf_course_step": _course(sf["courses"][1]),
+        "surf_cot_head": " | ".join(f"COT at {k} rad (1-D)" for k in keys),
+        "surf_cot_rule": "|---" * (len(keys) + 2) + "|",
+        "surf_crab_head": " | ".join(f"crab at {k} [rad]" for k in keys)
+        + " | "
+        + " | ".join(f"speed at {k} [m/s]" for k in keys),
+        "surf_crab_rule": "|---" * (2 * len(keys) + 1) + "|",
+    }
+    cot_rows, crab_rows = [], []
+    for i, c in enumerate(sf["courses"]):
+        rows = [cv[i] for cv in curves]
+        cot_rows.append(
+            f"| {_course(c)} | {math.degrees(c):.0f} | "
+            + " | ".join(
+                (f"{num(r['cot_no_regen'], '.4f')} ({num(r['fall_line_cot_no_regen'], '.4f')})")
+                if r["feasible"]
+                else f"{r['reason']} ({num(r['fall_line_cot_no_regen'], '.4f')})"
+                for r in rows
+            )
+            + " |"
+        )
+        crab_rows.append(
+            f"| {_course(c)} | "
+            + " | ".join(num(r["crab"], "+.4f") if r["feasible"] else r["reason"] for r in rows)
+            + " | "
+            + " | ".join(num(r["speed_mps"], ".3f") if r["feasible"] else r["reason"] for r in rows)
+            + " |"
+        )
+    out["surf_cot_rows"] = _table(cot_rows)
+    out["surf_crab_rows"] = _table(crab_rows)
+
+    out |= {
+        "surf_level_cot": f"{sf['level']['cot_no_regen']:.4f}",
+        "surf_level_speed": f"{sf['level']['speed_mps']:.3f}",
+        "surf_ref": f"{ref['incline']:g}",
+        "surf_up_cot": f"{ref['up']['cot_no_regen']:.4f}",
+        "surf_across_cot": f"{ref['across']['cot_no_regen']:.4f}",
+        "surf_down_cot": (
+            "0 (no positive motor work: gravity drives the robot)"
+            if ref["down"]["cot_no_regen"] == 0
+            else num(ref["down"]["cot_no_regen"], ".2g")
+        ),
+        "surf_up_speed": f"{ref['up']['speed_mps']:.3f}",
+        "surf_across_speed": f"{ref['across']['speed_mps']:.3f}",
+        "surf_down_speed": f"{ref['down']['speed_mps']:.3f}",
+        "surf_across_vs_level": f"{ref['across_vs_level']:.2f}",
+        "surf_across_vs_up": pct(ref["across_vs_up"], ".0f"),
+        "surf_across_crab": f"{ref['across']['crab']:.3f}",
+        "surf_across_lateral": pct(ref["across"]["sliding_lateral_share"], ".0f"),
+        "surf_mirror_cot": pct(abs(sf["mirror"]["cot_rel"]), ".2f"),
+        "surf_mirror_crab": num(sf["mirror"]["crab_sum"], ".1e"),
+        "surf_crab_max": f"{sf['largest_crab']['crab']:.3f}",
+        "surf_crab_max_deg": f"{math.degrees(abs(sf['largest_crab']['crab'])):.0f}",
+        "surf_crab_max_incline": f"{sf['largest_crab']['incline']:g}",
+        "surf_crab_max_course": _course(sf["largest_crab"]["course"]),
+    }
+
+    # The feasible region.
+    inc, courses = reg["inclines"], reg["courses"]
+    out["surf_grid"] = (
+        f"{len(courses)} courses 0..pi (step {_course(courses[1])}) x {len(inc)} inclines {inc[0]:g}..{inc[-1]:g} rad "
+        f"(step {inc[1] - inc[0]:g})"
+    )
+    counts = reg["counts"]
+    out["surf_counts"] = ", ".join(f"{n} {name}" for name, n in counts.items())
+    every = sl["slides_from_min"] == sl["slides_from_max"]
+    out["surf_slides"] = (
+        f"on every course the feet hold the robot at {sl['holds_up_to']:g} rad and it slides from "
+        f"{sl['slides_from_min']:g} rad"
+        if every
+        else f"the feet hold the robot up to {sl['holds_up_to']:g} rad and it slides from {sl['slides_from_min']:g} "
+        f"to {sl['slides_from_max']:g} rad depending on the course"
+    )
+    brackets = all(p["holds_at"] < sl["atan_mu"] < p["slides_from"] for p in reg["per_course"])
+    out["surf_slides_bracket"] = (
+        f"so on every course the grid brackets atan(mu) = {sl['atan_mu']:.4f}: the sliding limit does not depend on "
+        "the course (docs/model.md item 18)"
+        if brackets
+        else f"which does not bracket atan(mu) = {sl['atan_mu']:.4f} on every course"
+    )
+    out["surf_atan_mu"] = f"{sl['atan_mu']:.4f}"
+    out["surf_fall_up"] = f"{lim['up'][0]:.4f}"
+    out["surf_fall_down"] = f"{lim['down'][0]:.4f}"
+    out["surf_fall_beyond"] = "; ".join(
+        f"just beyond the limit {name} the run from rest ends '{b['status']}' after {b['cycles']} cycles at "
+        f"{round(b['speed_mps'], 2) + 0.0:.2f} m/s"  # + 0.0: no "-0.00"
+        for name, b in (("up", lim["up_beyond"]), ("down", lim["down_beyond"]))
+        if b is not None
+    )
+    across = min(reg["per_course"], key=lambda p: abs(p["course"] - 0.5 * math.pi))
+    out["surf_across_up_to"] = num(across["feasible_up_to"], "g")
+    out["surf_across_first"] = (
+        f"{num(across['first_infeasible'], 'g')} rad ({across['first_infeasible_reason']})"
+        if across["first_infeasible_reason"]
+        else "nowhere on the grid"
+    )
+    lowest = min(reg["per_course"], key=lambda p: p["first_infeasible"])
+    out["surf_lowest_bad"] = (
+        f"{lowest['first_infeasible']:g} rad (course {_course(lowest['course'])}, {lowest['first_infeasible_reason']})"
+    )
+    out["surf_stall_status"] = ", ".join(f"{n} {st}" for st, n in reg["stall_status"].items()) or "none"
+    out["surf_mono_incline"] = (
+        "monotone in the incline on every course (feasible up to an edge, infeasible above it)"
+        if reg["monotone_in_incline"]
+        else "not monotone in the incline on every course: feasible again above the first infeasible incline at "
+        + "; ".join(
+            f"course {_course(p['course'])}: {slopes(p['feasible_above'])}"
+            for p in reg["per_course"]
+            if p["feasible_above"]
+        )
+    )
+    split = [q for q in reg["per_incline"] if len(q["feasible_courses"]) > 1]
+    if split:
+        parts = []
+        for q in split:
+            spans = " and ".join(
+                _course(a) if a == b else f"{_course(a)}..{_course(b)}" for a, b in q["feasible_courses"]
+            )
+            gap = q["gaps"]
+            how = sorted({g["status"] for g in gap})
+            parts.append(
+                f"at {q['incline']:g} rad the robot walks on courses {spans}, not on the "
+                f"{len(gap)} courses between ({', '.join(how)}; speed there "
+                f"{min(g['speed_mps'] for g in gap):.3f}..{max(g['speed_mps'] for g in gap):.3f} m/s, heading still "
+                f"swinging by {min(g['crab_swing'] for g in gap):.2f}..{max(g['crab_swing'] for g in gap):.2f} rad "
+                "over the last ten cycles)"
+            )
+        out["surf_mono_course"] = (
+            "**not monotone in the course**: "
+            + "; ".join(parts)
+            + ". Just off the fall line the crab that holds the course does not settle, although the robot still "
+            "advances, while straight up, where no crab is needed (the fall line is not corrected), it reaches a "
+            "steady gait: 'stalls' there means 'no steady state', not 'stopped'"
+        )
+    else:
+        out["surf_mono_course"] = "monotone in the course at every incline on this grid (one feasible span of courses)"
+    wp = reg["one_d_would_pass"]
+    out["surf_1d_stalls"] = len(wp["stalls"])
+    out["surf_1d_slides"] = len(wp["slides"])
+    out["surf_1d_reverse"] = len(wp["feasible"]) + len(wp["tips"])
+    bad = wp["stalls"] + wp["slides"]
+    out["surf_1d_lowest"] = f"{min(p[0] for p in bad):g} rad" if bad else "nowhere on the grid"
+    return out
+
+
 def json_payload(values: dict, claims: list[dict], cfg: Config, runtime_s: float) -> dict:
     """The content of ``reproduction.json`` (not yet JSON-clean: pass it through
-    :func:`hexcot.costmodel.util.jsonable`). The COC study's fine grid stays out."""
+    :func:`hexcot.costmodel.util.jsonable`). The COC study's fine grid stays out. ``surfaces`` is the slopes-as-
+    surfaces study (default robot, not the paper's: it is not among the paper's ``values``)."""
     v = values
     crit = v["critical_slope"]
     coc_public = {
@@ -330,4 +501,5 @@ def json_payload(values: dict, claims: list[dict], cfg: Config, runtime_s: float
             "fig7": v["fig7"],
             "sweep": v["sweep"],
         },
+        "surfaces": v["surfaces"],
     }

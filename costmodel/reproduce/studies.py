@@ -1,4 +1,5 @@
-"""The paper's studies, recomputed: energy balance, speed, critical slope, heading, COT/COC sweeps, torque, traces.
+"""The paper's studies, recomputed: energy balance, speed, critical slope, heading, COT/COC sweeps, torque, traces;
+and hexcot's slopes as surfaces (COT, speed and crab against the course; the feasible region on a plane).
 
 Every function here computes numbers and returns plain dicts (JSON-able after :func:`hexcot.costmodel.util.jsonable`)
 or model results; nothing draws or writes. :func:`run_studies` runs them all in the report's order and returns a
@@ -8,6 +9,7 @@ or model results; nothing draws or writes. :func:`run_studies` runs them all in 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
@@ -41,12 +43,26 @@ class Config:
     freqs: tuple
     n_subs: tuple
     near_critical: tuple  # extra points crit - d (Fig. 6 blow-up)
+    course_count: int  # slopes as surfaces: courses 0..pi of the COT, speed and crab curves (Figs. 10, 12)
+    region_course_count: int  # ... and of the feasible region (Fig. 11)
+    region_incline_step: float  # ... whose inclines run 0..REGION_MAX_INCLINE [rad]
 
     @classmethod
     def make(cls, quick: bool) -> Config:
         """The quick (test) or the full (docs/reproduction.md) resolution."""
         if quick:
-            return cls(True, 0.05, 0.01, 2e-3, (2.0, 5.0, 10.0, 20.0, 40.0), (25, 50, 100, 200, 400), (0.01,))
+            return cls(
+                True,
+                0.05,
+                0.01,
+                2e-3,
+                (2.0, 5.0, 10.0, 20.0, 40.0),
+                (25, 50, 100, 200, 400),
+                (0.01,),
+                course_count=5,
+                region_course_count=5,
+                region_incline_step=0.05,
+            )
         return cls(
             False,
             0.0125,
@@ -55,6 +71,11 @@ class Config:
             (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0, 40.0),
             (25, 50, 100, 200, 400, 800),
             (0.03, 0.01, 0.003, 0.001),
+            # Every run takes a few ms, so the region's grid can be finer than the curves' (pi/24, 0.01 rad):
+            # the sliding limit is then resolved to 0.01 rad and the course's stall edge to 7.5 degrees.
+            course_count=13,
+            region_course_count=25,
+            region_incline_step=0.01,
         )
 
 
@@ -581,6 +602,230 @@ def _elastic_step(robot: RobotParams, surface: Surface) -> tuple[Trace, int]:
     return trace, 2 * steady.cycles - 2
 
 
+# --------------------------------------------------------------------------------------------- slopes as surfaces
+SURFACE_INCLINES = (0.1, 0.2, 0.3, 0.4)  # inclines of the COT, speed and crab curves against the course [rad]
+REGION_MAX_INCLINE = 0.5  # the feasible region's inclines run 0..this, beyond atan(mu) = 0.4636 for mu 0.5 [rad]
+REFERENCE_INCLINE = 0.3  # the report's level traverse vs straight up [rad]
+ACROSS = 0.5 * math.pi  # course of a level traverse, uphill on the right [rad]
+
+
+class PlaneRuns:
+    """Memoised steady states of the compliant model on a plane (``incline``, ``course``), one robot and surface.
+
+    Course 0 and pi are the fall line, exactly the 1-D model at slope +-incline (docs/model.md item 17), so the
+    1-D model at an along-path slope is :meth:`fall_line` of that slope, from the same memo.
+    """
+
+    def __init__(self, robot: RobotParams, surface: Surface):
+        self.robot = robot
+        self.surface = surface
+        self._cache: dict = {}
+        self.count = 0
+
+    def get(self, incline: float, course: float) -> SteadyState:
+        """Steady state at ``incline`` and ``course`` [rad], run once and then remembered."""
+        key = (round(float(incline), 9), round(float(course), 9))
+        if key not in self._cache:
+            self._cache[key] = simulate(self.robot, self.surface, incline=float(incline), course=float(course))
+            self.count += 1
+        return self._cache[key]
+
+    def fall_line(self, slope: float) -> SteadyState:
+        """The 1-D model at along-path slope ``slope`` [rad] (positive uphill): the fall line of that incline."""
+        return self.get(abs(slope), 0.0 if slope >= 0 else math.pi)
+
+
+def along_slope(incline: float, course: float) -> float:
+    """Along-path slope of ``course`` on a plane of ``incline``, atan(tan(incline) cos(course)). [rad]"""
+    return math.atan(math.tan(incline) * math.cos(course))
+
+
+def _course_rows(pr: PlaneRuns, incline: float, courses: np.ndarray) -> list[dict]:
+    """COT, speed along the course and crab against the course at one incline; beside them the 1-D model's COT at
+    the same along-path slope (what a table indexed by that slope alone would say)."""
+    rows = []
+    for c in courses:
+        r = pr.get(incline, c)
+        lam = along_slope(incline, float(c))
+        rows.append(
+            {
+                "course": float(c),
+                "along_slope": lam,
+                "feasible": r.feasible,
+                "reason": r.reason,
+                "cot_no_regen": r.cot_no_regen,
+                "cot": r.cot,
+                "speed_mps": r.speed_mps if r.feasible else math.nan,
+                "crab": r.crab if r.feasible else math.nan,
+                "sliding_j": r.sliding_j,
+                "sliding_lateral_j": r.sliding_lateral_j,
+                "sliding_along_j": r.sliding_along_j,
+                "cycles": r.cycles,
+                "fall_line_cot_no_regen": pr.fall_line(lam).cot_no_regen,
+            }
+        )
+    return rows
+
+
+def _fall_line_limits(pr: PlaneRuns, tol: float) -> dict:
+    """Largest feasible incline straight up and straight down (bisection; the fall line is the 1-D model), and how
+    the run just beyond it ends."""
+    out: dict[str, Any] = {}
+    hi0 = math.atan(pr.surface.mu) + 0.05  # beyond atan(mu) the feet cannot hold the robot at all
+    for name, course in (("up", 0.0), ("down", math.pi)):
+
+        def feasible(incline: float, course: float = course) -> bool:
+            return pr.get(incline, course).feasible
+
+        if feasible(0.0) and not feasible(hi0):
+            lo, hi = _bisect(feasible, 0.0, hi0, tol)
+            beyond = pr.get(hi, course)
+            out[name] = [lo, hi]
+            out[f"{name}_beyond"] = {"status": beyond.status, "speed_mps": beyond.speed_mps, "cycles": beyond.cycles}
+        else:
+            out[name] = [math.nan, math.nan]
+            out[f"{name}_beyond"] = None
+    return out
+
+
+def _region(pr: PlaneRuns, cfg: Config, limits: dict) -> dict:
+    """Feasible / stalls / slides / tips on the (incline, course) grid, with what each course and incline shows."""
+    inclines = np.round(np.arange(0.0, REGION_MAX_INCLINE + 1e-9, cfg.region_incline_step), 6)
+    courses = np.linspace(0.0, math.pi, cfg.region_course_count)
+    labels = [[pr.get(i, c).reason or "feasible" for c in courses] for i in inclines]
+    lab = np.array(labels)
+    per_course = []
+    for j, c in enumerate(courses):
+        col = lab[:, j]
+        ok = col == "feasible"
+        first_bad = int(np.argmin(ok)) if not ok.all() else len(inclines)
+        sliding = np.where(col == "slides")[0]
+        per_course.append(
+            {
+                "course": float(c),
+                "feasible_up_to": float(inclines[first_bad - 1]) if first_bad > 0 else math.nan,
+                "first_infeasible": float(inclines[first_bad]) if first_bad < len(inclines) else math.nan,
+                "first_infeasible_reason": str(col[first_bad]) if first_bad < len(inclines) else None,
+                # feasible again above the first infeasible incline: feasibility not monotone in the incline
+                "feasible_above": [float(inclines[i]) for i in range(first_bad + 1, len(inclines)) if ok[i]],
+                "slides_from": float(inclines[sliding[0]]) if len(sliding) else math.nan,
+                "holds_at": float(inclines[sliding[0] - 1]) if len(sliding) and sliding[0] > 0 else math.nan,
+                "slides_above_onset": bool(len(sliding) and np.all(col[sliding[0] :] == "slides")),
+            }
+        )
+    per_incline: list[dict[str, Any]] = []
+    for k, i in enumerate(inclines):
+        spans = _intervals(courses, lab[k] == "feasible")
+        # Infeasible courses between two feasible spans (feasibility not monotone in the course), and how they end.
+        inside = [j for j, c in enumerate(courses) if spans and spans[0][0] < c < spans[-1][1]]
+        gaps = [pr.get(i, courses[j]) for j in inside if lab[k, j] != "feasible"]
+        per_incline.append(
+            {
+                "incline": float(i),
+                "feasible_courses": spans,
+                "gaps": [
+                    {
+                        "course": r.course,
+                        "status": r.status,
+                        "speed_mps": r.speed_mps,
+                        # how far the heading still swings over the last ten cycles of the run
+                        "crab_swing": float(np.ptp(r.ledger[-20:, K.L_YAW_END])),
+                    }
+                    for r in gaps
+                ],
+            }
+        )
+    # How the stalls end (the run's status: stalled, cycle cap, runaway, cannot hold the course).
+    stalls = [pr.get(i, c) for i in inclines for c in courses if pr.get(i, c).reason == "stalls"]
+    stall_status = {st: sum(r.status == st for r in stalls) for st in sorted({r.status for r in stalls})}
+    # Where the 1-D model at the same along-path slope (feasible from -down to +up, the fall line's limits:
+    # what a table indexed by that slope alone says) disagrees with the plane model.
+    up, down = limits["up"][0], limits["down"][0]
+    disagree: dict[str, list] = {"stalls": [], "slides": [], "tips": [], "feasible": []}
+    for k, i in enumerate(inclines):
+        for j, c in enumerate(courses):
+            lam = along_slope(float(i), float(c))
+            if (-down <= lam <= up) != (labels[k][j] == "feasible"):
+                disagree[labels[k][j]].append([float(i), float(c)])
+    return {
+        "inclines": inclines.tolist(),
+        "courses": courses.tolist(),
+        "labels": labels,
+        "counts": {r: int(np.sum(lab == r)) for r in ("feasible", "stalls", "slides", "tips")},
+        "per_course": per_course,
+        "per_incline": per_incline,
+        "monotone_in_incline": all(not pc["feasible_above"] for pc in per_course),
+        "monotone_in_course": all(len(pi["feasible_courses"]) <= 1 for pi in per_incline),
+        "stall_status": stall_status,
+        # [incline, course] points labelled so on the plane where the 1-D model at that along-path slope is
+        # feasible ("feasible": the reverse)
+        "one_d_would_pass": disagree,
+    }
+
+
+def surfaces_study(cfg: Config) -> dict:
+    """Slopes as surfaces: the default robot (with its load transfer, ``RobotParams()``) on the paper's surface.
+
+    COT (no regeneration), speed along the course and crab against the course at :data:`SURFACE_INCLINES`, and the
+    feasible region in the (incline, course) plane, each grid point labelled by :attr:`SteadyState.reason`.
+    Courses run 0 (straight up) .. pi (straight down); the mirror courses -c are the same up to the LT-first
+    gait's asymmetry (checked at one point, ``mirror``).
+    """
+    t0 = time.perf_counter()
+    robot, surface = RobotParams(), Surface()
+    pr = PlaneRuns(robot, surface)
+    courses = np.linspace(0.0, math.pi, cfg.course_count)
+    level = pr.get(0.0, 0.0)
+    curves = {f"{i:g}": _course_rows(pr, i, courses) for i in SURFACE_INCLINES}
+    limits = _fall_line_limits(pr, cfg.bisect_tol)
+    region = _region(pr, cfg, limits)
+
+    ref = REFERENCE_INCLINE
+    up, across, down = pr.get(ref, 0.0), pr.get(ref, ACROSS), pr.get(ref, math.pi)
+    mirror = pr.get(ref, -ACROSS)
+    feasible_rows = [(k, r) for k, rows in curves.items() for r in rows if r["feasible"]]
+    k_crab, r_crab = max(feasible_rows, key=lambda kr: abs(kr[1]["crab"]))
+    pc = region["per_course"]
+    return {
+        "robot": {"com_height_m": robot.com_height, "load_transfer": robot.com_height > 0},
+        "surface": {"mu": surface.mu, "k_s_n_per_m": surface.k_s},
+        "inclines": list(SURFACE_INCLINES),
+        "courses": courses.tolist(),
+        "level": {"cot_no_regen": level.cot_no_regen, "speed_mps": level.speed_mps},
+        "curves": curves,
+        "reference": {
+            "incline": ref,
+            "up": {"cot_no_regen": up.cot_no_regen, "speed_mps": up.speed_mps},
+            "across": {
+                "cot_no_regen": across.cot_no_regen,
+                "speed_mps": across.speed_mps,
+                "crab": across.crab,
+                "sliding_lateral_share": across.sliding_lateral_j / across.sliding_j,
+            },
+            "down": {"cot_no_regen": down.cot_no_regen, "speed_mps": down.speed_mps},
+            "across_vs_up": across.cot_no_regen / up.cot_no_regen,
+            "across_vs_level": across.cot_no_regen / level.cot_no_regen,
+        },
+        "mirror": {
+            "incline": ref,
+            "course": -ACROSS,
+            "cot_rel": mirror.cot_no_regen / across.cot_no_regen - 1.0,
+            "crab_sum": mirror.crab + across.crab,
+        },
+        "largest_crab": {"crab": r_crab["crab"], "incline": float(k_crab), "course": r_crab["course"]},
+        "fall_line_limits": limits,
+        "sliding": {
+            "atan_mu": math.atan(surface.mu),
+            "holds_up_to": float(np.nanmax([p["holds_at"] for p in pc])),
+            "slides_from_min": float(np.nanmin([p["slides_from"] for p in pc])),
+            "slides_from_max": float(np.nanmax([p["slides_from"] for p in pc])),
+        },
+        "region": region,
+        "n_runs": pr.count,
+        "runtime_s": time.perf_counter() - t0,
+    }
+
+
 # --------------------------------------------------------------------------------------------- all of them
 @dataclass(frozen=True)
 class Studies:
@@ -608,7 +853,8 @@ class Studies:
 
 
 def run_studies(cfg: Config, *, progress: Progress | None = None) -> Studies:
-    """Run every study with the paper's robot and surface (package defaults), in the report's order.
+    """Run every study with the paper's robot and surface (package defaults), in the report's order; the last,
+    slopes as surfaces (:func:`surfaces_study`), uses hexcot's default robot with its load transfer.
 
     Parameters
     ----------
@@ -667,6 +913,8 @@ def run_studies(cfg: Config, *, progress: Progress | None = None) -> Studies:
     energy_run = simulate(robot, surface, DEFAULT_SLOPE, options=SimOptions(min_cycles=6))
     elastic_trace, elastic_step = _elastic_step(robot, surface)
     v["fig7"] = _elastic_step_stats(elastic_trace, robot, surface, elastic_step)
+    say("slopes as surfaces: COT, speed and crab against the course; the feasible region (default robot)")
+    v["surfaces"] = surfaces_study(cfg)
     return Studies(cfg, robot, surface, runs, free, v, traces, energy_run, elastic_trace, elastic_step)
 
 
