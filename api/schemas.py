@@ -338,10 +338,18 @@ class SurfacesOut(BaseModel):
 
 
 class CotOut(BaseModel):
-    slope_rad: float
+    slope_rad: float = Field(description="the along-path slope atan(tan(incline) cos(course)) [rad]")
+    incline_rad: float = Field(description="the plane's inclination [rad] (|slope| on the fall line)")
+    course_rad: float = Field(description="the course from the uphill fall line [rad] (0 up, pi down)")
     mu: float
     k_s_n_per_m: float
     feasible: bool
+    reason: Literal["stalls", "slides", "tips"] | None = Field(
+        description="why the nearest grid point is infeasible (null: feasible): cannot advance on the course, the "
+        "feet cannot hold the robot on the plane, or a foot would lift"
+    )
+    crab_rad: float | None = Field(description="heading offset that holds the course [rad]; null: impassable")
+    critical_incline_rad: float = Field(description="steepest incline walkable on this course and surface [rad]")
     cot: float | None = Field(description="cost of transport without regeneration [-]; null: impassable")
     cot_regen: float | None = Field(description="cost of transport with braking work credited [-]")
     coc: float | None = Field(description="cost of climbing, eq. (22) [-]; null unless climbing and feasible")

@@ -1,14 +1,18 @@
-"""Benchmark the COT table: build time of the default grid, and lookup time for 1e6 points.
+"""Benchmark the COT table: build time of the default grid (incline x course x mu x k_s), and lookup time for
+1e6 points on planes.
 
 Baselines measured in the same run:
-  * build: the simulator run one grid point at a time in a plain loop (costmodel.compliant.simulate, one
-    thread), timed on a seeded random sample of grid points and extrapolated to the whole grid (the sample is
-    random so near-critical points, which need more cycles, are represented in proportion);
-  * lookup: scipy.interpolate.RegularGridInterpolator on the same arrays (linear, in slope, mu, log k_s).
+  * build: the simulator run one grid point at a time in a plain loop (hexcot.costmodel.simulate, one thread),
+    timed on a seeded random sample of grid points and extrapolated to the whole grid (the sample is random so
+    near-critical points, which need more cycles, are represented in proportion);
+  * lookup: scipy.interpolate.RegularGridInterpolator on the same arrays (linear, in incline, course, mu,
+    log k_s), compared where every corner of the query's cell is feasible (where the table's refined boundary
+    and RGI's plain cells coincide).
 
     python benchmarks/bench_table.py [--sample 400] [--lookups 1000000]
 
-Targets (issue 3): the full default grid in <= 30 s using both cores; 1e6 lookups in <= 0.2 s.
+Targets (issue 11): the full default grid in <= 120 s using both cores; 1e6 lookups in <= 0.4 s (issue 3 had
+0.2 s for the 3-D table).
 """
 
 from __future__ import annotations
@@ -34,22 +38,38 @@ def main() -> None:
 
     grid = TableGrid()
     simulate()  # compile / load the numba cache outside the timings
-    build_table(grid=TableGrid(slopes=(0.0, 0.1), mus=(0.5, 0.6), kss=(100.0, 200.0)))
+    build_table(grid=TableGrid(slopes=(0.0, 0.1), mus=(0.5, 0.6), kss=(100.0, 200.0)))  # compile the build's path
 
+    import hexcot.costmodel.table as table_module
+
+    bisect = table_module._critical_inclines
+    spent = {}
+
+    def timed_bisection(*a, **k):  # the bisection's share, to compare the grid sweep with the loop alone
+        t = time.perf_counter()
+        try:
+            return bisect(*a, **k)
+        finally:
+            spent["bisection"] = time.perf_counter() - t
+
+    table_module._critical_inclines = timed_bisection
     t0 = time.perf_counter()
     table = build_table(grid=grid)
     build = time.perf_counter() - t0
+    table_module._critical_inclines = bisect
+    sweep = build - spent["bisection"]
     print(
-        f"build, default grid {grid.shape} = {grid.size} points + critical-slope bisection, "
-        f"{numba.get_num_threads()} threads: {build:.2f} s ({build / grid.size * 1e3:.2f} ms per point)"
+        f"build, default grid {grid.shape} = {grid.size} points + critical-incline bisection, "
+        f"{numba.get_num_threads()} threads: {build:.2f} s (the grid {sweep:.2f} s = {sweep / grid.size * 1e3:.2f} ms "
+        f"per point, the bisection {spent['bisection']:.2f} s)"
     )
 
     rng = np.random.default_rng(0)
     pts = grid.points()[rng.choice(grid.size, args.sample, replace=False)]
     numba.set_num_threads(1)
     t0 = time.perf_counter()
-    for s, m, k in pts:
-        simulate(RobotParams(), Surface(mu=m, k_s=k), s)
+    for inc, c, m, k in pts:
+        simulate(RobotParams(), Surface(mu=m, k_s=k), incline=inc, course=c)
     loop = time.perf_counter() - t0
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
     per = loop / args.sample
@@ -58,30 +78,34 @@ def main() -> None:
         f"{loop:.2f} s = {per * 1e3:.2f} ms per point, extrapolated to {grid.size} points: {per * grid.size:.1f} s"
     )
     print(
-        f"ratio loop / build: {per * grid.size / build:.2f}x  (target: build <= 30 s: "
-        f"{'met' if build <= 30 else 'NOT met'})"
+        f"ratio loop / the build's grid sweep: {per * grid.size / sweep:.2f}x  (target: build <= 120 s: "
+        f"{'met' if build <= 120 else 'NOT met'})"
     )
 
     n = args.lookups
-    s = rng.uniform(-0.6, 0.6, n)
+    a = rng.uniform(0.0, 0.6, n)
+    c = rng.uniform(0.0, np.pi, n)
     m = rng.uniform(0.1, 1.2, n)
     k = np.exp(rng.uniform(np.log(20), np.log(1e5), n))
-    table.cot(s[:10], m[:10], k[:10])  # compile
+    table.cot(a[:10], c[:10], m[:10], k[:10])  # compile
     t0 = time.perf_counter()
-    ours = table.cot(s, m, k)
+    ours = table.cot(a, c, m, k)
     look = time.perf_counter() - t0
-    values = np.where(table.arrays["feasible"], table.arrays["cot_no_regen"], np.inf)
-    rgi = RegularGridInterpolator((table.slopes, table.mus, np.log(table.kss)), values, method="linear")
+    passable = table.inclines[:, None, None, None] <= table.critical[None]
+    values = np.where(passable, table.arrays["cot_no_regen"], np.inf)
+    axes = (table.inclines, table.courses, table.mus, np.log(table.kss))
+    rgi = RegularGridInterpolator(axes, values, method="linear")
     t0 = time.perf_counter()
-    theirs = rgi(np.column_stack([s, m, np.log(k)]))
+    theirs = rgi(np.column_stack([a, c, m, np.log(k)]))
     base = time.perf_counter() - t0
-    both = np.isfinite(ours) & np.isfinite(theirs)
-    both &= theirs != 0
+    both = np.isfinite(ours) & np.isfinite(theirs) & (theirs != 0)
     err = np.max(np.abs(ours[both] - theirs[both]) / np.abs(theirs[both]))
+    gained = np.isfinite(ours) & ~np.isfinite(theirs)
     print(
         f"lookup of {n:,} points: {look:.3f} s; baseline RegularGridInterpolator: {base:.3f} s; "
-        f"ratio {base / look:.1f}x; max relative difference where both finite {err:.1e}; "
-        f"target <= 0.2 s: {'met' if look <= 0.2 else 'NOT met'}"
+        f"ratio {base / look:.1f}x; max relative difference where both finite {err:.1e}; feasible by the "
+        f"refined boundary but lost in a coarse cell: {gained.mean():.1%} of the queries; "
+        f"target <= 0.4 s: {'met' if look <= 0.4 else 'NOT met'}"
     )
 
 

@@ -118,6 +118,8 @@ class Plane:
         """The along-path slope lambda = atan(tan(incline) cos(course)), positive uphill. [rad]"""
         if self.on_fall_line:
             return self.incline if abs(self.course) < 1.0 else -self.incline
+        if abs(abs(self.course) - math.pi / 2) < 1e-12:  # level across: cos(pi/2) is 6e-17, not 0
+            return 0.0
         return math.atan(math.tan(self.incline) * math.cos(self.course))
 
     @property
@@ -202,6 +204,9 @@ class Trace:
 
 SLIDE_TEST_SECONDS = 3.0
 """How long a standing tripod is simulated to find whether the feet can hold the robot (:func:`infeasible_reason`)."""
+SLIDE_BAND = 0.1
+"""Within this relative distance of tan(incline) = mu the standing tripod is simulated; outside it the Coulomb
+bound gives the same answer without simulating (:func:`infeasible_reason`)."""
 
 
 def simulate(
@@ -257,6 +262,15 @@ def infeasible_reason(params: np.ndarray, status: int, options: SimOptions = DEF
     :func:`hexcot.costmodel._kernels.slides`), else "stalls" (it cannot advance on the course)."""
     if status == K.ST_TIPS:
         return "tips"
+    # The standing test decides near the friction limit. Farther than SLIDE_BAND from it, the feet's Coulomb
+    # capacity mu m g cos(incline) against the weight's pull m g sin(incline) decides alike (the simulated test
+    # agrees there: tests/costmodel/test_plane.py), and the table build saves most of its standing tests.
+    tan_incline = math.hypot(params[K.P_SIN_ALONG], params[K.P_SIN_LAT]) / params[K.P_COS_INC]
+    mu = params[K.P_MU]
+    if tan_incline < (1.0 - SLIDE_BAND) * mu:
+        return "stalls"
+    if tan_incline > (1.0 + SLIDE_BAND) * mu:
+        return "slides"
     if K.slides(params, K.LEGS, K.TRIPODS, options.n_sub, SLIDE_TEST_SECONDS):
         return "slides"
     return "stalls"

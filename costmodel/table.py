@@ -1,19 +1,23 @@
-"""The COT lookup table: steady-state COT, COC and speed over (slope, mu, k_s), built from the compliant model.
+"""The COT lookup table: steady-state COT, COC, speed and crab over (incline, course, mu, k_s), built from the
+compliant model.
 
-Every entry is exactly what :func:`costmodel.compliant.simulate` returns for that grid point (the build calls the
-same kernel and the same summary). The file is one ``.npz`` written with ``allow_pickle=False``: the axes, one
-array per quantity (shape slope x mu x k_s), the critical slope per surface (mu x k_s), and a JSON metadata
-string with the robot, the model version, the grid, the numerical options, the build date and duration, and a
-SHA-256 checksum of the arrays.
+Slopes are surfaces: a grid point is the robot on a plane of inclination ``incline`` walking a ``course`` from
+the uphill fall line (0 up, pi/2 across, pi down; -c is the mirror of c and is read as c), on a surface (mu, k_s).
+Every entry is exactly what :func:`hexcot.costmodel.simulate` returns for that point (the build calls the same
+kernel and the same summary), including why an infeasible point is infeasible (``reason``: stalls, slides, tips).
+The file is one ``.npz`` written with ``allow_pickle=False``: the axes, one array per quantity (shape incline x
+course x mu x k_s), per (course, mu, k_s) the critical incline and the values there, and a JSON metadata string
+(robot, model version, grid, numerical options, build date and duration, SHA-256 checksum of the arrays).
 
-Queries interpolate linearly in slope, mu and log k_s. A query outside the mu or k_s range raises ValueError
-giving the range; a slope outside the table, beyond the critical slope, or in a grid cell with an infeasible
-corner is impassable (``inf``, speed 0): never an extrapolated number. Near the critical slope this is
-conservative by at most one slope step (0.02 rad by default); see docs/model.md.
-
-The critical slope of a surface is the first stall above level ground, bisected on the simulator; queries
-treat everything above it as impassable (a slope counts as climbable only if every gentler one is), even where
-``arrays["feasible"]``, the simulator's own flag per grid point, finds an isolated gait above it.
+The critical incline of a course and surface is the first infeasible incline above level ground, bisected on the
+simulator (every gentler incline on that course is feasible by construction; an isolated gait above it does not
+count). Queries interpolate linearly in incline, course, mu and log k_s. Each of a query's corner columns
+(course, mu, k_s) is read up to its own critical incline, its last interval ending at the bisected limit with the
+values simulated there, so nothing feasible is lost to a coarse cell; a query steeper than the critical incline
+interpolated at its (course, mu, k_s) is impassable (``inf``, speed 0), and so is one whose every corner is past
+its limit: never an extrapolated number. Corners past their limit drop out and the others' weights are
+renormalised. A query outside the mu or k_s range raises ParameterError giving the range. The 1-D calls
+``cot(slope, mu, k_s)`` read the fall line: course 0 for slope >= 0, pi (downhill) below.
 
 References
 ----------
@@ -39,16 +43,17 @@ from pathlib import Path
 import numpy as np
 
 from . import _interp
-from .compliant import DEFAULT_OPTIONS, SimOptions, pack_params, simulate_batch
-from .energy import summarise
+from .compliant import DEFAULT_OPTIONS, Plane, SimOptions, pack_params, simulate_batch, summarise_run
+from .energy import REASONS
 from .errors import ParameterError, TableError
 from .params import RobotParams, Surface
 from .util import atomic_write, data_file, finite_or_none, jsonable
 
-MODEL_VERSION = "ssl-3"
-"""Version of the locomotion model the table's numbers come from. Bump it with any change to the physics or
-the numerics of costmodel.compliant / costmodel._kernels / costmodel.energy: a table from another version is
-refused on load, and tests/costmodel/test_table.py re-simulates shipped entries to catch a forgotten bump."""
+MODEL_VERSION = "ssl-4"
+"""Version of the locomotion model and table format the numbers come from. Bump it with any change to the
+physics or the numerics of costmodel.compliant / costmodel._kernels / costmodel.energy, or to the file's layout:
+a table from another version is refused on load, and tests/costmodel/test_table.py re-simulates shipped entries
+to catch a forgotten bump."""
 
 REBUILD_HINT = "rebuild it with: hexcot table build --out {path}"
 
@@ -57,18 +62,28 @@ ARRAY_KEYS = (
     "cot_regen",
     "cot_no_regen",
     "coc",
+    "crab_rad",
     "frac_sliding",
     "frac_gravity",
     "frac_elastic",
     "frac_kinetic",
+    "sliding_lateral_frac",
     "balance_error",
     "cycles",
     "feasible",
+    "reason",
 )
-AXIS_KEYS = ("slope", "mu", "k_s")
-REQUIRED_KEYS = AXIS_KEYS + ARRAY_KEYS + ("critical_slope", "metadata")
+CRITICAL_KEYS = ("speed_mps", "cot_regen", "cot_no_regen", "coc", "crab_rad")
+"""The quantities also stored at each column's critical incline (``critical_<key>``), read by the queries."""
+REASON_CODES: dict[str | None, int] = {None: 0, **{name: i + 1 for i, name in enumerate(REASONS)}}
+"""``arrays["reason"]``: 0 feasible, 1 stalls, 2 slides, 3 tips (:data:`hexcot.costmodel.energy.REASONS`)."""
+AXIS_KEYS = ("incline", "course", "mu", "k_s")
+REQUIRED_KEYS = (
+    AXIS_KEYS + ARRAY_KEYS + ("critical_incline", "metadata") + tuple(f"critical_{k}" for k in CRITICAL_KEYS)
+)
 
-DEFAULT_SLOPES = tuple(np.round(np.linspace(-0.6, 0.6, 61), 12))
+DEFAULT_INCLINES = tuple(np.round(np.linspace(0.0, 0.6, 31), 12))
+DEFAULT_COURSES = tuple(np.round(np.linspace(0.0, math.pi, 9), 15)[:-1]) + (math.pi,)
 DEFAULT_MUS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0, 1.2)
 # k_s in a 1-2-5 series (log-spaced to within a factor 1.25), so that the paper's 100 N/m is a grid point.
 # 20 N/m is a very soft surface (deep grass, loose sand); 1e5 N/m stands for rock and concrete.
@@ -84,38 +99,69 @@ def default_table_path() -> Path:
     return data_file("cot_table.npz")
 
 
+def fold_course(course):
+    """A course as the table reads it: its mirror image folded onto [0, pi] (|c| after wrapping to [-pi, pi])."""
+    c = np.asarray(course, dtype=float)
+    return np.where(np.abs(c) <= math.pi, np.abs(c), np.abs(np.mod(c + math.pi, 2.0 * math.pi) - math.pi))
+
+
 @dataclass(frozen=True)
 class TableGrid:
-    """The axes of a table: slopes [rad] (uniform or not, increasing), mu [-], k_s [N/m], each increasing."""
+    """The axes of a table: inclines [rad] from 0, courses [rad] from 0 to pi, mu [-], k_s [N/m], each increasing.
 
-    slopes: tuple[float, ...] = DEFAULT_SLOPES
+    ``slopes`` (1-D fall-line slopes, e.g. ``(-0.2, 0, 0.2)``) may be given instead of ``inclines`` and
+    ``courses``: the inclines are their absolute values and the courses 0 and pi (up and down the fall line).
+    """
+
+    inclines: tuple[float, ...] = DEFAULT_INCLINES
+    courses: tuple[float, ...] = DEFAULT_COURSES
     mus: tuple[float, ...] = DEFAULT_MUS
     kss: tuple[float, ...] = DEFAULT_KS
+    slopes: tuple[float, ...] | None = None
 
     def __post_init__(self):
-        for name, axis, lo in (("slopes", self.slopes, -math.pi / 2), ("mus", self.mus, 0.0), ("kss", self.kss, 0.0)):
+        if self.slopes is not None:
+            s = np.asarray(self.slopes, dtype=float)
+            if s.ndim != 1 or s.size < 1 or not np.all(np.isfinite(s)) or np.any(np.abs(s) >= math.pi / 2):
+                raise ParameterError(f"'slopes' must be finite slopes within (-pi/2, pi/2): {list(self.slopes)!r}")
+            object.__setattr__(self, "inclines", tuple(sorted({0.0, *np.abs(s).tolist()})))
+            object.__setattr__(self, "courses", (0.0, math.pi))
+            object.__setattr__(self, "slopes", None)
+        for name, axis, lo in (
+            ("inclines", self.inclines, None),
+            ("courses", self.courses, None),
+            ("mus", self.mus, 0.0),
+            ("kss", self.kss, 0.0),
+        ):
             a = np.asarray(axis, dtype=float)
             if a.ndim != 1 or a.size < 2:
                 raise ParameterError(f"'{name}' must have at least 2 values: {list(axis)!r}")
             if not np.all(np.isfinite(a)) or np.any(np.diff(a) <= 0):
                 raise ParameterError(f"'{name}' must be finite and strictly increasing: {list(axis)!r}")
-            if a[0] <= lo or (name == "slopes" and a[-1] >= math.pi / 2):
-                rule = "within (-pi/2, pi/2)" if name == "slopes" else "> 0"
-                raise ParameterError(f"'{name}' must be {rule}: {list(axis)!r}")
+            if lo is not None and a[0] <= lo:
+                raise ParameterError(f"'{name}' must be > 0: {list(axis)!r}")
             object.__setattr__(self, name, tuple(float(v) for v in a))
+        if self.inclines[0] != 0.0 or self.inclines[-1] >= math.pi / 2:
+            raise ParameterError(
+                f"'inclines' must start at 0 (level ground) and stay below pi/2: {list(self.inclines)!r}"
+            )
+        if self.courses[0] != 0.0 or self.courses[-1] != math.pi:
+            raise ParameterError(
+                f"'courses' must run from 0 (straight up) to pi (straight down): {list(self.courses)!r}"
+            )
 
     @property
-    def shape(self) -> tuple[int, int, int]:
-        return len(self.slopes), len(self.mus), len(self.kss)
+    def shape(self) -> tuple[int, int, int, int]:
+        return len(self.inclines), len(self.courses), len(self.mus), len(self.kss)
 
     @property
     def size(self) -> int:
         return int(np.prod(self.shape))
 
     def points(self) -> np.ndarray:
-        """All grid points as rows (slope, mu, k_s), slope-major (C order of the arrays)."""
-        s, m, k = np.meshgrid(self.slopes, self.mus, self.kss, indexing="ij")
-        return np.column_stack([s.ravel(), m.ravel(), k.ravel()])
+        """All grid points as rows (incline, course, mu, k_s), incline-major (C order of the arrays)."""
+        grids = np.meshgrid(self.inclines, self.courses, self.mus, self.kss, indexing="ij")
+        return np.column_stack([g.ravel() for g in grids])
 
 
 # ----------------------------------------------------------------------------------------------------------------
@@ -123,72 +169,87 @@ class TableGrid:
 
 
 def run_chunk(robot_dict: dict, rows: np.ndarray, options_dict: dict) -> dict:
-    """Simulate grid points ``rows`` (slope, mu, k_s) and summarise each; a pure function of its arguments.
+    """Simulate grid points ``rows`` (incline, course, mu, k_s) and summarise each; a pure function of its
+    arguments.
 
     Module-level and fed only plain data, so any executor can ship it to another process or machine
     (ProcessPoolExecutor, Dask's or Ray's executors: see docs/scaling.md).
     """
     robot = RobotParams.from_dict(robot_dict)
     options = SimOptions(**options_dict)
-    params = np.array([pack_params(robot, Surface(mu=m, k_s=k), s, options.heading_hold) for s, m, k in rows])
+    planes = [Plane(inc, c) for inc, c, _, _ in rows]
+    surfaces = [Surface(mu=m, k_s=k) for _, _, m, k in rows]
+    params = np.array([pack_params(robot, s, p, options.heading_hold) for s, p in zip(surfaces, planes, strict=True)])
     batch = simulate_batch(params, options=options, parallel=False)
     out = {key: np.empty(len(rows)) for key in ARRAY_KEYS}
-    for r, (s, m, k) in enumerate(rows):
-        res = summarise("compliant", robot, Surface(mu=m, k_s=k), s, batch.ledgers[r], batch.steps[r], batch.status[r])
+    for r in range(len(rows)):
+        res = summarise_run(
+            robot, surfaces[r], planes[r], params[r], batch.ledgers[r], batch.steps[r], batch.status[r], options
+        )
         fr = res.fractions
         out["speed_mps"][r] = res.speed_mps if res.feasible else 0.0
         out["cot_regen"][r] = res.cot
         out["cot_no_regen"][r] = res.cot_no_regen
         out["coc"][r] = res.coc
+        out["crab_rad"][r] = res.crab if res.feasible else math.nan
         out["frac_sliding"][r] = fr["sliding"]
         out["frac_gravity"][r] = fr["gravity"]
         out["frac_elastic"][r] = fr["elastic"]
         out["frac_kinetic"][r] = fr["kinetic"]
+        out["sliding_lateral_frac"][r] = res.sliding_lateral_j / res.sliding_j if res.sliding_j > 0 else math.nan
         out["balance_error"][r] = res.balance_error
         out["cycles"][r] = res.cycles
         out["feasible"][r] = res.feasible
+        out["reason"][r] = REASON_CODES[res.reason]
     return out
 
 
-def _critical_slopes(robot, grid, feasible, options, executor) -> np.ndarray:
-    """Per surface, the steepest uphill slope at which the robot still advances, by bisection on the simulator.
+def _critical_inclines(robot, grid, arrays, options, executor) -> tuple[np.ndarray, dict]:
+    """Per course and surface, the steepest incline at which the robot still walks that course, bisected on the
+    simulator, and the values simulated there.
 
-    Brackets come from the grid: the first infeasible slope at or above 0 and the feasible one below it. A
-    surface feasible up to the table's top slope gets that slope (the true limit lies beyond the table).
+    Brackets come from the grid: the first infeasible incline above level ground and the feasible one below it.
+    A column feasible up to the table's top incline gets that incline (the true limit lies beyond the table); one
+    infeasible already on level ground gets -1 (impassable at any incline).
     """
-    slopes = np.asarray(grid.slopes)
-    n_s, n_m, n_k = grid.shape
-    lo = np.full((n_m, n_k), np.nan)
-    hi = np.full((n_m, n_k), np.nan)
-    crit = np.full((n_m, n_k), np.nan)
-    start = int(np.searchsorted(slopes, 0.0))
-    for j in range(n_m):
-        for k in range(n_k):
-            col = feasible[:, j, k]
-            i = start
-            while i < n_s and col[i]:
-                i += 1
-            if i == n_s:
-                crit[j, k] = slopes[-1]  # climbs everything in the table
-            elif i > 0 and col[i - 1]:
-                lo[j, k], hi[j, k] = slopes[i - 1], slopes[i]
-            else:
-                crit[j, k] = slopes[max(i - 1, 0)]  # no feasible bracket: impassable there anyway
-    todo = np.argwhere(np.isnan(crit))
+    inclines = np.asarray(grid.inclines)
+    feasible = arrays["feasible"]
+    n_i = inclines.size
+    cols = grid.shape[1:]
+    lo = np.full(cols, np.nan)
+    hi = np.full(cols, np.nan)
+    crit = np.full(cols, np.nan)
+    values = {key: np.full(cols, np.nan) for key in CRITICAL_KEYS}
+    for jkl in np.ndindex(*cols):
+        col = feasible[(slice(None), *jkl)]
+        i = 0
+        while i < n_i and col[i]:
+            i += 1
+        if i == n_i or i == 0:
+            crit[jkl] = inclines[-1] if i == n_i else -1.0
+            for key in CRITICAL_KEYS:
+                values[key][jkl] = arrays[key][(n_i - 1, *jkl)] if i == n_i else math.nan
+        else:
+            lo[jkl], hi[jkl] = inclines[i - 1], inclines[i]
+            for key in CRITICAL_KEYS:
+                values[key][jkl] = arrays[key][(i - 1, *jkl)]
+    todo = [tuple(t) for t in np.argwhere(np.isnan(crit))]
     for _ in range(CRITICAL_BISECTIONS):
-        if todo.size == 0:
+        if not todo:
             break
-        mids = np.array([0.5 * (lo[j, k] + hi[j, k]) for j, k in todo])
-        rows = np.array([(mids[q], grid.mus[j], grid.kss[k]) for q, (j, k) in enumerate(todo)])
+        mids = np.array([0.5 * (lo[t] + hi[t]) for t in todo])
+        rows = np.array([(mids[q], grid.courses[j], grid.mus[k], grid.kss[m]) for q, (j, k, m) in enumerate(todo)])
         res = _run_rows(robot, rows, options, executor, progress=None)
-        for q, (j, k) in enumerate(todo):
+        for q, t in enumerate(todo):
             if res["feasible"][q]:
-                lo[j, k] = mids[q]
+                lo[t] = mids[q]
+                for key in CRITICAL_KEYS:
+                    values[key][t] = res[key][q]
             else:
-                hi[j, k] = mids[q]
-    for j, k in todo:
-        crit[j, k] = lo[j, k]
-    return crit
+                hi[t] = mids[q]
+    for t in todo:
+        crit[t] = lo[t]
+    return crit, values
 
 
 def _run_rows(robot, rows, options, executor, progress, chunk=32) -> dict:
@@ -196,7 +257,7 @@ def _run_rows(robot, rows, options, executor, progress, chunk=32) -> dict:
     count; the kernel releases the GIL) and return the per-point arrays in the order of ``rows``.
 
     Chunks are scheduled dynamically and the rows shuffled (a fixed permutation) so that the slow points, near
-    the critical slopes, spread over the workers; results do not depend on the schedule.
+    the critical inclines, spread over the workers; results do not depend on the schedule.
     """
     robot_dict = robot.to_dict()
     options_dict = options.to_dict()
@@ -271,32 +332,38 @@ def build_table(
     arrays = {key: flat[key].reshape(grid.shape) for key in ARRAY_KEYS}
     arrays["feasible"] = arrays["feasible"].astype(bool)
     arrays["cycles"] = arrays["cycles"].astype(np.int64)
-    crit = _critical_slopes(robot, grid, arrays["feasible"], options, executor)
+    arrays["reason"] = arrays["reason"].astype(np.int8)
+    crit, crit_values = _critical_inclines(robot, grid, arrays, options, executor)
     duration = time.perf_counter() - t0
     metadata = {
-        "model": "compliant SSL (Zarrouk & Fearing), costmodel.compliant.simulate",
+        "model": "compliant SSL (Zarrouk & Fearing) on a plane, hexcot.costmodel.simulate",
         "model_version": MODEL_VERSION,
         "robot": robot.to_dict(),
         "options": options.to_dict(),
-        "grid": {"slope_rad": list(grid.slopes), "mu": list(grid.mus), "k_s_n_per_m": list(grid.kss)},
+        "grid": {
+            "incline_rad": list(grid.inclines),
+            "course_rad": list(grid.courses),
+            "mu": list(grid.mus),
+            "k_s_n_per_m": list(grid.kss),
+        },
+        "reasons": {str(v): k for k, v in REASON_CODES.items()},
         "built_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "build_seconds": round(duration, 3),
         "points": grid.size,
         "command": command,
         "numpy": np.__version__,
     }
-    return CotTable._from_parts(
-        np.asarray(grid.slopes), np.asarray(grid.mus), np.asarray(grid.kss), arrays, crit, metadata, path=None
-    )
+    axes = tuple(np.asarray(a) for a in (grid.inclines, grid.courses, grid.mus, grid.kss))
+    return CotTable._from_parts(axes, arrays, crit, crit_values, metadata, path=None)
 
 
 # ----------------------------------------------------------------------------------------------------------------
 # The table
 
 
-def _checksum(axes: Sequence[np.ndarray], arrays: dict, crit: np.ndarray) -> str:
+def _checksum(axes: Sequence[np.ndarray], arrays: dict, crit: np.ndarray, crit_values: dict) -> str:
     h = hashlib.sha256()
-    for a in list(axes) + [arrays[k] for k in ARRAY_KEYS] + [crit]:
+    for a in [*axes, *(arrays[k] for k in ARRAY_KEYS), crit, *(crit_values[k] for k in CRITICAL_KEYS)]:
         b = np.ascontiguousarray(a)
         h.update(str(b.dtype.str).encode())
         h.update(str(b.shape).encode())
@@ -308,22 +375,25 @@ def _checksum(axes: Sequence[np.ndarray], arrays: dict, crit: np.ndarray) -> str
 class CotTable:
     """A loaded (or freshly built) COT table. Build with :func:`build_table`, load with :meth:`load`."""
 
-    slopes: np.ndarray
+    inclines: np.ndarray
+    courses: np.ndarray
     mus: np.ndarray
     kss: np.ndarray
     arrays: dict
-    critical: np.ndarray
+    critical: np.ndarray  # (course, mu, k_s): the critical incline, -1 where even level ground is impassable
+    critical_values: dict  # CRITICAL_KEYS -> (course, mu, k_s): the values at the critical incline
     metadata: dict
     path: Path | None = None
-    _logk: np.ndarray | None = field(default=None, repr=False)
+    _logk: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     @classmethod
-    def _from_parts(cls, slopes, mus, kss, arrays, crit, metadata, path):
+    def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path):
         md = dict(metadata)
-        md["checksum"] = _checksum((slopes, mus, kss), arrays, crit)
-        for a in [slopes, mus, kss, crit, *arrays.values()]:
+        md["checksum"] = _checksum(axes, arrays, crit, crit_values)
+        for a in [*axes, crit, *arrays.values(), *crit_values.values()]:
             a.setflags(write=False)
-        return cls(slopes, mus, kss, arrays, crit, md, path, np.log(kss))
+        inclines, courses, mus, kss = axes
+        return cls(inclines, courses, mus, kss, arrays, crit, crit_values, md, path, np.log(kss))
 
     # -- file I/O ------------------------------------------------------------------------------------------------
     def save(self, path) -> Path:
@@ -331,13 +401,15 @@ class CotTable:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
         payload = {
-            "slope": self.slopes,
+            "incline": self.inclines,
+            "course": self.courses,
             "mu": self.mus,
             "k_s": self.kss,
-            "critical_slope": self.critical,
+            "critical_incline": self.critical,
             "metadata": np.array(json.dumps(self.metadata, sort_keys=True)),
         }
         payload.update(self.arrays)
+        payload.update({f"critical_{k}": v for k, v in self.critical_values.items()})
 
         def write(tmp):
             with open(tmp, "wb") as fh:
@@ -361,6 +433,16 @@ class CotTable:
             raise TableError(f"COT table not found: {path}; {hint}")
         try:
             with np.load(path, allow_pickle=False) as z:
+                if "metadata" in z.files:
+                    try:
+                        version = json.loads(str(z["metadata"])).get("model_version")
+                    except (ValueError, TypeError, AttributeError):
+                        raise TableError(f"COT table {path} has unreadable metadata; {hint}") from None
+                    if version != MODEL_VERSION:
+                        raise TableError(
+                            f"COT table {path} was built with model version {version!r}, but this code is "
+                            f"{MODEL_VERSION!r}; {hint}"
+                        )
                 missing = [k for k in REQUIRED_KEYS if k not in z.files]
                 if missing:
                     raise TableError(f"COT table {path} lacks {missing}; {hint}")
@@ -371,28 +453,22 @@ class CotTable:
             raise TableError(
                 f"COT table {path} is unreadable or corrupt ({type(exc).__name__}: {exc}); {hint}"
             ) from None
-        try:
-            metadata = json.loads(str(data["metadata"]))
-        except (ValueError, TypeError):
-            raise TableError(f"COT table {path} has unreadable metadata; {hint}") from None
-        version = metadata.get("model_version")
-        if version != MODEL_VERSION:
-            raise TableError(
-                f"COT table {path} was built with model version {version!r}, but this code is {MODEL_VERSION!r}; {hint}"
-            )
-        slopes, mus, kss = (np.asarray(data[k], dtype=float) for k in AXIS_KEYS)
-        shape = (slopes.size, mus.size, kss.size)
+        metadata = json.loads(str(data["metadata"]))
+        axes = tuple(np.asarray(data[k], dtype=float) for k in AXIS_KEYS)
+        shape = tuple(a.size for a in axes)
         arrays = {}
         for key in ARRAY_KEYS:
             a = data[key]
             if a.shape != shape:
                 raise TableError(f"COT table {path}: array {key!r} has shape {a.shape}, expected {shape}; {hint}")
             arrays[key] = a
-        crit = np.asarray(data["critical_slope"], dtype=float)
-        if crit.shape != shape[1:]:
-            raise TableError(f"COT table {path}: 'critical_slope' has shape {crit.shape}, expected {shape[1:]}; {hint}")
+        crit = np.asarray(data["critical_incline"], dtype=float)
+        crit_values = {k: np.asarray(data[f"critical_{k}"], dtype=float) for k in CRITICAL_KEYS}
+        for name, a in [("critical_incline", crit), *((f"critical_{k}", v) for k, v in crit_values.items())]:
+            if a.shape != shape[1:]:
+                raise TableError(f"COT table {path}: {name!r} has shape {a.shape}, expected {shape[1:]}; {hint}")
         expected = metadata.get("checksum")
-        table = cls._from_parts(slopes, mus, kss, arrays, crit, metadata, path)
+        table = cls._from_parts(axes, arrays, crit, crit_values, metadata, path)
         if table.metadata["checksum"] != expected:
             raise TableError(
                 f"COT table {path} fails its checksum (stored {expected!r}); the file was altered or damaged; {hint}"
@@ -403,6 +479,11 @@ class CotTable:
     @property
     def robot(self) -> RobotParams:
         return RobotParams.from_dict(self.metadata["robot"])
+
+    @property
+    def slopes(self) -> np.ndarray:
+        """The fall-line slopes the table covers [rad]: -top incline .. +top incline (downhill, level, uphill)."""
+        return np.concatenate([-self.inclines[:0:-1], self.inclines])
 
     def _surface_args(self, mu, k_s):
         mu = np.asarray(mu, dtype=float)
@@ -416,89 +497,136 @@ class CotTable:
                 )
         return mu, k_s
 
-    def _query(self, key, slope, mu, k_s, fill):
+    @staticmethod
+    def _plane_args(args) -> tuple:
+        """(incline, course, mu, k_s) from a call's positional arguments: (incline, course, mu, k_s), or the
+        1-D (slope, mu, k_s) read on the fall line (course 0 uphill, pi downhill)."""
+        if len(args) == 4:
+            return tuple(args)
+        if len(args) == 3:
+            slope, mu, k_s = args
+            slope = np.asarray(slope, dtype=float)
+            course = np.where(slope >= 0, 0.0, math.pi)
+            return np.abs(slope), (course if course.ndim else float(course)), mu, k_s
+        raise TypeError(f"give (incline, course, mu, k_s) or the fall line's (slope, mu, k_s): {len(args)} values")
+
+    def _query(self, key, args, fill):
+        incline, course, mu, k_s = self._plane_args(args)
         mu, k_s = self._surface_args(mu, k_s)
-        slope = np.asarray(slope, dtype=float)
-        s, m, k = np.broadcast_arrays(slope, mu, k_s)
-        shape = s.shape
-        s = np.ascontiguousarray(s, dtype=float).ravel()
-        m = np.ascontiguousarray(m, dtype=float).ravel()
+        a, c, m, k = np.broadcast_arrays(np.asarray(incline, dtype=float), fold_course(course), mu, k_s)
+        shape = a.shape
+        flat = [np.ascontiguousarray(v, dtype=float).ravel() for v in (a, c, m)]
         lk = np.log(np.ascontiguousarray(k, dtype=float).ravel())
-        out = np.empty(s.size)
-        _interp.interp3(
-            self.slopes, self.mus, self._logk, self.arrays[key], self.arrays["feasible"], s, m, lk, fill, out
-        )
-        crit = np.empty(s.size)
-        _interp.interp2(self.mus, self._logk, self.critical, m, lk, crit)
-        out[~(s <= crit)] = fill  # beyond the critical slope (NaN slope too)
+        out = np.empty(flat[0].size)
+        _interp.interp4(
+            self.inclines, self.courses, self.mus, self._logk, self.arrays[key], self.critical,
+            self.critical_values[key], flat[0], flat[1], flat[2], lk, fill, out,
+        )  # fmt: skip
         return out.reshape(shape) if shape else float(out[0])
 
-    def cot(self, slope, mu, k_s, *, regen: bool = False):
-        """Steady-state cost of transport [-] at slope [rad], mu [-], k_s [N/m]; inf where impassable.
+    def cot(self, *args, regen: bool = False):
+        """Steady-state cost of transport [-]; inf where impassable.
 
-        ``regen=False`` (default): negative motor work is discarded (a battery that cannot take energy back).
-        ``regen=True``: braking work is credited, so COT may be negative downhill.
+        ``cot(incline, course, mu, k_s)`` on a plane, or ``cot(slope, mu, k_s)`` on the fall line [rad, rad, -,
+        N/m]. ``regen=False`` (default): negative motor work is discarded (a battery that cannot take energy
+        back); ``regen=True``: braking work is credited, so COT may be negative downhill.
         """
-        return self._query("cot_regen" if regen else "cot_no_regen", slope, mu, k_s, math.inf)
+        return self._query("cot_regen" if regen else "cot_no_regen", args, math.inf)
 
-    def speed(self, slope, mu, k_s):
-        """Steady-state forward speed [m/s]; 0 where impassable."""
-        return self._query("speed_mps", slope, mu, k_s, 0.0)
+    def speed(self, *args):
+        """Steady-state speed along the course [m/s]; 0 where impassable. Arguments as :meth:`cot`."""
+        return self._query("speed_mps", args, 0.0)
 
-    def coc(self, slope, mu, k_s):
-        """Cost of climbing, eq. (22) [-]; inf where impassable or not climbing (slope <= 0)."""
-        return self._query("coc", slope, mu, k_s, math.inf)
+    def coc(self, *args):
+        """Cost of climbing, eq. (22), per metre of height gained [-]; inf where impassable or not climbing.
+        Arguments as :meth:`cot`.
 
-    def feasible(self, slope, mu, k_s):
-        """True where the robot can hold a steady gait (the COT is finite)."""
-        c = self.cot(slope, mu, k_s)
+        Computed from the interpolated COT (with regeneration, as the simulator's COC) and the exact height gained
+        per metre walked, sin(incline) cos(c') (c' the course in the plane): equal to the stored ``coc`` at the
+        grid points, and smooth towards a level traverse, where it grows without bound.
+        """
+        incline, course, _, _ = self._plane_args(args)
+        cot = np.asarray(self.cot(*args, regen=True), dtype=float)
+        inc = np.asarray(incline, dtype=float)
+        c = fold_course(course)
+        rise = np.sin(inc) * np.cos(np.arctan2(np.sin(c) * np.cos(inc), np.cos(c)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out = np.where((rise > 1e-12) & np.isfinite(cot), cot / np.where(rise > 1e-12, rise, 1.0), math.inf)
+        return out if out.ndim else float(out)
+
+    def crab(self, *args):
+        """The heading offset that holds the course [rad] (negative: turned right, into a slope rising on the
+        right, as on courses in (0, pi); the mirror course -c crabs the other way); NaN where impassable.
+        Arguments as :meth:`cot`."""
+        crab = self._query("crab_rad", args, math.nan)
+        course = self._plane_args(args)[1]
+        wrapped = np.mod(np.asarray(course, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
+        return crab * np.where(wrapped < 0, -1.0, 1.0) if np.ndim(crab) else crab * (-1.0 if wrapped < 0 else 1.0)
+
+    def feasible(self, *args):
+        """True where the robot can hold a steady gait on the course (the COT is finite). Arguments as :meth:`cot`."""
+        c = self.cot(*args)
         return np.isfinite(c) if isinstance(c, np.ndarray) else math.isfinite(c)
 
-    def critical_slope(self, mu, k_s):
-        """Steepest climbable slope [rad] (bisected on the simulator per grid surface, bilinear between)."""
+    def reason(self, incline, course, mu, k_s) -> str | None:
+        """Why the grid point nearest to (incline, course, mu, k_s) is infeasible: "stalls", "slides", "tips", or
+        None where it is feasible (the simulator's own verdict at that point)."""
         mu, k_s = self._surface_args(mu, k_s)
-        m, k = np.broadcast_arrays(mu, k_s)
-        out = np.empty(m.size)
-        _interp.interp2(
-            self.mus,
-            self._logk,
-            self.critical,
-            np.ascontiguousarray(m, dtype=float).ravel(),
-            np.log(np.ascontiguousarray(k, dtype=float).ravel()),
-            out,
-        )
-        return out.reshape(m.shape) if m.shape else float(out[0])
+        c = float(fold_course(course))
+        i = int(np.argmin(np.abs(self.inclines - float(incline))))
+        j = int(np.argmin(np.abs(self.courses - c)))
+        k = int(np.argmin(np.abs(self.mus - float(mu))))
+        m = int(np.argmin(np.abs(self._logk - math.log(float(k_s)))))
+        code = int(self.arrays["reason"][i, j, k, m])
+        return None if code == 0 else REASONS[code - 1]
+
+    def critical_incline(self, course, mu, k_s):
+        """Steepest incline [rad] the robot can walk on ``course`` (bisected on the simulator per grid column,
+        interpolated between); -1 where even level ground is impassable."""
+        mu, k_s = self._surface_args(mu, k_s)
+        c, m, k = np.broadcast_arrays(fold_course(course), mu, k_s)
+        out = np.empty(c.size)
+        _interp.interp3(
+            self.courses, self.mus, self._logk, self.critical,
+            np.ascontiguousarray(c, dtype=float).ravel(), np.ascontiguousarray(m, dtype=float).ravel(),
+            np.log(np.ascontiguousarray(k, dtype=float).ravel()), out,
+        )  # fmt: skip
+        return out.reshape(c.shape) if c.shape else float(out[0])
+
+    def critical_slope(self, mu, k_s):
+        """Steepest climbable slope straight up the fall line [rad] (:meth:`critical_incline` at course 0)."""
+        return self.critical_incline(0.0, mu, k_s)
 
     def min_cot_per_metre(self, mu, k_s, *, regen: bool = False) -> float:
-        """The smallest COT over all table slopes for one surface (downhill can beat flat). [-]"""
+        """The smallest COT over the table's fall-line slopes for one surface (downhill can beat flat). [-]"""
         return float(np.min(self.cot(self.slopes, mu, k_s, regen=regen)))
 
     def optimal_climb_slope(self, mu, k_s):
-        """Slope [rad] that minimises the cost of climbing (argmin of COC over the table's slopes, refined by a
-        parabola through the minimum and its neighbours); NaN when the robot cannot climb on this surface."""
+        """Slope [rad] that minimises the cost of climbing straight up (argmin of COC over the table's inclines at
+        course 0, refined by a parabola through the minimum and its neighbours); NaN when the robot cannot
+        climb on this surface."""
         mu, k_s = self._surface_args(mu, k_s)
         m, k = np.broadcast_arrays(mu, k_s)
         res = np.empty(m.size)
-        pos = self.slopes[self.slopes > 0]
+        pos = self.inclines[self.inclines > 0]
         for q, (mq, kq) in enumerate(zip(m.ravel(), k.ravel(), strict=True)):
-            c = np.asarray(self.coc(pos, mq, kq))
-            if not np.any(np.isfinite(c)):
-                res[q] = math.nan
-                continue
-            i = int(np.argmin(c))
-            best = pos[i]
-            if 0 < i < pos.size - 1 and np.all(np.isfinite(c[i - 1 : i + 2])):
-                y0, y1, y2 = c[i - 1 : i + 2]
-                denom = y0 - 2 * y1 + y2
-                if denom > 0:
-                    h = pos[i] - pos[i - 1]
-                    best = pos[i] + 0.5 * h * (y0 - y2) / denom
-            res[q] = best
+            res[q] = _parabola_argmin(pos, np.asarray(self.coc(pos, 0.0, mq, kq)))
         return res.reshape(m.shape) if m.shape else float(res[0])
 
+    def best_climb_course(self, incline: float, mu: float, k_s: float) -> tuple[float, float]:
+        """The course on a plane of ``incline`` that gains height for the least energy, and its COC [rad, -]:
+        the direction a switchback should take (0 when straight up is cheapest); (NaN, inf) when no course
+        climbs. Found on 1-degree steps in [0, pi/2) and refined by a parabola."""
+        courses = np.radians(np.arange(0.0, 90.0, 1.0))
+        coc = np.asarray(self.coc(np.full(courses.size, float(incline)), courses, mu, k_s))
+        best = _parabola_argmin(courses, coc)
+        if not math.isfinite(best):
+            return math.nan, math.inf
+        return best, float(self.coc(float(incline), best, mu, k_s))
+
     def curve(self, mu, k_s, slopes=None) -> dict:
-        """COT (with and without regeneration), COC and speed against slope for one surface, with the critical
-        and optimal climbing slopes. JSON-able lists (inf as None)."""
+        """COT (with and without regeneration), COC and speed against the fall-line slope for one surface, with
+        the critical and optimal climbing slopes. JSON-able lists (inf as None)."""
         s = np.asarray(self.slopes if slopes is None else slopes, dtype=float)
 
         def lst(a):
@@ -524,7 +652,8 @@ class CotTable:
             "model_version": md.get("model_version"),
             "robot": md.get("robot"),
             "grid": {
-                "slope_rad": [float(self.slopes[0]), float(self.slopes[-1]), int(self.slopes.size)],
+                "incline_rad": [float(self.inclines[0]), float(self.inclines[-1]), int(self.inclines.size)],
+                "course_rad": [float(self.courses[0]), float(self.courses[-1]), int(self.courses.size)],
                 "mu": [float(self.mus[0]), float(self.mus[-1]), int(self.mus.size)],
                 "k_s_n_per_m": [float(self.kss[0]), float(self.kss[-1]), int(self.kss.size)],
             },
@@ -532,3 +661,18 @@ class CotTable:
             "build_seconds": md.get("build_seconds"),
             "checksum": md.get("checksum"),
         }
+
+
+def _parabola_argmin(x: np.ndarray, y: np.ndarray) -> float:
+    """The x of the smallest finite y, refined by a parabola through it and its neighbours; NaN if none."""
+    if not np.any(np.isfinite(y)):
+        return math.nan
+    i = int(np.argmin(np.where(np.isfinite(y), y, np.inf)))
+    best = float(x[i])
+    if 0 < i < x.size - 1 and np.all(np.isfinite(y[i - 1 : i + 2])):
+        y0, y1, y2 = y[i - 1 : i + 2]
+        denom = y0 - 2 * y1 + y2
+        if denom > 0:
+            h = x[i] - x[i - 1]
+            best = float(x[i] + 0.5 * h * (y0 - y2) / denom)
+    return best

@@ -89,10 +89,18 @@ def print_sim(r: SteadyState, robot: RobotParams, surface: Surface) -> None:
 def print_cot_point(out: Mapping[str, Any]) -> None:
     """``hexcot cot --slope``: one point of the table (the dict ``cot --json`` prints)."""
     state = "feasible" if out["feasible"] else "impassable"
-    print(f"slope {out['slope_rad']:g} rad, mu {out['mu']:g}, k_s {out['k_s_n_per_m']:g} N/m: {state}")
+    if "course_rad" in out:
+        if out.get("reason"):
+            state += f" ({out['reason']})"
+        where = f"incline {out['incline_rad']:g} rad, course {out['course_rad']:g} rad"
+    else:
+        where = f"slope {out['slope_rad']:g} rad"
+    print(f"{where}, mu {out['mu']:g}, k_s {out['k_s_n_per_m']:g} N/m: {state}")
     print(f"  cot        {fmt(out['cot'], '.4f')} (no regeneration; with: {fmt(out['cot_regen'], '.4f')})")
     print(f"  coc        {fmt(out['coc'], '.4f')}")
     print(f"  speed_mps  {out['speed_mps']:.4f}")
+    if "crab_rad" in out:
+        print(f"  crab_rad   {fmt(out['crab_rad'], '+.4f', 'n/a')}")
 
 
 def print_cot_curve(curve: Mapping[str, Any], mu: float, ks: float) -> None:

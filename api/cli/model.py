@@ -73,13 +73,26 @@ def _load_robot(args: argparse.Namespace) -> RobotParams:
     return robot_preset(args.robot)
 
 
+def _courses(values: tuple[float, ...]) -> tuple[float, ...]:
+    """A typed course axis, its last value read as pi when it is pi to the 4 decimals one types."""
+    return (*values[:-1], math.pi) if abs(values[-1] - math.pi) < 1e-4 else values
+
+
 def cmd_table_build(args: argparse.Namespace) -> int:
     """``hexcot table build``: sweep the grid with the simulator and write the table."""
     from hexcot.costmodel.table import TableGrid, build_table, default_table_path
 
     robot = _load_robot(args)
     base = TableGrid()
-    grid = TableGrid(slopes=args.slopes or base.slopes, mus=args.mu or base.mus, kss=args.ks or base.kss)
+    if args.slopes and (args.inclines or args.courses):
+        raise CliError("give --slopes (a fall-line table) or --inclines/--courses, not both")
+    grid = TableGrid(
+        inclines=args.inclines or base.inclines,
+        courses=_courses(args.courses) if args.courses else base.courses,
+        mus=args.mu or base.mus,
+        kss=args.ks or base.kss,
+        slopes=args.slopes,
+    )
     out = args.out or default_table_path()
     command = "hexcot " + " ".join(sys.argv[1:]) if sys.argv and sys.argv[0].endswith("hexcot") else None
     bar = ProgressBar(quiet=args.quiet)
@@ -117,17 +130,31 @@ def cmd_cot(args: argparse.Namespace) -> int:
         return EXIT_OK
     if args.slope is None:
         raise CliError("--slope is required unless --curve is given")
-    cot = table.cot(args.slope, args.mu, args.ks)
+    if args.course is None:
+        point: tuple = (args.slope, args.mu, args.ks)  # the fall line
+    elif args.slope < 0:
+        raise CliError(f"with --course, --slope is the plane's incline and must be >= 0: {args.slope!r}")
+    else:
+        point = (args.slope, args.course, args.mu, args.ks)
+    cot = table.cot(*point)
     out: dict[str, Any] = {
         "slope_rad": args.slope,
         "mu": args.mu,
         "k_s_n_per_m": args.ks,
         "feasible": bool(math.isfinite(cot)),
         "cot": cot,
-        "cot_regen": table.cot(args.slope, args.mu, args.ks, regen=True),
-        "coc": table.coc(args.slope, args.mu, args.ks),
-        "speed_mps": table.speed(args.slope, args.mu, args.ks),
+        "cot_regen": table.cot(*point, regen=True),
+        "coc": table.coc(*point),
+        "speed_mps": table.speed(*point),
     }
+    if args.course is not None:
+        out.update(
+            incline_rad=args.slope,
+            course_rad=args.course,
+            slope_rad=math.atan(math.tan(args.slope) * math.cos(args.course)),
+            crab_rad=table.crab(*point),
+            reason=table.reason(*point),
+        )
     if args.json:
         print_json(out)
     else:
@@ -203,7 +230,12 @@ def add_model_commands(sub: argparse._SubParsersAction[Parser]) -> None:
     b.add_argument(
         "--slopes",
         type=axis("--slopes"),
-        help="slope axis [rad]: a,b,c or start:stop:step; write --slopes=-0.6:0.6:0.02 when it starts with -",
+        help="a fall-line table only: slope axis [rad] (inclines |slope|, courses 0 and pi): a,b,c or "
+        "start:stop:step; write --slopes=-0.6:0.6:0.02 when it starts with -",
+    )
+    b.add_argument("--inclines", type=axis("--inclines"), help="incline axis [rad] from 0, e.g. 0:0.6:0.02")
+    b.add_argument(
+        "--courses", type=axis("--courses"), help="course axis [rad] from 0 to pi, e.g. 0,0.785,1.571,2.356,3.1416"
     )
     b.add_argument("--mu", type=axis("--mu"), help="mu axis, e.g. 0.1,0.3,0.5")
     b.add_argument("--ks", type=axis("--ks", log_ok=True), help="k_s axis [N/m], e.g. log:20:1e5:8")
@@ -219,6 +251,12 @@ def add_model_commands(sub: argparse._SubParsersAction[Parser]) -> None:
     p.add_argument("--slope", type=finite("--slope"), help="inclination lambda [rad], + uphill")
     p.add_argument("--mu", type=finite("--mu", positive=True), default=0.5, help="friction coefficient (0.5)")
     p.add_argument("--ks", type=finite("--ks", positive=True), default=100.0, help="surface stiffness [N/m] (100)")
+    p.add_argument(
+        "--course",
+        type=finite("--course"),
+        help="on a plane: --slope is then its incline and this the course from the uphill fall line [rad] "
+        "(0 up, 1.571 across, 3.142 down); adds the crab angle",
+    )
     p.add_argument("--curve", action="store_true", help="COT, COC and speed against slope")
     p.add_argument("--plot", help="with --curve: write the curves to this PNG")
     p.add_argument("--table", help="table file (default: the shipped one)")

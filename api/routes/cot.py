@@ -19,7 +19,23 @@ router = APIRouter(prefix="/cot", tags=["cot"])
 Mu = Annotated[float, Query(gt=0, allow_inf_nan=False, description="Coulomb friction coefficient [-]")]
 Ks = Annotated[float, Query(gt=0, allow_inf_nan=False, description="surface tangential stiffness k_s [N/m]")]
 Slope = Annotated[
-    float, Query(gt=-math.pi / 2, lt=math.pi / 2, allow_inf_nan=False, description="inclination [rad], positive uphill")
+    float,
+    Query(
+        gt=-math.pi / 2,
+        lt=math.pi / 2,
+        allow_inf_nan=False,
+        description="inclination [rad], positive uphill; with 'course', the plane's incline (>= 0)",
+    ),
+]
+Course = Annotated[
+    float | None,
+    Query(
+        ge=-math.pi,
+        le=math.pi,
+        allow_inf_nan=False,
+        description="the course on a plane of incline 'slope' [rad], from the uphill fall line: 0 up, pi/2 across "
+        "(uphill on the right), pi down; default: the fall line of 'slope'",
+    ),
 ]
 
 
@@ -37,21 +53,34 @@ def check_surface(table: CotTable, mu: float, k_s: float, fields: tuple[str, str
 
 
 @router.get("", response_model=CotOut, responses=responses(422, 500))
-def cot_point(table: TableDep, slope: Slope, mu: Mu, ks: Ks) -> dict:
-    """Steady-state COT (without and with regeneration), COC and speed at one slope and surface; null where
-    impassable (the table's inf)."""
+def cot_point(table: TableDep, slope: Slope, mu: Mu, ks: Ks, course: Course = None) -> dict:
+    """Steady-state COT (without and with regeneration), COC, speed and crab at one slope (or a plane's incline
+    and a course on it) and surface; null where impassable (the table's inf)."""
     check_surface(table, mu, ks)
-    cot = table.cot(slope, mu, ks)
+    if course is None:
+        incline, course_rad = abs(slope), (0.0 if slope >= 0 else math.pi)
+    elif slope < 0:
+        message = f"'slope' is the plane's incline with 'course' and must be >= 0: {slope!r}"
+        raise ApiError(422, "invalid_input", message, field="slope")
+    else:
+        incline, course_rad = slope, course
+    args = (incline, course_rad, mu, ks)
+    cot = table.cot(*args)
     return {
-        "slope_rad": slope,
+        "slope_rad": math.atan(math.tan(incline) * math.cos(course_rad)) if course is not None else slope,
+        "incline_rad": incline,
+        "course_rad": course_rad,
         "mu": mu,
         "k_s_n_per_m": ks,
         "feasible": bool(math.isfinite(cot)),
+        "reason": table.reason(*args),
         "cot": finite_or_none(cot),
-        "cot_regen": finite_or_none(table.cot(slope, mu, ks, regen=True)),
-        "coc": finite_or_none(table.coc(slope, mu, ks)),
-        "speed_mps": float(table.speed(slope, mu, ks)),
+        "cot_regen": finite_or_none(table.cot(*args, regen=True)),
+        "coc": finite_or_none(table.coc(*args)),
+        "speed_mps": float(table.speed(*args)),
+        "crab_rad": finite_or_none(table.crab(*args)),
         "critical_slope_rad": float(table.critical_slope(mu, ks)),
+        "critical_incline_rad": float(table.critical_incline(course_rad, mu, ks)),
     }
 
 

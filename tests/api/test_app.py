@@ -178,6 +178,28 @@ def test_cot_point_is_the_table(client, table, slope, mu, ks):
     assert out["critical_slope_rad"] == table.critical_slope(mu, ks)
 
 
+@pytest.mark.parametrize("incline, course", [(0.3, math.pi / 2), (0.25, -1.0), (0.5, 1.0), (0.0, 2.0)])
+def test_cot_on_a_plane_is_the_table(client, table, incline, course):
+    out = client.get("/cot", params={"slope": incline, "course": course, "mu": 0.5, "ks": 100.0}).json()
+    point = (incline, course, 0.5, 100.0)
+    cot = table.cot(*point)
+    assert out["feasible"] is math.isfinite(cot) and out["reason"] == table.reason(*point)
+    assert out["incline_rad"] == incline and out["course_rad"] == course
+    assert out["slope_rad"] == pytest.approx(math.atan(math.tan(incline) * math.cos(course)), abs=1e-15)
+    assert out["cot"] == (cot if math.isfinite(cot) else None)
+    crab = table.crab(*point)
+    assert out["crab_rad"] == (crab if math.isfinite(crab) else None)
+    assert out["critical_incline_rad"] == table.critical_incline(course, 0.5, 100.0)
+    if incline == 0.5:
+        assert out["reason"] == "slides" and out["cot"] is None
+
+
+def test_cot_with_a_course_needs_a_nonnegative_incline(client):
+    r = client.get("/cot", params={"slope": -0.1, "course": 1.0, "mu": 0.5, "ks": 100.0})
+    assert r.status_code == 422 and r.json()["error"]["field"] == "slope"
+    assert "incline" in r.json()["error"]["message"]
+
+
 def test_an_impassable_slope_has_null_costs(client):
     out = client.get("/cot", params={"slope": 0.55, "mu": 0.1, "ks": 1e5}).json()  # ice, far above critical
     assert out["feasible"] is False and out["cot"] is None and out["coc"] is None and out["speed_mps"] == 0.0

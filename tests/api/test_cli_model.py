@@ -2,6 +2,7 @@
 write and print; the physics behind them is tested in tests/costmodel/."""
 
 import json
+import math
 import zipfile
 
 import pytest
@@ -31,7 +32,9 @@ def test_cli_table_build_and_cot(tmp_path, capsys):
         == 0
     )
     t = CotTable.load(out)
-    assert t.slopes.tolist() == [0.0, 0.1, 0.2] and t.kss.tolist() == [100.0, 1000.0]
+    # --slopes builds the fall line: inclines |slope|, courses 0 (up) and pi (down).
+    assert t.inclines.tolist() == [0.0, 0.1, 0.2] and t.courses.tolist() == [0.0, math.pi]
+    assert t.kss.tolist() == [100.0, 1000.0]
     assert main(["cot", "--slope", "0.1", "--mu", "0.5", "--ks", "100", "--table", str(out), "--json"]) == 0
     got = json.loads(capsys.readouterr().out)
     assert got["cot"] == pytest.approx(simulate(slope=0.1).cot_no_regen, rel=1e-12) and got["feasible"]
@@ -50,7 +53,7 @@ def test_cli_table_build_draws_its_progress_bar_only_on_a_terminal(tmp_path, cap
     assert main(argv) == 0
     captured = capsys.readouterr()
     assert captured.err == ""  # stderr is not a terminal here: no bar
-    assert captured.out.startswith(f"wrote {out}: 8 grid points")
+    assert captured.out.startswith(f"wrote {out}: 16 grid points")  # 2 inclines x 2 courses (up, down) x 2 x 2
 
 
 def test_cli_reproduce_passes_its_flags_and_says_what_it_wrote(tmp_path, capsys, monkeypatch):

@@ -74,6 +74,8 @@ SEMANTIC = {
         ("over_limit", "raster"),
         ("invalid_input", "surface.layers"),
     },
+    # With 'course', 'slope' is a plane's incline and must be >= 0 (docs/api.md, GET /cot).
+    "GET /cot": {("invalid_input", "slope")},
     # A terrain file's content and which options its format takes (the suffix is in the part's file name)
     # are beyond a JSON schema.
     "POST /terrains": {

@@ -125,3 +125,16 @@ def test_walking_on_a_cross_slope_the_robot_stalls_before_it_slides():
     # across needs more lateral friction than the feet can give while they sweep: it cannot hold its course.
     r = simulate(incline=0.44, course=math.pi / 2)
     assert not r.feasible and r.reason == "stalls"
+
+
+@pytest.mark.parametrize("mu", [0.1, 0.5, 1.2])
+def test_the_coulomb_shortcut_agrees_with_the_standing_simulation_outside_its_band(mu):
+    # infeasible_reason simulates the standing tripod only within +-10 % of tan(incline) = mu; outside the band
+    # the simulated test must give what the shortcut assumes.
+    for factor, slides in ((0.85, False), (0.7, False), (1.15, True), (1.4, True)):
+        incline = math.atan(mu * factor)
+        if incline >= 1.5:
+            continue
+        for course in (0.0, 1.0, math.pi / 2, 2.5, math.pi):
+            p = pack_params(RobotParams(), Surface(mu, 100.0), Plane(incline, course))
+            assert K.slides(p, K.LEGS, K.TRIPODS, 200, 3.0) == slides, (mu, factor, course)

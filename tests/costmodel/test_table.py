@@ -1,4 +1,6 @@
-"""The COT table: the shipped file is exactly the simulator's output, interpolation rules, and file validation."""
+"""The COT table over (incline, course, mu, k_s): the shipped file is exactly the simulator's output, the
+interpolation rules (refined at each column's critical incline, mirror courses, the 1-D fall line), and file
+validation."""
 
 import json
 import math
@@ -10,7 +12,17 @@ import pytest
 from hexcot.costmodel.compliant import simulate
 from hexcot.costmodel.errors import TableError
 from hexcot.costmodel.params import RobotParams, Surface
-from hexcot.costmodel.table import MODEL_VERSION, CotTable, TableGrid, build_table, default_table_path
+from hexcot.costmodel.table import (
+    CRITICAL_BISECTIONS,
+    MODEL_VERSION,
+    REASON_CODES,
+    CotTable,
+    TableGrid,
+    build_table,
+    default_table_path,
+)
+
+STEP = 0.02 / 2**CRITICAL_BISECTIONS  # the bisection's resolution on the default grid [rad]
 
 
 @pytest.fixture(scope="module")
@@ -20,19 +32,24 @@ def table():
 
 @pytest.fixture(scope="module")
 def small(tmp_path_factory):
-    grid = TableGrid(slopes=(-0.1, 0.0, 0.1, 0.2, 0.3, 0.4, 0.5), mus=(0.4, 0.6), kss=(50.0, 500.0))
+    grid = TableGrid(
+        inclines=(0.0, 0.1, 0.2, 0.3, 0.4, 0.5), courses=(0.0, math.pi / 2, math.pi), mus=(0.4, 0.6), kss=(50.0, 500.0)
+    )
     t = build_table(grid=grid)
     path = t.save(tmp_path_factory.mktemp("table") / "small.npz")
     return path, t
 
 
-def test_shipped_table_matches_current_robot_and_model_version(table):
+def test_shipped_table_matches_current_robot_model_version_and_grid(table):
     assert table.metadata["model_version"] == MODEL_VERSION
     assert table.robot == RobotParams()
     assert table.path == default_table_path()
     g = TableGrid()
-    np.testing.assert_array_equal(table.slopes, g.slopes)
-    assert table.slopes[0] == -0.6 and table.slopes[-1] == 0.6 and np.max(np.diff(table.slopes)) <= 0.02 + 1e-12
+    np.testing.assert_array_equal(table.inclines, g.inclines)
+    np.testing.assert_array_equal(table.courses, g.courses)
+    assert table.inclines[0] == 0 and table.inclines[-1] == 0.6 and np.max(np.diff(table.inclines)) <= 0.02 + 1e-12
+    assert table.courses[0] == 0 and table.courses[-1] == math.pi and table.courses.size >= 9
+    assert table.slopes[0] == -0.6 and table.slopes[-1] == 0.6  # the fall line, both ways
     assert table.mus.size >= 8 and table.kss.size >= 8 and table.kss[0] == 20 and table.kss[-1] == 1e5
 
 
@@ -41,91 +58,141 @@ def test_shipped_entries_are_exactly_what_the_simulator_gives(table):
     feasible = np.argwhere(table.arrays["feasible"])
     infeasible = np.argwhere(~table.arrays["feasible"])
     picks = [tuple(feasible[i]) for i in rng.choice(len(feasible), 5, replace=False)]
-    picks.append(tuple(infeasible[rng.integers(len(infeasible))]))
-    for i, j, k in picks:
-        s, m, ks = table.slopes[i], table.mus[j], table.kss[k]
-        r = simulate(RobotParams(), Surface(mu=m, k_s=ks), s)
-        assert table.arrays["feasible"][i, j, k] == r.feasible
+    picks += [tuple(infeasible[i]) for i in rng.choice(len(infeasible), 2, replace=False)]
+    for idx in picks:
+        i, j, k, m = idx
+        inc, c, mu, ks = table.inclines[i], table.courses[j], table.mus[k], table.kss[m]
+        r = simulate(RobotParams(), Surface(mu=mu, k_s=ks), incline=inc, course=c)
+        assert table.arrays["feasible"][idx] == r.feasible
+        assert table.arrays["reason"][idx] == REASON_CODES[r.reason]
         pairs = {
             "cot_no_regen": r.cot_no_regen,
             "cot_regen": r.cot,
             "coc": r.coc,
             "speed_mps": r.speed_mps if r.feasible else 0.0,
+            "crab_rad": r.crab if r.feasible else math.nan,
         }
         if r.feasible:
             pairs.update({f"frac_{n}": v for n, v in r.fractions.items()})
         for key, value in pairs.items():
-            stored = table.arrays[key][i, j, k]
+            stored = table.arrays[key][idx]
             if math.isnan(value):  # fractions of a negative (braking) input are undefined
-                assert math.isnan(stored), (key, s, m, ks)
+                assert math.isnan(stored), (key, idx)
             elif math.isinf(value):
-                assert stored == value, (key, s, m, ks)
+                assert stored == value, (key, idx)
             else:
-                assert stored == pytest.approx(value, rel=1e-9, abs=1e-15), (key, s, m, ks)
+                assert stored == pytest.approx(value, rel=1e-9, abs=1e-15), (key, idx)
 
 
 def test_interpolation_is_exact_at_grid_points(table):
-    s, m, k = np.meshgrid(table.slopes, table.mus, table.kss, indexing="ij")
-    got = table.cot(s, m, k)
-    # A grid point is passable when the simulator found a steady gait there and it is not above the surface's
-    # critical slope (the first stall above level ground; with the heading held the gait stops cleanly there,
-    # but an isolated gait above it would still count as impassable).
-    passable = table.arrays["feasible"] & (s <= table.critical[None, :, :])
-    assert (table.arrays["feasible"] & ~passable).sum() <= 0.01 * passable.size
+    a, c, m, k = np.meshgrid(table.inclines, table.courses, table.mus, table.kss, indexing="ij")
+    got = table.cot(a, c, m, k)
+    # A grid point is passable when it is not above its column's critical incline (the first failure above
+    # level ground on that course); below it every grid point is feasible by construction.
+    passable = a <= table.critical[None]
+    assert np.all(table.arrays["feasible"][passable])
     want = np.where(passable, table.arrays["cot_no_regen"], np.inf)
-    np.testing.assert_allclose(got, want, rtol=1e-12)
-    np.testing.assert_allclose(table.speed(s, m, k), np.where(passable, table.arrays["speed_mps"], 0), rtol=1e-12)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)  # acc / wsum of one corner: 1 ulp
+    np.testing.assert_allclose(table.speed(a, c, m, k), np.where(passable, table.arrays["speed_mps"], 0), rtol=1e-12)
 
 
-def test_interpolation_is_linear_in_slope_and_log_ks(table):
-    j, k = list(table.mus).index(0.5), list(table.kss).index(100.0)
-    i = int(np.searchsorted(table.slopes, 0.1))
-    a, b = table.arrays["cot_no_regen"][i : i + 2, j, k]
-    mid = 0.5 * (table.slopes[i] + table.slopes[i + 1])
-    assert table.cot(mid, 0.5, 100.0) == pytest.approx(0.5 * (a + b), rel=1e-12)
-    c, d = table.arrays["cot_no_regen"][i, j, k : k + 2]
-    kmid = math.sqrt(table.kss[k] * table.kss[k + 1])  # the midpoint in log k_s
-    assert table.cot(table.slopes[i], 0.5, kmid) == pytest.approx(0.5 * (c + d), rel=1e-12)
+def test_interpolation_is_linear_in_incline_course_and_log_ks(table):
+    j, k, m = 2, list(table.mus).index(0.5), list(table.kss).index(100.0)
+    arr = table.arrays["cot_no_regen"]
+    i = int(np.searchsorted(table.inclines, 0.1))
+    mid = 0.5 * (table.inclines[i] + table.inclines[i + 1])
+    assert table.cot(mid, table.courses[j], 0.5, 100.0) == pytest.approx(0.5 * (arr[i, j, k, m] + arr[i + 1, j, k, m]))
+    cmid = 0.5 * (table.courses[j] + table.courses[j + 1])
+    assert table.cot(table.inclines[i], cmid, 0.5, 100.0) == pytest.approx(
+        0.5 * (arr[i, j, k, m] + arr[i, j + 1, k, m]), rel=1e-12
+    )
+    kmid = math.sqrt(table.kss[m] * table.kss[m + 1])  # the midpoint in log k_s
+    assert table.cot(table.inclines[i], table.courses[j], 0.5, kmid) == pytest.approx(
+        0.5 * (arr[i, j, k, m] + arr[i, j, k, m + 1]), rel=1e-12
+    )
+
+
+def test_the_last_interval_of_a_column_ends_at_its_bisected_critical_incline(table):
+    # Nothing feasible is lost to a coarse cell: between a column's last feasible grid incline and its critical
+    # incline the query interpolates towards the value simulated at the limit, and is impassable just above it.
+    k, m = list(table.mus).index(0.5), list(table.kss).index(100.0)
+    for j, course in enumerate(table.courses):
+        crit = table.critical[j, k, m]
+        if not 0 < crit < table.inclines[-1]:
+            continue
+        at = table.cot(crit, course, 0.5, 100.0)
+        assert at == pytest.approx(table.critical_values["cot_no_regen"][j, k, m], rel=1e-12)
+        last = table.inclines[table.inclines <= crit][-1]
+        between = table.cot(0.5 * (last + crit), course, 0.5, 100.0)
+        lo, hi = sorted((table.cot(last, course, 0.5, 100.0), at))
+        assert lo <= between <= hi
+        assert table.cot(crit + 1e-9, course, 0.5, 100.0) == math.inf
+
+
+def test_fall_line_calls_and_mirror_courses(table):
+    for slope in (-0.3, -0.1, 0.0, 0.15, 0.3):
+        course = 0.0 if slope >= 0 else math.pi
+        assert table.cot(slope, 0.5, 100.0) == table.cot(abs(slope), course, 0.5, 100.0)
+    for course in (0.4, 1.2, 2.5):
+        assert table.cot(0.25, -course, 0.6, 300.0) == table.cot(0.25, course, 0.6, 300.0)
+        assert table.crab(0.25, -course, 0.6, 300.0) == -table.crab(0.25, course, 0.6, 300.0)
+    assert table.crab(0.25, math.pi / 2, 0.5, 100.0) < 0  # uphill on the right: turned right, into the slope
+    assert table.cot(0.2, 2 * math.pi + 0.3, 0.5, 100.0) == table.cot(0.2, 0.3, 0.5, 100.0)
+
+
+def test_a_traverse_costs_more_than_level_ground_and_less_than_the_climb(table):
+    level = table.cot(0.0, 0.0, 0.5, 100.0)
+    for inc in (0.1, 0.2, 0.3):
+        across = table.cot(inc, math.pi / 2, 0.5, 100.0)
+        assert level < across < table.cot(inc, 0.0, 0.5, 100.0)
 
 
 def test_monotone_where_the_data_is(table):
-    j, k = list(table.mus).index(0.5), list(table.kss).index(100.0)
-    uphill = (table.slopes >= 0) & table.arrays["feasible"][:, j, k]
-    data = table.arrays["cot_no_regen"][uphill, j, k]
-    assert np.all(np.diff(data) > 0)  # COT rises with slope on this surface
-    fine = np.linspace(table.slopes[uphill][0], table.slopes[uphill][-1], 500)
-    assert np.all(np.diff(table.cot(fine, 0.5, 100.0)) >= 0)
+    k, m = list(table.mus).index(0.5), list(table.kss).index(100.0)
+    up = table.inclines <= table.critical[0, k, m]
+    data = table.arrays["cot_no_regen"][up, 0, k, m]
+    assert np.all(np.diff(data) > 0)  # COT rises with the incline straight up on this surface
+    fine = np.linspace(0.0, table.critical[0, k, m], 500)
+    assert np.all(np.diff(table.cot(fine, 0.0, 0.5, 100.0)) >= 0)
 
 
 def test_out_of_range_surface_raises_with_the_range(table):
     with pytest.raises(ValueError, match=r"'mu' must be within the table's range \[0.1, 1.2\]: 1.5"):
         table.cot(0.1, 1.5, 100.0)
     with pytest.raises(ValueError, match=r"'k_s' must be within .*\[20, 100000\]"):
-        table.speed(0.1, 0.5, np.array([100.0, 5.0]))
+        table.speed(0.1, 0.0, 0.5, np.array([100.0, 5.0]))
     with pytest.raises(ValueError, match="'mu'"):
         table.cot(0.1, math.nan, 100.0)
+    with pytest.raises(TypeError, match="incline, course, mu, k_s"):
+        table.cot(0.1, 0.5)
 
 
-def test_impassable_is_inf_never_extrapolated(table):
-    assert table.cot(0.61, 0.5, 100.0) == math.inf  # beyond the table
+def test_impassable_is_inf_never_extrapolated_and_says_why(table):
+    assert table.cot(0.61, 0.0, 0.5, 100.0) == math.inf  # beyond the table
     assert table.cot(-0.7, 0.5, 100.0) == math.inf
     crit = table.critical_slope(0.5, 100.0)
     assert table.cot(crit + 1e-3, 0.5, 100.0) == math.inf
     assert table.speed(crit + 1e-3, 0.5, 100.0) == 0.0
+    assert math.isnan(table.crab(crit + 1e-3, 0.0, 0.5, 100.0))
     assert not table.feasible(0.55, 0.5, 100.0) and table.feasible(0.1, 0.5, 100.0)
     assert table.coc(0.0, 0.5, 100.0) == math.inf and math.isfinite(table.coc(0.2, 0.5, 100.0))
     assert table.cot(math.nan, 0.5, 100.0) == math.inf
+    # Steeper than atan(mu) the feet cannot hold the robot on any course: the simulator says "slides".
+    for course in table.courses:
+        assert table.reason(0.5, course, 0.5, 100.0) == "slides"
+    assert table.reason(0.1, 0.0, 0.5, 100.0) is None
 
 
-def test_critical_slope_brackets_the_simulator(table):
-    # The bisection's bracket, re-simulated: a gait at the critical slope, a stall one bisection step above it.
-    crit = table.critical_slope(0.5, 100.0)
-    assert 0.3 < crit < 0.45
-    step = 0.02 / 2**7
-    assert simulate(surface=Surface(0.5, 100.0), slope=crit).feasible
-    assert not simulate(surface=Surface(0.5, 100.0), slope=crit + step).feasible
-    # More friction climbs steeper.
-    assert table.critical_slope(0.8, 1e4) > table.critical_slope(0.5, 1e4) > table.critical_slope(0.2, 1e4)
+@pytest.mark.parametrize("course", [0.0, math.pi / 2])
+def test_critical_incline_brackets_the_simulator(table, course):
+    # The bisection's bracket, re-simulated: a gait at the critical incline, a failure one bisection step above.
+    j = int(np.argmin(np.abs(table.courses - course)))
+    crit = table.critical_incline(table.courses[j], 0.5, 100.0)
+    assert 0.3 < crit < 0.47
+    assert simulate(surface=Surface(0.5, 100.0), incline=crit, course=table.courses[j]).feasible
+    assert not simulate(surface=Surface(0.5, 100.0), incline=crit + STEP, course=table.courses[j]).feasible
+    # More friction walks steeper.
+    assert table.critical_incline(course, 0.8, 1e4) > table.critical_incline(course, 0.5, 1e4)
 
 
 def test_optimal_climb_slope_minimises_coc(table):
@@ -135,6 +202,28 @@ def test_optimal_climb_slope_minimises_coc(table):
     for other in (opt - 0.06, opt + 0.06):
         assert table.coc(other, 0.5, 100.0) > best
     assert np.shape(table.optimal_climb_slope(np.array([0.5, 0.8]), 100.0)) == (2,)
+
+
+def test_best_climbing_course_turns_off_the_fall_line_near_the_critical_slope(table):
+    # Walking across a slope costs lateral sliding and a crab, so for this robot a course off the fall line pays
+    # little on gentle planes and a lot only close to the critical slope (mu 0.5, 100 N/m: measured 1 % at the
+    # optimal climbing slope, 6 % and a course of ~1 rad at 0.38 rad). COC from the interpolated COT and the
+    # exact height gained per metre.
+    crit = table.critical_slope(0.5, 100.0)
+    inc = crit - 0.03
+    course, coc = table.best_climb_course(inc, 0.5, 100.0)
+    assert 0.3 < course < math.pi / 2 and coc < 0.97 * table.coc(inc, 0.0, 0.5, 100.0)
+    for other in (course - 0.05, course + 0.05):
+        assert table.coc(inc, other, 0.5, 100.0) >= coc
+    gentle = table.optimal_climb_slope(0.5, 100.0)
+    course, coc = table.best_climb_course(gentle, 0.5, 100.0)
+    assert coc > 0.97 * table.coc(gentle, 0.0, 0.5, 100.0)
+    assert math.isnan(table.best_climb_course(0.55, 0.5, 100.0)[0])  # steeper than atan(mu): no course climbs
+    # The COC the query computes is the simulator's at the grid points.
+    k, m = list(table.mus).index(0.5), list(table.kss).index(100.0)
+    for i, j in ((5, 0), (10, 2), (15, 3)):
+        stored = table.arrays["coc"][i, j, k, m]
+        assert table.coc(table.inclines[i], table.courses[j], 0.5, 100.0) == pytest.approx(stored, rel=1e-12)
 
 
 def test_downhill_costs_less_than_flat_and_regen_can_go_negative(table):
@@ -147,13 +236,18 @@ def test_small_build_round_trip_and_executor_gives_identical_arrays(small):
     path, built = small
     loaded = CotTable.load(path)
     assert loaded.metadata["checksum"] == built.metadata["checksum"]
+    grid = TableGrid(
+        inclines=tuple(built.inclines), courses=tuple(built.courses), mus=tuple(built.mus), kss=tuple(built.kss)
+    )
     with ThreadPoolExecutor(max_workers=2) as ex:
-        again = build_table(
-            grid=TableGrid(slopes=tuple(built.slopes), mus=tuple(built.mus), kss=tuple(built.kss)), executor=ex
-        )
+        again = build_table(grid=grid, executor=ex)
     assert again.metadata["checksum"] == built.metadata["checksum"]
-    r = simulate(surface=Surface(0.6, 500.0), slope=0.2)
-    assert loaded.cot(0.2, 0.6, 500.0) == pytest.approx(r.cot_no_regen, rel=1e-12)
+    r = simulate(surface=Surface(0.6, 500.0), incline=0.2, course=math.pi / 2)
+    assert loaded.cot(0.2, math.pi / 2, 0.6, 500.0) == pytest.approx(r.cot_no_regen, rel=1e-12)
+    assert loaded.crab(0.2, math.pi / 2, 0.6, 500.0) == pytest.approx(r.crab, rel=1e-12)
+    # A fall-line grid from 1-D slopes: inclines |slope| and courses 0 and pi.
+    g = TableGrid(slopes=(-0.2, 0.1, 0.3), mus=(0.4, 0.6), kss=(50.0, 500.0))
+    assert g.inclines == (0.0, 0.1, 0.2, 0.3) and g.courses == (0.0, math.pi)
 
 
 def _rewrite(src, dst, *, drop=None, change=None, metadata=None):
@@ -190,6 +284,9 @@ def test_bad_files_are_refused_with_the_file_and_the_fix(small, tmp_path):
     _rewrite(path, tmp_path / "tampered.npz", change=("cot_no_regen", 0.123))
     with pytest.raises(TableError, match="fails its checksum"):
         CotTable.load(tmp_path / "tampered.npz")
+    _rewrite(path, tmp_path / "tampered_crit.npz", change=("critical_cot_no_regen", 0.123))
+    with pytest.raises(TableError, match="fails its checksum"):
+        CotTable.load(tmp_path / "tampered_crit.npz")
     _rewrite(path, tmp_path / "old.npz", metadata={"model_version": "ssl-0"})
     with pytest.raises(
         TableError, match=rf"model version 'ssl-0', but this code is '{MODEL_VERSION}'.*hexcot table build"
