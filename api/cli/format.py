@@ -219,3 +219,9 @@ def print_terrain_info(info: Mapping[str, Any], source: str) -> None:
     print(f"  heights         {lo:.6g} .. {hi:.6g} m")
     print(f"  passable        {info['passable_fraction']:.2%} of the cells")
     print(f"  surface layers  {layers}")
+    if "incline_max_rad" in info:
+        print(
+            f"  inclines        median {fmt(info['incline_median_rad'], '.3g')} rad, max "
+            f"{fmt(info['incline_max_rad'], '.3g')} rad; too steep to stand on (> atan(mu)): "
+            f"{info['too_steep_to_stand_fraction']:.2%} of the cells"
+        )

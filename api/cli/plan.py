@@ -9,6 +9,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, TypeVar
 
+import numpy as np
+
 from hexcot.costmodel.errors import HexcotError
 
 from .args import (
@@ -257,8 +259,15 @@ def cmd_range(args: argparse.Namespace) -> int:
 
 def cmd_terrain_info(args: argparse.Namespace) -> int:
     """``hexcot terrain info``: shape, cell size, bounds, CRS, heights and surface layers of a terrain."""
+    from hexcot.planner.costs import surface_classes
+    from hexcot.planner.graph import DEFAULT_SURFACE
+    from hexcot.planner.slopes import slope_summary
+
     terrain, source = _load_terrain(args)
     info = terrain.info()
+    cls, surfaces = surface_classes(terrain, None, DEFAULT_SURFACE)
+    mu = np.where(cls >= 0, np.array([s.mu for s in surfaces])[np.maximum(cls, 0)], np.nan)
+    info.update(slope_summary(terrain, mu).to_dict())
     if args.json:
         print_json({"path": str(source), **info})
     else:

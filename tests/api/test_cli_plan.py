@@ -16,6 +16,7 @@ import hexcot.planner as planner
 from hexcot.api.cli import main
 from hexcot.costmodel.params import SURFACES, Surface, surface_preset
 from hexcot.costmodel.util import jsonable  # what the CLI prints for a planner dict: strict JSON, NaN as null
+from hexcot.planner.slopes import slope_summary
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "terrains"
 CONE = str(DATA / "cone_hill.npz")
@@ -198,9 +199,16 @@ def test_range_plot(capsys, tmp_path):
 
 @pytest.mark.parametrize("path", TERRAINS, ids=lambda p: p.name)
 def test_terrain_info_on_each_bundled_terrain(capsys, path):
-    info = planner.load_terrain(path).info()
+    terrain = planner.load_terrain(path)
+    info = terrain.info()
     out = run_json(capsys, ["terrain", "info", str(path)])
+    steep = {k: out.pop(k) for k in ("incline_median_rad", "incline_max_rad", "too_steep_to_stand_fraction")}
     assert out == {"path": str(path), **jsonable(info)}
+    # The steepness summary is planner.slopes' on the terrain's own surfaces (the default where it has none).
+    mu = terrain.surface_arrays()[0] if terrain.has_surface_layers else 0.5
+    if not terrain.has_surface_layers or getattr(terrain, "classes", None) is None:
+        assert steep == jsonable(slope_summary(terrain, mu).to_dict())
+    assert 0 <= steep["too_steep_to_stand_fraction"] <= 1
     assert main(["terrain", "info", str(path)]) == 0
     text = capsys.readouterr().out
     assert text.startswith(f"{info['name']}: {path}")
