@@ -315,7 +315,7 @@ class RobotOut(BaseModel):
     params: dict = Field(
         description="RobotParams fields: mass [kg], k_l [N/m], k_r [N m/rad], leg_length [m], "
         "alpha_0 and alpha_step [rad], width [m], freq [Hz], body_length [m], hip_spacing [m], "
-        "inertia [kg m^2]"
+        "inertia [kg m^2], com_height [m] (centre of mass above the feet; 0: the paper's planar model)"
     )
 
 
