@@ -64,7 +64,7 @@ class ErrorBody(BaseModel):
     message: str = Field(description="what is wrong, naming the field and the rule")
     field: str | None = Field(None, description="the request field at fault, dotted ('start.x'), when there is one")
     reason: str | None = Field(
-        None, description="for 'no_route': blocked, too_steep, start_impassable or goal_impassable"
+        None, description="for 'no_route': blocked, too_steep, too_steep_to_stand, start_impassable or goal_impassable"
     )
 
 
@@ -447,6 +447,12 @@ class RouteProfile(BaseModel):
     segment_slope_rad: list[float | None]
     segment_cot: list[float | None]
     segment_coc: list[float | None] = Field(description="climbing segments only, else null")
+    segment_incline_rad: list[float | None] = Field(description="inclination of the plane under each segment [rad]")
+    segment_course_rad: list[float | None] = Field(
+        description="course on that plane from the uphill fall line [rad]; > 0 when the ground rises to the right"
+    )
+    segment_cross_slope_rad: list[float | None] = Field(description="the roll under each segment [rad]")
+    segment_crab_rad: list[float | None] = Field(description="heading offset that holds the course [rad]")
 
 
 class RouteOut(BaseModel):
@@ -461,6 +467,8 @@ class RouteOut(BaseModel):
     max_slope_rad: float
     max_climb_slope_rad: float
     mean_climb_slope_rad: float
+    max_incline_rad: float = Field(description="the steepest ground the route stands on [rad]")
+    max_cross_slope_rad: float = Field(description="the largest roll along the route [rad]")
     energy_climbing_j: float
     energy_level_descending_j: float
     objective: str

@@ -34,7 +34,9 @@ def terrain(n, seed=0):
     k = np.fft.fftfreq(n)[:, None] ** 2 + np.fft.fftfreq(n)[None, :] ** 2
     spec = (rng.normal(size=(n, n)) + 1j * rng.normal(size=(n, n))) / np.maximum(k, 1.0 / n**2) ** 0.9
     h = np.real(np.fft.ifft2(spec))
-    h *= 0.6 * 0.02 / np.std(np.diff(h, axis=1))  # typical grade 0.6 / 3 ~ 0.2 rad at 0.02 m cells
+    # Cell-to-cell grades with a standard deviation of 0.15 (rolling ground): steep enough that the planes under
+    # the edges matter, gentle enough that most of it can be walked (atan(0.5) = 0.46 rad is the standing limit).
+    h *= 0.15 * 0.02 / np.std(np.diff(h, axis=1))
     holes = rng.random((n, n)) < 0.002
     holes[0, 0] = holes[-1, -1] = False
     h[holes] = np.nan
@@ -67,7 +69,7 @@ elif mode == "scipy":
     nb = g.nbr
     t0 = time.perf_counter()
     us, vs, ws = _search.all_edges(t.heights, g.classes, nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
-                                   g.weights, g.curves.grade0, g.curves.step)
+                                   g.weights, g.curves.grade0, g.curves.step, g.cross, g.curves.cross_step)
     ws = np.maximum(ws, 1e-300)  # csgraph drops explicit zeros
     m = csr_matrix((ws, (us, vs)), shape=(n * n, n * n))
     t1 = time.perf_counter()
@@ -82,7 +84,7 @@ elif mode == "networkx":
     nb = g.nbr
     t0 = time.perf_counter()
     us, vs, ws = _search.all_edges(t.heights, g.classes, nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
-                                   g.weights, g.curves.grade0, g.curves.step)
+                                   g.weights, g.curves.grade0, g.curves.step, g.cross, g.curves.cross_step)
     G = nx.DiGraph()
     G.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist()))
     t1 = time.perf_counter()

@@ -27,34 +27,57 @@ STATUS_DONE, STATUS_TARGET, STATUS_BUDGET, STATUS_LIMIT = 0, 1, 2, 3
 
 
 @njit(cache=True, inline="always")
-def _curve(curves, c, x, n):
-    """Linear interpolation of curves[c] at fractional index x (inf outside or next to an inf sample)."""
-    if not (x >= 0.0 and x <= n - 1):
-        return np.inf
-    i = int(x)
-    if i >= n - 1:
-        return curves[c, n - 1]
-    t = x - i
-    a = curves[c, i]
+def _curve1(curves, c, i, t, j):
+    """Linear interpolation along the grade axis of curves[c, :, j] between samples i and i + 1."""
+    a = curves[c, i, j]
     if t == 0.0:
         return a
-    b = curves[c, i + 1]
+    b = curves[c, i + 1, j]
     if a == np.inf or b == np.inf:
         return np.inf
     return a + t * (b - a)
 
 
+@njit(cache=True, inline="always")
+def _curve(curves, c, x, y):
+    """Bilinear interpolation of curves[c] (grade x cross-slope) at fractional indices (x, y): inf outside or
+    next to an inf sample. With one cross-slope sample (a cost that ignores it) y is not used."""
+    n = curves.shape[1]
+    m = curves.shape[2]
+    if not (x >= 0.0 and x <= n - 1):
+        return np.inf
+    i = int(x)
+    if i >= n - 1:
+        i = n - 2
+    t = x - i
+    if m == 1:
+        return _curve1(curves, c, i, t, 0)
+    if not (y <= m - 1):
+        return np.inf
+    j = int(y)
+    if j >= m - 1:
+        j = m - 2
+    u = y - j
+    a = _curve1(curves, c, i, t, j)
+    if u == 0.0:
+        return a
+    b = _curve1(curves, c, i, t, j + 1)
+    if a == np.inf or b == np.inf:
+        return np.inf
+    return a + u * (b - a)
+
+
 @njit(cache=True)
-def edge_weight(z, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, step, potential, reverse):
+def edge_weight(z, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, step, cross, cstep, potential, reverse):
     """Weight of the move k from node u to node v = u + offset k (the reversed edge v -> u when reverse)."""
     ru = u // W
     cu = u - ru * W
-    n = curves.shape[1]
     rise = z[v] - z[u]
     if reverse:
         rise = -rise
     g = rise / run[k]
     x = (g - grade0) / step
+    y = abs(cross[u, k]) / cstep if curves.shape[2] > 1 else 0.0
     acc = 0.0
     for j in range(ncell[k]):
         c = cls[ru + cells[k, j, 0], cu + cells[k, j, 1]]
@@ -62,7 +85,7 @@ def edge_weight(z, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, st
             return np.inf
         f = share[k, j]
         if f > 0.0:
-            w = _curve(curves, c, x, n)
+            w = _curve(curves, c, x, y)
             if w == np.inf:
                 return np.inf
             acc += f * w
@@ -90,6 +113,8 @@ def grid_search(
     curves,
     grade0,
     step,
+    cross,
+    cstep,
     potential,
     reverse,
     h_rate,
@@ -122,7 +147,9 @@ def grid_search(
     done = np.zeros(N, dtype=np.bool_)
     K = offsets.shape[0]
     M = cells.shape[1]
-    n = curves.shape[1]
+    n_cross = curves.shape[2]
+    aniso = n_cross > 1
+    inv_cstep = 1.0 / cstep
     uniform = curves.shape[0] == 1
     # Per move: flat offsets of the touched cells, 1 / (run * step), and the integer move.
     coff = np.empty((K, M), dtype=np.int64)
@@ -218,21 +245,14 @@ def grid_search(
                 continue
             rise = sgn * (zf[v] - zu)
             x = rise * inv[k] - x0
-            if not (x >= 0.0 and x <= n - 1):
-                continue
-            i = int(x)
-            if i >= n - 1:
-                i = n - 2
-            t = x - i
-            if uniform:
-                a = curves[0, i]
-                b = curves[0, i + 1]
-                if t == 0.0:
-                    wpm = a
-                elif a == np.inf or b == np.inf:
+            if aniso:
+                y = abs(cross[u, k]) * inv_cstep
+                if not (y <= n_cross - 1):
                     continue
-                else:
-                    wpm = a + t * (b - a)
+            else:
+                y = 0.0
+            if uniform:
+                wpm = _curve(curves, 0, x, y)
                 if wpm == np.inf:
                     continue
             else:
@@ -240,16 +260,7 @@ def grid_search(
                 for j in range(ncell[k]):
                     f = share[k, j]
                     if f > 0.0:
-                        c = clsf[u + coff[k, j]]
-                        a = curves[c, i]
-                        b = curves[c, i + 1]
-                        if t == 0.0:
-                            wc = a
-                        elif a == np.inf or b == np.inf:
-                            wc = np.inf
-                        else:
-                            wc = a + t * (b - a)
-                        wpm += f * wc
+                        wpm += f * _curve(curves, clsf[u + coff[k, j]], x, y)
                 if wpm == np.inf:
                     continue
             w = run[k] * wpm - potential * rise
@@ -321,7 +332,7 @@ def reachable_components(cls, source, offsets, cells, ncell):
 
 
 @njit(cache=True, nogil=True)
-def all_edges(z, cls, offsets, run, cells, share, ncell, curves, grade0, step):
+def all_edges(z, cls, offsets, run, cells, share, ncell, curves, grade0, step, cross, cstep):
     """Every finite edge (u, v, weight) of the graph with potential 0: for cross-checks (networkx, scipy)."""
     H, W = z.shape
     N = H * W
@@ -342,10 +353,87 @@ def all_edges(z, cls, offsets, run, cells, share, ncell, curves, grade0, step):
             if rv < 0 or rv >= H or cv < 0 or cv >= W:
                 continue
             v = rv * W + cv
-            w = edge_weight(zf, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, step, 0.0, False)
+            w = edge_weight(
+                zf, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, step, cross, cstep, 0.0, False
+            )
             if w < np.inf:
                 us[m] = u
                 vs[m] = v
                 ws[m] = w
                 m += 1
     return us[:m], vs[:m], ws[:m]
+
+
+@njit(cache=True)
+def cross_grades(gx, gy, offsets, run, cells, share, ncell, dx, dy, out):
+    """out[u, k]: the cross-slope grade under move k from cell u (node-major, so that a node's moves sit together
+    in memory for the search): the gradient (gx, gy) (x east, y north; 0 on impassable cells) averaged over the
+    cells the move crosses with their shares, dotted with the move's right-hand normal on the map; 0 where a
+    crossed cell lies off the grid (no such move exists)."""
+    H, W = gx.shape
+    K = offsets.shape[0]
+    nx = np.empty(K)
+    ny = np.empty(K)
+    for k in range(K):
+        nx[k] = -offsets[k, 0] * dy / run[k]  # the right-hand normal of the direction (dc dx, -dr dy) / run
+        ny[k] = -offsets[k, 1] * dx / run[k]
+    for r in range(H):
+        for c in range(W):
+            u = r * W + c
+            for k in range(K):
+                acc = 0.0
+                for j in range(ncell[k]):
+                    f = share[k, j]
+                    if f > 0.0:
+                        rr = r + cells[k, j, 0]
+                        cc = c + cells[k, j, 1]
+                        if rr >= 0 and rr < H and cc >= 0 and cc < W:
+                            acc += f * (gx[rr, cc] * nx[k] + gy[rr, cc] * ny[k])
+                out[u, k] = acc
+    return out
+
+
+@njit(cache=True)
+def horn(z, ok, dx, dy, gx, gy):
+    """Horn's gradient of every passable cell into (gx, gy) (NaN elsewhere): see :mod:`hexcot.planner.slopes`.
+    Each derivative is the 1-2-1 weighted mean of three differences, central where both sides are passable,
+    one-sided where one is, dropped where neither is (the others take its weight); level where all drop."""
+    H, W = z.shape
+    for r in range(H):
+        for c in range(W):
+            if not ok[r, c]:
+                gx[r, c] = np.nan
+                gy[r, c] = np.nan
+                continue
+            for axis in range(2):
+                num = 0.0
+                den = 0.0
+                for o in range(-1, 2):
+                    wgt = 2.0 if o == 0 else 1.0
+                    if axis == 0:  # d/dx within the row r + o: left, middle, right
+                        rr0 = rr1 = rr2 = r + o
+                        c0, c1, c2 = c - 1, c, c + 1
+                        h = dx
+                    else:  # d/dy within the column c + o: south (r + 1), middle, north (r - 1)
+                        rr0, rr1, rr2 = r + 1, r, r - 1
+                        c0 = c1 = c2 = c + o
+                        h = dy
+                    lo_ok = 0 <= rr0 < H and 0 <= c0 < W and ok[rr0, c0]
+                    mid_ok = 0 <= rr1 < H and 0 <= c1 < W and ok[rr1, c1]
+                    hi_ok = 0 <= rr2 < H and 0 <= c2 < W and ok[rr2, c2]
+                    if lo_ok and hi_ok:
+                        d = (z[rr2, c2] - z[rr0, c0]) / (2.0 * h)
+                    elif hi_ok and mid_ok:
+                        d = (z[rr2, c2] - z[rr1, c1]) / h
+                    elif lo_ok and mid_ok:
+                        d = (z[rr1, c1] - z[rr0, c0]) / h
+                    else:
+                        continue
+                    num += wgt * d
+                    den += wgt
+                g = num / den if den > 0.0 else 0.0
+                if axis == 0:
+                    gx[r, c] = g
+                else:
+                    gy[r, c] = g
+    return gx, gy

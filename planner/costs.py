@@ -2,20 +2,30 @@
 
 An *edge cost function* is any callable ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` taking numpy arrays
 (horizontal run [m] > 0, rise [m], the surface's mu [-] and k_s [N/m], broadcast together) and returning arrays
-of the energy [J] and time [s] to traverse that step; ``np.inf`` means impassable (no edge). The default,
-:class:`TableEdgeCost`, is the paper's model through the COT table:
+of the energy [J] and time [s] to traverse that step; ``np.inf`` means impassable (no edge). A function with the
+attribute ``anisotropic = True`` also takes ``cross=``, the cross-slope grade under the edge (|dz| per metre to
+the side). The default, :class:`TableEdgeCost`, is the model through the COT table on the plane under the edge:
 
-    lambda = atan(rise / run),  d = hypot(run, rise),
-    energy = COT(lambda, mu, k_s) m g d,   time = d / speed(lambda, mu, k_s).
+    along = rise / run,  tan(incline) = hypot(along, cross),  course = atan2(|cross|, along),
+    d = hypot(run, rise),  energy = COT(incline, course, mu, k_s) m g d,  time = d / speed(...).
 
-The search does not call the function per edge: for each surface in play it samples the function once on a
-fine grid of grades (rise / run) with run = 1 m, and interpolates those curves linearly in compiled code. That
-assumes a cost proportional to length at a fixed grade (as the table's is) and continuous in the grade. The grade
-grid spans the table's slopes with a step of 1e-4. Measured against the table (tests/planner/test_costs.py): away
-from the table's kinks (its nodes every 0.02 rad, where the slope of COT changes, and the critical slope) the
-curves reproduce it to ~1e-9 relative; within one sample step (1e-4 in grade) of a kink the interpolation cuts
-the kink's corner, by at most one step times the curve's steepest change, and the last step below the critical
-slope may read as impassable. A custom function with a jump between two samples is smoothed over that step.
+The along-path grade comes from the edge's end heights (so energy >= m g rise holds and the search's
+reweighting stays exact); the cross grade from the terrain's gradient (Horn's, :mod:`hexcot.planner.slopes`)
+averaged over the cells the edge crosses (:func:`hexcot.planner.graph.cross_grades`).
+
+The search does not call the function per edge: for each surface in play it samples the function once with
+run = 1 m, on grades (rise / run) and, for an anisotropic cost, cross grades, and interpolates those curves
+(bilinearly) in compiled code. That assumes a cost proportional to length at a fixed plane (as the table's is)
+and continuous in the grades.
+
+- A cost that ignores the cross-slope: grades every 1e-4. Away from the table's kinks (its nodes every 0.02 rad,
+  the critical slope) the curves reproduce it to ~1e-9 relative; within one step of a kink the interpolation
+  cuts its corner. A custom function with a jump between two samples is smoothed over that step.
+- The table's anisotropic cost: 5e-4 along x 0.01 across (~190k samples per surface, ~0.05 s). On the fall line
+  ~3e-8 relative away from the kinks; across the slope, where walking costs under three times level ground,
+  within 1e-4 of the level cost at the median and ~0.2-9 % at the 99th percentile
+  (tests/planner/test_costs.py). Next to a critical incline the table's COT soars (to 30x level ground within
+  0.01 rad) and the curves blur that rise; a route avoids those edges anyway.
 
 References
 ----------
@@ -41,11 +51,25 @@ EdgeCost = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.n
 """The type of an edge cost function: ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` on numpy arrays."""
 
 GRADE_STEP = 1e-4
+ANISOTROPIC_GRADE_STEP = 5e-4
+"""Along-path grade step of the 2-D curves of a cost that depends on the cross-slope too."""
+CROSS_STEP = 0.01
+"""Cross-slope grade step of those curves (|dz| per metre across the edge)."""
 OBJECTIVES = ("energy", "time", "mix")
 
 
 class TableEdgeCost:
-    """The default edge cost: the COT table of a robot (energy without regeneration unless ``regen``)."""
+    """The default edge cost: the COT table of a robot on the plane under the edge (energy without regeneration
+    unless ``regen``).
+
+    The plane has the edge's along-path grade ``rise / run`` (its end heights) and the cross-slope grade
+    ``cross`` (the terrain's gradient across the edge): tan(incline) = hypot(rise / run, cross), and the course
+    from the uphill fall line is atan2(|cross|, rise / run). Energy = COT(incline, course, mu, k_s) m g d and time =
+    d / speed, with d = hypot(run, rise).
+    """
+
+    anisotropic = True
+    """Takes the cross-slope grade (``cross=``); a plain ``f(run, rise, mu, k_s)`` does not."""
 
     def __init__(self, table: CotTable, robot: RobotParams, *, regen: bool = False):
         self.table = table
@@ -56,12 +80,20 @@ class TableEdgeCost:
     def max_grade(self) -> float:
         return math.tan(float(self.table.slopes[-1]))
 
-    def __call__(self, run, rise, mu, k_s):
-        run, rise, mu, k_s = np.broadcast_arrays(*(np.asarray(a, dtype=float) for a in (run, rise, mu, k_s)))
-        lam = np.arctan2(rise, run)
+    def plane(self, run, rise, cross):
+        """(incline, course) of the plane under an edge [rad]: see the class docstring."""
+        along = np.asarray(rise, dtype=float) / np.asarray(run, dtype=float)
+        cross = np.abs(np.asarray(cross, dtype=float))
+        return np.arctan(np.hypot(along, cross)), np.arctan2(cross, along)
+
+    def __call__(self, run, rise, mu, k_s, cross=0.0):
+        run, rise, mu, k_s, cross = np.broadcast_arrays(
+            *(np.asarray(a, dtype=float) for a in (run, rise, mu, k_s, cross))
+        )
         d = np.hypot(run, rise)
-        cot = np.asarray(self.table.cot(lam, mu, k_s, regen=self.regen))
-        speed = np.asarray(self.table.speed(lam, mu, k_s))
+        incline, course = self.plane(run, rise, cross)
+        cot = np.asarray(self.table.cot(incline, course, mu, k_s, regen=self.regen))
+        speed = np.asarray(self.table.speed(incline, course, mu, k_s))
         energy = cot * self.robot.mass * G * d
         with np.errstate(divide="ignore"):
             duration = np.where(speed > 0, d / np.where(speed > 0, speed, 1.0), np.inf)
@@ -78,10 +110,13 @@ class CostCurves:
 
     Attributes
     ----------
-    grade0, step : the grid is grade0 + i * step, i = 0 .. n-1 (grade = rise / run).
-    energy : (C, n) energy per horizontal metre [J/m] of each surface; inf where impassable.
-    time : (C, n) time per horizontal metre [s/m].
+    grade0, step : the along-path grid is grade0 + i * step, i = 0 .. n-1 (grade = rise / run).
+    energy : (C, n, m) energy per horizontal metre [J/m] of each surface at along-path grade i and cross-slope
+        grade j * cross_step (|dz| per metre across the edge); inf where impassable. m = 1 for a cost that does
+        not depend on the cross-slope.
+    time : (C, n, m) time per horizontal metre [s/m].
     surfaces : the C surfaces (mu, k_s), in class order.
+    cross_step : the cross-slope grid step (1.0, unused, when m = 1).
     """
 
     grade0: float
@@ -89,6 +124,12 @@ class CostCurves:
     energy: np.ndarray
     time: np.ndarray
     surfaces: tuple
+    cross_step: float = 1.0
+
+    @property
+    def anisotropic(self) -> bool:
+        """The costs depend on the cross-slope (m > 1)."""
+        return self.energy.shape[2] > 1
 
     def weights(self, objective: str, time_cost_w: float | None) -> np.ndarray:
         """The search weight per horizontal metre: energy, time, or energy + time_cost_w * time."""
@@ -101,21 +142,25 @@ class CostCurves:
         out.setflags(write=False)
         return out
 
-    def lookup(self, which: np.ndarray, cls: np.ndarray, grade: np.ndarray) -> np.ndarray:
-        """Linear interpolation of curve set ``which`` (C, n) at grades, for classes ``cls`` (numpy, for
-        reporting; the compiled search has its own copy of the same rule)."""
+    def lookup(self, which: np.ndarray, cls: np.ndarray, grade: np.ndarray, cross=0.0) -> np.ndarray:
+        """Bilinear interpolation of curve set ``which`` (C, n, m) at along-path grades and cross-slope grades,
+        for classes ``cls`` (numpy, for reporting; the compiled search has its own copy of the same rule): inf
+        outside the grid or next to an inf sample."""
         x = (np.asarray(grade, dtype=float) - self.grade0) / self.step
-        n = which.shape[1]
-        out = np.full(np.shape(x), np.inf)
-        ok = (x >= 0) & (x <= n - 1)
-        i = np.clip(np.floor(x).astype(np.int64), 0, n - 2)
+        n, m = which.shape[1], which.shape[2]
+        y = np.abs(np.asarray(cross, dtype=float)) / self.cross_step if m > 1 else np.zeros_like(x)
+        x, y, c = np.broadcast_arrays(x, y, np.asarray(cls))
+        ok = (x >= 0) & (x <= n - 1) & (y <= m - 1)
+        i = np.clip(np.floor(x).astype(np.int64), 0, max(n - 2, 0))
+        j = np.clip(np.floor(y).astype(np.int64), 0, max(m - 2, 0))
         t = x - i
-        c = np.asarray(cls)
-        a = which[c, i]
-        b = which[c, i + 1]
+        u = (y - j) if m > 1 else np.zeros_like(y)
+        j1 = np.minimum(j + 1, m - 1)
         with np.errstate(invalid="ignore"):
-            v = np.where(t == 0, a, (1 - t) * a + t * b)
-        return np.where(ok, v, out)
+            a = np.where(t == 0, which[c, i, j], (1 - t) * which[c, i, j] + t * which[c, i + 1, j])
+            b = np.where(t == 0, which[c, i, j1], (1 - t) * which[c, i, j1] + t * which[c, i + 1, j1])
+            v = np.where(u == 0, a, (1 - u) * a + u * b)
+        return np.where(ok & ~np.isnan(v), v, np.inf)
 
 
 def check_objective(objective, time_cost_w):
@@ -132,17 +177,25 @@ def check_objective(objective, time_cost_w):
     return None
 
 
-def sample_curves(edge_cost, surfaces, max_grade: float, step: float = GRADE_STEP) -> CostCurves:
-    """Sample ``edge_cost`` per surface on grades -max_grade .. max_grade (run = 1 m)."""
+def sample_curves(
+    edge_cost, surfaces, max_grade: float, step: float | None = None, cross_step: float = CROSS_STEP
+) -> CostCurves:
+    """Sample ``edge_cost`` per surface on along-path grades -max_grade .. max_grade (run = 1 m) and, for a cost
+    that takes the cross-slope (``edge_cost.anisotropic``), on cross-slope grades 0 .. max_grade."""
+    anisotropic = bool(getattr(edge_cost, "anisotropic", False))
+    step = (ANISOTROPIC_GRADE_STEP if anisotropic else GRADE_STEP) if step is None else step
     n = int(math.floor(max_grade / step))
     grades = np.arange(-n, n + 1) * step
-    energy = np.empty((len(surfaces), grades.size))
+    crosses = np.arange(int(math.floor(max_grade / cross_step)) + 1) * cross_step if anisotropic else np.zeros(1)
+    along, cross = np.meshgrid(grades, crosses, indexing="ij")
+    energy = np.empty((len(surfaces), grades.size, crosses.size))
     time = np.empty_like(energy)
     for c, s in enumerate(surfaces):
-        e, t = edge_cost(np.ones_like(grades), grades, np.full_like(grades, s.mu), np.full_like(grades, s.k_s))
+        args = (np.ones_like(along), along, np.full_like(along, s.mu), np.full_like(along, s.k_s))
+        e, t = edge_cost(*args, cross=cross) if anisotropic else edge_cost(*args)
         e = np.asarray(e, dtype=float)
         t = np.asarray(t, dtype=float)
-        if e.shape != grades.shape or t.shape != grades.shape:
+        if e.shape != along.shape or t.shape != along.shape:
             raise PlannerError("'edge_cost' must return two arrays shaped like its inputs")
         if np.any(np.isnan(e)) or np.any(np.isnan(t)):
             raise PlannerError("'edge_cost' returned NaN; use np.inf for impassable steps")
@@ -158,7 +211,7 @@ def sample_curves(edge_cost, surfaces, max_grade: float, step: float = GRADE_STE
         time[c] = t
     for a in (energy, time):
         a.setflags(write=False)
-    return CostCurves(float(grades[0]), float(step), energy, time, tuple(surfaces))
+    return CostCurves(float(grades[0]), float(step), energy, time, tuple(surfaces), float(cross_step))
 
 
 def surface_classes(terrain, surface: Surface | None, default: Surface):

@@ -25,11 +25,14 @@ class NoRouteError(PlannerError):
     """No route exists. ``reason`` says why, one of :data:`NoRouteError.REASONS`:
 
     * ``"blocked"``: the goal is not connected to the start through passable cells;
-    * ``"too_steep"``: it is connected, but every connection has a step too steep for the robot;
+    * ``"too_steep"``: it is connected, but every connection has a step too steep for the robot to walk (climb,
+      or cross, on any course);
+    * ``"too_steep_to_stand"``: every connection crosses ground steeper than atan(mu), where the robot slides on
+      any course (the message names such a cell and its inclination);
     * ``"start_impassable"`` / ``"goal_impassable"``: the start / goal cell itself cannot be entered.
     """
 
-    REASONS = ("blocked", "too_steep", "start_impassable", "goal_impassable")
+    REASONS = ("blocked", "too_steep", "too_steep_to_stand", "start_impassable", "goal_impassable")
 
     def __init__(self, message: str, reason: str):
         if reason not in self.REASONS:

@@ -69,12 +69,15 @@ class GridGraph:
     curves: CostCurves
     objective: str
     time_cost_w: float | None
-    weights: np.ndarray  # (C, n) search weight per horizontal metre (the kernel subtracts potential * rise)
+    weights: np.ndarray  # (C, n, m) search weight per horizontal metre (the kernel subtracts potential * rise)
     potential: float  # J per metre of height (m g) for energy objectives, 0 for time
     h_rate: float  # admissible A* rate per horizontal metre of the reweighted weights
     clear: np.ndarray = field(repr=False)  # cells whose every move is in bounds and passable
     nonnegative: bool = True  # every true edge cost >= 0 (no energy recovered on descents)
     edge_cost: EdgeCost | None = field(repr=False, default=None)
+    cross: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((1, 1), dtype=np.float32))
+    # (H*W, K) float32: the cross-slope grade (dz per metre to the right) under move k from each cell, from
+    # planner.slopes (cross_grades); a placeholder when the costs do not depend on it
 
     @property
     def shape(self):
@@ -121,6 +124,8 @@ class GridGraph:
             self.weights,
             self.curves.grade0,
             self.curves.step,
+            self.cross,
+            self.curves.cross_step,
             float(self.potential),
             bool(reverse),
             float(h),
@@ -166,8 +171,9 @@ class GridGraph:
             k = index[(int(r1 - r0), int(c1 - c0))]
             u, v = int(r0 * W + c0), int(r1 * W + c1)
             args = (z, self.classes, W, u, v, k, nb.run, nb.cells, nb.share, nb.n_cells)
-            e[i] = _search.edge_weight(*args, self.curves.energy, self.curves.grade0, self.curves.step, 0.0, False)
-            t[i] = _search.edge_weight(*args, self.curves.time, self.curves.grade0, self.curves.step, 0.0, False)
+            grid = (self.curves.grade0, self.curves.step, self.cross, self.curves.cross_step, 0.0, False)
+            e[i] = _search.edge_weight(*args, self.curves.energy, *grid)
+            t[i] = _search.edge_weight(*args, self.curves.time, *grid)
             r[i] = nb.run[k]
         return e, t, r
 
@@ -204,6 +210,7 @@ class GridGraph:
             time_cost_w,
             self.clear,
             self.edge_cost,
+            self.cross,
         )
 
     def route(
@@ -295,8 +302,27 @@ def prepare(
     cls, surfaces = surface_classes(terrain, surface, DEFAULT_SURFACE)
     curves = _sample(edge_cost, surfaces, max_grade, regen)
     nbr = neighbour_table(connectivity, terrain.dx, terrain.dy)
+    cross = cross_grades(terrain, nbr) if curves.anisotropic else np.zeros((1, 1), dtype=np.float32)
     return _assemble(
-        terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w, _clear_cells(cls, nbr), edge_cost
+        terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w, _clear_cells(cls, nbr), edge_cost,
+        cross,
+    )  # fmt: skip
+
+
+def cross_grades(terrain: Terrain, nbr: NeighbourTable) -> np.ndarray:
+    """The cross-slope grade under every move from every cell, (H*W, K) float32 [m/m]: the terrain's gradient
+    (Horn's, :func:`hexcot.planner.slopes.horn_gradient`) averaged over the cells the move crosses with their
+    shares of its length, projected on the move's right-hand normal on the map: > 0 when the ground rises to the
+    right of the move. The costs use its magnitude (left and right mirror each other)."""
+    from .slopes import horn_gradient
+
+    gx, gy = horn_gradient(terrain)
+    gx = np.nan_to_num(gx)  # impassable cells: no move crosses them
+    gy = np.nan_to_num(gy)
+    h, w = terrain.shape
+    out = np.empty((h * w, nbr.offsets.shape[0]), dtype=np.float32)
+    return _search.cross_grades(
+        gx, gy, nbr.offsets, nbr.run, nbr.cells, nbr.share, nbr.n_cells, float(nbr.dx), float(nbr.dy), out
     )
 
 
@@ -311,6 +337,7 @@ def _assemble(
     time_cost_w: float | None,
     clear: np.ndarray,
     edge_cost,
+    cross: np.ndarray,
 ) -> GridGraph:
     """The GridGraph of sampled costs for one objective: search weights, potential and the A* rate."""
     weights = curves.weights(objective, time_cost_w)
@@ -318,7 +345,7 @@ def _assemble(
     # The kernel subtracts potential * rise per edge; per horizontal metre that is potential * grade, and with
     # shares summing to 1 the reweighted cost of any edge is >= run * min over classes and grades of this:
     grades = curves.grade0 + curves.step * np.arange(weights.shape[1])
-    reweighted = weights - potential * grades[None, :]
+    reweighted = weights - potential * grades[None, :, None]
     finite = np.isfinite(reweighted)
     worst = float(reweighted[finite].min()) if finite.any() else 0.0
     if worst < -1e-6 * max(potential, 1e-300):
@@ -343,6 +370,7 @@ def _assemble(
         clear,
         nonnegative,
         edge_cost,
+        cross,
     )
 
 
@@ -367,9 +395,9 @@ def _sample_signed(edge_cost, surfaces, max_grade):
     wrapped = _Shifted(edge_cost)
     c = sample_curves(wrapped, surfaces, max_grade)
     grades = c.grade0 + c.step * np.arange(c.energy.shape[1])
-    energy = c.energy + wrapped.shift * grades[None, :]
+    energy = c.energy + wrapped.shift * grades[None, :, None]
     energy.setflags(write=False)
-    return CostCurves(c.grade0, c.step, energy, c.time, c.surfaces)
+    return CostCurves(c.grade0, c.step, energy, c.time, c.surfaces, c.cross_step)
 
 
 class _Shifted:
@@ -379,8 +407,9 @@ class _Shifted:
     def __init__(self, inner):
         self.inner = inner
         self.shift = inner.robot.mass * G
+        self.anisotropic = bool(getattr(inner, "anisotropic", False))
 
-    def __call__(self, run, rise, mu, k_s):
-        e, t = self.inner(run, rise, mu, k_s)
+    def __call__(self, run, rise, mu, k_s, **cross):
+        e, t = self.inner(run, rise, mu, k_s, **cross)
         e = np.asarray(e, dtype=float) - self.shift * np.asarray(rise, dtype=float)
         return np.where(np.isfinite(e), np.maximum(e, 0.0), np.inf), t

@@ -14,7 +14,7 @@ from hexcot.costmodel.util import jsonable
 
 from . import _search
 from .battery import J_PER_WH, Battery
-from .costs import EdgeCost
+from .costs import EdgeCost, TableEdgeCost
 from .errors import NoRouteError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, prepare
 from .neighbours import DEFAULT_CONNECTIVITY
@@ -70,7 +70,10 @@ class Route:
     Per vertex (N): ``cells`` (row, col), ``xy`` map coordinates [m], ``z`` heights [m], cumulative
     ``cum_distance_m`` (along the surface), ``cum_energy_j``, ``cum_duration_s``. Per segment (N - 1):
     ``seg_slope_rad``, ``seg_cot``, ``seg_coc`` (climbing segments only, NaN elsewhere), ``seg_energy_j``,
-    ``seg_duration_s``, ``seg_distance_m``.
+    ``seg_duration_s``, ``seg_distance_m``; the plane under each segment: ``seg_incline_rad`` (its inclination),
+    ``seg_course_rad`` (the course on it from the uphill fall line, > 0 when the ground rises to the right),
+    ``seg_cross_slope_rad`` (the roll, atan(tan(incline) sin(course))) and ``seg_crab_rad`` (the heading offset
+    that holds the course; NaN for a custom edge cost).
     """
 
     cells: np.ndarray
@@ -93,6 +96,10 @@ class Route:
     crs: str | None = None
     settled: int = 0
     meta: dict = field(default_factory=dict)
+    seg_incline_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    seg_course_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    seg_cross_slope_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    seg_crab_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     # -- totals -------------------------------------------------------------------------------------------------
     @property
@@ -132,6 +139,16 @@ class Route:
         return float(np.abs(self.seg_slope_rad).max()) if self.seg_slope_rad.size else 0.0
 
     @property
+    def max_incline_rad(self) -> float:
+        """The steepest ground the route stands on: the largest inclination of the planes under its segments."""
+        return float(self.seg_incline_rad.max()) if self.seg_incline_rad.size else 0.0
+
+    @property
+    def max_cross_slope_rad(self) -> float:
+        """The largest roll along the route (|cross-slope|)."""
+        return float(np.abs(self.seg_cross_slope_rad).max()) if self.seg_cross_slope_rad.size else 0.0
+
+    @property
     def max_climb_slope_rad(self) -> float:
         return float(max(self.seg_slope_rad.max(), 0.0)) if self.seg_slope_rad.size else 0.0
 
@@ -163,6 +180,8 @@ class Route:
             "climb_m": self.climb_m,
             "descent_m": self.descent_m,
             "max_slope_rad": self.max_slope_rad,
+            "max_incline_rad": self.max_incline_rad,
+            "max_cross_slope_rad": self.max_cross_slope_rad,
             "max_climb_slope_rad": self.max_climb_slope_rad,
             "mean_climb_slope_rad": self.mean_climb_slope_rad,
             "energy_climbing_j": self.energy_climbing_j,
@@ -197,14 +216,72 @@ class Route:
                 "segment_slope_rad": lst(self.seg_slope_rad),
                 "segment_cot": lst(self.seg_cot),
                 "segment_coc": lst(self.seg_coc),
+                "segment_incline_rad": lst(self.seg_incline_rad),
+                "segment_course_rad": lst(self.seg_course_rad),
+                "segment_cross_slope_rad": lst(self.seg_cross_slope_rad),
+                "segment_crab_rad": lst(self.seg_crab_rad),
             }
         return out
 
 
-def _no_route_reason(graph: GridGraph, source: int, target: int) -> str:
+def _no_route_reason(graph: GridGraph, source: int, target: int) -> tuple[str, str]:
+    """Why no route joins source and target, and the words for it: "blocked" (no passable connection),
+    "too_steep_to_stand" (every connection crosses ground steeper than atan(mu), where the robot slides on any
+    course; the words name the nearest such cell) or "too_steep" (to climb or cross on any course there)."""
     nb = graph.nbr
     seen = _search.reachable_components(graph.classes, source, nb.offsets, nb.cells, nb.n_cells)
-    return "too_steep" if seen[target] else "blocked"
+    if not seen[target]:
+        return "blocked", "the goal is not connected to the start through passable cells"
+    climb = "every connection has a step too steep for the robot to walk on any course"
+    if not isinstance(graph.edge_cost, TableEdgeCost):
+        return "too_steep", climb
+    from .slopes import inclination
+
+    incline = inclination(graph.terrain)
+    mu = np.array([s.mu for s in graph.surfaces])[np.maximum(graph.classes, 0)]
+    steep = (graph.classes >= 0) & (incline > np.arctan(mu))
+    standable = np.where(steep, -1, graph.classes).astype(graph.classes.dtype)
+    if standable.flat[source] < 0 or standable.flat[target] < 0:
+        where = source if standable.flat[source] < 0 else target
+    else:
+        on_foot = _search.reachable_components(standable, source, nb.offsets, nb.cells, nb.n_cells)
+        if on_foot[target]:
+            return "too_steep", climb
+        W = graph.shape[1]
+        rows, cols = np.nonzero(steep)
+        d = np.hypot(rows - source // W, cols - source % W)
+        where = int(rows[np.argmin(d)] * W + cols[np.argmin(d)])
+    r, c = divmod(where, graph.shape[1])
+    return "too_steep_to_stand", (
+        f"every connection crosses ground too steep to stand on: e.g. cell ({r}, {c}), inclined "
+        f"{incline[r, c]:.3f} rad, steeper than atan(mu) = {np.arctan(mu[r, c]):.3f} rad, where the robot "
+        "slides on any course"
+    )
+
+
+def _segment_planes(graph: GridGraph, cells: np.ndarray, dz: np.ndarray, run: np.ndarray):
+    """(incline, course, cross-slope, crab) [rad] of the plane under each segment: the along-path grade from the
+    end heights, the cross grade from the terrain's gradient under the move (GridGraph.cross; 0 for a cost that
+    ignores it), the crab from the COT table on the segment's first cell's surface (NaN for a custom cost)."""
+    W = graph.shape[1]
+    along = dz / run
+    if graph.curves.anisotropic and len(cells) > 1:
+        index = {(int(a), int(b)): k for k, (a, b) in enumerate(graph.nbr.offsets)}
+        steps = np.diff(cells, axis=0)
+        ks = np.array([index[(int(a), int(b))] for a, b in steps])
+        us = cells[:-1, 0] * W + cells[:-1, 1]
+        cross = graph.cross[us, ks].astype(float)
+    else:
+        cross = np.zeros_like(along)
+    incline = np.arctan(np.hypot(along, cross))
+    course = np.arctan2(cross, along)
+    crab = np.full(along.shape, np.nan)
+    if isinstance(graph.edge_cost, TableEdgeCost) and len(cells) > 1:
+        surf = [graph.surfaces[int(c)] for c in graph.classes[cells[:-1, 0], cells[:-1, 1]]]
+        mu = np.array([s.mu for s in surf])
+        ks_ = np.array([s.k_s for s in surf])
+        crab = np.asarray(graph.edge_cost.table.crab(incline, course, mu, ks_), dtype=float)
+    return incline, course, np.arctan(cross), crab
 
 
 def build_route(
@@ -226,6 +303,7 @@ def build_route(
     with np.errstate(divide="ignore", invalid="ignore"):
         cot = e / (m * G * d)
         coc = np.where(dz > 0, e / (m * G * dz), np.nan)
+    incline, course, cross_slope, crab = _segment_planes(graph, cells, dz, run)
     x, y = t.xy_of(cells[:, 0], cells[:, 1])
     cum = lambda a: np.concatenate([[0.0], np.cumsum(a)])
     cum_e = cum(e)
@@ -267,6 +345,10 @@ def build_route(
         efficiency=eff,
         battery=use,
         crs=getattr(t, "crs", None),
+        seg_incline_rad=incline,
+        seg_course_rad=course,
+        seg_cross_slope_rad=cross_slope,
+        seg_crab_rad=crab,
         settled=settled,
     )
 
@@ -291,12 +373,7 @@ def route_on(
             f"per-query limit 'max_settled' = {max_settled}"
         )
     if not math.isfinite(res.cost.flat[dst]):
-        reason = _no_route_reason(graph, src, dst)
-        why = (
-            "every connection has a step too steep for the robot"
-            if reason == "too_steep"
-            else "the goal is not connected to the start through passable cells"
-        )
+        reason, why = _no_route_reason(graph, src, dst)
         raise NoRouteError(f"no route from {tuple(s)} to {tuple(t)}: {why}", reason)
     cells = graph.path(res, dst)
     back = None

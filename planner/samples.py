@@ -12,7 +12,12 @@ from hexcot.costmodel.util import data_file
 
 from .errors import TerrainError
 
-SAMPLES: dict[str, str] = {"cone_hill": "cone_hill.npz", "rubble": "rubble.npz", "jacksboro": "jacksboro.tif"}
+SAMPLES: dict[str, str] = {
+    "switchback_hill": "switchback_hill.npz",
+    "cone_hill": "cone_hill.npz",
+    "rubble": "rubble.npz",
+    "jacksboro": "jacksboro.tif",
+}
 """Sample terrain name -> file in the ``hexcot.data`` package's ``terrains/`` folder."""
 
 

@@ -30,40 +30,13 @@ from .terrain import Terrain
 
 def horn_gradient(terrain: Terrain) -> tuple[np.ndarray, np.ndarray]:
     """The height gradient of every cell, (dz/dx, dz/dy): x east, y north [m/m]; NaN on impassable cells."""
-    z = np.asarray(terrain.heights, dtype=float)
-    ok = terrain.passable
-    padded = np.pad(np.where(ok, z, np.nan), 1, constant_values=np.nan)
-    h, w = z.shape
+    from . import _search  # the compiled loop; one pass over the grid
 
-    def at(dr: int, dc: int) -> np.ndarray:
-        return padded[1 + dr : 1 + dr + h, 1 + dc : 1 + dc + w]
-
-    def derivative(along_rows: bool, spacing: float) -> np.ndarray:
-        # Horn's derivative is the 1-2-1 weighted mean of three central differences (the rows above, at and
-        # below the cell for d/dx; the columns for d/dy). A difference whose far side is missing becomes
-        # one-sided; one with neither side, or no middle, drops out and the other weights take its share.
-        num = np.zeros((h, w))
-        den = np.zeros((h, w))
-        for offset, weight in ((-1, 1.0), (0, 2.0), (1, 1.0)):
-            if along_rows:  # d/dx: left and right within the row `offset`
-                lo, mid, hi = at(offset, -1), at(offset, 0), at(offset, 1)
-            else:  # d/dy: south and north within the column `offset` (row 0 is north)
-                lo, mid, hi = at(1, offset), at(0, offset), at(-1, offset)
-            central = (hi - lo) / (2.0 * spacing)
-            diff = np.where(
-                np.isfinite(central),
-                central,
-                np.where(np.isfinite(hi - mid), (hi - mid) / spacing, (mid - lo) / spacing),
-            )
-            use = np.isfinite(diff)
-            num += np.where(use, weight * diff, 0.0)
-            den += np.where(use, weight, 0.0)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            out = np.where(den > 0, num / np.where(den > 0, den, 1.0), 0.0)  # isolated along this axis: level
-        out[~ok] = np.nan
-        return out
-
-    return derivative(True, terrain.dx), derivative(False, terrain.dy)
+    z = np.ascontiguousarray(terrain.heights, dtype=float)
+    ok = np.ascontiguousarray(terrain.passable)
+    gx = np.empty(z.shape)
+    gy = np.empty(z.shape)
+    return _search.horn(z, ok, float(terrain.dx), float(terrain.dy), gx, gy)
 
 
 def inclination(terrain: Terrain) -> np.ndarray:

@@ -26,7 +26,7 @@ def test_a_users_own_api_planner_and_costmodel_packages_coexist_with_hexcot(tmp_
         from hexcot.api.app import create_app
         assert (api.WHO, planner.WHO, costmodel.WHO) == ("the user s api", "the user s planner",
                                                          "the user s costmodel")
-        route = plan_route(load_terrain(sample_path("cone_hill")), (0.25, 3.0), (3.0, 3.0))
+        route = plan_route(load_terrain(sample_path("switchback_hill")), (0.25, 3.0), (3.0, 3.0))
         print(api.WHO, "|", round(route.energy_j, 6), "|", RobotParams().mass)
     """)
     proc = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, timeout=120)
@@ -46,7 +46,9 @@ def _declared_packages():
     return tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
 
 
-@pytest.mark.parametrize("parts", [("cot_table.npz",), ("terrains", "cone_hill.npz"), ("terrains", "jacksboro.tif")])
+@pytest.mark.parametrize(
+    "parts", [("cot_table.npz",), ("terrains", "switchback_hill.npz"), ("terrains", "jacksboro.tif")]
+)
 def test_shipped_data_is_found_through_the_package(parts):
     path = data_file(*parts)
     assert path.is_file() and path.stat().st_size > 1000

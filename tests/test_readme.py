@@ -74,8 +74,10 @@ def workdir(tmp_path_factory):
 def test_readme_hexcot_command_output(cmd, expected, workdir):
     argv = hexcot_argv() + shlex.split(cmd)[1:]
     proc = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=120)
-    assert proc.returncode == 0, proc.stderr
-    got = [line.rstrip() for line in proc.stdout.rstrip("\n").splitlines()]
+    # A command shown failing (no route: exit 3) shows its one-line error, which goes to stderr.
+    assert proc.returncode in (0, 3), proc.stderr
+    shown = proc.stdout if proc.returncode == 0 else proc.stderr
+    got = [line.rstrip() for line in shown.rstrip("\n").splitlines()]
     want = list(expected)
     while want and want[-1] == "":
         want.pop()

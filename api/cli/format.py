@@ -146,6 +146,10 @@ def print_route(route: Route, terrain: Terrain, surface: str) -> None:
         f"  max slope    {t['max_slope_rad']:.4f} rad ({math.degrees(t['max_slope_rad']):.1f} deg); steepest "
         f"climb {t['max_climb_slope_rad']:.4f} rad"
     )
+    print(
+        f"  ground       steepest incline {t['max_incline_rad']:.4f} rad stood on; cross-slope up to "
+        f"{t['max_cross_slope_rad']:.4f} rad"
+    )
     use = route.battery
     if use is not None:
         b = use.battery

@@ -35,6 +35,7 @@ const TITLES = {
 const REASONS = {
   blocked: "the goal cannot be reached from the start",
   too_steep: "every way there is too steep for the robot",
+  too_steep_to_stand: "every way there crosses ground too steep to stand on (the robot slides there)",
   start_impassable: "the start is on an impassable cell",
   goal_impassable: "the goal is on an impassable cell",
 };
@@ -609,7 +610,7 @@ async function main() {
     end(seq, ok);
   }
   try {
-    await loadTerrains(new URLSearchParams(location.search).get("terrain") || "cone_hill");
+    await loadTerrains(new URLSearchParams(location.search).get("terrain") || "switchback_hill");
   } catch (err) {
     showProblem(err, "GET /terrains: ");
     document.body.dataset.state = "error";

@@ -6,7 +6,10 @@ Run from the repository root:
 
 * ``jacksboro.tif``: matplotlib's sample DEM ``jacksboro_fault_dem.npz`` (3 arc-second grid, heights in m) as an
   int16 GeoTIFF in geographic EPSG:4326, so that loading it exercises the reprojection to metres.
-* ``cone_hill.npz``: a steep cone at robot scale, 121 x 121 cells of 0.05 m, 1.5 m high, radius 2.5 m.
+* ``cone_hill.npz``: a steep cone at robot scale, 121 x 121 cells of 0.05 m, 1.5 m high, radius 2.5 m: its
+  flanks (0.588 rad) are steeper than atan(0.5), so on the default surface the robot cannot stand on them.
+* ``switchback_hill.npz``: the same cone 0.9 m high: flanks of 0.381 rad, below the critical slope (0.41 rad)
+  but close to it, so that the least-energy way up winds across them.
 * ``rubble.npz``: a 128 x 128 rubble field of 0.02 m cells: seeded boulders on a gentle tilt, a few NaN holes,
   and a surface class map with an (assumed-values) legend.
 """
@@ -78,8 +81,19 @@ def make_jacksboro(path: Path) -> None:
 
 def make_cone_hill(path: Path) -> None:
     """A cone 1.5 m high with a flat summit 0.25 m in radius, falling linearly to 0 at r = 2.5 m (flank slope
-    atan(0.6) = 0.540 rad, steeper than the paper's robot can climb straight), flat around. The summit plateau
-    makes the top reachable: on a pointed cone every step into the apex cell has the flank's full grade."""
+    atan(1.5 / 2.25) = 0.588 rad, steeper than atan(0.5): too steep to stand on), flat around. The summit plateau
+    makes the top reachable where the flanks allow: on a pointed cone every step into the apex cell has the
+    flank's full grade."""
+    _save_cone(path, 1.5, "cone_hill")
+
+
+def make_switchback_hill(path: Path) -> None:
+    """The cone of :func:`make_cone_hill` 0.9 m high: flanks atan(0.9 / 2.25) = 0.381 rad, climbable straight
+    but dearly (the critical slope is 0.41 rad), so the least-energy way up switches back across them."""
+    _save_cone(path, 0.9, "switchback_hill")
+
+
+def _save_cone(path: Path, height: float, name: str) -> None:
     from hexcot.planner import Terrain, save_terrain
 
     n, cell = 121, 0.05
@@ -88,8 +102,8 @@ def make_cone_hill(path: Path) -> None:
     xx, yy = np.meshgrid(x, x[::-1])
     r = np.hypot(xx - centre, yy - centre)
     top, foot = 0.25, 2.5
-    heights = 1.5 * np.clip((foot - np.maximum(r, top)) / (foot - top), 0.0, None)
-    save_terrain(Terrain(heights, cell, name="cone_hill"), path)
+    heights = height * np.clip((foot - np.maximum(r, top)) / (foot - top), 0.0, None)
+    save_terrain(Terrain(heights, cell, name=name), path)
 
 
 def make_rubble(path: Path, seed: int = 20240601) -> None:
@@ -123,10 +137,11 @@ def main(argv: list[str] | None = None) -> int:
     out.mkdir(parents=True, exist_ok=True)
     make_jacksboro(out / "jacksboro.tif")
     make_cone_hill(out / "cone_hill.npz")
+    make_switchback_hill(out / "switchback_hill.npz")
     make_rubble(out / "rubble.npz")
     from hexcot.planner import load_terrain
 
-    for name in ("jacksboro.tif", "cone_hill.npz", "rubble.npz"):
+    for name in ("jacksboro.tif", "cone_hill.npz", "switchback_hill.npz", "rubble.npz"):
         t = load_terrain(out / name)
         info = t.info()
         print(

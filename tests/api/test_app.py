@@ -129,7 +129,7 @@ def test_health_reports_the_table_and_no_paths(client, data_dir, table):
     assert "path" not in h["table"] and str(data_dir) not in r.text and "cot_table" not in r.text
     assert set(h["graph_cache"]) == {"capacity", "size", "hits", "misses", "evictions"}
     assert h["limits"]["max_upload_bytes"] == 32 * 1024 * 1024 and h["limits"]["max_cells"] == 4096**2
-    assert h["terrains"]["bundled"] == 3
+    assert h["terrains"]["bundled"] == len(BUNDLED)
 
 
 def test_openapi_documents_every_error_with_the_error_model(client):
@@ -239,8 +239,8 @@ def test_cot_curve_rejects_out_of_table_surface(client):
 def test_bundled_terrains_are_listed_with_their_info(client):
     out = client.get("/terrains").json()
     ids = [t["id"] for t in out["data"]]
-    assert ids[:3] == ["cone_hill", "rubble", "jacksboro"]
-    for tid in ("cone_hill", "rubble", "jacksboro"):
+    assert ids[: len(BUNDLED)] == list(BUNDLED)
+    for tid in BUNDLED:
         one = client.get(f"/terrains/{tid}").json()
         info = terrain(tid).info()
         assert one["kind"] == "bundled" and one["id"] == tid
@@ -251,7 +251,7 @@ def test_bundled_terrains_are_listed_with_their_info(client):
     assert client.get("/terrains/jacksboro").json()["crs"] == "EPSG:32616"
 
 
-@pytest.mark.parametrize("tid", ["nope", "Cone_Hill", "%2E%2E", "a" * 65, "-x", "cone_hill.npz", "%2e%2e%2fetc"])
+@pytest.mark.parametrize("tid", ["nope", "Cone_Hill", "%2E%2E", "a" * 65, "-x", "switchback_hill.npz", "%2e%2e%2fetc"])
 def test_unknown_or_invalid_terrain_ids_are_404(client, app, monkeypatch, tid):
     if tid != "nope":  # an invalid id must not reach the filesystem
 
@@ -278,23 +278,23 @@ def test_unknown_endpoint_and_method_use_the_error_shape(client):
 
 ROUTE_CASES = [
     # (terrain, start, goal, request extras, planner kwargs)
-    ("cone_hill", {"row": 60, "col": 5}, {"row": 60, "col": 60}, {}, {}),
+    ("switchback_hill", {"row": 60, "col": 5}, {"row": 60, "col": 60}, {}, {}),
     (
-        "cone_hill",
+        "switchback_hill",
         {"x": 0.25, "y": 3.0},
         {"x": 4.0, "y": 5.0},
-        {"surface": {"preset": "gravel"}, "connectivity": 8, "battery": {"capacity_wh": 0.0002}},
-        {"surface": SURFACES["gravel"].surface, "connectivity": 8, "battery": Battery(0.0002)},
+        {"surface": {"preset": "concrete"}, "connectivity": 8, "battery": {"capacity_wh": 0.0002}},
+        {"surface": SURFACES["concrete"].surface, "connectivity": 8, "battery": Battery(0.0002)},
     ),
     (
-        "cone_hill",
+        "switchback_hill",
         {"row": 60, "col": 5},
         {"row": 60, "col": 115},
         {"surface": {"mu": 0.6, "k_s": 500}, "regen": True},
         {"surface": Surface(0.6, 500.0), "regen": True},
     ),
     (
-        "cone_hill",
+        "switchback_hill",
         {"row": 10, "col": 10},
         {"row": 100, "col": 70},
         {"objective": "time", "battery": {"capacity_wh": 0.001, "usable_fraction": 0.8, "efficiency": 0.5}},
@@ -342,7 +342,12 @@ def test_route_equals_the_planner(client, tid, start, goal, extra, kwargs):
 def test_route_default_surface_is_layers_or_paper(client):
     cone = client.post(
         "/route",
-        json={"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60}, "profile": False},
+        json={
+            "terrain": "switchback_hill",
+            "start": {"row": 60, "col": 5},
+            "goal": {"row": 60, "col": 60},
+            "profile": False,
+        },
     ).json()
     assert cone["surface"] == {"kind": "uniform", "preset": "paper", "mu": 0.5, "k_s_n_per_m": 100.0}
     assert cone["profile"] is None
@@ -360,7 +365,7 @@ def test_route_default_surface_is_layers_or_paper(client):
 
 def test_a_zero_length_route_has_null_mean_cot(client):
     out = client.post(
-        "/route", json={"terrain": "cone_hill", "start": {"row": 3, "col": 3}, "goal": {"x": 0.15, "y": 5.85}}
+        "/route", json={"terrain": "switchback_hill", "start": {"row": 3, "col": 3}, "goal": {"x": 0.15, "y": 5.85}}
     ).json()
     assert out["energy_j"] == 0.0 and out["distance_m"] == 0.0 and out["mean_cot"] is None
     assert out["geojson"]["geometry"]["type"] == "Point"
@@ -368,13 +373,20 @@ def test_a_zero_length_route_has_null_mean_cot(client):
 
 def test_the_second_query_reuses_the_cached_graph(data_dir, tmp_path):
     c = _client(create_app(Settings(data_dir=tmp_path, graph_cache_size=2)))
-    body = {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60}, "profile": False}
+    body = {
+        "terrain": "switchback_hill",
+        "start": {"row": 60, "col": 5},
+        "goal": {"row": 60, "col": 60},
+        "profile": False,
+    }
     first = c.post("/route", json=body).json()
     assert c.get("/health").json()["graph_cache"] == {"capacity": 2, "size": 1, "hits": 0, "misses": 1, "evictions": 0}
     second = c.post("/route", json={**body, "goal": {"row": 30, "col": 90}}).json()
     assert c.get("/health").json()["graph_cache"]["hits"] == 1  # same terrain and settings: same graph
     # a range on the same terrain, surface and connectivity shares the energy graph too
-    c.post("/range", json={"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 1e-5}})
+    c.post(
+        "/range", json={"terrain": "switchback_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 1e-5}}
+    )
     stats = c.get("/health").json()["graph_cache"]
     assert stats["hits"] == 2 and stats["misses"] == 1
     assert first["energy_j"] != second["energy_j"]
@@ -385,7 +397,7 @@ def test_the_second_query_reuses_the_cached_graph(data_dir, tmp_path):
     assert stats["misses"] == 3 and stats["size"] == 2 and stats["evictions"] == 1
 
 
-GOOD = {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60}}
+GOOD = {"terrain": "switchback_hill", "start": {"row": 60, "col": 5}, "goal": {"row": 60, "col": 60}}
 
 
 def test_concurrent_queries_agree_with_sequential_ones(tmp_path):
@@ -393,7 +405,7 @@ def test_concurrent_queries_agree_with_sequential_ones(tmp_path):
     bodies = [
         {**GOOD, "profile": False, "goal": {"row": 60, "col": 60 + k}, "terrain": tid}
         for k in range(4)
-        for tid in ("cone_hill", "rubble")
+        for tid in ("switchback_hill", "rubble")
     ]
     want = [c.post("/route", json=b).json()["energy_j"] for b in bodies]
     got = [None] * len(bodies)
@@ -443,7 +455,7 @@ def test_concurrent_queries_agree_with_sequential_ones(tmp_path):
         ({"surface": {"mu": 0.5, "k_s": 1e9}}, "surface.k_s"),
         ({"surface": {"preset": "ice", "mu": 0.5, "k_s": 100}}, "surface"),
         ({"surface": {"layers": False}}, "surface.layers"),
-        ({"surface": {"layers": True}}, "surface.layers"),  # cone_hill has none
+        ({"surface": {"layers": True}}, "surface.layers"),  # switchback_hill has none
         ({"robot": "hexapod-9000"}, "robot"),
         ({"terrain": 7}, "terrain"),
         ({"speed": 3}, "speed"),
@@ -459,9 +471,9 @@ def test_route_rejects_invalid_input(client, change, field):
 @pytest.mark.parametrize(
     "text",
     [
-        '{"terrain": "cone_hill", "start": {"x": NaN, "y": 1}, "goal": {"row": 60, "col": 60}}',
-        '{"terrain": "cone_hill", "start": {"x": Infinity, "y": 1}, "goal": {"row": 60, "col": 60}}',
-        '{"terrain": "cone_hill", "start": {"x": 1, "y": 1}, "goal": {"row": 60, "col": 60}, '
+        '{"terrain": "switchback_hill", "start": {"x": NaN, "y": 1}, "goal": {"row": 60, "col": 60}}',
+        '{"terrain": "switchback_hill", "start": {"x": Infinity, "y": 1}, "goal": {"row": 60, "col": 60}}',
+        '{"terrain": "switchback_hill", "start": {"x": 1, "y": 1}, "goal": {"row": 60, "col": 60}, '
         '"battery": {"capacity_wh": -Infinity}}',
     ],
 )
@@ -493,7 +505,15 @@ def test_a_point_outside_the_terrain_is_out_of_terrain(client, point, field):
 
 
 def test_no_route_when_every_way_is_too_steep(client):
+    # On ice (mu 0.1) the hill's 0.38 rad flanks are steeper than atan(mu): the robot cannot even stand there.
     body = {**GOOD, "start": {"row": 100, "col": 20}, "surface": {"preset": "ice"}}
+    err = assert_error(client.post("/route", json=body), 422, "no_route", reason="too_steep_to_stand")
+    assert "too steep to stand on" in err["message"] and "atan(mu) = 0.100 rad" in err["message"]
+    # The cone's 0.59 rad flanks on the default surface (mu 0.5, atan = 0.464 rad) likewise.
+    body = {**GOOD, "terrain": "cone_hill"}
+    assert_error(client.post("/route", json=body), 422, "no_route", reason="too_steep_to_stand")
+    # On gravel (mu 0.45) the 0.38 rad flanks hold the robot but it cannot walk them on any course.
+    body = {**GOOD, "goal": {"row": 20, "col": 80}, "surface": {"preset": "gravel"}}
     assert_error(client.post("/route", json=body), 422, "no_route", reason="too_steep")
 
 
@@ -522,7 +542,7 @@ def test_over_the_per_query_search_limit(small):
     c, _ = small
     err = assert_error(c.post("/route", json=GOOD), 422, "over_limit")
     assert "max_settled" in err["message"]
-    rng = {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 1.0}}
+    rng = {"terrain": "switchback_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 1.0}}
     assert_error(c.post("/range", json=rng), 422, "over_limit")
     near = c.post("/route", json={**GOOD, "goal": {"row": 60, "col": 7}})
     assert near.status_code == 200  # a query within the limit still runs
@@ -566,7 +586,7 @@ def test_arbitrary_points_never_give_a_server_error(client, point, connectivity)
 @pytest.mark.parametrize("round_trip", [False, True])
 def test_range_equals_the_planner(client, round_trip):
     body = {
-        "terrain": "cone_hill",
+        "terrain": "switchback_hill",
         "start": {"row": 60, "col": 5},
         "battery": {"capacity_wh": 5e-5},
         "round_trip": round_trip,
@@ -574,7 +594,7 @@ def test_range_equals_the_planner(client, round_trip):
     r = client.post("/range", json=body)
     assert r.status_code == 200, r.text
     out = r.json()
-    want = reachable(terrain("cone_hill"), Cell(60, 5), Battery(5e-5), round_trip=round_trip)
+    want = reachable(terrain("switchback_hill"), Cell(60, 5), Battery(5e-5), round_trip=round_trip)
     assert out["area_m2"] == pytest.approx(want.area_m2, rel=REL)
     assert out["reachable_cells"] == int(want.reachable.sum())
     assert out["flat_range_m"] == pytest.approx(want.flat_range_m, rel=REL)
@@ -587,8 +607,8 @@ def test_range_equals_the_planner(client, round_trip):
 
 
 def test_range_rasters_array_and_png(client):
-    body = {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 5e-5}}
-    want = reachable(terrain("cone_hill"), Cell(60, 5), Battery(5e-5))
+    body = {"terrain": "switchback_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 5e-5}}
+    want = reachable(terrain("switchback_hill"), Cell(60, 5), Battery(5e-5))
     energy = np.where(want.reachable, want.energy_to_reach, np.nan)
 
     arr = client.post("/range", json={**body, "raster": "array"}).json()["raster"]
@@ -607,7 +627,7 @@ def test_range_rasters_array_and_png(client):
 
 
 def test_range_limits_and_required_fields(client, small):
-    body = {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 1e-5}}
+    body = {"terrain": "switchback_hill", "start": {"row": 60, "col": 5}, "battery": {"capacity_wh": 1e-5}}
     assert_error(
         client.post("/range", json={k: v for k, v in body.items() if k != "battery"}), 422, "invalid_input", "battery"
     )
@@ -624,7 +644,7 @@ def test_range_limits_and_required_fields(client, small):
 
 def test_upload_round_trip_survives_a_restart(tmp_path):
     data = tmp_path / "data"
-    heights = np.add.outer(np.linspace(0.3, 0.0, 12), np.linspace(0.0, 0.1, 15))
+    heights = np.add.outer(np.linspace(0.15, 0.0, 12), np.linspace(0.0, 0.1, 15))
     asc = tmp_path / "ramp.asc"
     asc.write_text(asc_text(heights, 0.05))
     c1 = _client(create_app(Settings(data_dir=data)))
@@ -726,7 +746,7 @@ def test_failed_uploads_leave_nothing_behind(tmp_path, filename, content, form, 
     err = assert_error(upload(c, filename, content, **form), status, code, field)
     assert str(data) not in err["message"] and ".upload-" not in err["message"]
     assert files_in(data) == set()
-    assert c.get("/terrains").json()["count"] == 3
+    assert c.get("/terrains").json()["count"] == len(BUNDLED)
 
 
 def test_an_upload_needs_a_file_part(client):

@@ -440,13 +440,13 @@ def test_a_huge_declared_grid_is_refused_before_allocating(
 @pytest.mark.parametrize(
     "text",
     [
-        '{"terrain": "cone_hill", "start": {"x": NaN, "y": 3}, "goal": {"x": 1, "y": 1}}',
-        '{"terrain": "cone_hill", "start": {"x": 0.25, "y": Infinity}, "goal": {"x": 1, "y": 1}}',
-        '{"terrain": "cone_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 2, "col": 2}, '
+        '{"terrain": "switchback_hill", "start": {"x": NaN, "y": 3}, "goal": {"x": 1, "y": 1}}',
+        '{"terrain": "switchback_hill", "start": {"x": 0.25, "y": Infinity}, "goal": {"x": 1, "y": 1}}',
+        '{"terrain": "switchback_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 2, "col": 2}, '
         '"battery": {"capacity_wh": -Infinity}}',
-        '{"terrain": "cone_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 2, "col": 2}, '
+        '{"terrain": "switchback_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 2, "col": 2}, '
         '"surface": {"mu": NaN, "k_s": 100}}',
-        '{"terrain": "cone_hill", "start": {"row": 1e400, "col": 1}, "goal": {"row": 2, "col": 2}}',
+        '{"terrain": "switchback_hill", "start": {"row": 1e400, "col": 1}, "goal": {"row": 2, "col": 2}}',
     ],
 )
 def test_non_finite_json_numbers_are_invalid_input(client, text):
@@ -466,13 +466,13 @@ HOSTILE_IDS = [
     "a\x00b",
     "x" * 5000,
     "\u202etxt.exe",
-    "cone_hill/../rubble",
+    "switchback_hill/../rubble",
     "CONE_HILL",
-    "cone_hill.npz",
+    "switchback_hill.npz",
     "/etc/passwd",
     "~root",
     "terrains",
-    " cone_hill",
+    " switchback_hill",
     "c:\\windows",
 ]
 

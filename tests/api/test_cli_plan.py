@@ -19,7 +19,7 @@ from hexcot.costmodel.util import jsonable  # what the CLI prints for a planner 
 from hexcot.planner.slopes import slope_summary
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "terrains"
-CONE = str(DATA / "cone_hill.npz")
+CONE = str(DATA / "switchback_hill.npz")
 TERRAINS = sorted(DATA.glob("*.npz")) + sorted(DATA.glob("*.tif"))
 START, GOAL = "0.25,3.0", "3.0,3.0"  # map coordinates [m]: cell (60, 5), and the summit cell (60, 60)
 TINY_WH, BIG_WH = 1e-4, 1.0  # the climb to the summit takes about 0.7 J = 2e-4 Wh
@@ -60,10 +60,10 @@ def test_plan_in_map_coordinates_and_in_grid_indices_is_the_same_route(capsys):
     [
         ([], {}),
         (
-            ["--surface", "sand", "--objective", "time", "--connectivity", "8"],
-            {"surface": surface_preset("sand"), "objective": "time", "connectivity": 8},
+            ["--surface", "concrete", "--objective", "time", "--connectivity", "8"],
+            {"surface": surface_preset("concrete"), "objective": "time", "connectivity": 8},
         ),
-        (["--mu", "0.3", "--ks", "500", "--regen"], {"surface": Surface(0.3, 500.0), "regen": True}),
+        (["--mu", "0.7", "--ks", "500", "--regen"], {"surface": Surface(0.7, 500.0), "regen": True}),
     ],
 )
 def test_plan_json_equals_plan_route(capsys, cone, flags, kwargs):
@@ -150,7 +150,7 @@ def test_geojson_and_plot_files_are_written(capsys, tmp_path):
     coords = feature["geometry"]["coordinates"]
     assert len(coords) == out["vertices"]
     assert coords[0][:2] == pytest.approx([0.25, 3.0]) and coords[-1][:2] == pytest.approx([3.0, 3.0])
-    assert "crs_note" in feature  # cone_hill has no CRS: positions are map metres
+    assert "crs_note" in feature  # switchback_hill has no CRS: positions are map metres
     assert feature["properties"]["energy_j"] == pytest.approx(out["energy_j"], rel=1e-12)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     from PIL import Image
@@ -333,10 +333,10 @@ def test_flag_errors_from_argparse_are_one_line(capsys):
 
 def test_a_sample_terrain_by_name_works_from_any_folder(capsys, monkeypatch, tmp_path):
     monkeypatch.chdir(tmp_path)  # no data/ here: the name resolves to the shipped file
-    by_name = run_json(capsys, ["plan", "cone_hill", "--start", START, "--goal", GOAL])
+    by_name = run_json(capsys, ["plan", "switchback_hill", "--start", START, "--goal", GOAL])
     assert by_name == run_json(capsys, ["plan", CONE, "--start", START, "--goal", GOAL])
     base = ["--start", START, "--battery-wh", str(TINY_WH)]
-    assert run_json(capsys, ["range", "cone_hill", *base]) == run_json(capsys, ["range", CONE, *base])
+    assert run_json(capsys, ["range", "switchback_hill", *base]) == run_json(capsys, ["range", CONE, *base])
     for name in planner.SAMPLES:
         info = run_json(capsys, ["terrain", "info", name])
         assert info["path"] == str(planner.sample_path(name)) and info["name"] == name
@@ -350,11 +350,13 @@ def test_a_sample_terrain_by_name_through_the_entry_point(tmp_path):
 
 
 def test_an_existing_path_wins_over_a_sample_name(capsys, monkeypatch, tmp_path):
-    shutil.copy(DATA / "rubble.npz", tmp_path / "cone_hill")  # a file called cone_hill, without a suffix
+    shutil.copy(DATA / "rubble.npz", tmp_path / "switchback_hill")  # a file called switchback_hill, without a suffix
     monkeypatch.chdir(tmp_path)
-    assert main(["terrain", "info", "cone_hill"]) == 2  # the loader reads this file (and refuses its name) ...
+    assert main(["terrain", "info", "switchback_hill"]) == 2  # the loader reads this file (and refuses its name) ...
     line = one_line_error(capsys.readouterr().err, "terrain info")
-    assert line.startswith("hexcot terrain info: error: cone_hill:") and "sample" not in line  # ... not the sample
+    assert (
+        line.startswith("hexcot terrain info: error: switchback_hill:") and "sample" not in line
+    )  # ... not the sample
 
 
 def test_neither_a_file_nor_a_sample_name_lists_the_sample_names(tmp_path):

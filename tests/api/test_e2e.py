@@ -32,7 +32,7 @@ def test_route_and_range_over_http(server):
         r = http.post(
             "/route",
             json={
-                "terrain": "cone_hill",
+                "terrain": "switchback_hill",
                 "start": {"row": 60, "col": 5},
                 "goal": {"row": 60, "col": 60},
                 "battery": {"capacity_wh": 0.0005},
@@ -40,7 +40,7 @@ def test_route_and_range_over_http(server):
         )
         assert r.status_code == 200, r.text
         route = r.json()
-        cone = load_terrain(BUNDLED_DIR / "cone_hill.npz")
+        cone = load_terrain(BUNDLED_DIR / "switchback_hill.npz")
         want = plan_route(cone, Cell(60, 5), Cell(60, 60), battery=Battery(0.0005))
         assert route["energy_j"] == pytest.approx(want.energy_j, rel=REL)
         assert route["distance_m"] == pytest.approx(want.distance_m, rel=REL)
@@ -50,7 +50,7 @@ def test_route_and_range_over_http(server):
         r = http.post(
             "/range",
             json={
-                "terrain": "cone_hill",
+                "terrain": "switchback_hill",
                 "start": {"x": 0.25, "y": 3.0},
                 "battery": {"capacity_wh": 5e-5},
                 "round_trip": True,
@@ -77,7 +77,9 @@ def test_upload_and_errors_over_http(server):
         assert (data_dir / "terrains" / f"{tid}.npz").is_file()
         r = http.post("/route", json={"terrain": tid, "start": {"row": 0, "col": 0}, "goal": {"row": 7, "col": 8}})
         assert r.status_code == 200 and r.json()["energy_j"] > 0
-        r = http.post("/route", json={"terrain": "cone_hill", "start": {"x": True, "y": 0}, "goal": {"x": 1, "y": 1}})
+        r = http.post(
+            "/route", json={"terrain": "switchback_hill", "start": {"x": True, "y": 0}, "goal": {"x": 1, "y": 1}}
+        )
         assert r.status_code == 422 and r.json()["error"]["field"] == "start.x"
         assert http.get("/terrains/nope").json()["error"]["code"] == "not_found"
 

@@ -31,6 +31,7 @@ with warnings.catch_warnings():
 from hexcot.api.app import create_app
 from hexcot.api.errors import SettingsError
 from hexcot.api.settings import FORM_OVERHEAD_BYTES, Settings
+from hexcot.api.store import BUNDLED
 from hexcot.costmodel.table import default_table_path
 
 REPO = Path(__file__).resolve().parents[2]
@@ -182,7 +183,7 @@ def test_an_interrupted_upload_leaves_no_partial_terrain(tmp_path, fraction, dis
     start = next(m for m in sent if m["type"] == "http.response.start")
     assert start["status"] == 422  # never a 5xx; the client may be gone, but the answer is documented
     assert terrain_files(tmp_path) == set()
-    assert _client(app).get("/terrains").json()["count"] == 3  # the bundled ones only
+    assert _client(app).get("/terrains").json()["count"] == len(BUNDLED)  # the bundled ones only
 
 
 def test_a_client_that_hangs_up_mid_upload_leaves_nothing_on_a_real_server(tmp_path):
@@ -416,7 +417,7 @@ def test_an_upload_over_the_storage_cap_is_507_and_leaves_nothing(tmp_path):
     assert_clean(r)
     assert terrain_files(tmp_path) == before  # nothing of the refused upload
     assert app.state.store.usage_bytes() <= 40_000
-    assert client.get("/terrains").json()["count"] == 3 + accepted
+    assert client.get("/terrains").json()["count"] == len(BUNDLED) + accepted
     openapi = client.get("/openapi.json").json()
     assert "507" in openapi["paths"]["/terrains"]["post"]["responses"]
 
@@ -450,7 +451,7 @@ def test_concurrent_uploads_never_pass_the_storage_cap(tmp_path):
     assert terrain_files(tmp_path) == {f"{tid}.{ext}" for tid in created for ext in ("npz", "json")}
 
 
-def _over_budget_query(client, terrain: str = "cone_hill") -> httpx.Response:
+def _over_budget_query(client, terrain: str = "switchback_hill") -> httpx.Response:
     return client.post(
         "/route",
         json={"terrain": terrain, "start": {"row": 0, "col": 0}, "goal": {"row": 120, "col": 120}, "profile": False},
@@ -470,7 +471,12 @@ def test_a_query_over_the_time_budget_ends_with_over_limit_and_frees_the_worker(
     t0 = time.perf_counter()
     r = client.post(
         "/route",
-        json={"terrain": "cone_hill", "start": {"row": 5, "col": 5}, "goal": {"row": 8, "col": 9}, "profile": False},
+        json={
+            "terrain": "switchback_hill",
+            "start": {"row": 5, "col": 5},
+            "goal": {"row": 8, "col": 9},
+            "profile": False,
+        },
     )
     assert r.status_code == 200 and r.json()["settled_cells"] <= 1000, r.text
     assert time.perf_counter() - t0 < 5.0
@@ -478,7 +484,7 @@ def test_a_query_over_the_time_budget_ends_with_over_limit_and_frees_the_worker(
     r = client.post(
         "/route",
         json={
-            "terrain": "cone_hill",
+            "terrain": "switchback_hill",
             "start": {"row": 5, "col": 5},
             "goal": {"row": 60, "col": 60},
             "battery": {"capacity_wh": 1},
@@ -652,7 +658,7 @@ def test_forced_errors_carry_no_trace_or_path(tmp_path, monkeypatch):
 
     monkeypatch.setattr(GridGraph, "route", boom)
     r = client.post(
-        "/route", json={"terrain": "cone_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 5, "col": 5}}
+        "/route", json={"terrain": "switchback_hill", "start": {"row": 1, "col": 1}, "goal": {"row": 5, "col": 5}}
     )
     assert r.status_code == 500 and r.json() == {"error": {"code": "internal", "message": "internal error"}}
     tid = client.post(

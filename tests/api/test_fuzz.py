@@ -31,6 +31,7 @@ from schemathesis.specs.openapi.checks import positive_data_acceptance  # noqa: 
 
 from hexcot.api.app import create_app  # noqa: E402
 from hexcot.api.settings import Settings  # noqa: E402
+from hexcot.api.store import BUNDLED  # noqa: E402
 
 MAX_EXAMPLES = 60
 """Hypothesis examples per operation and phase (the coverage phase adds its boundary cases on top)."""
@@ -138,7 +139,7 @@ def test_every_answer_is_documented(case):
 # The same checks with the terrain id fixed to a bundled one and, half the time, points inside it: the fuzzer's
 # own ids are almost always unknown (404), so without this the searches would hardly run.
 
-BUNDLED_IDS = ("cone_hill", "rubble", "jacksboro")
+BUNDLED_IDS = tuple(BUNDLED)
 _IN_GRID = st.fixed_dictionaries({"row": st.integers(0, 400), "col": st.integers(0, 400)})
 
 

@@ -38,7 +38,7 @@ from hexcot.planner import Terrain, load_terrain
 
 HOST = "127.0.0.1"
 START_TIMEOUT_S = 30.0
-WAIT_MS = 20_000  # the slowest step (an out-and-back range on cone_hill) takes well under a second
+WAIT_MS = 20_000  # the slowest step (an out-and-back range on switchback_hill) takes well under a second
 CHROMIUM_ARGS = [
     "--headless",
     "--no-sandbox",
@@ -192,7 +192,7 @@ def server(browser, tmp_path_factory):
 
 @pytest.fixture
 def page(browser, server):
-    """A fresh tab on the page, loaded (cone_hill shown); console errors and page errors fail the test."""
+    """A fresh tab on the page, loaded (switchback_hill shown); console errors and page errors fail the test."""
     tab = browser.new_page()
     tab.set_viewport_size(DESKTOP)
     problems = []
@@ -292,14 +292,14 @@ def _map_is_drawn(tab) -> None:
 
 
 def test_route_on_the_page_shows_the_service_totals(page, server, tmp_path):
-    assert page.input_value("#terrain") == "cone_hill"  # the page opens on the cone
+    assert page.input_value("#terrain") == "switchback_hill"  # the page opens on the cone
     _set(page, "#battery", "0.0003")
     _click_map(page, *START)
     assert page.evaluate("window.hexcot.state.start") is not None
     assert _act(page, lambda: _click_map(page, *GOAL)) == "ready"
     page.wait_for_selector("#route-totals [data-key='energy_j']")
     sent = json.loads(page.get_attribute("#route-totals", "data-request"))
-    assert sent["terrain"] == "cone_hill" and sent["battery"] == {"capacity_wh": 0.0003}
+    assert sent["terrain"] == "switchback_hill" and sent["battery"] == {"capacity_wh": 0.0003}
     assert math.dist((sent["start"]["x"], sent["start"]["y"]), START) < 0.05  # within a cell of the click
     assert math.dist((sent["goal"]["x"], sent["goal"]["y"]), GOAL) < 0.05
     want = httpx.post(f"{server}/route", json=sent, timeout=30)
@@ -328,7 +328,7 @@ def test_route_on_the_page_shows_the_service_totals(page, server, tmp_path):
                 key,
                 text,
             )
-    assert 0.6 < shown["energy_j"][0] < 0.8  # the README's 0.705 J up the cone
+    assert 0.85 < shown["energy_j"][0] < 0.95  # the README's 0.909 J up the switchback hill
     assert page.is_hidden("#message")
     _map_is_drawn(page)
     assert _inked(page, "#profile") > 0.02  # the chart's axes, labels and two lines

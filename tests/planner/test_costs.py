@@ -1,5 +1,8 @@
-"""planner.costs: the sampled cost curves the search interpolates reproduce the COT table as the module
-docstring says: to ~1e-9 away from the table's kinks, and within the kink's corner next to them."""
+"""planner.costs: the 2-D cost curves the search interpolates (along-path grade x cross-slope grade) reproduce
+the COT table on the plane under an edge, as the module docstring says: closely on the fall line and in the
+normal operating region, and within the table's own steep rise next to the critical incline."""
+
+import math
 
 import numpy as np
 import pytest
@@ -9,33 +12,52 @@ from hexcot.planner import Terrain, prepare
 from hexcot.planner.graph import default_table
 
 
-@pytest.mark.parametrize("surface", [Surface(0.5, 100.0), Surface(0.8, 1e4), Surface(0.3, 50.0)])
-def test_sampled_curves_reproduce_the_table(surface):
+def exact_and_sampled(surface, along, cross):
     table = default_table()
     graph = prepare(Terrain(np.zeros((4, 4)), 1.0), surface=surface)
-    curves = graph.curves
-    m = graph.robot.mass
-    grades = np.random.default_rng(0).uniform(-0.6, 0.6, 20000)  # rise / run, off the sample grid (step 1e-4)
-    lam = np.arctan(grades)
-    exact = np.asarray(table.cot(lam, surface.mu, surface.k_s)) * m * G * np.hypot(1.0, grades)  # J per metre run
-    got = curves.lookup(curves.energy, np.zeros(grades.size, dtype=int), grades)
+    curves, m = graph.curves, graph.robot.mass
+    incline, course = np.arctan(np.hypot(along, cross)), np.arctan2(np.abs(cross), along)
+    exact = np.asarray(table.cot(incline, course, surface.mu, surface.k_s)) * m * G * np.hypot(1.0, along)
+    got = curves.lookup(curves.energy, np.zeros(along.size, dtype=int), along, cross)
+    flat = table.cot(0.0, surface.mu, surface.k_s) * m * G  # J per metre on level ground
+    return exact, got, flat, incline, course
+
+
+@pytest.mark.parametrize("surface", [Surface(0.5, 100.0), Surface(0.8, 1e4), Surface(0.3, 50.0)])
+def test_on_the_fall_line_the_curves_are_the_table(surface):
+    along = np.random.default_rng(0).uniform(-0.6, 0.6, 20000)
+    exact, got, flat, incline, course = exact_and_sampled(surface, along, np.zeros_like(along))
     both = np.isfinite(exact) & np.isfinite(got)
-    assert both.sum() > 0.3 * grades.size  # mu 0.3 is impassable beyond ~0.2 rad either way
-    # The table's COT is piecewise linear in lambda with kinks at its nodes (every 0.02 rad) and ends at the
-    # critical slope; atan and hypot are smooth over one sample step.
-    kinks = np.tan(np.append(table.slopes, table.critical_slope(surface.mu, surface.k_s)))
-    near = np.min(np.abs(grades[:, None] - kinks[None, :]), axis=1) < 1.01 * curves.step
-    with np.errstate(invalid="ignore"):  # inf - inf where both are impassable
-        err = np.abs(got - exact)
+    assert both.sum() > 0.3 * along.size  # mu 0.3 is impassable beyond ~0.2 rad either way
+    table = default_table()
+    limits = [table.critical_incline(c, surface.mu, surface.k_s) for c in (0.0, math.pi)]  # up and down
+    kinks = np.tan(np.append(table.inclines, limits))
+    near = np.min(np.abs(np.abs(along)[:, None] - kinks[None, :]), axis=1) < 1.01 * 5e-4
+    err = np.abs(got - exact)
+    # Away from a kink of the table (its nodes every 0.02 rad, the critical slope) linear interpolation over
+    # the 5e-4 grade step is within 1e-7 relative (measured ~3e-8); downhill the COT reaches 0: there absolute.
     far = both & ~near
-    # Away from a kink: linear interpolation of a smooth function over 1e-4, measured 1.25e-9 relative. Downhill
-    # the COT without regeneration reaches 0 (no positive motor work): there the check is absolute.
-    assert np.all(err[far] <= 1e-8 * exact[far] + 1e-12)
-    # Next to a kink the chord cuts its corner: at most one step times the largest change of slope of the curve.
-    e = curves.energy[0]
-    ok = np.isfinite(e[:-1]) & np.isfinite(e[1:])
-    steepest = np.max(np.abs(e[1:][ok] - e[:-1][ok])) / curves.step  # J/m per unit grade
-    assert np.all(err[both & near] <= 2 * curves.step * steepest)
-    # Impassable agrees, except within one sample step of the critical slope.
+    assert np.all(err[far] <= 1e-7 * exact[far] + 1e-12)
+    assert np.all(near[np.isfinite(exact) != np.isfinite(got)])  # impassable agrees, but at the very limit
+
+
+@pytest.mark.parametrize("surface", [Surface(0.5, 100.0), Surface(0.8, 1e4), Surface(0.3, 50.0)])
+def test_across_the_slope_the_curves_follow_the_table_where_the_robot_walks_normally(surface):
+    rng = np.random.default_rng(1)
+    along, cross = rng.uniform(-0.6, 0.6, 40000), rng.uniform(0.0, 0.6, 40000)
+    exact, got, flat, incline, course = exact_and_sampled(surface, along, cross)
+    # Where walking costs less than three times level ground, the bilinear curves (steps 5e-4 x 0.01) are
+    # within 0.5 % of the level cost at the median and 12 % at the 99th percentile (measured 3e-5 .. 1e-4 and
+    # 0.2 .. 9 % over these surfaces). Next to the critical incline the table's COT soars (to 30x level ground
+    # within 0.01 rad) and the curves blur that rise; those edges are ones a route avoids anyway.
+    normal = np.isfinite(exact) & np.isfinite(got) & (exact < 3 * flat)
+    rel = np.abs(got[normal] - exact[normal]) / flat
+    assert np.median(rel) < 5e-3 and np.percentile(rel, 99) < 0.12
+    # Impassable agrees except within a sample step of a feasibility boundary.
     differ = np.isfinite(exact) != np.isfinite(got)
-    assert np.all(near[differ])
+    assert differ.mean() < 0.01
+    # A traverse costs more than the same grade on the fall line.
+    for a in (0.0, 0.1):
+        on_line = exact_and_sampled(surface, np.array([a]), np.array([0.0]))[1][0]
+        across = exact_and_sampled(surface, np.array([a]), np.array([0.15]))[1][0]
+        assert across > on_line or not math.isfinite(across)

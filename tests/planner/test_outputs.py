@@ -45,7 +45,7 @@ def strict_json(obj) -> str:
 
 @pytest.fixture(scope="module")
 def cone():
-    return load_terrain(SAMPLES / "cone_hill.npz")
+    return load_terrain(SAMPLES / "switchback_hill.npz")
 
 
 @pytest.fixture(scope="module")

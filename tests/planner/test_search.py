@@ -74,38 +74,49 @@ def test_inclined_plane_gives_the_tables_value_and_direction_matters():
     up = plan_route(t, Cell(29, 10), Cell(0, 10))
     length = 29 * cell / math.cos(slope)
     assert up.distance_m == pytest.approx(length)
-    assert up.energy_j == pytest.approx(TABLE.cot(slope, 0.5, 100.0) * ROBOT.mass * G * length, rel=1e-5)
+    # The curves sample the table every 5e-4 in grade (2-D with the cross-slope): 3e-5 of interpolation here.
+    assert up.energy_j == pytest.approx(TABLE.cot(slope, 0.5, 100.0) * ROBOT.mass * G * length, rel=1e-4)
     assert up.mean_climb_slope_rad == pytest.approx(slope)
     down = plan_route(t, Cell(0, 10), Cell(29, 10))
     assert down.energy_j < up.energy_j
-    assert up.duration_s == pytest.approx(length / TABLE.speed(slope, 0.5, 100.0), rel=1e-5)
+    assert up.duration_s == pytest.approx(length / TABLE.speed(slope, 0.5, 100.0), rel=1e-4)
 
 
-def test_plane_steeper_than_the_optimal_climbing_slope_is_climbed_in_zigzags():
-    t = plane(0.3)
+def test_a_plane_is_climbed_straight_until_near_the_critical_slope_then_in_zigzags():
+    # Walking across a slope costs lateral sliding and a crab (the table's course axis), so on a 0.3 rad plane
+    # straight up is cheapest, although 0.3 is above the fall line's optimal climbing slope (0.17); close to
+    # the critical slope (0.41) the route zigzags, standing on cross-slopes it pays for.
+    straight = plan_route(plane(0.3), Cell(29, 15), Cell(0, 15))
+    assert straight.distance_m == pytest.approx(29 * 0.05 / math.cos(0.3)) and straight.max_cross_slope_rad == 0.0
+    t = plane(0.38)
     up = plan_route(t, Cell(29, 15), Cell(0, 15))
-    straight = 29 * 0.05 / math.cos(0.3)
-    assert up.distance_m > 1.2 * straight
-    assert up.mean_climb_slope_rad < 0.3
-    assert up.energy_j < TABLE.cot(0.3, 0.5, 100.0) * ROBOT.mass * G * straight
+    length = 29 * 0.05 / math.cos(0.38)
+    assert up.distance_m > 1.5 * length and up.mean_climb_slope_rad < 0.25 and up.max_cross_slope_rad > 0.2
+    assert up.energy_j < TABLE.cot(0.38, 0.0, 0.5, 100.0) * ROBOT.mass * G * length
+    # Every segment stands on ground the table calls walkable on its course.
+    assert np.all(np.isfinite(TABLE.cot(up.seg_incline_rad, up.seg_course_rad, 0.5, 100.0)))
+    assert up.max_incline_rad == pytest.approx(0.38, abs=1e-6)
 
 
-def test_cone_minimum_energy_route_winds_at_the_optimal_climbing_slope():
+def test_the_cones_flanks_cannot_be_stood_on_and_the_switchback_hill_is_climbed_in_switchbacks():
     cone = load_terrain(SAMPLES / "cone_hill.npz")
     start, summit = Cell(60, 5), Cell(60, 60)
-    e = plan_route(cone, start, summit)
-    opt = TABLE.optimal_climb_slope(0.5, 100.0)
-    # Flanks at 0.588 rad are beyond the critical slope (0.41): a straight climb is impossible, the route winds.
-    assert TABLE.critical_slope(0.5, 100.0) < math.atan(1.5 / 2.25)
-    straight = math.hypot(0, 55 * 0.05)
-    assert e.distance_m > 2 * straight
-    # Its mean climbing slope sits near the COC optimum; the grid's 16 directions and the flat summit approach
-    # keep it from matching exactly.
-    assert abs(e.mean_climb_slope_rad - opt) < 0.06
-    t = plan_route(cone, start, summit, objective="time")
-    assert t.mean_climb_slope_rad > e.mean_climb_slope_rad + 0.02  # the fastest way up is steeper
+    assert math.atan(1.5 / 2.25) > math.atan(0.5)  # flanks of 0.588 rad on mu 0.5
+    with pytest.raises(NoRouteError, match="too steep to stand on") as err:
+        plan_route(cone, start, summit)
+    assert err.value.reason == "too_steep_to_stand"
+    around = plan_route(cone, start, Cell(60, 115))  # around its foot, on level ground
+    assert around.max_incline_rad < math.atan(0.5)
+    hill = load_terrain(SAMPLES / "switchback_hill.npz")
+    e = plan_route(hill, start, summit)
+    flank = math.atan(0.9 / 2.25)  # 0.381 rad: below the critical slope (0.411), close to it
+    assert flank < TABLE.critical_slope(0.5, 100.0)
+    assert e.distance_m > 1.3 * math.hypot(2.25 / math.cos(flank), 0.5)  # it winds
+    assert e.mean_climb_slope_rad < flank - 0.1 and e.max_cross_slope_rad > 0.2
+    assert np.all(np.isfinite(TABLE.cot(e.seg_incline_rad, e.seg_course_rad, 0.5, 100.0)))
+    t = plan_route(hill, start, summit, objective="time")
     assert t.duration_s <= e.duration_s and e.energy_j <= t.energy_j
-    assert e.climb_m == pytest.approx(1.5)
+    assert e.climb_m == pytest.approx(0.9)
 
 
 def _nx_graph(graph):
@@ -121,6 +132,8 @@ def _nx_graph(graph):
         graph.curves.weights(graph.objective, graph.time_cost_w),
         graph.curves.grade0,
         graph.curves.step,
+        graph.cross,
+        graph.curves.cross_step,
     )
     g = nx.DiGraph()
     g.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist(), strict=True))
@@ -207,6 +220,8 @@ def test_regeneration_matches_bellman_ford_with_negative_edges():
         graph.curves.energy,
         graph.curves.grade0,
         graph.curves.step,
+        graph.cross,
+        graph.curves.cross_step,
     )
     assert ws.min() < 0
     g = nx.DiGraph()
@@ -256,9 +271,14 @@ def test_no_route_reasons_and_bad_points():
     assert e2.value.reason == "goal_impassable"
     pillar = np.zeros((10, 10))
     pillar[5, 5] = 1.0  # 1 m up in one 0.1 m cell: too steep from every side
-    with pytest.raises(NoRouteError, match="too steep") as e3:
+    with pytest.raises(NoRouteError, match="too steep to stand on") as e3:
         plan_route(Terrain(pillar, 0.1), Cell(0, 0), Cell(5, 5))
-    assert e3.value.reason == "too_steep"
+    assert e3.value.reason == "too_steep_to_stand"  # the pillar's sides are far steeper than atan(mu)
+    # A plane the feet hold (0.44 rad < atan(0.5) = 0.464) but no uphill course can be walked on (the critical
+    # inclines of the uphill courses on mu 0.5 are 0.39 to 0.42 rad): too steep to climb, not to stand.
+    with pytest.raises(NoRouteError, match="too steep for the robot to walk") as e4:
+        plan_route(plane(0.44), Cell(29, 15), Cell(0, 15))
+    assert e4.value.reason == "too_steep"
     with pytest.raises(OutOfTerrainError):
         plan_route(t, (5.0, 0.2), Cell(0, 0))
 
@@ -376,7 +396,7 @@ def test_round_trip_range_refuses_a_way_back_search_cut_by_the_limit():
 
 
 def test_prepared_graph_methods_equal_the_one_call_wrappers():
-    t = load_terrain(SAMPLES / "cone_hill.npz")
+    t = load_terrain(SAMPLES / "switchback_hill.npz")
     graph = prepare(t, objective="time")
     battery = Battery(0.0003)
     a = graph.route((0.25, 3.0), (3.0, 3.0), battery=battery)
@@ -396,3 +416,20 @@ def test_prepared_graph_methods_equal_the_one_call_wrappers():
         graph.reach((0.25, 3.0), battery)
     with pytest.raises(TypeError):
         plan_route(t, (0.25, 3.0), (3.0, 3.0), graph=graph)  # no silently ignored cost arguments any more
+
+
+def test_a_route_across_a_tilted_plane_costs_the_tables_traverse():
+    # Level across a uniform 0.2 rad plane (rising north), the route runs along the contour on course pi/2 and
+    # costs the table's COT(0.2 rad, pi/2) m g d: more than the same route on level ground.
+    t = plane(0.2)
+    across = plan_route(t, Cell(15, 0), Cell(15, 29))
+    d = 29 * 0.05
+    assert across.distance_m == pytest.approx(d) and across.climb_m == pytest.approx(0.0, abs=1e-12)
+    want = TABLE.cot(0.2, math.pi / 2, 0.5, 100.0) * ROBOT.mass * G * d
+    assert across.energy_j == pytest.approx(want, rel=1e-3)  # the 2-D curves' sampling (5e-4 x 0.01 in grade)
+    assert across.energy_j > 1.5 * FLAT_J_PER_M * d
+    np.testing.assert_allclose(across.seg_incline_rad, 0.2, atol=1e-12)
+    np.testing.assert_allclose(np.abs(across.seg_course_rad), math.pi / 2, atol=1e-12)
+    np.testing.assert_allclose(np.abs(across.seg_cross_slope_rad), 0.2, atol=1e-12)
+    # Heading east with the ground rising to the north (on the left): course -pi/2, and the crab turns left.
+    assert np.all(across.seg_course_rad < 0) and np.all(across.seg_crab_rad > 0)
