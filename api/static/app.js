@@ -398,6 +398,9 @@ function renderRouteTotals() {
   const deg = (r.max_slope_rad * 180) / Math.PI;
   row(dl, "max slope", value("max_slope_rad", r.max_slope_rad, `${fmtNumber(r.max_slope_rad, 3)} rad`), " ",
       sub(`(${deg.toFixed(1)}°)`));
+  row(dl, "ground", value("max_incline_rad", r.max_incline_rad, `${fmtNumber(r.max_incline_rad, 4)} rad`),
+      sub(" steepest incline stood on; cross-slope up to "),
+      value("max_cross_slope_rad", r.max_cross_slope_rad, `${fmtNumber(r.max_cross_slope_rad, 4)} rad`));
   const use = r.battery;
   if (use) {
     row(dl, "battery used", value("battery.used_fraction", use.used_fraction, fmtPercent(use.used_fraction)),

@@ -1,11 +1,14 @@
 // The profile along a route: height [m] (left axis) and energy used so far [J] (right axis) against the
-// distance walked [m], with the battery's budget as a dashed line when it is in view.
+// distance walked [m], with the battery's budget as a dashed line when it is in view; in a strip along the
+// bottom, the ground under each segment: its incline and its cross-slope (the roll) [rad].
 
 import { fmtNumber, siScale } from "./format.js";
 
 const HEIGHT_COLOUR = "#8c5a2b";
 const ENERGY_COLOUR = "#0050c8";
 const BUDGET_COLOUR = "#a4161a";
+const INCLINE_COLOUR = "#5b6670";
+const CROSS_COLOUR = "#e07b00";
 
 // About n round ticks spanning [lo, hi].
 export function niceTicks(lo, hi, n = 4) {
@@ -106,6 +109,29 @@ export function drawProfile(canvas, route) {
     ctx.textAlign = "left";
     ctx.fillText("battery", left + 4, Ye(budget) - 3);
   }
+  // The ground strip: incline and |cross-slope| per segment, drawn as steps over the bottom quarter.
+  const inc = profile.segment_incline_rad || [], roll = profile.segment_cross_slope_rad || [];
+  const strip = 0.25 * ph, sTop = top + ph - strip;
+  const gMax = Math.max(0.5, ...finite(inc), ...finite(roll).map(Math.abs));
+  const Yg = (v) => sTop + strip - (v / gMax) * strip;
+  canvas.dataset.maxIncline = String(Math.max(0, ...finite(inc)));
+  canvas.dataset.maxCrossSlope = String(Math.max(0, ...finite(roll).map(Math.abs)));
+  for (const [values, colour] of [[inc, INCLINE_COLOUR], [roll.map((v) => (v === null ? null : Math.abs(v))), CROSS_COLOUR]]) {
+    ctx.strokeStyle = colour;
+    ctx.lineWidth = 1.2;
+    ctx.beginPath();
+    for (let i = 0; i < values.length && i + 1 < d.length; i++) {
+      if (values[i] === null || d[i] === null || d[i + 1] === null) continue;
+      ctx.moveTo(X(d[i]), Yg(values[i]));
+      ctx.lineTo(X(d[i + 1]), Yg(values[i]));
+    }
+    ctx.stroke();
+  }
+  ctx.fillStyle = INCLINE_COLOUR;
+  ctx.textAlign = "left";
+  ctx.fillText(`incline`, left + 4, sTop + 10);
+  ctx.fillStyle = CROSS_COLOUR;
+  ctx.fillText(`cross-slope (0..${fmtNumber(gMax)} rad)`, left + 48, sTop + 10);
   for (const [values, Y, colour] of [[z, Yz, HEIGHT_COLOUR], [e, Ye, ENERGY_COLOUR]]) {
     ctx.strokeStyle = colour;
     ctx.lineWidth = 2;

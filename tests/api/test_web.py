@@ -313,6 +313,8 @@ def test_route_on_the_page_shows_the_service_totals(page, server, tmp_path):
         "duration_s",
         "mean_cot",
         "climb_m",
+        "max_incline_rad",
+        "max_cross_slope_rad",
         "battery.used_fraction",
         "battery.budget_j",
         "battery.remaining_j",
@@ -332,6 +334,9 @@ def test_route_on_the_page_shows_the_service_totals(page, server, tmp_path):
     assert page.is_hidden("#message")
     _map_is_drawn(page)
     assert _inked(page, "#profile") > 0.02  # the chart's axes, labels and two lines
+    # The profile's ground strip draws the planes under the segments: the same steepest incline and roll.
+    assert float(page.get_attribute("#profile", "data-max-incline")) == pytest.approx(want["max_incline_rad"])
+    assert float(page.get_attribute("#profile", "data-max-cross-slope")) == pytest.approx(want["max_cross_slope_rad"])
 
     with page.expect_download() as dl:
         page.click("#dl-route")
