@@ -5,13 +5,18 @@ Each measurement runs in a fresh subprocess, which reports its wall time and its
 (planner._search.all_edges gives every edge with the same weights):
   * scipy.sparse.csgraph.dijkstra from the start, graph build (edge list + CSR matrix) included;
   * networkx single_source_dijkstra_path_length, on 256^2 and extrapolated to 1024^2 by N log N, since the
-    full size takes tens of minutes.
+    full size takes tens of minutes;
+  * the same search on the table's 1-D costs (read on each edge's fall line, as before issue 11): what
+    pricing the plane under each edge costs.
 The terrain is seeded random rough ground at robot scale (0.02 m cells, +-0.2 rad typical slopes) with a few
-impassable holes; the surface is the default; the budget covers the whole terrain ("full range").
+impassable holes; the surface is the default; the costs are the table's on the plane under each edge (along and
+across, issue 11); the budget covers the whole terrain ("full range"). Our run is repeated (``--repeat``, each
+in a fresh process, nothing cached between them) and the median is reported with the range: the machines are
+shared, and one run varies by 10-30 %.
 
-    python benchmarks/bench_planner.py [--sizes 1024,2048] [--nx-size 256]
+    python benchmarks/bench_planner.py [--sizes 1024,2048] [--nx-size 256] [--repeat 5]
 
-Targets (issue 4): <= 0.4 s and <= 300 MB peak at 1024^2, 16-connected; 2048^2 in <= 2 s.
+Targets (issues 4 and 11): <= 0.4 s and <= 300 MB above the imports at 1024^2, 16-connected; 2048^2 in <= 2 s.
 """
 
 from __future__ import annotations
@@ -42,14 +47,27 @@ def terrain(n, seed=0):
     h[holes] = np.nan
     return Terrain(h, 0.02)
 
+class FallLine:
+    # The table's cost read on the fall line of each edge only (no cross-slope): the 1-D costs of before
+    # issue 11, the same-run baseline for what pricing the plane costs.
+
+    def __init__(self, inner):
+        self.inner = inner
+        self.max_grade = inner.max_grade
+
+    def __call__(self, run, rise, mu, k_s):
+        return self.inner(run, rise, mu, k_s)
+
 t = terrain(n)
-default_table()
+table = default_table()
+from hexcot.planner.costs import TableEdgeCost
+opts = {"edge_cost": FallLine(TableEdgeCost(table, table.robot))} if mode == "ours1d" else {}
 small = terrain(16)
-g0 = prepare(small); g0.search(0, target=255, stop_at_target=False)  # compile outside the timing
+g0 = prepare(small, **opts); g0.search(0, target=255, stop_at_target=False)  # compile outside the timing
 out = {}
-if mode == "ours":
+if mode in ("ours", "ours1d"):
     t0 = time.perf_counter()
-    g = prepare(t)
+    g = prepare(t, **opts)
     t1 = time.perf_counter()
     goal = n * n - 1
     res = g.search(0, target=goal, stop_at_target=False)  # route to goal and the full range in one search
@@ -69,7 +87,8 @@ elif mode == "scipy":
     nb = g.nbr
     t0 = time.perf_counter()
     us, vs, ws = _search.all_edges(t.heights, g.classes, nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
-                                   g.weights, g.curves.grade0, g.curves.step, g.cross, g.curves.cross_step)
+                                   g.weights, g.curves.grade0, g.curves.step, g.grad, nb.cross_weights,
+                                   g.curves.cross_step)
     ws = np.maximum(ws, 1e-300)  # csgraph drops explicit zeros
     m = csr_matrix((ws, (us, vs)), shape=(n * n, n * n))
     t1 = time.perf_counter()
@@ -84,7 +103,8 @@ elif mode == "networkx":
     nb = g.nbr
     t0 = time.perf_counter()
     us, vs, ws = _search.all_edges(t.heights, g.classes, nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
-                                   g.weights, g.curves.grade0, g.curves.step, g.cross, g.curves.cross_step)
+                                   g.weights, g.curves.grade0, g.curves.step, g.grad, nb.cross_weights,
+                                   g.curves.cross_step)
     G = nx.DiGraph()
     G.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist()))
     t1 = time.perf_counter()
@@ -103,7 +123,7 @@ def run(mode: str, n: int) -> dict:
 
 def baseline_rss() -> float:
     code = (
-        "import resource; import numpy, scipy, numba; from planner import prepare; "
+        "import resource; import numpy, scipy, numba; from hexcot.planner import prepare; "
         "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)"
     )
     return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
@@ -113,15 +133,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="1024,2048")
     ap.add_argument("--nx-size", type=int, default=256)
+    ap.add_argument("--repeat", type=int, default=5, help="runs of ours per size (median reported)")
     args = ap.parse_args()
     sizes = [int(s) for s in args.sizes.split(",")]
     base_mb = baseline_rss()
     print(f"interpreter + numpy/scipy/numba/planner imported: {base_mb:.0f} MB resident")
     for n in sizes:
-        ours = run("ours", n)
+        runs = sorted((run("ours", n) for _ in range(max(args.repeat, 1))), key=lambda r: r["total_s"])
+        ours = runs[len(runs) // 2]  # the median run (by total time)
+        ours["peak_mb"] = max(r["peak_mb"] for r in runs)
+        spread = f"{runs[0]['total_s']:.3f}-{runs[-1]['total_s']:.3f} s over {len(runs)} runs"
         print(
-            f"{n}^2, 16-connected, route + full one-way range in one search: {ours['total_s']:.3f} s "
-            f"(prepare {ours['prepare_s']:.3f} s, search {ours['search_s']:.3f} s, {ours['settled']:,} cells "
+            f"{n}^2, 16-connected, route + full one-way range in one search: median {ours['total_s']:.3f} s "
+            f"({spread}; prepare {ours['prepare_s']:.3f} s, search {ours['search_s']:.3f} s, {ours['settled']:,} cells "
             f"settled, {ours['reached_fraction']:.1%} of the terrain reachable), peak {ours['peak_mb']:.0f} MB "
             f"({ours['peak_mb'] - base_mb:.0f} MB above the imports)"
         )
@@ -146,6 +170,14 @@ def main() -> None:
             )
             ok = ours["total_s"] <= 0.4 and ours["peak_mb"] - base_mb <= 300
             print(f"  target <= 0.4 s and <= 300 MB at 1024^2: {'met' if ok else 'NOT met'}")
+            flat = sorted((run("ours1d", n) for _ in range(max(args.repeat, 1))), key=lambda r: r["total_s"])
+            one = flat[len(flat) // 2]
+            ratio = ours["total_s"] / one["total_s"]
+            print(
+                f"  baseline: the same search on the 1-D (fall-line) costs, median {one['total_s']:.3f} s "
+                f"(prepare {one['prepare_s']:.3f} s, search {one['search_s']:.3f} s): pricing the plane under "
+                f"each edge costs {ratio:.2f}x"
+            )
         if n == 2048:
             print(f"  target 2048^2 in <= 2 s: {'met' if ours['total_s'] <= 2 else 'NOT met'}")
 

@@ -102,7 +102,11 @@ def default_table_path() -> Path:
 def fold_course(course):
     """A course as the table reads it: its mirror image folded onto [0, pi] (|c| after wrapping to [-pi, pi])."""
     c = np.asarray(course, dtype=float)
-    return np.where(np.abs(c) <= math.pi, np.abs(c), np.abs(np.mod(c + math.pi, 2.0 * math.pi) - math.pi))
+    a = np.abs(c)
+    wrap = a > math.pi  # most queries are on [-pi, pi] already: wrap only when some are not
+    if np.any(wrap):
+        a = np.where(wrap, np.abs(np.mod(c + math.pi, 2.0 * math.pi) - math.pi), a)
+    return a
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,13 @@ nodes are cells (id = row * W + col); the moves and the cells each crosses come 
     run_k * sum_j share_kj * curve[class(cell_kj)](grade) - potential * rise
 
 with grade = rise / run_k, rise = z(to) - z(from), curves per horizontal metre sampled on a uniform grade grid
-(:mod:`planner.costs`). The ``potential`` term (Johnson reweighting by the gravitational potential, m g for
-energy objectives, 0 for time) keeps every weight >= 0 even when downhill steps recover energy, so Dijkstra is
-exact; callers add ``potential * (z_v - z_start)`` back. A move is absent when any cell it touches is impassable
+(:mod:`planner.costs`); for costs that depend on the cross-slope, the curves are 2-D and the cross grade of the
+move is computed on the fly from the per-cell gradient, sum_j cross_weights_kj . grad z(cell_kj) (the
+share-weighted mean gradient under the move, projected on its right-hand normal; :mod:`planner.neighbours`).
+
+The ``potential`` term (Johnson reweighting by the gravitational potential, m g for energy objectives, 0 for
+time) keeps every weight >= 0 even when downhill steps recover energy, so Dijkstra is exact; callers add
+``potential * (z_v - z_start)`` back. A move is absent when any cell it touches is impassable
 (class < 0) or its grade is outside the curves or where they are inf.
 
 The kernels release the GIL (nogil): searches in a service's thread pool run in parallel and leave the event
@@ -28,11 +32,14 @@ STATUS_DONE, STATUS_TARGET, STATUS_BUDGET, STATUS_LIMIT = 0, 1, 2, 3
 
 @njit(cache=True, inline="always")
 def _curve1(curves, c, i, t, j):
-    """Linear interpolation along the grade axis of curves[c, :, j] between samples i and i + 1."""
+    """Linear interpolation along the grade axis of curves[c, :, j] between samples i and i + 1: on a sample
+    (t = 0 or 1) that sample alone, else inf next to an inf sample."""
     a = curves[c, i, j]
     if t == 0.0:
         return a
     b = curves[c, i + 1, j]
+    if t == 1.0:
+        return b
     if a == np.inf or b == np.inf:
         return np.inf
     return a + t * (b - a)
@@ -62,13 +69,72 @@ def _curve(curves, c, x, y):
     if u == 0.0:
         return a
     b = _curve1(curves, c, i, t, j + 1)
+    if u == 1.0:
+        return b
     if a == np.inf or b == np.inf:
         return np.inf
     return a + u * (b - a)
 
 
+@njit(cache=True, inline="always")
+def move_cross(grad, W, u, k, cells, cw, ncell):
+    """The cross-slope grade under move k from node u: grad (H*W, 2) the per-cell gradient (dz/dx, dz/dy; 0 on
+    impassable cells), cw the neighbour table's cross_weights. Every crossed cell must lie on the grid."""
+    ru = u // W
+    cu = u - ru * W
+    ax = 0.0  # the x and y parts are summed apart, then added: the search's order of operations (bit for bit)
+    ay = 0.0
+    for j in range(ncell[k]):
+        i = (ru + cells[k, j, 0]) * W + cu + cells[k, j, 1]
+        ax += cw[k, j, 0] * grad[i, 0]
+        ay += cw[k, j, 1] * grad[i, 1]
+    return ax + ay
+
+
+BIG = 1e200
+"""The search's stand-in for an inf sample (:func:`_padded`): interpolating next to one gives at least BIG times
+a fraction >= ~1e-13, far above NO_EDGE, so no branch is needed per sample."""
+NO_EDGE = 1e100
+
+
 @njit(cache=True)
-def edge_weight(z, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, step, cross, cstep, potential, reverse):
+def _padded(curves):
+    """curves (C, n, m) with inf replaced by BIG and one more row (and column, when m > 1) of BIG, for
+    :func:`_curve_big`."""
+    C, n, m = curves.shape
+    m1 = m + 1 if m > 1 else 1
+    out = np.full((C, n + 1, m1), BIG)
+    for c in range(C):
+        for i in range(n):
+            for j in range(m):
+                v = curves[c, i, j]
+                out[c, i, j] = BIG if v == np.inf else v
+    return out
+
+
+@njit(cache=True, inline="always")
+def _curve_big(padded, c, x, y):
+    """:func:`_curve` on :func:`_padded` curves, without a branch on the samples: the same arithmetic, so the
+    same value where that is finite, and >= NO_EDGE where it is inf. Requires 0 <= x <= n - 1, 0 <= y <= m - 1
+    (n, m of the unpadded curves): the padding makes every fraction < 1 and keeps every index in bounds."""
+    i = int(x)
+    t = x - i
+    if padded.shape[2] == 1:
+        a0 = padded[c, i, 0]
+        return a0 + t * (padded[c, i + 1, 0] - a0)
+    j = int(y)
+    u = y - j
+    a0 = padded[c, i, j]
+    b0 = padded[c, i, j + 1]
+    a = a0 + t * (padded[c, i + 1, j] - a0)
+    b = b0 + t * (padded[c, i + 1, j + 1] - b0)
+    return a + u * (b - a)
+
+
+@njit(cache=True)
+def edge_weight(
+    z, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, step, grad, cw, cstep, potential, reverse
+):
     """Weight of the move k from node u to node v = u + offset k (the reversed edge v -> u when reverse)."""
     ru = u // W
     cu = u - ru * W
@@ -77,7 +143,7 @@ def edge_weight(z, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, st
         rise = -rise
     g = rise / run[k]
     x = (g - grade0) / step
-    y = abs(cross[u, k]) / cstep if curves.shape[2] > 1 else 0.0
+    y = abs(move_cross(grad, W, u, k, cells, cw, ncell)) / cstep if curves.shape[2] > 1 else 0.0
     acc = 0.0
     for j in range(ncell[k]):
         c = cls[ru + cells[k, j, 0], cu + cells[k, j, 1]]
@@ -113,7 +179,8 @@ def grid_search(
     curves,
     grade0,
     step,
-    cross,
+    grad,
+    cw,
     cstep,
     potential,
     reverse,
@@ -147,8 +214,10 @@ def grid_search(
     done = np.zeros(N, dtype=np.bool_)
     K = offsets.shape[0]
     M = cells.shape[1]
+    n_grade = curves.shape[1]
     n_cross = curves.shape[2]
     aniso = n_cross > 1
+    padded = _padded(curves)
     inv_cstep = 1.0 / cstep
     uniform = curves.shape[0] == 1
     # Per move: flat offsets of the touched cells, 1 / (run * step), and the integer move.
@@ -157,8 +226,24 @@ def grid_search(
         for j in range(M):
             coff[k, j] = cells[k, j, 0] * W + cells[k, j, 1]
     inv = np.empty(K)
+    voff = np.empty(K, dtype=np.int64)  # flat offset of each move's end cell
     for k in range(K):
         inv[k] = 1.0 / (run[k] * step)
+        voff[k] = offsets[k, 0] * W + offsets[k, 1]
+    # Per move, the crossed cells that carry a share of its length (corner touches carry none): flat offsets
+    # and cross weights, for the cross grade computed per relaxation (reading two rows of a 16-byte-per-cell
+    # gradient costs less than storing and streaming a grade per edge).
+    nxc = np.zeros(K, dtype=np.int64)
+    xoff = np.zeros((K, M), dtype=np.int64)
+    xw = np.zeros((K, M, 2))
+    for k in range(K):
+        for j in range(ncell[k]):
+            if share[k, j] > 0.0:
+                q = nxc[k]
+                xoff[k, q] = coff[k, j]
+                xw[k, q, 0] = cw[k, j, 0]
+                xw[k, q, 1] = cw[k, j, 1]
+                nxc[k] = q + 1
     x0 = grade0 / step
     sgn = -1.0 if reverse else 1.0
     zsrc = zf[source]
@@ -228,9 +313,9 @@ def grid_search(
         zu = zf[u]
         free = clearf[u]
         for k in range(K):
-            rv = ru + offsets[k, 0]
-            cv = cu + offsets[k, 1]
             if not free:
+                rv = ru + offsets[k, 0]
+                cv = cu + offsets[k, 1]
                 if rv < 0 or rv >= H or cv < 0 or cv >= W:
                     continue
                 ok = True
@@ -240,29 +325,36 @@ def grid_search(
                         break
                 if not ok:
                     continue
-            v = rv * W + cv
+            v = u + voff[k]
             if done[v]:
                 continue
             rise = sgn * (zf[v] - zu)
             x = rise * inv[k] - x0
+            if not (x >= 0.0 and x <= n_grade - 1):
+                continue
             if aniso:
-                y = abs(cross[u, k]) * inv_cstep
+                # Two independent sums (x and y parts) halve the chain of dependent additions.
+                ax = 0.0
+                ay = 0.0
+                for j in range(M):
+                    ix = u + xoff[k, j]
+                    ax += xw[k, j, 0] * grad[ix, 0]
+                    ay += xw[k, j, 1] * grad[ix, 1]
+                y = abs(ax + ay) * inv_cstep
                 if not (y <= n_cross - 1):
                     continue
             else:
                 y = 0.0
             if uniform:
-                wpm = _curve(curves, 0, x, y)
-                if wpm == np.inf:
-                    continue
+                wpm = _curve_big(padded, 0, x, y)
             else:
                 wpm = 0.0
                 for j in range(ncell[k]):
                     f = share[k, j]
                     if f > 0.0:
-                        wpm += f * _curve(curves, clsf[u + coff[k, j]], x, y)
-                if wpm == np.inf:
-                    continue
+                        wpm += f * _curve_big(padded, clsf[u + coff[k, j]], x, y)
+            if wpm >= NO_EDGE:
+                continue
             w = run[k] * wpm - potential * rise
             if potential != 0.0 and w < 0.0:
                 w = 0.0
@@ -274,7 +366,7 @@ def grid_search(
                 pred[v] = k
                 hk = nd
                 if use_h:
-                    hk += h_rate * math.hypot((rv - tr) * dy, (cv - tc) * dx)
+                    hk += h_rate * math.hypot((ru + offsets[k, 0] - tr) * dy, (cu + offsets[k, 1] - tc) * dx)
                 # insert, or decrease the key in place; then sift up
                 i = pos[v]
                 if i < 0:
@@ -332,7 +424,7 @@ def reachable_components(cls, source, offsets, cells, ncell):
 
 
 @njit(cache=True, nogil=True)
-def all_edges(z, cls, offsets, run, cells, share, ncell, curves, grade0, step, cross, cstep):
+def all_edges(z, cls, offsets, run, cells, share, ncell, curves, grade0, step, grad, cw, cstep):
     """Every finite edge (u, v, weight) of the graph with potential 0: for cross-checks (networkx, scipy)."""
     H, W = z.shape
     N = H * W
@@ -354,7 +446,7 @@ def all_edges(z, cls, offsets, run, cells, share, ncell, curves, grade0, step, c
                 continue
             v = rv * W + cv
             w = edge_weight(
-                zf, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, step, cross, cstep, 0.0, False
+                zf, cls, W, u, v, k, run, cells, share, ncell, curves, grade0, step, grad, cw, cstep, 0.0, False
             )
             if w < np.inf:
                 us[m] = u
@@ -365,45 +457,17 @@ def all_edges(z, cls, offsets, run, cells, share, ncell, curves, grade0, step, c
 
 
 @njit(cache=True)
-def cross_grades(gx, gy, offsets, run, cells, share, ncell, dx, dy, out):
-    """out[u, k]: the cross-slope grade under move k from cell u (node-major, so that a node's moves sit together
-    in memory for the search): the gradient (gx, gy) (x east, y north; 0 on impassable cells) averaged over the
-    cells the move crosses with their shares, dotted with the move's right-hand normal on the map; 0 where a
-    crossed cell lies off the grid (no such move exists)."""
-    H, W = gx.shape
-    K = offsets.shape[0]
-    nx = np.empty(K)
-    ny = np.empty(K)
-    for k in range(K):
-        nx[k] = -offsets[k, 0] * dy / run[k]  # the right-hand normal of the direction (dc dx, -dr dy) / run
-        ny[k] = -offsets[k, 1] * dx / run[k]
-    for r in range(H):
-        for c in range(W):
-            u = r * W + c
-            for k in range(K):
-                acc = 0.0
-                for j in range(ncell[k]):
-                    f = share[k, j]
-                    if f > 0.0:
-                        rr = r + cells[k, j, 0]
-                        cc = c + cells[k, j, 1]
-                        if rr >= 0 and rr < H and cc >= 0 and cc < W:
-                            acc += f * (gx[rr, cc] * nx[k] + gy[rr, cc] * ny[k])
-                out[u, k] = acc
-    return out
-
-
-@njit(cache=True)
-def horn(z, ok, dx, dy, gx, gy):
-    """Horn's gradient of every passable cell into (gx, gy) (NaN elsewhere): see :mod:`hexcot.planner.slopes`.
-    Each derivative is the 1-2-1 weighted mean of three differences, central where both sides are passable,
-    one-sided where one is, dropped where neither is (the others take its weight); level where all drop."""
+def horn(z, ok, dx, dy, out, fill):
+    """Horn's gradient of every passable cell into out (H*W, 2) rows (dz/dx, dz/dy), ``fill`` elsewhere: see
+    :mod:`hexcot.planner.slopes`. Each derivative is the 1-2-1 weighted mean of three differences, central where
+    both sides are passable, one-sided where one is, dropped where neither is (the others take its weight);
+    level where all drop."""
     H, W = z.shape
     for r in range(H):
         for c in range(W):
             if not ok[r, c]:
-                gx[r, c] = np.nan
-                gy[r, c] = np.nan
+                out[r * W + c, 0] = fill
+                out[r * W + c, 1] = fill
                 continue
             for axis in range(2):
                 num = 0.0
@@ -431,9 +495,5 @@ def horn(z, ok, dx, dy, gx, gy):
                         continue
                     num += wgt * d
                     den += wgt
-                g = num / den if den > 0.0 else 0.0
-                if axis == 0:
-                    gx[r, c] = g
-                else:
-                    gy[r, c] = g
-    return gx, gy
+                out[r * W + c, axis] = num / den if den > 0.0 else 0.0
+    return out

@@ -11,7 +11,8 @@ the side). The default, :class:`TableEdgeCost`, is the model through the COT tab
 
 The along-path grade comes from the edge's end heights (so energy >= m g rise holds and the search's
 reweighting stays exact); the cross grade from the terrain's gradient (Horn's, :mod:`hexcot.planner.slopes`)
-averaged over the cells the edge crosses (:func:`hexcot.planner.graph.cross_grades`).
+averaged over the cells the edge crosses, which the search computes per move from each cell's gradient
+(:func:`hexcot.planner.graph.cross_grades` gives the same number).
 
 The search does not call the function per edge: for each surface in play it samples the function once with
 run = 1 m, on grades (rise / run) and, for an anisotropic cost, cross grades, and interpolates those curves
@@ -21,7 +22,8 @@ and continuous in the grades.
 - A cost that ignores the cross-slope: grades every 1e-4. Away from the table's kinks (its nodes every 0.02 rad,
   the critical slope) the curves reproduce it to ~1e-9 relative; within one step of a kink the interpolation
   cuts its corner. A custom function with a jump between two samples is smoothed over that step.
-- The table's anisotropic cost: 5e-4 along x 0.01 across (~190k samples per surface, ~0.05 s). On the fall line
+- The table's anisotropic cost: 5e-4 along x 0.01 across (~190k samples per surface; only the ~40 % within
+  :meth:`TableEdgeCost.max_incline` are evaluated, the rest cannot be walked: ~0.02 s). On the fall line
   ~3e-8 relative away from the kinks; across the slope, where walking costs under three times level ground,
   within 1e-4 of the level cost at the median and ~0.2-9 % at the 99th percentile
   (tests/planner/test_costs.py). Next to a critical incline the table's COT soars (to 30x level ground within
@@ -79,6 +81,12 @@ class TableEdgeCost:
     @property
     def max_grade(self) -> float:
         return math.tan(float(self.table.slopes[-1]))
+
+    def max_incline(self, mu: float, k_s: float) -> float:
+        """An upper bound of the incline [rad] this surface can be walked on, on any course: the largest critical
+        incline at the table's course nodes (the table interpolates linearly between them); < 0 where even
+        level ground is impassable. Sampling skips the planes beyond it (all impassable)."""
+        return float(np.max(self.table.critical_incline(self.table.courses, mu, k_s)))
 
     def plane(self, run, rise, cross):
         """(incline, course) of the plane under an edge [rad]: see the class docstring."""
@@ -157,10 +165,16 @@ class CostCurves:
         u = (y - j) if m > 1 else np.zeros_like(y)
         j1 = np.minimum(j + 1, m - 1)
         with np.errstate(invalid="ignore"):
-            a = np.where(t == 0, which[c, i, j], (1 - t) * which[c, i, j] + t * which[c, i + 1, j])
-            b = np.where(t == 0, which[c, i, j1], (1 - t) * which[c, i, j1] + t * which[c, i + 1, j1])
-            v = np.where(u == 0, a, (1 - u) * a + u * b)
+            a = _lerp(which[c, i, j], which[c, i + 1, j], t)
+            b = _lerp(which[c, i, j1], which[c, i + 1, j1], t)
+            v = _lerp(a, b, u)
         return np.where(ok & ~np.isnan(v), v, np.inf)
+
+
+def _lerp(a, b, t):
+    """a + t (b - a), the compiled search's arithmetic: on a sample (t = 0 or 1) that sample alone, else inf
+    next to an inf (the NaN of inf - inf becomes inf in :meth:`CostCurves.lookup`)."""
+    return np.where(t == 0, a, np.where(t == 1, b, a + t * (b - a)))
 
 
 def check_objective(objective, time_cost_w):
@@ -190,12 +204,18 @@ def sample_curves(
     along, cross = np.meshgrid(grades, crosses, indexing="ij")
     energy = np.empty((len(surfaces), grades.size, crosses.size))
     time = np.empty_like(energy)
+    limit = getattr(edge_cost, "max_incline", None) if anisotropic else None
+    steep = np.hypot(along, cross)
     for c, s in enumerate(surfaces):
-        args = (np.ones_like(along), along, np.full_like(along, s.mu), np.full_like(along, s.k_s))
-        e, t = edge_cost(*args, cross=cross) if anisotropic else edge_cost(*args)
+        # A cost that bounds its walkable incline is evaluated only on the planes within it (with a margin for
+        # rounding); the others are impassable anyway: the curves are the same, at a third of the cost.
+        inside = np.ones(along.shape, dtype=bool) if limit is None else steep <= math.tan(limit(s.mu, s.k_s)) * 1.000001
+        a = along[inside]
+        args = (np.ones_like(a), a, np.full_like(a, s.mu), np.full_like(a, s.k_s))
+        e, t = edge_cost(*args, cross=cross[inside]) if anisotropic else edge_cost(*args)
         e = np.asarray(e, dtype=float)
         t = np.asarray(t, dtype=float)
-        if e.shape != along.shape or t.shape != along.shape:
+        if e.shape != a.shape or t.shape != a.shape:
             raise PlannerError("'edge_cost' must return two arrays shaped like its inputs")
         if np.any(np.isnan(e)) or np.any(np.isnan(t)):
             raise PlannerError("'edge_cost' returned NaN; use np.inf for impassable steps")
@@ -207,8 +227,10 @@ def sample_curves(
         bad = ~(np.isfinite(e) & np.isfinite(t))
         e[bad] = np.inf
         t[bad] = np.inf
-        energy[c] = e
-        time[c] = t
+        energy[c] = np.inf
+        time[c] = np.inf
+        energy[c][inside] = e
+        time[c][inside] = t
     for a in (energy, time):
         a.setflags(write=False)
     return CostCurves(float(grades[0]), float(step), energy, time, tuple(surfaces), float(cross_step))

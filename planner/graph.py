@@ -75,9 +75,9 @@ class GridGraph:
     clear: np.ndarray = field(repr=False)  # cells whose every move is in bounds and passable
     nonnegative: bool = True  # every true edge cost >= 0 (no energy recovered on descents)
     edge_cost: EdgeCost | None = field(repr=False, default=None)
-    cross: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((1, 1), dtype=np.float32))
-    # (H*W, K) float32: the cross-slope grade (dz per metre to the right) under move k from each cell, from
-    # planner.slopes (cross_grades); a placeholder when the costs do not depend on it
+    grad: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((1, 2)))
+    # (H*W, 2): each cell's height gradient (dz/dx, dz/dy) [m/m], 0 on impassable cells (cell_gradients), from
+    # which the search takes the cross-slope under each move; a placeholder when the costs do not depend on it
 
     @property
     def shape(self):
@@ -124,7 +124,8 @@ class GridGraph:
             self.weights,
             self.curves.grade0,
             self.curves.step,
-            self.cross,
+            self.grad,
+            nb.cross_weights,
             self.curves.cross_step,
             float(self.potential),
             bool(reverse),
@@ -171,7 +172,8 @@ class GridGraph:
             k = index[(int(r1 - r0), int(c1 - c0))]
             u, v = int(r0 * W + c0), int(r1 * W + c1)
             args = (z, self.classes, W, u, v, k, nb.run, nb.cells, nb.share, nb.n_cells)
-            grid = (self.curves.grade0, self.curves.step, self.cross, self.curves.cross_step, 0.0, False)
+            c = self.curves
+            grid = (c.grade0, c.step, self.grad, nb.cross_weights, c.cross_step, 0.0, False)
             e[i] = _search.edge_weight(*args, self.curves.energy, *grid)
             t[i] = _search.edge_weight(*args, self.curves.time, *grid)
             r[i] = nb.run[k]
@@ -210,7 +212,7 @@ class GridGraph:
             time_cost_w,
             self.clear,
             self.edge_cost,
-            self.cross,
+            self.grad,
         )
 
     def route(
@@ -302,28 +304,40 @@ def prepare(
     cls, surfaces = surface_classes(terrain, surface, DEFAULT_SURFACE)
     curves = _sample(edge_cost, surfaces, max_grade, regen)
     nbr = neighbour_table(connectivity, terrain.dx, terrain.dy)
-    cross = cross_grades(terrain, nbr) if curves.anisotropic else np.zeros((1, 1), dtype=np.float32)
+    grad = cell_gradients(terrain) if curves.anisotropic else np.zeros((1, 2))
     return _assemble(
         terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w, _clear_cells(cls, nbr), edge_cost,
-        cross,
+        grad,
     )  # fmt: skip
 
 
-def cross_grades(terrain: Terrain, nbr: NeighbourTable) -> np.ndarray:
-    """The cross-slope grade under every move from every cell, (H*W, K) float32 [m/m]: the terrain's gradient
-    (Horn's, :func:`hexcot.planner.slopes.horn_gradient`) averaged over the cells the move crosses with their
-    shares of its length, projected on the move's right-hand normal on the map: > 0 when the ground rises to the
-    right of the move. The costs use its magnitude (left and right mirror each other)."""
-    from .slopes import horn_gradient
+def cell_gradients(terrain: Terrain) -> np.ndarray:
+    """Each cell's height gradient as (H*W, 2) rows (dz/dx, dz/dy) [m/m], x east, y north: Horn's
+    (:func:`hexcot.planner.slopes.gradient_rows`), 0 on impassable cells (no move crosses them). The search
+    projects the share-weighted mean gradient under a move on the move's right-hand normal
+    (:attr:`NeighbourTable.cross_weights`): the cross grade, > 0 when the ground rises to the right of the move;
+    the costs use its magnitude (left and right mirror each other)."""
+    from .slopes import gradient_rows
 
-    gx, gy = horn_gradient(terrain)
-    gx = np.nan_to_num(gx)  # impassable cells: no move crosses them
-    gy = np.nan_to_num(gy)
-    h, w = terrain.shape
-    out = np.empty((h * w, nbr.offsets.shape[0]), dtype=np.float32)
-    return _search.cross_grades(
-        gx, gy, nbr.offsets, nbr.run, nbr.cells, nbr.share, nbr.n_cells, float(nbr.dx), float(nbr.dy), out
-    )
+    grad = gradient_rows(terrain, 0.0)
+    grad.setflags(write=False)
+    return grad
+
+
+def cross_grades(graph: GridGraph, nodes: np.ndarray, moves: np.ndarray) -> np.ndarray:
+    """The cross-slope grade [m/m] under move ``moves[i]`` from node ``nodes[i]`` (as the search computes it);
+    0 for a graph whose costs ignore the cross-slope."""
+    nodes = np.asarray(nodes, dtype=np.int64)
+    moves = np.asarray(moves, dtype=np.int64)
+    if not graph.curves.anisotropic:
+        return np.zeros(nodes.shape)
+    W = graph.shape[1]
+    nb = graph.nbr
+    cells = nb.cells[moves]  # (n, M, 2)
+    idx = (nodes // W)[:, None] + cells[:, :, 0], (nodes % W)[:, None] + cells[:, :, 1]
+    idx = idx[0] * W + idx[1]
+    g = graph.grad[idx]  # padded entries are the start cell itself, with zero weight
+    return np.einsum("nmi,nmi->n", nb.cross_weights[moves], g)
 
 
 def _assemble(
@@ -337,7 +351,7 @@ def _assemble(
     time_cost_w: float | None,
     clear: np.ndarray,
     edge_cost,
-    cross: np.ndarray,
+    grad: np.ndarray,
 ) -> GridGraph:
     """The GridGraph of sampled costs for one objective: search weights, potential and the A* rate."""
     weights = curves.weights(objective, time_cost_w)
@@ -370,7 +384,7 @@ def _assemble(
         clear,
         nonnegative,
         edge_cost,
-        cross,
+        grad,
     )
 
 
@@ -408,6 +422,7 @@ class _Shifted:
         self.inner = inner
         self.shift = inner.robot.mass * G
         self.anisotropic = bool(getattr(inner, "anisotropic", False))
+        self.max_incline = getattr(inner, "max_incline", None)
 
     def __call__(self, run, rise, mu, k_s, **cross):
         e, t = self.inner(run, rise, mu, k_s, **cross)

@@ -97,6 +97,8 @@ class NeighbourTable:
     cells : (K, M, 2) int cells touched by each move, relative to its start (padded with 0).
     share : (K, M) share of the move's length in each touched cell (sums to 1; 0 for corner touches).
     n_cells : (K,) number of touched cells of each move.
+    cross_weights : (K, M, 2) share_kj times the unit right-hand normal of move k on the map (x east, y north):
+        the cross-slope grade under move k from cell u is sum_j cross_weights[k, j] . grad z(u + cells[k, j]).
     """
 
     connectivity: int
@@ -107,6 +109,7 @@ class NeighbourTable:
     cells: np.ndarray
     share: np.ndarray
     n_cells: np.ndarray
+    cross_weights: np.ndarray
 
 
 @lru_cache(maxsize=64)
@@ -124,9 +127,13 @@ def neighbour_table(connectivity: int, dx: float, dy: float) -> NeighbourTable:
             cells[k, j] = (r, c)
             share[k, j] = float(f)
     run = np.hypot(offs[:, 0] * dy, offs[:, 1] * dx)
-    for a in (offs, run, cells, share, n):
+    # The move's direction on the map is (d_col dx, -d_row dy) / run; its right-hand normal (-d_row dy, -d_col dx)
+    # / run: the cross grade is > 0 where the ground rises to the right of the move.
+    normal = np.stack([-offs[:, 0] * dy, -offs[:, 1] * dx], axis=1) / run[:, None]
+    cross_weights = share[:, :, None] * normal[:, None, :]
+    for a in (offs, run, cells, share, n, cross_weights):
         a.setflags(write=False)
-    return NeighbourTable(int(connectivity), float(dx), float(dy), offs, run, cells, share, n)
+    return NeighbourTable(int(connectivity), float(dx), float(dy), offs, run, cells, share, n, cross_weights)
 
 
 def max_length_error(connectivity: int) -> float:

@@ -16,7 +16,7 @@ from . import _search
 from .battery import J_PER_WH, Battery
 from .costs import EdgeCost, TableEdgeCost
 from .errors import NoRouteError, PlannerError, SearchLimitError
-from .graph import MAX_SETTLED, GridGraph, prepare
+from .graph import MAX_SETTLED, GridGraph, cross_grades, prepare
 from .neighbours import DEFAULT_CONNECTIVITY
 from .terrain import Terrain
 
@@ -261,7 +261,7 @@ def _no_route_reason(graph: GridGraph, source: int, target: int) -> tuple[str, s
 
 def _segment_planes(graph: GridGraph, cells: np.ndarray, dz: np.ndarray, run: np.ndarray):
     """(incline, course, cross-slope, crab) [rad] of the plane under each segment: the along-path grade from the
-    end heights, the cross grade from the terrain's gradient under the move (GridGraph.cross; 0 for a cost that
+    end heights, the cross grade from the terrain's gradient under the move (graph.cross_grades; 0 for a cost that
     ignores it), the crab from the COT table on the segment's first cell's surface (NaN for a custom cost)."""
     W = graph.shape[1]
     along = dz / run
@@ -270,7 +270,7 @@ def _segment_planes(graph: GridGraph, cells: np.ndarray, dz: np.ndarray, run: np
         steps = np.diff(cells, axis=0)
         ks = np.array([index[(int(a), int(b))] for a, b in steps])
         us = cells[:-1, 0] * W + cells[:-1, 1]
-        cross = graph.cross[us, ks].astype(float)
+        cross = cross_grades(graph, us, ks)
     else:
         cross = np.zeros_like(along)
     incline = np.arctan(np.hypot(along, cross))

@@ -30,13 +30,19 @@ from .terrain import Terrain
 
 def horn_gradient(terrain: Terrain) -> tuple[np.ndarray, np.ndarray]:
     """The height gradient of every cell, (dz/dx, dz/dy): x east, y north [m/m]; NaN on impassable cells."""
+    g = gradient_rows(terrain, np.nan).reshape(*terrain.shape, 2)
+    return g[..., 0], g[..., 1]
+
+
+def gradient_rows(terrain: Terrain, fill: float = np.nan) -> np.ndarray:
+    """Horn's gradient as (H*W, 2) rows (dz/dx, dz/dy) [m/m] in cell order (row * W + col), ``fill`` on
+    impassable cells: the layout the search reads (:func:`hexcot.planner.graph.cell_gradients`)."""
     from . import _search  # the compiled loop; one pass over the grid
 
     z = np.ascontiguousarray(terrain.heights, dtype=float)
     ok = np.ascontiguousarray(terrain.passable)
-    gx = np.empty(z.shape)
-    gy = np.empty(z.shape)
-    return _search.horn(z, ok, float(terrain.dx), float(terrain.dy), gx, gy)
+    out = np.empty((z.size, 2))
+    return _search.horn(z, ok, float(terrain.dx), float(terrain.dy), out, float(fill))
 
 
 def inclination(terrain: Terrain) -> np.ndarray:

@@ -9,7 +9,8 @@ import pytest
 
 from hexcot.costmodel.params import G, Surface
 from hexcot.planner import Terrain, prepare
-from hexcot.planner.graph import default_table
+from hexcot.planner.costs import TableEdgeCost
+from hexcot.planner.graph import _sample, default_table
 
 
 def exact_and_sampled(surface, along, cross):
@@ -33,7 +34,7 @@ def test_on_the_fall_line_the_curves_are_the_table(surface):
     limits = [table.critical_incline(c, surface.mu, surface.k_s) for c in (0.0, math.pi)]  # up and down
     kinks = np.tan(np.append(table.inclines, limits))
     near = np.min(np.abs(np.abs(along)[:, None] - kinks[None, :]), axis=1) < 1.01 * 5e-4
-    err = np.abs(got - exact)
+    err = np.abs(np.where(both, got, 0.0) - np.where(both, exact, 0.0))
     # Away from a kink of the table (its nodes every 0.02 rad, the critical slope) linear interpolation over
     # the 5e-4 grade step is within 1e-7 relative (measured ~3e-8); downhill the COT reaches 0: there absolute.
     far = both & ~near
@@ -61,3 +62,26 @@ def test_across_the_slope_the_curves_follow_the_table_where_the_robot_walks_norm
         on_line = exact_and_sampled(surface, np.array([a]), np.array([0.0]))[1][0]
         across = exact_and_sampled(surface, np.array([a]), np.array([0.15]))[1][0]
         assert across > on_line or not math.isfinite(across)
+
+
+class _Unbounded(TableEdgeCost):
+    max_incline = None  # hides the bound: sampling evaluates every plane
+
+
+@pytest.mark.parametrize("regen", [False, True])
+def test_sampling_only_the_walkable_planes_gives_the_same_curves(regen):
+    table = default_table()
+    surfaces = [Surface(0.5, 100.0), Surface(0.3, 50.0), Surface(0.8, 1e4)]
+    bounded = TableEdgeCost(table, table.robot, regen=regen)
+    # between the steepest climb (0.41 rad on mu 0.5) and the standing limit atan(mu) = 0.46 (downhill, 0.458)
+    assert table.critical_slope(0.5, 100.0) < bounded.max_incline(0.5, 100.0) <= math.atan(0.5)
+    full = _sample(_Unbounded(table, table.robot, regen=regen), surfaces, bounded.max_grade, regen)
+    fast = _sample(bounded, surfaces, bounded.max_grade, regen)  # regen: through the graph's shifted cost
+    assert np.array_equal(fast.energy, full.energy) and np.array_equal(fast.time, full.time)
+    # and the bound is one: nothing walkable lies beyond it, and the skipped share is large
+    along, cross = np.meshgrid(fast.grade0 + fast.step * np.arange(fast.energy.shape[1]),
+                               fast.cross_step * np.arange(fast.energy.shape[2]), indexing="ij")  # fmt: skip
+    for c, s in enumerate(surfaces):
+        walkable = np.isfinite(full.energy[c])
+        assert np.arctan(np.hypot(along, cross))[walkable].max() <= bounded.max_incline(s.mu, s.k_s) + 1e-12
+        assert walkable.mean() < (0.5 if s.mu <= 0.5 else 0.8)

@@ -21,6 +21,7 @@ from hexcot.planner import (
     prepare,
     reachable,
 )
+from hexcot.planner.costs import CostCurves
 from hexcot.planner.graph import default_table
 from hexcot.planner.neighbours import max_length_error, neighbour_table, offsets
 
@@ -132,7 +133,8 @@ def _nx_graph(graph):
         graph.curves.weights(graph.objective, graph.time_cost_w),
         graph.curves.grade0,
         graph.curves.step,
-        graph.cross,
+        graph.grad,
+        nb.cross_weights,
         graph.curves.cross_step,
     )
     g = nx.DiGraph()
@@ -178,6 +180,46 @@ def test_costs_equal_networkx_dijkstra_on_the_same_edges(seed, connectivity):
         assert g.has_edge(int(a[0] * W + a[1]), int(b[0] * W + b[1]))
 
 
+@pytest.mark.parametrize("seed", range(3))
+def test_on_ground_near_the_standing_limit_the_search_keeps_exactly_the_feasible_edges(seed):
+    # Grades near atan(mu): many moves are infeasible (too steep along or across), which exercises the search's
+    # branch-free interpolation next to inf samples against edge_weight's checked one (through networkx).
+    rng = np.random.default_rng(100 + seed)
+    n = 16
+    h = np.cumsum(rng.normal(0, 0.05 * 0.15, (n, n)), axis=1) + np.cumsum(rng.normal(0, 0.05 * 0.15, (n, n)), axis=0)
+    t = Terrain(h, 0.05)
+    graph = prepare(t)
+    g = _nx_graph(graph)
+    inside = [(r, c, dr, dc) for r in range(n) for c in range(n) for dr, dc in graph.nbr.offsets]
+    moves = sum(1 for r, c, dr, dc in inside if 0 <= r + dr < n and 0 <= c + dc < n)
+    assert 0.3 < g.number_of_edges() / moves < 0.7  # no holes: every missing edge is too steep
+    src = int(rng.integers(n * n))
+    lengths = nx.single_source_dijkstra_path_length(g, src)
+    got = graph.search(src).cost.ravel()
+    assert {v for v in range(n * n) if math.isfinite(got[v])} == set(lengths)
+    for v, d in lengths.items():
+        assert got[v] == pytest.approx(d, rel=1e-12, abs=1e-15)
+
+
+def test_the_branch_free_curve_lookup_equals_the_checked_one_bit_for_bit():
+    rng = np.random.default_rng(7)
+    curves = rng.uniform(0.1, 5.0, (2, 30, 9))
+    curves[rng.random(curves.shape) < 0.15] = np.inf
+    padded = _search._padded(curves)
+    sampled = CostCurves(0.0, 1.0, curves, curves, (), 1.0)  # grade = x, cross = y: the numpy copy of the rule
+    for _ in range(4000):
+        c = int(rng.integers(2))
+        x = float(rng.choice([rng.uniform(0, 29), float(rng.integers(30))]))
+        y = float(rng.choice([rng.uniform(0, 8), float(rng.integers(9))]))
+        want = _search._curve(curves, c, x, y)
+        got = _search._curve_big(padded, c, x, y)
+        if want == math.inf:
+            assert got >= _search.NO_EDGE
+        else:
+            assert got == want
+        assert sampled.lookup(curves, np.array([c]), np.array([x]), np.array([y]))[0] == want
+
+
 def test_a_to_b_and_b_to_a_agree_on_flat_ground_and_differ_on_slopes():
     rng = np.random.default_rng(3)
     t = random_terrain(rng, holes=False)
@@ -220,7 +262,8 @@ def test_regeneration_matches_bellman_ford_with_negative_edges():
         graph.curves.energy,
         graph.curves.grade0,
         graph.curves.step,
-        graph.cross,
+        graph.grad,
+        nb.cross_weights,
         graph.curves.cross_step,
     )
     assert ws.min() < 0
