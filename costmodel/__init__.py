@@ -8,7 +8,8 @@ gravity, kinetic and elastic losses), summarised in a :class:`SteadyState` (spee
 planner's source of edge costs; one ships with hexcot (:func:`default_table_path`).
 
 Parameters are frozen dataclasses with the paper's defaults (:class:`RobotParams`, :class:`Surface`, the named
-presets :data:`ROBOTS` and :data:`SURFACES`); bad values raise :class:`ParameterError`, a table that cannot be
+presets :data:`ROBOTS` and :data:`SURFACES`); :class:`RobotCatalog` holds named robots and builds each one's
+table once (:mod:`hexcot.costmodel.catalog`). Bad values raise :class:`ParameterError`, a table that cannot be
 used :class:`TableError`, both :class:`HexcotError`. SI units throughout; slopes are inclination angles [rad],
 positive uphill.
 
@@ -31,7 +32,7 @@ from typing import TYPE_CHECKING, Any
 
 # The errors are light and everything else imports them: loaded at once. The rest loads on first use (PEP 562), so
 # that importing one submodule (or the CLI's error classes) does not compile the simulators.
-from .errors import CostModelError, HexcotError, ParameterError, TableError
+from .errors import CatalogError, CostModelError, HexcotError, ParameterError, RobotNotFound, TableError
 
 _LAZY = {
     "RobotParams": "params",
@@ -63,6 +64,13 @@ _LAZY = {
     "build_table": "table",
     "default_table_path": "table",
     "MODEL_VERSION": "table",
+    "RobotPreset": "params",
+    "ROBOT_PRESETS": "params",
+    "Robot": "catalog",
+    "RobotCatalog": "catalog",
+    "table_key": "catalog",
+    "default_cache_dir": "catalog",
+    "DEFAULT_ROBOT": "catalog",
 }
 """Public name -> the submodule that defines it (imported when the name is first used)."""
 
@@ -96,10 +104,19 @@ __all__ = [
     "build_table",
     "default_table_path",
     "MODEL_VERSION",
+    "RobotPreset",
+    "ROBOT_PRESETS",
+    "Robot",
+    "RobotCatalog",
+    "table_key",
+    "default_cache_dir",
+    "DEFAULT_ROBOT",
     "HexcotError",
     "CostModelError",
     "ParameterError",
     "TableError",
+    "CatalogError",
+    "RobotNotFound",
 ]
 
 
@@ -118,6 +135,7 @@ def __dir__() -> list[str]:
 
 
 if TYPE_CHECKING:
+    from .catalog import DEFAULT_ROBOT, Robot, RobotCatalog, default_cache_dir, table_key
     from .compliant import (
         DEFAULT_OPTIONS,
         BatchResult,
@@ -130,10 +148,12 @@ if TYPE_CHECKING:
     )
     from .energy import SteadyState, cost_of_climbing, cost_of_transport
     from .params import (
+        ROBOT_PRESETS,
         ROBOTS,
         SURFACES,
         G,
         RobotParams,
+        RobotPreset,
         Surface,
         SurfacePreset,
         normal_loads,

@@ -21,3 +21,19 @@ class ParameterError(CostModelError):
 
 class TableError(CostModelError):
     """A COT table file is missing, corrupt, or from another model version; the message says what to run."""
+
+
+class CatalogError(CostModelError):
+    """A robot-catalogue request that cannot be carried out (unknown robot, name taken, a robot that cannot walk,
+    a damaged entry); ``reason`` is a short machine-readable code."""
+
+    def __init__(self, message: str, reason: str):
+        super().__init__(message)
+        self.reason = reason
+
+
+class RobotNotFound(CatalogError):
+    """No robot of that name in the catalogue (reason ``not_found``); the message lists the known ones."""
+
+    def __init__(self, name: str, known):
+        super().__init__(f"unknown robot {name!r}; known: {sorted(known)}", "not_found")

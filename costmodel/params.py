@@ -34,6 +34,21 @@ def _check_positive(obj, names):
         check_number(name, getattr(obj, name), error=ParameterError, gt=0)
 
 
+ROBOT_LIMITS: dict[str, tuple[float, str]] = {
+    "mass": (5.0, "kg"),
+    "k_l": (1e7, "N/m"),
+    "k_r": (1e3, "N m/rad"),
+    "leg_length": (0.5, "m"),
+    "width": (1.0, "m"),
+    "body_length": (1.0, "m"),
+    "hip_spacing": (0.5, "m"),
+    "freq": (100.0, "Hz"),
+}
+"""Upper bounds of the robot parameters: the SSL model is one of small (centimetre- to decimetre-scale) legged
+robots; beyond these a value is a typo (grams for kilograms, mm for m) rather than a design. Chosen wide (the
+paper's robot is 30 g, 2 cm legs, 10 Hz; the stiff-limit studies use 1000x its springs), see docs/model.md."""
+
+
 @dataclass(frozen=True)
 class RobotParams:
     """A hexapod of the SSL model. Defaults are the paper's (Sec. II.D), plus the geometry it leaves unstated.
@@ -79,6 +94,13 @@ class RobotParams:
             self,
             ["mass", "k_l", "k_r", "leg_length", "alpha_step", "width", "freq", "body_length", "hip_spacing"],
         )
+        for name, (top, unit) in ROBOT_LIMITS.items():
+            check_number(name, getattr(self, name), error=ParameterError, gt=0, le=top, unit=unit)
+        if 2 * self.hip_spacing > self.body_length:
+            raise ParameterError(
+                "'hip_spacing' must be <= body_length / 2 so that the front and back hips lie on the body: "
+                f"{self.hip_spacing!r} with body_length {self.body_length!r} [m]"
+            )
         a0 = check_number("alpha_0", self.alpha_0, error=ParameterError)
         if not (-math.pi / 2 < a0 and a0 + self.alpha_step < math.pi / 2):
             raise ParameterError(
@@ -208,8 +230,41 @@ PAPER_MODE = {"com_height": 0.0}
 """The fields that make a robot the paper's planar model: no load transfer between the feet (the paper's
 1/4, 1/2, 1/4 split on any slope). ``RobotParams(**PAPER_MODE)`` is the robot ``hexcot reproduce`` uses."""
 
-ROBOTS: dict[str, RobotParams] = {"paper-30g": RobotParams()}
-"""Named robot presets. ``paper-30g`` is the robot of the paper's Sec. II.D."""
+
+@dataclass(frozen=True)
+class RobotPreset:
+    """A named robot: its :class:`RobotParams` and where the numbers come from."""
+
+    name: str
+    params: RobotParams
+    description: str
+    source: str
+
+
+ROBOT_PRESETS: dict[str, RobotPreset] = {
+    p.name: p
+    for p in (
+        RobotPreset(
+            "paper-30g",
+            RobotParams(),
+            "the paper's 30 g hexapod: 2 cm legs, 10 Hz, tripod gait",
+            "Zarrouk & Fearing, Sec. II.D (geometry the paper leaves unstated: docs/model.md)",
+        ),
+        RobotPreset(
+            "heavy-60g",
+            RobotParams(mass=0.06, k_l=200.0, k_r=0.016, leg_length=0.03, freq=8.0),
+            "a heavier robot of the same family: twice the mass, 3 cm legs, 8 Hz",
+            "assumed, not a measured robot: the paper's robot with twice the mass and leg springs scaled with it "
+            "(the same k/m, so the same spring-mass frequencies), legs 1.5x longer and a lower stride frequency, "
+            "as a larger motor turns slower; body, hips and leg angles as the paper's",
+        ),
+    )
+}
+"""Named robot presets (``--robot NAME``, ``GET /robots``). Only ``paper-30g`` ships with its COT table; the
+others' tables are built on first use (:mod:`hexcot.costmodel.catalog`)."""
+
+ROBOTS: dict[str, RobotParams] = {name: p.params for name, p in ROBOT_PRESETS.items()}
+"""The presets' parameters by name."""
 
 
 def robot_preset(name: str) -> RobotParams:

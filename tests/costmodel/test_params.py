@@ -1,6 +1,7 @@
 """RobotParams / Surface: the paper's defaults, derived kinematics, and validation messages."""
 
 import math
+import re
 
 import pytest
 
@@ -64,7 +65,23 @@ def test_presets_and_unknown_name():
     assert robot_preset("paper-30g") == RobotParams()
     with pytest.raises(ParameterError, match="paper-30g"):
         robot_preset("nope")
-    assert set(ROBOTS) == {"paper-30g"}
+    assert set(ROBOTS) == {"paper-30g", "heavy-60g"}
+    assert robot_preset("heavy-60g").mass == 2 * RobotParams().mass
+
+
+@pytest.mark.parametrize(
+    "field, value, rule",
+    [
+        ("mass", 50.0, "<= 5"),  # kilograms typed for grams
+        ("leg_length", 2.0, "<= 0.5"),
+        ("freq", 1e3, "<= 100"),
+        ("k_l", 1e9, "<= 1e"),
+        ("hip_spacing", 0.06, "body_length / 2"),  # the front and back hips would lie off the 0.10 m body
+    ],
+)
+def test_absurd_robot_sizes_are_refused_naming_the_field(field, value, rule):
+    with pytest.raises(ParameterError, match=rf"'{field}' must .*{re.escape(rule)}"):
+        RobotParams(**{field: value})
 
 
 def test_normal_loads_share_quarter_half_quarter():
