@@ -102,7 +102,10 @@ class TableEdgeCost:
         incline, course = self.plane(run, rise, cross)
         cot = np.asarray(self.table.cot(incline, course, mu, k_s, regen=self.regen))
         speed = np.asarray(self.table.speed(incline, course, mu, k_s))
-        energy = cot * self.robot.mass * G * d
+        # Energy conservation: climbing dz costs at least m g dz. The table's COT is that plus losses at its grid
+        # points, but linear interpolation between coarse points (a table built on a coarse grid) can dip below
+        # the concave m g sin(incline) d; the floor restores the bound the exact search relies on (docs/planner.md).
+        energy = np.maximum(cot * self.robot.mass * G * d, self.robot.mass * G * rise)
         with np.errstate(divide="ignore"):
             duration = np.where(speed > 0, d / np.where(speed > 0, speed, 1.0), np.inf)
         energy = np.where(np.isfinite(cot), energy, np.inf)

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from hexcot.costmodel.params import G, Surface
+from hexcot.costmodel.table import TableGrid, build_table
 from hexcot.planner import Terrain, prepare
 from hexcot.planner.costs import TableEdgeCost
 from hexcot.planner.graph import _sample, default_table
@@ -85,3 +86,24 @@ def test_sampling_only_the_walkable_planes_gives_the_same_curves(regen):
         walkable = np.isfinite(full.energy[c])
         assert np.arctan(np.hypot(along, cross))[walkable].max() <= bounded.max_incline(s.mu, s.k_s) + 1e-12
         assert walkable.mean() < (0.5 if s.mu <= 0.5 else 0.8)
+
+
+def test_the_energy_floor_is_the_work_against_gravity_and_idle_on_the_shipped_table():
+    table = default_table()
+    cost = TableEdgeCost(table, table.robot)
+    rng = np.random.default_rng(3)
+    rise, cross = rng.uniform(-0.5, 0.5, 20000), rng.uniform(0, 0.5, 20000)
+    m_g = table.robot.mass * G
+    raw = np.asarray(table.cot(*cost.plane(1.0, rise, cross), 0.5, 100.0)) * m_g * np.hypot(1.0, rise)
+    ok = np.isfinite(raw)
+    assert np.all(raw[ok] >= m_g * rise[ok])  # the shipped table never needs the floor
+    energy, _ = cost(1.0, rise, 0.5, 100.0, cross=cross)
+    np.testing.assert_allclose(energy[ok], raw[ok], rtol=1e-14)  # the floor is idle: the same numbers
+    # A coarse table's chords can cut below m g sin(incline) d between its points; the floor keeps the bound.
+    coarse = build_table(table.robot, TableGrid(inclines=(0.0, 0.2, 0.4), courses=(0.0, math.pi / 2, math.pi),
+                                                mus=(0.3, 0.5, 0.8), kss=(50.0, 100.0, 1e3)))  # fmt: skip
+    cc = TableEdgeCost(coarse, coarse.robot)
+    e, _ = cc(1.0, rise, 0.5, 100.0, cross=cross)
+    fin = np.isfinite(e)
+    assert np.all(e[fin] >= m_g * rise[fin])
+    prepare(Terrain(np.zeros((4, 4)), 0.05), table=coarse)  # would refuse a cost below m g dz
