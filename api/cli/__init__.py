@@ -10,8 +10,8 @@ exception is a bug in hexcot, reported in one line as ``hexcot CMD: internal err
 with exit status 1 (set ``HEXCOT_DEBUG=1`` to get the traceback instead).
 
 The commands live one family to a module: :mod:`.model` (sim, reproduce, table build, cot), :mod:`.plan` (plan,
-range, terrain info) and :mod:`.serve`; :mod:`.args` holds the shared argparse types and flag groups, and
-:mod:`.format` the printing.
+range, terrain info), :mod:`.robots` (robot list/show/add/build, and the --robot flags) and :mod:`.serve`;
+:mod:`.args` holds the shared argparse types and flag groups, and :mod:`.format` the printing.
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ from .args import CONVENTIONS, EXIT_CODES, RAW, Parser, para
 from .errors import EXIT_INTERRUPTED, EXIT_NO_ROUTE, EXIT_OK, EXIT_OTHER, EXIT_USAGE, CliError
 from .model import add_model_commands
 from .plan import add_planner_commands
+from .robots import add_robot_commands
 from .serve import add_serve_command
 
 __all__ = ["main", "build_parser", "CliError", "EXIT_OK", "EXIT_OTHER", "EXIT_USAGE", "EXIT_NO_ROUTE"]
@@ -54,6 +55,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     add_model_commands(sub)
     add_planner_commands(sub)
+    add_robot_commands(sub)
     add_serve_command(sub)
     return parser
 
@@ -62,7 +64,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run one ``hexcot`` command; returns the exit status (0 ok, 2 bad input, 3 no route, 1 other errors)."""
     args = build_parser().parse_args(argv)
     name = " ".join(
-        v for v in (args.command, getattr(args, "table_command", None), getattr(args, "terrain_command", None)) if v
+        v for v in (args.command, *(getattr(args, f"{k}_command", None) for k in ("table", "terrain", "robot"))) if v
     )
 
     def fail(msg: str, status: int, kind: str = "error") -> int:

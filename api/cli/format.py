@@ -122,7 +122,7 @@ def print_cot_curve(curve: Mapping[str, Any], mu: float, ks: float) -> None:
 # ---- planner commands --------------------------------------------------------------------------------------------
 
 
-def print_route(route: Route, terrain: Terrain, surface: str) -> None:
+def print_route(route: Route, terrain: Terrain, surface: str, robot: str = "paper-30g") -> None:
     """``hexcot plan``: the route's totals and, with a battery, its use, where it runs out, the point of no return."""
     t = route.totals()
     (r0, c0), (r1, c1) = route.cells[0], route.cells[-1]
@@ -130,7 +130,7 @@ def print_route(route: Route, terrain: Terrain, surface: str) -> None:
     speed = t["distance_m"] / t["duration_s"] if t["duration_s"] > 0 else math.nan
     print(
         f"hexcot plan: {terrain.name or 'terrain'}, least {route.objective}, {route.connectivity} neighbours; "
-        f"surface: {surface}"
+        f"robot {robot}; surface: {surface}"
     )
     print(f"  from         {xy(*route.xy[0])}, cell ({r0}, {c0}), z {route.z[0]:.4g} m")
     print(f"  to           {xy(*route.xy[-1])}, cell ({r1}, {c1}), z {route.z[-1]:.4g} m")
@@ -179,13 +179,13 @@ def print_route(route: Route, terrain: Terrain, surface: str) -> None:
     print(f"  note: {route.to_dict(profile=False)['note']}")
 
 
-def print_range(rng: Range, terrain: Terrain, surface: str) -> None:
+def print_range(rng: Range, terrain: Terrain, surface: str, robot: str = "paper-30g") -> None:
     """``hexcot range``: the reachable area, the farthest cell, and the same budget's range on level ground."""
     b = rng.battery
     kind = "out and back" if rng.round_trip else "one way"
     print(
         f"hexcot range: {terrain.name or 'terrain'}, {kind} from {xy(*rng.start_xy)}, cell {rng.start}; "
-        f"surface: {surface}"
+        f"robot {robot}; surface: {surface}"
     )
     print(
         f"  battery      {b.capacity_wh:g} Wh x usable {b.usable_fraction:g} x efficiency {b.efficiency:g} "

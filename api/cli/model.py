@@ -13,6 +13,7 @@ from .args import Parser, axis, finite
 from .errors import EXIT_OK, CliError
 from .format import print_cot_curve, print_cot_point, print_json, print_sim
 from .progress import ProgressBar
+from .robots import add_robot_args
 
 if TYPE_CHECKING:
     from hexcot.costmodel.params import RobotParams
@@ -114,7 +115,9 @@ def cmd_cot(args: argparse.Namespace) -> int:
     """``hexcot cot``: look up one point of the COT table, or its curves against slope (``--curve``)."""
     from hexcot.costmodel.table import CotTable
 
-    table = CotTable.load(args.table)
+    from .robots import resolve_table
+
+    table = resolve_table(args) or CotTable.load(None)
     if args.curve:
         curve = table.curve(args.mu, args.ks)
         if args.plot:
@@ -259,6 +262,6 @@ def add_model_commands(sub: argparse._SubParsersAction[Parser]) -> None:
     )
     p.add_argument("--curve", action="store_true", help="COT, COC and speed against slope")
     p.add_argument("--plot", help="with --curve: write the curves to this PNG")
-    p.add_argument("--table", help="table file (default: the shipped one)")
+    add_robot_args(p)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_cot)

@@ -26,6 +26,7 @@ from .args import (
 )
 from .errors import EXIT_OK, CliError
 from .format import print_json, print_range, print_route, print_terrain_info, print_written
+from .robots import add_robot_args, read_robot_file, resolve_table
 
 if TYPE_CHECKING:
     from hexcot.costmodel.params import Surface
@@ -179,6 +180,7 @@ class _Query:
     options: dict[str, Any]  # surface, regen and (when given) connectivity, for plan_route and reachable
     surface: str  # the surface, described
     outputs: dict[str, Path]  # --geojson, --plot
+    robot: str  # the robot's name
 
 
 def _query(args: argparse.Namespace) -> _Query:
@@ -191,7 +193,18 @@ def _query(args: argparse.Namespace) -> _Query:
     options: dict[str, Any] = {"surface": surface, "regen": args.regen}
     if args.connectivity is not None:
         options["connectivity"] = args.connectivity
-    return _Query(terrain, start, battery, options, _surface_label(terrain, label), outputs)
+    table = resolve_table(args)  # last: a first use of a robot builds its table
+    if table is not None:
+        options.update(table=table, robot=table.robot)
+    return _Query(terrain, start, battery, options, _surface_label(terrain, label), outputs, _robot_name(args))
+
+
+def _robot_name(args: argparse.Namespace) -> str:
+    if args.robot_file:
+        return read_robot_file(args.robot_file)[1]
+    if args.robot:
+        return args.robot
+    return f"of {Path(args.table).name}" if args.table else "paper-30g"
 
 
 def _report(
@@ -200,7 +213,7 @@ def _report(
     result: _Result,
     *,
     features: Callable[[_Result, Terrain], dict[str, Any]],
-    summary: Callable[[_Result, Terrain, str], None],
+    summary: Callable[[_Result, Terrain, str, str], None],
     plot_as: str,
 ) -> int:
     """What plan and range do with their result (a Route or a Range): write --geojson (``features(result,
@@ -220,6 +233,8 @@ def _report(
         print_json(
             {
                 **result.to_dict(),
+                "robot": q.robot,
+                "robot_params": q.options["robot"].to_dict() if "robot" in q.options else _default_robot(),
                 "surface": q.surface,
                 "regen": args.regen,
                 "terrain": q.terrain.info(),
@@ -227,9 +242,15 @@ def _report(
             }
         )
         return EXIT_OK
-    summary(result, q.terrain, q.surface + ("; braking work regenerated" if args.regen else ""))
+    summary(result, q.terrain, q.surface + ("; braking work regenerated" if args.regen else ""), q.robot)
     print_written(written)
     return EXIT_OK
+
+
+def _default_robot() -> dict:
+    from hexcot.planner.graph import default_table
+
+    return default_table().robot.to_dict()
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -297,6 +318,7 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         "--objective", choices=("energy", "time"), default="energy", help="minimise energy (default) or time"
     )
     add_cost_args(p, battery_required=False)
+    add_robot_args(p)
     add_output_args(p)
     p.set_defaults(func=cmd_plan)
 
@@ -322,6 +344,7 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         help="out and back: count only cells from which the robot also gets back to the start",
     )
     add_cost_args(p, battery_required=True)
+    add_robot_args(p)
     add_output_args(p)
     p.set_defaults(func=cmd_range)
 

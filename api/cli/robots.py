@@ -1,0 +1,257 @@
+"""Robots on the command line: ``--robot``/``--robot-file``/``--table`` for plan, range and cot, and ``hexcot robot
+list | show | add | build`` over the catalogue (:mod:`hexcot.costmodel.catalog`) in the per-user cache folder
+(``$HEXCOT_CACHE_DIR``, else ``$XDG_CACHE_HOME/hexcot``, else ``~/.cache/hexcot``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from .args import RAW, Parser, para
+from .errors import EXIT_OK, CliError
+from .format import print_json
+from .progress import ProgressBar
+
+if TYPE_CHECKING:
+    from hexcot.costmodel.catalog import Robot, RobotCatalog
+    from hexcot.costmodel.params import RobotParams
+    from hexcot.costmodel.table import CotTable
+
+
+def catalog() -> RobotCatalog:
+    """The CLI's catalogue: the per-user cache folder, new tables on ``$HEXCOT_ROBOT_GRID`` or the default grid."""
+    from hexcot.costmodel.catalog import RobotCatalog, default_cache_dir
+
+    return RobotCatalog(default_cache_dir())
+
+
+def add_robot_args(p: argparse.ArgumentParser) -> None:
+    """--robot NAME or --robot-file F.json, and --table F.npz."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument(
+        "--robot",
+        metavar="NAME",
+        help="a robot preset (paper-30g, heavy-60g) or one added with 'hexcot robot add'; default paper-30g. "
+        "Its COT table is built on first use and kept in the cache folder",
+    )
+    g.add_argument(
+        "--robot-file",
+        metavar="F.json",
+        help='a robot\'s parameters (a JSON object of RobotParams fields, SI units, or {"params": {...}}); '
+        "its table is built on first use and kept in the cache folder",
+    )
+    p.add_argument("--table", metavar="F.npz", help="use this COT table (built for the robot, if one is named)")
+
+
+def read_robot_file(path: str) -> tuple[RobotParams, str, str]:
+    """(params, name, description) from a robot file: RobotParams fields, or {"name"?, "params", "description"?};
+    the name defaults to the file's stem (made a valid catalogue name)."""
+    from hexcot.costmodel.params import RobotParams
+
+    try:
+        with open(path, encoding="utf-8") as fh:
+            data = json.load(fh)
+    except ValueError as exc:  # JSONDecodeError, or bytes that are not UTF-8
+        raise CliError(f"--robot-file {path}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict):
+        raise CliError(f"--robot-file {path}: must hold a JSON object of RobotParams fields")
+    if "params" in data:
+        extra = sorted(set(data) - {"name", "params", "description"})
+        if extra or not isinstance(data["params"], dict):
+            raise CliError(f"--robot-file {path}: give RobotParams fields, or an object with 'params' (not {extra})")
+        params = RobotParams.from_dict(data["params"])
+        name, description = data.get("name"), str(data.get("description", ""))
+    else:
+        params, name, description = RobotParams.from_dict(data), None, ""
+    if not isinstance(name, str) or not name:
+        name = re.sub(r"[^a-z0-9_-]+", "-", Path(path).stem.lower()).strip("-_")[:64] or "robot"
+    return params, name, description
+
+
+def resolve_table(args: argparse.Namespace, *, quiet: bool = False) -> CotTable | None:
+    """The COT table the flags ask for: --table (checked against --robot/--robot-file when one is given), the
+    robot's from the catalogue (built first on first use, with a progress bar on stderr), or None (the default
+    robot's shipped table)."""
+    from hexcot.costmodel.catalog import Robot
+    from hexcot.costmodel.table import CotTable
+
+    robot: Robot | None = None
+    cat = None
+    if getattr(args, "robot_file", None):
+        params, name, description = read_robot_file(args.robot_file)
+        robot = Robot(name, params, False, description)
+    elif getattr(args, "robot", None):
+        cat = catalog()
+        robot = cat.get(args.robot)
+    if getattr(args, "table", None):
+        table = CotTable.load(args.table)
+        if robot is not None and table.robot != robot.params:
+            raise CliError(f"--table {args.table} was built for another robot than {robot.name!r}")
+        return table
+    if robot is None:
+        return None
+    cat = cat or catalog()
+    return ensure(cat, robot, quiet=quiet)
+
+
+def ensure(cat: RobotCatalog, robot: Robot, *, quiet: bool = False) -> CotTable:
+    """The robot's table, built and stored first when it has none (saying so on stderr)."""
+    state, why = cat.state(robot)
+    if state == "ready":
+        return cat.load_table(robot)
+    return build(cat, robot, quiet=quiet, why=why)
+
+
+def build(cat: RobotCatalog, robot: Robot, *, quiet: bool = False, why: str | None = None) -> CotTable:
+    """Build the robot's table with a progress bar on stderr and say where it was stored."""
+    grid = cat.grid
+    if not quiet:
+        cause = "its stored table is unreadable" if why else "first use"
+        print(
+            f"hexcot: building the COT table of robot {robot.name!r} ({cause}): {grid.size} grid points, once",
+            file=sys.stderr,
+        )
+    bar = ProgressBar(quiet=quiet)
+    try:
+        table = cat.build(robot, progress=bar)
+    finally:
+        bar.close()
+    if not quiet:
+        md = table.metadata
+        print(f"hexcot: stored it in {table.path} ({md['build_seconds']:.1f} s)", file=sys.stderr)
+    return table
+
+
+# ---- hexcot robot ... ----------------------------------------------------------------------------------------------
+
+
+def _entry(cat: RobotCatalog, robot: Robot) -> dict:
+    state, why = cat.state(robot)
+    p = robot.params
+    out = robot.to_dict()
+    out["key_parameters"] = {
+        "mass_kg": p.mass,
+        "leg_length_m": p.leg_length,
+        "freq_hz": p.freq,
+        "nominal_speed_mps": p.nominal_speed,
+    }
+    out["table"] = {
+        "state": state,
+        "path": str(cat.table_path(robot)),
+        "key": cat.key(robot),
+        "bundled": cat.is_bundled(robot),
+        **({"reason": why} if why else {}),
+    }
+    return out
+
+
+def cmd_robot_list(args: argparse.Namespace) -> int:
+    cat = catalog()
+    entries = [_entry(cat, cat.get(name)) for name in cat.names()]
+    if args.json:
+        print_json({"cache_dir": str(cat.root), "data": entries, "count": len(entries)})
+        return EXIT_OK
+    print("robots:")
+    for e in entries:
+        k = e["key_parameters"]
+        kind = "preset" if e["preset"] else "added"
+        print(
+            f"  {e['name']:<16} {kind:<6}  {k['mass_kg'] * 1e3:5.0f} g, legs {k['leg_length_m'] * 1e3:3.0f} mm, "
+            f"{k['freq_hz']:4.1f} Hz, {k['nominal_speed_mps']:.3f} m/s nominal   table {e['table']['state']}"
+        )
+    return EXIT_OK
+
+
+def cmd_robot_show(args: argparse.Namespace) -> int:
+    cat = catalog()
+    e = _entry(cat, cat.get(args.name))
+    if args.json:
+        print_json(e)
+        return EXIT_OK
+    kind = "preset" if e["preset"] else "added to the catalogue"
+    print(f"robot {e['name']} ({kind})")
+    if e["description"]:
+        print(f"  {e['description']}")
+    if e["source"]:
+        print(f"  source: {e['source']}")
+    for key, value in e["params"].items():
+        print(f"  {key:<12} {value:.6g}")
+    t = e["table"]
+    where = "ships with hexcot" if t["bundled"] else f"key {t['key']}"
+    print(f"  table        {t['state']}: {t['path']} ({where})")
+    if t.get("reason"):
+        print(f"  {t['reason']}")
+    return EXIT_OK
+
+
+def cmd_robot_add(args: argparse.Namespace) -> int:
+    cat = catalog()
+    params, _, description = read_robot_file(args.file)
+    robot = cat.add(args.name, params, description=args.description or description)
+    state, _ = cat.state(robot)
+    twins = [n for n in cat.names() if n != robot.name and cat.get(n).params == robot.params]
+    shared = f" (the same robot as {', '.join(twins)}: they share it)" if twins and state == "ready" else ""
+    print(f"robot {robot.name}: stored in the catalogue; table {state}{shared}")
+    if state != "ready":
+        print(f"  its table is built on first use, or now with: hexcot robot build {robot.name}")
+    return EXIT_OK
+
+
+def cmd_robot_build(args: argparse.Namespace) -> int:
+    cat = catalog()
+    robot = cat.get(args.name)
+    if cat.is_bundled(robot):
+        print(f"robot {robot.name}: its table ships with hexcot ({cat.table_path(robot)}); nothing to build")
+        return EXIT_OK
+    state, why = cat.state(robot)
+    if state == "ready" and not args.force:
+        print(f"robot {robot.name}: table ready, {cat.table_path(robot)} (--force rebuilds it)")
+        return EXIT_OK
+    table = build(cat, robot, quiet=args.quiet, why=why)
+    print(f"robot {robot.name}: table ready, {table.path}")
+    return EXIT_OK
+
+
+def add_robot_commands(sub: argparse._SubParsersAction[Parser]) -> None:
+    """Register ``robot list | show | add | build``."""
+    p = sub.add_parser(
+        "robot",
+        help="the robot catalogue (list, show, add, build)",
+        formatter_class=RAW,
+        description=para(
+            "Robots are a name plus RobotParams. The presets (paper-30g, heavy-60g) are always there; "
+            "'hexcot robot add' stores your own. Each robot's COT table is built once, on first use or "
+            "with 'hexcot robot build', and kept in the cache folder: $HEXCOT_CACHE_DIR, else "
+            "$XDG_CACHE_HOME/hexcot, else ~/.cache/hexcot. New tables are built on the shipped table's "
+            "grid, or on $HEXCOT_ROBOT_GRID (a JSON object of axes: incline_rad, course_rad, mu, "
+            "k_s_n_per_m)."
+        ),
+    )
+    rsub = p.add_subparsers(dest="robot_command", metavar="ACTION")
+    rsub.required = True
+    a = rsub.add_parser("list", help="every robot, its key parameters and its table's state")
+    a.add_argument("--json", action="store_true", help="print one JSON object")
+    a.set_defaults(func=cmd_robot_list)
+    a = rsub.add_parser("show", help="one robot's parameters and table")
+    a.add_argument("name")
+    a.add_argument("--json", action="store_true", help="print one JSON object")
+    a.set_defaults(func=cmd_robot_show)
+    a = rsub.add_parser(
+        "add",
+        help="store a robot from a JSON file of RobotParams fields",
+        description="Validate a robot (the message names a bad field, its rule and value), check that it can "
+        "walk on level ground (a few simulations), and store it under NAME.",
+    )
+    a.add_argument("name", help="1-64 characters: a-z, 0-9, '-' and '_'")
+    a.add_argument("file", help='JSON: RobotParams fields (SI units), or {"params": {...}, "description": ...}')
+    a.add_argument("--description", help="a line about the robot")
+    a.set_defaults(func=cmd_robot_add)
+    a = rsub.add_parser("build", help="build a robot's COT table now (a progress bar on stderr)")
+    a.add_argument("name")
+    a.add_argument("--force", action="store_true", help="rebuild a table that is already there")
+    a.add_argument("--quiet", action="store_true", help="no progress bar")
+    a.set_defaults(func=cmd_robot_build)

@@ -1,0 +1,134 @@
+"""hexcot robot list/show/add/build and --robot/--robot-file/--table on plan, range and cot: your own robot from
+the command line, its table built once on first use, the same numbers as the planner with build_table's table."""
+
+import json
+import math
+
+import pytest
+
+import hexcot.planner as planner
+from hexcot.api.cli import main
+from hexcot.costmodel.catalog import grid_dict, table_key
+from hexcot.costmodel.params import ROBOTS, RobotParams
+from hexcot.costmodel.table import CotTable, TableGrid, build_table
+from hexcot.costmodel.util import jsonable
+
+GRID = TableGrid(
+    inclines=(0.0, 0.1, 0.2, 0.3, 0.4), courses=(0.0, math.pi / 2, math.pi), mus=(0.3, 0.5, 0.8), kss=(50.0, 100.0, 1e3)
+)
+MINE = RobotParams(mass=0.045, freq=12.0)
+HILL = "switchback_hill"
+START, GOAL = "0.25,3.0", "3.0,3.0"
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("HEXCOT_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("HEXCOT_ROBOT_GRID", json.dumps(grid_dict(GRID)))
+    return tmp_path / "cache"
+
+
+@pytest.fixture(scope="module")
+def mine_table():
+    return build_table(MINE, GRID)
+
+
+def robot_file(tmp_path, params=MINE, name="mine.json", wrap=False):
+    path = tmp_path / name
+    data = {"params": params.to_dict(), "description": "mine"} if wrap else params.to_dict()
+    path.write_text(json.dumps(data))
+    return str(path)
+
+
+def run(capsys, argv, code=0):
+    assert main(argv) == code
+    return capsys.readouterr()
+
+
+def test_list_and_show_the_presets(cache, capsys):
+    out = run(capsys, ["robot", "list"]).out
+    assert "paper-30g" in out and "heavy-60g" in out and out.count("table ready") == 2
+    data = json.loads(run(capsys, ["robot", "list", "--json"]).out)
+    assert [r["name"] for r in data["data"]] == ["paper-30g", "heavy-60g"] and data["cache_dir"] == str(cache)
+    heavy = json.loads(run(capsys, ["robot", "show", "heavy-60g", "--json"]).out)
+    assert heavy["params"] == ROBOTS["heavy-60g"].to_dict() and heavy["table"]["bundled"]
+    assert heavy["key_parameters"]["nominal_speed_mps"] == pytest.approx(ROBOTS["heavy-60g"].nominal_speed)
+    err = run(capsys, ["robot", "show", "nope"], code=2).err
+    assert "unknown robot 'nope'" in err and "heavy-60g" in err
+
+
+def test_a_robot_file_route_builds_once_and_equals_the_planner_with_build_tables_table(
+    cache, tmp_path, capsys, mine_table
+):
+    f = robot_file(tmp_path)
+    argv = ["plan", HILL, "--start", START, "--goal", GOAL, "--robot-file", f, "--json"]
+    first = run(capsys, argv)
+    key = table_key(MINE, GRID)
+    assert "building the COT table of robot 'mine' (first use)" in first.err
+    assert f"stored it in {cache / 'tables' / key}.npz" in first.err
+    second = run(capsys, argv)
+    assert second.err == ""  # no second build
+    got = json.loads(second.out)
+    assert got == json.loads(first.out)
+    hill = planner.load_terrain(planner.sample_path(HILL))
+    want = planner.plan_route(hill, (0.25, 3.0), (3.0, 3.0), table=mine_table, robot=MINE)
+    assert got["robot"] == "mine" and got["robot_params"] == MINE.to_dict()
+    for key_ in ("energy_j", "duration_s", "distance_m", "max_incline_rad"):
+        assert got[key_] == jsonable(want.to_dict())[key_]
+    # the range: the same
+    argv = ["range", HILL, "--start", START, "--battery-wh", "2e-4", "--robot-file", f, "--json"]
+    rng = json.loads(run(capsys, argv).out)
+    want_r = planner.reachable(hill, (0.25, 3.0), planner.Battery(2e-4), table=mine_table, robot=MINE)
+    assert rng["area_m2"] == want_r.to_dict()["area_m2"] and rng["reachable_cells"] == int(want_r.reachable.sum())
+    # and a heavier robot goes less far on the same battery than the 45 g one
+    heavy = json.loads(run(capsys, argv[:-3] + ["--robot", "heavy-60g", "--json"]).out)
+    assert heavy["area_m2"] < rng["area_m2"]
+
+
+def test_add_then_build_then_plan_by_name(cache, tmp_path, capsys):
+    f = robot_file(tmp_path, wrap=True)
+    out = run(capsys, ["robot", "add", "mine-45g", f]).out
+    assert "robot mine-45g: stored in the catalogue; table missing" in out and "hexcot robot build mine-45g" in out
+    built = run(capsys, ["robot", "build", "mine-45g", "--quiet"]).out
+    assert "table ready" in built and table_key(MINE, GRID) in built
+    again = run(capsys, ["robot", "build", "mine-45g"]).out
+    assert "--force rebuilds it" in again  # nothing rebuilt
+    shown = json.loads(run(capsys, ["robot", "show", "mine-45g", "--json"]).out)
+    assert shown["table"]["state"] == "ready" and shown["description"] == "mine" and not shown["preset"]
+    res = run(capsys, ["plan", HILL, "--start", START, "--goal", GOAL, "--robot", "mine-45g", "--json"])
+    assert res.err == "" and json.loads(res.out)["robot_params"] == MINE.to_dict()
+    assert "robot mine-45g;" in run(capsys, ["plan", HILL, "--start", START, "--goal", GOAL, "--robot", "mine-45g"]).out
+    assert "nothing to build" in run(capsys, ["robot", "build", "paper-30g"]).out
+
+
+def test_a_given_table_is_used_and_checked_against_the_robot(cache, tmp_path, capsys, mine_table):
+    path = mine_table.save(tmp_path / "mine.npz")
+    point = ["cot", "--slope", "0.2", "--json"]
+    got = json.loads(run(capsys, [*point, "--table", str(path)]).out)
+    assert got["cot"] == mine_table.cot(0.2, 0.5, 100.0)
+    heavy = json.loads(run(capsys, [*point, "--robot", "heavy-60g"]).out)
+    table = CotTable.load(planner.graph.default_table().path.parent / "cot_table_heavy-60g.npz")
+    assert heavy["cot"] == table.cot(0.2, 0.5, 100.0) != got["cot"]
+    err = run(capsys, [*point, "--table", str(path), "--robot", "heavy-60g"], code=2).err
+    assert "was built for another robot than 'heavy-60g'" in err
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        ({"mass": -0.03}, "'mass' must be finite and > 0: -0.03"),
+        ({"mass": 50}, "'mass' must be finite and > 0 and <= 5 [kg]: 50"),
+        ({"alpha_0": -1.0, "alpha_step": 3.0}, "'alpha_0' and 'alpha_0 + alpha_step' must lie in (-pi/2, pi/2)"),
+        ({"legs": 6}, "unknown robot parameter(s) ['legs']"),
+        ({"mass": 4.0, "k_l": 1.0, "k_r": 1e-5}, "cannot walk on level ground"),
+    ],
+)
+def test_bad_robots_are_refused_naming_the_field_and_nothing_is_stored(cache, tmp_path, capsys, data, message):
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(data))
+    err = run(capsys, ["robot", "add", "bad", str(f)], code=2).err
+    assert message in err
+    assert not (cache / "robots" / "bad.json").exists()
+    f.write_text("{not json")
+    plan = ["plan", HILL, "--start", START, "--goal", GOAL, "--robot-file", str(f)]
+    assert "not valid JSON" in run(capsys, plan, 2).err
