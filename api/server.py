@@ -1,4 +1,12 @@
-"""``serve()``: run the HTTP service on uvicorn (what ``hexcot serve`` calls)."""
+"""``serve()``: run the HTTP service (what ``hexcot serve`` calls): uvicorn workers under gunicorn's supervisor.
+
+Why gunicorn: it replaces a worker that dies (kill -9, the OOM killer) while the others keep serving, and with
+``reuse_port`` gives each worker its own listening socket, so that the kernel balances connections, keep-alive
+ones included, across workers (one shared socket piled them onto one worker: benchmarks/load.py). hexcot adds
+a backoff before each replacement and a give-up rule (:data:`GIVE_UP_DEATHS` deaths within
+:data:`GIVE_UP_WINDOW_S`), both logged; the service exits on SIGTERM/SIGINT, when workers cannot start at all
+(gunicorn's boot-error rule), or on giving up. docs/reliability.md has the measurements.
+"""
 
 from __future__ import annotations
 
@@ -21,7 +29,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1, data_dir=
     host : Interface to listen on (default loopback only; "0.0.0.0" for all).
     port : TCP port, 1-65535.
     workers : Worker processes (each loads the table and keeps its own graph cache; uploads are shared through
-        the data dir).
+        the data dir); a worker that dies is replaced.
     data_dir : Where uploaded terrains are kept (default $HEXCOT_DATA_DIR, else settings.default_data_dir()).
         Passed to the workers through the HEXCOT_DATA_DIR environment variable.
 
@@ -51,34 +59,136 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1, data_dir=
     except OSError as exc:
         raise SystemExit(f"cannot use the data dir {settings.data_dir}: {exc.strerror or exc}") from None
 
-    import uvicorn
+    run_supervised(host, port, workers)
 
-    if workers == 1 or not hasattr(socket, "SO_REUSEPORT"):
-        uvicorn.run(
-            "hexcot.api.app:create_app",
-            factory=True,
-            host=host,
-            port=port,
-            workers=workers,
-            log_level="info",
-            server_header=False,
+
+# ---- supervision: gunicorn's arbiter with uvicorn workers ------------------------------------------------------------
+
+RESTART_BACKOFF_S = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0)
+"""Delay before replacing a dead worker, by how many others died within ``GIVE_UP_WINDOW_S`` before it (the
+first is replaced at once; the last value repeats): a crash loop slows down instead of spinning."""
+GIVE_UP_DEATHS = 8
+GIVE_UP_WINDOW_S = 60.0
+"""The supervisor gives up (logged, exit status 1) when this many workers died within the window: something
+is wrong with every worker, not one."""
+
+
+class _Deaths:
+    """Worker deaths seen by the supervisor (gunicorn's ``child_exit`` hook), and the backoff and give-up rule
+    applied before each new worker is forked (``pre_fork``). Runs in the supervisor process only."""
+
+    def __init__(self, clock=None, sleep=None):
+        import time
+
+        self.clock = clock or time.monotonic
+        self.sleep = sleep or time.sleep
+        self.times: list[float] = []
+        self.booted = 0
+
+    def recent(self) -> int:
+        now = self.clock()
+        self.times = [t for t in self.times if now - t <= GIVE_UP_WINDOW_S]
+        return len(self.times)
+
+    def child_exit(self, server, worker) -> None:
+        if getattr(server, "hexcot_stopping", False):  # workers stopped on purpose are not deaths
+            return
+        self.times.append(self.clock())
+        server.log.error(
+            "hexcot: worker (pid %s) died; replacing it (%d deaths in the last %.0f s)",
+            worker.pid,
+            self.recent(),
+            GIVE_UP_WINDOW_S,
         )
-        return
-    _serve_reuseport(host, port, workers)
+
+    def pre_fork(self, server, worker) -> None:
+        from gunicorn.errors import HaltServer
+
+        n = self.recent()
+        if n >= GIVE_UP_DEATHS:
+            server.log.error(
+                "hexcot: giving up: %d workers died within %.0f s; stopping the service", n, GIVE_UP_WINDOW_S
+            )
+            raise HaltServer(f"{n} workers died within {GIVE_UP_WINDOW_S:.0f} s", 1)
+        delay = RESTART_BACKOFF_S[min(max(n - 1, 0), len(RESTART_BACKOFF_S) - 1)]
+        if delay:
+            server.log.warning("hexcot: waiting %.1f s before starting a worker (backoff)", delay)
+            self.sleep(delay)
+
+
+def _post_fork(server, worker) -> None:
+    """In each new worker: die with the supervisor, even when it is killed with SIGKILL."""
+    _die_with_parent()
+
+
+def gunicorn_options(host: str, port: int, workers: int) -> dict:
+    """The gunicorn settings of ``hexcot serve``: uvicorn workers, a SO_REUSEPORT socket per worker (the kernel
+    spreads new connections, keep-alive ones included, across them), and the death hooks above."""
+    deaths = _Deaths()
+    bind = f"[{host}]:{port}" if ":" in host else f"{host}:{port}"
+    return {
+        "bind": [bind],
+        "workers": workers,
+        "worker_class": "uvicorn_worker.UvicornWorker",
+        "reuse_port": True,
+        "timeout": 120,  # a worker whose event loop is stuck this long is replaced (searches run in threads)
+        "graceful_timeout": 20,
+        "keepalive": 5,
+        "backlog": 2048,
+        "proc_name": "hexcot",
+        "loglevel": "info",
+        "errorlog": "-",
+        "accesslog": None,  # no access log: nothing of a request (its headers, a token) is logged
+        "child_exit": deaths.child_exit,
+        "pre_fork": deaths.pre_fork,
+        "post_fork": _post_fork,
+        "preload_app": False,  # each worker builds its own app: no threads forked, no numba state shared
+    }
+
+
+def run_supervised(host: str, port: int, workers: int) -> None:
+    """Run the service under gunicorn's supervisor until SIGTERM/SIGINT; see :func:`gunicorn_options`."""
+    from gunicorn.app.base import BaseApplication
+    from gunicorn.arbiter import Arbiter
+
+    options = gunicorn_options(host, port, workers)
+
+    class _Arbiter(Arbiter):
+        def stop(self, graceful=True):
+            self.hexcot_stopping = True  # read by _Deaths.child_exit
+            super().stop(graceful)
+
+    class _App(BaseApplication):
+        def load_config(self):
+            for key, value in options.items():
+                self.cfg.set(key, value)
+
+        def load(self):
+            from .app import create_app
+
+            return create_app()
+
+        def run(self):
+            _Arbiter(self).run()
+
+    probe = _listen(host, port)  # fail fast, with our message, when the port is taken
+    probe.close()
+    _App().run()
 
 
 def _listen(host: str, port: int) -> socket.socket:
-    """A listening socket on (host, port) with SO_REUSEPORT, so that several processes can each hold one."""
+    """A listening socket on (host, port) with SO_REUSEPORT (a probe that the port is free)."""
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
+    if hasattr(socket, "SO_REUSEPORT"):
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEPORT, 1)
     try:
         sock.bind((host, port))
     except OSError as exc:
         sock.close()
         raise SystemExit(f"cannot listen on {host}:{port}: {exc.strerror or exc}") from None
-    sock.listen(2048)
+    sock.listen(1)
     return sock
 
 
@@ -92,52 +202,5 @@ def _die_with_parent() -> None:
         libc = ctypes.CDLL(None, use_errno=True)
         PR_SET_PDEATHSIG = 1
         libc.prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
-    except (OSError, AttributeError):  # not Linux: the supervisor's signal handler is all there is
+    except (OSError, AttributeError):  # not Linux: the supervisor's own checks are all there is
         pass
-
-
-def _worker(host: str, port: int) -> None:
-    import uvicorn
-
-    _die_with_parent()
-    sock = _listen(host, port)
-    config = uvicorn.Config("hexcot.api.app:create_app", factory=True, log_level="info", server_header=False)
-    uvicorn.Server(config).run(sockets=[sock])
-
-
-def _serve_reuseport(host: str, port: int, workers: int) -> None:
-    """Run ``workers`` processes, each with its own SO_REUSEPORT socket on the port.
-
-    uvicorn's own multi-worker mode shares one listening socket; a client's keep-alive connections then tend
-    to pile onto whichever worker accepts first (benchmarks/load.py saw all 16 on one of two workers). With a
-    socket per process the kernel spreads new connections across them (as gunicorn's --reuse-port does).
-    A worker that dies stops the service: the supervisor does not restart it.
-    """
-    import multiprocessing as mp
-    import signal
-
-    probe = _listen(host, port)  # fail fast, in the parent, when the port is taken
-    ctx = mp.get_context("spawn")
-    procs = [ctx.Process(target=_worker, args=(host, port), name=f"hexcot-worker-{i}") for i in range(workers)]
-    for p in procs:
-        p.start()
-    probe.close()
-
-    def stop(signum, frame):
-        for p in procs:
-            if p.is_alive():
-                p.terminate()
-
-    signal.signal(signal.SIGTERM, stop)
-    signal.signal(signal.SIGINT, stop)
-    try:
-        while all(p.is_alive() for p in procs):
-            for p in procs:
-                p.join(timeout=0.5)
-    finally:
-        stop(None, None)
-        for p in procs:
-            p.join(timeout=10)
-    codes = [p.exitcode for p in procs]
-    if any(c not in (0, -signal.SIGTERM, None) for c in codes):
-        raise SystemExit(f"a worker stopped unexpectedly (exit codes {codes})")
