@@ -28,6 +28,7 @@ from .model import add_model_commands
 from .plan import add_planner_commands
 from .robots import add_robot_commands
 from .serve import add_serve_command
+from .tokens import add_token_command
 
 __all__ = ["main", "build_parser", "CliError", "EXIT_OK", "EXIT_OTHER", "EXIT_USAGE", "EXIT_NO_ROUTE"]
 
@@ -57,6 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_planner_commands(sub)
     add_robot_commands(sub)
     add_serve_command(sub)
+    add_token_command(sub)
     return parser
 
 
@@ -64,7 +66,9 @@ def main(argv: list[str] | None = None) -> int:
     """Run one ``hexcot`` command; returns the exit status (0 ok, 2 bad input, 3 no route, 1 other errors)."""
     args = build_parser().parse_args(argv)
     name = " ".join(
-        v for v in (args.command, *(getattr(args, f"{k}_command", None) for k in ("table", "terrain", "robot"))) if v
+        v
+        for v in (args.command, *(getattr(args, f"{k}_command", None) for k in ("table", "terrain", "robot", "token")))
+        if v
     )
 
     def fail(msg: str, status: int, kind: str = "error") -> int:
