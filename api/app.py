@@ -1,13 +1,16 @@
-"""The FastAPI application: :func:`create_app` loads the COT table, opens the terrain store and the graph cache,
-and mounts one router per resource. Every error, including FastAPI's own validation errors, unknown paths and
+"""The FastAPI application: :func:`create_app` loads the default COT table, opens the robot registry (the catalogue
+and its table builder, :mod:`hexcot.api.robots`), the terrain store and the graph cache, and mounts one router per
+resource. Every error, including FastAPI's own validation errors, unknown paths and
 unexpected failures, is answered with one JSON shape, ``{"error": {"code", "message", "field"?, "reason"?}}``;
 no traceback or file path reaches a client. See docs/api.md.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
+from collections.abc import AsyncIterator
 
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
@@ -18,11 +21,12 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 from starlette.routing import Match
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
-from hexcot.costmodel.params import ROBOTS
+from hexcot.costmodel.catalog import RobotCatalog
 from hexcot.costmodel.table import CotTable
 
 from .budget import measured_settle_rate
 from .errors import ERRORS, ApiError, validation_error
+from .robots import RobotRegistry, bundled_for
 from .routes import catalog, cot, health, plan, terrains, web
 from .settings import Settings
 from .store import LruCache, TerrainStore
@@ -115,7 +119,7 @@ def _allowed_methods(request: Request) -> str:
 def _install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(ApiError)
     async def api_error(request: Request, exc: ApiError):
-        return JSONResponse(exc.body(), status_code=exc.status)
+        return JSONResponse(exc.body(), status_code=exc.status, headers=exc.headers)
 
     @app.exception_handler(RequestValidationError)
     async def invalid_request(request: Request, exc: RequestValidationError):
@@ -166,12 +170,12 @@ def _table_range(schema: dict, lo: float, hi: float) -> None:
 
 
 def refine_openapi(schema: dict, table: CotTable) -> dict:
-    """Put into the OpenAPI schema the rules only the loaded COT table knows, so that a request the schema
+    """Put into the OpenAPI schema the rules only the default COT table knows, so that a request the schema
     accepts is not refused for a rule it does not state (found by the fuzzer, tests/api/test_fuzz.py):
 
     * ``mu`` and ``k_s`` (queries of ``/cot``, ``/cot/curve``; a route's or range's uniform surface) lie within
-      the table's axes;
-    * ``robot`` is one of the presets the table was built for;
+      the default table's axes (another robot's table, named by ``robot``, may cover less: then they are refused
+      with 422 naming the field; ``robot`` is a free id, as the catalogue changes while the service runs);
     * an upload's optional form fields are absent rather than null: a multipart form has no null, so a client
       that sent the text ``null`` (as a generator reading ``anyOf [number, null]`` does) was told it is not a
       number; and the form takes no other fields (``additionalProperties: false``), as the route enforces.
@@ -187,11 +191,6 @@ def refine_openapi(schema: dict, table: CotTable) -> dict:
         number = _branch(components["SurfaceSpec"]["properties"][name], "number")
         if number is not None:
             _table_range(number, *ranges[name])
-    robots = sorted(name for name, params in ROBOTS.items() if params == table.robot)
-    for model in ("RouteRequest", "RangeRequest"):
-        text = _branch(components[model]["properties"]["robot"], "string")
-        if text is not None:
-            text["enum"] = robots
     for name, model in components.items():
         if not name.startswith("Body_upload_terrain"):
             continue
@@ -204,11 +203,26 @@ def refine_openapi(schema: dict, table: CotTable) -> dict:
     return schema
 
 
-def create_app(settings: Settings | None = None) -> FastAPI:
-    """Build the service: load the COT table (raises costmodel.errors.TableError when it is missing, corrupt or
-    from another model version), open the terrain store in ``settings.data_dir``, and mount the routers.
+def _lifespan(robots: RobotRegistry):
+    @contextlib.asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        robots.open()
+        try:
+            yield
+        finally:
+            robots.close()  # a running build stops after its chunk; it is resumed at the next start
 
-    ``settings`` default: :meth:`Settings.from_env` (``HEXCOT_*`` variables). Also uvicorn's factory:
+    return lifespan
+
+
+def create_app(settings: Settings | None = None, *, executor=None) -> FastAPI:
+    """Build the service: load the default COT table (raises costmodel.errors.TableError when it is missing,
+    corrupt or from another model version), open the robot catalogue and the terrain store in
+    ``settings.data_dir`` (queueing the table builds a crash cut short), and mount the routers.
+
+    ``settings`` default: :meth:`Settings.from_env` (``HEXCOT_*`` variables). ``executor``: any
+    ``concurrent.futures.Executor`` to run the robots' table builds on (e.g. a Dask cluster's, docs/scaling.md);
+    default a thread pool in this process. Also uvicorn's factory:
     ``uvicorn.run("hexcot.api.app:create_app", factory=True)``.
     """
     settings = Settings.from_env() if settings is None else settings
@@ -219,15 +233,25 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         keep_loaded=settings.graph_cache_size,
         max_storage_bytes=settings.max_storage_bytes,
     )
+    robot_catalog = RobotCatalog(settings.data_dir, settings.robot_grid, bundled=bundled_for(settings.table_path))
+    robots = RobotRegistry(
+        robot_catalog,
+        table,
+        max_queue=settings.max_build_queue,
+        cache_bytes=settings.table_cache_bytes,
+        executor=executor,
+    )
 
     app = FastAPI(
         title="hexcot",
         version=health.VERSION,
         summary="energy-aware route planning for small hexapods",
         description=DESCRIPTION,
+        lifespan=_lifespan(robots),
     )
     app.state.settings = settings
     app.state.table = table
+    app.state.robots = robots
     app.state.store = store
     app.state.graphs = LruCache(settings.graph_cache_size)
     app.state.queries = threading.BoundedSemaphore(settings.max_concurrent_queries)

@@ -1,5 +1,5 @@
-"""Dependencies of the routes: the app's settings, COT table, terrain store and graph cache (built once by
-:func:`api.app.create_app` and kept on ``app.state``)."""
+"""Dependencies of the routes: the app's settings, default COT table, robots, terrain store and graph cache (built
+once by :func:`api.app.create_app` and kept on ``app.state``)."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from fastapi import Depends, Request
 
 from hexcot.costmodel.table import CotTable
 
+from .robots import RobotRegistry
 from .settings import Settings
 from .store import LruCache, TerrainStore
 
@@ -20,6 +21,10 @@ def get_settings(request: Request) -> Settings:
 
 def get_table(request: Request) -> CotTable:
     return request.app.state.table
+
+
+def get_robots(request: Request) -> RobotRegistry:
+    return request.app.state.robots
 
 
 def get_store(request: Request) -> TerrainStore:
@@ -42,6 +47,7 @@ def get_query_slots(request: Request) -> threading.BoundedSemaphore:
 
 SettingsDep = Annotated[Settings, Depends(get_settings)]
 TableDep = Annotated[CotTable, Depends(get_table)]
+RobotsDep = Annotated[RobotRegistry, Depends(get_robots)]
 StoreDep = Annotated[TerrainStore, Depends(get_store)]
 GraphsDep = Annotated[LruCache, Depends(get_graphs)]
 QuerySlotsDep = Annotated[threading.BoundedSemaphore, Depends(get_query_slots)]

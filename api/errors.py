@@ -16,15 +16,21 @@ from hexcot.planner import BudgetError, ImpassableError, NoRouteError, OutOfTerr
 from .schemas import ErrorResponse
 
 ERRORS = {
-    404: ("not_found", "unknown terrain id or endpoint"),
+    404: ("not_found", "unknown terrain id, robot id or endpoint"),
     405: ("method_not_allowed", "the endpoint does not take this method"),
+    409: (
+        "robot_not_ready | name_taken",
+        "the robot's COT table is not ready (reason: queued, building, missing, failed or corrupt; the message says "
+        "how to build it), or a robot's name is taken by one with other parameters",
+    ),
     413: ("too_large", "the upload (or request body) exceeds max_upload_bytes"),
     422: (
         "invalid_input | out_of_terrain | no_route | bad_terrain | over_limit",
-        "invalid input (naming the field and the rule; also a body that cannot be parsed), a point outside the "
-        "terrain, no route (with the reason), an unreadable or unsupported terrain file, or a query over the "
-        "per-query search limit",
+        "invalid input (naming the field and the rule; also a body that cannot be parsed; reason cannot_walk: a "
+        "robot that cannot walk on level ground), a point outside the terrain, no route (with the reason), an "
+        "unreadable or unsupported terrain file, or a query over the per-query search limit",
     ),
+    429: ("queue_full", "the robot-table build queue is full (max_build_queue); retry after Retry-After seconds"),
     500: ("internal", "an unexpected server error (no details are given)"),
     507: ("storage_full", "storing the upload would pass max_storage_bytes (the stored terrains' disk cap)"),
 }
@@ -67,13 +73,23 @@ class UploadError(StoreError):
 class ApiError(InterfaceError):
     """An error the service reports: HTTP ``status``, a ``code``, a message naming the field and the rule."""
 
-    def __init__(self, status: int, code: str, message: str, *, field: str | None = None, reason: str | None = None):
+    def __init__(
+        self,
+        status: int,
+        code: str,
+        message: str,
+        *,
+        field: str | None = None,
+        reason: str | None = None,
+        headers: dict[str, str] | None = None,
+    ):
         super().__init__(message)
         self.status = status
         self.code = code
         self.message = message
         self.field = field
         self.reason = reason
+        self.headers = headers
 
     def body(self) -> dict:
         err = {"code": self.code, "message": self.message}

@@ -7,6 +7,7 @@ names (``_m``, ``_j``, ``_wh``, ``_s``, ``_rad``, ``_mps``, ``_n_per_m``); bare 
 
 from __future__ import annotations
 
+import math
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -21,7 +22,8 @@ from pydantic import (
     model_validator,
 )
 
-from hexcot.costmodel.params import SURFACES
+from hexcot.costmodel.catalog import NAME_RULE, NAME_TEXT
+from hexcot.costmodel.params import ROBOT_LIMITS, SURFACES, RobotParams
 
 
 def number(default: Any = ..., *, description: str, **rules) -> Any:
@@ -64,7 +66,10 @@ class ErrorBody(BaseModel):
     message: str = Field(description="what is wrong, naming the field and the rule")
     field: str | None = Field(None, description="the request field at fault, dotted ('start.x'), when there is one")
     reason: str | None = Field(
-        None, description="for 'no_route': blocked, too_steep, too_steep_to_stand, start_impassable or goal_impassable"
+        None,
+        description="for 'no_route': blocked, too_steep, too_steep_to_stand, start_impassable or goal_impassable; "
+        "for 'robot_not_ready': the table's state (queued, building, missing, failed, corrupt); 'cannot_walk' for a "
+        "robot that cannot walk on level ground",
     )
 
 
@@ -183,7 +188,8 @@ Connectivity = Literal[4, 8, 16, 32]
 _TERRAIN = Field(description="terrain id (GET /terrains)", examples=["cone_hill"])
 _ROBOT = Field(
     None,
-    description="robot preset (GET /robots); default the COT table's robot. Only the table's robot can be planned for.",
+    description="robot id (GET /robots): a preset or an added robot whose COT table is ready; default the "
+    "service's default table's robot (paper-30g)",
 )
 _SURFACE = Field(
     None, description="default: the terrain's own layers if it has them, else the 'paper' surface (mu 0.5, k_s 100 N/m)"
@@ -273,6 +279,89 @@ class RangeRequest(_Request):
     )
 
 
+_DEFAULT = RobotParams()
+_ROBOT_FIELDS = {
+    "mass": "body mass [kg]",
+    "k_l": "axial stiffness of one leg [N/m]",
+    "k_r": "torsional stiffness of one leg at the hip [N m/rad]",
+    "leg_length": "unloaded leg length [m]",
+    "width": "distance between the left and right hip rows [m]",
+    "freq": "stride frequency [Hz]",
+    "body_length": "body length [m]",
+    "hip_spacing": "distance between neighbouring hips along the body [m], at most body_length / 2",
+}
+
+
+def _limited(name: str) -> Any:
+    top, _ = ROBOT_LIMITS[name]
+    return number(getattr(_DEFAULT, name), gt=0, le=top, description=_ROBOT_FIELDS[name])
+
+
+class RobotParamsIn(_Request):
+    """A robot's parameters (:class:`hexcot.costmodel.RobotParams`, SI units); a field left out takes the paper's
+    robot's value. Rules a schema cannot state: ``hip_spacing <= body_length / 2`` and ``alpha_0 + alpha_step <
+    pi/2``."""
+
+    mass: float = _limited("mass")
+    k_l: float = _limited("k_l")
+    k_r: float = _limited("k_r")
+    leg_length: float = _limited("leg_length")
+    alpha_0: float = number(
+        _DEFAULT.alpha_0, gt=-math.pi / 2, lt=math.pi / 2, description="leg angle at touchdown [rad]"
+    )
+    alpha_step: float = number(
+        _DEFAULT.alpha_step,
+        gt=0,
+        lt=math.pi,
+        description="angle a leg sweeps in its stance [rad]; alpha_0 + alpha_step < pi/2",
+    )
+    width: float = _limited("width")
+    freq: float = _limited("freq")
+    body_length: float = _limited("body_length")
+    hip_spacing: float = _limited("hip_spacing")
+    inertia: float | None = number(
+        None, gt=0, description="yaw moment of inertia [kg m^2]; default (null) m (body_length^2 + width^2) / 12"
+    )
+    com_height: float = number(
+        _DEFAULT.com_height, ge=0, le=1, description="centre of mass above the feet [m] (0: the paper's planar model)"
+    )
+
+    def to_params(self) -> RobotParams:
+        """The RobotParams (ParameterError, naming the field, for a rule between fields)."""
+        return RobotParams(**self.model_dump())
+
+
+DESCRIPTION_PATTERN = r"^[^\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069]*$"
+
+
+class RobotIn(_Request):
+    """``POST /robots``: a robot to add (its table is built in the background)."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [{"name": "scout-45g", "params": {"mass": 0.045, "freq": 12.0}, "description": "our scout"}]
+        },
+    )
+
+    name: StrictStr = Field(
+        description=f"the robot's id: {NAME_TEXT}",
+        json_schema_extra={"pattern": NAME_RULE.pattern, "minLength": 1, "maxLength": 64},
+    )
+    params: RobotParamsIn = Field(description="RobotParams fields (SI units); left out: the paper's robot's value")
+    description: StrictStr = Field(
+        "", max_length=500, pattern=DESCRIPTION_PATTERN, description="a line about the robot (no control characters)"
+    )
+
+    @field_validator("name")
+    @classmethod
+    def _valid_name(cls, value):
+        if not NAME_RULE.fullmatch(value):
+            shown = value if len(value) <= 40 else value[:37] + "..."
+            raise ValueError(f"must be {NAME_TEXT}: {shown!r}")
+        return value
+
+
 # --------------------------------------------------------------------------------------------------------------
 # Responses
 
@@ -300,28 +389,75 @@ class Health(BaseModel):
     graph_cache: CacheStats = Field(
         description="the prepared-graph cache: a repeated query on one terrain with the same settings is a hit"
     )
+    table_cache: TableCacheStats = Field(description="the robots' COT tables in memory and the build queue")
     terrains: dict[str, int] = Field(description="how many terrains there are of each kind")
     limits: dict[str, int | float] = Field(
         description="max_upload_bytes, max_cells, max_settled, "
         "max_raster_cells, graph_cache_size, max_concurrent_queries, "
-        "max_storage_bytes, time_budget_s [s], settle_rate_cells_per_s (what "
+        "max_storage_bytes, time_budget_s [s], max_build_queue, table_cache_bytes, settle_rate_cells_per_s (what "
         "the time budget is converted to cells with)"
     )
 
 
+class BuildProgress(BaseModel):
+    done: int = Field(description="grid points simulated")
+    total: int = Field(description="grid points of the table (the critical inclines are refined after the last)")
+
+
+class TableStateOut(BaseModel):
+    state: Literal["queued", "building", "ready", "failed", "missing", "corrupt"] = Field(
+        description="queued, building, ready (routes can be planned), failed (reason), missing (POST /robots "
+        "builds it), corrupt (reason; POST /robots rebuilds it)"
+    )
+    progress: BuildProgress | None = Field(None, description="while building")
+    queue_position: int | None = Field(None, description="while queued: 1 is next")
+    reason: str | None = Field(None, description="why the build failed or the table cannot be read")
+
+
+class KeyParameters(BaseModel):
+    mass_kg: float
+    leg_length_m: float
+    freq_hz: float
+    nominal_speed_mps: float = Field(description="leg tip speed 2 f alpha_step L0 [m/s]")
+
+
 class RobotOut(BaseModel):
+    id: str = Field(description="the robot's id (its name): 'robot' in /route, /range and /cot")
     name: str
-    table: bool = Field(description="the COT table was built for this robot (routes can be planned for it)")
+    preset: bool = Field(description="a built-in robot (hexcot.costmodel.params.ROBOT_PRESETS)")
+    default: bool = Field(description="the robot of a request that names none")
+    description: str
+    source: str = Field(description="where the numbers come from (presets)")
     params: dict = Field(
         description="RobotParams fields: mass [kg], k_l [N/m], k_r [N m/rad], leg_length [m], "
         "alpha_0 and alpha_step [rad], width [m], freq [Hz], body_length [m], hip_spacing [m], "
         "inertia [kg m^2], com_height [m] (centre of mass above the feet; 0: the paper's planar model)"
     )
+    key_parameters: KeyParameters
+    table: TableStateOut
 
 
 class RobotsOut(BaseModel):
     data: list[RobotOut]
     count: int
+
+
+class RobotAccepted(BaseModel):
+    id: str
+    state: Literal["queued", "building"]
+    status_url: str = Field(description="GET it to follow the build (also the Location header)")
+
+
+class TableCacheStats(BaseModel):
+    budget_bytes: int = Field(description="table_cache_bytes")
+    size: int = Field(description="robots' tables in memory (the default table is kept apart)")
+    bytes: int
+    hits: int
+    loads: int = Field(description="tables read from disk")
+    evictions: int
+    builds: int = Field(description="tables built by this process")
+    queued: int
+    building: int
 
 
 class SurfaceOut(BaseModel):
@@ -338,6 +474,7 @@ class SurfacesOut(BaseModel):
 
 
 class CotOut(BaseModel):
+    robot: str | None = Field(description="the robot's id (null: the default table's robot has no name)")
     slope_rad: float = Field(description="the along-path slope atan(tan(incline) cos(course)) [rad]")
     incline_rad: float = Field(description="the plane's inclination [rad] (|slope| on the fall line)")
     course_rad: float = Field(description="the course from the uphill fall line [rad] (0 up, pi down)")
@@ -358,6 +495,7 @@ class CotOut(BaseModel):
 
 
 class CotCurveOut(BaseModel):
+    robot: str | None
     mu: float
     k_s_n_per_m: float
     slope_rad: list[float]
@@ -457,6 +595,7 @@ class RouteProfile(BaseModel):
 
 class RouteOut(BaseModel):
     terrain: str
+    robot: str | None = Field(description="the robot planned for (null: the default table's robot has no name)")
     energy_j: float = Field(description="mechanical energy at the legs [J]")
     energy_wh: float
     distance_m: float = Field(description="along the surface [m]")
@@ -523,6 +662,7 @@ class RasterOut(BaseModel):
 
 class RangeOut(BaseModel):
     terrain: str
+    robot: str | None = Field(description="the robot planned for (null: the default table's robot has no name)")
     start: StartOut
     round_trip: bool
     battery: BatteryOut

@@ -15,6 +15,9 @@ field                      environment variable         default
 ``settle_rate``            ``HEXCOT_SETTLE_RATE``       None: measured once per process
 ``cors_origins``           ``HEXCOT_CORS_ORIGINS``      none (no CORS headers)
 ``table_path``             ``HEXCOT_TABLE``             None: the shipped ``data/cot_table.npz``
+``robot_grid``             ``HEXCOT_ROBOT_GRID``        None: the shipped table's grid (:class:`TableGrid`)
+``max_build_queue``        ``HEXCOT_MAX_BUILD_QUEUE``   4
+``table_cache_bytes``      ``HEXCOT_TABLE_CACHE_BYTES`` 268_435_456 (256 MiB)
 =========================  ===========================  =====================================================
 
 * ``data_dir``: uploaded terrains live in ``data_dir/terrains/<id>.npz`` with a ``<id>.json`` sidecar.
@@ -35,11 +38,21 @@ field                      environment variable         default
   (:func:`hexcot.api.budget.measured_settle_rate`).
 * ``cors_origins``: browser origins allowed to call the API cross-site (comma-separated in the variable, e.g.
   ``https://a.example,http://localhost:5173``, or ``*``); empty: no ``Access-Control-Allow-Origin`` header.
-* ``table_path``: the COT table; the same variable as :func:`costmodel.table.default_table_path` reads.
+* ``table_path``: the default robot's COT table (a request without ``robot``); the same variable as
+  :func:`costmodel.table.default_table_path` reads.
+* ``robot_grid``: the grid the tables of added robots are built on: a :class:`~hexcot.costmodel.table.TableGrid`,
+  or in the variable a JSON object of axes (``{"incline_rad": [0, 0.1, 0.2, 0.3], "course_rad": [...], "mu":
+  [...], "k_s_n_per_m": [...]}``, missing axes the default grid's; :func:`costmodel.catalog.grid_from_dict`), the
+  same variable the CLI's catalogue reads. Robots whose table ships with hexcot use the shipped one.
+* ``max_build_queue``: robot tables that may wait for the one being built (``POST /robots``); one more is refused
+  with 429 ``queue_full``.
+* ``table_cache_bytes``: the most the loaded COT tables of robots may take in memory [bytes] (least recently used
+  out, reloaded from ``data_dir/tables`` on demand); the default robot's table is always kept and not counted.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import re
@@ -47,6 +60,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
+from hexcot.costmodel.errors import ParameterError
+from hexcot.costmodel.table import TableGrid
 from hexcot.costmodel.util import check_number
 from hexcot.planner import MAX_CELLS
 
@@ -68,6 +83,9 @@ ENV = {
     "settle_rate": "HEXCOT_SETTLE_RATE",
     "cors_origins": "HEXCOT_CORS_ORIGINS",
     "table_path": "HEXCOT_TABLE",
+    "robot_grid": "HEXCOT_ROBOT_GRID",
+    "max_build_queue": "HEXCOT_MAX_BUILD_QUEUE",
+    "table_cache_bytes": "HEXCOT_TABLE_CACHE_BYTES",
 }
 """The environment variable of each field."""
 
@@ -79,10 +97,22 @@ _MINIMUM = {
     "max_raster_cells": 4,
     "max_concurrent_queries": 1,
     "max_storage_bytes": 1,
+    "max_build_queue": 1,
+    "table_cache_bytes": 1,
 }
 _POSITIVE = ("time_budget_s", "settle_rate")  # finite numbers > 0 (settle_rate may be None: measured)
 _ORIGIN = re.compile(r"\*|https?://[A-Za-z0-9.-]+(:[0-9]{1,5})?|https?://\[[0-9A-Fa-f:.]+\](:[0-9]{1,5})?")
 """A CORS origin: ``*``, or scheme://host[:port] (no path, no trailing slash)."""
+
+
+def _grid(name: str, data) -> TableGrid:
+    """A :class:`TableGrid` from a dict of axes (SettingsError naming ``name`` when it breaks a rule)."""
+    from hexcot.costmodel.catalog import grid_from_dict
+
+    try:
+        return grid_from_dict(data)
+    except (ParameterError, ValueError, TypeError) as exc:
+        raise SettingsError(f"{name}: {exc}"[:300]) from None
 
 
 def default_data_dir(environ: Mapping[str, str] | None = None) -> Path:
@@ -108,12 +138,17 @@ class Settings:
     settle_rate: float | None = None
     cors_origins: tuple[str, ...] = ()
     table_path: Path | None = None
+    robot_grid: TableGrid | None = None
+    max_build_queue: int = 4
+    table_cache_bytes: int = 256 * 1024 * 1024
 
     def __post_init__(self):
         put = object.__setattr__
         put(self, "data_dir", default_data_dir() if self.data_dir is None else Path(self.data_dir))
         if self.table_path is not None:
             put(self, "table_path", Path(self.table_path))
+        if self.robot_grid is not None and not isinstance(self.robot_grid, TableGrid):
+            put(self, "robot_grid", _grid("robot_grid", self.robot_grid))
         for name, lo in _MINIMUM.items():
             check_number(name, getattr(self, name), error=SettingsError, integer=True, ge=lo)
         for name in _POSITIVE:
@@ -156,6 +191,11 @@ class Settings:
                     raise SettingsError(f"{var} must be a finite number > 0: {text!r}") from None
                 if not (math.isfinite(values[f.name]) and values[f.name] > 0):
                     raise SettingsError(f"{var} must be a finite number > 0: {text!r}")
+            elif f.name == "robot_grid":
+                try:
+                    values[f.name] = _grid(var, json.loads(text))
+                except ValueError as exc:
+                    raise SettingsError(f"{var} must be a JSON object of table axes: {exc}"[:300]) from None
             elif f.name == "cors_origins":
                 values[f.name] = tuple(o.strip() for o in text.split(",") if o.strip())
                 bad = [o for o in values[f.name] if not _ORIGIN.fullmatch(o)]
@@ -184,4 +224,6 @@ class Settings:
             "max_concurrent_queries": self.max_concurrent_queries,
             "max_storage_bytes": self.max_storage_bytes,
             "time_budget_s": self.time_budget_s,
+            "max_build_queue": self.max_build_queue,
+            "table_cache_bytes": self.table_cache_bytes,
         }

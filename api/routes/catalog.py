@@ -1,24 +1,82 @@
-"""``GET /robots`` and ``GET /surfaces``: the named presets."""
+"""The catalogue: ``GET /robots``, ``GET /robots/{robot_id}``, ``POST /robots`` (add a robot; its COT table is built
+in the background, :mod:`hexcot.api.robots`) and ``GET /surfaces``."""
 
 from __future__ import annotations
 
+import re
+
 from fastapi import APIRouter
+from fastapi.responses import JSONResponse
 
-from hexcot.costmodel.params import ROBOTS, SURFACES
+from hexcot.costmodel.errors import ParameterError
+from hexcot.costmodel.params import SURFACES
 
-from ..deps import TableDep
-from ..errors import responses
-from ..schemas import RobotsOut, SurfacesOut
+from ..deps import RobotsDep
+from ..errors import ApiError, responses
+from ..schemas import ErrorResponse, RobotAccepted, RobotIn, RobotOut, RobotsOut, SurfacesOut
 
 router = APIRouter(tags=["catalog"])
 
 
-@router.get("/robots", response_model=RobotsOut, responses=responses(500))
-def list_robots(table: TableDep) -> dict:
-    """The robot presets with their parameters (SI units), and whether the loaded COT table is for each."""
-    robot = table.robot
-    data = [{"name": name, "table": params == robot, "params": params.to_dict()} for name, params in ROBOTS.items()]
+@router.get("/robots", response_model=RobotsOut, responses=responses(500), response_model_exclude_none=True)
+def list_robots(robots: RobotsDep) -> dict:
+    """Every robot (the presets, then the added ones by name): its parameters (SI units), key parameters, and
+    its COT table's state (queued, building with progress, ready, failed or corrupt with the reason, missing)."""
+    data = [robots.describe(robot) for robot in robots.robots()]
     return {"data": data, "count": len(data)}
+
+
+@router.get(
+    "/robots/{robot_id}",
+    response_model=RobotOut,
+    responses=responses(404, 409, 422, 500),
+    response_model_exclude_none=True,
+)
+def get_robot(robot_id: str, robots: RobotsDep) -> dict:
+    """One robot, as in ``GET /robots``: poll it to follow its table's build."""
+    return robots.describe(robots.robot(robot_id))
+
+
+def params_error(exc: ParameterError) -> ApiError:
+    """422 ``invalid_input`` for a rule between parameters, naming the field (``params.hip_spacing``)."""
+    text = str(exc)
+    named = re.match(r"'([A-Za-z_]\w*)'", text)
+    if named is None:
+        return ApiError(422, "invalid_input", f"'params': {text}", field="params")
+    field = f"params.{named.group(1)}"
+    return ApiError(422, "invalid_input", f"'{field}'{text[named.end() :]}", field=field)
+
+
+@router.post(
+    "/robots",
+    status_code=202,
+    response_model=RobotAccepted,
+    responses={
+        200: {"model": RobotOut, "description": "the robot is stored and its table is ready (nothing to build)"},
+        202: {"model": RobotAccepted, "description": "stored; its table is queued or being built (status_url)"},
+        **responses(409, 413, 422, 500),
+        429: {
+            "model": ErrorResponse,
+            "description": "`queue_full`: the build queue is full (nothing is stored); see Retry-After",
+            "headers": {"Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}},
+        },
+    },
+)
+def add_robot(body: RobotIn, robots: RobotsDep) -> JSONResponse:
+    """Add a robot: its parameters are checked (each field's rule, then a few simulations on level ground: a robot
+    that cannot walk is refused) and stored, and its COT table is queued for building in the background (202
+    with the status URL). The same name with the same parameters again is answered with its state: 200 when the
+    table is ready, else 202, queueing the build again if it is missing, failed or corrupt."""
+    try:
+        params = body.params.to_params()
+    except ParameterError as exc:
+        raise params_error(exc) from None
+    robot, status = robots.submit(body.name, params, body.description)
+    if status.state == "ready":
+        return JSONResponse(robots.describe(robot), status_code=200)
+    url = f"/robots/{robot.name}"
+    accepted = {"id": robot.name, "state": status.state, "status_url": url}
+    return JSONResponse(accepted, status_code=202, headers={"Location": url})
 
 
 @router.get("/surfaces", response_model=SurfacesOut, responses=responses(500))

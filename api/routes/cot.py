@@ -1,4 +1,4 @@
-"""``GET /cot`` and ``GET /cot/curve``: the COT table at one point, or against slope for one surface."""
+"""``GET /cot`` and ``GET /cot/curve``: a robot's COT table at one point, or against slope for one surface."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from fastapi import APIRouter, Query
 from hexcot.costmodel.table import CotTable
 from hexcot.costmodel.util import finite_or_none
 
-from ..deps import TableDep
+from ..deps import RobotsDep
 from ..errors import ApiError, responses
 from ..schemas import CotCurveOut, CotOut
 
@@ -37,6 +37,10 @@ Course = Annotated[
         "(uphill on the right), pi down; default: the fall line of 'slope'",
     ),
 ]
+RobotId = Annotated[
+    str | None,
+    Query(description="robot id (GET /robots) whose table is ready; default the default table's robot (paper-30g)"),
+]
 
 
 def check_surface(table: CotTable, mu: float, k_s: float, fields: tuple[str, str] = ("mu", "ks")) -> None:
@@ -52,10 +56,12 @@ def check_surface(table: CotTable, mu: float, k_s: float, fields: tuple[str, str
             )
 
 
-@router.get("", response_model=CotOut, responses=responses(422, 500))
-def cot_point(table: TableDep, slope: Slope, mu: Mu, ks: Ks, course: Course = None) -> dict:
+@router.get("", response_model=CotOut, responses=responses(404, 409, 422, 500))
+def cot_point(robots: RobotsDep, slope: Slope, mu: Mu, ks: Ks, course: Course = None, robot: RobotId = None) -> dict:
     """Steady-state COT (without and with regeneration), COC, speed and crab at one slope (or a plane's incline
-    and a course on it) and surface; null where impassable (the table's inf)."""
+    and a course on it) and surface, for a robot; null where impassable (the table's inf)."""
+    rt = robots.table_for(robot)
+    table = rt.table
     check_surface(table, mu, ks)
     if course is None:
         incline, course_rad = abs(slope), (0.0 if slope >= 0 else math.pi)
@@ -67,6 +73,7 @@ def cot_point(table: TableDep, slope: Slope, mu: Mu, ks: Ks, course: Course = No
     args = (incline, course_rad, mu, ks)
     cot = table.cot(*args)
     return {
+        "robot": rt.name,
         "slope_rad": math.atan(math.tan(incline) * math.cos(course_rad)) if course is not None else slope,
         "incline_rad": incline,
         "course_rad": course_rad,
@@ -84,9 +91,10 @@ def cot_point(table: TableDep, slope: Slope, mu: Mu, ks: Ks, course: Course = No
     }
 
 
-@router.get("/curve", response_model=CotCurveOut, responses=responses(422, 500))
-def cot_curve(table: TableDep, mu: Mu, ks: Ks) -> dict:
-    """COT, COC and speed against the table's slopes for one surface, with its critical and optimal climbing
-    slopes (``CotTable.curve``)."""
-    check_surface(table, mu, ks)
-    return table.curve(mu, ks)
+@router.get("/curve", response_model=CotCurveOut, responses=responses(404, 409, 422, 500))
+def cot_curve(robots: RobotsDep, mu: Mu, ks: Ks, robot: RobotId = None) -> dict:
+    """COT, COC and speed against the table's slopes for one surface and robot, with its critical and optimal
+    climbing slopes (``CotTable.curve``)."""
+    rt = robots.table_for(robot)
+    check_surface(rt.table, mu, ks)
+    return {"robot": rt.name, **rt.table.curve(mu, ks)}

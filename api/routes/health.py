@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from ..deps import GraphsDep, SettingsDep, SettleRateDep, StoreDep, TableDep
+from ..deps import GraphsDep, RobotsDep, SettingsDep, SettleRateDep, StoreDep, TableDep
 from ..errors import responses
 from ..schemas import Health
 
@@ -25,10 +25,15 @@ VERSION = _version()
 
 @router.get("/health", response_model=Health, responses=responses(500))
 def health(
-    table: TableDep, graphs: GraphsDep, store: StoreDep, settings: SettingsDep, settle_rate: SettleRateDep
+    table: TableDep,
+    graphs: GraphsDep,
+    robots: RobotsDep,
+    store: StoreDep,
+    settings: SettingsDep,
+    settle_rate: SettleRateDep,
 ) -> dict:
-    """Status, the loaded COT table (robot, model version, grid; no file path), the prepared-graph cache's
-    counters, the number of terrains, and the limits."""
+    """Status, the default COT table (robot, model version, grid; no file path), the prepared-graph cache's and
+    the robot-table cache's counters, the number of terrains, and the limits."""
     info = table.info()
     info.pop("path", None)
     return {
@@ -36,6 +41,7 @@ def health(
         "version": VERSION,
         "table": info,
         "graph_cache": graphs.stats(),
+        "table_cache": robots.stats(),
         "terrains": store.counts(),
         "limits": {**settings.limits(), "settle_rate_cells_per_s": round(settle_rate)},
     }

@@ -9,17 +9,18 @@ from collections.abc import Iterator
 
 from fastapi import APIRouter
 
-from hexcot.costmodel.params import ROBOTS, SURFACES, RobotParams, Surface
+from hexcot.costmodel.params import SURFACES, Surface
 from hexcot.costmodel.table import CotTable
 from hexcot.costmodel.util import jsonable
 from hexcot.planner import Battery, Cell, ImpassableError, OutOfTerrainError, PlannerError, SearchLimitError, Terrain
 from hexcot.planner.geojson import range_features, route_feature
 
 from ..budget import RequestBudget
-from ..deps import GraphsDep, QuerySlotsDep, SettingsDep, SettleRateDep, StoreDep, TableDep
+from ..deps import GraphsDep, QuerySlotsDep, RobotsDep, SettingsDep, SettleRateDep, StoreDep
 from ..errors import ApiError, from_planner, from_store, responses
 from ..graphs import get_graph
 from ..images import range_raster
+from ..robots import RobotRegistry, RobotTable
 from ..schemas import Point, RangeOut, RangeRequest, RouteOut, RouteRequest, SurfaceSpec
 from ..store import StoreError, TerrainRecord, TerrainStore
 from .cot import check_surface
@@ -81,22 +82,10 @@ def resolve_surface(
     return surface, ("uniform", float(surface.mu), float(surface.k_s)), out
 
 
-def resolve_robot(name: str | None, table: CotTable) -> tuple[RobotParams, str]:
-    """The robot (only the COT table's can be planned for) and its cache key."""
-    robot = table.robot
-    if name is None:
-        return robot, "table"
-    if name not in ROBOTS:
-        raise ApiError(422, "invalid_input", f"'robot' must be one of {sorted(ROBOTS)}: {name[:40]!r}", field="robot")
-    if ROBOTS[name] != robot:
-        raise ApiError(
-            422,
-            "invalid_input",
-            f"'robot': the COT table was built for another robot than {name!r}; "
-            "only the table's robot can be planned for (GET /robots)",
-            field="robot",
-        )
-    return robot, "table"
+def resolve_robot(name: str | None, robots: RobotRegistry) -> RobotTable:
+    """The robot and its loaded COT table (default: the default table's robot); 404 for an unknown robot, 409
+    ``robot_not_ready`` while its table is not ready."""
+    return robots.table_for(name)
 
 
 @contextlib.contextmanager
@@ -110,12 +99,12 @@ def planner_errors(budget: RequestBudget) -> Iterator[None]:
         raise from_planner(exc) from None
 
 
-@router.post("/route", response_model=RouteOut, responses=responses(404, 413, 422, 500))
+@router.post("/route", response_model=RouteOut, responses=responses(404, 409, 413, 422, 500))
 def route(
     body: RouteRequest,
     store: StoreDep,
     graphs: GraphsDep,
-    table: TableDep,
+    robots: RobotsDep,
     settings: SettingsDep,
     slots: QuerySlotsDep,
     settle_rate: SettleRateDep,
@@ -123,10 +112,10 @@ def route(
     """The least-energy (``objective`` "energy"), least-time ("time") or mixed route between two points, with
     its totals, battery use, profile and a GeoJSON Feature. Energies are mechanical energy at the legs [J]."""
     terrain, record = _terrain(store, body.terrain)
+    rt = resolve_robot(body.robot, robots)
     start = resolve_point(terrain, body.start, "start")
     goal = resolve_point(terrain, body.goal, "goal")
-    surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, table)
-    robot, robot_key = resolve_robot(body.robot, table)
+    surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
     battery = Battery(**body.battery.model_dump()) if body.battery else None
     budget = RequestBudget(settings, settle_rate, 2 if battery is not None else 1)  # the way back is a search too
     with slots:
@@ -136,13 +125,13 @@ def route(
             terrain,
             surface=surface,
             surface_key=surface_key,
-            robot=robot,
-            robot_key=robot_key,
+            robot=rt.params,
+            robot_key=rt.ident,
             connectivity=body.connectivity,
             objective=body.objective,
             regen=body.regen,
             time_cost_w=body.time_cost_w,
-            table=table,
+            table=rt.table,
         )
         with planner_errors(budget):
             # The way back (point of no return) is costed in energy: graph.route derives that graph from this one's
@@ -150,17 +139,17 @@ def route(
             result = graph.route(start, goal, battery=battery, max_settled=budget.cells)
             geojson = route_feature(result, terrain)
     out = result.to_dict(profile=body.profile)
-    out.update(terrain=record.id, surface=surface_out, settled_cells=result.settled, geojson=geojson)
+    out.update(terrain=record.id, robot=rt.name, surface=surface_out, settled_cells=result.settled, geojson=geojson)
     out.setdefault("profile", None)
     return jsonable(out)
 
 
-@router.post("/range", response_model=RangeOut, responses=responses(404, 413, 422, 500))
+@router.post("/range", response_model=RangeOut, responses=responses(404, 409, 413, 422, 500))
 def battery_range(
     body: RangeRequest,
     store: StoreDep,
     graphs: GraphsDep,
-    table: TableDep,
+    robots: RobotsDep,
     settings: SettingsDep,
     slots: QuerySlotsDep,
     settle_rate: SettleRateDep,
@@ -177,9 +166,9 @@ def battery_range(
             "ask for 'png'",
             field="raster",
         )
+    rt = resolve_robot(body.robot, robots)
     start = resolve_point(terrain, body.start, "start")
-    surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, table)
-    robot, robot_key = resolve_robot(body.robot, table)
+    surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
     battery = Battery(**body.battery.model_dump())
     budget = RequestBudget(settings, settle_rate, 2 if body.round_trip else 1)
     with slots:
@@ -189,18 +178,25 @@ def battery_range(
             terrain,
             surface=surface,
             surface_key=surface_key,
-            robot=robot,
-            robot_key=robot_key,
+            robot=rt.params,
+            robot_key=rt.ident,
             connectivity=body.connectivity,
             objective="energy",
             regen=body.regen,
             time_cost_w=None,
-            table=table,
+            table=rt.table,
         )
         with planner_errors(budget):
             rng = graph.reach(start, battery, round_trip=body.round_trip, max_settled=budget.cells)
             geojson = range_features(rng, terrain)
         raster = range_raster(rng, body.raster) if body.raster else None
     out = rng.to_dict()
-    out.update(terrain=record.id, surface=surface_out, settled_cells=rng.settled, geojson=geojson, raster=raster)
+    out.update(
+        terrain=record.id,
+        robot=rt.name,
+        surface=surface_out,
+        settled_cells=rng.settled,
+        geojson=geojson,
+        raster=raster,
+    )
     return jsonable(out)

@@ -142,11 +142,13 @@ def test_openapi_documents_every_error_with_the_error_model(client):
             for c in codes:
                 ref = op["responses"][c]["content"]["application/json"]["schema"]["$ref"]
                 assert ref.endswith("/ErrorResponse"), (path, c)
-    assert documented[("POST", "/route")] == {"404", "413", "422", "500"}
-    assert documented[("POST", "/range")] == {"404", "413", "422", "500"}
+    assert documented[("POST", "/route")] == {"404", "409", "413", "422", "500"}
+    assert documented[("POST", "/range")] == {"404", "409", "413", "422", "500"}
     assert documented[("POST", "/terrains")] == {"413", "422", "500", "507"}
     assert documented[("GET", "/terrains/{terrain_id}")] >= {"404", "500"}
-    assert documented[("GET", "/cot")] == {"422", "500"}
+    assert documented[("GET", "/cot")] == {"404", "409", "422", "500"}
+    assert documented[("POST", "/robots")] == {"409", "413", "422", "429", "500"}
+    assert documented[("GET", "/robots/{robot_id}")] >= {"404", "409", "500"}
     assert "HTTPValidationError" not in json.dumps(spec["paths"])
     docs = client.get("/docs")
     assert docs.status_code == 200 and "swagger" in docs.text.lower()
@@ -154,9 +156,16 @@ def test_openapi_documents_every_error_with_the_error_model(client):
 
 def test_robots_and_surfaces_are_the_presets(client, table):
     robots = client.get("/robots").json()
-    assert robots["count"] == len(ROBOTS)
+    assert robots["count"] == len(ROBOTS)  # an empty data dir: the presets only
     paper = next(r for r in robots["data"] if r["name"] == "paper-30g")
-    assert paper["table"] is True and paper["params"] == ROBOTS["paper-30g"].to_dict()
+    assert paper["table"] == {"state": "ready"} and paper["params"] == ROBOTS["paper-30g"].to_dict()
+    assert paper["id"] == "paper-30g" and paper["default"] is True and paper["preset"] is True
+    assert paper["key_parameters"] == {
+        "mass_kg": 0.03,
+        "leg_length_m": 0.02,
+        "freq_hz": 10.0,
+        "nominal_speed_mps": ROBOTS["paper-30g"].nominal_speed,
+    }
     surfaces = client.get("/surfaces").json()
     assert surfaces["count"] == len(SURFACES)
     assert surfaces["data"] == [p.to_dict() for p in SURFACES.values()]
@@ -207,7 +216,7 @@ def test_an_impassable_slope_has_null_costs(client):
 
 def test_cot_curve_is_the_table_curve(client, table):
     out = client.get("/cot/curve", params={"mu": 0.45, "ks": 2000}).json()
-    assert out == json.loads(json.dumps(table.curve(0.45, 2000.0)))
+    assert out == {"robot": "paper-30g", **json.loads(json.dumps(table.curve(0.45, 2000.0)))}
 
 
 @pytest.mark.parametrize(
@@ -456,7 +465,7 @@ def test_concurrent_queries_agree_with_sequential_ones(tmp_path):
         ({"surface": {"preset": "ice", "mu": 0.5, "k_s": 100}}, "surface"),
         ({"surface": {"layers": False}}, "surface.layers"),
         ({"surface": {"layers": True}}, "surface.layers"),  # switchback_hill has none
-        ({"robot": "hexapod-9000"}, "robot"),
+        ({"robot": 7}, "robot"),  # an unknown robot id is 404, as an unknown terrain id (tests/api/test_robots.py)
         ({"terrain": 7}, "terrain"),
         ({"speed": 3}, "speed"),
     ],
@@ -882,18 +891,20 @@ def test_serve_refuses_to_start_without_a_table(tmp_path, monkeypatch):
 def test_serve_runs_the_factory_with_the_data_dir(tmp_path, monkeypatch):
     import os
 
-    import uvicorn
-
-    from hexcot.api.server import serve
+    from hexcot.api import server
 
     seen = {}
     monkeypatch.setenv(ENV["data_dir"], "/nonexistent-before")
-    monkeypatch.setattr(uvicorn, "run", lambda app, **kw: seen.update(app=app, env=os.environ[ENV["data_dir"]], **kw))
-    # One worker goes through uvicorn.run; several get a SO_REUSEPORT socket each (tests/api/test_e2e.py).
-    serve(host="127.0.0.1", port=8124, workers=1, data_dir=tmp_path / "d")
-    assert seen["app"] == "hexcot.api.app:create_app" and seen["factory"] is True
+    monkeypatch.setattr(
+        server, "run_supervised", lambda host, port, workers: seen.update(env=os.environ[ENV["data_dir"]], **locals())
+    )
+    # The workers run under gunicorn's supervisor (tests/api/test_supervision.py runs it for real).
+    server.serve(host="127.0.0.1", port=8124, workers=1, data_dir=tmp_path / "d")
     assert seen["workers"] == 1 and seen["port"] == 8124 and seen["host"] == "127.0.0.1"
     assert seen["env"] == str((tmp_path / "d").resolve()) and (tmp_path / "d" / "terrains").is_dir()
+    options = server.gunicorn_options("::1", 8124, 3)
+    assert options["bind"] == ["[::1]:8124"] and options["workers"] == 3 and options["reuse_port"]
+    assert options["worker_class"] == "uvicorn_worker.UvicornWorker" and options["accesslog"] is None
 
 
 def test_settings_from_the_environment(tmp_path):

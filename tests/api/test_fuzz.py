@@ -6,7 +6,8 @@ schema cannot state (a point outside the terrain, no route, a file that is not a
 operation may answer such a request with are listed in SEMANTIC below.
 
 The fuzzed app has small limits (50 000 settled cells per search, 64 KiB uploads, 4 096-cell terrains) so that a
-route or range query costs milliseconds. See docs/hardening.md.
+route or range query costs milliseconds, and builds the tables of the robots the fuzzer adds on a tiny grid (108
+points, about a second each; two may wait). See docs/hardening.md.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ from schemathesis.specs.openapi.checks import positive_data_acceptance  # noqa: 
 from hexcot.api.app import create_app  # noqa: E402
 from hexcot.api.settings import Settings  # noqa: E402
 from hexcot.api.store import BUNDLED  # noqa: E402
+from hexcot.costmodel.catalog import grid_from_dict  # noqa: E402
 
 MAX_EXAMPLES = 60
 """Hypothesis examples per operation and phase (the coverage phase adds its boundary cases on top)."""
@@ -49,6 +51,15 @@ SETTINGS = Settings(
     max_concurrent_queries=2,
     max_storage_bytes=64 * 1024 * 1024,
     time_budget_s=5.0,
+    robot_grid=grid_from_dict(
+        {
+            "incline_rad": [0, 0.1, 0.2, 0.3],
+            "course_rad": [0, 1.5707963267948966, 3.141592653589793],
+            "mu": [0.3, 0.5, 0.8],
+            "k_s_n_per_m": [50, 100, 1000],
+        }
+    ),
+    max_build_queue=2,
 )
 APP = create_app(SETTINGS)
 
@@ -56,9 +67,11 @@ with warnings.catch_warnings():
     warnings.simplefilter("ignore")  # schemathesis's own deprecation notices, not about our code
     schema = schemathesis.openapi.from_asgi("/openapi.json", APP)
 
+_NOT_READY = {("robot_not_ready", "robot")}  # 409: a robot whose table is not built (yet)
 SEMANTIC = {
     # operation: {(code, field or None)} a schema-valid request may be refused with (422 unless noted)
-    "POST /route": {
+    "POST /route": _NOT_READY
+    | {
         ("out_of_terrain", "start"),
         ("out_of_terrain", "goal"),
         ("no_route", None),
@@ -67,7 +80,8 @@ SEMANTIC = {
         ("over_limit", None),
         ("invalid_input", "surface.layers"),
     },
-    "POST /range": {
+    "POST /range": _NOT_READY
+    | {
         ("out_of_terrain", "start"),
         ("no_route", "start"),
         ("no_route", None),
@@ -75,8 +89,20 @@ SEMANTIC = {
         ("over_limit", "raster"),
         ("invalid_input", "surface.layers"),
     },
-    # With 'course', 'slope' is a plane's incline and must be >= 0 (docs/api.md, GET /cot).
-    "GET /cot": {("invalid_input", "slope")},
+    # With 'course', 'slope' is a plane's incline and must be >= 0 (docs/api.md, GET /cot); another robot's table
+    # may cover fewer surfaces than the default one the schema states.
+    "GET /cot": _NOT_READY | {("invalid_input", "slope"), ("invalid_input", "mu"), ("invalid_input", "ks")},
+    "GET /cot/curve": _NOT_READY | {("invalid_input", "mu"), ("invalid_input", "ks")},
+    "GET /robots/{robot_id}": {("robot_not_ready", "robot")},
+    # Rules between parameters (hip_spacing <= body_length / 2, alpha_0 + alpha_step < pi/2), a robot that cannot
+    # walk (a simulation's verdict), a name taken by another robot, and the build queue's limit.
+    "POST /robots": {
+        ("invalid_input", "params.hip_spacing"),
+        ("invalid_input", "params.alpha_0"),
+        ("invalid_input", "params"),
+        ("name_taken", "name"),
+        ("queue_full", None),
+    },
     # A terrain file's content and which options its format takes (the suffix is in the part's file name)
     # are beyond a JSON schema.
     "POST /terrains": {
