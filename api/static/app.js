@@ -1,6 +1,6 @@
-// hexcot's web page: pick a terrain, click a start and a goal (or a start in range mode), and see what the
-// service answers (POST /route, POST /range) drawn over the terrain's hillshade. Only this service's own
-// endpoints are called. For tests and for the curious, the last request bodies are kept in data-request
+// hexcot's web page: pick a terrain and a robot, click a start and a goal (or a start in range mode), and see what
+// the service answers (POST /route, POST /range) drawn over the terrain's hillshade; add a robot (POST /robots)
+// and follow its table's build (GET /robots/{id}). Only this service's own endpoints are called. For tests and for the curious, the last request bodies are kept in data-request
 // attributes and every total shown carries its exact value in data-value; <body data-state data-seq> tells
 // when the page is busy and counts finished actions.
 
@@ -28,6 +28,9 @@ const TITLES = {
   bad_terrain: "Unreadable terrain",
   too_large: "Too large",
   over_limit: "Over the limit",
+  robot_not_ready: "Robot not ready",
+  name_taken: "Name taken",
+  queue_full: "Build queue full",
   internal: "Server error",
   network: "No answer",
 };
@@ -70,6 +73,8 @@ async function api(path, { method = "GET", json = undefined, form = undefined } 
 const state = {
   terrains: [],
   surfaces: [],
+  robots: [],        // GET /robots
+  robot: null,       // the picked robot's id
   terrain: null,     // GET /terrains/{id}
   shade: null,       // GET /terrains/{id}/hillshade.json
   mode: "route",
@@ -156,6 +161,7 @@ function batterySpec() {
 
 function common() {
   const body = { terrain: state.terrain.id };
+  if (state.robot) body.robot = state.robot;
   const surface = surfaceSpec();
   if (surface) body.surface = surface;
   body.connectivity = Number($("connectivity").value);
@@ -344,6 +350,164 @@ function fillSurfaces() {
   }));
   menu.value = options.some(([v]) => v === previous) ? previous : "";
   $("custom-surface").hidden = menu.value !== "custom";
+}
+
+
+// ---- robots ---------------------------------------------------------------------------------------------------
+
+const sleep = (ms) => new Promise((done) => setTimeout(done, ms));
+const BUILDING = new Set(["queued", "building"]);
+
+function tableText(table) {
+  switch (table.state) {
+    case "ready": return "ready";
+    case "building": return `building: ${table.progress.done} of ${table.progress.total} grid points`;
+    case "queued": return `queued for building (${table.queue_position || "?"} in the queue)`;
+    case "failed": return `its build failed: ${table.reason}`;
+    case "corrupt": return `corrupt: ${table.reason}; add it again below to rebuild it`;
+    default: return "not built yet: add it again below to build it";
+  }
+}
+
+function pickedRobot() {
+  return state.robots.find((r) => r.id === state.robot) || null;
+}
+
+function fillRobots() {
+  const menu = $("robot");
+  menu.replaceChildren(...state.robots.map((r) => {
+    const option = document.createElement("option");
+    option.value = r.id;
+    option.textContent = r.table.state === "ready" ? r.id : `${r.id} (${r.table.state})`;
+    return option;
+  }));
+  if (!pickedRobot()) state.robot = (state.robots.find((r) => r.default) || state.robots[0] || {}).id || null;
+  menu.value = state.robot || "";
+  renderRobotInfo();
+}
+
+function renderRobotInfo() {
+  const dl = $("robot-info");
+  dl.replaceChildren();
+  const r = pickedRobot();
+  if (!r) return;
+  const k = r.key_parameters;
+  row(dl, "mass", value("robot.mass_kg", k.mass_kg, si(k.mass_kg * 1000, "g", { digits: 3, lo: -3, hi: 3 })));
+  row(dl, "legs", value("robot.leg_length_m", k.leg_length_m, fmtLength(k.leg_length_m)), " ",
+      sub(`at ${fmtNumber(k.freq_hz)} Hz`));
+  row(dl, "nominal", value("robot.nominal_speed_mps", k.nominal_speed_mps, `${fmtNumber(k.nominal_speed_mps, 3)} m/s`));
+  const table = sub(tableText(r.table), r.table.state === "ready" ? "" : "warn");
+  table.id = "robot-table";
+  table.dataset.state = r.table.state;
+  row(dl, "COT table", table);
+  if (r.description) row(dl, "about", sub(r.description));
+}
+
+async function loadRobots(select) {
+  const list = await api("/robots");
+  state.robots = list.data;
+  if (select && list.data.some((r) => r.id === select)) state.robot = select;
+  fillRobots();
+}
+
+// The parameters from the form: the JSON text is RobotParams fields, or {"name", "params", "description"}.
+function robotBody() {
+  let data;
+  try {
+    data = JSON.parse($("robot-params").value);
+  } catch (err) {
+    throw new ApiProblem("invalid_input", `the parameters are not valid JSON (${err.message})`, { field: "params" });
+  }
+  if (data === null || typeof data !== "object" || Array.isArray(data)) {
+    throw new ApiProblem("invalid_input", "the parameters must be a JSON object of RobotParams fields", { field: "params" });
+  }
+  const wrapped = Object.prototype.hasOwnProperty.call(data, "params");
+  const body = { name: $("robot-name").value.trim() || (wrapped && data.name) || "", params: wrapped ? data.params : data };
+  const description = $("robot-description").value.trim() || (wrapped && data.description) || "";
+  if (description) body.description = description;
+  return body;
+}
+
+function showBuild(table) {
+  const box = $("robot-build");
+  box.hidden = false;
+  const progress = $("robot-progress");
+  if (table.state === "building" && table.progress.total > 0) {
+    progress.max = table.progress.total;
+    progress.value = table.progress.done;
+  } else if (table.state === "ready") {
+    progress.max = 1;
+    progress.value = 1;
+  } else {
+    progress.removeAttribute("value");  // indeterminate while queued
+  }
+  const status = $("robot-status");
+  status.dataset.state = table.state;
+  status.textContent = tableText(table);
+}
+
+// Follow a build until the table is ready (or failed), keeping the robot's menu entry up to date.
+async function followBuild(id) {
+  for (;;) {
+    const robot = await api(`/robots/${encodeURIComponent(id)}`);
+    showBuild(robot.table);
+    const i = state.robots.findIndex((r) => r.id === id);
+    if (i >= 0) state.robots[i] = robot;
+    else state.robots.push(robot);
+    if (state.robot === id) renderRobotInfo();
+    if (!BUILDING.has(robot.table.state)) return robot;
+    await sleep(400);
+  }
+}
+
+async function addRobot(event) {
+  event.preventDefault();
+  const seq = begin();  // one action, the build included
+  let ok = false;
+  $("robot-button").disabled = true;
+  try {
+    const body = robotBody();
+    const answer = await api("/robots", { method: "POST", json: body });
+    const id = answer.id;
+    if (answer.status_url) {
+      showMessage("info", "Building", `the COT table of robot ${id}; it can be picked once it is ready.`, "building");
+      await loadRobots(state.robot);
+    }
+    const robot = answer.status_url ? await followBuild(id) : answer;
+    showBuild(robot.table);
+    if (robot.table.state !== "ready") {
+      throw new ApiProblem("robot_not_ready", `robot ${id}: ${tableText(robot.table)}`, { reason: robot.table.state });
+    }
+    await loadRobots(id);
+    showMessage("info", "Robot ready", `${id}: ${robot.description || "its COT table is built"}; routes and ranges ` +
+                "now use it.", "robot_ready");
+    ok = true;
+    refresh();
+  } catch (err) {
+    showProblem(err, "add a robot: ");
+  } finally {
+    $("robot-button").disabled = false;
+    end(seq, ok);
+  }
+}
+
+async function readRobotFile() {
+  const file = $("robot-file").files[0];
+  if (!file) return;
+  try {
+    const text = await file.text();
+    const data = JSON.parse(text);
+    if (data && typeof data === "object" && !Array.isArray(data) && "params" in data) {
+      $("robot-params").value = JSON.stringify(data.params, null, 1);
+      if (data.name && !$("robot-name").value.trim()) $("robot-name").value = data.name;
+      if (data.description && !$("robot-description").value.trim()) $("robot-description").value = data.description;
+    } else {
+      $("robot-params").value = text.trim();
+    }
+    clearMessage();
+  } catch (err) {
+    showMessage("error", "Invalid input", `${file.name}: not valid JSON (${err.message})`, "invalid_input");
+  }
 }
 
 // ---- drawing the answers ---------------------------------------------------------------------------------
@@ -579,6 +743,14 @@ function wire() {
     render();
   });
   $("upload-form").addEventListener("submit", upload);
+  $("robot").addEventListener("change", () => {
+    state.robot = $("robot").value;
+    renderRobotInfo();
+    clearMessage();
+    refresh();
+  });
+  $("robot-form").addEventListener("submit", addRobot);
+  $("robot-file").addEventListener("change", readRobotFile);
   const id = () => (state.terrain ? state.terrain.id : "terrain");
   $("dl-route").addEventListener("click", () => state.route &&
     download(`${id()}-route.geojson`, JSON.stringify(state.route.geojson, null, 1), "application/geo+json"));
@@ -606,9 +778,10 @@ async function main() {
   try {
     const surfaces = await api("/surfaces");
     state.surfaces = surfaces.data;
+    await loadRobots(new URLSearchParams(location.search).get("robot"));
     ok = true;
   } catch (err) {
-    showProblem(err, "GET /surfaces: ");
+    showProblem(err, "GET /surfaces, /robots: ");
   } finally {
     end(seq, ok);
   }

@@ -54,6 +54,14 @@ DESKTOP = {"width": 1280, "height": 800}
 PHONE = {"width": 390, "height": 844}
 # The route of the README's first example: from the foot of the cone to its summit.
 START, GOAL = (0.25, 3.0), (3.0, 3.0)
+# The grid the served page's added robots are built on: 108 points, about two seconds; up to 0.45 rad, so that a
+# route up the switchback hill exists.
+ROBOT_GRID = {
+    "incline_rad": [0, 0.15, 0.3, 0.45],
+    "course_rad": [0, math.pi / 2, math.pi],
+    "mu": [0.3, 0.5, 0.8],
+    "k_s_n_per_m": [50, 100, 1000],
+}
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -185,8 +193,9 @@ def browser():
 
 @pytest.fixture(scope="module")
 def server(browser, tmp_path_factory):
-    """``hexcot serve`` on a free loopback port with an empty data dir; its base URL. Stopped at the end."""
-    with LiveServer(tmp_path_factory.mktemp("web-e2e-data")) as srv:
+    """``hexcot serve`` on a free loopback port with an empty data dir (robots' tables on a tiny grid); its base
+    URL. Stopped at the end."""
+    with LiveServer(tmp_path_factory.mktemp("web-e2e-data"), HEXCOT_ROBOT_GRID=json.dumps(ROBOT_GRID)) as srv:
         yield srv.base
 
 
@@ -430,6 +439,74 @@ def test_range_mode_draws_both_areas_and_reports_them(page, server, tmp_path):
         assert features[0]["properties"]["role"] == "reachable_area"
         assert features[0]["properties"]["round_trip"] is (which == "round-trip")
     page.screenshot(path=str(tmp_path / "range-1280x800.png"))
+
+
+def test_a_robot_is_added_built_and_planned_for_from_the_page(page, server, tmp_path):
+    # The picker lists GET /robots, the default robot picked, with its key parameters and its table's state.
+    listing = httpx.get(f"{server}/robots", timeout=30).json()["data"]
+    assert page.eval_on_selector_all("#robot option", "os => os.map(o => o.value)") == [r["id"] for r in listing]
+    assert page.input_value("#robot") == "paper-30g"
+    shown = _shown(page, "#robot-info")
+    paper = listing[0]["key_parameters"]
+    assert shown["robot.mass_kg"] == (paper["mass_kg"], "30.0 g")
+    assert shown["robot.leg_length_m"][0] == paper["leg_length_m"]
+    assert shown["robot.nominal_speed_mps"][0] == paper["nominal_speed_mps"]
+    assert page.get_attribute("#robot-table", "data-state") == "ready" and page.inner_text("#robot-table") == "ready"
+
+    # A parameter the service refuses: its message, word for word, and nothing added.
+    page.click("#add-robot summary")
+    page.fill("#robot-name", "web-scout")
+    page.fill("#robot-params", '{"mass": -1}')
+    assert _act(page, lambda: page.click("#robot-button")) == "error"
+    assert page.get_attribute("#message", "data-code") == "invalid_input"
+    want = httpx.post(f"{server}/robots", json={"name": "web-scout", "params": {"mass": -1}}, timeout=30)
+    assert want.status_code == 422 and want.json()["error"]["field"] == "params.mass"
+    assert want.json()["error"]["message"] in page.inner_text("#message")
+    assert httpx.get(f"{server}/robots/web-scout", timeout=30).status_code == 404
+
+    # A robot from a JSON file: its build's progress is shown until the table is ready, then it is picked.
+    robot_file = tmp_path / "web-scout.json"
+    robot_file.write_text(
+        json.dumps({"name": "web-scout", "params": {"mass": 0.045, "freq": 12}, "description": "a file"})
+    )
+    page.fill("#robot-name", "")
+    page.set_input_files("#robot-file", str(robot_file))
+    page.wait_for_function("document.getElementById('robot-params').value.includes('0.045')")
+    page.evaluate(
+        """() => { window.buildStates = [];
+        new MutationObserver(() => window.buildStates.push(document.getElementById('robot-status').dataset.state))
+          .observe(document.getElementById('robot-status'), {attributes: true, childList: true}); }"""
+    )
+    assert _act(page, lambda: page.click("#robot-button")) == "ready"
+    states = page.evaluate("window.buildStates")
+    assert states[-1] == "ready" and {"queued", "building"} & set(states), states
+    assert page.get_attribute("#message", "data-code") == "robot_ready"
+    assert page.input_value("#robot") == "web-scout"
+    shown = _shown(page, "#robot-info")
+    assert shown["robot.mass_kg"] == (0.045, "45.0 g") and page.get_attribute("#robot-table", "data-state") == "ready"
+    robot = httpx.get(f"{server}/robots/web-scout", timeout=30).json()
+    assert robot["description"] == "a file" and robot["table"] == {"state": "ready"}
+
+    # Routes and ranges are asked for the picked robot, and show what the service answers for it.
+    _click_map(page, *START)
+    assert _act(page, lambda: _click_map(page, *GOAL)) == "ready"
+    page.wait_for_selector("#route-totals [data-key='energy_j']")
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["robot"] == "web-scout"
+    want = httpx.post(f"{server}/route", json=sent, timeout=30).json()
+    assert want["robot"] == "web-scout"
+    assert _shown(page, "#route-totals")["energy_j"][0] == want["energy_j"]
+    paper_route = httpx.post(f"{server}/route", json={**sent, "robot": "paper-30g"}, timeout=30).json()
+    assert paper_route["energy_j"] != want["energy_j"]  # another robot, another route cost
+    page.check("input[name='mode'][value='range']")
+    assert _act(page, lambda: _click_map(page, *START)) == "ready"
+    assert json.loads(page.get_attribute("#range-totals", "data-request-one-way"))["robot"] == "web-scout"
+    page.screenshot(path=str(tmp_path / "robot-1280x800.png"))
+
+    # Back to the default robot: the next request names it.
+    page.check("input[name='mode'][value='route']")
+    assert _act(page, lambda: page.select_option("#robot", "paper-30g")) == "ready"
+    assert json.loads(page.get_attribute("#route-totals", "data-request"))["robot"] == "paper-30g"
 
 
 def test_a_phone_width_window_fits_without_horizontal_scrolling(page, tmp_path):
