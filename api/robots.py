@@ -350,6 +350,8 @@ class RobotRegistry:
                 text = text.replace(form + os.sep, "").replace(form, "the data dir")
         text = re.sub(r"^robot '[^']*': ", "", text)
         text = re.sub(r"(COT )?table \S+\.npz", "the table", text)
+        # the loader's own words (numpy's, zipfile's) mean nothing to a client: the kind of fault is enough
+        text = re.sub(r"unreadable or corrupt \((\w+): .*\)$", r"unreadable or corrupt (\1)", text)
         return _PATHS.sub("<file>", text)[:500]
 
     # -- queries -------------------------------------------------------------------------------------------------
@@ -486,8 +488,8 @@ class RobotRegistry:
         return ApiError(
             429,
             "queue_full",
-            f"the build queue is full ({self.max_queue} tables wait for the one being built, max_build_queue); "
-            f"nothing was stored: try again in about {wait} s",
+            f"the build queue is full: {self.max_queue} table(s) wait for the one being built (max_build_queue "
+            f"{self.max_queue}); nothing was stored: try again in about {wait} s",
             headers={"Retry-After": str(wait)},
         )
 
