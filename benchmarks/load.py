@@ -23,10 +23,9 @@ Target (the issue), on a 2-core machine: route >= 100 req/s with p99 <= 200 ms, 
 (RSS end - start <= max(16 MiB, 5 % of start)). For mixed: zero errors, flat memory and p99 <= 200 ms. The exit
 status is 0 when every run meets its target, 1 otherwise.
 
-With ``--workers 2`` the workers share one listening socket and a keep-alive connection stays with the worker
-that accepted it: the 16 connections, opened at once, often all land on one worker (the printed "connections by
-process" shows it), so the second worker idles. ``--new-connections`` sends ``Connection: close`` so that every
-request opens a new connection and the workers share the load, at the price of a TCP handshake per request.
+With ``--workers 2`` each worker has its own SO_REUSEPORT socket (gunicorn's ``reuse_port``), so the kernel spreads
+the 16 keep-alive connections over them (the printed "connections by process" shows it). ``--new-connections``
+sends ``Connection: close`` so that every request opens a new connection, at the price of a TCP handshake each.
 
 The load generator is wrk (C, epoll; 1-2 % of a core at these rates, the "gen CPU" column, so it is not the
 bottleneck; a Python generator would take a large share of the 2 cores it shares with the server). Install it
@@ -34,10 +33,16 @@ from Debian (it is not a Python dependency of hexcot):
 
     apt-get install -y wrk
 
+Modes (``--mode``): ``standard`` (the scenarios above); ``soak``, the mixed scenario on 2 workers for 10 minutes
+(``--duration``), RSS at start, peak and end; ``chaos``, routes on 2 workers in back-to-back 1 s wrk runs for
+30 s, one worker killed with SIGKILL a third of the way in (as the OOM killer would), reporting the errors, the
+throughput before the kill and the time from the kill back to 90 % of it (docs/reliability.md).
+
 Run (from the repository root, in the project's virtualenv):
 
     python benchmarks/load.py [--duration 30] [--workers 1,2] [--clients 16] [--scenarios route,mixed]
                               [--warmup 3] [--no-profile] [--new-connections] [--json results.json]
+                              [--mode standard|soak|chaos]
 
 Every loop is bounded in count and time: the server must answer /health within --start-timeout, wrk runs for
 --duration seconds (and is killed after duration + 60 s), the query set is checked with at most 4x as many
@@ -622,6 +627,57 @@ def run_scenario(name: str, server: Server, wrk: str, queries: dict, tmp: Path, 
     return row
 
 
+def run_chaos(server: Server, wrk: str, queries: dict, tmp: Path, args) -> dict:
+    """Routes in back-to-back 1 s wrk slices for ``args.duration`` s; a third of the way in, SIGKILL one worker
+    (as the OOM killer would). Reports the errors, the throughput before the kill (median of the slices before
+    it), and the time from the kill to the first slice back at >= 90 % of it."""
+    script, out = tmp / "chaos.lua", tmp / "chaos.json"
+    write_lua(script, out, queries, (1.0, 0.0, 0.0), args.seed, close=args.new_connections)
+    if args.warmup > 0:
+        spread = tmp / "chaos-spread.lua"
+        write_lua(spread, out, queries, (1.0, 0.0, 0.0), args.seed, close=True)
+        run_wrk(wrk, server.base, spread, out, args.warmup, args.clients, args.wrk_threads)
+    slices = max(6, int(args.duration))
+    kill_at = slices // 3
+    rows, killed, t_kill = [], None, None
+    t0 = time.monotonic()
+    for i in range(slices):
+        if i == kill_at:
+            workers = sorted(p for p in process_tree(server.proc.pid) if p != server.proc.pid)
+            killed = workers[0]
+            os.kill(killed, signal.SIGKILL)
+            t_kill = time.monotonic()
+        res = run_wrk(wrk, server.base, script, out, 1, args.clients, args.wrk_threads)
+        seconds = res["duration_us"] / 1e6
+        bad = sum(v for k, v in res["statuses"].items() if not k.startswith("2"))
+        rows.append(
+            {
+                "t_s": time.monotonic() - t0,
+                "rps": res["requests"] / seconds,
+                "errors": sum(res["errors"].values()),
+                "non_2xx": bad,
+                "workers": len(process_tree(server.proc.pid)) - 1,
+            }
+        )
+        if server.proc.poll() is not None:
+            raise RuntimeError(f"the service exited after a worker was killed:\n{server.log_tail()}")
+    base = float(np.median([r["rps"] for r in rows[:kill_at]]))
+    back = next((r["t_s"] - (t_kill - t0) for r in rows[kill_at:] if r["rps"] >= 0.9 * base), None)
+    errors = sum(r["errors"] for r in rows)
+    return {
+        "scenario": "chaos",
+        "workers": server.workers,
+        "killed_pid": killed,
+        "baseline_rps": base,
+        "slices": rows,
+        "errors": errors,
+        "errors_after_kill": sum(r["errors"] for r in rows[kill_at:]),
+        "back_to_90pct_s": back,
+        "workers_at_end": rows[-1]["workers"],
+        "target_met": back is not None and rows[-1]["workers"] == server.workers,
+    }
+
+
 def print_table(rows: list[dict]) -> None:
     head = (
         f"{'scenario':8} {'wk':>2} {'requests':>8} {'req/s':>7} {'p50 ms':>7} {'p95 ms':>7} {'p99 ms':>7} "
@@ -701,7 +757,22 @@ def main(argv=None) -> int:
     p.add_argument("--wrk-threads", type=int, default=1, help="wrk threads (default 1: ample at these rates)")
     p.add_argument("--start-timeout", type=float, default=90.0, help="seconds to wait for /health (default 90)")
     p.add_argument("--json", type=Path, help="also write the results to this JSON file")
+    p.add_argument(
+        "--mode",
+        choices=("standard", "soak", "chaos"),
+        default="standard",
+        help="standard (the scenarios); soak: the mixed scenario for --duration (default 600 s) on 2 workers, "
+        "RSS at start, peak and end; chaos: routes on 2 workers in 1 s slices, one worker killed with SIGKILL a "
+        "third of the way in, errors and the time back to full throughput",
+    )
     args = p.parse_args(argv)
+    if args.mode != "standard":
+        explicit = argv if argv is not None else sys.argv[1:]
+        if not any(a.startswith("--duration") for a in explicit):
+            args.duration = 600.0 if args.mode == "soak" else 30.0
+        if not any(a.startswith("--workers") for a in explicit):
+            args.workers = [2]
+        args.scenarios = ["mixed"] if args.mode == "soak" else ["chaos"]
     if not 1 <= args.clients <= 1024 or not 1 <= args.wrk_threads <= args.clients:
         p.error("--clients must be in 1..1024 and --wrk-threads in 1..clients")
     if not 1 <= args.duration <= 3600 or not 0 <= args.warmup <= 600:
@@ -755,6 +826,22 @@ def main(argv=None) -> int:
                     f"{np.median(info['settled']):.0f} cells settled)",
                     flush=True,
                 )
+                if args.mode == "chaos":
+                    row = run_chaos(server, wrk, queries, tmp, args)
+                    rows.append(row)
+                    for r in row["slices"]:
+                        print(
+                            f"  t {r['t_s']:5.1f} s: {r['rps']:6.1f} req/s, {r['errors']} socket errors, "
+                            f"{r['non_2xx']} non-2xx, {r['workers']} workers",
+                            flush=True,
+                        )
+                    print(
+                        f"chaos: killed worker {row['killed_pid']}; baseline {row['baseline_rps']:.1f} req/s; "
+                        f"{row['errors']} errors ({row['errors_after_kill']} after the kill); back to 90 % of "
+                        f"the baseline {row['back_to_90pct_s']} s after the kill; {row['workers_at_end']} "
+                        f"workers at the end: target {'met' if row['target_met'] else 'NOT met'}"
+                    )
+                    continue
                 for name in args.scenarios:
                     row = run_scenario(name, server, wrk, queries, tmp, args)
                     row["rss_idle_mb"] = rss0
@@ -773,6 +860,10 @@ def main(argv=None) -> int:
                     if log_errors:
                         r["target_met"] = False
                         r["target_misses"].append("server log errors")
+    if args.mode == "chaos":
+        if args.json:
+            args.json.write_text(json.dumps({"meta": meta, "results": rows}, indent=2) + "\n")
+        return 0 if all(r["target_met"] for r in rows) else 1
     print()
     print_table(rows)
     if args.json:
