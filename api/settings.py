@@ -193,9 +193,10 @@ class Settings:
                     raise SettingsError(f"{var} must be a finite number > 0: {text!r}")
             elif f.name == "robot_grid":
                 try:
-                    values[f.name] = _grid(var, json.loads(text))
+                    data = json.loads(text)
                 except ValueError as exc:
                     raise SettingsError(f"{var} must be a JSON object of table axes: {exc}"[:300]) from None
+                values[f.name] = _grid(var, data)
             elif f.name == "cors_origins":
                 values[f.name] = tuple(o.strip() for o in text.split(",") if o.strip())
                 bad = [o for o in values[f.name] if not _ORIGIN.fullmatch(o)]

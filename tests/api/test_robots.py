@@ -32,6 +32,7 @@ with warnings.catch_warnings():  # starlette's TestClient warns about its httpx 
     from fastapi.testclient import TestClient
 
 from hexcot.api.app import create_app
+from hexcot.api.errors import SettingsError
 from hexcot.api.robots import table_nbytes
 from hexcot.api.settings import Settings
 from hexcot.costmodel.catalog import grid_dict, grid_from_dict
@@ -637,3 +638,23 @@ def test_kill_9_during_a_build_leaves_no_table_and_the_restart_builds_it(tmp_pat
     table = CotTable.load(data_dir / "tables" / names.pop())
     assert table.robot == RobotParams(**SCOUT) and table.inclines.size == 8
     assert (data_dir / "robots" / "crasher.json").is_file()
+
+
+def test_the_robot_settings_come_from_the_environment_and_bad_values_name_the_variable():
+    env = {
+        "HEXCOT_ROBOT_GRID": json.dumps(grid_dict(GRID)),
+        "HEXCOT_MAX_BUILD_QUEUE": "2",
+        "HEXCOT_TABLE_CACHE_BYTES": "1_000_000",
+    }
+    s = Settings.from_env(env)
+    assert s.robot_grid == GRID and s.max_build_queue == 2 and s.table_cache_bytes == 1_000_000
+    assert Settings(robot_grid=grid_dict(GRID)).robot_grid == GRID  # a dict of axes is taken too
+    for var, text in (
+        ("HEXCOT_ROBOT_GRID", "nope"),
+        ("HEXCOT_ROBOT_GRID", '{"mu": [1]}'),
+        ("HEXCOT_ROBOT_GRID", '{"speed": [1, 2]}'),
+        ("HEXCOT_MAX_BUILD_QUEUE", "0"),
+        ("HEXCOT_TABLE_CACHE_BYTES", "lots"),
+    ):
+        with pytest.raises(SettingsError, match=var):
+            Settings.from_env({var: text})
