@@ -4,7 +4,8 @@ a least-recently-used cache of loaded tables bounded by bytes. See docs/api.md (
 
 A robot's table is in one of these states (``GET /robots/{id}``, ``table.state``):
 
-``queued``    waiting for the build thread (``queue_position``, 1 next)
+``queued``    waiting for the build thread (``queue_position``, 1 next; none: next, once another process's build of
+              the data dir ends)
 ``building``  being built (``progress``: grid points ``done`` of ``total``)
 ``ready``     on disk and loadable; routes, ranges and COT queries may name the robot
 ``failed``    its last build failed (``reason``); kept on disk, so it survives a restart; POST it again to retry
@@ -422,7 +423,9 @@ class RobotRegistry:
             f"POST /robots again with the same name and params (or run `{self.catalog.rebuild_command(robot)}` "
             "with HEXCOT_CACHE_DIR set to the service's data dir)"
         )
-        if status.state == "queued":
+        if status.state == "queued" and status.position is None:
+            message = f"robot {name!r}: its COT table is next, once another worker's build of this data dir ends"
+        elif status.state == "queued":
             message = f"robot {name!r}: its COT table is queued for building (place {status.position} in the queue)"
         elif status.state == "building":
             message = f"robot {name!r}: its COT table is being built ({status.done} of {status.total} grid points)"
@@ -545,8 +548,7 @@ class RobotRegistry:
                 if self._closing or not self._queue:
                     self._thread = None
                     return
-                job = self._queue.popleft()
-                job.state, job.started = "building", time.monotonic()
+                job = self._queue.popleft()  # still "queued" (no place) while another process holds the lock
             self._run(job)
 
     def _run(self, job: _Job) -> None:
@@ -558,7 +560,9 @@ class RobotRegistry:
                 if self._disk_state(robot)[0] == "ready":  # built meanwhile (another worker, the CLI)
                     log.info("robot %r: its table was built meanwhile", robot.name)
                 else:
-                    t0 = time.monotonic()
+                    with self._lock:
+                        job.state, job.started = "building", time.monotonic()
+                    t0 = job.started
                     table = self.catalog.build(
                         robot, progress=lambda done, total: self._progress(job, done, total), executor=self.executor
                     )

@@ -487,6 +487,42 @@ def test_409_while_queued_or_building_and_429_when_the_queue_is_full(tmp_path):
         executor.shutdown()
 
 
+def test_two_workers_of_one_data_dir_build_a_table_once(tmp_path):
+    gate = threading.Event()
+    executor = GatedExecutor(gate)
+    first, second = make_app(tmp_path, executor=executor), make_app(tmp_path)
+    a, b = _client(first), _client(second)
+    try:
+        assert a.post("/robots", json={"name": "shared", "params": SCOUT}).status_code == 202
+        deadline = time.monotonic() + 30
+        while a.get("/robots/shared").json()["table"]["state"] != "building":
+            assert time.monotonic() < deadline
+            time.sleep(0.02)
+        # the other worker sees the robot (files are shared) but not the build (memory is not); asked to build it,
+        # it waits for the first one's lock instead of building alongside
+        assert b.get("/robots/shared").json()["table"] == {"state": "missing"}
+        assert b.post("/robots", json={"name": "shared", "params": SCOUT}).status_code == 202
+        time.sleep(0.5)
+        assert b.get("/robots/shared").json()["table"] == {"state": "queued"}  # next, no place: it waits
+        err = assert_error(
+            b.post("/route", json={"terrain": "switchback_hill", **ROUTE, "robot": "shared"}),
+            409,
+            "robot_not_ready",
+            "robot",
+            "queued",
+        )
+        assert "another worker" in err["message"]
+        gate.set()
+        assert wait_settled(a, "shared") == {"state": "ready"}
+        assert wait_settled(b, "shared") == {"state": "ready"}
+        assert first.state.robots.builds == 1 and second.state.robots.builds == 0  # found it built, skipped
+    finally:
+        gate.set()
+        first.state.robots.close()
+        second.state.robots.close()
+        executor.shutdown()
+
+
 def test_a_failed_build_says_why_survives_a_restart_and_is_retried_when_posted_again(tmp_path):
     gate = threading.Event()
     gate.set()
