@@ -201,7 +201,7 @@ class RobotRegistry:
         self._submit_lock = threading.Lock()
         self._queue: deque[_Job] = deque()
         self._jobs: dict[str, _Job] = {}  # key -> its queued or running build
-        self._failed: dict[str, str] = {}  # key -> reason, as written to tables/<key>.failed.json
+        self._failed: dict[str, str] = {}  # key -> reason, of failures that could not be written to disk
         self._cache: OrderedDict[str, _Cached] = OrderedDict()
         self._checked: dict[str, tuple[tuple, str, str | None]] = {}  # path -> (signature, state, reason)
         self._thread: threading.Thread | None = None
@@ -321,8 +321,8 @@ class RobotRegistry:
         return self.catalog.tables_dir / f"{key}.failed.json"
 
     def _mark_failed(self, job: _Job, reason: str) -> None:
-        with self._lock:
-            self._failed[job.key] = reason
+        """Record why a build failed in tables/<key>.failed.json (every worker reads it; in memory only if it
+        cannot be written)."""
         record = {
             "key": job.key,
             "robot": job.robot.name,
@@ -335,6 +335,8 @@ class RobotRegistry:
             atomic_write_text(self._failure_path(job.key), json.dumps(record, indent=2) + "\n")
         except OSError as exc:  # the failure is still reported by this process
             log.error("cannot record the failed build of %r: %s", job.robot.name, exc)
+            with self._lock:
+                self._failed[job.key] = reason
 
     def _clear_failure(self, key: str) -> None:
         with self._lock:
