@@ -142,6 +142,7 @@ def gunicorn_options(host: str, port: int, workers: int) -> dict:
         "child_exit": deaths.child_exit,
         "pre_fork": deaths.pre_fork,
         "post_fork": _post_fork,
+        "control_socket_disable": True,  # gunicorn 24+'s admin socket (in ~/.gunicorn): not needed, not wanted
         "preload_app": False,  # each worker builds its own app: no threads forked, no numba state shared
     }
 
@@ -157,6 +158,11 @@ def run_supervised(host: str, port: int, workers: int) -> None:
         def stop(self, graceful=True):
             self.hexcot_stopping = True  # read by _Deaths.child_exit
             super().stop(graceful)
+
+        def handle_int(self):
+            # Ctrl-C stops gracefully, as SIGTERM does: gunicorn's quick stop sends the workers SIGQUIT, which
+            # the uvicorn worker does not act on, so they would only die at the graceful timeout's SIGKILL.
+            raise StopIteration
 
     class _App(BaseApplication):
         def load_config(self):

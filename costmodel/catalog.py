@@ -69,7 +69,7 @@ class Robot:
 
 
 def check_name(name) -> str:
-    if not isinstance(name, str) or not NAME_RULE.match(name):
+    if not isinstance(name, str) or not NAME_RULE.fullmatch(name):
         raise ParameterError(f"'name' must be {NAME_TEXT}: {name!r}"[:200])
     return name
 
@@ -211,7 +211,7 @@ class RobotCatalog:
         """Every robot's name: the presets first, then the added robots in name order."""
         added = []
         if self.robots_dir.is_dir():
-            added = sorted(p.stem for p in self.robots_dir.glob("*.json") if NAME_RULE.match(p.stem))
+            added = sorted(p.stem for p in self.robots_dir.glob("*.json") if NAME_RULE.fullmatch(p.stem))
         return list(ROBOT_PRESETS) + [n for n in added if n not in ROBOT_PRESETS]
 
     def get(self, name: str) -> Robot:
@@ -219,7 +219,7 @@ class RobotCatalog:
         if name in ROBOT_PRESETS:
             p = ROBOT_PRESETS[name]
             return Robot(p.name, p.params, True, p.description, p.source)
-        if not isinstance(name, str) or not NAME_RULE.match(name):
+        if not isinstance(name, str) or not NAME_RULE.fullmatch(name):
             raise RobotNotFound(str(name)[:64], self.names())
         path = self.robots_dir / f"{name}.json"
         try:

@@ -74,7 +74,7 @@ def test_version_is_the_distributions():
 def test_costmodel_front_door_exports_resolve_and_load_lazily():
     import hexcot.costmodel as costmodel
 
-    errors = {"HexcotError", "CostModelError", "ParameterError", "TableError"}
+    errors = {"HexcotError", "CostModelError", "ParameterError", "TableError", "CatalogError", "RobotNotFound"}
     assert set(costmodel.__all__) == set(costmodel._LAZY) | errors
     for name in costmodel.__all__:
         assert getattr(costmodel, name) is not None
