@@ -23,6 +23,11 @@ ERRORS = {
         "the robot's COT table is not ready (reason: queued, building, missing, failed or corrupt; the message says "
         "how to build it), or a robot's name is taken by one with other parameters",
     ),
+    410: (
+        "terrain_corrupt",
+        "a stored terrain failed its integrity check (its file is damaged or missing): it was quarantined and is no "
+        "longer served; upload it again",
+    ),
     413: ("too_large", "the upload (or request body) exceeds max_upload_bytes"),
     422: (
         "invalid_input | out_of_terrain | no_route | bad_terrain | over_limit",
@@ -57,6 +62,26 @@ class TerrainNotFound(StoreError):
     def __init__(self, terrain_id: str):
         shown = terrain_id if len(terrain_id) <= 80 else terrain_id[:77] + "..."
         super().__init__(f"no terrain {shown!r}; GET /terrains lists them")
+        self.terrain_id = terrain_id
+
+
+class TerrainProtected(StoreError):
+    """A bundled terrain cannot be deleted."""
+
+    def __init__(self, terrain_id: str):
+        super().__init__(f"terrain {terrain_id!r} is bundled with the service; bundled terrains cannot be deleted")
+        self.terrain_id = terrain_id
+
+
+class TerrainCorrupt(StoreError):
+    """A stored terrain's file is missing or fails its SHA-256; the store has quarantined it. The message names
+    the terrain's id, never a server path (the log has the paths)."""
+
+    def __init__(self, terrain_id: str, problem: str = "fails its checksum"):
+        super().__init__(
+            f"stored terrain {terrain_id!r} is damaged (its stored file {problem}); it was quarantined and is no "
+            "longer served: upload it again"
+        )
         self.terrain_id = terrain_id
 
 
@@ -116,6 +141,8 @@ def responses(*statuses: int) -> dict:
 def from_store(exc: Exception) -> ApiError:
     if isinstance(exc, TerrainNotFound):
         return ApiError(404, "not_found", str(exc), field="terrain")
+    if isinstance(exc, TerrainCorrupt):
+        return ApiError(410, "terrain_corrupt", str(exc), field="terrain")
     if isinstance(exc, UploadError):
         status = {"too_large": 413, "storage_full": 507}.get(exc.code, 422)
         return ApiError(status, exc.code, str(exc), field=exc.field)
