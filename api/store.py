@@ -3,14 +3,27 @@ bounded, thread-safe LRU cache (used for loaded terrains and for prepared search
 
 Uploaded terrain ``<id>`` is two files in ``data_dir/terrains``: ``<id>.npz`` (written by
 :func:`planner.save_terrain`) and ``<id>.json``, a sidecar with the name, the client's file name, the upload
-time, the SHA-256 of the .npz and the terrain's summary. Both are written atomically (a temporary name in the
-same folder, then ``os.replace``), the .npz first: a terrain exists once its sidecar does. The store keeps no
-index of its own, it reads the folder, so it survives a restart and several worker processes see each other's
-uploads. Ids match :data:`ID_PATTERN`; anything else is "not found" without touching the filesystem.
+time, the SHA-256 of the .npz, the uploader (``owner``: a short id, or None) and the terrain's summary. Both are
+written atomically (a temporary name in the same folder, then ``os.replace``), the .npz first: a terrain exists
+once its sidecar does, and stops existing once its sidecar is gone (a delete removes the sidecar first). The store
+keeps no index of its own, it reads the folder, so it survives a restart and several worker processes see each
+other's uploads and deletes. Ids match :data:`ID_PATTERN`; anything else is "not found" without touching the
+filesystem.
+
+Every change of the folder that the storage cap or another worker must see as one step (an upload's check and
+commit, a delete, a quarantine) holds this store's thread lock and an exclusive ``flock`` on
+``data_dir/.terrains.lock`` (:data:`COMMIT_LOCK`), so it is one step across the worker processes of a data dir
+too. The lock file is kept beside the folder, not in it: the folder's files stay exactly terrains, sidecars and
+temporaries (all counted by :meth:`TerrainStore.usage_bytes`), and the sweep of stale temporaries can never remove
+a lock another process holds.
+
+A stored .npz that is missing or fails its SHA-256 when loaded is moved, with its sidecar, to
+``data_dir/quarantine`` (:data:`QUARANTINE_DIR`) and answered with :class:`TerrainCorrupt`.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
 import hashlib
 import json
@@ -18,11 +31,12 @@ import logging
 import os
 import re
 import secrets
+import shutil
 import tempfile
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Callable, Hashable
+from collections.abc import Callable, Hashable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, BinaryIO
@@ -41,9 +55,23 @@ from hexcot.planner import (
     save_terrain,
 )
 
-from .errors import StoreError, TerrainNotFound, UploadError
+from .errors import StoreError, TerrainCorrupt, TerrainNotFound, TerrainProtected, UploadError
 
-__all__ = ["LruCache", "StoreError", "TerrainNotFound", "TerrainRecord", "TerrainStore", "UploadError"]
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: one process per data dir, the thread lock is enough
+    fcntl = None  # type: ignore[assignment]
+
+__all__ = [
+    "LruCache",
+    "StoreError",
+    "TerrainCorrupt",
+    "TerrainNotFound",
+    "TerrainProtected",
+    "TerrainRecord",
+    "TerrainStore",
+    "UploadError",
+]
 
 log = logging.getLogger("hexcot.api")
 
@@ -81,6 +109,14 @@ UPLOAD_REQUIRED = {suffix: required for suffix, fmt in sorted(FORMATS.items()) i
 
 STALE_TEMP_SECONDS = 3600.0
 """Temporary files older than this (left by a crash) are removed when a store opens its folder."""
+
+COMMIT_LOCK = ".terrains.lock"
+"""The lock file (in ``data_dir``, beside ``terrains/``; empty) whose ``flock`` makes an upload's check and commit,
+a delete and a quarantine one step across processes."""
+QUARANTINE_DIR = "quarantine"
+"""Where (in ``data_dir``) the files of a stored terrain that fails its checksum are moved."""
+OWNER_MAX_CHARS = 128
+"""The longest ``owner`` an upload may record (a short id, e.g. a token hash's prefix)."""
 
 _SIDECAR_VERSION = 1
 _STORED_MAX_CELLS = 2**62  # our own files were checked against max_cells on upload
@@ -142,6 +178,15 @@ class LruCache:
                     self._building.pop(key, None)
         return value, False
 
+    def evict(self, match: Callable[[Any], bool]) -> int:
+        """Drop every cached value whose key ``match`` accepts (e.g. :func:`keys_of` a deleted terrain); how many
+        were dropped."""
+        with self._lock:
+            keys = [key for key in self._data if match(key)]
+            for key in keys:
+                del self._data[key]
+        return len(keys)
+
     def __len__(self) -> int:
         return len(self._data)
 
@@ -165,7 +210,8 @@ class TerrainRecord:
     """What the service says about a terrain: its id, kind, summary and (uploaded) provenance.
 
     ``version`` distinguishes the contents behind an id (``"bundled"``, or the SHA-256 of the uploaded .npz);
-    caches key on it.
+    caches key on it. ``owner`` is who uploaded it (the short id given to :meth:`TerrainStore.add`; None for the
+    bundled terrains, anonymous uploads and sidecars written before owners were recorded).
     """
 
     id: str
@@ -176,6 +222,7 @@ class TerrainRecord:
     uploaded_utc: str | None = None
     sha256: str | None = None
     size_bytes: int | None = field(default=None)
+    owner: str | None = None
 
     def to_dict(self) -> dict:
         return {
@@ -186,6 +233,7 @@ class TerrainRecord:
             "uploaded_utc": self.uploaded_utc,
             "sha256": self.sha256,
             "size_bytes": self.size_bytes,
+            "owner": self.owner,
         }
 
 
@@ -200,6 +248,21 @@ def terrain_summary(terrain: Terrain) -> dict:
         ]
     info["surface_classes"] = classes
     return info
+
+
+def keys_of(terrain_id: str) -> Callable[[Any], bool]:
+    """For :meth:`LruCache.evict`: whether a cache key is one of this terrain's (a tuple starting with its id, as
+    the loaded terrains' and the prepared graphs' keys are)."""
+    return lambda key: isinstance(key, tuple) and bool(key) and key[0] == terrain_id
+
+
+class _Damaged(Exception):
+    """A stored .npz that is missing or fails its checksum: ``problem`` for the client, ``detail`` for the log."""
+
+    def __init__(self, problem: str, detail: str):
+        super().__init__(problem)
+        self.problem = problem
+        self.detail = detail
 
 
 def _sha256(path: Path) -> str:
@@ -254,8 +317,10 @@ class TerrainStore:
     keep_loaded : How many uploaded terrains stay loaded in memory.
     bundled_dir : Where the bundled files are (default :data:`BUNDLED_DIR`).
     max_storage_bytes : The most the folder's files may take [bytes]; an upload that would pass it is refused
-        with ``storage_full`` (None: no cap). Checked under a lock of this store, so within one process the cap
-        holds exactly; several worker processes may each pass it by at most the upload they have in flight.
+        with ``storage_full`` (None: no cap). The last check and the commit (the sidecar) are one step under this
+        store's thread lock and the data dir's ``flock`` (:data:`COMMIT_LOCK`), so the cap holds exactly across
+        the threads of a process and across the worker processes (each its own store) of one data dir. Files in
+        flight (staged uploads, .npz written but not committed, other uploads' temporaries) count as used.
     """
 
     def __init__(
@@ -269,6 +334,8 @@ class TerrainStore:
     ):
         self.dir = Path(data_dir) / "terrains"
         self.dir.mkdir(parents=True, exist_ok=True)
+        self.lock_path = Path(data_dir) / COMMIT_LOCK
+        self.quarantine_dir = Path(data_dir) / QUARANTINE_DIR
         self.max_cells = max_cells
         self.max_storage_bytes = max_storage_bytes
         self._commit = threading.Lock()
@@ -276,6 +343,21 @@ class TerrainStore:
         self._bundled = LruCache(len(BUNDLED))
         self._uploaded = LruCache(keep_loaded)
         self._remove_stale_temporaries()
+
+    @contextlib.contextmanager
+    def _exclusive(self) -> Iterator[None]:
+        """Hold this store's thread lock and an exclusive ``flock`` on :data:`COMMIT_LOCK` (created if missing):
+        one change of the folder at a time, across the threads and the processes of the data dir."""
+        with self._commit:
+            if fcntl is None:  # pragma: no cover
+                yield
+                return
+            fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX)
+                yield
+            finally:
+                os.close(fd)  # releases the lock
 
     # -- lookup ------------------------------------------------------------------------------------------------
     @staticmethod
@@ -316,6 +398,7 @@ class TerrainStore:
 
     @staticmethod
     def _record(data: dict) -> TerrainRecord:
+        owner = data.get("owner")  # absent from sidecars written before owners were recorded
         return TerrainRecord(
             data["id"],
             "uploaded",
@@ -325,6 +408,7 @@ class TerrainStore:
             data.get("uploaded_utc"),
             data["sha256"],
             data.get("size_bytes"),
+            owner if isinstance(owner, str) else None,
         )
 
     def record(self, terrain_id: str) -> TerrainRecord:
@@ -341,7 +425,8 @@ class TerrainStore:
     def terrain(self, terrain_id: str) -> tuple[Terrain, TerrainRecord]:
         """The loaded terrain and its record; TerrainNotFound for an unknown or invalid id.
 
-        An uploaded terrain's .npz is checked against the SHA-256 in its sidecar when it is loaded.
+        An uploaded terrain's .npz is checked against the SHA-256 in its sidecar when it is loaded. One that is
+        missing or fails it is quarantined (:meth:`_quarantine`) and raises TerrainCorrupt naming the id.
         """
         if not self.valid_id(terrain_id):
             raise TerrainNotFound(str(terrain_id))
@@ -349,20 +434,66 @@ class TerrainStore:
             return self._load_bundled(terrain_id)
         data = self._sidecar(terrain_id)
         if data is None:
+            self._uploaded.evict(keys_of(terrain_id))  # deleted, perhaps by another worker
             raise TerrainNotFound(terrain_id)
         record = self._record(data)
         path = self.dir / f"{terrain_id}.npz"
 
         def build():
-            if not path.is_file():
-                raise RuntimeError(f"stored terrain {path} is missing")
-            digest = _sha256(path)
-            if digest != record.sha256:
-                raise RuntimeError(f"stored terrain {path} fails its checksum ({digest} != {record.sha256})")
-            return load_terrain(path, max_cells=_STORED_MAX_CELLS)
+            try:
+                digest = _sha256(path)
+                if digest != record.sha256:
+                    raise _Damaged("fails its checksum", f"SHA-256 {digest}, the sidecar says {record.sha256}")
+                return load_terrain(path, max_cells=_STORED_MAX_CELLS)
+            except FileNotFoundError:
+                raise _Damaged("is missing", "no such file") from None
 
-        terrain, _ = self._uploaded.get_or_build((terrain_id, record.version), build)
+        try:
+            terrain, _ = self._uploaded.get_or_build((terrain_id, record.version), build)
+        except _Damaged as exc:
+            raise self._quarantine(record, exc) from None
         return terrain, record
+
+    def _quarantine(self, record: TerrainRecord, damage: _Damaged) -> StoreError:
+        """Move both files of a stored terrain whose .npz is missing or fails its checksum to
+        :data:`QUARANTINE_DIR`, the sidecar first, and return the error to raise: TerrainCorrupt, or
+        TerrainNotFound when the terrain was deleted (or quarantined by another worker) meanwhile. The log names
+        the paths; the error names the id only."""
+        tid = record.id
+        with self._exclusive():
+            data = self._sidecar(tid)
+            if data is None or data.get("sha256") != record.sha256:
+                return TerrainNotFound(tid)  # its files are gone or are another terrain's: nothing of ours to move
+            self.quarantine_dir.mkdir(parents=True, exist_ok=True)
+            stamp = _dt.datetime.now(_dt.UTC).strftime("%Y%m%dT%H%M%S.%fZ")
+            moved = []
+            for src in (self.dir / f"{tid}.json", self.dir / f"{tid}.npz"):  # the sidecar first: it stops existing
+                dst = self.quarantine_dir / src.name
+                n = 0
+                while dst.exists():
+                    n += 1
+                    dst = self.quarantine_dir / (f"{src.name}.{stamp}" + (f".{n}" if n > 1 else ""))
+                try:
+                    shutil.move(src, dst)
+                    moved.append(str(dst))
+                except FileNotFoundError:  # the .npz that "is missing"
+                    pass
+                except OSError:
+                    log.exception("cannot move %s to %s; removing it", src, dst)
+                    with contextlib.suppress(OSError):
+                        src.unlink()
+            _fsync(self.dir, directory=True)
+            _fsync(self.quarantine_dir, directory=True)
+        self._uploaded.evict(keys_of(tid))
+        log.error(
+            "stored terrain %r: %s %s (%s); quarantined: moved to %s",
+            tid,
+            self.dir / f"{tid}.npz",
+            damage.problem,
+            damage.detail,
+            ", ".join(moved) or "(nothing left to move)",
+        )
+        return TerrainCorrupt(tid, damage.problem)
 
     def records(self) -> list[TerrainRecord]:
         """Every terrain: the bundled ones (in :data:`BUNDLED` order), then the uploaded ones, oldest first."""
@@ -387,6 +518,35 @@ class TerrainStore:
             if self.valid_id(p.stem) and p.stem not in BUNDLED and (self.dir / f"{p.stem}.npz").is_file()
         )
         return {"bundled": bundled, "uploaded": uploaded}
+
+    def delete(self, terrain_id: str) -> TerrainRecord:
+        """Delete an uploaded terrain and return its record (so the caller can drop what it cached for it).
+
+        TerrainNotFound for an unknown or invalid id (also for the second of two deletes of one id), and
+        TerrainProtected for a bundled one. Under the commit lock (:meth:`_exclusive`, so as one step for every
+        thread and worker process): the sidecar is removed first, so the terrain stops existing at once for every
+        worker, then the .npz, and the folder is flushed; the freed bytes count for the storage cap at once. The
+        terrain is dropped from this store's loaded terrains (other workers drop theirs when next asked for it).
+        """
+        if not self.valid_id(terrain_id):
+            raise TerrainNotFound(str(terrain_id))
+        if terrain_id in BUNDLED:
+            raise TerrainProtected(terrain_id)
+        with self._exclusive():
+            data = self._sidecar(terrain_id)
+            if data is None:
+                raise TerrainNotFound(terrain_id)
+            record = self._record(data)
+            try:
+                (self.dir / f"{terrain_id}.json").unlink()
+            except FileNotFoundError:
+                raise TerrainNotFound(terrain_id) from None
+            with contextlib.suppress(FileNotFoundError):
+                (self.dir / f"{terrain_id}.npz").unlink()
+            _fsync(self.dir, directory=True)
+        self._uploaded.evict(keys_of(terrain_id))
+        log.info("deleted terrain %r (owner %s)", terrain_id, record.owner)
+        return record
 
     def usage_bytes(self, *, exclude: tuple[Path, ...] = ()) -> int:
         """Bytes the folder's files take (terrains, sidecars and temporaries), except ``exclude``."""
@@ -429,15 +589,21 @@ class TerrainStore:
         name: str | None = None,
         max_bytes: int,
         check: Callable[[Terrain], None] | None = None,
+        owner: str | None = None,
     ) -> TerrainRecord:
         """Store an uploaded terrain file and return its record.
 
         ``fileobj`` is copied to a temporary file in the store's folder (refused with ``too_large`` past
         ``max_bytes``), parsed by :func:`planner.load_terrain` with ``options`` (the format from the suffix of
         ``filename``), checked by ``check`` (which raises UploadError), saved as .npz and described by its
-        sidecar. Raises UploadError; whatever happens, no temporary file is left behind, and a refused upload
-        leaves nothing at all.
+        sidecar, which records ``owner`` (who uploaded it: a short id such as a token hash's prefix, at most
+        :data:`OWNER_MAX_CHARS` printable characters; None for anonymous). Raises UploadError; whatever happens,
+        no temporary file is left behind, and a refused upload leaves nothing at all.
         """
+        if owner is not None and not (
+            isinstance(owner, str) and 0 < len(owner) <= OWNER_MAX_CHARS and owner.isprintable()
+        ):
+            raise StoreError(f"'owner' must be None or 1-{OWNER_MAX_CHARS} printable characters: {owner!r:.100}")
         filename = clean_filename(filename)
         suffix = Path(filename).suffix.lower()
         if suffix not in UPLOAD_SUFFIXES:
@@ -484,14 +650,16 @@ class TerrainStore:
                 ) from None
             if check is not None:
                 check(terrain)
-            return self._save(terrain, filename, size, staged=tmp)
+            return self._save(terrain, filename, size, staged=tmp, owner=owner)
         finally:
             try:
                 tmp.unlink()
             except FileNotFoundError:
                 pass
 
-    def _save(self, terrain: Terrain, filename: str, size: int, staged: Path | None = None) -> TerrainRecord:
+    def _save(
+        self, terrain: Terrain, filename: str, size: int, staged: Path | None = None, owner: str | None = None
+    ) -> TerrainRecord:
         tid = self._new_id(terrain.name or Path(filename).stem)
         npz = self.dir / f"{tid}.npz"
         sidecar = self.dir / f"{tid}.json"
@@ -506,9 +674,10 @@ class TerrainStore:
                 "size_bytes": size,
                 "uploaded_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds"),
                 "sha256": _sha256(npz),
+                "owner": owner,
                 "info": terrain_summary(terrain),
             }
-            with self._commit:  # the storage cap is checked and the terrain committed as one step
+            with self._exclusive():  # the cap is checked and the terrain committed as one step, across processes
                 if self.max_storage_bytes is not None:
                     # the staged upload is removed next; the sidecar is counted at its size
                     used = self.usage_bytes(exclude=(staged,) if staged is not None else ())

@@ -673,7 +673,7 @@ def test_forced_errors_carry_no_trace_or_path(tmp_path, monkeypatch):
         client.get("/terrains/" + "a" * 300),
         client.delete("/terrains"),
     ):
-        assert r.status_code in (404, 405, 422, 500), r.text
+        assert r.status_code in (404, 405, 410, 422, 500), r.text  # 410: the damaged .npz is quarantined
         assert set(r.json()) == {"error"}
         assert_clean(r)
         assert str(tmp_path) not in r.text and "secret" not in r.text
