@@ -4,6 +4,9 @@ Chromium (playwright's sync API) against a real ``hexcot serve`` on a free loopb
 The browser tests need Chromium and the playwright package. Without them they are skipped with a message saying
 how to get them, except when the ``CI`` variable is set: there a missing piece fails them (``.ci/run`` installs
 both). ``HEXCOT_WEB_FIGURE=docs/figures/web.png`` also saves the 1280 x 800 route screenshot of the README there.
+
+The page runs under the service's Content-Security-Policy (no eval): a ``wait_for_function`` predicate is given as a
+function, which playwright calls, never as an expression, which it would evaluate in the page each time it polls.
 """
 
 from __future__ import annotations
@@ -209,7 +212,9 @@ def page(browser, server):
     tab.on("console", lambda msg: problems.append(f"console {msg.type}: {msg.text}") if msg.type == "error" else None)
     tab.set_default_timeout(WAIT_MS)
     tab.goto(f"{server}/")
-    tab.wait_for_function("window.hexcot && window.hexcot.state.terrain && document.body.dataset.state === 'ready'")
+    tab.wait_for_function(
+        "() => window.hexcot && window.hexcot.state.terrain && document.body.dataset.state === 'ready'"
+    )
     yield tab
     tab.close()
     # the no-route and invalid-input answers are 422s, which Chromium logs as failed resources: not our errors
@@ -223,7 +228,9 @@ def _settled(tab) -> int:
 
 def _wait(tab, seq: int) -> str:
     """Wait until the page has finished an action begun after ``seq`` actions; its state ('ready' or 'error')."""
-    tab.wait_for_function(f"Number(document.body.dataset.seq) > {seq} && document.body.dataset.state !== 'busy'")
+    tab.wait_for_function(
+        "seq => Number(document.body.dataset.seq) > seq && document.body.dataset.state !== 'busy'", arg=seq
+    )
     return tab.get_attribute("body", "data-state")
 
 
@@ -372,7 +379,7 @@ def test_no_route_and_bad_input_are_readable_messages(page, server, tmp_path):
     page.set_input_files("#upload-file", str(upload))
     page.fill("#upload-form input[name='cell_size']", "0.05")
     assert _act(page, lambda: page.click("#upload-button")) == "ready"
-    page.wait_for_function("window.hexcot.state.terrain.id.startsWith('walled-')")
+    page.wait_for_function("() => window.hexcot.state.terrain.id.startsWith('walled-')")
     terrain_id = page.evaluate("window.hexcot.state.terrain.id")
     assert page.get_attribute("#message", "data-code") == "uploaded"
 
@@ -471,7 +478,7 @@ def test_a_robot_is_added_built_and_planned_for_from_the_page(page, server, tmp_
     )
     page.fill("#robot-name", "")
     page.set_input_files("#robot-file", str(robot_file))
-    page.wait_for_function("document.getElementById('robot-params').value.includes('0.045')")
+    page.wait_for_function("() => document.getElementById('robot-params').value.includes('0.045')")
     page.evaluate(
         """() => { window.buildStates = [];
         new MutationObserver(() => window.buildStates.push(document.getElementById('robot-status').dataset.state))
