@@ -1,6 +1,9 @@
 // hexcot's web page: pick a terrain and a robot, click a start and a goal (or a start in range mode), and see what
 // the service answers (POST /route, POST /range) drawn over the terrain's hillshade; add a robot (POST /robots)
-// and follow its table's build (GET /robots/{id}). Only this service's own endpoints are called. For tests and for the curious, the last request bodies are kept in data-request
+// and follow its table's build (GET /robots/{id}). Only this service's own endpoints are called, each with the
+// access token pasted under "Access token" (Authorization: Bearer; kept in sessionStorage for this tab) when one
+// is set. Nothing here is inline in the HTML: the service's Content-Security-Policy allows scripts and styles from
+// its own files only. For tests and for the curious, the last request bodies are kept in data-request
 // attributes and every total shown carries its exact value in data-value; <body data-state data-seq> tells
 // when the page is busy and counts finished actions.
 
@@ -29,6 +32,11 @@ const TITLES = {
   too_large: "Too large",
   over_limit: "Over the limit",
   robot_not_ready: "Robot not ready",
+  unauthorized: "Access token needed",
+  forbidden: "Not allowed",
+  rate_limited: "Too many requests",
+  storage_full: "Storage full",
+  terrain_corrupt: "Terrain damaged",
   name_taken: "Name taken",
   queue_full: "Build queue full",
   internal: "Server error",
@@ -43,29 +51,86 @@ const REASONS = {
   goal_impassable: "the goal is on an impassable cell",
 };
 
-async function api(path, { method = "GET", json = undefined, form = undefined } = {}) {
-  let response;
+// ---- the access token: sessionStorage "hexcot.token" (this tab only; /static/docs.js reads it too) ----------
+
+const TOKEN_KEY = "hexcot.token";
+
+function storedToken() {
   try {
-    response = await fetch(path, {
-      method,
-      headers: json === undefined ? {} : { "content-type": "application/json" },
-      body: form !== undefined ? form : json === undefined ? undefined : JSON.stringify(json),
-    });
+    return window.sessionStorage.getItem(TOKEN_KEY) || "";
+  } catch (err) {
+    return "";  // storage disabled: no token
+  }
+}
+
+function storeToken(token) {
+  try {
+    if (token) window.sessionStorage.setItem(TOKEN_KEY, token);
+    else window.sessionStorage.removeItem(TOKEN_KEY);
+  } catch (err) {
+    // storage disabled: the token is not kept
+  }
+}
+
+// The headers of every request: the token's Authorization when one is set, and `extra`.
+function headersWith(extra = {}) {
+  const token = storedToken();
+  return token ? { ...extra, authorization: `Bearer ${token}` } : { ...extra };
+}
+
+// ---- the API ------------------------------------------------------------------------------------------------
+
+async function send(path, init = {}) {
+  try {
+    return await fetch(path, { ...init, headers: headersWith(init.headers) });
   } catch (err) {
     throw new ApiProblem("network", "the service did not answer (is `hexcot serve` still running?)");
   }
+}
+
+function problemOf(response, data) {
+  const e = data && data.error ? data.error : { code: `http_${response.status}`, message: `HTTP ${response.status}` };
+  return new ApiProblem(e.code, e.message, { reason: e.reason, field: e.field, status: response.status });
+}
+
+async function api(path, { method = "GET", json = undefined, form = undefined } = {}) {
+  const response = await send(path, {
+    method,
+    headers: json === undefined ? {} : { "content-type": "application/json" },
+    body: form !== undefined ? form : json === undefined ? undefined : JSON.stringify(json),
+  });
   let data = null;
   try {
     data = await response.json();
   } catch (err) {
     data = null;
   }
-  if (!response.ok) {
-    const e = data && data.error ? data.error : { code: `http_${response.status}`, message: `HTTP ${response.status}` };
-    throw new ApiProblem(e.code, e.message, { reason: e.reason, field: e.field, status: response.status });
-  }
+  if (!response.ok) throw problemOf(response, data);
   if (data === null) throw new ApiProblem("internal", `${path}: the answer is not JSON`);
   return data;
+}
+
+// An image of the service, fetched like any request (so with the token) and decoded from its bytes.
+async function apiImage(path) {
+  const response = await send(path);
+  if (!response.ok) {
+    let data = null;
+    try {
+      data = await response.json();
+    } catch (err) {
+      data = null;
+    }
+    throw problemOf(response, data);
+  }
+  const url = URL.createObjectURL(await response.blob());
+  const image = new Image();
+  image.src = url;
+  try {
+    await image.decode();
+  } finally {
+    URL.revokeObjectURL(url);  // decoded: the image keeps its pixels
+  }
+  return image;
 }
 
 // ---- state ------------------------------------------------------------------------------------------------
@@ -136,7 +201,12 @@ function showProblem(err, what = "") {
   }
   let title = TITLES[err.code] || `Error (${err.code})`;
   if (err.code === "no_route" && REASONS[err.reason]) title += `: ${REASONS[err.reason]}.`;
-  showMessage("error", title, `${what}${err.message}`, err.code);
+  let text = `${what}${err.message}`;
+  if (err.status === 401 || err.status === 403) {
+    $("access").open = true;  // where a token is pasted
+    if (err.status === 401) text += storedToken() ? " (check the access token above)" : " (paste one under Access token)";
+  }
+  showMessage("error", title, text, err.code);
 }
 
 // ---- the query from the form --------------------------------------------------------------------------------
@@ -270,9 +340,7 @@ async function loadTerrain(id) {
   try {
     const [terrain, shade] = await Promise.all([api(`/terrains/${encodeURIComponent(id)}`),
       api(`/terrains/${encodeURIComponent(id)}/hillshade.json`)]);
-    const image = new Image();
-    image.src = shade.png_url;
-    await image.decode();
+    const image = await apiImage(shade.png_url);
     if (seq !== state.seq) return;
     Object.assign(state, { terrain, shade, start: null, goal: null, route: null, routeKey: null, ranges: null,
                            rangeKey: null });
@@ -713,7 +781,40 @@ function download(name, text, type) {
   setTimeout(() => URL.revokeObjectURL(url), 1000);
 }
 
+function showTokenState() {
+  const set = storedToken() !== "";
+  const badge = $("token-state");
+  badge.dataset.state = set ? "set" : "none";
+  badge.textContent = set ? "set" : "none";
+}
+
+// A new token (or none), given with Use (or Enter) or Forget: kept for the tab, and what failed asked again.
+function useToken(token) {
+  storeToken(token.trim());
+  $("token").value = storedToken();
+  showTokenState();
+  clearMessage();
+  Object.assign(state, { routeKey: null, rangeKey: null });
+  if (!state.terrain) return load();
+  return Promise.all([loadRobots(state.robot), refresh()]).catch((err) => showProblem(err, "GET /robots: "));
+}
+
+function wireToken() {
+  $("token").value = storedToken();
+  showTokenState();
+  $("token-form").addEventListener("submit", (event) => {
+    event.preventDefault();
+    useToken($("token").value);
+  });
+  $("token").addEventListener("input", () => {  // kept as typed: the next request sends it
+    storeToken($("token").value.trim());
+    showTokenState();
+  });
+  $("token-forget").addEventListener("click", () => useToken(""));
+}
+
 function wire() {
+  wireToken();
   $("map").addEventListener("click", onMapClick);
   $("map").addEventListener("mousemove", onMapMove);
   $("map").addEventListener("mouseleave", () => { $("readout").textContent = ""; });
@@ -770,9 +871,8 @@ function wire() {
   new ResizeObserver(() => drawProfile($("profile"), state.route)).observe($("profile").parentElement);
 }
 
-async function main() {
-  wire();
-  render();
+// The lists the page needs (surfaces, robots), then the first terrain.
+async function load() {
   const seq = begin();
   let ok = false;
   try {
@@ -791,6 +891,12 @@ async function main() {
     showProblem(err, "GET /terrains: ");
     document.body.dataset.state = "error";
   }
+}
+
+function main() {
+  wire();
+  render();
+  return load();
 }
 
 // For tests and the console: map coordinates [m] <-> page points.
