@@ -245,6 +245,7 @@ def test_the_docs_assets_and_pages_ship():
             assert any(fnmatch.fnmatch(path.name, p) for p in patterns), path.name
     for name in ("swagger-ui-bundle.js", "swagger-ui.css", "redoc.standalone.js", "favicon.png"):
         assert (security.ASSETS_DIR / name).is_file(), name
+    assert f"`{security.CSP}`" in (ROOT / "docs" / "api.md").read_text(encoding="utf-8")  # documented as sent
 
 
 # --------------------------------------------------------------------------------------------------------------
