@@ -92,7 +92,7 @@ def page() -> FileResponse:
             "description": "the hillshade, one pixel per cell (or per `stride` cells; see hillshade.json), north up",
         },
         304: {"description": "not modified (If-None-Match matched the ETag)"},
-        **responses(404, 422, 500),
+        **responses(404, 410, 422, 500),
     },
 )
 def hillshade_png(terrain_id: str, request: Request, store: StoreDep) -> Response:
@@ -105,7 +105,9 @@ def hillshade_png(terrain_id: str, request: Request, store: StoreDep) -> Respons
     return Response(png, media_type="image/png", headers=headers)
 
 
-@router.get("/terrains/{terrain_id}/hillshade.json", response_model=HillshadeOut, responses=responses(404, 422, 500))
+@router.get(
+    "/terrains/{terrain_id}/hillshade.json", response_model=HillshadeOut, responses=responses(404, 410, 422, 500)
+)
 def hillshade_json(terrain_id: str, request: Request, store: StoreDep) -> dict:
     """Where the hillshade lies in map coordinates [m] (to turn clicks into points), its size and stride, and its
     height colour ramp."""

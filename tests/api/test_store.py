@@ -380,6 +380,8 @@ def test_a_corrupt_uploaded_terrain_is_410_terrain_corrupt_over_http(tmp_path):
         assert client.get(f"/terrains/{tid}").status_code == 404
         assert (tmp_path / QUARANTINE_DIR / f"{tid}.npz").is_file()
     assert not {t["id"] for t in client.get("/terrains").json()["data"]} & set(ids)
+    paths = client.get("/openapi.json").json()["paths"]
+    assert "410" in paths["/terrains/{terrain_id}/hillshade.png"]["get"]["responses"]
 
 
 def test_evicting_a_terrains_keys_from_a_cache_keeps_the_others():

@@ -146,7 +146,7 @@ def test_hillshade_errors_are_the_standard_ones(client):
     for path in ("/terrains/{terrain_id}/hillshade.png", "/terrains/{terrain_id}/hillshade.json"):
         responses = spec[path]["get"]["responses"]
         # as GET /terrains/{terrain_id}: FastAPI lists a 422 for any route with a parameter; ours has the error model
-        assert {"404", "422", "500"} <= set(responses) <= {"200", "304", "404", "422", "500"}
+        assert {"404", "410", "422", "500"} <= set(responses) <= {"200", "304", "404", "410", "422", "500"}
         for code in ("404", "422", "500"):
             assert responses[code]["content"]["application/json"]["schema"]["$ref"].endswith("/ErrorResponse")
     assert "image/png" in spec["/terrains/{terrain_id}/hillshade.png"]["get"]["responses"]["200"]["content"]
