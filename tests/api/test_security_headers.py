@@ -104,7 +104,7 @@ def test_every_response_carries_the_security_headers(client, path):
         assert "javascript" in r.headers["content-type"], path
     elif path.endswith(".css"):
         assert r.headers["content-type"].startswith("text/css"), path
-    assert_secure(client.head(path) if path != "/docs" else client.get(path))
+    assert_secure(client.head(path))
 
 
 def test_errors_carry_them_too_and_say_nothing_of_the_server(client):
