@@ -12,7 +12,7 @@ import logging
 import threading
 from collections.abc import AsyncIterator
 
-from fastapi import FastAPI, Request
+from fastapi import Depends, FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import JSONResponse
@@ -24,8 +24,10 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from hexcot.costmodel.catalog import RobotCatalog
 from hexcot.costmodel.table import CotTable
 
+from . import security
+from .access import limiters_of, policy_of, require
 from .budget import measured_settle_rate
-from .errors import ERRORS, ApiError, validation_error
+from .errors import ERRORS, ApiError, responses, validation_error
 from .robots import RobotRegistry, bundled_for
 from .routes import catalog, cot, health, plan, terrains, web
 from .settings import Settings
@@ -248,6 +250,8 @@ def create_app(settings: Settings | None = None, *, executor=None) -> FastAPI:
         summary="energy-aware route planning for small hexapods",
         description=DESCRIPTION,
         lifespan=_lifespan(robots),
+        docs_url=None,  # /docs and /redoc come from api/security.py: no CDN, no inline script (the CSP)
+        redoc_url=None,
     )
     app.state.settings = settings
     app.state.table = table
@@ -272,12 +276,16 @@ def create_app(settings: Settings | None = None, *, executor=None) -> FastAPI:
             CORSMiddleware,
             allow_origins=list(settings.cors_origins),
             allow_methods=["GET", "POST"],
-            allow_headers=["content-type"],
+            allow_headers=["content-type", "authorization"],
             allow_credentials=False,
             max_age=600,
         )
-    for module in (health, catalog, cot, terrains, plan):
-        app.include_router(module.router)
+    app.state.access = policy_of(settings)  # SettingsError (a bad token file) stops the start-up, naming the line
+    app.state.limiters = limiters_of(settings)
+    app.include_router(health.router)  # public: probes need no token
+    for module in (catalog, cot, terrains, plan):  # every one needs the read role (open without a token file)
+        app.include_router(module.router, dependencies=[Depends(require("read"))], responses=responses(401, 403))
     app.include_router(web.router)
     app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")
+    security.install(app)
     return app

@@ -42,6 +42,11 @@ class Principal:
         return self.role is not None and ROLES.index(self.role) >= ROLES.index(role)
 
     @property
+    def owner_id(self) -> str | None:
+        """What a terrain's or robot's owner is recorded as: the token's id, None for an anonymous client."""
+        return self.id if self.id != "anonymous" else None
+
+    @property
     def limit_key(self) -> str:
         """The rate limits' client: the token, else the address."""
         return f"token:{self.id}" if self.role is not None and self.id != "anonymous" else f"addr:{self.client}"

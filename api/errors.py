@@ -16,6 +16,17 @@ from hexcot.planner import BudgetError, ImpassableError, NoRouteError, OutOfTerr
 from .schemas import ErrorResponse
 
 ERRORS = {
+    401: (
+        "unauthorized",
+        "the service has a token file and the request sent no token, or a malformed or unknown one "
+        "(send 'Authorization: Bearer <token>'); WWW-Authenticate says so",
+    ),
+    403: (
+        "forbidden",
+        "the token's role may not do this (reads need 'read', writes 'write', deleting another client's upload "
+        "'admin'), writes are off for anonymous clients (the service listens beyond loopback without a token "
+        "file), or the terrain or robot is bundled and cannot be deleted",
+    ),
     404: ("not_found", "unknown terrain id, robot id or endpoint"),
     405: ("method_not_allowed", "the endpoint does not take this method"),
     409: (
@@ -35,7 +46,12 @@ ERRORS = {
         "robot that cannot walk on level ground), a point outside the terrain, no route (with the reason), an "
         "unreadable or unsupported terrain file, or a query over the per-query search limit",
     ),
-    429: ("queue_full", "the robot-table build queue is full (max_build_queue); retry after Retry-After seconds"),
+    429: (
+        "queue_full | rate_limited",
+        "the robot-table build queue is full (max_build_queue), or this client sent more route/range queries, "
+        "uploads or robot builds than its rate limit (reason: queries, uploads or builds); retry after "
+        "Retry-After seconds",
+    ),
     500: ("internal", "an unexpected server error (no details are given)"),
     507: ("storage_full", "storing the upload would pass max_storage_bytes (the stored terrains' disk cap)"),
 }
@@ -143,6 +159,8 @@ def from_store(exc: Exception) -> ApiError:
         return ApiError(404, "not_found", str(exc), field="terrain")
     if isinstance(exc, TerrainCorrupt):
         return ApiError(410, "terrain_corrupt", str(exc), field="terrain")
+    if isinstance(exc, TerrainProtected):
+        return ApiError(403, "forbidden", str(exc), field="terrain")
     if isinstance(exc, UploadError):
         status = {"too_large": 413, "storage_full": 507}.get(exc.code, 422)
         return ApiError(status, exc.code, str(exc), field=exc.field)

@@ -37,7 +37,7 @@ import threading
 import time
 import weakref
 from collections import OrderedDict, deque
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -442,7 +442,14 @@ class RobotRegistry:
         return ApiError(409, "robot_not_ready", message, field="robot", reason=status.state)
 
     # -- adding and building ---------------------------------------------------------------------------------------
-    def submit(self, name: str, params: RobotParams, description: str = "") -> tuple[Robot, TableStatus]:
+    def submit(
+        self,
+        name: str,
+        params: RobotParams,
+        description: str = "",
+        owner: str | None = None,
+        gate: Callable[[], None] | None = None,
+    ) -> tuple[Robot, TableStatus]:
         """Store a robot and queue its table's build unless it is ready, queued or building (a missing, failed or
         corrupt table is built again). 409 ``name_taken``, 422 ``cannot_walk``, 429 ``queue_full`` (then nothing
         is stored)."""
@@ -462,7 +469,9 @@ class RobotRegistry:
                     full = len(self._queue) >= self.max_queue
                 if full:
                     raise self._queue_full()
-            robot = have or self._add(name, params, description)
+                if gate is not None:  # a build will be queued: the client's build rate limit (nothing stored if not)
+                    gate()
+            robot = have or self._add(name, params, description, owner)
             if status.state in ("ready", "queued", "building"):
                 return robot, status
             return robot, self._enqueue(robot)
@@ -478,15 +487,33 @@ class RobotRegistry:
                 (self.catalog.robots_dir / f"{name}.json").unlink()
             return None
 
-    def _add(self, name: str, params: RobotParams, description: str) -> Robot:
+    def _add(self, name: str, params: RobotParams, description: str, owner: str | None = None) -> Robot:
         try:
-            return self.catalog.add(name, params, description=description)
+            return self.catalog.add(name, params, description=description, owner=owner)
         except CatalogError as exc:
             if exc.reason == "cannot_walk":
                 raise ApiError(422, "invalid_input", f"'params': {exc}", field="params", reason="cannot_walk") from None
             if exc.reason == "name_taken":
                 raise ApiError(409, "name_taken", str(exc), field="name") from None
             raise
+
+    def delete(self, name: str, who_id: str | None, admin: bool) -> Robot:
+        """Delete an added robot (its owner, or an admin): 404 unknown, 403 a preset or someone else's, 409 while
+        its table is queued or building. Its table goes too unless another robot shares it."""
+        robot = self.robot(name)
+        if robot.preset:
+            raise ApiError(403, "forbidden", f"{name!r} is a preset and cannot be deleted", field="robot")
+        if not admin and robot.owner != who_id:
+            raise ApiError(403, "forbidden", f"robot {name!r} was added by another client; an admin may delete it")
+        status = self.status(robot)
+        if status.state in ("queued", "building"):
+            raise ApiError(409, "robot_not_ready", f"robot {name!r} is {status.state}; delete it when it is done",
+                           reason=status.state)  # fmt: skip
+        with self._submit_lock:  # (a cached table is keyed by its file's signature: a deleted file is not served)
+            try:
+                return self.catalog.remove(name)
+            except CatalogError:
+                raise ApiError(404, "not_found", f"no robot {name!r}", field="robot") from None
 
     def _queue_full(self) -> ApiError:
         wait = self._retry_after()

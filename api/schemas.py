@@ -391,11 +391,11 @@ class Health(BaseModel):
     )
     table_cache: TableCacheStats = Field(description="the robots' COT tables in memory and the build queue")
     terrains: dict[str, int] = Field(description="how many terrains there are of each kind")
-    limits: dict[str, int | float] = Field(
+    limits: dict[str, int | float | dict[str, str]] = Field(
         description="max_upload_bytes, max_cells, max_settled, "
         "max_raster_cells, graph_cache_size, max_concurrent_queries, "
         "max_storage_bytes, time_budget_s [s], max_build_queue, table_cache_bytes, settle_rate_cells_per_s (what "
-        "the time budget is converted to cells with)"
+        "the time budget is converted to cells with), rate_limits_per_client (queries, uploads, builds)"
     )
 
 
@@ -532,6 +532,11 @@ class TerrainOut(BaseModel):
     uploaded_utc: str | None
     sha256: str | None = Field(description="uploaded: SHA-256 of the stored .npz")
     size_bytes: int | None = Field(description="uploaded: size of the file as uploaded [bytes]")
+    owner: str | None = Field(
+        default=None,
+        description="uploaded with a token: the uploader's id (its token hash's first 16 hex digits), who may "
+        "delete it (and any admin); null for bundled terrains and anonymous uploads",
+    )
 
 
 class TerrainsOut(BaseModel):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import os
 import socket
+import sys
 from pathlib import Path
 
 from hexcot.costmodel.errors import TableError
@@ -21,7 +22,14 @@ from .errors import SettingsError
 from .settings import ENV, Settings
 
 
-def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1, data_dir=None) -> None:
+def serve(
+    host: str = "127.0.0.1",
+    port: int = 8000,
+    workers: int = 1,
+    data_dir=None,
+    token_file=None,
+    allow_anonymous_writes: bool = False,
+) -> None:
     """Run the service until interrupted.
 
     Parameters
@@ -32,6 +40,10 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1, data_dir=
         the data dir); a worker that dies is replaced.
     data_dir : Where uploaded terrains are kept (default $HEXCOT_DATA_DIR, else settings.default_data_dir()).
         Passed to the workers through the HEXCOT_DATA_DIR environment variable.
+    token_file : Bearer tokens and their roles (``ROLE sha256:HEX`` lines, :mod:`hexcot.api.auth`); default
+        $HEXCOT_TOKEN_FILE. With one, every request but /health, the page and the docs needs a token.
+    allow_anonymous_writes : Without a token file, let anonymous clients write even when ``host`` is not a
+        loopback address (by default they may only on loopback; elsewhere writes answer 403).
 
     Raises
     ------
@@ -46,6 +58,27 @@ def serve(host: str = "127.0.0.1", port: int = 8000, workers: int = 1, data_dir=
         raise SystemExit(f"'host' must be a host name or address: {host!r}")
     if data_dir is not None:
         os.environ[ENV["data_dir"]] = str(Path(data_dir).expanduser().resolve())
+    if token_file is not None:
+        os.environ[ENV["token_file"]] = str(Path(token_file).expanduser().resolve())
+    if os.environ.get(ENV["token_file"]):
+        from .auth import TokenFile
+
+        try:
+            TokenFile.load(os.environ[ENV["token_file"]])  # fail here, with the line, not in every worker
+        except SettingsError as exc:
+            raise SystemExit(f"cannot start: {exc}") from None
+        os.environ[ENV["anonymous_writes"]] = "0"
+    else:
+        from .auth import is_loopback
+
+        open_writes = allow_anonymous_writes or is_loopback(host)
+        os.environ[ENV["anonymous_writes"]] = "1" if open_writes else "0"
+        if not open_writes:
+            print(
+                f"hexcot serve: listening on {host} without a token file: reads are open, writes are off (403); "
+                "give --token-file FILE or --allow-anonymous-writes to enable them",
+                file=sys.stderr,
+            )
     try:
         settings = Settings.from_env()
     except SettingsError as exc:

@@ -18,8 +18,20 @@ field                      environment variable         default
 ``robot_grid``             ``HEXCOT_ROBOT_GRID``        None: the shipped table's grid (:class:`TableGrid`)
 ``max_build_queue``        ``HEXCOT_MAX_BUILD_QUEUE``   4
 ``table_cache_bytes``      ``HEXCOT_TABLE_CACHE_BYTES`` 268_435_456 (256 MiB)
+``token_file``             ``HEXCOT_TOKEN_FILE``        None: no tokens (see ``anonymous_writes``)
+``anonymous_writes``       ``HEXCOT_ANONYMOUS_WRITES``  true (``hexcot serve``: true on loopback only)
+``rate_queries``           ``HEXCOT_RATE_QUERIES``      ``100/s burst 200`` per client: route, range
+``rate_uploads``           ``HEXCOT_RATE_UPLOADS``      ``60/min burst 30`` per client: uploads
+``rate_builds``            ``HEXCOT_RATE_BUILDS``       ``30/h burst 10`` per client: robot builds
 =========================  ===========================  =====================================================
 
+* ``token_file``: bearer tokens and their roles (:mod:`hexcot.api.auth`, docs/security.md): one ``ROLE sha256:HEX``
+  line per token. With it every request but ``/health``, the page and the docs needs a token with the ``read``
+  role, and writes ``write`` (``admin`` may delete anyone's uploads).
+* ``anonymous_writes``: without a token file, whether anonymous clients may upload, add robots and delete;
+  ``hexcot serve`` sets it from the bind address (loopback: yes) unless ``--allow-anonymous-writes``.
+* ``rate_queries``, ``rate_uploads``, ``rate_builds``: per-client token buckets (the client is its token, else
+  its address), per worker process; over them a request is refused with 429 ``rate_limited`` and ``Retry-After``.
 * ``data_dir``: uploaded terrains live in ``data_dir/terrains/<id>.npz`` with a ``<id>.json`` sidecar.
 * ``max_upload_bytes``: the largest terrain file ``POST /terrains`` accepts [bytes]; the whole request body may
   exceed it by :data:`FORM_OVERHEAD_BYTES` (form fields, multipart framing).
@@ -66,6 +78,7 @@ from hexcot.costmodel.util import check_number
 from hexcot.planner import MAX_CELLS
 
 from .errors import SettingsError
+from .ratelimit import Limit
 
 FORM_OVERHEAD_BYTES = 65_536
 """Bytes a terrain upload's request body may carry beyond ``max_upload_bytes`` (form fields, multipart framing)."""
@@ -86,6 +99,11 @@ ENV = {
     "robot_grid": "HEXCOT_ROBOT_GRID",
     "max_build_queue": "HEXCOT_MAX_BUILD_QUEUE",
     "table_cache_bytes": "HEXCOT_TABLE_CACHE_BYTES",
+    "token_file": "HEXCOT_TOKEN_FILE",
+    "anonymous_writes": "HEXCOT_ANONYMOUS_WRITES",
+    "rate_queries": "HEXCOT_RATE_QUERIES",
+    "rate_uploads": "HEXCOT_RATE_UPLOADS",
+    "rate_builds": "HEXCOT_RATE_BUILDS",
 }
 """The environment variable of each field."""
 
@@ -100,6 +118,9 @@ _MINIMUM = {
     "max_build_queue": 1,
     "table_cache_bytes": 1,
 }
+RATE_FIELDS = ("rate_queries", "rate_uploads", "rate_builds")
+"""The per-client rate limits (``RATE/PERIOD [burst N]``, :class:`hexcot.api.ratelimit.Limit`)."""
+_BOOL = {"1": True, "true": True, "yes": True, "on": True, "0": False, "false": False, "no": False, "off": False}
 _POSITIVE = ("time_budget_s", "settle_rate")  # finite numbers > 0 (settle_rate may be None: measured)
 _ORIGIN = re.compile(r"\*|https?://[A-Za-z0-9.-]+(:[0-9]{1,5})?|https?://\[[0-9A-Fa-f:.]+\](:[0-9]{1,5})?")
 """A CORS origin: ``*``, or scheme://host[:port] (no path, no trailing slash)."""
@@ -141,12 +162,23 @@ class Settings:
     robot_grid: TableGrid | None = None
     max_build_queue: int = 4
     table_cache_bytes: int = 256 * 1024 * 1024
+    token_file: Path | None = None
+    anonymous_writes: bool = True
+    rate_queries: str = "100/s burst 200"
+    rate_uploads: str = "60/min burst 30"
+    rate_builds: str = "30/h burst 10"
 
     def __post_init__(self):
         put = object.__setattr__
         put(self, "data_dir", default_data_dir() if self.data_dir is None else Path(self.data_dir))
         if self.table_path is not None:
             put(self, "table_path", Path(self.table_path))
+        if self.token_file is not None:
+            put(self, "token_file", Path(self.token_file))
+        if not isinstance(self.anonymous_writes, bool):
+            raise SettingsError(f"'anonymous_writes' must be true or false: {self.anonymous_writes!r}")
+        for name in RATE_FIELDS:
+            Limit.parse(name, getattr(self, name))  # SettingsError naming the field
         if self.robot_grid is not None and not isinstance(self.robot_grid, TableGrid):
             put(self, "robot_grid", _grid("robot_grid", self.robot_grid))
         for name, lo in _MINIMUM.items():
@@ -197,6 +229,17 @@ class Settings:
                 except ValueError as exc:
                     raise SettingsError(f"{var} must be a JSON object of table axes: {exc}"[:300]) from None
                 values[f.name] = _grid(var, data)
+            elif f.name == "anonymous_writes":
+                flag = text.strip().lower()
+                if flag not in _BOOL:
+                    raise SettingsError(f"{var} must be one of {sorted(_BOOL)}: {text!r}")
+                values[f.name] = _BOOL[flag]
+            elif f.name in RATE_FIELDS:
+                try:
+                    Limit.parse(var, text)
+                except SettingsError as exc:
+                    raise SettingsError(str(exc)) from None
+                values[f.name] = text.strip()
             elif f.name == "cors_origins":
                 values[f.name] = tuple(o.strip() for o in text.split(",") if o.strip())
                 bad = [o for o in values[f.name] if not _ORIGIN.fullmatch(o)]
@@ -227,4 +270,5 @@ class Settings:
             "time_budget_s": self.time_budget_s,
             "max_build_queue": self.max_build_queue,
             "table_cache_bytes": self.table_cache_bytes,
+            "rate_limits_per_client": {name[5:]: getattr(self, name) for name in RATE_FIELDS},
         }

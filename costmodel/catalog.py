@@ -57,6 +57,7 @@ class Robot:
     preset: bool = False
     description: str = ""
     source: str = ""
+    owner: str | None = None  # who added it (a front end's client id; None: anonymous or a preset)
 
     def to_dict(self) -> dict:
         return {
@@ -224,7 +225,14 @@ class RobotCatalog:
         path = self.robots_dir / f"{name}.json"
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
-            return Robot(name, RobotParams.from_dict(data["params"]), False, str(data.get("description", "")))
+            owner = data.get("owner")
+            return Robot(
+                name,
+                RobotParams.from_dict(data["params"]),
+                False,
+                str(data.get("description", "")),
+                owner=owner if isinstance(owner, str) else None,
+            )
         except FileNotFoundError:
             raise RobotNotFound(name, self.names()) from None
         except (ValueError, KeyError, TypeError) as exc:  # a damaged entry: say so, do not guess
@@ -233,7 +241,9 @@ class RobotCatalog:
                 "corrupt",
             ) from None
 
-    def add(self, name: str, params: RobotParams, *, description: str = "", check: bool = True) -> Robot:
+    def add(
+        self, name: str, params: RobotParams, *, description: str = "", check: bool = True, owner: str | None = None
+    ) -> Robot:
         """Store a robot under ``name``. The same name with the same parameters returns the stored robot; with
         other parameters (or a preset's name) it is refused (reason ``name_taken``). ``check``: refuse a robot
         that cannot walk (:func:`check_walkable`) before storing it."""
@@ -249,10 +259,26 @@ class RobotCatalog:
             raise CatalogError(f"the name {name!r} is taken by {what} with other parameters", "name_taken")
         if check:
             check_walkable(params, self.grid)
-        text = json.dumps({"name": name, "params": params.to_dict(), "description": description}, indent=2)
+        entry = {"name": name, "params": params.to_dict(), "description": description, "owner": owner}
         self.robots_dir.mkdir(parents=True, exist_ok=True)
-        atomic_write_text(self.robots_dir / f"{name}.json", text + "\n")
-        return Robot(name, params, False, description)
+        atomic_write_text(self.robots_dir / f"{name}.json", json.dumps(entry, indent=2) + "\n")
+        return Robot(name, params, False, description, owner=owner)
+
+    def remove(self, name: str) -> Robot:
+        """Delete an added robot's entry, and its table when no other robot uses it (a shipped table never);
+        CatalogError reason ``preset`` for a preset, RobotNotFound for an unknown name."""
+        if name in ROBOT_PRESETS:
+            raise CatalogError(f"{name!r} is a preset and cannot be deleted", "preset")
+        robot = self.get(name)
+        try:
+            (self.robots_dir / f"{name}.json").unlink()
+        except FileNotFoundError:
+            raise RobotNotFound(name, self.names()) from None
+        path = self.table_path(robot)
+        shared = any(self.table_path(self.get(n)) == path for n in self.names() if n != name)
+        if not self.is_bundled(robot) and not shared:
+            path.unlink(missing_ok=True)
+        return robot
 
     # -- tables -------------------------------------------------------------------------------------------------
     def key(self, robot: Robot) -> str:

@@ -16,7 +16,10 @@ def cmd_serve(args: argparse.Namespace) -> int:
     except ImportError as exc:
         print(f"hexcot serve: error: the HTTP service is not available: {exc}", file=sys.stderr)
         return EXIT_OTHER
-    options = {k: getattr(args, k) for k in ("host", "port", "workers", "data_dir") if getattr(args, k) is not None}
+    keys = ("host", "port", "workers", "data_dir", "token_file")
+    options = {k: getattr(args, k) for k in keys if getattr(args, k) is not None}
+    if args.allow_anonymous_writes:
+        options["allow_anonymous_writes"] = True
     try:
         serve(**options)
     except SystemExit as exc:
@@ -46,5 +49,17 @@ def add_serve_command(sub: argparse._SubParsersAction[Parser]) -> None:
         "--data-dir",
         metavar="DIR",
         help="where the service keeps uploaded terrains (DIR/terrains; default ~/.local/share/hexcot)",
+    )
+    p.add_argument(
+        "--token-file",
+        metavar="FILE",
+        help="bearer tokens and their roles, one 'ROLE sha256:HEX' line each ('hexcot token new ROLE' prints one); "
+        "with it every request but /health, the page and the docs needs a token (default $HEXCOT_TOKEN_FILE)",
+    )
+    p.add_argument(
+        "--allow-anonymous-writes",
+        action="store_true",
+        help="without a token file, let anyone upload, add robots and delete even when --host is not loopback "
+        "(default: writes are off there, 403)",
     )
     p.set_defaults(func=cmd_serve)

@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import re
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Depends, Request, Response
 from fastapi.responses import JSONResponse
 
 from hexcot.costmodel.errors import ParameterError
 from hexcot.costmodel.params import SURFACES
 
+from ..access import Writer, rate_limit
 from ..deps import RobotsDep
 from ..errors import ApiError, responses
 from ..schemas import ErrorResponse, RobotAccepted, RobotIn, RobotOut, RobotsOut, SurfacesOut
@@ -47,6 +48,19 @@ def params_error(exc: ParameterError) -> ApiError:
     return ApiError(422, "invalid_input", f"'{field}'{text[named.end() :]}", field=field)
 
 
+@router.delete(
+    "/robots/{robot_id}",
+    status_code=204,
+    responses=responses(401, 403, 404, 409, 422, 429, 500),
+    dependencies=[Depends(rate_limit("builds"))],
+)
+def delete_robot(robot_id: str, robots: RobotsDep, who: Writer) -> Response:
+    """Delete an added robot (the client that added it, or an admin), and its table unless another robot shares
+    it; presets cannot be deleted (403)."""
+    robots.delete(robot_id, who.owner_id, who.may("admin"))
+    return Response(status_code=204)
+
+
 @router.post(
     "/robots",
     status_code=202,
@@ -54,7 +68,7 @@ def params_error(exc: ParameterError) -> ApiError:
     responses={
         200: {"model": RobotOut, "description": "the robot is stored and its table is ready (nothing to build)"},
         202: {"model": RobotAccepted, "description": "stored; its table is queued or being built (status_url)"},
-        **responses(409, 413, 422, 500),
+        **responses(401, 403, 409, 413, 422, 500),
         429: {
             "model": ErrorResponse,
             "description": "`queue_full`: the build queue is full (nothing is stored); see Retry-After",
@@ -62,7 +76,7 @@ def params_error(exc: ParameterError) -> ApiError:
         },
     },
 )
-def add_robot(body: RobotIn, robots: RobotsDep) -> JSONResponse:
+def add_robot(body: RobotIn, robots: RobotsDep, who: Writer, request: Request) -> JSONResponse:
     """Add a robot: its parameters are checked (each field's rule, then a few simulations on level ground: a robot
     that cannot walk is refused) and stored, and its COT table is queued for building in the background (202
     with the status URL). The same name with the same parameters again is answered with its state: 200 when the
@@ -71,7 +85,8 @@ def add_robot(body: RobotIn, robots: RobotsDep) -> JSONResponse:
         params = body.params.to_params()
     except ParameterError as exc:
         raise params_error(exc) from None
-    robot, status = robots.submit(body.name, params, body.description)
+    gate = rate_limit("builds")  # taken only when a build is queued: adding a ready robot costs nothing
+    robot, status = robots.submit(body.name, params, body.description, owner=who.owner_id, gate=lambda: gate(request))
     if status.state == "ready":
         return JSONResponse(robots.describe(robot), status_code=200)
     url = f"/robots/{robot.name}"

@@ -7,7 +7,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Depends
 
 from hexcot.costmodel.params import SURFACES, Surface
 from hexcot.costmodel.table import CotTable
@@ -15,6 +15,7 @@ from hexcot.costmodel.util import jsonable
 from hexcot.planner import Battery, Cell, ImpassableError, OutOfTerrainError, PlannerError, SearchLimitError, Terrain
 from hexcot.planner.geojson import range_features, route_feature
 
+from ..access import rate_limit
 from ..budget import RequestBudget
 from ..deps import GraphsDep, QuerySlotsDep, RobotsDep, SettingsDep, SettleRateDep, StoreDep
 from ..errors import ApiError, from_planner, from_store, responses
@@ -99,7 +100,12 @@ def planner_errors(budget: RequestBudget) -> Iterator[None]:
         raise from_planner(exc) from None
 
 
-@router.post("/route", response_model=RouteOut, responses=responses(404, 409, 413, 422, 500))
+@router.post(
+    "/route",
+    response_model=RouteOut,
+    responses=responses(401, 403, 404, 409, 410, 413, 422, 429, 500),
+    dependencies=[Depends(rate_limit("queries"))],
+)
 def route(
     body: RouteRequest,
     store: StoreDep,
@@ -144,7 +150,12 @@ def route(
     return jsonable(out)
 
 
-@router.post("/range", response_model=RangeOut, responses=responses(404, 409, 413, 422, 500))
+@router.post(
+    "/range",
+    response_model=RangeOut,
+    responses=responses(401, 403, 404, 409, 410, 413, 422, 429, 500),
+    dependencies=[Depends(rate_limit("queries"))],
+)
 def battery_range(
     body: RangeRequest,
     store: StoreDep,

@@ -5,15 +5,24 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, File, Form, Request, UploadFile
+from fastapi import APIRouter, Depends, File, Form, Request, Response, UploadFile
 
 from hexcot.planner import Terrain
 from hexcot.planner.terrain import MAX_CELL_SIZE, MIN_CELL_SIZE
 
-from ..deps import SettingsDep, StoreDep, TableDep
+from ..access import Writer, rate_limit
+from ..deps import GraphsDep, SettingsDep, StoreDep, TableDep
 from ..errors import ApiError, from_store, responses
 from ..schemas import TerrainOut, TerrainsOut
-from ..store import UPLOAD_OPTIONS, UPLOAD_REQUIRED, StoreError, UploadError, clean_filename, surface_ranges_ok
+from ..store import (
+    UPLOAD_OPTIONS,
+    UPLOAD_REQUIRED,
+    StoreError,
+    UploadError,
+    clean_filename,
+    keys_of,
+    surface_ranges_ok,
+)
 
 router = APIRouter(prefix="/terrains", tags=["terrains"])
 
@@ -72,10 +81,11 @@ async def each_field_once(request: Request) -> None:
     "",
     status_code=201,
     response_model=TerrainOut,
-    responses=responses(413, 422, 500, 507),
-    dependencies=[Depends(each_field_once)],
+    responses=responses(413, 422, 429, 500, 507),
+    dependencies=[Depends(each_field_once), Depends(rate_limit("uploads"))],
 )
 def upload_terrain(
+    who: Writer,
     store: StoreDep,
     settings: SettingsDep,
     table: TableDep,
@@ -166,8 +176,45 @@ def upload_terrain(
 
     try:
         record = store.add(
-            file.file, filename=filename, options=given, name=name, max_bytes=settings.max_upload_bytes, check=check
+            file.file,
+            filename=filename,
+            options=given,
+            name=name,
+            max_bytes=settings.max_upload_bytes,
+            check=check,
+            owner=who.owner_id,
         )
     except StoreError as exc:
         raise from_store(exc) from None
     return record.to_dict()
+
+
+@router.delete(
+    "/{terrain_id}",
+    status_code=204,
+    responses=responses(404, 422, 429, 500),
+    dependencies=[Depends(rate_limit("uploads"))],
+)
+def delete_terrain(terrain_id: str, who: Writer, store: StoreDep, graphs: GraphsDep, request: Request) -> Response:
+    """Delete an uploaded terrain (the client that uploaded it, or an admin): its files and storage go at once,
+    and so do this worker's cached graphs of it (another worker's can no longer be reached: every query looks
+    the terrain up first). Bundled terrains cannot be deleted (403)."""
+    try:
+        record = store.record(terrain_id)
+    except StoreError as exc:
+        raise from_store(exc) from None
+    if record.kind == "bundled":
+        raise ApiError(403, "forbidden", f"{terrain_id!r} is a bundled terrain and cannot be deleted", field="terrain")
+    if not who.may("admin") and record.owner != who.owner_id:
+        raise ApiError(
+            403, "forbidden", f"terrain {terrain_id!r} was uploaded by another client; an admin may delete it"
+        )
+    try:
+        store.delete(terrain_id)
+    except StoreError as exc:
+        raise from_store(exc) from None
+    graphs.evict(keys_of(terrain_id))  # this worker's graphs and hillshades of it
+    hillshades = getattr(request.app.state, "hillshades", None)
+    if hillshades is not None:
+        hillshades.evict(keys_of(terrain_id))
+    return Response(status_code=204)

@@ -142,13 +142,17 @@ def test_openapi_documents_every_error_with_the_error_model(client):
             for c in codes:
                 ref = op["responses"][c]["content"]["application/json"]["schema"]["$ref"]
                 assert ref.endswith("/ErrorResponse"), (path, c)
-    assert documented[("POST", "/route")] == {"404", "409", "413", "422", "500"}
-    assert documented[("POST", "/range")] == {"404", "409", "413", "422", "500"}
-    assert documented[("POST", "/terrains")] == {"413", "422", "500", "507"}
-    assert documented[("GET", "/terrains/{terrain_id}")] >= {"404", "500"}
-    assert documented[("GET", "/cot")] == {"404", "409", "422", "500"}
-    assert documented[("POST", "/robots")] == {"409", "413", "422", "429", "500"}
-    assert documented[("GET", "/robots/{robot_id}")] >= {"404", "409", "500"}
+    access = {"401", "403"}  # every route but /health: the token rule (docs/security.md)
+    assert documented[("POST", "/route")] == access | {"404", "409", "410", "413", "422", "429", "500"}
+    assert documented[("POST", "/range")] == access | {"404", "409", "410", "413", "422", "429", "500"}
+    assert documented[("POST", "/terrains")] == access | {"413", "422", "429", "500", "507"}
+    assert documented[("DELETE", "/terrains/{terrain_id}")] == access | {"404", "422", "429", "500"}
+    assert documented[("GET", "/terrains/{terrain_id}")] >= access | {"404", "500"}
+    assert documented[("GET", "/cot")] == access | {"404", "409", "422", "500"}
+    assert documented[("POST", "/robots")] == access | {"409", "413", "422", "429", "500"}
+    assert documented[("DELETE", "/robots/{robot_id}")] == access | {"404", "409", "422", "429", "500"}
+    assert documented[("GET", "/robots/{robot_id}")] >= access | {"404", "409", "500"}
+    assert documented[("GET", "/health")] == {"500"}
     assert "HTTPValidationError" not in json.dumps(spec["paths"])
     docs = client.get("/docs")
     assert docs.status_code == 200 and "swagger" in docs.text.lower()

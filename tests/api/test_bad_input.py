@@ -43,7 +43,8 @@ def data_dir(tmp_path_factory):
 def client(data_dir):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return TestClient(create_app(Settings(data_dir=data_dir)))
+        # hundreds of uploads from one client in seconds: the per-client limits (tests/api/test_access.py) lifted
+        return TestClient(create_app(Settings(data_dir=data_dir, rate_uploads="100000/s", rate_queries="100000/s")))
 
 
 def stored(data_dir) -> set[str]:

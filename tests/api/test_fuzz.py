@@ -43,6 +43,10 @@ atexit.register(shutil.rmtree, _DATA_DIR, ignore_errors=True)
 
 SETTINGS = Settings(
     data_dir=_DATA_DIR,
+    # the fuzzer is one client sending thousands of requests: the per-client limits (tests/api/test_access.py) lifted
+    rate_queries="100000/s",
+    rate_uploads="100000/s",
+    rate_builds="100000/s",
     max_upload_bytes=65536,
     max_cells=4096,
     max_settled=50_000,
