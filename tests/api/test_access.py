@@ -131,3 +131,40 @@ def test_a_bad_token_file_stops_the_start_naming_the_line(tmp_path):
     path.write_text("write sha256:nothex\n")
     with pytest.raises(SettingsError, match="line 1: expected 'ROLE sha256:HEX'"):
         create_app(Settings(data_dir=tmp_path, token_file=path))
+
+
+@pytest.mark.parametrize(
+    "host, flag, writes",
+    [("127.0.0.1", False, "1"), ("::1", False, "1"), ("0.0.0.0", False, "0"), ("0.0.0.0", True, "1")],
+)
+def test_hexcot_serve_takes_anonymous_writes_only_on_loopback_unless_told(
+    tmp_path, monkeypatch, capsys, host, flag, writes
+):
+    from hexcot.api import server
+
+    seen = {}
+    for var in ("HEXCOT_TOKEN_FILE", "HEXCOT_ANONYMOUS_WRITES", "HEXCOT_DATA_DIR"):  # serve() sets them: restored after
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setattr(server, "run_supervised", lambda *a: seen.update(env=dict(__import__("os").environ)))
+    server.serve(host=host, port=8125, data_dir=tmp_path / "d", allow_anonymous_writes=flag)
+    assert seen["env"]["HEXCOT_ANONYMOUS_WRITES"] == writes
+    err = capsys.readouterr().err
+    assert ("writes are off (403)" in err) == (writes == "0")
+
+
+def test_hexcot_serve_refuses_a_bad_token_file_before_starting_workers(tmp_path, monkeypatch):
+    from hexcot.api import server
+
+    for var in ("HEXCOT_TOKEN_FILE", "HEXCOT_ANONYMOUS_WRITES", "HEXCOT_DATA_DIR"):
+        monkeypatch.delenv(var, raising=False)
+    path = tmp_path / "tokens"
+    path.write_text("admin sha256:xyz\n")
+    monkeypatch.setattr(server, "run_supervised", lambda *a: pytest.fail("started"))
+    with pytest.raises(SystemExit, match="cannot start: token file .*line 1"):
+        server.serve(data_dir=tmp_path / "d", token_file=path)
+    token, line = new_token("admin")
+    path.write_text(line + "\n")
+    seen = {}
+    monkeypatch.setattr(server, "run_supervised", lambda *a: seen.update(env=dict(__import__("os").environ)))
+    server.serve(data_dir=tmp_path / "d", token_file=path)
+    assert seen["env"]["HEXCOT_TOKEN_FILE"] == str(path.resolve()) and seen["env"]["HEXCOT_ANONYMOUS_WRITES"] == "0"
