@@ -100,11 +100,24 @@ def finite_or_none(value: Any) -> float | None:
 def jsonable(value: Any) -> Any:
     """A JSON-able copy of ``value``: dict keys to str, tuples and numpy arrays to lists, numpy scalars to Python,
     non-finite floats to None. Strings, None and anything else JSON knows pass through."""
+    t = type(value)
+    if t is float:  # the common cases first, without the ABC checks below (a route's profile has ~10^5 values)
+        return value if math.isfinite(value) else None
+    if t is int or t is str or value is None or t is bool:
+        return value
     if isinstance(value, dict):
         return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
         return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
+        kind = value.dtype.kind
+        if kind in "iub":  # ints and bools: tolist() gives Python ints and bools
+            return value.tolist()
+        if kind == "f":
+            finite = np.isfinite(value)
+            if finite.all():
+                return value.astype(float).tolist()
+            return np.where(finite, value.astype(float), None).tolist()
         return jsonable(value.tolist())
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
