@@ -117,7 +117,9 @@ def jsonable(value: Any) -> Any:
             finite = np.isfinite(value)
             if finite.all():
                 return value.astype(float).tolist()
-            return np.where(finite, value.astype(float), None).tolist()
+            boxed = value.astype(float).astype(object)
+            boxed[~finite] = None
+            return boxed.tolist()
         return jsonable(value.tolist())
     if isinstance(value, (bool, np.bool_)):
         return bool(value)
