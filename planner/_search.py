@@ -162,6 +162,24 @@ def edge_weight(
 
 
 @njit(cache=True, nogil=True)
+def path_weights(z, cls, W, nodes, moves, run, cells, share, ncell, energy, time, grade0, step, grad, cw, cstep):
+    """Per segment of a path (``nodes[i] -> nodes[i + 1]`` by move ``moves[i]``): its :func:`edge_weight` on the
+    energy and the time curves, potential 0 (true costs), forward; one compiled call for a whole route."""
+    n = moves.shape[0]
+    e = np.empty(n)
+    t = np.empty(n)
+    for i in range(n):
+        u, v, k = nodes[i], nodes[i + 1], moves[i]
+        e[i] = edge_weight(
+            z, cls, W, u, v, k, run, cells, share, ncell, energy, grade0, step, grad, cw, cstep, 0.0, False
+        )
+        t[i] = edge_weight(
+            z, cls, W, u, v, k, run, cells, share, ncell, time, grade0, step, grad, cw, cstep, 0.0, False
+        )
+    return e, t
+
+
+@njit(cache=True, nogil=True)
 def grid_search(
     z,
     cls,
@@ -188,6 +206,7 @@ def grid_search(
     dx,
     dy,
     true_max,
+    padded,
 ):
     """Dijkstra (h_rate = 0) or A* (h_rate > 0, straight-line distance to ``target`` times h_rate) from source.
 
@@ -201,6 +220,8 @@ def grid_search(
     be dropped without losing any cell within it (pass inf when edges may recover energy).
     ``clear`` (H x W bool) marks cells whose every move stays inside the grid and touches only passable cells
     (planner.graph computes it once per graph); their moves skip the bounds and passability checks.
+    ``padded``: :func:`_padded` of ``curves``, made once per graph (planner.graph); an array of another class
+    count makes the search pad them itself.
     The edge weight is :func:`edge_weight`, written out inline here with the heap for speed; tests check the two
     against each other through networkx.
     """
@@ -217,7 +238,8 @@ def grid_search(
     n_grade = curves.shape[1]
     n_cross = curves.shape[2]
     aniso = n_cross > 1
-    padded = _padded(curves)
+    if padded.shape[0] != curves.shape[0]:  # not given (a 0-class placeholder): make it here
+        padded = _padded(curves)
     inv_cstep = 1.0 / cstep
     uniform = curves.shape[0] == 1
     # Per move: flat offsets of the touched cells, 1 / (run * step), and the integer move.

@@ -78,6 +78,8 @@ class GridGraph:
     grad: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((1, 2)))
     # (H*W, 2): each cell's height gradient (dz/dx, dz/dy) [m/m], 0 on impassable cells (cell_gradients), from
     # which the search takes the cross-slope under each move; a placeholder when the costs do not depend on it
+    padded: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 1, 1)))
+    # the search weights with inf as BIG and one more row (and column), made once per graph (_search._padded)
 
     @property
     def shape(self):
@@ -133,6 +135,7 @@ class GridGraph:
             nb.dx,
             nb.dy,
             float(true_max),
+            self.padded,
         )
         cost = dist.reshape(t.shape)
         if self.potential:
@@ -160,24 +163,18 @@ class GridGraph:
     def segment_costs(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per-segment (energy [J], time [s], horizontal run [m]) of a path of adjacent cells (forward)."""
         W = self.shape[1]
-        z = self.terrain.heights.ravel()
         nb = self.nbr
+        cells = np.asarray(cells, dtype=np.int64)
+        nodes = cells[:, 0] * W + cells[:, 1]
         index = {(int(a), int(b)): k for k, (a, b) in enumerate(nb.offsets)}
-        n = len(cells) - 1
-        e = np.empty(n)
-        t = np.empty(n)
-        r = np.empty(n)
-        for i in range(n):
-            (r0, c0), (r1, c1) = cells[i], cells[i + 1]
-            k = index[(int(r1 - r0), int(c1 - c0))]
-            u, v = int(r0 * W + c0), int(r1 * W + c1)
-            args = (z, self.classes, W, u, v, k, nb.run, nb.cells, nb.share, nb.n_cells)
-            c = self.curves
-            grid = (c.grade0, c.step, self.grad, nb.cross_weights, c.cross_step, 0.0, False)
-            e[i] = _search.edge_weight(*args, self.curves.energy, *grid)
-            t[i] = _search.edge_weight(*args, self.curves.time, *grid)
-            r[i] = nb.run[k]
-        return e, t, r
+        steps = np.diff(cells, axis=0)
+        moves = np.array([index[(int(a), int(b))] for a, b in steps], dtype=np.int64)
+        c = self.curves
+        e, t = _search.path_weights(
+            self.terrain.heights.ravel(), self.classes, W, nodes, moves, nb.run, nb.cells, nb.share, nb.n_cells,
+            c.energy, c.time, c.grade0, c.step, self.grad, nb.cross_weights, c.cross_step,
+        )  # fmt: skip
+        return e, t, nb.run[moves].astype(float)
 
     def flat_cost_per_metre(self, surface_index: int = 0) -> float:
         """Energy per metre on level ground for one surface class [J/m] (COT(0) m g)."""
@@ -385,6 +382,7 @@ def _assemble(
         nonnegative,
         edge_cost,
         grad,
+        _search._padded(weights),
     )
 
 
