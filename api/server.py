@@ -60,6 +60,10 @@ def serve(
         os.environ[ENV["data_dir"]] = str(Path(data_dir).expanduser().resolve())
     if token_file is not None:
         os.environ[ENV["token_file"]] = str(Path(token_file).expanduser().resolve())
+    if not os.environ.get(ENV["max_concurrent_queries"]):
+        # Searches are CPU-bound: one per core over all the workers, not one per core in each (with 2 workers on 2
+        # cores, 4 at once only added contention: p99 207-247 ms against 201-204 ms, docs/reliability.md).
+        os.environ[ENV["max_concurrent_queries"]] = str(max(1, (os.cpu_count() or 1) // workers))
     if os.environ.get(ENV["token_file"]):
         from .auth import TokenFile
 

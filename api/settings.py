@@ -40,7 +40,8 @@ field                      environment variable         default
 * ``max_settled``: cells one search may settle before the query is refused (``over_limit``).
 * ``max_raster_cells``: the largest terrain ``POST /range`` returns as a nested-list raster (``"raster": "array"``).
 * ``max_concurrent_queries``: route and range searches running at once per worker; more wait their turn (a search
-  is CPU-bound and needs ~40 bytes per cell of the terrain, so more at once would only cost memory).
+  is CPU-bound and needs ~40 bytes per cell of the terrain, so more at once would only cost memory). ``hexcot
+  serve`` sets it, unless given, to the CPUs divided among its workers (at least 1).
 * ``max_storage_bytes``: the most the stored terrains (``data_dir/terrains``) may take on disk [bytes]; an upload
   that would pass it is refused with 507 ``storage_full``.
 * ``time_budget_s``: the search time one route or range request may take [s]. It is enforced as a cell budget,

@@ -143,11 +143,13 @@ def test_hexcot_serve_takes_anonymous_writes_only_on_loopback_unless_told(
     from hexcot.api import server
 
     seen = {}
-    for var in ("HEXCOT_TOKEN_FILE", "HEXCOT_ANONYMOUS_WRITES", "HEXCOT_DATA_DIR"):  # serve() sets them: restored after
+    for var in ("HEXCOT_TOKEN_FILE", "HEXCOT_ANONYMOUS_WRITES", "HEXCOT_DATA_DIR", "HEXCOT_MAX_QUERIES"):  # restored
         monkeypatch.delenv(var, raising=False)
     monkeypatch.setattr(server, "run_supervised", lambda *a: seen.update(env=dict(__import__("os").environ)))
-    server.serve(host=host, port=8125, data_dir=tmp_path / "d", allow_anonymous_writes=flag)
+    server.serve(host=host, port=8125, workers=2, data_dir=tmp_path / "d", allow_anonymous_writes=flag)
     assert seen["env"]["HEXCOT_ANONYMOUS_WRITES"] == writes
+    # searches are CPU-bound: the CPUs shared among the workers, not each worker's own
+    assert seen["env"]["HEXCOT_MAX_QUERIES"] == str(max(1, (__import__("os").cpu_count() or 1) // 2))
     err = capsys.readouterr().err
     assert ("writes are off (403)" in err) == (writes == "0")
 
@@ -155,7 +157,7 @@ def test_hexcot_serve_takes_anonymous_writes_only_on_loopback_unless_told(
 def test_hexcot_serve_refuses_a_bad_token_file_before_starting_workers(tmp_path, monkeypatch):
     from hexcot.api import server
 
-    for var in ("HEXCOT_TOKEN_FILE", "HEXCOT_ANONYMOUS_WRITES", "HEXCOT_DATA_DIR"):
+    for var in ("HEXCOT_TOKEN_FILE", "HEXCOT_ANONYMOUS_WRITES", "HEXCOT_DATA_DIR", "HEXCOT_MAX_QUERIES"):
         monkeypatch.delenv(var, raising=False)
     path = tmp_path / "tokens"
     path.write_text("admin sha256:xyz\n")
