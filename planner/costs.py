@@ -208,11 +208,15 @@ def sample_curves(
     energy = np.empty((len(surfaces), grades.size, crosses.size))
     time = np.empty_like(energy)
     limit = getattr(edge_cost, "max_incline", None) if anisotropic else None
-    steep = np.hypot(along, cross)
+    steep = np.hypot(along, cross) if limit is not None else None
     for c, s in enumerate(surfaces):
         # A cost that bounds its walkable incline is evaluated only on the planes within it (with a margin for
         # rounding); the others are impassable anyway: the curves are the same, at a third of the cost.
-        inside = np.ones(along.shape, dtype=bool) if limit is None else steep <= math.tan(limit(s.mu, s.k_s)) * 1.000001
+        inside = (
+            np.ones(along.shape, dtype=bool)
+            if limit is None or steep is None
+            else steep <= math.tan(limit(s.mu, s.k_s)) * 1.000001
+        )
         a = along[inside]
         args = (np.ones_like(a), a, np.full_like(a, s.mu), np.full_like(a, s.k_s))
         e, t = edge_cost(*args, cross=cross[inside]) if anisotropic else edge_cost(*args)

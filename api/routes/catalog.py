@@ -17,6 +17,7 @@ from ..errors import ApiError, responses
 from ..schemas import ErrorResponse, RobotAccepted, RobotIn, RobotOut, RobotsOut, SurfacesOut
 
 router = APIRouter(tags=["catalog"])
+_build_gate = rate_limit("builds")
 
 
 @router.get("/robots", response_model=RobotsOut, responses=responses(500), response_model_exclude_none=True)
@@ -85,8 +86,10 @@ def add_robot(body: RobotIn, robots: RobotsDep, who: Writer, request: Request) -
         params = body.params.to_params()
     except ParameterError as exc:
         raise params_error(exc) from None
-    gate = rate_limit("builds")  # taken only when a build is queued: adding a ready robot costs nothing
-    robot, status = robots.submit(body.name, params, body.description, owner=who.owner_id, gate=lambda: gate(request))
+    # the build rate limit is taken only when a build is queued: adding a ready robot costs nothing
+    robot, status = robots.submit(
+        body.name, params, body.description, owner=who.owner_id, gate=lambda: _build_gate(request)
+    )
     if status.state == "ready":
         return JSONResponse(robots.describe(robot), status_code=200)
     url = f"/robots/{robot.name}"
