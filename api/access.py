@@ -9,7 +9,7 @@ its static files and the docs needs a ``read`` token, writes a ``write`` token, 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Awaitable, Callable
 from typing import Annotated
 
 from fastapi import Depends, Request
@@ -46,11 +46,11 @@ def principal(request: Request) -> Principal:
     return who
 
 
-def require(role: str) -> Callable[[Request], Principal]:
+def require(role: str) -> Callable[[Request], Awaitable[Principal]]:
     """A dependency: the request's principal, refused with 401 (no token where one is needed) or 403 (a role too
     low, or anonymous writes off) unless it has ``role``."""
 
-    def dependency(request: Request) -> Principal:
+    async def dependency(request: Request) -> Principal:
         who = principal(request)
         refusal = request.app.state.access.refusal(who, role)
         if refusal is not None:
@@ -63,25 +63,30 @@ def require(role: str) -> Callable[[Request], Principal]:
     return dependency
 
 
-def rate_limit(kind: str) -> Callable[[Request], None]:
-    """A dependency: take one request of ``kind`` ("queries", "uploads", "builds") from the client's bucket, or
-    429 ``rate_limited`` with Retry-After."""
+def take_rate(request: Request, kind: str) -> None:
+    """Take one request of ``kind`` ("queries", "uploads", "builds") from the client's bucket, or raise 429
+    ``rate_limited`` with Retry-After (for a gate inside a handler, e.g. a robot build only when one queues)."""
+    who = principal(request)
+    wait = request.app.state.limiters[kind].take(who.limit_key)
+    if wait > 0:
+        seconds = max(1, math.ceil(wait))
+        limit = getattr(request.app.state.settings, f"rate_{kind}")
+        raise ApiError(
+            429,
+            "rate_limited",
+            f"too many {kind} from this client (limit {limit}); retry in {seconds} s",
+            reason=kind,
+            headers={"Retry-After": str(seconds)},
+        )
+
+
+def rate_limit(kind: str) -> Callable[[Request], Awaitable[None]]:
+    """A dependency: :func:`take_rate` of ``kind`` before the handler runs."""
     if kind not in KINDS:
         raise ValueError(kind)
 
-    def dependency(request: Request) -> None:
-        who = principal(request)
-        wait = request.app.state.limiters[kind].take(who.limit_key)
-        if wait > 0:
-            seconds = max(1, math.ceil(wait))
-            limit = getattr(request.app.state.settings, f"rate_{kind}")
-            raise ApiError(
-                429,
-                "rate_limited",
-                f"too many {kind} from this client (limit {limit}); retry in {seconds} s",
-                reason=kind,
-                headers={"Retry-After": str(seconds)},
-            )
+    async def dependency(request: Request) -> None:
+        take_rate(request, kind)
 
     dependency.__name__ = f"rate_limit_{kind}"
     return dependency

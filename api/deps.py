@@ -1,5 +1,9 @@
 """Dependencies of the routes: the app's settings, default COT table, robots, terrain store and graph cache (built
-once by :func:`api.app.create_app` and kept on ``app.state``)."""
+once by :func:`api.app.create_app` and kept on ``app.state``).
+
+They are ``async``: FastAPI runs a plain ``def`` dependency in its thread pool, and these lookups (like the access
+checks of :mod:`api.access`) cost far less than that hop, of which a /route request made ten (one client of
+benchmarks/load.py: 78-86 route requests/s against 62-74 with them as ``def``)."""
 
 from __future__ import annotations
 
@@ -15,32 +19,32 @@ from .settings import Settings
 from .store import LruCache, TerrainStore
 
 
-def get_settings(request: Request) -> Settings:
+async def get_settings(request: Request) -> Settings:
     return request.app.state.settings
 
 
-def get_table(request: Request) -> CotTable:
+async def get_table(request: Request) -> CotTable:
     return request.app.state.table
 
 
-def get_robots(request: Request) -> RobotRegistry:
+async def get_robots(request: Request) -> RobotRegistry:
     return request.app.state.robots
 
 
-def get_store(request: Request) -> TerrainStore:
+async def get_store(request: Request) -> TerrainStore:
     return request.app.state.store
 
 
-def get_graphs(request: Request) -> LruCache:
+async def get_graphs(request: Request) -> LruCache:
     return request.app.state.graphs
 
 
-def get_settle_rate(request: Request) -> float:
+async def get_settle_rate(request: Request) -> float:
     """Cells per second a search settles (``settle_rate``, or measured when the app started) [1/s]."""
     return request.app.state.settle_rate
 
 
-def get_query_slots(request: Request) -> threading.BoundedSemaphore:
+async def get_query_slots(request: Request) -> threading.BoundedSemaphore:
     """The ``max_concurrent_queries`` slots: a route or range search holds one while it runs."""
     return request.app.state.queries
 

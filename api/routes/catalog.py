@@ -11,13 +11,12 @@ from fastapi.responses import JSONResponse
 from hexcot.costmodel.errors import ParameterError
 from hexcot.costmodel.params import SURFACES
 
-from ..access import Writer, rate_limit
+from ..access import Writer, rate_limit, take_rate
 from ..deps import RobotsDep
 from ..errors import ApiError, responses
 from ..schemas import ErrorResponse, RobotAccepted, RobotIn, RobotOut, RobotsOut, SurfacesOut
 
 router = APIRouter(tags=["catalog"])
-_build_gate = rate_limit("builds")
 
 
 @router.get("/robots", response_model=RobotsOut, responses=responses(500), response_model_exclude_none=True)
@@ -88,7 +87,7 @@ def add_robot(body: RobotIn, robots: RobotsDep, who: Writer, request: Request) -
         raise params_error(exc) from None
     # the build rate limit is taken only when a build is queued: adding a ready robot costs nothing
     robot, status = robots.submit(
-        body.name, params, body.description, owner=who.owner_id, gate=lambda: _build_gate(request)
+        body.name, params, body.description, owner=who.owner_id, gate=lambda: take_rate(request, "builds")
     )
     if status.state == "ready":
         return JSONResponse(robots.describe(robot), status_code=200)
