@@ -179,6 +179,126 @@ def path_weights(z, cls, W, nodes, moves, run, cells, share, ncell, energy, time
     return e, t
 
 
+@njit(cache=True, inline="always")
+def _in_grid(ru, cu, k, offsets, H, W, clsf, u, coff, ncell):
+    """Whether move k from cell u (row ru, col cu) ends inside the grid and touches only passable cells."""
+    rv = ru + offsets[k, 0]
+    cv = cu + offsets[k, 1]
+    if rv < 0 or rv >= H or cv < 0 or cv >= W:
+        return False
+    for j in range(ncell[k]):
+        if clsf[u + coff[k, j]] < 0:
+            return False
+    return True
+
+
+@njit(cache=True, inline="always")
+def _move_weight(
+    zf, clsf, u, v, k, zu, sgn, inv, x0, n_grade, aniso, M, xoff, xw, grad, inv_cstep, n_cross, uniform, padded,
+    ncell, share, coff, run, potential,
+):  # fmt: skip
+    """The search weight of move k from u to v (in the grid, on passable cells), inf for none: the arithmetic of
+    :func:`grid_search` and :func:`edge_table` (the two give the same bits; tests check it)."""
+    rise = sgn * (zf[v] - zu)
+    x = rise * inv[k] - x0
+    if not (x >= 0.0 and x <= n_grade - 1):
+        return np.inf
+    if aniso:
+        # Two independent sums (x and y parts) halve the chain of dependent additions.
+        ax = 0.0
+        ay = 0.0
+        for j in range(M):
+            ix = u + xoff[k, j]
+            ax += xw[k, j, 0] * grad[ix, 0]
+            ay += xw[k, j, 1] * grad[ix, 1]
+        y = abs(ax + ay) * inv_cstep
+        if not (y <= n_cross - 1):
+            return np.inf
+    else:
+        y = 0.0
+    if uniform:
+        wpm = _curve_big(padded, 0, x, y)
+    else:
+        wpm = 0.0
+        for j in range(ncell[k]):
+            f = share[k, j]
+            if f > 0.0:
+                wpm += f * _curve_big(padded, clsf[u + coff[k, j]], x, y)
+    if wpm >= NO_EDGE:
+        return np.inf
+    w = run[k] * wpm - potential * rise
+    if potential != 0.0 and w < 0.0:
+        w = 0.0
+    return w
+
+
+@njit(cache=True)
+def _move_tables(W, offsets, run, cells, share, ncell, cw, step):
+    """Per move: flat offsets of the touched cells, 1 / (run * step), the flat offset of its end cell, and the
+    crossed cells that carry a share of its length (corner touches carry none) with their cross weights."""
+    K = offsets.shape[0]
+    M = cells.shape[1]
+    coff = np.empty((K, M), dtype=np.int64)
+    for k in range(K):
+        for j in range(M):
+            coff[k, j] = cells[k, j, 0] * W + cells[k, j, 1]
+    inv = np.empty(K)
+    voff = np.empty(K, dtype=np.int64)
+    for k in range(K):
+        inv[k] = 1.0 / (run[k] * step)
+        voff[k] = offsets[k, 0] * W + offsets[k, 1]
+    nxc = np.zeros(K, dtype=np.int64)
+    xoff = np.zeros((K, M), dtype=np.int64)
+    xw = np.zeros((K, M, 2))
+    for k in range(K):
+        for j in range(ncell[k]):
+            if share[k, j] > 0.0:
+                q = nxc[k]
+                xoff[k, q] = coff[k, j]
+                xw[k, q, 0] = cw[k, j, 0]
+                xw[k, q, 1] = cw[k, j, 1]
+                nxc[k] = q + 1
+    return coff, inv, voff, xoff, xw
+
+
+@njit(cache=True, nogil=True)
+def edge_table(
+    z, cls, offsets, run, cells, share, ncell, curves, grade0, step, grad, cw, cstep, potential, reverse, padded
+):
+    """Every move's search weight, (H*W*K,) with node u's move k at u*K + k, inf for no edge: what
+    :func:`grid_search` computes per relaxation, computed once (a search reading it runs ~1.6x faster)."""
+    H, W = z.shape
+    N = H * W
+    K = offsets.shape[0]
+    M = cells.shape[1]
+    zf = z.ravel()
+    clsf = cls.ravel()
+    if padded.shape[0] != curves.shape[0]:
+        padded = _padded(curves)
+    n_grade = curves.shape[1]
+    n_cross = curves.shape[2]
+    aniso = n_cross > 1
+    uniform = curves.shape[0] == 1
+    inv_cstep = 1.0 / cstep
+    coff, inv, voff, xoff, xw = _move_tables(W, offsets, run, cells, share, ncell, cw, step)
+    x0 = grade0 / step
+    sgn = -1.0 if reverse else 1.0
+    out = np.full(N * K, np.inf)
+    for u in range(N):
+        if clsf[u] < 0:
+            continue
+        ru = u // W
+        cu = u - ru * W
+        zu = zf[u]
+        for k in range(K):
+            if _in_grid(ru, cu, k, offsets, H, W, clsf, u, coff, ncell):
+                out[u * K + k] = _move_weight(
+                    zf, clsf, u, u + voff[k], k, zu, sgn, inv, x0, n_grade, aniso, M, xoff, xw, grad, inv_cstep,
+                    n_cross, uniform, padded, ncell, share, coff, run, potential,
+                )  # fmt: skip
+    return out
+
+
 @njit(cache=True, nogil=True)
 def grid_search(
     z,
@@ -207,6 +327,7 @@ def grid_search(
     dy,
     true_max,
     padded,
+    tab,
 ):
     """Dijkstra (h_rate = 0) or A* (h_rate > 0, straight-line distance to ``target`` times h_rate) from source.
 
@@ -222,6 +343,8 @@ def grid_search(
     (planner.graph computes it once per graph); their moves skip the bounds and passability checks.
     ``padded``: :func:`_padded` of ``curves``, made once per graph (planner.graph); an array of another class
     count makes the search pad them itself.
+    ``tab``: :func:`edge_table` of this graph for this direction (``reverse``), read instead of computing each
+    weight; any array of another length (an empty one) makes the search compute them.
     The edge weight is :func:`edge_weight`, written out inline here with the heap for speed; tests check the two
     against each other through networkx.
     """
@@ -242,30 +365,8 @@ def grid_search(
         padded = _padded(curves)
     inv_cstep = 1.0 / cstep
     uniform = curves.shape[0] == 1
-    # Per move: flat offsets of the touched cells, 1 / (run * step), and the integer move.
-    coff = np.empty((K, M), dtype=np.int64)
-    for k in range(K):
-        for j in range(M):
-            coff[k, j] = cells[k, j, 0] * W + cells[k, j, 1]
-    inv = np.empty(K)
-    voff = np.empty(K, dtype=np.int64)  # flat offset of each move's end cell
-    for k in range(K):
-        inv[k] = 1.0 / (run[k] * step)
-        voff[k] = offsets[k, 0] * W + offsets[k, 1]
-    # Per move, the crossed cells that carry a share of its length (corner touches carry none): flat offsets
-    # and cross weights, for the cross grade computed per relaxation (reading two rows of a 16-byte-per-cell
-    # gradient costs less than storing and streaming a grade per edge).
-    nxc = np.zeros(K, dtype=np.int64)
-    xoff = np.zeros((K, M), dtype=np.int64)
-    xw = np.zeros((K, M, 2))
-    for k in range(K):
-        for j in range(ncell[k]):
-            if share[k, j] > 0.0:
-                q = nxc[k]
-                xoff[k, q] = coff[k, j]
-                xw[k, q, 0] = cw[k, j, 0]
-                xw[k, q, 1] = cw[k, j, 1]
-                nxc[k] = q + 1
+    coff, inv, voff, xoff, xw = _move_tables(W, offsets, run, cells, share, ncell, cw, step)
+    tabbed = tab.shape[0] == N * K
     x0 = grade0 / step
     sgn = -1.0 if reverse else 1.0
     zsrc = zf[source]
@@ -334,52 +435,61 @@ def grid_search(
         du = dist[u]
         zu = zf[u]
         free = clearf[u]
+        base = u * K
         for k in range(K):
-            if not free:
-                rv = ru + offsets[k, 0]
-                cv = cu + offsets[k, 1]
-                if rv < 0 or rv >= H or cv < 0 or cv >= W:
+            if tabbed:
+                w = tab[base + k]  # inf: no edge (off the grid, impassable, or no sample)
+                if w == np.inf:
                     continue
-                ok = True
-                for j in range(ncell[k]):
-                    if clsf[u + coff[k, j]] < 0:
-                        ok = False
-                        break
-                if not ok:
-                    continue
-            v = u + voff[k]
-            if done[v]:
-                continue
-            rise = sgn * (zf[v] - zu)
-            x = rise * inv[k] - x0
-            if not (x >= 0.0 and x <= n_grade - 1):
-                continue
-            if aniso:
-                # Two independent sums (x and y parts) halve the chain of dependent additions.
-                ax = 0.0
-                ay = 0.0
-                for j in range(M):
-                    ix = u + xoff[k, j]
-                    ax += xw[k, j, 0] * grad[ix, 0]
-                    ay += xw[k, j, 1] * grad[ix, 1]
-                y = abs(ax + ay) * inv_cstep
-                if not (y <= n_cross - 1):
+                v = u + voff[k]
+                if done[v]:
                     continue
             else:
-                y = 0.0
-            if uniform:
-                wpm = _curve_big(padded, 0, x, y)
-            else:
-                wpm = 0.0
-                for j in range(ncell[k]):
-                    f = share[k, j]
-                    if f > 0.0:
-                        wpm += f * _curve_big(padded, clsf[u + coff[k, j]], x, y)
-            if wpm >= NO_EDGE:
-                continue
-            w = run[k] * wpm - potential * rise
-            if potential != 0.0 and w < 0.0:
-                w = 0.0
+                if not free:
+                    rv = ru + offsets[k, 0]
+                    cv = cu + offsets[k, 1]
+                    if rv < 0 or rv >= H or cv < 0 or cv >= W:
+                        continue
+                    ok = True
+                    for j in range(ncell[k]):
+                        if clsf[u + coff[k, j]] < 0:
+                            ok = False
+                            break
+                    if not ok:
+                        continue
+                v = u + voff[k]
+                if done[v]:
+                    continue
+                # The arithmetic of _move_weight, written out: as a call, even inlined, the search ran 2x slower.
+                rise = sgn * (zf[v] - zu)
+                x = rise * inv[k] - x0
+                if not (x >= 0.0 and x <= n_grade - 1):
+                    continue
+                if aniso:
+                    ax = 0.0
+                    ay = 0.0
+                    for j in range(M):
+                        ix = u + xoff[k, j]
+                        ax += xw[k, j, 0] * grad[ix, 0]
+                        ay += xw[k, j, 1] * grad[ix, 1]
+                    y = abs(ax + ay) * inv_cstep
+                    if not (y <= n_cross - 1):
+                        continue
+                else:
+                    y = 0.0
+                if uniform:
+                    wpm = _curve_big(padded, 0, x, y)
+                else:
+                    wpm = 0.0
+                    for j in range(ncell[k]):
+                        f = share[k, j]
+                        if f > 0.0:
+                            wpm += f * _curve_big(padded, clsf[u + coff[k, j]], x, y)
+                if wpm >= NO_EDGE:
+                    continue
+                w = run[k] * wpm - potential * rise
+                if potential != 0.0 and w < 0.0:
+                    w = 0.0
             nd = du + w
             if prune and nd + sgn * potential * (zf[v] - zsrc) > true_max:
                 continue

@@ -32,6 +32,9 @@ if TYPE_CHECKING:
 DEFAULT_SURFACE = Surface()
 MAX_SETTLED = 2**62
 """Default cap on the cells one search may settle (none); the service sets a real one."""
+EDGE_TABLE_MAX_BYTES = 64 * 2**20
+"""The largest edge table :meth:`GridGraph.tabulate` makes per direction (64 MiB: 512^2 cells at 16-connectivity)."""
+_NO_TABLE = np.zeros(0)
 
 
 @lru_cache(maxsize=4)
@@ -80,10 +83,43 @@ class GridGraph:
     # which the search takes the cross-slope under each move; a placeholder when the costs do not depend on it
     padded: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 1, 1)))
     # the search weights with inf as BIG and one more row (and column), made once per graph (_search._padded)
+    tables: dict = field(default_factory=dict, init=False, repr=False, compare=False)
+    # {reverse: every move's search weight (_search.edge_table)} once tabulate() has made it
 
     @property
     def shape(self):
         return self.terrain.shape
+
+    def tabulate(self, *, reverse: bool | None = None, max_bytes: int = EDGE_TABLE_MAX_BYTES) -> bool:
+        """Compute every move's search weight once (forward, reverse, or both when ``reverse`` is None) and keep
+        it: later searches read it instead of computing each weight, ~1.6x faster for the same bits. For graphs
+        that are searched many times (the service's cache); 8 bytes per move and direction, so only when that
+        fits in ``max_bytes``. Returns whether the tables are there."""
+        n_edges = self.terrain.heights.size * self.nbr.offsets.shape[0]
+        if n_edges * 8 > max_bytes:
+            return False
+        for rev in (False, True) if reverse is None else (reverse,):
+            if rev not in self.tables:
+                nb = self.nbr
+                self.tables[rev] = _search.edge_table(
+                    self.terrain.heights,
+                    self.classes,
+                    nb.offsets,
+                    nb.run,
+                    nb.cells,
+                    nb.share,
+                    nb.n_cells,
+                    self.weights,
+                    self.curves.grade0,
+                    self.curves.step,
+                    self.grad,
+                    nb.cross_weights,
+                    self.curves.cross_step,
+                    float(self.potential),
+                    rev,
+                    self.padded,
+                )
+        return True
 
     def search(
         self,
@@ -136,6 +172,7 @@ class GridGraph:
             nb.dy,
             float(true_max),
             self.padded,
+            self.tables.get(bool(reverse), _NO_TABLE),
         )
         cost = dist.reshape(t.shape)
         if self.potential:

@@ -220,6 +220,33 @@ def test_the_branch_free_curve_lookup_equals_the_checked_one_bit_for_bit():
         assert sampled.lookup(curves, np.array([c]), np.array([x]), np.array([y]))[0] == want
 
 
+@pytest.mark.parametrize("layers", [False, True])
+@pytest.mark.parametrize("objective", ["energy", "time"])
+def test_a_tabulated_graph_searches_to_the_same_bits(layers, objective):
+    # GridGraph.tabulate stores every move's weight once; searches that read it must give exactly the costs,
+    # predecessors and settled counts of those that compute each weight (forward, reverse, A* and Dijkstra).
+    rng = np.random.default_rng(7)
+    t = random_terrain(rng, n=24)
+    t = Terrain(t.heights * 0.3, 0.05)  # gentler: most moves exist
+    if layers:
+        classes = (rng.random(t.shape) < 0.4).astype(np.int64)
+        legend = {0: {"mu": 0.5, "k_s": 100.0, "name": "a"}, 1: {"mu": 0.9, "k_s": 1e4, "name": "b"}}
+        t = Terrain(t.heights, 0.05, classes=classes, legend=legend)
+    graph = prepare(t, objective=objective)
+    fresh = prepare(t, objective=objective)
+    assert graph.tabulate() and len(graph.tables) == 2 and not fresh.tables
+    table = graph.tables[False].reshape(t.heights.size, -1)
+    assert np.isinf(table[~t.passable.ravel()]).all()  # no move leaves an impassable cell
+    assert np.isfinite(table).sum() > 8 * t.heights.size  # most moves exist
+    passable = np.flatnonzero(t.passable.ravel())
+    for source, target in rng.choice(passable, (6, 2)):
+        for kw in ({"target": int(target)}, {"reverse": True}, {"target": int(target), "heuristic": False}, {}):
+            a, b = graph.search(int(source), **kw), fresh.search(int(source), **kw)
+            assert np.array_equal(a.cost, b.cost) and np.array_equal(a.pred, b.pred), kw
+            assert a.settled == b.settled and a.status == b.status
+    assert not graph.tabulate(max_bytes=8 * t.heights.size)  # too large for the allowance: not made
+
+
 def test_a_to_b_and_b_to_a_agree_on_flat_ground_and_differ_on_slopes():
     rng = np.random.default_rng(3)
     t = random_terrain(rng, holes=False)
