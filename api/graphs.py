@@ -31,15 +31,18 @@ def get_graph(
     regen: bool,
     time_cost_w: float | None,
     table: CotTable,
+    edge_table_bytes: int = 0,
 ) -> GridGraph:
     """The prepared graph for these settings, from the LRU cache (built with ``planner.prepare`` on a miss).
 
     Key: (terrain id, terrain version, surface, robot, connectivity, objective, regen, time_cost_w).
+    A new graph keeps its edge tables (both directions) when each fits in ``edge_table_bytes``
+    (``GridGraph.tabulate``; Settings.edge_table_bytes).
     """
     key = (record.id, record.version, surface_key, robot_key, connectivity, objective, regen, time_cost_w)
 
     def build():
-        return prepare(
+        graph = prepare(
             terrain,
             robot=robot,
             surface=surface,
@@ -49,6 +52,8 @@ def get_graph(
             regen=regen,
             table=table,
         )
+        graph.tabulate(max_bytes=edge_table_bytes)
+        return graph
 
     try:
         graph, _ = graphs.get_or_build(key, build)

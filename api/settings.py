@@ -18,6 +18,7 @@ field                      environment variable         default
 ``robot_grid``             ``HEXCOT_ROBOT_GRID``        None: the shipped table's grid (:class:`TableGrid`)
 ``max_build_queue``        ``HEXCOT_MAX_BUILD_QUEUE``   4
 ``table_cache_bytes``      ``HEXCOT_TABLE_CACHE_BYTES`` 268_435_456 (256 MiB)
+``edge_table_bytes``       ``HEXCOT_EDGE_TABLE_BYTES``  16_777_216 (16 MiB)
 ``token_file``             ``HEXCOT_TOKEN_FILE``        None: no tokens (see ``anonymous_writes``)
 ``anonymous_writes``       ``HEXCOT_ANONYMOUS_WRITES``  true (``hexcot serve``: true on loopback only)
 ``rate_queries``           ``HEXCOT_RATE_QUERIES``      ``100/s burst 200`` per client: route, range
@@ -37,6 +38,9 @@ field                      environment variable         default
   exceed it by :data:`FORM_OVERHEAD_BYTES` (form fields, multipart framing).
 * ``max_cells``: the largest grid (rows x cols) an upload may declare, checked before its data are read.
 * ``graph_cache_size``: how many prepared search graphs (``planner.prepare``) are kept, least recently used out.
+* ``edge_table_bytes``: a cached graph whose every move's weight fits in this, per direction (8 bytes a move: 16
+  MiB holds 362^2 cells at 16-connectivity), keeps them (``GridGraph.tabulate``): its searches run ~1.6x faster
+  for the same result, at up to twice this in memory per cached graph; 0 turns it off.
 * ``max_settled``: cells one search may settle before the query is refused (``over_limit``).
 * ``max_raster_cells``: the largest terrain ``POST /range`` returns as a nested-list raster (``"raster": "array"``).
 * ``max_concurrent_queries``: route and range searches running at once per worker; more wait their turn (a search
@@ -100,6 +104,7 @@ ENV = {
     "robot_grid": "HEXCOT_ROBOT_GRID",
     "max_build_queue": "HEXCOT_MAX_BUILD_QUEUE",
     "table_cache_bytes": "HEXCOT_TABLE_CACHE_BYTES",
+    "edge_table_bytes": "HEXCOT_EDGE_TABLE_BYTES",
     "token_file": "HEXCOT_TOKEN_FILE",
     "anonymous_writes": "HEXCOT_ANONYMOUS_WRITES",
     "rate_queries": "HEXCOT_RATE_QUERIES",
@@ -118,6 +123,7 @@ _MINIMUM = {
     "max_storage_bytes": 1,
     "max_build_queue": 1,
     "table_cache_bytes": 1,
+    "edge_table_bytes": 0,
 }
 RATE_FIELDS = ("rate_queries", "rate_uploads", "rate_builds")
 """The per-client rate limits (``RATE/PERIOD [burst N]``, :class:`hexcot.api.ratelimit.Limit`)."""
@@ -163,6 +169,7 @@ class Settings:
     robot_grid: TableGrid | None = None
     max_build_queue: int = 4
     table_cache_bytes: int = 256 * 1024 * 1024
+    edge_table_bytes: int = 16 * 1024 * 1024
     token_file: Path | None = None
     anonymous_writes: bool = True
     rate_queries: str = "100/s burst 200"

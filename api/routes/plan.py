@@ -138,6 +138,7 @@ def route(
             regen=body.regen,
             time_cost_w=body.time_cost_w,
             table=rt.table,
+            edge_table_bytes=settings.edge_table_bytes,
         )
         with planner_errors(budget):
             # The way back (point of no return) is costed in energy: graph.route derives that graph from this one's
@@ -196,6 +197,7 @@ def battery_range(
             regen=body.regen,
             time_cost_w=None,
             table=rt.table,
+            edge_table_bytes=settings.edge_table_bytes,
         )
         with planner_errors(budget):
             rng = graph.reach(start, battery, round_trip=body.round_trip, max_settled=budget.cells)

@@ -436,6 +436,20 @@ def test_concurrent_queries_agree_with_sequential_ones(tmp_path):
     assert stats["graph_cache"]["misses"] == 2 and stats["limits"]["max_concurrent_queries"] == 1
 
 
+def test_cached_graphs_keep_their_edge_tables_within_the_allowance_and_answer_the_same(tmp_path):
+    # Settings.edge_table_bytes: a cached graph whose move weights fit keeps them (GridGraph.tabulate), which
+    # changes the speed of its searches and nothing in the answers.
+    body = {**GOOD, "profile": True}
+    answers, tables = [], []
+    for allowance in (16 * 2**20, 0):
+        c = _client(create_app(Settings(data_dir=tmp_path / str(allowance), edge_table_bytes=allowance)))
+        answers.append(c.post("/route", json=body).json())
+        graphs = list(c.app.state.graphs._data.values())
+        tables.append(sorted(k for g in graphs for k in g.tables))
+    assert tables == [[False, True], []]
+    assert answers[0]["energy_j"] == answers[1]["energy_j"] and answers[0]["profile"] == answers[1]["profile"]
+
+
 @pytest.mark.parametrize(
     "change, field",
     [
