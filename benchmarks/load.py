@@ -366,8 +366,16 @@ class Server:
 
     def __enter__(self) -> Server:
         self._log = open(self.log_path, "wb")
+        # Every wrk connection comes from 127.0.0.1, one client to the rate limiter: lift its query limit (the run
+        # measures capacity; tests/api/test_access.py checks the limiter), unless the caller set one.
+        env = {**os.environ, "HEXCOT_RATE_QUERIES": os.environ.get("HEXCOT_RATE_QUERIES", "100000/s burst 100000")}
         self.proc = subprocess.Popen(
-            self.command(), stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, start_new_session=True
+            self.command(),
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            start_new_session=True,
+            env=env,
         )
         deadline = time.monotonic() + self.start_timeout
         while True:
