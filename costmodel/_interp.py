@@ -1,17 +1,24 @@
-"""Compiled interpolation for the COT table: linear in (incline, course, mu, log k_s), impassable-aware. Private.
+"""Interpolation for the COT table: linear in (incline, course, mu, log k_s), impassable-aware. Private.
 
 See :mod:`hexcot.costmodel.table` for the rule: each corner column (course, mu, k_s) is read up to its own
 critical incline, its last interval ending at the bisected limit; corners past their limit drop out.
+
+The kernels are written once, as plain Python over scalars, and run two ways: as they are (:func:`kernels`
+``(False)``), which needs no numba and suits a handful of queries (``hexcot cot``: importing numba and loading
+its cache take ~0.4 s, the queries microseconds), or compiled with numba (``kernels(True)``, made on first use
+and cached on disk like every kernel of hexcot) for the many queries of a cost sampling. Both do the same IEEE
+operations in the same order, so they give the same bits (tests/costmodel/test_table.py checks it).
 """
 
 from __future__ import annotations
 
 import math
+import types
+from functools import lru_cache
 
-from numba import njit, prange
+prange = range  # numba's prange where compiled (kernels(True) rebinds it)
 
 
-@njit(cache=True)
 def _locate(axis, v):
     """Index i and weight t with axis[i] <= v <= axis[i+1], v = (1-t) axis[i] + t axis[i+1]; i = -1 outside."""
     n = axis.shape[0]
@@ -29,7 +36,6 @@ def _locate(axis, v):
     return lo, t
 
 
-@njit(cache=True)
 def _column(inc_axis, values, crit, crit_values, j, k, m, a):
     """The value of column (j, k, m) at incline ``a``: linear between grid inclines, the last interval ending at
     the column's critical incline with the value simulated there; NaN past the critical incline (the column does
@@ -55,7 +61,6 @@ def _column(inc_axis, values, crit, crit_values, j, k, m, a):
     return v0 + (a - x0) / (x1 - x0) * (v1 - v0)
 
 
-@njit(cache=True, parallel=True)
 def interp4(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses, mus, logks, fill,
             out):  # fmt: skip
     """Interpolate ``values`` (incline x course x mu x k_s) at each query, written to ``out``.
@@ -97,7 +102,6 @@ def interp4(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values
         out[q] = acc / wsum if (wsum > 0.0 and a <= crit_q and not infinite) else fill
 
 
-@njit(cache=True)
 def interp3(x_axis, y_axis, z_axis, values, xs, ys, zs, out):
     """Trilinear interpolation of ``values`` (x x y x z) at each query; queries must lie within the axes."""
     for q in range(xs.shape[0]):
@@ -116,3 +120,33 @@ def interp3(x_axis, y_axis, z_axis, values, xs, ys, zs, out):
                         acc += w * values[i + di, j + dj, k + dk]
         out[q] = acc
     return out
+
+
+KERNELS = ("_locate", "_column", "interp4", "interp3")
+SMALL = 256
+"""Query counts up to this run the plain-Python kernels (no numba import); more, the compiled ones."""
+
+
+@lru_cache(maxsize=2)
+def kernels(compiled: bool) -> types.SimpleNamespace:
+    """The kernels (``interp4``, ``interp3``, ...): plain Python, or compiled with numba (imported here, on first
+    use). Compiled copies are made from the same code objects in a namespace where each kernel's callees and
+    ``prange`` are numba's, so the two versions cannot drift apart."""
+    if not compiled:
+        return types.SimpleNamespace(**{name: globals()[name] for name in KERNELS})
+    import numba
+
+    space = dict(globals())
+    space["prange"] = numba.prange
+    for name in KERNELS:  # callees first: a kernel is compiled against the dispatchers already in the namespace
+        f = globals()[name]
+        copy = types.FunctionType(f.__code__, space, name, f.__defaults__, f.__closure__)
+        copy.__qualname__ = f.__qualname__
+        copy.__module__ = f.__module__
+        space[name] = numba.njit(cache=True, parallel=(name == "interp4"))(copy)
+    return types.SimpleNamespace(**{name: space[name] for name in KERNELS})
+
+
+def for_size(n: int) -> types.SimpleNamespace:
+    """The kernels for ``n`` queries: plain Python up to :data:`SMALL`, else compiled."""
+    return kernels(n > SMALL)

@@ -34,6 +34,7 @@ from ._kernels import (
     ST_STALLED,
     ST_TIPS,
 )
+from .params import REASONS as REASONS  # re-exported: SteadyState.reason is one of them
 from .params import G, RobotParams, Surface
 from .util import finite_or_none
 
@@ -60,12 +61,7 @@ STATUS_NAMES = {
     ST_TIPS: "tips",
     ST_COURSE: "cannot hold the course",
 }
-
-REASONS = ("stalls", "slides", "tips")
-"""Why a run is infeasible (``SteadyState.reason``): ``"stalls"``, it cannot advance on its course (stalled,
-runaway downhill, no steady state, or a crab angle beyond the limit); ``"slides"``, its feet cannot hold it on the
-plane at all (the static friction limit, tan(incline) > mu, found by simulating a standing tripod); ``"tips"``, a
-stance foot's normal load would be negative."""
+# REASONS (why a run is infeasible) lives in params, which table.py reads without the simulator's numba kernels.
 
 
 def balance_error(ledger_rows: np.ndarray) -> np.ndarray:

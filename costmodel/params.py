@@ -283,3 +283,10 @@ def normal_loads(robot: RobotParams, slope: float) -> tuple[float, float, float]
     """
     n = robot.mass * G * math.cos(slope)
     return 0.25 * n, 0.5 * n, 0.25 * n
+
+
+REASONS = ("stalls", "slides", "tips")
+"""Why a run is infeasible (``SteadyState.reason``): ``"stalls"``, it cannot advance on its course (stalled,
+runaway downhill, no steady state, or a crab angle beyond the limit); ``"slides"``, its feet cannot hold it on the
+plane at all (the static friction limit, tan(incline) > mu, found by simulating a standing tripod); ``"tips"``, a
+stance foot's normal load would be negative."""

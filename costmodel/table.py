@@ -39,15 +39,17 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import _interp
-from .compliant import DEFAULT_OPTIONS, Plane, SimOptions, pack_params, simulate_batch, summarise_run
-from .energy import REASONS
 from .errors import ParameterError, TableError
-from .params import RobotParams, Surface
+from .params import REASONS, RobotParams, Surface
 from .util import atomic_write, data_file, finite_or_none, jsonable
+
+if TYPE_CHECKING:
+    from .compliant import SimOptions
 
 MODEL_VERSION = "ssl-4"
 """Version of the locomotion model and table format the numbers come from. Bump it with any change to the
@@ -76,7 +78,7 @@ ARRAY_KEYS = (
 CRITICAL_KEYS = ("speed_mps", "cot_regen", "cot_no_regen", "coc", "crab_rad")
 """The quantities also stored at each column's critical incline (``critical_<key>``), read by the queries."""
 REASON_CODES: dict[str | None, int] = {None: 0, **{name: i + 1 for i, name in enumerate(REASONS)}}
-"""``arrays["reason"]``: 0 feasible, 1 stalls, 2 slides, 3 tips (:data:`hexcot.costmodel.energy.REASONS`)."""
+"""``arrays["reason"]``: 0 feasible, 1 stalls, 2 slides, 3 tips (:data:`hexcot.costmodel.params.REASONS`)."""
 AXIS_KEYS = ("incline", "course", "mu", "k_s")
 REQUIRED_KEYS = (
     AXIS_KEYS + ARRAY_KEYS + ("critical_incline", "metadata") + tuple(f"critical_{k}" for k in CRITICAL_KEYS)
@@ -179,6 +181,8 @@ def run_chunk(robot_dict: dict, rows: np.ndarray, options_dict: dict) -> dict:
     Module-level and fed only plain data, so any executor can ship it to another process or machine
     (ProcessPoolExecutor, Dask's or Ray's executors: see docs/scaling.md).
     """
+    from .compliant import Plane, SimOptions, pack_params, simulate_batch, summarise_run  # the simulator: numba
+
     robot = RobotParams.from_dict(robot_dict)
     options = SimOptions(**options_dict)
     planes = [Plane(inc, c) for inc, c, _, _ in rows]
@@ -292,7 +296,7 @@ def build_table(
     robot: RobotParams | None = None,
     grid: TableGrid | None = None,
     *,
-    options: SimOptions = DEFAULT_OPTIONS,
+    options: SimOptions | None = None,
     workers: int | None = None,
     executor=None,
     progress: Callable[[int, int], None] | None = None,
@@ -304,7 +308,8 @@ def build_table(
     ----------
     robot : The robot; default the paper's.
     grid : The axes; default :class:`TableGrid` ().
-    options : Numerical settings of each run (recorded in the metadata).
+    options : Numerical settings of each run (recorded in the metadata); default the simulator's
+        ``DEFAULT_OPTIONS``.
     workers : Threads running the compiled kernel (default: all cores). Ignored with ``executor``.
     executor : Any ``concurrent.futures.Executor``-like object (``submit`` returning futures that
         ``concurrent.futures.as_completed`` accepts); chunks of grid points are sent to it as calls of
@@ -313,6 +318,9 @@ def build_table(
         it; the library prints nothing).
     command : The command line to record in the metadata.
     """
+    from .compliant import DEFAULT_OPTIONS  # the simulator and its numba kernels, only when a table is built
+
+    options = DEFAULT_OPTIONS if options is None else options
     robot = RobotParams() if robot is None else robot
     grid = TableGrid() if grid is None else grid
     if workers is not None:
@@ -522,7 +530,7 @@ class CotTable:
         flat = [np.ascontiguousarray(v, dtype=float).ravel() for v in (a, c, m)]
         lk = np.log(np.ascontiguousarray(k, dtype=float).ravel())
         out = np.empty(flat[0].size)
-        _interp.interp4(
+        _interp.for_size(out.size).interp4(
             self.inclines, self.courses, self.mus, self._logk, self.arrays[key], self.critical,
             self.critical_values[key], flat[0], flat[1], flat[2], lk, fill, out,
         )  # fmt: skip
@@ -590,7 +598,7 @@ class CotTable:
         mu, k_s = self._surface_args(mu, k_s)
         c, m, k = np.broadcast_arrays(fold_course(course), mu, k_s)
         out = np.empty(c.size)
-        _interp.interp3(
+        _interp.for_size(out.size).interp3(
             self.courses, self.mus, self._logk, self.critical,
             np.ascontiguousarray(c, dtype=float).ravel(), np.ascontiguousarray(m, dtype=float).ravel(),
             np.log(np.ascontiguousarray(k, dtype=float).ravel()), out,

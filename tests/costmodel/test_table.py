@@ -112,6 +112,31 @@ def test_interpolation_is_linear_in_incline_course_and_log_ks(table):
     )
 
 
+def test_the_plain_and_the_compiled_kernels_give_the_same_bits(table, monkeypatch):
+    # A few queries run the kernels as plain Python (no numba import: a fast `hexcot cot`), many run them compiled;
+    # both must give identical numbers, inf and fill values included, for interp4 and interp3.
+    from hexcot.costmodel import _interp
+
+    rng = np.random.default_rng(3)
+    n = 3000
+    q = (
+        rng.uniform(-0.05, 0.75, n),
+        rng.uniform(-np.pi, 2 * np.pi, n),  # folded onto the axis by the table
+        rng.uniform(table.mus[0], table.mus[-1], n),
+        np.exp(rng.uniform(table._logk[0], table._logk[-1], n)),
+    )
+    got = {}
+    for small in (0, 10**9):  # everything compiled, then everything plain
+        monkeypatch.setattr(_interp, "SMALL", small)
+        got[small] = [table.cot(*q), table.speed(*q), table.cot(*q, regen=True), table.critical_incline(*q[1:])]
+    for a, b in zip(got[0], got[10**9], strict=True):
+        assert np.array_equal(a, b, equal_nan=True)
+    cot = got[0][0]
+    assert 0.2 < np.isfinite(cot).mean() < 0.9  # the queries cover passable and impassable planes
+    assert _interp.kernels(False).interp4 is _interp.interp4  # the plain kernels are the module's functions
+    assert type(_interp.kernels(True).interp4).__name__ == "CPUDispatcher"
+
+
 def test_the_last_interval_of_a_column_ends_at_its_bisected_critical_incline(table):
     # Nothing feasible is lost to a coarse cell: between a column's last feasible grid incline and its critical
     # incline the query interpolates towards the value simulated at the limit, and is impassable just above it.
