@@ -424,11 +424,20 @@ def _assemble(
 
 
 def _clear_cells(cls: np.ndarray, nbr: NeighbourTable) -> np.ndarray:
-    """Cells whose whole move neighbourhood (radius = the longest move) lies inside the grid and is passable."""
-    from scipy.ndimage import minimum_filter
+    """Cells whose whole move neighbourhood (radius = the longest move) lies inside the grid and is passable.
 
+    A count of impassable cells (outside the grid counts as impassable) in each (2r+1)^2 window, from an
+    integral image: exact integers, the same answer as scipy.ndimage's minimum_filter without importing scipy
+    (0.15 s of a one-shot ``hexcot plan``)."""
     radius = int(np.abs(nbr.offsets).max())
-    ok = minimum_filter((cls >= 0).astype(np.uint8), size=2 * radius + 1, mode="constant", cval=0).astype(bool)
+    H, W = cls.shape
+    bad = np.ones((H + 2 * radius, W + 2 * radius), dtype=np.int64)
+    bad[radius : radius + H, radius : radius + W] = cls < 0
+    integral = np.zeros((bad.shape[0] + 1, bad.shape[1] + 1), dtype=np.int64)
+    np.cumsum(np.cumsum(bad, axis=0), axis=1, out=integral[1:, 1:])
+    n = 2 * radius + 1
+    count = integral[n:, n:] - integral[:-n, n:] - integral[n:, :-n] + integral[:-n, :-n]
+    ok = count == 0
     ok.setflags(write=False)
     return ok
 

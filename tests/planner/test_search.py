@@ -503,3 +503,21 @@ def test_a_route_across_a_tilted_plane_costs_the_tables_traverse():
     np.testing.assert_allclose(np.abs(across.seg_cross_slope_rad), 0.2, atol=1e-12)
     # Heading east with the ground rising to the north (on the left): course -pi/2, and the crab turns left.
     assert np.all(across.seg_course_rad < 0) and np.all(across.seg_crab_rad > 0)
+
+
+@pytest.mark.parametrize("connectivity", [4, 8, 16, 32])
+def test_clear_cells_equal_scipys_minimum_filter(connectivity):
+    # planner.graph._clear_cells (an integral image, no scipy import) against the scipy.ndimage filter it replaced.
+    from scipy.ndimage import minimum_filter
+
+    from hexcot.planner.graph import _clear_cells
+
+    rng = np.random.default_rng(connectivity)
+    nb = neighbour_table(connectivity, 0.1, 0.2)
+    r = int(np.abs(nb.offsets).max())
+    for shape in ((1, 1), (3, 7), (2 * r + 1, 2 * r + 2), (60, 45)):
+        cls = np.where(rng.random(shape) < 0.04, -1, 0)
+        want = minimum_filter((cls >= 0).astype(np.uint8), size=2 * r + 1, mode="constant", cval=0).astype(bool)
+        got = _clear_cells(cls, nb)
+        assert np.array_equal(got, want), shape
+    assert got.sum() > 0 and not got.all()  # the last case has clear and unclear cells
