@@ -12,11 +12,19 @@ In the source tree the folders ``costmodel/``, ``planner/`` and ``api/`` sit at 
 pyproject.toml maps them onto this namespace (this folder holds only this file).
 """
 
-from importlib.metadata import PackageNotFoundError, version
-
-try:
-    __version__ = version("hexcot")
-except PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
-    __version__ = "0+unknown"
-
 __all__ = ["__version__"]
+
+
+def __getattr__(name: str) -> str:
+    """``__version__`` on first use (PEP 562): reading the installed metadata takes ~20 ms of every one-shot
+    command otherwise."""
+    if name != "__version__":
+        raise AttributeError(f"module 'hexcot' has no attribute {name!r}")
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        value = version("hexcot")
+    except PackageNotFoundError:  # pragma: no cover - running from an uninstalled tree
+        value = "0+unknown"
+    globals()["__version__"] = value
+    return value
