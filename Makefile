@@ -35,7 +35,7 @@ wheel-smoke: $(STAMP)
 	PYTHON=$(BIN)/python .ci/smoke-wheel
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_sim.py
+	$(BIN)/python benchmarks/run_all.py
 
 reproduce: $(STAMP)
 	$(BIN)/hexcot reproduce --out docs
