@@ -1,6 +1,6 @@
 """hexcot.planner: terrains, the directed (uphill != downhill) grid graph, exact minimum-energy or minimum-time
-search, and battery range. Public API: Terrain, Cell, load_terrain, save_terrain, plan_route, reachable,
-Battery, prepare (a reusable GridGraph), and the error tree."""
+search, battery range and missions. Public API: Terrain, Cell, load_terrain, save_terrain, plan_route,
+reachable, plan_mission, Battery, prepare (a reusable GridGraph), and the error tree."""
 
 from .battery import Battery
 from .errors import (
@@ -14,6 +14,7 @@ from .errors import (
 )
 from .graph import GridGraph, prepare
 from .io import FORMATS, Format, load_terrain, save_terrain
+from .mission import Mission, MissionError, plan_mission
 from .reach import Range, reachable
 from .route import Route, plan_route
 from .samples import SAMPLES, sample_path, samples_dir
@@ -22,6 +23,9 @@ from .terrain import MAX_CELLS, Cell, Terrain
 __all__ = [
     "plan_route",
     "reachable",
+    "plan_mission",
+    "Mission",
+    "MissionError",
     "prepare",
     "Battery",
     "Route",

@@ -328,6 +328,7 @@ def grid_search(
     true_max,
     padded,
     tab,
+    stops,
 ):
     """Dijkstra (h_rate = 0) or A* (h_rate > 0, straight-line distance to ``target`` times h_rate) from source.
 
@@ -345,6 +346,8 @@ def grid_search(
     count makes the search pad them itself.
     ``tab``: :func:`edge_table` of this graph for this direction (``reverse``), read instead of computing each
     weight; any array of another length (an empty one) makes the search compute them.
+    ``stops``: node indices; when it is not empty the search ends (STATUS_TARGET) once every one of them is settled
+    (the one-to-many searches of a mission's cost matrix), or earlier by the other rules.
     The edge weight is :func:`edge_weight`, written out inline here with the heap for speed; tests check the two
     against each other through networkx.
     """
@@ -367,6 +370,12 @@ def grid_search(
     uniform = curves.shape[0] == 1
     coff, inv, voff, xoff, xw = _move_tables(W, offsets, run, cells, share, ncell, cw, step)
     tabbed = tab.shape[0] == N * K
+    n_stops = 0
+    is_stop = np.zeros(N if stops.shape[0] > 0 else 0, dtype=np.bool_)
+    for q in range(stops.shape[0]):
+        if not is_stop[stops[q]]:
+            is_stop[stops[q]] = True
+            n_stops += 1
     x0 = grade0 / step
     sgn = -1.0 if reverse else 1.0
     zsrc = zf[source]
@@ -427,6 +436,11 @@ def grid_search(
         if u == target and stop_at_target:
             status = STATUS_TARGET
             break
+        if n_stops > 0 and is_stop[u]:
+            n_stops -= 1
+            if n_stops == 0:
+                status = STATUS_TARGET
+                break
         if settled >= max_settled:
             status = STATUS_LIMIT
             break

@@ -35,6 +35,7 @@ MAX_SETTLED = 2**62
 EDGE_TABLE_MAX_BYTES = 64 * 2**20
 """The largest edge table :meth:`GridGraph.tabulate` makes per direction (64 MiB: 512^2 cells at 16-connectivity)."""
 _NO_TABLE = np.zeros(0)
+_NO_STOPS = np.zeros(0, dtype=np.int64)
 
 
 @lru_cache(maxsize=4)
@@ -131,8 +132,12 @@ class GridGraph:
         reverse: bool = False,
         max_settled: int = MAX_SETTLED,
         heuristic: bool = True,
+        stops=None,
     ) -> SearchResult:
-        """Exact Dijkstra (A* towards ``target`` when ``heuristic``) from node ``source``; true costs back."""
+        """Exact Dijkstra (A* towards ``target`` when ``heuristic``) from node ``source``; true costs back.
+
+        ``stops``: node indices; the search ends once all of them are settled (their costs are then final, and
+        those of the cells settled before them; others may be partial: inf or an upper bound)."""
         t = self.terrain
         z = t.heights
         nb = self.nbr
@@ -173,6 +178,7 @@ class GridGraph:
             float(true_max),
             self.padded,
             self.tables.get(bool(reverse), _NO_TABLE),
+            _NO_STOPS if stops is None else np.ascontiguousarray(stops, dtype=np.int64),
         )
         cost = dist.reshape(t.shape)
         if self.potential:

@@ -1,0 +1,487 @@
+"""Missions: a start, several waypoints, the best order to visit them, and what the battery can cover.
+
+A mission is planned in three steps, each exact up to :data:`EXACT_MAX` waypoints:
+
+1. **The cost matrix.** One search per point (the start, each waypoint, and the end point if one is given) to
+   all the others (:meth:`GridGraph.search` with ``stops``: it ends once every other point is settled). Costs
+   are directed, ``C[i, j] != C[j, i]`` on slopes. The legs are kept (each search's predecessors), so no pair is
+   planned twice; each leg is the exact least-cost route between its two points.
+2. **The order.** ``"given"``: the waypoints in the order given. ``"best"``: the order of least total cost
+   (the graph's objective) by Held-Karp dynamic programming over subsets of waypoints (O(n^2 2^n), exact), for
+   up to :data:`EXACT_MAX` waypoints; beyond, networkx's ``threshold_accepting_tsp`` (a directed-graph
+   local search of networkx.algorithms.approximation, seeded, started from the greedy nearest-neighbour tour),
+   whose gap to the exact order is measured in benchmarks/bench_mission.py and stated in docs/planner.md.
+3. **The battery.** When the whole mission does not fit the battery (energy; the legs' energies, whatever the
+   objective), the largest set of waypoints (or, with ``priorities``, the highest total priority; ties to the
+   least energy) that can be visited and still finish (return, or reach the end) is found by the same subset
+   dynamic programming on energy, exact up to :data:`EXACT_MAX`; beyond, waypoints are dropped greedily (the one
+   whose removal saves the most energy per priority, until it fits). Dropped waypoints are reported with why.
+
+The tour closes at the start (``return_to_start``), at ``end``, or at the last waypoint (neither).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import _search
+from .battery import J_PER_WH, Battery
+from .errors import NoRouteError, PlannerError, SearchLimitError
+from .graph import MAX_SETTLED, GridGraph, SearchResult
+from .route import Route, build_route
+from .terrain import Cell
+
+EXACT_MAX = 12
+"""Waypoints up to which ``order="best"`` and the battery's choice of waypoints are exact (Held-Karp: 12
+waypoints take ~50 ms; each more doubles it)."""
+MAX_WAYPOINTS = 64
+"""The most waypoints a mission may have."""
+ORDERS = ("given", "best")
+
+
+class MissionError(PlannerError):
+    """A mission that cannot be planned as asked: names the waypoint (its index from 0) and the rule."""
+
+
+@dataclass(frozen=True)
+class Dropped:
+    """A waypoint left out: its index (in the waypoints as given), its cell, and why."""
+
+    index: int
+    cell: Cell
+    reason: str
+
+    def to_dict(self) -> dict:
+        return {"index": self.index, "row": self.cell.row, "col": self.cell.col, "reason": self.reason}
+
+
+@dataclass(frozen=True)
+class Mission:
+    """A planned mission. ``order``: the visited waypoints' indices (as given), in visiting order; ``legs``: one
+    :class:`Route` per leg (start -> first waypoint -> ... -> last, then -> end or -> start when the tour closes
+    there), each with the battery as it is at the leg's start, so each leg's ``battery`` reports its point of
+    no return (the last vertex from which the mission's start can still be reached on what is left).
+
+    ``cost_matrix`` [J, s, or J + W s] is the objective's and ``energy_matrix`` [J] the legs' energies, both over
+    the points (0 the start, 1..n the waypoints as given, n + 1 the end when given); inf where no route exists.
+    """
+
+    start: Cell
+    waypoints: tuple[Cell, ...]
+    end: Cell | None
+    return_to_start: bool
+    order: tuple[int, ...]
+    legs: tuple[Route, ...]
+    dropped: tuple[Dropped, ...]
+    objective: str
+    order_method: str  # "given", "held-karp" (exact) or "threshold-accepting" (heuristic)
+    cost_matrix: np.ndarray = field(repr=False)
+    energy_matrix: np.ndarray = field(repr=False)
+    battery: Battery | None = None
+    settled: int = 0  # cells settled by all the mission's searches
+
+    @property
+    def energy_j(self) -> float:
+        return float(sum(leg.energy_j for leg in self.legs))
+
+    @property
+    def duration_s(self) -> float:
+        return float(sum(leg.duration_s for leg in self.legs))
+
+    @property
+    def distance_m(self) -> float:
+        return float(sum(leg.distance_m for leg in self.legs))
+
+    @property
+    def cost(self) -> float:
+        """The total of the objective over the legs, from the cost matrix [J, s, or J + W s]."""
+        stops = self._stops()
+        return float(sum(self.cost_matrix[a, b] for a, b in itertools.pairwise(stops)))
+
+    def _stops(self) -> list[int]:
+        """The visited points as matrix indices, start to finish."""
+        n = len(self.waypoints)
+        stops = [0, *(i + 1 for i in self.order)]
+        if self.end is not None:
+            stops.append(n + 1)
+        elif self.return_to_start:
+            stops.append(0)
+        return stops
+
+    def battery_left_j(self) -> list[float]:
+        """Energy left at each waypoint in visiting order and at the finish [J] (None without a battery)."""
+        if self.battery is None:
+            return []
+        left, out = self.battery.budget_j, []
+        for leg in self.legs:
+            left -= leg.energy_j
+            out.append(left)
+        return out
+
+    def to_dict(self, *, profile: bool = False) -> dict:
+        """JSON-able: the order, totals, per-leg summaries (and profiles), the battery left, what was dropped."""
+        left = self.battery_left_j()
+        stops = self._stops()
+        legs = []
+        for i, leg in enumerate(self.legs):
+            d = leg.to_dict(profile=profile)
+            d.update(leg=i + 1, from_point=_point_name(stops[i], len(self.waypoints)),
+                     to_point=_point_name(stops[i + 1], len(self.waypoints)))  # fmt: skip
+            if left:
+                d["battery_left_j"] = left[i]
+                d["battery_left_wh"] = left[i] / J_PER_WH
+            legs.append(d)
+        return {
+            "objective": self.objective,
+            "order": list(self.order),
+            "order_method": self.order_method,
+            "return_to_start": self.return_to_start,
+            "waypoints": len(self.waypoints),
+            "visited": len(self.order),
+            "energy_j": self.energy_j,
+            "energy_wh": self.energy_j / J_PER_WH,
+            "duration_s": self.duration_s,
+            "distance_m": self.distance_m,
+            "cost": self.cost,
+            "battery": None
+            if self.battery is None
+            else {
+                **self.battery.to_dict(),
+                "left_j": left[-1] if left else self.battery.budget_j,
+                "left_wh": (left[-1] if left else self.battery.budget_j) / J_PER_WH,
+            },
+            "dropped": [d.to_dict() for d in self.dropped],
+            "legs": legs,
+            "settled_cells": self.settled,
+        }
+
+
+def _point_name(k: int, n: int) -> str:
+    return "start" if k == 0 else ("end" if k == n + 1 else f"waypoint {k - 1}")
+
+
+# -- the order: exact and heuristic ------------------------------------------------------------------------------
+
+
+def _closing(cost: np.ndarray, n: int, close: str) -> np.ndarray:
+    """Per waypoint (1..n as 0..n-1), the cost of finishing after it: back to the start, to the end, or 0."""
+    if close == "start":
+        return cost[1 : n + 1, 0].copy()
+    if close == "end":
+        return cost[1 : n + 1, n + 1].copy()
+    return np.zeros(n)
+
+
+def held_karp(cost: np.ndarray, n: int, close: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Held-Karp over the waypoints 1..n of ``cost`` (point 0 the start): per subset of waypoints (a bit mask of
+    waypoints 0..n-1), the least cost of a tour that starts at 0, visits exactly that subset and finishes
+    (``close``: "start", "end" (point n + 1) or "open"), and its last waypoint. Returns (best (2^n,), last
+    (2^n,) int, parent (2^n, n): the waypoint before j on the best path over a mask ending at j, for
+    :func:`_unwind`); the empty subset costs the start-to-finish leg ("end": C[0, n+1], else 0)."""
+    full = 1 << n
+    c = cost[1 : n + 1, 1 : n + 1]  # waypoint to waypoint
+    dp = np.full((full, n), np.inf)  # dp[mask, j]: start -> ... -> j covering mask (j in mask)
+    parent = np.full((full, n), -1, dtype=np.int64)
+    for j in range(n):
+        dp[1 << j, j] = cost[0, j + 1]
+    bits = 1 << np.arange(n)
+    for mask in range(3, full):  # increasing order: a mask's subsets without one bit come before it
+        if mask & (mask - 1) == 0:  # one waypoint: set above
+            continue
+        inside = (mask & bits) != 0
+        js = np.flatnonzero(inside)
+        prev = mask ^ bits[js]  # per j in mask: the subset before j
+        # cand[a, k] = dp[prev_a, k] + c[k, j_a], over k in prev_a (dp is inf elsewhere)
+        cand = dp[prev] + c[:, js].T
+        k = np.argmin(cand, axis=1)
+        dp[mask, js] = cand[np.arange(js.size), k]
+        parent[mask, js] = k
+    finish = _closing(cost, n, close)
+    total = dp + finish[None, :]
+    last = np.argmin(total, axis=1)
+    best = total[np.arange(full), last]
+    best[0] = cost[0, n + 1] if close == "end" else 0.0
+    last[0] = -1
+    return best, last, parent
+
+
+def _unwind(parent: np.ndarray, mask: int, last: int) -> list[int]:
+    """The waypoints (0-based) of the Held-Karp tour of ``mask`` ending at ``last``, in visiting order."""
+    out = []
+    while mask and last >= 0:
+        out.append(last)
+        prev = int(parent[mask, last])
+        mask ^= 1 << last
+        last = prev
+    return out[::-1]
+
+
+def tour_cost(cost: np.ndarray, seq: list[int], n: int, close: str) -> float:
+    """Total cost of visiting waypoints ``seq`` (0-based) from the start and finishing by ``close``."""
+    pts = [0, *(i + 1 for i in seq)]
+    total = sum(cost[a, b] for a, b in itertools.pairwise(pts))
+    if close == "start":
+        total += cost[pts[-1], 0]
+    elif close == "end":
+        total += cost[pts[-1], n + 1]
+    return float(total)
+
+
+def heuristic_order(cost: np.ndarray, n: int, close: str, seed: int = 0) -> list[int]:
+    """A good order of all n waypoints by networkx's threshold-accepting local search for directed TSPs, on a
+    complete digraph of the start and the waypoints whose closing edges carry the finish (``close``), started
+    from the greedy nearest-neighbour tour; seeded, so deterministic."""
+    import networkx as nx
+    from networkx.algorithms import approximation as approx
+
+    finish = _closing(cost, n, close)
+    g = nx.DiGraph()
+    big = float(np.nanmax(np.where(np.isfinite(cost), cost, np.nan))) * (n + 2) + 1.0
+    for a in range(n + 1):
+        for b in range(n + 1):
+            if a == b:
+                continue
+            w = finish[a - 1] if b == 0 and a > 0 else cost[a, b]
+            g.add_edge(a, b, weight=float(w) if math.isfinite(w) else big)
+    greedy = [0]
+    left = set(range(1, n + 1))
+    while left:
+        nxt = min(left, key=lambda b: g[greedy[-1]][b]["weight"])
+        greedy.append(nxt)
+        left.remove(nxt)
+    cycle = approx.threshold_accepting_tsp(g, [*greedy, 0], weight="weight", seed=seed, max_iterations=15)
+    k = cycle.index(0)
+    seq = cycle[k + 1 :] + cycle[1:k] if cycle[0] == cycle[-1] else cycle[k + 1 :] + cycle[:k]
+    seq = [v - 1 for v in seq if v != 0]
+    greedy_seq = [v - 1 for v in greedy[1:]]
+    if tour_cost(cost, greedy_seq, n, close) < tour_cost(cost, seq, n, close):
+        return greedy_seq
+    return seq
+
+
+# -- the battery ----------------------------------------------------------------------------------------------------
+
+
+def best_subset(energy: np.ndarray, n: int, close: str, budget: float, priorities: np.ndarray) -> int:
+    """The subset (bit mask) of waypoints of the highest total priority whose least-energy tour fits ``budget``
+    [J] (ties: the least energy), exact by Held-Karp on ``energy``. -1 when not even the empty tour fits."""
+    best, _, _ = held_karp(energy, n, close)
+    full = 1 << n
+    bits = 1 << np.arange(n)
+    prio = ((np.arange(full)[:, None] & bits[None, :]) != 0) @ priorities
+    ok = best <= budget
+    if not ok.any():
+        return -1
+    score = np.where(ok, prio, -np.inf)
+    top = np.flatnonzero(score == score.max())
+    return int(top[np.argmin(best[top])])
+
+
+def greedy_subset(energy: np.ndarray, n: int, close: str, budget: float, priorities: np.ndarray, seq: list[int]):
+    """Drop waypoints from the tour ``seq`` one at a time (the one whose removal saves the most energy per unit of
+    priority) until its energy fits ``budget``; the heuristic beyond :data:`EXACT_MAX`."""
+    seq = list(seq)
+    while seq and tour_cost(energy, seq, n, close) > budget:
+        here = tour_cost(energy, seq, n, close)
+        gains = [
+            (here - tour_cost(energy, seq[:i] + seq[i + 1 :], n, close)) / priorities[w] for i, w in enumerate(seq)
+        ]
+        del seq[int(np.argmax(gains))]
+    return seq
+
+
+# -- planning -----------------------------------------------------------------------------------------------------
+
+
+def plan_mission(
+    graph: GridGraph,
+    start,
+    waypoints,
+    *,
+    return_to_start: bool = False,
+    end=None,
+    order: str = "best",
+    battery: Battery | None = None,
+    priorities=None,
+    max_settled: int = MAX_SETTLED,
+) -> Mission:
+    """Plan a mission on a prepared graph (its objective, surface and robot).
+
+    Parameters
+    ----------
+    start : an ``(x, y)`` tuple [m] or a :class:`Cell`.
+    waypoints : a sequence of points like ``start`` (1 to :data:`MAX_WAYPOINTS`, no two on one cell, none on the
+        start's or the end's cell).
+    return_to_start : finish at the start. ``end`` : finish at this point instead (not with return_to_start).
+        Neither: finish at the last waypoint.
+    order : ``"best"`` (least total cost; exact up to :data:`EXACT_MAX` waypoints) or ``"given"``.
+    battery : a :class:`Battery`; when the mission does not fit, waypoints are dropped (see the module's text).
+    priorities : per waypoint, a number > 0 (default 1 each): with a battery that cannot cover every waypoint,
+        the kept set has the highest total priority.
+    max_settled : the most cells the mission's searches may settle together (SearchLimitError beyond).
+
+    Raises
+    ------
+    MissionError (a bad or unreachable waypoint, named by its index), OutOfTerrainError, NoRouteError (the start
+    or the end impassable, or the end unreachable), SearchLimitError, PlannerError.
+    """
+    if order not in ORDERS:
+        raise MissionError(f"'order' must be one of {list(ORDERS)}: {order!r}")
+    if return_to_start and end is not None:
+        raise MissionError("give 'end' or 'return_to_start', not both")
+    waypoints = list(waypoints)
+    n = len(waypoints)
+    if not 1 <= n <= MAX_WAYPOINTS:
+        raise MissionError(f"'waypoints' must hold 1 to {MAX_WAYPOINTS} points: {n}")
+    s_cell, s_node = graph.node_of(start, "start")
+    cells: list[Cell] = []
+    nodes: list[int] = []
+    for i, p in enumerate(waypoints):
+        try:
+            c, node = graph.node_of(p, f"waypoint {i}")
+        except NoRouteError as exc:
+            raise MissionError(f"waypoint {i} {tuple(p)} is on an impassable cell: {exc}") from None
+        except PlannerError as exc:
+            raise MissionError(f"waypoint {i} {tuple(p)}: {exc}") from None
+        if node == s_node:
+            raise MissionError(f"waypoint {i} {tuple(c)} is on the start's cell")
+        if node in nodes:
+            raise MissionError(f"waypoint {i} {tuple(c)} is on the same cell as waypoint {nodes.index(node)}")
+        cells.append(c)
+        nodes.append(node)
+    e_cell = e_node = None
+    if end is not None:
+        e_cell, e_node = graph.node_of(end, "end")
+        if e_node in nodes:
+            raise MissionError(f"the end {tuple(e_cell)} is on the same cell as waypoint {nodes.index(e_node)}")
+    if priorities is None:
+        prio = np.ones(n)
+    else:
+        prio = np.asarray(priorities, dtype=float)
+        if prio.shape != (n,) or not np.all(np.isfinite(prio)) or np.any(prio <= 0):
+            raise MissionError(f"'priorities' must be {n} numbers > 0, one per waypoint: {priorities!r}")
+    close = "start" if return_to_start else ("end" if end is not None else "open")
+
+    # 1. The cost matrix: one search per point to all the others.
+    points = [s_node, *nodes] + ([e_node] if e_node is not None else [])
+    m = len(points)
+    cost = np.full((m, m), np.inf)
+    searches: list[SearchResult | None] = []
+    settled = 0
+    for i, src in enumerate(points):
+        if i == m - 1 and e_node is not None:  # nothing starts at the end
+            searches.append(None)
+            continue
+        others = [q for q in points if q != src]
+        res = graph.search(src, max_settled=max(1, max_settled - settled), stops=others)
+        settled += res.settled
+        if res.status == _search.STATUS_LIMIT:
+            raise SearchLimitError(
+                f"the mission's searches settled {settled} cells: over the limit 'max_settled' = {max_settled}"
+            )
+        cost[i] = res.cost.flat[points]
+        cost[i, i] = 0.0
+        searches.append(res)
+    energy = cost if graph.objective == "energy" else _leg_matrix(graph, searches, points)
+
+    # Unreachable waypoints are errors (they name the waypoint), like an unreachable goal for a route.
+    for i in range(n):
+        if not math.isfinite(cost[0, i + 1]):
+            raise MissionError(f"waypoint {i} {tuple(cells[i])} cannot be reached from the start")
+        if close == "start" and not math.isfinite(cost[i + 1, 0]):
+            raise MissionError(f"the start cannot be reached back from waypoint {i} {tuple(cells[i])}")
+    if e_cell is not None and not math.isfinite(cost[0, m - 1]):
+        raise NoRouteError(f"the end {tuple(e_cell)} cannot be reached from the start", "blocked")
+
+    # 2. The order (3. the battery may drop waypoints).
+    dropped: list[Dropped] = []
+    if order == "given":
+        seq = list(range(n))
+        method = "given"
+    elif n <= EXACT_MAX:
+        _, last, parent = held_karp(cost, n, close)
+        seq = _unwind(parent, (1 << n) - 1, int(last[(1 << n) - 1]))
+        method = "held-karp"
+    else:
+        seq = heuristic_order(cost, n, close)
+        method = "threshold-accepting"
+    if battery is not None and tour_cost(energy, seq, n, close) > battery.budget_j:
+        if order == "best" and n <= EXACT_MAX:
+            mask = best_subset(energy, n, close, battery.budget_j, prio)
+            if mask < 0:
+                raise MissionError(
+                    f"the battery ({battery.budget_j:.6g} J) does not cover even the start-to-finish leg"
+                )
+            kept = [i for i in range(n) if mask >> i & 1]
+            sub = [0, *(i + 1 for i in kept)] + ([m - 1] if e_node is not None else [])
+            c_sub = cost[np.ix_(sub, sub)]
+            _, last_s, parent_s = held_karp(c_sub, len(kept), close)
+            # the subset's best tour on the objective may cost more energy than its least-energy tour: keep the
+            # objective's order if it fits, else the least-energy order
+            full_s = (1 << len(kept)) - 1
+            order_s = [kept[j] for j in _unwind(parent_s, full_s, int(last_s[full_s]))]
+            if tour_cost(energy, order_s, n, close) > battery.budget_j:
+                e_sub = energy[np.ix_(sub, sub)]
+                _, last_e, parent_e = held_karp(e_sub, len(kept), close)
+                order_s = [kept[j] for j in _unwind(parent_e, full_s, int(last_e[full_s]))]
+            new = order_s
+        else:
+            new = greedy_subset(energy, n, close, battery.budget_j, prio, seq)
+        why = f"the battery ({battery.budget_j:.6g} J) cannot cover it with the others kept"
+        dropped = [Dropped(i, cells[i], why) for i in seq if i not in new]
+        seq = new
+
+    # The legs: exact least-cost routes from the kept searches, with the battery as it stands at each leg.
+    stops = [0, *(i + 1 for i in seq)] + ([m - 1] if e_node is not None else ([0] if close == "start" else []))
+    back = None
+    if battery is not None:
+        rev = graph.for_objective("energy").search(
+            s_node, reverse=True, max_cost=battery.budget_j, max_settled=max(1, max_settled - settled)
+        )
+        settled += rev.settled
+        back = rev.cost
+    legs = []
+    left = battery.budget_j if battery is not None else math.inf
+    for a, b in itertools.pairwise(stops):
+        leg_search = searches[a]
+        assert leg_search is not None  # every point but the end starts a leg, and the end ends the mission
+        path = graph.path(leg_search, points[b])
+        leg_battery = Battery(capacity_wh=left / J_PER_WH) if battery is not None and left > 0 else None
+        leg = build_route(graph, path, battery=leg_battery, back_cost=back if leg_battery else None)
+        legs.append(leg)
+        left -= leg.energy_j
+    return Mission(
+        start=s_cell,
+        waypoints=tuple(cells),
+        end=e_cell,
+        return_to_start=return_to_start,
+        order=tuple(seq),
+        legs=tuple(legs),
+        dropped=tuple(dropped),
+        objective=graph.objective,
+        order_method=method,
+        cost_matrix=cost,
+        energy_matrix=energy,
+        battery=battery,
+        settled=settled,
+    )
+
+
+def _leg_matrix(graph: GridGraph, searches, points) -> np.ndarray:
+    """The energy [J] of each leg of the objective's searches (its path's true energy), inf where no path."""
+    m = len(points)
+    out = np.full((m, m), np.inf)
+    for i, res in enumerate(searches):
+        if res is None:
+            continue
+        for j, node in enumerate(points):
+            if i == j:
+                out[i, j] = 0.0
+            elif math.isfinite(res.cost.flat[node]):
+                e, _, _ = graph.segment_costs(graph.path(res, node))
+                out[i, j] = float(np.sum(e))
+    return out
