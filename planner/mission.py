@@ -485,3 +485,46 @@ def _leg_matrix(graph: GridGraph, searches, points) -> np.ndarray:
                 e, _, _ = graph.segment_costs(graph.path(res, node))
                 out[i, j] = float(np.sum(e))
     return out
+
+
+# -- outputs ------------------------------------------------------------------------------------------------------
+
+
+def mission_features(mission: Mission, terrain) -> dict:
+    """The mission as a GeoJSON FeatureCollection: one LineString per leg (:func:`geojson.route_feature`, with
+    ``leg``, ``from_point``, ``to_point`` and, with a battery, ``battery_left_j`` in its properties), then one
+    Point per waypoint with ``kind`` "waypoint" and ``visit`` (1, 2, ... in visiting order; None for a dropped
+    one, with its ``dropped_reason``), and the start (``kind`` "start") and the end (``kind`` "end").
+    Positions in lon/lat when the terrain has a CRS, as for routes."""
+    from .geojson import _Coords, route_feature
+
+    coords = _Coords(terrain)
+    features = []
+    summary = mission.to_dict()
+    for leg, d in zip(mission.legs, summary["legs"], strict=True):
+        f = route_feature(leg, terrain)
+        f["properties"].update({k: d[k] for k in ("leg", "from_point", "to_point") if k in d})
+        if "battery_left_j" in d:
+            f["properties"]["battery_left_j"] = d["battery_left_j"]
+        features.append(f)
+    visit = {w: i + 1 for i, w in enumerate(mission.order)}
+    why = {d.index: d.reason for d in mission.dropped}
+
+    def point(cell: Cell, props: dict) -> dict:
+        x, y = (float(v) for v in terrain.xy_of(cell.row, cell.col))
+        return {
+            "type": "Feature",
+            "geometry": {"type": "Point", "coordinates": coords.positions([x], [y])[0]},
+            "properties": {"row": cell.row, "col": cell.col, **props},
+        }
+
+    features.append(point(mission.start, {"kind": "start"}))
+    for i, cell in enumerate(mission.waypoints):
+        props: dict = {"kind": "waypoint", "index": i, "visit": visit.get(i)}
+        if i in why:
+            props["dropped_reason"] = why[i]
+        features.append(point(cell, props))
+    if mission.end is not None:
+        features.append(point(mission.end, {"kind": "end"}))
+    totals = {k: summary[k] for k in ("objective", "order", "energy_j", "duration_s", "distance_m", "visited")}
+    return coords.finish({"type": "FeatureCollection", "features": features, "properties": totals})

@@ -360,3 +360,64 @@ def plot_route(
     path = Path(path)
     atomic_savefig(fig, path, dpi=fig.dpi, bbox_inches="tight")
     return path
+
+
+def plot_mission(terrain: Terrain, mission, *, path, title: str | None = None, dpi: int = 110) -> Path:
+    """Draw a mission (:func:`planner.mission.plan_mission`) over the terrain's shaded relief and save it as a PNG:
+    each leg a line in its own colour, the waypoints numbered in visiting order (dropped ones grey, crossed),
+    the start a green circle and the end a red star; with a battery, the title gives what is left at the finish.
+    Written atomically (a temporary file, then a rename); returns ``path``."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(8.5, 7.5), dpi=dpi)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    rgb, _step, cmap, (lo, hi) = shaded_relief(terrain)
+    xmin, ymin, xmax, ymax = terrain.bounds
+    ax.imshow(rgb, extent=(xmin, xmax, ymin, ymax), origin="upper", interpolation="antialiased", zorder=0)
+    for i, leg in enumerate(mission.legs):
+        xy = np.asarray(leg.xy, dtype=float)
+        ax.plot(xy[:, 0], xy[:, 1], "-", lw=2.4, color=f"C{i % 10}", zorder=4, label=f"leg {i + 1}")
+
+    def at(cell):
+        return (float(v) for v in terrain.xy_of(cell.row, cell.col))
+
+    sx, sy = at(mission.start)
+    ax.plot([sx], [sy], "o", ms=12, mfc="#2ca02c", mec="black", mew=1.5, zorder=7, label="start")
+    if mission.end is not None:
+        ex, ey = at(mission.end)
+        ax.plot([ex], [ey], "*", ms=17, mfc="#d62728", mec="black", mew=1.2, zorder=7, label="end")
+    visit = {w: k + 1 for k, w in enumerate(mission.order)}
+    for i, cell in enumerate(mission.waypoints):
+        x, y = at(cell)
+        if i in visit:
+            ax.plot([x], [y], "o", ms=15, mfc="white", mec="black", mew=1.4, zorder=8)
+            ax.annotate(str(visit[i]), (x, y), ha="center", va="center", fontsize=8, weight="bold", zorder=9)
+        else:
+            ax.plot([x], [y], "X", ms=11, mfc="0.6", mec="black", mew=1.0, zorder=8)
+    ax.set_xlim(xmin, xmax)
+    ax.set_ylim(ymin, ymax)
+    ax.set_aspect("equal")
+    ax.ticklabel_format(useOffset=False, style="plain")
+    where = f" ({terrain.crs})" if terrain.crs else ""
+    ax.set_xlabel(f"x, east [m]{where}")
+    ax.set_ylabel(f"y, north [m]{where}")
+    from matplotlib.cm import ScalarMappable
+
+    fig.colorbar(ScalarMappable(norm=Normalize(lo, hi), cmap=cmap), ax=ax, shrink=0.7, pad=0.03).set_label("height [m]")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=min(6, len(mission.legs) + 2), fontsize=8)
+    if title is None:
+        kind = "and back" if mission.return_to_start else ""
+        title = (
+            f"{terrain.name or 'terrain'}: mission of {len(mission.order)} waypoints {kind}, "
+            f"{_fmt(mission.distance_m, 'm')}, {_fmt(mission.energy_j, 'J')}, {_fmt(mission.duration_s, 's')}"
+        )
+        left = mission.battery_left_j()
+        if left:
+            title += f"\nbattery left at the finish: {_fmt(left[-1], 'J')}; dropped: {len(mission.dropped)}"
+    ax.set_title(title, fontsize=10)
+    path = Path(path)
+    atomic_savefig(fig, path, dpi=fig.dpi, bbox_inches="tight")
+    return path

@@ -24,6 +24,7 @@ from hexcot.costmodel.errors import HexcotError
 
 from .args import CONVENTIONS, EXIT_CODES, RAW, Parser, para
 from .errors import EXIT_INTERRUPTED, EXIT_NO_ROUTE, EXIT_OK, EXIT_OTHER, EXIT_USAGE, CliError
+from .mission import add_mission_command
 from .model import add_model_commands
 from .plan import add_planner_commands
 from .robots import add_robot_commands
@@ -57,6 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_model_commands(sub)
     add_planner_commands(sub)
     add_robot_commands(sub)
+    add_mission_command(sub)
     add_serve_command(sub)
     add_token_command(sub)
     return parser
