@@ -29,7 +29,7 @@ from .access import limiters_of, policy_of, require
 from .budget import measured_settle_rate
 from .errors import ERRORS, ApiError, responses, validation_error
 from .robots import RobotRegistry, bundled_for
-from .routes import catalog, cot, health, plan, terrains, web
+from .routes import catalog, cot, health, mission, plan, terrains, web
 from .settings import Settings
 from .store import LruCache, TerrainStore
 
@@ -283,7 +283,7 @@ def create_app(settings: Settings | None = None, *, executor=None) -> FastAPI:
     app.state.access = policy_of(settings)  # SettingsError (a bad token file) stops the start-up, naming the line
     app.state.limiters = limiters_of(settings)
     app.include_router(health.router)  # public: probes need no token
-    for module in (catalog, cot, terrains, plan):  # every one needs the read role (open without a token file)
+    for module in (catalog, cot, terrains, plan, mission):  # every one needs the read role (open without a token file)
         app.include_router(module.router, dependencies=[Depends(require("read"))], responses=responses(401, 403))
     app.include_router(web.router)
     app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")

@@ -279,6 +279,61 @@ class RangeRequest(_Request):
     )
 
 
+MAX_WAYPOINTS = 20
+"""The most waypoints ``POST /mission`` plans (Settings.max_mission_waypoints may lower it, not raise it)."""
+
+
+class MissionRequest(_Request):
+    """``POST /mission``: visit waypoints from a start in the best (or given) order, within a battery."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [
+                {
+                    "terrain": "cone_hill",
+                    "start": {"row": 60, "col": 5},
+                    "waypoints": [{"row": 100, "col": 100}, {"row": 20, "col": 90}, {"row": 10, "col": 10}],
+                    "return_to_start": True,
+                    "battery": {"capacity_wh": 0.0002},
+                }
+            ]
+        },
+    )
+
+    terrain: StrictStr = _TERRAIN
+    start: Point
+    waypoints: list[Point] = Field(min_length=1, max_length=MAX_WAYPOINTS, description="the points to visit")
+    return_to_start: StrictBool = Field(False, description="finish back at the start")
+    end: Point | None = Field(None, description="finish here instead (not with return_to_start)")
+    order: Literal["best", "given"] = Field(
+        "best", description="best: least total cost (exact up to 12 waypoints); given: as listed"
+    )
+    priorities: list[float] | None = Field(
+        None, description="per waypoint, > 0: with a battery that cannot cover all, keep the highest total"
+    )
+    surface: SurfaceSpec | None = _SURFACE
+    robot: StrictStr | None = _ROBOT
+    objective: Literal["energy", "time"] = Field("energy", description="minimise energy or time")
+    connectivity: Connectivity = _CONNECTIVITY
+    battery: BatterySpec | None = Field(None, description="drop what it cannot cover; report what is left")
+    regen: StrictBool = _REGEN
+    profile: StrictBool = Field(False, description="include each leg's per-vertex profile")
+
+    @model_validator(mode="after")
+    def _consistent(self):
+        if self.return_to_start and self.end is not None:
+            raise ValueError("give 'end' or 'return_to_start', not both")
+        if self.priorities is not None:
+            if len(self.priorities) != len(self.waypoints):
+                raise ValueError(
+                    f"'priorities' must give one number per waypoint: {len(self.priorities)} for {len(self.waypoints)}"
+                )
+            if not all(math.isfinite(v) and v > 0 for v in self.priorities):
+                raise ValueError("'priorities' must be numbers > 0")
+        return self
+
+
 _DEFAULT = RobotParams()
 _ROBOT_FIELDS = {
     "mass": "body mass [kg]",
@@ -689,3 +744,52 @@ class RangeOut(BaseModel):
         "(planner.geojson.range_features)"
     )
     raster: RasterOut | None = None
+
+
+class DroppedOut(BaseModel):
+    index: int = Field(description="the waypoint's position in the request's list, from 0")
+    row: int
+    col: int
+    reason: str
+
+
+class MissionLegOut(BaseModel):
+    leg: int = Field(description="1, 2, ... in visiting order")
+    from_point: str = Field(description='"start", "waypoint I" (I from 0, as given) or "end"')
+    to_point: str
+    energy_j: float
+    energy_wh: float
+    distance_m: float
+    duration_s: float
+    mean_cot: float | None
+    climb_m: float
+    descent_m: float
+    vertices: int
+    battery_left_j: float | None = Field(None, description="what is left on arrival [J] (with a battery)")
+    battery_left_wh: float | None = None
+    battery: BatteryUseOut | None = Field(
+        description="the leg against the battery left at its start: where it runs out, its point of no return"
+    )
+    profile: RouteProfile | None = None
+
+
+class MissionOut(BaseModel):
+    terrain: str
+    robot: str | None
+    surface: SurfaceUsed
+    objective: str
+    order: list[int] = Field(description="the visited waypoints' indices (as given), in visiting order")
+    order_method: Literal["given", "held-karp", "threshold-accepting"]
+    return_to_start: bool
+    waypoints: int
+    visited: int
+    energy_j: float
+    energy_wh: float
+    duration_s: float
+    distance_m: float
+    cost: float = Field(description="the objective's total over the legs [J or s]")
+    battery: dict | None = Field(description="the battery (as in /range) with left_j and left_wh at the finish")
+    dropped: list[DroppedOut]
+    legs: list[MissionLegOut]
+    settled_cells: int
+    geojson: dict = Field(description="FeatureCollection: one LineString per leg, numbered waypoint Points")

@@ -44,7 +44,12 @@ ORDERS = ("given", "best")
 
 
 class MissionError(PlannerError):
-    """A mission that cannot be planned as asked: names the waypoint (its index from 0) and the rule."""
+    """A mission that cannot be planned as asked: names the waypoint (``index``, from 0, or None) and the rule."""
+
+    def __init__(self, message: str, index: int | None = None, reason: str | None = None):
+        super().__init__(message)
+        self.index = index
+        self.reason = reason  # "waypoint_impassable", "waypoint_unreachable", or None (a bad request)
 
 
 @dataclass(frozen=True)
@@ -344,13 +349,15 @@ def plan_mission(
         try:
             c, node = graph.node_of(p, f"waypoint {i}")
         except NoRouteError as exc:
-            raise MissionError(f"waypoint {i} {tuple(p)} is on an impassable cell: {exc}") from None
+            raise MissionError(
+                f"waypoint {i} {tuple(p)} is on an impassable cell: {exc}", i, "waypoint_impassable"
+            ) from None
         except PlannerError as exc:
-            raise MissionError(f"waypoint {i} {tuple(p)}: {exc}") from None
+            raise MissionError(f"waypoint {i} {tuple(p)}: {exc}", i) from None
         if node == s_node:
-            raise MissionError(f"waypoint {i} {tuple(c)} is on the start's cell")
+            raise MissionError(f"waypoint {i} {tuple(c)} is on the start's cell", i)
         if node in nodes:
-            raise MissionError(f"waypoint {i} {tuple(c)} is on the same cell as waypoint {nodes.index(node)}")
+            raise MissionError(f"waypoint {i} {tuple(c)} is on the same cell as waypoint {nodes.index(node)}", i)
         cells.append(c)
         nodes.append(node)
     e_cell = e_node = None
@@ -391,9 +398,13 @@ def plan_mission(
     # Unreachable waypoints are errors (they name the waypoint), like an unreachable goal for a route.
     for i in range(n):
         if not math.isfinite(cost[0, i + 1]):
-            raise MissionError(f"waypoint {i} {tuple(cells[i])} cannot be reached from the start")
+            raise MissionError(
+                f"waypoint {i} {tuple(cells[i])} cannot be reached from the start", i, "waypoint_unreachable"
+            )
         if close == "start" and not math.isfinite(cost[i + 1, 0]):
-            raise MissionError(f"the start cannot be reached back from waypoint {i} {tuple(cells[i])}")
+            raise MissionError(
+                f"the start cannot be reached back from waypoint {i} {tuple(cells[i])}", i, "waypoint_unreachable"
+            )
     if e_cell is not None and not math.isfinite(cost[0, m - 1]):
         raise NoRouteError(f"the end {tuple(e_cell)} cannot be reached from the start", "blocked")
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import atexit
 import io
+import re
 import shutil
 import tempfile
 import warnings
@@ -98,6 +99,25 @@ SEMANTIC = {
     "GET /cot": _NOT_READY | {("invalid_input", "slope"), ("invalid_input", "mu"), ("invalid_input", "ks")},
     "GET /cot/curve": _NOT_READY | {("invalid_input", "mu"), ("invalid_input", "ks")},
     "GET /robots/{robot_id}": {("robot_not_ready", "robot")},
+    "DELETE /robots/{robot_id}": {("robot_not_ready", None)},  # 409 while its table builds: delete it after
+    # A mission's waypoints (waypoints[i], numbered as "waypoints[]" here) may coincide, lie off the terrain, or be
+    # impassable or unreachable, which no schema can tell.
+    "POST /mission": _NOT_READY
+    | {
+        ("out_of_terrain", "start"),
+        ("out_of_terrain", "end"),
+        ("out_of_terrain", "waypoints[]"),
+        ("no_route", None),
+        ("no_route", "start"),
+        ("no_route", "end"),
+        ("no_route", "waypoints[]"),
+        ("invalid_input", "waypoints[]"),
+        ("invalid_input", None),
+        ("invalid_input", "priorities"),  # one per waypoint: a rule between two fields
+        ("invalid_input", "end"),  # not with return_to_start
+        ("over_limit", None),
+        ("invalid_input", "surface.layers"),
+    },
     # Rules between parameters (hip_spacing <= body_length / 2, alpha_0 + alpha_step < pi/2), a robot that cannot
     # walk (a simulation's verdict), a name taken by another robot, and the build queue's limit.
     "POST /robots": {
@@ -133,7 +153,8 @@ def _positive_refusals_are_semantic(ctx, response, case) -> None:
         return None
     err = response.json()["error"]
     allowed = SEMANTIC.get(case.operation.label, set())
-    assert (err["code"], err.get("field")) in allowed, (
+    field = re.sub(r"\[\d+\]", "[]", err.get("field") or "") or None
+    assert (err["code"], field) in allowed, (
         f"{case.operation.label}: a schema-valid request was refused with {response.status_code} "
         f"{err['code']} (field {err.get('field')!r}): {err['message']}"
     )

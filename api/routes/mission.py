@@ -1,0 +1,92 @@
+"""``POST /mission``: a thin wrapper of :func:`hexcot.planner.mission.plan_mission` on a cached prepared graph,
+with the legs as GeoJSON (:func:`hexcot.planner.mission.mission_features`)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, Depends
+
+from hexcot.costmodel.util import jsonable
+from hexcot.planner import Battery, PlannerError, SearchLimitError
+from hexcot.planner.mission import MissionError, mission_features, plan_mission
+
+from ..access import rate_limit
+from ..budget import RequestBudget
+from ..deps import GraphsDep, QuerySlotsDep, RobotsDep, SettingsDep, SettleRateDep, StoreDep
+from ..errors import ApiError, from_planner, responses
+from ..graphs import get_graph
+from ..schemas import MissionOut, MissionRequest
+from .plan import _terrain, resolve_point, resolve_robot, resolve_surface
+
+router = APIRouter(tags=["plan"])
+
+
+@router.post(
+    "/mission",
+    response_model=MissionOut,
+    responses=responses(401, 403, 404, 409, 410, 413, 422, 429, 500),
+    dependencies=[Depends(rate_limit("queries"))],
+)
+def mission(
+    body: MissionRequest,
+    store: StoreDep,
+    graphs: GraphsDep,
+    robots: RobotsDep,
+    settings: SettingsDep,
+    slots: QuerySlotsDep,
+    settle_rate: SettleRateDep,
+) -> dict:
+    """Visit ``waypoints`` from ``start``: the directed cost of every leg (one search per point), the order of
+    least total energy (or time) with ``order`` "best" (exact up to 12 waypoints), back to the start or to
+    ``end``, and with a ``battery`` the waypoints it can cover (the most, or the highest total ``priorities``),
+    the battery left at each waypoint and each leg's point of no return. At most 20 waypoints; the request's
+    searches (one per point, one more with a battery) share its time budget."""
+    terrain, record = _terrain(store, body.terrain)
+    rt = resolve_robot(body.robot, robots)
+    start = resolve_point(terrain, body.start, "start")
+    waypoints = [resolve_point(terrain, p, f"waypoints[{i}]") for i, p in enumerate(body.waypoints)]
+    end = resolve_point(terrain, body.end, "end") if body.end is not None else None
+    surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
+    battery = Battery(**body.battery.model_dump()) if body.battery else None
+    searches = 1 + len(waypoints) + (1 if battery is not None else 0)
+    budget = RequestBudget(settings, settle_rate, searches)
+    with slots:
+        graph = get_graph(
+            graphs,
+            record,
+            terrain,
+            surface=surface,
+            surface_key=surface_key,
+            robot=rt.params,
+            robot_key=rt.ident,
+            connectivity=body.connectivity,
+            objective=body.objective,
+            regen=body.regen,
+            time_cost_w=None,
+            table=rt.table,
+            edge_table_bytes=settings.edge_table_bytes,
+        )
+        try:
+            result = plan_mission(
+                graph,
+                start,
+                waypoints,
+                return_to_start=body.return_to_start,
+                end=end,
+                order=body.order,
+                battery=battery,
+                priorities=body.priorities,
+                max_settled=budget.cells * searches,
+            )
+            geojson = mission_features(result, terrain)
+        except SearchLimitError as exc:
+            raise budget.error(exc) from None
+        except MissionError as exc:
+            field = f"waypoints[{exc.index}]" if exc.index is not None else None
+            if exc.reason is not None:  # like an impassable or unreachable goal of /route
+                raise ApiError(422, "no_route", str(exc), reason=exc.reason, field=field) from None
+            raise ApiError(422, "invalid_input", str(exc), field=field) from None
+        except PlannerError as exc:
+            raise from_planner(exc) from None
+    out = result.to_dict(profile=body.profile)
+    out.update(terrain=record.id, robot=rt.name, surface=surface_out, geojson=geojson)
+    return jsonable(out)
