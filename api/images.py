@@ -1,5 +1,5 @@
-"""PNG images the service sends: a range's energy-to-reach raster and a terrain's hillshade (Pillow, one pixel per
-cell or per stride of cells, no figure layout)."""
+"""PNG images the service sends: a range's energy-to-reach raster, a terrain's heights and its hillshade (Pillow,
+one pixel per cell or per stride of cells, no figure layout)."""
 
 from __future__ import annotations
 
@@ -31,8 +31,6 @@ def range_raster(rng: Range, kind: str) -> dict:
     if kind == "array":
         rows = jsonable(energy)
         return {"format": "array", "shape": shape, "energy_to_reach_j": rows}
-    from PIL import Image
-
     ok = np.isfinite(energy)
     offset = min(0.0, float(energy[ok].min())) if ok.any() else 0.0  # < 0 only with regen
     level = (rng.budget_j - offset) / PNG_LEVELS
@@ -40,14 +38,39 @@ def range_raster(rng: Range, kind: str) -> dict:
         level = float(np.finfo(float).tiny)
     levels = np.zeros(energy.shape, dtype=np.uint16)
     levels[ok] = np.clip(1 + np.rint((energy[ok] - offset) / level), 1, PNG_LEVELS + 1).astype(np.uint16)
-    buf = io.BytesIO()
-    Image.fromarray(levels).save(buf, format="PNG", optimize=False)
     return {
         "format": "png",
         "shape": shape,
-        "png_base64": base64.b64encode(buf.getvalue()).decode("ascii"),
+        "png_base64": _grey_png(levels),
         "offset_j": offset,
         "level_j": level,
+    }
+
+
+def _grey_png(levels: np.ndarray) -> str:
+    """A 16-bit greyscale PNG of ``levels``, base64."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    Image.fromarray(levels).save(buf, format="PNG", optimize=False)
+    return base64.b64encode(buf.getvalue()).decode("ascii")
+
+
+def height_raster(terrain: Terrain) -> dict:
+    """The terrain's heights as a 16-bit greyscale PNG (base64) at full resolution, row 0 at the north edge: level 0
+    on impassable cells, else ``height_m = offset_m + (level - 1) * level_m`` (the passable heights' range over
+    65534 levels, so a level is (max - min) / 65534 and a decoded height is within half of that)."""
+    ok = terrain.passable
+    lo, hi = terrain.height_range
+    level = (hi - lo) / PNG_LEVELS if hi > lo else 1.0
+    levels = np.zeros(terrain.shape, dtype=np.uint16)
+    levels[ok] = np.clip(1 + np.rint((terrain.heights[ok] - lo) / level), 1, PNG_LEVELS + 1).astype(np.uint16)
+    return {
+        "format": "png",
+        "shape": [int(n) for n in terrain.shape],
+        "png_base64": _grey_png(levels),
+        "offset_m": float(lo),
+        "level_m": float(level),
     }
 
 

@@ -1,4 +1,5 @@
-"""``GET /terrains``, ``GET /terrains/{terrain_id}`` and ``POST /terrains`` (multipart upload)."""
+"""``GET /terrains``, ``GET /terrains/{terrain_id}``, ``GET /terrains/{terrain_id}/heights`` and ``POST /terrains``
+(multipart upload)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ from pathlib import Path
 from typing import Annotated
 
 from fastapi import APIRouter, Depends, File, Form, Request, Response, UploadFile
+from pydantic import BaseModel, Field
 
 from hexcot.planner import Terrain
 from hexcot.planner.terrain import MAX_CELL_SIZE, MIN_CELL_SIZE
@@ -13,6 +15,7 @@ from hexcot.planner.terrain import MAX_CELL_SIZE, MIN_CELL_SIZE
 from ..access import Writer, rate_limit
 from ..deps import GraphsDep, SettingsDep, StoreDep, TableDep
 from ..errors import ApiError, from_store, responses
+from ..images import height_raster
 from ..schemas import TerrainOut, TerrainsOut
 from ..store import (
     UPLOAD_OPTIONS,
@@ -41,6 +44,29 @@ def get_terrain(terrain_id: str, store: StoreDep) -> dict:
         return store.record(terrain_id).to_dict()
     except StoreError as exc:
         raise from_store(exc) from None
+
+
+class HeightsOut(BaseModel):
+    terrain: str
+    format: str = Field(description="'png'")
+    shape: list[int] = Field(description="[rows, cols], row 0 at the north edge")
+    png_base64: str = Field(
+        description="16-bit greyscale PNG, base64: level 0 on impassable cells, else "
+        "height_m = offset_m + (level - 1) * level_m"
+    )
+    offset_m: float = Field(description="the lowest passable height [m] (level 1)")
+    level_m: float = Field(description="one level [m]: (max - min) / 65534 of the passable heights")
+
+
+@router.get("/{terrain_id}/heights", response_model=HeightsOut, responses=responses(404, 410, 422, 500))
+def get_heights(terrain_id: str, store: StoreDep) -> dict:
+    """The terrain's heights [m] at every cell, as a 16-bit PNG raster in the format of a range's ``raster``
+    (what the web page reads the height under the pointer from)."""
+    try:
+        terrain, record = store.terrain(terrain_id)
+    except StoreError as exc:
+        raise from_store(exc) from None
+    return {"terrain": record.id, **height_raster(terrain)}
 
 
 def _number(description: str, **rules):

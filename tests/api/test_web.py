@@ -11,6 +11,7 @@ function, which playwright calls, never as an expression, which it would evaluat
 
 from __future__ import annotations
 
+import base64
 import io
 import json
 import math
@@ -134,6 +135,29 @@ def test_hillshade_of_a_large_terrain_is_drawn_at_a_stride():
     assert meta["image_bounds_m"] == [xmin, ymin, pytest.approx(xmax + 2 * 0.1, rel=1e-12), ymax]
     assert Image.open(io.BytesIO(png)).size == (334, 700)
     assert elapsed < 5.0  # about 0.1 s on the 2-core development machine; generous for a loaded CI box
+
+
+def _decode_levels(png_base64: str) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(png_base64))), dtype=np.int64)
+
+
+@pytest.mark.parametrize("name", ["jacksboro", "rubble"])
+def test_heights_raster_gives_every_passable_height_within_half_a_level(client, name):
+    r = client.get(f"/terrains/{name}/heights")
+    assert r.status_code == 200, r.text
+    body = r.json()
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED[name])
+    assert body["terrain"] == name and body["format"] == "png" and body["shape"] == list(terrain.shape)
+    levels = _decode_levels(body["png_base64"])
+    assert levels.shape == terrain.shape
+    assert ((levels == 0) == ~terrain.passable).all()  # level 0 exactly on the impassable cells
+    lo, hi = terrain.height_range
+    assert body["offset_m"] == lo and body["level_m"] == pytest.approx((hi - lo) / 65534, rel=1e-12)
+    decoded = body["offset_m"] + (levels - 1) * body["level_m"]
+    error = np.abs(decoded - terrain.heights)[terrain.passable]
+    assert error.max() <= 0.5 * body["level_m"] * (1 + 1e-9)
+    missing = client.get("/terrains/nope/heights")
+    assert missing.status_code == 404 and missing.json()["error"]["code"] == "not_found"
 
 
 def test_hillshade_errors_are_the_standard_ones(client):
