@@ -7,12 +7,14 @@
 // attributes and every total shown carries its exact value in data-value; <body data-state data-seq> tells
 // when the page is busy and counts finished actions.
 
-import { drawProfile } from "./chart.js";
+import { drawProfile, profileClientX, profileIndexAt } from "./chart.js";
 import { fmtArea, fmtDuration, fmtHeight, fmtLength, fmtNumber, fmtPercent, si } from "./format.js";
 import { MapView, RANGE_STYLE, rangeLayer } from "./map.js";
 import { decodeGreyPng } from "./png.js";
+import { lonLatToUtm, utmToLonLat, utmZone } from "./utm.js";
 
 const $ = (id) => document.getElementById(id);
+const DEFAULT_TERRAIN = "switchback_hill";
 
 // ---- the API ------------------------------------------------------------------------------------------------
 
@@ -142,8 +144,10 @@ const state = {
   robot: null,       // the picked robot's id
   terrain: null,     // GET /terrains/{id}
   shade: null,       // GET /terrains/{id}/hillshade.json
+  heights: null,     // GET /terrains/{id}/heights, decoded: {terrain, levels, offset_m, level_m, cols}
+  utm: null,         // {zone, south} when the terrain's CRS is WGS 84 / UTM (lon/lat shown and accepted)
   mode: "route",
-  start: null,       // {x, y} [m], as sent
+  start: null,       // {x, y} [m] or {row, col}, as sent
   goal: null,
   route: null,       // the last POST /route answer for the current points and settings
   routeKey: null,
@@ -343,8 +347,10 @@ async function loadTerrain(id) {
     const image = await apiImage(shade.png_url);
     if (seq !== state.seq) return;
     Object.assign(state, { terrain, shade, start: null, goal: null, route: null, routeKey: null, ranges: null,
-                           rangeKey: null });
+                           rangeKey: null, heights: null, utm: utmZone(terrain.crs) });
     $("terrain").value = id;
+    loadHeights(terrain.id);
+    fillPointKinds();
     const [xmin, ymin, xmax, ymax] = terrain.bounds_m;
     $("map-wrap").style.setProperty("--map-aspect", `${xmax - xmin} / ${ymax - ymin}`);
     fillSurfaces();
@@ -358,6 +364,21 @@ async function loadTerrain(id) {
   } finally {
     if (seq === state.seq) render();
     end(seq, ok);
+  }
+}
+
+// The heights under the pointer: GET /terrains/{id}/heights, decoded like a range raster (exact 16-bit levels);
+// fetched beside the terrain, not waited for (the readout shows the height once it is here).
+async function loadHeights(id) {
+  try {
+    const answer = await api(`/terrains/${encodeURIComponent(id)}/heights`);
+    const decoded = await decodeGreyPng(answer.png_base64);
+    if (!state.terrain || state.terrain.id !== id) return;
+    state.heights = { terrain: id, levels: decoded.levels, offset_m: answer.offset_m, level_m: answer.level_m,
+                      cols: answer.shape[1] };
+    $("readout").dataset.heights = "ready";
+  } catch (err) {
+    console.warn(`heights of ${id}: ${err.message}`);  // the readout goes without them
   }
 }
 
@@ -383,7 +404,9 @@ async function upload(event) {
       ok = true;
     }
   } catch (err) {
-    showProblem(err, `${file.name}: `);
+    // the service's message names the file already (as the server cleaned it); say it once
+    const named = err instanceof ApiProblem && err.message && err.message.includes(file.name);
+    showProblem(err, named ? "" : `${file.name}: `);
   } finally {
     end(seq, ok);
   }
@@ -399,8 +422,15 @@ async function loadTerrains(select) {
     option.textContent = t.kind === "uploaded" ? `${t.name || t.id} (uploaded, ${t.id})` : t.id;
     return option;
   }));
-  const id = select && list.data.some((t) => t.id === select) ? select : list.data.length ? list.data[0].id : null;
+  const known = select && list.data.some((t) => t.id === select);
+  const fallback = list.data.some((t) => t.id === DEFAULT_TERRAIN) ? DEFAULT_TERRAIN : list.data.length ? list.data[0].id : null;
+  const id = known ? select : fallback;
   if (id) await loadTerrain(id);
+  if (select && !known) {
+    showMessage("error", "Not found", `terrain '${select}' not found; showing ${id || "nothing"} (the menu lists ` +
+                "the terrains).", "terrain_not_found");
+    document.body.dataset.state = "error";
+  }
 }
 
 function fillSurfaces() {
@@ -691,8 +721,8 @@ function renderRangeTotals() {
 
 function render() {
   const routeMode = state.mode === "route";
-  map.start = state.start;
-  map.goal = routeMode ? state.goal : null;
+  map.start = xyOf(state.start);
+  map.goal = routeMode ? xyOf(state.goal) : null;
   map.route = routeMode ? state.route : null;
   map.ranges = !routeMode && state.ranges ? state.ranges : [];
   const t = state.terrain;
@@ -710,9 +740,10 @@ function render() {
   $("route-results").hidden = !routeMode;
   $("range-results").hidden = routeMode;
   $("pick").hidden = !routeMode;
+  $("goal-field").hidden = !routeMode;
   renderRouteTotals();
   renderRangeTotals();
-  drawProfile($("profile"), state.route);
+  profileReadout(null);
   $("dl-route").disabled = !state.route;
   $("dl-range-one-way").disabled = !state.ranges;
   $("dl-range-round-trip").disabled = !state.ranges;
@@ -737,8 +768,112 @@ function setPick(which) {
   document.querySelector(`input[name="pick"][value="${which}"]`).checked = true;
 }
 
-function onMapClick(event) {
+// A point as sent ({x, y} or {row, col}) -> map coordinates [m] (a cell's centre for {row, col}).
+function xyOf(point) {
+  if (!point) return null;
+  if ("x" in point) return { x: point.x, y: point.y };
+  const [xmin, , , ymax] = state.terrain.bounds_m;
+  const [dx, dy] = state.terrain.cell_size_m;
+  return { x: xmin + (point.col + 0.5) * dx, y: ymax - (point.row + 0.5) * dy };
+}
+
+// A point's text in the typed form `kind` (what the start and goal inputs show after a click).
+function pointText(point, kind) {
+  if (!point) return "";
+  if (kind === "rowcol") {
+    const xy = xyOf(point);
+    const cell = "row" in point ? point : map.cellAt(xy.x, xy.y);
+    return cell ? `${cell.row}, ${cell.col}` : "";
+  }
+  const { x, y } = xyOf(point);
+  if (kind === "lonlat" && state.utm) {
+    const [lon, lat] = utmToLonLat(x, y, state.utm);
+    return `${lon.toFixed(6)}, ${lat.toFixed(6)}`;
+  }
+  return `${fmtNumber(x, 12)}, ${fmtNumber(y, 12)}`;
+}
+
+function fillPointKinds() {
+  const lonlat = document.querySelector('#point-kind option[value="lonlat"]');
+  lonlat.disabled = !state.utm;
+  lonlat.hidden = !state.utm;
+  if (!state.utm && $("point-kind").value === "lonlat") $("point-kind").value = "xy";
+  showPointInputs();
+}
+
+function showPointInputs() {
+  const kind = $("point-kind").value;
+  const placeholder = { xy: "x, y", rowcol: "row, col", lonlat: "lon, lat" }[kind];
+  for (const [which, input] of [["start", $("start-input")], ["goal", $("goal-input")]]) {
+    input.placeholder = placeholder;
+    input.value = pointText(state[which], kind);
+  }
+  $("points-message").hidden = true;
+}
+
+class PointError extends Error {}
+
+// The typed text of a point, in the form picked: a point to send, or a PointError saying what is wrong.
+function parsePoint(which, text) {
+  const kind = $("point-kind").value;
+  const t = state.terrain;
+  const names = { xy: ["x", "y"], rowcol: ["row", "col"], lonlat: ["lon", "lat"] }[kind];
+  const parts = text.split(/[\s,;]+/).filter((v) => v !== "");
+  const nums = parts.map(Number);
+  if (parts.length !== 2 || !nums.every(Number.isFinite)) {
+    throw new PointError(`${which}: give two numbers, '${names[0]}, ${names[1]}' (got '${text}')`);
+  }
+  const [a, b] = nums;
+  const [xmin, ymin, xmax, ymax] = t.bounds_m;
+  const inside = (x, y) => x >= xmin && x <= xmax && y >= ymin && y <= ymax;
+  const bounds = `x ${fmtNumber(xmin, 8)} – ${fmtNumber(xmax, 8)} m, y ${fmtNumber(ymin, 8)} – ${fmtNumber(ymax, 8)} m`;
+  if (kind === "rowcol") {
+    const [rows, cols] = t.shape;
+    if (!Number.isInteger(a) || !Number.isInteger(b)) throw new PointError(`${which}: row and col are whole cell numbers`);
+    if (a < 0 || a >= rows || b < 0 || b >= cols) {
+      throw new PointError(`${which}: (row ${a}, col ${b}) is outside the terrain (rows 0 – ${rows - 1}, cols 0 – ${cols - 1})`);
+    }
+    return { row: a, col: b };
+  }
+  if (kind === "lonlat") {
+    if (!state.utm) throw new PointError(`${which}: this terrain has no UTM CRS, so no lon, lat`);
+    if (Math.abs(a) > 360 || Math.abs(b) > 90) throw new PointError(`${which}: lon must be in -180 – 180° and lat in -90 – 90°`);
+    const [x, y] = lonLatToUtm(a, b, state.utm);
+    if (!inside(x, y)) {
+      throw new PointError(`${which}: (lon ${a}, lat ${b}) is outside the terrain (x ${fmtNumber(x, 8)} m, y ` +
+                           `${fmtNumber(y, 8)} m in ${t.crs}; the terrain spans ${bounds})`);
+    }
+    return roundPoint({ x, y });
+  }
+  if (!inside(a, b)) throw new PointError(`${which}: (x ${a}, y ${b}) m is outside the terrain (${bounds})`);
+  return { x: a, y: b };
+}
+
+function onPointsSubmit(event) {
+  event.preventDefault();
   if (!state.terrain) return;
+  const box = $("points-message");
+  const wanted = state.mode === "route" ? ["start", "goal"] : ["start"];
+  try {
+    const points = {};
+    for (const which of wanted) {
+      const text = $(`${which}-input`).value.trim();
+      points[which] = text === "" ? null : parsePoint(which, text);
+    }
+    box.hidden = true;
+    box.textContent = "";
+    Object.assign(state, points);
+    if (state.mode === "route") setPick(state.start && !state.goal ? "goal" : "start");
+    refresh();
+  } catch (err) {
+    if (!(err instanceof PointError)) throw err;
+    box.textContent = err.message;
+    box.hidden = false;
+  }
+}
+
+function onMapClick(event) {
+  if (!state.terrain || map.dragged) return;
   const p = map.toMap(event.clientX, event.clientY);
   if (!p) return;
   const point = roundPoint(p);
@@ -748,26 +883,163 @@ function onMapClick(event) {
   } else {
     state.goal = point;
   }
+  showPointInputs();
   refresh();
 }
 
-function onMapMove(event) {
+// The readout below the map: where the pointer is (x, y [m], the cell, lon/lat on a UTM terrain), the height
+// there, and in range mode the energy to reach it (one way, and out and back) from the range rasters. Each value
+// is also in a data- attribute of #readout.
+function readoutAt(clientX, clientY) {
   const readout = $("readout");
-  const p = state.terrain && map.toMap(event.clientX, event.clientY);
+  const p = state.terrain && map.toMap(clientX, clientY);
+  for (const key of ["x", "y", "row", "col", "height", "lon", "lat", "energy", "energyRoundTrip"]) delete readout.dataset[key];
   if (!p) {
-    readout.textContent = "";
+    readout.replaceChildren();
     return;
   }
   const digits = Math.max(0, Math.min(6, Math.ceil(-Math.log10(state.terrain.cell_size_m[0] / 10))));
-  let text = `x ${p.x.toFixed(digits)} m, y ${p.y.toFixed(digits)} m`;
+  const parts = [`x ${p.x.toFixed(digits)} m, y ${p.y.toFixed(digits)} m`];
+  Object.assign(readout.dataset, { x: String(p.x), y: String(p.y) });
   const cell = map.cellAt(p.x, p.y);
-  if (cell && state.mode === "range" && state.ranges) {
-    const { answer, layer } = state.ranges[0];
-    const level = layer.levels[cell.row * layer.cols + cell.col];
-    const r = answer.raster;
-    text += level ? ` · ${si(r.offset_j + (level - 1) * r.level_j, "J", { digits: 3 })} to get here` : " · out of range";
+  if (cell) {
+    Object.assign(readout.dataset, { row: String(cell.row), col: String(cell.col) });
+    parts[0] += ` (row ${cell.row}, col ${cell.col})`;
   }
-  readout.textContent = text;
+  const h = state.heights;
+  if (cell && h && h.terrain === state.terrain.id) {
+    const level = h.levels[cell.row * h.cols + cell.col];
+    if (level) {
+      const z = h.offset_m + (level - 1) * h.level_m;
+      readout.dataset.height = String(z);
+      parts.push(`height ${fmtHeight(z)}`);
+    } else {
+      parts.push("impassable");
+    }
+  }
+  if (state.utm) {
+    const [lon, lat] = utmToLonLat(p.x, p.y, state.utm);
+    Object.assign(readout.dataset, { lon: String(lon), lat: String(lat) });
+    parts.push(`lon ${lon.toFixed(6)}°, lat ${lat.toFixed(6)}°`);
+  }
+  if (cell && state.mode === "range" && state.ranges) {
+    const energies = state.ranges.map(({ answer, layer }) => {
+      const level = layer.levels[cell.row * layer.cols + cell.col];
+      const r = answer.raster;
+      return level ? r.offset_j + (level - 1) * r.level_j : null;
+    });
+    if (energies[0] === null) {
+      parts.push("out of range");
+    } else {
+      readout.dataset.energy = String(energies[0]);
+      let text = `${si(energies[0], "J", { digits: 3 })} to get here`;
+      if (energies[1] !== null) {
+        readout.dataset.energyRoundTrip = String(energies[1]);
+        text += ` (${si(energies[1], "J", { digits: 3 })} there and back)`;
+      }
+      parts.push(text);
+    }
+  }
+  readout.replaceChildren(...parts.flatMap((text, i) => {
+    const span = document.createElement("span");
+    span.textContent = text;
+    if (!i) return [span];
+    const sep = document.createElement("span");
+    sep.className = "sep";
+    sep.textContent = "·";
+    return [sep, span];
+  }));
+}
+
+function onMapMove(event) {
+  readoutAt(event.clientX, event.clientY);
+}
+
+// ---- zoom and pan -------------------------------------------------------------------------------------------
+
+const ZOOM_STEP = 1.5;
+
+function canvasPoint(event) {
+  const box = $("map").getBoundingClientRect();
+  return [event.clientX - box.left, event.clientY - box.top];
+}
+
+function wireZoom() {
+  const canvas = $("map");
+  let drag = null;  // {id, x, y, moved}
+  canvas.addEventListener("wheel", (event) => {
+    if (!state.terrain) return;
+    event.preventDefault();
+    const scale = event.deltaMode === 1 ? 33 : event.deltaMode === 2 ? 400 : 1;  // lines, pages -> px
+    map.zoomAt(Math.exp((-event.deltaY * scale) / 300), ...canvasPoint(event));
+    readoutAt(event.clientX, event.clientY);
+  }, { passive: false });
+  canvas.addEventListener("pointerdown", (event) => {
+    if (event.button !== 0) return;
+    drag = { id: event.pointerId, x: event.clientX, y: event.clientY, moved: false };
+    map.dragged = false;
+  });
+  canvas.addEventListener("pointermove", (event) => {
+    if (!drag || event.pointerId !== drag.id) return;
+    const dx = event.clientX - drag.x, dy = event.clientY - drag.y;
+    if (!drag.moved && Math.hypot(dx, dy) < 4) return;  // a click's jitter is not a drag
+    if (!drag.moved) {
+      drag.moved = true;
+      canvas.setPointerCapture(event.pointerId);
+      canvas.classList.add("dragging");
+    }
+    map.panBy(dx, dy);
+    drag.x = event.clientX;
+    drag.y = event.clientY;
+  });
+  const stop = (event) => {
+    if (!drag || event.pointerId !== drag.id) return;
+    map.dragged = drag.moved;  // the click that ends a drag sets no point
+    drag = null;
+    canvas.classList.remove("dragging");
+  };
+  canvas.addEventListener("pointerup", stop);
+  canvas.addEventListener("pointercancel", stop);
+  canvas.addEventListener("keydown", (event) => {
+    if (!state.terrain || event.ctrlKey || event.metaKey || event.altKey) return;
+    const step = 0.1 * Math.min(canvas.clientWidth, canvas.clientHeight);
+    const actions = {
+      "+": () => map.zoomAt(ZOOM_STEP), "=": () => map.zoomAt(ZOOM_STEP), "-": () => map.zoomAt(1 / ZOOM_STEP),
+      "_": () => map.zoomAt(1 / ZOOM_STEP), "0": () => map.resetView(),
+      ArrowLeft: () => map.panBy(step, 0), ArrowRight: () => map.panBy(-step, 0),
+      ArrowUp: () => map.panBy(0, step), ArrowDown: () => map.panBy(0, -step),
+    };
+    const action = actions[event.key];
+    if (!action) return;
+    event.preventDefault();
+    action();
+  });
+  $("zoom-in").addEventListener("click", () => map.zoomAt(ZOOM_STEP));
+  $("zoom-out").addEventListener("click", () => map.zoomAt(1 / ZOOM_STEP));
+  $("zoom-reset").addEventListener("click", () => map.resetView());
+}
+
+// ---- the profile's hover --------------------------------------------------------------------------------------
+
+function profileReadout(event) {
+  const canvas = $("profile");
+  const readout = $("profile-readout");
+  const r = state.route;
+  const i = r && event ? profileIndexAt(canvas, r, event.clientX) : null;
+  drawProfile(canvas, r, i);
+  for (const key of ["index", "distance", "height", "slope", "energy"]) delete readout.dataset[key];
+  if (i === null) {
+    readout.textContent = "";
+    return;
+  }
+  const p = r.profile;
+  const seg = Math.min(i, p.segment_slope_rad.length - 1);  // the segment from this vertex on (the last: into it)
+  const slope = seg >= 0 ? p.segment_slope_rad[seg] : null;
+  Object.assign(readout.dataset, { index: String(i), distance: String(p.distance_m[i]), height: String(p.z_m[i]),
+                                   slope: slope === null ? "" : String(slope), energy: String(p.energy_j[i]) });
+  const deg = slope === null ? "" : ` (${((slope * 180) / Math.PI).toFixed(1)}°)`;
+  readout.textContent = `${fmtLength(p.distance_m[i])} along · height ${fmtHeight(p.z_m[i])} · slope ` +
+    `${slope === null ? "—" : `${fmtNumber(slope, 3)} rad${deg}`} · ${si(p.energy_j[i], "J")} used so far`;
 }
 
 function download(name, text, type) {
@@ -817,7 +1089,12 @@ function wire() {
   wireToken();
   $("map").addEventListener("click", onMapClick);
   $("map").addEventListener("mousemove", onMapMove);
-  $("map").addEventListener("mouseleave", () => { $("readout").textContent = ""; });
+  $("map").addEventListener("mouseleave", () => readoutAt(-1e9, -1e9));
+  wireZoom();
+  $("points-form").addEventListener("submit", onPointsSubmit);
+  $("point-kind").addEventListener("change", showPointInputs);
+  $("profile").addEventListener("mousemove", profileReadout);
+  $("profile").addEventListener("mouseleave", () => profileReadout(null));
   $("terrain").addEventListener("change", (e) => loadTerrain(e.target.value));
   for (const input of document.querySelectorAll('input[name="mode"]')) {
     input.addEventListener("change", () => {
@@ -841,6 +1118,7 @@ function wire() {
     state.seq++;  // answers still on their way are for the old points
     setPick("start");
     clearMessage();
+    showPointInputs();
     render();
   });
   $("upload-form").addEventListener("submit", upload);
@@ -868,7 +1146,7 @@ function wire() {
     a.remove();
   });
   new ResizeObserver(() => map.draw()).observe($("map-wrap"));
-  new ResizeObserver(() => drawProfile($("profile"), state.route)).observe($("profile").parentElement);
+  new ResizeObserver(() => profileReadout(null)).observe($("profile").parentElement);
 }
 
 // The lists the page needs (surfaces, robots), then the first terrain.
@@ -886,7 +1164,7 @@ async function load() {
     end(seq, ok);
   }
   try {
-    await loadTerrains(new URLSearchParams(location.search).get("terrain") || "switchback_hill");
+    await loadTerrains(new URLSearchParams(location.search).get("terrain") || DEFAULT_TERRAIN);
   } catch (err) {
     showProblem(err, "GET /terrains: ");
     document.body.dataset.state = "error";
@@ -903,6 +1181,11 @@ function main() {
 window.hexcot = {
   toClient: (x, y) => map.toClient(x, y),
   toMap: (clientX, clientY) => map.toMap(clientX, clientY),
+  view: () => ({ ...map.zoom, ...map.view }),
+  boxes: () => map.boxes,
+  profileClientX: (distance) => profileClientX($("profile"), distance),
+  utmToLonLat: (x, y, crs) => utmToLonLat(x, y, utmZone(crs)),
+  lonLatToUtm: (lon, lat, crs) => lonLatToUtm(lon, lat, utmZone(crs)),
   state,
 };
 

@@ -1,6 +1,9 @@
 // The profile along a route: height [m] (left axis) and energy used so far [J] (right axis) against the
-// distance walked [m], with the battery's budget as a dashed line when it is in view; in a strip along the
-// bottom, the ground under each segment: its incline and its cross-slope (the roll) [rad].
+// distance walked (ticks in mm, m or km with the unit on each: "350 m", "1.2 km"), with the battery's budget as a
+// dashed line when it is in view; in a strip along the bottom, the ground under each segment: its incline and its
+// cross-slope (the roll) [rad]. A cursor (the vertex under the pointer) is drawn when one is given. The tick
+// labels drawn are kept in data-x-ticks / data-z-ticks / data-e-ticks (JSON) and the energy unit in
+// data-e-unit, for tests.
 
 import { fmtNumber, siScale } from "./format.js";
 
@@ -31,13 +34,46 @@ function extent(values) {
   return v.length ? [Math.min(...v), Math.max(...v)] : [0, 1];
 }
 
+// The unit of the distance axis: {factor, unit} for a span of `span` metres.
+export function lengthUnit(span) {
+  if (span >= 2000) return { factor: 1000, unit: "km" };
+  if (span < 0.5) return { factor: 0.001, unit: "mm" };
+  return { factor: 1, unit: "m" };
+}
+
+// The vertex of `route`'s profile nearest (in distance) to the pointer at clientX over `canvas`, or null off the
+// plot.
+export function profileIndexAt(canvas, route, clientX) {
+  const plot = canvas._plot;
+  const p = route && route.profile;
+  if (!plot || !p || p.distance_m.length < 2) return null;
+  const box = canvas.getBoundingClientRect();
+  const px = clientX - box.left;
+  if (px < plot.left - 4 || px > plot.left + plot.pw + 4) return null;
+  const d = plot.dLo + ((px - plot.left) / plot.pw) * (plot.dHi - plot.dLo);
+  let best = null;
+  p.distance_m.forEach((v, i) => {
+    if (v !== null && (best === null || Math.abs(v - d) < Math.abs(p.distance_m[best] - d))) best = i;
+  });
+  return best;
+}
+
+// The client x of a profile vertex's distance (for tests: where to hover).
+export function profileClientX(canvas, distance) {
+  const plot = canvas._plot;
+  if (!plot) return null;
+  const box = canvas.getBoundingClientRect();
+  return box.left + plot.left + ((distance - plot.dLo) / (plot.dHi - plot.dLo)) * plot.pw;
+}
+
 function padded([lo, hi]) {
   if (hi - lo < 1e-12 * Math.max(1, Math.abs(hi))) return [lo - 0.5 * Math.max(1e-9, Math.abs(lo) || 1), hi + 0.5 * Math.max(1e-9, Math.abs(hi) || 1)];
   return [lo, hi];
 }
 
-// Draw on `canvas` (sized by CSS; drawn at the device's pixel ratio). `route` is a POST /route answer or null.
-export function drawProfile(canvas, route) {
+// Draw on `canvas` (sized by CSS; drawn at the device's pixel ratio). `route` is a POST /route answer or null;
+// `cursor` a vertex index to mark, or null.
+export function drawProfile(canvas, route, cursor = null) {
   const dpr = window.devicePixelRatio || 1;
   const w = canvas.clientWidth, h = canvas.clientHeight;
   canvas.width = Math.max(1, Math.round(w * dpr));
@@ -47,6 +83,7 @@ export function drawProfile(canvas, route) {
   ctx.clearRect(0, 0, w, h);
   ctx.font = "11px system-ui, sans-serif";
   const profile = route && route.profile;
+  canvas._plot = null;
   if (!profile || profile.distance_m.length < 2) {
     ctx.fillStyle = "#5b6670";
     ctx.textAlign = "center";
@@ -64,6 +101,7 @@ export function drawProfile(canvas, route) {
   const left = 44, right = 48, top = 18, bottom = 28;
   const pw = w - left - right, ph = h - top - bottom;
   if (pw < 20 || ph < 20) return;
+  canvas._plot = { left, pw, dLo, dHi };
   const X = (v) => left + ((v - dLo) / (dHi - dLo)) * pw;
   const Yz = (v) => top + ph - ((v - zLo) / (zHi - zLo)) * ph;
   const Ye = (v) => top + ph - ((v - eLo) / (eHi - eLo)) * ph;
@@ -75,17 +113,27 @@ export function drawProfile(canvas, route) {
   ctx.fillStyle = "#3b444c";
   ctx.textAlign = "center";
   ctx.textBaseline = "top";
-  for (const t of niceTicks(dLo, dHi, Math.max(2, Math.floor(pw / 70)))) {
-    ctx.fillText(fmtNumber(t), X(t), top + ph + 4);
+  const du = lengthUnit(dHi - dLo);
+  const xTicks = [];
+  for (const t of niceTicks(dLo / du.factor, dHi / du.factor, Math.max(2, Math.floor(pw / 70)))) {
+    const label = t === 0 ? "0" : `${fmtNumber(t)} ${du.unit}`;
+    xTicks.push(label);
+    ctx.fillText(label, X(t * du.factor), top + ph + 4);
   }
-  ctx.fillText("distance along the ground [m]", left + pw / 2, top + ph + 15);
+  ctx.fillText("distance along the ground", left + pw / 2, top + ph + 15);
   ctx.textBaseline = "middle";
   ctx.textAlign = "right";
   ctx.fillStyle = HEIGHT_COLOUR;
-  for (const t of niceTicks(zLo, zHi, 3)) ctx.fillText(fmtNumber(t), left - 4, Yz(t));
+  const zTicks = niceTicks(zLo, zHi, 3).map((t) => [t, fmtNumber(t)]);
+  for (const [t, label] of zTicks) ctx.fillText(label, left - 4, Yz(t));
   ctx.textAlign = "left";
   ctx.fillStyle = ENERGY_COLOUR;
-  for (const t of niceTicks(eLo, eHi, 3)) ctx.fillText(fmtNumber(t / eScale.factor), left + pw + 4, Ye(t));
+  const eTicks = niceTicks(eLo, eHi, 3).map((t) => [t, fmtNumber(t / eScale.factor)]);
+  for (const [t, label] of eTicks) ctx.fillText(label, left + pw + 4, Ye(t));
+  canvas.dataset.xTicks = JSON.stringify(xTicks);
+  canvas.dataset.zTicks = JSON.stringify(zTicks.map(([, l]) => l));
+  canvas.dataset.eTicks = JSON.stringify(eTicks.map(([, l]) => l));
+  canvas.dataset.eUnit = `${eScale.prefix}J`;
   ctx.textBaseline = "alphabetic";
   ctx.fillStyle = HEIGHT_COLOUR;
   ctx.fillText("height [m]", left, 12);
@@ -144,6 +192,21 @@ export function drawProfile(canvas, route) {
       pen = true;
     }
     ctx.stroke();
+  }
+  if (cursor !== null && d[cursor] !== null && d[cursor] !== undefined) {
+    ctx.strokeStyle = "rgba(0,0,0,0.55)";
+    ctx.lineWidth = 1;
+    ctx.beginPath();
+    ctx.moveTo(X(d[cursor]) + 0.5, top);
+    ctx.lineTo(X(d[cursor]) + 0.5, top + ph);
+    ctx.stroke();
+    for (const [values, Y, colour] of [[z, Yz, HEIGHT_COLOUR], [e, Ye, ENERGY_COLOUR]]) {
+      if (values[cursor] === null) continue;
+      ctx.fillStyle = colour;
+      ctx.beginPath();
+      ctx.arc(X(d[cursor]), Y(values[cursor]), 3.5, 0, 2 * Math.PI);
+      ctx.fill();
+    }
   }
   ctx.restore();
 }

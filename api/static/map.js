@@ -1,6 +1,11 @@
 // The map: the terrain's hillshade fitted into the canvas (north up, one scale for x and y), the reachable areas,
 // the route coloured by each segment's COT, the points, a scale bar in metres and a legend. Everything is drawn
 // into the one canvas, so that "view PNG" (canvas.toDataURL) carries the legend and the scale too.
+//
+// The view: the fitted transform, then the user's zoom k (1 = the whole terrain) about a point and a pan (tx, ty)
+// [css px]: canvas = k * fitted + t. Every layer is drawn through toCanvas, so all of them follow; a click goes
+// back through the same transform. The legend and the title are placed in the first corner where they cover no
+// marker, the scale bar, nor each other (the boxes drawn are kept in `boxes`, for tests).
 
 import { fmtArea, fmtHeight, fmtLength, fmtNumber } from "./format.js";
 
@@ -13,6 +18,11 @@ export const RANGE_STYLE = {
   roundTrip: { colour: "#d9480f", rgb: [217, 72, 15], alpha: 0.25, outside: false, label: "out and back" },
 };
 const MARGIN = 10;
+const MIN_CELLS_IN_VIEW = 4;  // the deepest zoom shows this many cells across the shorter side
+
+function intersects(a, b) {
+  return a.x < b.x + b.w && b.x < a.x + a.w && a.y < b.y + b.h && b.y < a.y + a.h;
+}
 
 function hexRgb(hex) {
   const n = parseInt(hex.slice(1), 16);
@@ -89,21 +99,73 @@ export class MapView {
     this.ranges = [];      // rangeLayer()s with their answers: [{layer, answer}]
     this.title = "";
     this.view = null;      // {s, ox, oy}: css px = o + s * metres
+    this.zoom = { k: 1, tx: 0, ty: 0 };
+    this.boxes = null;     // what draw() placed: {legend, title, scale, markers: [...]} in css px
   }
 
   setTerrain(terrain, shade, image) {
     Object.assign(this, { terrain, shade, image, start: null, goal: null, route: null, ranges: [] });
+    this.zoom = { k: 1, tx: 0, ty: 0 };
     this.draw();
   }
 
-  // Fit the terrain's bounds into the canvas (css px), margins kept.
-  layout() {
+  // The terrain's bounds fitted into the canvas (css px), margins kept: {s0, ox0, oy0}.
+  fitted() {
     const w = this.canvas.clientWidth, h = this.canvas.clientHeight;
-    if (!this.terrain) return null;
     const [xmin, ymin, xmax, ymax] = this.terrain.bounds_m;
-    const s = Math.min((w - 2 * MARGIN) / (xmax - xmin), (h - 2 * MARGIN) / (ymax - ymin));
-    const ox = (w - s * (xmax - xmin)) / 2, oy = (h - s * (ymax - ymin)) / 2;
-    return { s, ox, oy, xmin, ymax, w, h };
+    const s0 = Math.min((w - 2 * MARGIN) / (xmax - xmin), (h - 2 * MARGIN) / (ymax - ymin));
+    return { s0, ox0: (w - s0 * (xmax - xmin)) / 2, oy0: (h - s0 * (ymax - ymin)) / 2, w, h };
+  }
+
+  // The fitted transform with the zoom and pan applied.
+  layout() {
+    if (!this.terrain) return null;
+    const { s0, ox0, oy0, w, h } = this.fitted();
+    const { k, tx, ty } = this.zoom;
+    const [xmin, , , ymax] = this.terrain.bounds_m;
+    return { s: k * s0, ox: k * ox0 + tx, oy: k * oy0 + ty, xmin, ymax, w, h, k };
+  }
+
+  maxZoom() {
+    if (!this.terrain) return 1;
+    return Math.max(1, Math.min(...this.terrain.shape) / MIN_CELLS_IN_VIEW);
+  }
+
+  // Keep the canvas's centre over the terrain, so that it cannot be panned out of sight.
+  clampPan() {
+    const { s0, ox0, oy0, w, h } = this.fitted();
+    const z = this.zoom;
+    const [xmin, ymin, xmax, ymax] = this.terrain.bounds_m;
+    const W = z.k * s0 * (xmax - xmin), H = z.k * s0 * (ymax - ymin);
+    z.tx = Math.min(w / 2 - z.k * ox0, Math.max(w / 2 - z.k * ox0 - W, z.tx));
+    z.ty = Math.min(h / 2 - z.k * oy0, Math.max(h / 2 - z.k * oy0 - H, z.ty));
+  }
+
+  // Zoom by `factor` about the canvas point (cx, cy) [css px] (default: the centre), which stays put.
+  zoomAt(factor, cx = this.canvas.clientWidth / 2, cy = this.canvas.clientHeight / 2) {
+    if (!this.terrain || !(factor > 0)) return;
+    const z = this.zoom;
+    const k = Math.min(this.maxZoom(), Math.max(1, z.k * factor));
+    const f = k / z.k;
+    z.tx = cx - f * (cx - z.tx);
+    z.ty = cy - f * (cy - z.ty);
+    z.k = k;
+    if (k === 1) Object.assign(z, { tx: 0, ty: 0 });
+    this.clampPan();
+    this.draw();
+  }
+
+  panBy(dx, dy) {
+    if (!this.terrain) return;
+    this.zoom.tx += dx;
+    this.zoom.ty += dy;
+    this.clampPan();
+    this.draw();
+  }
+
+  resetView() {
+    this.zoom = { k: 1, tx: 0, ty: 0 };
+    this.draw();
   }
 
   toCanvas(x, y) {
@@ -156,10 +218,22 @@ export class MapView {
     this.drawTerrain(ctx);
     for (const { layer } of this.ranges) this.drawRange(ctx, layer);
     if (this.route) this.drawRoute(ctx, this.route);
-    this.drawPoints(ctx);
-    this.drawScaleBar(ctx);
-    this.drawLegend(ctx);
-    this.drawTitle(ctx);
+    const markers = this.drawPoints(ctx);
+    const scale = this.drawScaleBar(ctx);
+    const legend = this.drawLegend(ctx, [scale, ...markers]);
+    const title = this.drawTitle(ctx, [scale, ...(legend ? [legend] : [])], markers);
+    this.boxes = { legend, title, scale, markers };
+    c.dataset.zoom = String(this.zoom.k);
+  }
+
+  // Where a box of w x h [css px] goes: the first of `spots` ({x, y}) that is inside the canvas and meets none of
+  // `avoid` (then none of `mustAvoid` only, when each spot meets one of `avoid`); null when none is free.
+  place(w, h, spots, mustAvoid, avoid = []) {
+    const { w: cw, h: ch } = this.view;
+    const boxes = spots.map(({ x, y }) => ({ x, y, w, h }))
+      .filter((b) => b.x >= 0 && b.y >= 0 && b.x + b.w <= cw && b.y + b.h <= ch)
+      .filter((b) => !mustAvoid.some((o) => o && intersects(b, o)));
+    return boxes.find((b) => !avoid.some((o) => intersects(b, o))) || boxes[0] || null;
   }
 
   drawTerrain(ctx) {
@@ -232,16 +306,13 @@ export class MapView {
       ctx.lineTo(...pts[i + 1]);
       ctx.stroke();
     }
-    const use = route.battery;
-    if (use) {
-      for (const [where, shape] of [[use.point_of_no_return, "diamond"], [use.runs_out_at, "square"]]) {
-        if (where) this.marker(ctx, this.toCanvas(where.x, where.y), shape, "#ffdd00", "#000");
-      }
-    }
     ctx.restore();
   }
 
+  // Draw a marker; its box [css px] (what the legend and the title keep clear of).
   marker(ctx, [x, y], shape, fill, stroke, size = 7) {
+    const r = (shape === "star" ? 1.25 * size : size) + 2;
+    const box = { x: x - r, y: y - r, w: 2 * r, h: 2 * r, shape };
     ctx.save();
     ctx.fillStyle = fill;
     ctx.strokeStyle = stroke;
@@ -272,25 +343,39 @@ export class MapView {
       ctx.moveTo(x - s, y - s); ctx.lineTo(x + s, y + s); ctx.moveTo(x + s, y - s); ctx.lineTo(x - s, y + s);
       ctx.stroke();
       ctx.restore();
-      return;
+      return box;
     }
     ctx.fill();
     ctx.stroke();
     ctx.restore();
+    return box;
   }
 
+  // The markers (farthest points, battery points, start, goal); their boxes, named, in css px.
   drawPoints(ctx) {
+    const boxes = [];
+    const add = (name, box) => boxes.push({ ...box, name });
     for (const { answer, layer } of this.ranges) {
       if (answer.farthest) {
-        this.marker(ctx, this.toCanvas(answer.farthest.x, answer.farthest.y), "cross", layer.style.colour, "#fff");
+        add(`farthest ${layer.style.label}`, this.marker(ctx, this.toCanvas(answer.farthest.x, answer.farthest.y),
+                                                        "cross", layer.style.colour, "#fff"));
+      }
+    }
+    const use = this.route && this.route.battery;
+    if (use) {
+      for (const [name, where, shape] of [["no return", use.point_of_no_return, "diamond"],
+        ["runs out", use.runs_out_at, "square"]]) {
+        if (where) add(name, this.marker(ctx, this.toCanvas(where.x, where.y), shape, "#ffdd00", "#000"));
       }
     }
     if (this.start) {
       const ranging = this.ranges.length > 0 && !this.route;
-      this.marker(ctx, this.toCanvas(this.start.x, this.start.y), "circle", ranging ? "#fff" : "#2ca02c",
-                  ranging ? RANGE_STYLE.oneWay.colour : "#000");
+      add("start", this.marker(ctx, this.toCanvas(this.start.x, this.start.y), "circle", ranging ? "#fff" : "#2ca02c",
+                               ranging ? RANGE_STYLE.oneWay.colour : "#000"));
     }
-    if (this.goal) this.marker(ctx, this.toCanvas(this.goal.x, this.goal.y), "star", "#d62728", "#000");
+    if (this.goal) add("goal", this.marker(ctx, this.toCanvas(this.goal.x, this.goal.y), "star", "#d62728", "#000"));
+    const { w, h } = this.view;
+    return boxes.filter((b) => b.x + b.w > 0 && b.y + b.h > 0 && b.x < w && b.y < h);  // those in view
   }
 
   box(ctx, x, y, w, h) {
@@ -323,6 +408,7 @@ export class MapView {
     ctx.textAlign = "left";
     ctx.textBaseline = "alphabetic";
     ctx.fillText(label, x, y - 5);
+    return { x: x - 6, y: y - 20, w: Math.max(px, ctx.measureText(label).width) + 13, h: 27 };
   }
 
   legendRows() {
@@ -345,14 +431,23 @@ export class MapView {
     return rows;
   }
 
-  drawLegend(ctx) {
+  // The legend in the first corner (top right, top left, bottom right, bottom left above the scale bar) where it
+  // hides no marker; its box.
+  drawLegend(ctx, avoid) {
     const rows = this.legendRows();
-    if (!rows.length) return;
+    if (!rows.length) return null;
     ctx.font = "11px system-ui, sans-serif";
     const rampW = 56, pad = 6, lineH = 17;
-    const width = pad * 2 + rampW + 6 + Math.max(...rows.map((r) => ctx.measureText(r.text).width));
-    const x = this.view.w - MARGIN - width, y = MARGIN;
-    this.box(ctx, x, y, width, pad * 2 + rows.length * lineH - 4);
+    const width = Math.ceil(pad * 2 + rampW + 6 + Math.max(...rows.map((r) => ctx.measureText(r.text).width)));
+    const height = pad * 2 + rows.length * lineH - 4;
+    const { w, h } = this.view;
+    const [scale, ...markers] = avoid;
+    const spot = this.place(width + 1, height + 1, [
+      { x: w - MARGIN - width, y: MARGIN }, { x: MARGIN, y: MARGIN },
+      { x: w - MARGIN - width, y: h - MARGIN - height }, { x: MARGIN, y: scale.y - 6 - height },
+    ], [scale], markers) || { x: w - MARGIN - width, y: MARGIN };
+    const { x, y } = spot;
+    this.box(ctx, x, y, width, height);
     rows.forEach((row, i) => {
       const ry = y + pad + i * lineH;
       if (row.kind === "ramp") {
@@ -371,20 +466,35 @@ export class MapView {
       ctx.textBaseline = "middle";
       ctx.fillText(row.text, x + pad + rampW + 6, ry + 7);
     });
+    return { x, y, w: width + 1, h: height + 1 };
   }
 
-  drawTitle(ctx) {
-    if (!this.title) return;
+  // The title: top left, else another corner, else under or above the legend, never over the legend or the scale
+  // bar (and over no marker where a free spot exists); shortened with an ellipsis to the canvas's width. Its box.
+  drawTitle(ctx, mustAvoid, markers) {
+    if (!this.title) return null;
     ctx.font = "12px system-ui, sans-serif";
-    const lines = this.title.split("\n");
-    const w = Math.max(...lines.map((l) => ctx.measureText(l).width)) + 12;
-    const legendW = this.legendRows().length ? 190 : 0;
-    if (w > this.view.w - legendW - 2 * MARGIN) return;  // no room beside the legend (a narrow window)
-    this.box(ctx, MARGIN, MARGIN, w, lines.length * 16 + 6);
+    const { w: cw, h: ch } = this.view;
+    const fit = (line) => {
+      if (ctx.measureText(line).width + 12 <= cw - 2 * MARGIN) return line;
+      let cut = line;
+      while (cut.length > 1 && ctx.measureText(`${cut}…`).width + 12 > cw - 2 * MARGIN) cut = cut.slice(0, -1);
+      return `${cut}…`;
+    };
+    const lines = this.title.split("\n").map(fit);
+    const w = Math.ceil(Math.max(...lines.map((l) => ctx.measureText(l).width)) + 12);
+    const h = lines.length * 16 + 6;
+    const legend = mustAvoid[1];
+    const spots = [{ x: MARGIN, y: MARGIN }, { x: cw - MARGIN - w, y: MARGIN }, { x: cw - MARGIN - w, y: ch - MARGIN - h }];
+    if (legend) spots.push({ x: MARGIN, y: legend.y + legend.h + 6 }, { x: MARGIN, y: legend.y - 6 - h });
+    const box = this.place(w + 1, h + 1, spots, mustAvoid, markers);
+    if (!box) return null;  // no room at all (a tiny canvas)
+    this.box(ctx, box.x, box.y, w, h);
     ctx.fillStyle = "#111";
     ctx.textAlign = "left";
     ctx.textBaseline = "top";
-    lines.forEach((l, i) => ctx.fillText(l, MARGIN + 6, MARGIN + 5 + i * 16));
+    lines.forEach((l, i) => ctx.fillText(l, box.x + 6, box.y + 5 + i * 16));
+    return { ...box, text: lines.join("\n") };
   }
 }
 

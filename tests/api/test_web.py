@@ -554,3 +554,149 @@ def test_a_phone_width_window_fits_without_horizontal_scrolling(page, tmp_path):
     assert boxes["#map-wrap"]["y"] + boxes["#map-wrap"]["height"] <= boxes[".results"]["y"] <= boxes[".controls"]["y"]
     _map_is_drawn(page)
     page.screenshot(path=str(tmp_path / "route-390x844.png"), full_page=True)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Zoom and pan, the hover readouts, typed points, the profile's hover, the overlaps (issue 13)
+
+
+def _view(tab) -> dict:
+    return tab.evaluate("window.hexcot.view()")
+
+
+def _frame(tab) -> None:
+    """Wait for the next frame (resize observers and redraws have run)."""
+    tab.evaluate("new Promise(done => requestAnimationFrame(() => requestAnimationFrame(done)))")
+
+
+def _client_of(tab, x: float, y: float) -> tuple[float, float]:
+    """The page point of map coordinates (x, y) [m], from the view the page reports (its drawn transform)."""
+    v = _view(tab)
+    box = tab.locator("#map").bounding_box()
+    return box["x"] + v["ox"] + (x - v["xmin"]) * v["s"], box["y"] + v["oy"] + (v["ymax"] - y) * v["s"]
+
+
+def _drag(tab, dx: float, dy: float) -> None:
+    """Drag the map by (dx, dy) [css px] from its centre, with the mouse."""
+    box = tab.locator("#map").bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    tab.mouse.move(x, y)
+    tab.mouse.down()
+    tab.mouse.move(x + dx, y + dy, steps=5)
+    tab.mouse.up()
+
+
+def _into_view(tab, x: float, y: float) -> None:
+    """Drag the map so that map point (x, y) [m] lies a little left of the map's centre."""
+    box = tab.locator("#map").bounding_box()
+    cx, cy = _client_of(tab, x, y)
+    _drag(tab, box["x"] + 0.4 * box["width"] - cx, box["y"] + 0.5 * box["height"] - cy)
+
+
+def _intersect(a: dict, b: dict) -> bool:
+    across = a["x"] < b["x"] + b["w"] and b["x"] < a["x"] + a["w"]
+    return across and a["y"] < b["y"] + b["h"] and b["y"] < a["y"] + a["h"]
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_zoom_and_pan_by_wheel_drag_buttons_and_keys_and_a_click_picks_the_right_cell(page, viewport):
+    page.set_viewport_size(viewport)
+    _frame(page)
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED["switchback_hill"])
+    assert _view(page)["k"] == 1
+    # The wheel zooms about the cursor: the point under it stays under it.
+    cx, cy = (round(v) for v in _client_of(page, 0.6, 3.1))  # whole pixels: what the mouse events carry
+    anchor = page.evaluate("([x, y]) => window.hexcot.toMap(x, y)", [cx, cy])
+    anchor = (anchor["x"], anchor["y"])
+    page.mouse.move(cx, cy)
+    page.mouse.wheel(0, -300)
+    page.wait_for_function("() => window.hexcot.view().k > 2")
+    here = page.evaluate("([x, y]) => window.hexcot.toMap(x, y)", [cx, cy])
+    assert math.dist((here["x"], here["y"]), anchor) < 1e-6
+    assert float(page.get_attribute("#map", "data-zoom")) == pytest.approx(math.e, rel=1e-6)
+    # The buttons: in by 1.5, out by 1.5.
+    k = _view(page)["k"]
+    page.click("#zoom-in")
+    assert _view(page)["k"] == pytest.approx(1.5 * k)
+    page.click("#zoom-out")
+    assert _view(page)["k"] == pytest.approx(k)
+    # A drag pans by what the mouse moved, and sets no point.
+    before = _view(page)
+    box = page.locator("#map").bounding_box()
+    _drag(page, 30, 20)
+    after = _view(page)
+    assert (after["tx"] - before["tx"], after["ty"] - before["ty"]) == pytest.approx((30, 20))
+    assert page.evaluate("window.hexcot.state.start") is None
+    # The keyboard, with the map focused: + zooms in, an arrow pans, - zooms out.
+    page.focus("#map")
+    page.keyboard.press("+")
+    assert _view(page)["k"] == pytest.approx(1.5 * k)
+    before = _view(page)
+    page.keyboard.press("ArrowLeft")
+    assert _view(page)["tx"] > before["tx"] and _view(page)["ty"] == before["ty"]
+    page.keyboard.press("ArrowUp")
+    assert _view(page)["ty"] > before["ty"]
+    # Zoomed in and panned, a click still picks the cell under the mouse, and its marker is drawn there.
+    _into_view(page, *START)
+    view = _view(page)
+    assert view["k"] > 3
+    cx, cy = _client_of(page, *START)
+    assert box["x"] < cx < box["x"] + box["width"] and box["y"] < cy < box["y"] + box["height"]
+    page.mouse.click(cx, cy)
+    start = page.evaluate("window.hexcot.state.start")
+    assert math.dist((start["x"], start["y"]), START) < 0.01 / view["k"] + 0.001  # a hundredth of a cell at most
+    assert tuple(terrain.cell_of(start["x"], start["y"])) == tuple(terrain.cell_of(*START))
+    # the marker (green, #2ca02c) is drawn where the mouse clicked: the overlays follow the view
+    dpr = page.evaluate("window.devicePixelRatio")
+    rgba = page.eval_on_selector(
+        "#map",
+        "(c, [x, y]) => Array.from(c.getContext('2d').getImageData(x, y, 1, 1).data)",
+        [int((cx - box["x"]) * dpr), int((cy - box["y"]) * dpr)],
+    )
+    assert rgba[:3] == [0x2C, 0xA0, 0x2C], rgba
+    # The goal after more zoom: the route request names the clicked cells.
+    page.keyboard.press("-")
+    _into_view(page, *GOAL)
+    cx, cy = _client_of(page, *GOAL)
+    assert _act(page, lambda: page.mouse.click(cx, cy)) == "ready"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert tuple(terrain.cell_of(sent["goal"]["x"], sent["goal"]["y"])) == tuple(terrain.cell_of(*GOAL))
+    assert tuple(terrain.cell_of(sent["start"]["x"], sent["start"]["y"])) == tuple(terrain.cell_of(*START))
+    # 0 shows the whole terrain again; so does the reset button.
+    page.keyboard.press("0")
+    assert _view(page) | {"k": 1, "tx": 0, "ty": 0} == _view(page)
+    page.click("#zoom-in")
+    page.click("#zoom-reset")
+    assert _view(page)["k"] == 1
+
+
+def test_the_readout_shows_the_cell_its_height_and_lon_lat_on_a_utm_terrain(page):
+    from rasterio.warp import transform
+
+    _select_terrain(page, "jacksboro")
+    page.wait_for_function("() => document.getElementById('readout').dataset.heights === 'ready'")
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED["jacksboro"])
+    heights = httpx.get(f"{page.url.split('/?')[0].rstrip('/')}/terrains/jacksboro/heights", timeout=30).json()
+    page.click("#zoom-in")  # the readout follows the view too
+    for row, col in ((170, 160), (200, 190), (220, 210)):  # near the middle, in view zoomed in
+        x, y = terrain.xy_of(row, col)
+        page.mouse.move(*_client_of(page, x, y))
+        data = page.eval_on_selector("#readout", "e => ({...e.dataset, text: e.textContent})")
+        assert (int(data["row"]), int(data["col"])) == (row, col)
+        assert float(data["height"]) == pytest.approx(terrain.heights[row, col], abs=0.5 * heights["level_m"] + 1e-9)
+        (lon,), (lat,) = transform("EPSG:32616", "EPSG:4326", [float(data["x"])], [float(data["y"])])
+        assert abs(float(data["lon"]) - lon) < 1e-6 and abs(float(data["lat"]) - lat) < 1e-6
+        assert f"lon {float(data['lon']):.6f}°" in data["text"] and " m" in data["text"]
+        shown = re.search(r"height ([0-9.]+ m)", data["text"]).group(1)
+        assert _read(shown) == pytest.approx(terrain.heights[row, col], rel=5e-4)  # 4 digits, in metres
+    # The page's own UTM against PROJ's, over the zone and both hemispheres: within 1e-6 degrees both ways.
+    for crs, xs, ys in (
+        ("EPSG:32616", [166000.0, 500000.0, 730939.2, 833000.0], [1000.0, 4036590.4, 4069226.2, 9300000.0]),
+        ("EPSG:32733", [200000.0, 417714.0, 650000.0, 800000.0], [1200000.0, 7511608.5, 9000000.0, 9999000.0]),
+    ):
+        lons, lats = transform(crs, "EPSG:4326", xs, ys)
+        for x, y, lon, lat in zip(xs, ys, lons, lats, strict=True):
+            got = page.evaluate("([x, y, crs]) => window.hexcot.utmToLonLat(x, y, crs)", [x, y, crs])
+            assert abs(got[0] - lon) < 1e-6 and abs(got[1] - lat) < 1e-6, (crs, x, y, got, lon, lat)
+            back = page.evaluate("([lon, lat, crs]) => window.hexcot.lonLatToUtm(lon, lat, crs)", [lon, lat, crs])
+            assert math.dist(back, (x, y)) < 1e-3, (crs, x, y, back)
