@@ -52,6 +52,9 @@ class about:
             detail = str(exc)
             if exc.__cause__ is not None and str(exc.__cause__) not in detail:
                 detail += f" ({exc.__cause__})"
+            # the prefix names the file: a reader's message that names it again ("'x.tif' not recognized") says
+            # "the file" instead, so that a message names it once
+            detail = detail.replace(f"'{self.path}'", "the file").replace(str(self.path), "the file")
             raise TerrainError(f"{prefix}{self.what}: {type(exc).__name__}: {detail}") from exc
         return False
 
