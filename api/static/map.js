@@ -18,7 +18,8 @@ export const RANGE_STYLE = {
   roundTrip: { colour: "#d9480f", rgb: [217, 72, 15], alpha: 0.25, outside: false, label: "out and back" },
 };
 const MARGIN = 10;
-const MIN_CELLS_IN_VIEW = 4;  // the deepest zoom shows this many cells across the shorter side
+const MIN_CELLS_IN_VIEW = 4;
+const KEEP_PX = 60;  // panning keeps this much of the terrain in view [css px]  // the deepest zoom shows this many cells across the shorter side
 
 function intersects(a, b) {
   return a.x < b.x + b.w && b.x < a.x + a.w && a.y < b.y + b.h && b.y < a.y + a.h;
@@ -131,14 +132,15 @@ export class MapView {
     return Math.max(1, Math.min(...this.terrain.shape) / MIN_CELLS_IN_VIEW);
   }
 
-  // Keep the canvas's centre over the terrain, so that it cannot be panned out of sight.
+  // Keep KEEP_PX of the terrain (or all of it, when smaller) in view, so that it cannot be panned out of sight.
   clampPan() {
     const { s0, ox0, oy0, w, h } = this.fitted();
     const z = this.zoom;
     const [xmin, ymin, xmax, ymax] = this.terrain.bounds_m;
     const W = z.k * s0 * (xmax - xmin), H = z.k * s0 * (ymax - ymin);
-    z.tx = Math.min(w / 2 - z.k * ox0, Math.max(w / 2 - z.k * ox0 - W, z.tx));
-    z.ty = Math.min(h / 2 - z.k * oy0, Math.max(h / 2 - z.k * oy0 - H, z.ty));
+    const kx = Math.min(KEEP_PX, W), ky = Math.min(KEEP_PX, H);
+    z.tx = Math.min(w - kx - z.k * ox0, Math.max(kx - W - z.k * ox0, z.tx));
+    z.ty = Math.min(h - ky - z.k * oy0, Math.max(ky - H - z.k * oy0, z.ty));
   }
 
   // Zoom by `factor` about the canvas point (cx, cy) [css px] (default: the centre), which stays put.

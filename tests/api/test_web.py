@@ -700,3 +700,189 @@ def test_the_readout_shows_the_cell_its_height_and_lon_lat_on_a_utm_terrain(page
             assert abs(got[0] - lon) < 1e-6 and abs(got[1] - lat) < 1e-6, (crs, x, y, got, lon, lat)
             back = page.evaluate("([lon, lat, crs]) => window.hexcot.lonLatToUtm(lon, lat, crs)", [lon, lat, crs])
             assert math.dist(back, (x, y)) < 1e-3, (crs, x, y, back)
+
+
+def test_the_readout_shows_the_energy_to_reach_in_range_mode(page, server):
+    _set(page, "#battery", "0.00004")
+    page.check("input[name='mode'][value='range']")
+    assert _act(page, lambda: _click_map(page, *START)) == "ready"
+    sent = json.loads(page.get_attribute("#range-totals", "data-request-one-way"))
+    want = httpx.post(f"{server}/range", json={**sent, "raster": "array"}, timeout=30).json()
+    png = httpx.post(f"{server}/range", json=sent, timeout=30).json()["raster"]
+    energy = want["raster"]["energy_to_reach_j"]
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED["switchback_hill"])
+    inside = [(r, c) for r, line in enumerate(energy) for c, v in enumerate(line) if v is not None and v > 0]
+    for row, col in (inside[len(inside) // 3], inside[2 * len(inside) // 3]):
+        page.mouse.move(*_client_of(page, *terrain.xy_of(row, col)))
+        data = page.eval_on_selector("#readout", "e => ({...e.dataset, text: e.textContent})")
+        assert (int(data["row"]), int(data["col"])) == (row, col)
+        # the PNG raster's level: within half a level of the exact energy
+        assert float(data["energy"]) == pytest.approx(energy[row][col], abs=0.5 * png["level_j"] * (1 + 1e-9))
+        assert "J to get here" in data["text"] and "height" in data["text"]
+        assert "lon" not in data and "lon" not in data["text"]  # switchback_hill has no CRS
+    outside = next((r, c) for r, line in enumerate(energy) for c, v in enumerate(line) if v is None)
+    page.mouse.move(*_client_of(page, *terrain.xy_of(*outside)))
+    assert "out of range" in page.inner_text("#readout")
+    assert page.get_attribute("#readout", "data-energy") is None
+
+
+def test_typed_points_plan_a_route_and_bad_ones_are_refused(page, server):
+    from rasterio.warp import transform
+
+    assert page.is_hidden("#point-kind option[value='lonlat']")  # switchback_hill has no CRS
+    page.fill("#start-input", f"{START[0]}, {START[1]}")
+    page.fill("#goal-input", f"{GOAL[0]} {GOAL[1]}")
+    assert _act(page, lambda: page.click("#points-button")) == "ready"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["start"] == {"x": START[0], "y": START[1]} and sent["goal"] == {"x": GOAL[0], "y": GOAL[1]}
+    assert _shown(page, "#route-totals")["energy_j"][0] == httpx.post(f"{server}/route", json=sent).json()["energy_j"]
+    # Picked on the map, a point is shown in the inputs; as row, col too.
+    _click_map(page, 1.0, 1.0)
+    picked = page.evaluate("window.hexcot.state.start")
+    assert page.input_value("#start-input") == f"{picked['x']:g}, {picked['y']:g}"
+    page.select_option("#point-kind", "rowcol")
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED["switchback_hill"])
+    assert page.input_value("#start-input") == "{}, {}".format(*terrain.cell_of(1.0, 1.0))
+    page.fill("#start-input", "10, 20")
+    page.fill("#goal-input", "60,60")
+    assert _act(page, lambda: page.click("#points-button")) == "ready"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["start"] == {"row": 10, "col": 20} and sent["goal"] == {"row": 60, "col": 60}
+    # Typed mistakes: a visible message naming the point and the rule; nothing is asked.
+    for kind, text, words in (
+        ("rowcol", "abc", "start: give two numbers, 'row, col' (got 'abc')"),
+        ("rowcol", "10, 500", "start: (row 10, col 500) is outside the terrain (rows 0 – 120, cols 0 – 120)"),
+        ("rowcol", "1.5, 2", "start: row and col are whole cell numbers"),
+        ("xy", "7, 1", "start: (x 7, y 1) m is outside the terrain (x -0.025 – 6.025 m, y -0.025 – 6.025 m)"),
+        ("xy", "1, 2, 3", "start: give two numbers"),
+    ):
+        page.select_option("#point-kind", kind)
+        page.fill("#start-input", text)
+        seq = _settled(page)
+        page.click("#points-button")
+        assert page.is_visible("#points-message")
+        assert words in page.inner_text("#points-message"), page.inner_text("#points-message")
+        assert _settled(page) == seq and page.evaluate("window.hexcot.state.start") == {"row": 10, "col": 20}
+    # lon, lat on a UTM terrain: converted to the terrain's metres in the page, then planned.
+    _select_terrain(page, "jacksboro")
+    jacksboro = load_terrain(BUNDLED_DIR / BUNDLED["jacksboro"])
+    a, b = jacksboro.xy_of(100, 100), jacksboro.xy_of(140, 150)
+    lons, lats = transform("EPSG:32616", "EPSG:4326", [a[0], b[0]], [a[1], b[1]])
+    page.select_option("#point-kind", "lonlat")
+    page.fill("#start-input", f"{lons[0]:.9f}, {lats[0]:.9f}")
+    page.fill("#goal-input", f"{lons[1]:.9f}, {lats[1]:.9f}")
+    assert page.is_hidden("#points-message")
+    assert _act(page, lambda: page.click("#points-button")) == "ready"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    cell = jacksboro.cell_size[0]
+    for which, want, rc in (("start", a, (100, 100)), ("goal", b, (140, 150))):
+        got = (sent[which]["x"], sent[which]["y"])
+        assert math.dist(got, want) < 0.01 * cell  # rounded to a hundredth of a cell, as a click is
+        assert tuple(jacksboro.cell_of(*got)) == rc
+    page.fill("#start-input", "10, 50")
+    page.click("#points-button")
+    assert "start: (lon 10, lat 50) is outside the terrain" in page.inner_text("#points-message")
+
+
+def test_the_profile_shows_what_is_under_the_pointer_and_readable_units(page, server):
+    for terrain_id, start, goal, unit in (
+        ("switchback_hill", {"x": START[0], "y": START[1]}, {"x": GOAL[0], "y": GOAL[1]}, "m"),
+        ("jacksboro", {"row": 10, "col": 10}, {"row": 380, "col": 360}, "km"),
+    ):
+        if terrain_id != "switchback_hill":
+            _select_terrain(page, terrain_id)
+        page.select_option("#point-kind", "rowcol" if "row" in start else "xy")
+        page.fill("#start-input", ", ".join(str(v) for v in start.values()))
+        page.fill("#goal-input", ", ".join(str(v) for v in goal.values()))
+        assert _act(page, lambda: page.click("#points-button")) == "ready"
+        sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+        profile = httpx.post(f"{server}/route", json=sent, timeout=60).json()["profile"]
+        ticks = json.loads(page.get_attribute("#profile", "data-x-ticks"))
+        assert len(ticks) >= 2 and ticks[0] == "0", ticks
+        for tick in ticks[1:]:
+            number, got = tick.split(" ")
+            assert got == unit and 0 < float(number) < 1000, ticks  # "12 km", never "12000 m"
+        assert page.get_attribute("#profile", "data-e-unit").endswith("J")
+        box = page.locator("#profile").bounding_box()
+        for i in (len(profile["distance_m"]) // 3, len(profile["distance_m"]) - 1):
+            x = page.evaluate("d => window.hexcot.profileClientX(d)", profile["distance_m"][i])
+            page.mouse.move(x, box["y"] + box["height"] / 2)
+            data = page.eval_on_selector("#profile-readout", "e => ({...e.dataset, text: e.textContent})")
+            assert int(data["index"]) == i
+            assert float(data["distance"]) == profile["distance_m"][i]
+            assert float(data["height"]) == profile["z_m"][i]
+            assert float(data["energy"]) == profile["energy_j"][i]
+            assert float(data["slope"]) == profile["segment_slope_rad"][min(i, len(profile["segment_slope_rad"]) - 1)]
+            along = data["text"].split(" along")[0]
+            assert along.endswith(f" {unit}") and _read(along) == pytest.approx(profile["distance_m"][i], rel=5e-4)
+            assert "height" in data["text"] and "rad" in data["text"] and "J used so far" in data["text"]
+        page.mouse.move(0, 0)
+        assert page.inner_text("#profile-readout") == ""
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_title_legend_and_markers_do_not_overlap(page, viewport, tmp_path):
+    page.set_viewport_size(viewport)
+    _frame(page)
+    _set(page, "#battery", "0.00004")
+    page.check("input[name='mode'][value='range']")
+    assert _act(page, lambda: _click_map(page, 3.0, 1.0)) == "ready"
+    boxes = page.evaluate("window.hexcot.boxes()")
+    legend, title, scale = boxes["legend"], boxes["title"], boxes["scale"]
+    assert legend and title and "range on" in title["text"]
+    assert not _intersect(title, legend) and not _intersect(legend, scale) and not _intersect(title, scale)
+    width = page.locator("#map").bounding_box()["width"]
+    for box in (legend, title):
+        assert 0 <= box["x"] and box["x"] + box["w"] <= width
+    # The farthest point moved (by panning) to where the legend would sit: the legend goes elsewhere.
+    map_box = page.locator("#map").bounding_box()
+    far = next(b for b in boxes["markers"] if b["name"] == "farthest one way")
+    page.mouse.move(map_box["x"] + far["x"] + far["w"] / 2, map_box["y"] + far["y"] + far["h"] / 2)
+    page.mouse.wheel(0, -600)  # zoomed in about it: it stays in view, and the view can be panned far
+    page.wait_for_function("() => window.hexcot.view().k > 5")
+    far = next(b for b in page.evaluate("window.hexcot.boxes()")["markers"] if b["name"] == "farthest one way")
+    target = (map_box["width"] - 10 - 0.5 * legend["w"], 10 + 0.5 * legend["h"])  # the top right corner's middle
+    _drag(page, target[0] - (far["x"] + far["w"] / 2), target[1] - (far["y"] + far["h"] / 2))
+    boxes = page.evaluate("window.hexcot.boxes()")
+    far = next(b for b in boxes["markers"] if b["name"] == "farthest one way")
+    top_right = {"x": map_box["width"] - 10 - legend["w"], "y": 10, "w": legend["w"], "h": legend["h"]}
+    assert _intersect(far, top_right)  # the legend's usual place is taken
+    for marker in boxes["markers"]:
+        assert not _intersect(boxes["legend"], marker), (boxes["legend"], marker)
+        if boxes["title"]:
+            assert not _intersect(boxes["title"], marker), (boxes["title"], marker)
+    assert not _intersect(boxes["legend"], boxes["scale"])
+    if boxes["title"]:
+        assert not _intersect(boxes["title"], boxes["legend"])
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / f"range-moved-legend-{viewport['width']}.png"), full_page=True)
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_a_bad_upload_names_the_file_once(page, tmp_path, viewport):
+    page.set_viewport_size(viewport)
+    bad = tmp_path / "not-a-dem.tif"
+    bad.write_bytes(b"this is no TIFF")
+    page.click("#upload summary")
+    page.set_input_files("#upload-file", str(bad))
+    assert _act(page, lambda: page.click("#upload-button")) == "error"
+    text = page.inner_text("#message")
+    assert page.get_attribute("#message", "data-code") == "bad_terrain"
+    assert text.count("not-a-dem.tif") == 1, text
+    assert page.locator("#message").is_visible()
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_an_unknown_terrain_in_the_address_is_said_and_the_default_shown(page, server, viewport):
+    page.set_viewport_size(viewport)
+    page.goto(f"{server}/?terrain=does-not-exist")
+    page.wait_for_function(
+        "() => window.hexcot && window.hexcot.state.terrain && document.body.dataset.state !== 'busy'"
+        " && !document.getElementById('message').hidden"
+    )
+    assert page.get_attribute("#message", "data-code") == "terrain_not_found"
+    assert "terrain 'does-not-exist' not found" in page.inner_text("#message")
+    assert page.locator("#message").is_visible()
+    assert page.input_value("#terrain") == "switchback_hill"
+    assert page.evaluate("window.hexcot.state.terrain.id") == "switchback_hill"
+    _map_is_drawn(page)
