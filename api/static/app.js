@@ -349,6 +349,7 @@ async function loadTerrain(id) {
     Object.assign(state, { terrain, shade, start: null, goal: null, route: null, routeKey: null, ranges: null,
                            rangeKey: null, heights: null, utm: utmZone(terrain.crs) });
     $("terrain").value = id;
+    $("readout").dataset.heights = "";
     loadHeights(terrain.id);
     fillPointKinds();
     const [xmin, ymin, xmax, ymax] = terrain.bounds_m;
@@ -376,7 +377,7 @@ async function loadHeights(id) {
     if (!state.terrain || state.terrain.id !== id) return;
     state.heights = { terrain: id, levels: decoded.levels, offset_m: answer.offset_m, level_m: answer.level_m,
                       cols: answer.shape[1] };
-    $("readout").dataset.heights = "ready";
+    $("readout").dataset.heights = id;  // whose heights the readout has (for tests)
   } catch (err) {
     console.warn(`heights of ${id}: ${err.message}`);  // the readout goes without them
   }

@@ -115,7 +115,7 @@ export function drawProfile(canvas, route, cursor = null) {
   ctx.textBaseline = "top";
   const du = lengthUnit(dHi - dLo);
   const xTicks = [];
-  for (const t of niceTicks(dLo / du.factor, dHi / du.factor, Math.max(2, Math.floor(pw / 70)))) {
+  for (const t of niceTicks(dLo / du.factor, dHi / du.factor, Math.max(2, Math.floor(pw / 55)))) {
     const label = t === 0 ? "0" : `${fmtNumber(t)} ${du.unit}`;
     xTicks.push(label);
     ctx.fillText(label, X(t * du.factor), top + ph + 4);

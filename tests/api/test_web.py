@@ -674,7 +674,7 @@ def test_the_readout_shows_the_cell_its_height_and_lon_lat_on_a_utm_terrain(page
     from rasterio.warp import transform
 
     _select_terrain(page, "jacksboro")
-    page.wait_for_function("() => document.getElementById('readout').dataset.heights === 'ready'")
+    page.wait_for_function("() => document.getElementById('readout').dataset.heights === 'jacksboro'")
     terrain = load_terrain(BUNDLED_DIR / BUNDLED["jacksboro"])
     heights = httpx.get(f"{page.url.split('/?')[0].rstrip('/')}/terrains/jacksboro/heights", timeout=30).json()
     page.click("#zoom-in")  # the readout follows the view too
@@ -711,6 +711,7 @@ def test_the_readout_shows_the_energy_to_reach_in_range_mode(page, server):
     png = httpx.post(f"{server}/range", json=sent, timeout=30).json()["raster"]
     energy = want["raster"]["energy_to_reach_j"]
     terrain = load_terrain(BUNDLED_DIR / BUNDLED["switchback_hill"])
+    page.wait_for_function("() => document.getElementById('readout').dataset.heights === 'switchback_hill'")
     inside = [(r, c) for r, line in enumerate(energy) for c, v in enumerate(line) if v is not None and v > 0]
     for row, col in (inside[len(inside) // 3], inside[2 * len(inside) // 3]):
         page.mouse.move(*_client_of(page, *terrain.xy_of(row, col)))
