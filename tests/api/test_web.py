@@ -11,6 +11,7 @@ function, which playwright calls, never as an expression, which it would evaluat
 
 from __future__ import annotations
 
+import base64
 import io
 import json
 import math
@@ -134,6 +135,29 @@ def test_hillshade_of_a_large_terrain_is_drawn_at_a_stride():
     assert meta["image_bounds_m"] == [xmin, ymin, pytest.approx(xmax + 2 * 0.1, rel=1e-12), ymax]
     assert Image.open(io.BytesIO(png)).size == (334, 700)
     assert elapsed < 5.0  # about 0.1 s on the 2-core development machine; generous for a loaded CI box
+
+
+def _decode_levels(png_base64: str) -> np.ndarray:
+    return np.asarray(Image.open(io.BytesIO(base64.b64decode(png_base64))), dtype=np.int64)
+
+
+@pytest.mark.parametrize("name", ["jacksboro", "rubble"])
+def test_heights_raster_gives_every_passable_height_within_half_a_level(client, name):
+    r = client.get(f"/terrains/{name}/heights")
+    assert r.status_code == 200, r.text
+    body = r.json()
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED[name])
+    assert body["terrain"] == name and body["format"] == "png" and body["shape"] == list(terrain.shape)
+    levels = _decode_levels(body["png_base64"])
+    assert levels.shape == terrain.shape
+    assert ((levels == 0) == ~terrain.passable).all()  # level 0 exactly on the impassable cells
+    lo, hi = terrain.height_range
+    assert body["offset_m"] == lo and body["level_m"] == pytest.approx((hi - lo) / 65534, rel=1e-12)
+    decoded = body["offset_m"] + (levels - 1) * body["level_m"]
+    error = np.abs(decoded - terrain.heights)[terrain.passable]
+    assert error.max() <= 0.5 * body["level_m"] * (1 + 1e-9)
+    missing = client.get("/terrains/nope/heights")
+    assert missing.status_code == 404 and missing.json()["error"]["code"] == "not_found"
 
 
 def test_hillshade_errors_are_the_standard_ones(client):
@@ -530,3 +554,336 @@ def test_a_phone_width_window_fits_without_horizontal_scrolling(page, tmp_path):
     assert boxes["#map-wrap"]["y"] + boxes["#map-wrap"]["height"] <= boxes[".results"]["y"] <= boxes[".controls"]["y"]
     _map_is_drawn(page)
     page.screenshot(path=str(tmp_path / "route-390x844.png"), full_page=True)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Zoom and pan, the hover readouts, typed points, the profile's hover, the overlaps (issue 13)
+
+
+def _view(tab) -> dict:
+    return tab.evaluate("window.hexcot.view()")
+
+
+def _frame(tab) -> None:
+    """Wait for the next frame (resize observers and redraws have run)."""
+    tab.evaluate("new Promise(done => requestAnimationFrame(() => requestAnimationFrame(done)))")
+
+
+def _client_of(tab, x: float, y: float) -> tuple[float, float]:
+    """The page point of map coordinates (x, y) [m], from the view the page reports (its drawn transform)."""
+    v = _view(tab)
+    box = tab.locator("#map").bounding_box()
+    return box["x"] + v["ox"] + (x - v["xmin"]) * v["s"], box["y"] + v["oy"] + (v["ymax"] - y) * v["s"]
+
+
+def _drag(tab, dx: float, dy: float) -> None:
+    """Drag the map by (dx, dy) [css px] from its centre, with the mouse."""
+    box = tab.locator("#map").bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    tab.mouse.move(x, y)
+    tab.mouse.down()
+    tab.mouse.move(x + dx, y + dy, steps=5)
+    tab.mouse.up()
+
+
+def _into_view(tab, x: float, y: float) -> None:
+    """Drag the map so that map point (x, y) [m] lies a little left of the map's centre."""
+    box = tab.locator("#map").bounding_box()
+    cx, cy = _client_of(tab, x, y)
+    _drag(tab, box["x"] + 0.4 * box["width"] - cx, box["y"] + 0.5 * box["height"] - cy)
+
+
+def _intersect(a: dict, b: dict) -> bool:
+    across = a["x"] < b["x"] + b["w"] and b["x"] < a["x"] + a["w"]
+    return across and a["y"] < b["y"] + b["h"] and b["y"] < a["y"] + a["h"]
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_zoom_and_pan_by_wheel_drag_buttons_and_keys_and_a_click_picks_the_right_cell(page, viewport):
+    page.set_viewport_size(viewport)
+    _frame(page)
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED["switchback_hill"])
+    assert _view(page)["k"] == 1
+    # The wheel zooms about the cursor: the point under it stays under it.
+    cx, cy = (round(v) for v in _client_of(page, 0.6, 3.1))  # whole pixels: what the mouse events carry
+    anchor = page.evaluate("([x, y]) => window.hexcot.toMap(x, y)", [cx, cy])
+    anchor = (anchor["x"], anchor["y"])
+    page.mouse.move(cx, cy)
+    page.mouse.wheel(0, -300)
+    page.wait_for_function("() => window.hexcot.view().k > 2")
+    here = page.evaluate("([x, y]) => window.hexcot.toMap(x, y)", [cx, cy])
+    assert math.dist((here["x"], here["y"]), anchor) < 1e-6
+    assert float(page.get_attribute("#map", "data-zoom")) == pytest.approx(math.e, rel=1e-6)
+    # The buttons: in by 1.5, out by 1.5.
+    k = _view(page)["k"]
+    page.click("#zoom-in")
+    assert _view(page)["k"] == pytest.approx(1.5 * k)
+    page.click("#zoom-out")
+    assert _view(page)["k"] == pytest.approx(k)
+    # A drag pans by what the mouse moved, and sets no point.
+    before = _view(page)
+    box = page.locator("#map").bounding_box()
+    _drag(page, 30, 20)
+    after = _view(page)
+    assert (after["tx"] - before["tx"], after["ty"] - before["ty"]) == pytest.approx((30, 20))
+    assert page.evaluate("window.hexcot.state.start") is None
+    # The keyboard, with the map focused: + zooms in, an arrow pans, - zooms out.
+    page.focus("#map")
+    page.keyboard.press("+")
+    assert _view(page)["k"] == pytest.approx(1.5 * k)
+    before = _view(page)
+    page.keyboard.press("ArrowLeft")
+    assert _view(page)["tx"] > before["tx"] and _view(page)["ty"] == before["ty"]
+    page.keyboard.press("ArrowUp")
+    assert _view(page)["ty"] > before["ty"]
+    # Zoomed in and panned, a click still picks the cell under the mouse, and its marker is drawn there.
+    _into_view(page, *START)
+    view = _view(page)
+    assert view["k"] > 3
+    cx, cy = _client_of(page, *START)
+    assert box["x"] < cx < box["x"] + box["width"] and box["y"] < cy < box["y"] + box["height"]
+    page.mouse.click(cx, cy)
+    start = page.evaluate("window.hexcot.state.start")
+    assert math.dist((start["x"], start["y"]), START) < 0.01 / view["k"] + 0.001  # a hundredth of a cell at most
+    assert tuple(terrain.cell_of(start["x"], start["y"])) == tuple(terrain.cell_of(*START))
+    # the marker (green, #2ca02c) is drawn where the mouse clicked: the overlays follow the view
+    dpr = page.evaluate("window.devicePixelRatio")
+    rgba = page.eval_on_selector(
+        "#map",
+        "(c, [x, y]) => Array.from(c.getContext('2d').getImageData(x, y, 1, 1).data)",
+        [int((cx - box["x"]) * dpr), int((cy - box["y"]) * dpr)],
+    )
+    assert rgba[:3] == [0x2C, 0xA0, 0x2C], rgba
+    # The goal after more zoom: the route request names the clicked cells.
+    page.keyboard.press("-")
+    _into_view(page, *GOAL)
+    cx, cy = _client_of(page, *GOAL)
+    assert _act(page, lambda: page.mouse.click(cx, cy)) == "ready"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert tuple(terrain.cell_of(sent["goal"]["x"], sent["goal"]["y"])) == tuple(terrain.cell_of(*GOAL))
+    assert tuple(terrain.cell_of(sent["start"]["x"], sent["start"]["y"])) == tuple(terrain.cell_of(*START))
+    # 0 shows the whole terrain again; so does the reset button.
+    page.keyboard.press("0")
+    assert _view(page) | {"k": 1, "tx": 0, "ty": 0} == _view(page)
+    page.click("#zoom-in")
+    page.click("#zoom-reset")
+    assert _view(page)["k"] == 1
+
+
+def test_the_readout_shows_the_cell_its_height_and_lon_lat_on_a_utm_terrain(page):
+    from rasterio.warp import transform
+
+    _select_terrain(page, "jacksboro")
+    page.wait_for_function("() => document.getElementById('readout').dataset.heights === 'jacksboro'")
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED["jacksboro"])
+    heights = httpx.get(f"{page.url.split('/?')[0].rstrip('/')}/terrains/jacksboro/heights", timeout=30).json()
+    page.click("#zoom-in")  # the readout follows the view too
+    for row, col in ((170, 160), (200, 190), (220, 210)):  # near the middle, in view zoomed in
+        x, y = terrain.xy_of(row, col)
+        page.mouse.move(*_client_of(page, x, y))
+        data = page.eval_on_selector("#readout", "e => ({...e.dataset, text: e.textContent})")
+        assert (int(data["row"]), int(data["col"])) == (row, col)
+        assert float(data["height"]) == pytest.approx(terrain.heights[row, col], abs=0.5 * heights["level_m"] + 1e-9)
+        (lon,), (lat,) = transform("EPSG:32616", "EPSG:4326", [float(data["x"])], [float(data["y"])])
+        assert abs(float(data["lon"]) - lon) < 1e-6 and abs(float(data["lat"]) - lat) < 1e-6
+        assert f"lon {float(data['lon']):.6f}°" in data["text"] and " m" in data["text"]
+        shown = re.search(r"height ([0-9.]+ m)", data["text"]).group(1)
+        assert _read(shown) == pytest.approx(terrain.heights[row, col], rel=5e-4)  # 4 digits, in metres
+    # The page's own UTM against PROJ's, over the zone and both hemispheres: within 1e-6 degrees both ways.
+    for crs, xs, ys in (
+        ("EPSG:32616", [166000.0, 500000.0, 730939.2, 833000.0], [1000.0, 4036590.4, 4069226.2, 9300000.0]),
+        ("EPSG:32733", [200000.0, 417714.0, 650000.0, 800000.0], [1200000.0, 7511608.5, 9000000.0, 9999000.0]),
+    ):
+        lons, lats = transform(crs, "EPSG:4326", xs, ys)
+        for x, y, lon, lat in zip(xs, ys, lons, lats, strict=True):
+            got = page.evaluate("([x, y, crs]) => window.hexcot.utmToLonLat(x, y, crs)", [x, y, crs])
+            assert abs(got[0] - lon) < 1e-6 and abs(got[1] - lat) < 1e-6, (crs, x, y, got, lon, lat)
+            back = page.evaluate("([lon, lat, crs]) => window.hexcot.lonLatToUtm(lon, lat, crs)", [lon, lat, crs])
+            assert math.dist(back, (x, y)) < 1e-3, (crs, x, y, back)
+
+
+def test_the_readout_shows_the_energy_to_reach_in_range_mode(page, server):
+    _set(page, "#battery", "0.00004")
+    page.check("input[name='mode'][value='range']")
+    assert _act(page, lambda: _click_map(page, *START)) == "ready"
+    sent = json.loads(page.get_attribute("#range-totals", "data-request-one-way"))
+    want = httpx.post(f"{server}/range", json={**sent, "raster": "array"}, timeout=30).json()
+    png = httpx.post(f"{server}/range", json=sent, timeout=30).json()["raster"]
+    energy = want["raster"]["energy_to_reach_j"]
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED["switchback_hill"])
+    page.wait_for_function("() => document.getElementById('readout').dataset.heights === 'switchback_hill'")
+    inside = [(r, c) for r, line in enumerate(energy) for c, v in enumerate(line) if v is not None and v > 0]
+    for row, col in (inside[len(inside) // 3], inside[2 * len(inside) // 3]):
+        page.mouse.move(*_client_of(page, *terrain.xy_of(row, col)))
+        data = page.eval_on_selector("#readout", "e => ({...e.dataset, text: e.textContent})")
+        assert (int(data["row"]), int(data["col"])) == (row, col)
+        # the PNG raster's level: within half a level of the exact energy
+        assert float(data["energy"]) == pytest.approx(energy[row][col], abs=0.5 * png["level_j"] * (1 + 1e-9))
+        assert "J to get here" in data["text"] and "height" in data["text"]
+        assert "lon" not in data and "lon" not in data["text"]  # switchback_hill has no CRS
+    outside = next((r, c) for r, line in enumerate(energy) for c, v in enumerate(line) if v is None)
+    page.mouse.move(*_client_of(page, *terrain.xy_of(*outside)))
+    assert "out of range" in page.inner_text("#readout")
+    assert page.get_attribute("#readout", "data-energy") is None
+
+
+def test_typed_points_plan_a_route_and_bad_ones_are_refused(page, server):
+    from rasterio.warp import transform
+
+    assert page.is_hidden("#point-kind option[value='lonlat']")  # switchback_hill has no CRS
+    page.fill("#start-input", f"{START[0]}, {START[1]}")
+    page.fill("#goal-input", f"{GOAL[0]} {GOAL[1]}")
+    assert _act(page, lambda: page.click("#points-button")) == "ready"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["start"] == {"x": START[0], "y": START[1]} and sent["goal"] == {"x": GOAL[0], "y": GOAL[1]}
+    assert _shown(page, "#route-totals")["energy_j"][0] == httpx.post(f"{server}/route", json=sent).json()["energy_j"]
+    # Picked on the map, a point is shown in the inputs; as row, col too.
+    _click_map(page, 1.0, 1.0)
+    picked = page.evaluate("window.hexcot.state.start")
+    assert page.input_value("#start-input") == f"{picked['x']:g}, {picked['y']:g}"
+    page.select_option("#point-kind", "rowcol")
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED["switchback_hill"])
+    assert page.input_value("#start-input") == "{}, {}".format(*terrain.cell_of(1.0, 1.0))
+    page.fill("#start-input", "10, 20")
+    page.fill("#goal-input", "60,60")
+    assert _act(page, lambda: page.click("#points-button")) == "ready"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["start"] == {"row": 10, "col": 20} and sent["goal"] == {"row": 60, "col": 60}
+    # Typed mistakes: a visible message naming the point and the rule; nothing is asked.
+    for kind, text, words in (
+        ("rowcol", "abc", "start: give two numbers, 'row, col' (got 'abc')"),
+        ("rowcol", "10, 500", "start: (row 10, col 500) is outside the terrain (rows 0 – 120, cols 0 – 120)"),
+        ("rowcol", "1.5, 2", "start: row and col are whole cell numbers"),
+        ("xy", "7, 1", "start: (x 7, y 1) m is outside the terrain (x -0.025 – 6.025 m, y -0.025 – 6.025 m)"),
+        ("xy", "1, 2, 3", "start: give two numbers"),
+    ):
+        page.select_option("#point-kind", kind)
+        page.fill("#start-input", text)
+        seq = _settled(page)
+        page.click("#points-button")
+        assert page.is_visible("#points-message")
+        assert words in page.inner_text("#points-message"), page.inner_text("#points-message")
+        assert _settled(page) == seq and page.evaluate("window.hexcot.state.start") == {"row": 10, "col": 20}
+    # lon, lat on a UTM terrain: converted to the terrain's metres in the page, then planned.
+    _select_terrain(page, "jacksboro")
+    jacksboro = load_terrain(BUNDLED_DIR / BUNDLED["jacksboro"])
+    a, b = jacksboro.xy_of(100, 100), jacksboro.xy_of(140, 150)
+    lons, lats = transform("EPSG:32616", "EPSG:4326", [a[0], b[0]], [a[1], b[1]])
+    page.select_option("#point-kind", "lonlat")
+    page.fill("#start-input", f"{lons[0]:.9f}, {lats[0]:.9f}")
+    page.fill("#goal-input", f"{lons[1]:.9f}, {lats[1]:.9f}")
+    assert page.is_hidden("#points-message")
+    assert _act(page, lambda: page.click("#points-button")) == "ready"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    cell = jacksboro.cell_size[0]
+    for which, want, rc in (("start", a, (100, 100)), ("goal", b, (140, 150))):
+        got = (sent[which]["x"], sent[which]["y"])
+        assert math.dist(got, want) < 0.01 * cell  # rounded to a hundredth of a cell, as a click is
+        assert tuple(jacksboro.cell_of(*got)) == rc
+    page.fill("#start-input", "10, 50")
+    page.click("#points-button")
+    assert "start: (lon 10, lat 50) is outside the terrain" in page.inner_text("#points-message")
+
+
+def test_the_profile_shows_what_is_under_the_pointer_and_readable_units(page, server):
+    for terrain_id, start, goal, unit in (
+        ("switchback_hill", {"x": START[0], "y": START[1]}, {"x": GOAL[0], "y": GOAL[1]}, "m"),
+        ("jacksboro", {"row": 10, "col": 10}, {"row": 380, "col": 360}, "km"),
+    ):
+        if terrain_id != "switchback_hill":
+            _select_terrain(page, terrain_id)
+        page.select_option("#point-kind", "rowcol" if "row" in start else "xy")
+        page.fill("#start-input", ", ".join(str(v) for v in start.values()))
+        page.fill("#goal-input", ", ".join(str(v) for v in goal.values()))
+        assert _act(page, lambda: page.click("#points-button")) == "ready"
+        sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+        profile = httpx.post(f"{server}/route", json=sent, timeout=60).json()["profile"]
+        ticks = json.loads(page.get_attribute("#profile", "data-x-ticks"))
+        assert len(ticks) >= 2 and ticks[0] == "0", ticks
+        for tick in ticks[1:]:
+            number, got = tick.split(" ")
+            assert got == unit and 0 < float(number) < 1000, ticks  # "12 km", never "12000 m"
+        assert page.get_attribute("#profile", "data-e-unit").endswith("J")
+        box = page.locator("#profile").bounding_box()
+        for i in (len(profile["distance_m"]) // 3, len(profile["distance_m"]) - 1):
+            x = page.evaluate("d => window.hexcot.profileClientX(d)", profile["distance_m"][i])
+            page.mouse.move(x, box["y"] + box["height"] / 2)
+            data = page.eval_on_selector("#profile-readout", "e => ({...e.dataset, text: e.textContent})")
+            assert int(data["index"]) == i
+            assert float(data["distance"]) == profile["distance_m"][i]
+            assert float(data["height"]) == profile["z_m"][i]
+            assert float(data["energy"]) == profile["energy_j"][i]
+            assert float(data["slope"]) == profile["segment_slope_rad"][min(i, len(profile["segment_slope_rad"]) - 1)]
+            along = data["text"].split(" along")[0]
+            assert along.endswith(f" {unit}") and _read(along) == pytest.approx(profile["distance_m"][i], rel=5e-4)
+            assert "height" in data["text"] and "rad" in data["text"] and "J used so far" in data["text"]
+        page.mouse.move(0, 0)
+        assert page.inner_text("#profile-readout") == ""
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_title_legend_and_markers_do_not_overlap(page, viewport, tmp_path):
+    page.set_viewport_size(viewport)
+    _frame(page)
+    _set(page, "#battery", "0.00004")
+    page.check("input[name='mode'][value='range']")
+    assert _act(page, lambda: _click_map(page, 3.0, 1.0)) == "ready"
+    boxes = page.evaluate("window.hexcot.boxes()")
+    legend, title, scale = boxes["legend"], boxes["title"], boxes["scale"]
+    assert legend and title and "range on" in title["text"]
+    assert not _intersect(title, legend) and not _intersect(legend, scale) and not _intersect(title, scale)
+    width = page.locator("#map").bounding_box()["width"]
+    for box in (legend, title):
+        assert 0 <= box["x"] and box["x"] + box["w"] <= width
+    # The farthest point moved (by panning) to where the legend would sit: the legend goes elsewhere.
+    map_box = page.locator("#map").bounding_box()
+    far = next(b for b in boxes["markers"] if b["name"] == "farthest one way")
+    page.mouse.move(map_box["x"] + far["x"] + far["w"] / 2, map_box["y"] + far["y"] + far["h"] / 2)
+    page.mouse.wheel(0, -600)  # zoomed in about it: it stays in view, and the view can be panned far
+    page.wait_for_function("() => window.hexcot.view().k > 5")
+    far = next(b for b in page.evaluate("window.hexcot.boxes()")["markers"] if b["name"] == "farthest one way")
+    target = (map_box["width"] - 10 - 0.5 * legend["w"], 10 + 0.5 * legend["h"])  # the top right corner's middle
+    _drag(page, target[0] - (far["x"] + far["w"] / 2), target[1] - (far["y"] + far["h"] / 2))
+    boxes = page.evaluate("window.hexcot.boxes()")
+    far = next(b for b in boxes["markers"] if b["name"] == "farthest one way")
+    top_right = {"x": map_box["width"] - 10 - legend["w"], "y": 10, "w": legend["w"], "h": legend["h"]}
+    assert _intersect(far, top_right)  # the legend's usual place is taken
+    for marker in boxes["markers"]:
+        assert not _intersect(boxes["legend"], marker), (boxes["legend"], marker)
+        if boxes["title"]:
+            assert not _intersect(boxes["title"], marker), (boxes["title"], marker)
+    assert not _intersect(boxes["legend"], boxes["scale"])
+    if boxes["title"]:
+        assert not _intersect(boxes["title"], boxes["legend"])
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / f"range-moved-legend-{viewport['width']}.png"), full_page=True)
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_a_bad_upload_names_the_file_once(page, tmp_path, viewport):
+    page.set_viewport_size(viewport)
+    bad = tmp_path / "not-a-dem.tif"
+    bad.write_bytes(b"this is no TIFF")
+    page.click("#upload summary")
+    page.set_input_files("#upload-file", str(bad))
+    assert _act(page, lambda: page.click("#upload-button")) == "error"
+    text = page.inner_text("#message")
+    assert page.get_attribute("#message", "data-code") == "bad_terrain"
+    assert text.count("not-a-dem.tif") == 1, text
+    assert page.locator("#message").is_visible()
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_an_unknown_terrain_in_the_address_is_said_and_the_default_shown(page, server, viewport):
+    page.set_viewport_size(viewport)
+    page.goto(f"{server}/?terrain=does-not-exist")
+    page.wait_for_function(
+        "() => window.hexcot && window.hexcot.state.terrain && document.body.dataset.state !== 'busy'"
+        " && !document.getElementById('message').hidden"
+    )
+    assert page.get_attribute("#message", "data-code") == "terrain_not_found"
+    assert "terrain 'does-not-exist' not found" in page.inner_text("#message")
+    assert page.locator("#message").is_visible()
+    assert page.input_value("#terrain") == "switchback_hill"
+    assert page.evaluate("window.hexcot.state.terrain.id") == "switchback_hill"
+    _map_is_drawn(page)
