@@ -779,7 +779,7 @@ class MissionOut(BaseModel):
     surface: SurfaceUsed
     objective: str
     order: list[int] = Field(description="the visited waypoints' indices (as given), in visiting order")
-    order_method: Literal["given", "held-karp", "threshold-accepting"]
+    order_method: Literal["given", "held-karp", "local-search"]
     return_to_start: bool
     waypoints: int
     visited: int

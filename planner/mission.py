@@ -8,9 +8,9 @@ A mission is planned in three steps, each exact up to :data:`EXACT_MAX` waypoint
    planned twice; each leg is the exact least-cost route between its two points.
 2. **The order.** ``"given"``: the waypoints in the order given. ``"best"``: the order of least total cost
    (the graph's objective) by Held-Karp dynamic programming over subsets of waypoints (O(n^2 2^n), exact), for
-   up to :data:`EXACT_MAX` waypoints; beyond, networkx's ``threshold_accepting_tsp`` (a directed-graph
-   local search of networkx.algorithms.approximation, seeded, started from the greedy nearest-neighbour tour),
-   whose gap to the exact order is measured in benchmarks/bench_mission.py and stated in docs/planner.md.
+   up to :data:`EXACT_MAX` waypoints; beyond, an iterated local search on the directed costs (Or-opt moves and
+   double-bridge kicks, :func:`heuristic_order`), whose gap to the exact order is measured in
+   benchmarks/bench_mission.py and stated in docs/planner.md.
 3. **The battery.** When the whole mission does not fit the battery (energy; the legs' energies, whatever the
    objective), the largest set of waypoints (or, with ``priorities``, the highest total priority; ties to the
    least energy) that can be visited and still finish (return, or reach the end) is found by the same subset
@@ -24,6 +24,8 @@ from __future__ import annotations
 
 import itertools
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -35,9 +37,9 @@ from .graph import MAX_SETTLED, GridGraph, SearchResult
 from .route import Route, build_route
 from .terrain import Cell
 
-EXACT_MAX = 12
-"""Waypoints up to which ``order="best"`` and the battery's choice of waypoints are exact (Held-Karp: 12
-waypoints take ~50 ms; each more doubles it)."""
+EXACT_MAX = 13
+"""Waypoints up to which ``order="best"`` and the battery's choice of waypoints are exact (Held-Karp over
+subsets: 12 waypoints take ~0.08 s, 13 ~0.15 s; each more doubles it, 16 take 2.3 s)."""
 MAX_WAYPOINTS = 64
 """The most waypoints a mission may have."""
 ORDERS = ("given", "best")
@@ -83,7 +85,7 @@ class Mission:
     legs: tuple[Route, ...]
     dropped: tuple[Dropped, ...]
     objective: str
-    order_method: str  # "given", "held-karp" (exact) or "threshold-accepting" (heuristic)
+    order_method: str  # "given", "held-karp" (exact) or "local-search" (heuristic)
     cost_matrix: np.ndarray = field(repr=False)
     energy_matrix: np.ndarray = field(repr=False)
     battery: Battery | None = None
@@ -236,36 +238,78 @@ def tour_cost(cost: np.ndarray, seq: list[int], n: int, close: str) -> float:
     return float(total)
 
 
-def heuristic_order(cost: np.ndarray, n: int, close: str, seed: int = 0) -> list[int]:
-    """A good order of all n waypoints by networkx's threshold-accepting local search for directed TSPs, on a
-    complete digraph of the start and the waypoints whose closing edges carry the finish (``close``), started
-    from the greedy nearest-neighbour tour; seeded, so deterministic."""
-    import networkx as nx
-    from networkx.algorithms import approximation as approx
+def _augmented(cost: np.ndarray, n: int, close: str) -> np.ndarray:
+    """(n + 2) x (n + 2): the start (0), the waypoints (1..n) and the finish (n + 1), so that every mission is a
+    path 0 -> (a permutation of 1..n) -> n + 1 (the finish: the start again, the end point, or free)."""
+    d = np.full((n + 2, n + 2), np.inf)
+    d[: n + 1, : n + 1] = cost[: n + 1, : n + 1]
+    d[: n + 1, n + 1] = np.concatenate([[np.inf], _closing(cost, n, close)])
+    if close == "end":
+        d[0, n + 1] = cost[0, n + 1]
+    finite = np.isfinite(d)
+    big = (float(d[finite].max()) if finite.any() else 1.0) * (n + 2) + 1.0
+    return np.where(finite, d, big)  # a missing leg costs more than any tour, so it is avoided where possible
 
-    finish = _closing(cost, n, close)
-    g = nx.DiGraph()
-    big = float(np.nanmax(np.where(np.isfinite(cost), cost, np.nan))) * (n + 2) + 1.0
-    for a in range(n + 1):
-        for b in range(n + 1):
-            if a == b:
-                continue
-            w = finish[a - 1] if b == 0 and a > 0 else cost[a, b]
-            g.add_edge(a, b, weight=float(w) if math.isfinite(w) else big)
-    greedy = [0]
+
+def _or_opt(d: np.ndarray, seq: list[int]) -> list[int]:
+    """Or-opt to a local optimum on the directed path 0 -> seq -> F (d from :func:`_augmented`): move a run of
+    1 to 3 consecutive waypoints elsewhere in the path, keeping its direction (no reversal: costs are directed),
+    whenever that lowers the total; first improvement, vectorised over insertion points."""
+    f = d.shape[0] - 1
+    p = np.array([0, *seq, f])
+    improved = True
+    while improved:
+        improved = False
+        for length in (1, 2, 3):
+            for i in range(1, len(p) - length):
+                a, s0, s1, b = p[i - 1], p[i], p[i + length - 1], p[i + length]
+                gain = d[a, s0] + d[s1, b] - d[a, b]
+                rest = np.concatenate([p[:i], p[i + length :]])
+                add = d[rest[:-1], s0] + d[s1, rest[1:]] - d[rest[:-1], rest[1:]]
+                add[i - 1] = np.inf  # putting it back where it was
+                j = int(np.argmin(add))
+                if add[j] < gain - 1e-12 * max(1.0, abs(gain)):
+                    p = np.concatenate([rest[: j + 1], p[i : i + length], rest[j + 1 :]])
+                    improved = True
+                    break
+            if improved:
+                break
+    return [int(v) for v in p[1:-1]]
+
+
+def _path_cost(d: np.ndarray, seq: list[int]) -> float:
+    p = [0, *seq, d.shape[0] - 1]
+    return float(sum(d[a, b] for a, b in itertools.pairwise(p)))
+
+
+def heuristic_order(cost: np.ndarray, n: int, close: str, seed: int = 0, kicks: int = 60) -> list[int]:
+    """A good order of all n waypoints (0-based) beyond :data:`EXACT_MAX`: iterated local search on the directed
+    costs. The greedy nearest-neighbour tour, improved by Or-opt (:func:`_or_opt`), then ``kicks`` rounds of a
+    double-bridge kick (A B C D -> A C B D, which keeps every run's direction) followed by Or-opt, keeping the
+    best; seeded, so deterministic. Chosen over networkx's threshold-accepting and simulated-annealing TSP
+    heuristics, which came out 18-57 % above the exact order on random directed matrices of 10-12 waypoints
+    (benchmarks/bench_mission.py prints this one's gap)."""
+    d = _augmented(cost, n, close)
+    rng = np.random.default_rng(seed)
     left = set(range(1, n + 1))
+    greedy = [0]
     while left:
-        nxt = min(left, key=lambda b: g[greedy[-1]][b]["weight"])
+        nxt = min(left, key=lambda b: (d[greedy[-1], b], b))
         greedy.append(nxt)
         left.remove(nxt)
-    cycle = approx.threshold_accepting_tsp(g, [*greedy, 0], weight="weight", seed=seed, max_iterations=15)
-    k = cycle.index(0)
-    seq = cycle[k + 1 :] + cycle[1:k] if cycle[0] == cycle[-1] else cycle[k + 1 :] + cycle[:k]
-    seq = [v - 1 for v in seq if v != 0]
-    greedy_seq = [v - 1 for v in greedy[1:]]
-    if tour_cost(cost, greedy_seq, n, close) < tour_cost(cost, seq, n, close):
-        return greedy_seq
-    return seq
+    best = _or_opt(d, greedy[1:])
+    best_cost = _path_cost(d, best)
+    current, current_cost = best, best_cost
+    for _ in range(kicks if n >= 8 else 0):
+        i, j, k = sorted(rng.choice(np.arange(1, n), 3, replace=False))
+        kicked = current[:i] + current[j:k] + current[i:j] + current[k:]
+        cand = _or_opt(d, kicked)
+        cost_c = _path_cost(d, cand)
+        if cost_c < current_cost - 1e-12 * current_cost:
+            current, current_cost = cand, cost_c
+            if cost_c < best_cost:
+                best, best_cost = cand, cost_c
+    return [v - 1 for v in best]
 
 
 # -- the battery ----------------------------------------------------------------------------------------------------
@@ -313,6 +357,7 @@ def plan_mission(
     battery: Battery | None = None,
     priorities=None,
     max_settled: int = MAX_SETTLED,
+    workers: int | None = None,
 ) -> Mission:
     """Plan a mission on a prepared graph (its objective, surface and robot).
 
@@ -327,7 +372,8 @@ def plan_mission(
     battery : a :class:`Battery`; when the mission does not fit, waypoints are dropped (see the module's text).
     priorities : per waypoint, a number > 0 (default 1 each): with a battery that cannot cover every waypoint,
         the kept set has the highest total priority.
-    max_settled : the most cells the mission's searches may settle together (SearchLimitError beyond).
+    max_settled : the most cells each of the mission's searches may settle (SearchLimitError beyond).
+    workers : threads running the searches (default: one per CPU, at most one per point); 1 runs them in turn.
 
     Raises
     ------
@@ -373,26 +419,33 @@ def plan_mission(
             raise MissionError(f"'priorities' must be {n} numbers > 0, one per waypoint: {priorities!r}")
     close = "start" if return_to_start else ("end" if end is not None else "open")
 
-    # 1. The cost matrix: one search per point to all the others.
+    # 1. The cost matrix: one search per point to all the others, in parallel (the searches release the GIL).
     points = [s_node, *nodes] + ([e_node] if e_node is not None else [])
     m = len(points)
+    sources = range(m - 1 if e_node is not None else m)  # nothing starts at the end
+
+    def one(i: int) -> SearchResult:
+        return graph.search(points[i], max_settled=max_settled, stops=[q for q in points if q != points[i]])
+
+    if workers is None:
+        workers = min(len(sources), os.cpu_count() or 1)
+    if workers > 1:
+        with ThreadPoolExecutor(max_workers=workers) as pool:
+            done = list(pool.map(one, sources))
+    else:
+        done = [one(i) for i in sources]
+    searches: list[SearchResult | None] = [*done] + ([None] if e_node is not None else [])
     cost = np.full((m, m), np.inf)
-    searches: list[SearchResult | None] = []
     settled = 0
-    for i, src in enumerate(points):
-        if i == m - 1 and e_node is not None:  # nothing starts at the end
-            searches.append(None)
-            continue
-        others = [q for q in points if q != src]
-        res = graph.search(src, max_settled=max(1, max_settled - settled), stops=others)
+    for i, res in enumerate(done):
         settled += res.settled
         if res.status == _search.STATUS_LIMIT:
             raise SearchLimitError(
-                f"the mission's searches settled {settled} cells: over the limit 'max_settled' = {max_settled}"
+                f"a search of the mission settled {res.settled} cells without reaching every point: over the "
+                f"per-search limit 'max_settled' = {max_settled}"
             )
         cost[i] = res.cost.flat[points]
         cost[i, i] = 0.0
-        searches.append(res)
     energy = cost if graph.objective == "energy" else _leg_matrix(graph, searches, points)
 
     # Unreachable waypoints are errors (they name the waypoint), like an unreachable goal for a route.
@@ -419,7 +472,7 @@ def plan_mission(
         method = "held-karp"
     else:
         seq = heuristic_order(cost, n, close)
-        method = "threshold-accepting"
+        method = "local-search"
     if battery is not None and tour_cost(energy, seq, n, close) > battery.budget_j:
         if order == "best" and n <= EXACT_MAX:
             mask = best_subset(energy, n, close, battery.budget_j, prio)
@@ -451,7 +504,7 @@ def plan_mission(
     back = None
     if battery is not None:
         rev = graph.for_objective("energy").search(
-            s_node, reverse=True, max_cost=battery.budget_j, max_settled=max(1, max_settled - settled)
+            s_node, reverse=True, max_cost=battery.budget_j, max_settled=max_settled
         )
         settled += rev.settled
         back = rev.cost

@@ -75,7 +75,8 @@ def mission(
                 order=body.order,
                 battery=battery,
                 priorities=body.priorities,
-                max_settled=budget.cells * searches,
+                max_settled=budget.cells,
+                workers=1,  # one request, one search slot: the service shares the CPUs among requests
             )
             geojson = mission_features(result, terrain)
         except SearchLimitError as exc:

@@ -187,5 +187,5 @@ def test_beyond_the_exact_size_the_heuristic_plans_every_waypoint(hill):
     terrain, graph = hill
     pts = points(terrain, EXACT_MAX + 3, 5)
     m = plan_mission(graph, pts[0], pts[1:], return_to_start=True)
-    assert m.order_method == "threshold-accepting" and sorted(m.order) == list(range(EXACT_MAX + 2))
+    assert m.order_method == "local-search" and sorted(m.order) == list(range(EXACT_MAX + 2))
     assert len(m.legs) == EXACT_MAX + 3
