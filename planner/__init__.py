@@ -17,7 +17,7 @@ from .io import FORMATS, Format, load_terrain, save_terrain
 from .reach import Range, reachable
 from .route import Route, plan_route
 from .samples import SAMPLES, sample_path, samples_dir
-from .terrain import MAX_CELLS, Cell, Terrain
+from .terrain import MAX_CELLS, Cell, LonLat, Terrain
 
 __all__ = [
     "plan_route",
@@ -29,6 +29,7 @@ __all__ = [
     "GridGraph",
     "Terrain",
     "Cell",
+    "LonLat",
     "MAX_CELLS",
     "load_terrain",
     "save_terrain",

@@ -43,6 +43,7 @@ __all__ = [
     "MAX_ABS_HEIGHT",
     "MAX_ABS_COORDINATE",
     "Cell",
+    "LonLat",
     "Terrain",
 ]
 
@@ -69,6 +70,15 @@ class Cell(NamedTuple):
 
     row: int
     col: int
+
+
+class LonLat(NamedTuple):
+    """A WGS 84 longitude / latitude [deg], for a terrain with a CRS: :meth:`Terrain.resolve` projects it to the
+    terrain's map coordinates with the same PROJ code that reprojects geographic rasters on load. ``lon`` may be
+    given in -180..180 or 0..360."""
+
+    lon: float
+    lat: float
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -126,6 +136,25 @@ def _crs_string(crs) -> str:
     if not math.isclose(factor, 1.0, rel_tol=1e-12):
         raise TerrainError(f"'crs' must have metre units, not {unit!r}: {crs!r}")
     return parsed.to_string()
+
+
+_REPROJECTION_KEYS = ("from_crs", "to_crs", "utm_zone", "zones_spanned", "resampling")
+
+
+def _reprojection(value) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping) or set(value) != set(_REPROJECTION_KEYS):
+        raise TerrainError(f"'reprojection' must be a mapping with keys {list(_REPROJECTION_KEYS)}: {value!r}")
+    out: dict[str, Any] = {}
+    for key in _REPROJECTION_KEYS:
+        item = value[key]
+        if key == "zones_spanned":
+            if isinstance(item, (str, bytes)) or not all(isinstance(z, int) and 1 <= z <= 60 for z in item):
+                raise TerrainError(f"'reprojection[zones_spanned]' must be UTM zone numbers 1..60: {item!r}")
+            item = tuple(int(z) for z in item)
+        elif not isinstance(item, str) or not item:
+            raise TerrainError(f"'reprojection[{key}]' must be a non-empty string: {item!r}")
+        out[key] = item
+    return types.MappingProxyType(out)
 
 
 def _layer(name: str, value, shape, *, integer: bool = False) -> np.ndarray:
@@ -207,6 +236,9 @@ class Terrain:
     classes, legend : Alternatively, an integer class map of the heights' shape and a legend
         ``{class: {"mu": .., "k_s": .., "name": ..}}`` covering every class found on passable cells.
     name : Optional label, e.g. the file's stem.
+    reprojection : How a loader made this grid from a geographic file (None: the file's own grid): ``from_crs``,
+        ``to_crs``, ``utm_zone`` (e.g. ``"11N"``), ``zones_spanned`` (the UTM zone numbers the file covers) and
+        ``resampling`` (``"nearest"``, ``"bilinear"`` or ``"cubic"``). Reported by :meth:`info`.
 
     Attributes
     ----------
@@ -223,6 +255,7 @@ class Terrain:
     classes: np.ndarray | None = field(default=None, kw_only=True)
     legend: Mapping[int, Mapping[str, Any]] | None = field(default=None, kw_only=True)
     name: str | None = field(default=None, kw_only=True)
+    reprojection: Mapping[str, Any] | None = field(default=None, kw_only=True)
     passable: np.ndarray = field(init=False)
     _surface: tuple[np.ndarray, np.ndarray] | None = field(init=False)
 
@@ -283,6 +316,8 @@ class Terrain:
             put(self, "crs", _crs_string(self.crs))
         if self.name is not None and not isinstance(self.name, str):
             raise TerrainError(f"'name' must be a string or None: {self.name!r}")
+        if self.reprojection is not None:
+            put(self, "reprojection", _reprojection(self.reprojection))
 
         put(self, "_surface", None)
         per_cell = self.mu is not None or self.k_s is not None
@@ -420,13 +455,37 @@ class Terrain:
         row = min(max(int(math.floor(row_f)), 0), nrows - 1)
         return Cell(row, col)
 
-    def resolve(self, point) -> Cell:
-        """The passable cell a point names: a :class:`Cell` (grid index), or an (x, y) pair of map coordinates [m].
+    def xy_of_lonlat(self, lon: float, lat: float) -> tuple[float, float]:
+        """Map coordinates (x, y) [m] of a WGS 84 longitude / latitude [deg] (lon in -180..180 or 0..360).
 
-        A plain tuple is always read as (x, y); wrap grid indices in ``Cell(row, col)``. Raises
-        :class:`OutOfTerrainError` outside the grid and :class:`ImpassableError` on a nodata/NaN cell.
+        TerrainError when the terrain has no CRS (its map metres are not tied to the Earth) or the numbers are
+        not a longitude and a latitude.
         """
-        if isinstance(point, Cell):
+        from .crs import lonlat_to_xy
+
+        if self.crs is None:
+            raise TerrainError(
+                f"a (lon, lat) point needs a terrain with a CRS; the terrain{self._label()} has none (local map "
+                "metres): give the point as (x, y) [m] or as a grid cell (row, col)"
+            )
+        return lonlat_to_xy(self.crs, lon, lat)
+
+    def resolve(self, point) -> Cell:
+        """The passable cell a point names: a :class:`Cell` (grid index), a :class:`LonLat` (WGS 84 degrees, on a
+        terrain with a CRS), or an (x, y) pair of map coordinates [m].
+
+        A plain tuple is always read as (x, y); wrap grid indices in ``Cell(row, col)`` and degrees in
+        ``LonLat(lon, lat)``. Raises :class:`OutOfTerrainError` outside the grid, :class:`ImpassableError` on a
+        nodata/NaN cell, and TerrainError for a LonLat on a terrain without a CRS.
+        """
+        if isinstance(point, LonLat):
+            x, y = self.xy_of_lonlat(point.lon, point.lat)
+            try:
+                cell = self.cell_of(x, y)
+            except OutOfTerrainError as exc:
+                raise OutOfTerrainError(f"point (lon, lat) = ({point.lon!r}, {point.lat!r}) deg: {exc}") from None
+            where = f"point (lon, lat) = ({point.lon!r}, {point.lat!r}) deg, cell {tuple(cell)!r},"
+        elif isinstance(point, Cell):
             row, col = point
             if not all(isinstance(v, numbers.Integral) and not isinstance(v, bool) for v in (row, col)):
                 raise TerrainError(f"a Cell's row and col must be integers: {point!r}")
@@ -476,7 +535,14 @@ class Terrain:
             "height_range_m": list(self.height_range),
             "passable_fraction": float(self.passable.mean()),
             "has_surface_layers": self.has_surface_layers,
+            "reprojection": self.reprojection_info(),
         }
+
+    def reprojection_info(self) -> dict | None:
+        """:attr:`reprojection` as a JSON-able dict (None when the grid is the file's own)."""
+        if self.reprojection is None:
+            return None
+        return {k: list(v) if isinstance(v, tuple) else v for k, v in self.reprojection.items()}
 
     def _label(self) -> str:
         return f" {self.name!r}" if self.name else ""

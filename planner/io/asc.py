@@ -1,8 +1,10 @@
-"""ESRI ASCII grids (.asc), parsed strictly and read in pieces (memory ~8 bytes per declared cell)."""
+"""ESRI ASCII grids (.asc), parsed strictly and read in pieces (memory ~8 bytes per declared cell), with the CRS of
+a sibling .prj (WKT); geographic ones are reprojected to UTM as GeoTIFFs are."""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import TextIO
 
@@ -11,8 +13,12 @@ import numpy as np
 from ..errors import TerrainError
 from ..terrain import MAX_CELLS, Terrain
 from ._common import PathLike, check_size, reading, start
+from ._georef import DEFAULT_RESAMPLING, Grid, check_not_degrees, check_resampling, finish
 
-__all__ = ["ASC_KEYS", "load_asc"]
+__all__ = ["ASC_KEYS", "PRJ_MAX_BYTES", "load_asc", "prj_path", "parse_crs"]
+
+PRJ_MAX_BYTES = 65536
+"""The largest .prj sidecar read [bytes] (a WKT CRS is well under 4 KiB)."""
 
 ASC_KEYS = (
     "ncols",
@@ -77,25 +83,74 @@ def _values(fh: TextIO, count: int, path: Path) -> np.ndarray:
             return out[:n]
 
 
-def load_asc(path: PathLike, *, crs: str | None = None, name: str | None = None, max_cells: int = MAX_CELLS) -> Terrain:
-    """Load an ESRI ASCII grid (.asc), parsed strictly.
+def prj_path(path: Path) -> Path | None:
+    """The .prj sidecar of ``path`` (same stem, suffix .prj or .PRJ), or None."""
+    for suffix in (".prj", ".PRJ"):
+        candidate = path.with_suffix(suffix)
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def parse_crs(text: str, what: str):
+    """A rasterio CRS from a user's text: 'EPSG:4326', a PROJ string, or WKT (OGC or ESRI, as in .prj files);
+    TerrainError naming ``what`` otherwise."""
+    from rasterio.crs import CRS
+    from rasterio.errors import CRSError
+
+    if not isinstance(text, str) or not text.strip():
+        raise TerrainError(f"{what} must be a CRS (e.g. 'EPSG:32614', or WKT): {text!r}")
+    try:
+        return CRS.from_user_input(" ".join(text.split()))
+    except (CRSError, ValueError) as exc:
+        raise TerrainError(f"{what} is not a CRS rasterio understands: {text[:200]!r} ({exc})") from None
+
+
+def _read_prj(path: Path):
+    with reading(path):
+        if path.stat().st_size > PRJ_MAX_BYTES:
+            raise TerrainError(f"{path}: a .prj must be at most {PRJ_MAX_BYTES} bytes")
+        try:
+            text = path.read_text(encoding="utf-8")
+        except UnicodeDecodeError:
+            raise TerrainError(f"{path}: a .prj must be text (WKT)") from None
+        return parse_crs(text, f"{path}: the .prj")
+
+
+def load_asc(
+    path: PathLike,
+    *,
+    crs: str | None = None,
+    resampling: str = DEFAULT_RESAMPLING,
+    classes: PathLike | None = None,
+    legend: PathLike | Mapping | None = None,
+    name: str | None = None,
+    max_cells: int = MAX_CELLS,
+) -> Terrain:
+    """Load an ESRI ASCII grid (.asc), parsed strictly, with its CRS.
 
     The header (case-insensitive keys, one per line) must give ``ncols``, ``nrows``, ``xllcorner`` or
     ``xllcenter``, ``yllcorner`` or ``yllcenter``, and ``cellsize`` or both ``dx`` and ``dy``; ``NODATA_value``
     is optional. Data follow, row 0 first (north); their count must equal ncols * nrows. The transform follows
-    from the header. The format has no CRS (a .prj sidecar is not read): pass ``crs`` to record one.
+    from the header. The CRS is ``crs`` if given, else the sibling .prj's (same stem; WKT, OGC or ESRI dialect),
+    else none. A GEOGRAPHIC CRS (degrees) is reprojected to UTM exactly as :func:`load_geotiff` does. Without a
+    CRS the grid is taken to be in metres, unless its cells and bounds look like degrees and its slopes read as
+    metres would be absurd (a tenth of them over 89.4 deg): that is refused, asking for the CRS.
 
     Parameters
     ----------
-    path : The .asc file; heights [m], lower-left corner and cell sizes [m] in its header.
-    crs : The grid's metric CRS, if known, e.g. ``'EPSG:32614'``.
+    path : The .asc file; heights [m], lower-left corner and cell sizes (the CRS's units) in its header.
+    crs : The grid's CRS, e.g. ``'EPSG:32614'`` or ``'EPSG:4326'`` or WKT; overrides a .prj (as gdal's
+        ``-a_srs`` does).
+    resampling : For the reprojection of a geographic grid: ``"nearest"``, ``"bilinear"`` (default), ``"cubic"``.
+    classes, legend : An aligned GeoTIFF class raster and its legend, as for :func:`load_geotiff`.
     name : Label; defaults to the file's stem.
     max_cells : Refuse larger grids, checked on the header before reading the data. [cells]
 
     Returns
     -------
     Terrain
-        The heights with the header's transform, and ``crs`` if given.
+        The heights with the header's transform and CRS (or the reprojection's).
 
     Raises
     ------
@@ -105,6 +160,12 @@ def load_asc(path: PathLike, *, crs: str | None = None, name: str | None = None,
     """
     path, max_cells = start(path, max_cells)
     name = path.stem if name is None else name
+    resampling = check_resampling(resampling)
+    if crs is not None:
+        src_crs = parse_crs(crs, "'crs'")
+    else:
+        prj = prj_path(path) if path.is_file() else None
+        src_crs = _read_prj(prj) if prj is not None else None
     with reading(path):
         with open(path, encoding="ascii", errors="strict") as fh:
             header: dict[str, str] = {}
@@ -175,4 +236,16 @@ def load_asc(path: PathLike, *, crs: str | None = None, name: str | None = None,
             )
         heights = values.reshape(nrows, ncols)
         transform = (dx, 0.0, x0, 0.0, -dy, y0 + nrows * dy)
-        return Terrain(heights, (dx, dy), transform=transform, crs=crs, nodata=nodata, name=name)
+        grid = Grid(heights, transform, src_crs, nodata)
+        check_not_degrees(
+            path, grid, "a .prj file beside it (same name; upload field 'prj'), or 'crs' (e.g. 'EPSG:4326'; CLI --crs)"
+        )
+        return finish(
+            path,
+            grid,
+            resampling=resampling,
+            classes=classes,
+            legend=legend,
+            name=name,
+            max_cells=max_cells,
+        )

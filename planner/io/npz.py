@@ -16,7 +16,19 @@ from .npy import npy_header
 
 __all__ = ["NPZ_KEYS", "load_npz", "save_npz"]
 
-NPZ_KEYS = ("heights", "cell_size", "mu", "k_s", "classes", "nodata", "transform", "crs", "legend_json", "name")
+NPZ_KEYS = (
+    "heights",
+    "cell_size",
+    "mu",
+    "k_s",
+    "classes",
+    "nodata",
+    "transform",
+    "crs",
+    "legend_json",
+    "name",
+    "reprojection_json",
+)
 """The members an .npz terrain may have; any other is refused."""
 
 
@@ -42,27 +54,28 @@ def _scalar(value: np.ndarray, key: str) -> float:
 def load_npz(path: PathLike, *, name: str | None = None, max_cells: int = MAX_CELLS) -> Terrain:
     """Load a terrain from .npz (as written by :func:`save_npz`; never unpickling).
 
-    Keys: ``heights`` (required, 2-D [m]); ``cell_size`` (a number or (dx, dy) [m]; required unless ``transform``
-    is given); optional ``nodata``, ``transform`` (6 numbers), ``crs`` (string), ``name`` (string), per-cell
-    ``mu`` [-] and ``k_s`` [N/m], or ``classes`` with ``legend_json`` (a JSON string
-    ``{"class": {"mu", "k_s", "name"}}``). Unknown keys are refused (:data:`NPZ_KEYS` lists the known ones).
+        Keys: ``heights`` (required, 2-D [m]); ``cell_size`` (a number or (dx, dy) [m]; required unless ``transform``
+        is given); optional ``nodata``, ``transform`` (6 numbers), ``crs`` (string), ``name`` (string), per-cell
+        ``mu`` [-] and ``k_s`` [N/m], or ``classes`` with ``legend_json`` (a JSON string
+        ``{"class": {"mu", "k_s", "name"}}``), ``reprojection_json`` (how a geographic file was reprojected, a JSON
+    string, see :attr:`Terrain.reprojection`). Unknown keys are refused (:data:`NPZ_KEYS` lists the known ones).
 
-    Parameters
-    ----------
-    path : The .npz file.
-    name : Label; defaults to the file's ``name`` entry, else its stem.
-    max_cells : Refuse larger arrays, checked on the members' headers before loading them. [cells]
+        Parameters
+        ----------
+        path : The .npz file.
+        name : Label; defaults to the file's ``name`` entry, else its stem.
+        max_cells : Refuse larger arrays, checked on the members' headers before loading them. [cells]
 
-    Returns
-    -------
-    Terrain
-        The terrain with every layer the archive holds.
+        Returns
+        -------
+        Terrain
+            The terrain with every layer the archive holds.
 
-    Raises
-    ------
-    TerrainError
-        For a missing or non-zip file, unknown or pickled members, too large arrays, or an invalid terrain; the
-        message names the file.
+        Raises
+        ------
+        TerrainError
+            For a missing or non-zip file, unknown or pickled members, too large arrays, or an invalid terrain; the
+            message names the file.
     """
     path, max_cells = start(path, max_cells)
     with reading(path):
@@ -100,6 +113,12 @@ def load_npz(path: PathLike, *, name: str | None = None, max_cells: int = MAX_CE
                 kwargs["legend"] = json.loads(text)
             except json.JSONDecodeError as exc:
                 raise TerrainError(f"'legend_json' is not valid JSON: {exc}") from None
+        if "reprojection_json" in data:
+            text = _string(data["reprojection_json"], "reprojection_json")
+            try:
+                kwargs["reprojection"] = json.loads(text)
+            except json.JSONDecodeError as exc:
+                raise TerrainError(f"'reprojection_json' is not valid JSON: {exc}") from None
         if "cell_size" in data:
             cell_size = data["cell_size"].tolist()
         elif "transform" in kwargs:
@@ -145,6 +164,8 @@ def save_npz(terrain: Terrain, path: PathLike) -> None:
         arrays["classes"] = terrain.classes
         legend = {str(k): dict(v) for k, v in (terrain.legend or {}).items()}
         arrays["legend_json"] = np.array(json.dumps(legend, sort_keys=True))
+    if terrain.reprojection is not None:
+        arrays["reprojection_json"] = np.array(json.dumps(terrain.reprojection_info(), sort_keys=True))
 
     def write(tmp: str) -> None:
         with open(tmp, "wb") as fh:

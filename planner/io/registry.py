@@ -54,7 +54,13 @@ class Format:
 
 
 _ALL = (
-    Format("GeoTIFF", (".tif", ".tiff"), load_geotiff, ("z_scale", "cell_size", "name"), save=save_geotiff),
+    Format(
+        "GeoTIFF",
+        (".tif", ".tiff"),
+        load_geotiff,
+        ("z_scale", "cell_size", "band", "resampling", "classes", "legend", "name"),
+        save=save_geotiff,
+    ),
     Format(
         "PNG heightmap",
         (".png",),
@@ -70,7 +76,7 @@ _ALL = (
         required=(("cell_size", "transform"),),
     ),
     Format("NumPy archive", (".npz",), load_npz, ("name",), save=save_npz),
-    Format("ESRI ASCII grid", (".asc",), load_asc, ("crs", "name")),
+    Format("ESRI ASCII grid", (".asc",), load_asc, ("crs", "resampling", "classes", "legend", "name")),
 )
 
 FORMATS: Mapping[str, Format] = types.MappingProxyType({s: fmt for fmt in _ALL for s in fmt.suffixes})
