@@ -130,16 +130,16 @@ def _read_classes(path: Path, grid: Grid, dem: Path, max_cells: int) -> tuple[np
         warnings.simplefilter("ignore", NotGeoreferencedWarning)
         with rasterio.open(path) as ds:
             if ds.driver != "GTiff":
-                raise TerrainError(f"{path}: 'classes' must be a GeoTIFF (.tif) class raster, not {ds.driver}")
+                raise TerrainError(f"{path}: must be a GeoTIFF (.tif) class raster, not {ds.driver}")
             if ds.count != 1:
-                raise TerrainError(f"{path}: 'classes' must have one band of class codes: {ds.count} bands")
+                raise TerrainError(f"{path}: must have one band of class codes: {ds.count} bands")
             check_size(path, ds.height, ds.width, max_cells)
             try:
                 kind = np.dtype(ds.dtypes[0]).kind
             except TypeError:  # GDAL-only types (complex integers)
                 kind = "c"
             if kind not in "iu":
-                raise TerrainError(f"{path}: 'classes' must hold integer class codes: dtype {ds.dtypes[0]}")
+                raise TerrainError(f"{path}: must hold integer class codes: dtype {ds.dtypes[0]}")
             shape = (ds.height, ds.width)
             transform = tuple(ds.transform)[:6]
             crs = ds.crs
@@ -159,7 +159,7 @@ def _read_classes(path: Path, grid: Grid, dem: Path, max_cells: int) -> tuple[np
             problems.append(f"CRS {shown} != the DEM's {dem_crs}")
         if problems:
             raise TerrainError(
-                f"{path}: 'classes' must be aligned with the DEM {dem.name} (same shape, transform and CRS): "
+                f"{path}: must be aligned with the DEM {dem.name} (same shape, transform and CRS): "
                 + "; ".join(problems)
                 + "; resample it onto the DEM's grid first (e.g. gdalwarp -r near -te ... -tr ...)"
             )
@@ -236,7 +236,10 @@ def finish(
     legend_map = None
     if classes is not None and legend is not None:
         legend_map = load_legend(legend)
-        class_values, _ = _read_classes(Path(classes), grid, path, max_cells)
+        try:
+            class_values, _ = _read_classes(Path(classes), grid, path, max_cells)
+        except TerrainError as exc:  # the DEM's name goes in front: "dem.tif: 'classes' cls.tif: ..."
+            raise TerrainError(f"'classes' {exc}") from None
     nodata = grid.nodata
     heights = grid.heights
     transform = grid.transform
