@@ -83,16 +83,23 @@ class ErrorResponse(BaseModel):
 # Requests
 
 
+_LON: dict[str, Any] = {"type": "number", "minimum": -180, "maximum": 360}
+_LAT: dict[str, Any] = {"type": "number", "minimum": -90, "maximum": 90}
+_POINT_FORMS = '{"x", "y"} (map coordinates [m]), {"row", "col"} (grid cell) or {"lon", "lat"} (WGS 84 [deg])'
+
+
 class Point(_Request):
-    """A point on a terrain: map coordinates ``{"x", "y"}`` [m], or a grid cell ``{"row", "col"}``."""
+    """A point on a terrain: map coordinates ``{"x", "y"}`` [m], a grid cell ``{"row", "col"}``, or a WGS 84
+    longitude / latitude ``{"lon", "lat"}`` [deg] on a terrain with a CRS. Exactly one of the three."""
 
     model_config = ConfigDict(
         extra="forbid",
         json_schema_extra={
-            "examples": [{"x": 0.25, "y": 3.0}, {"row": 60, "col": 5}],
+            "examples": [{"x": 0.25, "y": 3.0}, {"row": 60, "col": 5}, {"lon": -84.3, "lat": 36.55}],
             "oneOf": [
-                _form({"x": _NUMBER, "y": _NUMBER}, ("row", "col")),
-                _form({"row": _INDEX, "col": _INDEX}, ("x", "y")),
+                _form({"x": _NUMBER, "y": _NUMBER}, ("row", "col", "lon", "lat")),
+                _form({"row": _INDEX, "col": _INDEX}, ("x", "y", "lon", "lat")),
+                _form({"lon": _LON, "lat": _LAT}, ("x", "y", "row", "col")),
             ],
         },
     )
@@ -101,19 +108,26 @@ class Point(_Request):
     y: float | None = number(None, description="map y (north) [m]")
     row: GridIndex | None = Field(None, description="grid row, 0 at the north edge")
     col: GridIndex | None = Field(None, description="grid column, 0 at the west edge")
+    lon: float | None = number(
+        None, ge=-180, le=360, description="WGS 84 longitude [deg], -180..180 or 0..360 (terrains with a CRS)"
+    )
+    lat: float | None = number(None, ge=-90, le=90, description="WGS 84 latitude [deg] (terrains with a CRS)")
 
     @model_validator(mode="after")
     def _one_form(self):
-        xy = (self.x is not None, self.y is not None)
-        rc = (self.row is not None, self.col is not None)
-        if any(xy) and any(rc):
-            raise ValueError('must be {"x", "y"} (map coordinates [m]) or {"row", "col"} (grid cell), not both')
-        if any(xy) and not all(xy):
-            raise ValueError("must give both 'x' and 'y' [m]")
-        if any(rc) and not all(rc):
-            raise ValueError("must give both 'row' and 'col'")
-        if not any(xy) and not any(rc):
-            raise ValueError('must be {"x", "y"} (map coordinates [m]) or {"row", "col"} (grid cell)')
+        forms = {
+            "xy": (self.x is not None, self.y is not None),
+            "rc": (self.row is not None, self.col is not None),
+            "ll": (self.lon is not None, self.lat is not None),
+        }
+        given = [name for name, pair in forms.items() if any(pair)]
+        if len(given) > 1:
+            raise ValueError(f"must be exactly one of {_POINT_FORMS}, not several")
+        if not given:
+            raise ValueError(f"must be {_POINT_FORMS}")
+        names = {"xy": "'x' and 'y' [m]", "rc": "'row' and 'col'", "ll": "'lon' and 'lat' [deg]"}
+        if not all(forms[given[0]]):
+            raise ValueError(f"must give both {names[given[0]]}")
         return self
 
 
@@ -514,6 +528,14 @@ class SurfaceClass(BaseModel):
     name: str | None
 
 
+class Reprojection(BaseModel):
+    from_crs: str = Field(description="the file's geographic CRS")
+    to_crs: str = Field(description="the terrain's UTM (or UPS) CRS: the zone of the file's centre")
+    utm_zone: str = Field(description="e.g. '16N'; 'UPS North' / 'UPS South' beyond 84 N / 80 S")
+    zones_spanned: list[int] = Field(description="the UTM zones the file covers, west to east")
+    resampling: Literal["nearest", "bilinear", "cubic"] = Field(description="how the heights were resampled")
+
+
 class TerrainOut(BaseModel):
     id: str
     kind: Literal["bundled", "uploaded"]
@@ -528,6 +550,9 @@ class TerrainOut(BaseModel):
     passable_fraction: float
     has_surface_layers: bool
     surface_classes: list[SurfaceClass] | None = Field(description="the class map's legend, when the terrain has one")
+    reprojection: Reprojection | None = Field(
+        default=None, description="how a geographic (degrees) file was reprojected to UTM; null: the file's own grid"
+    )
     source_filename: str | None = Field(description="uploaded: the client's file name")
     uploaded_utc: str | None
     sha256: str | None = Field(description="uploaded: SHA-256 of the stored .npz")

@@ -82,9 +82,15 @@ BUNDLED_DIR = samples_dir()
 BUNDLED = SAMPLES
 """The bundled sample terrains (read-only): id -> file in :data:`BUNDLED_DIR` (hexcot.planner's samples)."""
 
-FORM_OPTIONS = ("cell_size", "z_scale", "z_offset", "nodata", "crs")
-"""The loader options an upload may give as form fields (one number or string each), besides ``name``; a
-``transform`` cannot be uploaded. Which of them each format takes comes from the planner's registry."""
+FORM_OPTIONS = ("cell_size", "z_scale", "z_offset", "nodata", "crs", "band", "resampling", "classes", "legend")
+"""The loader options an upload may give as form fields, besides ``name``: one number or string each, except
+``classes`` (a file part: the class raster) and ``legend`` (a file part: its JSON legend); ``crs`` may also come
+as a ``prj`` file part. A ``transform`` cannot be uploaded. Which of them each format takes comes from the
+planner's registry."""
+ATTACHMENTS = ("classes",)
+"""The loader options an upload gives as a file of its own (staged beside the terrain file, passed as a path)."""
+_FIELDS_IN_MESSAGES = ("classes", "legend", "band", "resampling", "crs")
+"""A loader's message naming one of these options (quoted) is about that form field, else about ``file``."""
 
 
 def _form_required(fmt: Format) -> tuple[str, ...]:
@@ -590,6 +596,7 @@ class TerrainStore:
         max_bytes: int,
         check: Callable[[Terrain], None] | None = None,
         owner: str | None = None,
+        attachments: dict[str, tuple[BinaryIO, str]] | None = None,
     ) -> TerrainRecord:
         """Store an uploaded terrain file and return its record.
 
@@ -597,8 +604,10 @@ class TerrainStore:
         ``max_bytes``), parsed by :func:`planner.load_terrain` with ``options`` (the format from the suffix of
         ``filename``), checked by ``check`` (which raises UploadError), saved as .npz and described by its
         sidecar, which records ``owner`` (who uploaded it: a short id such as a token hash's prefix, at most
-        :data:`OWNER_MAX_CHARS` printable characters; None for anonymous). Raises UploadError; whatever happens,
-        no temporary file is left behind, and a refused upload leaves nothing at all.
+        :data:`OWNER_MAX_CHARS` printable characters; None for anonymous). ``attachments`` are the loader options
+        that come as files of their own (:data:`ATTACHMENTS`: option -> (file object, client file name)): each is
+        staged beside the terrain file under the same limits and passed to the loader as its path. Raises
+        UploadError; whatever happens, no temporary file is left behind, and a refused upload leaves nothing at all.
         """
         if owner is not None and not (
             isinstance(owner, str) and 0 < len(owner) <= OWNER_MAX_CHARS and owner.isprintable()
@@ -620,25 +629,30 @@ class TerrainStore:
             raise self._full(1, used)
         fd, tmp_name = tempfile.mkstemp(prefix=".upload-", suffix=suffix, dir=self.dir)
         tmp = Path(tmp_name)
+        staged: list[tuple[Path, str]] = []  # (temporary, client file name) of each attachment
         try:
-            size = 0
-            with os.fdopen(fd, "wb") as out:
-                while chunk := fileobj.read(_CHUNK):
-                    size += len(chunk)
-                    if size > max_bytes:
-                        raise UploadError(
-                            "too_large", f"the file is larger than max_upload_bytes = {max_bytes} bytes", "file"
-                        )
-                    if cap is not None and used + size > cap:  # not even room to stage the upload
-                        raise self._full(size, used)
-                    out.write(chunk)
+            size = self._stage(fileobj, fd, max_bytes, used, "file")
             if size == 0:
                 raise UploadError("bad_terrain", f"{filename}: the file is empty", "file")
+            options = dict(options)
+            for key, (attached, attached_name) in (attachments or {}).items():
+                part_suffix = Path(clean_filename(attached_name)).suffix.lower()
+                fd, part_name = tempfile.mkstemp(prefix=".upload-", suffix=part_suffix, dir=self.dir)
+                staged.append((Path(part_name), clean_filename(attached_name) or key))
+                size += self._stage(attached, fd, max_bytes, used + size, key)
+                options[key] = staged[-1][0]
             label = name if name is not None else Path(filename).stem
             try:
                 terrain = load_terrain(tmp, max_cells=self.max_cells, name=label, **options)
             except TerrainError as exc:
-                raise UploadError("bad_terrain", self._scrub(str(exc), tmp, filename), "file") from None
+                message = str(exc)
+                for part, part_filename in staged:  # before the folder is scrubbed to "<data>"
+                    message = message.replace(str(part), part_filename)
+                message = self._scrub(message, tmp, filename)
+                # a message about an option is about its form field ("dem.tif: 'classes' cls.tif: ...")
+                at = {key: message.find(f"'{key}'") for key in _FIELDS_IN_MESSAGES if f"'{key}'" in message}
+                field = min(at, key=at.__getitem__) if at else "file"
+                raise UploadError("bad_terrain", message, field) from None
             except (MemoryError, RecursionError):
                 raise UploadError(
                     "bad_terrain", f"{filename}: the file could not be read within the server's memory", "file"
@@ -650,15 +664,32 @@ class TerrainStore:
                 ) from None
             if check is not None:
                 check(terrain)
-            return self._save(terrain, filename, size, staged=tmp, owner=owner)
+            return self._save(terrain, filename, size, staged=(tmp, *(p for p, _ in staged)), owner=owner)
         finally:
-            try:
-                tmp.unlink()
-            except FileNotFoundError:
-                pass
+            for path in (tmp, *(p for p, _ in staged)):
+                try:
+                    path.unlink()
+                except FileNotFoundError:
+                    pass
+
+    def _stage(self, fileobj: BinaryIO, fd: int, max_bytes: int, used: int, field: str) -> int:
+        """Copy ``fileobj`` into the open temporary ``fd`` (closed after), refused past ``max_bytes`` or the
+        storage cap (``used`` bytes in use already); its size [bytes]."""
+        cap = self.max_storage_bytes
+        size = 0
+        with os.fdopen(fd, "wb") as out:
+            while chunk := fileobj.read(_CHUNK):
+                size += len(chunk)
+                if size > max_bytes:
+                    what = "the file" if field == "file" else f"the '{field}' file"
+                    raise UploadError("too_large", f"{what} is larger than max_upload_bytes = {max_bytes} bytes", field)
+                if cap is not None and used + size > cap:  # not even room to stage the upload
+                    raise self._full(size, used)
+                out.write(chunk)
+        return size
 
     def _save(
-        self, terrain: Terrain, filename: str, size: int, staged: Path | None = None, owner: str | None = None
+        self, terrain: Terrain, filename: str, size: int, staged: tuple[Path, ...] = (), owner: str | None = None
     ) -> TerrainRecord:
         tid = self._new_id(terrain.name or Path(filename).stem)
         npz = self.dir / f"{tid}.npz"
@@ -680,7 +711,7 @@ class TerrainStore:
             with self._exclusive():  # the cap is checked and the terrain committed as one step, across processes
                 if self.max_storage_bytes is not None:
                     # the staged upload is removed next; the sidecar is counted at its size
-                    used = self.usage_bytes(exclude=(staged,) if staged is not None else ())
+                    used = self.usage_bytes(exclude=staged)
                     sidecar_bytes = len(json.dumps(data, indent=2, sort_keys=True)) + 1
                     if used + sidecar_bytes > self.max_storage_bytes:
                         new = npz.stat().st_size + sidecar_bytes

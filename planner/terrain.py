@@ -525,7 +525,9 @@ class Terrain:
         return self._surface is not None
 
     def info(self) -> dict:
-        """A JSON-able summary (lists, floats, strings)."""
+        """A JSON-able summary (lists, floats, strings): shape, cell size [m], bounds [m], CRS, height range [m],
+        passable fraction, surface layers, the class legend (``surface_classes``, None without a class map) and
+        how the grid was reprojected from a geographic file (``reprojection``, None when it is the file's own)."""
         return {
             "name": self.name,
             "shape": list(self.shape),
@@ -535,6 +537,12 @@ class Terrain:
             "height_range_m": list(self.height_range),
             "passable_fraction": float(self.passable.mean()),
             "has_surface_layers": self.has_surface_layers,
+            "surface_classes": None
+            if self.legend is None
+            else [
+                {"class_id": int(k), "mu": float(v["mu"]), "k_s_n_per_m": float(v["k_s"]), "name": v.get("name")}
+                for k, v in self.legend.items()
+            ],
             "reprojection": self.reprojection_info(),
         }
 

@@ -13,7 +13,9 @@ from .errors import EXIT_USAGE
 
 CONVENTIONS = (
     "Coordinates are the terrain's map coordinates in metres: x east, y north (a terrain without a CRS has its "
-    "origin at the centre of the lower-left cell). Slopes are inclination angles in radians, positive uphill. "
+    "origin at the centre of the lower-left cell); on a terrain with a CRS, points may be given as WGS 84 "
+    "longitude,latitude in degrees instead (--start-lonlat). Slopes are inclination angles in radians, positive "
+    "uphill. "
     "Energies are mechanical energy at the legs; a battery supplies capacity x --usable-fraction x "
     "--efficiency of it. "
     "Write a value that starts with '-' as --flag=-1,2."
@@ -101,6 +103,28 @@ def pair(flag: str) -> Callable[[str], tuple[float, float]]:
     return parse
 
 
+def lonlat(flag: str) -> Callable[[str], tuple[float, float]]:
+    """'LON,LAT' as two finite floats [deg], lon within [-180, 360], lat within [-90, 90]."""
+
+    def parse(text: str) -> tuple[float, float]:
+        parts = text.split(",")
+        try:
+            if len(parts) != 2:
+                raise ValueError
+            lon, lat = (float(p) for p in parts)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} must be two numbers LON,LAT [deg]: {text!r}") from None
+        if not (math.isfinite(lon) and math.isfinite(lat)):
+            raise argparse.ArgumentTypeError(f"{flag} must be finite: {text!r}")
+        if not (-180.0 <= lon <= 360.0 and -90.0 <= lat <= 90.0):
+            raise argparse.ArgumentTypeError(
+                f"{flag} must be a longitude in [-180, 360] and a latitude in [-90, 90] [deg]: {text!r}"
+            )
+        return lon, lat
+
+    return parse
+
+
 def axis(flag: str, log_ok: bool = False) -> Callable[[str], tuple[float, ...]]:
     """An axis: a comma list 'a,b,c', a range 'start:stop:step' (stop included), or 'log:start:stop:n'."""
 
@@ -132,7 +156,10 @@ def axis(flag: str, log_ok: bool = False) -> Callable[[str], tuple[float, ...]]:
 
 
 def add_terrain_args(p: argparse.ArgumentParser) -> None:
-    """TERRAIN (a file, or a sample terrain's name), --cell-size, --z-scale."""
+    """TERRAIN (a file, or a sample terrain's name), --cell-size, --z-scale, --band, --resampling, --crs,
+    --classes and --legend."""
+    from hexcot.planner.io import DEFAULT_RESAMPLING, RESAMPLING
+
     p.add_argument(
         "terrain",
         metavar="TERRAIN",
@@ -152,13 +179,51 @@ def add_terrain_args(p: argparse.ArgumentParser) -> None:
         metavar="M",
         help="height per grey level [m] for .png; a factor on the heights for .tif (default 1)",
     )
+    p.add_argument(
+        "--band",
+        type=int_in("--band", 1, 65535),
+        metavar="N",
+        help=".tif: the band of heights (1 first); required when the file has more than one band",
+    )
+    p.add_argument(
+        "--resampling",
+        choices=RESAMPLING,
+        help="how a geographic (degrees) .tif or .asc is resampled onto its UTM grid: nearest keeps every "
+        f"height a sample of the file (peaks exactly), bilinear smooths, cubic is smoother but may overshoot "
+        f"(default {DEFAULT_RESAMPLING})",
+    )
+    p.add_argument(
+        "--crs",
+        metavar="CRS",
+        help=".asc and .npy: the grid's CRS, e.g. EPSG:32616 or EPSG:4326 (degrees: reprojected to UTM) or WKT; "
+        "for .asc it overrides a .prj beside the file, which is read otherwise",
+    )
+    p.add_argument(
+        "--classes",
+        metavar="FILE.tif",
+        help="with --legend, for a .tif or .asc: a GeoTIFF of integer surface classes on the terrain's own grid "
+        "(same shape, transform and CRS); cells where it has no data are impassable",
+    )
+    p.add_argument(
+        "--legend",
+        metavar="FILE.json",
+        help='with --classes: the classes\' surfaces, {"<class>": {"mu": .., "k_s": .. [N/m], "name": ..}}',
+    )
 
 
 def add_point_args(p: argparse.ArgumentParser, goal: bool) -> None:
-    """--start (and --goal when ``goal``), --px."""
+    """--start or --start-lonlat (and --goal or --goal-lonlat when ``goal``), --px."""
     for what in ("start", "goal") if goal else ("start",):
+        group = p.add_mutually_exclusive_group(required=True)
         help = f"{what} point: map coordinates x (east), y (north) [m]; ROW,COL with --px"
-        p.add_argument(f"--{what}", type=pair(f"--{what}"), required=True, metavar="X,Y", help=help)
+        group.add_argument(f"--{what}", type=pair(f"--{what}"), metavar="X,Y", help=help)
+        group.add_argument(
+            f"--{what}-lonlat",
+            type=lonlat(f"--{what}-lonlat"),
+            metavar="LON,LAT",
+            help=f"{what} point as WGS 84 longitude, latitude [deg], on a terrain with a CRS (write a negative "
+            f"longitude as --{what}-lonlat=-84.3,36.5)",
+        )
     p.add_argument(
         "--px",
         action="store_true",

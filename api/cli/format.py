@@ -215,11 +215,27 @@ def print_terrain_info(info: Mapping[str, Any], source: str) -> None:
     dx, dy = info["cell_size_m"]
     crs = info["crs"] or "none (map metres, origin at the centre of the lower-left cell)"
     layers = "yes (per-cell mu and k_s)" if info["has_surface_layers"] else "no (one surface for every cell)"
+    if info.get("surface_classes"):
+        layers = "yes, classes " + ", ".join(
+            f"{c['class_id']} {c['name'] or ''} (mu {c['mu']:g}, k_s {c['k_s_n_per_m']:g} N/m)".replace("  ", " ")
+            for c in info["surface_classes"]
+        )
+    rep = info.get("reprojection")
+    if rep:
+        zones = rep["zones_spanned"]
+        spans = f"; the file spans zones {', '.join(map(str, zones))}" if len(zones) > 1 else ""
+        reprojected = (
+            f"from {rep['from_crs']} (degrees) to {rep['to_crs']}, UTM zone {rep['utm_zone']} (its centre's{spans}), "
+            f"{rep['resampling']} resampling"
+        )
+    else:
+        reprojected = "none (the file's own grid)"
     print(f"{info['name'] or 'terrain'}: {source}")
     print(f"  shape           {info['shape'][0]} rows x {info['shape'][1]} cols")
     print(f"  cell size       {dx:.6g} m (x, east) x {dy:.6g} m (y, north)")
     print(f"  bounds          x {xmin:.10g} .. {xmax:.10g} m, y {ymin:.10g} .. {ymax:.10g} m")
     print(f"  crs             {crs}")
+    print(f"  reprojected     {reprojected}")
     print(f"  heights         {lo:.6g} .. {hi:.6g} m")
     print(f"  passable        {info['passable_fraction']:.2%} of the cells")
     print(f"  surface layers  {layers}")

@@ -30,7 +30,7 @@ from .robots import add_robot_args, read_robot_file, resolve_table
 
 if TYPE_CHECKING:
     from hexcot.costmodel.params import Surface
-    from hexcot.planner import Battery, Cell, Range, Route, Terrain
+    from hexcot.planner import Battery, Cell, LonLat, Range, Route, Terrain
 
 _Result = TypeVar("_Result", "Route", "Range")  # what plan and range report
 
@@ -50,20 +50,28 @@ def terrain_source(text: str) -> str | Path:
     raise CliError(f"{text}: no such file, nor a sample terrain (valid names: {', '.join(sorted(SAMPLES))})")
 
 
+_TERRAIN_FLAGS = {
+    "cell_size": "--cell-size",
+    "z_scale": "--z-scale",
+    "band": "--band",
+    "resampling": "--resampling",
+    "crs": "--crs",
+    "classes": "--classes",
+    "legend": "--legend",
+}
+"""The loader options the terrain flags set."""
+
+
 def _load_terrain(args: argparse.Namespace) -> tuple[Terrain, str | Path]:
-    """The terrain TERRAIN names, with --cell-size and --z-scale, and the file it was read from."""
+    """The terrain TERRAIN names, with its loader flags (--cell-size, --band, --classes, ...), and its file."""
     from hexcot.planner import TerrainError, load_terrain
 
     source = terrain_source(args.terrain)
-    options = {}
-    if args.cell_size is not None:
-        options["cell_size"] = args.cell_size
-    if args.z_scale is not None:
-        options["z_scale"] = args.z_scale
+    options = {key: getattr(args, key) for key in _TERRAIN_FLAGS if getattr(args, key, None) is not None}
     try:
         return load_terrain(source, **options), source
     except TerrainError as exc:  # the loader names its options; say which flags they are
-        flags = [flag for key, flag in (("cell_size", "--cell-size"), ("z_scale", "--z-scale")) if key in str(exc)]
+        flags = [flag for key, flag in _TERRAIN_FLAGS.items() if f"'{key}'" in str(exc)]
         if flags:
             raise TerrainError(f"{exc} (flag {', '.join(flags)})") from None
         raise
@@ -72,14 +80,34 @@ def _load_terrain(args: argparse.Namespace) -> tuple[Terrain, str | Path]:
 # ---- the flags of plan and range, checked before any work --------------------------------------------------------
 
 
-def _point(terrain: Terrain, args: argparse.Namespace, what: str) -> Cell | tuple[float, float]:
-    """The point --start or --goal (``what``) names, checked against the terrain so that errors name the flag."""
-    from hexcot.planner import Cell, ImpassableError, NoRouteError, OutOfTerrainError
+def _point(terrain: Terrain, args: argparse.Namespace, what: str) -> Cell | LonLat | tuple[float, float]:
+    """The point --start/--start-lonlat or --goal/--goal-lonlat (``what``) names, checked against the terrain so
+    that errors name the flag."""
+    from hexcot.planner import Cell, ImpassableError, LonLat, NoRouteError, OutOfTerrainError, TerrainError
 
+    point: Cell | LonLat | tuple[float, float]
+    degrees = getattr(args, f"{what}_lonlat", None)
+    if degrees is not None:
+        flag = f"--{what}-lonlat"
+        text = f"{degrees[0]:g},{degrees[1]:g}"
+        if terrain.crs is None:
+            raise CliError(
+                f"{flag} {text}: the terrain {terrain.name or ''} has no CRS (local map metres), so a longitude and "
+                f"latitude name no place on it; give --{what} X,Y [m] (or ROW,COL with --px)"
+            )
+        point = LonLat(*degrees)
+        try:
+            terrain.resolve(point)
+        except OutOfTerrainError as exc:
+            raise CliError(f"{flag} {text}: {exc}") from None
+        except ImpassableError as exc:
+            raise NoRouteError(f"{flag} {text}: {exc}", f"{what}_impassable") from None
+        except TerrainError as exc:
+            raise CliError(f"{flag} {text}: {exc}") from None
+        return point
     flag = f"--{what}"
     a, b = getattr(args, what)
     text = f"{a:g},{b:g}"
-    point: Cell | tuple[float, float]
     if args.px:
         if not (a.is_integer() and b.is_integer()):
             raise CliError(f"{flag} must be integer grid indices ROW,COL with --px: {text!r}")
@@ -175,7 +203,7 @@ class _Query:
     """What plan and range share, from their flags: the terrain, the start, and the planner's options."""
 
     terrain: Terrain
-    start: Cell | tuple[float, float]
+    start: Cell | LonLat | tuple[float, float]
     battery: Battery | None
     options: dict[str, Any]  # surface, regen and (when given) connectivity, for plan_route and reachable
     surface: str  # the surface, described
@@ -189,6 +217,8 @@ def _query(args: argparse.Namespace) -> _Query:
     surface, label = _surface(args)
     battery = _battery(args)
     terrain, _ = _load_terrain(args)
+    if args.px and args.start is None and getattr(args, "goal", None) is None:
+        raise CliError("--px reads --start/--goal as ROW,COL; it does not apply to --start-lonlat/--goal-lonlat")
     start = _point(terrain, args, "start")
     options: dict[str, Any] = {"surface": surface, "regen": args.regen}
     if args.connectivity is not None:
@@ -357,7 +387,9 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         formatter_class=RAW,
         description=para(
             "Load a terrain file and print its shape, cell size [m], bounds [m], CRS, height range "
-            "[m], passable fraction and whether it has per-cell surface layers.",
+            "[m], passable fraction and whether it has per-cell surface layers. A geographic (degrees) "
+            ".tif or .asc is reprojected to the UTM zone of its centre (its longitudes normalised to "
+            "-180..180 first); the report names the zone, the zones the file spans and the resampling.",
             CONVENTIONS,
             EXIT_CODES,
         ),

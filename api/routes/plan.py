@@ -12,7 +12,16 @@ from fastapi import APIRouter, Depends
 from hexcot.costmodel.params import SURFACES, Surface
 from hexcot.costmodel.table import CotTable
 from hexcot.costmodel.util import jsonable
-from hexcot.planner import Battery, Cell, ImpassableError, OutOfTerrainError, PlannerError, SearchLimitError, Terrain
+from hexcot.planner import (
+    Battery,
+    Cell,
+    ImpassableError,
+    LonLat,
+    OutOfTerrainError,
+    PlannerError,
+    SearchLimitError,
+    Terrain,
+)
 from hexcot.planner.geojson import range_features, route_feature
 
 from ..access import rate_limit
@@ -39,11 +48,21 @@ def _terrain(store: TerrainStore, terrain_id: str) -> tuple[Terrain, TerrainReco
         raise from_store(exc) from None
 
 
-def resolve_point(terrain: Terrain, point: Point, field: str) -> Cell | tuple[float, float]:
-    """The planner's form of a request point, checked on the terrain: (x, y) [m] or Cell(row, col)."""
-    p: Cell | tuple[float, float]
+def resolve_point(terrain: Terrain, point: Point, field: str) -> Cell | LonLat | tuple[float, float]:
+    """The planner's form of a request point, checked on the terrain: (x, y) [m], Cell(row, col) or LonLat."""
+    p: Cell | LonLat | tuple[float, float]
     if point.row is not None and point.col is not None:  # the schema gives both or neither
         p = Cell(point.row, point.col)
+    elif point.lon is not None and point.lat is not None:
+        if terrain.crs is None:
+            raise ApiError(
+                422,
+                "invalid_input",
+                f"'{field}.lon': the terrain {terrain.name or ''!r} has no CRS (local map metres), so a longitude and "
+                f'latitude name no place on it; give \'{field}\' as {{"x", "y"}} [m] or {{"row", "col"}}',
+                field=f"{field}.lon",
+            )
+        p = LonLat(point.lon, point.lat)
     else:
         assert point.x is not None and point.y is not None  # checked by Point's validator
         p = (point.x, point.y)

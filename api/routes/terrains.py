@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Depends, File, Form, Request, Response, UploadFile
 
-from hexcot.planner import Terrain
+from hexcot.planner import Terrain, TerrainError
+from hexcot.planner.io import DEFAULT_RESAMPLING, load_legend
+from hexcot.planner.io.asc import PRJ_MAX_BYTES, parse_crs
 from hexcot.planner.terrain import MAX_CELL_SIZE, MIN_CELL_SIZE
 
 from ..access import Writer, rate_limit
@@ -52,7 +55,57 @@ TEXT_PATTERN = r"^[^\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u202a-\u202e\u2066-\u20
 make a listed name display as something else)."""
 
 
-UPLOAD_FIELDS = ("file", "name", "cell_size", "z_scale", "z_offset", "nodata", "crs")
+UPLOAD_FIELDS = (
+    "file",
+    "name",
+    "cell_size",
+    "z_scale",
+    "z_offset",
+    "nodata",
+    "crs",
+    "prj",
+    "band",
+    "resampling",
+    "classes",
+    "legend",
+)
+LEGEND_MAX_BYTES = 1 << 20
+"""The largest ``legend`` part read [bytes]."""
+
+
+def _small_text(part: UploadFile, field: str, limit: int) -> str:
+    """A small text part (``prj``, ``legend``) as text, refused past ``limit`` bytes or when not UTF-8."""
+    data = part.file.read(limit + 1)
+    if len(data) > limit:
+        raise ApiError(422, "invalid_input", f"'{field}' must be at most {limit} bytes", field=field)
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        raise ApiError(422, "invalid_input", f"'{field}' must be UTF-8 text", field=field) from None
+
+
+def _legend(part: UploadFile) -> Any:
+    """The ``legend`` part: a JSON object {class: {mu, k_s, name}}, validated."""
+    text = _small_text(part, "legend", LEGEND_MAX_BYTES)
+    try:
+        return load_legend(json.loads(text))
+    except json.JSONDecodeError as exc:
+        raise ApiError(
+            422, "invalid_input", f"'legend' must be a JSON object {{class: {{mu, k_s, name}}}}: {exc}", field="legend"
+        ) from None
+    except TerrainError as exc:
+        raise ApiError(422, "invalid_input", f"'legend': {exc}", field="legend") from None
+
+
+def _prj(part: UploadFile) -> str:
+    """The ``prj`` part (an .asc's sidecar, WKT), checked, as the loader's ``crs`` (read as a .prj beside the file
+    would be)."""
+    text = " ".join(_small_text(part, "prj", PRJ_MAX_BYTES).split())
+    try:
+        parse_crs(text, "'prj'")
+    except TerrainError as exc:
+        raise ApiError(422, "invalid_input", str(exc), field="prj") from None
+    return text
 
 
 async def each_field_once(request: Request) -> None:
@@ -122,12 +175,39 @@ def upload_terrain(
             min_length=1,
             max_length=4000,
             pattern=TEXT_PATTERN,
-            description=".npy, .asc: the grid's metric CRS, e.g. 'EPSG:32616'",
+            description=".npy: the grid's metric CRS, e.g. 'EPSG:32616'; .asc: its CRS, metric or geographic "
+            "(degrees: reprojected to UTM), e.g. 'EPSG:4326', or WKT (or send its .prj as 'prj')",
         ),
     ] = None,
     name: Annotated[
         str | None,
         Form(min_length=1, max_length=100, pattern=TEXT_PATTERN, description="a label; default the file name's stem"),
+    ] = None,
+    prj: Annotated[
+        UploadFile | None,
+        File(description=".asc: its .prj sidecar (WKT), instead of 'crs'; a geographic one is reprojected to UTM"),
+    ] = None,
+    band: Annotated[
+        int | None,
+        Form(ge=1, le=65535, description=".tif: the band of heights; required when the file has several bands"),
+    ] = None,
+    resampling: Annotated[
+        Literal["nearest", "bilinear", "cubic"] | None,
+        Form(
+            description=".tif, .asc: how a geographic (degrees) grid is resampled onto its UTM grid (default "
+            f"{DEFAULT_RESAMPLING}); nearest keeps every height a sample of the file"
+        ),
+    ] = None,
+    classes: Annotated[
+        UploadFile | None,
+        File(
+            description=".tif, .asc, with 'legend': a GeoTIFF of integer surface classes on the terrain's own grid "
+            "(same shape, transform and CRS); cells where it has no data are impassable"
+        ),
+    ] = None,
+    legend: Annotated[
+        UploadFile | None,
+        File(description='with \'classes\': JSON {"<class>": {"mu": .., "k_s": .. [N/m], "name": ..}}'),
     ] = None,
 ) -> dict:
     """Upload a terrain. It is parsed by ``planner.load_terrain``, stored as .npz with a JSON sidecar, and
@@ -143,9 +223,20 @@ def upload_terrain(
             ("z_offset", z_offset),
             ("nodata", nodata),
             ("crs", crs),
+            ("band", band),
+            ("resampling", resampling),
+            ("classes", classes),
+            ("legend", legend),
         )
         if v is not None
     }
+    if prj is not None:
+        if crs is not None:
+            raise ApiError(422, "invalid_input", "give the grid's CRS as 'crs' or as 'prj', not both", field="prj")
+        if suffix != ".asc":
+            shown = suffix or "these"
+            raise ApiError(422, "invalid_input", f"'prj' does not apply to {shown} files (only .asc)", field="prj")
+        given["crs"] = _prj(prj)
     if not filename:
         raise ApiError(
             422,
@@ -166,6 +257,15 @@ def upload_terrain(
         for key in UPLOAD_REQUIRED.get(suffix, ()):
             if key not in given:
                 raise ApiError(422, "invalid_input", f"'{key}' is required for {suffix} files", field=key)
+    if (classes is None) != (legend is None):
+        missing = "legend" if legend is None else "classes"
+        rule = f"'classes' (a class raster) and 'legend' go together: '{missing}' is missing"
+        raise ApiError(422, "invalid_input", rule, field=missing)
+    attachments = {}
+    if classes is not None and legend is not None:
+        given["legend"] = _legend(legend)
+        attachments["classes"] = (classes.file, classes.filename or "classes.tif")
+        del given["classes"]
 
     def check(terrain: Terrain) -> None:
         problem = surface_ranges_ok(
@@ -183,6 +283,7 @@ def upload_terrain(
             max_bytes=settings.max_upload_bytes,
             check=check,
             owner=who.owner_id,
+            attachments=attachments,
         )
     except StoreError as exc:
         raise from_store(exc) from None
