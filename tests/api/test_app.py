@@ -258,7 +258,8 @@ def test_bundled_terrains_are_listed_with_their_info(client):
         info = terrain(tid).info()
         assert one["kind"] == "bundled" and one["id"] == tid
         for key, value in info.items():
-            assert one[key] == pytest.approx(value) if isinstance(value, list) else one[key] == value, key
+            numbers = isinstance(value, list) and all(isinstance(v, (int, float)) for v in value)
+            assert one[key] == pytest.approx(value) if numbers else one[key] == value, key
     rubble = client.get("/terrains/rubble").json()
     assert [c["class_id"] for c in rubble["surface_classes"]] == [0, 1, 2]
     assert client.get("/terrains/jacksboro").json()["crs"] == "EPSG:32616"
