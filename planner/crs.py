@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from .errors import TerrainError
+from .errors import OutOfTerrainError, TerrainError
 
 __all__ = ["WGS84", "normalise_lon", "utm_epsg", "utm_zones", "zone_label", "lonlat_to_xy", "check_lonlat"]
 
@@ -93,9 +93,29 @@ def check_lonlat(lon: Any, lat: Any, what: str = "point") -> tuple[float, float]
 
 def lonlat_to_xy(crs: str, lon: float, lat: float) -> tuple[float, float]:
     """Map coordinates (x, y) [m] in ``crs`` of a WGS 84 longitude / latitude [deg] (rasterio.warp.transform,
-    the PROJ pipeline GDAL uses when it reprojects a raster)."""
+    the PROJ pipeline GDAL uses when it reprojects a raster).
+
+    A point the projection cannot take (e.g. 84 deg from a UTM zone's central meridian) raises
+    OutOfTerrainError: it is certainly on no terrain of that CRS.
+    """
     from rasterio.warp import transform
 
+    try:  # GDAL's errors as rasterio raises them; not re-exported by rasterio.errors (1.4)
+        from rasterio._err import CPLE_BaseError
+    except ImportError:  # pragma: no cover - another rasterio layout: any failure of the transform
+        CPLE_BaseError = Exception
+
     lon, lat = check_lonlat(lon, lat)
-    (x,), (y,) = transform(WGS84, crs, [lon], [lat])
+    try:
+        (x,), (y,) = transform(WGS84, crs, [lon], [lat])
+    except CPLE_BaseError as exc:
+        x = y = math.inf
+        detail = f" ({exc})"
+    else:
+        detail = ""
+    if not (math.isfinite(x) and math.isfinite(y)):
+        raise OutOfTerrainError(
+            f"point (lon, lat) = ({lon!r}, {lat!r}) deg cannot be projected to {crs}{detail}: it lies far outside "
+            "the terrain"
+        )
     return float(x), float(y)

@@ -83,6 +83,9 @@ SEMANTIC = {
         ("no_route", "goal"),
         ("over_limit", None),
         ("invalid_input", "surface.layers"),
+        # a {lon, lat} point on a terrain without a CRS
+        ("invalid_input", "start.lon"),
+        ("invalid_input", "goal.lon"),
     },
     "POST /range": _NOT_READY
     | {
@@ -92,6 +95,7 @@ SEMANTIC = {
         ("over_limit", None),
         ("over_limit", "raster"),
         ("invalid_input", "surface.layers"),
+        ("invalid_input", "start.lon"),  # a {lon, lat} point on a terrain without a CRS
     },
     # With 'course', 'slope' is a plane's incline and must be >= 0 (docs/api.md, GET /cot); another robot's table
     # may cover fewer surfaces than the default one the schema states.
@@ -119,6 +123,19 @@ SEMANTIC = {
         ("invalid_input", "crs"),
         ("too_large", "file"),
         ("storage_full", "file"),
+        # the GIS inputs: 'prj' with 'crs' or on another format, a band or class raster the file does not fit,
+        # 'classes' without 'legend' (and back), a legend that is not one, options of other formats
+        ("invalid_input", "prj"),
+        ("invalid_input", "band"),
+        ("invalid_input", "resampling"),
+        ("invalid_input", "classes"),
+        ("invalid_input", "legend"),
+        ("bad_terrain", "band"),
+        ("bad_terrain", "crs"),
+        ("bad_terrain", "classes"),
+        ("bad_terrain", "legend"),
+        ("bad_terrain", "resampling"),
+        ("too_large", "classes"),
     },
 }
 """Refusals of schema-valid requests that are the service working as documented (docs/api.md, Errors)."""

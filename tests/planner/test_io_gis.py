@@ -251,6 +251,8 @@ def test_lonlat_points_are_checked():
     t = load_terrain(sample_path("jacksboro"))
     with pytest.raises(OutOfTerrainError, match=r"\(lon, lat\) = \(-80\.0, 36\.55\) deg"):
         t.resolve(LonLat(-80.0, 36.55))
+    with pytest.raises(OutOfTerrainError, match=r"\(0\.0, 0\.0\) deg cannot be projected to EPSG:32616"):
+        t.resolve(LonLat(0.0, 0.0))  # 84 deg from zone 16's meridian: PROJ refuses (found by the fuzzer)
     with pytest.raises(TerrainError, match="'lat' must be within"):
         t.resolve(LonLat(-84.3, 91.0))
     with pytest.raises(TerrainError, match="'lon' must be within"):
