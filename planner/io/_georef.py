@@ -114,8 +114,8 @@ def check_not_degrees(path: Path, grid: Grid, advice: str) -> None:
         west, south, _, _ = grid.bounds
         raise TerrainError(
             f"{path}: the grid has no CRS, and its cells ({dx:.6g} x {dy:.6g}) and lower-left corner ({west:.6g}, "
-            f"{south:.6g}) look like degrees: read as metres, a tenth of its slopes would be steeper than "
-            f"{math.degrees(math.atan(grade)):.2f} deg (grade {grade:.3g}); give its CRS: {advice}"
+            f"{south:.6g}) look like degrees: read as metres, a tenth of its neighbour-to-neighbour grades would "
+            f"exceed {grade:.3g} ({math.degrees(math.atan(grade)):.3f} deg); give its CRS: {advice}"
         )
 
 
