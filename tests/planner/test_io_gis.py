@@ -114,6 +114,19 @@ def test_0_360_longitudes_give_the_same_terrain(tmp_path):
     assert a.reprojection["from_crs"] == "EPSG:4326" and a.reprojection["resampling"] == "bilinear"
 
 
+def test_jacksboro_in_0_360_is_the_shipped_terrain(tmp_path):
+    with rasterio.open(sample_path("jacksboro")) as ds:
+        profile, data = ds.profile, ds.read()
+    t = profile["transform"]
+    profile["transform"] = Affine(t.a, t.b, t.c + 360.0, t.d, t.e, t.f)  # 84.4 W as 275.6 E
+    with rasterio.open(tmp_path / "east.tif", "w", **profile) as ds:
+        ds.write(data)
+    shipped, east = load_terrain(sample_path("jacksboro")), load_terrain(tmp_path / "east.tif")
+    assert east.crs == shipped.crs == "EPSG:32616" and east.shape == shipped.shape
+    assert east.passable.mean() == shipped.passable.mean() > 0.9
+    assert np.nanmax(np.abs(east.heights - shipped.heights)) < 1e-6  # metres, of heights 236..1076 m
+
+
 def test_a_file_spanning_two_zones_goes_to_its_centre_zone(tmp_path):
     # 123.0..117.1 W (0.1 deg cells): zones 10 (126-120 W) and 11 (120-114 W); the centre, 120.05 W, is in 10.
     t = load_terrain(geographic(tmp_path / "wide.tif", -123.0, ncols=59, nrows=30, d=0.1))
