@@ -90,7 +90,11 @@ planner's registry."""
 ATTACHMENTS = ("classes",)
 """The loader options an upload gives as a file of its own (staged beside the terrain file, passed as a path)."""
 _FIELDS_IN_MESSAGES = ("classes", "legend", "band", "resampling", "crs")
-"""A loader's message naming one of these options (quoted) is about that form field, else about ``file``."""
+"""A loader's message naming one of these options (quoted) that the upload gave is about that form field, else
+about ``file``."""
+_FIELDS_ASKED_FOR = {"band": "choose it with 'band'", "crs": "give its CRS"}
+"""...and these when the loader asks for them in these words although the upload did not give them (a multi-band
+GeoTIFF needs ``band``, an .asc in degrees its ``crs``)."""
 
 
 def _form_required(fmt: Format) -> tuple[str, ...]:
@@ -635,11 +639,12 @@ class TerrainStore:
             if size == 0:
                 raise UploadError("bad_terrain", f"{filename}: the file is empty", "file")
             options = dict(options)
+            attached_bytes = 0  # count for the storage cap, not in the terrain's size_bytes
             for key, (attached, attached_name) in (attachments or {}).items():
                 part_suffix = Path(clean_filename(attached_name)).suffix.lower()
                 fd, part_name = tempfile.mkstemp(prefix=".upload-", suffix=part_suffix, dir=self.dir)
                 staged.append((Path(part_name), clean_filename(attached_name) or key))
-                size += self._stage(attached, fd, max_bytes, used + size, key)
+                attached_bytes += self._stage(attached, fd, max_bytes, used + size + attached_bytes, key)
                 options[key] = staged[-1][0]
             label = name if name is not None else Path(filename).stem
             try:
@@ -649,8 +654,10 @@ class TerrainStore:
                 for part, part_filename in staged:  # before the folder is scrubbed to "<data>"
                     message = message.replace(str(part), part_filename)
                 message = self._scrub(message, tmp, filename)
-                # a message about an option is about its form field ("dem.tif: 'classes' cls.tif: ...")
-                at = {key: message.find(f"'{key}'") for key in _FIELDS_IN_MESSAGES if f"'{key}'" in message}
+                # a message about an option the upload gave (or must give) is about its form field
+                # ("dem.tif: 'classes' cls.tif: ...", "... choose it with 'band' ...")
+                named = [k for k in _FIELDS_IN_MESSAGES if k in options or _FIELDS_ASKED_FOR.get(k, "\0") in message]
+                at = {key: message.find(f"'{key}'") for key in named if f"'{key}'" in message}
                 field = min(at, key=at.__getitem__) if at else "file"
                 raise UploadError("bad_terrain", message, field) from None
             except (MemoryError, RecursionError):

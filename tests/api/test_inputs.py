@@ -217,6 +217,7 @@ def test_class_raster_upload_routes_as_the_planner(client, data_dir, tmp_path):
     assert r.status_code == 201, r.text
     rec = r.json()
     assert rec["has_surface_layers"] and [c["name"] for c in rec["surface_classes"]] == ["asphalt", "grass"]
+    assert rec["size_bytes"] == len(dem)  # the terrain file's size; the class raster counts for the cap only
     (tmp_path / "dem.tif").write_bytes(dem)
     (tmp_path / "cls.tif").write_bytes(cls)
     (tmp_path / "legend.json").write_bytes(legend)
