@@ -87,8 +87,6 @@ FORM_OPTIONS = ("cell_size", "z_scale", "z_offset", "nodata", "crs", "band", "re
 ``classes`` (a file part: the class raster) and ``legend`` (a file part: its JSON legend); ``crs`` may also come
 as a ``prj`` file part. A ``transform`` cannot be uploaded. Which of them each format takes comes from the
 planner's registry."""
-ATTACHMENTS = ("classes",)
-"""The loader options an upload gives as a file of its own (staged beside the terrain file, passed as a path)."""
 _FIELDS_IN_MESSAGES = ("classes", "legend", "band", "resampling", "crs")
 """A loader's message naming one of these options (quoted) that the upload gave is about that form field, else
 about ``file``."""
@@ -609,7 +607,7 @@ class TerrainStore:
         ``filename``), checked by ``check`` (which raises UploadError), saved as .npz and described by its
         sidecar, which records ``owner`` (who uploaded it: a short id such as a token hash's prefix, at most
         :data:`OWNER_MAX_CHARS` printable characters; None for anonymous). ``attachments`` are the loader options
-        that come as files of their own (:data:`ATTACHMENTS`: option -> (file object, client file name)): each is
+        that come as files of their own (``classes``: option -> (file object, client file name)): each is
         staged beside the terrain file under the same limits and passed to the loader as its path. Raises
         UploadError; whatever happens, no temporary file is left behind, and a refused upload leaves nothing at all.
         """
