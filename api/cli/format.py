@@ -224,8 +224,9 @@ def print_terrain_info(info: Mapping[str, Any], source: str) -> None:
     if rep:
         zones = rep["zones_spanned"]
         spans = f"; the file spans zones {', '.join(map(str, zones))}" if len(zones) > 1 else ""
+        zone = rep["utm_zone"] if rep["utm_zone"].startswith("UPS") else f"UTM zone {rep['utm_zone']}"
         reprojected = (
-            f"from {rep['from_crs']} (degrees) to {rep['to_crs']}, UTM zone {rep['utm_zone']} (its centre's{spans}), "
+            f"from {rep['from_crs']} (degrees) to {rep['to_crs']}, {zone} (its centre's{spans}), "
             f"{rep['resampling']} resampling"
         )
     else:

@@ -295,6 +295,10 @@ def test_cli_terrain_flags(capsys, tmp_path):
     info = run_json(capsys, ["terrain", "info", str(asc)])
     assert info["reprojection"]["resampling"] == "bilinear" and info["crs"] == "EPSG:32616"
     assert "reprojected     none" in (main(["terrain", "info", "cone_hill"]), capsys.readouterr().out)[1]
+    wide = tmp_path / "wide.tif"  # 123.0 .. 117.1 W: zones 10 and 11, centre in 10
+    wide.write_bytes(tif_bytes(hills(30, 59), transform=Affine(0.1, 0, -123.0, 0, -0.1, 36.6), crs="EPSG:4326"))
+    assert main(["terrain", "info", str(wide)]) == 0
+    assert "to EPSG:32610, UTM zone 10N (its centre's; the file spans zones 10, 11)" in capsys.readouterr().out
 
     rgb = tmp_path / "rgb.tif"
     rgb.write_bytes(
