@@ -18,7 +18,7 @@ from .mission import Mission, MissionError, plan_mission
 from .reach import Range, reachable
 from .route import Route, plan_route
 from .samples import SAMPLES, sample_path, samples_dir
-from .terrain import MAX_CELLS, Cell, Terrain
+from .terrain import MAX_CELLS, Cell, LonLat, Terrain
 
 __all__ = [
     "plan_route",
@@ -33,6 +33,7 @@ __all__ = [
     "GridGraph",
     "Terrain",
     "Cell",
+    "LonLat",
     "MAX_CELLS",
     "load_terrain",
     "save_terrain",
