@@ -24,7 +24,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from hexcot.costmodel.catalog import RobotCatalog
 from hexcot.costmodel.table import CotTable
 
-from . import security
+from . import protocol, security
 from .access import limiters_of, policy_of, require
 from .budget import measured_settle_rate
 from .errors import ERRORS, ApiError, responses, validation_error
@@ -115,6 +115,8 @@ def _allowed_methods(request: Request) -> str:
         scope = {**request.scope, "method": method}
         if any(route.matches(scope)[0] == Match.FULL for route in request.app.router.routes):
             methods.append(method)
+    if "GET" in methods and "HEAD" not in methods:  # protocol.HeadAsGet answers HEAD wherever GET
+        methods.insert(methods.index("GET") + 1, "HEAD")
     return ", ".join(methods)
 
 
@@ -136,10 +138,11 @@ def _install_error_handlers(app: FastAPI) -> None:
                 422, "invalid_input", "the request body could not be parsed (malformed JSON or multipart form)"
             )
         code = ERRORS.get(status, ("http_error",))[0].split(" ")[0]
+        method = protocol.sent_method(request)
         if status == 404:
-            message = f"no such endpoint: {request.method} {request.url.path[:200]}"
+            message = f"no such endpoint: {method} {request.url.path[:200]}"
         elif status == 405:
-            message = f"{request.method} is not allowed on {request.url.path[:200]}"
+            message = f"{method} is not allowed on {request.url.path[:200]}"
             allowed = _allowed_methods(request)
             if allowed:  # every route on this path, not only the first one Starlette tried (RFC 9110 15.5.6)
                 return JSONResponse(
@@ -288,4 +291,5 @@ def create_app(settings: Settings | None = None, *, executor=None) -> FastAPI:
     app.include_router(web.router)
     app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")
     security.install(app)
+    protocol.install(app)  # outermost: HEAD wherever GET
     return app

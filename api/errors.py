@@ -40,6 +40,11 @@ ERRORS = {
         "longer served; upload it again",
     ),
     413: ("too_large", "the upload (or request body) exceeds max_upload_bytes"),
+    415: (
+        "unsupported_media_type",
+        "the request body's Content-Type is missing or not the endpoint's: application/json (or a +json type), "
+        "multipart/form-data for an upload; the message names both",
+    ),
     422: (
         "invalid_input | out_of_terrain | no_route | bad_terrain | over_limit",
         "invalid input (naming the field and the rule; also a body that cannot be parsed; reason cannot_walk: a "

@@ -14,6 +14,7 @@ from hexcot.costmodel.params import SURFACES
 from ..access import Writer, rate_limit, take_rate
 from ..deps import RobotsDep
 from ..errors import ApiError, responses
+from ..protocol import json_body
 from ..schemas import ErrorResponse, RobotAccepted, RobotIn, RobotOut, RobotsOut, SurfacesOut
 
 router = APIRouter(tags=["catalog"])
@@ -68,13 +69,14 @@ def delete_robot(robot_id: str, robots: RobotsDep, who: Writer) -> Response:
     responses={
         200: {"model": RobotOut, "description": "the robot is stored and its table is ready (nothing to build)"},
         202: {"model": RobotAccepted, "description": "stored; its table is queued or being built (status_url)"},
-        **responses(401, 403, 409, 413, 422, 500),
+        **responses(401, 403, 409, 413, 415, 422, 500),
         429: {
             "model": ErrorResponse,
             "description": "`queue_full`: the build queue is full (nothing is stored); see Retry-After",
             "headers": {"Retry-After": {"description": "seconds to wait", "schema": {"type": "integer"}}},
         },
     },
+    dependencies=[Depends(json_body)],
 )
 def add_robot(body: RobotIn, robots: RobotsDep, who: Writer, request: Request) -> JSONResponse:
     """Add a robot: its parameters are checked (each field's rule, then a few simulations on level ground: a robot

@@ -21,6 +21,7 @@ from ..deps import GraphsDep, QuerySlotsDep, RobotsDep, SettingsDep, SettleRateD
 from ..errors import ApiError, from_planner, from_store, responses
 from ..graphs import get_graph
 from ..images import range_raster
+from ..protocol import json_body
 from ..robots import RobotRegistry, RobotTable
 from ..schemas import Point, RangeOut, RangeRequest, RouteOut, RouteRequest, SurfaceSpec
 from ..store import StoreError, TerrainRecord, TerrainStore
@@ -103,8 +104,8 @@ def planner_errors(budget: RequestBudget) -> Iterator[None]:
 @router.post(
     "/route",
     response_model=RouteOut,
-    responses=responses(401, 403, 404, 409, 410, 413, 422, 429, 500),
-    dependencies=[Depends(rate_limit("queries"))],
+    responses=responses(401, 403, 404, 409, 410, 413, 415, 422, 429, 500),
+    dependencies=[Depends(json_body), Depends(rate_limit("queries"))],
 )
 def route(
     body: RouteRequest,
@@ -154,8 +155,8 @@ def route(
 @router.post(
     "/range",
     response_model=RangeOut,
-    responses=responses(401, 403, 404, 409, 410, 413, 422, 429, 500),
-    dependencies=[Depends(rate_limit("queries"))],
+    responses=responses(401, 403, 404, 409, 410, 413, 415, 422, 429, 500),
+    dependencies=[Depends(json_body), Depends(rate_limit("queries"))],
 )
 def battery_range(
     body: RangeRequest,

@@ -13,6 +13,7 @@ from hexcot.planner.terrain import MAX_CELL_SIZE, MIN_CELL_SIZE
 from ..access import Writer, rate_limit
 from ..deps import GraphsDep, SettingsDep, StoreDep, TableDep
 from ..errors import ApiError, from_store, responses
+from ..protocol import form_body
 from ..schemas import TerrainOut, TerrainsOut
 from ..store import (
     UPLOAD_OPTIONS,
@@ -77,12 +78,35 @@ async def each_field_once(request: Request) -> None:
             raise ApiError(422, "invalid_input", f"'{key}' is given {count} times; give it once", field=key)
 
 
+BLANK_REFUSED = ("name", "crs")
+"""Form text refused when empty or only whitespace (a form's empty field would otherwise count as left out)."""
+
+
+async def no_blank_text(request: Request) -> None:
+    """422 for a ``name`` or ``crs`` that is empty or only whitespace: leave the field out for the default."""
+    form = await request.form()
+    for key in BLANK_REFUSED:
+        value = form.get(key)
+        if isinstance(value, str) and not value.strip():
+            raise ApiError(
+                422,
+                "invalid_input",
+                f"'{key}' must not be blank (empty or only whitespace); leave it out for the default: {value!r:.40}",
+                field=key,
+            )
+
+
 @router.post(
     "",
     status_code=201,
     response_model=TerrainOut,
-    responses=responses(413, 422, 429, 500, 507),
-    dependencies=[Depends(each_field_once), Depends(rate_limit("uploads"))],
+    responses=responses(413, 415, 422, 429, 500, 507),
+    dependencies=[
+        Depends(form_body),
+        Depends(each_field_once),
+        Depends(no_blank_text),
+        Depends(rate_limit("uploads")),
+    ],
 )
 def upload_terrain(
     who: Writer,
@@ -127,7 +151,12 @@ def upload_terrain(
     ] = None,
     name: Annotated[
         str | None,
-        Form(min_length=1, max_length=100, pattern=TEXT_PATTERN, description="a label; default the file name's stem"),
+        Form(
+            min_length=1,
+            max_length=100,
+            pattern=TEXT_PATTERN,
+            description="a label, not blank; leading and trailing whitespace is stripped; default the file name's stem",
+        ),
     ] = None,
 ) -> dict:
     """Upload a terrain. It is parsed by ``planner.load_terrain``, stored as .npz with a JSON sidecar, and
@@ -179,7 +208,7 @@ def upload_terrain(
             file.file,
             filename=filename,
             options=given,
-            name=name,
+            name=name.strip() if name is not None else None,
             max_bytes=settings.max_upload_bytes,
             check=check,
             owner=who.owner_id,

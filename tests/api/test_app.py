@@ -143,13 +143,13 @@ def test_openapi_documents_every_error_with_the_error_model(client):
                 ref = op["responses"][c]["content"]["application/json"]["schema"]["$ref"]
                 assert ref.endswith("/ErrorResponse"), (path, c)
     access = {"401", "403"}  # every route but /health: the token rule (docs/security.md)
-    assert documented[("POST", "/route")] == access | {"404", "409", "410", "413", "422", "429", "500"}
-    assert documented[("POST", "/range")] == access | {"404", "409", "410", "413", "422", "429", "500"}
-    assert documented[("POST", "/terrains")] == access | {"413", "422", "429", "500", "507"}
+    assert documented[("POST", "/route")] == access | {"404", "409", "410", "413", "415", "422", "429", "500"}
+    assert documented[("POST", "/range")] == access | {"404", "409", "410", "413", "415", "422", "429", "500"}
+    assert documented[("POST", "/terrains")] == access | {"413", "415", "422", "429", "500", "507"}
     assert documented[("DELETE", "/terrains/{terrain_id}")] == access | {"404", "422", "429", "500"}
     assert documented[("GET", "/terrains/{terrain_id}")] >= access | {"404", "500"}
     assert documented[("GET", "/cot")] == access | {"404", "409", "422", "500"}
-    assert documented[("POST", "/robots")] == access | {"409", "413", "422", "429", "500"}
+    assert documented[("POST", "/robots")] == access | {"409", "413", "415", "422", "429", "500"}
     assert documented[("DELETE", "/robots/{robot_id}")] == access | {"404", "409", "422", "429", "500"}
     assert documented[("GET", "/robots/{robot_id}")] >= access | {"404", "409", "500"}
     assert documented[("GET", "/health")] == {"500"}
@@ -777,8 +777,11 @@ def test_failed_uploads_leave_nothing_behind(tmp_path, filename, content, form, 
 
 
 def test_an_upload_needs_a_file_part(client):
-    assert_error(client.post("/terrains", data={"file": "heights", "cell_size": "1"}), 422, "invalid_input", "file")
-    assert_error(client.post("/terrains", data={"cell_size": "1"}), 422, "invalid_input", "file")
+    multipart = {"file": (None, "heights"), "cell_size": (None, "1")}  # (None, text): a plain field, no file name
+    assert_error(client.post("/terrains", files=multipart), 422, "invalid_input", "file")
+    assert_error(client.post("/terrains", files={"cell_size": (None, "1")}), 422, "invalid_input", "file")
+    # the same fields url-encoded: not a multipart form at all (api/protocol.py)
+    assert_error(client.post("/terrains", data={"cell_size": "1"}), 415, "unsupported_media_type")
 
 
 def test_an_upload_with_layers_outside_the_table_is_refused(client, data_dir, tmp_path):

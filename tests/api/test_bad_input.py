@@ -488,13 +488,10 @@ def test_hostile_ids_are_not_found_and_touch_no_file(client, data_dir, tid):
     assert stored(data_dir) == before
 
 
-@pytest.mark.parametrize("name", ["a\x00b", "tab\there", "\u202eevil", "ltr\u200emark", "x" * 101, ""])
+@pytest.mark.parametrize("name", ["a\x00b", "tab\there", "\u202eevil", "ltr\u200emark", "x" * 101, "", "   "])
 def test_hostile_names_are_invalid_input(client, data_dir, name):
     before = stored(data_dir)
     r = client.post("/terrains", files={"file": ("f.npy", npy(ZEROS))}, data={"cell_size": "1", "name": name})
-    if name == "":  # an empty form field is an absent one: the file's stem names the terrain
-        assert r.status_code == 201, r.text
-        return
     assert_clean_error(r, 422, "invalid_input", "name")
     assert stored(data_dir) == before
 
@@ -584,8 +581,8 @@ MULTIPART = [
         "multipart/form-data; boundary=B",
         "cell_size",
     ),
-    ("urlencoded", b"file=abc&cell_size=1", "application/x-www-form-urlencoded", "file"),
-    ("json", b'{"file": "abc", "cell_size": 1}', "application/json", "file"),
+    ("urlencoded", b"file=abc&cell_size=1", "application/x-www-form-urlencoded", None),  # 415 (not multipart)
+    ("json", b'{"file": "abc", "cell_size": 1}', "application/json", None),
 ]
 
 
@@ -593,5 +590,8 @@ MULTIPART = [
 def test_multipart_edge_cases_are_invalid_input(client, data_dir, name, body, ctype, field):
     before = stored(data_dir)
     r = client.post("/terrains", content=body, headers={"content-type": ctype})
-    assert_clean_error(r, 422, "invalid_input", field)
+    if ctype.startswith("multipart/form-data"):
+        assert_clean_error(r, 422, "invalid_input", field)
+    else:  # an upload is a multipart form: anything else is 415 (api/protocol.py)
+        assert_clean_error(r, 415, "unsupported_media_type", None)
     assert stored(data_dir) == before
