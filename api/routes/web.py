@@ -4,16 +4,18 @@
 
 from __future__ import annotations
 
+import html
 import threading
 from importlib import resources
 from pathlib import Path
 
 from fastapi import APIRouter, Request
-from fastapi.responses import FileResponse, Response
+from fastapi.responses import FileResponse, HTMLResponse, Response
 from pydantic import BaseModel, Field
 
+from ..access import principal
 from ..deps import StoreDep
-from ..errors import from_store, responses
+from ..errors import ApiError, from_store, responses
 from ..images import render_hillshade
 from ..store import LruCache, StoreError, TerrainStore
 
@@ -75,12 +77,54 @@ def _hillshade(request: Request, store: TerrainStore, terrain_id: str) -> tuple[
     return png, {"terrain": record.id, **meta, "png_url": f"/terrains/{record.id}/hillshade.png"}, etag
 
 
+def _no_such_terrain(terrain_id: str) -> HTMLResponse:
+    """The page's 404 for ``?terrain=`` naming no terrain: a short HTML message (no script, no style)."""
+    shown = html.escape(terrain_id if len(terrain_id) <= 80 else terrain_id[:77] + "...")
+    text = f"""<!doctype html>
+<html lang="en">
+<head>
+<meta charset="utf-8">
+<meta name="viewport" content="width=device-width, initial-scale=1">
+<title>hexcot: no terrain {shown}</title>
+</head>
+<body>
+<h1>No terrain &lsquo;{shown}&rsquo;</h1>
+<p id="message" data-code="not_found">There is no terrain with the id &lsquo;{shown}&rsquo; (given as
+<code>?terrain=</code>): it may have been deleted, or the link is mistyped.</p>
+<p><a href="/">Open the page on the first terrain</a>, or see the list at <a href="/terrains">/terrains</a>.</p>
+</body>
+</html>
+"""
+    return HTMLResponse(text, status_code=404, headers={"Cache-Control": "no-cache"})
+
+
 @router.get("/", include_in_schema=False)
-def page() -> FileResponse:
-    """The web page (static HTML; its script and style sheet are under /static)."""
+def page(request: Request, store: StoreDep, terrain: str | None = None) -> Response:
+    """The web page (static HTML; its script and style sheet are under /static).
+
+    ``?terrain=ID`` opens it on that terrain; one that names no terrain is answered with a 404 page saying so
+    (the page would otherwise open silently on the first terrain). The id is checked only when the request may
+    read terrains (no token file, or a read token sent): a browser's navigation carries no token, and the page
+    must not tell an anonymous client which ids exist, so with a token file the page is served unchecked.
+    """
+    if terrain is not None:
+        try:
+            may_read = request.app.state.access.refusal(principal(request), "read") is None
+        except ApiError:  # a malformed Authorization header: not a reader
+            may_read = False
+        if may_read and not _exists(store, terrain):
+            return _no_such_terrain(terrain)
     return FileResponse(
         STATIC_DIR / "index.html", media_type="text/html; charset=utf-8", headers={"Cache-Control": "no-cache"}
     )
+
+
+def _exists(store: TerrainStore, terrain_id: str) -> bool:
+    try:
+        store.record(terrain_id)
+    except StoreError:
+        return False
+    return True
 
 
 @router.get(

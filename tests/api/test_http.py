@@ -1,5 +1,5 @@
 """HTTP semantics (api/protocol.py and the routes): HEAD on every GET route, 415 for a body of the wrong type, blank
-names refused."""
+names refused, and the page's answer for an unknown ``?terrain=``."""
 
 from __future__ import annotations
 
@@ -14,7 +14,10 @@ with warnings.catch_warnings():  # starlette's TestClient warns about its httpx 
     warnings.simplefilter("ignore")
     from fastapi.testclient import TestClient
 
+from hexcot.api import security
 from hexcot.api.app import create_app
+from hexcot.api.auth import new_token
+from hexcot.api.routes.web import STATIC_DIR
 from hexcot.api.settings import Settings
 
 
@@ -200,3 +203,30 @@ def test_a_blank_robot_name_is_refused(client, name):
     assert r.status_code == 422, r.text
     err = r.json()["error"]
     assert err["field"] == "name" and err["message"].startswith("'name' must be 1-64 characters")
+
+
+# --------------------------------------------------------------------------------------------------------------
+# The page's ?terrain=
+
+
+def test_the_page_on_an_unknown_terrain_says_so(client):
+    r = client.get("/?terrain=does-not-exist")
+    assert r.status_code == 404
+    assert r.headers["content-type"].startswith("text/html")
+    assert "No terrain &lsquo;does-not-exist&rsquo;" in r.text and 'href="/"' in r.text
+    assert "<script" not in r.text and "style=" not in r.text  # nothing the CSP would block
+    assert r.headers["content-security-policy"] == security.CSP
+    r = client.get("/?terrain=%3Cb%3E")  # escaped, not markup
+    assert r.status_code == 404 and "&lt;b&gt;" in r.text and "<b>" not in r.text
+    for url in ("/?terrain=cone_hill", "/"):
+        r = client.get(url)
+        assert r.status_code == 200 and r.text == (STATIC_DIR / "index.html").read_text(encoding="utf-8")
+
+
+def test_with_a_token_file_the_page_does_not_tell_which_terrains_exist(tmp_path):
+    token, line = new_token("read")
+    tokens = tmp_path / "tokens"
+    tokens.write_text(line + "\n")
+    c = _client(create_app(Settings(data_dir=tmp_path / "data", token_file=tokens)))
+    assert c.get("/?terrain=does-not-exist").status_code == 200  # an anonymous navigation: unchecked
+    assert c.get("/?terrain=does-not-exist", headers={"authorization": f"Bearer {token}"}).status_code == 404
