@@ -32,7 +32,6 @@ import os
 import re
 import secrets
 import shutil
-import tempfile
 import threading
 import time
 from collections import OrderedDict
@@ -55,6 +54,7 @@ from hexcot.planner import (
     save_terrain,
 )
 
+from . import staging
 from .errors import StoreError, TerrainCorrupt, TerrainNotFound, TerrainProtected, UploadError
 
 try:
@@ -108,7 +108,11 @@ UPLOAD_REQUIRED = {suffix: required for suffix, fmt in sorted(FORMATS.items()) i
 """The form fields an upload in a format must give (.png: 'cell_size' and 'z_scale'; .npy: 'cell_size')."""
 
 STALE_TEMP_SECONDS = 3600.0
-"""Temporary files older than this (left by a crash) are removed when a store opens its folder."""
+"""Hidden files that are not an upload's (:mod:`hexcot.api.staging`: those go as soon as their upload's lock is
+free) are removed this much after their last change, when a store opens its folder and at each upload [s]."""
+ORPHAN_GRACE_SECONDS = 60.0
+"""A terrain's .npz without its sidecar (an upload or delete killed between the two files) is removed, under the
+commit lock, once this old [s]."""
 
 COMMIT_LOCK = ".terrains.lock"
 """The lock file (in ``data_dir``, beside ``terrains/``; empty) whose ``flock`` makes an upload's check and commit,
@@ -342,7 +346,7 @@ class TerrainStore:
         self.bundled_dir = Path(bundled_dir)
         self._bundled = LruCache(len(BUNDLED))
         self._uploaded = LruCache(keep_loaded)
-        self._remove_stale_temporaries()
+        self._remove_stale_temporaries(orphans=True)  # at start-up: a crashed upload's files go now
 
     @contextlib.contextmanager
     def _exclusive(self) -> Iterator[None]:
@@ -613,16 +617,15 @@ class TerrainStore:
                 f"unsupported terrain file type {shown!r} of {filename!r}; supported: {', '.join(UPLOAD_SUFFIXES)}",
                 "file",
             )
-        self._remove_stale_temporaries()  # a crashed upload's leftovers go within the hour, not at a restart
+        self._remove_stale_temporaries()  # a crashed upload's files never count against the cap
         cap = self.max_storage_bytes
         used = self.usage_bytes() if cap is not None else 0
         if cap is not None and used >= cap:
             raise self._full(1, used)
-        fd, tmp_name = tempfile.mkstemp(prefix=".upload-", suffix=suffix, dir=self.dir)
-        tmp = Path(tmp_name)
-        try:
+        with staging.Staging(self.dir) as stage:  # its lock held until its files are gone
+            tmp = stage.path(suffix.lstrip("."))
             size = 0
-            with os.fdopen(fd, "wb") as out:
+            with open(tmp, "wb") as out:
                 while chunk := fileobj.read(_CHUNK):
                     size += len(chunk)
                     if size > max_bytes:
@@ -650,22 +653,24 @@ class TerrainStore:
                 ) from None
             if check is not None:
                 check(terrain)
-            return self._save(terrain, filename, size, staged=tmp, owner=owner)
-        finally:
-            try:
-                tmp.unlink()
-            except FileNotFoundError:
-                pass
+            return self._save(terrain, filename, size, staged=tmp, owner=owner, stage=stage)
 
     def _save(
-        self, terrain: Terrain, filename: str, size: int, staged: Path | None = None, owner: str | None = None
+        self,
+        terrain: Terrain,
+        filename: str,
+        size: int,
+        staged: Path | None = None,
+        owner: str | None = None,
+        stage: staging.Staging | None = None,
     ) -> TerrainRecord:
         tid = self._new_id(terrain.name or Path(filename).stem)
         npz = self.dir / f"{tid}.npz"
         sidecar = self.dir / f"{tid}.json"
+        out = stage.path("out.npz") if stage is not None else npz  # written under the upload's name and lock
         try:
-            save_terrain(terrain, npz)
-            _fsync(npz)  # the .npz is on disk before the sidecar that makes it a terrain
+            save_terrain(terrain, out)
+            _fsync(out)  # the .npz is on disk before the sidecar that makes it a terrain
             data = {
                 "format": _SIDECAR_VERSION,
                 "id": tid,
@@ -673,7 +678,7 @@ class TerrainStore:
                 "source_filename": filename,
                 "size_bytes": size,
                 "uploaded_utc": _dt.datetime.now(_dt.UTC).isoformat(timespec="milliseconds"),
-                "sha256": _sha256(npz),
+                "sha256": _sha256(out),
                 "owner": owner,
                 "info": terrain_summary(terrain),
             }
@@ -683,9 +688,11 @@ class TerrainStore:
                     used = self.usage_bytes(exclude=(staged,) if staged is not None else ())
                     sidecar_bytes = len(json.dumps(data, indent=2, sort_keys=True)) + 1
                     if used + sidecar_bytes > self.max_storage_bytes:
-                        new = npz.stat().st_size + sidecar_bytes
-                        npz.unlink()  # before the next commit counts it
+                        new = out.stat().st_size + sidecar_bytes
+                        out.unlink()  # before the next commit counts it
                         raise self._full(new, used + sidecar_bytes - new)
+                if out != npz:
+                    os.replace(out, npz)  # the .npz takes its name and gets its sidecar under the commit lock
                 _write_json_atomic(sidecar, data)
             _fsync(self.dir, directory=True)
         except BaseException:
@@ -704,14 +711,29 @@ class TerrainStore:
             message = message.replace(text, filename)
         return message.replace(str(self.dir), "<data>")
 
-    def _remove_stale_temporaries(self) -> None:
+    def _remove_stale_temporaries(self, *, orphans: bool = False) -> None:
+        """Remove crashed uploads' files (:func:`staging.sweep`: those whose lock no live process holds), other
+        hidden files older than :data:`STALE_TEMP_SECONDS` and, with ``orphans``, under the commit lock, the .npz
+        files without a sidecar older than :data:`ORPHAN_GRACE_SECONDS`."""
+        staging.sweep(self.dir)
         now = time.time()
         for path in self.dir.glob(".*"):
             try:
-                if path.is_file() and now - path.stat().st_mtime > STALE_TEMP_SECONDS:
-                    path.unlink()
+                if staging.TOKEN.match(path.name) is None and path.is_file():
+                    if now - path.stat().st_mtime > STALE_TEMP_SECONDS:
+                        path.unlink()
             except OSError:
                 pass
+        if not orphans:
+            return
+        with self._exclusive():  # a commit renames the .npz and writes its sidecar under this lock
+            for path in self.dir.glob("*.npz"):
+                try:
+                    if not path.with_suffix(".json").exists() and now - path.stat().st_mtime > ORPHAN_GRACE_SECONDS:
+                        log.warning("removing %s: a stored terrain's file without its sidecar", path)
+                        path.unlink()
+                except OSError:
+                    pass
 
 
 def surface_ranges_ok(terrain: Terrain, mu_range, ks_range) -> str | None:

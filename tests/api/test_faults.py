@@ -625,7 +625,7 @@ def test_cors_is_off_unless_configured(tmp_path):
     assert r.status_code == 200 and "POST" in r.headers["access-control-allow-methods"]
     r = on.get("/health", headers=origin)  # an origin not in the list gets nothing
     assert "access-control-allow-origin" not in r.headers
-    r = on.post("/route", headers={"Origin": "https://app.example"}, content=b"x" * 10)
+    r = on.post("/route", headers={"Origin": "https://app.example", "Content-Type": "application/json"}, content=b"x")
     assert r.status_code == 422 and r.headers["access-control-allow-origin"] == "https://app.example"
 
 
