@@ -4,15 +4,24 @@ settles cells, measured once per process.
 Why cells and not a clock: the search is a compiled loop (``hexcot.planner._search``) that cannot be interrupted
 from outside, but it stops by itself after ``max_settled`` cells and frees its thread. Its cost is close to linear
 in the cells it settles, so a cell budget derived from a measured rate bounds its time; the request then ends with
-422 ``over_limit`` and the worker is free again. The calibration runs on a 256^2 grid at connectivity 32 (the
-slowest) and is halved (:data:`SAFETY`) for larger grids and a busy machine, so the budget errs on the side of
-refusing early. The measured rates and refusal times are in docs/hardening.md ("Limits").
+422 ``over_limit`` and the worker is free again.
+
+Why the rate does not depend on start-up noise (:func:`robust_rate`): noise on a shared machine (other processes,
+the sibling workers that start at the same moment and calibrate too) only ever slows a run down, and mostly by
+taking the CPU away from it. So each of :data:`CALIBRATION_RUNS` searches of a 256^2 grid at connectivity 32 (the
+slowest) is timed by the thread's own CPU clock, which does not advance while the thread waits for a core, and the
+fastest run is the estimate; it is halved (:data:`SAFETY`) for larger grids and cache contention, so the budget
+errs on the side of refusing early. (Before: the best of three runs timed by the wall clock, which over 10 starts
+of two workers at once on this machine ranged over 4x; numbers in docs/hardening.md, "Limits".) What the rate
+means, then: the budget bounds a request's search CPU time; on a machine busy with other work its wall time is
+longer, by the share of a core the search gets.
 """
 
 from __future__ import annotations
 
 import threading
 import time
+from collections.abc import Callable
 
 import numpy as np
 
@@ -23,6 +32,8 @@ from .errors import ApiError, from_planner
 CALIBRATION_SIDE = 256
 """Rows (and columns) of the calibration grid."""
 CALIBRATION_CONNECTIVITY = 32
+CALIBRATION_RUNS = 7
+"""Searches of the calibration grid timed (each ~15-40 ms here); the fastest counts."""
 SAFETY = 0.5
 """The measured rate is multiplied by this: larger grids settle slower (cache misses, a deeper heap)."""
 
@@ -30,11 +41,35 @@ _rate: float | None = None
 _lock = threading.Lock()
 
 
+def robust_rate(
+    run: Callable[[], int], *, runs: int = CALIBRATION_RUNS, clock: Callable[[], float] = time.thread_time
+) -> float:
+    """The cells per second of the fastest of ``runs`` calls of ``run`` (each returns the cells it settled) [1/s],
+    timed by ``clock`` (default the thread's CPU time: waiting for a core does not count).
+
+    Noise only slows a run, so the fastest is the closest to the machine's speed; the first run, which may load
+    compiled code, is timed like the others and loses to them.
+
+    >>> ticks = iter([0.0, 2.0, 2.0, 3.0, 3.0, 5.5])  # three runs of 100 cells: 2 s, 1 s, 2.5 s
+    >>> robust_rate(lambda: 100, runs=3, clock=lambda: next(ticks))
+    100.0
+    """
+    if runs < 1:
+        raise ValueError(f"'runs' must be >= 1: {runs!r}")
+    best = 0.0
+    for _ in range(runs):
+        t0 = clock()
+        settled = max(run(), 1)
+        best = max(best, settled / max(clock() - t0, 1e-6))
+    return best
+
+
 def measured_settle_rate(table=None) -> float:
     """Cells per second a search settles on this machine [1/s], conservatively (see the module docstring).
 
-    Measured once per process and then remembered: preparing a 256 x 256 grid and searching it fully, best of
-    three, ~0.5 s here, most of it loading the compiled search (which the first query would pay anyway).
+    Measured once per process and then remembered: preparing a 256 x 256 grid and searching it fully
+    :data:`CALIBRATION_RUNS` times (:func:`robust_rate`), times :data:`SAFETY`; ~0.5 s here, most of it loading
+    the compiled search (which the first query would pay anyway).
     """
     global _rate
     with _lock:
@@ -43,14 +78,7 @@ def measured_settle_rate(table=None) -> float:
             side = CALIBRATION_SIDE
             heights = np.cumsum(rng.normal(0.0, 2e-4, (side, side)), axis=0)  # gentle, everywhere passable
             graph = prepare(Terrain(heights, 0.05), connectivity=CALIBRATION_CONNECTIVITY, table=table)
-            best = float("inf")
-            settled = 1
-            for _ in range(3):
-                t0 = time.perf_counter()
-                result = graph.search(0, stop_at_target=False)
-                best = min(best, time.perf_counter() - t0)
-                settled = max(result.settled, 1)
-            _rate = SAFETY * settled / max(best, 1e-6)
+            _rate = SAFETY * robust_rate(lambda: graph.search(0, stop_at_target=False).settled)
         return _rate
 
 

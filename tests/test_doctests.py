@@ -11,6 +11,7 @@ MODULES = [
     "hexcot.planner",
     "hexcot.planner.route",
     "hexcot.planner.io.registry",
+    "hexcot.api.budget",
 ]
 
 
