@@ -183,7 +183,9 @@ def refine_openapi(schema: dict, table: CotTable) -> dict:
       with 422 naming the field; ``robot`` is a free id, as the catalogue changes while the service runs);
     * an upload's optional form fields are absent rather than null: a multipart form has no null, so a client
       that sent the text ``null`` (as a generator reading ``anyOf [number, null]`` does) was told it is not a
-      number; and the form takes no other fields (``additionalProperties: false``), as the route enforces.
+      number; and the form takes no other fields (``additionalProperties: false``), as the route enforces;
+    * an upload's ``name`` and ``crs`` are not blank (``allOf: [{pattern: "\\S"}]`` beside their own pattern,
+      :func:`hexcot.api.routes.terrains.no_blank_text`).
     """
     ranges = {"mu": (float(table.mus[0]), float(table.mus[-1])), "ks": (float(table.kss[0]), float(table.kss[-1]))}
     ranges["k_s"] = ranges["ks"]
@@ -205,6 +207,9 @@ def refine_openapi(schema: dict, table: CotTable) -> dict:
             if len(branches) == 1 and key not in model.get("required", ()):
                 prop.pop("anyOf")
                 prop.update(branches[0])
+        for key in terrains.BLANK_REFUSED:
+            if key in model["properties"]:
+                model["properties"][key]["allOf"] = [{"pattern": r"\S"}]
     return schema
 
 

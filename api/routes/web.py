@@ -107,7 +107,7 @@ def page(request: Request, store: StoreDep, terrain: str | None = None) -> Respo
     read terrains (no token file, or a read token sent): a browser's navigation carries no token, and the page
     must not tell an anonymous client which ids exist, so with a token file the page is served unchecked.
     """
-    if terrain is not None:
+    if terrain:  # an empty one is left out, as the page's script takes it
         try:
             may_read = request.app.state.access.refusal(principal(request), "read") is None
         except ApiError:  # a malformed Authorization header: not a reader

@@ -197,6 +197,13 @@ def test_a_terrain_name_is_stripped(client):
     assert r.status_code == 201 and r.json()["name"] == "flat"  # left out: the file name's stem
 
 
+def test_the_schema_says_an_upload_name_is_not_blank(client):
+    schemas = client.get("/openapi.json").json()["components"]["schemas"]
+    form = next(v for k, v in schemas.items() if k.startswith("Body_upload_terrain"))
+    for key in ("name", "crs"):
+        assert form["properties"][key]["allOf"] == [{"pattern": "\\S"}], key
+
+
 @pytest.mark.parametrize("name", ["", "   ", " scout"])
 def test_a_blank_robot_name_is_refused(client, name):
     r = client.post("/robots", json={"name": name, "params": {}})
@@ -218,7 +225,7 @@ def test_the_page_on_an_unknown_terrain_says_so(client):
     assert r.headers["content-security-policy"] == security.CSP
     r = client.get("/?terrain=%3Cb%3E")  # escaped, not markup
     assert r.status_code == 404 and "&lt;b&gt;" in r.text and "<b>" not in r.text
-    for url in ("/?terrain=cone_hill", "/"):
+    for url in ("/?terrain=cone_hill", "/", "/?terrain="):
         r = client.get(url)
         assert r.status_code == 200 and r.text == (STATIC_DIR / "index.html").read_text(encoding="utf-8")
 
