@@ -107,6 +107,9 @@ SEMANTIC = {
         ("name_taken", "name"),
         ("queue_full", None),
     },
+    # A robot whose table is still being built cannot be deleted yet (409, "delete it when it is done"): a robot the
+    # fuzzer added a moment before, on a busy machine.
+    "DELETE /robots/{robot_id}": {("robot_not_ready", None)},
     # A terrain file's content and which options its format takes (the suffix is in the part's file name)
     # are beyond a JSON schema.
     "POST /terrains": {
