@@ -91,7 +91,7 @@ def _no_such_terrain(terrain_id: str) -> HTMLResponse:
 <h1>No terrain &lsquo;{shown}&rsquo;</h1>
 <p id="message" data-code="not_found">There is no terrain with the id &lsquo;{shown}&rsquo; (given as
 <code>?terrain=</code>): it may have been deleted, or the link is mistyped.</p>
-<p><a href="/">Open the page on the first terrain</a>, or see the list at <a href="/terrains">/terrains</a>.</p>
+<p><a href="/">Open the page</a> (on its default terrain), or see the list at <a href="/terrains">/terrains</a>.</p>
 </body>
 </html>
 """
