@@ -24,7 +24,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from hexcot.costmodel.catalog import RobotCatalog
 from hexcot.costmodel.table import CotTable
 
-from . import security
+from . import protocol, security
 from .access import limiters_of, policy_of, require
 from .budget import measured_settle_rate
 from .errors import ERRORS, ApiError, responses, validation_error
@@ -115,6 +115,8 @@ def _allowed_methods(request: Request) -> str:
         scope = {**request.scope, "method": method}
         if any(route.matches(scope)[0] == Match.FULL for route in request.app.router.routes):
             methods.append(method)
+    if "GET" in methods and "HEAD" not in methods:  # protocol.HeadAsGet answers HEAD wherever GET
+        methods.insert(methods.index("GET") + 1, "HEAD")
     return ", ".join(methods)
 
 
@@ -136,10 +138,11 @@ def _install_error_handlers(app: FastAPI) -> None:
                 422, "invalid_input", "the request body could not be parsed (malformed JSON or multipart form)"
             )
         code = ERRORS.get(status, ("http_error",))[0].split(" ")[0]
+        method = protocol.sent_method(request)
         if status == 404:
-            message = f"no such endpoint: {request.method} {request.url.path[:200]}"
+            message = f"no such endpoint: {method} {request.url.path[:200]}"
         elif status == 405:
-            message = f"{request.method} is not allowed on {request.url.path[:200]}"
+            message = f"{method} is not allowed on {request.url.path[:200]}"
             allowed = _allowed_methods(request)
             if allowed:  # every route on this path, not only the first one Starlette tried (RFC 9110 15.5.6)
                 return JSONResponse(
@@ -180,7 +183,9 @@ def refine_openapi(schema: dict, table: CotTable) -> dict:
       with 422 naming the field; ``robot`` is a free id, as the catalogue changes while the service runs);
     * an upload's optional form fields are absent rather than null: a multipart form has no null, so a client
       that sent the text ``null`` (as a generator reading ``anyOf [number, null]`` does) was told it is not a
-      number; and the form takes no other fields (``additionalProperties: false``), as the route enforces.
+      number; and the form takes no other fields (``additionalProperties: false``), as the route enforces;
+    * an upload's ``name`` and ``crs`` are not blank (``allOf: [{pattern: "\\S"}]`` beside their own pattern,
+      :func:`hexcot.api.routes.terrains.no_blank_text`).
     """
     ranges = {"mu": (float(table.mus[0]), float(table.mus[-1])), "ks": (float(table.kss[0]), float(table.kss[-1]))}
     ranges["k_s"] = ranges["ks"]
@@ -202,6 +207,9 @@ def refine_openapi(schema: dict, table: CotTable) -> dict:
             if len(branches) == 1 and key not in model.get("required", ()):
                 prop.pop("anyOf")
                 prop.update(branches[0])
+        for key in terrains.BLANK_REFUSED:
+            if key in model["properties"]:
+                model["properties"][key]["allOf"] = [{"pattern": r"\S"}]
     return schema
 
 
@@ -288,4 +296,5 @@ def create_app(settings: Settings | None = None, *, executor=None) -> FastAPI:
     app.include_router(web.router)
     app.mount("/static", StaticFiles(directory=web.STATIC_DIR), name="static")
     security.install(app)
+    protocol.install(app)  # outermost: HEAD wherever GET
     return app

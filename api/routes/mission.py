@@ -14,6 +14,7 @@ from ..budget import RequestBudget
 from ..deps import GraphsDep, QuerySlotsDep, RobotsDep, SettingsDep, SettleRateDep, StoreDep
 from ..errors import ApiError, from_planner, responses
 from ..graphs import get_graph
+from ..protocol import json_body
 from ..schemas import MissionOut, MissionRequest
 from .plan import _terrain, resolve_point, resolve_robot, resolve_surface
 
@@ -23,8 +24,8 @@ router = APIRouter(tags=["plan"])
 @router.post(
     "/mission",
     response_model=MissionOut,
-    responses=responses(401, 403, 404, 409, 410, 413, 422, 429, 500),
-    dependencies=[Depends(rate_limit("queries"))],
+    responses=responses(401, 403, 404, 409, 410, 413, 415, 422, 429, 500),
+    dependencies=[Depends(json_body), Depends(rate_limit("queries"))],
 )
 def mission(
     body: MissionRequest,

@@ -119,6 +119,10 @@ SEMANTIC = {
         ("invalid_input", None),
         ("invalid_input", "priorities"),  # one per waypoint: a rule between two fields
         ("invalid_input", "end"),  # not with return_to_start
+        # a {lon, lat} point on a terrain without a CRS
+        ("invalid_input", "start.lon"),
+        ("invalid_input", "end.lon"),
+        ("invalid_input", "waypoints[].lon"),
         ("over_limit", None),
         ("invalid_input", "surface.layers"),
     },
