@@ -14,14 +14,26 @@ reweighting stays exact); the cross grade from the terrain's gradient (Horn's, :
 averaged over the cells the edge crosses, which the search computes per move from each cell's gradient
 (:func:`hexcot.planner.graph.cross_grades` gives the same number).
 
-The search does not call the function per edge: for each surface in play it samples the function once with
-run = 1 m, on grades (rise / run) and, for an anisotropic cost, cross grades, and interpolates those curves
-(bilinearly) in compiled code. That assumes a cost proportional to length at a fixed plane (as the table's is)
-and continuous in the grades.
+How the search prices edges:
 
-- A cost that ignores the cross-slope: grades every 1e-4. Away from the table's kinks (its nodes every 0.02 rad,
-  the critical slope) the curves reproduce it to ~1e-9 relative; within one step of a kink the interpolation
-  cuts its corner. A custom function with a jump between two samples is smoothed over that step.
+- **A custom function** (anything but :class:`TableEdgeCost`) is called on every edge, exactly: once per graph,
+  vectorised over all the edges of a move (:mod:`hexcot.planner.edges`), into the edge tables the compiled
+  search reads. An edge on one surface costs ``f(run, rise, mu, k_s)`` itself; one across several surfaces the
+  sum of its parts, ``f(s run, s rise, mu_c, k_s_c)`` for each surface c with share s of its length. No
+  assumption on the function's shape: a jump (GRASS r.walk's at grade -0.2125) or a kink is priced as the
+  function says (tests/planner/test_edges.py: the whole cost surface equals a scipy Dijkstra on the exact
+  per-edge costs to 1e-9). Grades beyond ``max_grade`` (the function's attribute, default tan(1.2)) are no edge.
+  The function is also sampled on a grade grid as below, but only for level-ground figures (``flat_range_m``,
+  f at grade 0, a sample) and the old curves' checks; memory: 2 x 8 bytes per move and cell for the costs, 8
+  more per direction searched.
+- **The table's cost** is not called per edge: for each surface in play it is sampled once with run = 1 m, on
+  grades (rise / run) and cross grades, and those curves are interpolated (bilinearly) in compiled code. That is
+  exact only at the samples: it assumes a cost proportional to length at a fixed plane (the table's is) and
+  linear between samples (the table's is not quite: it bends between its nodes), with these errors:
+- Sampled costs that ignore the cross-slope: grades every 1e-4. Away from the table's kinks (its nodes every
+  0.02 rad, the critical slope) the curves reproduce it to ~1e-9 relative; within one step of a kink the
+  interpolation cuts its corner; a jump between two samples would be smoothed over that step (which is why
+  custom functions are not sampled).
 - The table's anisotropic cost: 5e-4 along x 0.01 across (~190k samples per surface; only the ~40 % within
   :meth:`TableEdgeCost.max_incline` are evaluated, the rest cannot be walked: ~0.02 s). On the fall line
   ~3e-8 relative away from the kinks; across the slope, where walking costs under three times level ground,

@@ -21,6 +21,7 @@ from hexcot.costmodel.table import CotTable
 from . import _search
 from .battery import Battery
 from .costs import CostCurves, EdgeCost, TableEdgeCost, check_objective, sample_curves, surface_classes
+from .edges import ExactCosts
 from .errors import ImpassableError, NoRouteError, PlannerError
 from .neighbours import DEFAULT_CONNECTIVITY, NeighbourTable, check_connectivity, neighbour_table
 from .terrain import Cell, Terrain
@@ -83,8 +84,10 @@ class GridGraph:
     # which the search takes the cross-slope under each move; a placeholder when the costs do not depend on it
     padded: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 1, 1)))
     # the search weights with inf as BIG and one more row (and column), made once per graph (_search._padded)
+    exact: ExactCosts | None = field(repr=False, compare=False, default=None)
+    # a custom edge cost's exact per-edge costs (planner.edges); the search then reads edge tables made from them
     tables: dict = field(default_factory=dict, init=False, repr=False, compare=False)
-    # {reverse: every move's search weight (_search.edge_table)} once tabulate() has made it
+    # {reverse: every move's search weight (_search.edge_table, or from `exact`)} once made
 
     @property
     def shape(self):
@@ -95,10 +98,15 @@ class GridGraph:
         it: later searches read it instead of computing each weight, ~1.6x faster for the same bits. For graphs
         that are searched many times (the service's cache); 8 bytes per move and direction, so only when that
         fits in ``max_bytes``. Returns whether the tables are there."""
+        directions = (False, True) if reverse is None else (reverse,)
+        if self.exact is not None:  # a custom cost's search always reads its exact edge tables
+            for rev in directions:
+                self._exact_table(rev)
+            return True
         n_edges = self.terrain.heights.size * self.nbr.offsets.shape[0]
         if n_edges * 8 > max_bytes:
             return False
-        for rev in (False, True) if reverse is None else (reverse,):
+        for rev in directions:
             if rev not in self.tables:
                 nb = self.nbr
                 self.tables[rev] = _search.edge_table(
@@ -120,6 +128,15 @@ class GridGraph:
                     self.padded,
                 )
         return True
+
+    def _exact_table(self, reverse: bool) -> np.ndarray:
+        """The search weights of a custom cost's exact edge costs in one direction (made once, kept)."""
+        if reverse not in self.tables:
+            assert self.exact is not None
+            self.tables[reverse], _ = _exact_weights(
+                self.exact, self.objective, self.time_cost_w, self.potential, reverse, self.robot
+            )
+        return self.tables[reverse]
 
     def search(
         self,
@@ -145,6 +162,8 @@ class GridGraph:
             bound = max_cost + self.potential * max(drop, 0.0)
         # Without energy-recovering edges true costs only grow along a path: prune on the true budget too.
         true_max = max_cost if self.nonnegative else math.inf
+        if self.exact is not None:
+            self._exact_table(bool(reverse))
         dist, pred, settled, status = _search.grid_search(
             z,
             self.classes,
@@ -206,6 +225,9 @@ class GridGraph:
         index = {(int(a), int(b)): k for k, (a, b) in enumerate(nb.offsets)}
         steps = np.diff(cells, axis=0)
         moves = np.array([index[(int(a), int(b))] for a, b in steps], dtype=np.int64)
+        if self.exact is not None:
+            e, t = self.exact.of(nodes[:-1], moves)
+            return e, t, nb.run[moves].astype(float)
         c = self.curves
         e, t = _search.path_weights(
             self.terrain.heights.ravel(), self.classes, W, nodes, moves, nb.run, nb.cells, nb.share, nb.n_cells,
@@ -247,6 +269,7 @@ class GridGraph:
             self.clear,
             self.edge_cost,
             self.grad,
+            self.exact,
         )
 
     def route(
@@ -339,9 +362,16 @@ def prepare(
     curves = _sample(edge_cost, surfaces, max_grade, regen)
     nbr = neighbour_table(connectivity, terrain.dx, terrain.dy)
     grad = cell_gradients(terrain) if curves.anisotropic else np.zeros((1, 2))
+    exact = None
+    if not isinstance(edge_cost, TableEdgeCost):  # a custom cost is priced on every edge exactly (planner.edges)
+        n_cross = curves.energy.shape[2]
+        exact = ExactCosts(
+            edge_cost, terrain.heights, cls, tuple(surfaces), nbr, grad, curves.anisotropic, -curves.grade0,
+            (n_cross - 1) * curves.cross_step,
+        )  # fmt: skip
     return _assemble(
         terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w, _clear_cells(cls, nbr), edge_cost,
-        grad,
+        grad, exact,
     )  # fmt: skip
 
 
@@ -367,10 +397,15 @@ def cross_grades(graph: GridGraph, nodes: np.ndarray, moves: np.ndarray) -> np.n
         return np.zeros(nodes.shape)
     W = graph.shape[1]
     nb = graph.nbr
+    return cross_grades_of(graph.grad, nb, W, nodes, moves)
+
+
+def cross_grades_of(grad: np.ndarray, nb: NeighbourTable, W: int, nodes: np.ndarray, moves: np.ndarray) -> np.ndarray:
+    """:func:`cross_grades` from the per-cell gradient rows ``grad`` (:func:`cell_gradients`) of a grid W wide."""
     cells = nb.cells[moves]  # (n, M, 2)
     idx = (nodes // W)[:, None] + cells[:, :, 0], (nodes % W)[:, None] + cells[:, :, 1]
     idx = idx[0] * W + idx[1]
-    g = graph.grad[idx]  # padded entries are the start cell itself, with zero weight
+    g = grad[idx]  # padded entries are the start cell itself, with zero weight
     return np.einsum("nmi,nmi->n", nb.cross_weights[moves], g)
 
 
@@ -386,24 +421,36 @@ def _assemble(
     clear: np.ndarray,
     edge_cost,
     grad: np.ndarray,
+    exact: ExactCosts | None = None,
 ) -> GridGraph:
-    """The GridGraph of sampled costs for one objective: search weights, potential and the A* rate."""
+    """The GridGraph for one objective: search weights, potential and the A* rate, from the sampled curves, or
+    from the exact per-edge costs of a custom cost (``exact``), whose forward edge table it makes here."""
     weights = curves.weights(objective, time_cost_w)
     potential = robot.mass * G if objective in ("energy", "mix") else 0.0
-    # The kernel subtracts potential * rise per edge; per horizontal metre that is potential * grade, and with
-    # shares summing to 1 the reweighted cost of any edge is >= run * min over classes and grades of this:
-    grades = curves.grade0 + curves.step * np.arange(weights.shape[1])
-    reweighted = weights - potential * grades[None, :, None]
-    finite = np.isfinite(reweighted)
-    worst = float(reweighted[finite].min()) if finite.any() else 0.0
-    if worst < -1e-6 * max(potential, 1e-300):
-        raise PlannerError(
-            "'edge_cost' recovers more energy on a descent than the height released "
-            f"(weight {worst:.3g} J/m after removing m g dz); exact search needs cost >= m g dz"
-        )
-    h_rate = max(worst, 0.0)
-    nonnegative = bool(np.all(weights[np.isfinite(weights)] >= 0))
-    return GridGraph(
+    table = None
+    if exact is not None:
+        table, true = _exact_weights(exact, objective, time_cost_w, potential, False, robot)
+        run = np.tile(nbr.run.astype(float), terrain.heights.size)
+        finite = np.isfinite(table)
+        # every edge's reweighted weight is >= rate * its run, and runs add up to at least the straight line
+        h_rate = float((table[finite] / run[finite]).min()) if finite.any() else 0.0
+        nonnegative = bool(np.all(true[np.isfinite(true)] >= 0))
+    else:
+        # The kernel subtracts potential * rise per edge; per horizontal metre that is potential * grade, and with
+        # shares summing to 1 the reweighted cost of any edge is >= run * min over classes and grades of this:
+        grades = curves.grade0 + curves.step * np.arange(weights.shape[1])
+        reweighted = weights - potential * grades[None, :, None]
+        finite = np.isfinite(reweighted)
+        worst = float(reweighted[finite].min()) if finite.any() else 0.0
+        if worst < -1e-6 * max(potential, 1e-300):
+            c, i, j = np.unravel_index(np.argmin(np.where(finite, reweighted, np.inf)), reweighted.shape)
+            raise _below_gravity(
+                worst, float(grades[i]), float(j * curves.cross_step) if curves.anisotropic else None,
+                surfaces[c], robot,
+            )  # fmt: skip
+        h_rate = max(worst, 0.0)
+        nonnegative = bool(np.all(weights[np.isfinite(weights)] >= 0))
+    graph = GridGraph(
         terrain,
         robot,
         nbr,
@@ -420,7 +467,65 @@ def _assemble(
         edge_cost,
         grad,
         _search._padded(weights),
+        exact,
     )
+    if table is not None:
+        graph.tables[False] = table
+    return graph
+
+
+def _below_gravity(worst: float, grade: float, cross: float | None, surface, robot: RobotParams) -> PlannerError:
+    """The error for a cost below m g rise (the reweighted search weight ``worst`` < 0, per horizontal metre),
+    naming where: the along-path grade (a climb or a descent), the cross grade, the surface."""
+    where = f"grade {grade:+.4g}" + (f", cross grade {cross:.4g}" if cross else "")
+    where += f", surface mu {surface.mu:g}, k_s {surface.k_s:g} N/m"
+    if grade < 0:
+        what = f"recovers more energy on a descent ({where}) than the height it releases"
+    elif grade > 0:
+        what = (
+            f"costs less on a climb ({where}) than the work against gravity m g dz (robot mass "
+            f"{robot.mass:g} kg: was the cost made for this robot?)"
+        )
+    else:
+        what = f"is negative on level ground ({where})"
+    return PlannerError(
+        f"'edge_cost' {what}: {worst:.3g} J per horizontal metre after removing m g dz; exact search needs "
+        "energy >= m g dz on every edge"
+    )
+
+
+def _exact_weights(
+    exact: ExactCosts, objective: str, time_cost_w, potential: float, reverse: bool, robot: RobotParams
+) -> tuple[np.ndarray, np.ndarray]:
+    """(the search weight of every edge from the exact costs, reweighted by the potential and checked >= 0 up to
+    rounding, then clamped at 0 as the kernel does; the true cost of every edge for the objective)."""
+    energy, time = exact.costs(reverse)
+    if objective == "energy":
+        true = energy
+    elif objective == "time":
+        true = time
+    else:
+        both = np.isfinite(energy) & np.isfinite(time)
+        true = np.where(both, energy + time_cost_w * np.where(both, time, 0.0), np.inf)
+    if not potential:
+        return true, true
+    rise = exact.rise(reverse)
+    w = true - potential * rise
+    K = exact.nbr.offsets.shape[0]
+    run = np.tile(exact.nbr.run.astype(float), exact.heights.size)
+    finite = np.isfinite(w)
+    per_m = np.where(finite, w / run, np.inf)
+    worst = float(per_m.min()) if finite.any() else 0.0
+    if worst < -1e-6 * potential:
+        e = int(np.argmin(per_m))
+        u, k = divmod(e, K)
+        grade = float(rise[e] / run[e])
+        r, c = divmod(u, exact.heights.shape[1])
+        surface = exact.surfaces[int(exact.classes[r, c])]
+        raise _below_gravity(worst, grade, None, surface, robot)
+    w = np.maximum(w, 0.0)
+    w.setflags(write=False)
+    return w, true
 
 
 def _clear_cells(cls: np.ndarray, nbr: NeighbourTable) -> np.ndarray:
