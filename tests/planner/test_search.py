@@ -397,9 +397,9 @@ def test_custom_edge_cost_function_is_used():
     rng = np.random.default_rng(2)
     t = random_terrain(rng, holes=False)
     r = plan_route(t, Cell(0, 0), Cell(13, 13), edge_cost=distance_only)
-    # The function is sampled on a grade grid of step 1e-4 and interpolated linearly: error ~ step^2 / 8.
-    assert r.energy_j == pytest.approx(r.distance_m, rel=1e-8)
-    assert r.duration_s == pytest.approx(r.distance_m / 0.1, rel=1e-8)
+    # The function is called on every edge (planner.edges): the totals are its own numbers.
+    assert r.energy_j == pytest.approx(r.distance_m, rel=1e-12)
+    assert r.duration_s == pytest.approx(r.distance_m / 0.1, rel=1e-12)
 
 
 def test_surface_layers_are_costed_per_cell_and_steer_the_route():
