@@ -167,6 +167,8 @@ MIN_FRACTION = 1e-3
 infinite budget and 5e-324 Wh an infinite ``used_fraction`` (both a 500, a non-finite number where the answer's
 schema has a number); within these bounds every budget and ratio is finite."""
 MAX_TIME_COST_W = 1e6
+MAX_DURATION_S = 1e7
+"""The longest duration budget of a time range [s] (~116 days)."""
 """The price of time of objective "mix" is at most 1 MW, so energy + price * time stays finite."""
 
 
@@ -261,22 +263,64 @@ class RangeRequest(_Request):
                     "start": {"row": 60, "col": 5},
                     "battery": {"capacity_wh": 0.0001},
                     "round_trip": True,
-                }
-            ]
+                },
+                {"terrain": "cone_hill", "start": {"row": 60, "col": 5}, "objective": "time", "max_duration_s": 10},
+            ],
+            # a battery goes with objective "energy" (the default), max_duration_s with "time": one of the two
+            "anyOf": [
+                {
+                    "required": ["battery"],
+                    "properties": {"objective": {"const": "energy"}, "max_duration_s": {"type": "null"}},
+                },
+                {
+                    "required": ["objective", "max_duration_s"],
+                    "properties": {
+                        "objective": {"const": "time"},
+                        "max_duration_s": _NUMBER,
+                        "battery": {"type": "null"},
+                    },
+                },
+            ],
         },
     )
 
     terrain: StrictStr = _TERRAIN
     start: Point
-    battery: BatterySpec
-    round_trip: StrictBool = Field(False, description="out and back to the start on the one battery")
+    objective: Literal["energy", "time"] = Field(
+        "energy",
+        description="'energy': the cells a battery reaches by least energy; 'time': the cells reached within "
+        "max_duration_s by least time (an isochrone)",
+    )
+    battery: BatterySpec | None = Field(None, description="the budget of an energy range (required for it)")
+    max_duration_s: float | None = number(
+        None, gt=0, le=MAX_DURATION_S, description="the budget of a time range [s] (required for objective 'time')"
+    )
+    round_trip: StrictBool = Field(False, description="out and back to the start on the one budget")
     surface: SurfaceSpec | None = _SURFACE
     robot: StrictStr | None = _ROBOT
     connectivity: Connectivity = _CONNECTIVITY
     regen: StrictBool = _REGEN
-    raster: Literal["array", "png"] | None = Field(
-        None, description="also return the energy-to-reach raster: nested lists, or a base64 16-bit greyscale PNG"
+    raster: Literal["array", "png", "geotiff"] | None = Field(
+        None,
+        description="also return the range as a raster: nested lists, a base64 16-bit greyscale PNG, or a "
+        "base64 GeoTIFF (cost to reach, movement direction, reachable mask; the terrain's transform and CRS). "
+        "For the GeoTIFF file itself send 'Accept: image/tiff'",
     )
+
+    @model_validator(mode="after")
+    def _one_budget(self):
+        if self.objective == "energy":
+            if self.max_duration_s is not None:
+                raise ValueError("'max_duration_s' applies only to objective 'time'; an energy range takes 'battery'")
+            if self.battery is None:
+                raise ValueError("'battery' is required with objective 'energy' (or give objective 'time' and "
+                                 "'max_duration_s')")  # fmt: skip
+        else:
+            if self.max_duration_s is None:
+                raise ValueError("'max_duration_s' [s] is required with objective 'time'")
+            if self.battery is not None:
+                raise ValueError("'battery' applies only to objective 'energy'; a time range takes 'max_duration_s'")
+        return self
 
 
 _DEFAULT = RobotParams()
@@ -639,7 +683,8 @@ class FarthestOut(BaseModel):
     x: float
     y: float
     distance_m: float = Field(description="straight-line map distance from the start [m]")
-    energy_j: float = Field(description="least energy to get there [J]")
+    energy_j: float = Field(description="least energy to get there [J] (a time range: along the fastest path)")
+    duration_s: float | None = Field(None, description="time ranges: least time to get there [s]")
 
 
 class BatteryOut(BaseModel):
@@ -651,11 +696,20 @@ class BatteryOut(BaseModel):
 
 
 class RasterOut(BaseModel):
-    format: Literal["array", "png"]
+    format: Literal["array", "png", "geotiff"]
     shape: list[int] = Field(description="[rows, cols], row 0 at the north edge")
     energy_to_reach_j: list[list[float | None]] | None = Field(
-        None, description="array: least energy from the start to each cell [J]; null outside the range"
+        None,
+        description="array: least energy from the start to each cell [J] (a time range: the energy along the "
+        "fastest path); null outside the range",
     )
+    duration_to_reach_s: list[list[float | None]] | None = Field(
+        None, description="array, time ranges: least time from the start to each cell [s]; null outside the range"
+    )
+    geotiff_base64: str | None = Field(
+        None, description="geotiff: the GeoTIFF file (as with 'Accept: image/tiff'), base64; bands in 'bands'"
+    )
+    bands: list[str] | None = Field(None, description="geotiff: the bands' descriptions, in order")
     png_base64: str | None = Field(
         None,
         description="png: 16-bit greyscale PNG, base64; level 0 outside the "
@@ -669,17 +723,20 @@ class RangeOut(BaseModel):
     terrain: str
     robot: str | None = Field(description="the robot planned for (null: the default table's robot has no name)")
     start: StartOut
+    objective: Literal["energy", "time"]
     round_trip: bool
-    battery: BatteryOut
-    budget_j: float
-    budget_wh: float
+    battery: BatteryOut | None = Field(description="the battery of an energy range; null for a time range")
+    budget_j: float | None = Field(description="an energy range's budget [J]; null for a time range")
+    budget_wh: float | None
+    max_duration_s: float | None = Field(description="a time range's budget [s]; null for an energy range")
     area_m2: float = Field(description="planimetric (map) area of the reachable cells [m^2]")
     reachable_cells: int
     farthest: FarthestOut | None = Field(
         description="the reachable cell farthest from the start in a straight line; null when none is"
     )
     flat_range_m: float | None = Field(
-        description="what the budget buys on level ground on the start's surface [m]: budget / (COT(0) m g)"
+        description="what the budget buys on level ground on the start's surface [m]: budget / (COT(0) m g), or "
+        "max_duration_s x the level-ground speed"
     )
     surface: SurfaceUsed
     settled_cells: int

@@ -629,3 +629,53 @@ def horn(z, ok, dx, dy, out, fill):
                     den += wgt
                 out[r * W + c, axis] = num / den if den > 0.0 else 0.0
     return out
+
+
+@njit(cache=True, nogil=True)
+def tree_costs(z, cls, pred, mask, source, offsets, run, cells, share, ncell, curves, grade0, step, grad, cw, cstep,
+               reverse, tab):  # fmt: skip
+    """The true cost of another quantity (``curves``, e.g. the energy of a time search) along a search's tree of
+    best paths, (H*W,): for each ``mask`` cell the sum of that quantity over the moves of its path from ``source``
+    (``pred``, the search's move into each cell; its path to the source when ``reverse``), inf off the mask.
+    ``tab``: that quantity per edge (the layout of :func:`edge_table`, true costs) instead of the curves, when
+    its length is H*W*K (a custom cost's exact costs)."""
+    H, W = z.shape
+    N = H * W
+    K = offsets.shape[0]
+    zf = z.ravel()
+    out = np.full(N, np.nan)
+    out[source] = 0.0
+    tabbed = tab.shape[0] == N * K
+    stack = np.empty(N, dtype=np.int64)
+    for v0 in range(N):
+        if not mask[v0] or out[v0] == out[v0]:  # off the mask, or known (not NaN)
+            continue
+        top = 0
+        v = v0
+        while out[v] != out[v]:  # climb to a known cell
+            k = pred[v]
+            if k < 0:
+                break
+            stack[top] = v
+            top += 1
+            v = v - (offsets[k, 0] * W + offsets[k, 1])
+        base = out[v]
+        if base != base:  # not on the tree (no move into it): nothing to add up
+            base = np.inf
+        while top > 0:
+            top -= 1
+            w = stack[top]
+            k = pred[w]
+            u = w - (offsets[k, 0] * W + offsets[k, 1])
+            if tabbed:
+                c = tab[u * K + k]
+            else:
+                c = edge_weight(
+                    zf, cls, W, u, w, k, run, cells, share, ncell, curves, grade0, step, grad, cw, cstep, 0.0, reverse
+                )
+            base = base + c
+            out[w] = base
+    for v in range(N):
+        if not mask[v] or out[v] != out[v]:
+            out[v] = np.inf
+    return out

@@ -5,8 +5,14 @@ Coordinates. A terrain with a CRS has its map coordinates transformed to WGS84 l
 in that order), as RFC 7946 requires, rounded to :data:`LONLAT_DECIMALS` places. A terrain without one has no
 place on Earth: its map coordinates [m] (origin at the centre of the lower-left cell) are written as they are,
 rounded to :data:`METRE_DECIMALS` places, and the object gets a top-level ``"crs_note"`` member saying so
-(RFC 7946 section 4 allows such an agreement; generic GeoJSON viewers will misplace it). Heights [m] are the
-terrain's, written as the third coordinate of route vertices and points. Non-finite numbers become ``null``.
+(RFC 7946 section 4 allows such an agreement; generic GeoJSON viewers will misplace it). Non-finite numbers
+become ``null``.
+
+Heights. Positions are two-dimensional: RFC 7946 (section 4) defines a third coordinate as height above the WGS 84
+ellipsoid, and a DEM's heights are above its own vertical datum (usually a geoid: orthometric heights, tens of
+metres off the ellipsoid), which hexcot does not know (GDAL would label a 3-D file EPSG:4979 and place it wrong).
+The terrain's heights [m] are carried as properties instead: ``height_m`` (a list, one per vertex, for a route;
+one number for a point), with ``height_reference`` :data:`HEIGHT_REFERENCE`.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ __all__ = [
     "LONLAT_DECIMALS",
     "METRE_DECIMALS",
     "CRS_NOTE",
+    "HEIGHT_REFERENCE",
     "route_feature",
     "range_features",
     "mask_polygons",
@@ -43,6 +50,9 @@ METRE_DECIMALS = 4
 
 CRS_NOTE = "map coordinates in metres, origin at the lower-left cell centre; no CRS (not RFC 7946 lon/lat)"
 """The ``"crs_note"`` member added to output from a terrain without a CRS."""
+
+HEIGHT_REFERENCE = "the terrain's heights [m] above its own vertical datum (not the WGS 84 ellipsoid of RFC 7946)"
+"""The ``"height_reference"`` property next to ``height_m``."""
 
 _WGS84 = "EPSG:4326"
 
@@ -79,11 +89,10 @@ class _Coords:
         lon, lat = transform(self.crs, _WGS84, x.tolist(), y.tolist())
         return _rounded(lon, LONLAT_DECIMALS), _rounded(lat, LONLAT_DECIMALS)
 
-    def positions(self, x, y, z=None) -> list:
+    def positions(self, x, y) -> list:
+        """[first, second] positions (two-dimensional: heights go in the properties, see the module docstring)."""
         u, v = self.xy(x, y)
-        if z is None:
-            return [[a, b] for a, b in zip(u, v, strict=True)]
-        return [[a, b, c] for a, b, c in zip(u, v, _rounded(z, METRE_DECIMALS), strict=True)]
+        return [[a, b] for a, b in zip(u, v, strict=True)]
 
     def lonlat_of(self, x: float, y: float) -> dict:
         """``{"lon": .., "lat": ..}`` of one map point when converting, else ``{}``."""
@@ -120,7 +129,8 @@ def _check_crs(what: str, crs, terrain: Terrain) -> None:
 
 
 def route_feature(route: Route, terrain: Terrain, *, profile: bool = False) -> dict:
-    """A GeoJSON Feature of a route: a LineString with one position per route vertex, ``[x, y, z]``.
+    """A GeoJSON Feature of a route: a LineString with one position per route vertex, ``[lon, lat]`` (or map
+    ``[x, y]``), the heights in the ``height_m`` property.
 
     Parameters
     ----------
@@ -132,12 +142,13 @@ def route_feature(route: Route, terrain: Terrain, *, profile: bool = False) -> d
     Returns
     -------
     dict
-        ``{"type": "Feature", "geometry": {"type": "LineString", "coordinates": [[lon, lat, z], ...]},
+        ``{"type": "Feature", "geometry": {"type": "LineString", "coordinates": [[lon, lat], ...]},
         "properties": {...}}``: positions in lon/lat [deg] when the terrain has a CRS, else in map coordinates [m]
         with the top-level ``"crs_note"``. A one-vertex route (start == goal) is a Point. The properties are
         ``route.to_dict(profile=False)``: the totals (``energy_j``, ``distance_m``, ``duration_s``, ``mean_cot``,
         ...), ``objective``, ``connectivity``, ``vertices``, ``battery`` (None without one; its ``runs_out_at`` and
-        ``point_of_no_return`` get ``lon``/``lat`` too), plus ``source_crs``. NaN and inf become null.
+        ``point_of_no_return`` get ``lon``/``lat`` too), plus ``source_crs``, ``height_m`` (the terrain's height
+        at each vertex, rounded to 0.1 mm) and ``height_reference``. NaN and inf become null.
     """
     terrain = _check_terrain(terrain)
     if not isinstance(route, Route):
@@ -148,13 +159,15 @@ def route_feature(route: Route, terrain: Terrain, *, profile: bool = False) -> d
     if cells.size and (cells[:, 0].max() >= nrows or cells[:, 1].max() >= ncols):
         raise PlannerError(f"the route leaves the terrain's grid {terrain.shape}: pass the terrain it was planned on")
     coords = _Coords(terrain)
-    positions = coords.positions(route.xy[:, 0], route.xy[:, 1], route.z)
+    positions = coords.positions(route.xy[:, 0], route.xy[:, 1])
     if len(positions) == 1:
         geometry = {"type": "Point", "coordinates": positions[0]}
     else:
         geometry = {"type": "LineString", "coordinates": positions}
     props = route.to_dict(profile=profile)
     props["source_crs"] = terrain.crs
+    props["height_m"] = _rounded(route.z, METRE_DECIMALS)
+    props["height_reference"] = HEIGHT_REFERENCE
     battery = props.get("battery")
     if battery and coords.lonlat:
         for key in ("runs_out_at", "point_of_no_return"):
@@ -229,10 +242,13 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
         * ``role: "reachable_area"``: a Polygon (one connected piece) or MultiPolygon, outlining the reachable
           cells (:func:`mask_polygons`), with the range's summary as properties: ``area_m2`` (planimetric,
           ``rng.area_m2``), ``reachable_cells``, ``budget_j``, ``budget_wh``, ``round_trip``, ``flat_range_m``,
-          ``farthest_distance_m``, ``battery``, ``source_crs``;
-        * ``role: "start"``: a Point ``[x, y, z]`` with ``row``, ``col``, ``x_m``, ``y_m``;
+          ``farthest_distance_m``, ``battery``, ``source_crs``, ``objective`` and ``max_duration_s`` (a time range:
+          ``battery`` and the budgets in J are null);
+        * ``role: "start"``: a Point ``[x, y]`` with ``row``, ``col``, ``x_m``, ``y_m``, ``height_m``,
+          ``height_reference``;
         * ``role: "farthest"`` (when a cell is reachable): a Point, the reachable cell farthest in a straight line
-          from the start, with ``distance_m`` and ``energy_j`` (the least energy to get there).
+          from the start, with ``distance_m`` and ``energy_j`` (the least energy to get there; a time range adds
+          ``duration_s``, the least time, and ``energy_j`` is along that fastest path), ``height_m``.
 
         Positions are in lon/lat [deg] when the terrain has a CRS, else in map coordinates [m] with the
         top-level ``"crs_note"``. NaN and inf become null.
@@ -268,8 +284,10 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
             "role": "reachable_area",
             "area_m2": rng.area_m2,
             "reachable_cells": summary["reachable_cells"],
+            "objective": rng.objective,
             "budget_j": rng.budget_j,
             "budget_wh": summary["budget_wh"],
+            "max_duration_s": rng.max_duration_s,
             "round_trip": rng.round_trip,
             "flat_range_m": rng.flat_range_m,
             "farthest_distance_m": far["distance_m"] if far else None,
@@ -280,12 +298,15 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
     }
 
     def point(role: str, row: int, col: int, x: float, y: float, extra: dict) -> dict:
-        z = terrain.heights[row, col]
+        (z,) = _rounded([terrain.heights[row, col]], METRE_DECIMALS)
         return {
             "type": "Feature",
-            "geometry": {"type": "Point", "coordinates": coords.positions([x], [y], [z])[0]},
-            "properties": {"role": role, "row": row, "col": col, "x_m": x, "y_m": y, **extra},
-        }
+            "geometry": {"type": "Point", "coordinates": coords.positions([x], [y])[0]},
+            "properties": {
+                "role": role, "row": row, "col": col, "x_m": x, "y_m": y, "height_m": z,
+                "height_reference": HEIGHT_REFERENCE, **extra,
+            },
+        }  # fmt: skip
 
     (srow, scol), (sx, sy) = rng.start, rng.start_xy
     features = [area, point("start", srow, scol, sx, sy, {})]
@@ -297,7 +318,7 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
                 far["col"],
                 far["x"],
                 far["y"],
-                {"distance_m": far["distance_m"], "energy_j": far.get("energy_j")},
+                {k: far[k] for k in ("distance_m", "energy_j", "duration_s") if k in far},
             )
         )
     return coords.finish({"type": "FeatureCollection", "features": features})

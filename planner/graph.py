@@ -235,9 +235,28 @@ class GridGraph:
         )  # fmt: skip
         return e, t, nb.run[moves].astype(float)
 
-    def flat_cost_per_metre(self, surface_index: int = 0) -> float:
-        """Energy per metre on level ground for one surface class [J/m] (COT(0) m g)."""
-        return float(self.curves.lookup(self.curves.energy, np.array([surface_index]), np.array([0.0]))[0])
+    def flat_cost_per_metre(self, surface_index: int = 0, quantity: str = "energy") -> float:
+        """Energy [J/m] (COT(0) m g) or, ``quantity`` "time", time [s/m] per metre on level ground for one surface
+        class."""
+        which = self.curves.time if quantity == "time" else self.curves.energy
+        return float(self.curves.lookup(which, np.array([surface_index]), np.array([0.0]))[0])
+
+    def along_tree(self, result: SearchResult, mask: np.ndarray, quantity: str) -> np.ndarray:
+        """The true energy [J] or (``quantity`` "time") time [s] along ``result``'s best paths from its source to
+        each ``mask`` cell (to the source, reversed), inf elsewhere: e.g. the energy a least-time range spends."""
+        c = self.curves
+        nb = self.nbr
+        tab = _NO_TABLE
+        if self.exact is not None:
+            energy, time = self.exact.costs(result.reverse)
+            tab = time if quantity == "time" else energy
+        out = _search.tree_costs(
+            self.terrain.heights, self.classes, result.pred.ravel(), np.ascontiguousarray(mask).ravel(),
+            int(result.source), nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
+            c.time if quantity == "time" else c.energy, c.grade0, c.step, self.grad, nb.cross_weights, c.cross_step,
+            bool(result.reverse), tab,
+        )  # fmt: skip
+        return out.reshape(self.shape)
 
     def node_of(self, point, what: str) -> tuple[Cell, int]:
         """The cell of ``point`` (an ``(x, y)`` [m] tuple or a :class:`Cell`) and its node index.
@@ -298,12 +317,23 @@ class GridGraph:
 
         return route_on(self, start, goal, battery=battery, max_settled=max_settled)
 
-    def reach(self, start, battery: Battery, *, round_trip: bool = False, max_settled: int = MAX_SETTLED) -> Range:
-        """Cells the robot can reach from ``start`` on ``battery``, one way or (``round_trip``) out and back; the
-        graph's objective must be energy. See :func:`hexcot.planner.reachable`."""
+    def reach(
+        self,
+        start,
+        battery: Battery | None = None,
+        *,
+        max_duration_s: float | None = None,
+        round_trip: bool = False,
+        max_settled: int = MAX_SETTLED,
+    ) -> Range:
+        """Cells the robot can reach from ``start`` on ``battery`` (least energy), or within ``max_duration_s``
+        (least time: an isochrone), one way or (``round_trip``) out and back; searched on
+        :meth:`for_objective` of this graph for that objective. See :func:`hexcot.planner.reachable`."""
         from .reach import range_on  # reach.py builds on this module; imported here to keep the import one-way
 
-        return range_on(self, start, battery, round_trip=round_trip, max_settled=max_settled)
+        return range_on(
+            self, start, battery, max_duration_s=max_duration_s, round_trip=round_trip, max_settled=max_settled
+        )
 
 
 def prepare(

@@ -1,4 +1,5 @@
-"""Battery range: where the robot can go on a battery, one way or out and back (:func:`reachable`)."""
+"""Range: where the robot can go on a battery (least energy) or within a time (least time, an isochrone), one way
+or out and back (:func:`reachable`)."""
 
 from __future__ import annotations
 
@@ -20,19 +21,27 @@ from .neighbours import DEFAULT_CONNECTIVITY
 from .terrain import Terrain
 
 
+OBJECTIVES = ("energy", "time")
+"""What a range minimises: energy on a battery (default), or time within ``max_duration_s``."""
+
+
 @dataclass(frozen=True)
 class Range:
-    """The reach of one battery from one start.
+    """The reach of one battery (``objective`` "energy") or one duration ("time") from one start.
 
     ``energy_to_reach`` (H x W) is the least energy from the start to each cell [J] (inf: unreachable at any
     budget, or beyond the budget where the search stopped); ``energy_to_return`` (round trip only) the least
-    energy from each cell back to the start. ``reachable`` is the mask of cells within the budget: one way,
-    energy_to_reach <= budget; out and back, energy_to_reach + energy_to_return <= budget.
+    energy from each cell back to the start. With objective "time", ``duration_to_reach`` /
+    ``duration_to_return`` are the least times [s] and ``energy_to_reach`` / ``energy_to_return`` the energy
+    spent along those fastest paths (inf off the mask). ``reachable`` is the mask of cells within the budget:
+    one way, cost to reach <= budget; out and back, cost to reach + cost to return <= budget.
+    ``move_into`` (H x W, int8) is the move of the best way out into each cell (an index into ``move_offsets``,
+    -1 for none: the start, and cells not reached); :meth:`movement_direction_deg` turns it into directions.
     """
 
     start: tuple[int, int]
     start_xy: tuple[float, float]
-    battery: Battery
+    battery: Battery | None
     round_trip: bool
     energy_to_reach: np.ndarray
     energy_to_return: np.ndarray | None
@@ -42,41 +51,104 @@ class Range:
     flat_range_m: float
     settled: int
     crs: str | None = None
+    objective: str = "energy"
+    max_duration_s: float | None = None
+    duration_to_reach: np.ndarray | None = None
+    duration_to_return: np.ndarray | None = None
+    move_into: np.ndarray | None = None
+    move_offsets: np.ndarray | None = None
+    cell_size: tuple[float, float] | None = None  # (dx, dy) [m], for the move directions
 
     @property
-    def budget_j(self) -> float:
+    def budget_j(self) -> float | None:
+        """The battery's budget [J] (None for a time range)."""
+        return self.battery.budget_j if self.battery is not None else None
+
+    @property
+    def budget(self) -> float:
+        """The budget in the objective's unit: J (energy) or s (time)."""
+        if self.objective == "time":
+            assert self.max_duration_s is not None
+            return self.max_duration_s
+        assert self.battery is not None
         return self.battery.budget_j
+
+    @property
+    def cost_to_reach(self) -> np.ndarray:
+        """The least cost to reach each cell in the objective's unit (J, or s for a time range)."""
+        if self.objective == "time":
+            assert self.duration_to_reach is not None
+            return self.duration_to_reach
+        return self.energy_to_reach
+
+    @property
+    def cost_to_return(self) -> np.ndarray | None:
+        """The least cost back to the start from each cell (round trip only), in the objective's unit."""
+        return self.duration_to_return if self.objective == "time" else self.energy_to_return
 
     @property
     def area_m2(self) -> float:
         """Planimetric (map) area of the reachable cells. [m^2]"""
         return float(self.reachable.sum()) * self.cell_area_m2
 
+    def movement_direction_deg(self) -> np.ndarray:
+        """Per cell, the direction of the move into it on the best way out from the start [deg], counter-clockwise
+        from east in [0, 360) (90 north), as GRASS r.walk's ``outdir`` (which rounds knight moves to 22.5-degree
+        steps; these are the moves' own angles on the map, e.g. atan2(1, 2) = 26.57 deg on square cells): the
+        direction of travel from the cell it came from. NaN where there is none (the start, cells not reached)."""
+        out = np.full(self.reachable.shape, np.nan)
+        if self.move_into is None or self.move_offsets is None or self.cell_size is None:
+            return out
+        dx, dy = self.cell_size
+        offs = np.asarray(self.move_offsets, dtype=float)
+        angles = np.degrees(np.arctan2(-offs[:, 0] * dy, offs[:, 1] * dx)) % 360.0  # row down is south
+        k = self.move_into
+        has = k >= 0
+        out[has] = angles[k[has]]
+        return out
+
     def to_dict(self, *, raster: bool = False) -> dict:
+        time = self.objective == "time"
+        budget_j = self.budget_j
+        if time:
+            note = (
+                "durations [s] at the robot's speed on the plane under each move; energies [J] are mechanical energy "
+                "at the legs spent along the fastest paths; flat_range_m = max_duration_s x the level-ground speed"
+            )
+        else:
+            assert self.battery is not None
+            note = (
+                "energies are mechanical energy at the legs (drivetrain efficiency "
+                f"{self.battery.efficiency:g}); flat_range_m = budget / (COT(0) m g)"
+            )
         out = {
             "start": {"row": self.start[0], "col": self.start[1], "x": self.start_xy[0], "y": self.start_xy[1]},
+            "objective": self.objective,
             "round_trip": self.round_trip,
-            "battery": self.battery.to_dict(),
-            "budget_j": self.budget_j,
-            "budget_wh": self.budget_j / J_PER_WH,
+            "battery": self.battery.to_dict() if self.battery is not None else None,
+            "budget_j": budget_j,
+            "budget_wh": budget_j / J_PER_WH if budget_j is not None else None,
+            "max_duration_s": self.max_duration_s,
             "area_m2": self.area_m2,
             "reachable_cells": int(self.reachable.sum()),
             "farthest": self.farthest,
             "flat_range_m": finite_or_none(self.flat_range_m),
-            "note": "energies are mechanical energy at the legs (drivetrain efficiency "
-            f"{self.battery.efficiency:g}); flat_range_m = budget / (COT(0) m g)",
+            "note": note,
         }
         if raster:
-            e = self.energy_to_reach
-            out["energy_to_reach_j"] = jsonable(e)
+            out["energy_to_reach_j"] = jsonable(self.energy_to_reach)
+            if time:
+                out["duration_to_reach_s"] = jsonable(self.duration_to_reach)
         return out
 
 
 def reachable(
     terrain: Terrain,
     start,
-    battery: Battery,
+    battery: Battery | None = None,
     *,
+    objective: str = "energy",
+    max_duration_s: float | None = None,
     round_trip: bool = False,
     robot: RobotParams | None = None,
     surface: Surface | None = None,
@@ -86,44 +158,88 @@ def reachable(
     table: CotTable | None = None,
     max_settled: int = MAX_SETTLED,
 ) -> Range:
-    """Cells the robot can reach from ``start`` on ``battery``, one way or (``round_trip``) out and back.
+    """Cells the robot can reach from ``start`` on ``battery`` (``objective`` "energy", the default) or within
+    ``max_duration_s`` seconds (``objective`` "time": an isochrone, "where can it get in 10 minutes"), one way or
+    (``round_trip``) out and back.
 
-    One search from the start gives the energy to reach every cell within the budget; out and back adds a search
-    on the reversed graph (the energy from each cell back to the start, different from the way out on slopes).
+    One search from the start gives the least cost (energy [J] or time [s]) to reach every cell within the
+    budget; out and back adds a search on the reversed graph (the cost from each cell back to the start,
+    different from the way out on slopes). A time range also reports the energy spent along its fastest paths.
     The farthest point is the reachable cell with the largest straight-line (map) distance from the start;
-    ``flat_range_m`` is what the same budget buys on level ground on the start cell's surface,
-    budget / (COT(0) m g), for comparison.
+    ``flat_range_m`` is what the same budget buys on level ground on the start cell's surface, budget / (COT(0)
+    m g) or max_duration_s x the level-ground speed, for comparison.
 
-    A thin wrapper: ``prepare(terrain, ..., objective="energy").reach(start, battery, ...)``; the graph's
-    settings are those of :func:`prepare`. Reuse a prepared graph with :meth:`GridGraph.reach`.
+    A thin wrapper: ``prepare(terrain, ..., objective=objective).reach(start, battery, max_duration_s=...)``; the
+    graph's settings are those of :func:`prepare`. Reuse a prepared graph with :meth:`GridGraph.reach`.
+
+    Raises
+    ------
+    BudgetError when the budget does not fit the objective: "energy" needs ``battery`` (a :class:`Battery`) and
+    no ``max_duration_s``; "time" needs ``max_duration_s`` (finite, > 0 [s]) and no ``battery``.
     """
+    _check_budget(objective, battery, max_duration_s)
     graph = prepare(
         terrain,
         robot=robot,
         surface=surface,
-        objective="energy",
+        objective=objective,
         connectivity=connectivity,
         edge_cost=edge_cost,
         regen=regen,
         table=table,
     )
-    return graph.reach(start, battery, round_trip=round_trip, max_settled=max_settled)
+    return graph.reach(
+        start, battery, max_duration_s=max_duration_s, round_trip=round_trip, max_settled=max_settled
+    )
+
+
+def _check_budget(objective, battery, max_duration_s) -> str:
+    """The range's objective, checked against the budget given (one of a battery or a duration)."""
+    if objective not in OBJECTIVES:
+        raise PlannerError(f"a range's 'objective' must be one of {list(OBJECTIVES)}: {objective!r}")
+    if objective == "energy":
+        if max_duration_s is not None:
+            raise BudgetError(
+                f"'max_duration_s' goes with objective 'time' (a time range): {max_duration_s!r}; "
+                "an energy range takes a 'battery'"
+            )
+        if not isinstance(battery, Battery):
+            raise BudgetError(f"'battery' must be a planner.Battery for an energy range: {battery!r}")
+        return objective
+    if battery is not None:
+        raise BudgetError(
+            "a time range takes 'max_duration_s', not 'battery' (its cells are those reached in time, whatever the "
+            "energy; the energy spent along the fastest paths is reported)"
+        )
+    if (
+        isinstance(max_duration_s, bool)
+        or not isinstance(max_duration_s, (int, float))
+        or not (math.isfinite(max_duration_s) and max_duration_s > 0)
+    ):
+        raise BudgetError(f"'max_duration_s' must be a finite number > 0 [s]: {max_duration_s!r}")
+    return objective
 
 
 def range_on(
-    graph: GridGraph, start, battery: Battery, *, round_trip: bool = False, max_settled: int = MAX_SETTLED
+    graph: GridGraph,
+    start,
+    battery: Battery | None = None,
+    *,
+    max_duration_s: float | None = None,
+    round_trip: bool = False,
+    max_settled: int = MAX_SETTLED,
 ) -> Range:
-    """The battery range on a prepared energy graph: the body of :meth:`GridGraph.reach` (see :func:`reachable`)."""
-    if not isinstance(battery, Battery):
-        raise BudgetError(f"'battery' must be a planner.Battery: {battery!r}")
+    """The range on a prepared graph: the body of :meth:`GridGraph.reach` (see :func:`reachable`). The objective
+    follows the budget: energy for ``battery``, time for ``max_duration_s``; the graph is searched for it
+    (:meth:`GridGraph.for_objective`, itself when its objective is that already)."""
+    objective = "time" if max_duration_s is not None and battery is None else "energy"
+    _check_budget(objective, battery, max_duration_s)
     if not isinstance(round_trip, bool):
         raise PlannerError(f"'round_trip' must be a bool: {round_trip!r}")
-    g = graph
-    if g.objective != "energy":
-        raise PlannerError(f"a range needs a graph prepared with objective 'energy': {g.objective!r}")
+    g = graph.for_objective(objective)
     terrain = g.terrain
     s, src = g.node_of(start, "start")
-    budget = battery.budget_j
+    budget = float(max_duration_s) if objective == "time" else battery.budget_j  # type: ignore[union-attr]
     out = g.search(src, max_cost=budget, max_settled=max_settled)
     if out.status == _search.STATUS_LIMIT:
         raise SearchLimitError(
@@ -131,6 +247,7 @@ def range_on(
         )
     to_reach = out.cost
     back = None
+    rev = None
     settled = out.settled
     if round_trip:
         rev = g.search(src, max_cost=budget, reverse=True, max_settled=max_settled)
@@ -144,6 +261,12 @@ def range_on(
         mask = (to_reach + back) <= budget
     else:
         mask = to_reach <= budget
+    energy_to_reach, energy_back = to_reach, back
+    duration_to_reach = duration_back = None
+    if objective == "time":  # the energy spent along the fastest paths (within the budget: exact there)
+        duration_to_reach, duration_back = to_reach, back
+        energy_to_reach = g.along_tree(out, to_reach <= budget, "energy")
+        energy_back = g.along_tree(rev, back <= budget, "energy") if rev is not None and back is not None else None
     sx, sy = (float(v) for v in terrain.xy_of(s.row, s.col))
     far = None
     rows, cols = np.nonzero(mask)
@@ -151,27 +274,31 @@ def range_on(
         xs, ys = terrain.xy_of(rows, cols)
         dist = np.hypot(xs - sx, ys - sy)
         i = int(np.argmax(dist))
-        far = {
-            "row": int(rows[i]),
-            "col": int(cols[i]),
-            "x": float(xs[i]),
-            "y": float(ys[i]),
-            "distance_m": float(dist[i]),
-            "energy_j": float(to_reach[rows[i], cols[i]]),
-        }
-    flat = g.flat_cost_per_metre(int(g.classes[s.row, s.col]))  # on the start cell's surface
+        r, c = int(rows[i]), int(cols[i])
+        far = {"row": r, "col": c, "x": float(xs[i]), "y": float(ys[i]), "distance_m": float(dist[i])}
+        far["energy_j"] = float(energy_to_reach[r, c])
+        if duration_to_reach is not None:
+            far["duration_s"] = float(duration_to_reach[r, c])
+    flat = g.flat_cost_per_metre(int(g.classes[s.row, s.col]), objective)  # on the start cell's surface
     flat_range = budget / flat if flat > 0 and math.isfinite(flat) else math.inf
     return Range(
         start=(s.row, s.col),
         start_xy=(sx, sy),
         battery=battery,
         round_trip=round_trip,
-        energy_to_reach=to_reach,
-        energy_to_return=back,
+        energy_to_reach=energy_to_reach,
+        energy_to_return=energy_back,
         reachable=mask,
         cell_area_m2=terrain.dx * terrain.dy,
         farthest=far,
         flat_range_m=float(flat_range),
         settled=settled,
         crs=getattr(terrain, "crs", None),
+        objective=objective,
+        max_duration_s=float(max_duration_s) if objective == "time" else None,  # type: ignore[arg-type]
+        duration_to_reach=duration_to_reach,
+        duration_to_return=duration_back,
+        move_into=out.pred,
+        move_offsets=g.nbr.offsets,
+        cell_size=(float(terrain.dx), float(terrain.dy)),
     )

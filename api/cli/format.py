@@ -183,14 +183,18 @@ def print_range(rng: Range, terrain: Terrain, surface: str, robot: str = "paper-
     """``hexcot range``: the reachable area, the farthest cell, and the same budget's range on level ground."""
     b = rng.battery
     kind = "out and back" if rng.round_trip else "one way"
+    time = rng.objective == "time"
     print(
-        f"hexcot range: {terrain.name or 'terrain'}, {kind} from {xy(*rng.start_xy)}, cell {rng.start}; "
-        f"robot {robot}; surface: {surface}"
+        f"hexcot range: {terrain.name or 'terrain'}, {kind} from {xy(*rng.start_xy)}, cell {rng.start}"
+        f"{', by least time' if time else ''}; robot {robot}; surface: {surface}"
     )
-    print(
-        f"  battery      {b.capacity_wh:g} Wh x usable {b.usable_fraction:g} x efficiency {b.efficiency:g} "
-        f"= {quantity(rng.budget_j, 'J')}"
-    )
+    if b is not None:
+        print(
+            f"  battery      {b.capacity_wh:g} Wh x usable {b.usable_fraction:g} x efficiency {b.efficiency:g} "
+            f"= {quantity(b.budget_j, 'J')}"
+        )
+    else:
+        print(f"  time         {quantity(rng.budget, 's')}{' out and back' if rng.round_trip else ''}")
     cells = int(rng.reachable.sum())
     passable = int(terrain.passable.sum())
     print(
@@ -198,9 +202,12 @@ def print_range(rng: Range, terrain: Terrain, surface: str, robot: str = "paper-
     )
     far = rng.farthest
     if far is not None:
+        cost = quantity(far["energy_j"], "J")
+        if time:
+            cost = f"{quantity(far['duration_s'], 's')} ({cost} on the fastest path)"
         print(
             f"  farthest     {xy(far['x'], far['y'])}, cell ({far['row']}, {far['col']}): "
-            f"{quantity(far['distance_m'], 'm')} in a straight line, {quantity(far['energy_j'], 'J')} to get there"
+            f"{quantity(far['distance_m'], 'm')} in a straight line, {cost} to get there"
         )
     flat = rng.flat_range_m
     half = f"; {quantity(flat / 2, 'm')} out and back" if rng.round_trip else ""

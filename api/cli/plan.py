@@ -22,6 +22,7 @@ from .args import (
     add_output_args,
     add_point_args,
     add_terrain_args,
+    finite,
     para,
 )
 from .errors import EXIT_OK, CliError
@@ -137,10 +138,11 @@ def _battery(args: argparse.Namespace) -> Battery | None:
 
 
 def _outputs(args: argparse.Namespace) -> dict[str, Path]:
-    """Check --geojson/--plot before any work: the folder must exist; a plot is a .png."""
+    """Check --geojson/--plot (and range's --raster) before any work: the folder must exist; a plot is a .png, a
+    raster a .tif or .tiff."""
     out = {}
-    for flag, key in (("--geojson", "geojson"), ("--plot", "plot")):
-        value = getattr(args, key)
+    for flag, key in (("--geojson", "geojson"), ("--plot", "plot"), ("--raster", "raster")):
+        value = getattr(args, key, None)
         if value is None:
             continue
         path = Path(value)
@@ -150,6 +152,8 @@ def _outputs(args: argparse.Namespace) -> dict[str, Path]:
             raise CliError(f"{flag} {value}: folder {str(path.parent)!r} does not exist")
         if key == "plot" and path.suffix.lower() != ".png":
             raise CliError(f"{flag} must name a .png file: {value!r}")
+        if key == "raster" and path.suffix.lower() not in (".tif", ".tiff"):
+            raise CliError(f"{flag} must name a GeoTIFF file (.tif or .tiff): {value!r}")
         out[key] = path
     return out
 
@@ -220,6 +224,12 @@ def _report(
     terrain)``) and --plot (plot_route with ``plot_as=result``), then print the result's to_dict() with the
     surface, regen, terrain and files written under --json, else ``summary(result, terrain, surface)``."""
     written = {}
+    if "raster" in q.outputs:  # range's --raster
+        from hexcot.planner import Range
+        from hexcot.planner.georaster import write_range_geotiff
+
+        if isinstance(result, Range):
+            written["raster"] = str(write_range_geotiff(result, q.terrain, q.outputs["raster"]))
     if "geojson" in q.outputs:
         from hexcot.planner.geojson import write_geojson
 
@@ -270,11 +280,20 @@ def cmd_range(args: argparse.Namespace) -> int:
     from hexcot.planner import reachable
     from hexcot.planner.geojson import range_features
 
+    if (args.battery_wh is None) == (args.duration_s is None):
+        raise CliError(
+            "give --battery-wh WH (where the battery takes the robot, by least energy) or --duration-s S (where it "
+            "gets within S seconds, by least time), one of the two"
+        )
     q = _query(args)
-    if q.battery is None:  # argparse requires --battery-wh for range
-        raise CliError("--battery-wh is required")
     with _surface_flags_named(args.mu is not None):
-        rng = reachable(q.terrain, q.start, q.battery, round_trip=args.round_trip, **q.options)
+        if args.duration_s is not None:
+            rng = reachable(
+                q.terrain, q.start, objective="time", max_duration_s=args.duration_s, round_trip=args.round_trip,
+                **q.options,
+            )  # fmt: skip
+        else:
+            rng = reachable(q.terrain, q.start, q.battery, round_trip=args.round_trip, **q.options)
     return _report(args, q, rng, features=range_features, summary=print_range, plot_as="rng")
 
 
@@ -327,10 +346,11 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         help="where a battery can take the robot from a start point",
         formatter_class=RAW,
         description=para(
-            "The cells the robot can reach from --start on --battery-wh, one way or (--return) out "
-            "and back, by least energy: the reachable area [m^2, planimetric], the farthest "
-            "reachable cell in a straight line, and the distance the same budget buys on level "
-            "ground.",
+            "The cells the robot can reach from --start on --battery-wh (by least energy), or within "
+            "--duration-s seconds (by least time: an isochrone), one way or (--return) out and back: "
+            "the reachable area [m^2, planimetric], the farthest reachable cell in a straight line, "
+            "and the distance the same budget buys on level ground. --raster OUT.tif writes the cost "
+            "to reach, the movement direction and the reachable mask as a GeoTIFF.",
             CONVENTIONS,
             EXIT_CODES,
         ),
@@ -343,9 +363,23 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         action="store_true",
         help="out and back: count only cells from which the robot also gets back to the start",
     )
-    add_cost_args(p, battery_required=True)
+    add_cost_args(p, battery_required=False)
+    p.add_argument(
+        "--duration-s",
+        type=finite("--duration-s", positive=True),
+        metavar="S",
+        help="instead of --battery-wh: the cells reached within S seconds by least time (a time isochrone)",
+    )
     add_robot_args(p)
     add_output_args(p)
+    p.add_argument(
+        "--raster",
+        metavar="OUT.tif",
+        help="also write a GeoTIFF with the terrain's transform and CRS, atomically: bands energy_to_reach_j "
+        "(duration_to_reach_s with --duration-s; NaN where not reached), for --return the out-and-back cost, "
+        "movement_direction_deg (of the move into each cell, counter-clockwise from east, as GRASS r.walk's "
+        "outdir) and reachable (1/0)",
+    )
     p.set_defaults(func=cmd_range)
 
     p = sub.add_parser("terrain", help="terrain files (info)", description="Inspect terrain files.")

@@ -348,8 +348,9 @@ def test_route_equals_the_planner(client, tid, start, goal, extra, kwargs):
     assert len(feature["geometry"]["coordinates"]) == len(want.cells)
     assert feature["properties"]["energy_j"] == pytest.approx(want.energy_j, rel=REL)
     if t.crs:  # lon/lat near Jacksboro, Tennessee
-        lon, lat, _ = feature["geometry"]["coordinates"][0]
+        lon, lat = feature["geometry"]["coordinates"][0]  # RFC 7946: no height as a third coordinate
         assert -85 < lon < -83 and 36 < lat < 37
+    assert feature["properties"]["height_m"] == pytest.approx(want.z.tolist(), abs=5.1e-5)
 
 
 def test_route_default_surface_is_layers_or_paper(client):

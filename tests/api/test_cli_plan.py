@@ -149,7 +149,7 @@ def test_geojson_and_plot_files_are_written(capsys, tmp_path):
     assert feature["type"] == "Feature" and feature["geometry"]["type"] == "LineString"
     coords = feature["geometry"]["coordinates"]
     assert len(coords) == out["vertices"]
-    assert coords[0][:2] == pytest.approx([0.25, 3.0]) and coords[-1][:2] == pytest.approx([3.0, 3.0])
+    assert coords[0] == pytest.approx([0.25, 3.0]) and coords[-1] == pytest.approx([3.0, 3.0])  # 2-D positions
     assert "crs_note" in feature  # switchback_hill has no CRS: positions are map metres
     assert feature["properties"]["energy_j"] == pytest.approx(out["energy_j"], rel=1e-12)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

@@ -11,7 +11,14 @@ import pytest
 from rasterio.warp import transform as warp
 
 from hexcot.planner import Battery, Cell, PlannerError, Terrain, load_terrain, plan_route, reachable
-from hexcot.planner.geojson import CRS_NOTE, mask_polygons, range_features, route_feature, write_geojson
+from hexcot.planner.geojson import (
+    CRS_NOTE,
+    HEIGHT_REFERENCE,
+    mask_polygons,
+    range_features,
+    route_feature,
+    write_geojson,
+)
 from hexcot.planner.plot import plot_route
 
 SAMPLES = Path(__file__).resolve().parents[2] / "data" / "terrains"
@@ -78,10 +85,11 @@ def test_route_feature_without_crs_is_a_linestring_in_map_metres(cone, cone_rout
     strict_json(f)
     assert f["type"] == "Feature" and f["geometry"]["type"] == "LineString"
     coords = np.array(f["geometry"]["coordinates"])
-    assert coords.shape == (len(cone_route.cells), 3)
+    assert coords.shape == (len(cone_route.cells), 2)  # RFC 7946: no third coordinate for non-ellipsoidal heights
     # map coordinates as they are, rounded to 4 decimals (0.1 mm)
-    np.testing.assert_allclose(coords[:, :2], cone_route.xy, rtol=0, atol=5.1e-5)
-    np.testing.assert_allclose(coords[:, 2], cone_route.z, rtol=0, atol=5.1e-5)
+    np.testing.assert_allclose(coords, cone_route.xy, rtol=0, atol=5.1e-5)
+    np.testing.assert_allclose(f["properties"]["height_m"], cone_route.z, rtol=0, atol=5.1e-5)
+    assert f["properties"]["height_reference"] == HEIGHT_REFERENCE
     assert f["crs_note"] == CRS_NOTE
     props = f["properties"]
     for key, value in cone_route.totals().items():
@@ -102,7 +110,8 @@ def test_one_vertex_route_is_a_point_and_its_nan_mean_cot_is_null(cone):
     assert math.isnan(route.mean_cot)  # zero distance: the JSON must not carry the NaN
     f = route_feature(route, cone)
     strict_json(f)
-    assert f["geometry"] == {"type": "Point", "coordinates": [*cone.xy_of(5, 5), 0.0]}
+    assert f["geometry"] == {"type": "Point", "coordinates": [*cone.xy_of(5, 5)]}
+    assert f["properties"]["height_m"] == [0.0]
     assert f["properties"]["mean_cot"] is None
 
 
@@ -112,14 +121,14 @@ def test_route_feature_with_crs_is_lon_lat_and_round_trips_to_map_metres(utm):
     strict_json(f)
     assert "crs_note" not in f
     coords = np.array(f["geometry"]["coordinates"])
-    assert coords.shape == (len(route.cells), 3)
+    assert coords.shape == (len(route.cells), 2)  # lon, lat only: the DEM's heights are not ellipsoidal
     lon, lat = coords[:, 0], coords[:, 1]
     assert np.all((-84.3 < lon) & (lon < -84.2)) and np.all((36.5 < lat) & (lat < 36.7))  # near Jacksboro, TN
     assert np.all(np.diff(lon)[np.diff(route.xy[:, 0]) > 0] > 0)  # east is increasing longitude
     x, y = warp("EPSG:4326", UTM, lon.tolist(), lat.tolist())
     # 8 decimals of a degree move a point by < 0.6 mm per axis; the projection round trip is exact to ~1e-9 m
     np.testing.assert_allclose(np.column_stack([x, y]), route.xy, rtol=0, atol=1e-3)
-    np.testing.assert_allclose(coords[:, 2], route.z, rtol=0, atol=5.1e-5)  # heights stay metres
+    np.testing.assert_allclose(f["properties"]["height_m"], route.z, rtol=0, atol=5.1e-5)  # heights stay metres
     props = f["properties"]
     assert props["source_crs"] == UTM
     out = props["battery"]["runs_out_at"]
@@ -155,8 +164,9 @@ def test_range_polygons_area_equals_area_m2_without_crs(cone, cone_range):
     assert p["area_m2"] == cone_range.area_m2 and p["budget_j"] == cone_range.budget_j
     assert p["round_trip"] is False and p["flat_range_m"] == cone_range.flat_range_m
     assert p["farthest_distance_m"] == cone_range.farthest["distance_m"]
-    assert start["geometry"]["coordinates"][:2] == list(cone_range.start_xy)
-    assert far["geometry"]["coordinates"][:2] == pytest.approx(
+    assert start["geometry"]["coordinates"] == list(cone_range.start_xy)  # two-dimensional (RFC 7946)
+    assert start["properties"]["height_m"] == round(float(cone.heights[cone_range.start]), 4)
+    assert far["geometry"]["coordinates"] == pytest.approx(
         [cone_range.farthest["x"], cone_range.farthest["y"]], abs=5.1e-5
     )
     assert far["properties"]["distance_m"] == cone_range.farthest["distance_m"]
