@@ -1,5 +1,5 @@
-"""PNG images the service sends: a range's energy-to-reach raster and a terrain's hillshade (Pillow, one pixel per
-cell or per stride of cells, no figure layout)."""
+"""Images the service sends: a range's raster (a PNG, or a GeoTIFF through planner.georaster) and a terrain's
+hillshade (Pillow, one pixel per cell or per stride of cells, no figure layout)."""
 
 from __future__ import annotations
 
@@ -22,32 +22,48 @@ RAMP_STOPS = 9
 """Colours of the height ramp given to the page for its legend (low to high)."""
 
 
-def range_raster(rng: Range, kind: str) -> dict:
-    """The energy-to-reach raster of a range for the JSON response: ``kind`` "array" (rows of J, None outside the
-    range) or "png" (a 16-bit grey PNG, base64: level 0 outside the range, else
-    ``energy = offset_j + (level - 1) * level_j``), with the grid's shape."""
+def range_raster(rng: Range, kind: str, terrain: Terrain) -> dict:
+    """A range's raster for the JSON response, with the grid's shape: ``kind`` "array" (rows of J, None outside
+    the range; a time range adds rows of s), "png" (a 16-bit grey PNG of the cost to reach, base64: level 0
+    outside the range, else ``cost = offset + (level - 1) * level``, in J (``offset_j``, ``level_j``) or, for a
+    time range, s (``offset_s``, ``level_s``)) or "geotiff" (:func:`hexcot.planner.georaster.range_geotiff`,
+    base64, with its bands' names)."""
+    shape = list(rng.reachable.shape)
+    if kind == "geotiff":
+        from hexcot.planner.georaster import range_bands, range_geotiff
+
+        return {
+            "format": "geotiff",
+            "shape": shape,
+            "geotiff_base64": base64.b64encode(range_geotiff(rng, terrain)).decode("ascii"),
+            "bands": [name for name, _, _ in range_bands(rng)],
+        }
+    time = rng.objective == "time"
     energy = np.where(rng.reachable, rng.energy_to_reach, np.nan)
-    shape = list(energy.shape)
     if kind == "array":
-        rows = jsonable(energy)
-        return {"format": "array", "shape": shape, "energy_to_reach_j": rows}
+        out = {"format": "array", "shape": shape, "energy_to_reach_j": jsonable(energy)}
+        if time:
+            out["duration_to_reach_s"] = jsonable(np.where(rng.reachable, rng.cost_to_reach, np.nan))
+        return out
     from PIL import Image
 
-    ok = np.isfinite(energy)
-    offset = min(0.0, float(energy[ok].min())) if ok.any() else 0.0  # < 0 only with regen
-    level = (rng.budget_j - offset) / PNG_LEVELS
+    cost = np.where(rng.reachable, rng.cost_to_reach, np.nan)
+    ok = np.isfinite(cost)
+    offset = min(0.0, float(cost[ok].min())) if ok.any() else 0.0  # < 0 only with regen
+    level = (rng.budget - offset) / PNG_LEVELS
     if not (math.isfinite(level) and level > 0):  # a budget so small that a level underflows to 0
         level = float(np.finfo(float).tiny)
-    levels = np.zeros(energy.shape, dtype=np.uint16)
-    levels[ok] = np.clip(1 + np.rint((energy[ok] - offset) / level), 1, PNG_LEVELS + 1).astype(np.uint16)
+    levels = np.zeros(cost.shape, dtype=np.uint16)
+    levels[ok] = np.clip(1 + np.rint((cost[ok] - offset) / level), 1, PNG_LEVELS + 1).astype(np.uint16)
     buf = io.BytesIO()
     Image.fromarray(levels).save(buf, format="PNG", optimize=False)
+    unit = "s" if time else "j"
     return {
         "format": "png",
         "shape": shape,
         "png_base64": base64.b64encode(buf.getvalue()).decode("ascii"),
-        "offset_j": offset,
-        "level_j": level,
+        f"offset_{unit}": offset,
+        f"level_{unit}": level,
     }
 
 

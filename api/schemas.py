@@ -717,6 +717,8 @@ class RasterOut(BaseModel):
     )
     offset_j: float | None = None
     level_j: float | None = None
+    offset_s: float | None = Field(None, description="png of a time range: as offset_j, in seconds")
+    level_s: float | None = Field(None, description="png of a time range: as level_j, in seconds")
 
 
 class RangeOut(BaseModel):

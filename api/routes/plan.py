@@ -7,7 +7,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Iterator
 
-from fastapi import APIRouter, Depends
+from fastapi import APIRouter, Depends, Request, Response
 
 from hexcot.costmodel.params import SURFACES, Surface
 from hexcot.costmodel.table import CotTable
@@ -27,6 +27,9 @@ from ..store import StoreError, TerrainRecord, TerrainStore
 from .cot import check_surface
 
 router = APIRouter(tags=["plan"])
+
+TIFF = "image/tiff"
+"""The media type of a range's GeoTIFF (``Accept: image/tiff`` on ``POST /range``)."""
 
 DEFAULT_SURFACE = "paper"
 """The surface of a terrain without layers when the request names none (planner's default, mu 0.5, k_s 100)."""
@@ -151,37 +154,79 @@ def route(
     return jsonable(out)
 
 
+def wants_tiff(accept: str | None) -> bool:
+    """Whether an Accept header prefers the GeoTIFF (image/tiff) to JSON: it names image/tiff with a q above that of
+    application/json (or of ``*/*`` / ``application/*`` standing for it). No header, or one naming neither: JSON."""
+    if not accept:
+        return False
+    best = {"tiff": -1.0, "json": -1.0}
+    for item in accept.split(","):
+        kind, *params = (p.strip() for p in item.split(";"))
+        q = 1.0
+        for p in params:
+            if p.lower().startswith("q="):
+                try:
+                    q = float(p[2:])
+                except ValueError:
+                    q = 0.0
+        kind = kind.lower()
+        if kind in (TIFF, "image/*"):
+            best["tiff"] = max(best["tiff"], q if kind == TIFF else q - 1e-3)  # the exact type wins a tie
+        if kind in ("application/json", "application/*", "*/*"):
+            best["json"] = max(best["json"], q)
+    return best["tiff"] > 0 and best["tiff"] > best["json"]
+
+
+_RANGE_RESPONSES = {
+    **responses(401, 403, 404, 409, 410, 413, 422, 429, 500),
+    200: {
+        "description": "the range as JSON (RangeOut), or with `Accept: image/tiff` its GeoTIFF file (the bands of "
+        "`\"raster\": \"geotiff\"`)",
+        "content": {TIFF: {"schema": {"type": "string", "format": "binary"}}},
+    },
+}
+
+
 @router.post(
     "/range",
     response_model=RangeOut,
-    responses=responses(401, 403, 404, 409, 410, 413, 422, 429, 500),
+    responses=_RANGE_RESPONSES,
     dependencies=[Depends(rate_limit("queries"))],
 )
 def battery_range(
     body: RangeRequest,
+    request: Request,
+    response: Response,
     store: StoreDep,
     graphs: GraphsDep,
     robots: RobotsDep,
     settings: SettingsDep,
     slots: QuerySlotsDep,
     settle_rate: SettleRateDep,
-) -> dict:
-    """The cells reachable from ``start`` on ``battery`` (one way, or out and back with ``round_trip``): the
-    area, the farthest point, a GeoJSON FeatureCollection, and optionally the energy-to-reach raster."""
+) -> dict | Response:
+    """The cells reachable from ``start`` on ``battery`` (objective "energy", the default) or within
+    ``max_duration_s`` (objective "time": a time isochrone), one way or out and back with ``round_trip``: the
+    area, the farthest point, a GeoJSON FeatureCollection, and optionally a raster of the cost to reach. With
+    ``Accept: image/tiff`` the answer is the range's GeoTIFF file instead (cost to reach, movement direction,
+    reachable mask; the terrain's transform and CRS)."""
+    tiff = wants_tiff(request.headers.get("accept"))
+    response.headers["Vary"] = "Accept"
     terrain, record = _terrain(store, body.terrain)
-    if body.raster == "array" and terrain.heights.size > settings.max_raster_cells:
+    raster_kind = "geotiff" if tiff else body.raster
+    if raster_kind in ("array", "geotiff") and terrain.heights.size > settings.max_raster_cells:
+        what = "'Accept: image/tiff'" if tiff else f"'raster': {raster_kind!r}"
         raise ApiError(
             422,
             "over_limit",
-            f"'raster': 'array' is limited to max_raster_cells = "
+            f"{what} is limited to max_raster_cells = "
             f"{settings.max_raster_cells} cells, terrain {record.id!r} has {terrain.heights.size}; "
-            "ask for 'png'",
+            "ask for 'png', or use 'hexcot range --raster OUT.tif'",
             field="raster",
         )
     rt = resolve_robot(body.robot, robots)
     start = resolve_point(terrain, body.start, "start")
     surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
-    battery = Battery(**body.battery.model_dump())
+    battery = Battery(**body.battery.model_dump()) if body.battery is not None else None
     budget = RequestBudget(settings, settle_rate, 2 if body.round_trip else 1)
     with slots:
         graph = get_graph(
@@ -193,16 +238,37 @@ def battery_range(
             robot=rt.params,
             robot_key=rt.ident,
             connectivity=body.connectivity,
-            objective="energy",
+            objective=body.objective,
             regen=body.regen,
             time_cost_w=None,
             table=rt.table,
             edge_table_bytes=settings.edge_table_bytes,
         )
         with planner_errors(budget):
-            rng = graph.reach(start, battery, round_trip=body.round_trip, max_settled=budget.cells)
-            geojson = range_features(rng, terrain)
-        raster = range_raster(rng, body.raster) if body.raster else None
+            rng = graph.reach(
+                start,
+                battery,
+                max_duration_s=body.max_duration_s,
+                round_trip=body.round_trip,
+                max_settled=budget.cells,
+            )
+            if tiff:
+                from hexcot.planner.georaster import range_geotiff
+
+                data = range_geotiff(rng, terrain)
+            else:
+                geojson = range_features(rng, terrain)
+        if tiff:
+            kind = "out-and-back" if body.round_trip else "one-way"
+            return Response(
+                content=data,
+                media_type=TIFF,
+                headers={
+                    "Content-Disposition": f'attachment; filename="{record.id}-range-{body.objective}-{kind}.tif"',
+                    "Vary": "Accept",
+                },
+            )
+        raster = range_raster(rng, body.raster, terrain) if body.raster else None
     out = rng.to_dict()
     out.update(
         terrain=record.id,
