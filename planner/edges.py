@@ -15,10 +15,12 @@ and its along-path grade (and, anisotropic, cross grade) lies within the graph's
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
 from .errors import PlannerError
+from .neighbours import NeighbourTable
 
 
 @dataclass(frozen=True)
@@ -28,11 +30,11 @@ class ExactCosts:
     :func:`hexcot.planner._search.edge_table`), inf for no edge. ``reverse``: the cost of the reversed edge
     (from u + offset k to u), as the reversed search reads it."""
 
-    edge_cost: object
+    edge_cost: Any  # the EdgeCost callable (with cross= when anisotropic)
     heights: np.ndarray
     classes: np.ndarray
     surfaces: tuple
-    nbr: object  # NeighbourTable
+    nbr: NeighbourTable
     grad: np.ndarray
     anisotropic: bool
     max_grade: float

@@ -298,7 +298,7 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
     }
 
     def point(role: str, row: int, col: int, x: float, y: float, extra: dict) -> dict:
-        (z,) = _rounded([terrain.heights[row, col]], METRE_DECIMALS)
+        (z,) = _rounded(np.array([terrain.heights[row, col]]), METRE_DECIMALS)
         return {
             "type": "Feature",
             "geometry": {"type": "Point", "coordinates": coords.positions([x], [y])[0]},

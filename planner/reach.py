@@ -20,7 +20,6 @@ from .graph import MAX_SETTLED, GridGraph, prepare
 from .neighbours import DEFAULT_CONNECTIVITY
 from .terrain import Terrain
 
-
 OBJECTIVES = ("energy", "time")
 """What a range minimises: energy on a battery (default), or time within ``max_duration_s``."""
 
@@ -188,9 +187,7 @@ def reachable(
         regen=regen,
         table=table,
     )
-    return graph.reach(
-        start, battery, max_duration_s=max_duration_s, round_trip=round_trip, max_settled=max_settled
-    )
+    return graph.reach(start, battery, max_duration_s=max_duration_s, round_trip=round_trip, max_settled=max_settled)
 
 
 def _check_budget(objective, battery, max_duration_s) -> str:
@@ -239,7 +236,12 @@ def range_on(
     g = graph.for_objective(objective)
     terrain = g.terrain
     s, src = g.node_of(start, "start")
-    budget = float(max_duration_s) if objective == "time" else battery.budget_j  # type: ignore[union-attr]
+    if battery is not None:
+        budget = battery.budget_j
+        duration = None
+    else:
+        assert max_duration_s is not None  # _check_budget
+        budget = duration = float(max_duration_s)
     out = g.search(src, max_cost=budget, max_settled=max_settled)
     if out.status == _search.STATUS_LIMIT:
         raise SearchLimitError(
@@ -295,7 +297,7 @@ def range_on(
         settled=settled,
         crs=getattr(terrain, "crs", None),
         objective=objective,
-        max_duration_s=float(max_duration_s) if objective == "time" else None,  # type: ignore[arg-type]
+        max_duration_s=duration,
         duration_to_reach=duration_to_reach,
         duration_to_return=duration_back,
         move_into=out.pred,

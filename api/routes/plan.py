@@ -181,7 +181,7 @@ _RANGE_RESPONSES = {
     **responses(401, 403, 404, 409, 410, 413, 422, 429, 500),
     200: {
         "description": "the range as JSON (RangeOut), or with `Accept: image/tiff` its GeoTIFF file (the bands of "
-        "`\"raster\": \"geotiff\"`)",
+        '`"raster": "geotiff"`)',
         "content": {TIFF: {"schema": {"type": "string", "format": "binary"}}},
     },
 }

@@ -136,4 +136,3 @@ def test_a_cost_below_gravity_on_a_climb_is_refused_naming_the_climb():
         prepare(t, edge_cost=rwalk, robot=heavy)
     assert "descent" not in str(exc.value)
     assert heavy.mass * G > B
-

@@ -11,8 +11,8 @@ import rasterio
 from rasterio.io import MemoryFile
 
 from hexcot.planner import Battery, BudgetError, Cell, PlannerError, Terrain, plan_route, prepare, reachable
-from hexcot.planner.georaster import range_bands, range_geotiff, write_range_geotiff
 from hexcot.planner.geojson import range_features
+from hexcot.planner.georaster import range_bands, range_geotiff, write_range_geotiff
 from hexcot.planner.graph import default_table
 from hexcot.planner.neighbours import max_length_error
 
@@ -95,7 +95,9 @@ def test_movement_direction_follows_the_predecessor_moves_back_to_the_start(roug
     g = prepare(rough)
     rng = g.reach(Cell(24, 10), Battery(2e-5))
     got = read_tiff(range_geotiff(rng, rough))["bands"]["movement_direction_deg"]
-    np.testing.assert_array_equal(got, np.where(rng.energy_to_reach <= rng.budget_j, rng.movement_direction_deg(), np.nan))
+    np.testing.assert_array_equal(
+        got, np.where(rng.energy_to_reach <= rng.budget_j, rng.movement_direction_deg(), np.nan)
+    )
     offs = g.nbr.offsets
     angles = np.degrees(np.arctan2(-offs[:, 0] * rough.dy, offs[:, 1] * rough.dx)) % 360.0
     assert len(set(np.round(angles, 9))) == len(offs)  # each direction names one move
@@ -207,7 +209,10 @@ def test_a_prepared_energy_graph_answers_a_time_range_too(rough):
         ({"objective": "time", "max_duration_s": -1.0}, r"'max_duration_s' must be .*: -1.0"),
         ({"objective": "time", "max_duration_s": math.nan}, r"'max_duration_s' must be .*: nan"),
         ({"objective": "time", "max_duration_s": True}, r"'max_duration_s' must be .*: True"),
-        ({"objective": "time", "max_duration_s": 5.0, "battery": Battery(1e-5)}, "takes 'max_duration_s', not 'battery'"),
+        (
+            {"objective": "time", "max_duration_s": 5.0, "battery": Battery(1e-5)},
+            "takes 'max_duration_s', not 'battery'",
+        ),
         ({"max_duration_s": 5.0, "battery": Battery(1e-5)}, "'max_duration_s' goes with objective 'time'"),
         ({}, "'battery' must be a planner.Battery"),
     ],
