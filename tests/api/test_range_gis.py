@@ -81,13 +81,13 @@ def test_accept_image_tiff_answers_the_range_geotiff(client, jacksboro):
 
 def test_time_range_over_http_is_the_planners(client, jacksboro):
     s = start_of(jacksboro)
-    body = {"terrain": "jacksboro", "start": s, "objective": "time", "max_duration_s": 600.0}
+    body = {"terrain": "jacksboro", "start": s, "objective": "time", "max_duration_s": 7200.0}
     r = client.post("/range", json={**body, "raster": "array"})
     assert r.status_code == 200, r.text
     out = r.json()
-    want = reachable(jacksboro, Cell(s["row"], s["col"]), objective="time", max_duration_s=600.0)
-    assert 0 < want.reachable.mean() < 1  # 10 minutes do not cover the map
-    assert out["objective"] == "time" and out["max_duration_s"] == 600.0
+    want = reachable(jacksboro, Cell(s["row"], s["col"]), objective="time", max_duration_s=7200.0)
+    assert 0 < want.reachable.mean() < 1  # two hours: ~2 km of 82 m cells, not the whole map
+    assert out["objective"] == "time" and out["max_duration_s"] == 7200.0
     assert out["battery"] is None and out["budget_j"] is None and out["budget_wh"] is None
     assert out["reachable_cells"] == int(want.reachable.sum())
     assert out["area_m2"] == pytest.approx(want.area_m2, rel=REL)
@@ -98,7 +98,7 @@ def test_time_range_over_http_is_the_planners(client, jacksboro):
     np.testing.assert_array_equal(np.isnan(got), ~want.reachable)
     np.testing.assert_allclose(got[want.reachable], want.duration_to_reach[want.reachable], rtol=REL)
     area = out["geojson"]["features"][0]["properties"]
-    assert area["objective"] == "time" and area["max_duration_s"] == 600.0
+    assert area["objective"] == "time" and area["max_duration_s"] == 7200.0
     for f in out["geojson"]["features"][1:]:
         assert len(f["geometry"]["coordinates"]) == 2 and "height_m" in f["properties"]  # RFC 7946: 2-D
     t = client.post("/range", json={**body, "round_trip": True}, headers={"Accept": "image/tiff"})
@@ -106,7 +106,7 @@ def test_time_range_over_http_is_the_planners(client, jacksboro):
     bands = tiff(t.content)["bands"]
     assert list(bands)[:2] == ["duration_to_reach_s", "duration_out_and_back_s"]
     png = client.post("/range", json={**body, "raster": "png"}).json()["raster"]
-    assert png["format"] == "png" and png["level_s"] == pytest.approx(600.0 / 65534, rel=1e-12)
+    assert png["format"] == "png" and png["level_s"] == pytest.approx(7200.0 / 65534, rel=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -174,17 +174,17 @@ def test_cli_range_raster_and_duration(capsys, tmp_path, jacksboro):
 
     s = start_of(jacksboro)
     x, y = (float(v) for v in jacksboro.xy_of(s["row"], s["col"]))
-    out = tmp_path / "ten-minutes.tif"
-    argv = ["range", "jacksboro", "--start", f"{x!r},{y!r}", "--duration-s", "600", "--return", "--raster", str(out)]
+    out = tmp_path / "two-hours.tif"
+    argv = ["range", "jacksboro", "--start", f"{x!r},{y!r}", "--duration-s", "7200", "--return", "--raster", str(out)]
     assert main([*argv, "--json"]) == 0
     printed = json.loads(capsys.readouterr().out)
-    assert printed["objective"] == "time" and printed["max_duration_s"] == 600.0 and printed["round_trip"] is True
+    assert printed["objective"] == "time" and printed["max_duration_s"] == 7200.0 and printed["round_trip"] is True
     assert printed["written"] == {"raster": str(out)}
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ten-minutes.tif"]  # no temporary left behind
-    want = reachable(jacksboro, (x, y), objective="time", max_duration_s=600.0, round_trip=True)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["two-hours.tif"]  # no temporary left behind
+    want = reachable(jacksboro, (x, y), objective="time", max_duration_s=7200.0, round_trip=True)
     got = tiff(out.read_bytes())
     assert got["crs"].to_string() == jacksboro.crs and got["transform"] == jacksboro.affine
-    within = want.duration_to_reach <= 600.0
+    within = want.duration_to_reach <= 7200.0
     np.testing.assert_array_equal(got["bands"]["duration_to_reach_s"][within], want.duration_to_reach[within])
     np.testing.assert_array_equal(got["bands"]["reachable"], want.reachable.astype(float))
     assert printed["reachable_cells"] == int(want.reachable.sum())
