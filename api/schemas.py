@@ -270,7 +270,11 @@ class RangeRequest(_Request):
             "anyOf": [
                 {
                     "required": ["battery"],
-                    "properties": {"objective": {"const": "energy"}, "max_duration_s": {"type": "null"}},
+                    "properties": {
+                        "objective": {"const": "energy"},
+                        "battery": {"type": "object"},
+                        "max_duration_s": {"type": "null"},
+                    },
                 },
                 {
                     "required": ["objective", "max_duration_s"],

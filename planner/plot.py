@@ -150,7 +150,8 @@ def _default_title(terrain, route, rng) -> str:
     if rng is not None:
         kind = "out and back" if rng.round_trip else "one way"
         far = f", farthest {_fmt(rng.farthest['distance_m'], 'm')}" if rng.farthest else ""
-        lines.append(f"range ({kind}) on {_fmt(rng.budget_j, 'J')}: {_fmt(rng.area_m2, 'm2')}{far}")
+        budget = _fmt(rng.budget, "s" if rng.objective == "time" else "J")
+        lines.append(f"range ({kind}) on {budget}: {_fmt(rng.area_m2, 'm2')}{far}")
     return "\n".join(lines)
 
 
