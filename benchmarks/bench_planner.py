@@ -51,6 +51,8 @@ class FallLine:
     # The table's cost read on the fall line of each edge only (no cross-slope): the 1-D costs of before
     # issue 11, the same-run baseline for what pricing the plane costs.
 
+    sampled = True  # sampled on a grade grid as before (custom costs are otherwise priced per edge, exactly)
+
     def __init__(self, inner):
         self.inner = inner
         self.max_grade = inner.max_grade

@@ -24,8 +24,11 @@ How the search prices edges:
   function says (tests/planner/test_edges.py: the whole cost surface equals a scipy Dijkstra on the exact
   per-edge costs to 1e-9). Grades beyond ``max_grade`` (the function's attribute, default tan(1.2)) are no edge.
   The function is also sampled on a grade grid as below, but only for level-ground figures (``flat_range_m``,
-  f at grade 0, a sample) and the old curves' checks; memory: 2 x 8 bytes per move and cell for the costs, 8
-  more per direction searched.
+  f at grade 0, a sample); memory: 2 x 8 bytes per move and cell for the costs, 8 more per direction searched;
+  time: one call per move and surface part, over all cells at once (a function as slow as the table's
+  interpolation, ~1.5 us an edge, takes ~25 s at 1024^2 x 16 moves).
+  A function with the attribute ``sampled = True`` opts out: it is sampled and interpolated as the table's is
+  (fast to prepare; exact only where it is linear between the 1e-4 grade samples, a jump smoothed over one step).
 - **The table's cost** is not called per edge: for each surface in play it is sampled once with run = 1 m, on
   grades (rise / run) and cross grades, and those curves are interpolated (bilinearly) in compiled code. That is
   exact only at the samples: it assumes a cost proportional to length at a fixed plane (the table's is) and

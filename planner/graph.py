@@ -393,7 +393,8 @@ def prepare(
     nbr = neighbour_table(connectivity, terrain.dx, terrain.dy)
     grad = cell_gradients(terrain) if curves.anisotropic else np.zeros((1, 2))
     exact = None
-    if not isinstance(edge_cost, TableEdgeCost):  # a custom cost is priced on every edge exactly (planner.edges)
+    if not isinstance(edge_cost, TableEdgeCost) and not getattr(edge_cost, "sampled", False):
+        # a custom cost is priced on every edge exactly (planner.edges), unless it asks to be sampled
         n_cross = curves.energy.shape[2]
         exact = ExactCosts(
             edge_cost, terrain.heights, cls, tuple(surfaces), nbr, grad, curves.anisotropic, -curves.grade0,
@@ -460,11 +461,10 @@ def _assemble(
     table = None
     if exact is not None:
         table, true = _exact_weights(exact, objective, time_cost_w, potential, False, robot)
-        run = np.tile(nbr.run.astype(float), terrain.heights.size)
-        finite = np.isfinite(table)
         # every edge's reweighted weight is >= rate * its run, and runs add up to at least the straight line
-        h_rate = float((table[finite] / run[finite]).min()) if finite.any() else 0.0
-        nonnegative = bool(np.all(true[np.isfinite(true)] >= 0))
+        per_m = table.reshape(-1, nbr.run.size) / nbr.run[None, :]
+        h_rate = float(per_m.min()) if np.isfinite(per_m).any() else 0.0
+        nonnegative = not bool((true < 0).any())
     else:
         # The kernel subtracts potential * rise per edge; per horizontal metre that is potential * grade, and with
         # shares summing to 1 the reweighted cost of any edge is >= run * min over classes and grades of this:
@@ -542,14 +542,13 @@ def _exact_weights(
     rise = exact.rise(reverse)
     w = true - potential * rise
     K = exact.nbr.offsets.shape[0]
-    run = np.tile(exact.nbr.run.astype(float), exact.heights.size)
-    finite = np.isfinite(w)
-    per_m = np.where(finite, w / run, np.inf)
-    worst = float(per_m.min()) if finite.any() else 0.0
+    run = exact.nbr.run.astype(float)
+    per_m = (w.reshape(-1, K) / run[None, :]).ravel()  # inf stays inf (no edge)
+    worst = float(per_m.min()) if per_m.size else 0.0
     if worst < -1e-6 * potential:
         e = int(np.argmin(per_m))
         u, k = divmod(e, K)
-        grade = float(rise[e] / run[e])
+        grade = float(rise[e] / run[k])
         r, c = divmod(u, exact.heights.shape[1])
         surface = exact.surfaces[int(exact.classes[r, c])]
         raise _below_gravity(worst, grade, None, surface, robot)

@@ -136,3 +136,19 @@ def test_a_cost_below_gravity_on_a_climb_is_refused_naming_the_climb():
         prepare(t, edge_cost=rwalk, robot=heavy)
     assert "descent" not in str(exc.value)
     assert heavy.mass * G > B
+
+
+def test_a_cost_may_ask_to_be_sampled_instead(ramp):
+    """``sampled = True``: the old, fast way (curves on a grade grid), kept for functions too slow per edge."""
+
+    class Sampled:
+        sampled = True
+
+        def __call__(self, run, rise, mu, k_s):
+            return rwalk(run, rise, mu, k_s)
+
+    g = prepare(ramp, edge_cost=Sampled(), objective="time")
+    assert g.exact is None and not g.tables
+    source = 20 * ramp.shape[1] + 3
+    want = scipy_costs(ramp, g.nbr.offsets, g.nbr.run, source)
+    assert (g.search(source).cost.ravel() > want * (1 + 1e-3)).any()  # the jump smoothed over a sample step

@@ -12,7 +12,6 @@ from hexcot.planner import (
     Cell,
     NoRouteError,
     OutOfTerrainError,
-    PlannerError,
     SearchLimitError,
     Terrain,
     _search,
@@ -482,8 +481,9 @@ def test_prepared_graph_methods_equal_the_one_call_wrappers():
     r1 = energy.reach((0.25, 3.0), battery, round_trip=True)
     r2 = reachable(t, (0.25, 3.0), battery, round_trip=True)
     assert np.array_equal(r1.reachable, r2.reachable) and r1.area_m2 == r2.area_m2
-    with pytest.raises(PlannerError, match="objective 'energy'"):
-        graph.reach((0.25, 3.0), battery)
+    # a range searches the objective its budget asks for (for_objective of the graph): a battery, energy
+    r3 = graph.reach((0.25, 3.0), battery, round_trip=True)
+    assert graph.objective != "energy" and np.array_equal(r3.energy_to_reach, r1.energy_to_reach)
     with pytest.raises(TypeError):
         plan_route(t, (0.25, 3.0), (3.0, 3.0), graph=graph)  # no silently ignored cost arguments any more
 
