@@ -167,9 +167,9 @@ def add_point_args(p: argparse.ArgumentParser, goal: bool) -> None:
     )
 
 
-def add_cost_args(p: argparse.ArgumentParser, battery_required: bool) -> None:
-    """--surface or --mu/--ks, --connectivity, --regen, and the battery's --battery-wh, --usable-fraction,
-    --efficiency."""
+def add_cost_args(p: argparse.ArgumentParser, battery_required: bool, battery_help: str | None = None) -> None:
+    """--surface or --mu/--ks, --connectivity, --regen, and the battery's --battery-wh (``battery_help`` after
+    "battery capacity [Wh]"), --usable-fraction, --efficiency."""
     from hexcot.costmodel.params import SURFACES
 
     names = ", ".join(f"{n} (mu {s.surface.mu:g}, k_s {s.surface.k_s:g})" for n, s in SURFACES.items())
@@ -206,7 +206,13 @@ def add_cost_args(p: argparse.ArgumentParser, battery_required: bool) -> None:
         required=battery_required,
         metavar="WH",
         help="battery capacity [Wh]"
-        + ("" if battery_required else ": report the fraction used, where it runs out and the point of no return"),
+        + (
+            battery_help
+            if battery_help is not None
+            else (
+                "" if battery_required else ": report the fraction used, where it runs out and the point of no return"
+            )
+        ),
     )
     p.add_argument(
         "--usable-fraction",

@@ -363,7 +363,7 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         action="store_true",
         help="out and back: count only cells from which the robot also gets back to the start",
     )
-    add_cost_args(p, battery_required=False)
+    add_cost_args(p, battery_required=False, battery_help=": the cells it reaches by least energy (or --duration-s)")
     p.add_argument(
         "--duration-s",
         type=finite("--duration-s", positive=True),
