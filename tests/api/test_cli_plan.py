@@ -323,9 +323,9 @@ def test_flag_errors_from_argparse_are_one_line(capsys):
         main(["plan", CONE, "--start", START, "--goal", GOAL, "--connectivity", "5"])
     assert exc.value.code == 2
     assert "--connectivity" in one_line_error(capsys.readouterr().err, "plan")
-    with pytest.raises(SystemExit):
-        main(["range", CONE, "--start", START])  # --battery-wh is required
-    assert "--battery-wh" in one_line_error(capsys.readouterr().err, "range")
+    assert main(["range", CONE, "--start", START]) == 2  # a budget is required: --battery-wh or --duration-s
+    line = one_line_error(capsys.readouterr().err, "range")
+    assert "--battery-wh" in line and "--duration-s" in line
 
 
 # ---- sample terrains by name ------------------------------------------------------------------------------------
