@@ -318,7 +318,7 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
                 far["col"],
                 far["x"],
                 far["y"],
-                {k: far[k] for k in ("distance_m", "energy_j", "duration_s") if k in far},
+                {k: far[k] for k in ("distance_m", "energy_j", "duration_s") if far.get(k) is not None},
             )
         )
     return coords.finish({"type": "FeatureCollection", "features": features})
