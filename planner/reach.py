@@ -277,9 +277,15 @@ def range_on(
         dist = np.hypot(xs - sx, ys - sy)
         i = int(np.argmax(dist))
         r, c = int(rows[i]), int(cols[i])
-        far = {"row": r, "col": c, "x": float(xs[i]), "y": float(ys[i]), "distance_m": float(dist[i])}
-        far["energy_j"] = float(energy_to_reach[r, c])
-        far["duration_s"] = float(duration_to_reach[r, c]) if duration_to_reach is not None else None
+        far = {
+            "row": r,
+            "col": c,
+            "x": float(xs[i]),
+            "y": float(ys[i]),
+            "distance_m": float(dist[i]),
+            "energy_j": float(energy_to_reach[r, c]),
+            "duration_s": float(duration_to_reach[r, c]) if duration_to_reach is not None else None,
+        }
     flat = g.flat_cost_per_metre(int(g.classes[s.row, s.col]), objective)  # on the start cell's surface
     flat_range = budget / flat if flat > 0 and math.isfinite(flat) else math.inf
     return Range(
