@@ -149,7 +149,7 @@ def test_geojson_and_plot_files_are_written(capsys, tmp_path):
     assert feature["type"] == "Feature" and feature["geometry"]["type"] == "LineString"
     coords = feature["geometry"]["coordinates"]
     assert len(coords) == out["vertices"]
-    assert coords[0][:2] == pytest.approx([0.25, 3.0]) and coords[-1][:2] == pytest.approx([3.0, 3.0])
+    assert coords[0] == pytest.approx([0.25, 3.0]) and coords[-1] == pytest.approx([3.0, 3.0])  # 2-D positions
     assert "crs_note" in feature  # switchback_hill has no CRS: positions are map metres
     assert feature["properties"]["energy_j"] == pytest.approx(out["energy_j"], rel=1e-12)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -323,9 +323,9 @@ def test_flag_errors_from_argparse_are_one_line(capsys):
         main(["plan", CONE, "--start", START, "--goal", GOAL, "--connectivity", "5"])
     assert exc.value.code == 2
     assert "--connectivity" in one_line_error(capsys.readouterr().err, "plan")
-    with pytest.raises(SystemExit):
-        main(["range", CONE, "--start", START])  # --battery-wh is required
-    assert "--battery-wh" in one_line_error(capsys.readouterr().err, "range")
+    assert main(["range", CONE, "--start", START]) == 2  # a budget is required: --battery-wh or --duration-s
+    line = one_line_error(capsys.readouterr().err, "range")
+    assert "--battery-wh" in line and "--duration-s" in line
 
 
 # ---- sample terrains by name ------------------------------------------------------------------------------------

@@ -12,7 +12,6 @@ from hexcot.planner import (
     Cell,
     NoRouteError,
     OutOfTerrainError,
-    PlannerError,
     SearchLimitError,
     Terrain,
     _search,
@@ -397,9 +396,9 @@ def test_custom_edge_cost_function_is_used():
     rng = np.random.default_rng(2)
     t = random_terrain(rng, holes=False)
     r = plan_route(t, Cell(0, 0), Cell(13, 13), edge_cost=distance_only)
-    # The function is sampled on a grade grid of step 1e-4 and interpolated linearly: error ~ step^2 / 8.
-    assert r.energy_j == pytest.approx(r.distance_m, rel=1e-8)
-    assert r.duration_s == pytest.approx(r.distance_m / 0.1, rel=1e-8)
+    # The function is called on every edge (planner.edges): the totals are its own numbers.
+    assert r.energy_j == pytest.approx(r.distance_m, rel=1e-12)
+    assert r.duration_s == pytest.approx(r.distance_m / 0.1, rel=1e-12)
 
 
 def test_surface_layers_are_costed_per_cell_and_steer_the_route():
@@ -482,8 +481,9 @@ def test_prepared_graph_methods_equal_the_one_call_wrappers():
     r1 = energy.reach((0.25, 3.0), battery, round_trip=True)
     r2 = reachable(t, (0.25, 3.0), battery, round_trip=True)
     assert np.array_equal(r1.reachable, r2.reachable) and r1.area_m2 == r2.area_m2
-    with pytest.raises(PlannerError, match="objective 'energy'"):
-        graph.reach((0.25, 3.0), battery)
+    # a range searches the objective its budget asks for (for_objective of the graph): a battery, energy
+    r3 = graph.reach((0.25, 3.0), battery, round_trip=True)
+    assert graph.objective != "energy" and np.array_equal(r3.energy_to_reach, r1.energy_to_reach)
     with pytest.raises(TypeError):
         plan_route(t, (0.25, 3.0), (3.0, 3.0), graph=graph)  # no silently ignored cost arguments any more
 
