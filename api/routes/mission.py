@@ -21,6 +21,17 @@ from .plan import _terrain, resolve_point, resolve_robot, resolve_surface
 router = APIRouter(tags=["plan"])
 
 
+def _waypoint(terrain, point, i: int):
+    """:func:`resolve_point` for ``waypoints[i]``; an impassable one is ``no_route`` with the reason the planner
+    gives (``waypoint_impassable``), not one built from the field's name."""
+    try:
+        return resolve_point(terrain, point, f"waypoints[{i}]")
+    except ApiError as exc:
+        if exc.code == "no_route":
+            exc.reason = "waypoint_impassable"
+        raise
+
+
 @router.post(
     "/mission",
     response_model=MissionOut,
@@ -44,7 +55,7 @@ def mission(
     terrain, record = _terrain(store, body.terrain)
     rt = resolve_robot(body.robot, robots)
     start = resolve_point(terrain, body.start, "start")
-    waypoints = [resolve_point(terrain, p, f"waypoints[{i}]") for i, p in enumerate(body.waypoints)]
+    waypoints = [_waypoint(terrain, p, i) for i, p in enumerate(body.waypoints)]
     end = resolve_point(terrain, body.end, "end") if body.end is not None else None
     surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
     battery = Battery(**body.battery.model_dump()) if body.battery else None

@@ -90,6 +90,17 @@ def test_bad_missions_are_refused_naming_the_field(client, change, code, field):
         assert err["field"] == field
 
 
+def test_an_impassable_waypoint_is_no_route_with_the_planners_reason(client):
+    body = {"terrain": "rubble", "start": {"row": 0, "col": 0}, "waypoints": [{"row": 0, "col": 1}]}
+    import numpy as np
+
+    rubble = planner.load_terrain(planner.sample_path("rubble"))
+    r, c = (int(v[0]) for v in np.nonzero(~rubble.passable))
+    body["waypoints"].append({"row": r, "col": c})
+    err = client.post("/mission", json=body).json()["error"]
+    assert err["code"] == "no_route" and err["field"] == "waypoints[1]" and err["reason"] == "waypoint_impassable"
+
+
 def test_a_waypoint_on_an_island_is_no_route_naming_it(client):
     import io
 

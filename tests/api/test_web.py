@@ -234,6 +234,7 @@ def page(browser, server):
     problems = []
     tab.on("pageerror", lambda exc: problems.append(f"page error: {exc}"))
     tab.on("console", lambda msg: problems.append(f"console {msg.type}: {msg.text}") if msg.type == "error" else None)
+    tab.problems = problems  # type: ignore[attr-defined]  # a test that expects an error clears it
     tab.set_default_timeout(WAIT_MS)
     tab.goto(f"{server}/")
     tab.wait_for_function(
@@ -882,6 +883,7 @@ def test_an_unknown_terrain_in_the_address_is_said_and_the_default_shown(page, s
     assert answer is not None and answer.status == 404
     assert page.get_attribute("#message", "data-code") == "not_found"
     assert "does-not-exist" in page.inner_text("#message") and page.locator("#message").is_visible()
+    page.problems[:] = [p for p in page.problems if "status of 404" not in p]  # the 404 page itself, as expected
     page.click("a[href='/']")
     page.wait_for_function(
         "() => window.hexcot && window.hexcot.state.terrain && document.body.dataset.state !== 'busy'"
