@@ -9,6 +9,14 @@
 
 import { fmtArea, fmtHeight, fmtLength, fmtNumber } from "./format.js";
 
+// A mission's legs, in turn (the map's lines, the battery bar's segments and the legs table's swatches).
+const LEG_COLOURS = ["#0050c8", "#d9480f", "#7b2cbf", "#00897b", "#c2185b", "#6d4c41", "#3949ab", "#9e7700"];
+export const DROPPED_COLOUR = "#9aa0a6";
+
+export function legColour(i) {
+  return LEG_COLOURS[i % LEG_COLOURS.length];
+}
+
 // matplotlib's "plasma" colour map (CC0), sampled at 9 points: the COT colours of `hexcot plan --plot`.
 const PLASMA = ["#0d0887", "#4c02a1", "#7e03a8", "#aa2395", "#cc4778", "#e66c5c", "#f89540", "#fdc527", "#f0f921"];
 // The one-way area is drawn by fading what lies outside it (a white veil) and outlining it; the out-and-back
@@ -98,6 +106,8 @@ export class MapView {
     this.goal = null;
     this.route = null;     // POST /route answer
     this.ranges = [];      // rangeLayer()s with their answers: [{layer, answer}]
+    this.mission = null;   // POST /mission answer (with the legs' profiles)
+    this.waypoints = [];   // [{x, y, label, visit, dropped, error}] [m]
     this.title = "";
     this.view = null;      // {s, ox, oy}: css px = o + s * metres
     this.zoom = { k: 1, tx: 0, ty: 0 };
@@ -105,7 +115,8 @@ export class MapView {
   }
 
   setTerrain(terrain, shade, image) {
-    Object.assign(this, { terrain, shade, image, start: null, goal: null, route: null, ranges: [] });
+    Object.assign(this, { terrain, shade, image, start: null, goal: null, route: null, ranges: [], mission: null,
+                          waypoints: [] });
     this.zoom = { k: 1, tx: 0, ty: 0 };
     this.draw();
   }
@@ -194,6 +205,23 @@ export class MapView {
     return { x: box.left + cx, y: box.top + cy };
   }
 
+  // The waypoint (its index) or the start ("start") drawn under the page point (clientX, clientY), the nearest
+  // within `radius` css px; null when none is.
+  pointAt(clientX, clientY, radius = 11) {
+    if (!this.view) return null;
+    const box = this.canvas.getBoundingClientRect();
+    const px = clientX - box.left, py = clientY - box.top;
+    let best = null, bestD = radius;
+    const consider = (which, p) => {
+      const [cx, cy] = this.toCanvas(p.x, p.y);
+      const d = Math.hypot(cx - px, cy - py);
+      if (d <= bestD) { best = which; bestD = d; }
+    };
+    if (this.start) consider("start", this.start);
+    this.waypoints.forEach((w, i) => consider(i, w));
+    return best;
+  }
+
   // The cell (row, col) under map coordinates, or null.
   cellAt(x, y) {
     if (!this.terrain) return null;
@@ -220,11 +248,12 @@ export class MapView {
     this.drawTerrain(ctx);
     for (const { layer } of this.ranges) this.drawRange(ctx, layer);
     if (this.route) this.drawRoute(ctx, this.route);
+    const legs = this.mission ? this.drawMission(ctx, this.mission) : [];
     const markers = this.drawPoints(ctx);
     const scale = this.drawScaleBar(ctx);
     const legend = this.drawLegend(ctx, [scale, ...markers]);
     const title = this.drawTitle(ctx, [scale, ...(legend ? [legend] : [])], markers);
-    this.boxes = { legend, title, scale, markers };
+    this.boxes = { legend, title, scale, markers, legs };
     c.dataset.zoom = String(this.zoom.k);
   }
 
@@ -311,6 +340,91 @@ export class MapView {
     ctx.restore();
   }
 
+  // A mission's legs: each a line (white casing, the leg's colour), then its number in a small box at the vertex
+  // half way along it. The number boxes [css px], named "leg N".
+  drawMission(ctx, mission) {
+    const lines = mission.legs.map((leg) => {
+      const p = leg.profile;
+      return p && p.x_m.length ? p.x_m.map((x, k) => this.toCanvas(x, p.y_m[k])) : [];
+    });
+    ctx.save();
+    ctx.lineCap = "round";
+    ctx.lineJoin = "round";
+    lines.forEach((pts, i) => {
+      if (!pts.length) return;
+      for (const [colour, width] of [["#fff", 6], [legColour(i), 3]]) {
+        ctx.strokeStyle = colour;
+        ctx.lineWidth = width;
+        ctx.beginPath();
+        pts.forEach(([x, y], k) => (k ? ctx.lineTo(x, y) : ctx.moveTo(x, y)));
+        ctx.stroke();
+      }
+    });
+    ctx.restore();
+    const boxes = [];
+    ctx.font = "bold 11px system-ui, sans-serif";
+    mission.legs.forEach((leg, i) => {
+      const pts = lines[i];
+      if (!pts.length) return;
+      const d = leg.profile.distance_m;
+      const half = (d[d.length - 1] || 0) / 2;
+      let k = d.findIndex((v) => v !== null && v >= half);
+      if (k < 0) k = Math.floor(pts.length / 2);
+      const [x, y] = pts[k];
+      const text = String(leg.leg);
+      const w = Math.ceil(ctx.measureText(text).width) + 8, h = 15;
+      const box = { x: x - w / 2, y: y - h / 2, w, h, name: `leg ${leg.leg}` };
+      ctx.fillStyle = "#fff";
+      ctx.strokeStyle = legColour(i);
+      ctx.lineWidth = 2;
+      ctx.beginPath();
+      ctx.rect(box.x, box.y, w, h);
+      ctx.fill();
+      ctx.stroke();
+      ctx.fillStyle = legColour(i);
+      ctx.textAlign = "center";
+      ctx.textBaseline = "middle";
+      ctx.fillText(text, x, y + 0.5);
+      boxes.push(box);
+    });
+    return boxes;
+  }
+
+  // A waypoint: a white disc with its visit number (its letter before a plan; grey with its letter when
+  // dropped; a red ring when the service named it in an error), its letter beside it once numbered. Its box.
+  waypointMarker(ctx, [x, y], w) {
+    const r = 9;
+    ctx.save();
+    ctx.fillStyle = w.dropped ? DROPPED_COLOUR : "#fff";
+    ctx.strokeStyle = w.error ? "#d62728" : w.dropped ? "#5b6670" : "#111";
+    ctx.lineWidth = w.error ? 3 : 1.6;
+    ctx.setLineDash(w.dropped ? [3, 2] : []);
+    ctx.beginPath();
+    ctx.arc(x, y, r, 0, 2 * Math.PI);
+    ctx.fill();
+    ctx.stroke();
+    ctx.setLineDash([]);
+    ctx.font = "bold 11px system-ui, sans-serif";
+    ctx.textAlign = "center";
+    ctx.textBaseline = "middle";
+    ctx.fillStyle = w.dropped ? "#fff" : "#111";
+    const numbered = w.visit !== null && w.visit !== undefined;
+    ctx.fillText(numbered ? String(w.visit) : w.label, x, y + 0.5);
+    let box = { x: x - r - 2, y: y - r - 2, w: 2 * r + 4, h: 2 * r + 4 };
+    if (numbered) {  // the letter, as in the list
+      ctx.font = "10px system-ui, sans-serif";
+      ctx.textAlign = "left";
+      ctx.lineWidth = 3;
+      ctx.strokeStyle = "#fff";
+      ctx.strokeText(w.label, x + r + 1, y - r + 1);
+      ctx.fillStyle = "#111";
+      ctx.fillText(w.label, x + r + 1, y - r + 1);
+      box = { ...box, w: box.w + ctx.measureText(w.label).width + 2 };
+    }
+    ctx.restore();
+    return box;
+  }
+
   // Draw a marker; its box [css px] (what the legend and the title keep clear of).
   marker(ctx, [x, y], shape, fill, stroke, size = 7) {
     const r = (shape === "star" ? 1.25 * size : size) + 2;
@@ -363,19 +477,28 @@ export class MapView {
                                                         "cross", layer.style.colour, "#fff"));
       }
     }
-    const use = this.route && this.route.battery;
-    if (use) {
+    const battery = (use, suffix, last) => {
+      if (!use) return;
       for (const [name, where, shape] of [["no return", use.point_of_no_return, "diamond"],
         ["runs out", use.runs_out_at, "square"]]) {
-        if (where) add(name, this.marker(ctx, this.toCanvas(where.x, where.y), shape, "#ffdd00", "#000"));
+        if (where && where.index !== last) {
+          add(`${name}${suffix}`, this.marker(ctx, this.toCanvas(where.x, where.y), shape, "#ffdd00", "#000"));
+        }
       }
-    }
+    };
+    if (this.route) battery(this.route.battery, "", null);
+    // a mission's legs: a point of no return inside a leg (not at its end, where the next leg takes over)
+    if (this.mission) for (const leg of this.mission.legs) battery(leg.battery, ` leg ${leg.leg}`, leg.vertices - 1);
     if (this.start) {
       const ranging = this.ranges.length > 0 && !this.route;
       add("start", this.marker(ctx, this.toCanvas(this.start.x, this.start.y), "circle", ranging ? "#fff" : "#2ca02c",
                                ranging ? RANGE_STYLE.oneWay.colour : "#000"));
     }
     if (this.goal) add("goal", this.marker(ctx, this.toCanvas(this.goal.x, this.goal.y), "star", "#d62728", "#000"));
+    for (const w of this.waypoints) {
+      boxes.push({ ...this.waypointMarker(ctx, this.toCanvas(w.x, w.y), w), name: `waypoint ${w.label}`,
+                   visit: w.visit === undefined ? null : w.visit, dropped: Boolean(w.dropped), error: Boolean(w.error) });
+    }
     const { w, h } = this.view;
     return boxes.filter((b) => b.x + b.w > 0 && b.y + b.h > 0 && b.x < w && b.y < h);  // those in view
   }
@@ -426,6 +549,9 @@ export class MapView {
     }
     for (const { answer, layer } of this.ranges) {
       rows.push({ kind: "swatch", style: layer.style, text: `${layer.style.label}: ${fmtArea(answer.area_m2)}` });
+    }
+    if (this.waypoints.some((w) => w.dropped)) {
+      rows.push({ kind: "swatch", style: { colour: "#5b6670", fill: DROPPED_COLOUR }, text: "dropped waypoint" });
     }
     if (this.terrain && this.terrain.passable_fraction < 1 && shade) {
       rows.push({ kind: "swatch", style: { colour: "#333", fill: shade.impassable_colour }, text: "impassable" });
