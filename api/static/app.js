@@ -1,5 +1,6 @@
-// hexcot's web page: pick a terrain and a robot, click a start and a goal (or a start in range mode), and see what
-// the service answers (POST /route, POST /range) drawn over the terrain's hillshade; add a robot (POST /robots)
+// hexcot's web page: pick a terrain and a robot, click a start and a goal (or a start in range mode, or a start and
+// waypoints in mission mode), and see what the service answers (POST /route, POST /range, POST /mission) drawn
+// over the terrain's hillshade; add a robot (POST /robots)
 // and follow its table's build (GET /robots/{id}). Only this service's own endpoints are called, each with the
 // access token pasted under "Access token" (Authorization: Bearer; kept in sessionStorage for this tab) when one
 // is set. Nothing here is inline in the HTML: the service's Content-Security-Policy allows scripts and styles from
@@ -9,7 +10,7 @@
 
 import { drawProfile, profileClientX, profileIndexAt } from "./chart.js";
 import { fmtArea, fmtDuration, fmtHeight, fmtLength, fmtNumber, fmtPercent, si } from "./format.js";
-import { MapView, RANGE_STYLE, rangeLayer } from "./map.js";
+import { MapView, RANGE_STYLE, legColour, rangeLayer } from "./map.js";
 import { decodeGreyPng } from "./png.js";
 import { lonLatToUtm, utmToLonLat, utmZone } from "./utm.js";
 
@@ -153,6 +154,10 @@ const state = {
   routeKey: null,
   ranges: null,      // [{answer, layer}] one way, out and back
   rangeKey: null,
+  waypoints: [],     // a mission's waypoints, {x, y} [m] or {row, col}, as sent (A, B, ... in this order)
+  mission: null,     // the last POST /mission answer; shown only while missionKey is the page's current body
+  missionKey: null,
+  missionError: null, // {key, index}: the waypoint the service's error for that body named
   seq: 0,            // the latest action started; answers to older ones are dropped
   done: 0,
   pending: 0,
@@ -273,7 +278,7 @@ function roundPoint({ x, y }) {
 // One request's life: a fresh sequence number, the answer kept only if no newer request started meanwhile, a
 // problem shown over the map, and the page drawn again. `fetchAnswer` does the asking; `keep(answer)` stores it;
 // `forget()` clears the request's key so that asking again asks the service again.
-async function request(fetchAnswer, keep, forget) {
+async function request(fetchAnswer, keep, forget, describe = () => "") {
   const seq = begin();
   let ok = false;
   try {
@@ -285,7 +290,7 @@ async function request(fetchAnswer, keep, forget) {
   } catch (err) {
     if (seq !== state.seq) return;
     forget();
-    showProblem(err);
+    showProblem(err, describe(err));
   } finally {
     if (seq === state.seq) render();
     end(seq, ok);
@@ -330,7 +335,76 @@ async function planRange() {
   );
 }
 
-// Ask the service for what the current mode, points and settings need (nothing when it is already shown).
+// ---- missions -------------------------------------------------------------------------------------------------
+
+// A waypoint's name on the page: A, B, ... Z, AA, ... by its place in the list (waypoints[i] for the service).
+function letter(i) {
+  let name = "";
+  for (let n = i + 1; n > 0; n = Math.floor((n - 1) / 26)) name = String.fromCharCode(65 + ((n - 1) % 26)) + name;
+  return name;
+}
+
+// "start", "end", "waypoint I" (the service's names of a leg's ends) as the page names them.
+function stopName(name) {
+  const m = /^waypoint (\d+)$/.exec(name);
+  return m ? letter(Number(m[1])) : name;
+}
+
+function missionBody() {
+  if (!state.terrain || !state.start || !state.waypoints.length) return null;
+  const body = { ...common(), start: state.start, waypoints: state.waypoints,
+                 return_to_start: $("mission-return").checked, order: $("mission-best").checked ? "best" : "given",
+                 objective: $("objective").value, profile: true };
+  const battery = batterySpec();
+  if (battery) body.battery = battery;
+  return body;
+}
+
+// The mission on show: the last answer, while it answers what the page holds now (waypoints, toggles, settings).
+function currentMission() {
+  const body = state.mission && missionBody();
+  return body && JSON.stringify(body) === state.missionKey ? state.mission : null;
+}
+
+function missionErrorIndex() {
+  const e = state.missionError;
+  const body = e && missionBody();
+  return body && JSON.stringify(body) === e.key ? e.index : null;
+}
+
+async function planMission() {
+  const body = missionBody();
+  if (!body) return;
+  const key = JSON.stringify(body);
+  if (key === state.missionKey && state.mission) return render();
+  Object.assign(state, { missionKey: key, mission: null, missionError: null });
+  $("mission-totals").dataset.request = key;
+  await request(
+    () => api("/mission", { method: "POST", json: body }),
+    (answer) => { state.mission = answer; },
+    () => { state.missionKey = null; },
+    (err) => {  // an error naming waypoints[i] says which waypoint that is on the page
+      const m = /^waypoints\[(\d+)\]$/.exec((err instanceof ApiProblem && err.field) || "");
+      if (!m) return "";
+      const i = Number(m[1]);
+      state.missionError = { key, index: i };
+      return `waypoint ${letter(i)} (waypoints[${i}]): `;
+    },
+  );
+}
+
+function addWaypoint(point) {
+  state.waypoints = [...state.waypoints, point];
+  render();
+}
+
+function removeWaypoint(i) {
+  state.waypoints = state.waypoints.filter((_, k) => k !== i);
+  render();
+}
+
+// Ask the service for what the current mode, points and settings need (nothing when it is already shown). A
+// mission is asked for by its button only; a change in between takes the plan off the page until then.
 function refresh() {
   if (!state.terrain) return;
   if (state.mode === "route" && state.start && state.goal) return planRoute();
@@ -347,7 +421,8 @@ async function loadTerrain(id) {
     const image = await apiImage(shade.png_url);
     if (seq !== state.seq) return;
     Object.assign(state, { terrain, shade, start: null, goal: null, route: null, routeKey: null, ranges: null,
-                           rangeKey: null, heights: null, utm: utmZone(terrain.crs) });
+                           rangeKey: null, waypoints: [], mission: null, missionKey: null, missionError: null,
+                           heights: null, utm: utmZone(terrain.crs) });
     $("terrain").value = id;
     $("readout").dataset.heights = "";
     loadHeights(terrain.id);
@@ -720,37 +795,201 @@ function renderRangeTotals() {
   }
 }
 
+// The list of waypoints (A, B, ...; with the visit or "dropped" once planned), each with its remove button.
+function renderWaypointList(m, errorIndex) {
+  const kind = $("point-kind").value;
+  const visit = new Map(m ? m.order.map((w, k) => [w, k + 1]) : []);
+  const dropped = new Set(m ? m.dropped.map((d) => d.index) : []);
+  $("waypoint-list").replaceChildren(...state.waypoints.map((point, i) => {
+    const li = document.createElement("li");
+    li.dataset.index = String(i);
+    li.dataset.status = !m ? "" : visit.has(i) ? "visited" : dropped.has(i) ? "dropped" : "";
+    if (visit.has(i)) li.dataset.visit = String(visit.get(i));
+    if (errorIndex === i) li.dataset.error = "true";
+    const tag = sub(letter(i), "wp-tag");
+    tag.title = `waypoints[${i}]`;
+    const where = sub(pointText(point, kind), "wp-where");
+    const said = visit.has(i) ? `visit ${visit.get(i)}` : dropped.has(i) ? "dropped" : errorIndex === i ? "see above" : "";
+    const status = sub(said, "wp-status");
+    const remove = document.createElement("button");
+    remove.type = "button";
+    remove.className = "wp-remove";
+    remove.textContent = "×";
+    remove.title = `remove waypoint ${letter(i)}`;
+    remove.setAttribute("aria-label", `remove waypoint ${letter(i)}`);
+    remove.addEventListener("click", () => removeWaypoint(i));
+    li.append(tag, where, status, remove);
+    return li;
+  }));
+}
+
+// The battery bar: one segment per leg, as wide as its energy against the budget (without a battery, against
+// the mission's energy), in the leg's colour, then what is left at the finish.
+function renderBatteryBar(m) {
+  const bar = $("battery-bar");
+  const budget = m.battery ? m.battery.budget_j : null;
+  const whole = budget !== null ? budget : m.energy_j;
+  const share = (e) => `${whole > 0 ? (100 * Math.max(0, e)) / whole : 100 / m.legs.length}%`;
+  const segments = m.legs.map((leg, i) => {
+    const seg = document.createElement("span");
+    seg.className = "leg";
+    seg.dataset.leg = String(leg.leg);
+    seg.dataset.energy = String(leg.energy_j);
+    const left = leg.battery_left_j;
+    if (left !== null && left !== undefined) seg.dataset.left = String(left);
+    seg.style.width = share(leg.energy_j);
+    seg.style.background = legColour(i);
+    seg.title = `leg ${leg.leg}, ${stopName(leg.from_point)} → ${stopName(leg.to_point)}: ${si(leg.energy_j, "J")}` +
+      (left !== null && left !== undefined ? `, ${si(left, "J")} left` : "");
+    seg.textContent = String(leg.leg);
+    return seg;
+  });
+  if (budget !== null) {
+    const rest = document.createElement("span");
+    rest.className = "rest";
+    rest.dataset.left = String(m.battery.left_j);
+    rest.style.width = share(m.battery.left_j);
+    rest.title = `${si(m.battery.left_j, "J")} left at the finish`;
+    segments.push(rest);
+  }
+  bar.replaceChildren(...segments);
+  bar.setAttribute("aria-label", budget !== null
+    ? `battery: ${m.legs.map((l) => `after leg ${l.leg} ${si(l.battery_left_j, "J")} left`).join(", ")}`
+    : `the legs' shares of ${si(m.energy_j, "J")}`);
+  $("battery-caption").textContent = budget !== null
+    ? `${si(budget, "J")} budget; each segment a leg, the grey rest what is left at the finish. Left after each leg: ` +
+      `${m.legs.map((l) => si(l.battery_left_j, "J")).join(", ")}.`
+    : "No battery given: each segment is a leg's share of the mission's energy.";
+}
+
+function renderMission() {
+  const m = currentMission();
+  const errorIndex = missionErrorIndex();
+  renderWaypointList(m, errorIndex);
+  $("mission-plan").disabled = !missionBody();
+  $("dl-mission").disabled = !m;
+  const dl = $("mission-totals");
+  dl.replaceChildren();
+  const legs = $("mission-legs");
+  const notes = $("mission-notes");
+  notes.replaceChildren();
+  $("mission-battery").hidden = legs.hidden = $("mission-dropped").hidden = !m;
+  if (!m) {
+    note(dl, !state.start ? "Click the map to set the start, then to add waypoints."
+      : !state.waypoints.length ? "Click the map to add waypoints."
+        : state.mission ? "Changed since the last plan: Plan mission again." : "Plan mission to see the legs.");
+    return;
+  }
+  const stops = ["start", ...m.order.map(letter)];
+  if (m.return_to_start) stops.push("start");
+  const order = sub(stops.join(" → "), "");
+  order.id = "mission-order";
+  order.dataset.order = JSON.stringify(m.order);  // the answer's order (indices as given)
+  const method = { "held-karp": "best order (exact, Held-Karp)", "threshold-accepting": "best order found by a " +
+    "heuristic (threshold accepting)", given: "as given" }[m.order_method] || m.order_method;
+  row(dl, "order", order, " ", sub(method));
+  row(dl, "visited", value("visited", m.visited, `${m.visited} of ${m.waypoints} waypoints`));
+  row(dl, "energy", value("energy_j", m.energy_j, si(m.energy_j, "J")), " = ",
+      value("energy_wh", m.energy_wh, si(m.energy_wh, "Wh")));
+  row(dl, "distance", value("distance_m", m.distance_m, fmtLength(m.distance_m)), " ", sub(`${m.legs.length} legs`));
+  row(dl, "time", value("duration_s", m.duration_s, fmtDuration(m.duration_s)));
+  if (m.battery) {
+    row(dl, "battery left", value("battery.left_j", m.battery.left_j, si(m.battery.left_j, "J")), " of ",
+        value("battery.budget_j", m.battery.budget_j, si(m.battery.budget_j, "J")), " at the finish");
+  } else {
+    row(dl, "battery", sub("give a capacity [Wh] to see what it covers"));
+  }
+  renderBatteryBar(m);
+  legs.tBodies[0].replaceChildren(...m.legs.map((leg, i) => {
+    const tr = document.createElement("tr");
+    tr.dataset.leg = String(leg.leg);
+    const cells = [sub(String(leg.leg), "leg-tag"),
+      sub(`${stopName(leg.from_point)} → ${stopName(leg.to_point)}`, ""),
+      value(`legs.${i}.energy_j`, leg.energy_j, si(leg.energy_j, "J")),
+      leg.battery_left_j === null || leg.battery_left_j === undefined ? sub("—", "")
+        : value(`legs.${i}.battery_left_j`, leg.battery_left_j, si(leg.battery_left_j, "J"))];
+    cells[0].style.background = legColour(i);
+    tr.append(...cells.map((c) => {
+      const td = document.createElement("td");
+      td.append(c);
+      return td;
+    }));
+    return tr;
+  }));
+  for (const leg of m.legs) {  // a point of no return inside a leg (not at its end)
+    const pnr = leg.battery && leg.battery.point_of_no_return;
+    if (!leg.battery || (pnr && pnr.index === leg.vertices - 1)) continue;
+    const li = document.createElement("li");
+    li.textContent = pnr === null ? `leg ${leg.leg}: the start cannot be reached again from any point of it`
+      : `leg ${leg.leg}: no return to the start after ${fmtLength(pnr.distance_m)} (yellow diamond)`;
+    notes.append(li);
+  }
+  $("mission-dropped").hidden = !m.dropped.length;
+  $("mission-dropped").querySelector("ul").replaceChildren(...m.dropped.map((d) => {
+    const li = document.createElement("li");
+    li.dataset.index = String(d.index);
+    li.dataset.reason = d.reason;
+    li.append(sub(letter(d.index), "wp-tag dropped"), ` (row ${d.row}, col ${d.col}): `, sub(d.reason, "reason"));
+    return li;
+  }));
+}
+
 function render() {
-  const routeMode = state.mode === "route";
+  const mode = state.mode;
+  const routeMode = mode === "route", missionMode = mode === "mission";
+  const m = missionMode ? currentMission() : null;
   map.start = xyOf(state.start);
   map.goal = routeMode ? xyOf(state.goal) : null;
   map.route = routeMode ? state.route : null;
-  map.ranges = !routeMode && state.ranges ? state.ranges : [];
+  map.ranges = mode === "range" && state.ranges ? state.ranges : [];
+  map.mission = m;
+  if (missionMode) {
+    const visit = new Map(m ? m.order.map((w, k) => [w, k + 1]) : []);
+    const dropped = new Set(m ? m.dropped.map((d) => d.index) : []);
+    const errorIndex = missionErrorIndex();
+    map.waypoints = state.waypoints.map((p, i) => ({ ...xyOf(p), label: letter(i), visit: visit.get(i) ?? null,
+                                                     dropped: dropped.has(i), error: errorIndex === i }));
+  } else {
+    map.waypoints = [];
+  }
   const t = state.terrain;
   const name = t ? t.name || t.id : "";
   if (routeMode && state.route) {
     const r = state.route;
     map.title = `${name}: ${si(r.energy_j, "J")}, ${fmtLength(r.distance_m)}, ${fmtDuration(r.duration_s)}` +
       (r.battery ? `, battery ${fmtPercent(r.battery.used_fraction)}` : "");
-  } else if (!routeMode && state.ranges) {
+  } else if (mode === "range" && state.ranges) {
     map.title = `${name}: range on ${si(state.ranges[0].answer.budget_j, "J")}`;
+  } else if (m) {
+    map.title = `${name}: mission ${si(m.energy_j, "J")}, ${fmtLength(m.distance_m)}, ${fmtDuration(m.duration_s)}, ` +
+      `${m.visited} of ${m.waypoints} waypoints`;
   } else {
     map.title = name;
   }
   map.draw();
   $("route-results").hidden = !routeMode;
-  $("range-results").hidden = routeMode;
-  $("pick").hidden = !routeMode;
+  $("range-results").hidden = mode !== "range";
+  $("mission-results").hidden = !missionMode;
+  $("pick").hidden = mode === "range";
+  $("pick-goal").hidden = !routeMode;
+  $("pick-waypoint").hidden = !missionMode;
+  $("mission-plan").hidden = !missionMode;
   $("goal-field").hidden = !routeMode;
+  $("waypoint-field").hidden = !missionMode;
   renderRouteTotals();
   renderRangeTotals();
+  renderMission();
   profileReadout(null);
   $("dl-route").disabled = !state.route;
   $("dl-range-one-way").disabled = !state.ranges;
   $("dl-range-round-trip").disabled = !state.ranges;
   $("hint").textContent = routeMode
     ? `Click the map to set the ${currentPick()}${state.start && state.goal ? " (or pick start above to move it)" : ""}.`
-    : "Click the map to set the start; the battery sets how far it reaches.";
+    : missionMode
+      ? currentPick() === "start" ? "Click the map to set the start."
+        : "Click the map to add a waypoint; drag one (or the start) to move it; shift-click or right-click one to " +
+          "remove it."
+      : "Click the map to set the start; the battery sets how far it reaches.";
   if (t) {
     $("terrain-info").textContent = `${t.shape[0]} × ${t.shape[1]} cells of ${fmtLength(t.cell_size_m[0])}; ` +
       `${fmtLength(t.bounds_m[2] - t.bounds_m[0])} × ${fmtLength(t.bounds_m[3] - t.bounds_m[1])}; heights ` +
@@ -809,6 +1048,7 @@ function showPointInputs() {
     input.placeholder = placeholder;
     input.value = pointText(state[which], kind);
   }
+  $("waypoint-input").placeholder = placeholder;
   $("points-message").hidden = true;
 }
 
@@ -861,10 +1101,18 @@ function onPointsSubmit(event) {
       const text = $(`${which}-input`).value.trim();
       points[which] = text === "" ? null : parsePoint(which, text);
     }
+    const typed = $("waypoint-input").value.trim();
+    const waypoint = state.mode === "mission" && typed !== ""
+      ? parsePoint(`waypoint ${letter(state.waypoints.length)}`, typed) : null;
     box.hidden = true;
     box.textContent = "";
     Object.assign(state, points);
     if (state.mode === "route") setPick(state.start && !state.goal ? "goal" : "start");
+    if (state.mode === "mission") {
+      if (waypoint) state.waypoints = [...state.waypoints, waypoint];
+      $("waypoint-input").value = "";
+      if (state.start) setPick("waypoint");
+    }
     refresh();
   } catch (err) {
     if (!(err instanceof PointError)) throw err;
@@ -875,10 +1123,24 @@ function onPointsSubmit(event) {
 
 function onMapClick(event) {
   if (!state.terrain || map.dragged) return;
+  if (state.mode === "mission") {
+    const hit = map.pointAt(event.clientX, event.clientY);
+    if (hit !== null) {  // a click on a waypoint adds none there: shift-click removes it
+      if (event.shiftKey && hit !== "start") removeWaypoint(hit);
+      return;
+    }
+  }
   const p = map.toMap(event.clientX, event.clientY);
   if (!p) return;
   const point = roundPoint(p);
-  if (state.mode === "range" || currentPick() === "start") {
+  if (state.mode === "mission" && currentPick() === "waypoint") {
+    addWaypoint(point);
+    return;
+  }
+  if (state.mode === "mission") {
+    state.start = point;
+    setPick("waypoint");
+  } else if (state.mode === "range" || currentPick() === "start") {
     state.start = point;
     if (state.mode === "route") setPick("goal");
   } else {
@@ -954,6 +1216,28 @@ function readoutAt(clientX, clientY) {
 
 function onMapMove(event) {
   readoutAt(event.clientX, event.clientY);
+  const over = state.mode === "mission" && map.pointAt(event.clientX, event.clientY) !== null;
+  $("map").classList.toggle("over-point", over);  // a grab cursor: it can be dragged
+}
+
+// Right-click on a waypoint removes it (elsewhere the browser's menu).
+function onMapContextMenu(event) {
+  if (state.mode !== "mission") return;
+  const hit = map.pointAt(event.clientX, event.clientY);
+  if (hit === null || hit === "start") return;
+  event.preventDefault();
+  removeWaypoint(hit);
+}
+
+// A waypoint (or the start) dragged to the page point (clientX, clientY); off the terrain it stays where it was.
+function movePoint(which, clientX, clientY) {
+  const p = map.toMap(clientX, clientY);
+  if (!p) return;
+  const point = roundPoint(p);
+  if (which === "start") state.start = point;
+  else state.waypoints = state.waypoints.map((w, i) => (i === which ? point : w));
+  if (which === "start") showPointInputs();
+  render();
 }
 
 // ---- zoom and pan -------------------------------------------------------------------------------------------
@@ -967,7 +1251,7 @@ function canvasPoint(event) {
 
 function wireZoom() {
   const canvas = $("map");
-  let drag = null;  // {id, x, y, moved}
+  let drag = null;  // {id, x, y, moved, grab}: grab, in mission mode, the waypoint (or "start") being moved
   canvas.addEventListener("wheel", (event) => {
     if (!state.terrain) return;
     event.preventDefault();
@@ -977,7 +1261,8 @@ function wireZoom() {
   }, { passive: false });
   canvas.addEventListener("pointerdown", (event) => {
     if (event.button !== 0) return;
-    drag = { id: event.pointerId, x: event.clientX, y: event.clientY, moved: false };
+    const grab = state.mode === "mission" && state.terrain ? map.pointAt(event.clientX, event.clientY) : null;
+    drag = { id: event.pointerId, x: event.clientX, y: event.clientY, moved: false, grab };
     map.dragged = false;
   });
   canvas.addEventListener("pointermove", (event) => {
@@ -989,7 +1274,8 @@ function wireZoom() {
       canvas.setPointerCapture(event.pointerId);
       canvas.classList.add("dragging");
     }
-    map.panBy(dx, dy);
+    if (drag.grab !== null) movePoint(drag.grab, event.clientX, event.clientY);
+    else map.panBy(dx, dy);
     drag.x = event.clientX;
     drag.y = event.clientY;
   });
@@ -1067,7 +1353,7 @@ function useToken(token) {
   $("token").value = storedToken();
   showTokenState();
   clearMessage();
-  Object.assign(state, { routeKey: null, rangeKey: null });
+  Object.assign(state, { routeKey: null, rangeKey: null });  // a mission is asked again by its button
   if (!state.terrain) return load();
   return Promise.all([loadRobots(state.robot), refresh()]).catch((err) => showProblem(err, "GET /robots: "));
 }
@@ -1090,16 +1376,26 @@ function wire() {
   wireToken();
   $("map").addEventListener("click", onMapClick);
   $("map").addEventListener("mousemove", onMapMove);
+  $("map").addEventListener("contextmenu", onMapContextMenu);
   $("map").addEventListener("mouseleave", () => readoutAt(-1e9, -1e9));
   wireZoom();
   $("points-form").addEventListener("submit", onPointsSubmit);
-  $("point-kind").addEventListener("change", showPointInputs);
+  $("point-kind").addEventListener("change", () => {
+    showPointInputs();
+    renderMission();  // the waypoints' list in the new form
+  });
   $("profile").addEventListener("mousemove", profileReadout);
   $("profile").addEventListener("mouseleave", () => profileReadout(null));
   $("terrain").addEventListener("change", (e) => loadTerrain(e.target.value));
   for (const input of document.querySelectorAll('input[name="mode"]')) {
     input.addEventListener("change", () => {
       state.mode = document.querySelector('input[name="mode"]:checked').value;
+      // the next click: what this mode's picker offers
+      if (state.mode === "mission" && currentPick() === "goal") setPick(state.start ? "waypoint" : "start");
+      if (state.mode === "mission" && currentPick() === "start" && state.start) setPick("waypoint");
+      if (state.mode === "route" && currentPick() === "waypoint") {
+        setPick(state.start && !state.goal ? "goal" : "start");
+      }
       clearMessage();
       refresh();
     });
@@ -1114,8 +1410,11 @@ function wire() {
     refresh();
   });
   for (const id of ["mu", "k_s", "time_cost_w", "battery", "connectivity"]) $(id).addEventListener("change", refresh);
+  for (const id of ["mission-best", "mission-return"]) $(id).addEventListener("change", render);
+  $("mission-plan").addEventListener("click", planMission);
   $("clear").addEventListener("click", () => {
-    Object.assign(state, { start: null, goal: null, route: null, routeKey: null, ranges: null, rangeKey: null });
+    Object.assign(state, { start: null, goal: null, route: null, routeKey: null, ranges: null, rangeKey: null,
+                           waypoints: [], mission: null, missionKey: null, missionError: null });
     state.seq++;  // answers still on their way are for the old points
     setPick("start");
     clearMessage();
@@ -1134,6 +1433,8 @@ function wire() {
   const id = () => (state.terrain ? state.terrain.id : "terrain");
   $("dl-route").addEventListener("click", () => state.route &&
     download(`${id()}-route.geojson`, JSON.stringify(state.route.geojson, null, 1), "application/geo+json"));
+  $("dl-mission").addEventListener("click", () => currentMission() &&
+    download(`${id()}-mission.geojson`, JSON.stringify(state.mission.geojson, null, 1), "application/geo+json"));
   $("dl-range-one-way").addEventListener("click", () => state.ranges &&
     download(`${id()}-range-one-way.geojson`, JSON.stringify(state.ranges[0].answer.geojson, null, 1), "application/geo+json"));
   $("dl-range-round-trip").addEventListener("click", () => state.ranges &&
