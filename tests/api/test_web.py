@@ -887,3 +887,225 @@ def test_an_unknown_terrain_in_the_address_is_said_and_the_default_shown(page, s
     assert page.input_value("#terrain") == "switchback_hill"
     assert page.evaluate("window.hexcot.state.terrain.id") == "switchback_hill"
     _map_is_drawn(page)
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Mission mode (issue 15): a start and waypoints clicked on the map, POST /mission, the legs numbered on the map
+
+# Three waypoints on the switchback hill, A the summit: the best tour with return visits B first, then A, then C.
+MISSION = [(3.0, 3.0), (1.0, 5.0), (5.0, 1.0)]
+
+
+def _mission_clicked(tab, start, waypoints) -> None:
+    """Mission mode, the start and then each waypoint set by a real click."""
+    tab.check("input[name='mode'][value='mission']")
+    assert tab.is_checked("input[name='pick'][value='start']") and tab.is_disabled("#mission-plan")
+    _click_map(tab, *start)
+    assert tab.is_checked("input[name='pick'][value='waypoint']")  # then each click adds a waypoint
+    for point in waypoints:
+        _click_map(tab, *point)
+    assert tab.evaluate("window.hexcot.state.waypoints.length") == len(waypoints)
+
+
+def _plan_mission(tab) -> tuple[str, dict]:
+    """Press Plan mission: the page's state when done and the request body it sent."""
+    done = _act(tab, lambda: tab.click("#mission-plan"))
+    return done, json.loads(tab.get_attribute("#mission-totals", "data-request"))
+
+
+def _waypoint_markers(tab) -> dict[str, dict]:
+    """The waypoints' markers drawn on the map, by their letter."""
+    markers = tab.evaluate("window.hexcot.boxes()")["markers"]
+    return {b["name"].split(" ")[1]: b for b in markers if b["name"].startswith("waypoint ")}
+
+
+def _segments(tab) -> list[dict]:
+    return tab.eval_on_selector_all(
+        "#battery-bar .leg", "els => els.map(e => ({...e.dataset, width: e.getBoundingClientRect().width}))"
+    )
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_a_mission_of_clicked_waypoints_shows_the_services_order_totals_and_legs(page, server, viewport, tmp_path):
+    page.set_viewport_size(viewport)
+    _frame(page)
+    _set(page, "#battery", "0.001")
+    _mission_clicked(page, START, MISSION)
+    assert page.is_visible("#mission-results") and page.is_hidden("#route-results")
+    tags = page.eval_on_selector_all("#waypoint-list .wp-tag", "els => els.map(e => e.textContent)")
+    assert tags == ["A", "B", "C"]
+    assert page.is_checked("#mission-best") and page.is_checked("#mission-return")  # best order, back to the start
+    done, sent = _plan_mission(page)
+    assert done == "ready"
+    assert sent["order"] == "best" and sent["return_to_start"] is True and sent["battery"] == {"capacity_wh": 0.001}
+    assert math.dist((sent["start"]["x"], sent["start"]["y"]), START) < 0.05
+    for got, clicked in zip(sent["waypoints"], MISSION, strict=True):
+        assert math.dist((got["x"], got["y"]), clicked) < 0.05  # within a cell of the click
+    want = httpx.post(f"{server}/mission", json=sent, timeout=30)
+    assert want.status_code == 200, want.text
+    want = want.json()
+    assert want["order"] == [1, 0, 2] and want["order_method"] == "held-karp" and not want["dropped"]
+    # The order and the totals: exactly the answer's.
+    assert json.loads(page.get_attribute("#mission-order", "data-order")) == want["order"]
+    assert page.inner_text("#mission-order") == "start → B → A → C → start"
+    shown = _shown(page, "#mission-totals")
+    for key in ("energy_j", "energy_wh", "distance_m", "duration_s", "visited", "battery.left_j", "battery.budget_j"):
+        exact = want
+        for part in key.split("."):
+            exact = exact[part]
+        value, text = shown[key]
+        assert value == exact, key
+        if key != "visited":
+            assert _read(text) == pytest.approx(exact, rel=5e-4), (key, text)
+    # The map: the waypoints numbered in visiting order, one numbered line per leg.
+    markers = _waypoint_markers(page)
+    assert {k: b["visit"] for k, b in markers.items()} == {"ABC"[i]: n + 1 for n, i in enumerate(want["order"])}
+    assert [b["name"] for b in page.evaluate("window.hexcot.boxes()")["legs"]] == ["leg 1", "leg 2", "leg 3", "leg 4"]
+    _map_is_drawn(page)
+    # The legs table and the battery bar: a row and a segment per leg, with the battery left after each.
+    legs = _shown(page, "#mission-legs")
+    for i, leg in enumerate(want["legs"]):
+        assert legs[f"legs.{i}.energy_j"][0] == leg["energy_j"]
+        assert legs[f"legs.{i}.battery_left_j"][0] == leg["battery_left_j"]
+    segments = _segments(page)
+    assert [s["leg"] for s in segments] == [str(leg["leg"]) for leg in want["legs"]]
+    assert [float(s["left"]) for s in segments] == [leg["battery_left_j"] for leg in want["legs"]]
+    assert float(page.get_attribute("#battery-bar .rest", "data-left")) == want["battery"]["left_j"]
+    bar = page.locator("#battery-bar").bounding_box()
+    longest = max(range(len(segments)), key=lambda i: want["legs"][i]["energy_j"])  # the climb to the summit
+    assert segments[longest]["width"] == pytest.approx(
+        bar["width"] * want["legs"][longest]["energy_j"] / want["battery"]["budget_j"], abs=2
+    )
+    assert all(s["width"] >= 3 for s in segments)  # even a tiny leg shows
+    with page.expect_download() as dl:
+        page.click("#dl-mission")
+    assert json.loads(Path(dl.value.path()).read_text()) == want["geojson"]
+    if viewport is PHONE:
+        widths = page.evaluate("[document.documentElement.scrollWidth, document.body.scrollWidth, window.innerWidth]")
+        assert max(widths[:2]) <= widths[2] == PHONE["width"], widths
+        for sel in ("#mission-results", "#battery-bar", "#mission-legs", "#waypoint-list"):
+            box = page.locator(sel).bounding_box()
+            assert box["x"] >= 0 and box["x"] + box["width"] <= PHONE["width"] + 0.5, (sel, box)
+        assert page.locator("#map-wrap").bounding_box()["y"] < page.locator("#mission-results").bounding_box()["y"]
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / f"mission-{viewport['width']}.png"), full_page=True)
+
+    # The given order: the plan leaves the page until it is asked again; then the legs go as listed.
+    page.uncheck("#mission-best")
+    assert "Plan mission again" in page.inner_text("#mission-totals")
+    assert page.evaluate("window.hexcot.boxes()")["legs"] == [] and page.is_hidden("#mission-legs")
+    done, sent = _plan_mission(page)
+    assert done == "ready" and sent["order"] == "given"
+    given = httpx.post(f"{server}/mission", json=sent, timeout=30).json()
+    assert json.loads(page.get_attribute("#mission-order", "data-order")) == given["order"] == [0, 1, 2]
+    assert _shown(page, "#mission-totals")["energy_j"][0] == given["energy_j"] > want["energy_j"]
+    assert len(_segments(page)) == len(given["legs"]) == 4
+
+
+def test_a_waypoint_is_dragged_and_waypoints_are_removed_three_ways(page, server):
+    _mission_clicked(page, START, [*MISSION, (1.0, 1.0)])
+    done, before = _plan_mission(page)
+    assert done == "ready"
+    # Zoomed in about B, drag B from (1, 5) to (2, 5): B moves, the map does not pan, no waypoint is added.
+    legs_at_1 = page.evaluate("window.hexcot.boxes()")["legs"]
+    x0, y0 = (round(v) for v in _client_of(page, 1.0, 5.0))
+    page.mouse.move(x0, y0)
+    page.mouse.wheel(0, -300)
+    page.wait_for_function("() => window.hexcot.view().k > 2")
+    legs_zoomed = page.evaluate("window.hexcot.boxes()")["legs"]
+    assert len(legs_zoomed) == len(legs_at_1) and legs_zoomed != legs_at_1  # the legs follow the view
+    view = _view(page)
+    x1, y1 = _client_of(page, 2.0, 5.0)
+    page.mouse.down()
+    page.mouse.move(x1, y1, steps=6)
+    page.mouse.up()
+    assert _view(page) == view
+    waypoints = page.evaluate("window.hexcot.state.waypoints")
+    assert len(waypoints) == 4 and math.dist((waypoints[1]["x"], waypoints[1]["y"]), (2.0, 5.0)) < 0.05
+    assert waypoints[0] == before["waypoints"][0] and waypoints[2:] == before["waypoints"][2:]
+    assert page.evaluate("window.hexcot.boxes()")["legs"] == []  # the old plan is off the map
+    assert "Plan mission again" in page.inner_text("#mission-totals")
+    done, sent = _plan_mission(page)
+    assert done == "ready" and sent["waypoints"] == waypoints and sent["waypoints"][1] != before["waypoints"][1]
+    want = httpx.post(f"{server}/mission", json=sent, timeout=30).json()
+    assert json.loads(page.get_attribute("#mission-order", "data-order")) == want["order"]
+    assert _shown(page, "#mission-totals")["energy_j"][0] == want["energy_j"]
+    box = page.locator("#map").bounding_box()
+    marker = _waypoint_markers(page)["B"]  # drawn where it was dropped, at this zoom: its disc's centre
+    assert math.dist((box["x"] + marker["x"] + 11, box["y"] + marker["y"] + 11), (x1, y1)) < 1.5
+    page.click("#zoom-reset")
+
+    # Remove: A by shift-click, then (5, 1) by right-click, then (1, 1) by its button in the list.
+    page.keyboard.down("Shift")
+    page.mouse.click(*_client_of(page, *MISSION[0]))
+    page.keyboard.up("Shift")
+    assert page.evaluate("window.hexcot.state.waypoints") == waypoints[1:]
+    page.mouse.click(*_client_of(page, *MISSION[2]), button="right")
+    assert page.evaluate("window.hexcot.state.waypoints") == [waypoints[1], waypoints[3]]
+    assert page.get_attribute("#waypoint-list li[data-index='1'] .wp-remove", "aria-label") == "remove waypoint B"
+    page.click("#waypoint-list li[data-index='1'] .wp-remove")
+    assert page.evaluate("window.hexcot.state.waypoints") == [waypoints[1]]
+    page.mouse.click(*_client_of(page, waypoints[1]["x"], waypoints[1]["y"]))  # a click on a waypoint adds none
+    assert page.evaluate("window.hexcot.state.waypoints") == [waypoints[1]]
+    assert list(_waypoint_markers(page)) == ["A"]
+    done, sent = _plan_mission(page)
+    assert done == "ready" and sent["waypoints"] == [waypoints[1]]
+    assert page.inner_text("#mission-order") == "start → A → start" and len(_segments(page)) == 2
+
+
+def test_a_battery_too_small_for_every_waypoint_shows_the_dropped_one_and_why(page, server):
+    _set(page, "#battery", "0.0002")  # 0.72 J: not enough for the climb to the summit (A) and back
+    _mission_clicked(page, START, MISSION)
+    done, sent = _plan_mission(page)
+    assert done == "ready" and sent["battery"] == {"capacity_wh": 0.0002}
+    want = httpx.post(f"{server}/mission", json=sent, timeout=30).json()
+    assert [d["index"] for d in want["dropped"]] == [0] and want["visited"] == 2
+    assert json.loads(page.get_attribute("#mission-order", "data-order")) == want["order"]
+    assert page.inner_text("#mission-order") == "start → " + " → ".join("ABC"[i] for i in want["order"]) + " → start"
+    # A is greyed in the list and on the map, and listed as dropped with the service's reason.
+    assert page.get_attribute("#waypoint-list li[data-index='0']", "data-status") == "dropped"
+    assert page.inner_text("#waypoint-list li[data-index='0'] .wp-status") == "dropped"
+    markers = _waypoint_markers(page)
+    assert markers["A"]["dropped"] is True and markers["A"]["visit"] is None
+    assert [markers[k]["visit"] for k in "BC"] == [want["order"].index(i) + 1 for i in (1, 2)]
+    assert page.is_visible("#mission-dropped")
+    dropped = page.locator("#mission-dropped li")
+    assert dropped.count() == 1 and dropped.get_attribute("data-index") == "0"
+    assert want["dropped"][0]["reason"] in dropped.inner_text() and "cannot cover" in want["dropped"][0]["reason"]
+    assert dropped.inner_text().startswith("A ")
+    # The battery bar: one segment per leg, with what is left after each.
+    segments = _segments(page)
+    assert len(segments) == len(want["legs"]) == 3
+    assert [float(s["left"]) for s in segments] == [leg["battery_left_j"] for leg in want["legs"]]
+    assert _shown(page, "#mission-totals")["battery.left_j"][0] == want["battery"]["left_j"]
+
+
+def test_a_mission_error_names_the_waypoint(page, server):
+    rubble = load_terrain(BUNDLED_DIR / BUNDLED["rubble"])
+    holes = np.argwhere(~rubble.passable)
+    hole = tuple(int(v) for v in holes[len(holes) // 2])
+    _select_terrain(page, "rubble")
+    _mission_clicked(page, (0.3, 0.3), [(1.0, 1.0), rubble.xy_of(*hole)])
+    done, sent = _plan_mission(page)
+    assert done == "error"
+    want = httpx.post(f"{server}/mission", json=sent, timeout=30)
+    assert want.status_code == 422 and want.json()["error"]["field"] == "waypoints[1]"
+    want = want.json()["error"]
+    assert page.get_attribute("#message", "data-code") == want["code"] == "no_route"
+    assert f"waypoint B (waypoints[1]): {want['message']}" in page.inner_text("#message")
+    assert page.get_attribute("#waypoint-list li[data-index='1']", "data-error") == "true"
+    assert page.get_attribute("#waypoint-list li[data-index='0']", "data-error") is None
+    assert _waypoint_markers(page)["B"]["error"] is True
+    # B removed, a waypoint typed on A's cell: refused as a duplicate, naming it (now B again).
+    page.click("#waypoint-list li[data-index='1'] .wp-remove")
+    assert page.get_attribute("#waypoint-list li[data-index='0']", "data-error") is None
+    page.fill("#waypoint-input", "1, 1")
+    page.click("#points-button")
+    assert page.is_hidden("#points-message")
+    assert page.evaluate("window.hexcot.state.waypoints")[1] == {"x": 1, "y": 1}
+    done, sent = _plan_mission(page)
+    assert done == "error"
+    want = httpx.post(f"{server}/mission", json=sent, timeout=30).json()["error"]
+    assert want["code"] == "invalid_input" and want["field"] == "waypoints[1]"
+    assert page.inner_text("#message") == f"Invalid input waypoint B (waypoints[1]): {want['message']}"
+    assert page.get_attribute("#waypoint-list li[data-index='1']", "data-error") == "true"
