@@ -52,7 +52,14 @@ const REASONS = {
   too_steep_to_stand: "every way there crosses ground too steep to stand on (the robot slides there)",
   start_impassable: "the start is on an impassable cell",
   goal_impassable: "the goal is on an impassable cell",
+  waypoint_impassable: "a waypoint is on an impassable cell",
+  waypoint_unreachable: "a waypoint cannot be reached from the start, or the start from it",
 };
+
+// A no_route reason as REASONS knows it: POST /mission says "waypoints[i]_impassable" for a waypoint on a hole.
+function reasonOf(reason) {
+  return /^waypoints\[\d+\]_impassable$/.test(reason || "") ? "waypoint_impassable" : reason;
+}
 
 // ---- the access token: sessionStorage "hexcot.token" (this tab only; /static/docs.js reads it too) ----------
 
@@ -157,7 +164,7 @@ const state = {
   waypoints: [],     // a mission's waypoints, {x, y} [m] or {row, col}, as sent (A, B, ... in this order)
   mission: null,     // the last POST /mission answer; shown only while missionKey is the page's current body
   missionKey: null,
-  missionError: null, // {key, index}: the waypoint the service's error for that body named
+  missionError: null, // {waypoints, index}: the waypoint the service's error named, and the waypoints then
   seq: 0,            // the latest action started; answers to older ones are dropped
   done: 0,
   pending: 0,
@@ -189,6 +196,7 @@ function showMessage(kind, title, text, code = "") {
   const box = $("message");
   box.className = `message ${kind}`;
   box.dataset.code = code;
+  delete box.dataset.waypoints;  // set by a mission's error naming a waypoint
   const strong = document.createElement("strong");
   strong.textContent = title;
   box.replaceChildren(strong, document.createTextNode(` ${text}`));
@@ -209,7 +217,7 @@ function showProblem(err, what = "") {
     return;
   }
   let title = TITLES[err.code] || `Error (${err.code})`;
-  if (err.code === "no_route" && REASONS[err.reason]) title += `: ${REASONS[err.reason]}.`;
+  if (err.code === "no_route" && REASONS[reasonOf(err.reason)]) title += `: ${REASONS[reasonOf(err.reason)]}.`;
   let text = `${what}${err.message}`;
   if (err.status === 401 || err.status === 403) {
     $("access").open = true;  // where a token is pasted
@@ -366,10 +374,10 @@ function currentMission() {
   return body && JSON.stringify(body) === state.missionKey ? state.mission : null;
 }
 
+// The waypoint an error named, while the waypoints are those it was about (letters move when one is removed).
 function missionErrorIndex() {
   const e = state.missionError;
-  const body = e && missionBody();
-  return body && JSON.stringify(body) === e.key ? e.index : null;
+  return e && e.waypoints === JSON.stringify(state.waypoints) ? e.index : null;
 }
 
 async function planMission() {
@@ -387,10 +395,12 @@ async function planMission() {
       const m = /^waypoints\[(\d+)\]$/.exec((err instanceof ApiProblem && err.field) || "");
       if (!m) return "";
       const i = Number(m[1]);
-      state.missionError = { key, index: i };
-      return `waypoint ${letter(i)} (waypoints[${i}]): `;
+      state.missionError = { waypoints: JSON.stringify(body.waypoints), index: i };
+      // the field once: the service's message may name it already
+      return err.message.includes(`waypoints[${i}]`) ? `waypoint ${letter(i)}: ` : `waypoint ${letter(i)} (waypoints[${i}]): `;
     },
   );
+  if (state.missionError && !$("message").hidden) $("message").dataset.waypoints = state.missionError.waypoints;
 }
 
 function addWaypoint(point) {
@@ -935,6 +945,11 @@ function renderMission() {
 }
 
 function render() {
+  const box = $("message");
+  if (box.dataset.waypoints && box.dataset.waypoints !== JSON.stringify(state.waypoints)) {
+    clearMessage();  // it named a waypoint by a letter that may now be another's
+    delete box.dataset.waypoints;
+  }
   const mode = state.mode;
   const routeMode = mode === "route", missionMode = mode === "mission";
   const m = missionMode ? currentMission() : null;

@@ -1053,7 +1053,7 @@ def test_a_waypoint_is_dragged_and_waypoints_are_removed_three_ways(page, server
     assert page.inner_text("#mission-order") == "start → A → start" and len(_segments(page)) == 2
 
 
-def test_a_battery_too_small_for_every_waypoint_shows_the_dropped_one_and_why(page, server):
+def test_a_battery_too_small_for_every_waypoint_shows_the_dropped_one_and_why(page, server, tmp_path):
     _set(page, "#battery", "0.0002")  # 0.72 J: not enough for the climb to the summit (A) and back
     _mission_clicked(page, START, MISSION)
     done, sent = _plan_mission(page)
@@ -1078,9 +1078,11 @@ def test_a_battery_too_small_for_every_waypoint_shows_the_dropped_one_and_why(pa
     assert len(segments) == len(want["legs"]) == 3
     assert [float(s["left"]) for s in segments] == [leg["battery_left_j"] for leg in want["legs"]]
     assert _shown(page, "#mission-totals")["battery.left_j"][0] == want["battery"]["left_j"]
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / "mission-dropped.png"))
 
 
-def test_a_mission_error_names_the_waypoint(page, server):
+def test_a_mission_error_names_the_waypoint(page, server, tmp_path):
     rubble = load_terrain(BUNDLED_DIR / BUNDLED["rubble"])
     holes = np.argwhere(~rubble.passable)
     hole = tuple(int(v) for v in holes[len(holes) // 2])
@@ -1092,13 +1094,17 @@ def test_a_mission_error_names_the_waypoint(page, server):
     assert want.status_code == 422 and want.json()["error"]["field"] == "waypoints[1]"
     want = want.json()["error"]
     assert page.get_attribute("#message", "data-code") == want["code"] == "no_route"
-    assert f"waypoint B (waypoints[1]): {want['message']}" in page.inner_text("#message")
+    assert want["message"].startswith("'waypoints[1]': ")  # named by the service: the page adds only the letter
+    title = "No route: a waypoint is on an impassable cell."
+    assert page.inner_text("#message") == f"{title} waypoint B: {want['message']}"
     assert page.get_attribute("#waypoint-list li[data-index='1']", "data-error") == "true"
     assert page.get_attribute("#waypoint-list li[data-index='0']", "data-error") is None
     assert _waypoint_markers(page)["B"]["error"] is True
-    # B removed, a waypoint typed on A's cell: refused as a duplicate, naming it (now B again).
+    page.screenshot(path=str(tmp_path / "mission-error.png"))
+    # B removed: the message, which named a letter another waypoint may take, goes with it. A waypoint typed on
+    # A's cell is refused as a duplicate, naming it (B again).
     page.click("#waypoint-list li[data-index='1'] .wp-remove")
-    assert page.get_attribute("#waypoint-list li[data-index='0']", "data-error") is None
+    assert page.is_hidden("#message") and page.locator("#waypoint-list li[data-error]").count() == 0
     page.fill("#waypoint-input", "1, 1")
     page.click("#points-button")
     assert page.is_hidden("#points-message")
