@@ -397,7 +397,8 @@ async function planMission() {
       const i = Number(m[1]);
       state.missionError = { waypoints: JSON.stringify(body.waypoints), index: i };
       // the field once: the service's message may name it already
-      return err.message.includes(`waypoints[${i}]`) ? `waypoint ${letter(i)}: ` : `waypoint ${letter(i)} (waypoints[${i}]): `;
+      const named = err.message.includes(`waypoints[${i}]`);
+      return named ? `waypoint ${letter(i)}: ` : `waypoint ${letter(i)} (waypoints[${i}]): `;
     },
   );
   if (state.missionError && !$("message").hidden) $("message").dataset.waypoints = state.missionError.waypoints;
