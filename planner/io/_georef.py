@@ -95,7 +95,8 @@ def grade_percentile(heights: np.ndarray, dx: float, dy: float, q: float, max_sa
     step = max(1, int(heights.size // max_samples))
     rows, below = heights[::step], heights[1::step]  # rows i and i + 1, every k-th i
     n = min(len(rows), len(below))
-    grades = [np.abs(np.diff(rows, axis=1)).ravel() / dx, np.abs(rows[:n] - below[:n]).ravel() / dy]
+    with np.errstate(over="ignore", invalid="ignore"):  # a fuzzed file's huge heights: inf, dropped below
+        grades = [np.abs(np.diff(rows, axis=1)).ravel() / dx, np.abs(rows[:n] - below[:n]).ravel() / dy]
     values = np.concatenate(grades)
     values = values[np.isfinite(values)]
     return float(np.percentile(values, q)) if values.size else math.nan
