@@ -39,3 +39,24 @@ class ProgressBar:
         if self.enabled:
             self.stream.write("\n")
             self.stream.flush()
+
+
+def compiled_cache_missing() -> bool:
+    """Whether the search kernel has no compiled cache yet, so this run compiles it (numba's cache index of
+    ``planner._search.grid_search`` is absent; numba's own attributes, read defensively: False if they moved)."""
+    import os
+
+    try:
+        from hexcot.planner import _search
+
+        index = _search.grid_search._cache._cache_file._index_path
+    except Exception:  # another numba version, or caching off: say nothing rather than something wrong
+        return False
+    return not os.path.exists(index)
+
+
+def note_first_compile(stream: TextIO | None = None) -> None:
+    """On a terminal, say on stderr that a first run compiles the kernels (tens of seconds, once; cached after)."""
+    stream = stream or sys.stderr
+    if hasattr(stream, "isatty") and stream.isatty() and compiled_cache_missing():
+        print("hexcot: first run: compiling the search kernels (once, some 10-30 s; cached after)", file=stream)
