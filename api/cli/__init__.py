@@ -10,7 +10,8 @@ exception is a bug in hexcot, reported in one line as ``hexcot CMD: internal err
 with exit status 1 (set ``HEXCOT_DEBUG=1`` to get the traceback instead).
 
 The commands live one family to a module: :mod:`.model` (sim, reproduce, table build, cot), :mod:`.plan` (plan,
-range, terrain info), :mod:`.robots` (robot list/show/add/build, and the --robot flags) and :mod:`.serve`;
+range, terrain info), :mod:`.robots` (robot list/show/add/build, and the --robot flags), :mod:`.study` (design
+studies) and :mod:`.serve`;
 :mod:`.args` holds the shared argparse types and flag groups, and :mod:`.format` the printing.
 """
 
@@ -29,6 +30,7 @@ from .model import add_model_commands
 from .plan import add_planner_commands
 from .robots import add_robot_commands
 from .serve import add_serve_command
+from .study import add_study_command
 from .tokens import add_token_command
 
 __all__ = ["main", "build_parser", "CliError", "EXIT_OK", "EXIT_OTHER", "EXIT_USAGE", "EXIT_NO_ROUTE"]
@@ -59,6 +61,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_planner_commands(sub)
     add_robot_commands(sub)
     add_mission_command(sub)
+    add_study_command(sub)
     add_serve_command(sub)
     add_token_command(sub)
     return parser
