@@ -141,6 +141,19 @@ def test_study_on_the_cluster_equals_the_study_on_the_local_pool(cluster, tmp_pa
     assert study.to_dataset(dask).identical(pool)
 
 
+def test_cli_scheduler_builds_on_a_running_cluster(cluster, tmp_path, capsys):
+    path = tmp_path / "s.json"
+    path.write_text(json.dumps(spec_with(parameters={"mass": [0.032]}, routes=[], ranges=[])))
+    out = tmp_path / "r.nc"
+    argv = ["study", str(path), "--out", str(out), "--cache-dir", str(tmp_path / "c")]
+    assert main([*argv, "--scheduler", cluster.scheduler.address]) == 0
+    err = capsys.readouterr().err
+    assert f"on the Dask cluster at {cluster.scheduler.address} (2 workers)" in err and "1 table(s) built" in err
+    assert len(list((tmp_path / "c" / "tables").glob("*.npz"))) == 1 and out.is_file()
+    assert main([*argv, "--scheduler", "localhost:8786"]) == 2  # not an address: refused, naming the flag
+    assert "'scheduler' must be an address tcp://HOST:PORT" in capsys.readouterr().err
+
+
 # ---- cache and resume ---------------------------------------------------------------------------------------------
 
 
