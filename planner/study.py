@@ -742,8 +742,10 @@ def plot_study(ds, out_dir) -> list[Path]:
             if p in v.dims and v.ndim > 1:  # a grid: one line per combination of the other axes
                 others = [d for d in v.dims if d != p]
                 stacked = v.transpose(p, *others).values.reshape(x.size, -1)
+                combos = list(itertools.product(*(np.asarray(ds[d].values) for d in others)))
                 for j in range(stacked.shape[1]):
-                    ax.plot(x, stacked[:, j], marker="o", label=n if j == 0 else None)
+                    at = ", ".join(f"{d}={val:.4g}" for d, val in zip(others, combos[j], strict=True))
+                    ax.plot(x, stacked[:, j], marker="o", ls=("-", "--", ":", "-.")[j % 4], label=f"{n} ({at})")
             elif p in v.dims:
                 ax.plot(x, v.values, marker="o", label=n)
             else:  # a list / LHS: the parameter is a coordinate along "variant"

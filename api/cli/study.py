@@ -20,6 +20,30 @@ def _value(value: float | None, unit: str) -> str:
     return f"{value:.4g} {unit}" if unit and unit != "1" else f"{value:.4g}"
 
 
+SHOW_VARIANTS = 24
+"""Up to this many variants, the summary lists each one's results (beyond, only the best per evaluation)."""
+
+
+def _print_variants(ds, parameters) -> None:
+    """One line per variant: its parameters, then each route's and range's numbers (units in the header)."""
+    import numpy as np
+
+    names = [str(n) for n in ds.data_vars if str(n).startswith(("route_", "range_"))]
+    heads = [*parameters, *names]
+    units = [ds[p].attrs.get("units", "") for p in parameters] + [ds[n].attrs.get("units", "") for n in names]
+    widths = [max(len(h), 10) for h in heads]
+    print("  " + "  ".join(f"{h:>{w}}" for h, w in zip(heads, widths, strict=True)))
+    print("  " + "  ".join(f"{'[' + u + ']' if u else '':>{w}}" for u, w in zip(units, widths, strict=True)))
+    dims = [d for d in ds[names[0]].dims] if names else [d for d in ds.dims if d != "surface"]
+    shape = [ds.sizes[d] for d in dims]
+    for idx in np.ndindex(*shape):
+        at = dict(zip(dims, idx, strict=True))
+        point = ds.isel(at)
+        cells = [f"{float(point[p]):.4g}" for p in parameters]
+        cells += [f"{float(point[n]):.4g}" if np.isfinite(float(point[n])) else "none" for n in names]
+        print("  " + "  ".join(f"{c:>{w}}" for c, w in zip(cells, widths, strict=True)))
+
+
 def cmd_study(args: argparse.Namespace) -> int:
     from hexcot.costmodel.catalog import default_cache_dir
     from hexcot.planner.study import (
@@ -83,6 +107,8 @@ def cmd_study(args: argparse.Namespace) -> int:
         return EXIT_OK
     what = {"grid": "a grid", "list": "a list", "lhs": "a Latin hypercube"}[spec.mode]
     print(f"hexcot study {spec.name}: {n} variants of {spec.robot} ({what} over {', '.join(spec.parameters)})")
+    if n <= SHOW_VARIANTS:
+        _print_variants(ds, spec.parameters)
     width = max((len(k) for k in best), default=10)
     for label, b in best.items():
         params = ", ".join(f"{p}={v:.4g}" for p, v in (b["parameters"] or {}).items())
