@@ -284,10 +284,31 @@ def _terrain(where: str, name: Any):
     path = sample_path(name) if name in SAMPLES else Path(name)
     if not path.is_file():
         raise _fail(where, f"is not a sample terrain ({sorted(SAMPLES)}) nor a terrain file", name)
-    return load_terrain(path)
+    try:
+        return load_terrain(path)
+    except HexcotError as exc:
+        raise StudyError(f"'{where}': {exc}") from None
 
 
-def _evaluations(data: dict, names: set[str]) -> tuple[tuple[RouteSpec, ...], tuple[RangeSpec, ...]]:
+def _check_terrain_surface(where: str, terrain, grid: TableGrid) -> None:
+    """Without a named surface a terrain is walked on its own surface layers (or the planner's default surface):
+    every value must lie within the table grid, or the queries would fail half-way through the study."""
+    from .graph import DEFAULT_SURFACE
+
+    layers = terrain.surface_arrays()
+    if layers is None:
+        mus, kss = np.array([DEFAULT_SURFACE.mu]), np.array([DEFAULT_SURFACE.k_s])
+    else:
+        mus, kss = (a[np.isfinite(a)] for a in layers)
+    for axis, values, label in ((grid.mus, mus, "mu"), (grid.kss, kss, "k_s")):
+        if values.size and (values.min() < axis[0] or values.max() > axis[-1]):
+            raise StudyError(
+                f"'{where}.surface': the terrain's own {label} {values.min():g}..{values.max():g} is outside the "
+                f"table grid's [{axis[0]:g}, {axis[-1]:g}]; name one of 'surfaces', or widen the grid"
+            )
+
+
+def _evaluations(data: dict, names: set[str], grid: TableGrid) -> tuple[tuple[RouteSpec, ...], tuple[RangeSpec, ...]]:
     routes, ranges = [], []
     terrains: dict[str, Any] = {}
     for kind, keys in (("routes", ROUTE_KEYS), ("ranges", RANGE_KEYS)):
@@ -312,6 +333,8 @@ def _evaluations(data: dict, names: set[str]) -> tuple[tuple[RouteSpec, ...], tu
             tname = e["terrain"]
             if tname not in terrains:
                 terrains[tname] = _terrain(f"{where}.terrain", tname)
+            if surface is None:
+                _check_terrain_surface(where, terrains[tname], grid)
             start = _point(f"{where}.start_m", e["start_m"])
             pts = [("start_m", start)]
             if kind == "routes":
@@ -367,7 +390,7 @@ def parse_spec(data: Any) -> StudySpec:
     except HexcotError as exc:
         raise StudyError(f"'grid': {exc}") from None
     surfaces = _surfaces(data, grid)
-    routes, ranges = _evaluations(data, {s.name for s in surfaces})
+    routes, ranges = _evaluations(data, {s.name for s in surfaces}, grid)
     return StudySpec(name, robot, base, mode, axes, tuple(changes), grid, surfaces, routes, ranges, source=data)
 
 

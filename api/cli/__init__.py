@@ -50,7 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog=para(
             "Planning: 'hexcot plan' finds a route, 'hexcot range' what a battery reaches, 'hexcot terrain "
-            "info' describes a terrain file, 'hexcot serve' runs the HTTP service. " + CONVENTIONS,
+            "info' describes a terrain file, 'hexcot study' runs a design study over robot variants, 'hexcot serve' "
+            "runs the HTTP service. " + CONVENTIONS,
             EXIT_CODES,
             "Run 'hexcot COMMAND --help' for a command's flags.",
         ),

@@ -94,6 +94,16 @@ class Counter:
         ({"routes": [{**SPEC["routes"][0], "goal_m": [500.0, 5.0]}]}, "routes[0].goal_m"),
         ({"surfaces": [{"name": "x", "mu": 2.0, "k_s_n_per_m": 100.0}]}, "surfaces[0].mu"),
         ({"robot": "paper-300g"}, "robot"),
+        (  # no surface named: the terrain's default surface (mu 0.5) must be on the table grid
+            {
+                "grid": {**GRID, "mu": [0.6, 0.8]},
+                "surfaces": [{"name": "grippy", "mu": 0.8, "k_s_n_per_m": 1000.0}],
+                "routes": [{k: v for k, v in SPEC["routes"][0].items() if k != "surface"}],
+                "ranges": [],
+            },
+            "routes[0].surface",
+        ),
+        ({"bogus": 1}, "bogus"),
     ],
 )
 def test_bad_spec_is_refused_before_any_work_naming_the_field(tmp_path, monkeypatch, changes, named):
