@@ -17,6 +17,7 @@ gathered into an xarray Dataset by :func:`to_dataset` (the ``dask`` extra).
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 import math
@@ -425,16 +426,39 @@ def table_path(cache_dir, key: str) -> Path:
     return Path(cache_dir) / "tables" / f"{key}.npz"
 
 
+@functools.lru_cache(maxsize=8)
+def _catalog(cache_dir: str, grid: TableGrid):
+    """One catalogue per (folder, grid): it indexes the shipped tables once, not once per variant."""
+    from hexcot.costmodel.catalog import RobotCatalog
+
+    return RobotCatalog(cache_dir, grid)
+
+
+def _same_grid(table: CotTable, grid: TableGrid) -> bool:
+    axes = (table.inclines, table.courses, table.mus, table.kss)
+    return all(
+        a.shape == (len(b),) and bool(np.all(a == np.asarray(b)))
+        for a, b in zip(axes, (grid.inclines, grid.courses, grid.mus, grid.kss), strict=True)
+    )
+
+
 def cached_table(cache_dir, params: RobotParams, grid: TableGrid) -> CotTable | None:
-    """The variant's cached table, or None when it is missing or unreadable (then it is rebuilt)."""
-    path = table_path(cache_dir, table_key(params, grid))
-    if not path.is_file():
-        return None
-    try:
-        table = CotTable.load(path)
-    except TableError:
-        return None
-    return table if table.robot == params else None
+    """The variant's table if it exists: one that ships with hexcot for these parameters on this very grid (the
+    catalogue's :meth:`~hexcot.costmodel.catalog.RobotCatalog.table_path`), else ``tables/<key>.npz`` in the
+    cache; None when it is missing or unreadable (then it is rebuilt)."""
+    from hexcot.costmodel.catalog import Robot
+
+    shipped = _catalog(str(cache_dir), grid).table_path(Robot("variant", params))
+    for path in dict.fromkeys((shipped, table_path(cache_dir, table_key(params, grid)))):
+        if not path.is_file():
+            continue
+        try:
+            table = CotTable.load(path)
+        except TableError:
+            continue
+        if table.robot == params and _same_grid(table, grid):
+            return table
+    return None
 
 
 def summarise(table: CotTable, surfaces: Sequence[SurfaceSpec]) -> dict:

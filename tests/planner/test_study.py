@@ -189,6 +189,14 @@ def test_interrupted_study_resumes_without_recomputing_cached_variants(tmp_path,
         assert CotTable.load(tmp_path / "tables" / f"{key}.npz").robot == spec.variants()[v.index]
 
 
+def test_a_shipped_table_on_the_study_grid_is_used_not_rebuilt(tmp_path, monkeypatch):
+    monkeypatch.setattr(study, "build_table", Counter())
+    data = spec_with(parameters=None, variants=[{"mass": 0.03}], grid=None, routes=[], ranges=[])
+    result = study.run_study(study.parse_spec(data), tmp_path)  # the paper's robot on the default grid
+    assert result.built == 0 and study.build_table.calls == 0
+    assert not (tmp_path / "tables").exists()
+
+
 # ---- results ------------------------------------------------------------------------------------------------------
 
 
