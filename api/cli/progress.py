@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
-from typing import TextIO
+from typing import Any, TextIO
 
 
 class ProgressBar:
@@ -49,7 +49,8 @@ def compiled_cache_missing() -> bool:
     try:
         from hexcot.planner import _search
 
-        index = _search.grid_search._cache._cache_file._index_path
+        dispatcher: Any = _search.grid_search  # numba's private cache attributes, typed or not
+        index = dispatcher._cache._cache_file._index_path
     except Exception:  # another numba version, or caching off: say nothing rather than something wrong
         return False
     return not os.path.exists(index)
