@@ -9,9 +9,12 @@ and, where GRASS GIS is installed (``grass`` on PATH), a whole r.walk process on
 included; without GRASS that line says it was skipped.
 
 Each command runs ``--repeat`` times after ``--warmup`` runs (the first run of a fresh checkout compiles the
-numba kernels into their cache, which the CLI says on stderr); min and median are printed, with the ratio of
-the median to ``python -c pass``. ``--profile`` adds ``python -X importtime`` of each command: the modules that
-take the most import time, cumulative, which is where a one-shot command's start-up goes.
+kernels ahead of time into the cache folder, ``~/.cache/hexcot/aot`` or ``$HEXCOT_CACHE_DIR``, which the CLI says
+on stderr); min and median are printed, with the ratio of the median to ``python -c pass``. ``plan`` and
+``range`` run twice: with the ahead-of-time kernels (the CLI's default) and with ``HEXCOT_AOT=0``, numba's JIT
+loading its warm on-disk cache (the other way the issue asks to measure). ``--profile`` adds ``python -X
+importtime`` of each command: the modules that take the most import time, cumulative, which is where a one-shot
+command's start-up goes.
 
     python benchmarks/bench_cli.py [--repeat 7] [--warmup 2] [--profile]
 
@@ -45,6 +48,7 @@ COMMANDS = {
     "range": [*HEXCOT, "range", str(DEM), "--start", "745000,4055000", "--battery-wh", "0.05"],
 }
 TARGETS = {"cot": 0.3, "plan": 0.5}
+JIT = ("plan", "range")  # also timed with HEXCOT_AOT=0
 BASELINES = {
     "python -c pass": [PY, "-c", "pass"],
     "python -c 'import numpy'": [PY, "-c", "import numpy"],
@@ -140,6 +144,10 @@ def main() -> None:
         print(line(f"hexcot {name}", times, base))
         if name in TARGETS:
             met[name] = statistics.median(times) <= TARGETS[name]
+    for name in args.commands.split(","):
+        if name in JIT:
+            times = measure(COMMANDS[name], {**env, "HEXCOT_AOT": "0"}, args.repeat, args.warmup)
+            print(line(f"hexcot {name}, JIT cache", times, base))
     for name, ok in met.items():
         print(f"  target hexcot {name} <= {TARGETS[name]} s (median): {'met' if ok else 'NOT met'}")
     if args.profile:

@@ -147,6 +147,19 @@ def kernels(compiled: bool) -> types.SimpleNamespace:
     return types.SimpleNamespace(**{name: space[name] for name in KERNELS})
 
 
+_COMPILED: types.SimpleNamespace | None = None
+"""Compiled kernels to use instead of numba's JIT (an ahead-of-time module: :func:`use_compiled`), or None."""
+
+
+def use_compiled(namespace: types.SimpleNamespace | None) -> None:
+    """Serve the compiled kernels from ``namespace`` (the planner's ahead-of-time module, which holds the same
+    functions compiled from :func:`kernels` ``(True)``), or from numba's JIT again with None."""
+    global _COMPILED
+    _COMPILED = namespace
+
+
 def for_size(n: int) -> types.SimpleNamespace:
     """The kernels for ``n`` queries: plain Python up to :data:`SMALL`, else compiled."""
+    if n > SMALL and _COMPILED is not None:
+        return _COMPILED
     return kernels(n > SMALL)

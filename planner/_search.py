@@ -1,7 +1,8 @@
 """Compiled grid search: Dijkstra / A* on the implicit directed grid graph, edge costs computed on the fly.
 
-Private: :mod:`planner.search` validates input and calls :func:`grid_search`. The graph is never built:
-nodes are cells (id = row * W + col); the moves and the cells each crosses come from
+Private: :class:`planner.graph.GridGraph` validates input and calls :func:`grid_search` through
+:func:`planner._compiled.search` (these JIT dispatchers, or the same functions compiled ahead of time).
+The graph is never built: nodes are cells (id = row * W + col); the moves and the cells each crosses come from
 :mod:`planner.neighbours`; an edge's weight is
 
     run_k * sum_j share_kj * curve[class(cell_kj)](grade) - potential * rise
@@ -27,7 +28,7 @@ import math
 import numpy as np
 from numba import njit
 
-STATUS_DONE, STATUS_TARGET, STATUS_BUDGET, STATUS_LIMIT = 0, 1, 2, 3
+from ._compiled import STATUS_BUDGET, STATUS_DONE, STATUS_LIMIT, STATUS_TARGET
 
 
 @njit(cache=True, inline="always")

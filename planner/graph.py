@@ -18,7 +18,7 @@ import numpy as np
 from hexcot.costmodel.params import G, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 
-from . import _search
+from . import _compiled
 from .battery import Battery
 from .costs import CostCurves, EdgeCost, TableEdgeCost, check_objective, sample_curves, surface_classes
 from .edges import ExactCosts
@@ -110,7 +110,7 @@ class GridGraph:
         for rev in directions:
             if rev not in self.tables:
                 nb = self.nbr
-                self.tables[rev] = _search.edge_table(
+                self.tables[rev] = _compiled.search().edge_table(
                     self.terrain.heights,
                     self.classes,
                     nb.offsets,
@@ -169,7 +169,7 @@ class GridGraph:
         true_max = max_cost if self.nonnegative else math.inf
         if self.exact is not None:
             self._exact_table(bool(reverse))
-        dist, pred, settled, status = _search.grid_search(
+        dist, pred, settled, status = _compiled.search().grid_search(
             z,
             self.classes,
             self.clear,
@@ -235,7 +235,7 @@ class GridGraph:
             e, t = self.exact.of(nodes[:-1], moves)
             return e, t, nb.run[moves].astype(float)
         c = self.curves
-        e, t = _search.path_weights(
+        e, t = _compiled.search().path_weights(
             self.terrain.heights.ravel(), self.classes, W, nodes, moves, nb.run, nb.cells, nb.share, nb.n_cells,
             c.energy, c.time, c.grade0, c.step, self.grad, nb.cross_weights, c.cross_step,
         )  # fmt: skip
@@ -256,7 +256,7 @@ class GridGraph:
         if self.exact is not None:
             energy, time = self.exact.costs(result.reverse)
             tab = time if quantity == "time" else energy
-        out = _search.tree_costs(
+        out = _compiled.search().tree_costs(
             self.terrain.heights, self.classes, result.pred.ravel(), np.ascontiguousarray(mask).ravel(),
             int(result.source), nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
             c.time if quantity == "time" else c.energy, c.grade0, c.step, self.grad, nb.cross_weights, c.cross_step,
@@ -502,7 +502,7 @@ def _assemble(
         nonnegative,
         edge_cost,
         grad,
-        _search._padded(weights),
+        _compiled.search()._padded(weights),
         exact,
     )
     if table is not None:

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import _search
+from . import _compiled
 from .battery import J_PER_WH, Battery
 from .errors import NoRouteError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, SearchResult
@@ -439,7 +439,7 @@ def plan_mission(
     settled = 0
     for i, res in enumerate(done):
         settled += res.settled
-        if res.status == _search.STATUS_LIMIT:
+        if res.status == _compiled.STATUS_LIMIT:
             raise SearchLimitError(
                 f"a search of the mission settled {res.settled} cells without reaching every point: over the "
                 f"per-search limit 'max_settled' = {max_settled}"

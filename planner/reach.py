@@ -12,7 +12,7 @@ from hexcot.costmodel.params import RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 from hexcot.costmodel.util import finite_or_none, jsonable
 
-from . import _search
+from . import _compiled
 from .battery import J_PER_WH, Battery
 from .costs import EdgeCost
 from .errors import BudgetError, PlannerError, SearchLimitError
@@ -243,7 +243,7 @@ def range_on(
         assert max_duration_s is not None  # _check_budget
         budget = duration = float(max_duration_s)
     out = g.search(src, max_cost=budget, max_settled=max_settled)
-    if out.status == _search.STATUS_LIMIT:
+    if out.status == _compiled.STATUS_LIMIT:
         raise SearchLimitError(
             f"the range search settled {out.settled} cells: over the per-query limit 'max_settled' = {max_settled}"
         )
@@ -253,7 +253,7 @@ def range_on(
     settled = out.settled
     if round_trip:
         rev = g.search(src, max_cost=budget, reverse=True, max_settled=max_settled)
-        if rev.status == _search.STATUS_LIMIT:  # a partial way back would shrink the area without saying so
+        if rev.status == _compiled.STATUS_LIMIT:  # a partial way back would shrink the area without saying so
             raise SearchLimitError(
                 f"the search for the way back settled {rev.settled} cells: over the "
                 f"per-query limit 'max_settled' = {max_settled}"

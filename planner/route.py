@@ -12,7 +12,7 @@ from hexcot.costmodel.params import G, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 from hexcot.costmodel.util import jsonable
 
-from . import _search
+from . import _compiled
 from .battery import J_PER_WH, Battery
 from .costs import EdgeCost, TableEdgeCost
 from .errors import NoRouteError, PlannerError, SearchLimitError
@@ -229,7 +229,7 @@ def _no_route_reason(graph: GridGraph, source: int, target: int) -> tuple[str, s
     "too_steep_to_stand" (every connection crosses ground steeper than atan(mu), where the robot slides on any
     course; the words name the nearest such cell) or "too_steep" (to climb or cross on any course there)."""
     nb = graph.nbr
-    seen = _search.reachable_components(graph.classes, source, nb.offsets, nb.cells, nb.n_cells)
+    seen = _compiled.search().reachable_components(graph.classes, source, nb.offsets, nb.cells, nb.n_cells)
     if not seen[target]:
         return "blocked", "the goal is not connected to the start through passable cells"
     climb = "every connection has a step too steep for the robot to walk on any course"
@@ -244,7 +244,7 @@ def _no_route_reason(graph: GridGraph, source: int, target: int) -> tuple[str, s
     if standable.flat[source] < 0 or standable.flat[target] < 0:
         where = source if standable.flat[source] < 0 else target
     else:
-        on_foot = _search.reachable_components(standable, source, nb.offsets, nb.cells, nb.n_cells)
+        on_foot = _compiled.search().reachable_components(standable, source, nb.offsets, nb.cells, nb.n_cells)
         if on_foot[target]:
             return "too_steep", climb
         W = graph.shape[1]
@@ -367,7 +367,7 @@ def route_on(
     if battery is not None and not isinstance(battery, Battery):
         raise PlannerError(f"'battery' must be a planner.Battery: {battery!r}")
     res = graph.search(src, target=dst, max_settled=max_settled)
-    if res.status == _search.STATUS_LIMIT:
+    if res.status == _compiled.STATUS_LIMIT:
         raise SearchLimitError(
             f"the search settled {res.settled} cells without reaching the goal: over the "
             f"per-query limit 'max_settled' = {max_settled}"
@@ -382,7 +382,7 @@ def route_on(
         rev = graph.for_objective("energy").search(
             src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled
         )
-        if rev.status == _search.STATUS_LIMIT:  # a partial search would misplace the point of no return
+        if rev.status == _compiled.STATUS_LIMIT:  # a partial search would misplace the point of no return
             raise SearchLimitError(
                 f"the search for the way back settled {rev.settled} cells: over the "
                 f"per-query limit 'max_settled' = {max_settled}"

@@ -37,12 +37,12 @@ def horn_gradient(terrain: Terrain) -> tuple[np.ndarray, np.ndarray]:
 def gradient_rows(terrain: Terrain, fill: float = np.nan) -> np.ndarray:
     """Horn's gradient as (H*W, 2) rows (dz/dx, dz/dy) [m/m] in cell order (row * W + col), ``fill`` on
     impassable cells: the layout the search reads (:func:`hexcot.planner.graph.cell_gradients`)."""
-    from . import _search  # the compiled loop; one pass over the grid
+    from . import _compiled  # the compiled loop; one pass over the grid
 
     z = np.ascontiguousarray(terrain.heights, dtype=float)
     ok = np.ascontiguousarray(terrain.passable)
     out = np.empty((z.size, 2))
-    return _search.horn(z, ok, float(terrain.dx), float(terrain.dy), out, float(fill))
+    return _compiled.search().horn(z, ok, float(terrain.dx), float(terrain.dy), out, float(fill))
 
 
 def inclination(terrain: Terrain) -> np.ndarray:

@@ -27,7 +27,7 @@ from .args import (
 )
 from .errors import EXIT_OK, CliError
 from .format import print_json, print_range, print_route, print_terrain_info, print_written
-from .progress import note_first_compile
+from .progress import load_kernels
 from .robots import add_robot_args, read_robot_file, resolve_table
 
 if TYPE_CHECKING:
@@ -229,7 +229,7 @@ def _query(args: argparse.Namespace) -> _Query:
     if args.connectivity is not None:
         options["connectivity"] = args.connectivity
     table = resolve_table(args)  # last: a first use of a robot builds its table
-    note_first_compile()
+    load_kernels()
     if table is not None:
         options.update(table=table, robot=table.robot)
     return _Query(terrain, start, battery, options, _surface_label(terrain, label), outputs, _robot_name(args))

@@ -61,3 +61,12 @@ def note_first_compile(stream: TextIO | None = None) -> None:
     stream = stream or sys.stderr
     if hasattr(stream, "isatty") and stream.isatty() and compiled_cache_missing():
         print("hexcot: first run: compiling the search kernels (once, some 10-30 s; cached after)", file=stream)
+
+
+def load_kernels(stream: TextIO | None = None) -> None:
+    """Before a one-shot search: the planner's ahead-of-time kernels (built on a first run, which says so on
+    stderr; off with ``HEXCOT_AOT=0``), else numba's JIT, whose first compilation is noted on a terminal."""
+    from hexcot.planner import _compiled
+
+    if not _compiled.activate(stream=stream):
+        note_first_compile(stream)

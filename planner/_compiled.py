@@ -1,0 +1,273 @@
+"""Which compiled kernels the planner runs: numba's JIT (the default), or an ahead-of-time module. Private.
+
+The search kernels live in :mod:`hexcot.planner._search`, decorated with numba's ``njit``; importing that module
+imports numba (0.2 s), and the first call of a cached kernel makes numba fill its typing and lowering registries
+(0.3 s, which imports ``scipy.linalg``). A warm service never notices; a one-shot ``hexcot plan`` spends half a
+second in it before any work (docs/startup.md). So the kernels a plan or a range calls can also be compiled
+ahead of time, with ``numba.pycc``, from the very same functions (``dispatcher.py_func``), into an ordinary
+extension module that needs only numpy at run time:
+
+- :func:`search` returns the kernels to call: the AOT module's where :func:`activate` loaded one, else
+  :mod:`._search` itself (the JIT dispatchers). Callers write ``_compiled.search().grid_search(...)``.
+- :func:`activate` (the CLI's ``plan`` and ``range`` call it) loads the module for this exact source, numpy and
+  Python from the cache folder, building it first when it is absent (once, tens of seconds; said on stderr).
+  ``HEXCOT_AOT=0`` turns it off; a build that fails (no C compiler) warns once and leaves the JIT in place.
+- The module is keyed by a hash of ``_search.py``, ``costmodel/_interp.py``, :data:`SPECS`, numpy's version and
+  the interpreter, so a changed kernel or upgraded numpy is never served by a stale build.
+- An AOT function trusts its arguments' types (a wrong dtype would crash the process), so each is wrapped:
+  arguments of exactly the declared kinds go to it, anything else to the JIT version (as do kernels the module
+  does not hold). The AOT functions hold the GIL, so the service and threaded searches (missions) keep the JIT.
+
+Results are the same bits either way (tests/planner/test_compiled.py).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib.machinery
+import importlib.util
+import os
+import sys
+import types
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+STATUS_DONE, STATUS_TARGET, STATUS_BUDGET, STATUS_LIMIT = 0, 1, 2, 3
+"""How a search ended: the queue emptied; the target (or every stop) settled; the cost budget; the node limit."""
+
+SPECS: dict[str, dict[str, str]] = {
+    # module -> kernel -> argument kinds: "f8", "i8", "b1" scalars; "f8:2" a C-contiguous 2-D float64 array, ...
+    "planner": {
+        "grid_search": "f8:2 i4:2 b1:2 i8 i8 b1 f8 i8 i8:2 f8:1 i8:3 f8:2 i8:1 f8:3 f8 f8 f8:2 f8:3 f8 f8 b1 f8 f8 f8 "
+        "f8 f8:3 f8:1 i8:1",
+        "horn": "f8:2 b1:2 f8 f8 f8:2 f8",
+        "_padded": "f8:3",
+        "path_weights": "f8:1 i4:2 i8 i8:1 i8:1 f8:1 i8:3 f8:2 i8:1 f8:3 f8:3 f8 f8 f8:2 f8:3 f8",
+        "tree_costs": "f8:2 i4:2 i1:1 b1:1 i8 i8:2 f8:1 i8:3 f8:2 i8:1 f8:3 f8 f8 f8:2 f8:3 f8 b1 f8:1",
+        "reachable_components": "i4:2 i8 i8:2 i8:3 i8:1",
+    },
+    "costmodel": {
+        "interp4": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8 f8:1",
+    },
+}
+_DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "i1": np.int8, "b1": np.bool_}
+_ACTIVE: types.SimpleNamespace | None = None
+_HERE = Path(__file__).resolve().parent
+
+
+def search() -> Any:
+    """The search kernels to call: the ahead-of-time module's (after :func:`activate`), else the JIT's."""
+    if _ACTIVE is not None:
+        return _ACTIVE
+    from . import _search
+
+    return _search
+
+
+def enabled() -> bool:
+    """Whether ahead-of-time kernels may be used (``HEXCOT_AOT`` unset or not ``0``)."""
+    return os.environ.get("HEXCOT_AOT", "1").strip().lower() not in ("0", "false", "no", "off")
+
+
+def cache_dir() -> Path:
+    """Where the AOT module is kept: ``$HEXCOT_CACHE_DIR``, else ``$XDG_CACHE_HOME/hexcot``, else
+    ``~/.cache/hexcot``; the module sits in its ``aot/`` folder."""
+    root = os.environ.get("HEXCOT_CACHE_DIR") or os.path.join(
+        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "hexcot"
+    )
+    return Path(root) / "aot"
+
+
+def module_name() -> str:
+    """The AOT module's name for this source, these specs, numpy and interpreter (a new build for any change)."""
+    h = hashlib.sha256()
+    for path in (_HERE / "_search.py", _HERE.parent / "costmodel" / "_interp.py"):
+        h.update(path.read_bytes())
+    h.update(repr(sorted((m, sorted(k.items())) for m, k in SPECS.items())).encode())
+    h.update(f"{np.__version__} {sys.version} {sys.platform} {os.uname().machine}".encode())
+    return "_hexcot_aot_" + h.hexdigest()[:16]
+
+
+def module_path() -> Path:
+    """The file of the AOT module :func:`module_name` in :func:`cache_dir`."""
+    return cache_dir() / (module_name() + importlib.machinery.EXTENSION_SUFFIXES[0])
+
+
+def activate(*, build: bool = True, stream=None) -> bool:
+    """Use the ahead-of-time kernels from now on, building them first if absent and ``build``; True if in use.
+
+    Off with ``HEXCOT_AOT=0``. A first build says so on ``stream`` (default stderr); a failed one warns there
+    once and returns False (the JIT stays)."""
+    global _ACTIVE
+    if _ACTIVE is not None:
+        return True
+    if not enabled():
+        return False
+    stream = sys.stderr if stream is None else stream
+    path = module_path()
+    if not path.exists():
+        if not build:
+            return False
+        print(
+            f"hexcot: first run: compiling the search kernels ahead of time (once, some 20-60 s) into {path.parent}",
+            file=stream,
+        )
+        try:
+            build_module(path)
+        except Exception as exc:  # no compiler, a read-only cache: the JIT still works
+            print(f"hexcot: could not compile the kernels ahead of time ({exc}); using numba's JIT", file=stream)
+            return False
+    try:
+        module = _load(path)
+    except Exception as exc:  # a broken file: say so, use the JIT; a rebuild happens after it is removed
+        print(f"hexcot: could not load {path} ({exc}); using numba's JIT (delete the file to rebuild)", file=stream)
+        return False
+    from hexcot.costmodel import _interp
+
+    _ACTIVE = _namespace(module, "planner", _jit_search)
+    _interp.use_compiled(_namespace(module, "costmodel", lambda: _interp.kernels(True)))
+    return True
+
+
+def deactivate() -> None:
+    """Back to the JIT kernels (tests)."""
+    global _ACTIVE
+    from hexcot.costmodel import _interp
+
+    _ACTIVE = None
+    _interp.use_compiled(None)
+
+
+def _jit_search() -> Any:
+    from . import _search
+
+    return _search
+
+
+def _load(path: Path) -> types.ModuleType:
+    spec = importlib.util.spec_from_file_location(path.name.split(".")[0], path)
+    if spec is None or spec.loader is None:
+        raise ImportError(f"not an extension module: {path}")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def _checker(kinds: list[str]) -> Callable[[tuple], bool]:
+    """A test that a call's arguments are exactly of ``kinds`` (what the AOT function was compiled for)."""
+    tests: list[Callable[[Any], bool]] = []
+    for kind in kinds:
+        if ":" in kind:
+            code, nd = kind.split(":")
+            dtype, ndim = np.dtype(_DTYPES[code]), int(nd)
+
+            def array(a, dtype=dtype, ndim=ndim) -> bool:
+                return (
+                    type(a) is np.ndarray and a.dtype == dtype and a.ndim == ndim and a.flags.c_contiguous
+                    and a.flags.aligned
+                )  # fmt: skip
+
+            tests.append(array)
+        elif kind == "f8":
+            tests.append(lambda v: type(v) is float or type(v) is np.float64)
+        elif kind == "i8":
+            tests.append(lambda v: type(v) is int or type(v) is np.int64)
+        elif kind == "b1":
+            tests.append(lambda v: type(v) is bool or type(v) is np.bool_)
+        else:
+            raise ValueError(f"unknown argument kind {kind!r}")
+
+    def check(args: tuple) -> bool:
+        return len(args) == len(tests) and all(t(a) for t, a in zip(tests, args, strict=True))
+
+    return check
+
+
+class _Kernels(types.SimpleNamespace):
+    """The AOT functions, each behind its argument check; other names (and mismatched calls) go to the JIT."""
+
+    def __init__(self, jit: Callable[[], Any], **functions):
+        super().__init__(**functions)
+        self._jit = jit
+
+    def __getattr__(self, name: str):  # only for names the module does not hold: constants, other kernels
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return getattr(self._jit(), name)
+
+
+def _namespace(module: types.ModuleType, part: str, jit: Callable[[], Any]) -> _Kernels:
+    functions = {}
+    for name, kinds in SPECS[part].items():
+        fast = getattr(module, f"{part}__{name}")
+        check = _checker(kinds.split())
+
+        def call(*args, _fast=fast, _check=check, _name=name):
+            if _check(args):
+                return _fast(*args)
+            return getattr(jit(), _name)(*args)
+
+        call.__name__ = name
+        functions[name] = call
+    return _Kernels(jit, **functions)
+
+
+def _numba_type(kind: str):
+    from numba import types as nt
+
+    scalar = {"f8": nt.float64, "i8": nt.int64, "i4": nt.int32, "i1": nt.int8, "b1": nt.boolean}
+    if ":" in kind:
+        code, nd = kind.split(":")
+        return nt.Array(scalar[code], int(nd), "C")
+    return scalar[kind]
+
+
+def build_module(path: Path | None = None) -> Path:
+    """Compile the kernels of :data:`SPECS` ahead of time into ``path`` (default :func:`module_path`): written
+    under a temporary name in the same folder and renamed, under a lock, so concurrent first runs build once.
+
+    Each kernel is compiled from its JIT dispatcher's own Python function; the JIT types it first to learn the
+    return type (numba's on-disk cache makes that quick after a first JIT run)."""
+    import fcntl
+    import shutil
+    import tempfile
+
+    path = module_path() if path is None else Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.parent / ".lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if path.exists():  # another process built it while this one waited
+            return path
+        import warnings
+
+        with warnings.catch_warnings():  # pycc is "pending deprecation" in numba since 0.57; still shipped in 0.68
+            warnings.simplefilter("ignore")
+            from numba.pycc import CC
+
+        from hexcot.costmodel import _interp
+
+        from . import _search
+
+        sources = {"planner": _search, "costmodel": _interp.kernels(True)}
+        name = path.name.split(".")[0]
+        cc = CC(name)
+        cc.target_cpu = "host"  # built where it runs, like the JIT
+        for part, kernels in SPECS.items():
+            for kernel, kinds in kernels.items():
+                dispatcher = getattr(sources[part], kernel)
+                args = tuple(_numba_type(k) for k in kinds.split())
+                dispatcher.compile(args)
+                signature = dispatcher.overloads[args].signature
+                cc.export(f"{part}__{kernel}", signature.return_type(*args))(dispatcher.py_func)
+        work = Path(tempfile.mkdtemp(prefix=".build-", dir=path.parent))
+        try:
+            cc.output_dir = str(work)
+            cc.compile()
+            built = work / path.name
+            os.replace(built, path)
+        finally:
+            shutil.rmtree(work, ignore_errors=True)
+    return path

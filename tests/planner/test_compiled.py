@@ -1,0 +1,160 @@
+"""The ahead-of-time kernels (planner/_compiled.py): the same bits as the JIT, no numba at run time, safe fallbacks.
+
+The module is built once per test session into a temporary cache folder (some 20 s; the conftest turns the AOT
+path off everywhere else).
+"""
+
+import io
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from hexcot.costmodel import _interp
+from hexcot.planner import Cell, Terrain, _compiled, _search, plan_route, prepare
+from hexcot.planner.samples import sample_path
+
+JACKSBORO = ["plan", str(sample_path("jacksboro")), "--start", "740000,4050000", "--goal", "755000,4060000"]
+
+
+@pytest.fixture(scope="module")
+def aot(tmp_path_factory):
+    """The AOT module built in a temporary cache folder, active for the test; the JIT again afterwards."""
+    cache = tmp_path_factory.mktemp("hexcot-cache")
+    mp = pytest.MonkeyPatch()
+    mp.setenv("HEXCOT_CACHE_DIR", str(cache))
+    mp.setenv("HEXCOT_AOT", "1")
+    notes = io.StringIO()
+    assert _compiled.activate(stream=notes), notes.getvalue()
+    assert "first run: compiling the search kernels ahead of time" in notes.getvalue()
+    _compiled.deactivate()
+    yield cache
+    _compiled.deactivate()
+    mp.undo()
+
+
+@pytest.fixture
+def active(aot, monkeypatch):
+    monkeypatch.setenv("HEXCOT_CACHE_DIR", str(aot))
+    monkeypatch.setenv("HEXCOT_AOT", "1")
+    notes = io.StringIO()
+    assert _compiled.activate(build=False, stream=notes) and notes.getvalue() == ""  # built: loaded, silently
+    yield
+    _compiled.deactivate()
+
+
+def layered_hill(n=40):
+    y, x = np.mgrid[0:n, 0:n] * 0.05
+    z = 0.4 * np.exp(-((x - 1.0) ** 2 + (y - 1.0) ** 2) / 0.3) + 0.05 * np.sin(3 * x)
+    classes = ((x + y) > 2.0).astype(np.int64)
+    legend = {0: {"mu": 0.5, "k_s": 100.0, "name": "a"}, 1: {"mu": 0.9, "k_s": 1e4, "name": "b"}}
+    return Terrain(z, 0.05, classes=classes, legend=legend)
+
+
+def searches(terrain, objective):
+    """Costs, predecessors and settled counts of forward, reverse, A* and budgeted searches, and a route's parts."""
+    graph = prepare(terrain, objective=objective)
+    out = []
+    for kw in ({}, {"reverse": True}, {"target": 40 * 39 + 39}, {"max_cost": 5.0}):
+        r = graph.search(0, **kw)
+        out.append((r.cost, r.pred, r.settled, r.status))
+    route = plan_route(terrain, Cell(0, 0), Cell(39, 39), objective=objective)
+    out.append((route.energy_j, route.duration_s, route.cells))
+    return out
+
+
+@pytest.mark.parametrize("objective", ["energy", "time"])
+def test_the_aot_kernels_search_to_the_jit_bits(aot, monkeypatch, objective):
+    t = layered_hill()
+    jit = searches(t, objective)
+    assert _compiled.search() is _search
+    monkeypatch.setenv("HEXCOT_CACHE_DIR", str(aot))
+    monkeypatch.setenv("HEXCOT_AOT", "1")
+    assert _compiled.activate(build=False)
+    try:
+        assert _compiled.search() is not _search
+        fast = searches(t, objective)
+    finally:
+        _compiled.deactivate()
+    for a, b in zip(jit, fast, strict=True):
+        for x, y in zip(a, b, strict=True):
+            assert np.array_equal(x, y)
+
+
+def test_the_aot_interpolation_gives_the_jit_bits(active):
+    rng = np.random.default_rng(5)
+    from hexcot.planner.graph import default_table
+
+    table = default_table()
+    n = 5000  # above _interp.SMALL: the compiled kernels
+    inc = rng.uniform(0, 0.5, n)
+    course = rng.uniform(0, np.pi, n)
+    mu = rng.uniform(table.mus[0], table.mus[-1], n)
+    ks = np.exp(rng.uniform(np.log(table.kss[0]), np.log(table.kss[-1]), n))
+    assert _interp.for_size(n) is not _interp.kernels(True)
+    fast = table.cot(inc, course, mu, ks)
+    _interp.use_compiled(None)
+    jit = table.cot(inc, course, mu, ks)
+    assert np.isfinite(jit).sum() > n // 2
+    assert np.array_equal(fast, jit, equal_nan=True)
+
+
+def test_a_call_of_other_types_goes_to_the_jit_not_to_a_crash(active):
+    z = np.random.default_rng(0).random((6, 7))
+    ok = np.ones(z.shape, dtype=bool)
+    kernels = _compiled.search()
+    want = _search.horn(z, ok, 1.0, 1.0, np.empty((z.size, 2)), 0.0)
+    # float32 heights and a Fortran-ordered mask: not what the AOT function was compiled for
+    got = kernels.horn(z.astype(np.float32), np.asfortranarray(ok), 1.0, 1.0, np.empty((z.size, 2)), 0.0)
+    assert np.allclose(got, want, rtol=1e-6)
+    assert kernels.horn(z, ok, 1.0, 1.0, np.empty((z.size, 2)), 0.0).tolist() == want.tolist()
+    assert kernels.edge_table is _search.edge_table  # not in the module: the JIT's
+    assert kernels.STATUS_LIMIT == _compiled.STATUS_LIMIT == _search.STATUS_LIMIT == 3
+
+
+def test_a_fresh_plan_with_the_module_imports_no_numba_and_prints_the_jit_route(aot):
+    code = (
+        "import sys; from hexcot.api.cli import main\n"
+        "try:\n    main(sys.argv[1:])\nexcept SystemExit:\n    pass\n"
+        "print('numba' in sys.modules, 'scipy' in sys.modules, file=sys.stderr)"
+    )
+    env = dict(os.environ, HEXCOT_CACHE_DIR=str(aot), HEXCOT_AOT="1")
+    fast = subprocess.run([sys.executable, "-c", code, *JACKSBORO], env=env, capture_output=True, text=True)
+    assert fast.stderr.strip() == "False False", fast.stderr
+    env["HEXCOT_AOT"] = "0"
+    jit = subprocess.run([sys.executable, "-c", code, *JACKSBORO], env=env, capture_output=True, text=True)
+    assert jit.stderr.strip() == "True True", jit.stderr
+    assert "energy" in fast.stdout and fast.stdout == jit.stdout
+
+
+def test_the_module_name_follows_the_source_and_the_specs(monkeypatch):
+    name = _compiled.module_name()
+    assert name.startswith("_hexcot_aot_") and name == _compiled.module_name()
+    specs = {part: dict(kernels) for part, kernels in _compiled.SPECS.items()}
+    specs["planner"]["horn"] = "f8:2 b1:2 f8 f8 f8:2 f8 f8"
+    monkeypatch.setattr(_compiled, "SPECS", specs)
+    assert _compiled.module_name() != name
+
+
+def test_off_or_unbuildable_leaves_the_jit_and_says_why(monkeypatch, tmp_path):
+    monkeypatch.setenv("HEXCOT_AOT", "0")
+    monkeypatch.setenv("HEXCOT_CACHE_DIR", str(tmp_path / "cache"))
+    assert not _compiled.activate() and not (tmp_path / "cache").exists()
+    monkeypatch.setenv("HEXCOT_AOT", "1")
+    assert not _compiled.activate(build=False) and not (tmp_path / "cache").exists()
+    (tmp_path / "file").write_text("not a folder")
+    monkeypatch.setenv("HEXCOT_CACHE_DIR", str(tmp_path / "file"))
+    notes = io.StringIO()
+    assert not _compiled.activate(stream=notes)
+    assert "could not compile the kernels ahead of time" in notes.getvalue() and "using numba's JIT" in notes.getvalue()
+    assert _compiled.search() is _search
+    # a broken module file: not loaded, and the message says how to rebuild
+    monkeypatch.setenv("HEXCOT_CACHE_DIR", str(tmp_path / "broken"))
+    path = _compiled.module_path()
+    path.parent.mkdir(parents=True)
+    path.write_bytes(b"\x7fELF not really")
+    notes = io.StringIO()
+    assert not _compiled.activate(stream=notes) and "delete the file to rebuild" in notes.getvalue()
+    assert _compiled.search() is _search
