@@ -73,12 +73,11 @@ def enabled() -> bool:
 
 
 def cache_dir() -> Path:
-    """Where the AOT module is kept: ``$HEXCOT_CACHE_DIR``, else ``$XDG_CACHE_HOME/hexcot``, else
-    ``~/.cache/hexcot``; the module sits in its ``aot/`` folder."""
-    root = os.environ.get("HEXCOT_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache"), "hexcot"
-    )
-    return Path(root) / "aot"
+    """Where the AOT module is kept: the ``aot/`` folder of hexcot's cache folder (``$HEXCOT_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/hexcot``, else ``~/.cache/hexcot``; :func:`hexcot.costmodel.catalog.default_cache_dir`)."""
+    from hexcot.costmodel.catalog import default_cache_dir
+
+    return default_cache_dir() / "aot"
 
 
 def module_name() -> str:
@@ -112,7 +111,7 @@ def activate(*, build: bool = True, stream=None) -> bool:
         if not build:
             return False
         print(
-            f"hexcot: first run: compiling the search kernels ahead of time (once, some 20-60 s) into {path.parent}",
+            f"hexcot: first run: compiling the search kernels ahead of time (once, some 10-30 s) into {path.parent}",
             file=stream,
         )
         try:
