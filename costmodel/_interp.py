@@ -16,6 +16,8 @@ import math
 import types
 from functools import lru_cache
 
+import numpy as np
+
 prange = range  # numba's prange where compiled (kernels(True) rebinds it)
 
 
@@ -102,6 +104,110 @@ def interp4(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values
         out[q] = acc / wsum if (wsum > 0.0 and a <= crit_q and not infinite) else fill
 
 
+def interp4_planes(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses, key, mus,
+                   logks, bound, fill, out):  # fmt: skip
+    """:func:`interp4` at every (surface, plane) pair, written to ``out[s, p]``: surface s is (``mus[s]``,
+    ``logks[s]``), plane p (``incs[p]``, ``courses[p]``); ``fill``, not computed, where ``key[p] > bound[s]``
+    (planes known to be impassable for that surface).
+
+    The interpolation is separable: a corner column's value depends on the plane and on the column's (mu, k_s)
+    node, not on the surface, so each plane reads the columns of the nodes the surfaces touch once, and each
+    surface combines them with its own weights in :func:`interp4`'s order of operations: the same bits as
+    :func:`interp4` on each pair (tests/costmodel/test_table.py checks it), for a fraction of the column reads
+    when many surfaces share a few nodes (a continuous surface layer).
+    """
+    S = mus.shape[0]
+    P = incs.shape[0]
+    nk = mu_axis.shape[0]
+    nm = logk_axis.shape[0]
+    ks = np.empty(S, dtype=np.int64)
+    tks = np.empty(S)
+    ms = np.empty(S, dtype=np.int64)
+    tms = np.empty(S)
+    node = np.full(nk * nm, -1, dtype=np.int64)  # (mu node, k_s node) -> slot of its columns, -1 if unused
+    node_k = np.empty(nk * nm, dtype=np.int64)
+    node_m = np.empty(nk * nm, dtype=np.int64)
+    U = 0
+    for s in range(S):
+        k, tk = _locate(mu_axis, mus[s])
+        m, tm = _locate(logk_axis, logks[s])
+        ks[s] = k
+        tks[s] = tk
+        ms[s] = m
+        tms[s] = tm
+        if k < 0 or m < 0:
+            continue
+        for dk in range(2):
+            wk = tk if dk == 1 else 1.0 - tk
+            for dm in range(2):
+                wm = tm if dm == 1 else 1.0 - tm
+                slot = (k + dk) * nm + m + dm
+                if wk != 0.0 and wm != 0.0 and node[slot] < 0:  # else every weight on it is 0: never read
+                    node[slot] = U
+                    node_k[U] = k + dk
+                    node_m[U] = m + dm
+                    U += 1
+    top = -math.inf
+    for s in range(S):
+        top = max(top, bound[s])
+    B = 512  # planes per block: their columns are read once, then every surface combines them in turn
+    for b in prange((P + B - 1) // B):
+        lo = b * B
+        hi = min(lo + B, P)
+        js = np.empty(hi - lo, dtype=np.int64)
+        tjs = np.empty(hi - lo)
+        buf = np.empty((hi - lo, U + 1, 2))  # plane, node slot, course corner dj: the column's value
+        for p in range(lo, hi):
+            a = incs[p]
+            j, tj = _locate(course_axis, courses[p])
+            if not (key[p] <= top) or not (a >= inc_axis[0]):
+                j = -1
+            js[p - lo] = j
+            tjs[p - lo] = tj
+            if j < 0:
+                continue
+            for u in range(U):
+                for dj in range(2):
+                    wj = tj if dj == 1 else 1.0 - tj
+                    if wj != 0.0:  # else never read
+                        buf[p - lo, u, dj] = _column(
+                            inc_axis, values, crit, crit_values, j + dj, node_k[u], node_m[u], a
+                        )
+        for s in range(S):
+            k = ks[s]
+            m = ms[s]
+            tk = tks[s]
+            tm = tms[s]
+            for p in range(lo, hi):
+                j = js[p - lo]
+                if j < 0 or k < 0 or m < 0 or not (key[p] <= bound[s]):
+                    out[s, p] = fill
+                    continue
+                a = incs[p]
+                tj = tjs[p - lo]
+                crit_q = 0.0
+                acc = 0.0
+                wsum = 0.0
+                infinite = False
+                for dj in range(2):
+                    wj = tj if dj == 1 else 1.0 - tj
+                    for dk in range(2):
+                        wk = tk if dk == 1 else 1.0 - tk
+                        for dm in range(2):
+                            wm = tm if dm == 1 else 1.0 - tm
+                            w = wj * wk * wm
+                            if w == 0.0:
+                                continue
+                            crit_q += w * crit[j + dj, k + dk, m + dm]
+                            v = buf[p - lo, node[(k + dk) * nm + m + dm], dj]
+                            if math.isinf(v):
+                                infinite = True
+                            elif not math.isnan(v):
+                                acc += w * v
+                                wsum += w
+                out[s, p] = acc / wsum if (wsum > 0.0 and a <= crit_q and not infinite) else fill
+
+
 def interp3(x_axis, y_axis, z_axis, values, xs, ys, zs, out):
     """Trilinear interpolation of ``values`` (x x y x z) at each query; queries must lie within the axes."""
     for q in range(xs.shape[0]):
@@ -122,7 +228,8 @@ def interp3(x_axis, y_axis, z_axis, values, xs, ys, zs, out):
     return out
 
 
-KERNELS = ("_locate", "_column", "interp4", "interp3")
+KERNELS = ("_locate", "_column", "interp4", "interp4_planes", "interp3")
+PARALLEL = ("interp4", "interp4_planes")
 SMALL = 256
 """Query counts up to this run the plain-Python kernels (no numba import); more, the compiled ones."""
 
@@ -143,7 +250,7 @@ def kernels(compiled: bool) -> types.SimpleNamespace:
         copy = types.FunctionType(f.__code__, space, name, f.__defaults__, f.__closure__)
         copy.__qualname__ = f.__qualname__
         copy.__module__ = f.__module__
-        space[name] = numba.njit(cache=True, parallel=(name == "interp4"))(copy)
+        space[name] = numba.njit(cache=True, parallel=(name in PARALLEL))(copy)
     return types.SimpleNamespace(**{name: space[name] for name in KERNELS})
 
 

@@ -536,6 +536,44 @@ class CotTable:
         )  # fmt: skip
         return out.reshape(shape) if shape else float(out[0])
 
+    PLANE_QUANTITIES = {
+        "cot": ("cot_no_regen", math.inf),
+        "cot_regen": ("cot_regen", math.inf),
+        "speed": ("speed_mps", 0.0),
+    }
+    """:meth:`planes`' quantities: (the table's array, the value where impassable), as :meth:`cot` and :meth:`speed`."""
+
+    def planes(self, quantity: str, incline, course, mu, k_s, *, key=None, bound=None) -> np.ndarray:
+        """One quantity for many surfaces on many planes: ``out[s, p]`` for surface (``mu[s]``, ``k_s[s]``) on plane
+        (``incline[p]``, ``course[p]``) [rad, rad, -, N/m], bit for bit what :meth:`cot` (``quantity`` "cot", or
+        "cot_regen" with regeneration) or :meth:`speed` ("speed") returns for that pair, but with each plane's
+        corner columns read once per table node rather than once per surface: fast for many surfaces on a few
+        nodes (a surface layer's classes). ``key`` (per plane) and ``bound`` (per surface), optional: where
+        ``key[p] > bound[s]`` the pair is not computed and gets the impassable value (inf, or speed 0), e.g. planes
+        steeper than a surface can be walked on."""
+        if quantity not in self.PLANE_QUANTITIES:
+            raise ParameterError(f"'quantity' must be one of {sorted(self.PLANE_QUANTITIES)}: {quantity!r}")
+        name, fill = self.PLANE_QUANTITIES[quantity]
+        mu, k_s = self._surface_args(np.atleast_1d(mu).ravel(), np.atleast_1d(k_s).ravel())
+        mu, k_s = np.broadcast_arrays(mu, k_s)
+        inc = np.ascontiguousarray(incline, dtype=float).ravel()
+        crs = np.ascontiguousarray(fold_course(course), dtype=float).ravel()
+        if inc.shape != crs.shape:
+            raise ParameterError(f"'incline' and 'course' must have one shape: {inc.shape} and {crs.shape}")
+        key = np.zeros(inc.size) if key is None else np.ascontiguousarray(key, dtype=float).ravel()
+        bound = np.zeros(mu.size) if bound is None else np.ascontiguousarray(bound, dtype=float).ravel()
+        if key.shape != inc.shape or bound.shape != mu.shape:
+            raise ParameterError(
+                f"'key' must have one value per plane and 'bound' one per surface: {key.shape}, {bound.shape}"
+            )
+        out = np.empty((mu.size, inc.size))
+        _interp.kernels(True).interp4_planes(
+            self.inclines, self.courses, self.mus, self._logk, self.arrays[name], self.critical,
+            self.critical_values[name], inc, crs, key, np.ascontiguousarray(mu, dtype=float),
+            np.log(np.ascontiguousarray(k_s, dtype=float)), bound, fill, out,
+        )  # fmt: skip
+        return out
+
     def cot(self, *args, regen: bool = False):
         """Steady-state cost of transport [-]; inf where impassable.
 

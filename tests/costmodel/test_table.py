@@ -2,6 +2,7 @@
 interpolation rules (refined at each column's critical incline, mirror courses, the 1-D fall line), and file
 validation."""
 
+import functools
 import json
 import math
 from concurrent.futures import ThreadPoolExecutor
@@ -10,7 +11,7 @@ import numpy as np
 import pytest
 
 from hexcot.costmodel.compliant import simulate
-from hexcot.costmodel.errors import TableError
+from hexcot.costmodel.errors import ParameterError, TableError
 from hexcot.costmodel.params import RobotParams, Surface
 from hexcot.costmodel.table import (
     CRITICAL_BISECTIONS,
@@ -333,3 +334,47 @@ def test_failed_save_leaves_the_old_file_and_no_temporary(small, tmp_path, monke
         built.save(target)
     assert target.read_bytes() == before
     assert sorted(p.name for p in tmp_path.iterdir()) == ["t.npz"]
+
+
+@pytest.mark.parametrize("quantity", ["cot", "cot_regen", "speed"])
+def test_planes_gives_the_bits_of_one_query_per_pair(table, small, quantity):
+    # The separable evaluation (each plane's columns read once per table node, combined per surface) must be the
+    # table's own interpolation, bit for bit: on random planes and surfaces, on grid nodes (weights 0 and 1),
+    # on impassable planes (inf / speed 0) and for courses off the axis (folded).
+    rng = np.random.default_rng(7)
+    for t in (table, small[1]):
+        n = 4000
+        incline = np.concatenate([rng.uniform(-0.02, t.inclines[-1] + 0.05, n), t.inclines])
+        course = np.concatenate([rng.uniform(-np.pi, 2 * np.pi, n), rng.choice(t.courses, t.inclines.size)])
+        mus = np.concatenate([rng.uniform(t.mus[0], t.mus[-1], 12), t.mus, [t.mus[0], t.mus[-1]]])
+        kss = np.concatenate([np.exp(rng.uniform(t._logk[0], t._logk[-1], 12)), t.kss[: t.mus.size], t.kss[[-1, 0]]])
+        got = t.planes(quantity, incline, course, mus, kss)
+        one = t.speed if quantity == "speed" else functools.partial(t.cot, regen=quantity == "cot_regen")
+        want = np.array(
+            [
+                one(incline, course, np.full(incline.size, m), np.full(incline.size, k))
+                for m, k in zip(mus, kss, strict=True)
+            ]
+        )
+        assert got.shape == (mus.size, incline.size)
+        assert np.array_equal(got.view(np.int64), want.view(np.int64))
+        fill = 0.0 if quantity == "speed" else math.inf
+        assert 0.05 < (got == fill).mean() < 0.9  # passable and impassable planes both covered
+
+
+def test_planes_skips_the_pairs_beyond_their_bound(table):
+    incline = np.array([0.1, 0.2, 0.3])
+    course = np.zeros(3)
+    key = np.array([1.0, 2.0, 3.0])
+    got = table.planes("cot", incline, course, [0.5, 0.8], [100.0, 100.0], key=key, bound=np.array([1.5, 2.0]))
+    full = table.planes("cot", incline, course, [0.5, 0.8], [100.0, 100.0])
+    assert np.isfinite(full).all()
+    assert np.array_equal(got, np.where(key[None, :] <= np.array([1.5, 2.0])[:, None], full, np.inf))
+    assert got[0, 0] == table.cot(0.1, 0.0, 0.5, 100.0) and math.isinf(got[0, 1]) and math.isinf(got[1, 2])
+    assert table.planes("speed", incline, course, [0.5], [100.0], key=key, bound=[0.0])[0].tolist() == [0.0] * 3
+    with pytest.raises(ParameterError, match="'mu' must be within"):
+        table.planes("cot", incline, course, [2.0], [100.0])
+    with pytest.raises(ParameterError, match="'quantity' must be one of"):
+        table.planes("coc", incline, course, [0.5], [100.0])
+    with pytest.raises(ParameterError, match="'key' must have one value per plane"):
+        table.planes("cot", incline, course, [0.5], [100.0], key=key[:2], bound=[1.0])
