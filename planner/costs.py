@@ -73,6 +73,8 @@ ANISOTROPIC_GRADE_STEP = 5e-4
 CROSS_STEP = 0.01
 """Cross-slope grade step of those curves (|dz| per metre across the edge)."""
 OBJECTIVES = ("energy", "time", "mix")
+MAX_CLASSES = 4096
+"""The most distinct (mu, k_s) pairs a per-cell surface layer may have: each is a class with its own curves."""
 
 
 class TableEdgeCost:
@@ -220,10 +222,13 @@ def sample_curves(
     grades = np.arange(-n, n + 1) * step
     crosses = np.arange(int(math.floor(max_grade / cross_step)) + 1) * cross_step if anisotropic else np.zeros(1)
     along, cross = np.meshgrid(grades, crosses, indexing="ij")
-    energy = np.empty((len(surfaces), grades.size, crosses.size))
-    time = np.empty_like(energy)
     limit = getattr(edge_cost, "max_incline", None) if anisotropic else None
     steep = np.hypot(along, cross) if limit is not None else None
+    if type(edge_cost) is TableEdgeCost and limit is not None and steep is not None:
+        energy, time = _sample_table(edge_cost, surfaces, along, cross, steep)
+        return CostCurves(float(grades[0]), float(step), energy, time, tuple(surfaces), float(cross_step))
+    energy = np.empty((len(surfaces), grades.size, crosses.size))
+    time = np.empty_like(energy)
     for c, s in enumerate(surfaces):
         # A cost that bounds its walkable incline is evaluated only on the planes within it (with a margin for
         # rounding); the others are impassable anyway: the curves are the same, at a third of the cost.
@@ -258,6 +263,62 @@ def sample_curves(
     return CostCurves(float(grades[0]), float(step), energy, time, tuple(surfaces), float(cross_step))
 
 
+def _sample_table(edge_cost: TableEdgeCost, surfaces, along, cross, steep) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`sample_curves`' (energy, time) for the table's own cost, all surfaces at once: the same bits as
+    calling ``edge_cost`` per surface on the planes within its :meth:`TableEdgeCost.max_incline` (the table's
+    :meth:`CotTable.planes` is exactly its per-query interpolation, :mod:`planner._sampling` exactly the
+    arithmetic of :meth:`TableEdgeCost.__call__`), at a fraction of the time for many surfaces (a continuous
+    surface layer's classes share a few table nodes) and without temporaries of the curves' size."""
+    from . import _sampling
+
+    shape = (len(surfaces),) + along.shape
+    a = along.ravel()
+    run = np.ones_like(a)
+    d = np.hypot(run, a)
+    incline, course = edge_cost.plane(run, a, cross.ravel())
+    lim = np.array([math.tan(edge_cost.max_incline(s.mu, s.k_s)) * 1.000001 for s in surfaces])
+    flat_steep = np.ascontiguousarray(steep).ravel()
+    mus = np.array([s.mu for s in surfaces], dtype=float)
+    kss = np.array([s.k_s for s in surfaces], dtype=float)
+    table = edge_cost.table
+    quantity = "cot_regen" if edge_cost.regen else "cot"
+    energy = table.planes(quantity, incline, course, mus, kss, key=flat_steep, bound=lim)
+    time = table.planes("speed", incline, course, mus, kss, key=flat_steep, bound=lim)
+    n_nan, n_neg = _sampling.table_curves(energy, time, d, a, flat_steep, lim, edge_cost.robot.mass, G)
+    if n_nan:
+        raise PlannerError("'edge_cost' returned NaN; use np.inf for impassable steps")
+    if n_neg:
+        raise PlannerError(
+            "'edge_cost' returned a negative cost; exact search needs costs >= 0 "
+            "(a regenerating robot's energy must be clipped at 0 for routing)"
+        )
+    energy = energy.reshape(shape)
+    time = time.reshape(shape)
+    for arr in (energy, time):
+        arr.setflags(write=False)
+    return energy, time
+
+
+def _distinct_pairs(mu: np.ndarray, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The distinct (mu, k_s) pairs of two 1-D arrays in lexicographic order and each element's pair index: what
+    ``np.unique(np.stack([mu, ks], -1), axis=0, return_inverse=True)`` gives, from the codes of each array in one
+    integer key (a few 1-D sorts, or one pass over a table of the keys when there are few codes) instead of a
+    sort of rows."""
+    umu, cmu = np.unique(mu, return_inverse=True)
+    uks, cks = np.unique(ks, return_inverse=True)
+    key = cmu.ravel().astype(np.int64) * uks.size + cks.ravel()
+    span = umu.size * uks.size
+    if span <= 4 * key.size + 1024:
+        seen = np.zeros(span, dtype=bool)
+        seen[key] = True
+        ukey = np.flatnonzero(seen)
+        index = np.cumsum(seen) - 1
+        inv = index[key]
+    else:
+        ukey, inv = np.unique(key, return_inverse=True)
+    return umu[ukey // uks.size], uks[ukey % uks.size], inv.ravel()
+
+
 def surface_classes(terrain, surface: Surface | None, default: Surface):
     """Class map (int32, -1 impassable) and the surfaces of the classes, for a terrain and an optional override.
 
@@ -276,17 +337,15 @@ def surface_classes(terrain, surface: Surface | None, default: Surface):
                 cls[(raw == k) & passable] = i
             return cls, surfaces
         mu, ks = terrain.surface_arrays()
-        pairs = np.stack([np.where(passable, mu, np.nan), np.where(passable, ks, np.nan)], axis=-1)
-        flat = pairs[passable]
-        uniq, inv = np.unique(flat, axis=0, return_inverse=True)
-        if len(uniq) > 4096:
+        umu, uks, inv = _distinct_pairs(mu[passable], ks[passable])
+        if umu.size > MAX_CLASSES:
             raise PlannerError(
-                f"terrain has {len(uniq)} distinct (mu, k_s) pairs; at most 4096 are supported "
+                f"terrain has {umu.size} distinct (mu, k_s) pairs; at most {MAX_CLASSES} are supported "
                 "(use a class map with a legend)"
             )
         cls = np.full(terrain.shape, -1, dtype=np.int32)
-        cls[passable] = inv.ravel().astype(np.int32)
-        return cls, [Surface(mu=float(m), k_s=float(k)) for m, k in uniq]
+        cls[passable] = inv.astype(np.int32)
+        return cls, [Surface(mu=float(m), k_s=float(k)) for m, k in zip(umu.tolist(), uks.tolist(), strict=True)]
     s = default if surface is None else surface
     cls = np.where(passable, 0, -1).astype(np.int32)
     return cls, [s]

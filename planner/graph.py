@@ -18,7 +18,7 @@ import numpy as np
 from hexcot.costmodel.params import G, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 
-from . import _search
+from . import _sampling, _search
 from .battery import Battery
 from .costs import CostCurves, EdgeCost, TableEdgeCost, check_objective, sample_curves, surface_classes
 from .edges import ExactCosts
@@ -475,17 +475,16 @@ def _assemble(
         # The kernel subtracts potential * rise per edge; per horizontal metre that is potential * grade, and with
         # shares summing to 1 the reweighted cost of any edge is >= run * min over classes and grades of this:
         grades = curves.grade0 + curves.step * np.arange(weights.shape[1])
-        reweighted = weights - potential * grades[None, :, None]
-        finite = np.isfinite(reweighted)
-        worst = float(reweighted[finite].min()) if finite.any() else 0.0
+        # the least of weights - potential * grade over the finite ones, where, and whether every weight is >= 0
+        # (planner._sampling: numpy's arithmetic without its (C, n, m) temporaries)
+        worst, c, i, j, nonneg = _sampling.reweighted_min(weights, grades, float(potential))
         if worst < -1e-6 * max(potential, 1e-300):
-            c, i, j = np.unravel_index(np.argmin(np.where(finite, reweighted, np.inf)), reweighted.shape)
             raise _below_gravity(
                 worst, float(grades[i]), float(j * curves.cross_step) if curves.anisotropic else None,
                 surfaces[c], robot,
             )  # fmt: skip
         h_rate = max(worst, 0.0)
-        nonnegative = bool(np.all(weights[np.isfinite(weights)] >= 0))
+        nonnegative = bool(nonneg)
     graph = GridGraph(
         terrain,
         robot,
