@@ -24,32 +24,32 @@ def table_curves(cot, speed, d, rise, steep, lim, mass, g):  # pragma: no cover 
     n_nan = 0
     n_neg = 0
     mg = mass * g
-    for q in prange(S * P):
-        s = q // P
-        p = q - s * P
-        if not (steep[p] <= lim[s]):
-            cot[s, p] = np.inf
-            speed[s, p] = np.inf
-            continue
-        c = cot[s, p]
-        v = speed[s, p]
-        if np.isfinite(c):
-            e = c * mass * g * d[p]
-            floor = mg * rise[p]
-            if floor > e:
-                e = floor
-        else:
-            e = np.inf
-        t = d[p] / v if v > 0 else np.inf
-        if e != e or t != t:
-            n_nan += 1
-        elif e < 0 or t < 0:
-            n_neg += 1
-        if not (np.isfinite(e) and np.isfinite(t)):
-            e = np.inf
-            t = np.inf
-        cot[s, p] = e
-        speed[s, p] = t
+    for s in prange(S):
+        top = lim[s]
+        for p in range(P):
+            if not (steep[p] <= top):
+                cot[s, p] = np.inf
+                speed[s, p] = np.inf
+                continue
+            c = cot[s, p]
+            v = speed[s, p]
+            if np.isfinite(c):
+                e = c * mass * g * d[p]
+                floor = mg * rise[p]
+                if floor > e:
+                    e = floor
+            else:
+                e = np.inf
+            t = d[p] / v if v > 0 else np.inf
+            if e != e or t != t:
+                n_nan += 1
+            elif e < 0 or t < 0:
+                n_neg += 1
+            if not (np.isfinite(e) and np.isfinite(t)):
+                e = np.inf
+                t = np.inf
+            cot[s, p] = e
+            speed[s, p] = t
     return n_nan, n_neg
 
 
