@@ -224,7 +224,8 @@ def sample_curves(
     along, cross = np.meshgrid(grades, crosses, indexing="ij")
     limit = getattr(edge_cost, "max_incline", None) if anisotropic else None
     steep = np.hypot(along, cross) if limit is not None else None
-    if type(edge_cost) is TableEdgeCost and limit is not None and steep is not None:
+    if type(edge_cost) is TableEdgeCost and len(surfaces) > 1 and limit is not None and steep is not None:
+        # several classes (a surface layer): all at once, the same bits; one surface keeps the per-surface path
         energy, time = _sample_table(edge_cost, surfaces, along, cross, steep)
         return CostCurves(float(grades[0]), float(step), energy, time, tuple(surfaces), float(cross_step))
     energy = np.empty((len(surfaces), grades.size, crosses.size))

@@ -475,9 +475,12 @@ def _assemble(
         # The kernel subtracts potential * rise per edge; per horizontal metre that is potential * grade, and with
         # shares summing to 1 the reweighted cost of any edge is >= run * min over classes and grades of this:
         grades = curves.grade0 + curves.step * np.arange(weights.shape[1])
-        # the least of weights - potential * grade over the finite ones, where, and whether every weight is >= 0
-        # (planner._sampling: numpy's arithmetic without its (C, n, m) temporaries)
-        worst, c, i, j, nonneg = _sampling.reweighted_min(weights, grades, float(potential))
+        # the least of weights - potential * grade over the finite ones, where, and whether every weight is >= 0:
+        # with several classes compiled (planner._sampling, without numpy's (C, n, m) temporaries); one surface
+        # keeps numpy (same numbers), so a one-surface prepare needs no kernel beyond the search's
+        worst, c, i, j, nonneg = (_sampling if weights.shape[0] > 1 else _NumpyChecks).reweighted_min(
+            weights, grades, float(potential)
+        )
         if worst < -1e-6 * max(potential, 1e-300):
             raise _below_gravity(
                 worst, float(grades[i]), float(j * curves.cross_step) if curves.anisotropic else None,
@@ -507,6 +510,18 @@ def _assemble(
     if table is not None:
         graph.tables[False] = table
     return graph
+
+
+class _NumpyChecks:
+    """:func:`planner._sampling.reweighted_min` in numpy (temporaries of the curves' size: for one surface)."""
+
+    @staticmethod
+    def reweighted_min(weights, grades, potential):
+        reweighted = weights - potential * grades[None, :, None]
+        finite = np.isfinite(reweighted)
+        worst = float(reweighted[finite].min()) if finite.any() else 0.0
+        c, i, j = np.unravel_index(np.argmin(np.where(finite, reweighted, np.inf)), reweighted.shape)
+        return worst, int(c), int(i), int(j), bool(np.all(weights[np.isfinite(weights)] >= 0))
 
 
 def _below_gravity(worst: float, grade: float, cross: float | None, surface, robot: RobotParams) -> PlannerError:

@@ -9,7 +9,7 @@ from hexcot.costmodel.params import Surface
 from hexcot.planner import Cell, PlannerError, Terrain, prepare
 from hexcot.planner._sampling import reweighted_min
 from hexcot.planner.costs import MAX_CLASSES, TableEdgeCost, _distinct_pairs, sample_curves, surface_classes
-from hexcot.planner.graph import default_table
+from hexcot.planner.graph import _NumpyChecks, default_table
 
 
 class _PerSurface(TableEdgeCost):
@@ -23,7 +23,7 @@ def _bits(a):
 @pytest.mark.parametrize(
     "surfaces",
     [
-        [Surface(0.5, 100.0)],  # one surface: the default
+        [Surface(0.5, 100.0), Surface(0.8, 1e4)],  # two (one surface keeps the per-surface path)
         [Surface(0.3, 50.0), Surface(0.55, 300.0), Surface(1.0, 1e4), Surface(1.2, 1e5), Surface(0.1, 20.0)],
         [Surface(round(m, 2), 100.0) for m in np.linspace(0.3, 1.0, 36)],  # a rounded mu layer's classes
         [Surface(float(m), float(k)) for m, k in np.random.default_rng(1).uniform([0.1, 20.0], [1.2, 2e4], (8, 2))],
@@ -129,3 +129,4 @@ def test_the_compiled_check_of_the_weights_is_numpys():
     assert worst == r[finite].min() and (c, i, j) == np.unravel_index(np.argmin(np.where(finite, r, np.inf)), r.shape)
     assert nonneg is False and reweighted_min(np.abs(w), grades, 0.29)[4] is True
     assert reweighted_min(np.full((1, 3, 1), np.inf), grades[:3], 0.29)[0] == 0.0
+    assert _NumpyChecks.reweighted_min(w, grades, 0.29) == reweighted_min(w, grades, 0.29)  # the one-surface path
