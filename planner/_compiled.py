@@ -3,17 +3,18 @@
 The search kernels live in :mod:`hexcot.planner._search`, decorated with numba's ``njit``; importing that module
 imports numba (0.2 s), and the first call of a cached kernel makes numba fill its typing and lowering registries
 (0.3 s, which imports ``scipy.linalg``). A warm service never notices; a one-shot ``hexcot plan`` spends half a
-second in it before any work (docs/startup.md). So the kernels a plan or a range calls can also be compiled
-ahead of time, with ``numba.pycc``, from the very same functions (``dispatcher.py_func``), into an ordinary
-extension module that needs only numpy at run time:
+second in it before any work (docs/startup.md). So the kernels a plan or a range calls (and those of
+:mod:`._sampling`, for layered terrains) can also be compiled ahead of time, with ``numba.pycc``, from the very
+same functions (``dispatcher.py_func``), into an ordinary extension module that needs only numpy at run time:
 
 - :func:`search` returns the kernels to call: the AOT module's where :func:`activate` loaded one, else
-  :mod:`._search` itself (the JIT dispatchers). Callers write ``_compiled.search().grid_search(...)``.
+  :mod:`._search` itself (the JIT dispatchers). Callers write ``_compiled.search().grid_search(...)``;
+  :func:`sampling` likewise for :mod:`._sampling`.
 - :func:`activate` (the CLI's ``plan`` and ``range`` call it) loads the module for this exact source, numpy and
   Python from the cache folder, building it first when it is absent (once, tens of seconds; said on stderr).
   ``HEXCOT_AOT=0`` turns it off; a build that fails (no C compiler) warns once and leaves the JIT in place.
-- The module is keyed by a hash of ``_search.py``, ``costmodel/_interp.py``, :data:`SPECS`, numpy's version and
-  the interpreter, so a changed kernel or upgraded numpy is never served by a stale build.
+- The module is keyed by a hash of ``_search.py``, ``_sampling.py``, ``costmodel/_interp.py``, :data:`SPECS`,
+  numpy's version and the interpreter, so a changed kernel or upgraded numpy is never served by a stale build.
 - An AOT function trusts its arguments' types (a wrong dtype would crash the process), so each is wrapped:
   arguments of exactly the declared kinds go to it, anything else to the JIT version (as do kernels the module
   does not hold). The AOT functions hold the GIL, so the service and threaded searches (missions) keep the JIT.
@@ -49,12 +50,20 @@ SPECS: dict[str, dict[str, str]] = {
         "tree_costs": "f8:2 i4:2 i1:1 b1:1 i8 i8:2 f8:1 i8:3 f8:2 i8:1 f8:3 f8 f8 f8:2 f8:3 f8 b1 f8:1",
         "reachable_components": "i4:2 i8 i8:2 i8:3 i8:1",
     },
+    "sampling": {  # planner/_sampling.py: the curves of a layered terrain's many surface classes
+        "table_curves": "f8:2 f8:2 f8:1 f8:1 f8:1 f8:1 f8 f8",
+        "reweighted_min": "f8:3 f8:1 f8",
+    },
     "costmodel": {
         "interp4": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8 f8:1",
+        "interp4_planes": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8:1 f8:1 f8 f8:2",
     },
 }
 _DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "i1": np.int8, "b1": np.bool_}
 _ACTIVE: types.SimpleNamespace | None = None
+FALLBACKS: dict[str, int] = {}
+"""Calls of an AOT kernel that went to the JIT because their argument types differ from the compiled ones."""
+_SAMPLING: types.SimpleNamespace | None = None
 _HERE = Path(__file__).resolve().parent
 
 
@@ -65,6 +74,15 @@ def search() -> Any:
     from . import _search
 
     return _search
+
+
+def sampling() -> Any:
+    """The sampling kernels of :mod:`._sampling` (a layered terrain's curves): the AOT module's, else the JIT's."""
+    if _SAMPLING is not None:
+        return _SAMPLING
+    from . import _sampling
+
+    return _sampling
 
 
 def enabled() -> bool:
@@ -83,7 +101,7 @@ def cache_dir() -> Path:
 def module_name() -> str:
     """The AOT module's name for this source, these specs, numpy and interpreter (a new build for any change)."""
     h = hashlib.sha256()
-    for path in (_HERE / "_search.py", _HERE.parent / "costmodel" / "_interp.py"):
+    for path in (_HERE / "_search.py", _HERE / "_sampling.py", _HERE.parent / "costmodel" / "_interp.py"):
         h.update(path.read_bytes())
     h.update(repr(sorted((m, sorted(k.items())) for m, k in SPECS.items())).encode())
     h.update(f"{np.__version__} {sys.version} {sys.platform} {os.uname().machine}".encode())
@@ -100,7 +118,7 @@ def activate(*, build: bool = True, stream=None) -> bool:
 
     Off with ``HEXCOT_AOT=0``. A first build says so on ``stream`` (default stderr); a failed one warns there
     once and returns False (the JIT stays)."""
-    global _ACTIVE
+    global _ACTIVE, _SAMPLING
     if _ACTIVE is not None:
         return True
     if not enabled():
@@ -127,16 +145,17 @@ def activate(*, build: bool = True, stream=None) -> bool:
     from hexcot.costmodel import _interp
 
     _ACTIVE = _namespace(module, "planner", _jit_search)
+    _SAMPLING = _namespace(module, "sampling", _jit_sampling)
     _interp.use_compiled(_namespace(module, "costmodel", lambda: _interp.kernels(True)))
     return True
 
 
 def deactivate() -> None:
     """Back to the JIT kernels (tests)."""
-    global _ACTIVE
+    global _ACTIVE, _SAMPLING
     from hexcot.costmodel import _interp
 
-    _ACTIVE = None
+    _ACTIVE = _SAMPLING = None
     _interp.use_compiled(None)
 
 
@@ -144,6 +163,12 @@ def _jit_search() -> Any:
     from . import _search
 
     return _search
+
+
+def _jit_sampling() -> Any:
+    from . import _sampling
+
+    return _sampling
 
 
 def _load(path: Path) -> types.ModuleType:
@@ -207,6 +232,7 @@ def _namespace(module: types.ModuleType, part: str, jit: Callable[[], Any]) -> _
         def call(*args, _fast=fast, _check=check, _name=name):
             if _check(args):
                 return _fast(*args)
+            FALLBACKS[_name] = FALLBACKS.get(_name, 0) + 1
             return getattr(jit(), _name)(*args)
 
         call.__name__ = name
@@ -248,9 +274,9 @@ def build_module(path: Path | None = None) -> Path:
 
         from hexcot.costmodel import _interp
 
-        from . import _search
+        from . import _sampling, _search
 
-        sources = {"planner": _search, "costmodel": _interp.kernels(True)}
+        sources = {"planner": _search, "sampling": _sampling, "costmodel": _interp.kernels(True)}
         name = path.name.split(".")[0]
         cc = CC(name)
         cc.target_cpu = "host"  # built where it runs, like the JIT

@@ -65,19 +65,28 @@ def searches(terrain, objective):
     return out
 
 
+def continuous_hill(n=40):
+    t = layered_hill(n)
+    mu = np.round(np.random.default_rng(2).uniform(0.4, 1.0, t.shape), 2)  # ~60 distinct values: many classes
+    return Terrain(t.heights, 0.05, mu=mu, k_s=np.full(t.shape, 1000.0))
+
+
 @pytest.mark.parametrize("objective", ["energy", "time"])
-def test_the_aot_kernels_search_to_the_jit_bits(aot, monkeypatch, objective):
-    t = layered_hill()
+@pytest.mark.parametrize("make", [layered_hill, continuous_hill])
+def test_the_aot_kernels_search_to_the_jit_bits(aot, monkeypatch, objective, make):
+    t = make()
     jit = searches(t, objective)
     assert _compiled.search() is _search
     monkeypatch.setenv("HEXCOT_CACHE_DIR", str(aot))
     monkeypatch.setenv("HEXCOT_AOT", "1")
     assert _compiled.activate(build=False)
+    _compiled.FALLBACKS.clear()
     try:
         assert _compiled.search() is not _search
         fast = searches(t, objective)
     finally:
         _compiled.deactivate()
+    assert _compiled.FALLBACKS == {}  # every kernel call went to the AOT module
     for a, b in zip(jit, fast, strict=True):
         for x, y in zip(a, b, strict=True):
             assert np.array_equal(x, y)
@@ -107,8 +116,9 @@ def test_a_call_of_other_types_goes_to_the_jit_not_to_a_crash(active):
     kernels = _compiled.search()
     want = _search.horn(z, ok, 1.0, 1.0, np.empty((z.size, 2)), 0.0)
     # float32 heights and a Fortran-ordered mask: not what the AOT function was compiled for
+    _compiled.FALLBACKS.clear()
     got = kernels.horn(z.astype(np.float32), np.asfortranarray(ok), 1.0, 1.0, np.empty((z.size, 2)), 0.0)
-    assert np.allclose(got, want, rtol=1e-6)
+    assert np.allclose(got, want, rtol=1e-6) and _compiled.FALLBACKS == {"horn": 1}
     assert kernels.horn(z, ok, 1.0, 1.0, np.empty((z.size, 2)), 0.0).tolist() == want.tolist()
     assert kernels.edge_table is _search.edge_table  # not in the module: the JIT's
     assert kernels.STATUS_LIMIT == _compiled.STATUS_LIMIT == _search.STATUS_LIMIT == 3
