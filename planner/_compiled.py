@@ -142,6 +142,10 @@ def activate(*, build: bool = True, stream=None) -> bool:
     except Exception as exc:  # a broken file: say so, use the JIT; a rebuild happens after it is removed
         print(f"hexcot: could not load {path} ({exc}); using numba's JIT (delete the file to rebuild)", file=stream)
         return False
+    try:
+        os.utime(path)  # "used now": builds for other sources or numpy versions unused for a month are pruned
+    except OSError:  # a read-only cache
+        pass
     from hexcot.costmodel import _interp
 
     _ACTIVE = _namespace(module, "planner", _jit_search)
@@ -295,4 +299,27 @@ def build_module(path: Path | None = None) -> Path:
             os.replace(built, path)
         finally:
             shutil.rmtree(work, ignore_errors=True)
+        prune(path.parent, keep=path)
     return path
+
+
+PRUNE_AFTER_S = 30 * 86400.0
+"""A build of the kernels not loaded for this long (another source, numpy or Python) is removed by the next build."""
+
+
+def prune(folder: Path, keep: Path, now: float | None = None) -> list[Path]:
+    """Remove the AOT modules in ``folder`` other than ``keep`` that were last used (loaded: :func:`activate`
+    touches the file) more than :data:`PRUNE_AFTER_S` ago; the removed paths. Several virtual environments may
+    share the cache folder, each with its own build; one in use is touched at every run and stays."""
+    import time
+
+    now = time.time() if now is None else now
+    gone = []
+    for other in folder.glob("_hexcot_aot_*"):
+        try:
+            if other != keep and now - other.stat().st_mtime > PRUNE_AFTER_S:
+                other.unlink()
+                gone.append(other)
+        except OSError:  # removed meanwhile, or not ours to remove
+            continue
+    return gone

@@ -168,3 +168,17 @@ def test_off_or_unbuildable_leaves_the_jit_and_says_why(monkeypatch, tmp_path):
     notes = io.StringIO()
     assert not _compiled.activate(stream=notes) and "delete the file to rebuild" in notes.getvalue()
     assert _compiled.search() is _search
+
+
+def test_builds_unused_for_a_month_are_pruned_and_the_one_in_use_kept(tmp_path):
+    keep = tmp_path / "_hexcot_aot_aaaa.so"
+    old, recent = tmp_path / "_hexcot_aot_bbbb.so", tmp_path / "_hexcot_aot_cccc.so"
+    other = tmp_path / "notes.txt"
+    for f in (keep, old, recent, other):
+        f.write_bytes(b"x")
+    now = 1e9
+    month = _compiled.PRUNE_AFTER_S
+    for f, age in ((keep, 2 * month), (old, month + 60), (recent, month - 60), (other, 2 * month)):
+        os.utime(f, (now - age, now - age))
+    assert _compiled.prune(tmp_path, keep, now=now) == [old]
+    assert sorted(f.name for f in tmp_path.iterdir()) == sorted(f.name for f in (keep, recent, other))
