@@ -21,6 +21,7 @@ from .args import (
 from .errors import EXIT_OK, CliError
 from .format import print_json, print_written, quantity, xy
 from .plan import _query, _surface_flags_named
+from .progress import load_kernels
 from .robots import add_robot_args
 
 if TYPE_CHECKING:
@@ -97,6 +98,11 @@ def print_mission(m: Mission, terrain: Terrain, surface: str, robot: str) -> Non
         print(f"  dropped      waypoint {dropped.index} ({dropped.cell.row}, {dropped.cell.col}): {dropped.reason}")
 
 
+MISSION_AOT_CELLS = 1 << 22
+"""Cells times points up to which ``hexcot mission`` runs its searches on the ahead-of-time kernels, in turn:
+a search costs ~0.3 us a cell, and on 2 cores the JIT's threads save less than its start-up below ~4 million."""
+
+
 def cmd_mission(args: argparse.Namespace) -> int:
     """``hexcot mission``: visit --waypoints from --start, in the best (or given) order."""
     from hexcot.planner import prepare
@@ -108,11 +114,15 @@ def cmd_mission(args: argparse.Namespace) -> int:
         raise CliError(
             f"--priorities must give one number per waypoint: {len(args.priorities)} for {len(args.waypoints)}"
         )
-    q = _query(args)
+    q = _query(args, kernels=False)
     wps = _points(q.terrain, args.waypoints, args.px, "--waypoints")
     end: Cell | tuple[float, float] | None = None
     if args.end is not None:
         end = _points(q.terrain, [args.end], args.px, "--end")[0]
+    # One search per point: small ones run best on the ahead-of-time kernels, one after the other (they hold the
+    # GIL); large ones on numba's JIT, in parallel threads, which pays numba's 0.5 s start-up back
+    searched = q.terrain.heights.size * (len(wps) + 2)
+    aot = load_kernels(ahead_of_time=searched <= MISSION_AOT_CELLS)
     options = dict(q.options)
     with _surface_flags_named(args.mu is not None):
         graph = prepare(q.terrain, objective=args.objective, **options)
@@ -125,6 +135,7 @@ def cmd_mission(args: argparse.Namespace) -> int:
             order=args.order,
             battery=q.battery,
             priorities=args.priorities,
+            workers=1 if aot else None,
         )
     written: dict[str, Any] = {}
     if "geojson" in q.outputs:

@@ -216,8 +216,9 @@ class _Query:
     robot: str  # the robot's name
 
 
-def _query(args: argparse.Namespace) -> _Query:
-    """Check the flags (cheap ones first), load the terrain and resolve --start."""
+def _query(args: argparse.Namespace, *, kernels: bool = True) -> _Query:
+    """Check the flags (cheap ones first), load the terrain and resolve --start; then the search kernels (the
+    ahead-of-time ones, built on a first run) unless ``kernels`` is False (the caller chooses)."""
     outputs = _outputs(args)
     surface, label = _surface(args)
     battery = _battery(args)
@@ -229,7 +230,8 @@ def _query(args: argparse.Namespace) -> _Query:
     if args.connectivity is not None:
         options["connectivity"] = args.connectivity
     table = resolve_table(args)  # last: a first use of a robot builds its table
-    load_kernels()
+    if kernels:
+        load_kernels()
     if table is not None:
         options.update(table=table, robot=table.robot)
     return _Query(terrain, start, battery, options, _surface_label(terrain, label), outputs, _robot_name(args))

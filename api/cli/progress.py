@@ -63,10 +63,13 @@ def note_first_compile(stream: TextIO | None = None) -> None:
         print("hexcot: first run: compiling the search kernels (once, some 10-30 s; cached after)", file=stream)
 
 
-def load_kernels(stream: TextIO | None = None) -> None:
+def load_kernels(stream: TextIO | None = None, *, ahead_of_time: bool = True) -> bool:
     """Before a one-shot search: the planner's ahead-of-time kernels (built on a first run, which says so on
-    stderr; off with ``HEXCOT_AOT=0``), else numba's JIT, whose first compilation is noted on a terminal."""
+    stderr; off with ``HEXCOT_AOT=0`` or ``ahead_of_time=False``), else numba's JIT, whose first compilation is
+    noted on a terminal. True if the ahead-of-time kernels are in use."""
     from hexcot.planner import _compiled
 
-    if not _compiled.activate(stream=stream):
-        note_first_compile(stream)
+    if ahead_of_time and _compiled.activate(stream=stream):
+        return True
+    note_first_compile(stream)
+    return False

@@ -54,3 +54,25 @@ def test_a_small_battery_drops_the_summit_and_says_so(capsys):
 def test_bad_missions_get_one_line_naming_the_point(capsys, extra, message):
     err = run(capsys, ["mission", HILL, "--px", "--start", "60,5", *extra], code=2).err
     assert message in err and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("limit, aot", [(1 << 22, True), (1000, False)])
+def test_small_missions_ask_for_the_ahead_of_time_kernels_and_run_their_searches_in_turn(
+    capsys, monkeypatch, limit, aot
+):
+    # the switchback hill: 121 x 121 cells times 6 (4 waypoints, the start, an end): 87,846, under the first limit
+    import hexcot.api.cli.mission as cli_mission
+    import hexcot.planner.mission as lib_mission
+
+    asked, workers = [], []
+    monkeypatch.setattr(cli_mission, "MISSION_AOT_CELLS", limit)
+    monkeypatch.setattr(cli_mission, "load_kernels", lambda ahead_of_time: asked.append(ahead_of_time) or aot)
+    real = lib_mission.plan_mission
+
+    def spy(*args, **kwargs):
+        workers.append(kwargs.get("workers"))
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(lib_mission, "plan_mission", spy)
+    run(capsys, ["mission", HILL, "--px", "--start", "60,5", "--waypoints", WAYPOINTS, "--return", "--json"])
+    assert asked == [aot] and workers == [1 if aot else None]
