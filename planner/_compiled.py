@@ -17,7 +17,8 @@ same functions (``dispatcher.py_func``), into an ordinary extension module that 
   numpy's version and the interpreter, so a changed kernel or upgraded numpy is never served by a stale build.
 - An AOT function trusts its arguments' types (a wrong dtype would crash the process), so each is wrapped:
   arguments of exactly the declared kinds go to it, anything else to the JIT version (as do kernels the module
-  does not hold). The AOT functions hold the GIL, so the service and threaded searches (missions) keep the JIT.
+  does not hold). The AOT functions hold the GIL, so the service and the library (threaded searches) keep the
+  JIT; the CLI runs a small mission's searches in turn on them.
 
 Results are the same bits either way (tests/planner/test_compiled.py).
 """

@@ -74,7 +74,8 @@ CROSS_STEP = 0.01
 """Cross-slope grade step of those curves (|dz| per metre across the edge)."""
 OBJECTIVES = ("energy", "time", "mix")
 MAX_CLASSES = 4096
-"""The most distinct (mu, k_s) pairs a per-cell surface layer may have: each is a class with its own curves."""
+"""The most distinct (mu, k_s) pairs a per-cell surface layer may have: each is a class with its own curves
+(energy, time and the search's padded copy: ~5 MB a class whatever the terrain's size; docs/startup.md)."""
 
 
 class TableEdgeCost:
@@ -341,8 +342,9 @@ def surface_classes(terrain, surface: Surface | None, default: Surface):
         umu, uks, inv = _distinct_pairs(mu[passable], ks[passable])
         if umu.size > MAX_CLASSES:
             raise PlannerError(
-                f"terrain has {umu.size} distinct (mu, k_s) pairs; at most {MAX_CLASSES} are supported "
-                "(use a class map with a legend)"
+                f"terrain has {umu.size} distinct (mu, k_s) pairs; at most {MAX_CLASSES} are supported, each "
+                "with its own cost curves (~5 MB): round the layers (e.g. mu to 0.01, log10 k_s to 0.1) or use a "
+                "class map with a legend"
             )
         cls = np.full(terrain.shape, -1, dtype=np.int32)
         cls[passable] = inv.astype(np.int32)
