@@ -162,6 +162,8 @@ const state = {
   ranges: null,      // [{answer, layer}] one way, out and back
   rangeKey: null,
   waypoints: [],     // a mission's waypoints, {x, y} [m] or {row, col}, as sent (A, B, ... in this order)
+  priorities: [],    // each waypoint's priority as typed (a string; "1" when added), beside `waypoints`
+  end: null,         // a mission's end point ({x, y} or {row, col}), sent with "end here"
   mission: null,     // the last POST /mission answer; shown only while missionKey is the page's current body
   missionKey: null,
   missionError: null, // {waypoints, index}: the waypoint the service's error named, and the waypoints then
@@ -241,9 +243,27 @@ function surfaceSpec() {
   return { preset: choice };
 }
 
+// A number input's value: null when empty, NaN when the browser cannot read it (sent as null, which the service
+// refuses naming the field).
+function typedNumber(input) {
+  if (input.validity && input.validity.badInput) return NaN;
+  return numberOf(input);
+}
+
+// The battery: its capacity, and the usable fraction and efficiency when they are not the service's defaults
+// (each input's initial value, which the browser test checks against the service's schema). A bad fraction is
+// sent as typed: the service's refusal names the field.
 function batterySpec() {
   const wh = numberOf($("battery"));
-  return wh === null ? undefined : { capacity_wh: wh };
+  if (wh === null) return undefined;
+  const spec = { capacity_wh: wh };
+  for (const key of ["usable_fraction", "efficiency"]) {
+    const input = $(key);
+    const v = typedNumber(input);
+    if (v === null || v === Number(input.defaultValue)) continue;
+    spec[key] = Number.isNaN(v) ? null : v;
+  }
+  return spec;
 }
 
 function common() {
@@ -358,11 +378,27 @@ function stopName(name) {
   return m ? letter(Number(m[1])) : name;
 }
 
+// How the mission finishes: "start" (return to start), "end" (end here: at the end point) or "open" (at the
+// last waypoint visited).
+function finish() {
+  return document.querySelector('input[name="finish"]:checked').value;
+}
+
+// A typed priority as sent: a number, or null (empty or unreadable), which the service refuses naming the field.
+function priorityOf(text) {
+  const v = text === "" ? NaN : Number(text);
+  return Number.isFinite(v) ? v : null;
+}
+
 function missionBody() {
   if (!state.terrain || !state.start || !state.waypoints.length) return null;
+  if (finish() === "end" && !state.end) return null;
   const body = { ...common(), start: state.start, waypoints: state.waypoints,
-                 return_to_start: $("mission-return").checked, order: $("mission-best").checked ? "best" : "given",
+                 return_to_start: finish() === "start", order: $("mission-best").checked ? "best" : "given",
                  objective: $("objective").value, profile: true };
+  if (finish() === "end") body.end = state.end;
+  const priorities = state.priorities.map(priorityOf);
+  if (priorities.some((v) => v !== 1)) body.priorities = priorities;  // all 1: the service's default, not sent
   const battery = batterySpec();
   if (battery) body.battery = battery;
   return body;
@@ -391,14 +427,14 @@ async function planMission() {
     () => api("/mission", { method: "POST", json: body }),
     (answer) => { state.mission = answer; },
     () => { state.missionKey = null; },
-    (err) => {  // an error naming waypoints[i] says which waypoint that is on the page
-      const m = /^waypoints\[(\d+)\]$/.exec((err instanceof ApiProblem && err.field) || "");
+    (err) => {  // an error naming waypoints[i] (or priorities[i]) says which waypoint that is on the page
+      const field = (err instanceof ApiProblem && err.field) || "";
+      const m = /^(?:waypoints|priorities)\[(\d+)\]$/.exec(field);
       if (!m) return "";
       const i = Number(m[1]);
       state.missionError = { waypoints: JSON.stringify(body.waypoints), index: i };
       // the field once: the service's message may name it already
-      const named = err.message.includes(`waypoints[${i}]`);
-      return named ? `waypoint ${letter(i)}: ` : `waypoint ${letter(i)} (waypoints[${i}]): `;
+      return err.message.includes(field) ? `waypoint ${letter(i)}: ` : `waypoint ${letter(i)} (${field}): `;
     },
   );
   if (state.missionError && !$("message").hidden) $("message").dataset.waypoints = state.missionError.waypoints;
@@ -406,11 +442,28 @@ async function planMission() {
 
 function addWaypoint(point) {
   state.waypoints = [...state.waypoints, point];
+  state.priorities = [...state.priorities, "1"];  // equal priorities unless changed in the list
   render();
 }
 
-function removeWaypoint(i) {
-  state.waypoints = state.waypoints.filter((_, k) => k !== i);
+// Remove a waypoint (its index) or the end point ("end"; "end here" then waits for a new one).
+function removePoint(which) {
+  if (which === "end") {
+    state.end = null;
+    showPointInputs();
+  } else {
+    state.waypoints = state.waypoints.filter((_, k) => k !== which);
+    state.priorities = state.priorities.filter((_, k) => k !== which);
+  }
+  render();
+}
+
+// "End here": the mission ends at `point`; the next click adds a waypoint again.
+function setEnd(point) {
+  state.end = point;
+  $("mission-end").checked = true;
+  setPick("waypoint");
+  showPointInputs();
   render();
 }
 
@@ -432,8 +485,8 @@ async function loadTerrain(id) {
     const image = await apiImage(shade.png_url);
     if (seq !== state.seq) return;
     Object.assign(state, { terrain, shade, start: null, goal: null, route: null, routeKey: null, ranges: null,
-                           rangeKey: null, waypoints: [], mission: null, missionKey: null, missionError: null,
-                           heights: null, utm: utmZone(terrain.crs) });
+                           rangeKey: null, waypoints: [], priorities: [], end: null, mission: null,
+                           missionKey: null, missionError: null, heights: null, utm: utmZone(terrain.crs) });
     $("terrain").value = id;
     $("readout").dataset.heights = "";
     loadHeights(terrain.id);
@@ -806,32 +859,55 @@ function renderRangeTotals() {
   }
 }
 
-// The list of waypoints (A, B, ...; with the visit or "dropped" once planned), each with its remove button.
+// One row of the waypoint list: its letter, where it is, its visit (or "dropped"), its priority and its remove
+// button. The handlers read the row's index when they run, so a row is kept (and a priority being typed keeps
+// its focus) while the page redraws.
+function waypointRow() {
+  const li = document.createElement("li");
+  const index = () => Number(li.dataset.index);
+  const priority = document.createElement("input");
+  Object.assign(priority, { type: "number", className: "wp-priority", min: "0", step: "any", value: "1" });
+  priority.addEventListener("input", () => {
+    state.priorities = state.priorities.map((v, k) => (k === index() ? priority.value.trim() : v));
+    render();  // the plan on show no longer answers the page
+  });
+  const remove = document.createElement("button");
+  remove.type = "button";
+  remove.className = "wp-remove";
+  remove.textContent = "×";
+  remove.addEventListener("click", () => removePoint(index()));
+  li.append(sub("", "wp-tag"), sub("", "wp-where"), sub("", "wp-status"), priority, remove);
+  return li;
+}
+
+// The list of waypoints (A, B, ...; with the visit or "dropped" once planned), each with its priority and its
+// remove button; rows are updated in place.
 function renderWaypointList(m, errorIndex) {
   const kind = $("point-kind").value;
   const visit = new Map(m ? m.order.map((w, k) => [w, k + 1]) : []);
   const dropped = new Set(m ? m.dropped.map((d) => d.index) : []);
-  $("waypoint-list").replaceChildren(...state.waypoints.map((point, i) => {
-    const li = document.createElement("li");
+  const list = $("waypoint-list");
+  while (list.children.length > state.waypoints.length) list.lastElementChild.remove();
+  while (list.children.length < state.waypoints.length) list.append(waypointRow());
+  state.waypoints.forEach((point, i) => {
+    const li = list.children[i];
     li.dataset.index = String(i);
     li.dataset.status = !m ? "" : visit.has(i) ? "visited" : dropped.has(i) ? "dropped" : "";
     if (visit.has(i)) li.dataset.visit = String(visit.get(i));
+    else delete li.dataset.visit;
     if (errorIndex === i) li.dataset.error = "true";
-    const tag = sub(letter(i), "wp-tag");
+    else delete li.dataset.error;
+    const [tag, where, status, priority, remove] = li.children;
+    tag.textContent = letter(i);
     tag.title = `waypoints[${i}]`;
-    const where = sub(pointText(point, kind), "wp-where");
-    const said = visit.has(i) ? `visit ${visit.get(i)}` : dropped.has(i) ? "dropped" : errorIndex === i ? "see above" : "";
-    const status = sub(said, "wp-status");
-    const remove = document.createElement("button");
-    remove.type = "button";
-    remove.className = "wp-remove";
-    remove.textContent = "×";
+    where.textContent = pointText(point, kind);
+    status.textContent = visit.has(i) ? `visit ${visit.get(i)}` : dropped.has(i) ? "dropped" : errorIndex === i ? "see above" : "";
+    if (document.activeElement !== priority) priority.value = state.priorities[i];
+    priority.title = `priorities[${i}]: kept first when the battery cannot cover every waypoint`;
+    priority.setAttribute("aria-label", `priority of waypoint ${letter(i)}`);
     remove.title = `remove waypoint ${letter(i)}`;
     remove.setAttribute("aria-label", `remove waypoint ${letter(i)}`);
-    remove.addEventListener("click", () => removeWaypoint(i));
-    li.append(tag, where, status, remove);
-    return li;
-  }));
+  });
 }
 
 // The battery bar: one segment per leg, as wide as its energy against the budget (without a battery, against
@@ -888,11 +964,15 @@ function renderMission() {
   if (!m) {
     note(dl, !state.start ? "Click the map to set the start, then to add waypoints."
       : !state.waypoints.length ? "Click the map to add waypoints."
-        : state.mission ? "Changed since the last plan: Plan mission again." : "Plan mission to see the legs.");
+        : finish() === "end" && !state.end ? "End here: click the map to set the end (next click: end), or type it " +
+          "under Points."
+          : state.mission ? "Changed since the last plan: Plan mission again." : "Plan mission to see the legs.");
     return;
   }
   const stops = ["start", ...m.order.map(letter)];
+  const last = m.legs[m.legs.length - 1];
   if (m.return_to_start) stops.push("start");
+  else if (last && last.to_point === "end") stops.push("end");
   const order = sub(stops.join(" → "), "");
   order.id = "mission-order";
   order.dataset.order = JSON.stringify(m.order);  // the answer's order (indices as given)
@@ -959,6 +1039,7 @@ function render() {
   map.route = routeMode ? state.route : null;
   map.ranges = mode === "range" && state.ranges ? state.ranges : [];
   map.mission = m;
+  map.end = missionMode && finish() === "end" ? xyOf(state.end) : null;
   if (missionMode) {
     const visit = new Map(m ? m.order.map((w, k) => [w, k + 1]) : []);
     const dropped = new Set(m ? m.dropped.map((d) => d.index) : []);
@@ -992,6 +1073,10 @@ function render() {
   $("mission-plan").hidden = !missionMode;
   $("goal-field").hidden = !routeMode;
   $("waypoint-field").hidden = !missionMode;
+  $("pick-end").hidden = !missionMode;
+  $("end-field").hidden = !missionMode;
+  $("mission-end-point").textContent = state.end ? pointText(state.end, $("point-kind").value)
+    : "the end point (next click: end)";
   renderRouteTotals();
   renderRangeTotals();
   renderMission();
@@ -1003,8 +1088,9 @@ function render() {
     ? `Click the map to set the ${currentPick()}${state.start && state.goal ? " (or pick start above to move it)" : ""}.`
     : missionMode
       ? currentPick() === "start" ? "Click the map to set the start."
-        : "Click the map to add a waypoint; drag one (or the start) to move it; shift-click or right-click one to " +
-          "remove it."
+        : currentPick() === "end" ? "Click the map to set where the mission ends (end here)."
+        : "Click the map to add a waypoint; drag one (or the start, or the end) to move it; shift-click or " +
+          "right-click one to remove it." + (finish() === "end" ? " Next click: end sets where the mission ends." : "")
       : "Click the map to set the start; the battery sets how far it reaches.";
   if (t) {
     $("terrain-info").textContent = `${t.shape[0]} × ${t.shape[1]} cells of ${fmtLength(t.cell_size_m[0])}; ` +
@@ -1060,7 +1146,7 @@ function fillPointKinds() {
 function showPointInputs() {
   const kind = $("point-kind").value;
   const placeholder = { xy: "x, y", rowcol: "row, col", lonlat: "lon, lat" }[kind];
-  for (const [which, input] of [["start", $("start-input")], ["goal", $("goal-input")]]) {
+  for (const [which, input] of [["start", $("start-input")], ["goal", $("goal-input")], ["end", $("end-input")]]) {
     input.placeholder = placeholder;
     input.value = pointText(state[which], kind);
   }
@@ -1110,7 +1196,7 @@ function onPointsSubmit(event) {
   event.preventDefault();
   if (!state.terrain) return;
   const box = $("points-message");
-  const wanted = state.mode === "route" ? ["start", "goal"] : ["start"];
+  const wanted = state.mode === "route" ? ["start", "goal"] : state.mode === "mission" ? ["start", "end"] : ["start"];
   try {
     const points = {};
     for (const which of wanted) {
@@ -1122,10 +1208,15 @@ function onPointsSubmit(event) {
       ? parsePoint(`waypoint ${letter(state.waypoints.length)}`, typed) : null;
     box.hidden = true;
     box.textContent = "";
+    const newEnd = "end" in points && JSON.stringify(points.end) !== JSON.stringify(state.end) && points.end;
     Object.assign(state, points);
+    if (newEnd) $("mission-end").checked = true;  // a typed end: end here
     if (state.mode === "route") setPick(state.start && !state.goal ? "goal" : "start");
     if (state.mode === "mission") {
-      if (waypoint) state.waypoints = [...state.waypoints, waypoint];
+      if (waypoint) {
+        state.waypoints = [...state.waypoints, waypoint];
+        state.priorities = [...state.priorities, "1"];
+      }
       $("waypoint-input").value = "";
       if (state.start) setPick("waypoint");
     }
@@ -1142,7 +1233,7 @@ function onMapClick(event) {
   if (state.mode === "mission") {
     const hit = map.pointAt(event.clientX, event.clientY);
     if (hit !== null) {  // a click on a waypoint adds none there: shift-click removes it
-      if (event.shiftKey && hit !== "start") removeWaypoint(hit);
+      if (event.shiftKey && hit !== "start") removePoint(hit);
       return;
     }
   }
@@ -1151,6 +1242,10 @@ function onMapClick(event) {
   const point = roundPoint(p);
   if (state.mode === "mission" && currentPick() === "waypoint") {
     addWaypoint(point);
+    return;
+  }
+  if (state.mode === "mission" && currentPick() === "end") {
+    setEnd(point);
     return;
   }
   if (state.mode === "mission") {
@@ -1242,7 +1337,7 @@ function onMapContextMenu(event) {
   const hit = map.pointAt(event.clientX, event.clientY);
   if (hit === null || hit === "start") return;
   event.preventDefault();
-  removeWaypoint(hit);
+  removePoint(hit);
 }
 
 // A waypoint (or the start) dragged to the page point (clientX, clientY); off the terrain it stays where it was.
@@ -1251,8 +1346,9 @@ function movePoint(which, clientX, clientY) {
   if (!p) return;
   const point = roundPoint(p);
   if (which === "start") state.start = point;
+  else if (which === "end") state.end = point;
   else state.waypoints = state.waypoints.map((w, i) => (i === which ? point : w));
-  if (which === "start") showPointInputs();
+  if (which === "start" || which === "end") showPointInputs();
   render();
 }
 
@@ -1409,7 +1505,7 @@ function wire() {
       // the next click: what this mode's picker offers
       if (state.mode === "mission" && currentPick() === "goal") setPick(state.start ? "waypoint" : "start");
       if (state.mode === "mission" && currentPick() === "start" && state.start) setPick("waypoint");
-      if (state.mode === "route" && currentPick() === "waypoint") {
+      if (state.mode === "route" && (currentPick() === "waypoint" || currentPick() === "end")) {
         setPick(state.start && !state.goal ? "goal" : "start");
       }
       clearMessage();
@@ -1425,12 +1521,22 @@ function wire() {
     $("time-cost").hidden = $("objective").value !== "mix";
     refresh();
   });
-  for (const id of ["mu", "k_s", "time_cost_w", "battery", "connectivity"]) $(id).addEventListener("change", refresh);
-  for (const id of ["mission-best", "mission-return"]) $(id).addEventListener("change", render);
+  for (const id of ["mu", "k_s", "time_cost_w", "battery", "usable_fraction", "efficiency", "connectivity"]) {
+    $(id).addEventListener("change", refresh);
+  }
+  $("mission-best").addEventListener("change", render);
+  for (const input of document.querySelectorAll('input[name="finish"]')) {
+    input.addEventListener("change", () => {
+      if (finish() === "end" && !state.end && state.start) setPick("end");  // end here: where? the next click
+      if (finish() !== "end" && currentPick() === "end") setPick(state.start ? "waypoint" : "start");
+      render();
+    });
+  }
   $("mission-plan").addEventListener("click", planMission);
   $("clear").addEventListener("click", () => {
     Object.assign(state, { start: null, goal: null, route: null, routeKey: null, ranges: null, rangeKey: null,
-                           waypoints: [], mission: null, missionKey: null, missionError: null });
+                           waypoints: [], priorities: [], end: null, mission: null, missionKey: null,
+                           missionError: null });
     state.seq++;  // answers still on their way are for the old points
     setPick("start");
     clearMessage();

@@ -108,6 +108,7 @@ export class MapView {
     this.ranges = [];      // rangeLayer()s with their answers: [{layer, answer}]
     this.mission = null;   // POST /mission answer (with the legs' profiles)
     this.waypoints = [];   // [{x, y, label, visit, dropped, error}] [m]
+    this.end = null;       // a mission's end point {x, y} [m]
     this.title = "";
     this.view = null;      // {s, ox, oy}: css px = o + s * metres
     this.zoom = { k: 1, tx: 0, ty: 0 };
@@ -116,7 +117,7 @@ export class MapView {
 
   setTerrain(terrain, shade, image) {
     Object.assign(this, { terrain, shade, image, start: null, goal: null, route: null, ranges: [], mission: null,
-                          waypoints: [] });
+                          waypoints: [], end: null });
     this.zoom = { k: 1, tx: 0, ty: 0 };
     this.draw();
   }
@@ -205,7 +206,7 @@ export class MapView {
     return { x: box.left + cx, y: box.top + cy };
   }
 
-  // The waypoint (its index) or the start ("start") drawn under the page point (clientX, clientY), the nearest
+  // The waypoint (its index), the start ("start") or a mission's end ("end") drawn under the page point (clientX, clientY), the nearest
   // within `radius` css px; null when none is.
   pointAt(clientX, clientY, radius = 11) {
     if (!this.view) return null;
@@ -218,6 +219,7 @@ export class MapView {
       if (d <= bestD) { best = which; bestD = d; }
     };
     if (this.start) consider("start", this.start);
+    if (this.end) consider("end", this.end);
     this.waypoints.forEach((w, i) => consider(i, w));
     return best;
   }
@@ -467,7 +469,7 @@ export class MapView {
     return box;
   }
 
-  // The markers (farthest points, battery points, start, goal); their boxes, named, in css px.
+  // The markers (farthest points, battery points, start, goal, a mission's end and waypoints); their boxes, named, in css px.
   drawPoints(ctx) {
     const boxes = [];
     const add = (name, box) => boxes.push({ ...box, name });
@@ -495,6 +497,7 @@ export class MapView {
                                ranging ? RANGE_STYLE.oneWay.colour : "#000"));
     }
     if (this.goal) add("goal", this.marker(ctx, this.toCanvas(this.goal.x, this.goal.y), "star", "#d62728", "#000"));
+    if (this.end) add("end", this.marker(ctx, this.toCanvas(this.end.x, this.end.y), "star", "#d62728", "#000"));
     for (const w of this.waypoints) {
       boxes.push({ ...this.waypointMarker(ctx, this.toCanvas(w.x, w.y), w), name: `waypoint ${w.label}`,
                    visit: w.visit === undefined ? null : w.visit, dropped: Boolean(w.dropped), error: Boolean(w.error) });
