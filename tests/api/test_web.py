@@ -1118,3 +1118,258 @@ def test_a_mission_error_names_the_waypoint(page, server, tmp_path):
     assert want["code"] == "invalid_input" and want["field"] == "waypoints[1]"
     assert page.inner_text("#message") == f"Invalid input waypoint B (waypoints[1]): {want['message']}"
     assert page.get_attribute("#waypoint-list li[data-index='1']", "data-error") == "true"
+
+
+# --------------------------------------------------------------------------------------------------------------
+# Missions: an end point, priorities, the battery's usable fraction and efficiency
+
+END = (5.5, 5.5)  # "end here": north-east of the hill, away from the start
+
+
+def test_the_battery_fractions_show_the_services_defaults_and_bounds(client):
+    """The page's usable fraction and efficiency start at the service's defaults, with its bounds as the inputs'
+    range (the page sends a fraction only when it differs from that default)."""
+    schema = client.get("/openapi.json").json()["components"]["schemas"]["BatterySpec"]["properties"]
+    html = (STATIC_DIR / "index.html").read_text(encoding="utf-8")
+    for name in ("usable_fraction", "efficiency"):
+        tag = re.search(rf'<input id="{name}"[^>]*>', html, flags=re.S)
+        assert tag, name
+        attrs = dict(re.findall(r'(\w+)="([^"]*)"', tag.group(0)))
+        field = schema[name]
+        assert float(attrs["value"]) == field["default"] == 1.0, name
+        assert float(attrs["min"]) == field["minimum"] and float(attrs["max"]) == field["maximum"], name
+
+
+def _assert_mission_totals(tab, want: dict) -> None:
+    """Every total of #mission-totals carries exactly the answer's value, and its text rounds to it."""
+    shown = _shown(tab, "#mission-totals")
+    keys = ["energy_j", "energy_wh", "distance_m", "duration_s", "visited"]
+    if want["battery"]:
+        keys += ["battery.left_j", "battery.budget_j"]
+    for key in keys:
+        exact = want
+        for part in key.split("."):
+            exact = exact[part]
+        value, text = shown[key]
+        assert value == exact, key
+        if key != "visited":
+            assert _read(text) == pytest.approx(exact, rel=5e-4), (key, text)
+
+
+def _canvas_rgb(tab, x: float, y: float) -> list[int]:
+    """The map canvas's colour under map point (x, y) [m] (device pixels)."""
+    return tab.evaluate(
+        """([x, y]) => {
+        const c = document.getElementById('map'), box = c.getBoundingClientRect(), p = window.hexcot.toClient(x, y);
+        const k = c.width / box.width;
+        return Array.from(c.getContext('2d').getImageData(
+            Math.round((p.x - box.left) * k), Math.round((p.y - box.top) * k), 1, 1).data).slice(0, 3);
+    }""",
+        [x, y],
+    )
+
+
+def _fits_the_phone(tab) -> None:
+    widths = tab.evaluate("[document.documentElement.scrollWidth, document.body.scrollWidth, window.innerWidth]")
+    assert max(widths[:2]) <= widths[2] == PHONE["width"], widths
+    for sel in ("#mission-results", "#waypoint-list", ".battery-fields", "#message"):
+        if tab.is_visible(sel):
+            box = tab.locator(sel).bounding_box()
+            assert box["x"] >= 0 and box["x"] + box["width"] <= PHONE["width"] + 0.5, (sel, box)
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_a_mission_that_ends_at_a_point_draws_its_last_leg_there(page, server, viewport, tmp_path):
+    page.set_viewport_size(viewport)
+    _frame(page)
+    _set(page, "#battery", "0.001")
+    _mission_clicked(page, START, MISSION)
+    # "end here": the choice replaces "return to start"; with no end point yet the next click sets it.
+    page.check("#mission-end")
+    assert not page.is_checked("#mission-return") and not page.is_checked("#mission-open")
+    assert page.is_checked("input[name='pick'][value='end']") and page.is_disabled("#mission-plan")
+    assert "set the end" in page.inner_text("#mission-totals")
+    _click_map(page, *END)
+    end = page.evaluate("window.hexcot.state.end")
+    assert math.dist((end["x"], end["y"]), END) < 0.05 and page.evaluate("window.hexcot.state.waypoints.length") == 3
+    assert page.is_checked("input[name='pick'][value='waypoint']")  # the next click adds a waypoint again
+    assert page.input_value("#end-input") == f"{end['x']}, {end['y']}"
+    done, sent = _plan_mission(page)
+    assert done == "ready"
+    assert sent["end"] == end and sent["return_to_start"] is False and "priorities" not in sent
+    want = httpx.post(f"{server}/mission", json=sent, timeout=30)
+    assert want.status_code == 200, want.text
+    want = want.json()
+    assert want["return_to_start"] is False and not want["dropped"]
+    assert [leg["to_point"] for leg in want["legs"]][-1] == "end" and len(want["legs"]) == 4
+    # The order, the totals and the legs: the answer's.
+    assert json.loads(page.get_attribute("#mission-order", "data-order")) == want["order"]
+    assert page.inner_text("#mission-order") == "start → " + " → ".join("ABC"[i] for i in want["order"]) + " → end"
+    _assert_mission_totals(page, want)
+    legs = _shown(page, "#mission-legs")
+    for i, leg in enumerate(want["legs"]):
+        assert legs[f"legs.{i}.energy_j"][0] == leg["energy_j"]
+        assert legs[f"legs.{i}.battery_left_j"][0] == leg["battery_left_j"]
+    last_row = page.locator("#mission-legs tbody tr").last
+    assert last_row.get_attribute("data-leg") == "4" and "ABC"[want["order"][-1]] + " → end" in last_row.inner_text()
+    assert [float(s["left"]) for s in _segments(page)] == [leg["battery_left_j"] for leg in want["legs"]]
+    # The map: four numbered legs; the last one ends on the end point's cell, where the end's marker is drawn,
+    # and is drawn in its colour (the legs table's swatch) along the way.
+    boxes = page.evaluate("window.hexcot.boxes()")
+    assert [b["name"] for b in boxes["legs"]] == ["leg 1", "leg 2", "leg 3", "leg 4"]
+    p = want["legs"][-1]["profile"]
+    cell = min(map(abs, page.evaluate("window.hexcot.state.terrain.cell_size_m")))
+    assert math.dist((p["x_m"][-1], p["y_m"][-1]), (end["x"], end["y"])) <= cell  # the end's cell centre
+    marker = next(b for b in boxes["markers"] if b["name"] == "end")
+    client = page.evaluate("([x, y]) => window.hexcot.toClient(x, y)", [p["x_m"][-1], p["y_m"][-1]])
+    box = page.locator("#map").bounding_box()
+    centre = (box["x"] + marker["x"] + marker["w"] / 2, box["y"] + marker["y"] + marker["h"] / 2)
+    assert math.dist(centre, (client["x"], client["y"])) < 0.5 * cell * _view(page)["s"] + 1
+    swatch = page.eval_on_selector(
+        "#mission-legs tbody tr:last-child .leg-tag", "e => getComputedStyle(e).backgroundColor"
+    )
+    colour = [int(v) for v in re.findall(r"\d+", swatch)[:3]]
+    covered = [boxes["legend"], boxes["title"], boxes["scale"], *boxes["markers"], *boxes["legs"]]
+
+    def clear(x: float, y: float) -> bool:
+        c = page.evaluate("([x, y]) => window.hexcot.toClient(x, y)", [x, y])
+        at = {"x": c["x"] - box["x"] - 4, "y": c["y"] - box["y"] - 4, "w": 8, "h": 8}
+        return not any(b and _intersect(at, b) for b in covered)
+
+    n = len(p["x_m"])
+    on_leg = [k for k in range(n // 4, n - 2) if clear(p["x_m"][k], p["y_m"][k])]
+    assert len(on_leg) >= 3, "the last leg is hidden under the map's boxes"
+    for k in on_leg[:: max(1, len(on_leg) // 5)]:
+        got = _canvas_rgb(page, p["x_m"][k], p["y_m"][k])
+        assert max(abs(a - b) for a, b in zip(got, colour, strict=True)) < 40, (k, got, colour)
+    if viewport is PHONE:
+        _fits_the_phone(page)
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / f"mission-end-{viewport['width']}.png"), full_page=True)
+
+    # Back to "return to start": the end is not sent, nor drawn; the plan is off until asked again.
+    page.check("#mission-return")
+    assert not page.is_checked("#mission-end") and "Plan mission again" in page.inner_text("#mission-totals")
+    assert "end" not in [b["name"] for b in page.evaluate("window.hexcot.boxes()")["markers"]]
+    done, sent = _plan_mission(page)
+    assert done == "ready" and sent["return_to_start"] is True and "end" not in sent
+    back = httpx.post(f"{server}/mission", json=sent, timeout=30).json()
+    assert page.inner_text("#mission-order").endswith("→ start")
+    _assert_mission_totals(page, back)
+    assert back["energy_j"] != want["energy_j"]
+    # "End here" again: the end point kept meanwhile is drawn again; a shift-click on it removes it, and the
+    # mission cannot be planned until another is set.
+    page.check("#mission-end")
+    assert "end" in [b["name"] for b in page.evaluate("window.hexcot.boxes()")["markers"]]
+    page.keyboard.down("Shift")
+    page.mouse.click(*_client_of(page, end["x"], end["y"]))
+    page.keyboard.up("Shift")
+    assert page.evaluate("window.hexcot.state.end") is None and page.is_disabled("#mission-plan")
+    assert page.evaluate("window.hexcot.state.waypoints.length") == 3  # a click on the end adds no waypoint
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_priorities_change_which_waypoint_a_small_battery_drops(page, server, viewport, tmp_path):
+    page.set_viewport_size(viewport)
+    _frame(page)
+    # 0.3 mWh of which 90 % usable: 0.972 J, enough for two of the three waypoints and home, not for all three.
+    _set(page, "#battery", "0.0003")
+    _set(page, "#usable_fraction", "0.9")
+    _mission_clicked(page, START, MISSION)
+    priorities = page.eval_on_selector_all("#waypoint-list .wp-priority", "els => els.map(e => e.value)")
+    assert priorities == ["1", "1", "1"]  # equal by default
+    done, sent = _plan_mission(page)
+    assert done == "ready" and sent["battery"] == {"capacity_wh": 0.0003, "usable_fraction": 0.9}
+    assert "priorities" not in sent
+    equal = httpx.post(f"{server}/mission", json=sent, timeout=30).json()
+    assert equal["battery"]["budget_j"] == pytest.approx(0.0003 * 3600 * 0.9, rel=1e-12)
+    # Equal priorities keep the most waypoints for the least energy: B and C; the summit A is dropped.
+    assert [d["index"] for d in equal["dropped"]] == [0] and equal["visited"] == 2
+    _assert_mission_totals(page, equal)
+    assert page.get_attribute("#waypoint-list li[data-index='0']", "data-status") == "dropped"
+    assert page.get_attribute("#mission-dropped li", "data-index") == "0"
+
+    # A's priority 3, typed with the keyboard: the focus stays in the input while the page redraws.
+    field = "#waypoint-list li[data-index='0'] .wp-priority"
+    assert page.get_attribute(field, "aria-label") == "priority of waypoint A"
+    page.focus(field)
+    page.keyboard.press("Control+A")
+    page.keyboard.type("3")
+    assert page.evaluate("document.activeElement.getAttribute('aria-label')") == "priority of waypoint A"
+    assert "Plan mission again" in page.inner_text("#mission-totals")
+    page.keyboard.press("Tab")  # on to A's remove button
+    assert page.evaluate("document.activeElement.getAttribute('aria-label')") == "remove waypoint A"
+    done, sent = _plan_mission(page)
+    assert done == "ready" and sent["priorities"] == [3, 1, 1]
+    want = httpx.post(f"{server}/mission", json=sent, timeout=30).json()
+    # A (3) and one other (1) outweigh B and C (1 + 1): the summit is kept and C dropped.
+    assert [d["index"] for d in want["dropped"]] == [2] and sorted(want["order"]) == [0, 1]
+    assert json.loads(page.get_attribute("#mission-order", "data-order")) == want["order"]
+    _assert_mission_totals(page, want)
+    assert want["energy_j"] > equal["energy_j"] and want["energy_j"] <= want["battery"]["budget_j"]
+    statuses = page.eval_on_selector_all("#waypoint-list li", "els => els.map(e => e.dataset.status)")
+    assert statuses == ["visited", "visited", "dropped"]
+    assert page.inner_text("#waypoint-list li[data-index='2'] .wp-status") == "dropped"
+    markers = _waypoint_markers(page)
+    assert markers["C"]["dropped"] is True and markers["C"]["visit"] is None
+    assert [markers[k]["visit"] for k in "AB"] == [want["order"].index(i) + 1 for i in (0, 1)]
+    dropped = page.locator("#mission-dropped li")
+    assert dropped.count() == 1 and dropped.get_attribute("data-index") == "2"
+    assert dropped.inner_text().startswith("C ") and want["dropped"][0]["reason"] in dropped.inner_text()
+    segments = _segments(page)
+    assert [float(s["left"]) for s in segments] == [leg["battery_left_j"] for leg in want["legs"]]
+    # Removing B takes its priority with it: A keeps 3, C keeps 1.
+    page.click("#waypoint-list li[data-index='1'] .wp-remove")
+    assert page.eval_on_selector_all("#waypoint-list .wp-priority", "els => els.map(e => e.value)") == ["3", "1"]
+    if viewport is PHONE:
+        _fits_the_phone(page)
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / f"mission-priorities-{viewport['width']}.png"), full_page=True)
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_a_bad_battery_fraction_or_priority_shows_the_services_message(page, server, viewport, tmp_path):
+    page.set_viewport_size(viewport)
+    _frame(page)
+    _set(page, "#battery", "0.001")
+    _mission_clicked(page, START, MISSION)
+    # A usable fraction over 1: the browser marks the input; the service refuses it, naming the field.
+    _set(page, "#usable_fraction", "1.5")
+    assert page.eval_on_selector("#usable_fraction", "e => e.validity.rangeOverflow") is True
+    done, sent = _plan_mission(page)
+    assert done == "error" and sent["battery"] == {"capacity_wh": 0.001, "usable_fraction": 1.5}
+    want = httpx.post(f"{server}/mission", json=sent, timeout=30)
+    assert want.status_code == 422
+    want = want.json()["error"]
+    assert want["code"] == "invalid_input" and want["field"] == "battery.usable_fraction"
+    assert want["message"] == "'battery.usable_fraction' must be <= 1.0: 1.5"
+    assert page.inner_text("#message") == f"Invalid input {want['message']}"
+    assert page.is_hidden("#mission-legs") and page.evaluate("window.hexcot.boxes()")["legs"] == []
+    if viewport is PHONE:
+        _fits_the_phone(page)
+    page.screenshot(path=str(tmp_path / f"mission-bad-fraction-{viewport['width']}.png"))
+    # An efficiency of 0 in route mode: the route is asked at once, and refused the same way.
+    _set(page, "#usable_fraction", "1")
+    _set(page, "#efficiency", "0")
+    page.check("input[name='mode'][value='route']")
+    page.check("input[name='pick'][value='goal']")
+    assert _act(page, lambda: _click_map(page, *GOAL)) == "error"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["battery"] == {"capacity_wh": 0.001, "efficiency": 0}
+    want = httpx.post(f"{server}/route", json=sent, timeout=30).json()["error"]
+    assert want["field"] == "battery.efficiency" and "0.001" in want["message"]
+    assert page.inner_text("#message") == f"Invalid input {want['message']}"
+    # Back to the defaults: nothing but the capacity is sent, and the budget is the whole capacity.
+    assert _act(page, lambda: _set(page, "#efficiency", "1")) == "ready"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["battery"] == {"capacity_wh": 0.001} and page.is_hidden("#message")
+    assert _shown(page, "#route-totals")["battery.budget_j"][0] == pytest.approx(3.6, rel=1e-12)
+    # A priority left empty: sent as null, refused by the service for that waypoint, named by its letter.
+    page.check("input[name='mode'][value='mission']")
+    page.fill("#waypoint-list li[data-index='1'] .wp-priority", "")
+    done, sent = _plan_mission(page)
+    assert done == "error" and sent["priorities"] == [1, None, 1]
+    want = httpx.post(f"{server}/mission", json=sent, timeout=30).json()["error"]
+    assert want["field"] == "priorities[1]"
+    assert page.inner_text("#message") == f"Invalid input waypoint B: {want['message']}"
+    assert page.get_attribute("#waypoint-list li[data-index='1']", "data-error") == "true"
