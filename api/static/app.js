@@ -976,8 +976,8 @@ function renderMission() {
   const order = sub(stops.join(" → "), "");
   order.id = "mission-order";
   order.dataset.order = JSON.stringify(m.order);  // the answer's order (indices as given)
-  const method = { "held-karp": "best order (exact, Held-Karp)", "threshold-accepting": "best order found by a " +
-    "heuristic (threshold accepting)", given: "as given" }[m.order_method] || m.order_method;
+  const method = { "held-karp": "best order (exact, Held-Karp)", "local-search": "best order found by a " +
+    "heuristic (local search)", given: "as given" }[m.order_method] || m.order_method;
   row(dl, "order", order, " ", sub(method));
   row(dl, "visited", value("visited", m.visited, `${m.visited} of ${m.waypoints} waypoints`));
   row(dl, "energy", value("energy_j", m.energy_j, si(m.energy_j, "J")), " = ",
