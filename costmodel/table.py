@@ -46,7 +46,7 @@ import numpy as np
 from . import _interp
 from .errors import ParameterError, TableError
 from .params import REASONS, RobotParams, Surface
-from .util import atomic_write, data_file, finite_or_none, jsonable
+from .util import atomic_write, data_file, finite_or_none, jsonable, readonly
 
 if TYPE_CHECKING:
     from .compliant import SimOptions
@@ -530,9 +530,10 @@ class CotTable:
         flat = [np.ascontiguousarray(v, dtype=float).ravel() for v in (a, c, m)]
         lk = np.log(np.ascontiguousarray(k, dtype=float).ravel())
         out = np.empty(flat[0].size)
+        ro = readonly
         _interp.for_size(out.size).interp4(
-            self.inclines, self.courses, self.mus, self._logk, self.arrays[key], self.critical,
-            self.critical_values[key], flat[0], flat[1], flat[2], lk, fill, out,
+            ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(self.arrays[key]),
+            ro(self.critical), ro(self.critical_values[key]), ro(flat[0]), ro(flat[1]), ro(flat[2]), ro(lk), fill, out,
         )  # fmt: skip
         return out.reshape(shape) if shape else float(out[0])
 
@@ -567,10 +568,12 @@ class CotTable:
                 f"'key' must have one value per plane and 'bound' one per surface: {key.shape}, {bound.shape}"
             )
         out = np.empty((mu.size, inc.size))
+        ro = readonly
         _interp.compiled().interp4_planes(
-            self.inclines, self.courses, self.mus, self._logk, self.arrays[name], self.critical,
-            self.critical_values[name], inc, crs, key, np.ascontiguousarray(mu, dtype=float),
-            np.log(np.ascontiguousarray(k_s, dtype=float)), bound, fill, out,
+            ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(self.arrays[name]),
+            ro(self.critical), ro(self.critical_values[name]), ro(inc), ro(crs), ro(key),
+            ro(np.ascontiguousarray(mu, dtype=float)), ro(np.log(np.ascontiguousarray(k_s, dtype=float))), ro(bound),
+            fill, out,
         )  # fmt: skip
         return out
 

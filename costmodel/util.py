@@ -11,6 +11,7 @@ api -> planner -> costmodel). Public for hexcot's own packages; not physics, so 
 * :func:`jsonable`: numpy to Python, tuples to lists, non-finite floats to None (JSON has no NaN or infinity).
 * :func:`check_number`: one rule checker whose messages name the field, the rule and the value.
 * :func:`data_file`: the shipped data (COT table, sample terrains), found through ``importlib.resources``.
+* :func:`readonly`: an array as the compiled kernels take their inputs.
 """
 
 from __future__ import annotations
@@ -76,6 +77,20 @@ def atomic_savefig(fig: Any, path: str | os.PathLike[str], **savefig_kw: Any) ->
     """Save a matplotlib figure atomically (PNG unless ``format`` says otherwise)."""
     savefig_kw.setdefault("format", "png")
     return atomic_write(path, lambda tmp: fig.savefig(tmp, **savefig_kw))
+
+
+def readonly(a: np.ndarray) -> np.ndarray:
+    """``a`` read-only: itself if it is, else a read-only view (no copy).
+
+    numba compiles a kernel once per argument type, and a read-only array is another type than a writable one:
+    kernels whose inputs arrive now one way, now the other were compiled up to four times (~3 s each, a cold
+    start's or CI's time). Every input array a kernel gets goes through this, so each kernel has one signature.
+    """
+    if not a.flags.writeable:
+        return a
+    view = a.view()
+    view.flags.writeable = False
+    return view
 
 
 def data_file(*parts: str) -> Path:

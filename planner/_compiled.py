@@ -41,23 +41,24 @@ STATUS_DONE, STATUS_TARGET, STATUS_BUDGET, STATUS_LIMIT = 0, 1, 2, 3
 """How a search ended: the queue emptied; the target (or every stop) settled; the cost budget; the node limit."""
 
 SPECS: dict[str, dict[str, str]] = {
-    # module -> kernel -> argument kinds: "f8", "i8", "b1" scalars; "f8:2" a C-contiguous 2-D float64 array, ...
+    # module -> kernel -> argument kinds: "f8", "i8", "b1" scalars; "f8:2" a C-contiguous 2-D float64 array
+    # (read-only: an input), "f8:2!" one the kernel writes; ...
     "planner": {
         "grid_search": "f8:2 i4:2 b1:2 i8 i8 b1 f8 i8 i8:2 f8:1 i8:3 f8:2 i8:1 f8:3 f8 f8 f8:2 f8:3 f8 f8 b1 f8 f8 f8 "
         "f8 f8:3 f8:1 i8:1",
-        "horn": "f8:2 b1:2 f8 f8 f8:2 f8",
+        "horn": "f8:2 b1:2 f8 f8 f8:2! f8",
         "_padded": "f8:3",
         "path_weights": "f8:1 i4:2 i8 i8:1 i8:1 f8:1 i8:3 f8:2 i8:1 f8:3 f8:3 f8 f8 f8:2 f8:3 f8",
         "tree_costs": "f8:2 i4:2 i1:1 b1:1 i8 i8:2 f8:1 i8:3 f8:2 i8:1 f8:3 f8 f8 f8:2 f8:3 f8 b1 f8:1",
         "reachable_components": "i4:2 i8 i8:2 i8:3 i8:1",
     },
     "sampling": {  # planner/_sampling.py: the curves of a layered terrain's many surface classes
-        "table_curves": "f8:2 f8:2 f8:1 f8:1 f8:1 f8:1 f8 f8",
+        "table_curves": "f8:2! f8:2! f8:1 f8:1 f8:1 f8:1 f8 f8",
         "reweighted_min": "f8:3 f8:1 f8",
     },
     "costmodel": {
-        "interp4": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8 f8:1",
-        "interp4_planes": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8:1 f8:1 f8 f8:2",
+        "interp4": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8 f8:1!",
+        "interp4_planes": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8:1 f8:1 f8 f8:2!",
     },
 }
 _DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "i1": np.int8, "b1": np.bool_}
@@ -72,18 +73,56 @@ def search() -> Any:
     """The search kernels to call: the ahead-of-time module's (after :func:`activate`), else the JIT's."""
     if _ACTIVE is not None:
         return _ACTIVE
-    from . import _search
-
-    return _search
+    return _jit("planner")
 
 
 def sampling() -> Any:
     """The sampling kernels of :mod:`._sampling` (a layered terrain's curves): the AOT module's, else the JIT's."""
     if _SAMPLING is not None:
         return _SAMPLING
-    from . import _sampling
+    return _jit("sampling")
 
-    return _sampling
+
+def using_aot() -> bool:
+    """Whether :func:`search` and :func:`sampling` serve the ahead-of-time kernels."""
+    return _ACTIVE is not None
+
+
+class _ReadOnlyInputs:
+    """A module's JIT kernels, each called with its input arrays read-only (:func:`hexcot.costmodel.util.readonly`)
+    and the arrays it writes (marked ``!`` in :data:`SPECS`) as they are: numba then compiles one signature per
+    kernel, not one per mix of read-only and writable inputs. Other attributes are the module's own."""
+
+    def __init__(self, module: types.ModuleType, part: str):
+        self._module = module
+        self._part = part
+
+    def __getattr__(self, name: str):
+        f = getattr(self._module, name)
+        if name.startswith("__") or not hasattr(f, "py_func"):  # constants, plain helpers
+            return f
+        from hexcot.costmodel.util import readonly
+
+        kinds = SPECS.get(self._part, {}).get(name, "").split()
+        written = frozenset(i for i, k in enumerate(kinds) if k.endswith("!"))
+
+        def call(*args):
+            return f(*(readonly(a) if type(a) is np.ndarray and i not in written else a for i, a in enumerate(args)))
+
+        call.__name__ = name
+        setattr(self, name, call)  # made once per kernel
+        return call
+
+
+_JIT: dict[str, _ReadOnlyInputs] = {}
+
+
+def _jit(part: str) -> _ReadOnlyInputs:
+    if part not in _JIT:
+        from . import _sampling, _search
+
+        _JIT[part] = _ReadOnlyInputs(_search if part == "planner" else _sampling, part)
+    return _JIT[part]
 
 
 def enabled() -> bool:
@@ -165,15 +204,11 @@ def deactivate() -> None:
 
 
 def _jit_search() -> Any:
-    from . import _search
-
-    return _search
+    return _jit("planner")
 
 
 def _jit_sampling() -> Any:
-    from . import _sampling
-
-    return _sampling
+    return _jit("sampling")
 
 
 def _load(path: Path) -> types.ModuleType:
@@ -190,7 +225,7 @@ def _checker(kinds: list[str]) -> Callable[[tuple], bool]:
     tests: list[Callable[[Any], bool]] = []
     for kind in kinds:
         if ":" in kind:
-            code, nd = kind.split(":")
+            code, nd = kind.rstrip("!").split(":")
             dtype, ndim = np.dtype(_DTYPES[code]), int(nd)
 
             def array(a, dtype=dtype, ndim=ndim) -> bool:
@@ -249,9 +284,9 @@ def _numba_type(kind: str):
     from numba import types as nt
 
     scalar = {"f8": nt.float64, "i8": nt.int64, "i4": nt.int32, "i1": nt.int8, "b1": nt.boolean}
-    if ":" in kind:
-        code, nd = kind.split(":")
-        return nt.Array(scalar[code], int(nd), "C")
+    if ":" in kind:  # the types the JIT compiles for (inputs read-only), so that the build reuses its cache
+        code, nd = kind.rstrip("!").split(":")
+        return nt.Array(scalar[code], int(nd), "C", readonly=not kind.endswith("!"))
     return scalar[kind]
 
 

@@ -76,13 +76,13 @@ def continuous_hill(n=40):
 def test_the_aot_kernels_search_to_the_jit_bits(aot, monkeypatch, objective, make):
     t = make()
     jit = searches(t, objective)
-    assert _compiled.search() is _search
+    assert not _compiled.using_aot()
     monkeypatch.setenv("HEXCOT_CACHE_DIR", str(aot))
     monkeypatch.setenv("HEXCOT_AOT", "1")
     assert _compiled.activate(build=False)
     _compiled.FALLBACKS.clear()
     try:
-        assert _compiled.search() is not _search
+        assert _compiled.using_aot()
         fast = searches(t, objective)
     finally:
         _compiled.deactivate()
@@ -120,7 +120,7 @@ def test_a_call_of_other_types_goes_to_the_jit_not_to_a_crash(active):
     got = kernels.horn(z.astype(np.float32), np.asfortranarray(ok), 1.0, 1.0, np.empty((z.size, 2)), 0.0)
     assert np.allclose(got, want, rtol=1e-6) and _compiled.FALLBACKS == {"horn": 1}
     assert kernels.horn(z, ok, 1.0, 1.0, np.empty((z.size, 2)), 0.0).tolist() == want.tolist()
-    assert kernels.edge_table is _search.edge_table  # not in the module: the JIT's
+    assert kernels.edge_table is _compiled._jit("planner").edge_table  # not in the module: the JIT's
     assert kernels.STATUS_LIMIT == _compiled.STATUS_LIMIT == _search.STATUS_LIMIT == 3
 
 
@@ -159,7 +159,7 @@ def test_off_or_unbuildable_leaves_the_jit_and_says_why(monkeypatch, tmp_path):
     notes = io.StringIO()
     assert not _compiled.activate(stream=notes)
     assert "could not compile the kernels ahead of time" in notes.getvalue() and "using numba's JIT" in notes.getvalue()
-    assert _compiled.search() is _search
+    assert not _compiled.using_aot()
     # a broken module file: not loaded, and the message says how to rebuild
     monkeypatch.setenv("HEXCOT_CACHE_DIR", str(tmp_path / "broken"))
     path = _compiled.module_path()
@@ -167,7 +167,7 @@ def test_off_or_unbuildable_leaves_the_jit_and_says_why(monkeypatch, tmp_path):
     path.write_bytes(b"\x7fELF not really")
     notes = io.StringIO()
     assert not _compiled.activate(stream=notes) and "delete the file to rebuild" in notes.getvalue()
-    assert _compiled.search() is _search
+    assert not _compiled.using_aot()
 
 
 def test_builds_unused_for_a_month_are_pruned_and_the_one_in_use_kept(tmp_path):
@@ -182,3 +182,22 @@ def test_builds_unused_for_a_month_are_pruned_and_the_one_in_use_kept(tmp_path):
         os.utime(f, (now - age, now - age))
     assert _compiled.prune(tmp_path, keep, now=now) == [old]
     assert sorted(f.name for f in tmp_path.iterdir()) == sorted(f.name for f in (keep, recent, other))
+
+
+def test_the_jit_kernels_get_their_inputs_read_only_and_their_outputs_as_they_are():
+    # numba compiles one signature per kernel only if every caller passes inputs of one writability
+    seen = []
+
+    def horn(*args):
+        seen.append([a.flags.writeable if isinstance(a, np.ndarray) else a for a in args])
+        return "ran"
+
+    horn.py_func = horn  # what marks a numba dispatcher
+    fake = type(sys)("fake_search")
+    fake.horn, fake.BIG = horn, 1e200
+    kernels = _compiled._ReadOnlyInputs(fake, "planner")
+    z, ok, out = np.zeros((3, 3)), np.ones((3, 3), dtype=bool), np.empty((9, 2))
+    assert kernels.horn(z, ok, 1.0, 1.0, out, 0.0) == "ran" and kernels.BIG == 1e200
+    assert seen == [[False, False, 1.0, 1.0, True, 0.0]]  # out (marked "f8:2!") stays writable
+    assert z.flags.writeable and ok.flags.writeable  # the caller's arrays are untouched (read-only views)
+    assert _compiled.search().horn is _compiled.search().horn  # the wrapper is made once

@@ -14,6 +14,7 @@ from hexcot.planner import (
     OutOfTerrainError,
     SearchLimitError,
     Terrain,
+    _compiled,
     _search,
     load_terrain,
     plan_route,
@@ -121,7 +122,7 @@ def test_the_cones_flanks_cannot_be_stood_on_and_the_switchback_hill_is_climbed_
 
 def _nx_graph(graph):
     nb = graph.nbr
-    us, vs, ws = _search.all_edges(
+    us, vs, ws = _compiled.search().all_edges(
         graph.terrain.heights,
         graph.classes,
         nb.offsets,
@@ -204,7 +205,7 @@ def test_the_branch_free_curve_lookup_equals_the_checked_one_bit_for_bit():
     rng = np.random.default_rng(7)
     curves = rng.uniform(0.1, 5.0, (2, 30, 9))
     curves[rng.random(curves.shape) < 0.15] = np.inf
-    padded = _search._padded(curves)
+    padded = _compiled.search()._padded(curves)
     sampled = CostCurves(0.0, 1.0, curves, curves, (), 1.0)  # grade = x, cross = y: the numpy copy of the rule
     for _ in range(4000):
         c = int(rng.integers(2))
@@ -277,7 +278,7 @@ def test_regeneration_matches_bellman_ford_with_negative_edges():
     t = Terrain(heights, cell)
     graph = prepare(t, regen=True)
     nb = graph.nbr
-    us, vs, ws = _search.all_edges(
+    us, vs, ws = _compiled.search().all_edges(
         t.heights,
         graph.classes,
         nb.offsets,
