@@ -80,15 +80,13 @@ def atomic_savefig(fig: Any, path: str | os.PathLike[str], **savefig_kw: Any) ->
 
 
 def readonly(a: np.ndarray) -> np.ndarray:
-    """``a`` read-only: itself if it is, else a read-only view (no copy).
+    """``a`` as a read-only view (no copy).
 
     numba compiles a kernel once per argument type, and a read-only array is another type than a writable one:
     kernels whose inputs arrive now one way, now the other were compiled up to four times (~3 s each, a cold
     start's or CI's time). Every input array a kernel gets goes through this, so each kernel has one signature.
     """
-    if not a.flags.writeable:
-        return a
-    view = a.view()
+    view = a.view()  # always a view: reading the flag of a broadcast array warns (numpy's warn-on-write)
     view.flags.writeable = False
     return view
 
