@@ -951,15 +951,8 @@ def test_a_mission_of_clicked_waypoints_shows_the_services_order_totals_and_legs
     # The order and the totals: exactly the answer's.
     assert json.loads(page.get_attribute("#mission-order", "data-order")) == want["order"]
     assert page.inner_text("#mission-order") == "start → B → A → C → start"
-    shown = _shown(page, "#mission-totals")
-    for key in ("energy_j", "energy_wh", "distance_m", "duration_s", "visited", "battery.left_j", "battery.budget_j"):
-        exact = want
-        for part in key.split("."):
-            exact = exact[part]
-        value, text = shown[key]
-        assert value == exact, key
-        if key != "visited":
-            assert _read(text) == pytest.approx(exact, rel=5e-4), (key, text)
+    assert want["battery"]  # so the battery's totals are checked too
+    _assert_mission_totals(page, want)
     # The map: the waypoints numbered in visiting order, one numbered line per leg.
     markers = _waypoint_markers(page)
     assert {k: b["visit"] for k, b in markers.items()} == {"ABC"[i]: n + 1 for n, i in enumerate(want["order"])}

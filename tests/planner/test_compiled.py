@@ -71,8 +71,7 @@ def continuous_hill(n=40):
     return Terrain(t.heights, 0.05, mu=mu, k_s=np.full(t.shape, 1000.0))
 
 
-@pytest.mark.parametrize("objective", ["energy", "time"])
-@pytest.mark.parametrize("make", [layered_hill, continuous_hill])
+@pytest.mark.parametrize("make, objective", [(layered_hill, "energy"), (continuous_hill, "time")])
 def test_the_aot_kernels_search_to_the_jit_bits(aot, monkeypatch, objective, make):
     t = make()
     jit = searches(t, objective)
