@@ -15,6 +15,7 @@ import warnings
 
 import numpy as np
 import pytest
+from fuzzing import examples
 from hypothesis import HealthCheck, given
 from hypothesis import settings as hyp_settings
 from hypothesis import strategies as st
@@ -577,7 +578,7 @@ def test_over_the_per_query_search_limit(small):
     assert near.status_code == 200  # a query within the limit still runs
 
 
-@hyp_settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@hyp_settings(max_examples=examples(40), suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     point=st.one_of(
         st.dictionaries(

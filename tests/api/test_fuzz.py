@@ -25,6 +25,7 @@ import pytest
 from PIL import Image
 
 schemathesis = pytest.importorskip("schemathesis")
+from fuzzing import examples  # noqa: E402
 from hypothesis import HealthCheck, given  # noqa: E402
 from hypothesis import settings as hyp_settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
@@ -195,9 +196,7 @@ def _errors_are_clean(ctx, response, case) -> None:
 
 
 @schema.parametrize()
-@hyp_settings(
-    max_examples=MAX_EXAMPLES, derandomize=True, deadline=None, database=None, suppress_health_check=list(HealthCheck)
-)
+@hyp_settings(max_examples=examples(MAX_EXAMPLES), suppress_health_check=list(HealthCheck))
 def test_every_answer_is_documented(case):
     response = case.call()
     case.validate_response(
@@ -223,13 +222,7 @@ def _on_bundled(case, data) -> None:
             body[key] = data.draw(_IN_GRID, label=key)
 
 
-@hyp_settings(
-    max_examples=3 * MAX_EXAMPLES,
-    derandomize=True,
-    deadline=None,
-    database=None,
-    suppress_health_check=list(HealthCheck),
-)
+@hyp_settings(max_examples=examples(3 * MAX_EXAMPLES), suppress_health_check=list(HealthCheck))
 @given(case=schema["/route"]["POST"].as_strategy() | schema["/range"]["POST"].as_strategy(), data=st.data())
 def test_queries_on_the_bundled_terrains(case, data):
     _on_bundled(case, data)
@@ -274,13 +267,7 @@ def _file(kind: str, heights: np.ndarray, cell: float) -> tuple[str, bytes, dict
     return "f.png", buf.getvalue(), {"cell_size": text, "z_scale": "0.001"}
 
 
-@hyp_settings(
-    max_examples=2 * MAX_EXAMPLES,
-    derandomize=True,
-    deadline=None,
-    database=None,
-    suppress_health_check=list(HealthCheck),
-)
+@hyp_settings(max_examples=examples(2 * MAX_EXAMPLES), suppress_health_check=list(HealthCheck))
 @given(kind=st.sampled_from(["npy", "asc", "png"]), heights=_ARRAYS, cell=_CELL)
 def test_uploads_of_fuzzed_files(kind, heights, cell):
     filename, content, form = _file(kind, heights, cell)

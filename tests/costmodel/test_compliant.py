@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+from fuzzing import examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -26,7 +27,7 @@ def stiff_limit(slope):
     return simulate(STIFF_ROBOT, STIFF_SURFACE, slope, options=STIFF_OPTIONS)
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200))
 @given(
     fl=st.floats(-10, 10),
     fr=st.floats(-10, 10),

@@ -4,13 +4,14 @@ registry, and the sample terrains."""
 import inspect
 import json
 import math
-import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
 import pytest
 import rasterio
 from affine import Affine
+from fuzzing import examples
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from PIL import Image
@@ -98,7 +99,7 @@ def test_xy_of_and_cell_of_are_inverse_with_a_transform():
     assert t.cell_of(514.0, 982.0) == Cell(5, 6)  # the outer edge belongs to the edge cell
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=examples(60))
 @given(
     nrows=st.integers(2, 30),
     ncols=st.integers(2, 30),
@@ -333,10 +334,14 @@ def test_tif_rotated_or_degenerate(tmp_path):
 def test_asc_huge_header_is_refused_before_allocating(tmp_path):
     path = tmp_path / "huge.asc"
     path.write_text("ncols 100000\nnrows 100000\nxllcorner 0\nyllcorner 0\ncellsize 1\nNODATA_value -9999\n1 2 3\n")
-    start = time.perf_counter()
-    with pytest.raises(TerrainError, match=r"huge.asc.*100000 x 100000.*max_cells"):
-        load_terrain(path)
-    assert time.perf_counter() - start < 0.5  # 1e10 cells would take minutes (and 80 GB) to allocate
+    tracemalloc.start()  # numpy reports its buffers to tracemalloc: memory, not time, shows nothing was allocated
+    try:
+        with pytest.raises(TerrainError, match=r"huge.asc.*100000 x 100000.*max_cells"):
+            load_terrain(path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 16 * 2**20  # 1e10 cells would be 80 GB
 
 
 @pytest.mark.parametrize(
