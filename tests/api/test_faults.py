@@ -467,8 +467,9 @@ def test_a_query_over_the_time_budget_ends_with_over_limit_and_frees_the_worker(
     err = r.json()["error"]
     assert r.status_code == 422 and err["code"] == "over_limit", r.text
     assert "time_budget_s" in err["message"] and "1000 cells" in err["message"]
-    # the only query slot is free again: a small query is answered at once
-    t0 = time.perf_counter()
+    # the only query slot is free again (taken at once, not waited for), and a small query is answered
+    assert app.state.queries.acquire(blocking=False)
+    app.state.queries.release()
     r = client.post(
         "/route",
         json={
@@ -479,7 +480,6 @@ def test_a_query_over_the_time_budget_ends_with_over_limit_and_frees_the_worker(
         },
     )
     assert r.status_code == 200 and r.json()["settled_cells"] <= 1000, r.text
-    assert time.perf_counter() - t0 < 5.0
     # a battery adds the way-back search: the budget is shared, 500 cells each
     r = client.post(
         "/route",

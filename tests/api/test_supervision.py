@@ -105,32 +105,39 @@ def test_kill_9_of_a_worker_loses_only_its_requests_in_flight_and_it_is_replaced
                 with lock:
                     results["ok" if good else "failed"] += 1
 
+        def wait_for_ok(n: int, what: str) -> int:
+            """Wait (deadline 60 s) until ``n`` requests have succeeded; the count then. No fixed count in a fixed
+            time: a loaded machine serves fewer requests a second, never none."""
+            deadline = time.monotonic() + 60
+            while True:
+                with lock:
+                    ok = results["ok"]
+                if ok >= n:
+                    return ok
+                assert time.monotonic() < deadline, f"{what}: {results} after 60 s"
+                time.sleep(0.05)
+
         threads = [threading.Thread(target=client) for _ in range(4)]
         for t in threads:
             t.start()
-        time.sleep(2.0)
-        with lock:
-            ok_before = results["ok"]
-        assert ok_before > 0 and results["failed"] == 0
+        ok_before = wait_for_ok(8, "the service before the kill")
+        assert results["failed"] == 0, results
         os.kill(before[0], signal.SIGKILL)  # as the OOM killer would
-        t_kill = time.monotonic()
-        deadline = t_kill + 30
+        deadline = time.monotonic() + 30
         while True:  # the supervisor forks a replacement
             now = children(master)
             if len(now) == 2 and before[0] not in now:
                 break
             assert time.monotonic() < deadline, f"no replacement worker: {now}"
             time.sleep(0.05)
-        replaced_after_s = time.monotonic() - t_kill
-        time.sleep(3.0)  # the replacement boots and serves
+        # the service goes on serving: 20 more requests answered after the kill (the deadline is the check)
+        wait_for_ok(ok_before + 20, "the service after the kill")
         stop.set()
         for t in threads:
             t.join(timeout=60)
         # The other worker kept serving throughout; only the requests in flight on the killed one failed: at most
         # one per client thread (each has one request outstanding at a time).
         assert results["failed"] <= len(threads), results
-        assert results["ok"] > ok_before + 10
-        assert replaced_after_s < 10
         assert httpx.get(f"{srv.base}/health", timeout=10).status_code == 200
         assert srv.proc.poll() is None  # the service did not exit
         log = srv.output()

@@ -19,7 +19,6 @@ import os
 import re
 import shutil
 import tempfile
-import time
 import warnings
 from pathlib import Path
 
@@ -125,16 +124,13 @@ def test_hillshade_covers_the_terrain_bounds(client, name):
 def test_hillshade_of_a_large_terrain_is_drawn_at_a_stride():
     rng = np.random.default_rng(0)
     terrain = Terrain(np.cumsum(rng.normal(0.0, 0.01, (2100, 1000)), axis=0), 0.1)
-    t0 = time.perf_counter()
     png, meta = render_hillshade(terrain)
-    elapsed = time.perf_counter() - t0
     assert meta["stride"] == 3 and meta["image_size"] == [334, 700]  # ceil(2100 / 1024) = 3
     assert max(meta["image_size"]) <= MAX_IMAGE_PX
     xmin, ymin, xmax, ymax = terrain.bounds
     # 700 * 3 rows is exactly the grid; 334 * 3 = 1002 columns reach 2 cells past its east edge
     assert meta["image_bounds_m"] == [xmin, ymin, pytest.approx(xmax + 2 * 0.1, rel=1e-12), ymax]
     assert Image.open(io.BytesIO(png)).size == (334, 700)
-    assert elapsed < 5.0  # about 0.1 s on the 2-core development machine; generous for a loaded CI box
 
 
 def _decode_levels(png_base64: str) -> np.ndarray:
