@@ -244,7 +244,8 @@ def summarise(
         elastic_j=float(last[L_ELASTIC]),
         distance_m=float(distance),
         balance_error=float(balance_error(last)[0]) if n_steps else math.nan,
-        balance_error_max=float(np.nanmax(errs)) if errs.size else math.nan,
+        # NaN when no step has a defined error (a run that never moved: nothing to balance), without numpy's warning
+        balance_error_max=float(np.nanmax(errs)) if np.any(~np.isnan(errs)) else math.nan,
         ledger=led,
         incline=float(incline),
         course=float(course),
