@@ -32,3 +32,24 @@ def sample_path(name: str) -> Path:
         return samples_dir() / SAMPLES[name]
     except (KeyError, TypeError):
         raise TerrainError(f"unknown sample terrain {name!r}; valid: {sorted(SAMPLES)}") from None
+
+
+def terrain_source(source: str | Path) -> Path:
+    """The file a terrain argument names, the same rule everywhere (the library's :func:`load_terrain`, the CLI,
+    study specs): a path that exists wins; else the file of the sample terrain of that name (:data:`SAMPLES`);
+    else a path with a suffix as it is (its loader says what is wrong with it), and TerrainError for a bare name,
+    saying there is no such file nor sample, with the valid names.
+
+    Examples
+    --------
+    >>> terrain_source("cone_hill").name
+    'cone_hill.npz'
+    """
+    path = Path(source)
+    if path.exists():
+        return path
+    if isinstance(source, str) and source in SAMPLES:
+        return sample_path(source)
+    if path.suffix:
+        return path
+    raise TerrainError(f"{source}: no such file, nor a sample terrain (valid names: {', '.join(sorted(SAMPLES))})")

@@ -278,11 +278,14 @@ def _surfaces(data: dict, grid: TableGrid) -> tuple[SurfaceSpec, ...]:
 def _terrain(where: str, name: Any):
     """The terrain a spec names: a sample terrain's name or a file; loaded (small) to check the points."""
     from .io import load_terrain
-    from .samples import SAMPLES, sample_path
+    from .samples import SAMPLES, terrain_source
 
     if not isinstance(name, str) or not name:
         raise _fail(where, "must name a sample terrain or a terrain file", name)
-    path = sample_path(name) if name in SAMPLES else Path(name)
+    try:
+        path = terrain_source(name)
+    except HexcotError:
+        raise _fail(where, f"is not a sample terrain ({sorted(SAMPLES)}) nor a terrain file", name) from None
     if not path.is_file():
         raise _fail(where, f"is not a sample terrain ({sorted(SAMPLES)}) nor a terrain file", name)
     try:
@@ -477,17 +480,17 @@ def summarise(table: CotTable, surfaces: Sequence[SurfaceSpec]) -> dict:
 
 def evaluate(spec: StudySpec, table: CotTable, terrains: dict) -> dict:
     """The routes' energy and time and the ranges' areas of one variant (NaN where there is no route)."""
-    from .graph import prepare
+    from .graph import prepare_query
+    from .query import Query
 
     surf = {s.name: s.surface for s in spec.surfaces}
     graphs: dict = {}
 
     def graph(terrain: str, surface: str | None):
-        if (terrain, surface) not in graphs:
-            graphs[terrain, surface] = prepare(
-                terrains[terrain], table=table, surface=surf[surface] if surface else None
-            )
-        return graphs[terrain, surface]
+        query = Query.of(robot=table, surface=surf[surface] if surface else None)
+        if (terrain, query) not in graphs:
+            graphs[terrain, query] = prepare_query(terrains[terrain], query)
+        return graphs[terrain, query]
 
     values: dict[str, float] = {}
     for r in spec.routes:
@@ -513,10 +516,9 @@ def evaluate(spec: StudySpec, table: CotTable, terrains: dict) -> dict:
 
 def _load_terrains(spec: StudySpec) -> dict:
     from .io import load_terrain
-    from .samples import SAMPLES, sample_path
 
     names = {e.terrain for e in spec.routes} | {e.terrain for e in spec.ranges}
-    return {n: load_terrain(sample_path(n) if n in SAMPLES else Path(n)) for n in names}
+    return {n: load_terrain(n) for n in names}
 
 
 def run_study(

@@ -11,6 +11,8 @@ MODULES = [
     "hexcot.planner",
     "hexcot.planner.route",
     "hexcot.planner.io.registry",
+    "hexcot.planner.query",
+    "hexcot.planner.samples",
     "hexcot.api.budget",
 ]
 

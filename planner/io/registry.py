@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import TerrainError
+from ..samples import terrain_source
 from ..terrain import MAX_CELLS, Terrain
 from ._common import PathLike
 from .asc import load_asc
@@ -88,7 +89,8 @@ def load_terrain(path: PathLike, *, max_cells: int = MAX_CELLS, **options: Any) 
 
     Parameters
     ----------
-    path : The file; its suffix (any case) selects the format in :data:`FORMATS`.
+    path : The file, or the name of a sample terrain (:data:`hexcot.planner.SAMPLES`; a file of that name wins);
+        its suffix (any case) selects the format in :data:`FORMATS`.
     max_cells : Refuse grids whose declared rows x cols exceed this, before reading their data; an integer >= 4.
         [cells]
     **options : Passed to the format's loader (see :func:`~hexcot.planner.io.load_geotiff`,
@@ -103,16 +105,15 @@ def load_terrain(path: PathLike, *, max_cells: int = MAX_CELLS, **options: Any) 
     Raises
     ------
     TerrainError
-        For an unsupported suffix, an option the format does not take, or a file the loader refuses; the
-        message starts with the file's path.
+        For no such file nor sample terrain, an unsupported suffix, an option the format does not take, or a
+        file the loader refuses; the message starts with the file's path.
 
     Examples
     --------
-    >>> from hexcot.planner import sample_path
-    >>> load_terrain(sample_path("cone_hill")).shape
+    >>> load_terrain("cone_hill").shape
     (121, 121)
     """
-    path = Path(path)
+    path = terrain_source(path)
     suffix = path.suffix.lower()
     fmt = FORMATS.get(suffix)
     if fmt is None:
