@@ -1,6 +1,7 @@
 """hexcot.planner: terrains, the directed (uphill != downhill) grid graph, exact minimum-energy or minimum-time
 search, battery range and missions. Public API: Terrain, Cell, load_terrain, save_terrain, plan_route,
-reachable, plan_mission, Battery, prepare (a reusable GridGraph), and the error tree."""
+reachable, plan_mission, Battery, Query (the settings of a query), prepare (a reusable GridGraph), and the error
+tree."""
 
 from importlib import import_module
 from typing import TYPE_CHECKING, Any
@@ -29,6 +30,7 @@ _LAZY = {
     "Mission": "mission",
     "MissionError": "mission",
     "plan_mission": "mission",
+    "Query": "query",
     "Range": "reach",
     "reachable": "reach",
     "Route": "route",
@@ -49,6 +51,7 @@ __all__ = [
     "Mission",
     "MissionError",
     "prepare",
+    "Query",
     "Battery",
     "Route",
     "Range",
@@ -93,6 +96,7 @@ if TYPE_CHECKING:
     from .graph import GridGraph, prepare
     from .io import FORMATS, Format, load_terrain, save_terrain
     from .mission import Mission, MissionError, plan_mission
+    from .query import Query
     from .reach import Range, reachable
     from .route import Route, plan_route
     from .samples import SAMPLES, sample_path, samples_dir

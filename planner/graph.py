@@ -9,6 +9,7 @@ surface, robot and connectivity.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
@@ -23,7 +24,8 @@ from .battery import Battery
 from .costs import CostCurves, EdgeCost, TableEdgeCost, check_objective, sample_curves, surface_classes
 from .edges import ExactCosts
 from .errors import ImpassableError, NoRouteError, PlannerError
-from .neighbours import DEFAULT_CONNECTIVITY, NeighbourTable, check_connectivity, neighbour_table
+from .neighbours import NeighbourTable, neighbour_table
+from .query import Query, as_query
 from .terrain import Cell, Terrain
 
 if TYPE_CHECKING:
@@ -87,6 +89,8 @@ class GridGraph:
     # the search weights with inf as BIG and one more row (and column), made once per graph (_search._padded)
     exact: ExactCosts | None = field(repr=False, compare=False, default=None)
     # a custom edge cost's exact per-edge costs (planner.edges); the search then reads edge tables made from them
+    query: Query | None = field(default=None, repr=False, compare=False)
+    # the settings it was prepared for (planner.query); None for a graph assembled by hand
     tables: dict = field(default_factory=dict, init=False, repr=False, compare=False)
     # {reverse: every move's search weight (_search.edge_table, or from `exact`)} once made
 
@@ -295,6 +299,7 @@ class GridGraph:
             self.edge_cost,
             self.grad,
             self.exact,
+            None if self.query is None else self.query.for_objective(objective, time_cost_w),
         )
 
     def route(
@@ -344,14 +349,15 @@ class GridGraph:
 
 def prepare(
     terrain,
+    query: Query | None = None,
     *,
-    robot: RobotParams | None = None,
-    surface: Surface | None = None,
-    objective: str = "energy",
+    robot: RobotParams | CotTable | str | None = None,
+    surface: Surface | str | None = None,
+    objective: str | None = None,
     time_cost_w: float | None = None,
-    connectivity: int = DEFAULT_CONNECTIVITY,
+    connectivity: int | None = None,
     edge_cost: EdgeCost | None = None,
-    regen: bool = False,
+    regen: bool | None = None,
     table: CotTable | None = None,
 ) -> GridGraph:
     """Build the :class:`GridGraph` of a terrain once, to search it often (:meth:`GridGraph.route`,
@@ -359,44 +365,52 @@ def prepare(
 
     Parameters
     ----------
-    terrain : :class:`hexcot.planner.Terrain`.
-    robot : :class:`hexcot.costmodel.RobotParams`; default the COT table's robot (the paper's).
-    surface : :class:`hexcot.costmodel.Surface` for every cell; default the terrain's own surface layers, or
-        ``Surface(mu=0.5, k_s=100)`` where it has none.
+    terrain : :class:`hexcot.planner.Terrain`, or a terrain file or sample terrain's name (:func:`load_terrain`).
+    query : a :class:`hexcot.planner.Query`: the settings below in one value. Give it or the keywords, not both.
+    robot : :class:`hexcot.costmodel.RobotParams`, a COT table, or a robot's name (a preset or a catalogued
+        robot); default the COT table's robot (the paper's).
+    surface : :class:`hexcot.costmodel.Surface` or a surface preset's name for every cell; default the terrain's
+        own surface layers, or ``Surface(mu=0.5, k_s=100)`` where it has none.
     objective : ``"energy"`` (default), ``"time"``, or ``"mix"``: energy + ``time_cost_w`` [W] x time.
     time_cost_w : the price of time for ``"mix"``. [W]
     connectivity : 4, 8, 16 (default) or 32 neighbours.
     edge_cost : a vectorised ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` instead of the COT table;
         ``np.inf`` marks an impassable step.
     regen : credit braking work on descents (default False: a battery that cannot take energy back).
-    table : a :class:`hexcot.costmodel.CotTable` (default the shipped one); it must be the robot's.
+    table : a :class:`hexcot.costmodel.CotTable` (default the robot's shipped one); it must be the robot's.
 
     Raises
     ------
     PlannerError on a bad setting (the message names it), e.g. a table built for another robot.
     """
-    connectivity = check_connectivity(connectivity)
-    time_cost_w = check_objective(objective, time_cost_w)
-    if edge_cost is None:
-        table = default_table() if table is None else table
-        robot = table.robot if robot is None else robot
-        if robot != table.robot:
-            raise PlannerError(
-                "the COT table was built for another robot; build one for this robot with "
-                "'hexcot table build --robot-file ROBOT.json --out TABLE.npz' and pass it as 'table'"
-            )
-        edge_cost = TableEdgeCost(table, robot, regen=regen)
+    q = as_query(
+        query,
+        {
+            "robot": robot,
+            "surface": surface,
+            "objective": objective,
+            "time_cost_w": time_cost_w,
+            "connectivity": connectivity,
+            "edge_cost": edge_cost,
+            "regen": regen,
+            "table": table,
+        },
+    )
+    return prepare_query(_terrain(terrain), q)
+
+
+def prepare_query(terrain: Terrain, q: Query) -> GridGraph:
+    """:func:`prepare` for a terrain and a checked :class:`Query`."""
+    if q.edge_cost is None:
+        assert q.table is not None  # Query.of gives the table's cost a table
+        edge_cost: Any = TableEdgeCost(q.table, q.robot, regen=q.regen)
         max_grade = edge_cost.max_grade
     else:
-        if not callable(edge_cost):
-            raise PlannerError(
-                f"'edge_cost' must be callable f(run, rise, mu, k_s) -> (energy_j, duration_s): {edge_cost!r}"
-            )
-        robot = RobotParams() if robot is None else robot
+        edge_cost = q.edge_cost
         max_grade = float(getattr(edge_cost, "max_grade", math.tan(1.2)))
-    cls, surfaces = surface_classes(terrain, surface, DEFAULT_SURFACE)
-    curves = _sample(edge_cost, surfaces, max_grade, regen)
-    nbr = neighbour_table(connectivity, terrain.dx, terrain.dy)
+    cls, surfaces = surface_classes(terrain, q.surface, DEFAULT_SURFACE)
+    curves = _sample(edge_cost, surfaces, max_grade, q.regen)
+    nbr = neighbour_table(q.connectivity, terrain.dx, terrain.dy)
     grad = cell_gradients(terrain) if curves.anisotropic else np.zeros((1, 2))
     exact = None
     if not isinstance(edge_cost, TableEdgeCost) and not getattr(edge_cost, "sampled", False):
@@ -407,9 +421,22 @@ def prepare(
             (n_cross - 1) * curves.cross_step,
         )  # fmt: skip
     return _assemble(
-        terrain, robot, nbr, cls, tuple(surfaces), curves, objective, time_cost_w, _clear_cells(cls, nbr), edge_cost,
-        grad, exact,
+        terrain, q.robot, nbr, cls, tuple(surfaces), curves, q.objective, q.time_cost_w, _clear_cells(cls, nbr),
+        edge_cost, grad, exact, q,
     )  # fmt: skip
+
+
+def _terrain(terrain) -> Terrain:
+    """A Terrain, or one loaded from a file or a sample terrain's name; PlannerError for anything else."""
+    if isinstance(terrain, Terrain):
+        return terrain
+    if isinstance(terrain, (str, os.PathLike)):
+        from .io import load_terrain
+
+        return load_terrain(terrain)
+    if isinstance(terrain, GridGraph):
+        raise PlannerError("'terrain' is a prepared GridGraph: call its .route() / .reach() instead")
+    raise PlannerError(f"'terrain' must be a Terrain, a terrain file or a sample terrain's name: {terrain!r}"[:300])
 
 
 def cell_gradients(terrain: Terrain) -> np.ndarray:
@@ -459,6 +486,7 @@ def _assemble(
     edge_cost,
     grad: np.ndarray,
     exact: ExactCosts | None = None,
+    query: Query | None = None,
 ) -> GridGraph:
     """The GridGraph for one objective: search weights, potential and the A* rate, from the sampled curves, or
     from the exact per-edge costs of a custom cost (``exact``), whose forward edge table it makes here."""
@@ -505,6 +533,7 @@ def _assemble(
         grad,
         _compiled.search()._padded(weights),
         exact,
+        query,
     )
     if table is not None:
         graph.tables[False] = table

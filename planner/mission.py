@@ -30,12 +30,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hexcot.costmodel.params import RobotParams, Surface
+from hexcot.costmodel.table import CotTable
+
 from . import _compiled
 from .battery import J_PER_WH, Battery
+from .costs import EdgeCost
 from .errors import NoRouteError, PlannerError, SearchLimitError
-from .graph import MAX_SETTLED, GridGraph, SearchResult
+from .graph import MAX_SETTLED, GridGraph, SearchResult, prepare
+from .query import Query
 from .route import Route, build_route
-from .terrain import Cell
+from .terrain import Cell, Terrain
 
 EXACT_MAX = 13
 """Waypoints up to which ``order="best"`` and the battery's choice of waypoints are exact (Held-Karp over
@@ -90,6 +95,13 @@ class Mission:
     energy_matrix: np.ndarray = field(repr=False)
     battery: Battery | None = None
     settled: int = 0  # cells settled by all the mission's searches
+
+    def __repr__(self) -> str:
+        return (
+            f"<Mission {self.objective}, order {self.order_method} {list(self.order)}: {len(self.legs)} legs, "
+            f"{self.energy_j:.4g} J, {self.distance_m:.4g} m, {self.duration_s:.4g} s, "
+            f"{len(self.dropped)} waypoint(s) dropped>"
+        )
 
     @property
     def energy_j(self) -> float:
@@ -347,10 +359,19 @@ def greedy_subset(energy: np.ndarray, n: int, close: str, budget: float, priorit
 
 
 def plan_mission(
-    graph: GridGraph,
+    terrain: GridGraph | Terrain | str | os.PathLike,
     start,
     waypoints,
     *,
+    query: Query | None = None,
+    robot: RobotParams | CotTable | str | None = None,
+    surface: Surface | str | None = None,
+    objective: str | None = None,
+    connectivity: int | None = None,
+    edge_cost: EdgeCost | None = None,
+    time_cost_w: float | None = None,
+    regen: bool | None = None,
+    table: CotTable | None = None,
     return_to_start: bool = False,
     end=None,
     order: str = "best",
@@ -359,10 +380,13 @@ def plan_mission(
     max_settled: int = MAX_SETTLED,
     workers: int | None = None,
 ) -> Mission:
-    """Plan a mission on a prepared graph (its objective, surface and robot).
+    """Plan a mission: the order of the waypoints, its legs and what the battery covers.
 
     Parameters
     ----------
+    terrain : a prepared :class:`GridGraph` (its objective, surface and robot), or a :class:`Terrain` (or a
+        terrain file or sample terrain's name) prepared here for ``query`` or the keyword settings (as for
+        :func:`prepare`; names resolve: ``robot="heavy-60g"``, ``surface="grass"``).
     start : an ``(x, y)`` tuple [m] or a :class:`Cell`.
     waypoints : a sequence of points like ``start`` (1 to :data:`MAX_WAYPOINTS`, no two on one cell, none on the
         start's or the end's cell).
@@ -380,6 +404,23 @@ def plan_mission(
     MissionError (a bad or unreachable waypoint, named by its index), OutOfTerrainError, NoRouteError (the start
     or the end impassable, or the end unreachable), SearchLimitError, PlannerError.
     """
+    settings = {
+        "robot": robot,
+        "surface": surface,
+        "objective": objective,
+        "connectivity": connectivity,
+        "edge_cost": edge_cost,
+        "time_cost_w": time_cost_w,
+        "regen": regen,
+        "table": table,
+    }
+    if isinstance(terrain, GridGraph):
+        given = sorted(k for k, v in settings.items() if v is not None) + (["query"] if query is not None else [])
+        if given:
+            raise MissionError(f"a prepared GridGraph carries its settings; these go with a terrain: {given}")
+        graph = terrain
+    else:
+        graph = prepare(terrain, query, **settings)
     if order not in ORDERS:
         raise MissionError(f"'order' must be one of {list(ORDERS)}: {order!r}")
     if return_to_start and end is not None:

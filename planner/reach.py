@@ -4,6 +4,7 @@ or out and back (:func:`reachable`)."""
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +18,7 @@ from .battery import J_PER_WH, Battery
 from .costs import EdgeCost
 from .errors import BudgetError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, prepare
-from .neighbours import DEFAULT_CONNECTIVITY
+from .query import Query
 from .terrain import Terrain
 
 OBJECTIVES = ("energy", "time")
@@ -57,6 +58,14 @@ class Range:
     move_into: np.ndarray | None = None
     move_offsets: np.ndarray | None = None
     cell_size: tuple[float, float] | None = None  # (dx, dy) [m], for the move directions
+
+    def __repr__(self) -> str:
+        way = "out and back" if self.round_trip else "one way"
+        budget = f"{self.max_duration_s:g} s" if self.objective == "time" else f"{self.budget_j:.4g} J"
+        return (
+            f"<Range {way} from cell {tuple(self.start)}, {self.objective} budget {budget}: "
+            f"{int(self.reachable.sum())} of {self.reachable.size} cells, {self.area_m2:.4g} m^2>"
+        )
 
     @property
     def budget_j(self) -> float | None:
@@ -142,18 +151,19 @@ class Range:
 
 
 def reachable(
-    terrain: Terrain,
+    terrain: Terrain | str | os.PathLike,
     start,
     battery: Battery | None = None,
     *,
-    objective: str = "energy",
+    query: Query | None = None,
+    objective: str | None = None,
     max_duration_s: float | None = None,
     round_trip: bool = False,
-    robot: RobotParams | None = None,
-    surface: Surface | None = None,
-    connectivity: int = DEFAULT_CONNECTIVITY,
+    robot: RobotParams | CotTable | str | None = None,
+    surface: Surface | str | None = None,
+    connectivity: int | None = None,
     edge_cost: EdgeCost | None = None,
-    regen: bool = False,
+    regen: bool | None = None,
     table: CotTable | None = None,
     max_settled: int = MAX_SETTLED,
 ) -> Range:
@@ -169,19 +179,25 @@ def reachable(
     m g) or max_duration_s x the level-ground speed, for comparison.
 
     A thin wrapper: ``prepare(terrain, ..., objective=objective).reach(start, battery, max_duration_s=...)``; the
-    graph's settings are those of :func:`prepare`. Reuse a prepared graph with :meth:`GridGraph.reach`.
+    graph's settings are a :class:`Query` (``query``) or its keywords, as for :func:`prepare` (the objective:
+    the query's, else "energy"). Reuse a prepared graph with :meth:`GridGraph.reach`.
 
     Raises
     ------
     BudgetError when the budget does not fit the objective: "energy" needs ``battery`` (a :class:`Battery`) and
     no ``max_duration_s``; "time" needs ``max_duration_s`` (finite, > 0 [s]) and no ``battery``.
     """
+    if objective is None:
+        objective = "energy" if query is None else query.objective
+    elif query is not None:
+        query = query.for_objective(objective)
     _check_budget(objective, battery, max_duration_s)
     graph = prepare(
         terrain,
+        query,
         robot=robot,
         surface=surface,
-        objective=objective,
+        objective=None if query is not None else objective,
         connectivity=connectivity,
         edge_cost=edge_cost,
         regen=regen,

@@ -4,6 +4,7 @@ behind :meth:`GridGraph.route`) and the one-call wrapper :func:`plan_route`."""
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -17,7 +18,7 @@ from .battery import J_PER_WH, Battery
 from .costs import EdgeCost, TableEdgeCost
 from .errors import NoRouteError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, cross_grades, prepare
-from .neighbours import DEFAULT_CONNECTIVITY
+from .query import Query
 from .terrain import Terrain
 
 MECHANICAL_NOTE = (
@@ -100,6 +101,13 @@ class Route:
     seg_course_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
     seg_cross_slope_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
     seg_crab_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def __repr__(self) -> str:
+        a, b = self.cells[0], self.cells[-1]
+        return (
+            f"<Route {self.objective} from cell ({a[0]}, {a[1]}) to ({b[0]}, {b[1]}): {self.energy_j:.4g} J, "
+            f"{self.distance_m:.4g} m, {self.duration_s:.4g} s, {len(self.cells)} vertices>"
+        )
 
     # -- totals -------------------------------------------------------------------------------------------------
     @property
@@ -392,18 +400,19 @@ def route_on(
 
 
 def plan_route(
-    terrain: Terrain,
+    terrain: Terrain | str | os.PathLike,
     start,
     goal,
     *,
-    robot: RobotParams | None = None,
-    surface: Surface | None = None,
-    objective: str = "energy",
-    connectivity: int = DEFAULT_CONNECTIVITY,
+    query: Query | None = None,
+    robot: RobotParams | CotTable | str | None = None,
+    surface: Surface | str | None = None,
+    objective: str | None = None,
+    connectivity: int | None = None,
     battery: Battery | None = None,
     edge_cost: EdgeCost | None = None,
     time_cost_w: float | None = None,
-    regen: bool = False,
+    regen: bool | None = None,
     table: CotTable | None = None,
     max_settled: int = MAX_SETTLED,
 ) -> Route:
@@ -414,10 +423,11 @@ def plan_route(
 
     Parameters
     ----------
-    terrain : :class:`hexcot.planner.Terrain`.
+    terrain : :class:`hexcot.planner.Terrain`, or a terrain file or sample terrain's name.
     start, goal : an ``(x, y)`` tuple of map coordinates [m], or a :class:`hexcot.planner.Cell` (row, col).
+    query : a :class:`hexcot.planner.Query`, or its settings as keywords (not both):
     robot, surface, objective, connectivity, edge_cost, time_cost_w, regen, table : the graph's settings, as for
-        :func:`prepare`.
+        :func:`prepare` (names resolve: ``robot="heavy-60g"``, ``surface="grass"``).
     battery : a :class:`hexcot.planner.Battery`; the route then reports the fraction used, where it runs out,
         and the point of no return (the last vertex from which the start can still be reached on what is left).
     max_settled : stop with SearchLimitError after settling this many cells (a service's per-query limit).
@@ -437,6 +447,7 @@ def plan_route(
     """
     graph = prepare(
         terrain,
+        query,
         robot=robot,
         surface=surface,
         objective=objective,
