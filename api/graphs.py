@@ -9,9 +9,8 @@ between the route and range endpoints. The key names everything the graph depend
 from __future__ import annotations
 
 from hexcot.costmodel.errors import CostModelError
-from hexcot.costmodel.params import RobotParams, Surface
-from hexcot.costmodel.table import CotTable
-from hexcot.planner import GridGraph, PlannerError, Terrain, prepare
+from hexcot.planner import GridGraph, PlannerError, Query, Terrain
+from hexcot.planner.graph import prepare_query
 
 from .errors import ApiError, from_planner
 from .store import LruCache, TerrainRecord
@@ -21,37 +20,22 @@ def get_graph(
     graphs: LruCache,
     record: TerrainRecord,
     terrain: Terrain,
+    query: Query,
     *,
-    surface: Surface | None,
-    surface_key: tuple,
-    robot: RobotParams,
-    robot_key: str,
-    connectivity: int,
-    objective: str,
-    regen: bool,
-    time_cost_w: float | None,
-    table: CotTable,
     edge_table_bytes: int = 0,
 ) -> GridGraph:
-    """The prepared graph for these settings, from the LRU cache (built with ``planner.prepare`` on a miss).
+    """The prepared graph of a stored terrain for a :class:`hexcot.planner.Query`, from the LRU cache (built with
+    ``planner.prepare`` on a miss).
 
-    Key: (terrain id, terrain version, surface, robot, connectivity, objective, regen, time_cost_w).
-    A new graph keeps its edge tables (both directions) when each fits in ``edge_table_bytes``
-    (``GridGraph.tabulate``; Settings.edge_table_bytes).
+    Key: (terrain id, terrain version, query): the query names the robot and its table, the surface, the
+    objective, the connectivity and regeneration, and equal queries prepare equal graphs. A new graph keeps its
+    edge tables (both directions) when each fits in ``edge_table_bytes`` (``GridGraph.tabulate``;
+    Settings.edge_table_bytes).
     """
-    key = (record.id, record.version, surface_key, robot_key, connectivity, objective, regen, time_cost_w)
+    key = (record.id, record.version, query)
 
     def build():
-        graph = prepare(
-            terrain,
-            robot=robot,
-            surface=surface,
-            objective=objective,
-            time_cost_w=time_cost_w,
-            connectivity=connectivity,
-            regen=regen,
-            table=table,
-        )
+        graph = prepare_query(terrain, query)
         graph.tabulate(max_bytes=edge_table_bytes)
         return graph
 

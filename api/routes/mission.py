@@ -15,8 +15,8 @@ from ..deps import GraphsDep, QuerySlotsDep, RobotsDep, SettingsDep, SettleRateD
 from ..errors import ApiError, from_planner, responses
 from ..graphs import get_graph
 from ..protocol import json_body
+from ..resolve import resolve_point, resolve_query, resolve_surface, resolve_terrain
 from ..schemas import MissionOut, MissionRequest
-from .plan import _terrain, resolve_point, resolve_robot, resolve_surface
 
 router = APIRouter(tags=["plan"])
 
@@ -52,31 +52,18 @@ def mission(
     ``end``, and with a ``battery`` the waypoints it can cover (the most, or the highest total ``priorities``),
     the battery left at each waypoint and each leg's point of no return. At most 20 waypoints; the request's
     searches (one per point, one more with a battery) share its time budget."""
-    terrain, record = _terrain(store, body.terrain)
-    rt = resolve_robot(body.robot, robots)
+    terrain, record = resolve_terrain(store, body.terrain)
+    rt = robots.table_for(body.robot)
     start = resolve_point(terrain, body.start, "start")
     waypoints = [_waypoint(terrain, p, i) for i, p in enumerate(body.waypoints)]
     end = resolve_point(terrain, body.end, "end") if body.end is not None else None
-    surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
+    surface, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
+    query = resolve_query(rt, surface, objective=body.objective, connectivity=body.connectivity, regen=body.regen)
     battery = Battery(**body.battery.model_dump()) if body.battery else None
     searches = 1 + len(waypoints) + (1 if battery is not None else 0)
     budget = RequestBudget(settings, settle_rate, searches)
     with slots:
-        graph = get_graph(
-            graphs,
-            record,
-            terrain,
-            surface=surface,
-            surface_key=surface_key,
-            robot=rt.params,
-            robot_key=rt.ident,
-            connectivity=body.connectivity,
-            objective=body.objective,
-            regen=body.regen,
-            time_cost_w=None,
-            table=rt.table,
-            edge_table_bytes=settings.edge_table_bytes,
-        )
+        graph = get_graph(graphs, record, terrain, query, edge_table_bytes=settings.edge_table_bytes)
         try:
             result = plan_mission(
                 graph,

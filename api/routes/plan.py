@@ -4,123 +4,26 @@
 
 from __future__ import annotations
 
-import contextlib
-from collections.abc import Iterator
-
 from fastapi import APIRouter, Depends, Request, Response
 
-from hexcot.costmodel.params import SURFACES, Surface
-from hexcot.costmodel.table import CotTable
 from hexcot.costmodel.util import jsonable
-from hexcot.planner import (
-    Battery,
-    Cell,
-    ImpassableError,
-    LonLat,
-    OutOfTerrainError,
-    PlannerError,
-    SearchLimitError,
-    Terrain,
-)
+from hexcot.planner import Battery
 from hexcot.planner.geojson import range_features, route_feature
 
 from ..access import rate_limit
 from ..budget import RequestBudget
 from ..deps import GraphsDep, QuerySlotsDep, RobotsDep, SettingsDep, SettleRateDep, StoreDep
-from ..errors import ApiError, from_planner, from_store, responses
+from ..errors import ApiError, responses
 from ..graphs import get_graph
 from ..images import range_raster
 from ..protocol import json_body
-from ..robots import RobotRegistry, RobotTable
-from ..schemas import Point, RangeOut, RangeRequest, RouteOut, RouteRequest, SurfaceSpec
-from ..store import StoreError, TerrainRecord, TerrainStore
-from .cot import check_surface
+from ..resolve import planner_errors, resolve_point, resolve_query, resolve_surface, resolve_terrain
+from ..schemas import RangeOut, RangeRequest, RouteOut, RouteRequest
 
 router = APIRouter(tags=["plan"])
 
 TIFF = "image/tiff"
 """The media type of a range's GeoTIFF (``Accept: image/tiff`` on ``POST /range``)."""
-
-DEFAULT_SURFACE = "paper"
-"""The surface of a terrain without layers when the request names none (planner's default, mu 0.5, k_s 100)."""
-
-
-def _terrain(store: TerrainStore, terrain_id: str) -> tuple[Terrain, TerrainRecord]:
-    try:
-        return store.terrain(terrain_id)
-    except StoreError as exc:
-        raise from_store(exc) from None
-
-
-def resolve_point(terrain: Terrain, point: Point, field: str) -> Cell | LonLat | tuple[float, float]:
-    """The planner's form of a request point, checked on the terrain: (x, y) [m], Cell(row, col) or LonLat."""
-    p: Cell | LonLat | tuple[float, float]
-    if point.row is not None and point.col is not None:  # the schema gives both or neither
-        p = Cell(point.row, point.col)
-    elif point.lon is not None and point.lat is not None:
-        if terrain.crs is None:
-            raise ApiError(
-                422,
-                "invalid_input",
-                f"'{field}.lon': the terrain {terrain.name or ''!r} has no CRS (local map metres), so a longitude and "
-                f'latitude name no place on it; give \'{field}\' as {{"x", "y"}} [m] or {{"row", "col"}}',
-                field=f"{field}.lon",
-            )
-        p = LonLat(point.lon, point.lat)
-    else:
-        assert point.x is not None and point.y is not None  # checked by Point's validator
-        p = (point.x, point.y)
-    try:
-        terrain.resolve(p)
-    except OutOfTerrainError as exc:
-        raise ApiError(422, "out_of_terrain", f"'{field}': {exc}", field=field) from None
-    except ImpassableError as exc:
-        raise ApiError(422, "no_route", f"'{field}': {exc}", field=field, reason=f"{field}_impassable") from None
-    return p
-
-
-def resolve_surface(
-    spec: SurfaceSpec | None, terrain: Terrain, record: TerrainRecord, table: CotTable
-) -> tuple[Surface | None, tuple, dict]:
-    """(the planner's ``surface`` argument, its cache key, its description in the response)."""
-    if spec is None:
-        if terrain.has_surface_layers:
-            return None, ("layers",), {"kind": "layers"}
-        spec = SurfaceSpec.model_validate({"preset": DEFAULT_SURFACE})
-    if spec.layers:
-        if not terrain.has_surface_layers:
-            raise ApiError(
-                422,
-                "invalid_input",
-                f"'surface.layers': terrain {record.id!r} has no surface layers; give a preset or 'mu' and 'k_s'",
-                field="surface.layers",
-            )
-        return None, ("layers",), {"kind": "layers"}
-    if spec.preset is not None:
-        surface = SURFACES[spec.preset].surface
-    else:
-        assert spec.mu is not None and spec.k_s is not None  # SurfaceSpec's validator: both or a preset/layers
-        check_surface(table, spec.mu, spec.k_s, ("surface.mu", "surface.k_s"))
-        surface = Surface(mu=spec.mu, k_s=spec.k_s)
-    out = {"kind": "uniform", "preset": spec.preset, "mu": surface.mu, "k_s_n_per_m": surface.k_s}
-    return surface, ("uniform", float(surface.mu), float(surface.k_s)), out
-
-
-def resolve_robot(name: str | None, robots: RobotRegistry) -> RobotTable:
-    """The robot and its loaded COT table (default: the default table's robot); 404 for an unknown robot, 409
-    ``robot_not_ready`` while its table is not ready."""
-    return robots.table_for(name)
-
-
-@contextlib.contextmanager
-def planner_errors(budget: RequestBudget) -> Iterator[None]:
-    """Translate the planner's errors inside a search into the service's (over the budget: ``over_limit``)."""
-    try:
-        yield
-    except SearchLimitError as exc:
-        raise budget.error(exc) from None
-    except PlannerError as exc:
-        raise from_planner(exc) from None
 
 
 @router.post(
@@ -140,29 +43,23 @@ def route(
 ) -> dict:
     """The least-energy (``objective`` "energy"), least-time ("time") or mixed route between two points, with
     its totals, battery use, profile and a GeoJSON Feature. Energies are mechanical energy at the legs [J]."""
-    terrain, record = _terrain(store, body.terrain)
-    rt = resolve_robot(body.robot, robots)
+    terrain, record = resolve_terrain(store, body.terrain)
+    rt = robots.table_for(body.robot)
     start = resolve_point(terrain, body.start, "start")
     goal = resolve_point(terrain, body.goal, "goal")
-    surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
+    surface, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
+    query = resolve_query(
+        rt,
+        surface,
+        objective=body.objective,
+        connectivity=body.connectivity,
+        regen=body.regen,
+        time_cost_w=body.time_cost_w,
+    )
     battery = Battery(**body.battery.model_dump()) if body.battery else None
     budget = RequestBudget(settings, settle_rate, 2 if battery is not None else 1)  # the way back is a search too
     with slots:
-        graph = get_graph(
-            graphs,
-            record,
-            terrain,
-            surface=surface,
-            surface_key=surface_key,
-            robot=rt.params,
-            robot_key=rt.ident,
-            connectivity=body.connectivity,
-            objective=body.objective,
-            regen=body.regen,
-            time_cost_w=body.time_cost_w,
-            table=rt.table,
-            edge_table_bytes=settings.edge_table_bytes,
-        )
+        graph = get_graph(graphs, record, terrain, query, edge_table_bytes=settings.edge_table_bytes)
         with planner_errors(budget):
             # The way back (point of no return) is costed in energy: graph.route derives that graph from this one's
             # sampled costs (GridGraph.for_objective), at no cost worth caching.
@@ -231,7 +128,7 @@ def battery_range(
     reachable mask; the terrain's transform and CRS)."""
     tiff = wants_tiff(request.headers.get("accept"))
     response.headers["Vary"] = "Accept"
-    terrain, record = _terrain(store, body.terrain)
+    terrain, record = resolve_terrain(store, body.terrain)
     raster_kind = "geotiff" if tiff else body.raster
     if raster_kind in ("array", "geotiff") and terrain.heights.size > settings.max_raster_cells:
         what = "'Accept: image/tiff'" if tiff else f"'raster': {raster_kind!r}"
@@ -243,27 +140,14 @@ def battery_range(
             "ask for 'png', or use 'hexcot range --raster OUT.tif'",
             field="raster",
         )
-    rt = resolve_robot(body.robot, robots)
+    rt = robots.table_for(body.robot)
     start = resolve_point(terrain, body.start, "start")
-    surface, surface_key, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
+    surface, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
+    query = resolve_query(rt, surface, objective=body.objective, connectivity=body.connectivity, regen=body.regen)
     battery = Battery(**body.battery.model_dump()) if body.battery is not None else None
     budget = RequestBudget(settings, settle_rate, 2 if body.round_trip else 1)
     with slots:
-        graph = get_graph(
-            graphs,
-            record,
-            terrain,
-            surface=surface,
-            surface_key=surface_key,
-            robot=rt.params,
-            robot_key=rt.ident,
-            connectivity=body.connectivity,
-            objective=body.objective,
-            regen=body.regen,
-            time_cost_w=None,
-            table=rt.table,
-            edge_table_bytes=settings.edge_table_bytes,
-        )
+        graph = get_graph(graphs, record, terrain, query, edge_table_bytes=settings.edge_table_bytes)
         with planner_errors(budget):
             rng = graph.reach(
                 start,
