@@ -75,6 +75,16 @@ def check_slope(slope) -> float:
     return slope
 
 
+def wrap_course(course: float) -> float:
+    """A course [rad] of any finite value as the same direction in [-pi, pi] (angles wrap: 2 pi + c is c; a
+    value within rounding of pi, such as the typed 3.1416, stays within rounding of pi, on one side or the other).
+
+    >>> wrap_course(2 * math.pi + 0.5), wrap_course(-0.5)
+    (0.5, -0.5)
+    """
+    return math.remainder(float(course), 2.0 * math.pi)
+
+
 @dataclass(frozen=True)
 class Plane:
     """The ground the robot walks on: a plane of inclination ``incline`` [rad] (>= 0, its steepest slope) walked
@@ -91,7 +101,7 @@ class Plane:
 
     def __post_init__(self):
         inc = check_number("incline", self.incline, error=ParameterError, ge=0, lt=math.pi / 2, unit="rad")
-        c = check_number("course", self.course, error=ParameterError, ge=-math.pi, le=math.pi, unit="rad")
+        c = wrap_course(check_number("course", self.course, error=ParameterError, unit="rad"))
         object.__setattr__(self, "incline", inc)
         object.__setattr__(self, "course", c)
 

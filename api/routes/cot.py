@@ -30,11 +30,10 @@ Slope = Annotated[
 Course = Annotated[
     float | None,
     Query(
-        ge=-math.pi,
-        le=math.pi,
         allow_inf_nan=False,
         description="the course on a plane of incline 'slope' [rad], from the uphill fall line: 0 up, pi/2 across "
-        "(uphill on the right), pi down; default: the fall line of 'slope'",
+        "(uphill on the right), pi down; any finite value (angles wrap: 2 pi + c is c); default: the fall line of "
+        "'slope'",
     ),
 ]
 RobotId = Annotated[

@@ -978,3 +978,13 @@ def test_the_lru_cache_builds_once_and_evicts_the_oldest():
     with pytest.raises(ZeroDivisionError):
         cache.get_or_build("z", lambda: 1 / 0)
     assert cache.get_or_build("z", lambda: 1) == (1, False)  # a failed build is not cached
+
+
+def test_a_course_of_any_finite_value_wraps(client):
+    base = client.get("/cot", params={"slope": 0.3, "course": 1.0, "mu": 0.5, "ks": 100.0})
+    assert base.status_code == 200, base.text
+    for course in (1.0 + 2 * math.pi, 1.0 - 4 * math.pi, -1.0):  # -1.0: the mirror image, the same plane walk
+        r = client.get("/cot", params={"slope": 0.3, "course": course, "mu": 0.5, "ks": 100.0})
+        assert r.status_code == 200, r.text
+        assert r.json()["cot"] == pytest.approx(base.json()["cot"], rel=1e-12)
+    assert client.get("/cot", params={"slope": 0.3, "course": "inf", "mu": 0.5, "ks": 100.0}).status_code == 422

@@ -138,3 +138,14 @@ def test_the_coulomb_shortcut_agrees_with_the_standing_simulation_outside_its_ba
         for course in (0.0, 1.0, math.pi / 2, 2.5, math.pi):
             p = pack_params(RobotParams(), Surface(mu, 100.0), Plane(incline, course))
             assert K.slides(p, K.LEGS, K.TRIPODS, 200, 3.0) == slides, (mu, factor, course)
+
+
+@pytest.mark.parametrize("course", [0.3, 1.571, 3.142, -2.0])
+def test_a_course_is_an_angle_any_finite_value_wraps(course):
+    for turns in (-2, 1, 3):
+        assert Plane(0.2, course + turns * 2 * math.pi).course == pytest.approx(Plane(0.2, course).course, abs=1e-12)
+    # typed 3.142 (a hair past pi) is straight down, mirrored: the same run as its image on the other side
+    wrapped = simulate(RobotParams(), Surface(), incline=0.2, course=course + 2 * math.pi)
+    assert wrapped.cot == pytest.approx(simulate(RobotParams(), Surface(), incline=0.2, course=course).cot, rel=1e-12)
+    with pytest.raises(ParameterError, match="'course' must be finite"):
+        Plane(0.2, math.inf)
