@@ -10,7 +10,7 @@
 
 import { drawProfile, profileClientX, profileIndexAt } from "./chart.js";
 import { fmtArea, fmtDuration, fmtHeight, fmtLength, fmtNumber, fmtPercent, si } from "./format.js";
-import { MapView, RANGE_STYLE, legColour, rangeLayer } from "./map.js";
+import { MapView, RANGE_STYLE, legColour, rangeFill, rangeLayer } from "./map.js";
 import { decodeGreyPng } from "./png.js";
 import { lonLatToUtm, utmToLonLat, utmZone } from "./utm.js";
 
@@ -807,11 +807,17 @@ function renderRouteTotals() {
   if (use) {
     row(dl, "battery used", value("battery.used_fraction", use.used_fraction, fmtPercent(use.used_fraction)),
         " of ", value("battery.budget_j", use.budget_j, si(use.budget_j, "J")));
-    row(dl, "remaining", value("battery.remaining_j", use.remaining_j, si(use.remaining_j, "J")), " = ",
-        value("battery.remaining_wh", use.remaining_wh, si(use.remaining_wh, "Wh")));
-    if (use.runs_out) {
-      row(dl, "runs out", sub(`after ${fmtLength(use.runs_out_at.distance_m)}, ` +
-          `${si(-use.remaining_j, "J")} short of the goal`, "warn"));
+    if (use.runs_out) {  // as `hexcot plan` says it: where, and how far short of the goal; no negative remainder
+      const at = use.runs_out_at;
+      const warn = (item) => Object.assign(item, { className: "warn" });
+      row(dl, "RUNS OUT", warn(sub("at ")),
+          warn(value("battery.runs_out_at.distance_m", at.distance_m, fmtLength(at.distance_m))),
+          warn(sub(` along, vertex ${at.index}, cell (${at.row}, ${at.col}) (yellow square); `)),
+          warn(value("battery.short_j", -use.remaining_j, si(-use.remaining_j, "J"))),
+          warn(sub(" short of the goal")));
+    } else {
+      row(dl, "remaining", value("battery.remaining_j", use.remaining_j, si(use.remaining_j, "J")), " = ",
+          value("battery.remaining_wh", use.remaining_wh, si(use.remaining_wh, "Wh")));
     }
     const last = r.vertices - 1;
     const pnr = use.point_of_no_return;
@@ -845,7 +851,7 @@ function renderRangeTotals() {
     const swatch = document.createElement("span");
     swatch.className = "swatch";
     swatch.style.borderColor = layer.style.colour;
-    swatch.style.background = layer.style.outside ? "#fff" : `rgba(${layer.style.rgb.join(",")},${layer.style.alpha})`;
+    swatch.style.background = rangeFill(layer.style);
     head.append(swatch, document.createTextNode(layer.style.label));
     dl.append(head);
     row(dl, "area", value(`${prefix}.area_m2`, answer.area_m2, fmtArea(answer.area_m2)), " ",
@@ -857,6 +863,15 @@ function renderRangeTotals() {
     row(dl, "farthest", far ? value(`${prefix}.farthest_m`, far.distance_m, fmtLength(far.distance_m))
       : sub("nowhere: the start alone"), far ? sub(` straight, ${si(far.energy_j, "J")} to get there`) : "");
   }
+  const beyond = RANGE_STYLE.oneWay.beyond;
+  const head = document.createElement("div");
+  head.className = "group beyond";
+  const swatch = document.createElement("span");
+  swatch.className = "swatch";
+  swatch.style.borderColor = "#333";
+  swatch.style.background = rangeFill(RANGE_STYLE.oneWay, true);
+  head.append(swatch, document.createTextNode(beyond.label), sub("darkened on the map: the battery does not get there"));
+  dl.append(head);
 }
 
 // One row of the waypoint list: its letter, where it is, its visit (or "dropped"), its priority and its remove
@@ -1054,7 +1069,8 @@ function render() {
   if (routeMode && state.route) {
     const r = state.route;
     map.title = `${name}: ${si(r.energy_j, "J")}, ${fmtLength(r.distance_m)}, ${fmtDuration(r.duration_s)}` +
-      (r.battery ? `, battery ${fmtPercent(r.battery.used_fraction)}` : "");
+      (!r.battery ? "" : r.battery.runs_out ? `, battery runs out after ${fmtLength(r.battery.runs_out_at.distance_m)}`
+        : `, battery ${fmtPercent(r.battery.used_fraction)}`);
   } else if (mode === "range" && state.ranges) {
     map.title = `${name}: range on ${si(state.ranges[0].answer.budget_j, "J")}`;
   } else if (m) {

@@ -1,9 +1,12 @@
 // The profile along a route: height [m] (left axis) and energy used so far [J] (right axis) against the
 // distance walked (ticks in mm, m or km with the unit on each: "350 m", "1.2 km"), with the battery's budget as a
 // dashed line when it is in view; in a strip along the bottom, the ground under each segment: its incline and its
-// cross-slope (the roll) [rad]. A cursor (the vertex under the pointer) is drawn when one is given. The tick
-// labels drawn are kept in data-x-ticks / data-z-ticks / data-e-ticks (JSON) and the energy unit in
-// data-e-unit, for tests.
+// cross-slope (the roll) [rad]. A cursor (the vertex under the pointer) is drawn when one is given. Every line is
+// drawn clipped to the plot, and every word outside it: the axes' titles above it and below it, and a legend
+// (incline, cross-slope, battery) under the distance axis, so that no line strikes a word through. The tick
+// labels drawn are kept in data-x-ticks / data-z-ticks / data-e-ticks (JSON), the energy unit in data-e-unit,
+// the plot's box in data-plot and the words' boxes (with the legend's swatches) in data-labels [css px], for
+// tests.
 
 import { fmtNumber, siScale } from "./format.js";
 
@@ -66,6 +69,20 @@ export function profileClientX(canvas, distance) {
   return box.left + plot.left + ((distance - plot.dLo) / (plot.dHi - plot.dLo)) * plot.pw;
 }
 
+// The legend's items laid out in rows across the chart's width from x0: [{...item, x, row}] and the rows' count.
+// Each item is a 14 px swatch, 4 px, its text, then 12 px to the next.
+function legendLayout(ctx, items, x0, width) {
+  let x = x0, row = 0;
+  const placed = items.map((item) => {
+    const w = 18 + Math.ceil(ctx.measureText(item.text).width);
+    if (x > x0 && x + w > x0 + width) { x = x0; row += 1; }
+    const at = { ...item, x, row, w };
+    x += w + 12;
+    return at;
+  });
+  return { placed, rows: items.length ? row + 1 : 0 };
+}
+
 function padded([lo, hi]) {
   if (hi - lo < 1e-12 * Math.max(1, Math.abs(hi))) return [lo - 0.5 * Math.max(1e-9, Math.abs(lo) || 1), hi + 0.5 * Math.max(1e-9, Math.abs(hi) || 1)];
   return [lo, hi];
@@ -98,10 +115,26 @@ export function drawProfile(canvas, route, cursor = null) {
   eLo = Math.min(0, eLo);
   if (budget !== null && budget <= eHi * 1.6) eHi = Math.max(eHi, budget * 1.12);  // the budget line, labelled
   const eScale = siScale(Math.max(Math.abs(eLo), Math.abs(eHi)));
-  const left = 44, right = 48, top = 18, bottom = 28;
+  const inc = profile.segment_incline_rad || [], roll = profile.segment_cross_slope_rad || [];
+  const gMax = Math.max(0.5, ...finite(inc), ...finite(roll).map(Math.abs));
+  const budgetShown = budget !== null && budget <= eHi;
+  const legend = legendLayout(ctx, [
+    { text: "incline", colour: INCLINE_COLOUR },
+    { text: `cross-slope (0..${fmtNumber(gMax)} rad)`, colour: CROSS_COLOUR },
+    ...(budgetShown ? [{ text: "battery", colour: BUDGET_COLOUR, dash: [5, 4] }] : []),
+  ], 4, w - 8);
+  const LEGEND_ROW = 14;
+  const left = 44, right = 48, top = 18, bottom = 30 + legend.rows * LEGEND_ROW;
   const pw = w - left - right, ph = h - top - bottom;
   if (pw < 20 || ph < 20) return;
   canvas._plot = { left, pw, dLo, dHi };
+  canvas.dataset.plot = JSON.stringify({ x: left, y: top, w: pw, h: ph });
+  const labels = [];  // the words drawn outside the plot, with their boxes [css px]
+  const word = (text, x, baseline, align, colour) => {
+    const tw = ctx.measureText(text).width;
+    const x0 = align === "right" ? x - tw : align === "center" ? x - tw / 2 : x;
+    labels.push({ text, x: x0, y: baseline - 10, w: tw, h: 13, colour });
+  };
   const X = (v) => left + ((v - dLo) / (dHi - dLo)) * pw;
   const Yz = (v) => top + ph - ((v - zLo) / (zHi - zLo)) * ph;
   const Ye = (v) => top + ph - ((v - eLo) / (eHi - eLo)) * ph;
@@ -121,6 +154,7 @@ export function drawProfile(canvas, route, cursor = null) {
     ctx.fillText(label, X(t * du.factor), top + ph + 4);
   }
   ctx.fillText("distance along the ground", left + pw / 2, top + ph + 15);
+  word("distance along the ground", left + pw / 2, top + ph + 15 + 10, "center", "#3b444c");
   ctx.textBaseline = "middle";
   ctx.textAlign = "right";
   ctx.fillStyle = HEIGHT_COLOUR;
@@ -137,15 +171,37 @@ export function drawProfile(canvas, route, cursor = null) {
   ctx.textBaseline = "alphabetic";
   ctx.fillStyle = HEIGHT_COLOUR;
   ctx.fillText("height [m]", left, 12);
+  word("height [m]", left, 12, "left", HEIGHT_COLOUR);
   ctx.textAlign = "right";
   ctx.fillStyle = ENERGY_COLOUR;
   ctx.fillText(`energy used [${eScale.prefix}J]`, left + pw, 12);
+  word(`energy used [${eScale.prefix}J]`, left + pw, 12, "right", ENERGY_COLOUR);
+  // The legend, under the distance axis's title: a swatch of each line beside its words.
+  ctx.textAlign = "left";
+  ctx.textBaseline = "middle";
+  for (const item of legend.placed) {
+    const cy = Math.round(top + ph + 36 + item.row * LEGEND_ROW);
+    ctx.strokeStyle = item.colour;
+    ctx.lineWidth = 2;
+    ctx.setLineDash(item.dash || []);
+    ctx.beginPath();
+    ctx.moveTo(item.x, cy + 0.5);
+    ctx.lineTo(item.x + 14, cy + 0.5);
+    ctx.stroke();
+    ctx.setLineDash([]);
+    ctx.fillStyle = item.colour;
+    ctx.fillText(item.text, item.x + 18, cy);
+    labels.push({ text: item.text, x: item.x + 18, y: cy - 7, w: ctx.measureText(item.text).width, h: 14,
+                  colour: item.colour, swatch: { x: item.x, y: cy - 0.5, w: 14, h: 2 } });
+  }
+  ctx.textBaseline = "alphabetic";
+  canvas.dataset.labels = JSON.stringify(labels);
 
   ctx.save();
   ctx.beginPath();
   ctx.rect(left, top, pw, ph);
   ctx.clip();
-  if (budget !== null && budget <= eHi) {
+  if (budgetShown) {  // named in the legend
     ctx.strokeStyle = BUDGET_COLOUR;
     ctx.setLineDash([5, 4]);
     ctx.beginPath();
@@ -153,14 +209,9 @@ export function drawProfile(canvas, route, cursor = null) {
     ctx.lineTo(left + pw, Ye(budget));
     ctx.stroke();
     ctx.setLineDash([]);
-    ctx.fillStyle = BUDGET_COLOUR;
-    ctx.textAlign = "left";
-    ctx.fillText("battery", left + 4, Ye(budget) - 3);
   }
   // The ground strip: incline and |cross-slope| per segment, drawn as steps over the bottom quarter.
-  const inc = profile.segment_incline_rad || [], roll = profile.segment_cross_slope_rad || [];
   const strip = 0.25 * ph, sTop = top + ph - strip;
-  const gMax = Math.max(0.5, ...finite(inc), ...finite(roll).map(Math.abs));
   const Yg = (v) => sTop + strip - (v / gMax) * strip;
   canvas.dataset.maxIncline = String(Math.max(0, ...finite(inc)));
   canvas.dataset.maxCrossSlope = String(Math.max(0, ...finite(roll).map(Math.abs)));
@@ -175,11 +226,6 @@ export function drawProfile(canvas, route, cursor = null) {
     }
     ctx.stroke();
   }
-  ctx.fillStyle = INCLINE_COLOUR;
-  ctx.textAlign = "left";
-  ctx.fillText(`incline`, left + 4, sTop + 10);
-  ctx.fillStyle = CROSS_COLOUR;
-  ctx.fillText(`cross-slope (0..${fmtNumber(gMax)} rad)`, left + 48, sTop + 10);
   for (const [values, Y, colour] of [[z, Yz, HEIGHT_COLOUR], [e, Ye, ENERGY_COLOUR]]) {
     ctx.strokeStyle = colour;
     ctx.lineWidth = 2;

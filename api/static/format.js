@@ -45,9 +45,12 @@ export function fmtDuration(s) {
   return `${s === 0 ? "0" : s.toPrecision(4)} s`;
 }
 
+// 3 significant digits, never an exponent: a route over its budget uses "2525 %" (the CLI's "2525.3%"), not
+// "2.53e+3 %".
 export function fmtPercent(fraction) {
   if (missing(fraction)) return "—";
-  return `${(fraction * 100).toPrecision(3)} %`;
+  const pct = fraction * 100;
+  return `${Math.abs(pct) >= 999.5 ? pct.toFixed(0) : pct.toPrecision(3)} %`;
 }
 
 // A short plain number (tick labels, coordinates): up to `digits` significant digits, no trailing zeros.

@@ -4,8 +4,10 @@
 //
 // The view: the fitted transform, then the user's zoom k (1 = the whole terrain) about a point and a pan (tx, ty)
 // [css px]: canvas = k * fitted + t. Every layer is drawn through toCanvas, so all of them follow; a click goes
-// back through the same transform. The legend and the title are placed in the first corner where they cover no
-// marker, the scale bar, nor each other (the boxes drawn are kept in `boxes`, for tests).
+// back through the same transform. The title has a strip of its own along the canvas's top, outside the map
+// (the terrain is fitted below it and nothing of the map is drawn under it), so it covers no marker at any zoom;
+// the legend is placed in the first corner of the map where it covers no marker nor the scale bar (the boxes
+// drawn are kept in `boxes`, for tests).
 
 import { fmtArea, fmtHeight, fmtLength, fmtNumber } from "./format.js";
 
@@ -19,13 +21,27 @@ export function legColour(i) {
 
 // matplotlib's "plasma" colour map (CC0), sampled at 9 points: the COT colours of `hexcot plan --plot`.
 const PLASMA = ["#0d0887", "#4c02a1", "#7e03a8", "#aa2395", "#cc4778", "#e66c5c", "#f89540", "#fdc527", "#f0f921"];
-// The one-way area is drawn by fading what lies outside it (a white veil) and outlining it; the out-and-back
-// area, inside it, by a tint and an outline.
+// What a battery reaches is filled, what it does not is darkened: the one-way area tinted blue and outlined,
+// everything beyond it under a dark veil ("out of reach" in the legend); the out-and-back area, inside it, tinted
+// orange and outlined. (A white veil over the unreachable cells looked like the part on offer.)
 export const RANGE_STYLE = {
-  oneWay: { colour: "#0050c8", rgb: [255, 255, 255], alpha: 0.5, outside: true, label: "one way" },
-  roundTrip: { colour: "#d9480f", rgb: [217, 72, 15], alpha: 0.25, outside: false, label: "out and back" },
+  oneWay: { colour: "#0050c8", rgb: [0, 80, 200], alpha: 0.3, label: "one way",
+            beyond: { rgb: [30, 34, 40], alpha: 0.5, label: "out of reach" } },
+  roundTrip: { colour: "#d9480f", rgb: [217, 72, 15], alpha: 0.4, label: "out and back" },
 };
+
+// The CSS colour of a range style's fill (of its veil with `beyond`), as drawn over the map.
+export function rangeFill(style, beyond = false) {
+  const { rgb, alpha } = beyond ? style.beyond : style;
+  return `rgba(${rgb.join(",")},${alpha})`;
+}
 const MARGIN = 10;
+// The title's strip: one line of 16 px (two on a canvas narrower than TWO_LINES_BELOW, whose lines wrap at the
+// title's commas) and 8 px of padding. style.css leaves room for the two lines on a phone (.map-wrap's padding).
+const TITLE_LINE = 16, TITLE_PAD = 8, TWO_LINES_BELOW = 560;
+export function titleStrip(width) {
+  return (width < TWO_LINES_BELOW ? 2 : 1) * TITLE_LINE + TITLE_PAD;
+}
 const MIN_CELLS_IN_VIEW = 4;
 const KEEP_PX = 60;  // panning keeps this much of the terrain in view [css px]  // the deepest zoom shows this many cells across the shorter side
 
@@ -84,11 +100,13 @@ export function rangeLayer(raster, decoded, style) {
   const ctx = image.getContext("2d");
   const pixels = ctx.createImageData(cols, rows);
   let cells = 0;
-  const rgba = [...style.rgb, Math.round(style.alpha * 255)];
+  const fill = [...style.rgb, Math.round(style.alpha * 255)];
+  const veil = style.beyond ? [...style.beyond.rgb, Math.round(style.beyond.alpha * 255)] : null;
   for (let i = 0; i < decoded.levels.length; i++) {
     const inside = decoded.levels[i] > 0;
     cells += inside;
-    if (inside !== style.outside) pixels.data.set(rgba, 4 * i);
+    if (inside) pixels.data.set(fill, 4 * i);
+    else if (veil) pixels.data.set(veil, 4 * i);
   }
   ctx.putImageData(pixels, 0, 0);
   return { rows, cols, image, cells, runs: outline(decoded.levels, rows, cols), levels: decoded.levels, raster,
@@ -110,6 +128,7 @@ export class MapView {
     this.waypoints = [];   // [{x, y, label, visit, dropped, error}] [m]
     this.end = null;       // a mission's end point {x, y} [m]
     this.title = "";
+    this.strip = 0;        // the title's strip along the top [css px]: the map lies below it
     this.view = null;      // {s, ox, oy}: css px = o + s * metres
     this.zoom = { k: 1, tx: 0, ty: 0 };
     this.boxes = null;     // what draw() placed: {legend, title, scale, markers: [...]} in css px
@@ -122,12 +141,12 @@ export class MapView {
     this.draw();
   }
 
-  // The terrain's bounds fitted into the canvas (css px), margins kept: {s0, ox0, oy0}.
+  // The terrain's bounds fitted into the canvas below the title's strip (css px), margins kept: {s0, ox0, oy0}.
   fitted() {
-    const w = this.canvas.clientWidth, h = this.canvas.clientHeight;
+    const w = this.canvas.clientWidth, h = this.canvas.clientHeight, top = this.strip;
     const [xmin, ymin, xmax, ymax] = this.terrain.bounds_m;
-    const s0 = Math.min((w - 2 * MARGIN) / (xmax - xmin), (h - 2 * MARGIN) / (ymax - ymin));
-    return { s0, ox0: (w - s0 * (xmax - xmin)) / 2, oy0: (h - s0 * (ymax - ymin)) / 2, w, h };
+    const s0 = Math.min((w - 2 * MARGIN) / (xmax - xmin), (h - top - 2 * MARGIN) / (ymax - ymin));
+    return { s0, ox0: (w - s0 * (xmax - xmin)) / 2, oy0: top + (h - top - s0 * (ymax - ymin)) / 2, w, h };
   }
 
   // The fitted transform with the zoom and pan applied.
@@ -136,7 +155,7 @@ export class MapView {
     const { s0, ox0, oy0, w, h } = this.fitted();
     const { k, tx, ty } = this.zoom;
     const [xmin, , , ymax] = this.terrain.bounds_m;
-    return { s: k * s0, ox: k * ox0 + tx, oy: k * oy0 + ty, xmin, ymax, w, h, k };
+    return { s: k * s0, ox: k * ox0 + tx, oy: k * oy0 + ty, xmin, ymax, w, h, k, top: this.strip };
   }
 
   maxZoom() {
@@ -192,6 +211,7 @@ export class MapView {
     if (!this.view) return null;
     const box = this.canvas.getBoundingClientRect();
     const v = this.view;
+    if (clientY - box.top < v.top) return null;  // the title's strip: no map there
     const x = v.xmin + (clientX - box.left - v.ox) / v.s;
     const y = v.ymax - (clientY - box.top - v.oy) / v.s;
     const [xmin, ymin, xmax, ymax] = this.terrain.bounds_m;
@@ -212,6 +232,7 @@ export class MapView {
     if (!this.view) return null;
     const box = this.canvas.getBoundingClientRect();
     const px = clientX - box.left, py = clientY - box.top;
+    if (py < this.view.top) return null;
     let best = null, bestD = radius;
     const consider = (which, p) => {
       const [cx, cy] = this.toCanvas(p.x, p.y);
@@ -245,17 +266,23 @@ export class MapView {
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
     ctx.fillStyle = "#e9ecee";
     ctx.fillRect(0, 0, w, h);
+    this.strip = this.title ? titleStrip(w) : 0;
     this.view = this.layout();
     if (!this.view || !(this.view.s > 0)) return;
+    ctx.save();
+    ctx.beginPath();
+    ctx.rect(0, this.strip, w, h - this.strip);
+    ctx.clip();  // the map, below the title's strip
     this.drawTerrain(ctx);
     for (const { layer } of this.ranges) this.drawRange(ctx, layer);
     if (this.route) this.drawRoute(ctx, this.route);
     const legs = this.mission ? this.drawMission(ctx, this.mission) : [];
     const markers = this.drawPoints(ctx);
+    ctx.restore();
     const scale = this.drawScaleBar(ctx);
     const legend = this.drawLegend(ctx, [scale, ...markers]);
-    const title = this.drawTitle(ctx, [scale, ...(legend ? [legend] : [])], markers);
-    this.boxes = { legend, title, scale, markers, legs };
+    const title = this.drawTitle(ctx);
+    this.boxes = { legend, title, scale, markers, legs: this.inView(legs) };
     c.dataset.zoom = String(this.zoom.k);
   }
 
@@ -502,8 +529,14 @@ export class MapView {
       boxes.push({ ...this.waypointMarker(ctx, this.toCanvas(w.x, w.y), w), name: `waypoint ${w.label}`,
                    visit: w.visit === undefined ? null : w.visit, dropped: Boolean(w.dropped), error: Boolean(w.error) });
     }
-    const { w, h } = this.view;
-    return boxes.filter((b) => b.x + b.w > 0 && b.y + b.h > 0 && b.x < w && b.y < h);  // those in view
+    return this.inView(boxes);
+  }
+
+  // The boxes (or their parts) that are in view: on the canvas, below the title's strip.
+  inView(boxes) {
+    const { w, h, top } = this.view;
+    return boxes.filter((b) => b.x + b.w > 0 && b.y + b.h > top && b.x < w && b.y < h)
+      .map((b) => (b.y >= top ? b : { ...b, y: top, h: b.h - (top - b.y) }));
   }
 
   box(ctx, x, y, w, h) {
@@ -551,7 +584,13 @@ export class MapView {
       rows.push({ kind: "ramp", stops: PLASMA, text: `COT ${fmtNumber(lo, 3)} – ${fmtNumber(hi, 3)}` });
     }
     for (const { answer, layer } of this.ranges) {
-      rows.push({ kind: "swatch", style: layer.style, text: `${layer.style.label}: ${fmtArea(answer.area_m2)}` });
+      rows.push({ kind: "swatch", style: { colour: layer.style.colour, fill: rangeFill(layer.style) },
+                  text: `${layer.style.label}: ${fmtArea(answer.area_m2)}` });
+    }
+    const veiled = this.ranges.find(({ layer }) => layer.style.beyond);
+    if (veiled) {
+      const st = veiled.layer.style;
+      rows.push({ kind: "swatch", style: { colour: "#333", fill: rangeFill(st, true) }, text: st.beyond.label });
     }
     if (this.waypoints.some((w) => w.dropped)) {
       rows.push({ kind: "swatch", style: { colour: "#5b6670", fill: DROPPED_COLOUR }, text: "dropped waypoint" });
@@ -571,12 +610,12 @@ export class MapView {
     const rampW = 56, pad = 6, lineH = 17;
     const width = Math.ceil(pad * 2 + rampW + 6 + Math.max(...rows.map((r) => ctx.measureText(r.text).width)));
     const height = pad * 2 + rows.length * lineH - 4;
-    const { w, h } = this.view;
+    const { w, h, top } = this.view;
     const [scale, ...markers] = avoid;
     const spot = this.place(width + 1, height + 1, [
-      { x: w - MARGIN - width, y: MARGIN }, { x: MARGIN, y: MARGIN },
+      { x: w - MARGIN - width, y: top + MARGIN }, { x: MARGIN, y: top + MARGIN },
       { x: w - MARGIN - width, y: h - MARGIN - height }, { x: MARGIN, y: scale.y - 6 - height },
-    ], [scale], markers) || { x: w - MARGIN - width, y: MARGIN };
+    ], [scale], markers) || { x: w - MARGIN - width, y: top + MARGIN };
     const { x, y } = spot;
     this.box(ctx, x, y, width, height);
     rows.forEach((row, i) => {
@@ -586,7 +625,9 @@ export class MapView {
         ctx.fillRect(x + pad, ry + 2, rampW, 9);
       } else {
         const st = row.style;
-        ctx.fillStyle = st.fill || (st.outside ? "#fff" : `rgba(${st.rgb.join(",")},${Math.min(1, st.alpha * 2)})`);
+        ctx.fillStyle = "#fff";  // the fill as over a white map: a veil or a tint reads as on the map
+        ctx.fillRect(x + pad, ry + 1, rampW, 11);
+        ctx.fillStyle = st.fill;
         ctx.fillRect(x + pad, ry + 1, rampW, 11);
         ctx.strokeStyle = st.colour;
         ctx.lineWidth = 2;
@@ -597,35 +638,39 @@ export class MapView {
       ctx.textBaseline = "middle";
       ctx.fillText(row.text, x + pad + rampW + 6, ry + 7);
     });
-    return { x, y, w: width + 1, h: height + 1 };
+    return { x, y, w: width + 1, h: height + 1, rows: rows.map((r) => r.text) };
   }
 
-  // The title: top left, else another corner, else under or above the legend, never over the legend or the scale
-  // bar (and over no marker where a free spot exists); shortened with an ellipsis to the canvas's width. Its box.
-  drawTitle(ctx, mustAvoid, markers) {
+  // The title, in its strip along the canvas's top (outside the map): wrapped at its commas into the strip's
+  // lines, the last shortened with an ellipsis if it must be. Its box, the strip's.
+  drawTitle(ctx) {
     if (!this.title) return null;
+    const { w: cw } = this.view;
+    const h = this.strip, room = cw - 2 * MARGIN, n = Math.round((h - TITLE_PAD) / TITLE_LINE);
     ctx.font = "12px system-ui, sans-serif";
-    const { w: cw, h: ch } = this.view;
-    const fit = (line) => {
-      if (ctx.measureText(line).width + 12 <= cw - 2 * MARGIN) return line;
+    const fits = (line) => ctx.measureText(line).width <= room;
+    const lines = [];
+    for (const part of this.title.split("\n").join(", ").split(/(?<=,) /)) {
+      const last = lines.length - 1;
+      if (last >= 0 && fits(`${lines[last]} ${part}`)) lines[last] = `${lines[last]} ${part}`;
+      else lines.push(part);
+    }
+    if (lines.length > n) lines.splice(n - 1, lines.length, lines.slice(n - 1).join(" "));
+    const shown = lines.map((line) => {
+      if (fits(line)) return line;
       let cut = line;
-      while (cut.length > 1 && ctx.measureText(`${cut}…`).width + 12 > cw - 2 * MARGIN) cut = cut.slice(0, -1);
+      while (cut.length > 1 && !fits(`${cut}…`)) cut = cut.slice(0, -1);
       return `${cut}…`;
-    };
-    const lines = this.title.split("\n").map(fit);
-    const w = Math.ceil(Math.max(...lines.map((l) => ctx.measureText(l).width)) + 12);
-    const h = lines.length * 16 + 6;
-    const legend = mustAvoid[1];
-    const spots = [{ x: MARGIN, y: MARGIN }, { x: cw - MARGIN - w, y: MARGIN }, { x: cw - MARGIN - w, y: ch - MARGIN - h }];
-    if (legend) spots.push({ x: MARGIN, y: legend.y + legend.h + 6 }, { x: MARGIN, y: legend.y - 6 - h });
-    const box = this.place(w + 1, h + 1, spots, mustAvoid, markers);
-    if (!box) return null;  // no room at all (a tiny canvas)
-    this.box(ctx, box.x, box.y, w, h);
+    });
+    ctx.fillStyle = "#f6f7f8";
+    ctx.fillRect(0, 0, cw, h);
+    ctx.fillStyle = "#d5dade";
+    ctx.fillRect(0, h - 1, cw, 1);
     ctx.fillStyle = "#111";
     ctx.textAlign = "left";
     ctx.textBaseline = "top";
-    lines.forEach((l, i) => ctx.fillText(l, box.x + 6, box.y + 5 + i * 16));
-    return { ...box, text: lines.join("\n") };
+    shown.forEach((l, i) => ctx.fillText(l, MARGIN, TITLE_PAD / 2 + 1 + i * TITLE_LINE));
+    return { x: 0, y: 0, w: cw, h, text: shown.join("\n") };
   }
 }
 

@@ -260,7 +260,9 @@ def _wait(tab, seq: int) -> str:
 
 
 def _click_map(tab, x: float, y: float) -> None:
-    """A real mouse click on the map at map coordinates (x, y) [m]."""
+    """A real mouse click on the map at map coordinates (x, y) [m], scrolled into view first (as a person would,
+    after typing a setting further down a phone's page)."""
+    tab.evaluate("document.getElementById('map').scrollIntoView({block: 'nearest'})")
     point = tab.evaluate("([x, y]) => window.hexcot.toClient(x, y)", [x, y])
     tab.mouse.click(point["x"], point["y"])
 
@@ -552,7 +554,8 @@ def test_a_phone_width_window_fits_without_horizontal_scrolling(page, tmp_path):
     for sel, box in boxes.items():
         assert box["x"] >= 0 and box["x"] + box["width"] <= PHONE["width"] + 0.5, (sel, box)
     assert boxes["#map-wrap"]["height"] > 200  # the map keeps its (square) shape
-    assert boxes["#map-wrap"]["y"] + boxes["#map-wrap"]["height"] <= boxes[".results"]["y"] <= boxes[".controls"]["y"]
+    # the map, then the settings, then the results (issue 23: the settings came after all the results)
+    assert boxes["#map-wrap"]["y"] + boxes["#map-wrap"]["height"] <= boxes[".controls"]["y"] <= boxes[".results"]["y"]
     _map_is_drawn(page)
     page.screenshot(path=str(tmp_path / "route-390x844.png"), full_page=True)
 
@@ -843,11 +846,12 @@ def test_title_legend_and_markers_do_not_overlap(page, viewport, tmp_path):
     page.mouse.wheel(0, -600)  # zoomed in about it: it stays in view, and the view can be panned far
     page.wait_for_function("() => window.hexcot.view().k > 5")
     far = next(b for b in page.evaluate("window.hexcot.boxes()")["markers"] if b["name"] == "farthest one way")
-    target = (map_box["width"] - 10 - 0.5 * legend["w"], 10 + 0.5 * legend["h"])  # the top right corner's middle
+    # the top right corner's middle (below the title's strip)
+    target = (map_box["width"] - 10 - 0.5 * legend["w"], legend["y"] + 0.5 * legend["h"])
     _drag(page, target[0] - (far["x"] + far["w"] / 2), target[1] - (far["y"] + far["h"] / 2))
     boxes = page.evaluate("window.hexcot.boxes()")
     far = next(b for b in boxes["markers"] if b["name"] == "farthest one way")
-    top_right = {"x": map_box["width"] - 10 - legend["w"], "y": 10, "w": legend["w"], "h": legend["h"]}
+    top_right = {"x": map_box["width"] - 10 - legend["w"], "y": legend["y"], "w": legend["w"], "h": legend["h"]}
     assert _intersect(far, top_right)  # the legend's usual place is taken
     for marker in boxes["markers"]:
         assert not _intersect(boxes["legend"], marker), (boxes["legend"], marker)
@@ -1366,3 +1370,204 @@ def test_a_bad_battery_fraction_or_priority_shows_the_services_message(page, ser
     assert want["field"] == "priorities[1]"
     assert page.inner_text("#message") == f"Invalid input waypoint B: {want['message']}"
     assert page.get_attribute("#waypoint-list li[data-index='1']", "data-error") == "true"
+
+
+# --------------------------------------------------------------------------------------------------------------
+# The page's rough edges (issue 23), each at 1280 x 800 and 390 x 844: boxes checked by their rectangles
+
+
+def _sized(tab, viewport: dict) -> None:
+    tab.set_viewport_size(viewport)
+    _frame(tab)
+
+
+def _route_up_the_hill(tab, battery: str) -> None:
+    _set(tab, "#battery", battery)
+    _click_map(tab, *START)
+    assert _act(tab, lambda: _click_map(tab, *GOAL)) == "ready"
+    tab.wait_for_selector("#route-totals [data-key='energy_j']")
+
+
+def _rect(box: dict) -> dict:
+    """A playwright bounding box as {x, y, w, h}."""
+    return {"x": box["x"], "y": box["y"], "w": box["width"], "h": box["height"]}
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_the_profiles_labels_sit_clear_of_the_plotted_lines(page, viewport):
+    _sized(page, viewport)
+    _route_up_the_hill(page, "0.0003")  # a 1.08 J budget over a 0.909 J route: the battery's line is in view
+    plot = json.loads(page.get_attribute("#profile", "data-plot"))
+    labels = json.loads(page.get_attribute("#profile", "data-labels"))
+    texts = [label["text"] for label in labels]
+    assert {"incline", "cross-slope (0..0.5 rad)", "battery"} <= set(texts), texts
+    assert any(t.startswith("height") for t in texts) and any(t.startswith("energy used") for t in texts), texts
+    width, height = page.eval_on_selector("#profile", "c => [c.clientWidth, c.clientHeight]")
+    # Every line is drawn clipped to the plot: a label outside it is struck through by none.
+    for label in labels:
+        assert not _intersect(label, plot), (label, plot)
+        assert 0 <= label["x"] and label["x"] + label["w"] <= width, (label, width)
+        assert 0 <= label["y"] and label["y"] + label["h"] <= height, (label, height)
+    for i, a in enumerate(labels):
+        for b in labels[i + 1 :]:
+            assert not _intersect(a, b), (a, b)
+    assert plot["w"] > 0.5 * width and plot["h"] > 0.4 * height  # the legend leaves the plot most of the chart
+    # The legend's swatches are drawn in the lines' colours, beside their words (pixels of the canvas).
+    dpr = page.evaluate("window.devicePixelRatio")
+    for label in labels:
+        if label.get("swatch"):
+            s = label["swatch"]
+            rgba = page.eval_on_selector(
+                "#profile",
+                "(c, [x, y]) => Array.from(c.getContext('2d').getImageData(x, y, 1, 1).data)",
+                [int((s["x"] + 2) * dpr), int((s["y"] + s["h"] / 2) * dpr)],  # a dash's start: never a gap
+            )
+            colour = [int(label["colour"][i : i + 2], 16) for i in (1, 3, 5)]
+            assert max(abs(a - b) for a, b in zip(rgba[:3], colour, strict=True)) < 60, (label, rgba)
+
+
+def _markers_clear_of_the_title(tab) -> dict:
+    boxes = tab.evaluate("window.hexcot.boxes()")
+    title = boxes["title"]
+    assert title, boxes
+    width = tab.locator("#map").bounding_box()["width"]
+    assert 0 <= title["x"] and title["x"] + title["w"] <= width + 0.5
+    for other in [*boxes["markers"], *boxes["legs"], boxes["legend"], boxes["scale"]]:
+        assert not (other and _intersect(title, other)), (title, other)
+    return boxes
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_the_maps_title_covers_no_marker_on_a_route_or_a_mission(page, server, viewport, tmp_path):
+    _sized(page, viewport)
+    _route_up_the_hill(page, "0.0003")
+    boxes = _markers_clear_of_the_title(page)
+    assert {"start", "goal"} <= {b["name"] for b in boxes["markers"]}
+    title = boxes["title"]["text"].replace("\n", " ")
+    assert "mJ" in title and "battery 84.2 %" in title and "…" not in title, title  # all of it shown
+    page.click("#zoom-in")  # zoomed in, the markers may pass under the title's strip: none is drawn there
+    _markers_clear_of_the_title(page)
+    page.click("#zoom-reset")
+    _set(page, "#battery", "0.001")
+    page.click("#clear")  # the points gone, the next click sets the start again
+    _mission_clicked(page, START, MISSION)
+    done, _ = _plan_mission(page)
+    assert done == "ready"
+    boxes = _markers_clear_of_the_title(page)
+    assert {"waypoint A", "waypoint B", "waypoint C", "start"} <= {b["name"] for b in boxes["markers"]}
+    assert "3 of 3 waypoints" in boxes["title"]["text"].replace("\n", " ")
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / f"title-{viewport['width']}.png"))
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_the_battery_inputs_are_wide_enough_for_their_values(page, viewport):
+    _sized(page, viewport)
+    for selector, text in (("#battery", "0.00004"), ("#usable_fraction", "0.001"), ("#efficiency", "0.001")):
+        page.fill(selector, text)
+        scroll, client = page.eval_on_selector(selector, "e => [e.scrollWidth, e.clientWidth]")
+        assert scroll <= client, (selector, text, scroll, client)
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_a_route_over_its_budget_says_where_it_runs_out(page, server, viewport):
+    _sized(page, viewport)
+    _route_up_the_hill(page, "0.00001")  # 36 mJ for a 0.909 J climb: it runs out early
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    use = httpx.post(f"{server}/route", json=sent, timeout=30).json()["battery"]
+    assert use["runs_out"] and use["remaining_j"] < 0 and use["used_fraction"] > 10
+    shown = _shown(page, "#route-totals")
+    value, text = shown["battery.used_fraction"]
+    assert value == use["used_fraction"] and "e+" not in text  # "2525 %", as the CLI's "2525.3%"
+    assert _read(text) == pytest.approx(use["used_fraction"], rel=1e-3)
+    # No negative "remaining": where it runs out, and how far short of the goal, as `hexcot plan` says.
+    assert "battery.remaining_j" not in shown and "remaining" not in page.inner_text("#route-totals")
+    where = use["runs_out_at"]
+    value, text = shown["battery.runs_out_at.distance_m"]
+    assert value == where["distance_m"] and _read(text) == pytest.approx(where["distance_m"], rel=5e-4)
+    value, text = shown["battery.short_j"]
+    assert value == -use["remaining_j"] > 0 and _read(text) == pytest.approx(-use["remaining_j"], rel=5e-4)
+    words = page.inner_text("#route-totals")
+    assert "RUNS OUT" in words and f"cell ({where['row']}, {where['col']})" in words and "short of the goal" in words
+    assert not re.search(r"-\d", words), words
+    title = page.evaluate("window.hexcot.boxes()")["title"]["text"].replace("\n", " ")
+    assert "runs out" in title and "e+" not in title and "%" not in title, title
+    assert "runs out" in [b["name"] for b in page.evaluate("window.hexcot.boxes()")["markers"]]
+
+
+def _luma(rgb) -> float:
+    return 0.299 * rgb[0] + 0.587 * rgb[1] + 0.114 * rgb[2]
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_range_mode_fills_what_is_reachable_and_says_which_is_which(page, server, viewport, tmp_path):
+    _sized(page, viewport)
+    _set(page, "#battery", "0.00004")
+    page.check("input[name='mode'][value='range']")
+    assert _act(page, lambda: _click_map(page, *START)) == "ready"
+    rasters = {}
+    for which, attribute in (("one_way", "data-request-one-way"), ("round_trip", "data-request-round-trip")):
+        sent = json.loads(page.get_attribute("#range-totals", attribute))
+        answer = httpx.post(f"{server}/range", json={**sent, "raster": "array"}, timeout=30).json()
+        rasters[which] = np.array(
+            [[v is not None for v in line] for line in answer["raster"]["energy_to_reach_j"]], dtype=bool
+        )
+    terrain = load_terrain(BUNDLED_DIR / BUNDLED["switchback_hill"])
+    one, both = rasters["one_way"], rasters["round_trip"]
+    assert both.sum() < one.sum() < terrain.passable.sum()
+    # Cells well inside each class (their 5 x 5 block all of it), clear of the map's boxes.
+    boxes = page.evaluate("window.hexcot.boxes()")
+    covered = [boxes["legend"], boxes["title"], boxes["scale"], *boxes["markers"]]
+    map_box = page.locator("#map").bounding_box()
+
+    def inner(mask: np.ndarray) -> tuple[float, float]:
+        rows, cols = mask.shape
+        for r, c in sorted(np.argwhere(mask).tolist(), key=lambda rc: (rc[0] * 7919 + rc[1] * 104729) % 1009):
+            if 2 <= r < rows - 2 and 2 <= c < cols - 2 and mask[r - 2 : r + 3, c - 2 : c + 3].all():
+                x, y = terrain.xy_of(r, c)
+                p = page.evaluate("([x, y]) => window.hexcot.toClient(x, y)", [x, y])
+                at = {"x": p["x"] - map_box["x"] - 6, "y": p["y"] - map_box["y"] - 6, "w": 12, "h": 12}
+                if not any(b and _intersect(at, b) for b in covered):
+                    return x, y
+        raise AssertionError("no such cell in view")
+
+    cells = {
+        "out and back": inner(both),
+        "one way only": inner(one & ~both),
+        "out of reach": inner(terrain.passable & ~one),
+    }
+    ranged = {k: _canvas_rgb(page, *xy) for k, xy in cells.items()}
+    legend = page.evaluate("window.hexcot.boxes()")["legend"]["rows"]
+    assert any(t.startswith("one way:") for t in legend) and any(t.startswith("out and back:") for t in legend)
+    assert "out of reach" in legend, legend
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / f"range-fill-{viewport['width']}.png"))
+    page.check("input[name='mode'][value='route']")  # the bare hillshade under the same cells
+    bare = {k: _canvas_rgb(page, *xy) for k, xy in cells.items()}
+    # Reachable one way: tinted blue (#0050c8); out and back: orange (#d9480f) over it; out of reach: greyed darker.
+    blue = {k: (ranged[k][2] - ranged[k][0]) - (bare[k][2] - bare[k][0]) for k in cells}
+    assert blue["one way only"] > 30, (ranged, bare)
+    assert ranged["out and back"][0] - ranged["out and back"][2] > bare["out and back"][0] - bare["out and back"][2]
+    assert _luma(ranged["out of reach"]) < 0.8 * _luma(bare["out of reach"]), (ranged, bare)
+    assert _luma(ranged["one way only"]) > 0.8 * _luma(bare["one way only"]), (ranged, bare)
+    # The results panel says the same with its swatches: a fill for each area, none of them white.
+    swatches = page.eval_on_selector_all(
+        "#range-totals .swatch", "els => els.map(e => getComputedStyle(e).backgroundColor)"
+    )
+    assert len(swatches) >= 2 and not any(s in ("rgb(255, 255, 255)", "rgba(0, 0, 0, 0)") for s in swatches), swatches
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_the_settings_come_before_the_results(page, viewport):
+    _sized(page, viewport)
+    _route_up_the_hill(page, "0.0003")
+    box = {sel: _rect(page.locator(sel).bounding_box()) for sel in ("#map-wrap", "#terrain", "#battery", ".results")}
+    results = box[".results"]
+    for sel in ("#terrain", "#battery"):
+        if viewport is PHONE:  # one column: the map, then the settings, then the results
+            assert box["#map-wrap"]["y"] + box["#map-wrap"]["h"] <= box[sel]["y"], (sel, box)
+            assert box[sel]["y"] + box[sel]["h"] <= results["y"], (sel, box)
+        else:  # three columns: the settings left of the map (a column of their own), the results right of it
+            assert box[sel]["x"] + box[sel]["w"] <= box["#map-wrap"]["x"] <= results["x"], (sel, box)
+    if viewport is DESKTOP:
+        assert box["#terrain"]["y"] + box["#terrain"]["h"] <= viewport["height"] and results["y"] < viewport["height"]
