@@ -45,8 +45,8 @@ export function fmtDuration(s) {
   return `${s === 0 ? "0" : s.toPrecision(4)} s`;
 }
 
-// 3 significant digits, never an exponent: a route over its budget uses "2525 %" (the CLI's "2525.3%"), not
-// "2.53e+3 %".
+// 3 significant digits, never an exponent: a route over its budget uses "2525 %" (the CLI's "2524.6%"), not
+// "2.52e+3 %".
 export function fmtPercent(fraction) {
   if (missing(fraction)) return "—";
   const pct = fraction * 100;

@@ -282,7 +282,7 @@ export class MapView {
     const scale = this.drawScaleBar(ctx);
     const legend = this.drawLegend(ctx, [scale, ...markers]);
     const title = this.drawTitle(ctx);
-    this.boxes = { legend, title, scale, markers, legs: this.inView(legs) };
+    this.boxes = { legend, title, scale, markers, legs };
     c.dataset.zoom = String(this.zoom.k);
   }
 

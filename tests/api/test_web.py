@@ -574,7 +574,9 @@ def _frame(tab) -> None:
 
 
 def _client_of(tab, x: float, y: float) -> tuple[float, float]:
-    """The page point of map coordinates (x, y) [m], from the view the page reports (its drawn transform)."""
+    """The page point of map coordinates (x, y) [m], from the view the page reports (its drawn transform); the map
+    scrolled into view first (on a phone the settings and the results lie below it)."""
+    tab.evaluate("document.getElementById('map').scrollIntoView({block: 'nearest'})")
     v = _view(tab)
     box = tab.locator("#map").bounding_box()
     return box["x"] + v["ox"] + (x - v["xmin"]) * v["s"], box["y"] + v["oy"] + (v["ymax"] - y) * v["s"]
@@ -1470,7 +1472,7 @@ def test_the_battery_inputs_are_wide_enough_for_their_values(page, viewport):
 
 
 @pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
-def test_a_route_over_its_budget_says_where_it_runs_out(page, server, viewport):
+def test_a_route_over_its_budget_says_where_it_runs_out(page, server, viewport, tmp_path):
     _sized(page, viewport)
     _route_up_the_hill(page, "0.00001")  # 36 mJ for a 0.909 J climb: it runs out early
     sent = json.loads(page.get_attribute("#route-totals", "data-request"))
@@ -1478,7 +1480,7 @@ def test_a_route_over_its_budget_says_where_it_runs_out(page, server, viewport):
     assert use["runs_out"] and use["remaining_j"] < 0 and use["used_fraction"] > 10
     shown = _shown(page, "#route-totals")
     value, text = shown["battery.used_fraction"]
-    assert value == use["used_fraction"] and "e+" not in text  # "2525 %", as the CLI's "2525.3%"
+    assert value == use["used_fraction"] and "e+" not in text  # "2525 %", the CLI's "2524.6%"
     assert _read(text) == pytest.approx(use["used_fraction"], rel=1e-3)
     # No negative "remaining": where it runs out, and how far short of the goal, as `hexcot plan` says.
     assert "battery.remaining_j" not in shown and "remaining" not in page.inner_text("#route-totals")
@@ -1493,6 +1495,8 @@ def test_a_route_over_its_budget_says_where_it_runs_out(page, server, viewport):
     title = page.evaluate("window.hexcot.boxes()")["title"]["text"].replace("\n", " ")
     assert "runs out" in title and "e+" not in title and "%" not in title, title
     assert "runs out" in [b["name"] for b in page.evaluate("window.hexcot.boxes()")["markers"]]
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / f"runs-out-{viewport['width']}.png"), full_page=True)
 
 
 def _luma(rgb) -> float:
