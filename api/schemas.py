@@ -24,6 +24,7 @@ from pydantic import (
 
 from hexcot.costmodel.catalog import NAME_RULE, NAME_TEXT
 from hexcot.costmodel.params import ROBOT_LIMITS, SURFACES, RobotParams
+from hexcot.planner.mission import EXACT_MAX
 
 
 def number(default: Any = ..., *, description: str, **rules) -> Any:
@@ -369,7 +370,7 @@ class MissionRequest(_Request):
     return_to_start: StrictBool = Field(False, description="finish back at the start")
     end: Point | None = Field(None, description="finish here instead (not with return_to_start)")
     order: Literal["best", "given"] = Field(
-        "best", description="best: least total cost (exact up to 12 waypoints); given: as listed"
+        "best", description=f"best: least total cost (exact up to {EXACT_MAX} waypoints); given: as listed"
     )
     priorities: list[float] | None = Field(
         None, description="per waypoint, > 0: with a battery that cannot cover all, keep the highest total"

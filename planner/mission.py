@@ -32,7 +32,7 @@ import numpy as np
 
 from . import _compiled
 from .battery import J_PER_WH, Battery
-from .errors import NoRouteError, PlannerError, SearchLimitError
+from .errors import ImpassableError, NoRouteError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, SearchResult
 from .route import Route, build_route
 from .terrain import Cell
@@ -393,8 +393,8 @@ def plan_mission(
     nodes: list[int] = []
     for i, p in enumerate(waypoints):
         try:
-            c, node = graph.node_of(p, f"waypoint {i}")
-        except NoRouteError as exc:
+            c, node = graph.node_of(graph.terrain.resolve(p), "waypoint")  # a passable cell: node_of cannot raise
+        except ImpassableError as exc:
             raise MissionError(
                 f"waypoint {i} {tuple(p)} is on an impassable cell: {exc}", i, "waypoint_impassable"
             ) from None
@@ -408,7 +408,10 @@ def plan_mission(
         nodes.append(node)
     e_cell = e_node = None
     if end is not None:
-        e_cell, e_node = graph.node_of(end, "end")
+        try:
+            e_cell, e_node = graph.node_of(graph.terrain.resolve(end), "end")
+        except ImpassableError as exc:  # the mission's goal
+            raise NoRouteError(f"the end is on an impassable cell: {exc}", "goal_impassable") from None
         if e_node in nodes:
             raise MissionError(f"the end {tuple(e_cell)} is on the same cell as waypoint {nodes.index(e_node)}")
     if priorities is None:

@@ -38,6 +38,19 @@ __all__ = ["main", "build_parser", "CliError", "EXIT_OK", "EXIT_OTHER", "EXIT_US
 DEBUG_ENV = "HEXCOT_DEBUG"  # =1: let an internal error's traceback through
 
 
+class _Version(argparse.Action):
+    """``--version``: 'hexcot X.Y.Z', the installed package's version (read only when asked: it costs ~20 ms)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        import hexcot
+
+        print(f"hexcot {hexcot.__version__}")  # on stdout, as argparse's own version action
+        parser.exit(EXIT_OK)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``hexcot`` parser: one subcommand per action, each with ``func`` set to the function that runs it."""
     parser = Parser(
@@ -56,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
             "Run 'hexcot COMMAND --help' for a command's flags.",
         ),
     )
+    parser.add_argument("--version", action=_Version, help="print hexcot's version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     add_model_commands(sub)
@@ -85,8 +99,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except HexcotError as exc:  # bad input, CliError included
         errors = sys.modules.get("hexcot.planner.errors")  # loaded whenever a planner error can exist
-        if errors is not None and isinstance(exc, errors.NoRouteError):
-            return fail(f"{exc} (reason: {exc.reason})", EXIT_NO_ROUTE)
+        reason = getattr(exc, "reason", None)  # NoRouteError's, or a MissionError's unreachable waypoint
+        if errors is not None and isinstance(exc, errors.PlannerError) and reason is not None:
+            return fail(f"{exc} (reason: {reason})", EXIT_NO_ROUTE)
         return fail(str(exc), EXIT_USAGE)
     except BrokenPipeError:  # the reader went away (hexcot ... | head): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

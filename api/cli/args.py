@@ -4,7 +4,9 @@ of plan/range/terrain info, and the help text's conventions."""
 from __future__ import annotations
 
 import argparse
+import difflib
 import math
+import re
 import textwrap
 from collections.abc import Callable
 from typing import NoReturn
@@ -18,17 +20,59 @@ CONVENTIONS = (
     "uphill. "
     "Energies are mechanical energy at the legs; a battery supplies capacity x --usable-fraction x "
     "--efficiency of it. "
-    "Write a value that starts with '-' as --flag=-1,2."
+    "Negative values need no '=': --start -1.5,2 and --start-lonlat -84.3,36.5 work."
 )
 EXIT_CODES = "Exit status: 0 ok, 2 bad input, 3 no route / not reachable, 1 other errors."
 RAW = argparse.RawDescriptionHelpFormatter  # keeps the paragraphs of para()
 
 
+NEGATIVE_VALUE = re.compile(r"^-\.?\d[\d.,;:eE+\- ]*$")
+"""A value that starts with '-' and is made of numbers: -1.5, -84.3,36.5 (a pair), -0.6:0.6:0.02 (an axis),
+-1,2;3,4 (waypoints), -1e-3. argparse's own pattern (``^-\\d+$|^-\\d*\\.\\d+$``) knows single numbers only, so
+``--start -1.5,2`` read '-1.5,2' as a flag ("expected one argument")."""
+
+
 class Parser(argparse.ArgumentParser):
-    """argparse with one-line errors: 'hexcot CMD: error: ...' and exit status 2, without the usage block."""
+    """argparse with one-line errors: 'hexcot CMD: error: ...' and exit status 2, without the usage block; values
+    like -84.3,36.5 read as values (:data:`NEGATIVE_VALUE`); an unknown flag named first, with the closest known
+    one ("unknown argument --strat; did you mean --start?"), before any "required" error."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = NEGATIVE_VALUE  # no hexcot flag looks like a number
+        self._positional_seen = False
 
     def error(self, message: str) -> NoReturn:
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+    def format_help(self) -> str:
+        if callable(self.description):  # a description built only when the help is shown
+            self.description = self.description()
+        return super().format_help()
+
+    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+        self._positional_seen = False
+        return super().parse_known_args(args, namespace)
+
+    def _parse_optional(self, arg_string):  # type: ignore[no-untyped-def]
+        """argparse's reading of one argument (None: a value or a positional), plus: an argument that looks like a
+        flag but is none of this parser's is an error naming it, at once. A parser with subcommands checks only
+        the arguments before its subcommand (the rest are the subcommand's)."""
+        parsed = super()._parse_optional(arg_string)
+        if parsed is None:
+            self._positional_seen = True
+            return parsed
+        first = parsed[0] if isinstance(parsed, list) else parsed  # Python >= 3.12.7: a list of tuples
+        if first[0] is None and not (self._subparsers is not None and self._positional_seen):
+            self.error(unknown_flag(arg_string, self._option_string_actions))
+        return parsed
+
+
+def unknown_flag(arg: str, known) -> str:
+    """'unknown argument --strat; did you mean --start?' (the suggestion from difflib, when one is close)."""
+    name = arg.split("=", 1)[0]
+    close = difflib.get_close_matches(name, [k for k in known if k.startswith("--")] or list(known), n=1)
+    return f"unknown argument {name}" + (f"; did you mean {close[0]}?" if close else "")
 
 
 def para(*paragraphs: str) -> str:
@@ -221,8 +265,8 @@ def add_point_args(p: argparse.ArgumentParser, goal: bool) -> None:
             f"--{what}-lonlat",
             type=lonlat(f"--{what}-lonlat"),
             metavar="LON,LAT",
-            help=f"{what} point as WGS 84 longitude, latitude [deg], on a terrain with a CRS (write a negative "
-            f"longitude as --{what}-lonlat=-84.3,36.5)",
+            help=f"{what} point as WGS 84 longitude, latitude [deg], on a terrain with a CRS (e.g. "
+            f"--{what}-lonlat -84.3,36.5)",
         )
     p.add_argument(
         "--px",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 from typing import TYPE_CHECKING, Any
 
 from .args import (
@@ -29,12 +30,22 @@ if TYPE_CHECKING:
 
 
 def waypoints(text: str) -> list[tuple[float, float]]:
-    """'X,Y;X,Y;...' as a list of points (ROW,COL with --px)."""
-    parse = pair("--waypoints")
-    items = [t for t in text.replace(" ", "").split(";") if t]
+    """'X,Y;X,Y;...' (or 'X,Y X,Y ...': points separated by ';' or spaces, spaces around a comma ignored) as a
+    list of points (ROW,COL with --px). A bad point is refused with the input as typed."""
+    items = [t for t in re.split(r"[;\s]+", re.sub(r"\s*,\s*", ",", text.strip())) if t]
     if not items:
         raise argparse.ArgumentTypeError(f"--waypoints must list points X,Y;X,Y;...: {text!r}")
-    return [parse(t) for t in items]
+    parse = pair("--waypoints")
+    out = []
+    for i, item in enumerate(items):
+        try:
+            out.append(parse(item))
+        except argparse.ArgumentTypeError:
+            raise argparse.ArgumentTypeError(
+                f"--waypoints point {i} must be two numbers X,Y [m] (ROW,COL with --px), the points separated by "
+                f"';' or spaces: {item!r} in {text!r}"
+            ) from None
+    return out
 
 
 def priorities(text: str) -> list[float]:
@@ -155,26 +166,36 @@ def cmd_mission(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _description() -> str:
+    """The help's description, built when the help is shown (planner.mission, for EXACT_MAX, loads the search)."""
+    from hexcot.planner.mission import EXACT_MAX
+
+    return para(
+        "Plan a mission from --start through --waypoints: the directed cost of every leg (one search per point), "
+        f"the order of least total energy (or time) with --order best (exact up to {EXACT_MAX} waypoints), back to "
+        "the start with --return or to --end, and with --battery-wh the waypoints the battery can cover (the most, "
+        "or the highest total --priorities), the battery left at each waypoint, and each leg's point of no return.",
+        CONVENTIONS,
+        EXIT_CODES,
+    )
+
+
 def add_mission_command(sub: argparse._SubParsersAction[Parser]) -> None:
     """Register mission."""
     p = sub.add_parser(
         "mission",
         help="visit several waypoints in the best order, within a battery",
         formatter_class=RAW,
-        description=para(
-            "Plan a mission from --start through --waypoints: the directed cost of every leg (one search "
-            "per point), the order of least total energy (or time) with --order best (exact up to 12 "
-            "waypoints), back to the start with --return or to --end, and with --battery-wh the waypoints "
-            "the battery can cover (the most, or the highest total --priorities), the battery left at "
-            "each waypoint, and each leg's point of no return.",
-            CONVENTIONS,
-            EXIT_CODES,
-        ),
+        description=_description,
     )
     add_terrain_args(p)
     add_point_args(p, goal=False)
     p.add_argument(
-        "--waypoints", type=waypoints, required=True, metavar="X,Y;X,Y;...", help="the waypoints (ROW,COL with --px)"
+        "--waypoints",
+        type=waypoints,
+        required=True,
+        metavar="X,Y;X,Y;...",
+        help="the waypoints, separated by ';' or spaces (ROW,COL with --px)",
     )
     p.add_argument("--return", dest="round_trip", action="store_true", help="finish back at the start")
     p.add_argument("--end", type=pair("--end"), metavar="X,Y", help="finish at this point (not with --return)")

@@ -234,7 +234,7 @@ def add_model_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         "--slopes",
         type=axis("--slopes"),
         help="a fall-line table only: slope axis [rad] (inclines |slope|, courses 0 and pi): a,b,c or "
-        "start:stop:step; write --slopes=-0.6:0.6:0.02 when it starts with -",
+        "start:stop:step, e.g. -0.6:0.6:0.02",
     )
     b.add_argument("--inclines", type=axis("--inclines"), help="incline axis [rad] from 0, e.g. 0:0.6:0.02")
     b.add_argument(

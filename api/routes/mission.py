@@ -7,7 +7,7 @@ from fastapi import APIRouter, Depends
 
 from hexcot.costmodel.util import jsonable
 from hexcot.planner import Battery, PlannerError, SearchLimitError
-from hexcot.planner.mission import MissionError, mission_features, plan_mission
+from hexcot.planner.mission import EXACT_MAX, MissionError, mission_features, plan_mission
 
 from ..access import rate_limit
 from ..budget import RequestBudget
@@ -15,7 +15,7 @@ from ..deps import GraphsDep, QuerySlotsDep, RobotsDep, SettingsDep, SettleRateD
 from ..errors import ApiError, from_planner, responses
 from ..graphs import get_graph
 from ..protocol import json_body
-from ..schemas import MissionOut, MissionRequest
+from ..schemas import MAX_WAYPOINTS, MissionOut, MissionRequest
 from .plan import _terrain, resolve_point, resolve_robot, resolve_surface
 
 router = APIRouter(tags=["plan"])
@@ -32,8 +32,18 @@ def _waypoint(terrain, point, i: int):
         raise
 
 
+MISSION_DESCRIPTION = (
+    "Visit ``waypoints`` from ``start``: the directed cost of every leg (one search per point), the order of least "
+    f'total energy (or time) with ``order`` "best" (exact up to {EXACT_MAX} waypoints), back to the start or to '
+    "``end``, and with a ``battery`` the waypoints it can cover (the most, or the highest total ``priorities``), "
+    f"the battery left at each waypoint and each leg's point of no return. At most {MAX_WAYPOINTS} waypoints; the "
+    "request's searches (one per point, one more with a battery) share its time budget."
+)
+
+
 @router.post(
     "/mission",
+    description=MISSION_DESCRIPTION,
     response_model=MissionOut,
     responses=responses(401, 403, 404, 409, 410, 413, 415, 422, 429, 500),
     dependencies=[Depends(json_body), Depends(rate_limit("queries"))],
@@ -47,11 +57,7 @@ def mission(
     slots: QuerySlotsDep,
     settle_rate: SettleRateDep,
 ) -> dict:
-    """Visit ``waypoints`` from ``start``: the directed cost of every leg (one search per point), the order of
-    least total energy (or time) with ``order`` "best" (exact up to 12 waypoints), back to the start or to
-    ``end``, and with a ``battery`` the waypoints it can cover (the most, or the highest total ``priorities``),
-    the battery left at each waypoint and each leg's point of no return. At most 20 waypoints; the request's
-    searches (one per point, one more with a battery) share its time budget."""
+    """``POST /mission``: :data:`MISSION_DESCRIPTION` (the endpoint's description in the OpenAPI schema)."""
     terrain, record = _terrain(store, body.terrain)
     rt = resolve_robot(body.robot, robots)
     start = resolve_point(terrain, body.start, "start")

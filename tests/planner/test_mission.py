@@ -8,7 +8,17 @@ import itertools
 import numpy as np
 import pytest
 
-from hexcot.planner import Battery, Cell, MissionError, Terrain, load_terrain, plan_mission, prepare, sample_path
+from hexcot.planner import (
+    Battery,
+    Cell,
+    MissionError,
+    NoRouteError,
+    Terrain,
+    load_terrain,
+    plan_mission,
+    prepare,
+    sample_path,
+)
 from hexcot.planner.mission import EXACT_MAX, best_subset, held_karp, heuristic_order, tour_cost
 
 
@@ -181,6 +191,13 @@ def test_bad_waypoints_are_named(hill):
     island = prepare(Terrain(h, 0.05))
     with pytest.raises(MissionError, match=r"waypoint 1 \(10, 10\) cannot be reached"):
         plan_mission(island, Cell(0, 0), [Cell(19, 19), Cell(10, 10)])
+    # an impassable waypoint or end is refused with the reason (it was a ValueError: no reason 'waypoint 0_impassable')
+    with pytest.raises(MissionError, match=r"waypoint 1 \(9, 9\) is on an impassable cell") as exc:
+        plan_mission(island, Cell(0, 0), [Cell(19, 19), Cell(9, 9)])
+    assert exc.value.index == 1 and exc.value.reason == "waypoint_impassable"
+    with pytest.raises(NoRouteError, match="the end is on an impassable cell") as exc:
+        plan_mission(island, Cell(0, 0), [Cell(19, 19)], end=Cell(9, 9))
+    assert exc.value.reason == "goal_impassable"
 
 
 def test_beyond_the_exact_size_the_heuristic_plans_every_waypoint(hill):
