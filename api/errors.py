@@ -276,7 +276,8 @@ def describe(err: dict) -> tuple[str, str | None]:
     rule, show = _rule(err)
     named = re.match(r"'([A-Za-z_][\w.]*)'", rule)
     if named and err.get("type") == "value_error":  # a validator's message naming its own field
-        field = f"{field}.{named.group(1)}" if field else named.group(1)
+        if field.rsplit(".", 1)[-1] != named.group(1):  # a model's validator names a field within it
+            field = f"{field}.{named.group(1)}" if field else named.group(1)
         msg = f"'{field}'{rule[named.end() :]}"
     else:
         msg = f"'{field}' {rule}" if field else f"the request body {rule}"

@@ -18,12 +18,13 @@ from pydantic import (
     StrictBool,
     StrictInt,
     StrictStr,
+    ValidationInfo,
     field_validator,
     model_validator,
 )
 
 from hexcot.costmodel.catalog import NAME_RULE, NAME_TEXT
-from hexcot.costmodel.params import ROBOT_LIMITS, SURFACES, RobotParams
+from hexcot.costmodel.params import ROBOT_LIMITS, SURFACES, RobotParams, check_robot_field
 from hexcot.planner.mission import EXACT_MAX
 
 
@@ -411,8 +412,15 @@ _ROBOT_FIELDS = {
 
 
 def _limited(name: str) -> Any:
-    top, _ = ROBOT_LIMITS[name]
-    return number(getattr(_DEFAULT, name), gt=0, le=top, description=_ROBOT_FIELDS[name])
+    """A field of :data:`ROBOT_LIMITS`: its bounds in the schema (minimum, maximum), checked by the costmodel's own
+    :func:`~hexcot.costmodel.params.check_robot_field` (RobotParamsIn._within_limits), so that the service refuses
+    a value with the CLI's words: ``'params.mass' must be finite and >= 0.001 and <= 5 [kg]: 1e-300``."""
+    low, high, _ = ROBOT_LIMITS[name]
+    return number(
+        getattr(_DEFAULT, name),
+        description=_ROBOT_FIELDS[name],
+        json_schema_extra={"minimum": low, "maximum": high},
+    )
 
 
 class RobotParamsIn(_Request):
@@ -443,6 +451,12 @@ class RobotParamsIn(_Request):
     com_height: float = number(
         _DEFAULT.com_height, ge=0, le=1, description="centre of mass above the feet [m] (0: the paper's planar model)"
     )
+
+    @field_validator(*ROBOT_LIMITS, mode="before")
+    @classmethod
+    def _within_limits(cls, value: Any, info: ValidationInfo) -> float:
+        # the value as sent (50, not 50.0); ParameterError is a ValueError: a 422 in the costmodel's words
+        return check_robot_field(info.field_name, value)
 
     def to_params(self) -> RobotParams:
         """The RobotParams (ParameterError, naming the field, for a rule between fields)."""

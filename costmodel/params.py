@@ -34,19 +34,29 @@ def _check_positive(obj, names):
         check_number(name, getattr(obj, name), error=ParameterError, gt=0)
 
 
-ROBOT_LIMITS: dict[str, tuple[float, str]] = {
-    "mass": (5.0, "kg"),
-    "k_l": (1e7, "N/m"),
-    "k_r": (1e3, "N m/rad"),
-    "leg_length": (0.5, "m"),
-    "width": (1.0, "m"),
-    "body_length": (1.0, "m"),
-    "hip_spacing": (0.5, "m"),
-    "freq": (100.0, "Hz"),
+ROBOT_LIMITS: dict[str, tuple[float, float, str]] = {
+    "mass": (1e-3, 5.0, "kg"),
+    "k_l": (1e-2, 1e7, "N/m"),
+    "k_r": (1e-6, 1e3, "N m/rad"),
+    "leg_length": (1e-3, 0.5, "m"),
+    "width": (1e-3, 1.0, "m"),
+    "body_length": (2e-3, 1.0, "m"),  # twice hip_spacing's least: the hips lie on the body
+    "hip_spacing": (1e-3, 0.5, "m"),
+    "freq": (0.1, 100.0, "Hz"),
 }
-"""Upper bounds of the robot parameters: the SSL model is one of small (centimetre- to decimetre-scale) legged
-robots; beyond these a value is a typo (grams for kilograms, mm for m) rather than a design. Chosen wide (the
-paper's robot is 30 g, 2 cm legs, 10 Hz; the stiff-limit studies use 1000x its springs), see docs/model.md."""
+"""(lowest, highest, unit) of the robot parameters: the SSL model is one of small (centimetre- to decimetre-scale)
+legged robots; beyond the upper bounds a value is a typo (grams for kilograms, mm for m) rather than a design, and
+below the lower ones no robot (a mass of 1e-300 kg divides to infinity in the simulator). Chosen wide (the paper's
+robot is 30 g, 2 cm legs, 10 Hz, k_l 100 N/m, k_r 0.008 N m/rad; the stiff-limit studies use 1000x its springs;
+at every lower bound the simulator still runs), see docs/model.md item 20."""
+
+
+def check_robot_field(name: str, value) -> float:
+    """``value`` of the :data:`ROBOT_LIMITS` field ``name`` as a float, or ParameterError naming the field, the
+    rule and the value: ``'mass' must be finite and >= 0.001 and <= 5 [kg]: 1e-300``. The one check of these
+    fields, for RobotParams and the service's schema alike."""
+    low, high, unit = ROBOT_LIMITS[name]
+    return check_number(name, value, error=ParameterError, ge=low, le=high, unit=unit)
 
 
 @dataclass(frozen=True)
@@ -90,12 +100,9 @@ class RobotParams:
     com_height: float = 0.01
 
     def __post_init__(self):
-        _check_positive(
-            self,
-            ["mass", "k_l", "k_r", "leg_length", "alpha_step", "width", "freq", "body_length", "hip_spacing"],
-        )
-        for name, (top, unit) in ROBOT_LIMITS.items():
-            check_number(name, getattr(self, name), error=ParameterError, gt=0, le=top, unit=unit)
+        for name in ROBOT_LIMITS:
+            check_robot_field(name, getattr(self, name))
+        _check_positive(self, ["alpha_step"])
         if 2 * self.hip_spacing > self.body_length:
             raise ParameterError(
                 "'hip_spacing' must be <= body_length / 2 so that the front and back hips lie on the body: "

@@ -166,11 +166,11 @@ def _check_field(where: str, name: Any) -> str:
 
 
 def _check_value(where: str, name: str, v: Any) -> float:
-    """A parameter value: a finite number > 0 and within :data:`ROBOT_LIMITS` where that field has a bound."""
+    """A parameter value: a finite number within :data:`ROBOT_LIMITS` where that field has bounds."""
     x = _number(where, v)
-    top = ROBOT_LIMITS.get(name)
-    if top is not None and not (0 < x <= top[0]):
-        raise _fail(where, f"must be > 0 and <= {top[0]:g} [{top[1]}] (ROBOT_LIMITS)", v)
+    limits = ROBOT_LIMITS.get(name)
+    if limits is not None and not (limits[0] <= x <= limits[1]):
+        raise _fail(where, f"must be >= {limits[0]:g} and <= {limits[1]:g} [{limits[2]}] (ROBOT_LIMITS)", v)
     return x
 
 
@@ -657,7 +657,7 @@ def to_dataset(result: StudyResult):
         dims = [n for n, _ in spec.axes]
         shape = tuple(len(v) for _, v in spec.axes)
         coords: dict[str, Any] = {
-            n: (n, np.asarray(v), {"units": ROBOT_LIMITS.get(n, (0, ""))[1]}) for n, v in spec.axes
+            n: (n, np.asarray(v), {"units": ROBOT_LIMITS.get(n, (0, 0, ""))[2]}) for n, v in spec.axes
         }
     else:
         dims = ["variant"]
@@ -665,7 +665,7 @@ def to_dataset(result: StudyResult):
         coords = {"variant": np.arange(len(rows))}
         for p in spec.parameters:
             vals = [c.get(p, getattr(spec.base, p)) for c in spec.changes]
-            coords[p] = ("variant", np.asarray(vals, dtype=float), {"units": ROBOT_LIMITS.get(p, (0, ""))[1]})
+            coords[p] = ("variant", np.asarray(vals, dtype=float), {"units": ROBOT_LIMITS.get(p, (0, 0, ""))[2]})
     coords["surface"] = [s.name for s in spec.surfaces]
     data: dict[str, Any] = {}
     for n in names:

@@ -82,6 +82,8 @@ def test_sim_plane_flags_that_do_not_go_together(argv, message, capsys):
         (["sim", "--mass", "-0.03"], "--mass"),
         (["sim", "--ks", "abc"], "--ks"),
         (["sim", "--slope", "2"], "slope"),
+        (["sim", "--mass", "1e-300"], "'mass' must be finite and >= 0.001 and <= 5 [kg]: 1e-300"),  # was a crash
+        (["sim", "--freq", "1e-300"], "'freq' must be finite and >= 0.1 and <= 100 [Hz]: 1e-300"),
     ],
 )
 def test_bad_values_exit_nonzero_naming_the_flag(argv, flag):

@@ -116,8 +116,10 @@ def test_a_given_table_is_used_and_checked_against_the_robot(cache, tmp_path, ca
 @pytest.mark.parametrize(
     "data, message",
     [
-        ({"mass": -0.03}, "'mass' must be finite and > 0: -0.03"),
-        ({"mass": 50}, "'mass' must be finite and > 0 and <= 5 [kg]: 50"),
+        ({"mass": -0.03}, "'mass' must be finite and >= 0.001 and <= 5 [kg]: -0.03"),
+        ({"mass": 50}, "'mass' must be finite and >= 0.001 and <= 5 [kg]: 50"),
+        ({"mass": 1e-300}, "'mass' must be finite and >= 0.001 and <= 5 [kg]: 1e-300"),  # was a ZeroDivisionError
+        ({"hip_spacing": 5e-324}, "'hip_spacing' must be finite and >= 0.001 and <= 0.5 [m]: 5e-324"),
         ({"alpha_0": -1.0, "alpha_step": 3.0}, "'alpha_0' and 'alpha_0 + alpha_step' must lie in (-pi/2, pi/2)"),
         ({"legs": 6}, "unknown robot parameter(s) ['legs']"),
         ({"mass": 4.0, "k_l": 1.0, "k_r": 1e-5}, "cannot walk on level ground"),

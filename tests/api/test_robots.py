@@ -36,6 +36,7 @@ from hexcot.api.errors import SettingsError
 from hexcot.api.robots import table_nbytes
 from hexcot.api.settings import Settings
 from hexcot.costmodel.catalog import grid_dict, grid_from_dict
+from hexcot.costmodel.errors import ParameterError
 from hexcot.costmodel.params import ROBOT_PRESETS, RobotParams
 from hexcot.costmodel.table import CotTable, build_table
 from hexcot.costmodel.util import jsonable
@@ -364,6 +365,8 @@ BAD_PARAMS = [
     ({"alpha_0": -2.0}, "params.alpha_0"),
     ({"alpha_step": 0}, "params.alpha_step"),
     ({"mass": 50}, "params.mass"),  # grams for kilograms
+    ({"mass": 5e-324}, "params.mass"),  # a ZeroDivisionError in the simulator, HTTP 500, before ROBOT_LIMITS' minima
+    ({"hip_spacing": 1e-300}, "params.hip_spacing"),
     ({"leg_length": 20}, "params.leg_length"),  # mm for m
     ({"k_l": 1e12}, "params.k_l"),
     ({"freq": 1000}, "params.freq"),
@@ -387,6 +390,26 @@ def test_bad_parameters_are_422_naming_the_field_and_store_nothing(plain, params
     assert err["message"].startswith(f"'{field}'"), err  # the field, then its rule (and the value, for a number)
     assert not (d / "robots").is_dir() or not list((d / "robots").glob("bad-robot*"))
     assert_error(client.get("/robots/bad-robot"), 404, "not_found", "robot")
+
+
+@pytest.mark.parametrize(
+    "params, message",
+    [
+        ({"mass": 5e-324}, "'mass' must be finite and >= 0.001 and <= 5 [kg]: 5e-324"),
+        ({"mass": 50}, "'mass' must be finite and >= 0.001 and <= 5 [kg]: 50"),
+        ({"k_r": 0}, "'k_r' must be finite and >= 1e-06 and <= 1000 [N m/rad]: 0"),
+        ({"freq": "10"}, "'freq' must be a number [Hz]: '10'"),
+    ],
+)
+def test_a_refused_parameter_reads_as_the_costmodels_message(plain, params, message):
+    from hexcot.costmodel.params import RobotParams
+
+    client, _ = plain
+    err = assert_error(client.post("/robots", json={"name": "bad-robot", "params": params}), 422, "invalid_input")
+    with pytest.raises(ParameterError) as exc:  # what the CLI prints, from RobotParams itself
+        RobotParams.from_dict(params)
+    assert str(exc.value) == message
+    assert err["message"] == "'params." + message[1:]  # the same words, the field named by its JSON path
 
 
 @pytest.mark.parametrize(

@@ -2,11 +2,13 @@
 
 import math
 import re
+from pathlib import Path
 
 import pytest
 
+from hexcot.costmodel.compliant import simulate
 from hexcot.costmodel.errors import ParameterError
-from hexcot.costmodel.params import ROBOTS, RobotParams, Surface, normal_loads, robot_preset
+from hexcot.costmodel.params import ROBOT_LIMITS, ROBOTS, RobotParams, Surface, normal_loads, robot_preset
 
 
 def test_defaults_are_the_papers():
@@ -37,9 +39,10 @@ def test_replace_rederives_inertia_and_stiffened_scales_springs():
 @pytest.mark.parametrize(
     "field, value, rule",
     [
-        ("mass", -0.03, "> 0"),
-        ("mass", math.nan, "> 0"),
-        ("k_l", 0.0, "> 0"),
+        ("mass", -0.03, ">= 0.001"),
+        ("mass", math.nan, ">= 0.001"),
+        ("k_l", 0.0, ">= 0.01"),
+        ("alpha_step", 0.0, "> 0"),
         ("freq", math.inf, "finite"),
         ("leg_length", True, "number"),
         ("width", "4cm", "number"),
@@ -110,3 +113,24 @@ def test_surface_presets_are_within_the_table_and_unknown_names_list_the_valid_o
     assert surface_preset("paper") == Surface()
     with pytest.raises(ParameterError, match="concrete"):
         surface_preset("lava")
+
+
+@pytest.mark.parametrize("field", sorted(ROBOT_LIMITS))
+def test_every_limited_field_has_a_lower_bound_at_which_the_robot_still_simulates(field):
+    # a value that reaches a division is bounded where it is parsed: 5e-324 kg was a ZeroDivisionError in the
+    # simulator (tests/api/test_fuzz.py found it); at the lower bound itself the simulator runs
+    low, high, unit = ROBOT_LIMITS[field]
+    assert 0 < low < getattr(RobotParams(), field) <= high
+    for tiny in (5e-324, 1e-300, low * (1 - 1e-9)):
+        with pytest.raises(ParameterError) as exc:
+            RobotParams().replace(**{field: tiny})
+        assert str(exc.value) == f"'{field}' must be finite and >= {low:g} and <= {high:g} [{unit}]: {tiny!r}"
+    changes = {field: low, **({"hip_spacing": low / 2} if field == "body_length" else {})}
+    r = simulate(RobotParams().replace(**changes))  # no ZeroDivisionError: a verdict, feasible or not
+    assert r.feasible in (True, False) and (math.isfinite(r.cot) or not r.feasible)
+
+
+def test_the_limits_are_those_docs_model_md_states():
+    text = " ".join((Path(__file__).resolve().parents[2] / "docs" / "model.md").read_text().split())
+    for field, (low, high, unit) in ROBOT_LIMITS.items():
+        assert f"{field} {low:g}..{high:g} {unit}" in text, field
