@@ -423,7 +423,7 @@ class RobotRegistry:
         name = robot.name
         rebuild = (
             f"POST /robots again with the same name and params (or run `{self.catalog.rebuild_command(robot)}` "
-            "with HEXCOT_CACHE_DIR set to the service's data dir)"
+            "with HEXCOT_DATA_DIR and HEXCOT_CACHE_DIR set to the service's data dir)"
         )
         if status.state == "queued" and status.position is None:
             message = f"robot {name!r}: its COT table is next, once another worker's build of this data dir ends"

@@ -77,6 +77,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 
+from hexcot.costmodel.catalog import default_data_dir  # one helper for the data folder, the CLI's too
 from hexcot.costmodel.errors import ParameterError
 from hexcot.costmodel.table import TableGrid
 from hexcot.costmodel.util import check_number
@@ -141,13 +142,6 @@ def _grid(name: str, data) -> TableGrid:
         return grid_from_dict(data)
     except (ParameterError, ValueError, TypeError) as exc:
         raise SettingsError(f"{name}: {exc}"[:300]) from None
-
-
-def default_data_dir(environ: Mapping[str, str] | None = None) -> Path:
-    """``$XDG_DATA_HOME/hexcot``, or ``~/.local/share/hexcot`` when XDG_DATA_HOME is unset."""
-    environ = os.environ if environ is None else environ
-    base = environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
-    return Path(base) / "hexcot"
 
 
 @dataclass(frozen=True)

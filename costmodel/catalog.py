@@ -7,7 +7,8 @@ never rebuilt for a robot that has one. The presets (:data:`~hexcot.costmodel.pa
 in the catalogue; the paper's robot ships with its table (the package's ``cot_table.npz``), the others are built
 on first use.
 
-On disk, under the catalogue's root (the service's data dir; for the CLI :func:`default_cache_dir`)::
+On disk, under the catalogue's root (the service's data dir; for the CLI, the robots under :func:`cli_data_dir`
+and the tables under :func:`default_cache_dir`)::
 
     robots/<name>.json    {"name", "params", "description"} of each added robot
     tables/<key>.npz      the tables, written atomically (a temporary name, then a rename)
@@ -22,13 +23,14 @@ before it is stored (:func:`check_walkable`).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import math
 import os
 import re
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -126,13 +128,54 @@ def key_of_table(table: CotTable) -> str:
 
 
 def default_cache_dir() -> Path:
-    """The CLI's catalogue folder: ``$HEXCOT_CACHE_DIR``, else ``$XDG_CACHE_HOME/hexcot``, else
-    ``~/.cache/hexcot``."""
+    """hexcot's cache folder, what can be rebuilt (the CLI's robot tables, the compiled kernels):
+    ``$HEXCOT_CACHE_DIR``, else ``$XDG_CACHE_HOME/hexcot``, else ``~/.cache/hexcot``."""
     env = os.environ.get("HEXCOT_CACHE_DIR")
     if env:
         return Path(env)
     xdg = os.environ.get("XDG_CACHE_HOME")
     return (Path(xdg) if xdg else Path.home() / ".cache") / "hexcot"
+
+
+def default_data_dir(environ: Mapping[str, str] | None = None) -> Path:
+    """hexcot's data folder, what cannot be rebuilt: ``$XDG_DATA_HOME/hexcot``, else ``~/.local/share/hexcot``
+    (the service's default data dir; :func:`cli_data_dir` for the CLI's robots)."""
+    environ = os.environ if environ is None else environ
+    base = environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
+    return Path(base) / "hexcot"
+
+
+def cli_data_dir() -> Path:
+    """Where the CLI keeps the robots it adds (``robots/<name>.json``): ``$HEXCOT_DATA_DIR`` (the service's
+    variable, so that both may share one folder), else :func:`default_data_dir`. Robots are data, not cache: a
+    cache may be wiped."""
+    env = os.environ.get("HEXCOT_DATA_DIR")
+    return Path(env) if env else default_data_dir()
+
+
+def move_old_robots(cache_root: Path, data_root: Path) -> tuple[int, list[str]]:
+    """Move the robots an older hexcot kept in the cache folder (``cache_root/robots/*.json``) to the data folder
+    (``data_root/robots``), once: (robots moved, names left behind because the data folder holds another robot of
+    that name). A robot already there with the same entry is just removed from the cache."""
+    old, new = Path(cache_root) / "robots", Path(data_root) / "robots"
+    if not old.is_dir() or old.resolve() == new.resolve():
+        return 0, []
+    moved, kept = 0, []
+    for path in sorted(old.glob("*.json")):
+        target = new / path.name
+        if target.exists():
+            if target.read_bytes() != path.read_bytes():
+                kept.append(path.stem)
+                continue
+            path.unlink()
+            continue
+        new.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(target, path.read_text(encoding="utf-8"))
+        path.unlink()
+        moved += 1
+    with contextlib.suppress(OSError):  # left when something else is in it
+        old.rmdir()
+    return moved, kept
 
 
 def grid_from_env() -> TableGrid:
@@ -193,8 +236,16 @@ class RobotCatalog:
     standard :class:`TableGrid`). Safe to share between threads for reads; :meth:`add` and :meth:`build` write
     files atomically."""
 
-    def __init__(self, root, grid: TableGrid | None = None, *, bundled: tuple[Path, ...] | None = None):
+    def __init__(
+        self,
+        root,
+        grid: TableGrid | None = None,
+        *,
+        bundled: tuple[Path, ...] | None = None,
+        robots_root=None,
+    ):
         self.root = Path(root)
+        self.robots_root = self.root if robots_root is None else Path(robots_root)  # the CLI's: its data folder
         self.grid = grid_from_env() if grid is None else grid
         self._bundled_paths = bundled_tables() if bundled is None else tuple(Path(p) for p in bundled)
         self._bundled_index: dict[str, Path] | None = None
@@ -202,7 +253,7 @@ class RobotCatalog:
     # -- robots -------------------------------------------------------------------------------------------------
     @property
     def robots_dir(self) -> Path:
-        return self.root / "robots"
+        return self.robots_root / "robots"
 
     @property
     def tables_dir(self) -> Path:

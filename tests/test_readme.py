@@ -73,7 +73,8 @@ def workdir(tmp_path_factory):
 )
 def test_readme_hexcot_command_output(cmd, expected, workdir):
     argv = hexcot_argv() + shlex.split(cmd)[1:]
-    env = dict(os.environ, HEXCOT_CACHE_DIR=str(workdir / "cache"))  # robots added here stay here
+    # robots added and tables built here stay here (not data/: the repository's, linked in)
+    env = dict(os.environ, HEXCOT_CACHE_DIR=str(workdir / "cache"), HEXCOT_DATA_DIR=str(workdir / "user-data"))
     proc = subprocess.run(argv, cwd=workdir, capture_output=True, text=True, timeout=120, env=env)
     # A command shown failing (no route: exit 3) shows its one-line error, which goes to stderr.
     assert proc.returncode in (0, 3), proc.stderr

@@ -1,6 +1,8 @@
 """Robots on the command line: ``--robot``/``--robot-file``/``--table`` for plan, range and cot, and ``hexcot robot
-list | show | add | build`` over the catalogue (:mod:`hexcot.costmodel.catalog`) in the per-user cache folder
-(``$HEXCOT_CACHE_DIR``, else ``$XDG_CACHE_HOME/hexcot``, else ``~/.cache/hexcot``)."""
+list | show | add | remove | build`` over the catalogue (:mod:`hexcot.costmodel.catalog`): the robots in the
+per-user data folder (``$HEXCOT_DATA_DIR``, else ``$XDG_DATA_HOME/hexcot``, else ``~/.local/share/hexcot``), their
+tables in the cache folder (``$HEXCOT_CACHE_DIR``, else ``$XDG_CACHE_HOME/hexcot``, else ``~/.cache/hexcot``).
+Robots an older hexcot kept in the cache folder are moved to the data folder on first use, saying so on stderr."""
 
 from __future__ import annotations
 
@@ -23,10 +25,26 @@ if TYPE_CHECKING:
 
 
 def catalog() -> RobotCatalog:
-    """The CLI's catalogue: the per-user cache folder, new tables on ``$HEXCOT_ROBOT_GRID`` or the default grid."""
-    from hexcot.costmodel.catalog import RobotCatalog, default_cache_dir
+    """The CLI's catalogue: robots in the per-user data folder, tables in the cache folder, new tables on
+    ``$HEXCOT_ROBOT_GRID`` or the default grid. Robots left in the cache folder by an older hexcot are moved to the
+    data folder first (once: then there are none left), saying so on stderr."""
+    from hexcot.costmodel.catalog import RobotCatalog, cli_data_dir, default_cache_dir, move_old_robots
 
-    return RobotCatalog(default_cache_dir())
+    cache, data = default_cache_dir(), cli_data_dir()
+    moved, kept = move_old_robots(cache, data)
+    if moved:
+        print(
+            f"hexcot: moved {moved} robot(s) from the cache folder {cache / 'robots'} to the data folder "
+            f"{data / 'robots'} (robots are data; the cache keeps only their tables)",
+            file=sys.stderr,
+        )
+    if kept:
+        print(
+            f"hexcot: left robot(s) {', '.join(kept)} in {cache / 'robots'}: the data folder {data / 'robots'} "
+            "holds other robots of those names",
+            file=sys.stderr,
+        )
+    return RobotCatalog(cache, robots_root=data)
 
 
 def add_robot_args(p: argparse.ArgumentParser) -> None:
@@ -153,7 +171,9 @@ def cmd_robot_list(args: argparse.Namespace) -> int:
     cat = catalog()
     entries = [_entry(cat, cat.get(name)) for name in cat.names()]
     if args.json:
-        print_json({"cache_dir": str(cat.root), "data": entries, "count": len(entries)})
+        print_json(
+            {"cache_dir": str(cat.root), "data_dir": str(cat.robots_root), "data": entries, "count": len(entries)}
+        )
         return EXIT_OK
     print("robots:")
     for e in entries:
@@ -201,6 +221,28 @@ def cmd_robot_add(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_robot_remove(args: argparse.Namespace) -> int:
+    from hexcot.costmodel.params import ROBOT_PRESETS
+
+    if args.name in ROBOT_PRESETS:
+        raise CliError(f"robot {args.name!r} is a preset and cannot be removed (presets: {', '.join(ROBOT_PRESETS)})")
+    cat = catalog()
+    robot = cat.get(args.name)  # RobotNotFound lists the robots there are
+    table = cat.table_path(robot)
+    twins = [n for n in cat.names() if n != robot.name and cat.table_path(cat.get(n)) == table]
+    had_table = table.is_file()
+    cat.remove(robot.name)  # its table too, unless shipped or shared
+    if cat.is_bundled(robot):
+        print(f"robot {robot.name}: removed (its table ships with hexcot and stays)")
+    elif twins and had_table:
+        print(f"robot {robot.name}: removed; its table stays, shared with {', '.join(twins)}")
+    elif had_table:
+        print(f"robot {robot.name}: removed, and its table {table}")
+    else:
+        print(f"robot {robot.name}: removed")
+    return EXIT_OK
+
+
 def cmd_robot_build(args: argparse.Namespace) -> int:
     cat = catalog()
     robot = cat.get(args.name)
@@ -217,18 +259,19 @@ def cmd_robot_build(args: argparse.Namespace) -> int:
 
 
 def add_robot_commands(sub: argparse._SubParsersAction[Parser]) -> None:
-    """Register ``robot list | show | add | build``."""
+    """Register ``robot list | show | add | remove | build``."""
     p = sub.add_parser(
         "robot",
-        help="the robot catalogue (list, show, add, build)",
+        help="the robot catalogue (list, show, add, remove, build)",
         formatter_class=RAW,
         description=para(
             "Robots are a name plus RobotParams. The presets (paper-30g, heavy-60g) are always there; "
-            "'hexcot robot add' stores your own. Each robot's COT table is built once, on first use or "
-            "with 'hexcot robot build', and kept in the cache folder: $HEXCOT_CACHE_DIR, else "
-            "$XDG_CACHE_HOME/hexcot, else ~/.cache/hexcot. New tables are built on the shipped table's "
-            "grid, or on $HEXCOT_ROBOT_GRID (a JSON object of axes: incline_rad, course_rad, mu, "
-            "k_s_n_per_m)."
+            "'hexcot robot add' stores your own in the data folder: $HEXCOT_DATA_DIR, else "
+            "$XDG_DATA_HOME/hexcot, else ~/.local/share/hexcot ('hexcot robot remove' deletes one). Each "
+            "robot's COT table is built once, on first use or with 'hexcot robot build', and kept in the "
+            "cache folder: $HEXCOT_CACHE_DIR, else $XDG_CACHE_HOME/hexcot, else ~/.cache/hexcot. New tables "
+            "are built on the shipped table's grid, or on $HEXCOT_ROBOT_GRID (a JSON object of axes: "
+            "incline_rad, course_rad, mu, k_s_n_per_m)."
         ),
     )
     rsub = p.add_subparsers(dest="robot_command", metavar="ACTION")
@@ -250,6 +293,15 @@ def add_robot_commands(sub: argparse._SubParsersAction[Parser]) -> None:
     a.add_argument("file", help='JSON: RobotParams fields (SI units), or {"params": {...}, "description": ...}')
     a.add_argument("--description", help="a line about the robot")
     a.set_defaults(func=cmd_robot_add)
+    a = rsub.add_parser(
+        "remove",
+        help="delete a robot you added, and its table unless another robot shares it",
+        description="Delete a robot added with 'hexcot robot add' from the data folder, and its table from the "
+        "cache folder unless another robot has the same parameters (or it ships with hexcot). Presets cannot "
+        "be removed.",
+    )
+    a.add_argument("name")
+    a.set_defaults(func=cmd_robot_remove)
     a = rsub.add_parser("build", help="build a robot's COT table now (a progress bar on stderr)")
     a.add_argument("name")
     a.add_argument("--force", action="store_true", help="rebuild a table that is already there")

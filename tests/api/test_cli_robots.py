@@ -23,7 +23,9 @@ START, GOAL = "0.25,3.0", "3.0,3.0"
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
+    """The tables' cache folder (the robots go to tmp_path / "data")."""
     monkeypatch.setenv("HEXCOT_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("HEXCOT_DATA_DIR", str(tmp_path / "data"))
     monkeypatch.setenv("HEXCOT_ROBOT_GRID", json.dumps(grid_dict(GRID)))
     return tmp_path / "cache"
 
@@ -50,6 +52,7 @@ def test_list_and_show_the_presets(cache, capsys):
     assert "paper-30g" in out and "heavy-60g" in out and out.count("table ready") == 2
     data = json.loads(run(capsys, ["robot", "list", "--json"]).out)
     assert [r["name"] for r in data["data"]] == ["paper-30g", "heavy-60g"] and data["cache_dir"] == str(cache)
+    assert data["data_dir"] == str(cache.parent / "data")
     heavy = json.loads(run(capsys, ["robot", "show", "heavy-60g", "--json"]).out)
     assert heavy["params"] == ROBOTS["heavy-60g"].to_dict() and heavy["table"]["bundled"]
     assert heavy["key_parameters"]["nominal_speed_mps"] == pytest.approx(ROBOTS["heavy-60g"].nominal_speed)
@@ -130,7 +133,68 @@ def test_bad_robots_are_refused_naming_the_field_and_nothing_is_stored(cache, tm
     f.write_text(json.dumps(data))
     err = run(capsys, ["robot", "add", "bad", str(f)], code=2).err
     assert message in err
-    assert not (cache / "robots" / "bad.json").exists()
+    assert not (cache.parent / "data" / "robots" / "bad.json").exists() and not (cache / "robots").exists()
     f.write_text("{not json")
     plan = ["plan", HILL, "--start", START, "--goal", GOAL, "--robot-file", str(f)]
     assert "not valid JSON" in run(capsys, plan, 2).err
+
+
+def test_added_robots_live_in_the_data_folder_and_their_tables_in_the_cache(cache, tmp_path, capsys):
+    run(capsys, ["robot", "add", "mine-45g", robot_file(tmp_path)])
+    data = tmp_path / "data"
+    assert json.loads((data / "robots" / "mine-45g.json").read_text())["params"] == MINE.to_dict()
+    assert not (cache / "robots").exists()
+    run(capsys, ["robot", "build", "mine-45g", "--quiet"])
+    assert (cache / "tables" / f"{table_key(MINE, GRID)}.npz").is_file() and not (data / "tables").exists()
+
+
+def test_remove_deletes_an_added_robot_and_its_unshared_table(cache, tmp_path, capsys):
+    f = robot_file(tmp_path)
+    run(capsys, ["robot", "add", "mine-45g", f])
+    run(capsys, ["robot", "add", "twin", f])  # the same parameters: one table for both
+    run(capsys, ["robot", "build", "mine-45g", "--quiet"])
+    table = cache / "tables" / f"{table_key(MINE, GRID)}.npz"
+    out = run(capsys, ["robot", "remove", "twin"]).out
+    assert out == "robot twin: removed; its table stays, shared with mine-45g\n"
+    assert table.is_file()
+    assert run(capsys, ["robot", "remove", "mine-45g"]).out == f"robot mine-45g: removed, and its table {table}\n"
+    assert not table.exists() and not (tmp_path / "data" / "robots" / "mine-45g.json").exists()
+    assert "mine-45g" not in run(capsys, ["robot", "list"]).out
+    err = run(capsys, ["robot", "remove", "mine-45g"], code=2).err
+    assert err == "hexcot robot remove: error: unknown robot 'mine-45g'; known: ['heavy-60g', 'paper-30g']\n"
+    err = run(capsys, ["robot", "remove", "paper-30g"], code=2).err
+    assert "robot 'paper-30g' is a preset and cannot be removed" in err
+    assert "table        ready" in run(capsys, ["robot", "show", "paper-30g"]).out  # the shipped table untouched
+
+
+def test_robots_in_the_old_cache_place_move_to_the_data_folder_once(tmp_path, monkeypatch, capsys):
+    # no HEXCOT_* folders: the XDG defaults, as a user who upgrades has them
+    for var in ("HEXCOT_CACHE_DIR", "HEXCOT_DATA_DIR"):
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg-cache"))
+    monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path / "xdg-data"))
+    monkeypatch.setenv("HEXCOT_ROBOT_GRID", json.dumps(grid_dict(GRID)))
+    old = tmp_path / "xdg-cache" / "hexcot" / "robots"
+    old.mkdir(parents=True)
+    entry = {"name": "scout", "params": MINE.to_dict(), "description": "old", "owner": None}
+    (old / "scout.json").write_text(json.dumps(entry))
+    first = run(capsys, ["robot", "list"])
+    new = tmp_path / "xdg-data" / "hexcot" / "robots"
+    assert first.err == (
+        f"hexcot: moved 1 robot(s) from the cache folder {old} to the data folder {new} (robots are data; the "
+        "cache keeps only their tables)\n"
+    )
+    assert "scout" in first.out and json.loads((new / "scout.json").read_text()) == entry and not old.exists()
+    second = run(capsys, ["robot", "list"])
+    assert second.err == "" and second.out == first.out  # said once
+
+
+def test_a_robot_of_another_entry_in_the_data_folder_is_left_in_the_cache(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("HEXCOT_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setenv("HEXCOT_DATA_DIR", str(tmp_path / "data"))
+    for root, mass in (("cache", 0.045), ("data", 0.05)):
+        (tmp_path / root / "robots").mkdir(parents=True)
+        params = RobotParams(mass=mass).to_dict()
+        (tmp_path / root / "robots" / "scout.json").write_text(json.dumps({"name": "scout", "params": params}))
+    err = run(capsys, ["robot", "show", "scout"]).err
+    assert "left robot(s) scout in" in err and (tmp_path / "cache" / "robots" / "scout.json").is_file()
