@@ -19,7 +19,16 @@ from typing import Any
 
 from .errors import OutOfTerrainError, TerrainError
 
-__all__ = ["WGS84", "normalise_lon", "utm_epsg", "utm_zones", "zone_label", "lonlat_to_xy", "check_lonlat"]
+__all__ = [
+    "WGS84",
+    "normalise_lon",
+    "utm_epsg",
+    "utm_zones",
+    "zone_label",
+    "lonlat_to_xy",
+    "lonlat_bounds",
+    "check_lonlat",
+]
 
 WGS84 = "EPSG:4326"
 """Longitude / latitude on WGS 84 [deg], the CRS of lon/lat points and of GeoJSON output."""
@@ -119,3 +128,14 @@ def lonlat_to_xy(crs: str, lon: float, lat: float) -> tuple[float, float]:
             "the terrain"
         )
     return float(x), float(y)
+
+
+def lonlat_bounds(crs: str, bounds: tuple[float, float, float, float]) -> tuple[float, float, float, float]:
+    """(west, south, east, north) [deg], WGS 84, of the map rectangle ``bounds`` = (xmin, ymin, xmax, ymax) [m] in
+    ``crs``: the lon/lat box around it (its edges sampled, rasterio.warp.transform_bounds). A UTM rectangle is
+    slightly turned against the meridians, so the box holds a sliver of points off the terrain; across the
+    antimeridian west > east."""
+    from rasterio.warp import transform_bounds
+
+    west, south, east, north = transform_bounds(crs, WGS84, *bounds, densify_pts=21)
+    return float(west), float(south), float(east), float(north)

@@ -470,6 +470,15 @@ class Terrain:
             )
         return lonlat_to_xy(self.crs, lon, lat)
 
+    def lonlat_bounds(self) -> tuple[float, float, float, float] | None:
+        """(west, south, east, north) [deg], WGS 84, of the lon/lat box around the terrain (:attr:`bounds` through
+        :func:`~hexcot.planner.crs.lonlat_bounds`); None without a CRS."""
+        if self.crs is None:
+            return None
+        from .crs import lonlat_bounds
+
+        return lonlat_bounds(self.crs, self.bounds)
+
     def resolve(self, point) -> Cell:
         """The passable cell a point names: a :class:`Cell` (grid index), a :class:`LonLat` (WGS 84 degrees, on a
         terrain with a CRS), or an (x, y) pair of map coordinates [m].
@@ -479,11 +488,24 @@ class Terrain:
         nodata/NaN cell, and TerrainError for a LonLat on a terrain without a CRS.
         """
         if isinstance(point, LonLat):
-            x, y = self.xy_of_lonlat(point.lon, point.lat)
+            outside = (
+                f"point (lon, lat) = ({point.lon!r}, {point.lat!r}) deg is outside the terrain{self._label()}, which "
+                "lies within lon {:.6f} .. {:.6f}, lat {:.6f} .. {:.6f} deg"
+            )  # in degrees first, as the point was given; then the map metres
+            try:
+                x, y = self.xy_of_lonlat(point.lon, point.lat)
+            except OutOfTerrainError:  # PROJ cannot take it: far outside
+                w, s, e, n = self.lonlat_bounds()
+                raise OutOfTerrainError(f"{outside.format(w, e, s, n)}; it cannot be projected to {self.crs}") from None
             try:
                 cell = self.cell_of(x, y)
-            except OutOfTerrainError as exc:
-                raise OutOfTerrainError(f"point (lon, lat) = ({point.lon!r}, {point.lat!r}) deg: {exc}") from None
+            except OutOfTerrainError:
+                w, s, e, n = self.lonlat_bounds()
+                xmin, ymin, xmax, ymax = self.bounds
+                raise OutOfTerrainError(
+                    f"{outside.format(w, e, s, n)} (in map metres: (x, y) = ({x:.10g}, {y:.10g}) m, bounds (xmin, "
+                    f"ymin, xmax, ymax) = ({xmin:.10g}, {ymin:.10g}, {xmax:.10g}, {ymax:.10g}) m)"
+                ) from None
             where = f"point (lon, lat) = ({point.lon!r}, {point.lat!r}) deg, cell {tuple(cell)!r},"
         elif isinstance(point, Cell):
             row, col = point

@@ -242,6 +242,9 @@ def print_terrain_info(info: Mapping[str, Any], source: str) -> None:
     print(f"  shape           {info['shape'][0]} rows x {info['shape'][1]} cols")
     print(f"  cell size       {dx:.6g} m (x, east) x {dy:.6g} m (y, north)")
     print(f"  bounds          x {xmin:.10g} .. {xmax:.10g} m, y {ymin:.10g} .. {ymax:.10g} m")
+    if info.get("bounds_lonlat_deg"):
+        w, s, e, n = info["bounds_lonlat_deg"]
+        print(f"  lon/lat         lon {w:.6f} .. {e:.6f}, lat {s:.6f} .. {n:.6f} deg (WGS 84, the box around it)")
     print(f"  crs             {crs}")
     print(f"  reprojected     {reprojected}")
     print(f"  heights         {lo:.6g} .. {hi:.6g} m")

@@ -342,6 +342,8 @@ def cmd_terrain_info(args: argparse.Namespace) -> int:
     cls, surfaces = surface_classes(terrain, None, DEFAULT_SURFACE)
     mu = np.where(cls >= 0, np.array([s.mu for s in surfaces])[np.maximum(cls, 0)], np.nan)
     info.update(slope_summary(terrain, mu).to_dict())
+    box = terrain.lonlat_bounds()
+    info["bounds_lonlat_deg"] = None if box is None else list(box)  # west, south, east, north (WGS 84)
     if args.json:
         print_json({"path": str(source), **info})
     else:

@@ -65,6 +65,34 @@ def test_a_western_longitude_reaches_the_terrain_check(capsys):
     assert out.startswith("hexcot plan: jacksboro, least energy")
 
 
+# ---- 2. lon/lat in lon/lat -------------------------------------------------------------------------------------
+
+
+def test_a_lonlat_off_the_terrain_is_reported_in_degrees_with_the_terrains_box(capsys):
+    assert main(["plan", "jacksboro", "--start-lonlat", "-84.5,36.55", "--goal-lonlat", "-84.3,36.55"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(
+        "hexcot plan: error: --start-lonlat -84.5,36.55: point (lon, lat) = (-84.5, 36.55) deg is outside the "
+        "terrain 'jacksboro', which lies within lon -84.423286 .. -84.066866, lat 36.438817 .. 36.740689 deg (in "
+        "map metres: (x, y) = (723764.9535, 4047862.593) m"
+    )
+
+
+def test_terrain_info_gives_the_lonlat_box_of_a_georeferenced_terrain(capsys):
+    import json
+
+    assert main(["terrain", "info", "jacksboro"]) == 0
+    line = "  lon/lat         lon -84.423286 .. -84.066866, lat 36.438817 .. 36.740689 deg (WGS 84, the box around it)"
+    assert line in capsys.readouterr().out.splitlines()
+    assert main(["terrain", "info", "jacksboro", "--json"]) == 0
+    box = json.loads(capsys.readouterr().out)["bounds_lonlat_deg"]
+    assert box == pytest.approx([-84.423286, 36.438817, -84.066866, 36.740689], abs=1e-6)
+    assert main(["terrain", "info", HILL]) == 0  # no CRS: no line
+    assert "lon/lat" not in capsys.readouterr().out
+    assert main(["terrain", "info", HILL, "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["bounds_lonlat_deg"] is None
+
+
 # ---- 3. an unknown flag is named, with a suggestion, before any "required" error -----------------------------------
 
 

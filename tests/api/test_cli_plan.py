@@ -203,6 +203,8 @@ def test_terrain_info_on_each_bundled_terrain(capsys, path):
     info = terrain.info()
     out = run_json(capsys, ["terrain", "info", str(path)])
     steep = {k: out.pop(k) for k in ("incline_median_rad", "incline_max_rad", "too_steep_to_stand_fraction")}
+    box = out.pop("bounds_lonlat_deg")
+    assert box == (None if terrain.crs is None else pytest.approx(list(terrain.lonlat_bounds()), rel=1e-15))
     assert out == {"path": str(path), **jsonable(info)}
     # The steepness summary is planner.slopes' on the terrain's own surfaces (the default where it has none).
     mu = terrain.surface_arrays()[0] if terrain.has_surface_layers else 0.5

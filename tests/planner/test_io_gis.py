@@ -262,10 +262,19 @@ def test_route_from_lonlat_equals_route_from_the_projected_point():
 
 def test_lonlat_points_are_checked():
     t = load_terrain(sample_path("jacksboro"))
-    with pytest.raises(OutOfTerrainError, match=r"\(lon, lat\) = \(-80\.0, 36\.55\) deg"):
+    # reported in degrees, with the terrain's lon/lat box, then in map metres
+    box = "which lies within lon -84.423286 .. -84.066866, lat 36.438817 .. 36.740689 deg"
+    with pytest.raises(OutOfTerrainError) as exc:
         t.resolve(LonLat(-80.0, 36.55))
-    with pytest.raises(OutOfTerrainError, match=r"\(0\.0, 0\.0\) deg cannot be projected to EPSG:32616"):
+    assert str(exc.value).startswith(f"point (lon, lat) = (-80.0, 36.55) deg is outside the terrain 'jacksboro', {box}")
+    assert "(in map metres: (x, y) = (1126938.718, 4067827.141) m, bounds (xmin, ymin, xmax, ymax) = (730939" in str(
+        exc.value
+    )
+    with pytest.raises(OutOfTerrainError) as exc:
         t.resolve(LonLat(0.0, 0.0))  # 84 deg from zone 16's meridian: PROJ refuses (found by the fuzzer)
+    assert str(exc.value).endswith(f"{box}; it cannot be projected to EPSG:32616")
+    assert t.lonlat_bounds() == pytest.approx((-84.423286, 36.438817, -84.066866, 36.740689), abs=1e-6)
+    assert t.resolve(LonLat(-84.3, 36.55)) == t.cell_of(*t.xy_of_lonlat(-84.3, 36.55))  # inside the box: on it
     with pytest.raises(TerrainError, match="'lat' must be within"):
         t.resolve(LonLat(-84.3, 91.0))
     with pytest.raises(TerrainError, match="'lon' must be within"):
