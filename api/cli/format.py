@@ -56,9 +56,28 @@ def print_written(written: Mapping[str, str]) -> None:
 # ---- model commands ----------------------------------------------------------------------------------------------
 
 
+SHARE_FLOOR = 1e-3
+"""The input work is the base of the energy shares while it is more than this fraction of the cycle's energy
+terms (their absolute sum); below, on a descent, the energy gravity releases is (the input work then ~0 or < 0)."""
+
+
+def energy_shares(r: SteadyState) -> tuple[dict[str, float], str | None]:
+    """The shares of a steady cycle's energy terms, and their base: ``"input"`` (the input work, as
+    :attr:`SteadyState.fractions`: sliding, gravity, elastic and kinetic add up to 1), ``"gravity"`` (downhill,
+    when the input work is ~0 or negative: the energy gravity releases, which the sliding, elastic and kinetic
+    terms and the legs' braking, -input_j, share out) or None (neither is positive: every share NaN)."""
+    terms = (r.sliding_j, r.gravity_j, r.elastic_j, r.kinetic_j)
+    if r.input_j > SHARE_FLOOR * sum(abs(t) for t in terms):
+        return r.fractions, "input"
+    released = -r.gravity_j
+    if released > 0:
+        base = {"sliding": r.sliding_j, "elastic": r.elastic_j, "kinetic": r.kinetic_j, "braking": -r.input_j}
+        return {"gravity": -1.0, **{k: v / released for k, v in base.items()}}, "gravity"
+    return {k: math.nan for k in ("sliding", "gravity", "elastic", "kinetic", "braking")}, None
+
+
 def print_sim(r: SteadyState, robot: RobotParams, surface: Surface) -> None:
-    """``hexcot sim``: the steady state and the energy breakdown of its cycle."""
-    fr = r.fractions
+    """``hexcot sim``: the steady state and the energy breakdown of its cycle (:func:`energy_shares`)."""
     on_fall_line = r.course in (0.0, math.pi) or r.incline == 0.0
     where = (
         f"slope {r.slope:g} rad"
@@ -80,9 +99,28 @@ def print_sim(r: SteadyState, robot: RobotParams, surface: Surface) -> None:
     print(f"  cot              {fmt(r.cot, '.4f')}   (no regeneration: {fmt(r.cot_no_regen, '.4f')})")
     print(f"  coc              {fmt(r.coc, '.4f')}")
     print(f"  per steady cycle: input_j {r.input_j:.4e}, distance_m {r.distance_m:.4e}")
-    print(f"    sliding_j {r.sliding_j:.4e} ({fr['sliding']:.1%})  gravity_j {r.gravity_j:.4e} ({fr['gravity']:.1%})")
+    fr, basis = energy_shares(r)
+    if basis == "gravity":
+        print(f"    downhill, the legs brake: shares of the {-r.gravity_j:.4e} J gravity releases a cycle")
+    elif basis is None:
+        print("    no work goes in or is released: no shares")
+
+    def share(key: str, spec: str) -> str:
+        if key == "gravity" and basis == "gravity":
+            return "the source"
+        return fmt(fr[key], spec, "n/a")
+
+    print(
+        f"    sliding_j {r.sliding_j:.4e} ({share('sliding', '.1%')})  gravity_j {r.gravity_j:.4e} "
+        f"({share('gravity', '.1%')})"
+    )
     print(f"      sliding along the course {r.sliding_along_j:.4e}, across it {r.sliding_lateral_j:.4e}")
-    print(f"    elastic_j {r.elastic_j:.4e} ({fr['elastic']:.1%})  kinetic_j {r.kinetic_j:.4e} ({fr['kinetic']:.2%})")
+    print(
+        f"    elastic_j {r.elastic_j:.4e} ({share('elastic', '.1%')})  kinetic_j {r.kinetic_j:.4e} "
+        f"({share('kinetic', '.2%')})"
+    )
+    if basis == "gravity":
+        print(f"    braking_j {-r.input_j:.4e} ({share('braking', '.1%')}), taken up by the legs (-input_j)")
     print(f"  balance_error    {r.balance_error:.2e} (max over all steps {r.balance_error_max:.2e})")
 
 
@@ -139,8 +177,12 @@ def print_route(route: Route, terrain: Terrain, surface: str, robot: str = "pape
         f"  distance     {quantity(t['distance_m'], 'm')} along the ground ({quantity(straight, 'm')} straight), "
         f"{len(route.cells)} vertices"
     )
-    print(f"  time         {quantity(t['duration_s'], 's')} (mean speed {fmt(speed, '.3g', 'n/a')} m/s)")
-    print(f"  mean COT     {fmt(t['mean_cot'], '.4g', 'n/a')}")
+    if len(route.cells) == 1:  # the start is the goal: nothing walked, so no mean speed nor COT
+        print(f"  time         {quantity(t['duration_s'], 's')} (the start is the goal: a route of no moves)")
+        print("  mean COT     n/a (no distance walked)")
+    else:
+        print(f"  time         {quantity(t['duration_s'], 's')} (mean speed {fmt(speed, '.3g', 'n/a')} m/s)")
+        print(f"  mean COT     {fmt(t['mean_cot'], '.4g', 'n/a')}")
     print(f"  climb        {t['climb_m']:.4g} m up, {t['descent_m']:.4g} m down")
     print(
         f"  max slope    {t['max_slope_rad']:.4f} rad ({math.degrees(t['max_slope_rad']):.1f} deg); steepest "

@@ -37,6 +37,26 @@ def test_sim_json_has_the_documented_fields(capsys):
     assert total == pytest.approx(out["input_j"], rel=1e-4)
 
 
+def test_a_downhill_sim_shares_out_the_energy_gravity_releases(capsys):
+    from hexcot.costmodel import simulate
+
+    r = simulate(slope=-0.2)
+    assert r.input_j < 0 < -r.gravity_j  # the legs brake: the input work is no base for shares (they were nan%)
+    assert main(["sim", "--slope", "-0.2"]) == 0
+    text = capsys.readouterr().out
+    assert "nan" not in text
+    released = -r.gravity_j
+    assert f"shares of the {released:.4e} J gravity releases a cycle" in text
+    assert f"sliding_j {r.sliding_j:.4e} ({r.sliding_j / released:.1%})" in text
+    assert f"gravity_j {r.gravity_j:.4e} (the source)" in text
+    assert f"braking_j {-r.input_j:.4e} ({-r.input_j / released:.1%})" in text
+    shares = [r.sliding_j, r.elastic_j, r.kinetic_j, -r.input_j]
+    assert sum(shares) / released == pytest.approx(1.0, abs=1e-3)  # the energy balance, to its error
+    assert main(["sim", "--slope", "0.2"]) == 0  # uphill: shares of the input work, as ever
+    fr = simulate(slope=0.2).fractions
+    assert f"({fr['sliding']:.1%})" in capsys.readouterr().out
+
+
 def test_sim_rigid_and_infeasible(capsys):
     assert main(["sim", "--rigid", "--slope", "0.6", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)

@@ -424,5 +424,7 @@ def test_same_start_and_goal_is_a_one_vertex_route(capsys):
     out = run_json(capsys, ["plan", CONE, "--start", GOAL, "--goal", GOAL])
     assert out["vertices"] == 1 and out["energy_j"] == 0.0 and out["mean_cot"] is None  # NaN has no JSON form
     assert main(["plan", CONE, "--start", GOAL, "--goal", GOAL]) == 0
-    assert "mean COT     n/a" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "  time         0 s (the start is the goal: a route of no moves)\n" in text and "mean speed" not in text
+    assert "  mean COT     n/a (no distance walked)\n" in text
     assert math.isnan(planner.plan_route(planner.load_terrain(CONE), (3.0, 3.0), (3.0, 3.0)).mean_cot)
