@@ -59,6 +59,23 @@ def test_readme_has_only_checked_commands():
         assert c.startswith(("hexcot ", "curl ", "make ")), f"README command nobody checks: {c}"
 
 
+OUTPUT_FLAGS = {"--plot": "", "--raster": "", "--geojson": "", "--out": "", "--plots": "/any.png"}
+"""The flags by which a README command writes a file (--plots: a folder of them)."""
+
+
+def test_readme_outputs_are_ignored_by_git():
+    # a user who runs the README's examples in the clone gets no untracked files (the test runs them elsewhere)
+    outputs = []
+    for cmd, _ in commands():
+        argv = shlex.split(cmd)
+        outputs += [argv[i + 1] + OUTPUT_FLAGS[a] for i, a in enumerate(argv[:-1]) if a in OUTPUT_FLAGS]
+    assert {"route.png", "mission.png", "hour.tif", "legs.nc", "legs-plots/any.png"} <= set(outputs)
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("not a git clone")
+    proc = subprocess.run(["git", "check-ignore", *outputs], cwd=ROOT, capture_output=True, text=True)
+    assert sorted(proc.stdout.split()) == sorted(outputs), proc.stderr
+
+
 @pytest.fixture(scope="module")
 def workdir(tmp_path_factory):
     d = tmp_path_factory.mktemp("readme")
