@@ -783,7 +783,9 @@ class FarthestOut(BaseModel):
     y: float
     distance_m: float = Field(description="straight-line map distance from the start [m]")
     energy_j: float = Field(description="least energy to get there [J] (a time range: along the fastest path)")
-    duration_s: float | None = Field(None, description="time ranges: least time to get there [s]")
+    duration_s: float | None = Field(
+        None, description="time to get there [s]: along the least-energy path (a time range: the least time)"
+    )
 
 
 class BatteryOut(BaseModel):

@@ -247,8 +247,9 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
         * ``role: "start"``: a Point ``[x, y]`` with ``row``, ``col``, ``x_m``, ``y_m``, ``height_m``,
           ``height_reference``;
         * ``role: "farthest"`` (when a cell is reachable): a Point, the reachable cell farthest in a straight line
-          from the start, with ``distance_m`` and ``energy_j`` (the least energy to get there; a time range adds
-          ``duration_s``, the least time, and ``energy_j`` is along that fastest path), ``height_m``.
+          from the start, with ``distance_m``, ``energy_j`` and ``duration_s`` (the least energy to get there and
+          the time along that path; a time range: the least time, and ``energy_j`` along that fastest path),
+          ``height_m``.
 
         Positions are in lon/lat [deg] when the terrain has a CRS, else in map coordinates [m] with the
         top-level ``"crs_note"``. NaN and inf become null.

@@ -277,6 +277,12 @@ def range_on(
         dist = np.hypot(xs - sx, ys - sy)
         i = int(np.argmax(dist))
         r, c = int(rows[i]), int(cols[i])
+        if duration_to_reach is not None:
+            far_s = float(duration_to_reach[r, c])
+        else:  # the time along the least-energy path there, on its tree (the one cell's branch)
+            one = np.zeros(g.shape, dtype=bool)
+            one[r, c] = True
+            far_s = float(g.along_tree(out, one, "time")[r, c])
         far = {
             "row": r,
             "col": c,
@@ -284,7 +290,7 @@ def range_on(
             "y": float(ys[i]),
             "distance_m": float(dist[i]),
             "energy_j": float(energy_to_reach[r, c]),
-            "duration_s": float(duration_to_reach[r, c]) if duration_to_reach is not None else None,
+            "duration_s": far_s,
         }
     flat = g.flat_cost_per_metre(int(g.classes[s.row, s.col]), objective)  # on the start cell's surface
     flat_range = budget / flat if flat > 0 and math.isfinite(flat) else math.inf

@@ -170,6 +170,7 @@ def test_range_polygons_area_equals_area_m2_without_crs(cone, cone_range):
         [cone_range.farthest["x"], cone_range.farthest["y"]], abs=5.1e-5
     )
     assert far["properties"]["distance_m"] == cone_range.farthest["distance_m"]
+    assert far["properties"]["duration_s"] == cone_range.farthest["duration_s"] > 0  # an energy range's too
 
 
 def test_range_with_crs_is_lon_lat_and_its_map_polygons_carry_the_area(utm):

@@ -370,6 +370,10 @@ def test_reachable_mask_is_cost_within_budget_and_round_trip_is_smaller_on_slope
     assert np.all(rt.reachable <= one.reachable)
     far = one.farthest
     assert one.reachable[far["row"], far["col"]]
+    # its energy and time are those of the least-energy route there (the time was null for an energy range)
+    route = plan_route(t, start, Cell(far["row"], far["col"]))
+    assert far["energy_j"] == pytest.approx(route.totals()["energy_j"], rel=1e-12)
+    assert far["duration_s"] == pytest.approx(route.totals()["duration_s"], rel=1e-12) and far["duration_s"] > 0
     assert one.flat_range_m == pytest.approx(budget_j / FLAT_J_PER_M, rel=1e-6)
 
 
