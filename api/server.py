@@ -158,6 +158,25 @@ def _post_fork(server, worker) -> None:
     _die_with_parent()
 
 
+def listening_at(bind: list[str]) -> str:
+    """The addresses of gunicorn's 'Listening at' line: 'http://127.0.0.1:8000 (a socket per worker)'."""
+    return ", ".join(f"http://{b}" for b in bind) + " (a socket per worker)"
+
+
+def logger_class() -> type:
+    """gunicorn's logger, with the address in its start-up line 'Listening at: ... (PID)': with a socket per
+    worker (reuse_port) the supervisor holds none, so gunicorn's own line read 'Listening at:  (PID)'."""
+    from gunicorn.glogging import Logger
+
+    class _Log(Logger):
+        def info(self, msg, *args, **kwargs):
+            if isinstance(msg, str) and msg.startswith("Listening at:") and args and not args[0]:
+                args = (listening_at(list(self.cfg.bind)), *args[1:])
+            super().info(msg, *args, **kwargs)
+
+    return _Log
+
+
 def gunicorn_options(host: str, port: int, workers: int) -> dict:
     """The gunicorn settings of ``hexcot serve``: uvicorn workers, a SO_REUSEPORT socket per worker (the kernel
     spreads new connections, keep-alive ones included, across them), and the death hooks above."""
@@ -175,6 +194,7 @@ def gunicorn_options(host: str, port: int, workers: int) -> dict:
         "proc_name": "hexcot",
         "loglevel": "info",
         "errorlog": "-",
+        "logger_class": logger_class(),  # names the address in 'Listening at:'
         "accesslog": None,  # no access log: nothing of a request (its headers, a token) is logged
         "child_exit": deaths.child_exit,
         "pre_fork": deaths.pre_fork,
