@@ -2,8 +2,8 @@
 
 Every subcommand prints a readable summary or, with ``--json``, one JSON object. Errors are one line,
 ``hexcot CMD: error: ...``, naming the flag; no traceback reaches the user. Exit status: 0 ok, 2 bad input,
-3 no route / not reachable (the message gives the planner's reason), 1 other errors (I/O, the service failing
-to start).
+3 no route / not reachable (a goal, a mission's waypoint or end, an impassable start: the message gives the
+planner's reason), 1 other errors (I/O, the service failing to start), 130 interrupted.
 
 Bad input is a :class:`~hexcot.costmodel.errors.HexcotError` (the CLI's own :class:`CliError` is one); any other
 exception is a bug in hexcot, reported in one line as ``hexcot CMD: internal error, please report: TYPE: MESSAGE``

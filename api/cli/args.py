@@ -22,7 +22,10 @@ CONVENTIONS = (
     "--efficiency of it. "
     "Negative values need no '=': --start -1.5,2 and --start-lonlat -84.3,36.5 work."
 )
-EXIT_CODES = "Exit status: 0 ok, 2 bad input, 3 no route / not reachable, 1 other errors."
+EXIT_CODES = (
+    "Exit status: 0 ok, 2 bad input, 3 no route / not reachable (a goal, a waypoint, the start's own cell), 1 other "
+    "errors, 130 interrupted (Ctrl-C)."
+)
 RAW = argparse.RawDescriptionHelpFormatter  # keeps the paragraphs of para()
 
 

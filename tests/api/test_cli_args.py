@@ -171,9 +171,9 @@ def test_exit_statuses_match_the_help(capsys, pocket, argv, status, needle):
     assert main([argv[0], *pocket, *argv[1:]]) == status
     err = capsys.readouterr().err
     assert needle in err and err.count("\n") == 1
-    assert "Exit status: 0 ok, 2 bad input, 3 no route / not reachable, 1 other errors." in " ".join(
-        build_parser().format_help().split()
-    )
+    help_text = " ".join(build_parser().format_help().split())
+    assert "Exit status: 0 ok, 2 bad input, 3 no route / not reachable (a goal, a waypoint" in help_text
+    assert "1 other errors, 130 interrupted (Ctrl-C)." in help_text
 
 
 # ---- 6. --version ----------------------------------------------------------------------------------------------
