@@ -198,3 +198,12 @@ def test_a_robot_of_another_entry_in_the_data_folder_is_left_in_the_cache(tmp_pa
         (tmp_path / root / "robots" / "scout.json").write_text(json.dumps({"name": "scout", "params": params}))
     err = run(capsys, ["robot", "show", "scout"]).err
     assert "left robot(s) scout in" in err and (tmp_path / "cache" / "robots" / "scout.json").is_file()
+
+
+def test_a_tiny_mass_is_refused_before_any_table_build(cache, tmp_path, capsys):
+    # before ROBOT_LIMITS' lower bounds: "building the COT table ... 27,900 grid points", then a ZeroDivisionError
+    f = tmp_path / "tiny.json"
+    f.write_text(json.dumps({"mass": 1e-300}))
+    err = run(capsys, ["cot", "--slope", "0.1", "--robot-file", str(f)], code=2).err
+    assert err == "hexcot cot: error: 'mass' must be finite and >= 0.001 and <= 5 [kg]: 1e-300\n"
+    assert not (cache / "tables").exists()
