@@ -10,7 +10,7 @@ exception is a bug in hexcot, reported in one line as ``hexcot CMD: internal err
 with exit status 1 (set ``HEXCOT_DEBUG=1`` to get the traceback instead).
 
 The commands live one family to a module: :mod:`.model` (sim, reproduce, table build, cot), :mod:`.plan` (plan,
-range, terrain info), :mod:`.robots` (robot list/show/add/build, and the --robot flags), :mod:`.study` (design
+range, terrain info), :mod:`.robots` (robot list/show/add/remove/build, and the --robot flags), :mod:`.study` (design
 studies) and :mod:`.serve`;
 :mod:`.args` holds the shared argparse types and flag groups, and :mod:`.format` the printing.
 """
