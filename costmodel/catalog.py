@@ -156,9 +156,11 @@ def cli_data_dir() -> Path:
 def move_old_robots(cache_root: Path, data_root: Path) -> tuple[int, list[str]]:
     """Move the robots an older hexcot kept in the cache folder (``cache_root/robots/*.json``) to the data folder
     (``data_root/robots``), once: (robots moved, names left behind because the data folder holds another robot of
-    that name). A robot already there with the same entry is just removed from the cache."""
+    that name). A robot already there with the same entry is just removed from the cache. A service's data dir
+    (one with ``terrains/``: its robots are the service's, and the CLI was once pointed at it with
+    ``HEXCOT_CACHE_DIR`` to build their tables) is left alone."""
     old, new = Path(cache_root) / "robots", Path(data_root) / "robots"
-    if not old.is_dir() or old.resolve() == new.resolve():
+    if not old.is_dir() or old.resolve() == new.resolve() or (Path(cache_root) / "terrains").is_dir():
         return 0, []
     moved, kept = 0, []
     for path in sorted(old.glob("*.json")):

@@ -207,3 +207,14 @@ def test_a_tiny_mass_is_refused_before_any_table_build(cache, tmp_path, capsys):
     err = run(capsys, ["cot", "--slope", "0.1", "--robot-file", str(f)], code=2).err
     assert err == "hexcot cot: error: 'mass' must be finite and >= 0.001 and <= 5 [kg]: 1e-300\n"
     assert not (cache / "tables").exists()
+
+
+def test_a_services_data_dir_given_as_the_cache_keeps_its_robots(tmp_path, monkeypatch, capsys):
+    service = tmp_path / "service"
+    (service / "terrains").mkdir(parents=True)
+    (service / "robots").mkdir()
+    (service / "robots" / "scout.json").write_text(json.dumps({"name": "scout", "params": MINE.to_dict()}))
+    monkeypatch.setenv("HEXCOT_CACHE_DIR", str(service))  # as 'hexcot robot build' for a service was once run
+    monkeypatch.setenv("HEXCOT_DATA_DIR", str(tmp_path / "data"))
+    assert run(capsys, ["robot", "list"]).err == ""
+    assert (service / "robots" / "scout.json").is_file() and not (tmp_path / "data" / "robots").exists()
