@@ -36,7 +36,7 @@ from hexcot.costmodel.table import CotTable
 from . import _compiled
 from .battery import J_PER_WH, Battery
 from .costs import EdgeCost
-from .errors import NoRouteError, PlannerError, SearchLimitError
+from .errors import ImpassableError, NoRouteError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, SearchResult, prepare
 from .query import Query
 from .route import Route, build_route
@@ -434,8 +434,8 @@ def plan_mission(
     nodes: list[int] = []
     for i, p in enumerate(waypoints):
         try:
-            c, node = graph.node_of(p, f"waypoint {i}")
-        except NoRouteError as exc:
+            c, node = graph.node_of(graph.terrain.resolve(p), "waypoint")  # a passable cell: node_of cannot raise
+        except ImpassableError as exc:
             raise MissionError(
                 f"waypoint {i} {tuple(p)} is on an impassable cell: {exc}", i, "waypoint_impassable"
             ) from None
@@ -449,7 +449,10 @@ def plan_mission(
         nodes.append(node)
     e_cell = e_node = None
     if end is not None:
-        e_cell, e_node = graph.node_of(end, "end")
+        try:
+            e_cell, e_node = graph.node_of(graph.terrain.resolve(end), "end")
+        except ImpassableError as exc:  # the mission's goal
+            raise NoRouteError(f"the end is on an impassable cell: {exc}", "goal_impassable") from None
         if e_node in nodes:
             raise MissionError(f"the end {tuple(e_cell)} is on the same cell as waypoint {nodes.index(e_node)}")
     if priorities is None:

@@ -2,15 +2,15 @@
 
 Every subcommand prints a readable summary or, with ``--json``, one JSON object. Errors are one line,
 ``hexcot CMD: error: ...``, naming the flag; no traceback reaches the user. Exit status: 0 ok, 2 bad input,
-3 no route / not reachable (the message gives the planner's reason), 1 other errors (I/O, the service failing
-to start).
+3 no route / not reachable (a goal, a mission's waypoint or end, an impassable start: the message gives the
+planner's reason), 1 other errors (I/O, the service failing to start), 130 interrupted.
 
 Bad input is a :class:`~hexcot.costmodel.errors.HexcotError` (the CLI's own :class:`CliError` is one); any other
 exception is a bug in hexcot, reported in one line as ``hexcot CMD: internal error, please report: TYPE: MESSAGE``
 with exit status 1 (set ``HEXCOT_DEBUG=1`` to get the traceback instead).
 
 The commands live one family to a module: :mod:`.model` (sim, reproduce, table build, cot), :mod:`.plan` (plan,
-range, terrain info), :mod:`.robots` (robot list/show/add/build, and the --robot flags), :mod:`.study` (design
+range, terrain info), :mod:`.robots` (robot list/show/add/remove/build, and the --robot flags), :mod:`.study` (design
 studies) and :mod:`.serve`;
 :mod:`.args` holds the shared argparse types and flag groups, and :mod:`.format` the printing.
 """
@@ -38,6 +38,19 @@ __all__ = ["main", "build_parser", "CliError", "EXIT_OK", "EXIT_OTHER", "EXIT_US
 DEBUG_ENV = "HEXCOT_DEBUG"  # =1: let an internal error's traceback through
 
 
+class _Version(argparse.Action):
+    """``--version``: 'hexcot X.Y.Z', the installed package's version (read only when asked: it costs ~20 ms)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        import hexcot
+
+        print(f"hexcot {hexcot.__version__}")  # on stdout, as argparse's own version action
+        parser.exit(EXIT_OK)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``hexcot`` parser: one subcommand per action, each with ``func`` set to the function that runs it."""
     parser = Parser(
@@ -56,6 +69,7 @@ def build_parser() -> argparse.ArgumentParser:
             "Run 'hexcot COMMAND --help' for a command's flags.",
         ),
     )
+    parser.add_argument("--version", action=_Version, help="print hexcot's version and exit")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     add_model_commands(sub)
@@ -85,8 +99,9 @@ def main(argv: list[str] | None = None) -> int:
         return args.func(args)
     except HexcotError as exc:  # bad input, CliError included
         errors = sys.modules.get("hexcot.planner.errors")  # loaded whenever a planner error can exist
-        if errors is not None and isinstance(exc, errors.NoRouteError):
-            return fail(f"{exc} (reason: {exc.reason})", EXIT_NO_ROUTE)
+        reason = getattr(exc, "reason", None)  # NoRouteError's, or a MissionError's unreachable waypoint
+        if errors is not None and isinstance(exc, errors.PlannerError) and reason is not None:
+            return fail(f"{exc} (reason: {reason})", EXIT_NO_ROUTE)
         return fail(str(exc), EXIT_USAGE)
     except BrokenPipeError:  # the reader went away (hexcot ... | head): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
