@@ -40,16 +40,19 @@ _Result = TypeVar("_Result", "Route", "Range")  # what plan and range report
 # ---- the terrain: a file, or a sample terrain's name -------------------------------------------------------------
 
 
-def terrain_source(text: str) -> str | Path:
-    """The file a TERRAIN argument names: a path that exists wins; else the file of the sample terrain of that name
-    (:data:`hexcot.planner.SAMPLES`); else CliError saying there is no such file, with the valid sample names."""
-    if Path(text).exists():
-        return text
-    from hexcot.planner import SAMPLES, sample_path
+def terrain_source(text: str) -> Path:
+    """The file a TERRAIN argument names, by the planner's one rule (:func:`hexcot.planner.samples.terrain_source`:
+    a path that exists wins, then a sample terrain's name); CliError saying there is no such file otherwise."""
+    from hexcot.planner import SAMPLES, TerrainError
+    from hexcot.planner.samples import terrain_source as resolve
 
-    if text in SAMPLES:
-        return sample_path(text)
-    raise CliError(f"{text}: no such file, nor a sample terrain (valid names: {', '.join(sorted(SAMPLES))})")
+    try:
+        path = resolve(text)
+    except TerrainError as exc:
+        raise CliError(str(exc)) from None
+    if not path.exists():
+        raise CliError(f"{text}: no such file, nor a sample terrain (valid names: {', '.join(sorted(SAMPLES))})")
+    return path
 
 
 _TERRAIN_FLAGS = {
