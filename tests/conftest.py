@@ -26,7 +26,15 @@ worker (``--dist loadgroup``), so that two of them never load the machine at onc
 also taken against a deadline or a baseline of the same test, never a fixed count in a fixed time."""
 
 
+IN_ORDER_MODULES = {
+    "test_readme.py",  # the README's commands in order, in one folder: `robot add` before `robot remove`
+}
+"""Modules whose tests build on each other's state in their order: one xdist worker runs each, in order."""
+
+
 def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.path.name in SERIAL_MODULES:
             item.add_marker(pytest.mark.xdist_group("service"))
+        elif item.path.name in IN_ORDER_MODULES:
+            item.add_marker(pytest.mark.xdist_group(item.path.stem))
