@@ -1,7 +1,9 @@
 """Interpolation for the COT table: linear in (incline, course, mu, log k_s), impassable-aware. Private.
 
 See :mod:`hexcot.costmodel.table` for the rule: each corner column (course, mu, k_s) is read up to its own
-critical incline, its last interval ending at the bisected limit; corners past their limit drop out.
+critical incline, its last interval ending at the bisected limit; corners past their limit drop out. The
+``*_normalised`` kernels read each corner column at the query's fraction of its interpolated critical incline
+instead (docs/model.md, "Interpolation along the normalised incline").
 
 The kernels are written once, as plain Python over scalars, and run two ways: as they are (:func:`kernels`
 ``(False)``), which needs no numba and suits a handful of queries (``hexcot cot``: importing numba and loading
@@ -208,6 +210,129 @@ def interp4_planes(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit
                 out[s, p] = acc / wsum if (wsum > 0.0 and a <= crit_q and not infinite) else fill
 
 
+def _scaled(a, crit_q, c):
+    """The incline at which a corner column of critical incline ``c`` is read for a query at incline ``a`` whose
+    interpolated critical incline is ``crit_q``: the same fraction of its own limit, ``a c / crit_q`` (never above
+    ``c``), so every corner's blow-up at its limit lands on the query's; ``a`` itself where either limit is not
+    positive (the column is impassable, or the query is)."""
+    if not (c > 0.0 and crit_q > 0.0):
+        return a
+    b = a * (c / crit_q)
+    return c if b > c else b
+
+
+def interp4_normalised(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses, mus,
+                       logks, fill, out):  # fmt: skip
+    """Interpolate ``values`` (incline x course x mu x k_s) at each query, written to ``out``.
+
+    Multilinear in (course, mu, log k_s) over the corner columns, each corner read along its column at the
+    normalised incline (:func:`_scaled`: the query's fraction of the critical incline interpolated at its course,
+    mu, log k_s). ``fill`` where the incline lies outside the axis or above that interpolated critical incline,
+    where no corner column with a nonzero weight reaches its scaled incline, or where one that does holds an
+    infinite value there (never interpolated into a number); otherwise the weighted mean of the corner columns
+    that reach it. Courses must be folded onto the axis and mu, log k_s lie within theirs (the caller checks and
+    raises).
+    """
+    for q in prange(incs.shape[0]):
+        a = incs[q]
+        j, tj = _locate(course_axis, courses[q])
+        k, tk = _locate(mu_axis, mus[q])
+        m, tm = _locate(logk_axis, logks[q])
+        if j < 0 or k < 0 or m < 0 or not (a >= inc_axis[0]):
+            out[q] = fill
+            continue
+        out[q] = _corners(inc_axis, values, crit, crit_values, a, j, tj, k, tk, m, tm, fill)
+
+
+def _corners(inc_axis, values, crit, crit_values, a, j, tj, k, tk, m, tm, fill):
+    """One query of :func:`interp4` at incline ``a`` in the cell (j, k, m) with weights (tj, tk, tm)."""
+    crit_q = 0.0
+    for dj in range(2):
+        wj = tj if dj == 1 else 1.0 - tj
+        for dk in range(2):
+            wk = tk if dk == 1 else 1.0 - tk
+            for dm in range(2):
+                wm = tm if dm == 1 else 1.0 - tm
+                w = wj * wk * wm
+                if w != 0.0:
+                    crit_q += w * crit[j + dj, k + dk, m + dm]
+    if not (a <= crit_q):
+        return fill
+    acc = 0.0
+    wsum = 0.0
+    for dj in range(2):
+        wj = tj if dj == 1 else 1.0 - tj
+        for dk in range(2):
+            wk = tk if dk == 1 else 1.0 - tk
+            for dm in range(2):
+                wm = tm if dm == 1 else 1.0 - tm
+                w = wj * wk * wm
+                if w == 0.0:
+                    continue
+                c = crit[j + dj, k + dk, m + dm]
+                v = _column(inc_axis, values, crit, crit_values, j + dj, k + dk, m + dm, _scaled(a, crit_q, c))
+                if math.isinf(v):
+                    return fill
+                if not math.isnan(v):
+                    acc += w * v
+                    wsum += w
+    return acc / wsum if wsum > 0.0 else fill
+
+
+def interp4_planes_normalised(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses,
+                              key, mus, logks, bound, fill, out):  # fmt: skip
+    """:func:`interp4_normalised` at every (surface, plane) pair, written to ``out[s, p]``: surface s is (``mus[s]``,
+    ``logks[s]``), plane p (``incs[p]``, ``courses[p]``); ``fill``, not computed, where ``key[p] > bound[s]``
+    (planes known to be impassable for that surface).
+
+    Each plane's course and each surface's mu and k_s are located once, and every pair is then
+    :func:`interp4_normalised`'s own computation (:func:`_corners`), so the bits are the same
+    (tests/costmodel/test_table.py checks it). The corner columns cannot be shared between the surfaces of a
+    plane, as :func:`interp4_planes` shares them: each is read at the plane's fraction of the pair's own
+    interpolated critical incline.
+    """
+    S = mus.shape[0]
+    P = incs.shape[0]
+    ks = np.empty(S, dtype=np.int64)
+    tks = np.empty(S)
+    ms = np.empty(S, dtype=np.int64)
+    tms = np.empty(S)
+    for s in range(S):
+        k, tk = _locate(mu_axis, mus[s])
+        m, tm = _locate(logk_axis, logks[s])
+        ks[s] = k
+        tks[s] = tk
+        ms[s] = m
+        tms[s] = tm
+    top = -math.inf
+    for s in range(S):
+        top = max(top, bound[s])
+    B = 512  # planes per block, each block's planes located once, then every surface in turn
+    for b in prange((P + B - 1) // B):
+        lo = b * B
+        hi = min(lo + B, P)
+        js = np.empty(hi - lo, dtype=np.int64)
+        tjs = np.empty(hi - lo)
+        for p in range(lo, hi):
+            a = incs[p]
+            j, tj = _locate(course_axis, courses[p])
+            if not (key[p] <= top) or not (a >= inc_axis[0]):
+                j = -1
+            js[p - lo] = j
+            tjs[p - lo] = tj
+        for s in range(S):
+            k = ks[s]
+            m = ms[s]
+            tk = tks[s]
+            tm = tms[s]
+            for p in range(lo, hi):
+                j = js[p - lo]
+                if j < 0 or k < 0 or m < 0 or not (key[p] <= bound[s]):
+                    out[s, p] = fill
+                    continue
+                out[s, p] = _corners(inc_axis, values, crit, crit_values, incs[p], j, tjs[p - lo], k, tk, m, tm, fill)
+
+
 def interp3(x_axis, y_axis, z_axis, values, xs, ys, zs, out):
     """Trilinear interpolation of ``values`` (x x y x z) at each query; queries must lie within the axes."""
     for q in range(xs.shape[0]):
@@ -228,8 +353,18 @@ def interp3(x_axis, y_axis, z_axis, values, xs, ys, zs, out):
     return out
 
 
-KERNELS = ("_locate", "_column", "interp4", "interp4_planes", "interp3")
-PARALLEL = ("interp4", "interp4_planes")
+KERNELS = (
+    "_locate",
+    "_column",
+    "_scaled",
+    "_corners",
+    "interp4",
+    "interp4_planes",
+    "interp4_normalised",
+    "interp4_planes_normalised",
+    "interp3",
+)
+PARALLEL = ("interp4", "interp4_planes", "interp4_normalised", "interp4_planes_normalised")
 SMALL = 256
 """Query counts up to this run the plain-Python kernels (no numba import); more, the compiled ones."""
 

@@ -37,7 +37,7 @@ import time
 import zipfile
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -91,6 +91,8 @@ DEFAULT_MUS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0, 1.2)
 # 20 N/m is a very soft surface (deep grass, loose sand); 1e5 N/m stands for rock and concrete.
 DEFAULT_KS = (20.0, 50.0, 100.0, 200.0, 500.0, 1e3, 2e3, 5e3, 1e4, 1e5)
 CRITICAL_BISECTIONS = 7  # 0.02 rad / 2^7 = 1.6e-4 rad
+INTERPOLATIONS = ("linear", "normalised")
+"""How a query reads its corner columns along the incline (:attr:`CotTable.interpolation`)."""
 
 
 def default_table_path() -> Path:
@@ -214,39 +216,51 @@ def run_chunk(robot_dict: dict, rows: np.ndarray, options_dict: dict) -> dict:
 
 def _critical_inclines(robot, grid, arrays, options, executor) -> tuple[np.ndarray, dict]:
     """Per course and surface, the steepest incline at which the robot still walks that course, bisected on the
-    simulator, and the values simulated there.
+    simulator, and the values simulated there (:func:`bisect_critical` on the grid's columns)."""
+    cols = grid.shape[1:]
+    columns = np.array([(grid.courses[j], grid.mus[k], grid.kss[m]) for j, k, m in np.ndindex(*cols)])
+    n_i = len(grid.inclines)
+    flat = {key: arrays[key].reshape(n_i, -1) for key in ("feasible", *CRITICAL_KEYS)}
+    crit, values = bisect_critical(robot, np.asarray(grid.inclines), columns, flat, options, executor)
+    return crit.reshape(cols), {key: v.reshape(cols) for key, v in values.items()}
 
-    Brackets come from the grid: the first infeasible incline above level ground and the feasible one below it.
-    A column feasible up to the table's top incline gets that incline (the true limit lies beyond the table); one
-    infeasible already on level ground gets -1 (impassable at any incline).
+
+def bisect_critical(robot, inclines, columns, arrays, options, executor) -> tuple[np.ndarray, dict]:
+    """The critical incline of each column (course, mu, k_s) (rows of ``columns``), bisected on the simulator, and
+    the values simulated there.
+
+    ``arrays`` holds the simulated ``feasible`` and :data:`CRITICAL_KEYS` at every incline of ``inclines`` (shape
+    inclines x columns). Brackets come from them: the first infeasible incline above level ground and the feasible
+    one below it, bisected :data:`CRITICAL_BISECTIONS` times. A column feasible up to the top incline gets that
+    incline (the true limit lies beyond); one infeasible already on level ground gets -1 (impassable at any
+    incline). The table's build and :func:`hexcot.costmodel.check.check_table` share this rule.
     """
-    inclines = np.asarray(grid.inclines)
     feasible = arrays["feasible"]
     n_i = inclines.size
-    cols = grid.shape[1:]
-    lo = np.full(cols, np.nan)
-    hi = np.full(cols, np.nan)
-    crit = np.full(cols, np.nan)
-    values = {key: np.full(cols, np.nan) for key in CRITICAL_KEYS}
-    for jkl in np.ndindex(*cols):
-        col = feasible[(slice(None), *jkl)]
+    n_c = columns.shape[0]
+    lo = np.full(n_c, np.nan)
+    hi = np.full(n_c, np.nan)
+    crit = np.full(n_c, np.nan)
+    values = {key: np.full(n_c, np.nan) for key in CRITICAL_KEYS}
+    for c in range(n_c):
+        col = feasible[:, c]
         i = 0
         while i < n_i and col[i]:
             i += 1
         if i == n_i or i == 0:
-            crit[jkl] = inclines[-1] if i == n_i else -1.0
+            crit[c] = inclines[-1] if i == n_i else -1.0
             for key in CRITICAL_KEYS:
-                values[key][jkl] = arrays[key][(n_i - 1, *jkl)] if i == n_i else math.nan
+                values[key][c] = arrays[key][n_i - 1, c] if i == n_i else math.nan
         else:
-            lo[jkl], hi[jkl] = inclines[i - 1], inclines[i]
+            lo[c], hi[c] = inclines[i - 1], inclines[i]
             for key in CRITICAL_KEYS:
-                values[key][jkl] = arrays[key][(i - 1, *jkl)]
-    todo = [tuple(t) for t in np.argwhere(np.isnan(crit))]
+                values[key][c] = arrays[key][i - 1, c]
+    todo = [int(t) for t in np.flatnonzero(np.isnan(crit))]
     for _ in range(CRITICAL_BISECTIONS):
         if not todo:
             break
         mids = np.array([0.5 * (lo[t] + hi[t]) for t in todo])
-        rows = np.array([(mids[q], grid.courses[j], grid.mus[k], grid.kss[m]) for q, (j, k, m) in enumerate(todo)])
+        rows = np.array([(mids[q], *columns[t]) for q, t in enumerate(todo)])
         res = _run_rows(robot, rows, options, executor, progress=None)
         for q, t in enumerate(todo):
             if res["feasible"][q]:
@@ -397,6 +411,23 @@ class CotTable:
     metadata: dict
     path: Path | None = None
     _logk: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
+    interpolation: str = "linear"
+    """How queries read the corner columns along the incline (:data:`INTERPOLATIONS`, docs/model.md): "linear"
+    at the query's incline (the default), "normalised" at the query's fraction of its interpolated critical
+    incline. :meth:`with_interpolation` gives a copy with the other."""
+
+    def with_interpolation(self, interpolation: str) -> CotTable:
+        """This table, its queries interpolating the other way (:attr:`interpolation`); the data are shared."""
+        if interpolation not in INTERPOLATIONS:
+            raise ParameterError(f"'interpolation' must be one of {list(INTERPOLATIONS)}: {interpolation!r}")
+        return replace(self, interpolation=interpolation)
+
+    def _kernel(self, name: str, n: int | None):
+        """The interpolation kernel ``name`` (interp4 or interp4_planes) of :attr:`interpolation`, for ``n``
+        queries (None: compiled). The normalised kernels are not in the planner's ahead-of-time module: JIT."""
+        if self.interpolation == "normalised":
+            return getattr(_interp.kernels(n is None or n > _interp.SMALL), name + "_normalised")
+        return getattr(_interp.compiled() if n is None else _interp.for_size(n), name)
 
     @classmethod
     def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path):
@@ -531,7 +562,7 @@ class CotTable:
         lk = np.log(np.ascontiguousarray(k, dtype=float).ravel())
         out = np.empty(flat[0].size)
         ro = readonly
-        _interp.for_size(out.size).interp4(
+        self._kernel("interp4", out.size)(
             ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(self.arrays[key]),
             ro(self.critical), ro(self.critical_values[key]), ro(flat[0]), ro(flat[1]), ro(flat[2]), ro(lk), fill, out,
         )  # fmt: skip
@@ -569,7 +600,7 @@ class CotTable:
             )
         out = np.empty((mu.size, inc.size))
         ro = readonly
-        _interp.compiled().interp4_planes(
+        self._kernel("interp4_planes", None)(
             ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(self.arrays[name]),
             ro(self.critical), ro(self.critical_values[name]), ro(inc), ro(crs), ro(key),
             ro(np.ascontiguousarray(mu, dtype=float)), ro(np.log(np.ascontiguousarray(k_s, dtype=float))), ro(bound),

@@ -111,6 +111,51 @@ def cmd_table_build(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_table_check(args: argparse.Namespace) -> int:
+    """``hexcot table check``: the table against direct simulation at seeded random points of its grid."""
+    from hexcot.costmodel.check import check_table
+    from hexcot.costmodel.table import CotTable
+
+    from .robots import resolve_table
+
+    if args.points < 1:
+        raise CliError(f"--points must be >= 1: {args.points}")
+    table = (resolve_table(args) or CotTable.load(None)).with_interpolation(args.interpolation)
+    summary = check_table(table, args.points, args.seed).summary()
+    if args.json:
+        print_json(summary)
+        return EXIT_OK
+
+    def pct(d, scale=100.0, unit=" %"):
+        if d["p50"] is None:
+            return "-"
+        return " / ".join(f"{d[k] * scale:.2f}" for k in ("p50", "p95", "max")) + unit
+
+    print(f"{summary['points']} points (seed {summary['seed']}, {args.interpolation}) against direct simulation")
+    ce = summary["critical_incline_error_rad"]
+    print(f"  critical incline error p50 / p95 / max: {pct(ce, 1.0, ' rad')}")
+    band = summary["near_band_rad"]
+    for name, label in (("far", f"beyond {band} rad of the critical incline"), ("near", f"within {band} rad")):
+        g = summary[name]
+        print(f"  {label}: {g['points']} points, {g['both_feasible']} feasible on both sides")
+        if g["points"] == 0:
+            continue
+        print(f"    COT error   p50 / p95 / max: {pct(g['cot_error'])}")
+        print(f"    speed error p50 / p95 / max: {pct(g['speed_error'])}")
+        print(
+            f"    feasible read as impassable: {g['feasible_read_as_impassable']}, "
+            f"impassable read as feasible: {g['impassable_read_as_feasible']}"
+        )
+        w = g["worst_cot"]
+        if w:
+            print(
+                f"    worst COT: {w['error'] * 100:+.1f} % at incline {w['incline_rad']:.3f}, course "
+                f"{w['course_rad']:.3f}, mu {w['mu']:.3f}, k_s {w['k_s_n_per_m']:.0f} N/m (table {w['cot_table']:.4f}, "
+                f"simulator {w['cot_sim']:.4f}; {w['below_critical_rad']:.3f} rad below the critical incline)"
+            )
+    return EXIT_OK
+
+
 def cmd_cot(args: argparse.Namespace) -> int:
     """``hexcot cot``: look up one point of the COT table, or its curves against slope (``--curve``)."""
     from hexcot.costmodel.table import CotTable
@@ -214,7 +259,7 @@ def add_model_commands(sub: argparse._SubParsersAction[Parser]) -> None:
 
     p = sub.add_parser(
         "table",
-        help="the COT lookup table (build)",
+        help="the COT lookup table (build, check)",
         description="Build the COT/COC/speed lookup table over (slope, mu, k_s) from the simulator.",
     )
     tsub = p.add_subparsers(dest="table_command", metavar="ACTION")
@@ -245,6 +290,28 @@ def add_model_commands(sub: argparse._SubParsersAction[Parser]) -> None:
     b.add_argument("--workers", type=int, help="threads (default: all cores)")
     b.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     b.set_defaults(func=cmd_table_build)
+
+    c = tsub.add_parser(
+        "check",
+        help="measure the table against direct simulation at random points",
+        description="Simulate seeded random points drawn uniformly over incline, course, mu and log k_s within "
+        "the table's grid and print the p50/p95/max errors of its COT and speed (relative to the larger of the "
+        "simulated value and a floor: COT 0.03, speed 5 %% of the nominal speed), its critical-incline error, "
+        "and the points it reads as feasible where the simulator does not or the reverse; points within 0.005 "
+        "rad of their critical incline are reported apart.",
+    )
+    c.add_argument("--points", type=int, default=40, help="random points to simulate (40)")
+    c.add_argument("--seed", type=int, default=0, help="seed of the points (0)")
+    c.add_argument(
+        "--interpolation",
+        choices=("linear", "normalised"),
+        default="linear",
+        help="read the corner columns at the query's incline (linear, the default) or at its fraction of the "
+        "critical incline (normalised); docs/model.md",
+    )
+    add_robot_args(c)
+    c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.set_defaults(func=cmd_table_check)
 
     p = sub.add_parser(
         "cot",

@@ -90,3 +90,19 @@ def test_progress_bar_on_a_terminal_counts_up_to_the_total():
     quiet = Tty()
     ProgressBar(quiet=True, stream=quiet)(80, 80)
     assert quiet.getvalue() == ""
+
+
+def test_cli_table_check_prints_the_error_percentiles(tmp_path, capsys):
+    out = tmp_path / "small.npz"
+    argv = ["table", "build", "--out", str(out), "--inclines", "0,0.1,0.2,0.3,0.4,0.5", "--courses", "0,1.5708,3.1416"]
+    assert main([*argv, "--mu", "0.4,0.6", "--ks", "50,500", "--quiet"]) == 0
+    assert main(["table", "check", "--table", str(out), "--points", "4", "--seed", "1", "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert got["points"] == 4 and got["seed"] == 1 and got["far"]["points"] + got["near"]["points"] == 4
+    assert set(got["far"]["cot_error"]) == {"p50", "p95", "max"}
+    argv = ["table", "check", "--table", str(out), "--points", "4", "--interpolation", "normalised"]
+    assert main(argv) == 0
+    text = capsys.readouterr().out
+    assert text.startswith("4 points (seed 0, normalised) against direct simulation") and "COT error" in text
+    assert main(["table", "check", "--table", str(out), "--points", "0"]) == 2
+    assert "--points must be >= 1" in capsys.readouterr().err

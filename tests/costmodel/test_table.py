@@ -378,3 +378,34 @@ def test_planes_skips_the_pairs_beyond_their_bound(table):
         table.planes("coc", incline, course, [0.5], [100.0])
     with pytest.raises(ParameterError, match="'key' must have one value per plane"):
         table.planes("cot", incline, course, [0.5], [100.0], key=key[:2], bound=[1.0])
+
+
+def test_normalised_interpolation_keeps_grid_points_and_planes_bits(table):
+    norm = table.with_interpolation("normalised")
+    assert norm.interpolation == "normalised" and table.interpolation == "linear"
+    with pytest.raises(ParameterError, match="'interpolation' must be one of"):
+        table.with_interpolation("cubic")
+    # At grid points every corner but one has weight 0 and that one is read at its own incline: the stored value.
+    i, j, k, m = 12, 3, 4, 2
+    inc, c, mu, ks = table.inclines[i], table.courses[j], table.mus[k], table.kss[m]
+    assert norm.cot(inc, c, mu, ks) == table.arrays["cot_no_regen"][i, j, k, m]
+    assert norm.critical_incline(c, mu, ks) == table.critical[j, k, m]
+    rng = np.random.default_rng(7)
+    inc = rng.uniform(0.0, 0.6, 400)
+    crs = rng.uniform(-math.pi, math.pi, 400)
+    mus = rng.uniform(0.1, 1.2, 5)
+    kss = np.exp(rng.uniform(math.log(20.0), math.log(1e5), 5))
+    for quantity in ("cot", "cot_regen", "speed"):
+        got = norm.planes(quantity, inc, crs, mus, kss)
+        for s in range(mus.size):
+            args = (inc, crs, mus[s], kss[s])
+            want = norm.speed(*args) if quantity == "speed" else norm.cot(*args, regen=quantity == "cot_regen")
+            np.testing.assert_array_equal(got[s], want)  # bit for bit, as the linear kernels
+    # plain Python (a few queries) and compiled (many) give the same bits
+    few = np.array([norm.cot(a, c, mus[0], kss[0]) for a, c in zip(inc[:50], crs[:50], strict=True)])
+    np.testing.assert_array_equal(few, norm.cot(np.tile(inc[:50], 6), np.tile(crs[:50], 6), mus[0], kss[0])[:50])
+    # impassable exactly above the interpolated critical incline, as the linear reading
+    crit = norm.critical_incline(1.0, 0.45, 300.0)
+    assert (
+        math.isfinite(norm.cot(crit - 1e-9, 1.0, 0.45, 300.0)) and norm.cot(crit + 1e-9, 1.0, 0.45, 300.0) == math.inf
+    )

@@ -1,0 +1,92 @@
+"""hexcot.costmodel.check: the table against direct simulation at seeded random points of its grid, on a small
+grid of its own (the shipped table's figures are in docs/model.md, measured by ``hexcot table check``)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from hexcot.costmodel.check import COT_FLOOR, check_table, sample_points, simulate_points
+from hexcot.costmodel.table import CotTable, TableGrid, build_table
+
+
+@pytest.fixture(scope="module")
+def small():
+    grid = TableGrid(
+        inclines=tuple(np.round(np.arange(0.0, 0.5001, 0.05), 12)),
+        courses=tuple(np.linspace(0.0, math.pi, 5)),
+        mus=(0.4, 0.6),
+        kss=(50.0, 500.0),
+    )
+    return build_table(grid=grid)
+
+
+@pytest.fixture(scope="module")
+def checked(small):
+    return check_table(small, 16, seed=3)
+
+
+def test_points_are_seeded_and_within_the_grid(small):
+    p = sample_points(small, 200, 1)
+    np.testing.assert_array_equal(p, sample_points(small, 200, 1))
+    assert not np.array_equal(p, sample_points(small, 200, 2))
+    for q, axis in enumerate((small.inclines, small.courses, small.mus, small.kss)):
+        assert np.all((p[:, q] >= axis[0]) & (p[:, q] <= axis[-1]))
+    # uniform in log k_s: about half the points below the geometric mean of the ends
+    assert 0.4 < np.mean(p[:, 3] < math.sqrt(50.0 * 500.0)) < 0.6
+
+
+def test_on_grid_columns_the_bisected_critical_incline_is_the_tables(small):
+    # Points on the table's own columns: the check's bisection follows the build's rule, so it lands on the same
+    # critical incline, and at grid points the table is the simulator exactly.
+    cols = [(1, 0, 0), (0, 1, 1), (2, 0, 1)]
+    pts = np.array([(0.2, small.courses[j], small.mus[k], small.kss[m]) for j, k, m in cols])
+    sim, crit = simulate_points(small, pts)
+    np.testing.assert_array_equal(crit, [small.critical[c] for c in cols])
+    i = int(np.flatnonzero(small.inclines == 0.2)[0])
+    np.testing.assert_array_equal(sim["cot_no_regen"], [small.arrays["cot_no_regen"][(i, *c)] for c in cols])
+
+
+def test_small_grid_agrees_with_the_simulator_within_its_own_thresholds(checked):
+    s = checked.summary()
+    assert s["points"] == 16 and s["far"]["points"] + s["near"]["points"] == 16
+    far = s["far"]
+    assert far["both_feasible"] >= 10
+    # Thresholds of this coarse grid (0.05 rad inclines, pi/4 courses, 2 mu, 2 k_s), with margin over the measured
+    # values (COT p50 9 %, its max 266 % on a near-zero downhill COT; critical incline max 0.018 rad).
+    assert far["cot_error"]["p50"] < 0.15 and far["cot_error"]["max"] < 3.5
+    assert s["critical_incline_error_rad"]["max"] < 0.025
+    assert far["feasible_read_as_impassable"] + far["impassable_read_as_feasible"] == 0
+
+
+def test_normalised_incline_cuts_the_speed_error_near_the_limits(small, checked):
+    # The same points read along the normalised incline: the speed's worst error falls from 80 % to 9 % (every
+    # corner column meets its limit at the query's own critical incline); feasibility is decided alike.
+    norm = check_table(small.with_interpolation("normalised"), 16, seed=3)
+    np.testing.assert_array_equal(norm.feasible_table, checked.feasible_table)
+    assert checked.summary()["far"]["speed_error"]["max"] > 0.5
+    assert norm.summary()["far"]["speed_error"]["max"] < 0.15
+
+
+def test_errors_follow_the_definitions(checked):
+    both = checked.both
+    e = checked.cot_error
+    assert np.all(np.isnan(e[~both])) and np.all(np.isfinite(e[both]))
+    q = np.flatnonzero(both)[0]
+    want = abs(checked.cot_table[q] - checked.cot_sim[q]) / max(checked.cot_sim[q], COT_FLOOR)
+    assert e[q] == pytest.approx(want, rel=1e-15)
+    assert checked.summary()["far"]["cot_error"]["max"] == pytest.approx(np.nanmax(e[~checked.near]), rel=1e-15)
+
+
+def test_a_table_off_by_ten_percent_is_measured_so(small, checked):
+    arrays = dict(small.arrays)
+    arrays["cot_no_regen"] = small.arrays["cot_no_regen"] * 1.1
+    values = dict(small.critical_values)
+    values["cot_no_regen"] = small.critical_values["cot_no_regen"] * 1.1
+    axes = (small.inclines, small.courses, small.mus, small.kss)
+    bad = CotTable._from_parts(axes, arrays, small.critical, values, small.metadata, None)
+    worse = check_table(bad, 16, seed=3)
+    np.testing.assert_array_equal(worse.cot_sim, checked.cot_sim)  # the same points, the same simulations
+    both = worse.both
+    np.testing.assert_allclose(worse.cot_table[both], 1.1 * checked.cot_table[both], rtol=1e-12)
+    assert np.nanmedian(worse.cot_signed_error - checked.cot_signed_error) > 0.05
