@@ -2,8 +2,9 @@
 
 See :mod:`hexcot.costmodel.table` for the rule: each corner column (course, mu, k_s) is read up to its own
 critical incline, its last interval ending at the bisected limit; corners past their limit drop out. The
-``*_normalised`` kernels read each corner column at the query's fraction of its interpolated critical incline
-instead (docs/model.md, "Interpolation along the normalised incline").
+``*_normalised`` kernels (an opt-in reading, :attr:`hexcot.costmodel.table.CotTable.interpolation`) read each
+corner column at the query's fraction of its interpolated critical incline instead (docs/model.md,
+"Interpolation along the normalised incline").
 
 The kernels are written once, as plain Python over scalars, and run two ways: as they are (:func:`kernels`
 ``(False)``), which needs no numba and suits a handful of queries (``hexcot cot``: importing numba and loading
@@ -67,7 +68,8 @@ def _column(inc_axis, values, crit, crit_values, j, k, m, a):
 
 def interp4(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses, mus, logks, fill,
             out):  # fmt: skip
-    """Interpolate ``values`` (incline x course x mu x k_s) at each query, written to ``out``.
+    """Interpolate ``values`` (incline x course x mu x k_s) at each query, written to ``out``, every corner column
+    read at the query's own incline (the default, "linear" reading; :func:`interp4_normalised` the other).
 
     ``fill`` where the incline lies outside the axis or above the critical incline interpolated at the query's
     (course, mu, log k_s), where no corner column with a nonzero weight reaches the query's incline, or where
@@ -245,7 +247,7 @@ def interp4_normalised(inc_axis, course_axis, mu_axis, logk_axis, values, crit, 
 
 
 def _corners(inc_axis, values, crit, crit_values, a, j, tj, k, tk, m, tm, fill):
-    """One query of :func:`interp4` at incline ``a`` in the cell (j, k, m) with weights (tj, tk, tm)."""
+    """One query of :func:`interp4_normalised` at incline ``a`` in the cell (j, k, m) with weights (tj, tk, tm)."""
     crit_q = 0.0
     for dj in range(2):
         wj = tj if dj == 1 else 1.0 - tj
@@ -281,9 +283,9 @@ def _corners(inc_axis, values, crit, crit_values, a, j, tj, k, tk, m, tm, fill):
 
 def interp4_planes_normalised(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses,
                               key, mus, logks, bound, fill, out):  # fmt: skip
-    """:func:`interp4_normalised` at every (surface, plane) pair, written to ``out[s, p]``: surface s is (``mus[s]``,
-    ``logks[s]``), plane p (``incs[p]``, ``courses[p]``); ``fill``, not computed, where ``key[p] > bound[s]``
-    (planes known to be impassable for that surface).
+    """:func:`interp4_normalised` at every (surface, plane) pair, written to ``out[s, p]``: surface s is
+    (``mus[s]``, ``logks[s]``), plane p (``incs[p]``, ``courses[p]``); ``fill``, not computed, where
+    ``key[p] > bound[s]`` (planes known to be impassable for that surface).
 
     Each plane's course and each surface's mu and k_s are located once, and every pair is then
     :func:`interp4_normalised`'s own computation (:func:`_corners`), so the bits are the same

@@ -412,9 +412,17 @@ class CotTable:
     path: Path | None = None
     _logk: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
     interpolation: str = "linear"
-    """How queries read the corner columns along the incline (:data:`INTERPOLATIONS`, docs/model.md): "linear"
-    at the query's incline (the default), "normalised" at the query's fraction of its interpolated critical
-    incline. :meth:`with_interpolation` gives a copy with the other."""
+    """How queries interpolate (:data:`INTERPOLATIONS`; docs/model.md, "Interpolation along the normalised
+    incline"): "linear" (the default) interpolates the stored quantities at the query's incline; "normalised"
+    reads every corner column at the query's fraction of its interpolated critical incline and the COT as the
+    stored COT less its exact gravity term, clipped at zero by a smooth rectifier where regeneration is discarded
+    (more accurate, measured by ``hexcot table check``, but several times slower to sample for many surfaces, and
+    not in the planner's ahead-of-time module). :meth:`with_interpolation` gives a copy with the other."""
+    _derived: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def __post_init__(self):
+        if self.inclines.size and not self._derived:
+            self._derived.update(_derived_arrays(self))
 
     def with_interpolation(self, interpolation: str) -> CotTable:
         """This table, its queries interpolating the other way (:attr:`interpolation`); the data are shared."""
@@ -428,6 +436,26 @@ class CotTable:
         if self.interpolation == "normalised":
             return getattr(_interp.kernels(n is None or n > _interp.SMALL), name + "_normalised")
         return getattr(_interp.compiled() if n is None else _interp.for_size(n), name)
+
+    def _values(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """(grid values, values at the critical inclines) of a stored quantity or a derived one (``cot_rest``,
+        ``cot_width``: :func:`_derived_arrays`)."""
+        if name in self._derived:
+            return self._derived[name]
+        return self.arrays[name], self.critical_values[name]
+
+    def _combine(self, key: str, fill: float, run, inc: np.ndarray, crs: np.ndarray) -> np.ndarray:
+        """Quantity ``key`` (``fill`` where impassable) from the interpolations ``run(name, fill)`` at the planes
+        (``inc``, ``crs``): as stored, or the COT from its interpolated rest and rectifier width
+        (:func:`_derived_arrays`; impassable exactly where the stored COT's interpolation is, both inf there)."""
+        if self.interpolation == "linear" or key not in ("cot_regen", "cot_no_regen"):
+            return run(key, fill)
+        with np.errstate(invalid="ignore"):
+            rise = rise_per_metre(inc, crs)
+        rest = run("cot_rest", math.inf) + np.where(np.isfinite(rise), rise, 0.0)  # NaN planes are impassable: inf
+        if key == "cot_regen":
+            return rest
+        return soft_positive(rest, run("cot_width", math.inf))
 
     @classmethod
     def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path):
@@ -560,12 +588,19 @@ class CotTable:
         shape = a.shape
         flat = [np.ascontiguousarray(v, dtype=float).ravel() for v in (a, c, m)]
         lk = np.log(np.ascontiguousarray(k, dtype=float).ravel())
-        out = np.empty(flat[0].size)
+        kernel = self._kernel("interp4", flat[0].size)
         ro = readonly
-        self._kernel("interp4", out.size)(
-            ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(self.arrays[key]),
-            ro(self.critical), ro(self.critical_values[key]), ro(flat[0]), ro(flat[1]), ro(flat[2]), ro(lk), fill, out,
-        )  # fmt: skip
+
+        def run(name, fill):
+            values, crit_values = self._values(name)
+            out = np.empty(flat[0].size)
+            kernel(
+                ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(values),
+                ro(self.critical), ro(crit_values), ro(flat[0]), ro(flat[1]), ro(flat[2]), ro(lk), fill, out,
+            )  # fmt: skip
+            return out
+
+        out = self._combine(key, fill, run, flat[0], flat[1])
         return out.reshape(shape) if shape else float(out[0])
 
     PLANE_QUANTITIES = {
@@ -598,15 +633,21 @@ class CotTable:
             raise ParameterError(
                 f"'key' must have one value per plane and 'bound' one per surface: {key.shape}, {bound.shape}"
             )
-        out = np.empty((mu.size, inc.size))
+        kernel = self._kernel("interp4_planes", None)
+        mus = np.ascontiguousarray(mu, dtype=float)
+        logks = np.log(np.ascontiguousarray(k_s, dtype=float))
         ro = readonly
-        self._kernel("interp4_planes", None)(
-            ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(self.arrays[name]),
-            ro(self.critical), ro(self.critical_values[name]), ro(inc), ro(crs), ro(key),
-            ro(np.ascontiguousarray(mu, dtype=float)), ro(np.log(np.ascontiguousarray(k_s, dtype=float))), ro(bound),
-            fill, out,
-        )  # fmt: skip
-        return out
+
+        def run(name, fill):
+            values, crit_values = self._values(name)
+            out = np.empty((mu.size, inc.size))
+            kernel(
+                ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(values), ro(self.critical),
+                ro(crit_values), ro(inc), ro(crs), ro(key), ro(mus), ro(logks), ro(bound), fill, out,
+            )  # fmt: skip
+            return out
+
+        return self._combine(name, fill, run, inc, crs)
 
     def cot(self, *args, regen: bool = False):
         """Steady-state cost of transport [-]; inf where impassable.
@@ -632,8 +673,7 @@ class CotTable:
         incline, course, _, _ = self._plane_args(args)
         cot = np.asarray(self.cot(*args, regen=True), dtype=float)
         inc = np.asarray(incline, dtype=float)
-        c = fold_course(course)
-        rise = np.sin(inc) * np.cos(np.arctan2(np.sin(c) * np.cos(inc), np.cos(c)))
+        rise = rise_per_metre(inc, fold_course(course))
         with np.errstate(divide="ignore", invalid="ignore"):
             out = np.where((rise > 1e-12) & np.isfinite(cot), cot / np.where(rise > 1e-12, rise, 1.0), math.inf)
         return out if out.ndim else float(out)
@@ -745,6 +785,60 @@ class CotTable:
             "build_seconds": md.get("build_seconds"),
             "checksum": md.get("checksum"),
         }
+
+
+def rise_per_metre(incline, course):
+    """sin(incline) cos(c'), c' the course in the plane: the height gained per metre walked on ``course`` [-], and
+    so the gravity term of the COT with regeneration (eq. 18 over m g d, exact in the steady state, which does not
+    drift off its course)."""
+    inc = np.asarray(incline, dtype=float)
+    c = np.asarray(course, dtype=float)
+    return np.sin(inc) * np.cos(np.arctan2(np.sin(c) * np.cos(inc), np.cos(c)))
+
+
+def soft_positive(r, w):
+    """(r + sqrt(r^2 + w^2)) / 2: r where r >> w, w^2 / (4 |r|) where -r >> w, 0 for r <= 0 with w = 0; written in
+    the form without cancellation on each side (only IEEE arithmetic and sqrt, so the bits do not depend on the
+    array's shape). The COT without regeneration from the COT with it (``r``) and the width ``w`` of
+    :func:`_derived_arrays`; inf where r is."""
+    r = np.asarray(r, dtype=float)
+    w = np.asarray(w, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        s = np.sqrt(r * r + w * w)
+        return np.where(r >= 0.0, 0.5 * (r + s), 0.5 * (w * w) / (s - r))
+
+
+def _derived_arrays(table: CotTable) -> dict:
+    """The quantities the normalised interpolation reads besides the stored ones, on the grid and at the critical
+    inclines: ``cot_rest``, the COT with regeneration less its gravity term :func:`rise_per_metre` (smooth in the
+    course, where the gravity term bends and changes sign across the slope), and ``cot_width``, the w with which
+    :func:`soft_positive` of the COT with regeneration gives the stored COT without it, w = 2 sqrt(NR (NR - R))
+    (0 where no motor work is negative). Both reproduce the stored values at the grid points (to rounding).
+    Entries the queries never read (past a column's critical incline) are inf."""
+    R = table.arrays["cot_regen"]
+    NR = table.arrays["cot_no_regen"]
+    Rc = table.critical_values["cot_regen"]
+    NRc = table.critical_values["cot_no_regen"]
+    g = rise_per_metre(table.inclines[:, None], table.courses[None, :])[:, :, None, None]
+    gc = rise_per_metre(np.maximum(table.critical, 0.0), table.courses[:, None, None])
+    ok = np.isfinite(R) & np.isfinite(NR)
+    okc = np.isfinite(Rc) & np.isfinite(NRc)
+    out = {}
+    with np.errstate(invalid="ignore"):
+        for name, grid, crit in (
+            ("cot_rest", R - g, Rc - gc),
+            (
+                "cot_width",
+                2.0 * np.sqrt(np.maximum(NR * (NR - R), 0.0)),
+                2.0 * np.sqrt(np.maximum(NRc * (NRc - Rc), 0.0)),
+            ),
+        ):
+            grid = np.where(ok, grid, math.inf)
+            crit = np.where(okc, crit, math.inf)
+            grid.setflags(write=False)
+            crit.setflags(write=False)
+            out[name] = (grid, crit)
+    return out
 
 
 def _parabola_argmin(x: np.ndarray, y: np.ndarray) -> float:

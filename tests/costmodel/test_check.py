@@ -23,7 +23,12 @@ def small():
 
 @pytest.fixture(scope="module")
 def checked(small):
-    return check_table(small, 16, seed=3)
+    return check_table(small.with_interpolation("normalised"), 16, seed=3)
+
+
+@pytest.fixture(scope="module")
+def checked_linear(small):
+    return check_table(small, 16, seed=3)  # the default reading
 
 
 def test_points_are_seeded_and_within_the_grid(small):
@@ -53,19 +58,22 @@ def test_small_grid_agrees_with_the_simulator_within_its_own_thresholds(checked)
     far = s["far"]
     assert far["both_feasible"] >= 10
     # Thresholds of this coarse grid (0.05 rad inclines, pi/4 courses, 2 mu, 2 k_s), with margin over the measured
-    # values (COT p50 9 %, its max 266 % on a near-zero downhill COT; critical incline max 0.018 rad).
-    assert far["cot_error"]["p50"] < 0.15 and far["cot_error"]["max"] < 3.5
+    # values (COT p50 6.7 %, max 87 % on a near-zero downhill COT; speed max 8.6 %; critical incline 0.018 rad).
+    assert far["cot_error"]["p50"] < 0.10 and far["cot_error"]["max"] < 1.2
+    assert far["speed_error"]["max"] < 0.15
     assert s["critical_incline_error_rad"]["max"] < 0.025
     assert far["feasible_read_as_impassable"] + far["impassable_read_as_feasible"] == 0
 
 
-def test_normalised_incline_cuts_the_speed_error_near_the_limits(small, checked):
-    # The same points read along the normalised incline: the speed's worst error falls from 80 % to 9 % (every
-    # corner column meets its limit at the query's own critical incline); feasibility is decided alike.
-    norm = check_table(small.with_interpolation("normalised"), 16, seed=3)
-    np.testing.assert_array_equal(norm.feasible_table, checked.feasible_table)
-    assert checked.summary()["far"]["speed_error"]["max"] > 0.5
-    assert norm.summary()["far"]["speed_error"]["max"] < 0.15
+def test_the_normalised_reading_beats_the_linear_one_on_the_same_points(checked, checked_linear):
+    # The same points and simulations; every corner column meeting its limit at the query's own critical incline
+    # cuts the worst speed error from 80 % to 9 %, and the COT's (with the gravity term and the rectifier) from
+    # 266 % to 87 %; feasibility is decided alike.
+    np.testing.assert_array_equal(checked.cot_sim, checked_linear.cot_sim)
+    np.testing.assert_array_equal(checked.feasible_table, checked_linear.feasible_table)
+    lin, norm = checked_linear.summary()["far"], checked.summary()["far"]
+    assert lin["speed_error"]["max"] > 0.5 and norm["speed_error"]["max"] < 0.15
+    assert lin["cot_error"]["max"] > 2.0 and norm["cot_error"]["max"] < 1.2
 
 
 def test_errors_follow_the_definitions(checked):
@@ -78,7 +86,7 @@ def test_errors_follow_the_definitions(checked):
     assert checked.summary()["far"]["cot_error"]["max"] == pytest.approx(np.nanmax(e[~checked.near]), rel=1e-15)
 
 
-def test_a_table_off_by_ten_percent_is_measured_so(small, checked):
+def test_a_table_off_by_ten_percent_is_measured_so(small, checked_linear):
     arrays = dict(small.arrays)
     arrays["cot_no_regen"] = small.arrays["cot_no_regen"] * 1.1
     values = dict(small.critical_values)
@@ -86,7 +94,7 @@ def test_a_table_off_by_ten_percent_is_measured_so(small, checked):
     axes = (small.inclines, small.courses, small.mus, small.kss)
     bad = CotTable._from_parts(axes, arrays, small.critical, values, small.metadata, None)
     worse = check_table(bad, 16, seed=3)
-    np.testing.assert_array_equal(worse.cot_sim, checked.cot_sim)  # the same points, the same simulations
+    np.testing.assert_array_equal(worse.cot_sim, checked_linear.cot_sim)  # the same points, the same simulations
     both = worse.both
-    np.testing.assert_allclose(worse.cot_table[both], 1.1 * checked.cot_table[both], rtol=1e-12)
-    assert np.nanmedian(worse.cot_signed_error - checked.cot_signed_error) > 0.05
+    np.testing.assert_allclose(worse.cot_table[both], 1.1 * checked_linear.cot_table[both], rtol=1e-12)
+    assert np.nanmedian(worse.cot_signed_error - checked_linear.cot_signed_error) > 0.05

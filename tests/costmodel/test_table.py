@@ -21,6 +21,8 @@ from hexcot.costmodel.table import (
     TableGrid,
     build_table,
     default_table_path,
+    rise_per_metre,
+    soft_positive,
 )
 
 STEP = 0.02 / 2**CRITICAL_BISECTIONS  # the bisection's resolution on the default grid [rad]
@@ -98,19 +100,51 @@ def test_interpolation_is_exact_at_grid_points(table):
 
 
 def test_interpolation_is_linear_in_incline_course_and_log_ks(table):
+    lin = table  # the default reading
     j, k, m = 2, list(table.mus).index(0.5), list(table.kss).index(100.0)
     arr = table.arrays["cot_no_regen"]
     i = int(np.searchsorted(table.inclines, 0.1))
     mid = 0.5 * (table.inclines[i] + table.inclines[i + 1])
-    assert table.cot(mid, table.courses[j], 0.5, 100.0) == pytest.approx(0.5 * (arr[i, j, k, m] + arr[i + 1, j, k, m]))
+    assert lin.cot(mid, table.courses[j], 0.5, 100.0) == pytest.approx(0.5 * (arr[i, j, k, m] + arr[i + 1, j, k, m]))
     cmid = 0.5 * (table.courses[j] + table.courses[j + 1])
-    assert table.cot(table.inclines[i], cmid, 0.5, 100.0) == pytest.approx(
+    assert lin.cot(table.inclines[i], cmid, 0.5, 100.0) == pytest.approx(
         0.5 * (arr[i, j, k, m] + arr[i, j + 1, k, m]), rel=1e-12
     )
     kmid = math.sqrt(table.kss[m] * table.kss[m + 1])  # the midpoint in log k_s
-    assert table.cot(table.inclines[i], table.courses[j], 0.5, kmid) == pytest.approx(
+    assert lin.cot(table.inclines[i], table.courses[j], 0.5, kmid) == pytest.approx(
         0.5 * (arr[i, j, k, m] + arr[i, j, k, m + 1]), rel=1e-12
     )
+
+
+def test_normalised_interpolation_rules(table):
+    table = table.with_interpolation("normalised")
+    # On a node's own column the incline is its own (the fraction of the column's limit is
+    # the query's), so the speed is linear between grid inclines; the COT with regeneration is the interpolated
+    # rest (the stored COT less its gravity term) plus the exact gravity term of the query's plane.
+    j, k, m = 2, list(table.mus).index(0.5), list(table.kss).index(100.0)
+    speed = table.arrays["speed_mps"]
+    reg = table.arrays["cot_regen"]
+    i = int(np.searchsorted(table.inclines, 0.1))
+    a0, a1 = table.inclines[i], table.inclines[i + 1]
+    mid = 0.5 * (a0 + a1)
+    c = table.courses[j]
+    assert table.speed(mid, c, 0.5, 100.0) == pytest.approx(
+        0.5 * (speed[i, j, k, m] + speed[i + 1, j, k, m]), rel=1e-12
+    )
+    rest = 0.5 * (reg[i, j, k, m] - rise_per_metre(a0, c) + reg[i + 1, j, k, m] - rise_per_metre(a1, c))
+    assert table.cot(mid, c, 0.5, 100.0, regen=True) == pytest.approx(rest + rise_per_metre(mid, c), rel=1e-12)
+    # Across mu: each corner column is read at the query's fraction of its own critical incline.
+    mu = 0.45
+    crit = table.critical_incline(c, mu, 100.0)
+    lo, hi = table.critical[j, k - 1, m], table.critical[j, k, m]
+    assert crit == pytest.approx(0.5 * (lo + hi), rel=1e-12)
+    frac = 0.9
+    want = 0.5 * (table.speed(frac * lo, c, 0.4, 100.0) + table.speed(frac * hi, c, 0.5, 100.0))
+    assert table.speed(frac * crit, c, mu, 100.0) == pytest.approx(want, rel=1e-12)
+    # The rectifier: the COT without regeneration is soft_positive(COT with it, width), the width interpolated.
+    assert soft_positive(0.3, 0.0) == 0.3 and soft_positive(-0.3, 0.0) == 0.0
+    assert soft_positive(-0.1, 0.02) == pytest.approx(0.02**2 / 4 / 0.1, rel=0.02)
+    assert soft_positive(np.inf, 0.0) == np.inf
 
 
 def test_the_plain_and_the_compiled_kernels_give_the_same_bits(table, monkeypatch):
@@ -164,6 +198,10 @@ def test_fall_line_calls_and_mirror_courses(table):
         assert table.crab(0.25, -course, 0.6, 300.0) == -table.crab(0.25, course, 0.6, 300.0)
     assert table.crab(0.25, math.pi / 2, 0.5, 100.0) < 0  # uphill on the right: turned right, into the slope
     assert table.cot(0.2, 2 * math.pi + 0.3, 0.5, 100.0) == table.cot(0.2, 0.3, 0.5, 100.0)
+    # the normalised reading: 2 pi + 0.3 folds to 0.3 up to the wrap's rounding, which its gravity term's cos sees
+    norm = table.with_interpolation("normalised")
+    assert norm.cot(0.2, 2 * math.pi + 0.3, 0.5, 100.0) == pytest.approx(norm.cot(0.2, 0.3, 0.5, 100.0), rel=1e-14)
+    assert norm.cot(math.nan, 0.5, 100.0) == math.inf
 
 
 def test_a_traverse_costs_more_than_level_ground_and_less_than_the_climb(table):
@@ -380,32 +418,32 @@ def test_planes_skips_the_pairs_beyond_their_bound(table):
         table.planes("cot", incline, course, [0.5], [100.0], key=key[:2], bound=[1.0])
 
 
-def test_normalised_interpolation_keeps_grid_points_and_planes_bits(table):
-    norm = table.with_interpolation("normalised")
-    assert norm.interpolation == "normalised" and table.interpolation == "linear"
+def test_both_interpolations_keep_grid_points_and_planes_bits(table):
+    lin, table = table, table.with_interpolation("normalised")
+    assert table.interpolation == "normalised" and lin.interpolation == "linear"
+    assert lin.with_interpolation("normalised").cot(0.31, 0.17, 0.454, 247.0) == table.cot(0.31, 0.17, 0.454, 247.0)
     with pytest.raises(ParameterError, match="'interpolation' must be one of"):
         table.with_interpolation("cubic")
-    # At grid points every corner but one has weight 0 and that one is read at its own incline: the stored value.
     i, j, k, m = 12, 3, 4, 2
     inc, c, mu, ks = table.inclines[i], table.courses[j], table.mus[k], table.kss[m]
-    assert norm.cot(inc, c, mu, ks) == table.arrays["cot_no_regen"][i, j, k, m]
-    assert norm.critical_incline(c, mu, ks) == table.critical[j, k, m]
+    assert lin.cot(inc, c, mu, ks) == table.arrays["cot_no_regen"][i, j, k, m]
+    assert table.cot(inc, c, mu, ks) == pytest.approx(table.arrays["cot_no_regen"][i, j, k, m], rel=1e-12)
     rng = np.random.default_rng(7)
     inc = rng.uniform(0.0, 0.6, 400)
     crs = rng.uniform(-math.pi, math.pi, 400)
     mus = rng.uniform(0.1, 1.2, 5)
     kss = np.exp(rng.uniform(math.log(20.0), math.log(1e5), 5))
-    for quantity in ("cot", "cot_regen", "speed"):
-        got = norm.planes(quantity, inc, crs, mus, kss)
-        for s in range(mus.size):
-            args = (inc, crs, mus[s], kss[s])
-            want = norm.speed(*args) if quantity == "speed" else norm.cot(*args, regen=quantity == "cot_regen")
-            np.testing.assert_array_equal(got[s], want)  # bit for bit, as the linear kernels
-    # plain Python (a few queries) and compiled (many) give the same bits
-    few = np.array([norm.cot(a, c, mus[0], kss[0]) for a, c in zip(inc[:50], crs[:50], strict=True)])
-    np.testing.assert_array_equal(few, norm.cot(np.tile(inc[:50], 6), np.tile(crs[:50], 6), mus[0], kss[0])[:50])
-    # impassable exactly above the interpolated critical incline, as the linear reading
-    crit = norm.critical_incline(1.0, 0.45, 300.0)
-    assert (
-        math.isfinite(norm.cot(crit - 1e-9, 1.0, 0.45, 300.0)) and norm.cot(crit + 1e-9, 1.0, 0.45, 300.0) == math.inf
-    )
+    for t in (table, lin):
+        for quantity in ("cot", "cot_regen", "speed"):
+            got = t.planes(quantity, inc, crs, mus, kss)
+            for s in range(mus.size):
+                args = (inc, crs, mus[s], kss[s])
+                want = t.speed(*args) if quantity == "speed" else t.cot(*args, regen=quantity == "cot_regen")
+                np.testing.assert_array_equal(got[s], want)  # bit for bit
+        # plain Python (a few queries) and compiled (many) give the same bits
+        few = np.array([t.cot(a, c, mus[0], kss[0]) for a, c in zip(inc[:50], crs[:50], strict=True)])
+        np.testing.assert_array_equal(few, t.cot(np.tile(inc[:50], 6), np.tile(crs[:50], 6), mus[0], kss[0])[:50])
+        # impassable exactly above the interpolated critical incline
+        crit = t.critical_incline(1.0, 0.45, 300.0)
+        assert math.isfinite(t.cot(crit - 1e-9, 1.0, 0.45, 300.0))
+        assert t.cot(crit + 1e-9, 1.0, 0.45, 300.0) == math.inf
