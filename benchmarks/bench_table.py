@@ -9,7 +9,10 @@ Baselines measured in the same run:
     log k_s), compared where every corner of the query's cell is feasible (where the table's refined boundary
     and RGI's plain cells coincide).
 
-    python benchmarks/bench_table.py [--sample 400] [--lookups 1000000]
+    python benchmarks/bench_table.py [--sample 400] [--lookups 1000000] [--check 200] [--check-only]
+
+``--check N`` also measures the shipped table against direct simulation at N seeded random points (issue 26,
+``hexcot table check``), both readings (linear, normalised); ``--check-only`` does only that.
 
 Targets (issue 11): the full default grid in <= 120 s using both cores; 1e6 lookups in <= 0.4 s (issue 3 had
 0.2 s for the 3-D table).
@@ -27,7 +30,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sample", type=int, default=400)
     ap.add_argument("--lookups", type=int, default=1_000_000)
+    ap.add_argument("--check", type=int, default=0, help="points of the accuracy check (0: none)")
+    ap.add_argument("--check-only", action="store_true", help="only the accuracy check")
+    ap.add_argument("--seed", type=int, default=1, help="seed of the check's points")
     args = ap.parse_args()
+    if args.check or args.check_only:
+        check(args.check or 200, args.seed)
+        if args.check_only:
+            return
 
     import numba
     from scipy.interpolate import RegularGridInterpolator
@@ -107,6 +117,39 @@ def main() -> None:
         f"refined boundary but lost in a coarse cell: {gained.mean():.1%} of the queries; "
         f"target <= 0.4 s: {'met' if look <= 0.4 else 'NOT met'}"
     )
+
+
+def check(n: int, seed: int) -> None:
+    """The shipped table against direct simulation at ``n`` seeded points, both readings (the same simulations)."""
+    import dataclasses
+
+    from hexcot.costmodel.check import check_table
+    from hexcot.costmodel.table import CotTable
+
+    t0 = time.perf_counter()
+    base = check_table(CotTable.load(), n, seed)
+    spent = time.perf_counter() - t0
+    inc, crs, mu, ks = base.points.T
+    for name in ("linear", "normalised"):
+        table = CotTable.load().with_interpolation(name)
+        cot = np.asarray(table.cot(inc, crs, mu, ks))
+        run = dataclasses.replace(
+            base, cot_table=cot, speed_table=np.asarray(table.speed(inc, crs, mu, ks)), feasible_table=np.isfinite(cot)
+        )
+        s = run.summary()
+
+        def pct(d):
+            return "-" if d["p50"] is None else " / ".join(f"{100 * d[k]:.2f}" for k in ("p50", "p95", "max")) + " %"
+
+        far = s["far"]
+        wrong = far["feasible_read_as_impassable"] + far["impassable_read_as_feasible"]
+        print(
+            f"check, {n} points (seed {seed}, {name}; simulated in {spent:.0f} s): beyond 0.005 rad of the critical "
+            f"incline ({far['points']} points) COT {pct(far['cot_error'])}, speed {pct(far['speed_error'])}, "
+            f"feasibility wrong {wrong}; near it {s['near']['points']} points, COT {pct(s['near']['cot_error'])}; "
+            f"target p95 <= 2 %, max <= 5 %: "
+            f"{'met' if far['cot_error']['p95'] <= 0.02 and far['cot_error']['max'] <= 0.05 else 'NOT met'}"
+        )
 
 
 if __name__ == "__main__":

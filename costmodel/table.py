@@ -418,11 +418,7 @@ class CotTable:
     stored COT less its exact gravity term, clipped at zero by a smooth rectifier where regeneration is discarded
     (more accurate, measured by ``hexcot table check``, but several times slower to sample for many surfaces, and
     not in the planner's ahead-of-time module). :meth:`with_interpolation` gives a copy with the other."""
-    _derived: dict = field(default_factory=dict, repr=False, compare=False)
-
-    def __post_init__(self):
-        if self.inclines.size and not self._derived:
-            self._derived.update(_derived_arrays(self))
+    _derived: dict = field(default_factory=dict, repr=False, compare=False)  # _derived_arrays, made on first use
 
     def with_interpolation(self, interpolation: str) -> CotTable:
         """This table, its queries interpolating the other way (:attr:`interpolation`); the data are shared."""
@@ -440,7 +436,9 @@ class CotTable:
     def _values(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(grid values, values at the critical inclines) of a stored quantity or a derived one (``cot_rest``,
         ``cot_width``: :func:`_derived_arrays`)."""
-        if name in self._derived:
+        if name in ("cot_rest", "cot_width"):
+            if not self._derived:
+                self._derived.update(_derived_arrays(self))
             return self._derived[name]
         return self.arrays[name], self.critical_values[name]
 
