@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .errors import ParameterError
 from .table import ARRAY_KEYS, CRITICAL_BISECTIONS, CRITICAL_KEYS, CotTable, _run_rows, bisect_critical
 
 COT_FLOOR = 0.03
@@ -179,7 +180,7 @@ def simulate_points(table: CotTable, points: np.ndarray, executor=None) -> tuple
 def check_table(table: CotTable, n: int = 40, seed: int = 0, *, executor=None) -> TableCheck:
     """Compare ``table`` with direct simulation at ``n`` seeded random points of its grid (module docstring)."""
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ValueError(f"'n' must be an integer >= 1: {n!r}")
+        raise ParameterError(f"'n' must be an integer >= 1: {n!r}")
     points = sample_points(table, n, seed)
     sim, crit_sim = simulate_points(table, points, executor)
     inc, crs, mu, ks = points.T

@@ -98,3 +98,11 @@ def test_a_table_off_by_ten_percent_is_measured_so(small, checked_linear):
     both = worse.both
     np.testing.assert_allclose(worse.cot_table[both], 1.1 * checked_linear.cot_table[both], rtol=1e-12)
     assert np.nanmedian(worse.cot_signed_error - checked_linear.cot_signed_error) > 0.05
+
+
+def test_the_point_count_is_checked(small):
+    from hexcot.costmodel.errors import ParameterError
+
+    for bad in (0, -3, 2.5, True):
+        with pytest.raises(ParameterError, match="'n' must be an integer >= 1"):
+            check_table(small, bad)
