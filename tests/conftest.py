@@ -26,15 +26,28 @@ worker (``--dist loadgroup``), so that two of them never load the machine at onc
 also taken against a deadline or a baseline of the same test, never a fixed count in a fixed time."""
 
 
-IN_ORDER_MODULES = {
-    "test_readme.py",  # the README's commands in order, in one folder: `robot add` before `robot remove`
-}
-"""Modules whose tests build on each other's state in their order: one xdist worker runs each, in order."""
+HEAVY_FIRST = (
+    "test_readme.py",
+    "test_web.py",
+    "test_study.py",
+    *SERIAL_MODULES,
+    "test_reproduce.py",
+    "test_compiled.py",
+    "test_robots.py",
+    "test_security_headers.py",
+    "test_fuzz.py",
+)
+"""The modules that take longest (`make test` lists the slowest tests), handed out first so that the two workers
+finish together rather than one waiting on the last long module."""
 
 
 def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``--dist loadgroup``) a module's tests run on one worker, in order: its module-scoped
+    fixtures (a live server, the AOT build, a reproduction run) are set up once, not once per worker, and tests
+    that build on each other's state (the README's `robot add` before `robot remove`) keep their order. The
+    SERIAL_MODULES share one worker between them."""
     for item in items:
-        if item.path.name in SERIAL_MODULES:
-            item.add_marker(pytest.mark.xdist_group("service"))
-        elif item.path.name in IN_ORDER_MODULES:
-            item.add_marker(pytest.mark.xdist_group(item.path.stem))
+        group = "service" if item.path.name in SERIAL_MODULES else str(item.path.relative_to(config.rootpath))
+        item.add_marker(pytest.mark.xdist_group(group))
+    rank = {name: i for i, name in enumerate(HEAVY_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: each module keeps its order
