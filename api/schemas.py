@@ -7,7 +7,10 @@ names (``_m``, ``_j``, ``_wh``, ``_s``, ``_rad``, ``_mps``, ``_n_per_m``); bare 
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import types
+import typing
 from typing import Annotated, Any, Literal
 
 from pydantic import (
@@ -19,13 +22,19 @@ from pydantic import (
     StrictInt,
     StrictStr,
     ValidationInfo,
+    create_model,
     field_validator,
     model_validator,
 )
 
 from hexcot.costmodel.catalog import NAME_RULE, NAME_TEXT
 from hexcot.costmodel.params import ROBOT_LIMITS, SURFACES, RobotParams, check_robot_field
-from hexcot.planner.mission import EXACT_MAX
+from hexcot.planner.battery import Battery
+from hexcot.planner.mission import EXACT_MAX, Dropped, MissionBattery, MissionLeg, MissionSummary
+from hexcot.planner.reach import Farthest, RangeStart, RangeSummary
+from hexcot.planner.records import Record
+from hexcot.planner.route import BatteryReport, RouteSummary, Vertex
+from hexcot.planner.route import RouteProfile as RouteProfileRecord
 
 
 def number(default: Any = ..., *, description: str, **rules) -> Any:
@@ -343,8 +352,9 @@ class RangeRequest(_Request):
         return self
 
 
-MAX_WAYPOINTS = 20
-"""The most waypoints ``POST /mission`` plans (Settings.max_mission_waypoints may lower it, not raise it)."""
+SERVICE_MAX_WAYPOINTS = 20
+"""The most waypoints ``POST /mission`` plans: fewer than the library's :data:`hexcot.planner.mission.MAX_WAYPOINTS`
+(64), so that a request's searches (one per point) stay within its time budget."""
 
 
 class MissionRequest(_Request):
@@ -367,7 +377,7 @@ class MissionRequest(_Request):
 
     terrain: StrictStr = _TERRAIN
     start: Point
-    waypoints: list[Point] = Field(min_length=1, max_length=MAX_WAYPOINTS, description="the points to visit")
+    waypoints: list[Point] = Field(min_length=1, max_length=SERVICE_MAX_WAYPOINTS, description="the points to visit")
     return_to_start: StrictBool = Field(False, description="finish back at the start")
     end: Point | None = Field(None, description="finish here instead (not with return_to_start)")
     order: Literal["best", "given"] = Field(
@@ -694,106 +704,110 @@ class SurfaceUsed(BaseModel):
     k_s_n_per_m: float | None = None
 
 
-class RouteVertex(BaseModel):
-    index: int
-    x: float
-    y: float
-    row: int
-    col: int
-    distance_m: float
+# The results' models: built from the planner's records (hexcot.planner.records), so that a field the planner
+# reports is a field of the answer, with the one description; the service's own fields (terrain, robot, surface,
+# settled_cells, geojson, raster) around them.
 
 
-class BatteryUseOut(BaseModel):
-    capacity_wh: float
-    usable_fraction: float
-    efficiency: float
-    budget_j: float
-    budget_wh: float
-    used_j: float
-    used_wh: float
-    used_fraction: float
-    remaining_j: float
-    remaining_wh: float
-    runs_out: bool
-    runs_out_at: RouteVertex | None = Field(description="the first vertex the budget does not reach")
-    point_of_no_return: RouteVertex | None = Field(
-        description="the last vertex from which the start can still be reached on what is left"
-    )
+def _api_type(hint: Any, finite: bool) -> Any:
+    """The response type of a record field's type: records as their models, NaN-able numbers nullable."""
+    origin = typing.get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        args = [_api_type(a, finite) for a in typing.get_args(hint) if a is not type(None)]
+        return typing.Union[(*args, type(None))]  # built from a tuple of types
+    if origin in (list, tuple):
+        return list[_api_type(typing.get_args(hint)[0], finite)]  # type: ignore[misc]
+    if isinstance(hint, type) and issubclass(hint, Record):
+        return record_model(hint)
+    if hint is float and not finite:
+        return float | None
+    return hint
 
 
-class RouteProfile(BaseModel):
-    row: list[int]
-    col: list[int]
-    x_m: list[float | None]
-    y_m: list[float | None]
-    z_m: list[float | None]
-    distance_m: list[float | None] = Field(description="cumulative, along the surface [m]")
-    energy_j: list[float | None] = Field(description="cumulative [J]")
-    duration_s: list[float | None] = Field(description="cumulative [s]")
-    segment_slope_rad: list[float | None]
-    segment_cot: list[float | None]
-    segment_coc: list[float | None] = Field(description="climbing segments only, else null")
-    segment_incline_rad: list[float | None] = Field(description="inclination of the plane under each segment [rad]")
-    segment_course_rad: list[float | None] = Field(
-        description="course on that plane from the uphill fall line [rad]; > 0 when the ground rises to the right"
-    )
-    segment_cross_slope_rad: list[float | None] = Field(description="the roll under each segment [rad]")
-    segment_crab_rad: list[float | None] = Field(description="heading offset that holds the course [rad]")
+def _record_fields(cls: type[Record]) -> dict[str, Any]:
+    """name -> (type, Field) of a record's JSON keys, in order (:func:`hexcot.planner.records.json_keys`)."""
+    hints = typing.get_type_hints(cls)
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        meta = f.metadata
+        if meta.get("flatten"):
+            out.update(_record_fields(hints[f.name]))
+            continue
+        default = None if meta.get("omit_none") else ...
+        out[f.name] = (
+            _api_type(hints[f.name], meta.get("finite", True)),
+            Field(default, description=meta["description"]),
+        )
+    for name in cls.DERIVED:
+        getter = getattr(cls, name).fget
+        doc = (getter.__doc__ or "").strip().splitlines()[0]
+        out[name] = (typing.get_type_hints(getter)["return"], Field(description=doc))
+    return out
 
 
-class RouteOut(BaseModel):
-    terrain: str
-    robot: str | None = Field(description="the robot planned for (null: the default table's robot has no name)")
-    energy_j: float = Field(description="mechanical energy at the legs [J]")
-    energy_wh: float
-    distance_m: float = Field(description="along the surface [m]")
-    duration_s: float
-    mean_cot: float | None = Field(description="energy / (m g distance) [-]; null for a zero-length route")
-    climb_m: float
-    descent_m: float
-    max_slope_rad: float
-    max_climb_slope_rad: float
-    mean_climb_slope_rad: float
-    max_incline_rad: float = Field(description="the steepest ground the route stands on [rad]")
-    max_cross_slope_rad: float = Field(description="the largest roll along the route [rad]")
-    energy_climbing_j: float
-    energy_level_descending_j: float
-    objective: str
-    connectivity: int
-    vertices: int
-    surface: SurfaceUsed
-    settled_cells: int = Field(description="cells the search settled (the per-query limit counts these)")
-    note: str
-    battery: BatteryUseOut | None
-    profile: RouteProfile | None = Field(description='per vertex and per segment; null with "profile": false')
-    geojson: dict = Field(description="a GeoJSON Feature (LineString) of the route, planner.geojson.route_feature")
+_MODEL_NAMES = {
+    "Vertex": "RouteVertex",
+    "BatteryReport": "BatteryUseOut",
+    "RouteProfile": "RouteProfile",
+    "Battery": "BatteryOut",
+    "RangeStart": "StartOut",
+    "Farthest": "FarthestOut",
+    "Dropped": "DroppedOut",
+    "MissionLeg": "MissionLegOut",
+    "MissionBattery": "MissionBatteryOut",
+}
+_MODELS: dict[type, type[BaseModel]] = {}
 
 
-class StartOut(BaseModel):
-    row: int
-    col: int
-    x: float
-    y: float
+def record_model(
+    cls: type[Record], name: str | None = None, *, before: dict | None = None, after: dict | None = None
+) -> type[BaseModel]:
+    """The response model of a planner record: its JSON keys (typed, described), with the service's fields
+    ``before`` and ``after`` them (name -> (type, Field)). Without extras, one model per record."""
+    if not before and not after and cls in _MODELS:
+        return _MODELS[cls]
+    fields = {**(before or {}), **_record_fields(cls), **(after or {})}
+    doc = (cls.__doc__ or "").strip()
+    model = create_model(name or _MODEL_NAMES.get(cls.__name__, cls.__name__ + "Out"), __doc__=doc, **fields)
+    if not before and not after:
+        _MODELS[cls] = model
+    return model
 
 
-class FarthestOut(BaseModel):
-    row: int
-    col: int
-    x: float
-    y: float
-    distance_m: float = Field(description="straight-line map distance from the start [m]")
-    energy_j: float = Field(description="least energy to get there [J] (a time range: along the fastest path)")
-    duration_s: float | None = Field(
-        None, description="time to get there [s]: along the least-energy path (a time range: the least time)"
-    )
+RouteVertex = record_model(Vertex)
+BatteryUseOut = record_model(BatteryReport)
+RouteProfile = record_model(RouteProfileRecord)
+BatteryOut = record_model(Battery)
+StartOut = record_model(RangeStart)
+FarthestOut = record_model(Farthest)
+DroppedOut = record_model(Dropped)
+MissionLegOut = record_model(MissionLeg)
+MissionBatteryOut = record_model(MissionBattery)
 
+_WHO = {
+    "terrain": (str, Field(description="the terrain's id")),
+    "robot": (
+        str | None,
+        Field(description="the robot planned for (null: the default table's robot has no name)"),
+    ),
+}
+_SURFACE_USED = {"surface": (SurfaceUsed, Field(description="the surface planned on"))}
+_SETTLED = {"settled_cells": (int, Field(description="cells the search settled (the per-query limit counts these)"))}
 
-class BatteryOut(BaseModel):
-    capacity_wh: float
-    usable_fraction: float
-    efficiency: float
-    budget_j: float
-    budget_wh: float
+RouteOut = record_model(
+    RouteSummary,
+    "RouteOut",
+    before=_WHO,
+    after={
+        **_SURFACE_USED,
+        **_SETTLED,
+        "geojson": (
+            dict,
+            Field(description="a GeoJSON Feature (LineString) of the route, planner.geojson.route_feature"),
+        ),
+    },
+)
+"""``POST /route``'s answer: :class:`hexcot.planner.route.RouteSummary` (Route.to_dict) and the service's fields."""
 
 
 class RasterOut(BaseModel):
@@ -822,79 +836,37 @@ class RasterOut(BaseModel):
     level_s: float | None = Field(None, description="png of a time range: as level_j, in seconds")
 
 
-class RangeOut(BaseModel):
-    terrain: str
-    robot: str | None = Field(description="the robot planned for (null: the default table's robot has no name)")
-    start: StartOut
-    objective: Literal["energy", "time"]
-    round_trip: bool
-    battery: BatteryOut | None = Field(description="the battery of an energy range; null for a time range")
-    budget_j: float | None = Field(description="an energy range's budget [J]; null for a time range")
-    budget_wh: float | None
-    max_duration_s: float | None = Field(description="a time range's budget [s]; null for an energy range")
-    area_m2: float = Field(description="planimetric (map) area of the reachable cells [m^2]")
-    reachable_cells: int
-    farthest: FarthestOut | None = Field(
-        description="the reachable cell farthest from the start in a straight line; null when none is"
-    )
-    flat_range_m: float | None = Field(
-        description="what the budget buys on level ground on the start's surface [m]: budget / (COT(0) m g), or "
-        "max_duration_s x the level-ground speed"
-    )
-    surface: SurfaceUsed
-    settled_cells: int
-    note: str
-    geojson: dict = Field(
-        description="a GeoJSON FeatureCollection: reachable area, start, farthest point "
-        "(planner.geojson.range_features)"
-    )
-    raster: RasterOut | None = None
+RangeOut = record_model(
+    RangeSummary,
+    "RangeOut",
+    before=_WHO,
+    after={
+        **_SURFACE_USED,
+        **_SETTLED,
+        "geojson": (
+            dict,
+            Field(
+                description="a GeoJSON FeatureCollection: reachable area, start, farthest point "
+                "(planner.geojson.range_features)"
+            ),
+        ),
+        "raster": (RasterOut | None, Field(None, description="the range as a raster, when asked")),
+    },
+)
+"""``POST /range``'s answer: :class:`hexcot.planner.reach.RangeSummary` (Range.to_dict) and the service's fields."""
 
+MissionOut = record_model(
+    MissionSummary,
+    "MissionOut",
+    before={**_WHO, **_SURFACE_USED},
+    after={"geojson": (dict, Field(description="FeatureCollection: one LineString per leg, numbered waypoint Points"))},
+)
+"""``POST /mission``'s answer: :class:`hexcot.planner.mission.MissionSummary` (Mission.to_dict) and the service's
+fields."""
 
-class DroppedOut(BaseModel):
-    index: int = Field(description="the waypoint's position in the request's list, from 0")
-    row: int
-    col: int
-    reason: str
-
-
-class MissionLegOut(BaseModel):
-    leg: int = Field(description="1, 2, ... in visiting order")
-    from_point: str = Field(description='"start", "waypoint I" (I from 0, as given) or "end"')
-    to_point: str
-    energy_j: float
-    energy_wh: float
-    distance_m: float
-    duration_s: float
-    mean_cot: float | None
-    climb_m: float
-    descent_m: float
-    vertices: int
-    battery_left_j: float | None = Field(None, description="what is left on arrival [J] (with a battery)")
-    battery_left_wh: float | None = None
-    battery: BatteryUseOut | None = Field(
-        description="the leg against the battery left at its start: where it runs out, its point of no return"
-    )
-    profile: RouteProfile | None = None
-
-
-class MissionOut(BaseModel):
-    terrain: str
-    robot: str | None
-    surface: SurfaceUsed
-    objective: str
-    order: list[int] = Field(description="the visited waypoints' indices (as given), in visiting order")
-    order_method: Literal["given", "held-karp", "local-search"]
-    return_to_start: bool
-    waypoints: int
-    visited: int
-    energy_j: float
-    energy_wh: float
-    duration_s: float
-    distance_m: float
-    cost: float = Field(description="the objective's total over the legs [J or s]")
-    battery: dict | None = Field(description="the battery (as in /range) with left_j and left_wh at the finish")
-    dropped: list[DroppedOut]
-    legs: list[MissionLegOut]
-    settled_cells: int
-    geojson: dict = Field(description="FeatureCollection: one LineString per leg, numbered waypoint Points")
+SERVICE_FIELDS = {
+    "RouteOut": ("terrain", "robot", "surface", "settled_cells", "geojson"),
+    "RangeOut": ("terrain", "robot", "surface", "settled_cells", "geojson", "raster"),
+    "MissionOut": ("terrain", "robot", "surface", "geojson"),
+}
+"""The fields the service adds to each result's to_dict() (the rest are the planner's)."""

@@ -3,17 +3,19 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
+from typing import ClassVar
 
 from hexcot.costmodel.util import check_number
 
 from .errors import BudgetError
+from .records import Record, quantity
 
 J_PER_WH = 3600.0
 
 
 @dataclass(frozen=True)
-class Battery:
+class Battery(Record):
     """A battery of ``capacity_wh`` [Wh], of which ``usable_fraction`` may be drawn, feeding the legs through a
     drivetrain of ``efficiency`` (motor and transmission, eq. 14; default 1.0 as in the paper, so budgets and
     route energies are mechanical energy at the legs).
@@ -21,9 +23,11 @@ class Battery:
     ``budget_j`` = capacity_wh * 3600 * usable_fraction * efficiency is the mechanical energy available [J].
     """
 
-    capacity_wh: float
-    usable_fraction: float = 1.0
-    efficiency: float = 1.0
+    capacity_wh: float = quantity("battery capacity [Wh]")
+    usable_fraction: float = quantity("fraction of the capacity that may be drawn", default=1.0)
+    efficiency: float = quantity("drivetrain efficiency (1: the paper's mechanical energy)", default=1.0)
+
+    DERIVED: ClassVar[tuple[str, ...]] = ("budget_j", "budget_wh")
 
     def __post_init__(self):
         check_number("capacity_wh", self.capacity_wh, error=BudgetError, gt=0, unit="Wh")
@@ -37,8 +41,7 @@ class Battery:
         """Mechanical energy the legs may spend. [J]"""
         return self.capacity_wh * J_PER_WH * self.usable_fraction * self.efficiency
 
-    def to_dict(self) -> dict:
-        d = asdict(self)
-        d["budget_j"] = self.budget_j
-        d["budget_wh"] = self.budget_j / J_PER_WH
-        return d
+    @property
+    def budget_wh(self) -> float:
+        """The same budget [Wh]."""
+        return self.budget_j / J_PER_WH

@@ -291,7 +291,7 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
             "max_duration_s": rng.max_duration_s,
             "round_trip": rng.round_trip,
             "flat_range_m": rng.flat_range_m,
-            "farthest_distance_m": far["distance_m"] if far else None,
+            "farthest_distance_m": far.distance_m if far else None,
             "battery": summary["battery"],
             "note": summary["note"],
             "source_crs": terrain.crs,
@@ -315,11 +315,11 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
         features.append(
             point(
                 "farthest",
-                far["row"],
-                far["col"],
-                far["x"],
-                far["y"],
-                {k: far[k] for k in ("distance_m", "energy_j", "duration_s") if far.get(k) is not None},
+                far.row,
+                far.col,
+                far.x,
+                far.y,
+                {"distance_m": far.distance_m, "energy_j": far.energy_j, "duration_s": far.duration_s},
             )
         )
     return coords.finish({"type": "FeatureCollection", "features": features})

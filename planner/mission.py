@@ -27,11 +27,13 @@ import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
 from hexcot.costmodel.params import RobotParams, Surface
 from hexcot.costmodel.table import CotTable
+from hexcot.costmodel.util import jsonable
 
 from . import _compiled
 from .battery import J_PER_WH, Battery
@@ -39,7 +41,8 @@ from .costs import EdgeCost
 from .errors import ImpassableError, NoRouteError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, SearchResult, prepare
 from .query import Query
-from .route import Route, build_route
+from .records import Record, quantity
+from .route import Route, RouteSummary, build_route
 from .terrain import Cell, Terrain
 
 EXACT_MAX = 13
@@ -60,15 +63,62 @@ class MissionError(PlannerError):
 
 
 @dataclass(frozen=True)
-class Dropped:
+class Dropped(Record):
     """A waypoint left out: its index (in the waypoints as given), its cell, and why."""
 
-    index: int
-    cell: Cell
-    reason: str
+    index: int = quantity("the waypoint's position in the waypoints as given, from 0")
+    row: int = quantity("grid row")
+    col: int = quantity("grid column")
+    reason: str = quantity("why it was left out")
 
-    def to_dict(self) -> dict:
-        return {"index": self.index, "row": self.cell.row, "col": self.cell.col, "reason": self.reason}
+    @property
+    def cell(self) -> Cell:
+        return Cell(self.row, self.col)
+
+
+@dataclass(frozen=True)
+class MissionLeg(Record):
+    """One leg of a mission as reported: the leg's route (:class:`~hexcot.planner.route.RouteSummary`), where it
+    goes, and (with a battery) what is left on arrival."""
+
+    route: RouteSummary = quantity("the leg's route", flatten=True)
+    leg: int = quantity("1, 2, ... in visiting order")
+    from_point: str = quantity('"start", "waypoint I" (I from 0, as given) or "end"')
+    to_point: str = quantity('"start", "waypoint I" (I from 0, as given) or "end"')
+    battery_left_j: float | None = quantity("what is left on arrival [J] (with a battery)", omit_none=True)
+    battery_left_wh: float | None = quantity("the same [Wh]", omit_none=True)
+
+
+@dataclass(frozen=True)
+class MissionBattery(Record):
+    """A mission's battery as reported: the battery and what is left at the finish."""
+
+    battery: Battery = quantity("the battery", flatten=True)
+    left_j: float = quantity("what is left at the finish [J]")
+    left_wh: float = quantity("the same [Wh]")
+
+
+@dataclass(frozen=True)
+class MissionSummary(Record):
+    """A mission as JSON (:meth:`Mission.to_dict`)."""
+
+    objective: str = quantity("what the order minimises: energy or time")
+    order: list[int] = quantity("the visited waypoints' indices (as given), in visiting order")
+    order_method: Literal["given", "held-karp", "local-search"] = quantity(
+        "given, held-karp (exact) or local-search (heuristic)"
+    )
+    return_to_start: bool = quantity("whether the tour closes at the start")
+    waypoints: int = quantity("waypoints asked for")
+    visited: int = quantity("waypoints visited")
+    energy_j: float = quantity("mechanical energy at the legs over all legs [J]")
+    energy_wh: float = quantity("the same [Wh]")
+    duration_s: float = quantity("time over all legs [s]")
+    distance_m: float = quantity("along the surface over all legs [m]")
+    cost: float = quantity("the objective's total over the legs [J or s]")
+    battery: MissionBattery | None = quantity("the battery (as in /range) with left_j and left_wh at the finish")
+    dropped: list[Dropped] = quantity("the waypoints left out, and why")
+    legs: list[MissionLeg] = quantity("the legs in visiting order")
+    settled_cells: int = quantity("cells settled by all the mission's searches")
 
 
 @dataclass(frozen=True)
@@ -141,42 +191,49 @@ class Mission:
             out.append(left)
         return out
 
-    def to_dict(self, *, profile: bool = False) -> dict:
-        """JSON-able: the order, totals, per-leg summaries (and profiles), the battery left, what was dropped."""
+    def summary(self, *, profile: bool = False) -> MissionSummary:
+        """The mission as reported: the order, totals, per-leg summaries (and profiles), the battery left, what
+        was dropped."""
         left = self.battery_left_j()
         stops = self._stops()
-        legs = []
-        for i, leg in enumerate(self.legs):
-            d = leg.to_dict(profile=profile)
-            d.update(leg=i + 1, from_point=_point_name(stops[i], len(self.waypoints)),
-                     to_point=_point_name(stops[i + 1], len(self.waypoints)))  # fmt: skip
-            if left:
-                d["battery_left_j"] = left[i]
-                d["battery_left_wh"] = left[i] / J_PER_WH
-            legs.append(d)
-        return {
-            "objective": self.objective,
-            "order": list(self.order),
-            "order_method": self.order_method,
-            "return_to_start": self.return_to_start,
-            "waypoints": len(self.waypoints),
-            "visited": len(self.order),
-            "energy_j": self.energy_j,
-            "energy_wh": self.energy_j / J_PER_WH,
-            "duration_s": self.duration_s,
-            "distance_m": self.distance_m,
-            "cost": self.cost,
-            "battery": None
-            if self.battery is None
-            else {
-                **self.battery.to_dict(),
-                "left_j": left[-1] if left else self.battery.budget_j,
-                "left_wh": (left[-1] if left else self.battery.budget_j) / J_PER_WH,
-            },
-            "dropped": [d.to_dict() for d in self.dropped],
-            "legs": legs,
-            "settled_cells": self.settled,
-        }
+        n = len(self.waypoints)
+        legs = [
+            MissionLeg(
+                route=leg.summary(profile=profile),
+                leg=i + 1,
+                from_point=_point_name(stops[i], n),
+                to_point=_point_name(stops[i + 1], n),
+                battery_left_j=left[i] if left else None,
+                battery_left_wh=left[i] / J_PER_WH if left else None,
+            )
+            for i, leg in enumerate(self.legs)
+        ]
+        battery = None
+        if self.battery is not None:
+            rest = left[-1] if left else self.battery.budget_j
+            battery = MissionBattery(battery=self.battery, left_j=rest, left_wh=rest / J_PER_WH)
+        return MissionSummary(
+            objective=self.objective,
+            order=list(self.order),
+            order_method=self.order_method,  # type: ignore[arg-type]  # one of the three (plan_mission)
+            return_to_start=self.return_to_start,
+            waypoints=n,
+            visited=len(self.order),
+            energy_j=self.energy_j,
+            energy_wh=self.energy_j / J_PER_WH,
+            duration_s=self.duration_s,
+            distance_m=self.distance_m,
+            cost=self.cost,
+            battery=battery,
+            dropped=list(self.dropped),
+            legs=legs,
+            settled_cells=self.settled,
+        )
+
+    def to_dict(self, *, profile: bool = False) -> dict:
+        """JSON-able (:meth:`summary`): the order, totals, per-leg summaries (and profiles), the battery left,
+        what was dropped."""
+        return jsonable(self.summary(profile=profile).to_dict())
 
 
 def _point_name(k: int, n: int) -> str:
@@ -540,7 +597,7 @@ def plan_mission(
         else:
             new = greedy_subset(energy, n, close, battery.budget_j, prio, seq)
         why = f"the battery ({battery.budget_j:.6g} J) cannot cover it with the others kept"
-        dropped = [Dropped(i, cells[i], why) for i in seq if i not in new]
+        dropped = [Dropped(i, cells[i].row, cells[i].col, why) for i in seq if i not in new]
         seq = new
 
     # The legs: exact least-cost routes from the kept searches, with the battery as it stands at each leg.

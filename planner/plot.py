@@ -142,14 +142,14 @@ def _default_title(terrain, route, rng) -> str:
     lines = [terrain.name or "terrain"]
     if route is not None:
         t = route.totals()
-        cot = f", mean COT {t['mean_cot']:.3g}" if math.isfinite(t["mean_cot"]) else ""
+        cot = f", mean COT {t.mean_cot:.3g}" if math.isfinite(t.mean_cot) else ""
         lines.append(
-            f"route: {_fmt(t['distance_m'], 'm')}, {_fmt(t['energy_j'], 'J')}, "
-            f"{_fmt(t['duration_s'], 's')}, climb {_fmt(t['climb_m'], 'm')}{cot}"
+            f"route: {_fmt(t.distance_m, 'm')}, {_fmt(t.energy_j, 'J')}, "
+            f"{_fmt(t.duration_s, 's')}, climb {_fmt(t.climb_m, 'm')}{cot}"
         )
     if rng is not None:
         kind = "out and back" if rng.round_trip else "one way"
-        far = f", farthest {_fmt(rng.farthest['distance_m'], 'm')}" if rng.farthest else ""
+        far = f", farthest {_fmt(rng.farthest.distance_m, 'm')}" if rng.farthest else ""
         budget = _fmt(rng.budget, "s" if rng.objective == "time" else "J")
         lines.append(f"range ({kind}) on {budget}: {_fmt(rng.area_m2, 'm2')}{far}")
     return "\n".join(lines)
@@ -247,7 +247,7 @@ def plot_route(
             )
         if rng.farthest:
             f = rng.farthest
-            ax.plot([f["x"]], [f["y"]], "X", ms=10, mfc=_RANGE_COLOUR, mec="white", mew=1.2, zorder=6, clip_on=False)
+            ax.plot([f.x], [f.y], "X", ms=10, mfc=_RANGE_COLOUR, mec="white", mew=1.2, zorder=6, clip_on=False)
             legend.append(
                 Line2D(
                     [],

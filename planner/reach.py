@@ -6,6 +6,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -19,10 +20,57 @@ from .costs import EdgeCost
 from .errors import BudgetError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, prepare
 from .query import Query
+from .records import Record, quantity
 from .terrain import Terrain
 
 OBJECTIVES = ("energy", "time")
 """What a range minimises: energy on a battery (default), or time within ``max_duration_s``."""
+
+
+@dataclass(frozen=True)
+class Farthest(Record):
+    """The reachable cell farthest from the start in a straight line (on the map), and what it costs to get there."""
+
+    row: int = quantity("grid row")
+    col: int = quantity("grid column")
+    x: float = quantity("map x [m]")
+    y: float = quantity("map y [m]")
+    distance_m: float = quantity("straight-line map distance from the start [m]")
+    energy_j: float = quantity("least energy to get there [J] (a time range: along the fastest path)")
+    duration_s: float = quantity("time to get there [s]: along the least-energy path (a time range: the least time)")
+
+
+@dataclass(frozen=True)
+class RangeStart(Record):
+    """The start of a range: its cell and the cell centre's map coordinates."""
+
+    row: int = quantity("grid row")
+    col: int = quantity("grid column")
+    x: float = quantity("map x of the cell centre [m]")
+    y: float = quantity("map y of the cell centre [m]")
+
+
+@dataclass(frozen=True)
+class RangeSummary(Record):
+    """A range as JSON (:meth:`Range.to_dict`), without its rasters."""
+
+    start: RangeStart = quantity("the start cell")
+    objective: Literal["energy", "time"] = quantity("what the range minimises: energy (a battery) or time")
+    round_trip: bool = quantity("out and back to the start on the one budget")
+    battery: Battery | None = quantity("the battery of an energy range; null for a time range")
+    budget_j: float | None = quantity("an energy range's budget [J]; null for a time range")
+    budget_wh: float | None = quantity("the same [Wh]")
+    max_duration_s: float | None = quantity("a time range's budget [s]; null for an energy range")
+    area_m2: float = quantity("planimetric (map) area of the reachable cells [m^2]")
+    reachable_cells: int = quantity("cells within the budget")
+    farthest: Farthest | None = quantity(
+        "the reachable cell farthest from the start in a straight line; null when none is"
+    )
+    flat_range_m: float | None = quantity(
+        "what the budget buys on level ground on the start's surface [m]: budget / (COT(0) m g), or "
+        "max_duration_s x the level-ground speed; null when unbounded"
+    )
+    note: str = quantity("what the energies and flat_range_m are")
 
 
 @dataclass(frozen=True)
@@ -47,7 +95,7 @@ class Range:
     energy_to_return: np.ndarray | None
     reachable: np.ndarray
     cell_area_m2: float
-    farthest: dict | None
+    farthest: Farthest | None
     flat_range_m: float
     settled: int
     crs: str | None = None
@@ -115,7 +163,8 @@ class Range:
         out[has] = angles[k[has]]
         return out
 
-    def to_dict(self, *, raster: bool = False) -> dict:
+    def summary(self) -> RangeSummary:
+        """The range as reported (without its rasters)."""
         time = self.objective == "time"
         budget_j = self.budget_j
         if time:
@@ -129,20 +178,25 @@ class Range:
                 "energies are mechanical energy at the legs (drivetrain efficiency "
                 f"{self.battery.efficiency:g}); flat_range_m = budget / (COT(0) m g)"
             )
-        out = {
-            "start": {"row": self.start[0], "col": self.start[1], "x": self.start_xy[0], "y": self.start_xy[1]},
-            "objective": self.objective,
-            "round_trip": self.round_trip,
-            "battery": self.battery.to_dict() if self.battery is not None else None,
-            "budget_j": budget_j,
-            "budget_wh": budget_j / J_PER_WH if budget_j is not None else None,
-            "max_duration_s": self.max_duration_s,
-            "area_m2": self.area_m2,
-            "reachable_cells": int(self.reachable.sum()),
-            "farthest": self.farthest,
-            "flat_range_m": finite_or_none(self.flat_range_m),
-            "note": note,
-        }
+        return RangeSummary(
+            start=RangeStart(row=int(self.start[0]), col=int(self.start[1]), x=self.start_xy[0], y=self.start_xy[1]),
+            objective=self.objective,  # type: ignore[arg-type]  # "energy" or "time" (range_on)
+            round_trip=self.round_trip,
+            battery=self.battery,
+            budget_j=budget_j,
+            budget_wh=budget_j / J_PER_WH if budget_j is not None else None,
+            max_duration_s=self.max_duration_s,
+            area_m2=self.area_m2,
+            reachable_cells=int(self.reachable.sum()),
+            farthest=self.farthest,
+            flat_range_m=finite_or_none(self.flat_range_m),
+            note=note,
+        )
+
+    def to_dict(self, *, raster: bool = False) -> dict:
+        """JSON-able: :meth:`summary`, and (``raster``) the cost to reach each cell as nested lists."""
+        out = self.summary().to_dict()
+        time = self.objective == "time"
         if raster:
             out["energy_to_reach_j"] = jsonable(self.energy_to_reach)
             if time:
@@ -299,15 +353,15 @@ def range_on(
             one = np.zeros(g.shape, dtype=bool)
             one[r, c] = True
             far_s = float(g.along_tree(out, one, "time")[r, c])
-        far = {
-            "row": r,
-            "col": c,
-            "x": float(xs[i]),
-            "y": float(ys[i]),
-            "distance_m": float(dist[i]),
-            "energy_j": float(energy_to_reach[r, c]),
-            "duration_s": far_s,
-        }
+        far = Farthest(
+            row=r,
+            col=c,
+            x=float(xs[i]),
+            y=float(ys[i]),
+            distance_m=float(dist[i]),
+            energy_j=float(energy_to_reach[r, c]),
+            duration_s=far_s,
+        )
     flat = g.flat_cost_per_metre(int(g.classes[s.row, s.col]), objective)  # on the start cell's surface
     flat_range = budget / flat if flat > 0 and math.isfinite(flat) else math.inf
     return Range(

@@ -19,11 +19,41 @@ from .costs import EdgeCost, TableEdgeCost
 from .errors import NoRouteError, PlannerError, SearchLimitError
 from .graph import MAX_SETTLED, GridGraph, cross_grades, prepare
 from .query import Query
+from .records import Record, json_keys, quantity
 from .terrain import Terrain
 
 MECHANICAL_NOTE = (
     "energies are mechanical energy at the legs (drivetrain efficiency {eff:g}; the paper's figures assume 1.0)"
 )
+
+
+@dataclass(frozen=True)
+class Vertex(Record):
+    """One vertex of a route, as the battery report names it."""
+
+    index: int = quantity("the vertex's position along the route, from 0")
+    x: float = quantity("map x [m]")
+    y: float = quantity("map y [m]")
+    row: int = quantity("grid row")
+    col: int = quantity("grid column")
+    distance_m: float = quantity("along the surface from the start [m]")
+
+
+@dataclass(frozen=True)
+class BatteryReport(Record):
+    """A route's battery use as reported (:meth:`BatteryUse.report`): the battery, then what the route does to it."""
+
+    battery: Battery = quantity("the battery", flatten=True)
+    used_j: float = quantity("energy the route uses [J]")
+    used_wh: float = quantity("the same [Wh]")
+    used_fraction: float = quantity("used_j / budget_j [-]")
+    remaining_j: float = quantity("what is left at the goal [J] (< 0: it runs out)")
+    remaining_wh: float = quantity("the same [Wh]")
+    runs_out: bool = quantity("whether the budget is spent before the goal")
+    runs_out_at: Vertex | None = quantity("the first vertex the budget does not reach")
+    point_of_no_return: Vertex | None = quantity(
+        "the last vertex from which the start can still be reached on what is left"
+    )
 
 
 @dataclass(frozen=True)
@@ -38,30 +68,94 @@ class BatteryUse:
     runs_out_at: int | None  # first vertex the robot cannot reach on the budget
     point_of_no_return: int | None  # last vertex from which the robot can still get back to the start
 
-    def to_dict(self, route: Route) -> dict:
-        def at(i):
+    def report(self, route: Route) -> BatteryReport:
+        """The use as reported, its vertices resolved on ``route``."""
+
+        def at(i: int | None) -> Vertex | None:
             if i is None:
                 return None
-            return {
-                "index": int(i),
-                "x": float(route.xy[i, 0]),
-                "y": float(route.xy[i, 1]),
-                "row": int(route.cells[i, 0]),
-                "col": int(route.cells[i, 1]),
-                "distance_m": float(route.cum_distance_m[i]),
-            }
+            return Vertex(
+                index=int(i),
+                x=float(route.xy[i, 0]),
+                y=float(route.xy[i, 1]),
+                row=int(route.cells[i, 0]),
+                col=int(route.cells[i, 1]),
+                distance_m=float(route.cum_distance_m[i]),
+            )
 
-        return {
-            **self.battery.to_dict(),
-            "used_j": self.used_j,
-            "used_wh": self.used_j / J_PER_WH,
-            "used_fraction": self.used_fraction,
-            "remaining_j": self.remaining_j,
-            "remaining_wh": self.remaining_j / J_PER_WH,
-            "runs_out": self.runs_out,
-            "runs_out_at": at(self.runs_out_at),
-            "point_of_no_return": at(self.point_of_no_return),
-        }
+        return BatteryReport(
+            battery=self.battery,
+            used_j=self.used_j,
+            used_wh=self.used_j / J_PER_WH,
+            used_fraction=self.used_fraction,
+            remaining_j=self.remaining_j,
+            remaining_wh=self.remaining_j / J_PER_WH,
+            runs_out=self.runs_out,
+            runs_out_at=at(self.runs_out_at),
+            point_of_no_return=at(self.point_of_no_return),
+        )
+
+    def to_dict(self, route: Route) -> dict:
+        return self.report(route).to_dict()
+
+
+@dataclass(frozen=True)
+class RouteTotals(Record):
+    """A route's totals: the one list of them (:meth:`Route.totals`; each is a :class:`Route` property)."""
+
+    energy_j: float = quantity("mechanical energy at the legs [J]")
+    energy_wh: float = quantity("the same [Wh]")
+    distance_m: float = quantity("along the surface [m]")
+    duration_s: float = quantity("time walking [s]")
+    mean_cot: float = quantity("energy / (m g distance) [-]; null for a zero-length route", finite=False)
+    climb_m: float = quantity("height gained [m]")
+    descent_m: float = quantity("height lost [m]")
+    max_slope_rad: float = quantity("steepest segment, uphill or downhill [rad]")
+    max_incline_rad: float = quantity("the steepest ground the route stands on [rad]")
+    max_cross_slope_rad: float = quantity("the largest roll along the route [rad]")
+    max_climb_slope_rad: float = quantity("steepest climbing segment [rad]")
+    mean_climb_slope_rad: float = quantity("atan(height gained / horizontal run of the climbing segments) [rad]")
+    energy_climbing_j: float = quantity("energy of the climbing segments [J]")
+    energy_level_descending_j: float = quantity("energy of the level and descending segments [J]")
+
+
+@dataclass(frozen=True)
+class RouteProfile(Record):
+    """A route's profile: per vertex (N), then per segment (N - 1)."""
+
+    row: list[int] = quantity("grid row per vertex")
+    col: list[int] = quantity("grid column per vertex")
+    x_m: list[float] = quantity("map x per vertex [m]", finite=False)
+    y_m: list[float] = quantity("map y per vertex [m]", finite=False)
+    z_m: list[float] = quantity("height per vertex [m]", finite=False)
+    distance_m: list[float] = quantity("cumulative, along the surface [m]", finite=False)
+    energy_j: list[float] = quantity("cumulative [J]", finite=False)
+    duration_s: list[float] = quantity("cumulative [s]", finite=False)
+    segment_slope_rad: list[float] = quantity("along-path slope of each segment [rad]", finite=False)
+    segment_cot: list[float] = quantity("cost of transport of each segment [-]", finite=False)
+    segment_coc: list[float] = quantity("climbing segments only, else null", finite=False)
+    segment_incline_rad: list[float] = quantity("inclination of the plane under each segment [rad]", finite=False)
+    segment_course_rad: list[float] = quantity(
+        "course on that plane from the uphill fall line [rad]; > 0 when the ground rises to the right", finite=False
+    )
+    segment_cross_slope_rad: list[float] = quantity("the roll under each segment [rad]", finite=False)
+    segment_crab_rad: list[float] = quantity("heading offset that holds the course [rad]", finite=False)
+
+
+@dataclass(frozen=True)
+class RouteSummary(Record):
+    """A route as JSON (:meth:`Route.to_dict`): its totals, settings, note, battery use and (asked) profile."""
+
+    totals: RouteTotals = quantity("the totals", flatten=True)
+    objective: str = quantity("what the route minimises: energy, time or mix")
+    connectivity: int = quantity("neighbours per cell: 4, 8, 16 or 32")
+    vertices: int = quantity("vertices of the route")
+    note: str = quantity("what the energies are")
+    battery: BatteryReport | None = quantity("the battery use (null without a battery)")
+    profile: RouteProfile | None = quantity(
+        'per vertex and per segment (left out of Route.to_dict(profile=False); null with "profile": false)',
+        omit_none=True,
+    )
 
 
 @dataclass(frozen=True)
@@ -178,57 +272,53 @@ class Route:
         run = np.sqrt(np.maximum(self.seg_distance_m[up] ** 2 - dz**2, 0.0))
         return float(math.atan2(dz.sum(), run.sum()))
 
-    def totals(self) -> dict:
-        return {
-            "energy_j": self.energy_j,
-            "energy_wh": self.energy_wh,
-            "distance_m": self.distance_m,
-            "duration_s": self.duration_s,
-            "mean_cot": self.mean_cot,
-            "climb_m": self.climb_m,
-            "descent_m": self.descent_m,
-            "max_slope_rad": self.max_slope_rad,
-            "max_incline_rad": self.max_incline_rad,
-            "max_cross_slope_rad": self.max_cross_slope_rad,
-            "max_climb_slope_rad": self.max_climb_slope_rad,
-            "mean_climb_slope_rad": self.mean_climb_slope_rad,
-            "energy_climbing_j": self.energy_climbing_j,
-            "energy_level_descending_j": self.energy_level_descending_j,
-        }
+    def totals(self) -> RouteTotals:
+        """The totals (:class:`RouteTotals`; each also a property of the route). Reads like the dict it was."""
+        return RouteTotals(**{name: getattr(self, name) for name in json_keys(RouteTotals)})
 
-    def to_dict(self, *, profile: bool = True) -> dict:
-        """JSON-able: totals, battery use, and (``profile``) the per-vertex and per-segment arrays."""
+    def summary(self, *, profile: bool = True) -> RouteSummary:
+        """The route as reported: totals, settings, battery use and (``profile``) the per-vertex arrays."""
 
         def lst(a):
             return jsonable(np.asarray(a, dtype=float))
 
-        out = {
-            **jsonable(self.totals()),
-            "objective": self.objective,
-            "connectivity": self.connectivity,
-            "vertices": int(len(self.cells)),
-            "note": MECHANICAL_NOTE.format(eff=self.efficiency),
-            "battery": self.battery.to_dict(self) if self.battery else None,
-            **self.meta,
-        }
-        if profile:
-            out["profile"] = {
-                "row": self.cells[:, 0].tolist(),
-                "col": self.cells[:, 1].tolist(),
-                "x_m": lst(self.xy[:, 0]),
-                "y_m": lst(self.xy[:, 1]),
-                "z_m": lst(self.z),
-                "distance_m": lst(self.cum_distance_m),
-                "energy_j": lst(self.cum_energy_j),
-                "duration_s": lst(self.cum_duration_s),
-                "segment_slope_rad": lst(self.seg_slope_rad),
-                "segment_cot": lst(self.seg_cot),
-                "segment_coc": lst(self.seg_coc),
-                "segment_incline_rad": lst(self.seg_incline_rad),
-                "segment_course_rad": lst(self.seg_course_rad),
-                "segment_cross_slope_rad": lst(self.seg_cross_slope_rad),
-                "segment_crab_rad": lst(self.seg_crab_rad),
-            }
+        return RouteSummary(
+            totals=self.totals(),
+            objective=self.objective,
+            connectivity=self.connectivity,
+            vertices=int(len(self.cells)),
+            note=MECHANICAL_NOTE.format(eff=self.efficiency),
+            battery=self.battery.report(self) if self.battery else None,
+            profile=RouteProfile(
+                row=self.cells[:, 0].tolist(),
+                col=self.cells[:, 1].tolist(),
+                x_m=lst(self.xy[:, 0]),
+                y_m=lst(self.xy[:, 1]),
+                z_m=lst(self.z),
+                distance_m=lst(self.cum_distance_m),
+                energy_j=lst(self.cum_energy_j),
+                duration_s=lst(self.cum_duration_s),
+                segment_slope_rad=lst(self.seg_slope_rad),
+                segment_cot=lst(self.seg_cot),
+                segment_coc=lst(self.seg_coc),
+                segment_incline_rad=lst(self.seg_incline_rad),
+                segment_course_rad=lst(self.seg_course_rad),
+                segment_cross_slope_rad=lst(self.seg_cross_slope_rad),
+                segment_crab_rad=lst(self.seg_crab_rad),
+            )
+            if profile
+            else None,
+        )
+
+    def to_dict(self, *, profile: bool = True) -> dict:
+        """JSON-able (:meth:`summary`): totals, battery use, and (``profile``) the per-vertex and per-segment
+        arrays; ``meta``'s keys, if any, before the profile."""
+        out = jsonable(self.summary(profile=profile).to_dict())
+        if self.meta:
+            prof = out.pop("profile", None)
+            out.update(self.meta)
+            if prof is not None:
+                out["profile"] = prof
         return out
 
 

@@ -165,32 +165,32 @@ def print_route(route: Route, terrain: Terrain, surface: str, robot: str = "pape
     t = route.totals()
     (r0, c0), (r1, c1) = route.cells[0], route.cells[-1]
     straight = math.dist(route.xy[0], route.xy[-1])
-    speed = t["distance_m"] / t["duration_s"] if t["duration_s"] > 0 else math.nan
+    speed = t.distance_m / t.duration_s if t.duration_s > 0 else math.nan
     print(
         f"hexcot plan: {terrain.name or 'terrain'}, least {route.objective}, {route.connectivity} neighbours; "
         f"robot {robot}; surface: {surface}"
     )
     print(f"  from         {xy(*route.xy[0])}, cell ({r0}, {c0}), z {route.z[0]:.4g} m")
     print(f"  to           {xy(*route.xy[-1])}, cell ({r1}, {c1}), z {route.z[-1]:.4g} m")
-    print(f"  energy       {quantity(t['energy_j'], 'J')} ({t['energy_wh']:.4g} Wh)")
+    print(f"  energy       {quantity(t.energy_j, 'J')} ({t.energy_wh:.4g} Wh)")
     print(
-        f"  distance     {quantity(t['distance_m'], 'm')} along the ground ({quantity(straight, 'm')} straight), "
+        f"  distance     {quantity(t.distance_m, 'm')} along the ground ({quantity(straight, 'm')} straight), "
         f"{len(route.cells)} vertices"
     )
     if len(route.cells) == 1:  # the start is the goal: nothing walked, so no mean speed nor COT
-        print(f"  time         {quantity(t['duration_s'], 's')} (the start is the goal: a route of no moves)")
+        print(f"  time         {quantity(t.duration_s, 's')} (the start is the goal: a route of no moves)")
         print("  mean COT     n/a (no distance walked)")
     else:
-        print(f"  time         {quantity(t['duration_s'], 's')} (mean speed {fmt(speed, '.3g', 'n/a')} m/s)")
-        print(f"  mean COT     {fmt(t['mean_cot'], '.4g', 'n/a')}")
-    print(f"  climb        {t['climb_m']:.4g} m up, {t['descent_m']:.4g} m down")
+        print(f"  time         {quantity(t.duration_s, 's')} (mean speed {fmt(speed, '.3g', 'n/a')} m/s)")
+        print(f"  mean COT     {fmt(t.mean_cot, '.4g', 'n/a')}")
+    print(f"  climb        {t.climb_m:.4g} m up, {t.descent_m:.4g} m down")
     print(
-        f"  max slope    {t['max_slope_rad']:.4f} rad ({math.degrees(t['max_slope_rad']):.1f} deg); steepest "
-        f"climb {t['max_climb_slope_rad']:.4f} rad"
+        f"  max slope    {t.max_slope_rad:.4f} rad ({math.degrees(t.max_slope_rad):.1f} deg); steepest "
+        f"climb {t.max_climb_slope_rad:.4f} rad"
     )
     print(
-        f"  ground       steepest incline {t['max_incline_rad']:.4f} rad stood on; cross-slope up to "
-        f"{t['max_cross_slope_rad']:.4f} rad"
+        f"  ground       steepest incline {t.max_incline_rad:.4f} rad stood on; cross-slope up to "
+        f"{t.max_cross_slope_rad:.4f} rad"
     )
     use = route.battery
     if use is not None:
@@ -209,8 +209,8 @@ def print_route(route: Route, terrain: Terrain, surface: str, robot: str = "pape
         if use.runs_out_at is not None:  # it runs out (runs_out), at that vertex
             print(f"  RUNS OUT     at {at(use.runs_out_at)} ({quantity(-use.remaining_j, 'J')} short of the goal)")
         else:
-            wh = use.to_dict(route)["remaining_wh"]
-            print(f"  remaining    {quantity(use.remaining_j, 'J')} ({wh:.4g} Wh) at the goal")
+            report = use.report(route)
+            print(f"  remaining    {quantity(report.remaining_j, 'J')} ({report.remaining_wh:.4g} Wh) at the goal")
         last = len(route.cells) - 1
         if use.point_of_no_return is None:
             print("  no return    the start cannot be reached again from any vertex")
@@ -218,7 +218,7 @@ def print_route(route: Route, terrain: Terrain, surface: str, robot: str = "pape
             print("  no return    none: the robot can still get back to the start from the goal")
         else:
             print(f"  no return    after {at(use.point_of_no_return)}")
-    print(f"  note: {route.to_dict(profile=False)['note']}")
+    print(f"  note: {route.summary(profile=False).note}")
 
 
 def print_range(rng: Range, terrain: Terrain, surface: str, robot: str = "paper-30g") -> None:
@@ -244,17 +244,17 @@ def print_range(rng: Range, terrain: Terrain, surface: str, robot: str = "paper-
     )
     far = rng.farthest
     if far is not None:
-        cost = quantity(far["energy_j"], "J")
+        cost = quantity(far.energy_j, "J")
         if time:
-            cost = f"{quantity(far['duration_s'], 's')} ({cost} on the fastest path)"
+            cost = f"{quantity(far.duration_s, 's')} ({cost} on the fastest path)"
         print(
-            f"  farthest     {xy(far['x'], far['y'])}, cell ({far['row']}, {far['col']}): "
-            f"{quantity(far['distance_m'], 'm')} in a straight line, {cost} to get there"
+            f"  farthest     {xy(far.x, far.y)}, cell ({far.row}, {far.col}): "
+            f"{quantity(far.distance_m, 'm')} in a straight line, {cost} to get there"
         )
     flat = rng.flat_range_m
     half = f"; {quantity(flat / 2, 'm')} out and back" if rng.round_trip else ""
     print(f"  flat ground  {quantity(flat, 'm')} of level walking on the same budget (start cell's surface{half})")
-    print(f"  note: {rng.to_dict()['note']}")
+    print(f"  note: {rng.summary().note}")
 
 
 def print_terrain_info(info: Mapping[str, Any], source: str) -> None:

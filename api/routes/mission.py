@@ -16,7 +16,7 @@ from ..errors import ApiError, from_planner, responses
 from ..graphs import get_graph
 from ..protocol import json_body
 from ..resolve import resolve_point, resolve_query, resolve_surface, resolve_terrain
-from ..schemas import MAX_WAYPOINTS, MissionOut, MissionRequest
+from ..schemas import SERVICE_MAX_WAYPOINTS, MissionOut, MissionRequest
 
 router = APIRouter(tags=["plan"])
 
@@ -36,8 +36,9 @@ MISSION_DESCRIPTION = (
     "Visit ``waypoints`` from ``start``: the directed cost of every leg (one search per point), the order of least "
     f'total energy (or time) with ``order`` "best" (exact up to {EXACT_MAX} waypoints), back to the start or to '
     "``end``, and with a ``battery`` the waypoints it can cover (the most, or the highest total ``priorities``), "
-    f"the battery left at each waypoint and each leg's point of no return. At most {MAX_WAYPOINTS} waypoints; the "
-    "request's searches (one per point, one more with a battery) share its time budget."
+    "the battery left at each waypoint and each leg's point of no return. At most "
+    f"{SERVICE_MAX_WAYPOINTS} waypoints; the request's searches (one per point, one more with a battery) share "
+    "its time budget."
 )
 
 

@@ -7,7 +7,7 @@ from fastapi.testclient import TestClient
 
 import hexcot.planner as planner
 from hexcot.api.app import create_app
-from hexcot.api.schemas import MAX_WAYPOINTS
+from hexcot.api.schemas import SERVICE_MAX_WAYPOINTS
 from hexcot.api.settings import Settings
 from hexcot.planner.mission import plan_mission
 
@@ -74,7 +74,7 @@ def test_a_small_battery_drops_waypoints_and_reports_what_is_left(client, hill):
         ({"waypoints": [{"row": 60, "col": 60}, {"row": 60, "col": 60}]}, "invalid_input", "waypoints[1]"),
         ({"waypoints": [{"row": 60, "col": 60}, {"row": 600, "col": 6}]}, "out_of_terrain", "waypoints[1]"),
         ({"waypoints": [{"row": 60, "col": 5}]}, "invalid_input", "waypoints[0]"),
-        ({"waypoints": [{"row": 1, "col": i} for i in range(MAX_WAYPOINTS + 1)]}, "invalid_input", "waypoints"),
+        ({"waypoints": [{"row": 1, "col": i} for i in range(SERVICE_MAX_WAYPOINTS + 1)]}, "invalid_input", "waypoints"),
         ({"waypoints": []}, "invalid_input", "waypoints"),
         ({"end": {"row": 10, "col": 10}}, "invalid_input", None),
         ({"priorities": [1, 2]}, "invalid_input", None),
