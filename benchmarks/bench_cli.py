@@ -1,6 +1,6 @@
 """Benchmark the CLI as a user runs it: each command a new process, wall time from spawn to exit.
 
-Commands (the issue's, on the bundled Jacksboro DEM, 341 x 341 cells of 30 m in UTM zone 14N):
+Commands (the issue's, on the bundled Jacksboro DEM, 395 x 375 cells of 82.6 m, EPSG:32616 (UTM zone 16N)):
   * ``hexcot cot --slope 0.2``
   * ``hexcot plan data/terrains/jacksboro.tif --start 740000,4050000 --goal 755000,4060000``
   * ``hexcot range data/terrains/jacksboro.tif --start 745000,4055000 --battery-wh 0.05``

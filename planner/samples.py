@@ -7,10 +7,14 @@ file everywhere; the files are found through ``importlib.resources`` and work fr
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from hexcot.costmodel.util import data_file
 
 from .errors import TerrainError
+
+if TYPE_CHECKING:
+    from .terrain import Terrain
 
 SAMPLES: dict[str, str] = {
     "switchback_hill": "switchback_hill.npz",
@@ -53,3 +57,30 @@ def terrain_source(source: str | Path) -> Path:
     if path.suffix:
         return path
     raise TerrainError(f"{source}: no such file, nor a sample terrain (valid names: {', '.join(sorted(SAMPLES))})")
+
+
+def describe(terrain: Terrain) -> str:
+    """A terrain's grid in words, from the terrain as loaded (for prose that must not drift from the files):
+    rows x cols, the cell size (3 significant figures) and the CRS with its UTM zone when it has one.
+
+    Examples
+    --------
+    >>> from hexcot.planner import load_terrain
+    >>> describe(load_terrain("jacksboro"))
+    '395 x 375 cells of 82.6 m, EPSG:32616 (UTM zone 16N)'
+    >>> describe(load_terrain("switchback_hill"))
+    '121 x 121 cells of 0.05 m, local map metres'
+    """
+    rows, cols = terrain.heights.shape
+    dx, dy = float(terrain.dx), float(terrain.dy)
+    cell = f"{dx:.3g} m" if dx == dy else f"{dx:.3g} x {dy:.3g} m"
+    crs = terrain.crs or "local map metres"
+    rep = terrain.info().get("reprojection")
+    zone = None
+    if rep:
+        zone = rep["utm_zone"]
+    elif terrain.crs and terrain.crs.startswith(("EPSG:326", "EPSG:327")):
+        zone = f"{int(terrain.crs[8:])}{'N' if terrain.crs[7] == '6' else 'S'}"
+    if zone:
+        crs += f" ({zone if zone.startswith('UPS') else 'UTM zone ' + zone})"
+    return f"{rows} x {cols} cells of {cell}, {crs}"
