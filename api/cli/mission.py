@@ -90,21 +90,22 @@ def print_mission(m: Mission, terrain: Terrain, surface: str, robot: str) -> Non
     print(f"  energy       {quantity(m.energy_j, 'J')} ({m.energy_j / 3600:.4g} Wh)")
     print(f"  distance     {quantity(m.distance_m, 'm')} along the ground")
     print(f"  time         {quantity(m.duration_s, 's')}")
-    left = m.battery_left_j()
-    d = m.to_dict()
-    for leg, info in zip(m.legs, d["legs"], strict=True):
+    summary = m.summary()  # the values --json prints
+    for leg, info in zip(m.legs, summary.legs, strict=True):
         end = leg.xy[-1]
-        extra = f", battery left {quantity(info['battery_left_j'], 'J')}" if "battery_left_j" in info else ""
+        extra = f", battery left {quantity(info.battery_left_j, 'J')}" if info.battery_left_j is not None else ""
         pnr = leg.battery.point_of_no_return if leg.battery is not None else None
         if leg.battery is not None and pnr is not None and pnr < len(leg.cells) - 1:
             extra += f", point of no return at vertex {pnr}"
         print(
-            f"  leg {info['leg']:<3d}      {info['from_point']} -> {info['to_point']} {xy(*end)}: "
+            f"  leg {info.leg:<3d}      {info.from_point} -> {info.to_point} {xy(*end)}: "
             f"{quantity(leg.energy_j, 'J')}, {quantity(leg.distance_m, 'm')}, {quantity(leg.duration_s, 's')}{extra}"
         )
-    if m.battery is not None:
-        rest = left[-1] if left else m.battery.budget_j
-        print(f"  battery      {quantity(m.battery.budget_j, 'J')} usable; left at the finish {quantity(rest, 'J')}")
+    if summary.battery is not None:
+        print(
+            f"  battery      {quantity(summary.battery.battery.budget_j, 'J')} usable; left at the finish "
+            f"{quantity(summary.battery.left_j, 'J')}"
+        )
     for dropped in m.dropped:
         print(f"  dropped      waypoint {dropped.index} ({dropped.cell.row}, {dropped.cell.col}): {dropped.reason}")
 
@@ -159,7 +160,7 @@ def cmd_mission(args: argparse.Namespace) -> int:
         written["plot"] = str(plot_mission(q.terrain, m, path=q.outputs["plot"]))
     if args.json:
         info = {"robot": q.robot, "surface": q.surface, "terrain": q.terrain.info(), "written": written}
-        print_json({**m.to_dict(), **info})
+        print_json({**m.to_dict(profile=True), **info})  # the legs with their profiles, as plan --json
         return EXIT_OK
     print_mission(m, q.terrain, q.surface, q.robot)
     print_written(written)

@@ -127,13 +127,14 @@ def test_an_out_and_back_range_agrees_everywhere(client, hill, capsys):
 
 def test_a_mission_agrees_everywhere(client, hill, capsys):
     battery = Battery(0.0002)
-    lib = jsonable(plan_mission(hill, START, WAYPOINTS, return_to_start=True, battery=battery).to_dict())
+    lib = jsonable(plan_mission(hill, START, WAYPOINTS, return_to_start=True, battery=battery).to_dict(profile=True))
     body = {
         "terrain": TERRAIN,
         "start": pt(START),
         "waypoints": [pt(p) for p in WAYPOINTS],
         "return_to_start": True,
         "battery": {"capacity_wh": 0.0002},
+        "profile": True,
     }
     r = client.post("/mission", json=body)
     assert r.status_code == 200, r.text
@@ -144,8 +145,7 @@ def test_a_mission_agrees_everywhere(client, hill, capsys):
     )
     model_keys(api, schemas.MissionOut)
     assert lib["dropped"] and lib["battery"] is not None and lib["legs"][0]["battery_left_j"] is not None
-    # the service writes every field; to_dict(profile=False) leaves the legs' profiles out (they are null there)
-    assert all(leg.pop("profile") is None for leg in api["legs"])
+    assert all(leg["profile"]["row"] for leg in lib["legs"])  # the CLI's --json has the legs' profiles
     same(service_only(api, schemas.MissionOut), lib)
     same(without(cli, CLI_MISSION_FIELDS), lib)
     assert lib["order"] == [3, 2, 1] and lib["energy_j"] == pytest.approx(0.3346866219572945, rel=1e-12)
