@@ -2,7 +2,7 @@
 
 A record's fields carry their units in their names (``energy_j``, ``distance_m``) and a description in their
 metadata (:func:`quantity`); :meth:`Record.to_dict` is their one serialisation, and the service's response models
-are built from the same fields (``hexcot.api.schemas.model_of``), so a field added here appears in the library's
+are built from the same fields (``hexcot.api.schemas.record_model``), so a field added here appears in the library's
 ``to_dict()``, the CLI's ``--json`` and the HTTP answers at once. A record also reads like the dict it replaces
 (``far["x"]``, ``dict(totals)``), for scripts written against the dicts.
 """
@@ -10,6 +10,7 @@ are built from the same fields (``hexcot.api.schemas.model_of``), so a field add
 from __future__ import annotations
 
 import dataclasses
+import functools
 import typing
 from collections.abc import Iterator
 from typing import Any, ClassVar
@@ -78,6 +79,7 @@ def _plain(value: Any) -> Any:
     return value
 
 
+@functools.cache
 def json_keys(cls: type[Record]) -> tuple[str, ...]:
     """The keys of a record class's :meth:`~Record.to_dict`, in order (flattened records' keys in place)."""
     out: list[str] = []
