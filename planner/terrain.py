@@ -495,12 +495,12 @@ class Terrain:
             try:
                 x, y = self.xy_of_lonlat(point.lon, point.lat)
             except OutOfTerrainError:  # PROJ cannot take it: far outside
-                w, s, e, n = self.lonlat_bounds()
+                w, s, e, n = self.lonlat_bounds() or (math.nan,) * 4  # a LonLat needs a CRS: checked above
                 raise OutOfTerrainError(f"{outside.format(w, e, s, n)}; it cannot be projected to {self.crs}") from None
             try:
                 cell = self.cell_of(x, y)
             except OutOfTerrainError:
-                w, s, e, n = self.lonlat_bounds()
+                w, s, e, n = self.lonlat_bounds() or (math.nan,) * 4  # a LonLat needs a CRS: checked above
                 xmin, ymin, xmax, ymax = self.bounds
                 raise OutOfTerrainError(
                     f"{outside.format(w, e, s, n)} (in map metres: (x, y) = ({x:.10g}, {y:.10g}) m, bounds (xmin, "
