@@ -52,14 +52,9 @@ from hexcot.costmodel.catalog import (
 from hexcot.costmodel.errors import CatalogError, HexcotError, TableError
 from hexcot.costmodel.params import ROBOT_PRESETS, RobotParams
 from hexcot.costmodel.table import MODEL_VERSION, CotTable, default_table_path
-from hexcot.costmodel.util import atomic_write_text, data_file
+from hexcot.costmodel.util import atomic_write_text, data_file, file_lock
 
 from .errors import ApiError
-
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - not POSIX: one process per data dir, nothing to lock against
-    fcntl = None  # type: ignore[assignment]
 
 log = logging.getLogger("hexcot.api.robots")
 
@@ -633,23 +628,14 @@ class RobotRegistry:
     @contextlib.contextmanager
     def _exclusive(self) -> Iterator[None]:
         """Hold tables/.build.lock: one build at a time in the data dir, across processes."""
-        if fcntl is None:  # pragma: no cover
-            yield
-            return
         self.catalog.tables_dir.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.catalog.tables_dir / LOCK_FILE, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            while True:
-                try:
-                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                    break
-                except BlockingIOError:
-                    if self._closing:
-                        raise _Cancelled() from None
-                    time.sleep(LOCK_POLL_S)
+
+        def waiting() -> None:
+            if self._closing:
+                raise _Cancelled()
+
+        with file_lock(self.catalog.tables_dir / LOCK_FILE, poll_s=LOCK_POLL_S, waiting=waiting):
             yield
-        finally:
-            os.close(fd)  # releases the lock
 
     def _remove_stale_temporaries(self) -> None:
         now = time.time()

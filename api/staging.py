@@ -25,10 +25,7 @@ import secrets
 import time
 from pathlib import Path
 
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - not POSIX
-    fcntl = None  # type: ignore[assignment]
+from hexcot.costmodel.util import HAVE_FLOCK, lock_fd
 
 log = logging.getLogger("hexcot.api")
 
@@ -57,10 +54,10 @@ class Staging:
                 fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644)
             except FileExistsError:
                 continue
-            if fcntl is None:  # pragma: no cover
+            if not HAVE_FLOCK:  # pragma: no cover
                 self._fd = fd
                 return
-            fcntl.flock(fd, fcntl.LOCK_EX)  # ours alone: nobody else opened it yet, or a sweep holds it briefly
+            lock_fd(fd)  # ours alone: nobody else opened it yet, or a sweep holds it briefly
             if _same_file(fd, self.lock_path):
                 self._fd = fd
                 return
@@ -138,13 +135,11 @@ def sweep(folder: Path) -> tuple[int, int]:
             continue
         try:
             if fd is not None:
-                if fcntl is None:  # pragma: no cover
+                if not HAVE_FLOCK:  # pragma: no cover
                     if time.time() - os.fstat(fd).st_mtime < STALE_WITHOUT_LOCKS_S:
                         continue
                 else:
-                    try:
-                        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                    except BlockingIOError:
+                    if not lock_fd(fd, blocking=False):
                         continue  # held: the upload is alive
                     if not _same_file(fd, lock_path):
                         continue  # removed and perhaps made again meanwhile: leave it to the next sweep

@@ -42,7 +42,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from hexcot.costmodel.util import atomic_write_text
+from hexcot.costmodel.util import atomic_write_text, file_lock
 from hexcot.planner import (
     FORMATS,
     SAMPLES,
@@ -56,11 +56,6 @@ from hexcot.planner import (
 
 from . import staging
 from .errors import StoreError, TerrainCorrupt, TerrainNotFound, TerrainProtected, UploadError
-
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - not POSIX: one process per data dir, the thread lock is enough
-    fcntl = None  # type: ignore[assignment]
 
 __all__ = [
     "LruCache",
@@ -360,16 +355,8 @@ class TerrainStore:
     def _exclusive(self) -> Iterator[None]:
         """Hold this store's thread lock and an exclusive ``flock`` on :data:`COMMIT_LOCK` (created if missing):
         one change of the folder at a time, across the threads and the processes of the data dir."""
-        with self._commit:
-            if fcntl is None:  # pragma: no cover
-                yield
-                return
-            fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX)
-                yield
-            finally:
-                os.close(fd)  # releases the lock
+        with self._commit, file_lock(self.lock_path):
+            yield
 
     # -- lookup ------------------------------------------------------------------------------------------------
     @staticmethod

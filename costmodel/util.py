@@ -12,15 +12,20 @@ api -> planner -> costmodel). Public for hexcot's own packages; not physics, so 
 * :func:`check_number`: one rule checker whose messages name the field, the rule and the value.
 * :func:`data_file`: the shipped data (COT table, sample terrains), found through ``importlib.resources``.
 * :func:`readonly`: an array as the compiled kernels take their inputs.
+* :func:`file_lock` and :func:`lock_fd`: the one exclusive ``flock`` of hexcot (the store's commit lock, the
+  robots' build lock, an upload's staging lock, the compiled kernels' build lock); no-ops where there is no
+  ``fcntl`` (:data:`HAVE_FLOCK` False).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import numbers
 import os
 import secrets
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -28,6 +33,14 @@ from typing import Any
 import numpy as np
 
 from .errors import HexcotError
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not POSIX: no locks
+    fcntl = None  # type: ignore[assignment]
+
+HAVE_FLOCK = fcntl is not None
+"""Whether :func:`file_lock` and :func:`lock_fd` lock (POSIX ``flock``); without it they do nothing."""
 
 # ---------------------------------------------------------------------------------------------------- files
 
@@ -99,6 +112,47 @@ def data_file(*parts: str) -> Path:
     """
     resource = resources.files("hexcot.data").joinpath(*parts)
     return Path(str(resource))
+
+
+def lock_fd(fd: int, *, blocking: bool = True) -> bool:
+    """Take an exclusive ``flock`` on the open file ``fd``: wait for it (``blocking``), or try once; whether it is
+    now held (always True without ``fcntl``). Closing ``fd`` releases it."""
+    if fcntl is None:  # pragma: no cover
+        return True
+    if blocking:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
+@contextlib.contextmanager
+def file_lock(
+    path: str | os.PathLike[str], *, poll_s: float | None = None, waiting: Callable[[], None] | None = None
+) -> Iterator[None]:
+    """Hold an exclusive ``flock`` on the file ``path`` (created empty if missing, never truncated) for the
+    ``with`` block: one holder at a time across the threads' open files and the processes of a folder.
+
+    ``poll_s``: instead of blocking, try every ``poll_s`` seconds and call ``waiting()`` between tries (it may
+    raise to give up, e.g. when the service is closing). Without ``fcntl`` the block runs unlocked."""
+    if fcntl is None:  # pragma: no cover
+        yield
+        return
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        if poll_s is None:
+            lock_fd(fd)
+        else:
+            while not lock_fd(fd, blocking=False):
+                if waiting is not None:
+                    waiting()
+                time.sleep(poll_s)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
 
 
 # ---------------------------------------------------------------------------------------------------- JSON

@@ -296,14 +296,14 @@ def build_module(path: Path | None = None) -> Path:
 
     Each kernel is compiled from its JIT dispatcher's own Python function; the JIT types it first to learn the
     return type (numba's on-disk cache makes that quick after a first JIT run)."""
-    import fcntl
     import shutil
     import tempfile
 
+    from hexcot.costmodel.util import file_lock
+
     path = module_path() if path is None else Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path.parent / ".lock", "w") as lock:
-        fcntl.flock(lock, fcntl.LOCK_EX)
+    with file_lock(path.parent / ".lock"):
         if path.exists():  # another process built it while this one waited
             return path
         import warnings

@@ -152,17 +152,17 @@ def test_a_lock_taken_by_a_sweep_before_the_writer_locks_it_starts_over(tmp_path
     """The instant between creating the lock file and flock-ing it: a sweep that takes it there removes it, and
     the writer, seeing its lock file gone, makes a new one."""
     made = []
-    real_flock = staging.fcntl.flock
+    real_lock = staging.lock_fd
 
-    def flock(fd, op):
+    def lock_fd(fd, **kw):
         if not made:  # the first lock file: a sweep gets in first
             made.append(fd)
             staging.sweep(tmp_path)
-        return real_flock(fd, op)
+        return real_lock(fd, **kw)
 
-    monkeypatch.setattr(staging.fcntl, "flock", flock)
+    monkeypatch.setattr(staging, "lock_fd", lock_fd)
     with staging.Staging(tmp_path) as stage:
-        monkeypatch.setattr(staging.fcntl, "flock", real_flock)
+        monkeypatch.setattr(staging, "lock_fd", real_lock)
         assert stage.lock_path.exists() and len(made) == 1
         stage.path("tif").write_bytes(b"x")
         assert staging.sweep(tmp_path) == (0, 0)

@@ -7,6 +7,7 @@ the id, both files quarantined, and over HTTP a 410 ``terrain_corrupt`` without 
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import logging
@@ -243,7 +244,7 @@ def _upload_in_a_worker(data_dir: str, cap: int, content: bytes, no_flock: bool,
     from hexcot.api import store as sm
 
     if no_flock:
-        sm.fcntl = None  # type: ignore[assignment]  # the store then holds its thread lock only (per process)
+        sm.file_lock = lambda path: contextlib.nullcontext()  # the store then holds its thread lock only (per process)
     write = sm._write_json_atomic
 
     def slow_write(path, obj):
