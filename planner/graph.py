@@ -23,7 +23,7 @@ from . import _compiled
 from .battery import Battery
 from .costs import CostCurves, EdgeCost, TableEdgeCost, check_objective, sample_curves, surface_classes
 from .edges import ExactCosts
-from .errors import ImpassableError, NoRouteError, PlannerError
+from .errors import ImpassableError, NoRouteError, PlannerError, SearchLimitError
 from .neighbours import NeighbourTable, neighbour_table
 from .query import Query, as_query
 from .terrain import Cell, Terrain
@@ -34,6 +34,8 @@ if TYPE_CHECKING:
 
 DEFAULT_SURFACE = Surface()
 MAX_SETTLED = 2**62
+LIMIT_MESSAGE = "the search settled {settled} cells: over the per-query limit 'max_settled' = {max_settled}"
+"""The SearchLimitError of :meth:`GridGraph.search` (formatted with ``settled`` and ``max_settled``)."""
 """Default cap on the cells one search may settle (none); the service sets a real one."""
 EDGE_TABLE_MAX_BYTES = 64 * 2**20
 """The largest edge table :meth:`GridGraph.tabulate` makes per direction (64 MiB: 512^2 cells at 16-connectivity)."""
@@ -154,11 +156,16 @@ class GridGraph:
         max_settled: int = MAX_SETTLED,
         heuristic: bool = True,
         stops=None,
+        over_limit: str = LIMIT_MESSAGE,
     ) -> SearchResult:
         """Exact Dijkstra (A* towards ``target`` when ``heuristic``) from node ``source``; true costs back.
 
         ``stops``: node indices; the search ends once all of them are settled (their costs are then final, and
-        those of the cells settled before them; others may be partial: inf or an upper bound)."""
+        those of the cells settled before them; others may be partial: inf or an upper bound).
+
+        Raises SearchLimitError when it settles ``max_settled`` cells before it is done (a partial result is never
+        returned), its message ``over_limit`` formatted with ``settled`` and ``max_settled``
+        (:data:`LIMIT_MESSAGE` by default)."""
         t = self.terrain
         z = t.heights
         nb = self.nbr
@@ -203,6 +210,8 @@ class GridGraph:
             self.tables.get(bool(reverse), _NO_TABLE),
             _NO_STOPS if stops is None else np.ascontiguousarray(stops, dtype=np.int64),
         )
+        if status == _compiled.STATUS_LIMIT:
+            raise SearchLimitError(over_limit.format(settled=int(settled), max_settled=int(max_settled)))
         cost = dist.reshape(t.shape)
         if self.potential:
             sign = -1.0 if reverse else 1.0

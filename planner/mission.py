@@ -33,10 +33,9 @@ import numpy as np
 from hexcot.costmodel.params import RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 
-from . import _compiled
 from .battery import J_PER_WH, Battery
 from .costs import EdgeCost
-from .errors import ImpassableError, NoRouteError, PlannerError, SearchLimitError
+from .errors import ImpassableError, NoRouteError, PlannerError
 from .graph import MAX_SETTLED, GridGraph, SearchResult, prepare
 from .query import Query
 from .route import Route, build_route
@@ -469,7 +468,13 @@ def plan_mission(
     sources = range(m - 1 if e_node is not None else m)  # nothing starts at the end
 
     def one(i: int) -> SearchResult:
-        return graph.search(points[i], max_settled=max_settled, stops=[q for q in points if q != points[i]])
+        return graph.search(
+            points[i],
+            max_settled=max_settled,
+            stops=[q for q in points if q != points[i]],
+            over_limit="a search of the mission settled {settled} cells without reaching every point: over the "
+            "per-search limit 'max_settled' = {max_settled}",
+        )
 
     if workers is None:
         workers = min(len(sources), os.cpu_count() or 1)
@@ -483,11 +488,6 @@ def plan_mission(
     settled = 0
     for i, res in enumerate(done):
         settled += res.settled
-        if res.status == _compiled.STATUS_LIMIT:
-            raise SearchLimitError(
-                f"a search of the mission settled {res.settled} cells without reaching every point: over the "
-                f"per-search limit 'max_settled' = {max_settled}"
-            )
         cost[i] = res.cost.flat[points]
         cost[i, i] = 0.0
     energy = cost if graph.objective == "energy" else _leg_matrix(graph, searches, points)
@@ -547,8 +547,13 @@ def plan_mission(
     stops = [0, *(i + 1 for i in seq)] + ([m - 1] if e_node is not None else ([0] if close == "start" else []))
     back = None
     if battery is not None:
-        rev = graph.for_objective("energy").search(
-            s_node, reverse=True, max_cost=battery.budget_j, max_settled=max_settled
+        rev = graph.for_objective("energy").search(  # never partial (it places the point of no return)
+            s_node,
+            reverse=True,
+            max_cost=battery.budget_j,
+            max_settled=max_settled,
+            over_limit="the search for the way back settled {settled} cells: over the per-search limit "
+            "'max_settled' = {max_settled}",
         )
         settled += rev.settled
         back = rev.cost

@@ -13,10 +13,9 @@ from hexcot.costmodel.params import RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 from hexcot.costmodel.util import finite_or_none, jsonable
 
-from . import _compiled
 from .battery import J_PER_WH, Battery
 from .costs import EdgeCost
-from .errors import BudgetError, PlannerError, SearchLimitError
+from .errors import BudgetError, PlannerError
 from .graph import MAX_SETTLED, GridGraph, prepare
 from .query import Query
 from .terrain import Terrain
@@ -258,22 +257,19 @@ def range_on(
     else:
         assert max_duration_s is not None  # _check_budget
         budget = duration = float(max_duration_s)
-    out = g.search(src, max_cost=budget, max_settled=max_settled)
-    if out.status == _compiled.STATUS_LIMIT:
-        raise SearchLimitError(
-            f"the range search settled {out.settled} cells: over the per-query limit 'max_settled' = {max_settled}"
-        )
+    over = "the range search settled {settled} cells: over the per-query limit 'max_settled' = {max_settled}"
+    out = g.search(src, max_cost=budget, max_settled=max_settled, over_limit=over)
     to_reach = out.cost
     back = None
     rev = None
     settled = out.settled
     if round_trip:
-        rev = g.search(src, max_cost=budget, reverse=True, max_settled=max_settled)
-        if rev.status == _compiled.STATUS_LIMIT:  # a partial way back would shrink the area without saying so
-            raise SearchLimitError(
-                f"the search for the way back settled {rev.settled} cells: over the "
-                f"per-query limit 'max_settled' = {max_settled}"
-            )
+        # never partial: a partial way back would shrink the area without saying so
+        over = (
+            "the search for the way back settled {settled} cells: over the per-query limit "
+            "'max_settled' = {max_settled}"
+        )
+        rev = g.search(src, max_cost=budget, reverse=True, max_settled=max_settled, over_limit=over)
         back = rev.cost
         settled += rev.settled
         mask = (to_reach + back) <= budget

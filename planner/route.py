@@ -16,7 +16,7 @@ from hexcot.costmodel.util import jsonable
 from . import _compiled
 from .battery import J_PER_WH, Battery
 from .costs import EdgeCost, TableEdgeCost
-from .errors import NoRouteError, PlannerError, SearchLimitError
+from .errors import NoRouteError, PlannerError
 from .graph import MAX_SETTLED, GridGraph, cross_grades, prepare
 from .query import Query
 from .terrain import Terrain
@@ -374,12 +374,13 @@ def route_on(
     t, dst = graph.node_of(goal, "goal")
     if battery is not None and not isinstance(battery, Battery):
         raise PlannerError(f"'battery' must be a planner.Battery: {battery!r}")
-    res = graph.search(src, target=dst, max_settled=max_settled)
-    if res.status == _compiled.STATUS_LIMIT:
-        raise SearchLimitError(
-            f"the search settled {res.settled} cells without reaching the goal: over the "
-            f"per-query limit 'max_settled' = {max_settled}"
-        )
+    res = graph.search(
+        src,
+        target=dst,
+        max_settled=max_settled,
+        over_limit="the search settled {settled} cells without reaching the goal: over the "
+        "per-query limit 'max_settled' = {max_settled}",
+    )
     if not math.isfinite(res.cost.flat[dst]):
         reason, why = _no_route_reason(graph, src, dst)
         raise NoRouteError(f"no route from {tuple(s)} to {tuple(t)}: {why}", reason)
@@ -387,14 +388,14 @@ def route_on(
     back = None
     if battery is not None:
         # The way back is costed in energy whatever the route's objective (the battery holds energy).
-        rev = graph.for_objective("energy").search(
-            src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled
+        rev = graph.for_objective("energy").search(  # never partial: that would misplace the point of no return
+            src,
+            reverse=True,
+            max_cost=battery.budget_j,
+            max_settled=max_settled,
+            over_limit="the search for the way back settled {settled} cells: over the "
+            "per-query limit 'max_settled' = {max_settled}",
         )
-        if rev.status == _compiled.STATUS_LIMIT:  # a partial search would misplace the point of no return
-            raise SearchLimitError(
-                f"the search for the way back settled {rev.settled} cells: over the "
-                f"per-query limit 'max_settled' = {max_settled}"
-            )
         back = rev.cost
     return build_route(graph, cells, battery=battery, back_cost=back, settled=res.settled)
 
