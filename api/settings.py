@@ -1,4 +1,5 @@
-"""Settings of the HTTP service: a frozen dataclass read from ``HEXCOT_*`` environment variables, with defaults.
+"""Settings of the HTTP service: a frozen pydantic-settings model read from ``HEXCOT_*`` environment variables,
+with defaults.
 
 =========================  ===========================  =====================================================
 field                      environment variable         default
@@ -69,13 +70,17 @@ field                      environment variable         default
 
 from __future__ import annotations
 
+import contextvars
 import json
 import math
 import os
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Any, ClassVar
+
+from pydantic import Field, ValidationError, ValidationInfo, field_validator
+from pydantic_settings import BaseSettings, EnvSettingsSource, PydanticBaseSettingsSource, SettingsConfigDict
 
 from hexcot.costmodel.catalog import default_data_dir  # one helper for the data folder, the CLI's too
 from hexcot.costmodel.errors import ParameterError
@@ -89,30 +94,10 @@ from .ratelimit import Limit
 FORM_OVERHEAD_BYTES = 65_536
 """Bytes a terrain upload's request body may carry beyond ``max_upload_bytes`` (form fields, multipart framing)."""
 
-ENV = {
-    "data_dir": "HEXCOT_DATA_DIR",
-    "max_upload_bytes": "HEXCOT_MAX_UPLOAD_BYTES",
-    "max_cells": "HEXCOT_MAX_CELLS",
-    "graph_cache_size": "HEXCOT_GRAPH_CACHE_SIZE",
-    "max_settled": "HEXCOT_MAX_SETTLED",
-    "max_raster_cells": "HEXCOT_MAX_RASTER_CELLS",
-    "max_concurrent_queries": "HEXCOT_MAX_QUERIES",
-    "max_storage_bytes": "HEXCOT_MAX_STORAGE_BYTES",
-    "time_budget_s": "HEXCOT_TIME_BUDGET_S",
-    "settle_rate": "HEXCOT_SETTLE_RATE",
-    "cors_origins": "HEXCOT_CORS_ORIGINS",
-    "table_path": "HEXCOT_TABLE",
-    "robot_grid": "HEXCOT_ROBOT_GRID",
-    "max_build_queue": "HEXCOT_MAX_BUILD_QUEUE",
-    "table_cache_bytes": "HEXCOT_TABLE_CACHE_BYTES",
-    "edge_table_bytes": "HEXCOT_EDGE_TABLE_BYTES",
-    "token_file": "HEXCOT_TOKEN_FILE",
-    "anonymous_writes": "HEXCOT_ANONYMOUS_WRITES",
-    "rate_queries": "HEXCOT_RATE_QUERIES",
-    "rate_uploads": "HEXCOT_RATE_UPLOADS",
-    "rate_builds": "HEXCOT_RATE_BUILDS",
-}
-"""The environment variable of each field."""
+PREFIX = "HEXCOT_"
+"""The prefix of the variables: ``HEXCOT_`` and the field's name in capitals, but for the two in :data:`ALIASES`."""
+ALIASES = {"max_concurrent_queries": "HEXCOT_MAX_QUERIES", "table_path": "HEXCOT_TABLE"}
+"""The variables not named after their field (``HEXCOT_TABLE`` is also :func:`costmodel.table.default_table_path`'s)."""
 
 _MINIMUM = {
     "max_upload_bytes": 1,
@@ -130,11 +115,14 @@ RATE_FIELDS = ("rate_queries", "rate_uploads", "rate_builds")
 """The per-client rate limits (``RATE/PERIOD [burst N]``, :class:`hexcot.api.ratelimit.Limit`)."""
 _BOOL = {"1": True, "true": True, "yes": True, "on": True, "0": False, "false": False, "no": False, "off": False}
 _POSITIVE = ("time_budget_s", "settle_rate")  # finite numbers > 0 (settle_rate may be None: measured)
+_PATHS = ("data_dir", "table_path", "token_file")
+_FROM_ENV: contextvars.ContextVar[frozenset[str]] = contextvars.ContextVar("_FROM_ENV", default=frozenset())
+"""The fields whose values are their variables' text (:meth:`Settings.from_env` validating them)."""
 _ORIGIN = re.compile(r"\*|https?://[A-Za-z0-9.-]+(:[0-9]{1,5})?|https?://\[[0-9A-Fa-f:.]+\](:[0-9]{1,5})?")
 """A CORS origin: ``*``, or scheme://host[:port] (no path, no trailing slash)."""
 
 
-def _grid(name: str, data) -> TableGrid:
+def _grid(name: str, data: Any) -> TableGrid:
     """A :class:`TableGrid` from a dict of axes (SettingsError naming ``name`` when it breaks a rule)."""
     from hexcot.costmodel.catalog import grid_from_dict
 
@@ -144,22 +132,130 @@ def _grid(name: str, data) -> TableGrid:
         raise SettingsError(f"{name}: {exc}"[:300]) from None
 
 
-@dataclass(frozen=True)
-class Settings:
-    """The service's limits and locations (see the module docstring for each field and its variable)."""
+def _from_text(name: str, var: str, text: str) -> Any:
+    """The value of field ``name`` from the text of its variable ``var``; SettingsError naming ``var``."""
+    if name in _MINIMUM:
+        lo = _MINIMUM[name]
+        try:
+            number = int(text.replace("_", ""))
+        except ValueError:
+            raise SettingsError(f"{var} must be an integer >= {lo}: {text!r}") from None
+        if number < lo:
+            raise SettingsError(f"{var} must be an integer >= {lo}: {text!r}")
+        return number
+    if name in _POSITIVE:
+        try:
+            real = float(text)
+        except ValueError:
+            raise SettingsError(f"{var} must be a finite number > 0: {text!r}") from None
+        if not (math.isfinite(real) and real > 0):
+            raise SettingsError(f"{var} must be a finite number > 0: {text!r}")
+        return real
+    if name == "robot_grid":
+        try:
+            data = json.loads(text)
+        except ValueError as exc:
+            raise SettingsError(f"{var} must be a JSON object of table axes: {exc}"[:300]) from None
+        return _grid(var, data)
+    if name == "anonymous_writes":
+        flag = text.strip().lower()
+        if flag not in _BOOL:
+            raise SettingsError(f"{var} must be one of {sorted(_BOOL)}: {text!r}")
+        return _BOOL[flag]
+    if name in RATE_FIELDS:
+        try:
+            Limit.parse(var, text)
+        except SettingsError as exc:
+            raise SettingsError(str(exc)) from None
+        return text.strip()
+    if name == "cors_origins":
+        origins = tuple(o.strip() for o in text.split(",") if o.strip())
+        bad = [o for o in origins if not _ORIGIN.fullmatch(o)]
+        if bad:
+            raise SettingsError(f"{var} must be '*' or comma-separated scheme://host[:port] origins: {bad[0]!r}")
+        return origins
+    return Path(text)  # _PATHS
 
-    data_dir: Path = None  # type: ignore[assignment]  # None: default_data_dir()
+
+def _checked(name: str, value: Any) -> Any:
+    """``value`` for field ``name`` as the field keeps it, or SettingsError naming the field, the rule, the value."""
+    if name in _PATHS:
+        if value is None:
+            return default_data_dir() if name == "data_dir" else None
+        return Path(value)
+    if name == "anonymous_writes" and not isinstance(value, bool):
+        raise SettingsError(f"'anonymous_writes' must be true or false: {value!r}")
+    if name in RATE_FIELDS:
+        Limit.parse(name, value)  # SettingsError naming the field
+    if name == "robot_grid" and value is not None and not isinstance(value, TableGrid):
+        return _grid("robot_grid", value)
+    if name in _MINIMUM:
+        return check_number(name, value, error=SettingsError, integer=True, ge=_MINIMUM[name])
+    if name in _POSITIVE and not (value is None and name == "settle_rate"):
+        return check_number(name, value, error=SettingsError, gt=0)
+    if name == "cors_origins":
+        if isinstance(value, str) or not all(isinstance(o, str) for o in value):
+            raise SettingsError(f"'cors_origins' must be a sequence of origins: {value!r}")
+        for origin in value:
+            if not _ORIGIN.fullmatch(origin):
+                raise SettingsError(f"'cors_origins' must be '*' or scheme://host[:port] origins (no path): {origin!r}")
+        return tuple(value)
+    return value
+
+
+def _settings_error(exc: ValidationError) -> SettingsError:
+    """The SettingsError a field's check raised inside pydantic's validation, or one naming what pydantic refused."""
+    first = exc.errors()[0]
+    cause = first.get("ctx", {}).get("error")
+    if isinstance(cause, SettingsError):
+        return cause
+    where = ".".join(str(part) for part in first["loc"])
+    return SettingsError(f"'{where}': {first['msg']}: {first.get('input')!r}"[:300])
+
+
+class _Environment(EnvSettingsSource):
+    """pydantic-settings' environment source over a given mapping (``os.environ`` by default): the variables of
+    :data:`ENV` as they are spelled there (upper case); one set to blanks counts as unset."""
+
+    def __init__(self, settings_cls: type[BaseSettings], environ: Mapping[str, str]):
+        self._environ = {k: v for k, v in environ.items() if k in _FIELD_OF and isinstance(v, str) and v.strip()}
+        super().__init__(settings_cls)
+
+    def _load_env_vars(self) -> Mapping[str, str | None]:
+        return {k.lower(): v for k, v in self._environ.items()}  # the source matches lower-cased names
+
+
+class Settings(BaseSettings):
+    """The service's limits and locations (see the module docstring for each field and its variable).
+
+    ``Settings(...)`` takes the fields' values and reads no variable; :meth:`from_env` reads them. A value that
+    breaks its field's rule raises SettingsError naming the field (or, from the environment, the variable)."""
+
+    model_config: ClassVar[SettingsConfigDict] = SettingsConfigDict(
+        frozen=True,
+        extra="forbid",
+        arbitrary_types_allowed=True,  # TableGrid
+        env_prefix=PREFIX,
+        case_sensitive=False,  # but only the upper-case spelling is read (_Environment)
+        enable_decoding=False,  # every variable is text, parsed by its field (_from_text), not JSON-decoded
+        validate_by_name=True,
+        validate_by_alias=True,
+    )
+
+    data_dir: Path = Field(default_factory=default_data_dir)
     max_upload_bytes: int = 32 * 1024 * 1024
     max_cells: int = MAX_CELLS
     graph_cache_size: int = 8
     max_settled: int = 20_000_000
     max_raster_cells: int = 1024 * 1024
-    max_concurrent_queries: int = field(default_factory=lambda: os.cpu_count() or 2)
+    max_concurrent_queries: int = Field(
+        default_factory=lambda: os.cpu_count() or 2, validation_alias=ALIASES["max_concurrent_queries"]
+    )
     max_storage_bytes: int = 1024**3
     time_budget_s: float = 10.0
     settle_rate: float | None = None
     cors_origins: tuple[str, ...] = ()
-    table_path: Path | None = None
+    table_path: Path | None = Field(default=None, validation_alias=ALIASES["table_path"])
     robot_grid: TableGrid | None = None
     max_build_queue: int = 4
     table_cache_bytes: int = 256 * 1024 * 1024
@@ -170,89 +266,50 @@ class Settings:
     rate_uploads: str = "60/min burst 30"
     rate_builds: str = "30/h burst 10"
 
-    def __post_init__(self):
-        put = object.__setattr__
-        put(self, "data_dir", default_data_dir() if self.data_dir is None else Path(self.data_dir))
-        if self.table_path is not None:
-            put(self, "table_path", Path(self.table_path))
-        if self.token_file is not None:
-            put(self, "token_file", Path(self.token_file))
-        if not isinstance(self.anonymous_writes, bool):
-            raise SettingsError(f"'anonymous_writes' must be true or false: {self.anonymous_writes!r}")
-        for name in RATE_FIELDS:
-            Limit.parse(name, getattr(self, name))  # SettingsError naming the field
-        if self.robot_grid is not None and not isinstance(self.robot_grid, TableGrid):
-            put(self, "robot_grid", _grid("robot_grid", self.robot_grid))
-        for name, lo in _MINIMUM.items():
-            check_number(name, getattr(self, name), error=SettingsError, integer=True, ge=lo)
-        for name in _POSITIVE:
-            value = getattr(self, name)
-            if value is None and name == "settle_rate":
-                continue
-            put(self, name, check_number(name, value, error=SettingsError, gt=0))
-        origins = self.cors_origins
-        if isinstance(origins, str) or not all(isinstance(o, str) for o in origins):
-            raise SettingsError(f"'cors_origins' must be a sequence of origins: {origins!r}")
-        for origin in origins:
-            if not _ORIGIN.fullmatch(origin):
-                raise SettingsError(f"'cors_origins' must be '*' or scheme://host[:port] origins (no path): {origin!r}")
-        put(self, "cors_origins", tuple(origins))
+    def __init__(self, **values: Any) -> None:
+        try:
+            super().__init__(**values)
+        except ValidationError as exc:
+            raise _settings_error(exc) from None
 
     @classmethod
-    def from_env(cls, environ: Mapping[str, str] | None = None, **overrides) -> Settings:
+    def settings_customise_sources(
+        cls,
+        settings_cls: type[BaseSettings],
+        init_settings: PydanticBaseSettingsSource,
+        env_settings: PydanticBaseSettingsSource,
+        dotenv_settings: PydanticBaseSettingsSource,
+        file_secret_settings: PydanticBaseSettingsSource,
+    ) -> tuple[PydanticBaseSettingsSource, ...]:
+        """The constructor's values only: the environment is read by :meth:`from_env`, on purpose."""
+        return (init_settings,)
+
+    @field_validator("*", mode="before")
+    @classmethod
+    def _check(cls, value: Any, info: ValidationInfo) -> Any:
+        name = info.field_name
+        assert name is not None
+        if name in _FROM_ENV.get():
+            value = _from_text(name, ENV[name], value)
+        return _checked(name, value)
+
+    @classmethod
+    def from_env(cls, environ: Mapping[str, str] | None = None, **overrides: Any) -> Settings:
         """Settings from ``HEXCOT_*`` variables (``environ``, default ``os.environ``); ``overrides`` win.
 
         A variable that is set but malformed raises SettingsError naming it.
         """
-        environ = os.environ if environ is None else environ
-        values: dict = {}
-        for f in fields(cls):
-            var = ENV[f.name]
-            text = environ.get(var)
-            if text is None or text.strip() == "":
-                continue
-            if f.name in _MINIMUM:
-                try:
-                    values[f.name] = int(text.replace("_", ""))
-                except ValueError:
-                    raise SettingsError(f"{var} must be an integer >= {_MINIMUM[f.name]}: {text!r}") from None
-                if values[f.name] < _MINIMUM[f.name]:
-                    raise SettingsError(f"{var} must be an integer >= {_MINIMUM[f.name]}: {text!r}")
-            elif f.name in _POSITIVE:
-                try:
-                    values[f.name] = float(text)
-                except ValueError:
-                    raise SettingsError(f"{var} must be a finite number > 0: {text!r}") from None
-                if not (math.isfinite(values[f.name]) and values[f.name] > 0):
-                    raise SettingsError(f"{var} must be a finite number > 0: {text!r}")
-            elif f.name == "robot_grid":
-                try:
-                    data = json.loads(text)
-                except ValueError as exc:
-                    raise SettingsError(f"{var} must be a JSON object of table axes: {exc}"[:300]) from None
-                values[f.name] = _grid(var, data)
-            elif f.name == "anonymous_writes":
-                flag = text.strip().lower()
-                if flag not in _BOOL:
-                    raise SettingsError(f"{var} must be one of {sorted(_BOOL)}: {text!r}")
-                values[f.name] = _BOOL[flag]
-            elif f.name in RATE_FIELDS:
-                try:
-                    Limit.parse(var, text)
-                except SettingsError as exc:
-                    raise SettingsError(str(exc)) from None
-                values[f.name] = text.strip()
-            elif f.name == "cors_origins":
-                values[f.name] = tuple(o.strip() for o in text.split(",") if o.strip())
-                bad = [o for o in values[f.name] if not _ORIGIN.fullmatch(o)]
-                if bad:
-                    raise SettingsError(
-                        f"{var} must be '*' or comma-separated scheme://host[:port] origins: {bad[0]!r}"
-                    )
-            else:
-                values[f.name] = Path(text)
-        values.update({k: v for k, v in overrides.items() if v is not None})
-        return cls(**values)
+        found = _Environment(cls, os.environ if environ is None else environ)()
+        by_field = {
+            _FIELD_OF.get(key, key): text  # an alias's key is its variable
+            for key, text in found.items()
+        }
+        given = {k: v for k, v in overrides.items() if v is not None}
+        token = _FROM_ENV.set(frozenset(by_field) - frozenset(given))
+        try:
+            return cls(**{**by_field, **given})
+        finally:
+            _FROM_ENV.reset(token)
 
     @property
     def max_body_bytes(self) -> int:
@@ -274,3 +331,8 @@ class Settings:
             "table_cache_bytes": self.table_cache_bytes,
             "rate_limits_per_client": {name[5:]: getattr(self, name) for name in RATE_FIELDS},
         }
+
+
+ENV = {name: ALIASES.get(name, PREFIX + name.upper()) for name in Settings.model_fields}
+"""The environment variable of each field."""
+_FIELD_OF = {var: name for name, var in ENV.items()}
