@@ -56,6 +56,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -64,8 +65,55 @@ from hexcot.costmodel.table import CotTable
 
 from .errors import PlannerError
 
-EdgeCost = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
-"""The type of an edge cost function: ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` on numpy arrays."""
+DEFAULT_MAX_GRADE = math.tan(1.2)
+"""The steepest along-path grade of a custom edge cost without ``max_grade`` (rise / run; 1.2 rad)."""
+
+
+class EdgeCost(Protocol):
+    """An edge cost function: ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` on numpy arrays broadcast
+    together (run [m] > 0, rise [m], mu [-], k_s [N/m]); ``np.inf`` marks an impassable step. Any function of
+    four arrays is one (a ``def`` or a lambda); see the module docstring for how the search prices it.
+
+    Optional attributes, read by :func:`traits_of` only (a function without them gets the default):
+
+    anisotropic : bool, default False
+        The cost depends on the cross-slope: it is also called with ``cross=``, the cross-slope grade under the
+        edge (|dz| per metre to the side).
+    max_grade : float, default :data:`DEFAULT_MAX_GRADE`
+        The steepest along-path grade (rise / run) the graph holds edges for; steeper is no edge.
+    max_incline : callable ``(mu, k_s) -> rad``, default None
+        Of an anisotropic cost: the steepest plane walkable on that surface; sampling skips the planes beyond it.
+    sampled : bool, default False
+        A custom cost that asks to be sampled on a grade grid and interpolated, as the table's is, instead of
+        priced exactly on every edge (fast to prepare, a jump smoothed over one sample step).
+    """
+
+    def __call__(
+        self, run: np.ndarray, rise: np.ndarray, mu: np.ndarray, k_s: np.ndarray, /
+    ) -> tuple[np.ndarray, np.ndarray]: ...
+
+
+@dataclass(frozen=True)
+class EdgeCostTraits:
+    """The optional attributes of an :class:`EdgeCost`, with their defaults filled in (:func:`traits_of`)."""
+
+    anisotropic: bool = False
+    max_grade: float = DEFAULT_MAX_GRADE
+    max_incline: Callable[[float, float], float] | None = None
+    sampled: bool = False
+
+
+def traits_of(edge_cost: Any) -> EdgeCostTraits:
+    """The optional attributes of ``edge_cost`` (:class:`EdgeCost`), each its default where it has none; the one
+    place they are read. ``max_incline`` counts only for an anisotropic cost."""
+    anisotropic = bool(getattr(edge_cost, "anisotropic", False))
+    return EdgeCostTraits(
+        anisotropic=anisotropic,
+        max_grade=float(getattr(edge_cost, "max_grade", DEFAULT_MAX_GRADE)),
+        max_incline=getattr(edge_cost, "max_incline", None) if anisotropic else None,
+        sampled=bool(getattr(edge_cost, "sampled", False)),
+    )
+
 
 GRADE_STEP = 1e-4
 ANISOTROPIC_GRADE_STEP = 5e-4
@@ -217,13 +265,14 @@ def sample_curves(
 ) -> CostCurves:
     """Sample ``edge_cost`` per surface on along-path grades -max_grade .. max_grade (run = 1 m) and, for a cost
     that takes the cross-slope (``edge_cost.anisotropic``), on cross-slope grades 0 .. max_grade."""
-    anisotropic = bool(getattr(edge_cost, "anisotropic", False))
+    traits = traits_of(edge_cost)
+    anisotropic = traits.anisotropic
     step = (ANISOTROPIC_GRADE_STEP if anisotropic else GRADE_STEP) if step is None else step
     n = int(math.floor(max_grade / step))
     grades = np.arange(-n, n + 1) * step
     crosses = np.arange(int(math.floor(max_grade / cross_step)) + 1) * cross_step if anisotropic else np.zeros(1)
     along, cross = np.meshgrid(grades, crosses, indexing="ij")
-    limit = getattr(edge_cost, "max_incline", None) if anisotropic else None
+    limit = traits.max_incline
     steep = np.hypot(along, cross) if limit is not None else None
     if type(edge_cost) is TableEdgeCost and len(surfaces) > 1 and limit is not None and steep is not None:
         # several classes (a surface layer): all at once, the same bits; one surface keeps the per-surface path

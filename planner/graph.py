@@ -21,7 +21,15 @@ from hexcot.costmodel.table import CotTable
 
 from . import _compiled
 from .battery import Battery
-from .costs import CostCurves, EdgeCost, TableEdgeCost, check_objective, sample_curves, surface_classes
+from .costs import (
+    CostCurves,
+    EdgeCost,
+    TableEdgeCost,
+    check_objective,
+    sample_curves,
+    surface_classes,
+    traits_of,
+)
 from .edges import ExactCosts
 from .errors import ImpassableError, NoRouteError, PlannerError, SearchLimitError
 from .neighbours import NeighbourTable, neighbour_table
@@ -416,13 +424,13 @@ def prepare_query(terrain: Terrain, q: Query) -> GridGraph:
         max_grade = edge_cost.max_grade
     else:
         edge_cost = q.edge_cost
-        max_grade = float(getattr(edge_cost, "max_grade", math.tan(1.2)))
+        max_grade = traits_of(edge_cost).max_grade
     cls, surfaces = surface_classes(terrain, q.surface, DEFAULT_SURFACE)
     curves = _sample(edge_cost, surfaces, max_grade, q.regen)
     nbr = neighbour_table(q.connectivity, terrain.dx, terrain.dy)
     grad = cell_gradients(terrain) if curves.anisotropic else np.zeros((1, 2))
     exact = None
-    if not isinstance(edge_cost, TableEdgeCost) and not getattr(edge_cost, "sampled", False):
+    if not isinstance(edge_cost, TableEdgeCost) and not traits_of(edge_cost).sampled:
         # a custom cost is priced on every edge exactly (planner.edges), unless it asks to be sampled
         n_cross = curves.energy.shape[2]
         exact = ExactCosts(
@@ -656,8 +664,9 @@ class _Shifted:
     def __init__(self, inner):
         self.inner = inner
         self.shift = inner.robot.mass * G
-        self.anisotropic = bool(getattr(inner, "anisotropic", False))
-        self.max_incline = getattr(inner, "max_incline", None)
+        traits = traits_of(inner)
+        self.anisotropic = traits.anisotropic
+        self.max_incline = traits.max_incline
 
     def __call__(self, run, rise, mu, k_s, **cross):
         e, t = self.inner(run, rise, mu, k_s, **cross)
