@@ -1,4 +1,5 @@
-"""Shared pytest configuration: headless matplotlib, no network, the JIT kernels.
+"""Shared pytest configuration: headless matplotlib, no network, the JIT kernels, and the fixtures more than one
+module uses (``browser``: the system's headless Chromium, for tests/api/test_web.py and test_security_headers.py).
 
 ``HEXCOT_AOT=0``: CLI commands run in the tests (in process or as subprocesses, which inherit it) use numba's JIT
 and never build the ahead-of-time kernels into the user's cache; tests/planner/test_compiled.py builds them in a
@@ -6,6 +7,8 @@ temporary folder and checks them against the JIT.
 """
 
 import os
+import shutil
+import tempfile
 
 import fuzzing  # noqa: F401  (registers and loads the Hypothesis profile: fixed seed, stored examples)
 import matplotlib
@@ -30,3 +33,60 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         if item.path.name in SERIAL_MODULES:
             item.add_marker(pytest.mark.xdist_group("service"))
+
+
+# --------------------------------------------------------------------------------------------------------------
+# The browser (tests/api/test_web.py, tests/api/test_security_headers.py)
+
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+BROWSER_HOW_TO = "to run it: apt-get install chromium, and pip install playwright (in .venv: pip install -e '.[test]')"
+BROWSER_VIEWPORT = {"width": 1280, "height": 800}
+
+
+def in_ci() -> bool:
+    """Whether ``CI`` is set (then a browser test that cannot run fails instead of skipping)."""
+    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
+
+
+def system_chromium() -> str | None:
+    """The system's Chromium (never a downloaded one), or None."""
+    for candidate in (shutil.which("chromium"), shutil.which("chromium-browser"), "/usr/bin/chromium"):
+        if candidate and os.access(candidate, os.X_OK):
+            return candidate
+    return None
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """A headless Chromium (the system's) with a fresh profile and a 1280 x 800 viewport, for the module; skipped
+    without Chromium or playwright, failed instead when ``CI`` is set."""
+    missing = []
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        missing.append("the playwright package")
+    exe = system_chromium()
+    if exe is None:
+        missing.append("Chromium (/usr/bin/chromium)")
+    if missing:
+        message = f"the browser tests need {' and '.join(missing)}; {BROWSER_HOW_TO}"
+        if in_ci():
+            pytest.fail(f"CI is set, so the browser tests must run: {message}")
+        pytest.skip(message)
+    with tempfile.TemporaryDirectory(prefix="hexcot-chromium-") as profile, sync_playwright() as pw:
+        context = pw.chromium.launch_persistent_context(
+            profile, executable_path=exe, headless=True, args=CHROMIUM_ARGS, viewport=BROWSER_VIEWPORT
+        )
+        try:
+            yield context
+        finally:
+            context.close()

@@ -12,10 +12,7 @@ from __future__ import annotations
 
 import asyncio
 import fnmatch
-import os
 import re
-import shutil
-import tempfile
 import tomllib
 import warnings
 from html.parser import HTMLParser
@@ -249,10 +246,8 @@ def test_the_docs_assets_and_pages_ship():
 
 
 # --------------------------------------------------------------------------------------------------------------
-# In the browser
+# In the browser (the ``browser`` fixture: tests/conftest.py)
 
-CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run"]
-CHROMIUM_ARGS += ["--disable-background-networking", "--disable-component-update", "--disable-sync"]
 WAIT_MS = 20_000
 START, GOAL = (0.25, 3.0), (3.0, 3.0)  # switchback_hill, as in tests/api/test_web.py
 WATCH = """
@@ -263,36 +258,6 @@ document.addEventListener("securitypolicyviolation", (e) => window.__violations.
 # ReDoc's sidebar shows Redocly's logo from its CDN; the policy keeps that request from being made (the image hides
 # itself when it fails). Nothing else may be blocked.
 REDOC_LOGO = "https://cdn.redoc.ly/redoc/logo-mini.svg"
-
-
-def _chromium() -> str | None:
-    for candidate in (shutil.which("chromium"), shutil.which("chromium-browser"), "/usr/bin/chromium"):
-        if candidate and os.access(candidate, os.X_OK):
-            return candidate
-    return None
-
-
-@pytest.fixture(scope="module")
-def browser():
-    """The system's headless Chromium with a fresh profile, for the module (as in test_web.py)."""
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        sync_playwright = None
-    exe = _chromium()
-    if sync_playwright is None or exe is None:
-        message = "the browser tests need the playwright package and Chromium (apt-get install chromium)"
-        if os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no"):
-            pytest.fail(f"CI is set, so the browser tests must run: {message}")
-        pytest.skip(message)
-    with tempfile.TemporaryDirectory(prefix="hexcot-chromium-") as profile, sync_playwright() as pw:
-        context = pw.chromium.launch_persistent_context(
-            profile, executable_path=exe, headless=True, args=CHROMIUM_ARGS, viewport={"width": 1280, "height": 800}
-        )
-        try:
-            yield context
-        finally:
-            context.close()
 
 
 @pytest.fixture(scope="module")

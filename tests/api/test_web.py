@@ -17,8 +17,6 @@ import json
 import math
 import os
 import re
-import shutil
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -42,17 +40,6 @@ from hexcot.planner import Terrain, load_terrain
 HOST = "127.0.0.1"
 START_TIMEOUT_S = 30.0
 WAIT_MS = 20_000  # the slowest step (an out-and-back range on switchback_hill) takes well under a second
-CHROMIUM_ARGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
-HOW_TO = "to run it: apt-get install chromium, and pip install playwright (in .venv: pip install -e '.[test]')"
 DESKTOP = {"width": 1280, "height": 800}
 PHONE = {"width": 390, "height": 844}
 # The route of the README's first example: from the foot of the cone to its summit.
@@ -174,44 +161,7 @@ def test_hillshade_errors_are_the_standard_ones(client):
 
 
 # --------------------------------------------------------------------------------------------------------------
-# In the browser
-
-
-def _in_ci() -> bool:
-    return os.environ.get("CI", "").strip().lower() not in ("", "0", "false", "no")
-
-
-def _chromium() -> str | None:
-    for candidate in (shutil.which("chromium"), shutil.which("chromium-browser"), "/usr/bin/chromium"):
-        if candidate and os.access(candidate, os.X_OK):
-            return candidate
-    return None
-
-
-@pytest.fixture(scope="module")
-def browser():
-    """A headless Chromium (the system's, never a downloaded one) with a fresh profile, for the module."""
-    missing = []
-    try:
-        from playwright.sync_api import sync_playwright
-    except ImportError:
-        missing.append("the playwright package")
-    exe = _chromium()
-    if exe is None:
-        missing.append("Chromium (/usr/bin/chromium)")
-    if missing:
-        message = f"the browser test needs {' and '.join(missing)}; {HOW_TO}"
-        if _in_ci():
-            pytest.fail(f"CI is set, so the browser test must run: {message}")
-        pytest.skip(message)
-    with tempfile.TemporaryDirectory(prefix="hexcot-chromium-") as profile, sync_playwright() as pw:
-        context = pw.chromium.launch_persistent_context(
-            profile, executable_path=exe, headless=True, args=CHROMIUM_ARGS, viewport=DESKTOP
-        )
-        try:
-            yield context
-        finally:
-            context.close()
+# In the browser (the ``browser`` fixture: tests/conftest.py)
 
 
 @pytest.fixture(scope="module")
