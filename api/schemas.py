@@ -456,7 +456,7 @@ class RobotParamsIn(_Request):
     @classmethod
     def _within_limits(cls, value: Any, info: ValidationInfo) -> float:
         # the value as sent (50, not 50.0); ParameterError is a ValueError: a 422 in the costmodel's words
-        return check_robot_field(info.field_name, value)
+        return check_robot_field(str(info.field_name), value)
 
     def to_params(self) -> RobotParams:
         """The RobotParams (ParameterError, naming the field, for a rule between fields)."""

@@ -372,6 +372,7 @@ class TerrainStore:
 
     def _load_bundled(self, terrain_id: str) -> tuple[Terrain, TerrainRecord]:
         path = self._bundled_path(terrain_id)
+        assert path is not None  # the caller checked it
 
         def build():
             terrain = load_terrain(path)

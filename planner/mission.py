@@ -27,6 +27,7 @@ import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -403,7 +404,7 @@ def plan_mission(
     MissionError (a bad or unreachable waypoint, named by its index), OutOfTerrainError, NoRouteError (the start
     or the end impassable, or the end unreachable), SearchLimitError, PlannerError.
     """
-    settings = {
+    settings: dict[str, Any] = {
         "robot": robot,
         "surface": surface,
         "objective": objective,

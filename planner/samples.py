@@ -6,6 +6,7 @@ file everywhere; the files are found through ``importlib.resources`` and work fr
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from hexcot.costmodel.util import data_file
@@ -34,7 +35,7 @@ def sample_path(name: str) -> Path:
         raise TerrainError(f"unknown sample terrain {name!r}; valid: {sorted(SAMPLES)}") from None
 
 
-def terrain_source(source: str | Path) -> Path:
+def terrain_source(source: str | os.PathLike[str]) -> Path:
     """The file a terrain argument names, the same rule everywhere (the library's :func:`load_terrain`, the CLI,
     study specs): a path that exists wins; else the file of the sample terrain of that name (:data:`SAMPLES`);
     else a path with a suffix as it is (its loader says what is wrong with it), and TerrainError for a bare name,

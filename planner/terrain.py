@@ -348,10 +348,10 @@ class Terrain:
             classes = _layer("classes", self.classes, shape, integer=True)
             legend = _legend_mapping(self.legend)
             used = np.unique(classes[passable])
-            missing = sorted(set(used.tolist()) - set(legend))
-            if missing:
+            uncovered = sorted(set(used.tolist()) - set(legend))
+            if uncovered:
                 raise TerrainError(
-                    f"'legend' must cover every class on passable cells; missing {missing}, legend has {list(legend)}"
+                    f"'legend' must cover every class on passable cells; missing {uncovered}, legend has {list(legend)}"
                 )
             put(self, "classes", classes)
             put(self, "legend", legend)
@@ -495,12 +495,12 @@ class Terrain:
             try:
                 x, y = self.xy_of_lonlat(point.lon, point.lat)
             except OutOfTerrainError:  # PROJ cannot take it: far outside
-                w, s, e, n = self.lonlat_bounds()
+                w, s, e, n = self.lonlat_bounds() or (math.nan,) * 4  # a LonLat point needs a CRS: not None
                 raise OutOfTerrainError(f"{outside.format(w, e, s, n)}; it cannot be projected to {self.crs}") from None
             try:
                 cell = self.cell_of(x, y)
             except OutOfTerrainError:
-                w, s, e, n = self.lonlat_bounds()
+                w, s, e, n = self.lonlat_bounds() or (math.nan,) * 4  # a LonLat point needs a CRS: not None
                 xmin, ymin, xmax, ymax = self.bounds
                 raise OutOfTerrainError(
                     f"{outside.format(w, e, s, n)} (in map metres: (x, y) = ({x:.10g}, {y:.10g}) m, bounds (xmin, "

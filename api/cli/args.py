@@ -53,11 +53,11 @@ class Parser(argparse.ArgumentParser):
             self.description = self.description()
         return super().format_help()
 
-    def parse_known_args(self, args=None, namespace=None):  # type: ignore[override]
+    def parse_known_args(self, args=None, namespace=None):
         self._positional_seen = False
         return super().parse_known_args(args, namespace)
 
-    def _parse_optional(self, arg_string):  # type: ignore[no-untyped-def]
+    def _parse_optional(self, arg_string):
         """argparse's reading of one argument (None: a value or a positional), plus: an argument that looks like a
         flag but is none of this parser's is an error naming it, at once. A parser with subcommands checks only
         the arguments before its subcommand (the rest are the subcommand's)."""

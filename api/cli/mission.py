@@ -186,7 +186,7 @@ def add_mission_command(sub: argparse._SubParsersAction[Parser]) -> None:
         "mission",
         help="visit several waypoints in the best order, within a battery",
         formatter_class=RAW,
-        description=_description,
+        description=_description,  # type: ignore[arg-type]  # a callable: built when the help is shown (args.py)
     )
     add_terrain_args(p)
     add_point_args(p, goal=False)
