@@ -31,6 +31,7 @@ import os
 import re
 import zipfile
 from collections.abc import Callable, Mapping
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -240,11 +241,11 @@ class RobotCatalog:
 
     def __init__(
         self,
-        root,
+        root: str | os.PathLike[str],
         grid: TableGrid | None = None,
         *,
         bundled: tuple[Path, ...] | None = None,
-        robots_root=None,
+        robots_root: str | os.PathLike[str] | None = None,
     ):
         self.root = Path(root)
         self.robots_root = self.root if robots_root is None else Path(robots_root)  # the CLI's: its data folder
@@ -395,7 +396,7 @@ class RobotCatalog:
         robot: Robot,
         *,
         progress: Callable[[int, int], None] | None = None,
-        executor=None,
+        executor: Executor | None = None,
         workers: int | None = None,
     ) -> CotTable:
         """Build the robot's table on the catalogue's grid and store it atomically (replacing a corrupt one).
@@ -419,7 +420,13 @@ class RobotCatalog:
         table.save(path)
         return CotTable.load(path)
 
-    def ensure_table(self, robot: Robot, *, progress=None, on_build: Callable[[Path], None] | None = None):
+    def ensure_table(
+        self,
+        robot: Robot,
+        *,
+        progress: Callable[[int, int], None] | None = None,
+        on_build: Callable[[Path], None] | None = None,
+    ) -> tuple[CotTable, bool]:
         """The robot's table, built first when it is missing or corrupt (``on_build(path)`` is called before a
         build starts, for a front end to say so). Returns (table, built)."""
         state, _ = self.state(robot)

@@ -5,6 +5,8 @@ so callers may catch either); each package hangs its own small tree from it (``c
 ``planner``: PlannerError, ``api``: ApiError and StoreError). Anything else that escapes is a bug.
 """
 
+from collections.abc import Iterable
+
 
 class HexcotError(ValueError):
     """Root of every error hexcot raises on bad input or an impossible request; the message names the field, the
@@ -35,5 +37,5 @@ class CatalogError(CostModelError):
 class RobotNotFound(CatalogError):
     """No robot of that name in the catalogue (reason ``not_found``); the message lists the known ones."""
 
-    def __init__(self, name: str, known):
+    def __init__(self, name: str, known: Iterable[str]):
         super().__init__(f"unknown robot {name!r}; known: {sorted(known)}", "not_found")

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
 
 from .errors import ParameterError
 from .util import check_number
@@ -156,7 +157,7 @@ class RobotParams:
             raise ParameterError(f"unknown robot parameter(s) {unknown}; valid: {sorted(known)}")
         return cls(**data)
 
-    def replace(self, **changes) -> RobotParams:
+    def replace(self, **changes: Any) -> RobotParams:
         """A copy with some fields changed; the inertia is re-derived unless given."""
         if "inertia" not in changes:
             changes["inertia"] = None

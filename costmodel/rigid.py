@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -46,7 +47,15 @@ def tip_speed(v_body, leg_rate, leg_angle, leg_length):
     return np.sqrt((v_body - wl * np.cos(leg_angle)) ** 2 + (wl * np.sin(leg_angle)) ** 2 + (_V_EPS * wl) ** 2)
 
 
-def thrust_rigid(v_body, leg_rate, leg_angle, *, leg_length, mu, normal_force):
+def thrust_rigid(
+    v_body: float | np.ndarray,
+    leg_rate: float | np.ndarray,
+    leg_angle: float | np.ndarray,
+    *,
+    leg_length: float,
+    mu: float,
+    normal_force: float | np.ndarray,
+) -> Any:
     """Forward friction thrust of a stance tripod with rigid legs, eq. (12). [N]
 
     ``normal_force`` is the tripod's total normal load [N] (m g cos(lambda) on a slope; the paper writes m g).
@@ -55,7 +64,15 @@ def thrust_rigid(v_body, leg_rate, leg_angle, *, leg_length, mu, normal_force):
     return -mu * normal_force * (v_body - wl * np.cos(leg_angle)) / tip_speed(v_body, leg_rate, leg_angle, leg_length)
 
 
-def torque_rigid(v_body, leg_rate, leg_angle, *, leg_length, mu, normal_force):
+def torque_rigid(
+    v_body: float | np.ndarray,
+    leg_rate: float | np.ndarray,
+    leg_angle: float | np.ndarray,
+    *,
+    leg_length: float,
+    mu: float,
+    normal_force: float | np.ndarray,
+) -> Any:
     """Motor torque of one rigid leg carrying ``normal_force`` [N], eq. (16), in the alpha sense. [N m]
 
     Eq. (16) as printed lacks the moment arm; this is the moment of the friction force about the hip,

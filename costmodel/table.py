@@ -36,12 +36,13 @@ import os
 import time
 import zipfile
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import Executor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _interp
 from .errors import ParameterError, TableError
@@ -50,6 +51,9 @@ from .util import atomic_write, data_file, finite_or_none, jsonable, readonly
 
 if TYPE_CHECKING:
     from .compliant import SimOptions
+
+Value = float | np.ndarray
+"""What a table query returns: a float for scalar arguments, else an array of their broadcast shape."""
 
 MODEL_VERSION = "ssl-4"
 """Version of the locomotion model and table format the numbers come from. Bump it with any change to the
@@ -298,7 +302,7 @@ def build_table(
     *,
     options: SimOptions | None = None,
     workers: int | None = None,
-    executor=None,
+    executor: Executor | None = None,
     progress: Callable[[int, int], None] | None = None,
     command: str | None = None,
 ) -> CotTable:
@@ -408,7 +412,7 @@ class CotTable:
         return cls(inclines, courses, mus, kss, arrays, crit, crit_values, md, path, np.log(kss))
 
     # -- file I/O ------------------------------------------------------------------------------------------------
-    def save(self, path) -> Path:
+    def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the table to ``path`` (.npz) atomically: a temporary file in the same folder, then a rename."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -433,7 +437,7 @@ class CotTable:
         return path
 
     @classmethod
-    def load(cls, path=None) -> CotTable:
+    def load(cls, path: str | os.PathLike[str] | None = None) -> CotTable:
         """Load and validate a table (default: the shipped one, :func:`default_table_path`).
 
         Raises TableError naming the file and the command to rebuild it when the file is missing, unreadable,
@@ -544,7 +548,17 @@ class CotTable:
     }
     """:meth:`planes`' quantities: (the table's array, the value where impassable), as :meth:`cot` and :meth:`speed`."""
 
-    def planes(self, quantity: str, incline, course, mu, k_s, *, key=None, bound=None) -> np.ndarray:
+    def planes(
+        self,
+        quantity: str,
+        incline: ArrayLike,
+        course: ArrayLike,
+        mu: ArrayLike,
+        k_s: ArrayLike,
+        *,
+        key: ArrayLike | None = None,
+        bound: ArrayLike | None = None,
+    ) -> np.ndarray:
         """One quantity for many surfaces on many planes: ``out[s, p]`` for surface (``mu[s]``, ``k_s[s]``) on plane
         (``incline[p]``, ``course[p]``) [rad, rad, -, N/m], bit for bit what :meth:`cot` (``quantity`` "cot", or
         "cot_regen" with regeneration) or :meth:`speed` ("speed") returns for that pair, but with each plane's
@@ -577,7 +591,7 @@ class CotTable:
         )  # fmt: skip
         return out
 
-    def cot(self, *args, regen: bool = False):
+    def cot(self, *args: ArrayLike, regen: bool = False) -> Value:
         """Steady-state cost of transport [-]; inf where impassable.
 
         ``cot(incline, course, mu, k_s)`` on a plane, or ``cot(slope, mu, k_s)`` on the fall line [rad, rad, -,
@@ -586,11 +600,11 @@ class CotTable:
         """
         return self._query("cot_regen" if regen else "cot_no_regen", args, math.inf)
 
-    def speed(self, *args):
+    def speed(self, *args: ArrayLike) -> Value:
         """Steady-state speed along the course [m/s]; 0 where impassable. Arguments as :meth:`cot`."""
         return self._query("speed_mps", args, 0.0)
 
-    def coc(self, *args):
+    def coc(self, *args: ArrayLike) -> Value:
         """Cost of climbing, eq. (22), per metre of height gained [-]; inf where impassable or not climbing.
         Arguments as :meth:`cot`.
 
@@ -607,7 +621,7 @@ class CotTable:
             out = np.where((rise > 1e-12) & np.isfinite(cot), cot / np.where(rise > 1e-12, rise, 1.0), math.inf)
         return out if out.ndim else float(out)
 
-    def crab(self, *args):
+    def crab(self, *args: ArrayLike) -> Value:
         """The heading offset that holds the course [rad] (negative: turned right, into a slope rising on the
         right, as on courses in (0, pi); the mirror course -c crabs the other way); NaN where impassable.
         Arguments as :meth:`cot`."""
@@ -616,12 +630,12 @@ class CotTable:
         wrapped = np.mod(np.asarray(course, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
         return crab * np.where(wrapped < 0, -1.0, 1.0) if np.ndim(crab) else crab * (-1.0 if wrapped < 0 else 1.0)
 
-    def feasible(self, *args):
+    def feasible(self, *args: ArrayLike) -> bool | np.ndarray:
         """True where the robot can hold a steady gait on the course (the COT is finite). Arguments as :meth:`cot`."""
         c = self.cot(*args)
         return np.isfinite(c) if isinstance(c, np.ndarray) else math.isfinite(c)
 
-    def reason(self, incline, course, mu, k_s) -> str | None:
+    def reason(self, incline: float, course: float, mu: float, k_s: float) -> str | None:
         """Why the grid point nearest to (incline, course, mu, k_s) is infeasible: "stalls", "slides", "tips", or
         None where it is feasible (the simulator's own verdict at that point)."""
         mu, k_s = self._surface_args(mu, k_s)
@@ -633,7 +647,7 @@ class CotTable:
         code = int(self.arrays["reason"][i, j, k, m])
         return None if code == 0 else REASONS[code - 1]
 
-    def critical_incline(self, course, mu, k_s):
+    def critical_incline(self, course: ArrayLike, mu: ArrayLike, k_s: ArrayLike) -> Value:
         """Steepest incline [rad] the robot can walk on ``course`` (bisected on the simulator per grid column,
         interpolated between); -1 where even level ground is impassable."""
         mu, k_s = self._surface_args(mu, k_s)
@@ -646,15 +660,15 @@ class CotTable:
         )  # fmt: skip
         return out.reshape(c.shape) if c.shape else float(out[0])
 
-    def critical_slope(self, mu, k_s):
+    def critical_slope(self, mu: ArrayLike, k_s: ArrayLike) -> Value:
         """Steepest climbable slope straight up the fall line [rad] (:meth:`critical_incline` at course 0)."""
         return self.critical_incline(0.0, mu, k_s)
 
-    def min_cot_per_metre(self, mu, k_s, *, regen: bool = False) -> float:
+    def min_cot_per_metre(self, mu: float, k_s: float, *, regen: bool = False) -> float:
         """The smallest COT over the table's fall-line slopes for one surface (downhill can beat flat). [-]"""
         return float(np.min(self.cot(self.slopes, mu, k_s, regen=regen)))
 
-    def optimal_climb_slope(self, mu, k_s):
+    def optimal_climb_slope(self, mu: ArrayLike, k_s: ArrayLike) -> Value:
         """Slope [rad] that minimises the cost of climbing straight up (argmin of COC over the table's inclines at
         course 0, refined by a parabola through the minimum and its neighbours); NaN when the robot cannot
         climb on this surface."""
@@ -677,7 +691,7 @@ class CotTable:
             return math.nan, math.inf
         return best, float(self.coc(float(incline), best, mu, k_s))
 
-    def curve(self, mu, k_s, slopes=None) -> dict:
+    def curve(self, mu: float, k_s: float, slopes: ArrayLike | None = None) -> dict:
         """COT (with and without regeneration), COC and speed against the fall-line slope for one surface, with
         the critical and optimal climbing slopes. JSON-able lists (inf as None)."""
         s = np.asarray(self.slopes if slopes is None else slopes, dtype=float)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
@@ -34,7 +35,7 @@ from .edges import ExactCosts
 from .errors import ImpassableError, NoRouteError, PlannerError, SearchLimitError
 from .neighbours import NeighbourTable, neighbour_table
 from .query import Query, as_query
-from .terrain import Cell, Terrain
+from .terrain import Cell, Point, Terrain
 
 if TYPE_CHECKING:
     from .reach import Range
@@ -105,7 +106,7 @@ class GridGraph:
     # {reverse: every move's search weight (_search.edge_table, or from `exact`)} once made
 
     @property
-    def shape(self):
+    def shape(self) -> tuple[int, int]:
         return self.terrain.shape
 
     def tabulate(self, *, reverse: bool | None = None, max_bytes: int = EDGE_TABLE_MAX_BYTES) -> bool:
@@ -163,7 +164,7 @@ class GridGraph:
         reverse: bool = False,
         max_settled: int = MAX_SETTLED,
         heuristic: bool = True,
-        stops=None,
+        stops: Sequence[int] | np.ndarray | None = None,
         over_limit: str = LIMIT_MESSAGE,
     ) -> SearchResult:
         """Exact Dijkstra (A* towards ``target`` when ``heuristic``) from node ``source``; true costs back.
@@ -285,7 +286,7 @@ class GridGraph:
         )  # fmt: skip
         return out.reshape(self.shape)
 
-    def node_of(self, point, what: str) -> tuple[Cell, int]:
+    def node_of(self, point: Point, what: str) -> tuple[Cell, int]:
         """The cell of ``point`` (an ``(x, y)`` [m] tuple or a :class:`Cell`) and its node index.
 
         Raises OutOfTerrainError outside the grid, and NoRouteError (reason ``"<what>_impassable"``) on a cell
@@ -321,8 +322,8 @@ class GridGraph:
 
     def route(
         self,
-        start,
-        goal,
+        start: Point,
+        goal: Point,
         *,
         battery: Battery | None = None,
         max_settled: int = MAX_SETTLED,
@@ -347,7 +348,7 @@ class GridGraph:
 
     def reach(
         self,
-        start,
+        start: Point,
         battery: Battery | None = None,
         *,
         max_duration_s: float | None = None,
@@ -365,7 +366,7 @@ class GridGraph:
 
 
 def prepare(
-    terrain,
+    terrain: Terrain | str | os.PathLike[str],
     query: Query | None = None,
     *,
     robot: RobotParams | CotTable | str | None = None,

@@ -81,6 +81,11 @@ class LonLat(NamedTuple):
     lat: float
 
 
+Point = Cell | LonLat | tuple[float, float]
+"""A point of a query (:meth:`Terrain.resolve`): a :class:`Cell`, a :class:`LonLat`, or an (x, y) pair of map
+coordinates [m]."""
+
+
 # --------------------------------------------------------------------------------------------------------------
 # Validation helpers
 
@@ -405,7 +410,7 @@ class Terrain:
         vals = self.heights[self.passable]
         return float(vals.min()), float(vals.max())
 
-    def xy_of(self, row, col):
+    def xy_of(self, row: float | np.ndarray, col: float | np.ndarray) -> tuple[Any, Any]:
         """Map coordinates (x, y) of cell centres [m]; vectorised over array-like ``row`` and ``col``.
 
         >>> t = Terrain(np.zeros((3, 4)), 0.5)
@@ -479,7 +484,7 @@ class Terrain:
 
         return lonlat_bounds(self.crs, self.bounds)
 
-    def resolve(self, point) -> Cell:
+    def resolve(self, point: Point) -> Cell:
         """The passable cell a point names: a :class:`Cell` (grid index), a :class:`LonLat` (WGS 84 degrees, on a
         terrain with a CRS), or an (x, y) pair of map coordinates [m].
 
