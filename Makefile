@@ -7,7 +7,7 @@ VENV   ?= .venv
 BIN     = $(VENV)/bin
 STAMP   = $(VENV)/.hexcot-installed
 
-.PHONY: run test fuzz lint format wheel-smoke bench reproduce clean
+.PHONY: run test fuzz lint complexity format wheel-smoke bench reproduce clean
 
 $(STAMP): pyproject.toml
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "hexcot needs Python >= 3.11, found " + sys.version.split()[0])'
@@ -38,6 +38,13 @@ lint: $(STAMP)
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 	MYPY=$(BIN)/mypy .ci/typecheck
+
+# Cyclomatic complexity (ruff's C901, mccabe): every function over 10, most complex first. Reported, never failing;
+# `make lint` fails only past the ceiling in pyproject.toml ([tool.ruff.lint.mccabe]).
+complexity: $(STAMP)
+	@$(BIN)/ruff check --select C901 --config 'lint.mccabe.max-complexity = 10' --config 'lint.per-file-ignores = {}' \
+		--output-format concise --exit-zero . | grep C901 | sort -t'(' -k2 -n -r; \
+		echo "make complexity: functions over 10 listed above (make lint's ceiling: pyproject.toml)"
 
 format: $(STAMP)
 	$(BIN)/ruff check --fix .

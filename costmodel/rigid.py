@@ -32,7 +32,7 @@ from .util import check_number
 _V_EPS = 1e-7
 
 
-def tip_speed(v_body, leg_rate, leg_angle, leg_length):
+def tip_speed(v_body, leg_rate, leg_angle, leg_length) -> Any:  # floats or arrays, as given
     """Speed of a rigid foot over the ground, the norm of eq. (10). [m/s]
 
     Parameters

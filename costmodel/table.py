@@ -105,7 +105,7 @@ def default_table_path() -> Path:
     return data_file("cot_table.npz")
 
 
-def fold_course(course):
+def fold_course(course: ArrayLike) -> np.ndarray:
     """A course as the table reads it: its mirror image folded onto [0, pi] (|c| after wrapping to [-pi, pi])."""
     c = np.asarray(course, dtype=float)
     a = np.abs(c)
@@ -403,7 +403,7 @@ class CotTable:
     _logk: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
 
     @classmethod
-    def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path):
+    def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path) -> CotTable:
         md = dict(metadata)
         md["checksum"] = _checksum(axes, arrays, crit, crit_values)
         for a in [*axes, crit, *arrays.values(), *crit_values.values()]:

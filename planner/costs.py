@@ -56,7 +56,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -64,6 +64,9 @@ from hexcot.costmodel.params import G, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 
 from .errors import PlannerError
+
+if TYPE_CHECKING:
+    from .terrain import Terrain
 
 DEFAULT_MAX_GRADE = math.tan(1.2)
 """The steepest along-path grade of a custom edge cost without ``max_grade`` (rise / run; 1.2 rad)."""
@@ -154,7 +157,7 @@ class TableEdgeCost:
         level ground is impassable. Sampling skips the planes beyond it (all impassable)."""
         return float(np.max(self.table.critical_incline(self.table.courses, mu, k_s)))
 
-    def plane(self, run, rise, cross):
+    def plane(self, run: np.ndarray, rise: np.ndarray, cross: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(incline, course) of the plane under an edge [rad]: see the class docstring."""
         along = np.asarray(rise, dtype=float) / np.asarray(run, dtype=float)
         cross = np.abs(np.asarray(cross, dtype=float))
@@ -246,7 +249,7 @@ def _lerp(a, b, t):
     return np.where(t == 0, a, np.where(t == 1, b, a + t * (b - a)))
 
 
-def check_objective(objective, time_cost_w):
+def check_objective(objective: str, time_cost_w: float | None) -> float | None:
     if objective not in OBJECTIVES:
         raise PlannerError(f"'objective' must be one of {list(OBJECTIVES)}: {objective!r}")
     if objective == "mix":
@@ -370,7 +373,7 @@ def _distinct_pairs(mu: np.ndarray, ks: np.ndarray) -> tuple[np.ndarray, np.ndar
     return umu[ukey // uks.size], uks[ukey % uks.size], inv.ravel()
 
 
-def surface_classes(terrain, surface: Surface | None, default: Surface):
+def surface_classes(terrain: Terrain, surface: Surface | None, default: Surface) -> tuple[np.ndarray, list[Surface]]:
     """Class map (int32, -1 impassable) and the surfaces of the classes, for a terrain and an optional override.
 
     ``surface`` given: one uniform surface everywhere. Else the terrain's own layers (a class map with a legend,
@@ -378,16 +381,19 @@ def surface_classes(terrain, surface: Surface | None, default: Surface):
     """
     passable = terrain.passable
     if surface is None and terrain.has_surface_layers:
-        if getattr(terrain, "classes", None) is not None and getattr(terrain, "legend", None):
-            keys = sorted(int(k) for k in terrain.legend)
+        legend = getattr(terrain, "legend", None)
+        if getattr(terrain, "classes", None) is not None and legend:
+            keys = sorted(int(k) for k in legend)
             index = {k: i for i, k in enumerate(keys)}
-            surfaces = [Surface(mu=float(terrain.legend[k]["mu"]), k_s=float(terrain.legend[k]["k_s"])) for k in keys]
+            surfaces = [Surface(mu=float(legend[k]["mu"]), k_s=float(legend[k]["k_s"])) for k in keys]
             cls = np.full(terrain.shape, -1, dtype=np.int32)
             raw = np.asarray(terrain.classes)
             for k, i in index.items():
                 cls[(raw == k) & passable] = i
             return cls, surfaces
-        mu, ks = terrain.surface_arrays()
+        layers = terrain.surface_arrays()
+        assert layers is not None  # has_surface_layers
+        mu, ks = layers
         umu, uks, inv = _distinct_pairs(mu[passable], ks[passable])
         if umu.size > MAX_CLASSES:
             raise PlannerError(

@@ -562,7 +562,7 @@ class _NumpyChecks:
     """:func:`planner._sampling.reweighted_min` in numpy (temporaries of the curves' size: for one surface)."""
 
     @staticmethod
-    def reweighted_min(weights, grades, potential):
+    def reweighted_min(weights: np.ndarray, grades: np.ndarray, potential: float) -> tuple[float, int, int, int, bool]:
         reweighted = weights - potential * grades[None, :, None]
         finite = np.isfinite(reweighted)
         worst = float(reweighted[finite].min()) if finite.any() else 0.0

@@ -342,7 +342,9 @@ def best_subset(energy: np.ndarray, n: int, close: str, budget: float, prioritie
     return int(top[np.argmin(best[top])])
 
 
-def greedy_subset(energy: np.ndarray, n: int, close: str, budget: float, priorities: np.ndarray, seq: list[int]):
+def greedy_subset(
+    energy: np.ndarray, n: int, close: str, budget: float, priorities: np.ndarray, seq: list[int]
+) -> list[int]:
     """Drop waypoints from the tour ``seq`` one at a time (the one whose removal saves the most energy per unit of
     priority) until its energy fits ``budget``; the heuristic beyond :data:`EXACT_MAX`."""
     seq = list(seq)

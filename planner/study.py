@@ -646,7 +646,7 @@ def spec_json(spec: StudySpec) -> str:
     return json.dumps(spec.source, sort_keys=True, separators=(",", ":"))
 
 
-def to_dataset(result: StudyResult):
+def to_dataset(result: StudyResult) -> Any:  # an xarray.Dataset (xarray is optional: the dask extra)
     """The results as an ``xarray.Dataset``: a grid study on one axis per parameter (coordinates by name), a list
     or Latin hypercube on a ``variant`` axis with the parameters as coordinates along it; table summaries have a
     further ``surface`` axis. Units in each variable's ``units`` attribute; the spec (JSON) in ``spec``."""

@@ -53,7 +53,7 @@ class Parser(argparse.ArgumentParser):
             self.description = self.description()
         return super().format_help()
 
-    def parse_known_args(self, args=None, namespace=None):
+    def parse_known_args(self, args=None, namespace=None):  # noqa: ANN201  # argparse's own (overloaded) return
         self._positional_seen = False
         return super().parse_known_args(args, namespace)
 

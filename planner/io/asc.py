@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TextIO
+from typing import Any, TextIO
 
 import numpy as np
 
@@ -92,7 +92,7 @@ def prj_path(path: Path) -> Path | None:
     return None
 
 
-def parse_crs(text: str, what: str):
+def parse_crs(text: str, what: str) -> Any:  # a rasterio.crs.CRS (rasterio is imported lazily)
     """A rasterio CRS from a user's text: 'EPSG:4326', a PROJ string, or WKT (OGC or ESRI, as in .prj files);
     TerrainError naming ``what`` otherwise."""
     from rasterio.crs import CRS
