@@ -29,6 +29,7 @@ def policy_of(settings: Settings) -> AccessPolicy:
 
 
 def limiters_of(settings: Settings) -> dict[str, RateLimiter]:
+    """The per-client rate limiters of a service, by limit (``queries``, ``uploads``, ``builds``)."""
     return {name[5:]: RateLimiter(Limit.parse(name, getattr(settings, name))) for name in RATE_FIELDS}
 
 

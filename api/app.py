@@ -64,6 +64,7 @@ class BodyLimit:
         )
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        """Serve one ASGI request (or pass a non-HTTP scope through)."""
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return
@@ -175,7 +176,7 @@ def _table_range(schema: dict, lo: float, hi: float) -> None:
 
 
 def refine_openapi(schema: dict, table: CotTable) -> dict:
-    """Put into the OpenAPI schema the rules only the default COT table knows, so that a request the schema
+    r"""Put into the OpenAPI schema the rules only the default COT table knows, so that a request the schema
     accepts is not refused for a rule it does not state (found by the fuzzer, tests/api/test_fuzz.py):
 
     * ``mu`` and ``k_s`` (queries of ``/cot``, ``/cot/curve``; a route's or range's uniform surface) lie within
@@ -184,7 +185,7 @@ def refine_openapi(schema: dict, table: CotTable) -> dict:
     * an upload's optional form fields are absent rather than null: a multipart form has no null, so a client
       that sent the text ``null`` (as a generator reading ``anyOf [number, null]`` does) was told it is not a
       number; and the form takes no other fields (``additionalProperties: false``), as the route enforces;
-    * an upload's ``name`` and ``crs`` are not blank (``allOf: [{pattern: "\\S"}]`` beside their own pattern,
+    * an upload's ``name`` and ``crs`` are not blank (``allOf: [{pattern: "\S"}]`` beside their own pattern,
       :func:`hexcot.api.routes.terrains.no_blank_text`).
     """
     ranges = {"mu": (float(table.mus[0]), float(table.mus[-1])), "ks": (float(table.kss[0]), float(table.kss[-1]))}

@@ -39,6 +39,7 @@ class Principal:
     client: str = ""
 
     def may(self, role: str) -> bool:
+        """Whether this principal holds ``role`` or one above it (read < write < admin)."""
         return self.role is not None and ROLES.index(self.role) >= ROLES.index(role)
 
     @property
@@ -56,6 +57,7 @@ ANONYMOUS = Principal(None, "anonymous")
 
 
 def token_hash(token: str) -> str:
+    """The SHA-256 of a token (hex), as a token file stores it."""
     return hashlib.sha256(token.encode("utf-8")).hexdigest()
 
 

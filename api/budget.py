@@ -100,6 +100,7 @@ class RequestBudget:
         self.searches = searches
 
     def error(self, exc: SearchLimitError) -> ApiError:
+        """The ApiError for a search stopped by this budget: over the time budget, or over ``max_settled``."""
         if not self.by_time:
             return from_planner(exc)
         return ApiError(

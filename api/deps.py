@@ -20,22 +20,27 @@ from .store import LruCache, TerrainStore
 
 
 async def get_settings(request: Request) -> Settings:
+    """The app's :class:`Settings` (a FastAPI dependency)."""
     return request.app.state.settings
 
 
 async def get_table(request: Request) -> CotTable:
+    """The default robot's COT table (a FastAPI dependency)."""
     return request.app.state.table
 
 
 async def get_robots(request: Request) -> RobotRegistry:
+    """The app's robot registry (a FastAPI dependency)."""
     return request.app.state.robots
 
 
 async def get_store(request: Request) -> TerrainStore:
+    """The app's terrain store (a FastAPI dependency)."""
     return request.app.state.store
 
 
 async def get_graphs(request: Request) -> LruCache:
+    """The app's cache of prepared search graphs (a FastAPI dependency)."""
     return request.app.state.graphs
 
 

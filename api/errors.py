@@ -138,6 +138,7 @@ class ApiError(InterfaceError):
         self.headers = headers
 
     def body(self) -> dict:
+        """The JSON body of the error response: ``{"error": {"code", "message", ...}}``."""
         err = {"code": self.code, "message": self.message}
         if self.field is not None:
             err["field"] = self.field
@@ -160,6 +161,7 @@ def responses(*statuses: int) -> dict:
 
 
 def from_store(exc: Exception) -> ApiError:
+    """The ApiError of a terrain store's error (404, 410, 403, or the status it carries)."""
     if isinstance(exc, TerrainNotFound):
         return ApiError(404, "not_found", str(exc), field="terrain")
     if isinstance(exc, TerrainCorrupt):

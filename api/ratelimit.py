@@ -44,6 +44,7 @@ class Limit:
         return cls(count / period, burst)
 
     def describe(self) -> str:
+        """The limit in words: ``RATE/s, burst N``."""
         return f"{self.rate:g}/s, burst {self.burst}"
 
 

@@ -79,6 +79,7 @@ class TableStatus:
     reason: str | None = None
 
     def to_dict(self) -> dict:
+        """The status as JSON (``state``, and the build's progress or error where there is one)."""
         out: dict = {"state": self.state}
         if self.state == "building":
             out["progress"] = {"done": self.done or 0, "total": self.total or 0}

@@ -76,6 +76,7 @@ class SecurityHeaders:
         self.app = app
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
+        """Serve one ASGI request (or pass a non-HTTP scope through)."""
         if scope["type"] != "http":
             await self.app(scope, receive, send)
             return

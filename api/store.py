@@ -198,6 +198,7 @@ class LruCache:
         return len(self._data)
 
     def stats(self) -> dict:
+        """The cache's counters (capacity, size, hits, misses, evictions), for ``GET /health``."""
         with self._lock:
             return {
                 "capacity": self.capacity,
@@ -232,6 +233,7 @@ class TerrainRecord:
     owner: str | None = None
 
     def to_dict(self) -> dict:
+        """The record as JSON."""
         return {
             "id": self.id,
             "kind": self.kind,
@@ -361,6 +363,7 @@ class TerrainStore:
     # -- lookup ------------------------------------------------------------------------------------------------
     @staticmethod
     def valid_id(terrain_id) -> bool:
+        """Whether ``terrain_id`` is a well-formed terrain id."""
         return isinstance(terrain_id, str) and ID_PATTERN.fullmatch(terrain_id) is not None
 
     def _bundled_path(self, terrain_id: str) -> Path | None:

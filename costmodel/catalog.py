@@ -63,6 +63,7 @@ class Robot:
     owner: str | None = None  # who added it (a front end's client id; None: anonymous or a preset)
 
     def to_dict(self) -> dict:
+        """The robot as JSON (name, preset, description, source, parameters)."""
         return {
             "name": self.name,
             "preset": self.preset,
@@ -73,6 +74,7 @@ class Robot:
 
 
 def check_name(name) -> str:
+    """``name`` if it is a valid robot name, else ParameterError naming the rule."""
     if not isinstance(name, str) or not NAME_RULE.fullmatch(name):
         raise ParameterError(f"'name' must be {NAME_TEXT}: {name!r}"[:200])
     return name
@@ -256,10 +258,12 @@ class RobotCatalog:
     # -- robots -------------------------------------------------------------------------------------------------
     @property
     def robots_dir(self) -> Path:
+        """The folder of the catalogue's robot files."""
         return self.robots_root / "robots"
 
     @property
     def tables_dir(self) -> Path:
+        """The folder of the catalogue's COT tables."""
         return self.root / "tables"
 
     def names(self) -> list[str]:
@@ -336,6 +340,7 @@ class RobotCatalog:
 
     # -- tables -------------------------------------------------------------------------------------------------
     def key(self, robot: Robot) -> str:
+        """The table key of ``robot`` on this catalogue's grid (its table file's name)."""
         return table_key(robot.params, self.grid)
 
     def _bundled(self, robot: Robot) -> Path | None:
@@ -363,6 +368,7 @@ class RobotCatalog:
         return self._bundled(robot) or self.tables_dir / f"{self.key(robot)}.npz"
 
     def rebuild_command(self, robot: Robot) -> str:
+        """The command that builds ``robot``'s table."""
         return f"hexcot robot build {robot.name}"
 
     def state(self, robot: Robot) -> tuple[str, str | None]:

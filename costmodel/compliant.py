@@ -59,6 +59,7 @@ class SimOptions:
             check_number(name, getattr(self, name), error=ParameterError, gt=0)
 
     def to_dict(self) -> dict:
+        """The options as a dict."""
         return asdict(self)
 
 
@@ -197,10 +198,12 @@ class Trace:
     data: np.ndarray
 
     def column(self, index: int) -> np.ndarray:
+        """One column of the recorded state, over time."""
         return self.data[:, index]
 
     @property
     def time(self) -> np.ndarray:
+        """The recorded times. [s]"""
         return self.data[:, K.T_TIME]
 
     def torque(self, leg: int) -> np.ndarray:

@@ -147,10 +147,12 @@ class RobotParams:
         return self.leg_rate * self.leg_length
 
     def to_dict(self) -> dict:
+        """The parameters as a dict (JSON-able)."""
         return asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict) -> RobotParams:
+        """Parameters from :meth:`to_dict`'s dict (unknown keys refused, the inertia re-derived unless given)."""
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
@@ -180,6 +182,7 @@ class Surface:
         _check_positive(self, ["mu", "k_s"])
 
     def to_dict(self) -> dict:
+        """The surface as a dict."""
         return asdict(self)
 
 
@@ -193,6 +196,7 @@ class SurfacePreset:
     source: str
 
     def to_dict(self) -> dict:
+        """The preset as a dict."""
         return {
             "name": self.name,
             "mu": self.surface.mu,

@@ -162,10 +162,12 @@ class TableGrid:
 
     @property
     def shape(self) -> tuple[int, int, int, int]:
+        """The number of inclines, courses, mu and k_s values."""
         return len(self.inclines), len(self.courses), len(self.mus), len(self.kss)
 
     @property
     def size(self) -> int:
+        """The number of grid points."""
         return int(np.prod(self.shape))
 
     def points(self) -> np.ndarray:
@@ -494,6 +496,7 @@ class CotTable:
     # -- queries -------------------------------------------------------------------------------------------------
     @property
     def robot(self) -> RobotParams:
+        """The robot the table was built for (its metadata)."""
         return RobotParams.from_dict(self.metadata["robot"])
 
     @property
@@ -713,6 +716,7 @@ class CotTable:
         }
 
     def info(self) -> dict:
+        """A JSON-able summary: path, model version, robot, the grid's axes (first, last, count) and more."""
         md = self.metadata
         return {
             "path": str(self.path) if self.path else None,

@@ -38,6 +38,7 @@ class Battery:
         return self.capacity_wh * J_PER_WH * self.usable_fraction * self.efficiency
 
     def to_dict(self) -> dict:
+        """The battery as JSON, with its energy budget."""
         d = asdict(self)
         d["budget_j"] = self.budget_j
         d["budget_wh"] = self.budget_j / J_PER_WH

@@ -93,7 +93,8 @@ class EdgeCost(Protocol):
 
     def __call__(
         self, run: np.ndarray, rise: np.ndarray, mu: np.ndarray, k_s: np.ndarray, /
-    ) -> tuple[np.ndarray, np.ndarray]: ...
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The energy [J] and time [s] of the steps (``np.inf``: impassable)."""
 
 
 @dataclass(frozen=True)
@@ -149,6 +150,7 @@ class TableEdgeCost:
 
     @property
     def max_grade(self) -> float:
+        """The steepest along-path grade with edges: the tangent of the table's steepest incline."""
         return math.tan(float(self.table.slopes[-1]))
 
     def max_incline(self, mu: float, k_s: float) -> float:
@@ -164,6 +166,7 @@ class TableEdgeCost:
         return np.arctan(np.hypot(along, cross)), np.arctan2(cross, along)
 
     def __call__(self, run, rise, mu, k_s, cross=0.0):
+        """The energy [J] and time [s] of the steps, on the planes under them (see the class docstring)."""
         run, rise, mu, k_s, cross = np.broadcast_arrays(
             *(np.asarray(a, dtype=float) for a in (run, rise, mu, k_s, cross))
         )
@@ -181,6 +184,7 @@ class TableEdgeCost:
         return energy, duration
 
     def describe(self) -> dict:
+        """What the cost is, as JSON (the table's summary, regeneration)."""
         return {"kind": "cot_table", "regen": self.regen, "table": self.table.info()}
 
 
@@ -250,6 +254,7 @@ def _lerp(a, b, t):
 
 
 def check_objective(objective: str, time_cost_w: float | None) -> float | None:
+    """``time_cost_w`` as a float for objective ``mix`` (else None); PlannerError naming a bad value."""
     if objective not in OBJECTIVES:
         raise PlannerError(f"'objective' must be one of {list(OBJECTIVES)}: {objective!r}")
     if objective == "mix":

@@ -107,6 +107,7 @@ class GridGraph:
 
     @property
     def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the terrain."""
         return self.terrain.shape
 
     def tabulate(self, *, reverse: bool | None = None, max_bytes: int = EDGE_TABLE_MAX_BYTES) -> bool:

@@ -52,6 +52,7 @@ def offsets(connectivity: int) -> np.ndarray:
 
 
 def check_connectivity(connectivity) -> int:
+    """``connectivity`` as an int if it is one of :data:`CONNECTIVITIES`, else PlannerError."""
     if isinstance(connectivity, bool) or connectivity not in CONNECTIVITIES:
         raise PlannerError(f"'connectivity' must be one of {list(CONNECTIVITIES)}: {connectivity!r}")
     return int(connectivity)

@@ -159,7 +159,7 @@ class Query:
         return f"Query({', '.join(parts)})"
 
     def with_(self, **changes: Any) -> Query:
-        """This query with some settings changed (checked again, as by :meth:`of`)."""
+        """A copy of the query with some settings changed (checked again, as by :meth:`of`)."""
         unknown = sorted(set(changes) - set(SETTINGS))
         if unknown:
             raise PlannerError(f"unknown query setting(s) {unknown}; valid: {list(SETTINGS)}")

@@ -62,6 +62,7 @@ class SlopeSummary:
     too_steep_to_stand_fraction: float
 
     def to_dict(self) -> dict:
+        """The summary as JSON."""
         return {
             "incline_median_rad": self.median_rad,
             "incline_max_rad": self.max_rad,

@@ -69,12 +69,16 @@ def _fail(where: str, rule: str, value: Any) -> StudyError:
 
 @dataclass(frozen=True)
 class SurfaceSpec:
+    """A named surface of a study."""
+
     name: str
     surface: Surface
 
 
 @dataclass(frozen=True)
 class RouteSpec:
+    """A route of a study: a terrain, start and goal [m], a surface preset."""
+
     name: str
     terrain: str
     start_m: tuple[float, float]
@@ -84,6 +88,8 @@ class RouteSpec:
 
 @dataclass(frozen=True)
 class RangeSpec:
+    """A range of a study: a terrain, start [m], a battery, a surface preset."""
+
     name: str
     terrain: str
     start_m: tuple[float, float]
@@ -415,6 +421,8 @@ class VariantResult:
 
 @dataclass(frozen=True)
 class StudyResult:
+    """A study's results: its spec and one result per variant."""
+
     spec: StudySpec
     variants: tuple[VariantResult, ...]
 
@@ -643,6 +651,7 @@ def _units(name: str) -> str:
 
 
 def spec_json(spec: StudySpec) -> str:
+    """The spec as JSON text (sorted keys)."""
     return json.dumps(spec.source, sort_keys=True, separators=(",", ":"))
 
 

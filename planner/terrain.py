@@ -549,6 +549,7 @@ class Terrain:
 
     @property
     def has_surface_layers(self) -> bool:
+        """Whether the terrain carries its own surface layers (a class map or mu and k_s arrays)."""
         return self._surface is not None
 
     def info(self) -> dict:

@@ -46,14 +46,17 @@ class Parser(argparse.ArgumentParser):
         self._positional_seen = False
 
     def error(self, message: str) -> NoReturn:
+        """Exit with argparse's usage message and ``message`` (status 2)."""
         self.exit(EXIT_USAGE, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
     def format_help(self) -> str:
+        """The help text, its description built first when it is a callable."""
         if callable(self.description):  # a description built only when the help is shown
             self.description = self.description()
         return super().format_help()
 
     def parse_known_args(self, args=None, namespace=None):  # noqa: ANN201  # argparse's own (overloaded) return
+        """argparse's parse, with the positional-argument bookkeeping reset."""
         self._positional_seen = False
         return super().parse_known_args(args, namespace)
 

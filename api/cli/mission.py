@@ -49,6 +49,7 @@ def waypoints(text: str) -> list[tuple[float, float]]:
 
 
 def priorities(text: str) -> list[float]:
+    """``--priorities P1,P2,...``: one positive number per waypoint (argparse type)."""
     try:
         values = [float(t) for t in text.split(",")]
     except ValueError:

@@ -22,6 +22,7 @@ class ProgressBar:
         self.total = 0
 
     def __call__(self, done: int, total: int) -> None:
+        """Report ``done`` of ``total`` steps."""
         self.done, self.total = done, total
         if not self.enabled:
             return
@@ -36,6 +37,7 @@ class ProgressBar:
         self.stream.flush()
 
     def close(self) -> None:
+        """End the progress line."""
         if self.enabled:
             self.stream.write("\n")
             self.stream.flush()

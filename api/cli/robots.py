@@ -168,6 +168,7 @@ def _entry(cat: RobotCatalog, robot: Robot) -> dict:
 
 
 def cmd_robot_list(args: argparse.Namespace) -> int:
+    """``hexcot robot list``: the catalogue's robots and their tables' states."""
     cat = catalog()
     entries = [_entry(cat, cat.get(name)) for name in cat.names()]
     if args.json:
@@ -187,6 +188,7 @@ def cmd_robot_list(args: argparse.Namespace) -> int:
 
 
 def cmd_robot_show(args: argparse.Namespace) -> int:
+    """``hexcot robot show NAME``: a robot's parameters and its table's state."""
     cat = catalog()
     e = _entry(cat, cat.get(args.name))
     if args.json:
@@ -209,6 +211,7 @@ def cmd_robot_show(args: argparse.Namespace) -> int:
 
 
 def cmd_robot_add(args: argparse.Namespace) -> int:
+    """``hexcot robot add``: a new robot in the catalogue."""
     cat = catalog()
     params, _, description = read_robot_file(args.file)
     robot = cat.add(args.name, params, description=args.description or description)
@@ -222,6 +225,7 @@ def cmd_robot_add(args: argparse.Namespace) -> int:
 
 
 def cmd_robot_remove(args: argparse.Namespace) -> int:
+    """``hexcot robot remove NAME``: a robot out of the catalogue, with its table."""
     from hexcot.costmodel.params import ROBOT_PRESETS
 
     if args.name in ROBOT_PRESETS:
@@ -244,6 +248,7 @@ def cmd_robot_remove(args: argparse.Namespace) -> int:
 
 
 def cmd_robot_build(args: argparse.Namespace) -> int:
+    """``hexcot robot build NAME``: a robot's COT table, built now."""
     cat = catalog()
     robot = cat.get(args.name)
     if cat.is_bundled(robot):

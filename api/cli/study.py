@@ -45,6 +45,7 @@ def _print_variants(ds, parameters) -> None:
 
 
 def cmd_study(args: argparse.Namespace) -> int:
+    """``hexcot study SPEC``: run a parameter study and write its results."""
     from hexcot.costmodel.catalog import default_cache_dir
     from hexcot.planner.study import (
         best_variants,

@@ -9,6 +9,7 @@ from .errors import EXIT_OK
 
 
 def cmd_token_new(args: argparse.Namespace) -> int:
+    """``hexcot token new ROLE``: a new bearer token and its token-file line."""
     from hexcot.api.auth import new_token
 
     token, line = new_token(args.role)

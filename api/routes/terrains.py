@@ -51,6 +51,8 @@ def get_terrain(terrain_id: str, store: StoreDep) -> dict:
 
 
 class HeightsOut(BaseModel):
+    """A terrain's heights as nested lists (``GET /terrains/{id}/heights``)."""
+
     terrain: str
     format: str = Field(description="'png'")
     shape: list[int] = Field(description="[rows, cols], row 0 at the north edge")

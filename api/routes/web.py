@@ -31,6 +31,8 @@ _STYLE = "1"  # bump when the rendering changes, so that clients' cached images 
 
 
 class HillshadeOut(BaseModel):
+    """A hillshade image's metadata (``GET /terrains/{id}/hillshade``)."""
+
     terrain: str
     bounds_m: list[float] = Field(
         description="[xmin, ymin, xmax, ymax] of the terrain's outer cell edges [m] (as in GET /terrains/{terrain_id})"

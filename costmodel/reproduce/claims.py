@@ -36,7 +36,7 @@ class Claim:
     note: Callable[[Values], str]  # what the numbers mean, where and why hexcot differs
 
     def agrees(self, values: Values) -> str:
-        """ "yes", "partly" or "no" by :attr:`rule`."""
+        """The verdict by :attr:`rule`: "yes", "partly" or "no"."""
         if self.yes(values):
             return "yes"
         return "partly" if self.partly(values) else "no"

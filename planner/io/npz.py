@@ -60,22 +60,22 @@ def load_npz(path: PathLike, *, name: str | None = None, max_cells: int = MAX_CE
         ``{"class": {"mu", "k_s", "name"}}``), ``reprojection_json`` (how a geographic file was reprojected, a JSON
     string, see :attr:`Terrain.reprojection`). Unknown keys are refused (:data:`NPZ_KEYS` lists the known ones).
 
-        Parameters
-        ----------
-        path : The .npz file.
-        name : Label; defaults to the file's ``name`` entry, else its stem.
-        max_cells : Refuse larger arrays, checked on the members' headers before loading them. [cells]
+    Parameters
+    ----------
+    path : The .npz file.
+    name : Label; defaults to the file's ``name`` entry, else its stem.
+    max_cells : Refuse larger arrays, checked on the members' headers before loading them. [cells]
 
-        Returns
-        -------
-        Terrain
-            The terrain with every layer the archive holds.
+    Returns
+    -------
+    Terrain
+        The terrain with every layer the archive holds.
 
-        Raises
-        ------
-        TerrainError
-            For a missing or non-zip file, unknown or pickled members, too large arrays, or an invalid terrain; the
-            message names the file.
+    Raises
+    ------
+    TerrainError
+        For a missing or non-zip file, unknown or pickled members, too large arrays, or an invalid terrain; the
+        message names the file.
     """
     path, max_cells = start(path, max_cells)
     with reading(path):
