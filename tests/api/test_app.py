@@ -952,6 +952,32 @@ def test_settings_from_the_environment(tmp_path):
         Settings(max_upload_bytes=True)
 
 
+def test_settings_read_the_environment_only_in_from_env_by_their_variables(tmp_path, monkeypatch):
+    # pydantic-settings finds the variables (prefix, the two aliases, blanks as unset); the constructor reads none.
+    monkeypatch.setenv("HEXCOT_MAX_SETTLED", "77")
+    monkeypatch.setenv("HEXCOT_MAX_QUERIES", "3")
+    assert Settings(data_dir=tmp_path).max_settled == 20_000_000  # the constructor: its arguments and defaults
+    s = Settings.from_env()  # os.environ
+    assert s.max_settled == 77 and s.max_concurrent_queries == 3
+    assert ENV["max_concurrent_queries"] == "HEXCOT_MAX_QUERIES" and ENV["table_path"] == "HEXCOT_TABLE"
+    s = Settings.from_env(
+        {"HEXCOT_TABLE": str(tmp_path / "t.npz"), "HEXCOT_MAX_CELLS": "  ", "hexcot_max_settled": "5"}
+    )
+    assert s.table_path == tmp_path / "t.npz" and s.max_cells == 4096**2 and s.max_settled == 20_000_000
+    with pytest.raises(SettingsError, match=r"^HEXCOT_MAX_QUERIES must be an integer >= 1: '0'$"):
+        Settings.from_env({"HEXCOT_MAX_QUERIES": "0"})
+    with pytest.raises(SettingsError, match=r"^'max_settled' must be an integer: 2.0$"):
+        Settings(max_settled=2.0)  # no coercion by the model: the field's own rule
+    with pytest.raises(SettingsError, match="bogus"):
+        Settings(bogus=1)
+    s = Settings(data_dir=tmp_path, cors_origins=["https://a.example"])
+    assert s.cors_origins == ("https://a.example",) and hash(s) == hash(
+        Settings(data_dir=tmp_path, cors_origins=("https://a.example",))
+    )
+    with pytest.raises(ValueError):  # frozen
+        s.max_settled = 1  # type: ignore[misc]
+
+
 def test_the_lru_cache_builds_once_and_evicts_the_oldest():
     cache = LruCache(2)
     builds = []

@@ -77,3 +77,35 @@ def test_check_number_returns_the_value_and_keeps_huge_integers_exact():
 
 def test_data_file_finds_the_shipped_table():
     assert data_file("cot_table.npz").is_file()
+
+
+def test_one_file_lock_holder_at_a_time_and_a_waiter_may_give_up(tmp_path):
+    from hexcot.costmodel.util import HAVE_FLOCK, file_lock, lock_fd
+
+    if not HAVE_FLOCK:
+        pytest.skip("no fcntl: locks are no-ops")
+    path = tmp_path / ".lock"
+    with file_lock(path):
+        assert path.exists() and path.stat().st_size == 0  # created empty
+        other = os.open(path, os.O_RDWR)  # another open file: another holder to flock
+        try:
+            assert not lock_fd(other, blocking=False)  # held
+            waits = []
+
+            def waiting():
+                waits.append(1)
+                if len(waits) == 3:
+                    raise TimeoutError("gave up")
+
+            with pytest.raises(TimeoutError), file_lock(path, poll_s=0.001, waiting=waiting):
+                pass  # never reached: the lock is held above
+            assert len(waits) == 3
+        finally:
+            os.close(other)
+    other = os.open(path, os.O_RDWR)
+    try:
+        assert lock_fd(other, blocking=False)  # released at the end of the block
+    finally:
+        os.close(other)
+    with file_lock(path, poll_s=0.001, waiting=lambda: pytest.fail("free: no wait")):
+        pass

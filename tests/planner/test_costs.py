@@ -107,3 +107,20 @@ def test_the_energy_floor_is_the_work_against_gravity_and_idle_on_the_shipped_ta
     fin = np.isfinite(e)
     assert np.all(e[fin] >= m_g * rise[fin])
     prepare(Terrain(np.zeros((4, 4)), 0.05), table=coarse)  # would refuse a cost below m g dz
+
+
+def test_an_edge_costs_optional_attributes_are_read_in_one_place_with_their_defaults():
+    from hexcot.planner.costs import DEFAULT_MAX_GRADE, EdgeCostTraits, traits_of
+
+    def plain(run, rise, mu, k_s):
+        return run + 0 * rise, run
+
+    assert traits_of(plain) == EdgeCostTraits() and EdgeCostTraits().max_grade == DEFAULT_MAX_GRADE == math.tan(1.2)
+    plain.sampled = True  # type: ignore[attr-defined]
+    plain.max_grade = 0.5  # type: ignore[attr-defined]
+    plain.max_incline = lambda mu, k_s: 0.1  # type: ignore[attr-defined]  # counts only for an anisotropic cost
+    assert traits_of(plain) == EdgeCostTraits(sampled=True, max_grade=0.5)
+    table_cost = TableEdgeCost(default_table(), default_table().robot)
+    traits = traits_of(table_cost)
+    assert traits.anisotropic and not traits.sampled and traits.max_grade == table_cost.max_grade
+    assert traits.max_incline is not None and traits.max_incline(0.5, 100.0) == table_cost.max_incline(0.5, 100.0)

@@ -526,3 +526,16 @@ def test_clear_cells_equal_scipys_minimum_filter(connectivity):
         got = _clear_cells(cls, nb)
         assert np.array_equal(got, want), shape
     assert got.sum() > 0 and not got.all()  # the last case has clear and unclear cells
+
+
+def test_the_search_itself_raises_over_its_limit_with_the_callers_message():
+    graph = prepare(flat(20, cell=0.05))
+    full = graph.search(0)
+    assert full.settled == 400 and full.status == 0  # STATUS_DONE: a whole search within the limit
+    assert graph.search(0, max_settled=401).settled == 400  # one cell to spare: done, not refused
+    with pytest.raises(
+        SearchLimitError, match=r"^the search settled 10 cells: over the per-query limit 'max_settled' = 10$"
+    ):
+        graph.search(0, max_settled=10)
+    with pytest.raises(SearchLimitError, match=r"^7 of 7$"):
+        graph.search(0, reverse=True, max_settled=7, over_limit="{settled} of {max_settled}")
