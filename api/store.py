@@ -42,7 +42,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 
-from hexcot.costmodel.util import atomic_write_text
+from hexcot.costmodel.util import atomic_write_text, file_lock
 from hexcot.planner import (
     FORMATS,
     SAMPLES,
@@ -56,11 +56,6 @@ from hexcot.planner import (
 
 from . import staging
 from .errors import StoreError, TerrainCorrupt, TerrainNotFound, TerrainProtected, UploadError
-
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - not POSIX: one process per data dir, the thread lock is enough
-    fcntl = None  # type: ignore[assignment]
 
 __all__ = [
     "LruCache",
@@ -203,6 +198,7 @@ class LruCache:
         return len(self._data)
 
     def stats(self) -> dict:
+        """The cache's counters (capacity, size, hits, misses, evictions), for ``GET /health``."""
         with self._lock:
             return {
                 "capacity": self.capacity,
@@ -237,6 +233,7 @@ class TerrainRecord:
     owner: str | None = None
 
     def to_dict(self) -> dict:
+        """The record as JSON."""
         return {
             "id": self.id,
             "kind": self.kind,
@@ -360,20 +357,13 @@ class TerrainStore:
     def _exclusive(self) -> Iterator[None]:
         """Hold this store's thread lock and an exclusive ``flock`` on :data:`COMMIT_LOCK` (created if missing):
         one change of the folder at a time, across the threads and the processes of the data dir."""
-        with self._commit:
-            if fcntl is None:  # pragma: no cover
-                yield
-                return
-            fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
-            try:
-                fcntl.flock(fd, fcntl.LOCK_EX)
-                yield
-            finally:
-                os.close(fd)  # releases the lock
+        with self._commit, file_lock(self.lock_path):
+            yield
 
     # -- lookup ------------------------------------------------------------------------------------------------
     @staticmethod
     def valid_id(terrain_id) -> bool:
+        """Whether ``terrain_id`` is a well-formed terrain id."""
         return isinstance(terrain_id, str) and ID_PATTERN.fullmatch(terrain_id) is not None
 
     def _bundled_path(self, terrain_id: str) -> Path | None:
@@ -385,6 +375,7 @@ class TerrainStore:
 
     def _load_bundled(self, terrain_id: str) -> tuple[Terrain, TerrainRecord]:
         path = self._bundled_path(terrain_id)
+        assert path is not None  # the caller checked it
 
         def build():
             terrain = load_terrain(path)

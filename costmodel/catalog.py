@@ -31,6 +31,7 @@ import os
 import re
 import zipfile
 from collections.abc import Callable, Mapping
+from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -62,6 +63,7 @@ class Robot:
     owner: str | None = None  # who added it (a front end's client id; None: anonymous or a preset)
 
     def to_dict(self) -> dict:
+        """The robot as JSON (name, preset, description, source, parameters)."""
         return {
             "name": self.name,
             "preset": self.preset,
@@ -72,6 +74,7 @@ class Robot:
 
 
 def check_name(name) -> str:
+    """``name`` if it is a valid robot name, else ParameterError naming the rule."""
     if not isinstance(name, str) or not NAME_RULE.fullmatch(name):
         raise ParameterError(f"'name' must be {NAME_TEXT}: {name!r}"[:200])
     return name
@@ -240,11 +243,11 @@ class RobotCatalog:
 
     def __init__(
         self,
-        root,
+        root: str | os.PathLike[str],
         grid: TableGrid | None = None,
         *,
         bundled: tuple[Path, ...] | None = None,
-        robots_root=None,
+        robots_root: str | os.PathLike[str] | None = None,
     ):
         self.root = Path(root)
         self.robots_root = self.root if robots_root is None else Path(robots_root)  # the CLI's: its data folder
@@ -255,10 +258,12 @@ class RobotCatalog:
     # -- robots -------------------------------------------------------------------------------------------------
     @property
     def robots_dir(self) -> Path:
+        """The folder of the catalogue's robot files."""
         return self.robots_root / "robots"
 
     @property
     def tables_dir(self) -> Path:
+        """The folder of the catalogue's COT tables."""
         return self.root / "tables"
 
     def names(self) -> list[str]:
@@ -335,6 +340,7 @@ class RobotCatalog:
 
     # -- tables -------------------------------------------------------------------------------------------------
     def key(self, robot: Robot) -> str:
+        """The table key of ``robot`` on this catalogue's grid (its table file's name)."""
         return table_key(robot.params, self.grid)
 
     def _bundled(self, robot: Robot) -> Path | None:
@@ -362,6 +368,7 @@ class RobotCatalog:
         return self._bundled(robot) or self.tables_dir / f"{self.key(robot)}.npz"
 
     def rebuild_command(self, robot: Robot) -> str:
+        """The command that builds ``robot``'s table."""
         return f"hexcot robot build {robot.name}"
 
     def state(self, robot: Robot) -> tuple[str, str | None]:
@@ -395,7 +402,7 @@ class RobotCatalog:
         robot: Robot,
         *,
         progress: Callable[[int, int], None] | None = None,
-        executor=None,
+        executor: Executor | None = None,
         workers: int | None = None,
     ) -> CotTable:
         """Build the robot's table on the catalogue's grid and store it atomically (replacing a corrupt one).
@@ -419,7 +426,13 @@ class RobotCatalog:
         table.save(path)
         return CotTable.load(path)
 
-    def ensure_table(self, robot: Robot, *, progress=None, on_build: Callable[[Path], None] | None = None):
+    def ensure_table(
+        self,
+        robot: Robot,
+        *,
+        progress: Callable[[int, int], None] | None = None,
+        on_build: Callable[[Path], None] | None = None,
+    ) -> tuple[CotTable, bool]:
         """The robot's table, built first when it is missing or corrupt (``on_build(path)`` is called before a
         build starts, for a front end to say so). Returns (table, built)."""
         state, _ = self.state(robot)

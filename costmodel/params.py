@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
 
 from .errors import ParameterError
 from .util import check_number
@@ -146,17 +147,19 @@ class RobotParams:
         return self.leg_rate * self.leg_length
 
     def to_dict(self) -> dict:
+        """The parameters as a dict (JSON-able)."""
         return asdict(self)
 
     @classmethod
     def from_dict(cls, data: dict) -> RobotParams:
+        """Parameters from :meth:`to_dict`'s dict (unknown keys refused, the inertia re-derived unless given)."""
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
             raise ParameterError(f"unknown robot parameter(s) {unknown}; valid: {sorted(known)}")
         return cls(**data)
 
-    def replace(self, **changes) -> RobotParams:
+    def replace(self, **changes: Any) -> RobotParams:
         """A copy with some fields changed; the inertia is re-derived unless given."""
         if "inertia" not in changes:
             changes["inertia"] = None
@@ -179,6 +182,7 @@ class Surface:
         _check_positive(self, ["mu", "k_s"])
 
     def to_dict(self) -> dict:
+        """The surface as a dict."""
         return asdict(self)
 
 
@@ -192,6 +196,7 @@ class SurfacePreset:
     source: str
 
     def to_dict(self) -> dict:
+        """The preset as a dict."""
         return {
             "name": self.name,
             "mu": self.surface.mu,

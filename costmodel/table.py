@@ -36,12 +36,13 @@ import os
 import time
 import zipfile
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor, as_completed
+from concurrent.futures import Executor, ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import _interp
 from .errors import ParameterError, TableError
@@ -50,6 +51,9 @@ from .util import atomic_write, data_file, finite_or_none, jsonable, readonly
 
 if TYPE_CHECKING:
     from .compliant import SimOptions
+
+Value = float | np.ndarray
+"""What a table query returns: a float for scalar arguments, else an array of their broadcast shape."""
 
 MODEL_VERSION = "ssl-4"
 """Version of the locomotion model and table format the numbers come from. Bump it with any change to the
@@ -103,7 +107,7 @@ def default_table_path() -> Path:
     return data_file("cot_table.npz")
 
 
-def fold_course(course):
+def fold_course(course: ArrayLike) -> np.ndarray:
     """A course as the table reads it: its mirror image folded onto [0, pi] (|c| after wrapping to [-pi, pi])."""
     c = np.asarray(course, dtype=float)
     a = np.abs(c)
@@ -160,10 +164,12 @@ class TableGrid:
 
     @property
     def shape(self) -> tuple[int, int, int, int]:
+        """The number of inclines, courses, mu and k_s values."""
         return len(self.inclines), len(self.courses), len(self.mus), len(self.kss)
 
     @property
     def size(self) -> int:
+        """The number of grid points."""
         return int(np.prod(self.shape))
 
     def points(self) -> np.ndarray:
@@ -312,7 +318,7 @@ def build_table(
     *,
     options: SimOptions | None = None,
     workers: int | None = None,
-    executor=None,
+    executor: Executor | None = None,
     progress: Callable[[int, int], None] | None = None,
     command: str | None = None,
 ) -> CotTable:
@@ -421,7 +427,7 @@ class CotTable:
     _derived: dict = field(default_factory=dict, repr=False, compare=False)  # _derived_arrays, made on first use
 
     def with_interpolation(self, interpolation: str) -> CotTable:
-        """This table, its queries interpolating the other way (:attr:`interpolation`); the data are shared."""
+        """The same table, its queries interpolating the other way (:attr:`interpolation`); the data are shared."""
         if interpolation not in INTERPOLATIONS:
             raise ParameterError(f"'interpolation' must be one of {list(INTERPOLATIONS)}: {interpolation!r}")
         return replace(self, interpolation=interpolation)
@@ -456,7 +462,7 @@ class CotTable:
         return soft_positive(rest, run("cot_width", math.inf))
 
     @classmethod
-    def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path):
+    def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path) -> CotTable:
         md = dict(metadata)
         md["checksum"] = _checksum(axes, arrays, crit, crit_values)
         for a in [*axes, crit, *arrays.values(), *crit_values.values()]:
@@ -465,11 +471,11 @@ class CotTable:
         return cls(inclines, courses, mus, kss, arrays, crit, crit_values, md, path, np.log(kss))
 
     # -- file I/O ------------------------------------------------------------------------------------------------
-    def save(self, path) -> Path:
+    def save(self, path: str | os.PathLike[str]) -> Path:
         """Write the table to ``path`` (.npz) atomically: a temporary file in the same folder, then a rename."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        payload = {
+        payload: dict[str, Any] = {
             "incline": self.inclines,
             "course": self.courses,
             "mu": self.mus,
@@ -490,7 +496,7 @@ class CotTable:
         return path
 
     @classmethod
-    def load(cls, path=None) -> CotTable:
+    def load(cls, path: str | os.PathLike[str] | None = None) -> CotTable:
         """Load and validate a table (default: the shipped one, :func:`default_table_path`).
 
         Raises TableError naming the file and the command to rebuild it when the file is missing, unreadable,
@@ -547,6 +553,7 @@ class CotTable:
     # -- queries -------------------------------------------------------------------------------------------------
     @property
     def robot(self) -> RobotParams:
+        """The robot the table was built for (its metadata)."""
         return RobotParams.from_dict(self.metadata["robot"])
 
     @property
@@ -608,7 +615,17 @@ class CotTable:
     }
     """:meth:`planes`' quantities: (the table's array, the value where impassable), as :meth:`cot` and :meth:`speed`."""
 
-    def planes(self, quantity: str, incline, course, mu, k_s, *, key=None, bound=None) -> np.ndarray:
+    def planes(
+        self,
+        quantity: str,
+        incline: ArrayLike,
+        course: ArrayLike,
+        mu: ArrayLike,
+        k_s: ArrayLike,
+        *,
+        key: ArrayLike | None = None,
+        bound: ArrayLike | None = None,
+    ) -> np.ndarray:
         """One quantity for many surfaces on many planes: ``out[s, p]`` for surface (``mu[s]``, ``k_s[s]``) on plane
         (``incline[p]``, ``course[p]``) [rad, rad, -, N/m], bit for bit what :meth:`cot` (``quantity`` "cot", or
         "cot_regen" with regeneration) or :meth:`speed` ("speed") returns for that pair, but with each plane's
@@ -647,7 +664,7 @@ class CotTable:
 
         return self._combine(name, fill, run, inc, crs)
 
-    def cot(self, *args, regen: bool = False):
+    def cot(self, *args: ArrayLike, regen: bool = False) -> Value:
         """Steady-state cost of transport [-]; inf where impassable.
 
         ``cot(incline, course, mu, k_s)`` on a plane, or ``cot(slope, mu, k_s)`` on the fall line [rad, rad, -,
@@ -656,11 +673,11 @@ class CotTable:
         """
         return self._query("cot_regen" if regen else "cot_no_regen", args, math.inf)
 
-    def speed(self, *args):
+    def speed(self, *args: ArrayLike) -> Value:
         """Steady-state speed along the course [m/s]; 0 where impassable. Arguments as :meth:`cot`."""
         return self._query("speed_mps", args, 0.0)
 
-    def coc(self, *args):
+    def coc(self, *args: ArrayLike) -> Value:
         """Cost of climbing, eq. (22), per metre of height gained [-]; inf where impassable or not climbing.
         Arguments as :meth:`cot`.
 
@@ -676,7 +693,7 @@ class CotTable:
             out = np.where((rise > 1e-12) & np.isfinite(cot), cot / np.where(rise > 1e-12, rise, 1.0), math.inf)
         return out if out.ndim else float(out)
 
-    def crab(self, *args):
+    def crab(self, *args: ArrayLike) -> Value:
         """The heading offset that holds the course [rad] (negative: turned right, into a slope rising on the
         right, as on courses in (0, pi); the mirror course -c crabs the other way); NaN where impassable.
         Arguments as :meth:`cot`."""
@@ -685,12 +702,12 @@ class CotTable:
         wrapped = np.mod(np.asarray(course, dtype=float) + math.pi, 2.0 * math.pi) - math.pi
         return crab * np.where(wrapped < 0, -1.0, 1.0) if np.ndim(crab) else crab * (-1.0 if wrapped < 0 else 1.0)
 
-    def feasible(self, *args):
+    def feasible(self, *args: ArrayLike) -> bool | np.ndarray:
         """True where the robot can hold a steady gait on the course (the COT is finite). Arguments as :meth:`cot`."""
         c = self.cot(*args)
         return np.isfinite(c) if isinstance(c, np.ndarray) else math.isfinite(c)
 
-    def reason(self, incline, course, mu, k_s) -> str | None:
+    def reason(self, incline: float, course: float, mu: float, k_s: float) -> str | None:
         """Why the grid point nearest to (incline, course, mu, k_s) is infeasible: "stalls", "slides", "tips", or
         None where it is feasible (the simulator's own verdict at that point)."""
         mu, k_s = self._surface_args(mu, k_s)
@@ -702,7 +719,7 @@ class CotTable:
         code = int(self.arrays["reason"][i, j, k, m])
         return None if code == 0 else REASONS[code - 1]
 
-    def critical_incline(self, course, mu, k_s):
+    def critical_incline(self, course: ArrayLike, mu: ArrayLike, k_s: ArrayLike) -> Value:
         """Steepest incline [rad] the robot can walk on ``course`` (bisected on the simulator per grid column,
         interpolated between); -1 where even level ground is impassable."""
         mu, k_s = self._surface_args(mu, k_s)
@@ -715,15 +732,15 @@ class CotTable:
         )  # fmt: skip
         return out.reshape(c.shape) if c.shape else float(out[0])
 
-    def critical_slope(self, mu, k_s):
+    def critical_slope(self, mu: ArrayLike, k_s: ArrayLike) -> Value:
         """Steepest climbable slope straight up the fall line [rad] (:meth:`critical_incline` at course 0)."""
         return self.critical_incline(0.0, mu, k_s)
 
-    def min_cot_per_metre(self, mu, k_s, *, regen: bool = False) -> float:
+    def min_cot_per_metre(self, mu: float, k_s: float, *, regen: bool = False) -> float:
         """The smallest COT over the table's fall-line slopes for one surface (downhill can beat flat). [-]"""
         return float(np.min(self.cot(self.slopes, mu, k_s, regen=regen)))
 
-    def optimal_climb_slope(self, mu, k_s):
+    def optimal_climb_slope(self, mu: ArrayLike, k_s: ArrayLike) -> Value:
         """Slope [rad] that minimises the cost of climbing straight up (argmin of COC over the table's inclines at
         course 0, refined by a parabola through the minimum and its neighbours); NaN when the robot cannot
         climb on this surface."""
@@ -746,7 +763,7 @@ class CotTable:
             return math.nan, math.inf
         return best, float(self.coc(float(incline), best, mu, k_s))
 
-    def curve(self, mu, k_s, slopes=None) -> dict:
+    def curve(self, mu: float, k_s: float, slopes: ArrayLike | None = None) -> dict:
         """COT (with and without regeneration), COC and speed against the fall-line slope for one surface, with
         the critical and optimal climbing slopes. JSON-able lists (inf as None)."""
         s = np.asarray(self.slopes if slopes is None else slopes, dtype=float)
@@ -768,6 +785,7 @@ class CotTable:
         }
 
     def info(self) -> dict:
+        """A JSON-able summary: path, model version, robot, the grid's axes (first, last, count) and more."""
         md = self.metadata
         return {
             "path": str(self.path) if self.path else None,
@@ -785,7 +803,7 @@ class CotTable:
         }
 
 
-def rise_per_metre(incline, course):
+def rise_per_metre(incline, course) -> np.ndarray:
     """sin(incline) cos(c'), c' the course in the plane: the height gained per metre walked on ``course`` [-], and
     so the gravity term of the COT with regeneration (eq. 18 over m g d, exact in the steady state, which does not
     drift off its course)."""
@@ -794,7 +812,7 @@ def rise_per_metre(incline, course):
     return np.sin(inc) * np.cos(np.arctan2(np.sin(c) * np.cos(inc), np.cos(c)))
 
 
-def soft_positive(r, w):
+def soft_positive(r, w) -> np.ndarray:
     """(r + sqrt(r^2 + w^2)) / 2: r where r >> w, w^2 / (4 |r|) where -r >> w, 0 for r <= 0 with w = 0; written in
     the form without cancellation on each side (only IEEE arithmetic and sqrt, so the bits do not depend on the
     array's shape). The COT without regeneration from the COT with it (``r``) and the width ``w`` of

@@ -56,6 +56,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
@@ -64,8 +65,59 @@ from hexcot.costmodel.table import CotTable
 
 from .errors import PlannerError
 
-EdgeCost = Callable[[np.ndarray, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]
-"""The type of an edge cost function: ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` on numpy arrays."""
+if TYPE_CHECKING:
+    from .terrain import Terrain
+
+DEFAULT_MAX_GRADE = math.tan(1.2)
+"""The steepest along-path grade of a custom edge cost without ``max_grade`` (rise / run; 1.2 rad)."""
+
+
+class EdgeCost(Protocol):
+    """An edge cost function: ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` on numpy arrays broadcast
+    together (run [m] > 0, rise [m], mu [-], k_s [N/m]); ``np.inf`` marks an impassable step. Any function of
+    four arrays is one (a ``def`` or a lambda); see the module docstring for how the search prices it.
+
+    Optional attributes, read by :func:`traits_of` only (a function without them gets the default):
+
+    anisotropic : bool, default False
+        The cost depends on the cross-slope: it is also called with ``cross=``, the cross-slope grade under the
+        edge (|dz| per metre to the side).
+    max_grade : float, default :data:`DEFAULT_MAX_GRADE`
+        The steepest along-path grade (rise / run) the graph holds edges for; steeper is no edge.
+    max_incline : callable ``(mu, k_s) -> rad``, default None
+        Of an anisotropic cost: the steepest plane walkable on that surface; sampling skips the planes beyond it.
+    sampled : bool, default False
+        A custom cost that asks to be sampled on a grade grid and interpolated, as the table's is, instead of
+        priced exactly on every edge (fast to prepare, a jump smoothed over one sample step).
+    """
+
+    def __call__(
+        self, run: np.ndarray, rise: np.ndarray, mu: np.ndarray, k_s: np.ndarray, /
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The energy [J] and time [s] of the steps (``np.inf``: impassable)."""
+
+
+@dataclass(frozen=True)
+class EdgeCostTraits:
+    """The optional attributes of an :class:`EdgeCost`, with their defaults filled in (:func:`traits_of`)."""
+
+    anisotropic: bool = False
+    max_grade: float = DEFAULT_MAX_GRADE
+    max_incline: Callable[[float, float], float] | None = None
+    sampled: bool = False
+
+
+def traits_of(edge_cost: Any) -> EdgeCostTraits:
+    """The optional attributes of ``edge_cost`` (:class:`EdgeCost`), each its default where it has none; the one
+    place they are read. ``max_incline`` counts only for an anisotropic cost."""
+    anisotropic = bool(getattr(edge_cost, "anisotropic", False))
+    return EdgeCostTraits(
+        anisotropic=anisotropic,
+        max_grade=float(getattr(edge_cost, "max_grade", DEFAULT_MAX_GRADE)),
+        max_incline=getattr(edge_cost, "max_incline", None) if anisotropic else None,
+        sampled=bool(getattr(edge_cost, "sampled", False)),
+    )
+
 
 GRADE_STEP = 1e-4
 ANISOTROPIC_GRADE_STEP = 5e-4
@@ -98,6 +150,7 @@ class TableEdgeCost:
 
     @property
     def max_grade(self) -> float:
+        """The steepest along-path grade with edges: the tangent of the table's steepest incline."""
         return math.tan(float(self.table.slopes[-1]))
 
     def max_incline(self, mu: float, k_s: float) -> float:
@@ -106,13 +159,14 @@ class TableEdgeCost:
         level ground is impassable. Sampling skips the planes beyond it (all impassable)."""
         return float(np.max(self.table.critical_incline(self.table.courses, mu, k_s)))
 
-    def plane(self, run, rise, cross):
+    def plane(self, run: np.ndarray, rise: np.ndarray, cross: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(incline, course) of the plane under an edge [rad]: see the class docstring."""
         along = np.asarray(rise, dtype=float) / np.asarray(run, dtype=float)
         cross = np.abs(np.asarray(cross, dtype=float))
         return np.arctan(np.hypot(along, cross)), np.arctan2(cross, along)
 
     def __call__(self, run, rise, mu, k_s, cross=0.0):
+        """The energy [J] and time [s] of the steps, on the planes under them (see the class docstring)."""
         run, rise, mu, k_s, cross = np.broadcast_arrays(
             *(np.asarray(a, dtype=float) for a in (run, rise, mu, k_s, cross))
         )
@@ -130,6 +184,7 @@ class TableEdgeCost:
         return energy, duration
 
     def describe(self) -> dict:
+        """What the cost is, as JSON (the table's summary, regeneration)."""
         return {"kind": "cot_table", "regen": self.regen, "table": self.table.info()}
 
 
@@ -198,7 +253,8 @@ def _lerp(a, b, t):
     return np.where(t == 0, a, np.where(t == 1, b, a + t * (b - a)))
 
 
-def check_objective(objective, time_cost_w):
+def check_objective(objective: str, time_cost_w: float | None) -> float | None:
+    """``time_cost_w`` as a float for objective ``mix`` (else None); PlannerError naming a bad value."""
     if objective not in OBJECTIVES:
         raise PlannerError(f"'objective' must be one of {list(OBJECTIVES)}: {objective!r}")
     if objective == "mix":
@@ -217,13 +273,14 @@ def sample_curves(
 ) -> CostCurves:
     """Sample ``edge_cost`` per surface on along-path grades -max_grade .. max_grade (run = 1 m) and, for a cost
     that takes the cross-slope (``edge_cost.anisotropic``), on cross-slope grades 0 .. max_grade."""
-    anisotropic = bool(getattr(edge_cost, "anisotropic", False))
+    traits = traits_of(edge_cost)
+    anisotropic = traits.anisotropic
     step = (ANISOTROPIC_GRADE_STEP if anisotropic else GRADE_STEP) if step is None else step
     n = int(math.floor(max_grade / step))
     grades = np.arange(-n, n + 1) * step
     crosses = np.arange(int(math.floor(max_grade / cross_step)) + 1) * cross_step if anisotropic else np.zeros(1)
     along, cross = np.meshgrid(grades, crosses, indexing="ij")
-    limit = getattr(edge_cost, "max_incline", None) if anisotropic else None
+    limit = traits.max_incline
     steep = np.hypot(along, cross) if limit is not None else None
     if type(edge_cost) is TableEdgeCost and len(surfaces) > 1 and limit is not None and steep is not None:
         # several classes (a surface layer): all at once, the same bits; one surface keeps the per-surface path
@@ -321,7 +378,7 @@ def _distinct_pairs(mu: np.ndarray, ks: np.ndarray) -> tuple[np.ndarray, np.ndar
     return umu[ukey // uks.size], uks[ukey % uks.size], inv.ravel()
 
 
-def surface_classes(terrain, surface: Surface | None, default: Surface):
+def surface_classes(terrain: Terrain, surface: Surface | None, default: Surface) -> tuple[np.ndarray, list[Surface]]:
     """Class map (int32, -1 impassable) and the surfaces of the classes, for a terrain and an optional override.
 
     ``surface`` given: one uniform surface everywhere. Else the terrain's own layers (a class map with a legend,
@@ -329,16 +386,19 @@ def surface_classes(terrain, surface: Surface | None, default: Surface):
     """
     passable = terrain.passable
     if surface is None and terrain.has_surface_layers:
-        if getattr(terrain, "classes", None) is not None and getattr(terrain, "legend", None):
-            keys = sorted(int(k) for k in terrain.legend)
+        legend = getattr(terrain, "legend", None)
+        if getattr(terrain, "classes", None) is not None and legend:
+            keys = sorted(int(k) for k in legend)
             index = {k: i for i, k in enumerate(keys)}
-            surfaces = [Surface(mu=float(terrain.legend[k]["mu"]), k_s=float(terrain.legend[k]["k_s"])) for k in keys]
+            surfaces = [Surface(mu=float(legend[k]["mu"]), k_s=float(legend[k]["k_s"])) for k in keys]
             cls = np.full(terrain.shape, -1, dtype=np.int32)
             raw = np.asarray(terrain.classes)
             for k, i in index.items():
                 cls[(raw == k) & passable] = i
             return cls, surfaces
-        mu, ks = terrain.surface_arrays()
+        layers = terrain.surface_arrays()
+        assert layers is not None  # has_surface_layers
+        mu, ks = layers
         umu, uks, inv = _distinct_pairs(mu[passable], ks[passable])
         if umu.size > MAX_CLASSES:
             raise PlannerError(

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import TYPE_CHECKING, Any
@@ -21,12 +22,20 @@ from hexcot.costmodel.table import CotTable
 
 from . import _compiled
 from .battery import Battery
-from .costs import CostCurves, EdgeCost, TableEdgeCost, check_objective, sample_curves, surface_classes
+from .costs import (
+    CostCurves,
+    EdgeCost,
+    TableEdgeCost,
+    check_objective,
+    sample_curves,
+    surface_classes,
+    traits_of,
+)
 from .edges import ExactCosts
-from .errors import ImpassableError, NoRouteError, PlannerError
+from .errors import ImpassableError, NoRouteError, PlannerError, SearchLimitError
 from .neighbours import NeighbourTable, neighbour_table
 from .query import Query, as_query
-from .terrain import Cell, Terrain
+from .terrain import Cell, Point, Terrain
 
 if TYPE_CHECKING:
     from .reach import Range
@@ -34,6 +43,8 @@ if TYPE_CHECKING:
 
 DEFAULT_SURFACE = Surface()
 MAX_SETTLED = 2**62
+LIMIT_MESSAGE = "the search settled {settled} cells: over the per-query limit 'max_settled' = {max_settled}"
+"""The SearchLimitError of :meth:`GridGraph.search` (formatted with ``settled`` and ``max_settled``)."""
 """Default cap on the cells one search may settle (none); the service sets a real one."""
 EDGE_TABLE_MAX_BYTES = 64 * 2**20
 """The largest edge table :meth:`GridGraph.tabulate` makes per direction (64 MiB: 512^2 cells at 16-connectivity)."""
@@ -95,7 +106,8 @@ class GridGraph:
     # {reverse: every move's search weight (_search.edge_table, or from `exact`)} once made
 
     @property
-    def shape(self):
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of the terrain."""
         return self.terrain.shape
 
     def tabulate(self, *, reverse: bool | None = None, max_bytes: int = EDGE_TABLE_MAX_BYTES) -> bool:
@@ -153,12 +165,17 @@ class GridGraph:
         reverse: bool = False,
         max_settled: int = MAX_SETTLED,
         heuristic: bool = True,
-        stops=None,
+        stops: Sequence[int] | np.ndarray | None = None,
+        over_limit: str = LIMIT_MESSAGE,
     ) -> SearchResult:
         """Exact Dijkstra (A* towards ``target`` when ``heuristic``) from node ``source``; true costs back.
 
         ``stops``: node indices; the search ends once all of them are settled (their costs are then final, and
-        those of the cells settled before them; others may be partial: inf or an upper bound)."""
+        those of the cells settled before them; others may be partial: inf or an upper bound).
+
+        Raises SearchLimitError when it settles ``max_settled`` cells before it is done (a partial result is never
+        returned), its message ``over_limit`` formatted with ``settled`` and ``max_settled``
+        (:data:`LIMIT_MESSAGE` by default)."""
         t = self.terrain
         z = t.heights
         nb = self.nbr
@@ -203,6 +220,8 @@ class GridGraph:
             self.tables.get(bool(reverse), _NO_TABLE),
             _NO_STOPS if stops is None else np.ascontiguousarray(stops, dtype=np.int64),
         )
+        if status == _compiled.STATUS_LIMIT:
+            raise SearchLimitError(over_limit.format(settled=int(settled), max_settled=int(max_settled)))
         cost = dist.reshape(t.shape)
         if self.potential:
             sign = -1.0 if reverse else 1.0
@@ -268,7 +287,7 @@ class GridGraph:
         )  # fmt: skip
         return out.reshape(self.shape)
 
-    def node_of(self, point, what: str) -> tuple[Cell, int]:
+    def node_of(self, point: Point, what: str) -> tuple[Cell, int]:
         """The cell of ``point`` (an ``(x, y)`` [m] tuple or a :class:`Cell`) and its node index.
 
         Raises OutOfTerrainError outside the grid, and NoRouteError (reason ``"<what>_impassable"``) on a cell
@@ -304,8 +323,8 @@ class GridGraph:
 
     def route(
         self,
-        start,
-        goal,
+        start: Point,
+        goal: Point,
         *,
         battery: Battery | None = None,
         max_settled: int = MAX_SETTLED,
@@ -330,7 +349,7 @@ class GridGraph:
 
     def reach(
         self,
-        start,
+        start: Point,
         battery: Battery | None = None,
         *,
         max_duration_s: float | None = None,
@@ -348,7 +367,7 @@ class GridGraph:
 
 
 def prepare(
-    terrain,
+    terrain: Terrain | str | os.PathLike[str],
     query: Query | None = None,
     *,
     robot: RobotParams | CotTable | str | None = None,
@@ -407,13 +426,13 @@ def prepare_query(terrain: Terrain, q: Query) -> GridGraph:
         max_grade = edge_cost.max_grade
     else:
         edge_cost = q.edge_cost
-        max_grade = float(getattr(edge_cost, "max_grade", math.tan(1.2)))
+        max_grade = traits_of(edge_cost).max_grade
     cls, surfaces = surface_classes(terrain, q.surface, DEFAULT_SURFACE)
     curves = _sample(edge_cost, surfaces, max_grade, q.regen)
     nbr = neighbour_table(q.connectivity, terrain.dx, terrain.dy)
     grad = cell_gradients(terrain) if curves.anisotropic else np.zeros((1, 2))
     exact = None
-    if not isinstance(edge_cost, TableEdgeCost) and not getattr(edge_cost, "sampled", False):
+    if not isinstance(edge_cost, TableEdgeCost) and not traits_of(edge_cost).sampled:
         # a custom cost is priced on every edge exactly (planner.edges), unless it asks to be sampled
         n_cross = curves.energy.shape[2]
         exact = ExactCosts(
@@ -544,7 +563,7 @@ class _NumpyChecks:
     """:func:`planner._sampling.reweighted_min` in numpy (temporaries of the curves' size: for one surface)."""
 
     @staticmethod
-    def reweighted_min(weights, grades, potential):
+    def reweighted_min(weights: np.ndarray, grades: np.ndarray, potential: float) -> tuple[float, int, int, int, bool]:
         reweighted = weights - potential * grades[None, :, None]
         finite = np.isfinite(reweighted)
         worst = float(reweighted[finite].min()) if finite.any() else 0.0
@@ -647,8 +666,9 @@ class _Shifted:
     def __init__(self, inner):
         self.inner = inner
         self.shift = inner.robot.mass * G
-        self.anisotropic = bool(getattr(inner, "anisotropic", False))
-        self.max_incline = getattr(inner, "max_incline", None)
+        traits = traits_of(inner)
+        self.anisotropic = traits.anisotropic
+        self.max_incline = traits.max_incline
 
     def __call__(self, run, rise, mu, k_s, **cross):
         e, t = self.inner(run, rise, mu, k_s, **cross)

@@ -56,9 +56,11 @@ class Record:
 
     # -- reads like the dict it replaces ------------------------------------------------------------------------
     def keys(self) -> list[str]:
+        """The JSON field names, in order."""
         return list(self.to_dict())
 
     def items(self) -> list[tuple[str, Any]]:
+        """(name, JSON value) pairs, in order."""
         return list(self.to_dict().items())
 
     def __getitem__(self, key: str) -> Any:

@@ -69,12 +69,16 @@ def _fail(where: str, rule: str, value: Any) -> StudyError:
 
 @dataclass(frozen=True)
 class SurfaceSpec:
+    """A named surface of a study."""
+
     name: str
     surface: Surface
 
 
 @dataclass(frozen=True)
 class RouteSpec:
+    """A route of a study: a terrain, start and goal [m], a surface preset."""
+
     name: str
     terrain: str
     start_m: tuple[float, float]
@@ -84,6 +88,8 @@ class RouteSpec:
 
 @dataclass(frozen=True)
 class RangeSpec:
+    """A range of a study: a terrain, start [m], a battery, a surface preset."""
+
     name: str
     terrain: str
     start_m: tuple[float, float]
@@ -415,6 +421,8 @@ class VariantResult:
 
 @dataclass(frozen=True)
 class StudyResult:
+    """A study's results: its spec and one result per variant."""
+
     spec: StudySpec
     variants: tuple[VariantResult, ...]
 
@@ -643,10 +651,11 @@ def _units(name: str) -> str:
 
 
 def spec_json(spec: StudySpec) -> str:
+    """The spec as JSON text (sorted keys)."""
     return json.dumps(spec.source, sort_keys=True, separators=(",", ":"))
 
 
-def to_dataset(result: StudyResult):
+def to_dataset(result: StudyResult) -> Any:  # an xarray.Dataset (xarray is optional: the dask extra)
     """The results as an ``xarray.Dataset``: a grid study on one axis per parameter (coordinates by name), a list
     or Latin hypercube on a ``variant`` axis with the parameters as coordinates along it; table summaries have a
     further ``surface`` axis. Units in each variable's ``units`` attribute; the spec (JSON) in ``spec``."""

@@ -81,6 +81,11 @@ class LonLat(NamedTuple):
     lat: float
 
 
+Point = Cell | LonLat | tuple[float, float]
+"""A point of a query (:meth:`Terrain.resolve`): a :class:`Cell`, a :class:`LonLat`, or an (x, y) pair of map
+coordinates [m]."""
+
+
 # --------------------------------------------------------------------------------------------------------------
 # Validation helpers
 
@@ -348,10 +353,10 @@ class Terrain:
             classes = _layer("classes", self.classes, shape, integer=True)
             legend = _legend_mapping(self.legend)
             used = np.unique(classes[passable])
-            missing = sorted(set(used.tolist()) - set(legend))
-            if missing:
+            uncovered = sorted(set(used.tolist()) - set(legend))
+            if uncovered:
                 raise TerrainError(
-                    f"'legend' must cover every class on passable cells; missing {missing}, legend has {list(legend)}"
+                    f"'legend' must cover every class on passable cells; missing {uncovered}, legend has {list(legend)}"
                 )
             put(self, "classes", classes)
             put(self, "legend", legend)
@@ -405,7 +410,7 @@ class Terrain:
         vals = self.heights[self.passable]
         return float(vals.min()), float(vals.max())
 
-    def xy_of(self, row, col):
+    def xy_of(self, row: float | np.ndarray, col: float | np.ndarray) -> tuple[Any, Any]:
         """Map coordinates (x, y) of cell centres [m]; vectorised over array-like ``row`` and ``col``.
 
         >>> t = Terrain(np.zeros((3, 4)), 0.5)
@@ -479,7 +484,7 @@ class Terrain:
 
         return lonlat_bounds(self.crs, self.bounds)
 
-    def resolve(self, point) -> Cell:
+    def resolve(self, point: Point) -> Cell:
         """The passable cell a point names: a :class:`Cell` (grid index), a :class:`LonLat` (WGS 84 degrees, on a
         terrain with a CRS), or an (x, y) pair of map coordinates [m].
 
@@ -544,6 +549,7 @@ class Terrain:
 
     @property
     def has_surface_layers(self) -> bool:
+        """Whether the terrain carries its own surface layers (a class map or mu and k_s arrays)."""
         return self._surface is not None
 
     def info(self) -> dict:

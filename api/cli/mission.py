@@ -49,6 +49,7 @@ def waypoints(text: str) -> list[tuple[float, float]]:
 
 
 def priorities(text: str) -> list[float]:
+    """``--priorities P1,P2,...``: one positive number per waypoint (argparse type)."""
     try:
         values = [float(t) for t in text.split(",")]
     except ValueError:
@@ -187,7 +188,7 @@ def add_mission_command(sub: argparse._SubParsersAction[Parser]) -> None:
         "mission",
         help="visit several waypoints in the best order, within a battery",
         formatter_class=RAW,
-        description=_description,  # type: ignore[arg-type]  # built when the help is shown (args.Parser)
+        description=_description,  # type: ignore[arg-type]  # a callable: built when the help is shown (args.py)
     )
     add_terrain_args(p)
     add_point_args(p, goal=False)
