@@ -85,12 +85,11 @@ elif mode == "scipy":
     from scipy.sparse import csr_matrix
     from scipy.sparse.csgraph import dijkstra
     from hexcot.planner import _search
+    from hexcot.planner._compiled import Neighbours
     g = prepare(t)
     nb = g.nbr
     t0 = time.perf_counter()
-    us, vs, ws = _search.all_edges(t.heights, g.classes, nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
-                                   g.weights, g.curves.grade0, g.curves.step, g.grad, nb.cross_weights,
-                                   g.curves.cross_step)
+    us, vs, ws = _search.all_edges(g._grid(), Neighbours.of(nb), g._search_curves())
     ws = np.maximum(ws, 1e-300)  # csgraph drops explicit zeros
     m = csr_matrix((ws, (us, vs)), shape=(n * n, n * n))
     t1 = time.perf_counter()
@@ -101,12 +100,11 @@ elif mode == "scipy":
 elif mode == "networkx":
     import networkx as nx
     from hexcot.planner import _search
+    from hexcot.planner._compiled import Neighbours
     g = prepare(t)
     nb = g.nbr
     t0 = time.perf_counter()
-    us, vs, ws = _search.all_edges(t.heights, g.classes, nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
-                                   g.weights, g.curves.grade0, g.curves.step, g.grad, nb.cross_weights,
-                                   g.curves.cross_step)
+    us, vs, ws = _search.all_edges(g._grid(), Neighbours.of(nb), g._search_curves())
     G = nx.DiGraph()
     G.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist()))
     t1 = time.perf_counter()

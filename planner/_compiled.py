@@ -25,6 +25,7 @@ Results are the same bits either way (tests/planner/test_compiled.py).
 
 from __future__ import annotations
 
+import collections
 import hashlib
 import importlib.machinery
 import importlib.util
@@ -40,17 +41,97 @@ import numpy as np
 STATUS_DONE, STATUS_TARGET, STATUS_BUDGET, STATUS_LIMIT = 0, 1, 2, 3
 """How a search ended: the queue emptied; the target (or every stop) settled; the cost budget; the node limit."""
 
+
+class _Group(tuple):
+    """Base of the argument groups below: a named tuple of arrays and scalars whose fields carry their argument
+    kinds (:data:`SPECS`' notation) in ``KINDS``. numba takes it as one argument (a named tuple type) in the JIT
+    and in the ahead-of-time module alike; the fields' names are the attributes of the objects it is made from."""
+
+    __slots__ = ()
+    _fields: tuple[str, ...] = ()
+    KINDS: tuple[str, ...] = ()
+
+    @classmethod
+    def of(cls, source: Any = None, /, **given: Any) -> Any:
+        """The group from ``given`` fields, the others read off ``source`` (an attribute of the field's name);
+        scalars converted to their kind (``float``, ``int``, ``bool``), arrays passed as they are."""
+        unknown = set(given) - set(cls._fields)
+        if unknown:
+            raise TypeError(f"{cls.__name__} has no field {sorted(unknown)[0]!r}: {cls._fields}")
+        values = []
+        for name, kind in zip(cls._fields, cls.KINDS, strict=True):
+            value = given[name] if name in given else getattr(source, name)
+            values.append(_SCALARS[kind](value) if kind in _SCALARS else value)
+        return cls(*values)
+
+
+def _group(name: str, doc: str, **kinds: str) -> Any:
+    """A named tuple class (a :class:`_Group`) with these fields and argument kinds, importable from this module
+    under ``name`` (numba's cache pickles the class of a named tuple argument by its qualified name)."""
+    base = collections.namedtuple(name, list(kinds))  # type: ignore[misc]
+    cls: Any = type(name, (base, _Group), {"__slots__": (), "__doc__": doc, "__module__": __name__})
+    cls.KINDS = tuple(kinds.values())
+    return cls
+
+
+Grid = _group(
+    "Grid",
+    "A terrain's arrays: heights (H x W) [m], surface classes (H x W, < 0 impassable), each cell's height "
+    "gradient rows (H*W x 2, dz/dx and dz/dy; a (1, 2) placeholder when the costs ignore the cross-slope).",
+    z="f8:2",
+    classes="i4:2",
+    grad="f8:2",
+)
+Neighbours = _group(
+    "Neighbours",
+    "A neighbour table's arrays (:class:`hexcot.planner.neighbours.NeighbourTable`, made with ``of(table)``) "
+    "and its cell size [m].",
+    offsets="i8:2",
+    run="f8:1",
+    cells="i8:3",
+    share="f8:2",
+    n_cells="i8:1",
+    cross_weights="f8:3",
+    dx="f8",
+    dy="f8",
+)
+Curves = _group(
+    "Curves",
+    "Cost curves per horizontal metre (C x n grades x m cross grades) on a uniform grade grid from ``grade0`` "
+    "by ``step`` and cross grades by ``cross_step`` (:class:`hexcot.planner.costs.CostCurves`), and the search's "
+    "padded copy of them (``_search._padded``; a (0, 1, 1) placeholder where a kernel does not read it).",
+    weights="f8:3",
+    grade0="f8",
+    step="f8",
+    cross_step="f8",
+    padded="f8:3",
+)
+SearchArgs = _group(
+    "SearchArgs",
+    "One search's settings (:func:`hexcot.planner._search.grid_search`).",
+    source="i8",
+    target="i8",
+    stop_at_target="b1",
+    max_cost="f8",
+    max_settled="i8",
+    potential="f8",
+    reverse="b1",
+    h_rate="f8",
+    true_max="f8",
+)
+GROUPS: dict[str, Any] = {"grid": Grid, "nbr": Neighbours, "curves": Curves, "search": SearchArgs}
+"""The argument groups by their name in :data:`SPECS`."""
+
 SPECS: dict[str, dict[str, str]] = {
-    # module -> kernel -> argument kinds: "f8", "i8", "b1" scalars; "f8:2" a C-contiguous 2-D float64 array
-    # (read-only: an input), "f8:2!" one the kernel writes; ...
+    # module -> kernel -> its arguments: "f8", "i8", "b1" scalars; "f8:2" a C-contiguous 2-D float64 array
+    # (read-only: an input), "f8:2!" one the kernel writes; a word of GROUPS one group (a named tuple argument)
     "planner": {
-        "grid_search": "f8:2 i4:2 b1:2 i8 i8 b1 f8 i8 i8:2 f8:1 i8:3 f8:2 i8:1 f8:3 f8 f8 f8:2 f8:3 f8 f8 b1 f8 f8 f8 "
-        "f8 f8:3 f8:1 i8:1",
+        "grid_search": "grid b1:2 nbr curves search f8:1 i8:1",
         "horn": "f8:2 b1:2 f8 f8 f8:2! f8",
         "_padded": "f8:3",
-        "path_weights": "f8:1 i4:2 i8 i8:1 i8:1 f8:1 i8:3 f8:2 i8:1 f8:3 f8:3 f8 f8 f8:2 f8:3 f8",
-        "tree_costs": "f8:2 i4:2 i1:1 b1:1 i8 i8:2 f8:1 i8:3 f8:2 i8:1 f8:3 f8 f8 f8:2 f8:3 f8 b1 f8:1",
-        "reachable_components": "i4:2 i8 i8:2 i8:3 i8:1",
+        "path_weights": "grid i8:1 i8:1 nbr curves curves",
+        "tree_costs": "grid i1:1 b1:1 i8 nbr curves b1 f8:1",
+        "reachable_components": "i4:2 i8 nbr",
     },
     "sampling": {  # planner/_sampling.py: the curves of a layered terrain's many surface classes
         "table_curves": "f8:2! f8:2! f8:1 f8:1 f8:1 f8:1 f8 f8",
@@ -61,6 +142,7 @@ SPECS: dict[str, dict[str, str]] = {
         "interp4_planes": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8:1 f8:1 f8 f8:2!",
     },
 }
+_SCALARS: dict[str, Callable[[Any], Any]] = {"f8": float, "i8": int, "b1": bool}
 _DTYPES = {"f8": np.float64, "i8": np.int64, "i4": np.int32, "i1": np.int8, "b1": np.bool_}
 _ACTIVE: types.SimpleNamespace | None = None
 FALLBACKS: dict[str, int] = {}
@@ -107,11 +189,20 @@ class _ReadOnlyInputs:
         written = frozenset(i for i, k in enumerate(kinds) if k.endswith("!"))
 
         def call(*args):
-            return f(*(readonly(a) if type(a) is np.ndarray and i not in written else a for i, a in enumerate(args)))
+            return f(*(a if i in written else _readonly(a, readonly) for i, a in enumerate(args)))
 
         call.__name__ = name
         setattr(self, name, call)  # made once per kernel
         return call
+
+
+def _readonly(a: Any, readonly: Callable[[np.ndarray], np.ndarray]) -> Any:
+    """An input argument with its arrays read-only: an array, or the arrays of a group (:class:`_Group`)."""
+    if type(a) is np.ndarray:
+        return readonly(a)
+    if isinstance(a, _Group):
+        return a._make(readonly(v) if type(v) is np.ndarray else v for v in a)  # type: ignore[attr-defined]
+    return a
 
 
 _JIT: dict[str, _ReadOnlyInputs] = {}
@@ -144,6 +235,7 @@ def module_name() -> str:
     for path in (_HERE / "_search.py", _HERE / "_sampling.py", _HERE.parent / "costmodel" / "_interp.py"):
         h.update(path.read_bytes())
     h.update(repr(sorted((m, sorted(k.items())) for m, k in SPECS.items())).encode())
+    h.update(repr(sorted((word, g.__name__, g._fields, g.KINDS) for word, g in GROUPS.items())).encode())
     h.update(f"{np.__version__} {sys.version} {sys.platform} {os.uname().machine}".encode())
     return "_hexcot_aot_" + h.hexdigest()[:16]
 
@@ -220,29 +312,39 @@ def _load(path: Path) -> types.ModuleType:
     return module
 
 
+def _test(kind: str) -> Callable[[Any], bool]:
+    """A test that one argument is exactly of ``kind`` (what the AOT function was compiled for)."""
+    if kind in GROUPS:
+        group = GROUPS[kind]
+        fields = [_test(k) for k in group.KINDS]
+
+        def grouped(a) -> bool:
+            return type(a) is group and all(t(v) for t, v in zip(fields, a, strict=True))
+
+        return grouped
+    if ":" in kind:
+        code, nd = kind.rstrip("!").split(":")
+        dtype, ndim = np.dtype(_DTYPES[code]), int(nd)
+
+        def array(a) -> bool:
+            return (
+                type(a) is np.ndarray and a.dtype == dtype and a.ndim == ndim and a.flags.c_contiguous
+                and a.flags.aligned
+            )  # fmt: skip
+
+        return array
+    if kind == "f8":
+        return lambda v: type(v) is float or type(v) is np.float64
+    if kind == "i8":
+        return lambda v: type(v) is int or type(v) is np.int64
+    if kind == "b1":
+        return lambda v: type(v) is bool or type(v) is np.bool_
+    raise ValueError(f"unknown argument kind {kind!r}")
+
+
 def _checker(kinds: list[str]) -> Callable[[tuple], bool]:
     """A test that a call's arguments are exactly of ``kinds`` (what the AOT function was compiled for)."""
-    tests: list[Callable[[Any], bool]] = []
-    for kind in kinds:
-        if ":" in kind:
-            code, nd = kind.rstrip("!").split(":")
-            dtype, ndim = np.dtype(_DTYPES[code]), int(nd)
-
-            def array(a, dtype=dtype, ndim=ndim) -> bool:
-                return (
-                    type(a) is np.ndarray and a.dtype == dtype and a.ndim == ndim and a.flags.c_contiguous
-                    and a.flags.aligned
-                )  # fmt: skip
-
-            tests.append(array)
-        elif kind == "f8":
-            tests.append(lambda v: type(v) is float or type(v) is np.float64)
-        elif kind == "i8":
-            tests.append(lambda v: type(v) is int or type(v) is np.int64)
-        elif kind == "b1":
-            tests.append(lambda v: type(v) is bool or type(v) is np.bool_)
-        else:
-            raise ValueError(f"unknown argument kind {kind!r}")
+    tests = [_test(kind) for kind in kinds]
 
     def check(args: tuple) -> bool:
         return len(args) == len(tests) and all(t(a) for t, a in zip(tests, args, strict=True))
@@ -283,6 +385,9 @@ def _namespace(module: types.ModuleType, part: str, jit: Callable[[], Any]) -> _
 def _numba_type(kind: str):
     from numba import types as nt
 
+    if kind in GROUPS:  # the named tuple type numba's typeof gives the group (inputs read-only)
+        group = GROUPS[kind]
+        return nt.BaseTuple.from_types([_numba_type(k) for k in group.KINDS], group)
     scalar = {"f8": nt.float64, "i8": nt.int64, "i4": nt.int32, "i1": nt.int8, "b1": nt.boolean}
     if ":" in kind:  # the types the JIT compiles for (inputs read-only), so that the build reuses its cache
         code, nd = kind.rstrip("!").split(":")

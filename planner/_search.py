@@ -1,7 +1,9 @@
 """Compiled grid search: Dijkstra / A* on the implicit directed grid graph, edge costs computed on the fly.
 
 Private: :class:`planner.graph.GridGraph` validates input and calls :func:`grid_search` through
-:func:`planner._compiled.search` (these JIT dispatchers, or the same functions compiled ahead of time).
+:func:`planner._compiled.search` (these JIT dispatchers, or the same functions compiled ahead of time). The
+kernels take their arrays in groups, named tuples defined once in :mod:`planner._compiled` (``Grid``,
+``Neighbours``, ``Curves``, ``SearchArgs``), from which the ahead-of-time signatures are derived too.
 The graph is never built: nodes are cells (id = row * W + col); the moves and the cells each crosses come from
 :mod:`planner.neighbours`; an edge's weight is
 
@@ -163,9 +165,16 @@ def edge_weight(
 
 
 @njit(cache=True, nogil=True)
-def path_weights(z, cls, W, nodes, moves, run, cells, share, ncell, energy, time, grade0, step, grad, cw, cstep):
+def path_weights(grid, nodes, moves, nbr, energy_curves, time_curves):
     """Per segment of a path (``nodes[i] -> nodes[i + 1]`` by move ``moves[i]``): its :func:`edge_weight` on the
-    energy and the time curves, potential 0 (true costs), forward; one compiled call for a whole route."""
+    energy and the time curves (two :class:`~._compiled.Curves` of one grade grid), potential 0 (true costs),
+    forward; one compiled call for a whole route."""
+    z2, cls, grad = grid
+    W = z2.shape[1]
+    z = z2.ravel()
+    _, run, cells, share, ncell, cw, _, _ = nbr
+    energy, grade0, step, cstep, _ = energy_curves
+    time = time_curves[0]
     n = moves.shape[0]
     e = np.empty(n)
     t = np.empty(n)
@@ -263,11 +272,14 @@ def _move_tables(W, offsets, run, cells, share, ncell, cw, step):
 
 
 @njit(cache=True, nogil=True)
-def edge_table(
-    z, cls, offsets, run, cells, share, ncell, curves, grade0, step, grad, cw, cstep, potential, reverse, padded
-):
+def edge_table(grid, nbr, costs, potential, reverse):
     """Every move's search weight, (H*W*K,) with node u's move k at u*K + k, inf for no edge: what
-    :func:`grid_search` computes per relaxation, computed once (a search reading it runs ~1.6x faster)."""
+    :func:`grid_search` computes per relaxation, computed once (a search reading it runs ~1.6x faster).
+    ``grid``, ``nbr``, ``costs``: a :class:`~._compiled.Grid`, :class:`~._compiled.Neighbours` and
+    :class:`~._compiled.Curves` (the search weights)."""
+    z, cls, grad = grid
+    offsets, run, cells, share, ncell, cw, _, _ = nbr
+    curves, grade0, step, cstep, padded = costs
     H, W = z.shape
     N = H * W
     K = offsets.shape[0]
@@ -301,37 +313,13 @@ def edge_table(
 
 
 @njit(cache=True, nogil=True)
-def grid_search(
-    z,
-    cls,
-    clear,
-    source,
-    target,
-    stop_at_target,
-    max_cost,
-    max_settled,
-    offsets,
-    run,
-    cells,
-    share,
-    ncell,
-    curves,
-    grade0,
-    step,
-    grad,
-    cw,
-    cstep,
-    potential,
-    reverse,
-    h_rate,
-    dx,
-    dy,
-    true_max,
-    padded,
-    tab,
-    stops,
-):
+def grid_search(grid, clear, nbr, costs, search, tab, stops):
     """Dijkstra (h_rate = 0) or A* (h_rate > 0, straight-line distance to ``target`` times h_rate) from source.
+
+    The arguments come in groups (:mod:`._compiled`): ``grid`` a :class:`~._compiled.Grid` (z, cls, grad),
+    ``nbr`` a :class:`~._compiled.Neighbours` (the moves, dx, dy), ``costs`` a :class:`~._compiled.Curves` (the
+    search weights and their padded copy), ``search`` a :class:`~._compiled.SearchArgs` (source, target,
+    stop_at_target, max_cost, max_settled, potential, reverse, h_rate, true_max).
 
     Returns (dist, pred, settled, status): dist (H*W) reweighted cost, inf where not reached; pred (H*W, int8)
     the move index into each node (-1 for none); the number of nodes settled; and a STATUS_* code. Stops when
@@ -352,6 +340,10 @@ def grid_search(
     The edge weight is :func:`edge_weight`, written out inline here with the heap for speed; tests check the two
     against each other through networkx.
     """
+    z, cls, grad = grid
+    offsets, run, cells, share, ncell, cw, dx, dy = nbr
+    curves, grade0, step, cstep, padded = costs
+    source, target, stop_at_target, max_cost, max_settled, potential, reverse, h_rate, true_max = search
     H, W = z.shape
     N = H * W
     zf = z.ravel()
@@ -534,8 +526,10 @@ def grid_search(
 
 
 @njit(cache=True, nogil=True)
-def reachable_components(cls, source, offsets, cells, ncell):
-    """Cells connected to ``source`` through moves whose touched cells are all passable (slope ignored)."""
+def reachable_components(cls, source, nbr):
+    """Cells connected to ``source`` through moves (``nbr``, a :class:`~._compiled.Neighbours`) whose touched
+    cells are all passable (slope ignored)."""
+    offsets, _, cells, _, ncell, _, _, _ = nbr
     H, W = cls.shape
     N = H * W
     seen = np.zeros(N, dtype=np.bool_)
@@ -571,8 +565,11 @@ def reachable_components(cls, source, offsets, cells, ncell):
 
 
 @njit(cache=True, nogil=True)
-def all_edges(z, cls, offsets, run, cells, share, ncell, curves, grade0, step, grad, cw, cstep):
+def all_edges(grid, nbr, costs):
     """Every finite edge (u, v, weight) of the graph with potential 0: for cross-checks (networkx, scipy)."""
+    z, cls, grad = grid
+    offsets, run, cells, share, ncell, cw, _, _ = nbr
+    curves, grade0, step, cstep, _ = costs
     H, W = z.shape
     N = H * W
     K = offsets.shape[0]
@@ -647,13 +644,15 @@ def horn(z, ok, dx, dy, out, fill):
 
 
 @njit(cache=True, nogil=True)
-def tree_costs(z, cls, pred, mask, source, offsets, run, cells, share, ncell, curves, grade0, step, grad, cw, cstep,
-               reverse, tab):  # fmt: skip
-    """The true cost of another quantity (``curves``, e.g. the energy of a time search) along a search's tree of
+def tree_costs(grid, pred, mask, source, nbr, costs, reverse, tab):
+    """The true cost of another quantity (``costs``, e.g. the energy of a time search) along a search's tree of
     best paths, (H*W,): for each ``mask`` cell the sum of that quantity over the moves of its path from ``source``
     (``pred``, the search's move into each cell; its path to the source when ``reverse``), inf off the mask.
     ``tab``: that quantity per edge (the layout of :func:`edge_table`, true costs) instead of the curves, when
     its length is H*W*K (a custom cost's exact costs)."""
+    z, cls, grad = grid
+    offsets, run, cells, share, ncell, cw, _, _ = nbr
+    curves, grade0, step, cstep, _ = costs
     H, W = z.shape
     N = H * W
     K = offsets.shape[0]

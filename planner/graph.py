@@ -39,6 +39,7 @@ EDGE_TABLE_MAX_BYTES = 64 * 2**20
 """The largest edge table :meth:`GridGraph.tabulate` makes per direction (64 MiB: 512^2 cells at 16-connectivity)."""
 _NO_TABLE = np.zeros(0)
 _NO_STOPS = np.zeros(0, dtype=np.int64)
+_NO_PADDED = np.zeros((0, 1, 1))
 
 
 @lru_cache(maxsize=4)
@@ -113,24 +114,8 @@ class GridGraph:
             return False
         for rev in directions:
             if rev not in self.tables:
-                nb = self.nbr
                 self.tables[rev] = _compiled.search().edge_table(
-                    self.terrain.heights,
-                    self.classes,
-                    nb.offsets,
-                    nb.run,
-                    nb.cells,
-                    nb.share,
-                    nb.n_cells,
-                    self.weights,
-                    self.curves.grade0,
-                    self.curves.step,
-                    self.grad,
-                    nb.cross_weights,
-                    self.curves.cross_step,
-                    float(self.potential),
-                    rev,
-                    self.padded,
+                    self._grid(), _compiled.Neighbours.of(self.nbr), self._search_curves(), float(self.potential), rev
                 )
         return True
 
@@ -173,33 +158,23 @@ class GridGraph:
         true_max = max_cost if self.nonnegative else math.inf
         if self.exact is not None:
             self._exact_table(bool(reverse))
+        settings = _compiled.SearchArgs.of(
+            source=source,
+            target=target,
+            stop_at_target=stop_at_target,
+            max_cost=bound,
+            max_settled=max_settled,
+            potential=self.potential,
+            reverse=reverse,
+            h_rate=h,
+            true_max=true_max,
+        )
         dist, pred, settled, status = _compiled.search().grid_search(
-            z,
-            self.classes,
+            self._grid(),
             self.clear,
-            int(source),
-            int(target),
-            bool(stop_at_target),
-            float(bound),
-            int(max_settled),
-            nb.offsets,
-            nb.run,
-            nb.cells,
-            nb.share,
-            nb.n_cells,
-            self.weights,
-            self.curves.grade0,
-            self.curves.step,
-            self.grad,
-            nb.cross_weights,
-            self.curves.cross_step,
-            float(self.potential),
-            bool(reverse),
-            float(h),
-            nb.dx,
-            nb.dy,
-            float(true_max),
-            self.padded,
+            _compiled.Neighbours.of(nb),
+            self._search_curves(),
+            settings,
             self.tables.get(bool(reverse), _NO_TABLE),
             _NO_STOPS if stops is None else np.ascontiguousarray(stops, dtype=np.int64),
         )
@@ -238,10 +213,9 @@ class GridGraph:
         if self.exact is not None:
             e, t = self.exact.of(nodes[:-1], moves)
             return e, t, nb.run[moves].astype(float)
-        c = self.curves
         e, t = _compiled.search().path_weights(
-            self.terrain.heights.ravel(), self.classes, W, nodes, moves, nb.run, nb.cells, nb.share, nb.n_cells,
-            c.energy, c.time, c.grade0, c.step, self.grad, nb.cross_weights, c.cross_step,
+            self._grid(), nodes, moves, _compiled.Neighbours.of(nb), self._true_curves("energy"),
+            self._true_curves("time"),
         )  # fmt: skip
         return e, t, nb.run[moves].astype(float)
 
@@ -254,19 +228,29 @@ class GridGraph:
     def along_tree(self, result: SearchResult, mask: np.ndarray, quantity: str) -> np.ndarray:
         """The true energy [J] or (``quantity`` "time") time [s] along ``result``'s best paths from its source to
         each ``mask`` cell (to the source, reversed), inf elsewhere: e.g. the energy a least-time range spends."""
-        c = self.curves
-        nb = self.nbr
         tab = _NO_TABLE
         if self.exact is not None:
             energy, time = self.exact.costs(result.reverse)
             tab = time if quantity == "time" else energy
         out = _compiled.search().tree_costs(
-            self.terrain.heights, self.classes, result.pred.ravel(), np.ascontiguousarray(mask).ravel(),
-            int(result.source), nb.offsets, nb.run, nb.cells, nb.share, nb.n_cells,
-            c.time if quantity == "time" else c.energy, c.grade0, c.step, self.grad, nb.cross_weights, c.cross_step,
+            self._grid(), result.pred.ravel(), np.ascontiguousarray(mask).ravel(), int(result.source),
+            _compiled.Neighbours.of(self.nbr), self._true_curves("time" if quantity == "time" else "energy"),
             bool(result.reverse), tab,
         )  # fmt: skip
         return out.reshape(self.shape)
+
+    def _grid(self) -> Any:
+        """The kernels' :class:`~._compiled.Grid` of this graph: heights, classes, gradient rows."""
+        return _compiled.Grid.of(z=self.terrain.heights, classes=self.classes, grad=self.grad)
+
+    def _search_curves(self) -> Any:
+        """The kernels' :class:`~._compiled.Curves` of the search weights, with their padded copy."""
+        return _compiled.Curves.of(self.curves, weights=self.weights, padded=self.padded)
+
+    def _true_curves(self, quantity: str) -> Any:
+        """The kernels' :class:`~._compiled.Curves` of the true energy or (``quantity`` "time") time per metre."""
+        which = self.curves.time if quantity == "time" else self.curves.energy
+        return _compiled.Curves.of(self.curves, weights=which, padded=_NO_PADDED)
 
     def node_of(self, point, what: str) -> tuple[Cell, int]:
         """The cell of ``point`` (an ``(x, y)`` [m] tuple or a :class:`Cell`) and its node index.

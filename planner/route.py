@@ -237,7 +237,7 @@ def _no_route_reason(graph: GridGraph, source: int, target: int) -> tuple[str, s
     "too_steep_to_stand" (every connection crosses ground steeper than atan(mu), where the robot slides on any
     course; the words name the nearest such cell) or "too_steep" (to climb or cross on any course there)."""
     nb = graph.nbr
-    seen = _compiled.search().reachable_components(graph.classes, source, nb.offsets, nb.cells, nb.n_cells)
+    seen = _compiled.search().reachable_components(graph.classes, source, _compiled.Neighbours.of(nb))
     if not seen[target]:
         return "blocked", "the goal is not connected to the start through passable cells"
     climb = "every connection has a step too steep for the robot to walk on any course"
@@ -252,7 +252,7 @@ def _no_route_reason(graph: GridGraph, source: int, target: int) -> tuple[str, s
     if standable.flat[source] < 0 or standable.flat[target] < 0:
         where = source if standable.flat[source] < 0 else target
     else:
-        on_foot = _compiled.search().reachable_components(standable, source, nb.offsets, nb.cells, nb.n_cells)
+        on_foot = _compiled.search().reachable_components(standable, source, _compiled.Neighbours.of(nb))
         if on_foot[target]:
             return "too_steep", climb
         W = graph.shape[1]

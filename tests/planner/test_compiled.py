@@ -200,3 +200,74 @@ def test_the_jit_kernels_get_their_inputs_read_only_and_their_outputs_as_they_ar
     assert seen == [[False, False, 1.0, 1.0, True, 0.0]]  # out (marked "f8:2!") stays writable
     assert z.flags.writeable and ok.flags.writeable  # the caller's arrays are untouched (read-only views)
     assert _compiled.search().horn is _compiled.search().horn  # the wrapper is made once
+
+
+def test_each_spec_names_as_many_arguments_as_its_kernel_takes():
+    # the specs are derived from the groups, but a kernel's positional arity is still written once in SPECS
+    import inspect
+
+    from hexcot.planner import _sampling
+
+    sources = {"planner": _search, "sampling": _sampling, "costmodel": _interp.kernels(False)}
+    for part, kernels in _compiled.SPECS.items():
+        for name, spec in kernels.items():
+            f = getattr(sources[part], name)
+            params = list(inspect.signature(getattr(f, "py_func", f)).parameters)
+            assert len(params) == len(spec.split()), (part, name, params, spec)
+    assert _compiled.SPECS["planner"]["grid_search"] == "grid b1:2 nbr curves search f8:1 i8:1"  # 7, not 28
+
+
+def test_a_group_is_made_from_its_source_object_and_converts_its_scalars():
+    from hexcot.planner.neighbours import neighbour_table
+
+    nb = neighbour_table(16, 0.5, 0.25)
+    g = _compiled.Neighbours.of(nb)
+    assert g._fields == _compiled.Neighbours._fields and g.offsets is nb.offsets and g.dy == 0.25
+    assert len(_compiled.Neighbours.KINDS) == len(g) == 8
+    s = _compiled.SearchArgs.of(
+        source=np.int32(3), target=-1, stop_at_target=1, max_cost=5, max_settled=10, potential=0, reverse=0,
+        h_rate=0, true_max=np.inf,
+    )  # fmt: skip
+    assert [type(v) for v in s] == [int, int, bool, float, int, float, bool, float, float]
+    with pytest.raises(TypeError, match="no field 'step_m'"):
+        _compiled.Curves.of(None, step_m=1.0)
+    with pytest.raises(AttributeError):  # a field neither given nor on the source
+        _compiled.Curves.of(nb)
+
+
+def test_a_group_with_other_types_goes_to_the_jit_not_to_a_crash(active):
+    from hexcot.planner.neighbours import neighbour_table
+
+    nb = neighbour_table(8, 1.0, 1.0)
+    cls = np.zeros((5, 6), dtype=np.int32)
+    cls[:, 3] = -1  # a wall: the right half is not reachable
+    kernels = _compiled.search()
+    want = kernels.reachable_components(cls, 0, _compiled.Neighbours.of(nb))
+    assert want.sum() == 15
+    _compiled.FALLBACKS.clear()
+    assert kernels.reachable_components(cls, 0, _compiled.Neighbours.of(nb)).tolist() == want.tolist()
+    assert _compiled.FALLBACKS == {}  # the AOT module's
+    narrow = _compiled.Neighbours.of(nb, offsets=nb.offsets.astype(np.int32))  # not the compiled field type
+    assert kernels.reachable_components(cls, 0, narrow).tolist() == want.tolist()
+    plain = tuple(_compiled.Neighbours.of(nb))  # a plain tuple is not the group
+    assert kernels.reachable_components(cls, 0, plain).tolist() == want.tolist()
+    assert _compiled.FALLBACKS == {"reachable_components": 2}
+
+
+def test_the_jit_kernels_get_the_arrays_of_a_group_read_only():
+    seen = []
+
+    def reachable_components(*args):
+        seen.append((type(args[2]), [a.flags.writeable for a in args[2] if isinstance(a, np.ndarray)]))
+        return "ran"
+
+    reachable_components.py_func = reachable_components
+    fake = type(sys)("fake_search")
+    fake.reachable_components = reachable_components
+    kernels = _compiled._ReadOnlyInputs(fake, "planner")
+    from hexcot.planner.neighbours import neighbour_table
+
+    nb = neighbour_table(4, 1.0, 1.0)
+    writable = _compiled.Neighbours.of(nb, **{f: getattr(nb, f).copy() for f in ("offsets", "run", "cells")})
+    assert kernels.reachable_components(np.zeros((2, 2), dtype=np.int32), 0, writable) == "ran"
+    assert seen == [(_compiled.Neighbours, [False] * 6)] and writable.offsets.flags.writeable

@@ -123,20 +123,11 @@ def test_the_cones_flanks_cannot_be_stood_on_and_the_switchback_hill_is_climbed_
 def _nx_graph(graph):
     nb = graph.nbr
     us, vs, ws = _compiled.search().all_edges(
-        graph.terrain.heights,
-        graph.classes,
-        nb.offsets,
-        nb.run,
-        nb.cells,
-        nb.share,
-        nb.n_cells,
-        graph.curves.weights(graph.objective, graph.time_cost_w),
-        graph.curves.grade0,
-        graph.curves.step,
-        graph.grad,
-        nb.cross_weights,
-        graph.curves.cross_step,
-    )
+        graph._grid(),
+        _compiled.Neighbours.of(nb),
+        _compiled.Curves.of(graph.curves, weights=graph.curves.weights(graph.objective, graph.time_cost_w),
+                            padded=np.zeros((0, 1, 1))),
+    )  # fmt: skip
     g = nx.DiGraph()
     g.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist(), strict=True))
     return g
@@ -278,21 +269,7 @@ def test_regeneration_matches_bellman_ford_with_negative_edges():
     t = Terrain(heights, cell)
     graph = prepare(t, regen=True)
     nb = graph.nbr
-    us, vs, ws = _compiled.search().all_edges(
-        t.heights,
-        graph.classes,
-        nb.offsets,
-        nb.run,
-        nb.cells,
-        nb.share,
-        nb.n_cells,
-        graph.curves.energy,
-        graph.curves.grade0,
-        graph.curves.step,
-        graph.grad,
-        nb.cross_weights,
-        graph.curves.cross_step,
-    )
+    us, vs, ws = _compiled.search().all_edges(graph._grid(), _compiled.Neighbours.of(nb), graph._true_curves("energy"))
     assert ws.min() < 0
     g = nx.DiGraph()
     g.add_weighted_edges_from(zip(us.tolist(), vs.tolist(), ws.tolist(), strict=True))
