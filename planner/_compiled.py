@@ -15,6 +15,12 @@ same functions (``dispatcher.py_func``), into an ordinary extension module that 
   ``HEXCOT_AOT=0`` turns it off; a build that fails (no C compiler) warns once and leaves the JIT in place.
 - The module is keyed by a hash of ``_search.py``, ``_sampling.py``, ``costmodel/_interp.py``, :data:`SPECS`,
   numpy's version and the interpreter, so a changed kernel or upgraded numpy is never served by a stale build.
+- The kernels take their arrays in groups, named tuples defined once here (:data:`GROUPS`: ``Grid``,
+  ``Neighbours``, ``Curves``, ``SearchArgs``), each field with its argument kind: the call sites make them with
+  ``Group.of(source, **fields)`` (field names are the source object's attributes), and :data:`SPECS` names
+  them by word, so the AOT signatures, the checks below and the JIT's read-only wrapping all come from the same
+  definition (``grid_search`` takes 7 arguments, not 28). ``numba.pycc`` exports named tuple arguments as it
+  does arrays.
 - An AOT function trusts its arguments' types (a wrong dtype would crash the process), so each is wrapped:
   arguments of exactly the declared kinds go to it, anything else to the JIT version (as do kernels the module
   does not hold). The AOT functions hold the GIL, so the service and the library (threaded searches) keep the
