@@ -271,3 +271,12 @@ def test_the_jit_kernels_get_the_arrays_of_a_group_read_only():
     writable = _compiled.Neighbours.of(nb, **{f: getattr(nb, f).copy() for f in ("offsets", "run", "cells")})
     assert kernels.reachable_components(np.zeros((2, 2), dtype=np.int32), 0, writable) == "ran"
     assert seen == [(_compiled.Neighbours, [False] * 6)] and writable.offsets.flags.writeable
+
+
+def test_the_module_name_follows_the_groups(monkeypatch):
+    name = _compiled.module_name()
+    groups = dict(_compiled.GROUPS)
+    kinds = dict(zip(_compiled.Curves._fields, _compiled.Curves.KINDS, strict=True))
+    groups["curves"] = _compiled._group("Curves", "a field of another kind", **{**kinds, "padded": "f8:2"})
+    monkeypatch.setattr(_compiled, "GROUPS", groups)
+    assert _compiled.module_name() != name
