@@ -73,6 +73,8 @@ def _form(given: dict, absent: tuple[str, ...]) -> dict:
 
 
 class ErrorBody(BaseModel):
+    """An error: its machine-readable code, the message, and the request field at fault (if any)."""
+
     code: str = Field(description="machine-readable error code, e.g. 'not_found', 'invalid_input', 'no_route'")
     message: str = Field(description="what is wrong, naming the field and the rule")
     field: str | None = Field(None, description="the request field at fault, dotted ('start.x'), when there is one")
@@ -170,7 +172,7 @@ class SurfaceSpec(_Request):
 
     @field_validator("preset")
     @classmethod
-    def _known_preset(cls, value):
+    def _known_preset(cls, value: str | None) -> str | None:
         if value is not None and value not in SURFACES:
             raise ValueError(f"must be one of {sorted(SURFACES)}: {value[:40]!r}")
         return value
@@ -497,7 +499,7 @@ class RobotIn(_Request):
 
     @field_validator("name")
     @classmethod
-    def _valid_name(cls, value):
+    def _valid_name(cls, value: str) -> str:
         if not NAME_RULE.fullmatch(value):
             shown = value if len(value) <= 40 else value[:37] + "..."
             raise ValueError(f"must be {NAME_TEXT}: {shown!r}")
@@ -509,6 +511,8 @@ class RobotIn(_Request):
 
 
 class TableInfo(BaseModel):
+    """The default COT table: model version, robot, grid axes, build date (UTC) and checksum."""
+
     model_version: str | None
     robot: dict | None = Field(description="the robot the table was built for (RobotParams fields, SI units)")
     grid: dict = Field(description="per axis [first, last, count]: slope_rad, mu, k_s_n_per_m")
@@ -517,6 +521,8 @@ class TableInfo(BaseModel):
 
 
 class CacheStats(BaseModel):
+    """The prepared-graph cache's counters: capacity, size, hits, misses, evictions."""
+
     capacity: int
     size: int
     hits: int
@@ -525,6 +531,8 @@ class CacheStats(BaseModel):
 
 
 class Health(BaseModel):
+    """``GET /health``: the service is up; its version, default table, caches, terrains and limits."""
+
     status: Literal["ok"]
     version: str
     table: TableInfo
@@ -542,11 +550,15 @@ class Health(BaseModel):
 
 
 class BuildProgress(BaseModel):
+    """How far a robot's COT table build has got, in grid points."""
+
     done: int = Field(description="grid points simulated")
     total: int = Field(description="grid points of the table (the critical inclines are refined after the last)")
 
 
 class TableStateOut(BaseModel):
+    """A robot's COT table's state, with the build's progress or queue place, or the reason."""
+
     state: Literal["queued", "building", "ready", "failed", "missing", "corrupt"] = Field(
         description="queued, building, ready (routes can be planned), failed (reason), missing (POST /robots "
         "builds it), corrupt (reason; POST /robots rebuilds it)"
@@ -557,6 +569,8 @@ class TableStateOut(BaseModel):
 
 
 class KeyParameters(BaseModel):
+    """A robot's numbers at a glance: mass [kg], leg length [m], stride frequency [Hz], nominal speed [m/s]."""
+
     mass_kg: float
     leg_length_m: float
     freq_hz: float
@@ -564,6 +578,8 @@ class KeyParameters(BaseModel):
 
 
 class RobotOut(BaseModel):
+    """A robot (``GET /robots/{robot_id}``, one of ``GET /robots``): its parameters (SI units) and its table's state."""
+
     id: str = Field(description="the robot's id (its name): 'robot' in /route, /range and /cot")
     name: str
     preset: bool = Field(description="a built-in robot (hexcot.costmodel.params.ROBOT_PRESETS)")
@@ -580,17 +596,23 @@ class RobotOut(BaseModel):
 
 
 class RobotsOut(BaseModel):
+    """``GET /robots``: every robot, the presets first, then the added ones by name."""
+
     data: list[RobotOut]
     count: int
 
 
 class RobotAccepted(BaseModel):
+    """``POST /robots``'s 202: the robot is stored and its table is queued or building."""
+
     id: str
     state: Literal["queued", "building"]
     status_url: str = Field(description="GET it to follow the build (also the Location header)")
 
 
 class TableCacheStats(BaseModel):
+    """The robots' COT table cache's counters (memory in bytes) and the build queue's."""
+
     budget_bytes: int = Field(description="table_cache_bytes")
     size: int = Field(description="robots' tables in memory (the default table is kept apart)")
     bytes: int
@@ -603,6 +625,8 @@ class TableCacheStats(BaseModel):
 
 
 class SurfaceOut(BaseModel):
+    """A surface preset: friction mu [-], tangential stiffness k_s [N/m], what it is and the source."""
+
     name: str
     mu: float
     k_s_n_per_m: float
@@ -611,11 +635,15 @@ class SurfaceOut(BaseModel):
 
 
 class SurfacesOut(BaseModel):
+    """``GET /surfaces``: the surface presets."""
+
     data: list[SurfaceOut]
     count: int
 
 
 class CotOut(BaseModel):
+    """``GET /cot``: cost of transport, climbing and speed of a robot on one incline, course and surface."""
+
     robot: str | None = Field(description="the robot's id (null: the default table's robot has no name)")
     slope_rad: float = Field(description="the along-path slope atan(tan(incline) cos(course)) [rad]")
     incline_rad: float = Field(description="the plane's inclination [rad] (|slope| on the fall line)")
@@ -637,6 +665,8 @@ class CotOut(BaseModel):
 
 
 class CotCurveOut(BaseModel):
+    """``GET /cot/curve``: COT, COC and speed against the table's slopes for one surface."""
+
     robot: str | None
     mu: float
     k_s_n_per_m: float
@@ -650,6 +680,8 @@ class CotCurveOut(BaseModel):
 
 
 class SurfaceClass(BaseModel):
+    """One entry of a terrain's class-map legend: a class id, its mu [-] and k_s [N/m], a name."""
+
     class_id: int
     mu: float
     k_s_n_per_m: float
@@ -657,6 +689,8 @@ class SurfaceClass(BaseModel):
 
 
 class Reprojection(BaseModel):
+    """How a geographic (degrees) file was reprojected to a UTM (or UPS) grid."""
+
     from_crs: str = Field(description="the file's geographic CRS")
     to_crs: str = Field(description="the terrain's UTM (or UPS) CRS: the zone of the file's centre")
     utm_zone: str = Field(description="e.g. '16N'; 'UPS North' / 'UPS South' beyond 84 N / 80 S")
@@ -665,6 +699,8 @@ class Reprojection(BaseModel):
 
 
 class TerrainOut(BaseModel):
+    """A terrain: grid shape and cell size [m], bounds [m], CRS, heights [m], surfaces and provenance."""
+
     id: str
     kind: Literal["bundled", "uploaded"]
     name: str | None
@@ -693,11 +729,15 @@ class TerrainOut(BaseModel):
 
 
 class TerrainsOut(BaseModel):
+    """``GET /terrains``: the bundled terrains, then the uploaded ones (oldest first)."""
+
     data: list[TerrainOut]
     count: int
 
 
 class SurfaceUsed(BaseModel):
+    """The surface a result was planned on: uniform (a preset or mu, k_s [N/m]) or the terrain's layers."""
+
     kind: Literal["uniform", "layers"]
     preset: str | None = None
     mu: float | None = None
@@ -811,6 +851,8 @@ RouteOut = record_model(
 
 
 class RasterOut(BaseModel):
+    """A range as a raster: per-cell energy [J] or time [s] to reach, as arrays, a 16-bit PNG or a GeoTIFF."""
+
     format: Literal["array", "png", "geotiff"]
     shape: list[int] = Field(description="[rows, cols], row 0 at the north edge")
     energy_to_reach_j: list[list[float | None]] | None = Field(

@@ -72,6 +72,7 @@ class Dropped(Record):
 
     @property
     def cell(self) -> Cell:
+        """The dropped waypoint's grid cell."""
         return Cell(self.row, self.col)
 
 
@@ -154,14 +155,17 @@ class Mission:
 
     @property
     def energy_j(self) -> float:
+        """Mechanical energy at the legs over all legs. [J]"""
         return float(sum(leg.energy_j for leg in self.legs))
 
     @property
     def duration_s(self) -> float:
+        """Time walking over all legs. [s]"""
         return float(sum(leg.duration_s for leg in self.legs))
 
     @property
     def distance_m(self) -> float:
+        """Distance along the surface over all legs. [m]"""
         return float(sum(leg.distance_m for leg in self.legs))
 
     @property

@@ -96,6 +96,7 @@ class BatteryUse:
         )
 
     def to_dict(self, route: Route) -> dict:
+        """The use as JSON (:meth:`report` on ``route``, then :meth:`BatteryReport.to_dict`)."""
         return self.report(route).to_dict()
 
 
@@ -206,18 +207,22 @@ class Route:
     # -- totals -------------------------------------------------------------------------------------------------
     @property
     def energy_j(self) -> float:
+        """Mechanical energy at the legs over the whole route. [J]"""
         return float(self.cum_energy_j[-1])
 
     @property
     def energy_wh(self) -> float:
+        """The same as :attr:`energy_j`. [Wh]"""
         return self.energy_j / J_PER_WH
 
     @property
     def distance_m(self) -> float:
+        """Distance along the surface over the whole route. [m]"""
         return float(self.cum_distance_m[-1])
 
     @property
     def duration_s(self) -> float:
+        """Time walking over the whole route. [s]"""
         return float(self.cum_duration_s[-1])
 
     @property
@@ -227,11 +232,13 @@ class Route:
 
     @property
     def climb_m(self) -> float:
+        """Height gained: the sum of the segments' rises. [m]"""
         dz = np.diff(self.z)
         return float(dz[dz > 0].sum())
 
     @property
     def descent_m(self) -> float:
+        """Height lost: the sum of the segments' drops (>= 0). [m]"""
         dz = np.diff(self.z)
         return float(-dz[dz < 0].sum()) + 0.0  # no -0.0
 
@@ -252,14 +259,17 @@ class Route:
 
     @property
     def max_climb_slope_rad(self) -> float:
+        """Steepest climbing segment's along-path slope; 0 when nothing climbs. [rad]"""
         return float(max(self.seg_slope_rad.max(), 0.0)) if self.seg_slope_rad.size else 0.0
 
     @property
     def energy_climbing_j(self) -> float:
+        """Energy of the climbing segments (along-path slope > 0). [J]"""
         return float(self.seg_energy_j[self.seg_slope_rad > 0].sum())
 
     @property
     def energy_level_descending_j(self) -> float:
+        """Energy of the level and descending segments (along-path slope <= 0). [J]"""
         return float(self.seg_energy_j[self.seg_slope_rad <= 0].sum())
 
     @property
