@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -42,7 +43,7 @@ from .graph import MAX_SETTLED, GridGraph, SearchResult, prepare
 from .query import Query
 from .records import Record, quantity
 from .route import Route, RouteSummary, build_route
-from .terrain import Cell, Terrain
+from .terrain import Cell, Point, Terrain
 
 EXACT_MAX = 13
 """Waypoints up to which ``order="best"`` and the battery's choice of waypoints are exact (Held-Karp over
@@ -422,8 +423,8 @@ def greedy_subset(
 
 def plan_mission(
     terrain: GridGraph | Terrain | str | os.PathLike,
-    start,
-    waypoints,
+    start: Point,
+    waypoints: Sequence[Point],
     *,
     query: Query | None = None,
     robot: RobotParams | CotTable | str | None = None,
@@ -435,10 +436,10 @@ def plan_mission(
     regen: bool | None = None,
     table: CotTable | None = None,
     return_to_start: bool = False,
-    end=None,
+    end: Point | None = None,
     order: str = "best",
     battery: Battery | None = None,
-    priorities=None,
+    priorities: Sequence[float] | np.ndarray | None = None,
     max_settled: int = MAX_SETTLED,
     workers: int | None = None,
 ) -> Mission:

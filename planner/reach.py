@@ -20,7 +20,7 @@ from .errors import BudgetError, PlannerError
 from .graph import MAX_SETTLED, GridGraph, prepare
 from .query import Query
 from .records import Record, quantity
-from .terrain import Terrain
+from .terrain import Point, Terrain
 
 OBJECTIVES = ("energy", "time")
 """What a range minimises: energy on a battery (default), or time within ``max_duration_s``."""
@@ -205,7 +205,7 @@ class Range:
 
 def reachable(
     terrain: Terrain | str | os.PathLike,
-    start,
+    start: Point,
     battery: Battery | None = None,
     *,
     query: Query | None = None,

@@ -20,7 +20,7 @@ from .errors import NoRouteError, PlannerError
 from .graph import MAX_SETTLED, GridGraph, cross_grades, prepare
 from .query import Query
 from .records import Record, json_keys, quantity
-from .terrain import Terrain
+from .terrain import Point, Terrain
 
 MECHANICAL_NOTE = (
     "energies are mechanical energy at the legs (drivetrain efficiency {eff:g}; the paper's figures assume 1.0)"
@@ -502,8 +502,8 @@ def route_on(
 
 def plan_route(
     terrain: Terrain | str | os.PathLike,
-    start,
-    goal,
+    start: Point,
+    goal: Point,
     *,
     query: Query | None = None,
     robot: RobotParams | CotTable | str | None = None,

@@ -11,12 +11,7 @@ import inspect
 
 import pytest
 
-PENDING = {
-    # In files another change rewrites at the same time (the one result schema); annotate their points then.
-    "hexcot.planner.plan_route": ["start", "goal"],
-    "hexcot.planner.reachable": ["start"],
-    "hexcot.planner.plan_mission": ["start", "waypoints", "end", "priorities"],
-}
+PENDING: dict[str, list[str]] = {}
 """Known gaps: the parameters still unannotated, by function. The test fails when one is annotated too (remove it
 here)."""
 
