@@ -25,6 +25,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -42,7 +43,7 @@ from .graph import MAX_SETTLED, GridGraph, SearchResult, prepare
 from .query import Query
 from .records import Record, quantity
 from .route import Route, RouteSummary, build_route
-from .terrain import Cell, Terrain
+from .terrain import Cell, Point, Terrain
 
 EXACT_MAX = 13
 """Waypoints up to which ``order="best"`` and the battery's choice of waypoints are exact (Held-Karp over
@@ -72,6 +73,7 @@ class Dropped(Record):
 
     @property
     def cell(self) -> Cell:
+        """The dropped waypoint's grid cell."""
         return Cell(self.row, self.col)
 
 
@@ -154,14 +156,17 @@ class Mission:
 
     @property
     def energy_j(self) -> float:
+        """Mechanical energy at the legs over all legs. [J]"""
         return float(sum(leg.energy_j for leg in self.legs))
 
     @property
     def duration_s(self) -> float:
+        """Time walking over all legs. [s]"""
         return float(sum(leg.duration_s for leg in self.legs))
 
     @property
     def distance_m(self) -> float:
+        """Distance along the surface over all legs. [m]"""
         return float(sum(leg.distance_m for leg in self.legs))
 
     @property
@@ -418,8 +423,8 @@ def greedy_subset(
 
 def plan_mission(
     terrain: GridGraph | Terrain | str | os.PathLike,
-    start,
-    waypoints,
+    start: Point,
+    waypoints: Sequence[Point],
     *,
     query: Query | None = None,
     robot: RobotParams | CotTable | str | None = None,
@@ -431,10 +436,10 @@ def plan_mission(
     regen: bool | None = None,
     table: CotTable | None = None,
     return_to_start: bool = False,
-    end=None,
+    end: Point | None = None,
     order: str = "best",
     battery: Battery | None = None,
-    priorities=None,
+    priorities: Sequence[float] | np.ndarray | None = None,
     max_settled: int = MAX_SETTLED,
     workers: int | None = None,
 ) -> Mission:
