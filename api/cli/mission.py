@@ -136,9 +136,8 @@ def cmd_mission(args: argparse.Namespace) -> int:
     # GIL); large ones on numba's JIT, in parallel threads, which pays numba's 0.5 s start-up back
     searched = q.terrain.heights.size * (len(wps) + 2)
     aot = load_kernels(ahead_of_time=searched <= MISSION_AOT_CELLS)
-    options = dict(q.options)
     with _surface_flags_named(args.mu is not None):
-        graph = prepare(q.terrain, objective=args.objective, **options)
+        graph = prepare(q.terrain, q.query)
         m = plan_mission(
             graph,
             q.start,

@@ -32,7 +32,7 @@ from .robots import add_robot_args, read_robot_file, resolve_table
 
 if TYPE_CHECKING:
     from hexcot.costmodel.params import Surface
-    from hexcot.planner import Battery, Cell, LonLat, Range, Route, Terrain
+    from hexcot.planner import Battery, Cell, LonLat, Query, Range, Route, Terrain
 
 _Result = TypeVar("_Result", "Route", "Range")  # what plan and range report
 
@@ -213,7 +213,7 @@ class _Query:
     terrain: Terrain
     start: Cell | LonLat | tuple[float, float]
     battery: Battery | None
-    options: dict[str, Any]  # surface, regen and (when given) connectivity, for plan_route and reachable
+    query: Query  # the planner's query: robot and table, surface, objective, connectivity, regen (built once)
     surface: str  # the surface, described
     outputs: dict[str, Path]  # --geojson, --plot
     robot: str  # the robot's name
@@ -229,15 +229,16 @@ def _query(args: argparse.Namespace, *, kernels: bool = True) -> _Query:
     if args.px and args.start is None and getattr(args, "goal", None) is None:
         raise CliError("--px reads --start/--goal as ROW,COL; it does not apply to --start-lonlat/--goal-lonlat")
     start = _point(terrain, args, "start")
-    options: dict[str, Any] = {"surface": surface, "regen": args.regen}
-    if args.connectivity is not None:
-        options["connectivity"] = args.connectivity
     table = resolve_table(args)  # last: a first use of a robot builds its table
     if kernels:
         load_kernels()
-    if table is not None:
-        options.update(table=table, robot=table.robot)
-    return _Query(terrain, start, battery, options, _surface_label(terrain, label), outputs, _robot_name(args))
+    from hexcot.planner import Query
+
+    settings: dict[str, Any] = {"connectivity": args.connectivity} if args.connectivity is not None else {}
+    query = Query.of(
+        robot=table, surface=surface, objective=getattr(args, "objective", "energy"), regen=args.regen, **settings
+    )
+    return _Query(terrain, start, battery, query, _surface_label(terrain, label), outputs, _robot_name(args))
 
 
 def _robot_name(args: argparse.Namespace) -> str:
@@ -281,7 +282,7 @@ def _report(
             {
                 **result.to_dict(),
                 "robot": q.robot,
-                "robot_params": q.options["robot"].to_dict() if "robot" in q.options else _default_robot(),
+                "robot_params": q.query.robot.to_dict(),
                 "surface": q.surface,
                 "regen": args.regen,
                 "terrain": q.terrain.info(),
@@ -294,12 +295,6 @@ def _report(
     return EXIT_OK
 
 
-def _default_robot() -> dict:
-    from hexcot.planner.graph import default_table
-
-    return default_table().robot.to_dict()
-
-
 def cmd_plan(args: argparse.Namespace) -> int:
     """``hexcot plan``: the least-energy (or least-time) route from --start to --goal."""
     from hexcot.planner import plan_route
@@ -308,7 +303,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     q = _query(args)
     goal = _point(q.terrain, args, "goal")
     with _surface_flags_named(args.mu is not None):
-        route = plan_route(q.terrain, q.start, goal, objective=args.objective, battery=q.battery, **q.options)
+        route = plan_route(q.terrain, q.start, goal, query=q.query, battery=q.battery)
     return _report(args, q, route, features=route_feature, summary=print_route, plot_as="route")
 
 
@@ -326,11 +321,13 @@ def cmd_range(args: argparse.Namespace) -> int:
     with _surface_flags_named(args.mu is not None):
         if args.duration_s is not None:
             rng = reachable(
-                q.terrain, q.start, objective="time", max_duration_s=args.duration_s, round_trip=args.round_trip,
-                **q.options,
+                q.terrain, q.start, query=q.query, objective="time", max_duration_s=args.duration_s,
+                round_trip=args.round_trip,
             )  # fmt: skip
         else:
-            rng = reachable(q.terrain, q.start, q.battery, round_trip=args.round_trip, **q.options)
+            rng = reachable(
+                q.terrain, q.start, q.battery, query=q.query, objective="energy", round_trip=args.round_trip
+            )
     return _report(args, q, rng, features=range_features, summary=print_range, plot_as="rng")
 
 
