@@ -39,7 +39,8 @@ from hexcot.planner import Terrain, load_terrain
 
 HOST = "127.0.0.1"
 START_TIMEOUT_S = 30.0
-WAIT_MS = 20_000  # the slowest step (an out-and-back range on switchback_hill) takes well under a second
+WAIT_MS = 90_000  # a deadline, not a timing: the slowest step (a 108-point robot table build) takes ~2 s alone,
+# and a machine running a second suite can make it 10x slower
 DESKTOP = {"width": 1280, "height": 800}
 PHONE = {"width": 390, "height": 844}
 # The route of the README's first example: from the foot of the cone to its summit.
