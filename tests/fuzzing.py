@@ -20,10 +20,25 @@ EXAMPLES_DIR = Path(__file__).resolve().parent / "hypothesis-examples"
 FUZZ_SCALE = 10
 """How many times the suite's examples ``make fuzz`` draws per test."""
 
+# Both profiles start from Hypothesis's own defaults, not from the profile in force: with CI set, Hypothesis loads
+# its "ci" profile (derandomize=True, no database), which would drop the stored examples and the seed.
+_BASE = settings.get_profile("default")
 settings.register_profile(
-    "suite", database=ReadOnlyDatabase(DirectoryBasedExampleDatabase(EXAMPLES_DIR)), deadline=None, print_blob=True
+    "suite",
+    parent=_BASE,
+    database=ReadOnlyDatabase(DirectoryBasedExampleDatabase(EXAMPLES_DIR)),
+    derandomize=False,
+    deadline=None,
+    print_blob=True,
 )
-settings.register_profile("fuzz", database=DirectoryBasedExampleDatabase(EXAMPLES_DIR), deadline=None, print_blob=True)
+settings.register_profile(
+    "fuzz",
+    parent=_BASE,
+    database=DirectoryBasedExampleDatabase(EXAMPLES_DIR),
+    derandomize=False,
+    deadline=None,
+    print_blob=True,
+)
 
 
 def profile() -> str:
