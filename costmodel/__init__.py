@@ -71,6 +71,9 @@ _LAZY = {
     "table_key": "catalog",
     "default_cache_dir": "catalog",
     "DEFAULT_ROBOT": "catalog",
+    "ElectricalModel": "electrical",
+    "Motor": "electrical",
+    "MOTOR_SHARING": "electrical",
 }
 """Public name -> the submodule that defines it (imported when the name is first used)."""
 
@@ -117,6 +120,9 @@ __all__ = [
     "TableError",
     "CatalogError",
     "RobotNotFound",
+    "ElectricalModel",
+    "Motor",
+    "MOTOR_SHARING",
 ]
 
 
@@ -146,6 +152,7 @@ if TYPE_CHECKING:
         simulate_batch,
         simulate_trace,
     )
+    from .electrical import MOTOR_SHARING, ElectricalModel, Motor
     from .energy import SteadyState, cost_of_climbing, cost_of_transport
     from .params import (
         ROBOT_PRESETS,

@@ -34,9 +34,11 @@ from collections.abc import Callable, Mapping
 from concurrent.futures import Executor
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
+from .electrical import ElectricalModel
 from .errors import CatalogError, HexcotError, ParameterError, RobotNotFound, TableError
 from .params import ROBOT_PRESETS, RobotParams, Surface
 from .table import MODEL_VERSION, CotTable, TableGrid, build_table, default_table_path
@@ -61,16 +63,44 @@ class Robot:
     description: str = ""
     source: str = ""
     owner: str | None = None  # who added it (a front end's client id; None: anonymous or a preset)
+    electrical: ElectricalModel | None = None  # the battery's side (not part of the table's key)
 
     def to_dict(self) -> dict:
-        """The robot as JSON (name, preset, description, source, parameters)."""
+        """The robot as JSON (name, preset, description, source, parameters, electrical model or null)."""
         return {
             "name": self.name,
             "preset": self.preset,
             "description": self.description,
             "source": self.source,
             "params": self.params.to_dict(),
+            "electrical": None if self.electrical is None else self.electrical.to_dict(),
         }
+
+
+ROBOT_FILE_KEYS = ("name", "params", "description", "electrical")
+"""The keys of a robot file's wrapped form ``{"params": {...}, "electrical": {...}, ...}``."""
+
+
+def parse_robot_json(data: Any) -> tuple[RobotParams, ElectricalModel | None, str | None, str]:
+    """(params, electrical model, name, description) of a robot file's JSON: RobotParams fields (plus an optional
+    ``electrical`` object), or ``{"params": {...}, "electrical"?, "name"?, "description"?}``. ParameterError
+    naming what is wrong."""
+    if not isinstance(data, dict):
+        raise ParameterError("a robot file must hold a JSON object of RobotParams fields")
+    data = dict(data)
+    electrical = data.pop("electrical", None)
+    if "params" in data:
+        extra = sorted(set(data) - set(ROBOT_FILE_KEYS))
+        if extra or not isinstance(data["params"], dict):
+            raise ParameterError(
+                f"give RobotParams fields, or an object with {list(ROBOT_FILE_KEYS)} (not {extra})"
+            )
+        params = RobotParams.from_dict(data["params"])
+        name, description = data.get("name"), str(data.get("description", ""))
+    else:
+        params, name, description = RobotParams.from_dict(data), None, ""
+    model = None if electrical is None else ElectricalModel.from_dict(electrical)
+    return params, model, name if isinstance(name, str) else None, description
 
 
 def check_name(name) -> str:
@@ -277,19 +307,21 @@ class RobotCatalog:
         """The robot called ``name`` (RobotNotFound otherwise)."""
         if name in ROBOT_PRESETS:
             p = ROBOT_PRESETS[name]
-            return Robot(p.name, p.params, True, p.description, p.source)
+            return Robot(p.name, p.params, True, p.description, p.source, electrical=p.electrical)
         if not isinstance(name, str) or not NAME_RULE.fullmatch(name):
             raise RobotNotFound(str(name)[:64], self.names())
         path = self.robots_dir / f"{name}.json"
         try:
             data = json.loads(path.read_text(encoding="utf-8"))
             owner = data.get("owner")
+            electrical = data.get("electrical")
             return Robot(
                 name,
                 RobotParams.from_dict(data["params"]),
                 False,
                 str(data.get("description", "")),
                 owner=owner if isinstance(owner, str) else None,
+                electrical=None if electrical is None else ElectricalModel.from_dict(electrical),
             )
         except FileNotFoundError:
             raise RobotNotFound(name, self.names()) from None
@@ -300,27 +332,38 @@ class RobotCatalog:
             ) from None
 
     def add(
-        self, name: str, params: RobotParams, *, description: str = "", check: bool = True, owner: str | None = None
+        self,
+        name: str,
+        params: RobotParams,
+        *,
+        description: str = "",
+        check: bool = True,
+        owner: str | None = None,
+        electrical: ElectricalModel | None = None,
     ) -> Robot:
-        """Store a robot under ``name``. The same name with the same parameters returns the stored robot; with
-        other parameters (or a preset's name) it is refused (reason ``name_taken``). ``check``: refuse a robot
-        that cannot walk (:func:`check_walkable`) before storing it."""
+        """Store a robot under ``name``. The same name with the same parameters (and electrical model) returns the
+        stored robot; with others (or a preset's name) it is refused (reason ``name_taken``). ``check``: refuse a
+        robot that cannot walk (:func:`check_walkable`) before storing it."""
         check_name(name)
         if not isinstance(params, RobotParams):
             raise ParameterError(f"'params' must be RobotParams: {params!r}"[:200])
+        if electrical is not None and not isinstance(electrical, ElectricalModel):
+            raise ParameterError(f"'electrical' must be an ElectricalModel or None: {electrical!r}"[:200])
         description = str(description)[:500]
         if name in ROBOT_PRESETS or (self.robots_dir / f"{name}.json").is_file():
             have = self.get(name)
-            if have.params == params:
+            if have.params == params and have.electrical == electrical:
                 return have
             what = "a preset" if have.preset else "another robot"
             raise CatalogError(f"the name {name!r} is taken by {what} with other parameters", "name_taken")
         if check:
             check_walkable(params, self.grid)
         entry = {"name": name, "params": params.to_dict(), "description": description, "owner": owner}
+        if electrical is not None:
+            entry["electrical"] = electrical.to_dict()
         self.robots_dir.mkdir(parents=True, exist_ok=True)
         atomic_write_text(self.robots_dir / f"{name}.json", json.dumps(entry, indent=2) + "\n")
-        return Robot(name, params, False, description, owner=owner)
+        return Robot(name, params, False, description, owner=owner, electrical=electrical)
 
     def remove(self, name: str) -> Robot:
         """Delete an added robot's entry, and its table when no other robot uses it (a shipped table never);

@@ -23,6 +23,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
+from .electrical import ElectricalModel, Motor
 from .errors import ParameterError
 from .util import check_number
 
@@ -251,7 +252,25 @@ class RobotPreset:
     params: RobotParams
     description: str
     source: str
+    electrical: ElectricalModel | None = None
 
+
+PAPER_30G_DC = ElectricalModel(
+    idle_power_w=0.1,
+    motor=Motor(
+        resistance_ohm=4.0, torque_constant_nm_per_a=1.0e-3, gear_ratio=40.0, gearbox_efficiency=0.7, shared_by="robot"
+    ),
+    provenance=(
+        ("idle_power_w", "assumed: a microcontroller, an IMU and a low-power radio on a 3.7 V cell"),
+        ("motor.resistance_ohm", "assumed: a 6-7 mm coreless DC motor's terminal resistance (2-10 ohm)"),
+        ("motor.torque_constant_nm_per_a", "assumed: the same motor class (0.5-1.5 mN m/A)"),
+        ("motor.gear_ratio", "assumed: chosen so the motor turns near half its no-load speed at 10 Hz strides"),
+        ("motor.gearbox_efficiency", "assumed: a small spur gearbox of two stages and the crank linkage"),
+        ("motor.shared_by", "one motor for all six legs, as on DASH-like robots (Birkmeyer et al. 2009)"),
+    ),
+)
+"""The electrical side of the ``paper-30g-dc`` preset: assumed values of the right order for a 30 g robot, not a
+measured robot's (calibrate your own with ``hexcot calibrate``)."""
 
 ROBOT_PRESETS: dict[str, RobotPreset] = {
     p.name: p
@@ -269,6 +288,14 @@ ROBOT_PRESETS: dict[str, RobotPreset] = {
             "assumed, not a measured robot: the paper's robot with twice the mass and leg springs scaled with it "
             "(the same k/m, so the same spring-mass frequencies), legs 1.5x longer and a lower stride frequency, "
             "as a larger motor turns slower; body, hips and leg angles as the paper's",
+        ),
+        RobotPreset(
+            "paper-30g-dc",
+            RobotParams(),
+            "the paper's 30 g hexapod with a battery's side: one DC motor for all legs, 0.1 W of electronics",
+            "mechanics: Zarrouk & Fearing (as paper-30g, the same table); electrical model assumed, each value's "
+            "provenance in its 'electrical.provenance'",
+            PAPER_30G_DC,
         ),
     )
 }

@@ -55,11 +55,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
 
+from hexcot.costmodel.electrical import ElectricalModel
 from hexcot.costmodel.params import G, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 
@@ -124,7 +125,9 @@ ANISOTROPIC_GRADE_STEP = 5e-4
 """Along-path grade step of the 2-D curves of a cost that depends on the cross-slope too."""
 CROSS_STEP = 0.01
 """Cross-slope grade step of those curves (|dz| per metre across the edge)."""
-OBJECTIVES = ("energy", "time", "mix")
+OBJECTIVES = ("energy", "battery", "time", "mix")
+"""What a search minimises: the legs' work, the battery's energy (the query's electrical model; the legs' work
+without one), time, or energy + ``time_cost_w`` x time."""
 MAX_CLASSES = 4096
 """The most distinct (mu, k_s) pairs a per-cell surface layer may have: each is a class with its own curves
 (energy, time and the search's padded copy: ~5 MB a class whatever the terrain's size; docs/startup.md)."""
@@ -201,6 +204,8 @@ class CostCurves:
     time : (C, n, m) time per horizontal metre [s/m].
     surfaces : the C surfaces (mu, k_s), in class order.
     cross_step : the cross-slope grid step (1.0, unused, when m = 1).
+    battery : (C, n, m) what the battery pays per horizontal metre [J/m] (:func:`battery_curves`), or None
+        without an electrical model (the battery then pays the legs' work, ``energy``).
     """
 
     grade0: float
@@ -209,6 +214,16 @@ class CostCurves:
     time: np.ndarray
     surfaces: tuple
     cross_step: float = 1.0
+    battery: np.ndarray | None = None
+
+    def of(self, quantity: str) -> np.ndarray:
+        """The curves of ``quantity``: "energy" (the legs' work), "battery" (``energy`` without a model) or
+        "time"."""
+        if quantity == "time":
+            return self.time
+        if quantity == "battery" and self.battery is not None:
+            return self.battery
+        return self.energy
 
     @property
     def anisotropic(self) -> bool:
@@ -216,11 +231,9 @@ class CostCurves:
         return self.energy.shape[2] > 1
 
     def weights(self, objective: str, time_cost_w: float | None) -> np.ndarray:
-        """The search weight per horizontal metre: energy, time, or energy + time_cost_w * time."""
-        if objective == "energy":
-            return self.energy
-        if objective == "time":
-            return self.time
+        """The search weight per horizontal metre: energy, battery, time, or energy + time_cost_w * time."""
+        if objective in ("energy", "battery", "time"):
+            return self.of(objective)
         both = np.isfinite(self.energy) & np.isfinite(self.time)
         out = np.where(both, self.energy + time_cost_w * np.where(both, self.time, 0.0), np.inf)
         out.setflags(write=False)
@@ -356,6 +369,61 @@ def _sample_table(edge_cost: TableEdgeCost, surfaces, along, cross, steep) -> tu
     for arr in (energy, time):
         arr.setflags(write=False)
     return energy, time
+
+
+def battery_curves(curves: CostCurves, edge_cost: Any, model: ElectricalModel, robot: RobotParams) -> CostCurves:
+    """``curves`` with their :attr:`~CostCurves.battery` curves: what the battery pays per horizontal metre under
+    ``model`` (:mod:`hexcot.costmodel.electrical`), on the same samples, so the battery search is exact in the
+    same sense as the energy search (the same bilinear interpolation of sampled values):
+
+        battery = W_pos / eta - eta_r W_neg + c_cu Q + P_idle t
+
+    per horizontal metre, W_pos the positive leg work of the motor grouping (the curves' own energy, floored at
+    m g rise, for a motor shared by the legs or without a motor; the table's ``cot_no_regen_leg`` for one motor per
+    leg), W_neg = W_pos - the net work (regeneration only), Q the table's torque-squared integral of the grouping
+    times the distance (a motor model only), t the curves' time. Impassable stays impassable (inf)."""
+    table_cost = isinstance(edge_cost, TableEdgeCost)
+    if model.motor is not None and not table_cost:
+        raise PlannerError("a motor model needs the COT table's cost (its torques), not a custom 'edge_cost'")
+    regen = table_cost and edge_cost.regen
+    grades = curves.grade0 + curves.step * np.arange(curves.energy.shape[1])
+    crosses = np.arange(curves.energy.shape[2]) * curves.cross_step
+    along, cross = np.meshgrid(grades, crosses, indexing="ij")
+    d = np.hypot(1.0, along)
+    mg = robot.mass * G
+
+    def plane_values(quantity: str) -> np.ndarray:
+        table = edge_cost.table
+        incline, course = edge_cost.plane(np.ones(along.size), along.ravel(), cross.ravel())
+        lim = np.array([math.tan(edge_cost.max_incline(s.mu, s.k_s)) * 1.000001 for s in curves.surfaces])
+        mus = np.array([s.mu for s in curves.surfaces], dtype=float)
+        kss = np.array([s.k_s for s in curves.surfaces], dtype=float)
+        steep = np.hypot(along, cross).ravel()
+        out = table.planes(quantity, incline, course, mus, kss, key=steep, bound=lim)
+        return out.reshape((len(curves.surfaces),) + along.shape)
+
+    def legs(quantity: str) -> np.ndarray:
+        e = np.maximum(plane_values(quantity) * mg * d, mg * along)
+        return np.where(np.isfinite(e), e, np.inf)
+
+    net = curves.energy
+    if regen or model.shared_by == "leg":
+        pos = legs("cot_no_regen_leg" if model.shared_by == "leg" else "cot")
+    else:
+        pos = curves.energy
+    ok = np.isfinite(pos) & np.isfinite(curves.time)
+    with np.errstate(invalid="ignore"):
+        out = pos / model.drivetrain_efficiency
+        if regen:
+            out = out - model.regen_fraction * np.where(ok, np.maximum(pos - net, 0.0), 0.0)
+        if model.copper_factor > 0:
+            tau2 = plane_values("tau2_leg" if model.shared_by == "leg" else "tau2_shared") * d
+            out = out + model.copper_factor * np.where(ok, tau2, 0.0)
+        if model.idle_power_w > 0:
+            out = out + model.idle_power_w * np.where(ok, curves.time, 0.0)
+    out = np.where(ok & np.isfinite(out), out, np.inf)
+    out.setflags(write=False)
+    return replace(curves, battery=out)
 
 
 def _distinct_pairs(mu: np.ndarray, ks: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from hexcot.costmodel.electrical import ElectricalModel
 from hexcot.costmodel.params import G, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 
@@ -26,6 +27,7 @@ from .costs import (
     CostCurves,
     EdgeCost,
     TableEdgeCost,
+    battery_curves,
     check_objective,
     sample_curves,
     surface_classes,
@@ -136,7 +138,7 @@ class GridGraph:
         if reverse not in self.tables:
             assert self.exact is not None
             self.tables[reverse], _ = _exact_weights(
-                self.exact, self.objective, self.time_cost_w, self.potential, reverse, self.robot
+                self.exact, self.objective, self.time_cost_w, self.potential, reverse, self.robot, self.electrical
             )
         return self.tables[reverse]
 
@@ -222,26 +224,59 @@ class GridGraph:
 
     def segment_costs(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per-segment (energy [J], time [s], horizontal run [m]) of a path of adjacent cells (forward)."""
-        W = self.shape[1]
-        nb = self.nbr
-        cells = np.asarray(cells, dtype=np.int64)
-        nodes = cells[:, 0] * W + cells[:, 1]
-        index = {(int(a), int(b)): k for k, (a, b) in enumerate(nb.offsets)}
-        steps = np.diff(cells, axis=0)
-        moves = np.array([index[(int(a), int(b))] for a, b in steps], dtype=np.int64)
+        nodes, moves = self._moves(cells)
         if self.exact is not None:
             e, t = self.exact.of(nodes[:-1], moves)
-            return e, t, nb.run[moves].astype(float)
+            return e, t, self.nbr.run[moves].astype(float)
         e, t = _compiled.search().path_weights(
-            self._grid(), nodes, moves, _compiled.Neighbours.of(nb), self._true_curves("energy"),
+            self._grid(), nodes, moves, _compiled.Neighbours.of(self.nbr), self._true_curves("energy"),
             self._true_curves("time"),
         )  # fmt: skip
-        return e, t, nb.run[moves].astype(float)
+        return e, t, self.nbr.run[moves].astype(float)
+
+    def segment_battery(self, cells: np.ndarray) -> np.ndarray:
+        """Per-segment battery energy [J] of a path of adjacent cells (forward): the electrical model's chain on
+        each edge (:func:`~hexcot.planner.costs.battery_curves`), or the legs' work without a model."""
+        nodes, moves = self._moves(cells)
+        if self.exact is not None:
+            e, t = self.exact.of(nodes[:-1], moves)
+            return _exact_battery(e, t, self.electrical)
+        if self.curves.battery is None:
+            return self.segment_costs(cells)[0]
+        b, _ = _compiled.search().path_weights(
+            self._grid(), nodes, moves, _compiled.Neighbours.of(self.nbr), self._true_curves("battery"),
+            self._true_curves("time"),
+        )  # fmt: skip
+        return b
+
+    def _moves(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(node of each cell, move index of each step) of a path of adjacent cells."""
+        W = self.shape[1]
+        cells = np.asarray(cells, dtype=np.int64)
+        nodes = cells[:, 0] * W + cells[:, 1]
+        index = {(int(a), int(b)): k for k, (a, b) in enumerate(self.nbr.offsets)}
+        steps = np.diff(cells, axis=0)
+        moves = np.array([index[(int(a), int(b))] for a, b in steps], dtype=np.int64)
+        return nodes, moves
+
+    @property
+    def electrical(self) -> Any:
+        """The query's :class:`~hexcot.costmodel.ElectricalModel`, or None (energies are the legs' work)."""
+        return None if self.query is None else self.query.electrical
+
+    @property
+    def budget_objective(self) -> str:
+        """What a battery's budget is spent in: "battery" with an electrical model, else "energy" (the legs')."""
+        return "battery" if self.electrical is not None else "energy"
 
     def flat_cost_per_metre(self, surface_index: int = 0, quantity: str = "energy") -> float:
-        """Energy [J/m] (COT(0) m g) or, ``quantity`` "time", time [s/m] per metre on level ground for one surface
-        class."""
-        which = self.curves.time if quantity == "time" else self.curves.energy
+        """Energy [J/m] (COT(0) m g), battery energy [J/m] (``quantity`` "battery": COT(0) m g / eta + copper +
+        P_idle / v with an electrical model) or time [s/m] (``quantity`` "time") per metre on level ground for one
+        surface class."""
+        if quantity == "battery" and self.exact is not None and self.electrical is not None:
+            e, t = (self.flat_cost_per_metre(surface_index, q) for q in ("energy", "time"))
+            return float(_exact_battery(np.array([e]), np.array([t]), self.electrical)[0])
+        which = self.curves.of(quantity)
         return float(self.curves.lookup(which, np.array([surface_index]), np.array([0.0]))[0])
 
     def along_tree(self, result: SearchResult, mask: np.ndarray, quantity: str) -> np.ndarray:
@@ -251,10 +286,11 @@ class GridGraph:
         if self.exact is not None:
             energy, time = self.exact.costs(result.reverse)
             tab = time if quantity == "time" else energy
+            if quantity == "battery":
+                tab = _exact_battery(energy, time, self.electrical)
         out = _compiled.search().tree_costs(
             self._grid(), result.pred.ravel(), np.ascontiguousarray(mask).ravel(), int(result.source),
-            _compiled.Neighbours.of(self.nbr), self._true_curves("time" if quantity == "time" else "energy"),
-            bool(result.reverse), tab,
+            _compiled.Neighbours.of(self.nbr), self._true_curves(quantity), bool(result.reverse), tab,
         )  # fmt: skip
         return out.reshape(self.shape)
 
@@ -267,8 +303,8 @@ class GridGraph:
         return _compiled.Curves.of(self.curves, weights=self.weights, padded=self.padded)
 
     def _true_curves(self, quantity: str) -> Any:
-        """The kernels' :class:`~._compiled.Curves` of the true energy or (``quantity`` "time") time per metre."""
-        which = self.curves.time if quantity == "time" else self.curves.energy
+        """The kernels' :class:`~._compiled.Curves` of the true energy, battery energy or time per metre."""
+        which = self.curves.of(quantity)
         return _compiled.Curves.of(self.curves, weights=which, padded=_NO_PADDED)
 
     def node_of(self, point: Point, what: str) -> tuple[Cell, int]:
@@ -362,6 +398,8 @@ def prepare(
     edge_cost: EdgeCost | None = None,
     regen: bool | None = None,
     table: CotTable | None = None,
+    electrical: ElectricalModel | None = None,
+    idle_power_w: float | None = None,
 ) -> GridGraph:
     """Build the :class:`GridGraph` of a terrain once, to search it often (:meth:`GridGraph.route`,
     :meth:`GridGraph.reach`).
@@ -374,13 +412,17 @@ def prepare(
         robot); default the COT table's robot (the paper's).
     surface : :class:`hexcot.costmodel.Surface` or a surface preset's name for every cell; default the terrain's
         own surface layers, or ``Surface(mu=0.5, k_s=100)`` where it has none.
-    objective : ``"energy"`` (default), ``"time"``, or ``"mix"``: energy + ``time_cost_w`` [W] x time.
+    objective : ``"energy"`` (default: the legs' work), ``"battery"`` (what the battery pays under the robot's
+        electrical model), ``"time"``, or ``"mix"``: energy + ``time_cost_w`` [W] x time.
     time_cost_w : the price of time for ``"mix"``. [W]
     connectivity : 4, 8, 16 (default) or 32 neighbours.
     edge_cost : a vectorised ``f(run, rise, mu, k_s) -> (energy_j, duration_s)`` instead of the COT table;
         ``np.inf`` marks an impassable step.
     regen : credit braking work on descents (default False: a battery that cannot take energy back).
     table : a :class:`hexcot.costmodel.CotTable` (default the robot's shipped one); it must be the robot's.
+    electrical : the robot's :class:`hexcot.costmodel.ElectricalModel` (default a named robot's own, else none:
+        energies are then the legs' mechanical work, as in the paper).
+    idle_power_w : overrides the electrical model's idle power [W].
 
     Raises
     ------
@@ -397,6 +439,8 @@ def prepare(
             "edge_cost": edge_cost,
             "regen": regen,
             "table": table,
+            "electrical": electrical,
+            "idle_power_w": idle_power_w,
         },
     )
     return prepare_query(_terrain(terrain), q)
@@ -413,6 +457,8 @@ def prepare_query(terrain: Terrain, q: Query) -> GridGraph:
         max_grade = traits_of(edge_cost).max_grade
     cls, surfaces = surface_classes(terrain, q.surface, DEFAULT_SURFACE)
     curves = _sample(edge_cost, surfaces, max_grade, q.regen)
+    if q.electrical is not None:
+        curves = battery_curves(curves, edge_cost, q.electrical, q.robot)
     nbr = neighbour_table(q.connectivity, terrain.dx, terrain.dy)
     grad = cell_gradients(terrain) if curves.anisotropic else np.zeros((1, 2))
     exact = None
@@ -494,10 +540,11 @@ def _assemble(
     """The GridGraph for one objective: search weights, potential and the A* rate, from the sampled curves, or
     from the exact per-edge costs of a custom cost (``exact``), whose forward edge table it makes here."""
     weights = curves.weights(objective, time_cost_w)
-    potential = robot.mass * G if objective in ("energy", "mix") else 0.0
+    potential = robot.mass * G if objective in ("energy", "battery", "mix") else 0.0
     table = None
+    electrical = None if query is None else query.electrical
     if exact is not None:
-        table, true = _exact_weights(exact, objective, time_cost_w, potential, False, robot)
+        table, true = _exact_weights(exact, objective, time_cost_w, potential, False, robot, electrical)
         # every edge's reweighted weight is >= rate * its run, and runs add up to at least the straight line
         per_m = table.reshape(-1, nbr.run.size) / nbr.run[None, :]
         h_rate = float(per_m.min()) if np.isfinite(per_m).any() else 0.0
@@ -575,14 +622,34 @@ def _below_gravity(worst: float, grade: float, cross: float | None, surface, rob
     )
 
 
+def _exact_battery(energy: np.ndarray, time: np.ndarray, model: Any) -> np.ndarray:
+    """A custom cost's battery energy per edge: energy / eta + P_idle x time (a scalar drivetrain; a motor model
+    needs the table), the legs' energy itself without a model; inf where either is."""
+    if model is None:
+        return energy
+    both = np.isfinite(energy) & np.isfinite(time)
+    out = energy / model.drivetrain_efficiency
+    if model.idle_power_w > 0:
+        out = out + model.idle_power_w * np.where(both, time, 0.0)
+    return np.where(both, out, np.inf)
+
+
 def _exact_weights(
-    exact: ExactCosts, objective: str, time_cost_w, potential: float, reverse: bool, robot: RobotParams
+    exact: ExactCosts,
+    objective: str,
+    time_cost_w,
+    potential: float,
+    reverse: bool,
+    robot: RobotParams,
+    electrical: Any = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(the search weight of every edge from the exact costs, reweighted by the potential and checked >= 0 up to
     rounding, then clamped at 0 as the kernel does; the true cost of every edge for the objective)."""
     energy, time = exact.costs(reverse)
     if objective == "energy":
         true = energy
+    elif objective == "battery":
+        true = _exact_battery(energy, time, electrical)
     elif objective == "time":
         true = time
     else:

@@ -32,6 +32,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from hexcot.costmodel.electrical import ElectricalModel
 from hexcot.costmodel.params import RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 from hexcot.costmodel.util import jsonable
@@ -42,7 +43,7 @@ from .errors import ImpassableError, NoRouteError, PlannerError
 from .graph import MAX_SETTLED, GridGraph, SearchResult, prepare
 from .query import Query
 from .records import Record, quantity
-from .route import Route, RouteSummary, build_route
+from .route import EnergySplit, Route, RouteSummary, build_route, check_battery
 from .terrain import Cell, Point, Terrain
 
 EXACT_MAX = 13
@@ -113,6 +114,8 @@ class MissionSummary(Record):
     visited: int = quantity("waypoints visited")
     energy_j: float = quantity("mechanical energy at the legs over all legs [J]")
     energy_wh: float = quantity("the same [Wh]")
+    battery_j: float = quantity("what the battery pays over all legs [J] (energy_j without an electrical model)")
+    energy_split: EnergySplit = quantity("battery_j split: legs, motor losses, electronics [J]")
     duration_s: float = quantity("time over all legs [s]")
     distance_m: float = quantity("along the surface over all legs [m]")
     cost: float = quantity("the objective's total over the legs [J or s]")
@@ -165,6 +168,21 @@ class Mission:
         return float(sum(leg.duration_s for leg in self.legs))
 
     @property
+    def battery_j(self) -> float:
+        """What the battery pays over all legs [J] (the legs' work without an electrical model)."""
+        return float(sum(leg.battery_j for leg in self.legs))
+
+    @property
+    def energy_split(self) -> EnergySplit:
+        """:attr:`battery_j` split into legs, motor losses and electronics, summed over the legs [J]."""
+        parts = [leg.energy_split for leg in self.legs]
+        return EnergySplit(
+            legs_j=float(sum(p.legs_j for p in parts)),
+            motor_losses_j=float(sum(p.motor_losses_j for p in parts)),
+            electronics_j=float(sum(p.electronics_j for p in parts)),
+        )
+
+    @property
     def distance_m(self) -> float:
         """Distance along the surface over all legs. [m]"""
         return float(sum(leg.distance_m for leg in self.legs))
@@ -191,7 +209,7 @@ class Mission:
             return []
         left, out = self.battery.budget_j, []
         for leg in self.legs:
-            left -= leg.energy_j
+            left -= leg.battery_j
             out.append(left)
         return out
 
@@ -225,6 +243,8 @@ class Mission:
             visited=len(self.order),
             energy_j=self.energy_j,
             energy_wh=self.energy_j / J_PER_WH,
+            battery_j=self.battery_j,
+            energy_split=self.energy_split,
             duration_s=self.duration_s,
             distance_m=self.distance_m,
             cost=self.cost,
@@ -435,6 +455,8 @@ def plan_mission(
     time_cost_w: float | None = None,
     regen: bool | None = None,
     table: CotTable | None = None,
+    electrical: ElectricalModel | None = None,
+    idle_power_w: float | None = None,
     return_to_start: bool = False,
     end: Point | None = None,
     order: str = "best",
@@ -476,14 +498,10 @@ def plan_mission(
         "time_cost_w": time_cost_w,
         "regen": regen,
         "table": table,
+        "electrical": electrical,
+        "idle_power_w": idle_power_w,
     }
-    if isinstance(terrain, GridGraph):
-        given = sorted(k for k, v in settings.items() if v is not None) + (["query"] if query is not None else [])
-        if given:
-            raise MissionError(f"a prepared GridGraph carries its settings; these go with a terrain: {given}")
-        graph = terrain
-    else:
-        graph = prepare(terrain, query, **settings)
+    graph = _mission_graph(terrain, query, settings, battery)
     if order not in ORDERS:
         raise MissionError(f"'order' must be one of {list(ORDERS)}: {order!r}")
     if return_to_start and end is not None:
@@ -554,7 +572,8 @@ def plan_mission(
         settled += res.settled
         cost[i] = res.cost.flat[points]
         cost[i, i] = 0.0
-    energy = cost if graph.objective == "energy" else _leg_matrix(graph, searches, points)
+    # what the battery pays per leg: the cost itself when the search was on the battery's energy
+    energy = cost if graph.objective == graph.budget_objective else _leg_matrix(graph, searches, points)
 
     # Unreachable waypoints are errors (they name the waypoint), like an unreachable goal for a route.
     for i in range(n):
@@ -611,7 +630,7 @@ def plan_mission(
     stops = [0, *(i + 1 for i in seq)] + ([m - 1] if e_node is not None else ([0] if close == "start" else []))
     back = None
     if battery is not None:
-        rev = graph.for_objective("energy").search(  # never partial (it places the point of no return)
+        rev = graph.for_objective(graph.budget_objective).search(  # never partial (it places the point of no return)
             s_node,
             reverse=True,
             max_cost=battery.budget_j,
@@ -630,7 +649,7 @@ def plan_mission(
         leg_battery = Battery(capacity_wh=left / J_PER_WH) if battery is not None and left > 0 else None
         leg = build_route(graph, path, battery=leg_battery, back_cost=back if leg_battery else None)
         legs.append(leg)
-        left -= leg.energy_j
+        left -= leg.battery_j
     return Mission(
         start=s_cell,
         waypoints=tuple(cells),
@@ -648,8 +667,24 @@ def plan_mission(
     )
 
 
+def _mission_graph(terrain, query: Query | None, settings: dict[str, Any], battery: Battery | None) -> GridGraph:
+    """The mission's graph: ``terrain`` itself when prepared (then no settings may be given), else prepared for
+    ``query`` or ``settings``; the battery checked against its electrical model."""
+    if isinstance(terrain, GridGraph):
+        given = sorted(k for k, v in settings.items() if v is not None) + (["query"] if query is not None else [])
+        if given:
+            raise MissionError(f"a prepared GridGraph carries its settings; these go with a terrain: {given}")
+        graph = terrain
+    else:
+        graph = prepare(terrain, query, **settings)
+    if battery is not None:
+        check_battery(graph, battery)
+    return graph
+
+
 def _leg_matrix(graph: GridGraph, searches, points) -> np.ndarray:
-    """The energy [J] of each leg of the objective's searches (its path's true energy), inf where no path."""
+    """The battery energy [J] of each leg of the objective's searches (its path's true battery energy: the legs'
+    work without an electrical model), inf where no path."""
     m = len(points)
     out = np.full((m, m), np.inf)
     for i, res in enumerate(searches):
@@ -659,8 +694,7 @@ def _leg_matrix(graph: GridGraph, searches, points) -> np.ndarray:
             if i == j:
                 out[i, j] = 0.0
             elif math.isfinite(res.cost.flat[node]):
-                e, _, _ = graph.segment_costs(graph.path(res, node))
-                out[i, j] = float(np.sum(e))
+                out[i, j] = float(np.sum(graph.segment_battery(graph.path(res, node))))
     return out
 
 

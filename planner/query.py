@@ -24,6 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+from hexcot.costmodel.electrical import ElectricalModel
 from hexcot.costmodel.errors import HexcotError
 from hexcot.costmodel.params import ROBOT_PRESETS, RobotParams, Surface, surface_preset
 from hexcot.costmodel.table import CotTable
@@ -32,7 +33,18 @@ from .costs import EdgeCost, check_objective
 from .errors import PlannerError
 from .neighbours import DEFAULT_CONNECTIVITY, check_connectivity
 
-SETTINGS = ("robot", "table", "surface", "objective", "time_cost_w", "connectivity", "regen", "edge_cost")
+SETTINGS = (
+    "robot",
+    "table",
+    "surface",
+    "objective",
+    "time_cost_w",
+    "connectivity",
+    "regen",
+    "edge_cost",
+    "electrical",
+    "idle_power_w",
+)
 """The keywords :meth:`Query.of` takes, which the module functions accept in place of a query."""
 
 
@@ -47,8 +59,11 @@ class Query:
     robot_name : its preset or catalogue name, when it was given by name or is a preset (labels only).
     table : the robot's COT table (None with a custom ``edge_cost``); compared by its checksum.
     surface : one surface for every cell, or None: the terrain's own surface layers (or the default surface).
-    objective : ``"energy"``, ``"time"`` or ``"mix"`` (energy + ``time_cost_w`` [W] x time).
+    objective : ``"energy"`` (the legs' work), ``"battery"`` (what the battery pays: the electrical model's chain),
+        ``"time"`` or ``"mix"`` (energy + ``time_cost_w`` [W] x time).
     time_cost_w : the price of time for ``"mix"`` [W]; None otherwise.
+    electrical : the robot's :class:`~hexcot.costmodel.ElectricalModel` (motors, electronics), or None: every
+        energy is then the legs' mechanical work, as in the paper (``"battery"`` equals ``"energy"``).
     connectivity : 4, 8, 16 or 32 neighbours.
     regen : credit braking work on descents.
     edge_cost : a custom vectorised edge cost (compared by identity), or None for the table's.
@@ -63,6 +78,7 @@ class Query:
     regen: bool = False
     edge_cost: EdgeCost | None = field(default=None, repr=False)
     robot_name: str | None = field(default=None, compare=False)
+    electrical: ElectricalModel | None = None
     table_checksum: str | None = field(default=None, repr=False)
 
     @classmethod
@@ -77,6 +93,8 @@ class Query:
         connectivity: int = DEFAULT_CONNECTIVITY,
         regen: bool = False,
         edge_cost: EdgeCost | None = None,
+        electrical: ElectricalModel | None = None,
+        idle_power_w: float | None = None,
     ) -> Query:
         """A checked query from settings, resolving names.
 
@@ -89,6 +107,9 @@ class Query:
         table : the robot's table (default: the robot's shipped or catalogued table, else the shipped one).
         surface : :class:`~hexcot.costmodel.Surface`, a preset name (``"grass"``; ``hexcot surfaces``), or None.
         objective, time_cost_w, connectivity, regen, edge_cost : as for :func:`hexcot.planner.prepare`.
+        electrical : the robot's electrical model (default: the named robot's, if it has one; else none).
+        idle_power_w : overrides the electrical model's idle power [W] (a model with only that, drivetrain
+            efficiency 1, when there is none).
 
         Raises
         ------
@@ -105,8 +126,9 @@ class Query:
             table, robot = robot, None
         if isinstance(robot, str):
             name = robot
-            params, named_table = _named_robot(robot, need_table=edge_cost is None and table is None)
+            params, named_table, named_electrical = _named_robot(robot, need_table=edge_cost is None and table is None)
             robot, table = params, table if table is not None else named_table
+            electrical = named_electrical if electrical is None else electrical
         elif robot is not None and not isinstance(robot, RobotParams):
             raise PlannerError(
                 f"'robot' must be RobotParams, a COT table or a robot's name (e.g. {sorted(ROBOT_PRESETS)}): {robot!r}"[
@@ -133,6 +155,12 @@ class Query:
             table = None
         if name is None:
             name = next((p.name for p in ROBOT_PRESETS.values() if p.params == robot), None)
+        electrical = _electrical(electrical, idle_power_w)
+        if electrical is not None and electrical.motor is not None and edge_cost is not None:
+            raise PlannerError(
+                "a motor model reads the COT table's torques: it needs the table's cost, not a custom 'edge_cost' "
+                "(give the drivetrain as 'efficiency' instead)"
+            )
         return cls(
             robot=robot,
             table=table,
@@ -143,6 +171,7 @@ class Query:
             regen=regen,
             edge_cost=edge_cost,
             robot_name=name,
+            electrical=electrical,
             table_checksum=None if table is None else str(table.metadata.get("checksum")),
         )
 
@@ -154,6 +183,8 @@ class Query:
         parts.append(f"connectivity={self.connectivity}")
         if self.regen:
             parts.append("regen=True")
+        if self.electrical is not None:
+            parts.append(f"electrical={self.electrical!r}")
         if self.edge_cost is not None:
             parts.append(f"edge_cost={getattr(self.edge_cost, '__name__', type(self.edge_cost).__name__)}")
         return f"Query({', '.join(parts)})"
@@ -163,9 +194,10 @@ class Query:
         unknown = sorted(set(changes) - set(SETTINGS))
         if unknown:
             raise PlannerError(f"unknown query setting(s) {unknown}; valid: {list(SETTINGS)}")
-        current: dict[str, Any] = {k: getattr(self, k) for k in SETTINGS}
+        current: dict[str, Any] = {k: getattr(self, k) for k in SETTINGS if k != "idle_power_w"}
         if "robot" in changes and "table" not in changes:
-            current["table"] = None  # another robot: its own table
+            current["table"] = None  # another robot: its own table (and its own electrical model)
+            current["electrical"] = changes.get("electrical")
         elif self.robot_name is not None:
             current["robot"] = self.robot_name  # keeps the name for labels (the table is kept too)
         return Query.of(**{**current, **changes})
@@ -185,7 +217,13 @@ class Query:
             "connectivity": self.connectivity,
             "regen": self.regen,
             "edge_cost": None if self.edge_cost is None else getattr(self.edge_cost, "__name__", "custom"),
+            "electrical": None if self.electrical is None else self.electrical.to_dict(),
         }
+
+    @property
+    def budget_objective(self) -> str:
+        """The objective a battery's budget is spent in: "battery" with an electrical model, else "energy"."""
+        return "battery" if self.electrical is not None else "energy"
 
 
 def as_query(query: Query | None, settings: dict[str, Any]) -> Query:
@@ -215,6 +253,20 @@ def _surface(surface: Surface | str | None) -> Surface | None:
     raise PlannerError(f"'surface' must be a Surface or a surface preset's name: {surface!r}"[:300])
 
 
+def _electrical(electrical: Any, idle_power_w: float | None) -> ElectricalModel | None:
+    """The query's electrical model: ``electrical`` (checked), with ``idle_power_w`` overriding its idle power."""
+    if electrical is not None and not isinstance(electrical, ElectricalModel):
+        raise PlannerError(f"'electrical' must be an ElectricalModel or None: {electrical!r}"[:300])
+    if idle_power_w is None:
+        return electrical
+    try:
+        if electrical is None:
+            return ElectricalModel(idle_power_w=idle_power_w, provenance=(("idle_power_w", "given"),))
+        return electrical.with_idle_power(idle_power_w)
+    except HexcotError as exc:
+        raise PlannerError(str(exc)) from None
+
+
 def _table_for(robot: RobotParams | None) -> CotTable:
     """The table for ``robot`` without building one: the shipped default (robot None or the paper's), another
     shipped table built for it, or PlannerError saying how to build one."""
@@ -237,7 +289,7 @@ def _table_for(robot: RobotParams | None) -> CotTable:
     )
 
 
-def _named_robot(name: str, *, need_table: bool) -> tuple[RobotParams, CotTable | None]:
+def _named_robot(name: str, *, need_table: bool) -> tuple[RobotParams, CotTable | None, ElectricalModel | None]:
     """A robot by name: a preset (its shipped table, or the catalogue's once built) or a robot of the CLI's
     catalogue; its table when ``need_table`` (PlannerError naming the command that builds a missing one)."""
     from hexcot.costmodel.catalog import RobotCatalog, default_cache_dir
@@ -248,12 +300,12 @@ def _named_robot(name: str, *, need_table: bool) -> tuple[RobotParams, CotTable 
     except HexcotError as exc:
         raise PlannerError(f"'robot': {exc}") from None
     if not need_table:
-        return robot.params, None
+        return robot.params, None, robot.electrical
     if catalog.is_bundled(robot):
         from .graph import _load_table
 
-        return robot.params, _load_table(catalog.table_path(robot))
+        return robot.params, _load_table(catalog.table_path(robot)), robot.electrical
     try:
-        return robot.params, catalog.load_table(robot)
+        return robot.params, catalog.load_table(robot), robot.electrical
     except HexcotError as exc:
         raise PlannerError(f"'robot': {exc}") from None

@@ -10,6 +10,7 @@ from typing import Literal
 
 import numpy as np
 
+from hexcot.costmodel.electrical import ElectricalModel
 from hexcot.costmodel.params import RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 from hexcot.costmodel.util import finite_or_none, jsonable
@@ -20,10 +21,12 @@ from .errors import BudgetError, PlannerError
 from .graph import MAX_SETTLED, GridGraph, prepare
 from .query import Query
 from .records import Record, quantity
+from .route import EnergySplit, check_battery
 from .terrain import Point, Terrain
 
-OBJECTIVES = ("energy", "time")
-"""What a range minimises: energy on a battery (default), or time within ``max_duration_s``."""
+OBJECTIVES = ("energy", "battery", "time")
+"""What a range minimises: energy on a battery (default; the battery's energy with an electrical model, whether
+asked as "energy" or "battery"), or time within ``max_duration_s``."""
 
 
 @dataclass(frozen=True)
@@ -35,8 +38,12 @@ class Farthest(Record):
     x: float = quantity("map x [m]")
     y: float = quantity("map y [m]")
     distance_m: float = quantity("straight-line map distance from the start [m]")
-    energy_j: float = quantity("least energy to get there [J] (a time range: along the fastest path)")
+    energy_j: float = quantity(
+        "the legs' work to get there [J]: along the least-battery path (a time range: along the fastest path)"
+    )
     duration_s: float = quantity("time to get there [s]: along the least-energy path (a time range: the least time)")
+    battery_j: float = quantity("what the battery pays to get there [J] (energy_j without an electrical model)")
+    energy_split: EnergySplit = quantity("battery_j split: legs, motor losses, electronics [J]")
 
 
 @dataclass(frozen=True)
@@ -54,7 +61,9 @@ class RangeSummary(Record):
     """A range as JSON (:meth:`Range.to_dict`), without its rasters."""
 
     start: RangeStart = quantity("the start cell")
-    objective: Literal["energy", "time"] = quantity("what the range minimises: energy (a battery) or time")
+    objective: Literal["energy", "battery", "time"] = quantity(
+        "what the range minimises: energy (a battery: the legs' work), battery (with an electrical model) or time"
+    )
     round_trip: bool = quantity("out and back to the start on the one budget")
     battery: Battery | None = quantity("the battery of an energy range; null for a time range")
     budget_j: float | None = quantity("an energy range's budget [J]; null for a time range")
@@ -66,8 +75,9 @@ class RangeSummary(Record):
         "the reachable cell farthest from the start in a straight line; null when none is"
     )
     flat_range_m: float | None = quantity(
-        "what the budget buys on level ground on the start's surface [m]: budget / (COT(0) m g), or "
-        "max_duration_s x the level-ground speed; null when unbounded"
+        "what the budget buys on level ground on the start's surface [m]: budget / (COT(0) m g), with an "
+        "electrical model budget / (COT(0) m g / eta + copper + P_idle / v), or max_duration_s x the level-ground "
+        "speed; null when unbounded"
     )
     note: str = quantity("what the energies and flat_range_m are")
 
@@ -105,6 +115,7 @@ class Range:
     move_into: np.ndarray | None = None
     move_offsets: np.ndarray | None = None
     cell_size: tuple[float, float] | None = None  # (dx, dy) [m], for the move directions
+    electrical: ElectricalModel | None = None  # energies are the battery's (None: the legs' work)
 
     def __repr__(self) -> str:
         way = "out and back" if self.round_trip else "one way"
@@ -171,11 +182,17 @@ class Range:
                 "durations [s] at the robot's speed on the plane under each move; energies [J] are mechanical energy "
                 "at the legs spent along the fastest paths; flat_range_m = max_duration_s x the level-ground speed"
             )
+        elif self.electrical is not None:
+            note = (
+                f"costs and the budget are the battery's energy ({self.electrical.describe()}); flat_range_m = "
+                "budget / (battery energy per metre on level ground)"
+            )
         else:
             assert self.battery is not None
             note = (
                 "energies are mechanical energy at the legs (drivetrain efficiency "
-                f"{self.battery.efficiency:g}); flat_range_m = budget / (COT(0) m g)"
+                f"{self.battery.efficiency:g}); flat_range_m = budget / (COT(0) m g); no electrical model: "
+                "battery_j = energy_j"
             )
         return RangeSummary(
             start=RangeStart(row=int(self.start[0]), col=int(self.start[1]), x=self.start_xy[0], y=self.start_xy[1]),
@@ -218,6 +235,8 @@ def reachable(
     edge_cost: EdgeCost | None = None,
     regen: bool | None = None,
     table: CotTable | None = None,
+    electrical: ElectricalModel | None = None,
+    idle_power_w: float | None = None,
     max_settled: int = MAX_SETTLED,
 ) -> Range:
     """Cells the robot can reach from ``start`` on ``battery`` (``objective`` "energy", the default) or within
@@ -255,6 +274,8 @@ def reachable(
         edge_cost=edge_cost,
         regen=regen,
         table=table,
+        electrical=electrical,
+        idle_power_w=idle_power_w,
     )
     return graph.reach(start, battery, max_duration_s=max_duration_s, round_trip=round_trip, max_settled=max_settled)
 
@@ -263,7 +284,7 @@ def _check_budget(objective, battery, max_duration_s) -> str:
     """The range's objective, checked against the budget given (one of a battery or a duration)."""
     if objective not in OBJECTIVES:
         raise PlannerError(f"a range's 'objective' must be one of {list(OBJECTIVES)}: {objective!r}")
-    if objective == "energy":
+    if objective in ("energy", "battery"):
         if max_duration_s is not None:
             raise BudgetError(
                 f"'max_duration_s' goes with objective 'time' (a time range): {max_duration_s!r}; "
@@ -298,11 +319,14 @@ def range_on(
     """The range on a prepared graph: the body of :meth:`GridGraph.reach` (see :func:`reachable`). The objective
     follows the budget: energy for ``battery``, time for ``max_duration_s``; the graph is searched for it
     (:meth:`GridGraph.for_objective`, itself when its objective is that already)."""
-    objective = "time" if max_duration_s is not None and battery is None else "energy"
+    objective = "time" if max_duration_s is not None and battery is None else graph.budget_objective
     _check_budget(objective, battery, max_duration_s)
     if not isinstance(round_trip, bool):
         raise PlannerError(f"'round_trip' must be a bool: {round_trip!r}")
+    if battery is not None:
+        check_battery(graph, battery)
     g = graph.for_objective(objective)
+    paid = graph.budget_objective  # what the battery pays: "battery" with an electrical model
     terrain = g.terrain
     s, src = g.node_of(start, "start")
     if battery is not None:
@@ -333,8 +357,8 @@ def range_on(
     duration_to_reach = duration_back = None
     if objective == "time":  # the energy spent along the fastest paths (within the budget: exact there)
         duration_to_reach, duration_back = to_reach, back
-        energy_to_reach = g.along_tree(out, to_reach <= budget, "energy")
-        energy_back = g.along_tree(rev, back <= budget, "energy") if rev is not None and back is not None else None
+        energy_to_reach = g.along_tree(out, to_reach <= budget, paid)
+        energy_back = g.along_tree(rev, back <= budget, paid) if rev is not None and back is not None else None
     sx, sy = (float(v) for v in terrain.xy_of(s.row, s.col))
     far = None
     rows, cols = np.nonzero(mask)
@@ -343,20 +367,24 @@ def range_on(
         dist = np.hypot(xs - sx, ys - sy)
         i = int(np.argmax(dist))
         r, c = int(rows[i]), int(cols[i])
+        one = np.zeros(g.shape, dtype=bool)
+        one[r, c] = True
         if duration_to_reach is not None:
             far_s = float(duration_to_reach[r, c])
         else:  # the time along the least-energy path there, on its tree (the one cell's branch)
-            one = np.zeros(g.shape, dtype=bool)
-            one[r, c] = True
             far_s = float(g.along_tree(out, one, "time")[r, c])
+        far_b = float(energy_to_reach[r, c])
+        far_e = far_b if paid == "energy" else float(g.along_tree(out, one, "energy")[r, c])
         far = Farthest(
             row=r,
             col=c,
             x=float(xs[i]),
             y=float(ys[i]),
             distance_m=float(dist[i]),
-            energy_j=float(energy_to_reach[r, c]),
+            energy_j=far_e,
             duration_s=far_s,
+            battery_j=far_b,
+            energy_split=EnergySplit.of(far_e, far_b, far_s, graph.electrical),
         )
     flat = g.flat_cost_per_metre(int(g.classes[s.row, s.col]), objective)  # on the start cell's surface
     flat_range = budget / flat if flat > 0 and math.isfinite(flat) else math.inf
@@ -380,4 +408,5 @@ def range_on(
         move_into=out.pred,
         move_offsets=g.nbr.offsets,
         cell_size=(float(terrain.dx), float(terrain.dy)),
+        electrical=graph.electrical,
     )

@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from hexcot.costmodel.electrical import ElectricalModel
 from hexcot.costmodel.params import G, RobotParams, Surface
 from hexcot.costmodel.table import CotTable
 from hexcot.costmodel.util import jsonable
@@ -16,7 +17,7 @@ from hexcot.costmodel.util import jsonable
 from . import _compiled
 from .battery import J_PER_WH, Battery
 from .costs import EdgeCost, TableEdgeCost
-from .errors import NoRouteError, PlannerError
+from .errors import BudgetError, NoRouteError, PlannerError
 from .graph import MAX_SETTLED, GridGraph, cross_grades, prepare
 from .query import Query
 from .records import Record, json_keys, quantity
@@ -25,6 +26,34 @@ from .terrain import Point, Terrain
 MECHANICAL_NOTE = (
     "energies are mechanical energy at the legs (drivetrain efficiency {eff:g}; the paper's figures assume 1.0)"
 )
+ELECTRICAL_NOTE = (
+    "energy_j is the legs' mechanical work; battery_j is what the battery pays ({chain}), split in energy_split"
+)
+
+
+def energy_note(electrical, efficiency: float = 1.0) -> str:
+    """What a result's energies are: the legs' work (no electrical model: the paper's), or the battery's."""
+    if electrical is None:
+        return MECHANICAL_NOTE.format(eff=efficiency) + "; no electrical model: battery_j = energy_j"
+    return ELECTRICAL_NOTE.format(chain=electrical.describe())
+
+
+@dataclass(frozen=True)
+class EnergySplit(Record):
+    """Where the battery's energy goes: the legs' work, the drivetrain's losses, the electronics."""
+
+    legs_j: float = quantity("mechanical work of the legs [J] (net of braking with regeneration)")
+    motor_losses_j: float = quantity("drivetrain losses: copper and gearbox, less what regeneration returns [J]")
+    electronics_j: float = quantity("idle power x time [J]")
+
+    @classmethod
+    def of(cls, legs_j: float, battery_j: float, duration_s: float, electrical) -> EnergySplit:
+        """The split of ``battery_j`` [J]: electronics P_idle x ``duration_s``, the motors the rest beyond the
+        legs' ``legs_j`` (all of it the legs' without an electrical model)."""
+        if electrical is None:
+            return cls(legs_j=float(legs_j), motor_losses_j=0.0, electronics_j=0.0)
+        idle = electrical.idle_power_w * duration_s if electrical.idle_power_w > 0 else 0.0
+        return cls(legs_j=float(legs_j), motor_losses_j=float(battery_j - legs_j - idle), electronics_j=float(idle))
 
 
 @dataclass(frozen=True)
@@ -44,7 +73,7 @@ class BatteryReport(Record):
     """A route's battery use as reported (:meth:`BatteryUse.report`): the battery, then what the route does to it."""
 
     battery: Battery = quantity("the battery", flatten=True)
-    used_j: float = quantity("energy the route uses [J]")
+    used_j: float = quantity("battery energy the route uses [J] (battery_j)")
     used_wh: float = quantity("the same [Wh]")
     used_fraction: float = quantity("used_j / budget_j [-]")
     remaining_j: float = quantity("what is left at the goal [J] (< 0: it runs out)")
@@ -106,6 +135,8 @@ class RouteTotals(Record):
 
     energy_j: float = quantity("mechanical energy at the legs [J]")
     energy_wh: float = quantity("the same [Wh]")
+    battery_j: float = quantity("what the battery pays [J]: the electrical model's chain (energy_j without one)")
+    energy_split: EnergySplit = quantity("battery_j split: legs, motor losses, electronics [J]")
     distance_m: float = quantity("along the surface [m]")
     duration_s: float = quantity("time walking [s]")
     mean_cot: float = quantity("energy / (m g distance) [-]; null for a zero-length route", finite=False)
@@ -131,6 +162,7 @@ class RouteProfile(Record):
     z_m: list[float] = quantity("height per vertex [m]", finite=False)
     distance_m: list[float] = quantity("cumulative, along the surface [m]", finite=False)
     energy_j: list[float] = quantity("cumulative [J]", finite=False)
+    battery_j: list[float] = quantity("cumulative battery energy [J]", finite=False)
     duration_s: list[float] = quantity("cumulative [s]", finite=False)
     segment_slope_rad: list[float] = quantity("along-path slope of each segment [rad]", finite=False)
     segment_cot: list[float] = quantity("cost of transport of each segment [-]", finite=False)
@@ -196,6 +228,8 @@ class Route:
     seg_course_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
     seg_cross_slope_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
     seg_crab_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    seg_battery_j: np.ndarray | None = None  # None: the legs' work (no electrical model)
+    electrical: ElectricalModel | None = None
 
     def __repr__(self) -> str:
         a, b = self.cells[0], self.cells[-1]
@@ -214,6 +248,23 @@ class Route:
     def energy_wh(self) -> float:
         """The same as :attr:`energy_j`. [Wh]"""
         return self.energy_j / J_PER_WH
+
+    @property
+    def cum_battery_j(self) -> np.ndarray:
+        """Cumulative battery energy per vertex [J] (the legs' work without an electrical model)."""
+        if self.seg_battery_j is None:
+            return self.cum_energy_j
+        return np.concatenate([[0.0], np.cumsum(self.seg_battery_j)])
+
+    @property
+    def battery_j(self) -> float:
+        """What the battery pays over the whole route [J]: the electrical model's chain (energy_j without one)."""
+        return float(self.cum_battery_j[-1])
+
+    @property
+    def energy_split(self) -> EnergySplit:
+        """:attr:`battery_j` split into the legs' work, the motors' losses and the electronics [J]."""
+        return EnergySplit.of(self.energy_j, self.battery_j, self.duration_s, self.electrical)
 
     @property
     def distance_m(self) -> float:
@@ -297,7 +348,7 @@ class Route:
             objective=self.objective,
             connectivity=self.connectivity,
             vertices=int(len(self.cells)),
-            note=MECHANICAL_NOTE.format(eff=self.efficiency),
+            note=energy_note(self.electrical, self.efficiency),
             battery=self.battery.report(self) if self.battery else None,
             profile=RouteProfile(
                 row=self.cells[:, 0].tolist(),
@@ -307,6 +358,7 @@ class Route:
                 z_m=lst(self.z),
                 distance_m=lst(self.cum_distance_m),
                 energy_j=lst(self.cum_energy_j),
+                battery_j=lst(self.cum_battery_j),
                 duration_s=lst(self.cum_duration_s),
                 segment_slope_rad=lst(self.seg_slope_rad),
                 segment_cot=lst(self.seg_cot),
@@ -415,21 +467,24 @@ def build_route(
     x, y = t.xy_of(cells[:, 0], cells[:, 1])
     cum = lambda a: np.concatenate([[0.0], np.cumsum(a)])
     cum_e = cum(e)
+    seg_b = graph.segment_battery(cells) if graph.electrical is not None else None
+    cum_b = cum_e if seg_b is None else cum(seg_b)
     use = None
     eff = 1.0
     if battery is not None:
+        check_battery(graph, battery)
         eff = battery.efficiency
         budget = battery.budget_j
-        over = np.nonzero(cum_e > budget)[0]
+        over = np.nonzero(cum_b > budget)[0]
         pnr = None
         if back_cost is not None:
-            ok = np.nonzero(cum_e + back_cost[cells[:, 0], cells[:, 1]] <= budget)[0]
+            ok = np.nonzero(cum_b + back_cost[cells[:, 0], cells[:, 1]] <= budget)[0]
             pnr = int(ok[-1]) if ok.size else None
         use = BatteryUse(
             battery,
-            float(cum_e[-1]),
-            float(cum_e[-1] / budget),
-            float(budget - cum_e[-1]),
+            float(cum_b[-1]),
+            float(cum_b[-1] / budget),
+            float(budget - cum_b[-1]),
             bool(over.size),
             int(over[0]) if over.size else None,
             pnr,
@@ -458,7 +513,19 @@ def build_route(
         seg_cross_slope_rad=cross_slope,
         seg_crab_rad=crab,
         settled=settled,
+        seg_battery_j=seg_b,
+        electrical=graph.electrical,
     )
+
+
+def check_battery(graph: GridGraph, battery: Battery) -> None:
+    """BudgetError when a battery's scalar ``efficiency`` would count the drivetrain a second time: with an
+    electrical model the model holds the drivetrain and the budget is the battery's own energy."""
+    if graph.electrical is not None and battery.efficiency != 1.0:
+        raise BudgetError(
+            f"the battery's 'efficiency' must be 1 when the robot has an electrical model (its drivetrain is in "
+            f"the model: {graph.electrical.describe()}): {battery.efficiency!r}"
+        )
 
 
 def route_on(
@@ -487,8 +554,10 @@ def route_on(
     cells = graph.path(res, dst)
     back = None
     if battery is not None:
-        # The way back is costed in energy whatever the route's objective (the battery holds energy).
-        rev = graph.for_objective("energy").search(  # never partial: that would misplace the point of no return
+        check_battery(graph, battery)
+        # The way back is costed in the battery's energy whatever the route's objective (the battery holds energy);
+        # never partial: that would misplace the point of no return.
+        rev = graph.for_objective(graph.budget_objective).search(
             src,
             reverse=True,
             max_cost=battery.budget_j,
@@ -515,6 +584,8 @@ def plan_route(
     time_cost_w: float | None = None,
     regen: bool | None = None,
     table: CotTable | None = None,
+    electrical: ElectricalModel | None = None,
+    idle_power_w: float | None = None,
     max_settled: int = MAX_SETTLED,
 ) -> Route:
     """The least-cost route from ``start`` to ``goal`` over ``terrain`` (exact: A* with an admissible heuristic).
@@ -557,5 +628,7 @@ def plan_route(
         edge_cost=edge_cost,
         regen=regen,
         table=table,
+        electrical=electrical,
+        idle_power_w=idle_power_w,
     )
     return graph.route(start, goal, battery=battery, max_settled=max_settled)

@@ -68,7 +68,7 @@ def test_presets_and_unknown_name():
     assert robot_preset("paper-30g") == RobotParams()
     with pytest.raises(ParameterError, match="paper-30g"):
         robot_preset("nope")
-    assert set(ROBOTS) == {"paper-30g", "heavy-60g"}
+    assert set(ROBOTS) == {"paper-30g", "heavy-60g", "paper-30g-dc"}
     assert robot_preset("heavy-60g").mass == 2 * RobotParams().mass
 
 

@@ -23,7 +23,9 @@ def test_the_farthest_point_is_a_frozen_record_that_reads_like_the_dict_it_was(h
     assert isinstance(far, Farthest)
     assert (far.row, far.col, far.x, far.y) == (0, 47, 2.35, 6.0)
     assert far["distance_m"] == far.distance_m == pytest.approx(3.661966684720111, rel=1e-12)
-    assert list(far.to_dict()) == ["row", "col", "x", "y", "distance_m", "energy_j", "duration_s"]
+    assert list(far.to_dict()) == [
+        "row", "col", "x", "y", "distance_m", "energy_j", "duration_s", "battery_j", "energy_split",
+    ]  # fmt: skip
     assert dict(far) == far.to_dict()
     with pytest.raises(dataclasses.FrozenInstanceError):
         far.x = 0.0  # type: ignore[misc]
