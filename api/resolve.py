@@ -102,8 +102,10 @@ def resolve_query(
     connectivity: int,
     regen: bool,
     time_cost_w: float | None = None,
+    idle_power_w: float | None = None,
 ) -> Query:
-    """The planner's query for a request: its robot and table, surface, objective, connectivity, regeneration."""
+    """The planner's query for a request: its robot and table, surface, objective, connectivity, regeneration,
+    and the robot's electrical model (``idle_power_w`` overriding its idle power)."""
     try:
         return Query.of(
             robot=rt.params,
@@ -113,6 +115,8 @@ def resolve_query(
             time_cost_w=time_cost_w,
             connectivity=connectivity,
             regen=regen,
+            electrical=rt.electrical,
+            idle_power_w=idle_power_w,
         )
     except PlannerError as exc:
         raise from_planner(exc) from None

@@ -49,6 +49,7 @@ from hexcot.costmodel.catalog import (
     bundled_tables,
     key_of_table,
 )
+from hexcot.costmodel.electrical import ElectricalModel
 from hexcot.costmodel.errors import CatalogError, HexcotError, TableError
 from hexcot.costmodel.params import ROBOT_PRESETS, RobotParams
 from hexcot.costmodel.table import MODEL_VERSION, CotTable, default_table_path
@@ -102,6 +103,7 @@ class RobotTable:
     params: RobotParams
     table: CotTable
     ident: str
+    electrical: ElectricalModel | None = None  # the robot's battery side (not part of its table's identity)
 
 
 @dataclass
@@ -361,7 +363,7 @@ class RobotRegistry:
             return self.default
         robot = self.robot(name)
         if robot.params == self.default.params:
-            return replace(self.default, name=robot.name)
+            return replace(self.default, name=robot.name, electrical=robot.electrical)
         key = self.catalog.key(robot)
         with self._lock:
             job = self._jobs.get(key)
@@ -379,7 +381,7 @@ class RobotRegistry:
                 found = self._cached(str(path), sig)
                 if found is None:
                     found = self._load(robot, path, sig)
-        return RobotTable(robot.name, robot.params, found.table, found.ident)
+        return RobotTable(robot.name, robot.params, found.table, found.ident, robot.electrical)
 
     def _cached(self, path: str, sig: tuple) -> _Cached | None:
         with self._lock:
@@ -445,13 +447,14 @@ class RobotRegistry:
         description: str = "",
         owner: str | None = None,
         gate: Callable[[], None] | None = None,
+        electrical: ElectricalModel | None = None,
     ) -> tuple[Robot, TableStatus]:
         """Store a robot and queue its table's build unless it is ready, queued or building (a missing, failed or
         corrupt table is built again). 409 ``name_taken``, 422 ``cannot_walk``, 429 ``queue_full`` (then nothing
         is stored)."""
         with self._submit_lock:
             have = self._stored(name)
-            if have is not None and have.params != params:
+            if have is not None and (have.params != params or have.electrical != electrical):
                 what = "a preset" if have.preset else "another robot"
                 raise ApiError(
                     409,
@@ -467,7 +470,7 @@ class RobotRegistry:
                     raise self._queue_full()
                 if gate is not None:  # a build will be queued: the client's build rate limit (nothing stored if not)
                     gate()
-            robot = have or self._add(name, params, description, owner)
+            robot = have or self._add(name, params, description, owner, electrical)
             if status.state in ("ready", "queued", "building"):
                 return robot, status
             return robot, self._enqueue(robot)
@@ -483,9 +486,16 @@ class RobotRegistry:
                 (self.catalog.robots_dir / f"{name}.json").unlink()
             return None
 
-    def _add(self, name: str, params: RobotParams, description: str, owner: str | None = None) -> Robot:
+    def _add(
+        self,
+        name: str,
+        params: RobotParams,
+        description: str,
+        owner: str | None = None,
+        electrical: ElectricalModel | None = None,
+    ) -> Robot:
         try:
-            return self.catalog.add(name, params, description=description, owner=owner)
+            return self.catalog.add(name, params, description=description, owner=owner, electrical=electrical)
         except CatalogError as exc:
             if exc.reason == "cannot_walk":
                 raise ApiError(422, "invalid_input", f"'params': {exc}", field="params", reason="cannot_walk") from None

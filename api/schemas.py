@@ -28,6 +28,7 @@ from pydantic import (
 )
 
 from hexcot.costmodel.catalog import NAME_RULE, NAME_TEXT
+from hexcot.costmodel.electrical import ElectricalModel
 from hexcot.costmodel.params import ROBOT_LIMITS, SURFACES, RobotParams, check_robot_field
 from hexcot.planner.battery import Battery
 from hexcot.planner.mission import EXACT_MAX, Dropped, MissionBattery, MissionLeg, MissionSummary
@@ -225,6 +226,13 @@ _SURFACE = Field(
 )
 _CONNECTIVITY: Any = Field(16, description="neighbours per cell: 4, 8, 16 or 32")
 _REGEN = Field(False, description="credit braking work on descents (a battery that takes energy back)")
+_IDLE: Any = number(
+    None,
+    ge=0,
+    le=1e4,
+    description="the electronics' power [W], drawn whenever the robot is on: overrides the robot's electrical "
+    "model's (a model of only that when the robot has none)",
+)
 
 
 class RouteRequest(_Request):
@@ -248,7 +256,12 @@ class RouteRequest(_Request):
                     "required": ["objective", "time_cost_w"],
                     "properties": {"objective": {"const": "mix"}, "time_cost_w": _NUMBER},
                 },
-                {"properties": {"objective": {"enum": ["energy", "time"]}, "time_cost_w": {"type": "null"}}},
+                {
+                    "properties": {
+                        "objective": {"enum": ["energy", "battery", "time"]},
+                        "time_cost_w": {"type": "null"},
+                    }
+                },
             ],
         },
     )
@@ -258,14 +271,17 @@ class RouteRequest(_Request):
     goal: Point
     surface: SurfaceSpec | None = _SURFACE
     robot: StrictStr | None = _ROBOT
-    objective: Literal["energy", "time", "mix"] = Field(
-        "energy", description="minimise energy, time, or energy + time_cost_w * time ('mix')"
+    objective: Literal["energy", "battery", "time", "mix"] = Field(
+        "energy",
+        description="minimise the legs' energy, the battery's energy (the robot's electrical model), time, or "
+        "energy + time_cost_w * time ('mix')",
     )
     time_cost_w: float | None = number(
         None, ge=0, le=MAX_TIME_COST_W, description="for objective 'mix': the price of time [W = J/s]"
     )
     connectivity: Connectivity = _CONNECTIVITY
     battery: BatterySpec | None = Field(None, description="report the battery use along the route")
+    idle_power_w: float | None = _IDLE
     regen: StrictBool = _REGEN
     profile: StrictBool = Field(True, description="include the per-vertex profile")
 
@@ -298,7 +314,7 @@ class RangeRequest(_Request):
                 {
                     "required": ["battery"],
                     "properties": {
-                        "objective": {"const": "energy"},
+                        "objective": {"enum": ["energy", "battery"]},
                         "battery": {"type": "object"},
                         "max_duration_s": {"type": "null"},
                     },
@@ -317,10 +333,10 @@ class RangeRequest(_Request):
 
     terrain: StrictStr = _TERRAIN
     start: Point
-    objective: Literal["energy", "time"] = Field(
+    objective: Literal["energy", "battery", "time"] = Field(
         "energy",
-        description="'energy': the cells a battery reaches by least energy; 'time': the cells reached within "
-        "max_duration_s by least time (an isochrone)",
+        description="'energy' (or 'battery'): the cells a battery reaches by least energy (the battery's with an "
+        "electrical model); 'time': the cells reached within max_duration_s by least time (an isochrone)",
     )
     battery: BatterySpec | None = Field(None, description="the budget of an energy range (required for it)")
     max_duration_s: float | None = number(
@@ -330,6 +346,7 @@ class RangeRequest(_Request):
     surface: SurfaceSpec | None = _SURFACE
     robot: StrictStr | None = _ROBOT
     connectivity: Connectivity = _CONNECTIVITY
+    idle_power_w: float | None = _IDLE
     regen: StrictBool = _REGEN
     raster: Literal["array", "png", "geotiff"] | None = Field(
         None,
@@ -340,7 +357,7 @@ class RangeRequest(_Request):
 
     @model_validator(mode="after")
     def _one_budget(self):
-        if self.objective == "energy":
+        if self.objective in ("energy", "battery"):
             if self.max_duration_s is not None:
                 raise ValueError("'max_duration_s' applies only to objective 'time'; an energy range takes 'battery'")
             if self.battery is None:
@@ -390,9 +407,12 @@ class MissionRequest(_Request):
     )
     surface: SurfaceSpec | None = _SURFACE
     robot: StrictStr | None = _ROBOT
-    objective: Literal["energy", "time"] = Field("energy", description="minimise energy or time")
+    objective: Literal["energy", "battery", "time"] = Field(
+        "energy", description="minimise the legs' energy, the battery's energy or time"
+    )
     connectivity: Connectivity = _CONNECTIVITY
     battery: BatterySpec | None = Field(None, description="drop what it cannot cover; report what is left")
+    idle_power_w: float | None = _IDLE
     regen: StrictBool = _REGEN
     profile: StrictBool = Field(False, description="include each leg's per-vertex profile")
 
@@ -475,6 +495,37 @@ class RobotParamsIn(_Request):
         return RobotParams(**self.model_dump())
 
 
+class MotorIn(_Request):
+    """A DC motor behind a gearbox (:class:`hexcot.costmodel.Motor`): copper losses R I^2 from the legs' torque."""
+
+    resistance_ohm: float = number(ge=0, le=1e4, description="winding resistance R [ohm]")
+    torque_constant_nm_per_a: float = number(gt=0, le=10, description="torque constant k_t [N m/A]")
+    gear_ratio: float = number(1.0, gt=0, le=1e5, description="motor turns per leg turn [-]")
+    gearbox_efficiency: float = number(1.0, gt=0, le=1, description="gearbox efficiency [-]")
+    shared_by: Literal["leg", "tripod", "robot"] = Field(
+        "robot", description="which legs share one motor: one per leg, one per tripod, one for the robot (DASH)"
+    )
+
+
+class ElectricalIn(_Request):
+    """The battery's side of a robot (:class:`hexcot.costmodel.ElectricalModel`): electronics and drivetrain.
+    Give the drivetrain as ``efficiency`` or as ``motor``, not both (neither: efficiency 1)."""
+
+    idle_power_w: float = number(0.0, ge=0, le=1e4, description="drawn whenever the robot is on [W]")
+    efficiency: float | None = number(None, gt=0, le=1, description="scalar drivetrain efficiency, battery to legs")
+    motor: MotorIn | None = Field(None, description="a DC motor model instead of 'efficiency'")
+    regen_efficiency: float | None = number(
+        None, ge=0, le=1, description="share of braking work returned with regeneration (default the drivetrain's)"
+    )
+    provenance: dict[str, StrictStr] = Field(
+        default_factory=dict, description="where each value comes from: field name -> text"
+    )
+
+    def to_model(self) -> ElectricalModel:
+        """The costmodel's ElectricalModel (ParameterError naming a rule between fields)."""
+        return ElectricalModel.from_dict(self.model_dump(exclude_none=True))
+
+
 DESCRIPTION_PATTERN = r"^[^\x00-\x1f\x7f-\x9f\u061c\u200e\u200f\u202a-\u202e\u2066-\u2069]*$"
 
 
@@ -493,6 +544,9 @@ class RobotIn(_Request):
         json_schema_extra={"pattern": NAME_RULE.pattern, "minLength": 1, "maxLength": 64},
     )
     params: RobotParamsIn = Field(description="RobotParams fields (SI units); left out: the paper's robot's value")
+    electrical: ElectricalIn | None = Field(
+        None, description="the battery's side: idle power and drivetrain (not part of the table's key)"
+    )
     description: StrictStr = Field(
         "", max_length=500, pattern=DESCRIPTION_PATTERN, description="a line about the robot (no control characters)"
     )
@@ -590,6 +644,10 @@ class RobotOut(BaseModel):
         description="RobotParams fields: mass [kg], k_l [N/m], k_r [N m/rad], leg_length [m], "
         "alpha_0 and alpha_step [rad], width [m], freq [Hz], body_length [m], hip_spacing [m], "
         "inertia [kg m^2], com_height [m] (centre of mass above the feet; 0: the paper's planar model)"
+    )
+    electrical: dict | None = Field(
+        description="the electrical model (idle_power_w [W], efficiency or motor, provenance); null: none, every "
+        "energy is the legs' mechanical work"
     )
     key_parameters: KeyParameters
     table: TableStateOut

@@ -92,9 +92,7 @@ def parse_robot_json(data: Any) -> tuple[RobotParams, ElectricalModel | None, st
     if "params" in data:
         extra = sorted(set(data) - set(ROBOT_FILE_KEYS))
         if extra or not isinstance(data["params"], dict):
-            raise ParameterError(
-                f"give RobotParams fields, or an object with {list(ROBOT_FILE_KEYS)} (not {extra})"
-            )
+            raise ParameterError(f"give RobotParams fields, or an object with {list(ROBOT_FILE_KEYS)} (not {extra})")
         params = RobotParams.from_dict(data["params"])
         name, description = data.get("name"), str(data.get("description", ""))
     else:

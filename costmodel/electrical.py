@@ -231,4 +231,3 @@ class ElectricalModel:
             regen_efficiency=data.get("regen_efficiency"),
             provenance=tuple((str(k), v) for k, v in prov.items()),
         )
-

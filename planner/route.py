@@ -53,7 +53,10 @@ class EnergySplit(Record):
         if electrical is None:
             return cls(legs_j=float(legs_j), motor_losses_j=0.0, electronics_j=0.0)
         idle = electrical.idle_power_w * duration_s if electrical.idle_power_w > 0 else 0.0
-        return cls(legs_j=float(legs_j), motor_losses_j=float(battery_j - legs_j - idle), electronics_j=float(idle))
+        motor = battery_j - legs_j - idle
+        if abs(motor) <= 1e-12 * abs(battery_j):  # rounding of a lossless drivetrain, not a loss
+            motor = 0.0
+        return cls(legs_j=float(legs_j), motor_losses_j=float(motor), electronics_j=float(idle))
 
 
 @dataclass(frozen=True)

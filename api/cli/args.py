@@ -340,7 +340,14 @@ def add_cost_args(p: argparse.ArgumentParser, battery_required: bool, battery_he
         type=fraction("--efficiency"),
         metavar="ETA",
         help="drivetrain efficiency, battery to legs, in (0, 1] (default 1.0, as in the paper: "
-        "the battery's figures are then mechanical energy at the legs)",
+        "the battery's figures are then mechanical energy at the legs); for a robot without an electrical model",
+    )
+    p.add_argument(
+        "--idle-power-w",
+        type=finite("--idle-power-w", positive=False),
+        metavar="W",
+        help="the electronics' power [W], drawn whenever the robot is on: overrides the robot's electrical "
+        "model's (a model of only that when it has none); the battery then pays it for every second walked",
     )
 
 

@@ -160,6 +160,26 @@ def print_cot_curve(curve: Mapping[str, Any], mu: float, ks: float) -> None:
 # ---- planner commands --------------------------------------------------------------------------------------------
 
 
+def print_split(label: str, battery_j: float, split: Any) -> None:
+    """The battery's energy and its split: legs, motor losses, electronics (``split`` an EnergySplit)."""
+    parts = (("legs", split.legs_j), ("motor losses", split.motor_losses_j), ("electronics", split.electronics_j))
+    shares = ", ".join(
+        f"{name} {quantity(v, 'J')} ({v / battery_j:.0%})" if battery_j > 0 else f"{name} {quantity(v, 'J')}"
+        for name, v in parts
+    )
+    print(f"  {label}{quantity(battery_j, 'J')} ({battery_j / 3600:.4g} Wh) from the battery: {shares}")
+
+
+def _battery_line(b: Any, electrical: Any) -> str:
+    """The battery's budget line: capacity x usable (x efficiency without an electrical model) = J."""
+    if electrical is not None:
+        return f"{b.capacity_wh:g} Wh x usable {b.usable_fraction:g} = {quantity(b.budget_j, 'J')} of battery energy"
+    return (
+        f"{b.capacity_wh:g} Wh x usable {b.usable_fraction:g} x efficiency {b.efficiency:g} "
+        f"= {quantity(b.budget_j, 'J')}"
+    )
+
+
 def print_route(route: Route, terrain: Terrain, surface: str, robot: str = "paper-30g") -> None:
     """``hexcot plan``: the route's totals and, with a battery, its use, where it runs out, the point of no return."""
     t = route.totals()
@@ -172,7 +192,10 @@ def print_route(route: Route, terrain: Terrain, surface: str, robot: str = "pape
     )
     print(f"  from         {xy(*route.xy[0])}, cell ({r0}, {c0}), z {route.z[0]:.4g} m")
     print(f"  to           {xy(*route.xy[-1])}, cell ({r1}, {c1}), z {route.z[-1]:.4g} m")
-    print(f"  energy       {quantity(t.energy_j, 'J')} ({t.energy_wh:.4g} Wh)")
+    if route.electrical is None:
+        print(f"  energy       {quantity(t.energy_j, 'J')} ({t.energy_wh:.4g} Wh)")
+    else:
+        print_split("battery      ", t.battery_j, t.energy_split)
     print(
         f"  distance     {quantity(t.distance_m, 'm')} along the ground ({quantity(straight, 'm')} straight), "
         f"{len(route.cells)} vertices"
@@ -195,10 +218,7 @@ def print_route(route: Route, terrain: Terrain, surface: str, robot: str = "pape
     use = route.battery
     if use is not None:
         b = use.battery
-        print(
-            f"  battery      {b.capacity_wh:g} Wh x usable {b.usable_fraction:g} x efficiency {b.efficiency:g} "
-            f"= {quantity(b.budget_j, 'J')}: the route uses {use.used_fraction:.1%}"
-        )
+        print(f"  battery      {_battery_line(b, route.electrical)}: the route uses {use.used_fraction:.1%}")
 
         def at(i: int) -> str:
             return (
@@ -231,10 +251,7 @@ def print_range(rng: Range, terrain: Terrain, surface: str, robot: str = "paper-
         f"{', by least time' if time else ''}; robot {robot}; surface: {surface}"
     )
     if b is not None:
-        print(
-            f"  battery      {b.capacity_wh:g} Wh x usable {b.usable_fraction:g} x efficiency {b.efficiency:g} "
-            f"= {quantity(b.budget_j, 'J')}"
-        )
+        print(f"  battery      {_battery_line(b, rng.electrical)}")
     else:
         print(f"  time         {quantity(rng.budget, 's')}{' out and back' if rng.round_trip else ''}")
     cells = int(rng.reachable.sum())
@@ -245,6 +262,8 @@ def print_range(rng: Range, terrain: Terrain, surface: str, robot: str = "paper-
     far = rng.farthest
     if far is not None:
         cost = quantity(far.energy_j, "J")
+        if rng.electrical is not None:
+            cost = f"{quantity(far.battery_j, 'J')} of battery ({quantity(far.energy_j, 'J')} leg work)"
         if time:
             cost = f"{quantity(far.duration_s, 's')} ({cost} on the fastest path)"
         print(

@@ -20,7 +20,7 @@ from .args import (
     para,
 )
 from .errors import EXIT_OK, CliError
-from .format import print_json, print_written, quantity, xy
+from .format import print_json, print_split, print_written, quantity, xy
 from .plan import _query, _surface_flags_named
 from .progress import load_kernels
 from .robots import add_robot_args
@@ -88,7 +88,10 @@ def print_mission(m: Mission, terrain: Terrain, surface: str, robot: str) -> Non
     print(f"  order        {' -> '.join(['start', *(f'w{i}' for i in m.order)])}"
           + (" -> start" if m.return_to_start else (" -> end" if m.end is not None else "")))  # fmt: skip
     print(f"  visited      {len(m.order)} of {len(m.waypoints)} waypoints")
-    print(f"  energy       {quantity(m.energy_j, 'J')} ({m.energy_j / 3600:.4g} Wh)")
+    if m.legs and m.legs[0].electrical is not None:
+        print_split("battery      ", m.battery_j, m.energy_split)
+    else:
+        print(f"  energy       {quantity(m.energy_j, 'J')} ({m.energy_j / 3600:.4g} Wh)")
     print(f"  distance     {quantity(m.distance_m, 'm')} along the ground")
     print(f"  time         {quantity(m.duration_s, 's')}")
     summary = m.summary()  # the values --json prints
@@ -100,7 +103,8 @@ def print_mission(m: Mission, terrain: Terrain, surface: str, robot: str) -> Non
             extra += f", point of no return at vertex {pnr}"
         print(
             f"  leg {info.leg:<3d}      {info.from_point} -> {info.to_point} {xy(*end)}: "
-            f"{quantity(leg.energy_j, 'J')}, {quantity(leg.distance_m, 'm')}, {quantity(leg.duration_s, 's')}{extra}"
+            f"{quantity(leg.battery_j if leg.electrical is not None else leg.energy_j, 'J')}, "
+            f"{quantity(leg.distance_m, 'm')}, {quantity(leg.duration_s, 's')}{extra}"
         )
     if summary.battery is not None:
         print(
@@ -207,7 +211,10 @@ def add_mission_command(sub: argparse._SubParsersAction[Parser]) -> None:
         "--priorities", type=priorities, metavar="P1,P2,...", help="per waypoint, > 0: with a battery, keep the most"
     )
     p.add_argument(
-        "--objective", choices=("energy", "time"), default="energy", help="minimise energy (default) or time"
+        "--objective",
+        choices=("energy", "battery", "time"),
+        default="energy",
+        help="minimise the legs' energy (default), the battery's energy (the robot's electrical model) or time",
     )
     add_cost_args(p, battery_required=False)
     add_robot_args(p)

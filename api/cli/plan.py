@@ -28,7 +28,7 @@ from .args import (
 from .errors import EXIT_OK, CliError
 from .format import print_json, print_range, print_route, print_terrain_info, print_written
 from .progress import load_kernels
-from .robots import add_robot_args, read_robot_file, resolve_table
+from .robots import add_robot_args, read_robot_file, resolve_table, robot_electrical
 
 if TYPE_CHECKING:
     from hexcot.costmodel.params import Surface
@@ -236,8 +236,19 @@ def _query(args: argparse.Namespace, *, kernels: bool = True) -> _Query:
 
     settings: dict[str, Any] = {"connectivity": args.connectivity} if args.connectivity is not None else {}
     query = Query.of(
-        robot=table, surface=surface, objective=getattr(args, "objective", "energy"), regen=args.regen, **settings
+        robot=table,
+        surface=surface,
+        objective=getattr(args, "objective", "energy"),
+        regen=args.regen,
+        electrical=robot_electrical(args),
+        idle_power_w=args.idle_power_w,
+        **settings,
     )
+    if battery is not None and query.electrical is not None and battery.efficiency != 1.0:
+        raise CliError(
+            "--efficiency counts the drivetrain of a robot without an electrical model; this robot has one "
+            f"({query.electrical.describe()}): leave --efficiency out"
+        )
     return _Query(terrain, start, battery, query, _surface_label(terrain, label), outputs, _robot_name(args))
 
 
@@ -370,7 +381,11 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
     add_terrain_args(p)
     add_point_args(p, goal=True)
     p.add_argument(
-        "--objective", choices=("energy", "time"), default="energy", help="minimise energy (default) or time"
+        "--objective",
+        choices=("energy", "battery", "time"),
+        default="energy",
+        help="minimise the legs' energy (default), the battery's energy (the robot's electrical model: motor "
+        "losses and electronics too) or time",
     )
     add_cost_args(p, battery_required=False)
     add_robot_args(p)

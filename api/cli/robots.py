@@ -20,6 +20,7 @@ from .progress import ProgressBar
 
 if TYPE_CHECKING:
     from hexcot.costmodel.catalog import Robot, RobotCatalog
+    from hexcot.costmodel.electrical import ElectricalModel
     from hexcot.costmodel.params import RobotParams
     from hexcot.costmodel.table import CotTable
 
@@ -65,10 +66,12 @@ def add_robot_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--table", metavar="F.npz", help="use this COT table (built for the robot, if one is named)")
 
 
-def read_robot_file(path: str) -> tuple[RobotParams, str, str]:
-    """(params, name, description) from a robot file: RobotParams fields, or {"name"?, "params", "description"?};
-    the name defaults to the file's stem (made a valid catalogue name)."""
-    from hexcot.costmodel.params import RobotParams
+def read_robot_file(path: str) -> tuple[RobotParams, str, str, ElectricalModel | None]:
+    """(params, name, description, electrical model) from a robot file: RobotParams fields (and an optional
+    ``electrical`` object), or {"name"?, "params", "description"?, "electrical"?}; the name defaults to the file's
+    stem (made a valid catalogue name)."""
+    from hexcot.costmodel.catalog import parse_robot_json
+    from hexcot.costmodel.errors import HexcotError
 
     try:
         with open(path, encoding="utf-8") as fh:
@@ -77,17 +80,22 @@ def read_robot_file(path: str) -> tuple[RobotParams, str, str]:
         raise CliError(f"--robot-file {path}: not valid JSON ({exc})") from None
     if not isinstance(data, dict):
         raise CliError(f"--robot-file {path}: must hold a JSON object of RobotParams fields")
-    if "params" in data:
-        extra = sorted(set(data) - {"name", "params", "description"})
-        if extra or not isinstance(data["params"], dict):
-            raise CliError(f"--robot-file {path}: give RobotParams fields, or an object with 'params' (not {extra})")
-        params = RobotParams.from_dict(data["params"])
-        name, description = data.get("name"), str(data.get("description", ""))
-    else:
-        params, name, description = RobotParams.from_dict(data), None, ""
+    try:
+        params, electrical, name, description = parse_robot_json(data)
+    except HexcotError as exc:
+        raise CliError(f"--robot-file {path}: {exc}") from None
     if not isinstance(name, str) or not name:
         name = re.sub(r"[^a-z0-9_-]+", "-", Path(path).stem.lower()).strip("-_")[:64] or "robot"
-    return params, name, description
+    return params, name, description, electrical
+
+
+def robot_electrical(args: argparse.Namespace) -> ElectricalModel | None:
+    """The electrical model of the robot the flags name (--robot-file's ``electrical``, or --robot's), or None."""
+    if getattr(args, "robot_file", None):
+        return read_robot_file(args.robot_file)[3]
+    if getattr(args, "robot", None):
+        return catalog().get(args.robot).electrical
+    return None
 
 
 def resolve_table(args: argparse.Namespace, *, quiet: bool = False) -> CotTable | None:
@@ -100,8 +108,8 @@ def resolve_table(args: argparse.Namespace, *, quiet: bool = False) -> CotTable 
     robot: Robot | None = None
     cat = None
     if getattr(args, "robot_file", None):
-        params, name, description = read_robot_file(args.robot_file)
-        robot = Robot(name, params, False, description)
+        params, name, description, electrical = read_robot_file(args.robot_file)
+        robot = Robot(name, params, False, description, electrical=electrical)
     elif getattr(args, "robot", None):
         cat = catalog()
         robot = cat.get(args.robot)
@@ -202,6 +210,7 @@ def cmd_robot_show(args: argparse.Namespace) -> int:
         print(f"  source: {e['source']}")
     for key, value in e["params"].items():
         print(f"  {key:<12} {value:.6g}")
+    print_energy_chain(cat.get(args.name).electrical)
     t = e["table"]
     where = "ships with hexcot" if t["bundled"] else f"key {t['key']}"
     print(f"  table        {t['state']}: {t['path']} ({where})")
@@ -210,11 +219,41 @@ def cmd_robot_show(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def print_energy_chain(model: ElectricalModel | None) -> None:
+    """``hexcot robot show``'s chain from the legs' work to the battery, each value with its provenance."""
+    if model is None:
+        print("  electrical   none: every energy is the legs' mechanical work (the paper's eq. 14 with both")
+        print("               efficiencies 1); give the robot file an 'electrical' object for the battery's side")
+        return
+    prov = dict(model.provenance)
+    print("  energy chain battery = legs' positive work / eta - eta_r x braking work (regen only)")
+    print("                       + R / (N eta_g k_t)^2 x integral of (leg torque)^2 dt + idle power x time")
+    rows = [("idle_power_w", model.idle_power_w, "W")]
+    if model.motor is not None:
+        m = model.motor
+        rows += [
+            ("motor.resistance_ohm", m.resistance_ohm, "ohm"),
+            ("motor.torque_constant_nm_per_a", m.torque_constant_nm_per_a, "N m/A"),
+            ("motor.gear_ratio", m.gear_ratio, ""),
+            ("motor.gearbox_efficiency", m.gearbox_efficiency, ""),
+        ]
+    else:
+        rows.append(("efficiency", model.drivetrain_efficiency, ""))
+    for key, value, unit in rows:
+        source = prov.get(key, "not given")
+        print(f"    {key:<31} {value:<8.6g} {unit:<6} {source}")
+    if model.motor is not None:
+        m = model.motor
+        print(f"    {'motor.shared_by':<31} {m.shared_by:<15} {prov.get('motor.shared_by', 'not given')}")
+        print(f"    copper factor R / (N eta_g k_t)^2 = {model.copper_factor:.6g} W / (N m)^2")
+    print(f"    {'regen fraction eta_r':<31} {model.regen_fraction:<8.6g}")
+
+
 def cmd_robot_add(args: argparse.Namespace) -> int:
     """``hexcot robot add``: a new robot in the catalogue."""
     cat = catalog()
-    params, _, description = read_robot_file(args.file)
-    robot = cat.add(args.name, params, description=args.description or description)
+    params, _, description, electrical = read_robot_file(args.file)
+    robot = cat.add(args.name, params, description=args.description or description, electrical=electrical)
     state, _ = cat.state(robot)
     twins = [n for n in cat.names() if n != robot.name and cat.get(n).params == robot.params]
     shared = f" (the same robot as {', '.join(twins)}: they share it)" if twins and state == "ready" else ""

@@ -39,13 +39,14 @@ def get_robot(robot_id: str, robots: RobotsDep) -> dict:
     return robots.describe(robots.robot(robot_id))
 
 
-def params_error(exc: ParameterError) -> ApiError:
-    """422 ``invalid_input`` for a rule between parameters, naming the field (``params.hip_spacing``)."""
+def params_error(exc: ParameterError, part: str = "params") -> ApiError:
+    """422 ``invalid_input`` for a rule between parameters, naming the field (``params.hip_spacing``,
+    ``electrical.motor.resistance_ohm``)."""
     text = str(exc)
-    named = re.match(r"'([A-Za-z_]\w*)'", text)
+    named = re.match(r"'([A-Za-z_][\w.]*)'", text)
     if named is None:
-        return ApiError(422, "invalid_input", f"'params': {text}", field="params")
-    field = f"params.{named.group(1)}"
+        return ApiError(422, "invalid_input", f"'{part}': {text}", field=part)
+    field = f"{part}.{named.group(1)}"
     return ApiError(422, "invalid_input", f"'{field}'{text[named.end() :]}", field=field)
 
 
@@ -87,9 +88,18 @@ def add_robot(body: RobotIn, robots: RobotsDep, who: Writer, request: Request) -
         params = body.params.to_params()
     except ParameterError as exc:
         raise params_error(exc) from None
+    try:
+        electrical = None if body.electrical is None else body.electrical.to_model()
+    except ParameterError as exc:
+        raise params_error(exc, "electrical") from None
     # the build rate limit is taken only when a build is queued: adding a ready robot costs nothing
     robot, status = robots.submit(
-        body.name, params, body.description, owner=who.owner_id, gate=lambda: take_rate(request, "builds")
+        body.name,
+        params,
+        body.description,
+        owner=who.owner_id,
+        gate=lambda: take_rate(request, "builds"),
+        electrical=electrical,
     )
     if status.state == "ready":
         return JSONResponse(robots.describe(robot), status_code=200)

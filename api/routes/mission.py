@@ -65,7 +65,14 @@ def mission(
     waypoints = [_waypoint(terrain, p, i) for i, p in enumerate(body.waypoints)]
     end = resolve_point(terrain, body.end, "end") if body.end is not None else None
     surface, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
-    query = resolve_query(rt, surface, objective=body.objective, connectivity=body.connectivity, regen=body.regen)
+    query = resolve_query(
+        rt,
+        surface,
+        objective=body.objective,
+        connectivity=body.connectivity,
+        regen=body.regen,
+        idle_power_w=body.idle_power_w,
+    )
     battery = Battery(**body.battery.model_dump()) if body.battery else None
     searches = 1 + len(waypoints) + (1 if battery is not None else 0)
     budget = RequestBudget(settings, settle_rate, searches)

@@ -55,6 +55,7 @@ def route(
         connectivity=body.connectivity,
         regen=body.regen,
         time_cost_w=body.time_cost_w,
+        idle_power_w=body.idle_power_w,
     )
     battery = Battery(**body.battery.model_dump()) if body.battery else None
     budget = RequestBudget(settings, settle_rate, 2 if battery is not None else 1)  # the way back is a search too
@@ -143,7 +144,14 @@ def battery_range(
     rt = robots.table_for(body.robot)
     start = resolve_point(terrain, body.start, "start")
     surface, surface_out = resolve_surface(body.surface, terrain, record, rt.table)
-    query = resolve_query(rt, surface, objective=body.objective, connectivity=body.connectivity, regen=body.regen)
+    query = resolve_query(
+        rt,
+        surface,
+        objective=body.objective,
+        connectivity=body.connectivity,
+        regen=body.regen,
+        idle_power_w=body.idle_power_w,
+    )
     battery = Battery(**body.battery.model_dump()) if body.battery is not None else None
     budget = RequestBudget(settings, settle_rate, 2 if body.round_trip else 1)
     with slots:

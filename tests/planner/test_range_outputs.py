@@ -224,5 +224,7 @@ def test_range_budgets_are_checked(kwargs, match):
 
 
 def test_a_range_objective_other_than_energy_or_time_is_refused():
-    with pytest.raises(PlannerError, match=r"a range's 'objective' must be one of \['energy', 'battery', 'time'\]: 'mix'"):
+    with pytest.raises(
+        PlannerError, match=r"a range's 'objective' must be one of \['energy', 'battery', 'time'\]: 'mix'"
+    ):
         reachable(Terrain(np.zeros((5, 5)), 0.05), Cell(2, 2), Battery(1e-5), objective="mix")
