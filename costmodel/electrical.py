@@ -201,8 +201,8 @@ class ElectricalModel:
         out: dict[str, Any] = {"idle_power_w": self.idle_power_w}
         if self.motor is not None:
             out["motor"] = self.motor.to_dict()
-        else:
-            out["efficiency"] = self.drivetrain_efficiency
+        elif self.efficiency is not None:
+            out["efficiency"] = self.efficiency
         if self.regen_efficiency is not None:
             out["regen_efficiency"] = self.regen_efficiency
         if self.provenance:

@@ -608,18 +608,7 @@ def plan_mission(
                     f"the battery ({battery.budget_j:.6g} J) does not cover even the start-to-finish leg"
                 )
             kept = [i for i in range(n) if mask >> i & 1]
-            sub = [0, *(i + 1 for i in kept)] + ([m - 1] if e_node is not None else [])
-            c_sub = cost[np.ix_(sub, sub)]
-            _, last_s, parent_s = held_karp(c_sub, len(kept), close)
-            # the subset's best tour on the objective may cost more energy than its least-energy tour: keep the
-            # objective's order if it fits, else the least-energy order
-            full_s = (1 << len(kept)) - 1
-            order_s = [kept[j] for j in _unwind(parent_s, full_s, int(last_s[full_s]))]
-            if tour_cost(energy, order_s, n, close) > battery.budget_j:
-                e_sub = energy[np.ix_(sub, sub)]
-                _, last_e, parent_e = held_karp(e_sub, len(kept), close)
-                order_s = [kept[j] for j in _unwind(parent_e, full_s, int(last_e[full_s]))]
-            new = order_s
+            new = _subset_order(cost, energy, kept, n, close, battery.budget_j, e_node is not None)
         else:
             new = greedy_subset(energy, n, close, battery.budget_j, prio, seq)
         why = f"the battery ({battery.budget_j:.6g} J) cannot cover it with the others kept"
@@ -665,6 +654,27 @@ def plan_mission(
         battery=battery,
         settled=settled,
     )
+
+
+def _subset_order(
+    cost: np.ndarray, energy: np.ndarray, kept: list[int], n: int, close: str, budget: float, has_end: bool
+) -> list[int]:
+    """The visiting order of the waypoints ``kept`` (indices as given): the objective's best tour if it fits the
+    ``budget`` in the battery's energy, else the least-energy tour; none kept, no order (the robot goes straight
+    to the finish, or stays: a tour back to the start with no waypoint costs nothing)."""
+    if not kept:
+        return []
+    m = cost.shape[0]
+    sub = [0, *(i + 1 for i in kept)] + ([m - 1] if has_end else [])
+    _, last_s, parent_s = held_karp(cost[np.ix_(sub, sub)], len(kept), close)
+    # the subset's best tour on the objective may cost more energy than its least-energy tour: keep the
+    # objective's order if it fits, else the least-energy order
+    full_s = (1 << len(kept)) - 1
+    order_s = [kept[j] for j in _unwind(parent_s, full_s, int(last_s[full_s]))]
+    if tour_cost(energy, order_s, n, close) > budget:
+        _, last_e, parent_e = held_karp(energy[np.ix_(sub, sub)], len(kept), close)
+        order_s = [kept[j] for j in _unwind(parent_e, full_s, int(last_e[full_s]))]
+    return order_s
 
 
 def _mission_graph(terrain, query: Query | None, settings: dict[str, Any], battery: Battery | None) -> GridGraph:

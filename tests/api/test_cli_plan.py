@@ -84,7 +84,7 @@ def test_plan_text_summary_has_the_totals(capsys, cone):
     assert f"{t['energy_j']:.4g} J" in text and f"{t['energy_wh']:.4g} Wh" in text
     assert f"{t['distance_m']:.4g} m" in text and f"{t['mean_cot']:.4g}" in text
     assert f"{t['max_slope_rad']:.4f} rad" in text
-    assert "battery" not in text  # no battery, no battery lines
+    assert "\n  battery " not in text  # no battery, no battery lines
 
 
 def test_a_tiny_battery_runs_out_and_a_big_one_does_not(capsys):

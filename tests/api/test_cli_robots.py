@@ -161,7 +161,10 @@ def test_remove_deletes_an_added_robot_and_its_unshared_table(cache, tmp_path, c
     assert not table.exists() and not (tmp_path / "data" / "robots" / "mine-45g.json").exists()
     assert "mine-45g" not in run(capsys, ["robot", "list"]).out
     err = run(capsys, ["robot", "remove", "mine-45g"], code=2).err
-    assert err == "hexcot robot remove: error: unknown robot 'mine-45g'; known: ['heavy-60g', 'paper-30g']\n"
+    assert (
+        err
+        == "hexcot robot remove: error: unknown robot 'mine-45g'; known: ['heavy-60g', 'paper-30g', 'paper-30g-dc']\n"
+    )
     err = run(capsys, ["robot", "remove", "paper-30g"], code=2).err
     assert "robot 'paper-30g' is a preset and cannot be removed" in err
     assert "table        ready" in run(capsys, ["robot", "show", "paper-30g"]).out  # the shipped table untouched
