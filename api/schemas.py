@@ -507,6 +507,21 @@ class MotorIn(_Request):
     )
 
 
+ProvenanceKey = Literal[
+    "idle_power_w",
+    "efficiency",
+    "regen_efficiency",
+    "motor",
+    "provenance",
+    "motor.resistance_ohm",
+    "motor.torque_constant_nm_per_a",
+    "motor.gear_ratio",
+    "motor.gearbox_efficiency",
+    "motor.shared_by",
+]
+"""The fields an electrical model's provenance may name (hexcot.costmodel.electrical.ElectricalModel.from_dict)."""
+
+
 class ElectricalIn(_Request):
     """The battery's side of a robot (:class:`hexcot.costmodel.ElectricalModel`): electronics and drivetrain.
     Give the drivetrain as ``efficiency`` or as ``motor``, not both (neither: efficiency 1)."""
@@ -517,8 +532,8 @@ class ElectricalIn(_Request):
     regen_efficiency: float | None = number(
         None, ge=0, le=1, description="share of braking work returned with regeneration (default the drivetrain's)"
     )
-    provenance: dict[str, StrictStr] = Field(
-        default_factory=dict, description="where each value comes from: field name -> text"
+    provenance: dict[ProvenanceKey, StrictStr] = Field(
+        default_factory=dict, description="where each value comes from: field name (motor's as motor.NAME) -> text"
     )
 
     def to_model(self) -> ElectricalModel:
@@ -646,8 +661,9 @@ class RobotOut(BaseModel):
         "inertia [kg m^2], com_height [m] (centre of mass above the feet; 0: the paper's planar model)"
     )
     electrical: dict | None = Field(
-        description="the electrical model (idle_power_w [W], efficiency or motor, provenance); null: none, every "
-        "energy is the legs' mechanical work"
+        None,
+        description="the electrical model (idle_power_w [W], efficiency or motor, provenance); left out: none, "
+        "every energy is the legs' mechanical work",
     )
     key_parameters: KeyParameters
     table: TableStateOut

@@ -47,6 +47,9 @@ MOTOR_SHARING = ("leg", "tripod", "robot")
 ELECTRICAL_FIELDS = ("idle_power_w", "efficiency", "regen_efficiency", "motor", "provenance")
 MOTOR_FIELDS = ("resistance_ohm", "torque_constant_nm_per_a", "gear_ratio", "gearbox_efficiency", "shared_by")
 
+PROVENANCE_KEYS = (*ELECTRICAL_FIELDS, *(f"motor.{m}" for m in MOTOR_FIELDS))
+"""The fields a model's provenance may name."""
+
 MAX_IDLE_POWER_W = 1e4
 """The largest idle power accepted [W]: beyond it a value is a unit slip (mW given as W) for a small robot."""
 
@@ -220,7 +223,7 @@ class ElectricalModel:
         prov = data.get("provenance", {})
         if not isinstance(prov, dict) or not all(isinstance(v, str) for v in prov.values()):
             raise ParameterError(f"'electrical.provenance' must map field names to text: {prov!r}"[:300])
-        bad = sorted(set(prov) - {*ELECTRICAL_FIELDS, *(f"motor.{m}" for m in MOTOR_FIELDS)})
+        bad = sorted(set(prov) - set(PROVENANCE_KEYS))
         if bad:
             raise ParameterError(f"'electrical.provenance' names unknown field(s): {bad}")
         motor = data.get("motor")

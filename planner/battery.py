@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import ClassVar
+from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING, ClassVar
 
 from hexcot.costmodel.util import check_number
 
 from .errors import BudgetError
 from .records import Record, quantity
+
+if TYPE_CHECKING:
+    from .query import Query
 
 J_PER_WH = 3600.0
 
@@ -45,3 +48,19 @@ class Battery(Record):
     def budget_wh(self) -> float:
         """The same budget [Wh]."""
         return self.budget_j / J_PER_WH
+
+
+def adopt_efficiency(query: Query, battery: Battery | None) -> tuple[Query, Battery | None]:
+    """The query and battery a front end plans with: a battery's scalar ``efficiency`` moves into the query's
+    electrical model when that model has no drivetrain of its own (e.g. one made of ``--idle-power-w`` alone), so
+    that ``--efficiency 0.5 --idle-power-w 0.1`` means a drivetrain of 0.5 and 0.1 W of electronics; otherwise
+    both are returned as they are (a model with its own drivetrain and a battery efficiency other than 1 is
+    refused by the search, which names both)."""
+    model = query.electrical
+    if battery is None or model is None or battery.efficiency == 1.0:
+        return query, battery
+    if model.efficiency is not None or model.motor is not None:
+        return query, battery
+    prov = (*model.provenance, ("efficiency", "the battery's efficiency"))
+    model = replace(model, efficiency=battery.efficiency, provenance=prov)
+    return replace(query, electrical=model), replace(battery, efficiency=1.0)

@@ -244,9 +244,12 @@ def _query(args: argparse.Namespace, *, kernels: bool = True) -> _Query:
         idle_power_w=args.idle_power_w,
         **settings,
     )
+    from hexcot.planner.battery import adopt_efficiency
+
+    query, battery = adopt_efficiency(query, battery)
     if battery is not None and query.electrical is not None and battery.efficiency != 1.0:
         raise CliError(
-            "--efficiency counts the drivetrain of a robot without an electrical model; this robot has one "
+            "--efficiency is the drivetrain of a robot without one; this robot's electrical model has its own "
             f"({query.electrical.describe()}): leave --efficiency out"
         )
     return _Query(terrain, start, battery, query, _surface_label(terrain, label), outputs, _robot_name(args))

@@ -71,7 +71,6 @@ def read_robot_file(path: str) -> tuple[RobotParams, str, str, ElectricalModel |
     ``electrical`` object), or {"name"?, "params", "description"?, "electrical"?}; the name defaults to the file's
     stem (made a valid catalogue name)."""
     from hexcot.costmodel.catalog import parse_robot_json
-    from hexcot.costmodel.errors import HexcotError
 
     try:
         with open(path, encoding="utf-8") as fh:
@@ -80,10 +79,14 @@ def read_robot_file(path: str) -> tuple[RobotParams, str, str, ElectricalModel |
         raise CliError(f"--robot-file {path}: not valid JSON ({exc})") from None
     if not isinstance(data, dict):
         raise CliError(f"--robot-file {path}: must hold a JSON object of RobotParams fields")
-    try:
-        params, electrical, name, description = parse_robot_json(data)
-    except HexcotError as exc:
-        raise CliError(f"--robot-file {path}: {exc}") from None
+    if "params" in data:
+        extra = sorted(set(data) - {"name", "params", "description", "electrical"})
+        if extra or not isinstance(data["params"], dict):
+            raise CliError(
+                f"--robot-file {path}: give RobotParams fields, or an object with 'params' (and 'electrical', "
+                f"'name', 'description'; not {extra})"
+            )
+    params, electrical, name, description = parse_robot_json(data)  # a bad value: its field's own message
     if not isinstance(name, str) or not name:
         name = re.sub(r"[^a-z0-9_-]+", "-", Path(path).stem.lower()).strip("-_")[:64] or "robot"
     return params, name, description, electrical

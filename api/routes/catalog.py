@@ -46,7 +46,8 @@ def params_error(exc: ParameterError, part: str = "params") -> ApiError:
     named = re.match(r"'([A-Za-z_][\w.]*)'", text)
     if named is None:
         return ApiError(422, "invalid_input", f"'{part}': {text}", field=part)
-    field = f"{part}.{named.group(1)}"
+    name = named.group(1)
+    field = name if name.startswith(f"{part}.") else f"{part}.{name}"
     return ApiError(422, "invalid_input", f"'{field}'{text[named.end() :]}", field=field)
 
 

@@ -7,6 +7,7 @@ from fastapi import APIRouter, Depends
 
 from hexcot.costmodel.util import jsonable
 from hexcot.planner import Battery, PlannerError, SearchLimitError
+from hexcot.planner.battery import adopt_efficiency
 from hexcot.planner.mission import EXACT_MAX, MissionError, mission_features, plan_mission
 
 from ..access import rate_limit
@@ -74,6 +75,7 @@ def mission(
         idle_power_w=body.idle_power_w,
     )
     battery = Battery(**body.battery.model_dump()) if body.battery else None
+    query, battery = adopt_efficiency(query, battery)  # a battery efficiency with idle_power_w alone
     searches = 1 + len(waypoints) + (1 if battery is not None else 0)
     budget = RequestBudget(settings, settle_rate, searches)
     with slots:

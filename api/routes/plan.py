@@ -8,6 +8,7 @@ from fastapi import APIRouter, Depends, Request, Response
 
 from hexcot.costmodel.util import jsonable
 from hexcot.planner import Battery
+from hexcot.planner.battery import adopt_efficiency
 from hexcot.planner.geojson import range_features, route_feature
 
 from ..access import rate_limit
@@ -58,6 +59,7 @@ def route(
         idle_power_w=body.idle_power_w,
     )
     battery = Battery(**body.battery.model_dump()) if body.battery else None
+    query, battery = adopt_efficiency(query, battery)  # a battery efficiency with idle_power_w alone
     budget = RequestBudget(settings, settle_rate, 2 if battery is not None else 1)  # the way back is a search too
     with slots:
         graph = get_graph(graphs, record, terrain, query, edge_table_bytes=settings.edge_table_bytes)
@@ -153,6 +155,7 @@ def battery_range(
         idle_power_w=body.idle_power_w,
     )
     battery = Battery(**body.battery.model_dump()) if body.battery is not None else None
+    query, battery = adopt_efficiency(query, battery)  # a battery efficiency with idle_power_w alone
     budget = RequestBudget(settings, settle_rate, 2 if body.round_trip else 1)
     with slots:
         graph = get_graph(graphs, record, terrain, query, edge_table_bytes=settings.edge_table_bytes)

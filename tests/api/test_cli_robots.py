@@ -49,9 +49,10 @@ def run(capsys, argv, code=0):
 
 def test_list_and_show_the_presets(cache, capsys):
     out = run(capsys, ["robot", "list"]).out
-    assert "paper-30g" in out and "heavy-60g" in out and out.count("table ready") == 2
+    assert "paper-30g" in out and "heavy-60g" in out and out.count("table ready") == 3  # paper-30g-dc shares one
     data = json.loads(run(capsys, ["robot", "list", "--json"]).out)
-    assert [r["name"] for r in data["data"]] == ["paper-30g", "heavy-60g"] and data["cache_dir"] == str(cache)
+    names = [r["name"] for r in data["data"]]
+    assert names == ["paper-30g", "heavy-60g", "paper-30g-dc"] and data["cache_dir"] == str(cache)
     assert data["data_dir"] == str(cache.parent / "data")
     heavy = json.loads(run(capsys, ["robot", "show", "heavy-60g", "--json"]).out)
     assert heavy["params"] == ROBOTS["heavy-60g"].to_dict() and heavy["table"]["bundled"]

@@ -88,6 +88,8 @@ SEMANTIC = {
         # a {lon, lat} point on a terrain without a CRS
         ("invalid_input", "start.lon"),
         ("invalid_input", "goal.lon"),
+        # a battery 'efficiency' other than 1 for a robot whose electrical model has its own drivetrain
+        ("invalid_input", "battery"),
     },
     "POST /range": _NOT_READY
     | {
@@ -98,6 +100,7 @@ SEMANTIC = {
         ("over_limit", "raster"),
         ("invalid_input", "surface.layers"),
         ("invalid_input", "start.lon"),  # a {lon, lat} point on a terrain without a CRS
+        ("invalid_input", "battery"),  # a battery 'efficiency' beside a robot's own drivetrain
     },
     # With 'course', 'slope' is a plane's incline and must be >= 0 (docs/api.md, GET /cot); another robot's table
     # may cover fewer surfaces than the default one the schema states.
