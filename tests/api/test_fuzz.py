@@ -136,6 +136,7 @@ SEMANTIC = {
         ("invalid_input", "params.hip_spacing"),
         ("invalid_input", "params.alpha_0"),
         ("invalid_input", "params"),
+        ("invalid_input", "electrical"),  # a drivetrain given both as 'efficiency' and as 'motor'
         ("name_taken", "name"),
         ("queue_full", None),
     },
