@@ -64,6 +64,7 @@ _LAZY = {
     "build_table": "table",
     "default_table_path": "table",
     "MODEL_VERSION": "table",
+    "MOTOR_GROUPINGS": "table",
     "RobotPreset": "params",
     "ROBOT_PRESETS": "params",
     "Robot": "catalog",
@@ -104,6 +105,7 @@ __all__ = [
     "build_table",
     "default_table_path",
     "MODEL_VERSION",
+    "MOTOR_GROUPINGS",
     "RobotPreset",
     "ROBOT_PRESETS",
     "Robot",
@@ -161,4 +163,4 @@ if TYPE_CHECKING:
         surface_preset,
     )
     from .rigid import simulate_rigid, simulate_rigid_trace, thrust_rigid, torque_rigid
-    from .table import MODEL_VERSION, CotTable, TableGrid, build_table, default_table_path
+    from .table import MODEL_VERSION, MOTOR_GROUPINGS, CotTable, TableGrid, build_table, default_table_path

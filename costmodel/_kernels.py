@@ -69,11 +69,14 @@ from numba import njit, prange
     P_SIN_LAT,
     P_COS_INC,
     P_COMH,
-) = range(17)
-N_PARAMS = 17
+    P_MOTOR,
+) = range(18)
+N_PARAMS = 18
 # P_HOLD: 1.0 = heading held by an ideal steering torque (no work) that also holds the course, 0.0 = free yaw
 # (eq. 8). P_SIN_ALONG = sin(incline) cos(course), P_SIN_LAT = sin(incline) sin(course) (exactly 0 on the fall
 # line), P_COS_INC = cos(incline); P_COMH: centre-of-mass height above the feet [m] (0: no load transfer).
+# P_MOTOR: 1.0 = integrate the motor quantities (L_INPUT_POS_LEG, L_TAU2_LEG, L_TAU2_SHARED), 0.0 = skip them
+# (NaN in the ledger): only benchmarks/bench_table.py's same-run baseline turns them off.
 
 # Columns of the per-step energy ledger. All energies in J for one step (one tripod stance).
 (
@@ -88,8 +91,15 @@ N_PARAMS = 17
     L_YAW_END,  # body yaw at the end of the step [rad] (the crab angle when the course is held)
     L_DRIFT,  # lateral (world y) displacement over the step [m]
     L_SLIDING_LAT,  # the part of L_SLIDING done by the friction force's lateral (world y) component
-) = range(11)
-N_LEDGER = 11
+    L_INPUT_POS_LEG,  # sum over the stance legs of the integral of max(T_i rate, 0) dt: one motor per leg, no regen
+    L_TAU2_LEG,  # sum over the stance legs of the integral of T_i^2 dt [N^2 m^2 s] (one motor per leg)
+    L_TAU2_SHARED,  # integral of (sum of the stance legs' T_i)^2 dt [N^2 m^2 s] (one motor for the tripod or robot)
+) = range(14)
+N_LEDGER = 14
+# Motor groupings: a motor per leg sees its own torque T_i; a motor shared by the tripod and one shared by the whole
+# robot see the same summed torque, because the swing legs are massless and carry none (L_INPUT_POS is what both
+# pay without regeneration, L_TAU2_SHARED their torque squared). Every column is integrated by the trapezoid rule
+# over the step's time steps, from the unloaded touchdown (T = 0) to liftoff, like L_INPUT.
 
 # Exit status of a run. ST_TIPS: a foot's normal load would be negative (checked before walking);
 # ST_COURSE: the crab angle needed to hold the course passed MAX_CRAB (the robot cannot hold its course).
@@ -236,11 +246,13 @@ def _set_loads(p, legs, lc, tripod, th):
 
 
 @njit(cache=True)
-def _tripod_forces(p, legs, lc, tripod, alpha, x, y, th, ax, ay, trace_row, record):
+def _tripod_forces(p, legs, lc, tripod, alpha, x, y, th, ax, ay, trace_row, record, motor):
     """Forces of one stance tripod on the body at a given state; updates the anchors (stick/slip) in place.
 
     ``lc`` is :func:`_leg_constants`. Returns (Fx, Fy, Mz, motor_power, slip_work, slip_work_lateral, U_leg,
-    U_surf); writes torques and anchors to trace_row when record.
+    U_surf, positive_leg_power, torque_sq, torque_sum): with ``motor``, the sum over the three legs of
+    max(T_i rate, 0) [W], of T_i^2 [N^2 m^2] and of T_i [N m] (else zeros); writes torques and anchors to
+    trace_row when record.
     """
     kl = p[P_KL]
     kr = p[P_KR]
@@ -261,6 +273,9 @@ def _tripod_forces(p, legs, lc, tripod, alpha, x, y, th, ax, ay, trace_row, reco
     slip_lat = 0.0
     u_leg = 0.0
     u_surf = 0.0
+    pos_power = 0.0
+    tau2 = 0.0
+    tau_sum = 0.0
     for j in range(3):
         i = tripod[j]
         side = legs[i, 2]
@@ -308,7 +323,13 @@ def _tripod_forces(p, legs, lc, tripod, alpha, x, y, th, ax, ay, trace_row, reco
         cross = lx * fy - ly * fx  # (L_leg x f)_z
         mz_sum += (rhx + lx) * fy - (rhy + ly) * fx  # eq. (8)
         torque = -side * cross  # motor torque in the alpha sense, eq. (16) with the moment arm
-        power += torque * rate
+        leg_power = torque * rate
+        power += leg_power
+        if motor:
+            if leg_power > 0.0:
+                pos_power += leg_power
+            tau2 += torque * torque
+            tau_sum += torque
         fx_sum += fx
         fy_sum += fy
         u_leg += 0.5 * (fl * fl / kl + fr * fr * L0 * L0 / kr)
@@ -317,7 +338,7 @@ def _tripod_forces(p, legs, lc, tripod, alpha, x, y, th, ax, ay, trace_row, reco
             trace_row[T_TORQUE0 + i] = torque
             trace_row[T_ANCHOR_X0 + i] = ax[j]
             trace_row[T_ANCHOR_Y0 + i] = ay[j]
-    return fx_sum, fy_sum, mz_sum, power, slip_work, slip_lat, u_leg, u_surf
+    return fx_sum, fy_sum, mz_sum, power, slip_work, slip_lat, u_leg, u_surf, pos_power, tau2, tau_sum
 
 
 @njit(cache=True)
@@ -356,6 +377,7 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
     g_x = -m * G * p[P_SIN_ALONG]
     g_y = m * G * p[P_SIN_LAT]
     hold = p[P_HOLD] != 0.0
+    motor = p[P_MOTOR] != 0.0
     x = 0.0
     y = 0.0
     th = 0.0
@@ -399,6 +421,13 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
         w_slide_lat = 0.0
         u_leg = 0.0
         u_surf = 0.0
+        # The motor quantities (P_MOTOR): their integrands at the previous time step (0 at the unloaded touchdown).
+        pos_leg = 0.0
+        tau2 = 0.0
+        tau_sum = 0.0
+        w_pos_leg = 0.0
+        tau2_leg = 0.0
+        tau2_shared = 0.0
         for k in range(n_sub):
             # Velocity Verlet: positions, then forces at the new positions, then velocities.
             x += vx * dt + 0.5 * acc_x * dt * dt
@@ -411,14 +440,21 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
                     row[T_TORQUE0 + q] = 0.0
                     row[T_ANCHOR_X0 + q] = np.nan
                     row[T_ANCHOR_Y0 + q] = np.nan
-            fx, fy, mz, new_power, slip, slip_lat, u_leg, u_surf = _tripod_forces(
-                p, legs, lc, tripod, alpha, x, y, th, ax, ay, row, record
+            fx, fy, mz, new_power, slip, slip_lat, u_leg, u_surf, new_pos_leg, new_tau2, new_tau_sum = _tripod_forces(
+                p, legs, lc, tripod, alpha, x, y, th, ax, ay, row, record, motor
             )
             w_slide += slip
             w_slide_lat += slip_lat
             w_in += 0.5 * (power + new_power) * dt
             w_pos += 0.5 * (max(power, 0.0) + max(new_power, 0.0)) * dt
             power = new_power
+            if motor:
+                w_pos_leg += 0.5 * (pos_leg + new_pos_leg) * dt
+                tau2_leg += 0.5 * (tau2 + new_tau2) * dt
+                tau2_shared += 0.5 * (tau_sum * tau_sum + new_tau_sum * new_tau_sum) * dt
+                pos_leg = new_pos_leg
+                tau2 = new_tau2
+                tau_sum = new_tau_sum
             new_ax = (fx + g_x) / m
             new_ay = (fy + g_y) / m
             new_ath = 0.0 if hold else mz / inertia
@@ -454,6 +490,14 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
         ledger[step, L_YAW_END] = th
         ledger[step, L_DRIFT] = y - y0
         ledger[step, L_SLIDING_LAT] = w_slide_lat
+        if motor:
+            ledger[step, L_INPUT_POS_LEG] = w_pos_leg
+            ledger[step, L_TAU2_LEG] = tau2_leg
+            ledger[step, L_TAU2_SHARED] = tau2_shared
+        else:
+            ledger[step, L_INPUT_POS_LEG] = np.nan
+            ledger[step, L_TAU2_LEG] = np.nan
+            ledger[step, L_TAU2_SHARED] = np.nan
         steps_done = step + 1
         if step % 2 == 1:
             cycle_dx = ledger[step, L_DISTANCE] + ledger[step - 1, L_DISTANCE]
@@ -563,7 +607,9 @@ def slides(p, legs, tripods, n_sub, seconds):
     for k in range(n):
         x += vx * dt + 0.5 * acc_x * dt * dt
         y += vy * dt + 0.5 * acc_y * dt * dt
-        fx, fy, _, _, slip, _, _, _ = _tripod_forces(q, legs, lc, tripod, alpha, x, y, 0.0, ax, ay, row, False)
+        fx, fy, _, _, slip, _, _, _, _, _, _ = _tripod_forces(
+            q, legs, lc, tripod, alpha, x, y, 0.0, ax, ay, row, False, False
+        )
         new_ax = (fx + g_x) / m
         new_ay = (fy + g_y) / m
         vx += 0.5 * (acc_x + new_ax) * dt

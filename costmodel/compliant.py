@@ -162,13 +162,22 @@ def plane_of(slope=None, incline=None, course=None) -> Plane:
     return Plane(incline, 0.0 if course is None else course)
 
 
-def pack_params(robot: RobotParams, surface: Surface, slope: float | Plane, heading_hold: bool = True) -> np.ndarray:
+def pack_params(
+    robot: RobotParams,
+    surface: Surface,
+    slope: float | Plane,
+    heading_hold: bool = True,
+    *,
+    motor_quantities: bool = True,
+) -> np.ndarray:
     """One row of the kernel's parameter array (columns hexcot.costmodel._kernels.P_*); ``slope`` a 1-D slope
-    [rad] or a :class:`Plane`."""
+    [rad] or a :class:`Plane`. ``motor_quantities=False`` skips the ledger's motor columns (NaN; the baseline of
+    benchmarks/bench_table.py: every other number is the same bits)."""
     plane = slope if isinstance(slope, Plane) else Plane.from_slope(slope)
     sin_along, sin_lat, cos_inc = plane.gravity_components()
     row = np.empty(K.N_PARAMS)
     row[K.P_HOLD] = 1.0 if heading_hold else 0.0
+    row[K.P_MOTOR] = 1.0 if motor_quantities else 0.0
     row[K.P_MASS] = robot.mass
     row[K.P_INERTIA] = robot.inertia
     row[K.P_KL] = robot.k_l

@@ -23,9 +23,12 @@ from ._kernels import (
     L_GRAVITY,
     L_INPUT,
     L_INPUT_POS,
+    L_INPUT_POS_LEG,
     L_KINETIC,
     L_SLIDING,
     L_SLIDING_LAT,
+    L_TAU2_LEG,
+    L_TAU2_SHARED,
     L_YAW_END,
     ST_CAP,
     ST_CONVERGED,
@@ -50,8 +53,15 @@ LEDGER_COLUMNS = (
     "yaw_end_rad",
     "drift_m",
     "sliding_lateral_j",
+    "input_pos_leg_j",
+    "tau2_leg",
+    "tau2_shared",
 )
-"""Names of the ledger columns, in order (costmodel._kernels.L_*)."""
+"""Names of the ledger columns, in order (costmodel._kernels.L_*). The last three are the motor quantities, per
+step: ``input_pos_leg_j`` the sum over the stance legs of each leg's positive motor work (a motor per leg, no
+regeneration) [J]; ``tau2_leg`` the sum over the stance legs of the integral of the leg's torque squared, and
+``tau2_shared`` the integral of the stance legs' summed torque squared (a motor shared by the tripod, or by the
+whole robot: the same, as the massless swing legs carry no torque) [N^2 m^2 s]. NaN in the rigid model's ledger."""
 
 STATUS_NAMES = {
     ST_CONVERGED: "converged",
@@ -101,6 +111,12 @@ class SteadyState:
     the plane and the course on it (docs/model.md); ``crab`` the heading offset the robot holds to stay on its
     course (0 on the fall line) [rad]; ``speed_mps`` the speed along the course; ``sliding_lateral_j`` the part of
     ``sliding_j`` done across the course (``sliding_along_j`` the rest).
+
+    The motor quantities, over the same steady cycle as the COT (docs/model.md, "Motor quantities in the table"):
+    ``cot_no_regen_leg`` the positive motor work of one motor per leg over m g d [-] (``cot_no_regen`` is that of a
+    motor shared by the tripod or the robot); ``tau2_leg_per_m`` the sum over legs of the integral of the leg's
+    torque squared, and ``tau2_shared_per_m`` the integral of the summed stance torque squared, each divided by the
+    distance d walked [N^2 m^2 s / m]. inf where the run is infeasible, NaN from the rigid model (not integrated).
     """
 
     model: str
@@ -130,6 +146,9 @@ class SteadyState:
     crab: float = 0.0
     sliding_lateral_j: float = 0.0
     reason: str | None = None
+    cot_no_regen_leg: float = math.nan
+    tau2_leg_per_m: float = math.nan
+    tau2_shared_per_m: float = math.nan
 
     @property
     def sliding_along_j(self) -> float:
@@ -170,6 +189,9 @@ class SteadyState:
             "crab_rad": num(self.crab),
             "cot": num(self.cot),
             "cot_no_regen": num(self.cot_no_regen),
+            "cot_no_regen_leg": num(self.cot_no_regen_leg),
+            "tau2_leg_n2m2s_per_m": num(self.tau2_leg_per_m),
+            "tau2_shared_n2m2s_per_m": num(self.tau2_shared_per_m),
             "coc": num(self.coc),
             "input_j": num(self.input_j),
             "input_no_regen_j": num(self.input_no_regen_j),
@@ -215,9 +237,12 @@ def summarise(
         cot = cost_of_transport(last[L_INPUT], robot.mass, distance)
         cot_nr = cost_of_transport(last[L_INPUT_POS], robot.mass, distance)
         coc = cost_of_climbing(last[L_INPUT], robot.mass, distance, slope)
+        cot_leg = cost_of_transport(last[L_INPUT_POS_LEG], robot.mass, distance)
+        tau2_leg = float(last[L_TAU2_LEG]) / distance
+        tau2_shared = float(last[L_TAU2_SHARED]) / distance
         reason = None
     else:
-        cot = cot_nr = coc = math.inf
+        cot = cot_nr = coc = cot_leg = tau2_leg = tau2_shared = math.inf
         reason = reason or ("tips" if status == ST_TIPS else "stalls")
     errs = balance_error(led)
     if incline is None:
@@ -252,4 +277,7 @@ def summarise(
         crab=crab,
         sliding_lateral_j=float(last[L_SLIDING_LAT]),
         reason=reason,
+        cot_no_regen_leg=float(cot_leg),
+        tau2_leg_per_m=tau2_leg,
+        tau2_shared_per_m=tau2_shared,
     )

@@ -176,6 +176,8 @@ def _simulate_rigid(robot, surface, slope, options: SimOptions, rtol: float, tra
         ledger[step, K.L_KINETIC] = 0.5 * m * (v1 * v1 - v * v)
         ledger[step, K.L_DISTANCE] = dx
         ledger[step, K.L_SPEED_END] = v1
+        # The motor quantities are the compliant kernel's (per-leg torques); the rigid ODE does not integrate them.
+        ledger[step, K.L_INPUT_POS_LEG] = ledger[step, K.L_TAU2_LEG] = ledger[step, K.L_TAU2_SHARED] = math.nan
         if want_trace:
             alpha = robot.alpha_0 + robot.leg_rate * sol.t
             n_total = m * G * math.cos(slope)

@@ -55,7 +55,7 @@ if TYPE_CHECKING:
 Value = float | np.ndarray
 """What a table query returns: a float for scalar arguments, else an array of their broadcast shape."""
 
-MODEL_VERSION = "ssl-4"
+MODEL_VERSION = "ssl-5"
 """Version of the locomotion model and table format the numbers come from. Bump it with any change to the
 physics or the numerics of costmodel.compliant / costmodel._kernels / costmodel.energy, or to the file's layout:
 a table from another version is refused on load, and tests/costmodel/test_table.py re-simulates shipped entries
@@ -69,6 +69,9 @@ ARRAY_KEYS = (
     "cot_no_regen",
     "coc",
     "crab_rad",
+    "cot_no_regen_leg",
+    "tau2_leg",
+    "tau2_shared",
     "frac_sliding",
     "frac_gravity",
     "frac_elastic",
@@ -79,8 +82,26 @@ ARRAY_KEYS = (
     "feasible",
     "reason",
 )
-CRITICAL_KEYS = ("speed_mps", "cot_regen", "cot_no_regen", "coc", "crab_rad")
+CRITICAL_KEYS = (
+    "speed_mps",
+    "cot_regen",
+    "cot_no_regen",
+    "coc",
+    "crab_rad",
+    "cot_no_regen_leg",
+    "tau2_leg",
+    "tau2_shared",
+)
 """The quantities also stored at each column's critical incline (``critical_<key>``), read by the queries."""
+MOTOR_GROUPINGS = ("leg", "tripod", "robot")
+"""Which legs share a motor (:meth:`CotTable.motor_cot`, :meth:`CotTable.torque_sq`): one motor per leg, one per
+tripod, or one for the whole robot. "tripod" and "robot" read the same arrays: the swing legs are massless and carry
+no torque, so a motor driving both tripods sees only the stance tripod's summed torque (docs/model.md, "Motor
+quantities in the table")."""
+_MOTOR_COT_KEYS = {"leg": "cot_no_regen_leg", "tripod": "cot_no_regen", "robot": "cot_no_regen"}
+_TORQUE_SQ_KEYS = {"leg": "tau2_leg", "tripod": "tau2_shared", "robot": "tau2_shared"}
+_RECTIFIED = {"cot_no_regen": "cot_width", "cot_no_regen_leg": "cot_width_leg"}
+"""The COTs without regeneration the normalised reading builds from the COT with it and a rectifier width."""
 REASON_CODES: dict[str | None, int] = {None: 0, **{name: i + 1 for i, name in enumerate(REASONS)}}
 """``arrays["reason"]``: 0 feasible, 1 stalls, 2 slides, 3 tips (:data:`hexcot.costmodel.params.REASONS`)."""
 AXIS_KEYS = ("incline", "course", "mu", "k_s")
@@ -208,6 +229,9 @@ def run_chunk(robot_dict: dict, rows: np.ndarray, options_dict: dict) -> dict:
         out["cot_no_regen"][r] = res.cot_no_regen
         out["coc"][r] = res.coc
         out["crab_rad"][r] = res.crab if res.feasible else math.nan
+        out["cot_no_regen_leg"][r] = res.cot_no_regen_leg
+        out["tau2_leg"][r] = res.tau2_leg_per_m
+        out["tau2_shared"][r] = res.tau2_shared_per_m
         out["frac_sliding"][r] = fr["sliding"]
         out["frac_gravity"][r] = fr["gravity"]
         out["frac_elastic"][r] = fr["elastic"]
@@ -441,8 +465,8 @@ class CotTable:
 
     def _values(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(grid values, values at the critical inclines) of a stored quantity or a derived one (``cot_rest``,
-        ``cot_width``: :func:`_derived_arrays`)."""
-        if name in ("cot_rest", "cot_width"):
+        ``cot_width``, ``cot_width_leg``: :func:`_derived_arrays`)."""
+        if name in ("cot_rest", *_RECTIFIED.values()):
             if not self._derived:
                 self._derived.update(_derived_arrays(self))
             return self._derived[name]
@@ -451,15 +475,17 @@ class CotTable:
     def _combine(self, key: str, fill: float, run, inc: np.ndarray, crs: np.ndarray) -> np.ndarray:
         """Quantity ``key`` (``fill`` where impassable) from the interpolations ``run(name, fill)`` at the planes
         (``inc``, ``crs``): as stored, or the COT from its interpolated rest and rectifier width
-        (:func:`_derived_arrays`; impassable exactly where the stored COT's interpolation is, both inf there)."""
-        if self.interpolation == "linear" or key not in ("cot_regen", "cot_no_regen"):
+        (:func:`_derived_arrays`; impassable exactly where the stored COT's interpolation is, both inf there). The
+        COT of a motor per leg without regeneration (``cot_no_regen_leg``) is read as the COT without it, with its
+        own width."""
+        if self.interpolation == "linear" or key not in ("cot_regen", *_RECTIFIED):
             return run(key, fill)
         with np.errstate(invalid="ignore"):
             rise = rise_per_metre(inc, crs)
         rest = run("cot_rest", math.inf) + np.where(np.isfinite(rise), rise, 0.0)  # NaN planes are impassable: inf
         if key == "cot_regen":
             return rest
-        return soft_positive(rest, run("cot_width", math.inf))
+        return soft_positive(rest, run(_RECTIFIED[key], math.inf))
 
     @classmethod
     def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path) -> CotTable:
@@ -612,8 +638,13 @@ class CotTable:
         "cot": ("cot_no_regen", math.inf),
         "cot_regen": ("cot_regen", math.inf),
         "speed": ("speed_mps", 0.0),
+        "cot_no_regen_leg": ("cot_no_regen_leg", math.inf),
+        "tau2_leg": ("tau2_leg", math.inf),
+        "tau2_shared": ("tau2_shared", math.inf),
     }
-    """:meth:`planes`' quantities: (the table's array, the value where impassable), as :meth:`cot` and :meth:`speed`."""
+    """:meth:`planes`' quantities: (the table's array, the value where impassable), as :meth:`cot`, :meth:`speed`,
+    :meth:`motor_cot` ("cot_no_regen_leg" a motor per leg; "cot" a shared one) and :meth:`torque_sq` ("tau2_leg",
+    "tau2_shared")."""
 
     def planes(
         self,
@@ -630,7 +661,9 @@ class CotTable:
         (``incline[p]``, ``course[p]``) [rad, rad, -, N/m], bit for bit what :meth:`cot` (``quantity`` "cot", or
         "cot_regen" with regeneration) or :meth:`speed` ("speed") returns for that pair, but with each plane's
         corner columns read once per table node rather than once per surface: fast for many surfaces on a few
-        nodes (a surface layer's classes). ``key`` (per plane) and ``bound`` (per surface), optional: where
+        nodes (a surface layer's classes); likewise "cot_no_regen_leg" is :meth:`motor_cot` with ``shared_by="leg"``
+        and "tau2_leg", "tau2_shared" are :meth:`torque_sq` by leg and shared. ``key`` (per plane) and ``bound``
+        (per surface), optional: where
         ``key[p] > bound[s]`` the pair is not computed and gets the impassable value (inf, or speed 0), e.g. planes
         steeper than a surface can be walked on."""
         if quantity not in self.PLANE_QUANTITIES:
@@ -672,6 +705,34 @@ class CotTable:
         back); ``regen=True``: braking work is credited, so COT may be negative downhill.
         """
         return self._query("cot_regen" if regen else "cot_no_regen", args, math.inf)
+
+    def motor_cot(self, *args: ArrayLike, shared_by: str) -> Value:
+        """The positive mechanical COT the motors pay when they cannot take energy back [-]; inf where impassable.
+        Arguments as :meth:`cot`; ``shared_by`` one of :data:`MOTOR_GROUPINGS`.
+
+        "leg" (a motor per leg): the sum over the stance legs of each leg's positive motor work, over m g d, so a
+        leg that brakes while another pushes pays its own work and gets nothing back. "tripod" or "robot" (one
+        motor for the legs of a tripod, or for all six): the positive part of their summed power, bit for bit
+        ``cot(*args)``; the two are the same because the swing legs carry no torque. Always >= the shared value at
+        the grid points. With regeneration every grouping returns the net work, ``cot(*args, regen=True)``.
+        Interpolated as :meth:`cot`, in either :attr:`interpolation`.
+        """
+        return self._query(_MOTOR_COT_KEYS[_grouping(shared_by)], args, math.inf)
+
+    def torque_sq(self, *args: ArrayLike, shared_by: str) -> Value:
+        """The time integral of the motor torque squared per metre walked [N^2 m^2 s / m], at the legs (before any
+        gearing, the alpha sense); inf where impassable. Arguments as :meth:`cot`; ``shared_by`` one of
+        :data:`MOTOR_GROUPINGS`.
+
+        "leg": the sum over the stance legs of the integral of each leg's torque squared (a motor per leg);
+        "tripod" or "robot": the integral of the stance legs' summed torque squared (the same for both: the swing
+        legs carry no torque). A DC motor's copper loss per metre follows for any motor constants without a
+        rebuild: R / (k_t n)^2 times this for winding resistance R [ohm], torque constant k_t [N m / A] and an
+        ideal gearbox of ratio n (leg torque = n x motor torque; current = motor torque / k_t), summed over the
+        grouping's motors already. Interpolated as :meth:`speed` (the same corner rule and critical-incline
+        handling, in either :attr:`interpolation`).
+        """
+        return self._query(_TORQUE_SQ_KEYS[_grouping(shared_by)], args, math.inf)
 
     def speed(self, *args: ArrayLike) -> Value:
         """Steady-state speed along the course [m/s]; 0 where impassable. Arguments as :meth:`cot`."""
@@ -803,6 +864,13 @@ class CotTable:
         }
 
 
+def _grouping(shared_by: object) -> str:
+    """``shared_by`` if it is one of :data:`MOTOR_GROUPINGS`, else ParameterError naming it."""
+    if not isinstance(shared_by, str) or shared_by not in MOTOR_GROUPINGS:
+        raise ParameterError(f"'shared_by' must be one of {list(MOTOR_GROUPINGS)}: {shared_by!r}")
+    return shared_by
+
+
 def rise_per_metre(incline, course) -> np.ndarray:
     """sin(incline) cos(c'), c' the course in the plane: the height gained per metre walked on ``course`` [-], and
     so the gravity term of the COT with regeneration (eq. 18 over m g d, exact in the steady state, which does not
@@ -829,28 +897,33 @@ def _derived_arrays(table: CotTable) -> dict:
     inclines: ``cot_rest``, the COT with regeneration less its gravity term :func:`rise_per_metre` (smooth in the
     course, where the gravity term bends and changes sign across the slope), and ``cot_width``, the w with which
     :func:`soft_positive` of the COT with regeneration gives the stored COT without it, w = 2 sqrt(NR (NR - R))
-    (0 where no motor work is negative). Both reproduce the stored values at the grid points (to rounding).
-    Entries the queries never read (past a column's critical incline) are inf."""
+    (0 where no motor work is negative), and ``cot_width_leg``, the same for the COT of a motor per leg
+    (``cot_no_regen_leg``, >= NR). All reproduce the stored values at the grid points (to rounding). Entries the
+    queries never read (past a column's critical incline) are inf."""
     R = table.arrays["cot_regen"]
-    NR = table.arrays["cot_no_regen"]
     Rc = table.critical_values["cot_regen"]
-    NRc = table.critical_values["cot_no_regen"]
     g = rise_per_metre(table.inclines[:, None], table.courses[None, :])[:, :, None, None]
     gc = rise_per_metre(np.maximum(table.critical, 0.0), table.courses[:, None, None])
-    ok = np.isfinite(R) & np.isfinite(NR)
-    okc = np.isfinite(Rc) & np.isfinite(NRc)
     out = {}
     with np.errstate(invalid="ignore"):
-        for name, grid, crit in (
-            ("cot_rest", R - g, Rc - gc),
-            (
-                "cot_width",
-                2.0 * np.sqrt(np.maximum(NR * (NR - R), 0.0)),
-                2.0 * np.sqrt(np.maximum(NRc * (NRc - Rc), 0.0)),
-            ),
-        ):
-            grid = np.where(ok, grid, math.inf)
-            crit = np.where(okc, crit, math.inf)
+        items = [("cot_rest", R - g, Rc - gc, np.isfinite(R), np.isfinite(Rc))]
+        for key, name in _RECTIFIED.items():
+            NR = table.arrays[key]
+            NRc = table.critical_values[key]
+            items.append(
+                (
+                    name,
+                    2.0 * np.sqrt(np.maximum(NR * (NR - R), 0.0)),
+                    2.0 * np.sqrt(np.maximum(NRc * (NRc - Rc), 0.0)),
+                    np.isfinite(NR),
+                    np.isfinite(NRc),
+                )
+            )
+        ok = np.isfinite(R) & np.isfinite(table.arrays["cot_no_regen"])
+        okc = np.isfinite(Rc) & np.isfinite(table.critical_values["cot_no_regen"])
+        for name, grid, crit, fin, finc in items:
+            grid = np.where(ok & fin, grid, math.inf)
+            crit = np.where(okc & finc, crit, math.inf)
             grid.setflags(write=False)
             crit.setflags(write=False)
             out[name] = (grid, crit)
