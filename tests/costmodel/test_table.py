@@ -74,6 +74,9 @@ def test_shipped_entries_are_exactly_what_the_simulator_gives(table):
             "coc": r.coc,
             "speed_mps": r.speed_mps if r.feasible else 0.0,
             "crab_rad": r.crab if r.feasible else math.nan,
+            "cot_no_regen_leg": r.cot_no_regen_leg,
+            "tau2_leg": r.tau2_leg_per_m,
+            "tau2_shared": r.tau2_shared_per_m,
         }
         if r.feasible:
             pairs.update({f"frac_{n}": v for n, v in r.fractions.items()})
@@ -85,6 +88,17 @@ def test_shipped_entries_are_exactly_what_the_simulator_gives(table):
                 assert stored == value, (key, idx)
             else:
                 assert stored == pytest.approx(value, rel=1e-9, abs=1e-15), (key, idx)
+    # The motor quantities at a column's critical incline are the simulator's there, as the others are.
+    j, k, m = 0, list(table.mus).index(0.5), list(table.kss).index(100.0)
+    r = simulate(RobotParams(), Surface(mu=0.5, k_s=100.0), incline=table.critical[j, k, m], course=0.0)
+    assert r.feasible
+    for key, value in (
+        ("cot_no_regen_leg", r.cot_no_regen_leg),
+        ("tau2_leg", r.tau2_leg_per_m),
+        ("tau2_shared", r.tau2_shared_per_m),
+        ("cot_no_regen", r.cot_no_regen),
+    ):
+        assert table.critical_values[key][j, k, m] == pytest.approx(value, rel=1e-9), key
 
 
 def test_interpolation_is_exact_at_grid_points(table):
