@@ -10,9 +10,17 @@ Baselines measured in the same run:
     and RGI's plain cells coincide).
 
     python benchmarks/bench_table.py [--sample 400] [--lookups 1000000] [--check 200] [--check-only]
+                                     [--motor-only] [--repeats 3]
 
 ``--check N`` also measures the shipped table against direct simulation at N seeded random points (issue 26,
 ``hexcot table check``), both readings (linear, normalised); ``--check-only`` does only that.
+
+The motor quantities (issue 25: each leg's positive work and the torque-squared integrals, stored since ssl-5)
+against a same-run baseline: a small grid (16 inclines x 5 courses x 4 mu x 4 k_s = 1,280 points and the
+bisection) built with them and without them (the kernel's P_MOTOR switch, ``pack_params(motor_quantities=False)``:
+the same simulation, the three integrals skipped), alternately ``--repeats`` times each, the best of each
+compared; the two tables' other arrays must be the same bits. Part of every run; ``--motor-only`` does only that.
+Target (issue 25): with them <= 1.2x without.
 
 Targets (issue 11): the full default grid in <= 120 s using both cores; 1e6 lookups in <= 0.4 s (issue 3 had
 0.2 s for the 3-D table).
@@ -33,7 +41,12 @@ def main() -> None:
     ap.add_argument("--check", type=int, default=0, help="points of the accuracy check (0: none)")
     ap.add_argument("--check-only", action="store_true", help="only the accuracy check")
     ap.add_argument("--seed", type=int, default=1, help="seed of the check's points")
+    ap.add_argument("--motor-only", action="store_true", help="only the motor quantities' build overhead")
+    ap.add_argument("--repeats", type=int, default=3, help="builds of the motor comparison, each way")
     args = ap.parse_args()
+    if args.motor_only:
+        motor_overhead(args.repeats)
+        return
     if args.check or args.check_only:
         check(args.check or 200, args.seed)
         if args.check_only:
@@ -92,6 +105,8 @@ def main() -> None:
         f"{'met' if build <= 120 else 'NOT met'})"
     )
 
+    motor_overhead(args.repeats)
+
     n = args.lookups
     a = rng.uniform(0.0, 0.6, n)
     c = rng.uniform(0.0, np.pi, n)
@@ -116,6 +131,63 @@ def main() -> None:
         f"ratio {base / look:.1f}x; max relative difference where both finite {err:.1e}; feasible by the "
         f"refined boundary but lost in a coarse cell: {gained.mean():.1%} of the queries; "
         f"target <= 0.4 s: {'met' if look <= 0.4 else 'NOT met'}"
+    )
+
+
+def motor_overhead(repeats: int) -> None:
+    """Build a small grid with and without the motor quantities (alternately, ``repeats`` times each) and print
+    the best times and their ratio; the arrays both builds store must agree bit for bit."""
+    import functools
+    import math
+
+    import numba
+
+    import hexcot.costmodel.compliant as compliant
+    from hexcot.costmodel.table import ARRAY_KEYS, CRITICAL_KEYS, TableGrid, build_table
+
+    grid = TableGrid(
+        inclines=tuple(np.round(np.linspace(0.0, 0.6, 16), 12)),
+        courses=tuple(np.linspace(0.0, math.pi, 5)),
+        mus=(0.3, 0.5, 0.8, 1.2),
+        kss=(50.0, 200.0, 1e3, 1e4),
+    )
+    pack = compliant.pack_params
+    without = functools.partial(pack, motor_quantities=False)
+
+    def build(motor: bool):
+        compliant.pack_params = pack if motor else without  # table.run_chunk imports it at each call
+        try:
+            t0 = time.perf_counter()
+            table = build_table(grid=grid)
+            return time.perf_counter() - t0, table
+        finally:
+            compliant.pack_params = pack
+
+    build(True)  # compile / load the numba cache outside the timings
+    times: dict[bool, list[float]] = {True: [], False: []}
+    tables = {}
+    for _ in range(max(repeats, 1)):
+        for motor in (False, True):
+            spent, tables[motor] = build(motor)
+            times[motor].append(spent)
+    motor_keys = {"cot_no_regen_leg", "tau2_leg", "tau2_shared"}
+    same = all(
+        np.array_equal(tables[True].arrays[k], tables[False].arrays[k], equal_nan=True)
+        for k in ARRAY_KEYS
+        if k not in motor_keys
+    ) and all(
+        np.array_equal(tables[True].critical_values[k], tables[False].critical_values[k], equal_nan=True)
+        for k in CRITICAL_KEYS
+        if k not in motor_keys
+    )
+    same = same and np.array_equal(tables[True].critical, tables[False].critical)
+    on, off = min(times[True]), min(times[False])
+    print(
+        f"motor quantities, grid {grid.shape} = {grid.size} points + bisection, {numba.get_num_threads()} threads, "
+        f"best of {len(times[True])}: with {on:.2f} s, without {off:.2f} s (all: with "
+        f"{', '.join(f'{t:.2f}' for t in times[True])}; without {', '.join(f'{t:.2f}' for t in times[False])}); "
+        f"ratio {on / off:.3f}x (target <= 1.2x: {'met' if on <= 1.2 * off else 'NOT met'}); other arrays "
+        f"{'identical' if same else 'DIFFER'}"
     )
 
 
