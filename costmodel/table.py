@@ -1,5 +1,6 @@
-"""The COT lookup table: steady-state COT, COC, speed and crab over (incline, course, mu, k_s), built from the
-compliant model.
+"""The COT lookup table: steady-state COT, COC, speed, crab and the motor quantities (each leg's positive work,
+torque-squared integrals: :meth:`CotTable.motor_cot`, :meth:`CotTable.torque_sq`) over (incline, course, mu, k_s),
+built from the compliant model.
 
 Slopes are surfaces: a grid point is the robot on a plane of inclination ``incline`` walking a ``course`` from
 the uphill fall line (0 up, pi/2 across, pi down; -c is the mirror of c and is read as c), on a surface (mu, k_s).
@@ -904,26 +905,21 @@ def _derived_arrays(table: CotTable) -> dict:
     Rc = table.critical_values["cot_regen"]
     g = rise_per_metre(table.inclines[:, None], table.courses[None, :])[:, :, None, None]
     gc = rise_per_metre(np.maximum(table.critical, 0.0), table.courses[:, None, None])
+    ok = np.isfinite(R) & np.isfinite(table.arrays["cot_no_regen"])
+    okc = np.isfinite(Rc) & np.isfinite(table.critical_values["cot_no_regen"])
+
+    def width(nr, r):
+        return 2.0 * np.sqrt(np.maximum(nr * (nr - r), 0.0))
+
     out = {}
     with np.errstate(invalid="ignore"):
-        items = [("cot_rest", R - g, Rc - gc, np.isfinite(R), np.isfinite(Rc))]
+        parts = {"cot_rest": (R - g, Rc - gc, ok, okc)}
         for key, name in _RECTIFIED.items():
-            NR = table.arrays[key]
-            NRc = table.critical_values[key]
-            items.append(
-                (
-                    name,
-                    2.0 * np.sqrt(np.maximum(NR * (NR - R), 0.0)),
-                    2.0 * np.sqrt(np.maximum(NRc * (NRc - Rc), 0.0)),
-                    np.isfinite(NR),
-                    np.isfinite(NRc),
-                )
-            )
-        ok = np.isfinite(R) & np.isfinite(table.arrays["cot_no_regen"])
-        okc = np.isfinite(Rc) & np.isfinite(table.critical_values["cot_no_regen"])
-        for name, grid, crit, fin, finc in items:
-            grid = np.where(ok & fin, grid, math.inf)
-            crit = np.where(okc & finc, crit, math.inf)
+            nr, nrc = table.arrays[key], table.critical_values[key]
+            parts[name] = (width(nr, R), width(nrc, Rc), ok & np.isfinite(nr), okc & np.isfinite(nrc))
+        for name, (grid, crit, fin, finc) in parts.items():
+            grid = np.where(fin, grid, math.inf)
+            crit = np.where(finc, crit, math.inf)
             grid.setflags(write=False)
             crit.setflags(write=False)
             out[name] = (grid, crit)
