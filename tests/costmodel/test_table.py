@@ -370,6 +370,13 @@ def test_bad_files_are_refused_with_the_file_and_the_fix(small, tmp_path):
         TableError, match=rf"model version 'ssl-0', but this code is '{MODEL_VERSION}'.*hexcot table build"
     ):
         CotTable.load(tmp_path / "old.npz")
+    # The previous layout (ssl-4: no motor quantities), e.g. a user's catalogue table, is refused with the fix.
+    _rewrite(path, tmp_path / "ssl4.npz", drop="tau2_leg", metadata={"model_version": "ssl-4"})
+    with pytest.raises(TableError, match=r"ssl4.npz was built with model version 'ssl-4'.*rebuild it with: hexcot"):
+        CotTable.load(tmp_path / "ssl4.npz")
+    _rewrite(path, tmp_path / "nomotor.npz", drop="tau2_shared")
+    with pytest.raises(TableError, match=r"lacks \['tau2_shared'\]"):
+        CotTable.load(tmp_path / "nomotor.npz")
 
 
 def test_failed_save_leaves_the_old_file_and_no_temporary(small, tmp_path, monkeypatch):
