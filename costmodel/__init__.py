@@ -74,7 +74,6 @@ _LAZY = {
     "DEFAULT_ROBOT": "catalog",
     "ElectricalModel": "electrical",
     "Motor": "electrical",
-    "MOTOR_SHARING": "electrical",
 }
 """Public name -> the submodule that defines it (imported when the name is first used)."""
 
@@ -124,7 +123,6 @@ __all__ = [
     "RobotNotFound",
     "ElectricalModel",
     "Motor",
-    "MOTOR_SHARING",
 ]
 
 
@@ -154,7 +152,7 @@ if TYPE_CHECKING:
         simulate_batch,
         simulate_trace,
     )
-    from .electrical import MOTOR_SHARING, ElectricalModel, Motor
+    from .electrical import ElectricalModel, Motor
     from .energy import SteadyState, cost_of_climbing, cost_of_transport
     from .params import (
         ROBOT_PRESETS,

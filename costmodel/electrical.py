@@ -41,8 +41,10 @@ from typing import Any
 from .errors import ParameterError
 from .util import check_number
 
-MOTOR_SHARING = ("leg", "tripod", "robot")
-"""Which legs share one motor: one motor per leg, one per tripod, one for the whole robot (DASH-like)."""
+MOTOR_GROUPINGS = ("leg", "tripod", "robot")
+"""Which legs share one motor: one motor per leg, one per tripod, or one for the whole robot (DASH-like). The
+table's "tripod" and "robot" read the same arrays (:data:`hexcot.costmodel.table.MOTOR_GROUPINGS`, the same
+tuple): the swing legs are massless and carry no torque."""
 
 ELECTRICAL_FIELDS = ("idle_power_w", "efficiency", "regen_efficiency", "motor", "provenance")
 MOTOR_FIELDS = ("resistance_ohm", "torque_constant_nm_per_a", "gear_ratio", "gearbox_efficiency", "shared_by")
@@ -81,8 +83,8 @@ class Motor:
         )  # fmt: skip
         check_number("motor.gear_ratio", self.gear_ratio, error=ParameterError, gt=0, le=1e5)
         check_number("motor.gearbox_efficiency", self.gearbox_efficiency, error=ParameterError, gt=0, le=1)
-        if self.shared_by not in MOTOR_SHARING:
-            raise ParameterError(f"'motor.shared_by' must be one of {list(MOTOR_SHARING)}: {self.shared_by!r}")
+        if self.shared_by not in MOTOR_GROUPINGS:
+            raise ParameterError(f"'motor.shared_by' must be one of {list(MOTOR_GROUPINGS)}: {self.shared_by!r}")
 
     @property
     def copper_factor(self) -> float:

@@ -46,6 +46,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import _interp
+from .electrical import MOTOR_GROUPINGS as _MOTOR_GROUPINGS
 from .errors import ParameterError, TableError
 from .params import REASONS, RobotParams, Surface
 from .util import atomic_write, data_file, finite_or_none, jsonable, readonly
@@ -94,7 +95,7 @@ CRITICAL_KEYS = (
     "tau2_shared",
 )
 """The quantities also stored at each column's critical incline (``critical_<key>``), read by the queries."""
-MOTOR_GROUPINGS = ("leg", "tripod", "robot")
+MOTOR_GROUPINGS = _MOTOR_GROUPINGS
 """Which legs share a motor (:meth:`CotTable.motor_cot`, :meth:`CotTable.torque_sq`): one motor per leg, one per
 tripod, or one for the whole robot. "tripod" and "robot" read the same arrays: the swing legs are massless and carry
 no torque, so a motor driving both tripods sees only the stance tripod's summed torque (docs/model.md, "Motor

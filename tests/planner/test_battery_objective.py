@@ -139,3 +139,20 @@ def test_regeneration_returns_braking_work_through_the_drivetrain(hill):
     regen = prepare(hill, objective="battery", electrical=model, regen=True).route(*down)
     assert regen.battery_j <= plain.battery_j
     assert math.isfinite(regen.battery_j) and regen.battery_j > 0
+
+
+@pytest.mark.parametrize("shared_by", ["robot", "leg"])
+def test_on_flat_ground_a_dc_motor_adds_its_copper_losses_from_the_table_s_torque_integral(flat, table, shared_by):
+    motor = Motor(4.0, 1e-3, gear_ratio=40.0, gearbox_efficiency=0.7, shared_by=shared_by)
+    model = ElectricalModel(0.1, motor=motor)
+    route = prepare(flat, connectivity=8, objective="battery", electrical=model).route(Cell(2, 0), Cell(2, 60))
+    d, m = 30.0, table.robot.mass
+    work = table.motor_cot(0.0, 0.0, MU, KS, shared_by=shared_by) * m * G * d
+    copper = model.copper_factor * table.torque_sq(0.0, 0.0, MU, KS, shared_by=shared_by) * d
+    idle = 0.1 * d / table.speed(0.0, 0.0, MU, KS)
+    assert route.battery_j == pytest.approx(work / 0.7 + copper + idle, rel=1e-9)
+    split = route.energy_split
+    assert split.motor_losses_j == pytest.approx(work / 0.7 - route.energy_j + copper, rel=1e-9)
+    # one motor for the robot carries the tripod's summed torque: its winding losses are not negligible; a motor
+    # per leg carries a third of it each, and the squares add to less than the square of the sum
+    assert copper > (0.1 * route.energy_j if shared_by == "robot" else 0.0)
