@@ -15,6 +15,7 @@ in a fresh process, nothing cached between them) and the median is reported with
 shared, and one run varies by 10-30 %.
 
     python benchmarks/bench_planner.py [--sizes 1024,2048] [--nx-size 256] [--repeat 5]
+    python benchmarks/bench_planner.py --battery-only [--repeat 5]   # battery objective / energy objective
 
 Targets (issues 4 and 11): <= 0.4 s and <= 300 MB above the imports at 1024^2, 16-connected; 2048^2 in <= 2 s.
 """
@@ -64,10 +65,13 @@ t = terrain(n)
 table = default_table()
 from hexcot.planner.costs import TableEdgeCost
 opts = {"edge_cost": FallLine(TableEdgeCost(table, table.robot))} if mode == "ours1d" else {}
+if mode == "battery":  # the battery objective of a DC-motor robot (issue 25): the same search on battery curves
+    from hexcot.costmodel.params import ROBOT_PRESETS
+    opts = {"objective": "battery", "electrical": ROBOT_PRESETS["paper-30g-dc"].electrical}
 small = terrain(16)
 g0 = prepare(small, **opts); g0.search(0, target=255, stop_at_target=False)  # compile outside the timing
 out = {}
-if mode in ("ours", "ours1d"):
+if mode in ("ours", "ours1d", "battery"):
     t0 = time.perf_counter()
     g = prepare(t, **opts)
     t1 = time.perf_counter()
@@ -129,12 +133,39 @@ def baseline_rss() -> float:
     return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout)
 
 
+def battery_ratio(n: int, repeat: int) -> None:
+    """The battery objective's route + full range against the energy objective's, runs alternating (same-run
+    baseline); the median of each."""
+    energy, battery = [], []
+    for _ in range(repeat):
+        energy.append(run("ours", n))
+        battery.append(run("battery", n))
+    e = sorted(energy, key=lambda r: r["total_s"])[repeat // 2]
+    b = sorted(battery, key=lambda r: r["total_s"])[repeat // 2]
+    ratio = b["total_s"] / e["total_s"]
+    print(
+        f"{n}^2, route + full range: energy objective median {e['total_s']:.3f} s (prepare {e['prepare_s']:.3f} s, "
+        f"search {e['search_s']:.3f} s); battery objective (paper-30g-dc: DC motor, 0.1 W) {b['total_s']:.3f} s "
+        f"(prepare {b['prepare_s']:.3f} s, search {b['search_s']:.3f} s; settled {b['settled']:,} against "
+        f"{e['settled']:,}); ratio {ratio:.2f}x, target <= 1.1x: "
+        f"{'met' if ratio <= 1.1 else 'NOT met'}"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--sizes", default="1024,2048")
     ap.add_argument("--nx-size", type=int, default=256)
     ap.add_argument("--repeat", type=int, default=5, help="runs of ours per size (median reported)")
+    ap.add_argument(
+        "--battery-only",
+        action="store_true",
+        help="only the battery objective against the energy objective at 1024^2 (issue 25's <= 1.1x), alternating",
+    )
     args = ap.parse_args()
+    if args.battery_only:
+        battery_ratio(1024, max(args.repeat, 1))
+        return
     sizes = [int(s) for s in args.sizes.split(",")]
     base_mb = baseline_rss()
     print(f"interpreter + numpy/scipy/numba/planner imported: {base_mb:.0f} MB resident")

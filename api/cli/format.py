@@ -192,10 +192,12 @@ def print_route(route: Route, terrain: Terrain, surface: str, robot: str = "pape
     )
     print(f"  from         {xy(*route.xy[0])}, cell ({r0}, {c0}), z {route.z[0]:.4g} m")
     print(f"  to           {xy(*route.xy[-1])}, cell ({r1}, {c1}), z {route.z[-1]:.4g} m")
-    if route.electrical is None:
-        print(f"  energy       {quantity(t.energy_j, 'J')} ({t.energy_wh:.4g} Wh)")
-    else:
-        print_split("battery      ", t.battery_j, t.energy_split)
+    print(
+        f"  energy       {quantity(t.energy_j, 'J')} ({t.energy_wh:.4g} Wh)"
+        + (" at the legs" if route.electrical else "")
+    )
+    if route.electrical is not None:
+        print_split("paid         ", t.battery_j, t.energy_split)
     print(
         f"  distance     {quantity(t.distance_m, 'm')} along the ground ({quantity(straight, 'm')} straight), "
         f"{len(route.cells)} vertices"

@@ -88,10 +88,13 @@ def print_mission(m: Mission, terrain: Terrain, surface: str, robot: str) -> Non
     print(f"  order        {' -> '.join(['start', *(f'w{i}' for i in m.order)])}"
           + (" -> start" if m.return_to_start else (" -> end" if m.end is not None else "")))  # fmt: skip
     print(f"  visited      {len(m.order)} of {len(m.waypoints)} waypoints")
-    if m.legs and m.legs[0].electrical is not None:
-        print_split("battery      ", m.battery_j, m.energy_split)
-    else:
-        print(f"  energy       {quantity(m.energy_j, 'J')} ({m.energy_j / 3600:.4g} Wh)")
+    electrical = bool(m.legs) and m.legs[0].electrical is not None
+    print(
+        f"  energy       {quantity(m.energy_j, 'J')} ({m.energy_j / 3600:.4g} Wh)"
+        + (" at the legs" if electrical else "")
+    )
+    if electrical:
+        print_split("paid         ", m.battery_j, m.energy_split)
     print(f"  distance     {quantity(m.distance_m, 'm')} along the ground")
     print(f"  time         {quantity(m.duration_s, 's')}")
     summary = m.summary()  # the values --json prints

@@ -230,7 +230,10 @@ def print_energy_chain(model: ElectricalModel | None) -> None:
         return
     prov = dict(model.provenance)
     print("  energy chain battery = legs' positive work / eta - eta_r x braking work (regen only)")
-    print("                       + R / (N eta_g k_t)^2 x integral of (leg torque)^2 dt + idle power x time")
+    if model.motor is not None:
+        print("                       + R / (N eta_g k_t)^2 x integral of (leg torque)^2 dt + idle power x time")
+    else:
+        print("                       + idle power x time")
     rows = [("idle_power_w", model.idle_power_w, "W")]
     if model.motor is not None:
         m = model.motor
@@ -249,7 +252,8 @@ def print_energy_chain(model: ElectricalModel | None) -> None:
         m = model.motor
         print(f"    {'motor.shared_by':<31} {m.shared_by:<15} {prov.get('motor.shared_by', 'not given')}")
         print(f"    copper factor R / (N eta_g k_t)^2 = {model.copper_factor:.6g} W / (N m)^2")
-    print(f"    {'regen fraction eta_r':<31} {model.regen_fraction:<8.6g}")
+    source = prov.get("regen_efficiency", "given" if model.regen_efficiency is not None else "the drivetrain's")
+    print(f"    {'regen fraction eta_r':<31} {model.regen_fraction:<8.6g} {'':<6} {source}")
 
 
 def cmd_robot_add(args: argparse.Namespace) -> int:
