@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING, Any
 # `hexcot cot` loads no planner kernel.
 from .errors import (
     BudgetError,
+    CalibrationError,
     ImpassableError,
     NoRouteError,
     OutOfTerrainError,
@@ -74,6 +75,7 @@ __all__ = [
     "NoRouteError",
     "BudgetError",
     "SearchLimitError",
+    "CalibrationError",
 ]
 
 

@@ -50,3 +50,9 @@ class BudgetError(PlannerError):
 
 class SearchLimitError(PlannerError):
     """A search settled more cells than its per-query limit (``max_settled``) allows, and was stopped."""
+
+
+class CalibrationError(PlannerError):
+    """A log cannot be fitted (:mod:`hexcot.planner.calibrate`): the message names the log file, the field or
+    column, the rule and the value (unsorted or repeated times, positions off the terrain, negative power, a unit
+    that cannot be right, too few or too similar stretches to identify a parameter)."""
