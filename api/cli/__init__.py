@@ -11,7 +11,7 @@ with exit status 1 (set ``HEXCOT_DEBUG=1`` to get the traceback instead).
 
 The commands live one family to a module: :mod:`.model` (sim, reproduce, table build, cot), :mod:`.plan` (plan,
 range, terrain info), :mod:`.robots` (robot list/show/add/remove/build, and the --robot flags), :mod:`.study` (design
-studies) and :mod:`.serve`;
+studies), :mod:`.calibrate` (the electrical model fitted to logged runs) and :mod:`.serve`;
 :mod:`.args` holds the shared argparse types and flag groups, and :mod:`.format` the printing.
 """
 
@@ -24,6 +24,7 @@ import sys
 from hexcot.costmodel.errors import HexcotError
 
 from .args import CONVENTIONS, EXIT_CODES, RAW, Parser, para
+from .calibrate import add_calibrate_command
 from .errors import EXIT_INTERRUPTED, EXIT_NO_ROUTE, EXIT_OK, EXIT_OTHER, EXIT_USAGE, CliError
 from .mission import add_mission_command
 from .model import add_model_commands
@@ -77,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_robot_commands(sub)
     add_mission_command(sub)
     add_study_command(sub)
+    add_calibrate_command(sub)
     add_serve_command(sub)
     add_token_command(sub)
     return parser
