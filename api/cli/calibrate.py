@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -99,7 +98,7 @@ def add_calibrate_command(sub: Any) -> None:
 
 def _robot(args: argparse.Namespace) -> tuple[RobotParams, ElectricalModel | None, str, str, CotTable]:
     """(params, electrical model, name, description, table) of --robot-file / --robot with --table."""
-    from hexcot.costmodel.catalog import Robot, parse_robot_json
+    from hexcot.costmodel.catalog import Robot
     from hexcot.costmodel.table import CotTable
     from hexcot.planner import PlannerError, Query
 
@@ -108,16 +107,9 @@ def _robot(args: argparse.Namespace) -> tuple[RobotParams, ElectricalModel | Non
         q = Query.of(robot=args.robot, table=table)
         assert q.table is not None  # the table's cost
         return q.robot, q.electrical, args.robot, "", q.table
-    try:
-        with open(args.robot_file, encoding="utf-8") as fh:
-            data = json.load(fh)
-    except ValueError as exc:
-        raise CliError(f"--robot-file {args.robot_file}: not valid JSON ({exc})") from None
-    try:
-        params, electrical, name, description = parse_robot_json(data)
-    except Exception as exc:
-        raise CliError(f"--robot-file {args.robot_file}: {exc}") from None
-    name = name or Path(args.robot_file).stem
+    from .robots import read_robot_file
+
+    params, name, description, electrical = read_robot_file(args.robot_file)
     if table is not None:
         if table.robot != params:
             raise CliError(f"--table {args.table} was built for another robot than --robot-file {args.robot_file}")
