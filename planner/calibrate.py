@@ -175,8 +175,8 @@ def log_from_arrays(
         i = int(bad[0])
         kind = "repeated" if dt[i] == 0 else "unsorted"
         raise CalibrationError(
-            f"{source}: '{CSV_TIME}' must increase strictly ({kind} times): {what} {i + 2} has {t[i + 1]!r} s after "
-            f"{t[i]!r} s ({what} {i + 1})"
+            f"{source}: '{CSV_TIME}' must increase strictly ({kind} times): {what} {i + 2} has {t[i + 1]:.10g} s "
+            f"after {t[i]:.10g} s ({what} {i + 1})"
         )
     warnings: list[str] = []
     power = None
@@ -209,15 +209,22 @@ def log_from_arrays(
         raise CalibrationError(
             f"{source}: no battery column: give 'power_w', 'voltage_v' with 'current_a', or 'energy_j' (cumulative)"
         )
-    neg = steps < 0
+    if power is not None:  # the samples themselves, each weighted by its share of the trapezoid
+        weight = np.concatenate([[0.5 * dt[0]], 0.5 * (dt[1:] + dt[:-1]), [0.5 * dt[-1]]])
+        neg = power < 0
+        parts, first = power * weight, 0
+    else:
+        neg = steps < 0
+        parts, first = steps, 1
     if neg.any():
-        drawn = float(steps[~neg].sum())
-        back = float(-steps[neg].sum())
+        drawn = float(parts[~neg].sum())
+        back = float(-parts[neg].sum())
         k = int(np.flatnonzero(neg)[0])
-        value = power[k + 1] if power is not None and power[k + 1] < 0 else steps[k] / dt[k]
+        value = power[k] if power is not None else steps[k] / dt[k]
         text = (
-            f"{source}: negative power in {int(neg.sum())} of {steps.size} steps ({back:.4g} J against {drawn:.4g} J "
-            f"drawn), first at {what} {k + 2} (time_s {t[k + 1]:g}): {value:.4g} W"
+            f"{source}: negative power in {int(neg.sum())} of {neg.size} {'samples' if power is not None else 'steps'} "
+            f"({back:.4g} J against {drawn:.4g} J drawn), first at {what} {k + 1 + first} (time_s {t[k + first]:g}): "
+            f"{value:.4g} W"
         )
         if drawn <= 0 or back > MAX_NEGATIVE_SHARE * drawn:
             raise CalibrationError(
@@ -1288,11 +1295,13 @@ def write_bag(
     battery_topic: str = "/battery_state",
     pose_topic: str | None = None,
     start_ns: int = 1_700_000_000 * 10**9,
+    battery_every: int = 1,
 ) -> Path:
     """Write a log as a ROS 2 bag (rosbags; sqlite3 storage, version 8) at the folder ``path``:
     ``sensor_msgs/msg/BatteryState`` at ``voltage_v`` with the current negative when discharging (the ROS
     convention), and the positions as ``nav_msgs/msg/Odometry`` (``pose="odometry"``, topic ``/odom``) or
-    ``geometry_msgs/msg/PoseStamped`` (``"pose"``, topic ``/pose``), stamped ``start_ns`` + the log's times."""
+    ``geometry_msgs/msg/PoseStamped`` (``"pose"``, topic ``/pose``), stamped ``start_ns`` + the log's times; a
+    BatteryState every ``battery_every`` samples (a battery monitor slower than the pose)."""
     from rosbags.rosbag2 import Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -1320,7 +1329,8 @@ def write_bag(
                 cell_voltage=np.zeros(0, dtype=np.float32), cell_temperature=np.zeros(0, dtype=np.float32),
                 location="", serial_number="",
             )  # fmt: skip
-            writer.write(bconn, ns, ts.serialize_cdr(msg, BAG_BATTERY))
+            if k % battery_every == 0:
+                writer.write(bconn, ns, ts.serialize_cdr(msg, BAG_BATTERY))
             p = Pose(
                 position=Point(x=float(log.x[k]), y=float(log.y[k]), z=0.0),
                 orientation=Quat(x=0.0, y=0.0, z=0.0, w=1.0),
