@@ -42,6 +42,7 @@ from __future__ import annotations
 import csv
 import datetime as _dt
 import math
+import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -292,12 +293,58 @@ def read_csv_log(path: str | Path) -> Log:
     )
 
 
-def _stamp(msg: Any, bag_ns: int) -> float:
-    """A message's time [s]: its header stamp, or the bag's receive time when the stamp is zero."""
-    header = getattr(msg, "header", None)
-    if header is not None and (header.stamp.sec or header.stamp.nanosec):
-        return header.stamp.sec + 1e-9 * header.stamp.nanosec
-    return 1e-9 * bag_ns
+_U32 = struct.Struct("<I")
+_STAMP = struct.Struct("<iI")
+_F32X3 = struct.Struct("<fff")
+_F64X2 = struct.Struct("<dd")
+
+
+def _after_string(raw: bytes, pos: int) -> int:
+    """The offset after a CDR string at ``pos`` (uint32 length with its NUL, the bytes)."""
+    pos += (-(pos - 4)) % 4
+    return pos + 4 + _U32.unpack_from(raw, pos)[0]
+
+
+def _fast(raw: bytes, msgtype: str) -> tuple[float, float, float]:
+    """(stamp [s], a, b) of a little-endian CDR message read at fixed offsets: BatteryState's voltage and current,
+    a pose's x and y. ~20x faster than deserialising the whole message (its covariances, cell arrays)."""
+    sec, nsec = _STAMP.unpack_from(raw, 4)
+    pos = _after_string(raw, 12)  # the header's frame_id
+    if msgtype == BAG_BATTERY:
+        pos += (-(pos - 4)) % 4
+        v, _, i = _F32X3.unpack_from(raw, pos)
+        return sec + 1e-9 * nsec, v, i
+    if msgtype == BAG_POSES[0]:
+        pos = _after_string(raw, pos)  # Odometry's child_frame_id
+    pos += (-(pos - 4)) % 8
+    x, y = _F64X2.unpack_from(raw, pos)
+    return sec + 1e-9 * nsec, x, y
+
+
+def _slow(msg: Any, msgtype: str) -> tuple[float, float, float]:
+    """:func:`_fast`'s values from a deserialised message."""
+    st = msg.header.stamp
+    if msgtype == BAG_BATTERY:
+        return st.sec + 1e-9 * st.nanosec, float(msg.voltage), float(msg.current)
+    pose = msg.pose.pose if msgtype == BAG_POSES[0] else msg.pose
+    return st.sec + 1e-9 * st.nanosec, float(pose.position.x), float(pose.position.y)
+
+
+def _fields(reader: Any, conn: Any) -> Any:
+    """(receive time [ns], (stamp [s], a, b)) of each message of ``conn``: read at fixed offsets when the first
+    message is little-endian CDR and the fixed-offset reading of it equals the deserialiser's, else deserialised
+    one by one. A zero stamp is returned as 0 (the caller then takes the receive time)."""
+    fast: bool | None = None
+    for _, ns, raw in reader.messages(connections=[conn]):
+        if fast is None:
+            slow = _slow(reader.deserialize(raw, conn.msgtype), conn.msgtype)
+            try:
+                fast = bytes(raw[:2]) == b"\x00\x01" and _fast(raw, conn.msgtype) == slow
+            except struct.error:
+                fast = False
+            yield ns, slow
+            continue
+        yield ns, _fast(raw, conn.msgtype) if fast else _slow(reader.deserialize(raw, conn.msgtype), conn.msgtype)
 
 
 def read_bag_log(path: str | Path, *, battery_topic: str | None = None, pose_topic: str | None = None) -> Log:
@@ -346,18 +393,15 @@ def read_bag_log(path: str | Path, *, battery_topic: str | None = None, pose_top
         bconn = pick((BAG_BATTERY,), battery_topic, "battery")
         pconn = pick(BAG_POSES, pose_topic, "pose")
         bt, volt, curr = [], [], []
-        for conn, ns, raw in reader_cm.messages(connections=[bconn]):
-            msg = reader_cm.deserialize(raw, conn.msgtype)
-            bt.append(_stamp(msg, ns))
-            volt.append(msg.voltage)
-            curr.append(msg.current)
+        for ns, (stamp, a, b) in _fields(reader_cm, bconn):
+            bt.append(stamp or 1e-9 * ns)
+            volt.append(a)
+            curr.append(b)
         pt, px, py = [], [], []
-        for conn, ns, raw in reader_cm.messages(connections=[pconn]):
-            msg = reader_cm.deserialize(raw, conn.msgtype)
-            pose = msg.pose.pose if conn.msgtype == BAG_POSES[0] else msg.pose
-            pt.append(_stamp(msg, ns))
-            px.append(pose.position.x)
-            py.append(pose.position.y)
+        for ns, (stamp, a, b) in _fields(reader_cm, pconn):
+            pt.append(stamp or 1e-9 * ns)
+            px.append(a)
+            py.append(b)
     finally:
         reader_cm.close()
     battery = log_from_arrays(
@@ -1257,7 +1301,7 @@ def write_csv(
     takes, positive discharging) or ``"energy_j"`` (cumulative)."""
     from hexcot.costmodel.util import atomic_write_text
 
-    cols = {"time_s": log.time_s}
+    cols: dict[str, Any] = {"time_s": log.time_s}
     if crs is None:
         cols["x_m"], cols["y_m"] = log.x, log.y
     else:
@@ -1267,7 +1311,7 @@ def write_csv(
 
         lon, lat = transform(crs, WGS84, log.x.tolist(), log.y.tolist())
         cols["lon"], cols["lat"] = np.asarray(lon), np.asarray(lat)
-    power = log.power_w
+    power: Any = log.power_w
     if battery in ("power_w", "voltage_current") and power is None:
         raise CalibrationError(f"{log.source}: the log has no power samples to write as {battery!r}")
     if battery == "power_w":
@@ -1296,12 +1340,13 @@ def write_bag(
     pose_topic: str | None = None,
     start_ns: int = 1_700_000_000 * 10**9,
     battery_every: int = 1,
+    frame_id: str = "map",
 ) -> Path:
     """Write a log as a ROS 2 bag (rosbags; sqlite3 storage, version 8) at the folder ``path``:
     ``sensor_msgs/msg/BatteryState`` at ``voltage_v`` with the current negative when discharging (the ROS
     convention), and the positions as ``nav_msgs/msg/Odometry`` (``pose="odometry"``, topic ``/odom``) or
     ``geometry_msgs/msg/PoseStamped`` (``"pose"``, topic ``/pose``), stamped ``start_ns`` + the log's times; a
-    BatteryState every ``battery_every`` samples (a battery monitor slower than the pose)."""
+    BatteryState every ``battery_every`` samples (a battery monitor slower than the pose); headers in ``frame_id``."""
     from rosbags.rosbag2 import Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -1321,7 +1366,7 @@ def write_bag(
         pconn = writer.add_connection(topic, kind, typestore=ts)
         for k in range(log.time_s.size):
             ns = start_ns + int(round(log.time_s[k] * 1e9))
-            header = Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id="map")
+            header = Header(stamp=Time(sec=ns // 10**9, nanosec=ns % 10**9), frame_id=frame_id)
             msg = Battery(
                 header=header, voltage=voltage_v, temperature=math.nan, current=-float(log.power_w[k]) / voltage_v,
                 charge=math.nan, capacity=math.nan, design_capacity=math.nan, percentage=math.nan,

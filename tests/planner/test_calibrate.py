@@ -128,6 +128,25 @@ def test_bag_battery_slower_than_the_pose_is_interpolated_and_poses_past_it_drop
         cal.read_bag_log(path, battery_topic="/nope")
 
 
+def test_bag_fixed_offset_reading_equals_the_deserialiser(tmp_path, logs):
+    """The bag reader reads BatteryState, Odometry and PoseStamped at fixed CDR offsets (20x faster); here on
+    every message of bags written here, frame ids of odd lengths included, it equals rosbags' deserialiser."""
+    pytest.importorskip("rosbags")
+    from rosbags.highlevel import AnyReader
+
+    short = cal.Log(
+        "s", logs[0].time_s[:50], logs[0].x[:50], logs[0].y[:50], logs[0].energy_j[:50], logs[0].power_w[:50]
+    )
+    for pose, frame in (("odometry", "map_1"), ("pose", "m")):  # frame ids whose CDR strings need padding
+        path = cal.write_bag(short, tmp_path / pose, pose=pose, frame_id=frame)
+        with AnyReader([path]) as reader:
+            n = 0
+            for conn, _, raw in reader.messages():
+                assert cal._fast(raw, conn.msgtype) == cal._slow(reader.deserialize(raw, conn.msgtype), conn.msgtype)
+                n += 1
+        assert n == 100
+
+
 def test_one_log_held_out_by_halves(bump, table, logs):
     c = cal.calibrate([(logs[0], bump)], table=table)
     assert [f.held for f in c.held_out] == ["first half of the stretches", "second half of the stretches"]
