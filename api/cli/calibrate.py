@@ -106,7 +106,8 @@ def _robot(args: argparse.Namespace) -> tuple[RobotParams, ElectricalModel | Non
     if args.robot:
         q = Query.of(robot=args.robot, table=table)
         assert q.table is not None  # the table's cost
-        return q.robot, q.electrical, args.robot, "", q.table
+        # a preset's name is taken: the calibrated file names its robot after it
+        return q.robot, q.electrical, f"{args.robot}-calibrated", f"{args.robot}, calibrated on its logs", q.table
     from .robots import read_robot_file
 
     params, name, description, electrical = read_robot_file(args.robot_file)
@@ -184,8 +185,8 @@ def print_calibration(cal: Calibration, robot: str) -> None:
         how = "" if p.fitted else "  (fixed: the robot file's)"
         if p.at_bound:
             how = "  (at its bound)"
-        sd = f" +/- {p.sd:.2g}" if p.fitted else ""
-        print(f"  {p.name:<20s} {p.value:.4g}{sd} {unit}{how}".rstrip())
+        sd = f" +/- {p.sd:#.2g}" if p.fitted else ""
+        print(f"  {p.name:<20s} {p.value:#.4g}{sd}{' ' + unit if unit else ''}{how}")
     print(f"  {'r2':<20s} {cal.r2:.4f} (condition number {cal.condition_number:.3g})")
     for f in cal.held_out:
         if f.error is not None:
