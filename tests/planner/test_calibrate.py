@@ -342,3 +342,18 @@ def test_robot_file_reads_back_as_the_fitted_model(tmp_path, bump, table, logs):
     assert model.efficiency == c.parameter("efficiency").value
     prov = dict(model.provenance)
     assert prov["efficiency"].startswith("calibrated by hexcot calibrate on log0.csv, log1.csv (2026-12-21): sd ")
+
+
+def test_lonlat_logs_on_a_terrain_with_a_crs_are_projected(tmp_path, bump, table, logs):
+    """The same log as lon/lat on a UTM terrain (zone 14N) gives the same model along the track as in map metres."""
+    a, _, c, _, e, f = bump.affine
+    utm = Terrain(bump.heights, 0.25, transform=(a, 0.0, c + 500000.0, 0.0, e, f + 3600000.0), crs="EPSG:32614")
+    log = logs[0]
+    moved = cal.Log("m", log.time_s, log.x + 500000.0, log.y + 3600000.0, log.energy_j, log.power_w)
+    path = cal.write_csv(moved, tmp_path / "ll.csv", crs=utm.crs)
+    assert path.read_text().splitlines()[0] == "time_s,lon,lat,power_w"
+    ll = cal.read_csv_log(path)
+    assert ll.lonlat
+    got = cal.track_steps(ll, utm, table)
+    want = cal.track_steps(log, bump, table)
+    np.testing.assert_allclose(got.legs_j.sum(), want.legs_j.sum(), rtol=1e-6)  # 12-digit degrees: ~1e-7 m
