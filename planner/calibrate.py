@@ -918,7 +918,7 @@ class Calibration:
 
     @property
     def held_out_r2(self) -> float:
-        """R^2 of all held-out predictions pooled (nan when no fold could be fitted)."""
+        """The mean of the held-out folds' R^2 (nan when no fold could be fitted)."""
         got = [f for f in self.held_out if f.error is None]
         return _num_nan(np.mean([f.r2 for f in got])) if got else math.nan
 
@@ -1016,10 +1016,7 @@ def calibrate(
     stretches: list[Stretch] = []
     for log, terrain in logs:
         warnings.extend(log.warnings)
-        try:
-            steps = track_steps(log, terrain, table, robot=robot, shared_by=shared_by, surface=surface)
-        except CalibrationError:
-            raise
+        steps = track_steps(log, terrain, table, robot=robot, shared_by=shared_by, surface=surface)
         if steps.torque_sq is not None and not np.all(np.isfinite(steps.torque_sq[np.isfinite(steps.legs_j)])):
             raise CalibrationError(
                 "the COT table has no torque-squared integrals on these planes (a table built before they were "
@@ -1034,15 +1031,15 @@ def calibrate(
     fixed_eta = None
     if motor is not None and fix_gearbox_efficiency:
         fixed_eta = motor.gearbox_efficiency
-    elif motor is not None and fix_gearbox_efficiency is None:
-        A, _ = design.matrix(stretches) if stretches else (np.zeros((0, 3)), None)
-        w = 1.0 / np.sqrt(np.maximum([s.duration_s for s in stretches], 1e-9)) if stretches else np.zeros(0)
-        cond = _condition(A, w) if len(stretches) >= 3 else math.inf
+    elif motor is not None and fix_gearbox_efficiency is None and len(stretches) >= len(names):
+        A, _ = design.matrix(stretches)
+        cond = _condition(A, 1.0 / np.sqrt(np.maximum([s.duration_s for s in stretches], 1e-9)))
         if not cond <= MAX_CONDITION:
             fixed_eta = motor.gearbox_efficiency
             warnings.append(
-                f"gearbox_efficiency fixed at the robot file's {fixed_eta:g}: the leg work and the copper term are "
-                f"too alike across the stretches to fit both (condition number {cond:.4g} > {MAX_CONDITION:g})"
+                f"gearbox_efficiency fixed at the robot file's {fixed_eta:g}: the stretches cannot tell 1/efficiency, "
+                f"the copper term and idle power apart (condition number {cond:.4g} > {MAX_CONDITION:g}), so only "
+                "the resistance and the idle power are fitted"
             )
     if fixed_eta is not None:
         design = _design(("copper", "idle"), 1.0 / fixed_eta)

@@ -175,6 +175,34 @@ def test_recovers_a_dc_motors_resistance(bump, table):
     assert both.parameter("resistance_ohm").sd > fixed.parameter("resistance_ohm").sd  # one unknown more
 
 
+class _ProportionalTorque:
+    """The shipped table with a torque-squared integral proportional to the COT: the copper term is then a fixed
+    multiple of the leg work in every stretch, so 1/eta_g and the copper factor cannot be told apart."""
+
+    def __init__(self, table):
+        self._table = table
+
+    def __getattr__(self, name):
+        return getattr(self._table, name)
+
+    def torque_sq(self, *args, shared_by):
+        return 1e-5 * np.asarray(self._table.cot(*args))
+
+
+def test_gearbox_efficiency_is_fixed_with_a_warning_when_it_cannot_be_told_apart(bump, table):
+    fake = _ProportionalTorque(table)
+    true = ElectricalModel(idle_power_w=0.1, motor=MOTOR)
+    logs = _logs(bump, fake, true, seed=4)
+    c = cal.calibrate([(log, bump) for log in logs], table=fake, electrical=true)
+    assert not c.parameter("gearbox_efficiency").fitted
+    assert any(
+        w.startswith("gearbox_efficiency fixed at the robot file's 0.7: the stretches cannot tell") for w in c.warnings
+    )
+    _within(c, "resistance_ohm", 4.0)
+    with pytest.raises(CalibrationError, match=r"too similar stretches to tell 1/efficiency, the copper-loss factor"):
+        cal.calibrate([(log, bump) for log in logs], table=fake, electrical=true, fix_gearbox_efficiency=False)
+
+
 def test_motor_per_leg_reads_its_own_work_and_torque(bump, table):
     true = ElectricalModel(idle_power_w=0.1, motor=Motor(4.0, 1e-3, 40.0, 0.7, shared_by="leg"))
     log = _logs(bump, table, true, n=1, seed=2)[0]
