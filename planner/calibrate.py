@@ -78,6 +78,13 @@ MIN_BATTERY_OVER_LEGS = 0.5
 """A log whose battery energy is below this share of the model's leg work along its track is refused: the battery
 cannot pay less than the legs' work (efficiency <= 1), so the power is in the wrong unit (W given as mW) or the
 robot file is not this robot's (the half leaves room for the model's own error)."""
+MAX_SPEED_RATIO = 2.0
+"""A log whose track moves over this many times faster than the model's gait speed on its planes is warned about:
+its positions jitter (each jitter step priced as walking) or are in the wrong unit."""
+MAX_JITTER = 1.3
+"""A log whose track is over this many times longer at its own rate than sampled every :data:`JITTER_STEP_S` is
+warned about: its positions jitter (a walked track's corners make it ~1.0-1.05)."""
+JITTER_STEP_S = 1.0
 MAX_CONDITION = 1e3
 """The largest condition number of the fit's (column-normalised, weighted) design matrix: above it two unknowns
 cannot be told apart (e.g. leg work proportional to time in every stretch: same speed, same ground)."""
@@ -438,6 +445,8 @@ class Steps:
     length_m : the step's length along the ground [m].
     duration_s : the step's logged duration [s].
     energy_j : the battery energy logged over the step [J].
+    model_duration_s : the step's duration at the model's steady-state speed on its plane [s] (0 standing, inf
+        where the model cannot walk it).
     """
 
     legs_j: np.ndarray
@@ -445,6 +454,18 @@ class Steps:
     length_m: np.ndarray
     duration_s: np.ndarray
     energy_j: np.ndarray
+    model_duration_s: np.ndarray | None = None
+
+    def speed_ratio(self) -> float:
+        """How much faster the logged track moves than the model walks: the model's time for the moving steps
+        over their logged time [-] (nan when the robot never moved). ~1 for a robot at its gait's speed; well
+        over 1 means a track longer than the robot can walk in the time (position noise, or positions in the
+        wrong unit)."""
+        if self.model_duration_s is None:
+            return math.nan
+        moving = (self.length_m > 0) & np.isfinite(self.model_duration_s)
+        logged = float(self.duration_s[moving].sum())
+        return float(self.model_duration_s[moving].sum()) / logged if logged > 0 else math.nan
 
 
 def _map_xy(log: Log, terrain: Terrain) -> tuple[np.ndarray, np.ndarray]:
@@ -562,11 +583,11 @@ def track_steps(
     torque = None if shared_by is None else np.zeros(run.size)
     d = np.hypot(run, rise)
     m = np.flatnonzero(moving)
+    model_t = np.zeros(run.size)
     if m.size:
         edge = TableEdgeCost(table, robot)
-        if shared_by is None or shared_by != "leg":
-            e, _ = edge(run[m], rise[m], mu[m], ks[m], cross=cross[m])
-        else:
+        e, model_t[m] = edge(run[m], rise[m], mu[m], ks[m], cross=cross[m])
+        if shared_by == "leg":
             incline, course = edge.plane(run[m], rise[m], cross[m])
             cot = np.asarray(table.motor_cot(incline, course, mu[m], ks[m], shared_by=shared_by))
             e = np.where(np.isfinite(cot), np.maximum(cot * robot.mass * G * d[m], robot.mass * G * rise[m]), np.inf)
@@ -581,7 +602,18 @@ def track_steps(
                     "the table, or calibrate a scalar 'efficiency')"
                 ) from None
             torque[m] = tq * d[m]
-    return Steps(legs, torque, d, np.diff(log.time_s), np.diff(log.energy_j))
+    return Steps(legs, torque, d, np.diff(log.time_s), np.diff(log.energy_j), model_t)
+
+
+def track_jitter(log: Log, terrain: Terrain) -> float:
+    """The track's length at the log's own rate over its length sampled every :data:`JITTER_STEP_S` seconds [-]:
+    ~1 for a walked track, well over 1 for positions that jitter (nan when the robot never moved)."""
+    x, y = _map_xy(log, terrain)
+    full = float(np.hypot(np.diff(x), np.diff(y)).sum())
+    idx = np.unique(np.searchsorted(log.time_s, np.arange(log.time_s[0], log.time_s[-1], JITTER_STEP_S)))
+    idx = np.concatenate([idx, [log.time_s.size - 1]]) if idx[-1] != log.time_s.size - 1 else idx
+    coarse = float(np.hypot(np.diff(x[idx]), np.diff(y[idx])).sum())
+    return full / coarse if coarse > 0 else math.nan
 
 
 # ---- stretches -----------------------------------------------------------------------------------------------------
@@ -1023,6 +1055,20 @@ def calibrate(
                 "stored): rebuild it, or calibrate a scalar 'efficiency'"
             )
         check_units(log, steps, robot)
+        ratio = steps.speed_ratio()
+        if ratio > MAX_SPEED_RATIO:
+            warnings.append(
+                f"{log.source}: the logged track moves {ratio:.3g}x faster than the robot walks (the model's time for "
+                f"its moving steps over their logged time, over {MAX_SPEED_RATIO:g}): position noise (smooth the "
+                "track) or positions in the wrong unit; the leg work along it is overestimated"
+            )
+        jitter = track_jitter(log, terrain)
+        if jitter > MAX_JITTER:
+            warnings.append(
+                f"{log.source}: the logged track is {jitter:.3g}x longer at its own rate than sampled every "
+                f"{JITTER_STEP_S:g} s (over {MAX_JITTER:g}): position noise, each jitter priced as walking; the leg "
+                "work along it is overestimated (smooth the track first)"
+            )
         got, notes = log_stretches(log, steps, stretch_s)
         warnings.extend(notes)
         stretches.extend(got)
@@ -1436,6 +1482,7 @@ __all__ = [
     "read_log",
     "stretch_bounds",
     "synthetic_log",
+    "track_jitter",
     "track_steps",
     "write_bag",
     "write_csv",

@@ -3,6 +3,7 @@ synthetic logs within the reported uncertainty, from CSV and from a ROS 2 bag wr
 or warned about by name; the calibrated robot file read back as the fitted model."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -293,6 +294,25 @@ def test_gaps_are_warned_about_and_no_stretch_spans_one(bump, table, logs):
     c = cal.calibrate([(gap, bump), (logs[1], bump)], table=table)
     assert any("gap.csv: 1 gap(s)" in w and "60.1 s after time_s 99.9" in w for w in c.warnings), c.warnings
     assert not any(s.start_s < 100 < s.end_s for s in c.stretches if s.log == "gap.csv")
+
+
+def test_position_noise_and_positions_in_the_wrong_unit_are_warned_about(bump, table, logs):
+    log = logs[0]
+    assert 0.95 < cal.track_steps(log, bump, table).speed_ratio() < 1.05  # the generator walks at the model's speed
+    assert 1.0 <= cal.track_jitter(log, bump) < 1.05
+    rng = np.random.default_rng(5)  # 3 cm of position noise at 10 Hz: every standing sample becomes a step
+    noisy = cal.Log("jitter.csv", log.time_s, log.x + rng.normal(0, 0.03, log.x.size), log.y, log.energy_j)
+    c = cal.calibrate([(noisy, bump), (logs[1], bump)], table=table)
+    assert any(w.startswith("jitter.csv: the logged track is") and "position noise" in w for w in c.warnings)
+    # positions 10x too large (a unit slip): a 10x longer track in the same time, 10x faster than the gait
+    big = Terrain(np.zeros((41, 41)), 2.5, name="big")
+    wide = cal.Log("x10.csv", log.time_s, 10 * log.x, 10 * log.y, log.energy_j)
+    assert 9 < cal.track_steps(wide, big, table).speed_ratio() < 11
+    c = cal.calibrate([(wide, big), (logs[1], bump)], table=table)
+    assert any(
+        re.match(r"x10\.csv: the logged track moves (9\.\d+|10\.\d+)x faster than the robot walks", w)
+        for w in c.warnings
+    )
 
 
 def test_negative_power_is_refused_or_warned_about(logs):
