@@ -199,6 +199,7 @@ function showMessage(kind, title, text, code = "") {
   box.className = `message ${kind}`;
   box.dataset.code = code;
   delete box.dataset.waypoints;  // set by a mission's error naming a waypoint
+  delete box.dataset.field;  // set by a setting the page refuses itself
   const strong = document.createElement("strong");
   strong.textContent = title;
   box.replaceChildren(strong, document.createTextNode(` ${text}`));
@@ -266,12 +267,35 @@ function batterySpec() {
   return spec;
 }
 
+// The electronics' power [W] as typed (the request's idle_power_w, overriding the robot's): undefined when empty
+// (the robot's own), NaN when the browser cannot read it.
+function idlePowerTyped() {
+  const v = typedNumber($("idle_power_w"));
+  return v === null ? undefined : v;
+}
+
+const IDLE_POWER_MAX_W = 1e4;  // the service's bound (RouteRequest.idle_power_w)
+
+// What is wrong with a request's idle_power_w (null: nothing), in the service's words: the page refuses it
+// before asking, naming the field, and sends nothing.
+function idlePowerProblem(body) {
+  if (!("idle_power_w" in body)) return null;
+  const v = body.idle_power_w;
+  const name = "'idle_power_w' (electronics [W])";
+  if (v === null || !Number.isFinite(v)) return `${name} must be a number of watts (empty: the robot's own)`;
+  if (v < 0) return `${name} must be >= 0: ${v}`;
+  if (v > IDLE_POWER_MAX_W) return `${name} must be <= ${IDLE_POWER_MAX_W}: ${v}`;
+  return null;
+}
+
 function common() {
   const body = { terrain: state.terrain.id };
   if (state.robot) body.robot = state.robot;
   const surface = surfaceSpec();
   if (surface) body.surface = surface;
   body.connectivity = Number($("connectivity").value);
+  const idle = idlePowerTyped();
+  if (idle !== undefined) body.idle_power_w = Number.isNaN(idle) ? null : idle;  // null: refused by the page
   return body;
 }
 
@@ -325,8 +349,22 @@ async function request(fetchAnswer, keep, forget, describe = () => "") {
   }
 }
 
+// A setting the page refuses before asking (idlePowerProblem): said in the message area with the field's name,
+// nothing sent, and the route and ranges on show (for other settings) taken off. One finished action, ending in
+// the error state.
+function refuse(text, field) {
+  const seq = begin();
+  Object.assign(state, { route: null, routeKey: null, ranges: null, rangeKey: null });
+  showMessage("error", "Invalid input", text, "invalid_input");
+  $("message").dataset.field = field;
+  render();
+  end(seq, false);
+}
+
 async function planRoute() {
   const body = routeBody();
+  const bad = idlePowerProblem(body);
+  if (bad) return refuse(bad, "idle_power_w");
   const key = JSON.stringify(body);
   if (key === state.routeKey) return render();
   state.routeKey = key;
@@ -341,6 +379,8 @@ async function planRoute() {
 
 async function planRange() {
   const bodies = [rangeBody(false), rangeBody(true)];
+  const bad = idlePowerProblem(bodies[0]);
+  if (bad) return refuse(bad, "idle_power_w");
   const key = JSON.stringify(bodies);
   if (key === state.rangeKey) return render();
   state.rangeKey = key;
@@ -419,6 +459,8 @@ function missionErrorIndex() {
 async function planMission() {
   const body = missionBody();
   if (!body) return;
+  const bad = idlePowerProblem(body);
+  if (bad) return refuse(bad, "idle_power_w");
   const key = JSON.stringify(body);
   if (key === state.missionKey && state.mission) return render();
   Object.assign(state, { missionKey: key, mission: null, missionError: null });
@@ -639,6 +681,85 @@ function renderRobotInfo() {
   table.dataset.state = r.table.state;
   row(dl, "COT table", table);
   if (r.description) row(dl, "about", sub(r.description));
+  renderElectrical(dl, r.electrical || null);
+  renderBatteryHint();
+}
+
+const SHARED_BY = { leg: "one motor per leg", tripod: "one motor per tripod", robot: "one motor for all six legs" };
+
+// The robot's electrical model under its mechanics: the electronics' power, the drivetrain (one efficiency, or
+// the DC motor's constants and which legs share it), and where each value comes from (on hover, and listed in
+// small text under "where the values come from"); "none" when it has no model.
+function renderElectrical(dl, e) {
+  if (!e) {
+    const none = sub("none: energies are the legs' mechanical work (the paper's)");
+    none.id = "robot-electrical";
+    none.dataset.model = "none";
+    row(dl, "electrical", none);
+    return;
+  }
+  const provenance = e.provenance || {};
+  const item = (field, v, text) => {
+    const span = value(`robot.electrical.${field}`, v, text);
+    if (provenance[field]) span.title = provenance[field];
+    return span;
+  };
+  const idle = item("idle_power_w", e.idle_power_w, si(e.idle_power_w, "W"));
+  idle.id = "robot-electrical";
+  idle.dataset.model = e.motor ? "motor" : "efficiency";
+  row(dl, "electronics", idle, " ", sub("drawn whenever on"));
+  const m = e.motor;
+  if (m) {
+    row(dl, "motor", item("motor.resistance_ohm", m.resistance_ohm, `${fmtNumber(m.resistance_ohm)} Ω`), ", ",
+        item("motor.torque_constant_nm_per_a", m.torque_constant_nm_per_a, si(m.torque_constant_nm_per_a, "N m/A")));
+    row(dl, "gearing", item("motor.gear_ratio", m.gear_ratio, `${fmtNumber(m.gear_ratio)}:1`), ", gearbox ",
+        item("motor.gearbox_efficiency", m.gearbox_efficiency, fmtNumber(m.gearbox_efficiency, 3)));
+    const shared = item("motor.shared_by", null, SHARED_BY[m.shared_by] || m.shared_by);
+    shared.dataset.sharedBy = m.shared_by;  // data-value stays for numbers
+    row(dl, "shared by", shared);
+  } else {
+    const eta = e.efficiency === undefined || e.efficiency === null ? 1 : e.efficiency;
+    row(dl, "drivetrain", "efficiency ", item("efficiency", eta, fmtNumber(eta, 4)), " ",
+        sub("battery to legs"));
+  }
+  if (e.regen_efficiency !== undefined && e.regen_efficiency !== null) {
+    row(dl, "regeneration", item("regen_efficiency", e.regen_efficiency, fmtNumber(e.regen_efficiency, 3)), " ",
+        sub("of braking work returned"));
+  }
+  const fields = Object.keys(provenance);
+  if (!fields.length) return;
+  const details = document.createElement("details");
+  details.className = "provenance";
+  details.id = "robot-provenance";
+  const summary = document.createElement("summary");
+  summary.textContent = `where the values come from (${fields.length})`;
+  const list = document.createElement("ul");
+  list.replaceChildren(...fields.map((field) => {
+    const li = document.createElement("li");
+    li.dataset.field = field;
+    const code = document.createElement("code");
+    code.textContent = field;
+    li.append(code, `: ${provenance[field]}`);
+    return li;
+  }));
+  details.append(summary, list);
+  dl.append(details);
+}
+
+const BATTERY_HINT_MECHANICAL = document.getElementById("battery-hint").textContent.replace(/\s+/g, " ").trim();
+
+// The battery's hint says which energy the budget is: the legs' mechanical work, or (the picked robot has an
+// electrical model, or an electronics power is given) what the battery pays, whose drivetrain is in the model.
+function renderBatteryHint() {
+  const r = pickedRobot();
+  const model = Boolean((r && r.electrical) || idlePowerTyped() !== undefined);
+  const hint = $("battery-hint");
+  hint.dataset.model = model ? "electrical" : "none";
+  hint.textContent = model
+    ? "Energies are what the battery pays (the electrical model: legs' work through the drivetrain, plus the " +
+      "electronics whenever on): the budget is capacity × usable fraction (0.001 – 1, default 1). The drivetrain " +
+      "is in the model, so efficiency stays 1. Empty battery: none."
+    : BATTERY_HINT_MECHANICAL;
 }
 
 async function loadRobots(select) {
@@ -660,7 +781,9 @@ function robotBody() {
     throw new ApiProblem("invalid_input", "the parameters must be a JSON object of RobotParams fields", { field: "params" });
   }
   const wrapped = Object.prototype.hasOwnProperty.call(data, "params");
-  const body = { name: $("robot-name").value.trim() || (wrapped && data.name) || "", params: wrapped ? data.params : data };
+  const { electrical, ...fields } = data;  // "electrical" beside the RobotParams fields, or beside "params"
+  const body = { name: $("robot-name").value.trim() || (wrapped && data.name) || "", params: wrapped ? data.params : fields };
+  if (electrical !== undefined && electrical !== null) body.electrical = electrical;
   const description = $("robot-description").value.trim() || (wrapped && data.description) || "";
   if (description) body.description = description;
   return body;
@@ -736,7 +859,8 @@ async function readRobotFile() {
     const text = await file.text();
     const data = JSON.parse(text);
     if (data && typeof data === "object" && !Array.isArray(data) && "params" in data) {
-      $("robot-params").value = JSON.stringify(data.params, null, 1);
+      const kept = data.electrical ? { params: data.params, electrical: data.electrical } : data.params;
+      $("robot-params").value = JSON.stringify(kept, null, 1);
       if (data.name && !$("robot-name").value.trim()) $("robot-name").value = data.name;
       if (data.description && !$("robot-description").value.trim()) $("robot-description").value = data.description;
     } else {
@@ -780,6 +904,67 @@ function note(dl, text, cls = "empty") {
   dl.append(p);
 }
 
+// The three parts of what the battery pays (energy_split), with their colours (chart.js draws the legs' work in
+// the first).
+const SPLIT_PARTS = [
+  ["legs_j", "legs", "#0050c8"],
+  ["motor_losses_j", "motor losses", "#e07b00"],
+  ["electronics_j", "electronics", "#7b5ea7"],
+];
+
+// Whether an answer (of /route, /range, a mission's leg) is in the battery's energy of an electrical model, from
+// its note: without a model the service's note says "no electrical model" (and battery_j = energy_j).
+function inBatteryTerms(note) {
+  return !String(note || "").includes("no electrical model");
+}
+
+// What the battery paid, split: a stacked bar of the three parts, then each part's J (data-key
+// `${key}.legs_j`, ...) and its share of `total`.
+function splitView(key, total, split) {
+  const box = document.createElement("div");
+  box.className = "split";
+  const bar = document.createElement("div");
+  bar.className = "split-bar";
+  bar.setAttribute("role", "img");
+  const list = document.createElement("ul");
+  list.className = "split-parts";
+  const words = [];
+  for (const [part, name, colour] of SPLIT_PARTS) {
+    const j = split[part];
+    const share = total > 0 ? Math.max(0, j) / total : 0;
+    const seg = document.createElement("span");
+    seg.dataset.part = part;
+    seg.style.width = `${100 * share}%`;
+    seg.style.background = colour;
+    seg.title = `${name}: ${si(j, "J")} (${fmtPercent(share)})`;
+    bar.append(seg);
+    const li = document.createElement("li");
+    li.dataset.part = part;
+    const swatch = sub("", "part-swatch");
+    swatch.style.background = colour;
+    const pct = sub(fmtPercent(share));
+    pct.dataset.share = String(share);
+    li.append(swatch, `${name} `, value(`${key}.${part}`, j, si(j, "J")), " ", pct);
+    list.append(li);
+    words.push(`${name} ${si(j, "J")} (${fmtPercent(share)})`);
+  }
+  bar.setAttribute("aria-label", `of ${si(total, "J")}: ${words.join(", ")}`);
+  box.append(bar, list);
+  return box;
+}
+
+// The battery's energy of an answer and its split (with an electrical model), or that it equals the legs' work.
+function batteryRow(dl, key, answer, model, what = "what the battery pays") {
+  if (!model) {
+    row(dl, "battery energy", value(key, answer.battery_j, si(answer.battery_j, "J")), " ",
+        sub("= energy: no electrical model (the legs' mechanical work, the paper's)"));
+    return;
+  }
+  row(dl, "battery energy", value(key, answer.battery_j, si(answer.battery_j, "J")), " ", sub(what));
+  // the split under the row, across both columns: the parts' words fit a phone's width and the desktop's column
+  dl.append(splitView(`${key.replace(/battery_j$/, "")}energy_split`, answer.battery_j, answer.energy_split));
+}
+
 function renderRouteTotals() {
   const dl = $("route-totals");
   dl.replaceChildren();
@@ -788,8 +973,11 @@ function renderRouteTotals() {
     note(dl, state.start && state.goal ? "no route for these points and settings" : "Click a start and a goal on the map.");
     return;
   }
+  const model = inBatteryTerms(r.note);
+  if (model) batteryRow(dl, "battery_j", r, true);
   row(dl, "energy", value("energy_j", r.energy_j, si(r.energy_j, "J")), " = ",
-      value("energy_wh", r.energy_wh, si(r.energy_wh, "Wh")));
+      value("energy_wh", r.energy_wh, si(r.energy_wh, "Wh")), " ", sub("the legs' work"));
+  if (!model) batteryRow(dl, "battery_j", r, false);
   row(dl, "distance", value("distance_m", r.distance_m, fmtLength(r.distance_m)), " ",
       sub(`along the ground, ${r.vertices} cells`));
   row(dl, "time", value("duration_s", r.duration_s, fmtDuration(r.duration_s)), " ",
@@ -830,6 +1018,7 @@ function renderRouteTotals() {
   const s = r.surface;
   row(dl, "surface", sub(s.kind === "layers" ? "the terrain's per-cell layers"
     : `${s.preset || "custom"}: mu ${fmtNumber(s.mu)}, k_s ${fmtNumber(s.k_s_n_per_m)} N/m`));
+  if (r.note) note(dl, r.note, "about");
 }
 
 function renderRangeTotals() {
@@ -842,8 +1031,11 @@ function renderRangeTotals() {
   const first = state.ranges[0].answer;
   row(dl, "budget", value("budget_j", first.budget_j, si(first.budget_j, "J")), " = ",
       value("budget_wh", first.budget_wh, si(first.budget_wh, "Wh")));
+  const model = inBatteryTerms(first.note);
   row(dl, "level ground", value("flat_range_m", first.flat_range_m, fmtLength(first.flat_range_m)), " ",
-      sub("one way on the same budget"));
+      sub(model ? "one way on level ground on the same budget, in the battery's energy: budget / (what the " +
+        "battery pays per metre there: legs, motor losses, electronics)"
+        : "one way on level ground on the same budget: budget / (COT(0) m g), the legs' mechanical work"));
   for (const [i, prefix] of [[0, "one_way"], [1, "round_trip"]]) {
     const { answer, layer } = state.ranges[i];
     const head = document.createElement("div");
@@ -861,7 +1053,11 @@ function renderRangeTotals() {
     row(dl, "drawn", cells);
     const far = answer.farthest;
     row(dl, "farthest", far ? value(`${prefix}.farthest_m`, far.distance_m, fmtLength(far.distance_m))
-      : sub("nowhere: the start alone"), far ? sub(` straight, ${si(far.energy_j, "J")} to get there`) : "");
+      : sub("nowhere: the start alone"), far ? sub(` straight, ${si(far.energy_j, "J")} of legs' work to get there`)
+      : "");
+    if (far && far.battery_j !== undefined) {
+      batteryRow(dl, `${prefix}.farthest.battery_j`, far, model, "from the battery to get there");
+    }
   }
   const beyond = RANGE_STYLE.oneWay.beyond;
   const head = document.createElement("div");
@@ -872,6 +1068,7 @@ function renderRangeTotals() {
   swatch.style.background = rangeFill(RANGE_STYLE.oneWay, true);
   head.append(swatch, document.createTextNode(beyond.label), sub("darkened on the map: the battery does not get there"));
   dl.append(head);
+  if (first.note) note(dl, first.note, "about");
 }
 
 // One row of the waypoint list: its letter, where it is, its visit (or "dropped"), its priority and its remove
@@ -930,18 +1127,19 @@ function renderWaypointList(m, errorIndex) {
 function renderBatteryBar(m) {
   const bar = $("battery-bar");
   const budget = m.battery ? m.battery.budget_j : null;
-  const whole = budget !== null ? budget : m.energy_j;
+  const whole = budget !== null ? budget : m.battery_j;  // the battery's energy (the legs' work without a model)
   const share = (e) => `${whole > 0 ? (100 * Math.max(0, e)) / whole : 100 / m.legs.length}%`;
   const segments = m.legs.map((leg, i) => {
     const seg = document.createElement("span");
     seg.className = "leg";
     seg.dataset.leg = String(leg.leg);
     seg.dataset.energy = String(leg.energy_j);
+    seg.dataset.battery = String(leg.battery_j);
     const left = leg.battery_left_j;
     if (left !== null && left !== undefined) seg.dataset.left = String(left);
-    seg.style.width = share(leg.energy_j);
+    seg.style.width = share(leg.battery_j);
     seg.style.background = legColour(i);
-    seg.title = `leg ${leg.leg}, ${stopName(leg.from_point)} → ${stopName(leg.to_point)}: ${si(leg.energy_j, "J")}` +
+    seg.title = `leg ${leg.leg}, ${stopName(leg.from_point)} → ${stopName(leg.to_point)}: ${si(leg.battery_j, "J")}` +
       (left !== null && left !== undefined ? `, ${si(left, "J")} left` : "");
     seg.textContent = String(leg.leg);
     return seg;
@@ -957,11 +1155,17 @@ function renderBatteryBar(m) {
   bar.replaceChildren(...segments);
   bar.setAttribute("aria-label", budget !== null
     ? `battery: ${m.legs.map((l) => `after leg ${l.leg} ${si(l.battery_left_j, "J")} left`).join(", ")}`
-    : `the legs' shares of ${si(m.energy_j, "J")}`);
+    : `the legs' shares of ${si(m.battery_j, "J")}`);
   $("battery-caption").textContent = budget !== null
     ? `${si(budget, "J")} budget; each segment a leg, the grey rest what is left at the finish. Left after each leg: ` +
       `${m.legs.map((l) => si(l.battery_left_j, "J")).join(", ")}.`
-    : "No battery given: each segment is a leg's share of the mission's energy.";
+    : "No battery given: each segment is a leg's share of the mission's (battery) energy.";
+}
+
+// Whether a mission's energies are a battery's of an electrical model (its legs' notes say; no leg: its split).
+function missionModel(m) {
+  if (m.legs.length) return inBatteryTerms(m.legs[0].note);
+  return m.battery_j !== m.energy_j;
 }
 
 function renderMission() {
@@ -995,8 +1199,11 @@ function renderMission() {
     "heuristic (local search)", given: "as given" }[m.order_method] || m.order_method;
   row(dl, "order", order, " ", sub(method));
   row(dl, "visited", value("visited", m.visited, `${m.visited} of ${m.waypoints} waypoints`));
+  const model = missionModel(m);
+  if (model) batteryRow(dl, "battery_j", m, true);
   row(dl, "energy", value("energy_j", m.energy_j, si(m.energy_j, "J")), " = ",
-      value("energy_wh", m.energy_wh, si(m.energy_wh, "Wh")));
+      value("energy_wh", m.energy_wh, si(m.energy_wh, "Wh")), " ", sub("the legs' work"));
+  if (!model) batteryRow(dl, "battery_j", m, false);
   row(dl, "distance", value("distance_m", m.distance_m, fmtLength(m.distance_m)), " ", sub(`${m.legs.length} legs`));
   row(dl, "time", value("duration_s", m.duration_s, fmtDuration(m.duration_s)));
   if (m.battery) {
@@ -1006,12 +1213,14 @@ function renderMission() {
     row(dl, "battery", sub("give a capacity [Wh] to see what it covers"));
   }
   renderBatteryBar(m);
+  legs.querySelector("th.battery-col").hidden = !model;  // the battery's energy of each leg, beside its legs' work
   legs.tBodies[0].replaceChildren(...m.legs.map((leg, i) => {
     const tr = document.createElement("tr");
     tr.dataset.leg = String(leg.leg);
     const cells = [sub(String(leg.leg), "leg-tag"),
       sub(`${stopName(leg.from_point)} → ${stopName(leg.to_point)}`, ""),
       value(`legs.${i}.energy_j`, leg.energy_j, si(leg.energy_j, "J")),
+      ...(model ? [value(`legs.${i}.battery_j`, leg.battery_j, si(leg.battery_j, "J"))] : []),
       leg.battery_left_j === null || leg.battery_left_j === undefined ? sub("—", "")
         : value(`legs.${i}.battery_left_j`, leg.battery_left_j, si(leg.battery_left_j, "J"))];
     cells[0].style.background = legColour(i);
@@ -1068,13 +1277,15 @@ function render() {
   const name = t ? t.name || t.id : "";
   if (routeMode && state.route) {
     const r = state.route;
-    map.title = `${name}: ${si(r.energy_j, "J")}, ${fmtLength(r.distance_m)}, ${fmtDuration(r.duration_s)}` +
+    const used = inBatteryTerms(r.note) ? `${si(r.battery_j, "J")} from the battery` : si(r.energy_j, "J");
+    map.title = `${name}: ${used}, ${fmtLength(r.distance_m)}, ${fmtDuration(r.duration_s)}` +
       (!r.battery ? "" : r.battery.runs_out ? `, battery runs out after ${fmtLength(r.battery.runs_out_at.distance_m)}`
         : `, battery ${fmtPercent(r.battery.used_fraction)}`);
   } else if (mode === "range" && state.ranges) {
     map.title = `${name}: range on ${si(state.ranges[0].answer.budget_j, "J")}`;
   } else if (m) {
-    map.title = `${name}: mission ${si(m.energy_j, "J")}, ${fmtLength(m.distance_m)}, ${fmtDuration(m.duration_s)}, ` +
+    const used = missionModel(m) ? `${si(m.battery_j, "J")} from the battery` : si(m.energy_j, "J");
+    map.title = `${name}: mission ${used}, ${fmtLength(m.distance_m)}, ${fmtDuration(m.duration_s)}, ` +
       `${m.visited} of ${m.waypoints} waypoints`;
   } else {
     map.title = name;
@@ -1442,7 +1653,7 @@ function profileReadout(event) {
   const r = state.route;
   const i = r && event ? profileIndexAt(canvas, r, event.clientX) : null;
   drawProfile(canvas, r, i);
-  for (const key of ["index", "distance", "height", "slope", "energy"]) delete readout.dataset[key];
+  for (const key of ["index", "distance", "height", "slope", "energy", "battery"]) delete readout.dataset[key];
   if (i === null) {
     readout.textContent = "";
     return;
@@ -1453,8 +1664,11 @@ function profileReadout(event) {
   Object.assign(readout.dataset, { index: String(i), distance: String(p.distance_m[i]), height: String(p.z_m[i]),
                                    slope: slope === null ? "" : String(slope), energy: String(p.energy_j[i]) });
   const deg = slope === null ? "" : ` (${((slope * 180) / Math.PI).toFixed(1)}°)`;
+  const battery = inBatteryTerms(r.note) && p.battery_j ? p.battery_j[i] : null;
+  if (battery !== null) readout.dataset.battery = String(battery);
   readout.textContent = `${fmtLength(p.distance_m[i])} along · height ${fmtHeight(p.z_m[i])} · slope ` +
-    `${slope === null ? "—" : `${fmtNumber(slope, 3)} rad${deg}`} · ${si(p.energy_j[i], "J")} used so far`;
+    `${slope === null ? "—" : `${fmtNumber(slope, 3)} rad${deg}`} · ${si(p.energy_j[i], "J")} ` +
+    (battery === null ? "used so far" : `of legs' work, ${si(battery, "J")} from the battery so far`);
 }
 
 function download(name, text, type) {
@@ -1537,9 +1751,11 @@ function wire() {
     $("time-cost").hidden = $("objective").value !== "mix";
     refresh();
   });
-  for (const id of ["mu", "k_s", "time_cost_w", "battery", "usable_fraction", "efficiency", "connectivity"]) {
+  for (const id of ["mu", "k_s", "time_cost_w", "battery", "usable_fraction", "efficiency", "connectivity",
+                    "idle_power_w"]) {
     $(id).addEventListener("change", refresh);
   }
+  $("idle_power_w").addEventListener("input", renderBatteryHint);
   $("mission-best").addEventListener("change", render);
   for (const input of document.querySelectorAll('input[name="finish"]')) {
     input.addEventListener("change", () => {

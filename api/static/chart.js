@@ -1,6 +1,8 @@
 // The profile along a route: height [m] (left axis) and energy used so far [J] (right axis) against the
 // distance walked (ticks in mm, m or km with the unit on each: "350 m", "1.2 km"), with the battery's budget as a
-// dashed line when it is in view; in a strip along the bottom, the ground under each segment: its incline and its
+// dashed line when it is in view; with an electrical model (the route's note does not say "no electrical
+// model"), the energy drawn from the battery so far (profile.battery_j) beside the legs' work, both named in the
+// legend (data-battery-line="true"); in a strip along the bottom, the ground under each segment: its incline and its
 // cross-slope (the roll) [rad]. A cursor (the vertex under the pointer) is drawn when one is given. Every line is
 // drawn clipped to the plot, and every word outside it: the axes' titles above it and below it, and a legend
 // (incline, cross-slope, battery) under the distance axis, so that no line strikes a word through. The tick
@@ -15,6 +17,7 @@ const ENERGY_COLOUR = "#0050c8";
 const BUDGET_COLOUR = "#a4161a";
 const INCLINE_COLOUR = "#5b6670";
 const CROSS_COLOUR = "#e07b00";
+const BATTERY_COLOUR = "#7b5ea7";  // app.js SPLIT_PARTS' electronics: what the battery pays beyond the legs
 
 // About n round ticks spanning [lo, hi].
 export function niceTicks(lo, hi, n = 4) {
@@ -108,10 +111,13 @@ export function drawProfile(canvas, route, cursor = null) {
     return;
   }
   const d = profile.distance_m, z = profile.z_m, e = profile.energy_j;
+  const model = !String(route.note || "").includes("no electrical model") && Array.isArray(profile.battery_j);
+  const b = model ? profile.battery_j : null;
+  canvas.dataset.batteryLine = String(model);
   const budget = route.battery ? route.battery.budget_j : null;
   const [dLo, dHi] = padded(extent(d));
   const [zLo, zHi] = padded(extent(z));
-  let [eLo, eHi] = padded(extent(e));
+  let [eLo, eHi] = padded(extent(b ? [...e, ...b] : e));
   eLo = Math.min(0, eLo);
   if (budget !== null && budget <= eHi * 1.6) eHi = Math.max(eHi, budget * 1.12);  // the budget line, labelled
   const eScale = siScale(Math.max(Math.abs(eLo), Math.abs(eHi)));
@@ -119,6 +125,7 @@ export function drawProfile(canvas, route, cursor = null) {
   const gMax = Math.max(0.5, ...finite(inc), ...finite(roll).map(Math.abs));
   const budgetShown = budget !== null && budget <= eHi;
   const legend = legendLayout(ctx, [
+    ...(b ? [{ text: "legs' work", colour: ENERGY_COLOUR }, { text: "from the battery", colour: BATTERY_COLOUR }] : []),
     { text: "incline", colour: INCLINE_COLOUR },
     { text: `cross-slope (0..${fmtNumber(gMax)} rad)`, colour: CROSS_COLOUR },
     ...(budgetShown ? [{ text: "battery", colour: BUDGET_COLOUR, dash: [5, 4] }] : []),
@@ -226,7 +233,8 @@ export function drawProfile(canvas, route, cursor = null) {
     }
     ctx.stroke();
   }
-  for (const [values, Y, colour] of [[z, Yz, HEIGHT_COLOUR], [e, Ye, ENERGY_COLOUR]]) {
+  const lines = [[z, Yz, HEIGHT_COLOUR], [e, Ye, ENERGY_COLOUR], ...(b ? [[b, Ye, BATTERY_COLOUR]] : [])];
+  for (const [values, Y, colour] of lines) {
     ctx.strokeStyle = colour;
     ctx.lineWidth = 2;
     ctx.beginPath();
@@ -246,7 +254,7 @@ export function drawProfile(canvas, route, cursor = null) {
     ctx.moveTo(X(d[cursor]) + 0.5, top);
     ctx.lineTo(X(d[cursor]) + 0.5, top + ph);
     ctx.stroke();
-    for (const [values, Y, colour] of [[z, Yz, HEIGHT_COLOUR], [e, Ye, ENERGY_COLOUR]]) {
+    for (const [values, Y, colour] of lines) {
       if (values[cursor] === null) continue;
       ctx.fillStyle = colour;
       ctx.beginPath();

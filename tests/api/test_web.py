@@ -1522,3 +1522,206 @@ def test_the_settings_come_before_the_results(page, viewport):
             assert box[sel]["x"] + box[sel]["w"] <= box["#map-wrap"]["x"] <= results["x"], (sel, box)
     if viewport is DESKTOP:
         assert box["#terrain"]["y"] + box["#terrain"]["h"] <= viewport["height"] and results["y"] < viewport["height"]
+
+
+# --------------------------------------------------------------------------------------------------------------
+# The battery's side (issue 25): the electrical model in the robot panel, the battery objective, the electronics'
+# power, and every result's energy split into legs, motor losses and electronics
+
+VOLT = {"idle_power_w": 0.2, "efficiency": 0.5, "provenance": {"idle_power_w": "measured on the bench"}}
+SPLIT = ("legs_j", "motor_losses_j", "electronics_j")
+
+
+@pytest.fixture(scope="module")
+def electric_robot(server):
+    """A robot with an electrical model (0.2 W of electronics, efficiency 0.5) on the paper's mechanics, whose table
+    is the shipped one: ready at once. Its id."""
+    r = httpx.post(f"{server}/robots", json={"name": "web-volt-api", "params": {}, "electrical": VOLT}, timeout=30)
+    assert r.status_code in (200, 201), r.text
+    assert r.json()["table"]["state"] == "ready"
+    return "web-volt-api"
+
+
+def _assert_split(tab, root: str, key: str, want: dict) -> None:
+    """Under ``root``: the battery's energy ``key`` (data-key) and its three parts as the answer ``want`` has them,
+    the parts adding up to it, their texts rounding to them and their shares to 100 %."""
+    prefix = key.removesuffix("battery_j")
+    shown = _shown(tab, root)
+    value, text = shown[key]
+    assert value == want["battery_j"] and _read(text) == pytest.approx(value, rel=5e-4), (key, text)
+    parts = [shown[f"{prefix}energy_split.{part}"] for part in SPLIT]
+    assert [v for v, _ in parts] == [want["energy_split"][part] for part in SPLIT]
+    assert sum(v for v, _ in parts) == pytest.approx(want["battery_j"], rel=1e-12)
+    for v, text in parts:
+        assert _read(text) == pytest.approx(v, rel=5e-4, abs=1e-12), text
+    shares = tab.eval_on_selector_all(
+        f"{root} .split-parts [data-share]", "els => els.map(e => Number(e.dataset.share))"
+    )
+    assert sum(shares[-3:]) == pytest.approx(1.0, rel=1e-12)
+
+
+def _boxes_apart(tab, selector: str, inside: str) -> list[dict]:
+    """The boxes of ``selector``'s elements, pairwise apart and each inside the box of its closest ``inside``."""
+    found = tab.eval_on_selector_all(
+        selector,
+        """(els, inside) => els.map(e => [e.getBoundingClientRect().toJSON(),
+                                          e.closest(inside).getBoundingClientRect().toJSON()])""",
+        inside,
+    )
+    boxes = [_rect(b) for b, _ in found]
+    for a, (_, box) in zip(boxes, found, strict=True):
+        out = _rect(box)
+        assert a["w"] > 0 and out["x"] <= a["x"] and a["x"] + a["w"] <= out["x"] + out["w"] + 0.5, (selector, a, out)
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert not _intersect(a, b), (selector, a, b)
+    return boxes
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_the_electronics_power_splits_the_routes_battery_energy(page, server, viewport, tmp_path):
+    _sized(page, viewport)
+    options = page.eval_on_selector_all("#objective option", "os => os.map(o => [o.value, o.textContent])")
+    assert ["battery", "least battery energy"] in options, options
+    page.select_option("#objective", "battery")
+    page.fill("#idle_power_w", "0.01")
+    _route_up_the_hill(page, "0.0004")  # 1.44 J for about 1.11 J: the budget's line is in the profile's view
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["objective"] == "battery" and sent["idle_power_w"] == 0.01
+    want = httpx.post(f"{server}/route", json=sent, timeout=30).json()
+    # The electronics draw 0.01 W for the route's time; the legs' work passes a drivetrain of efficiency 1.
+    assert want["energy_split"]["electronics_j"] == pytest.approx(0.01 * want["duration_s"], rel=1e-9)
+    assert want["energy_split"]["legs_j"] == want["energy_j"] and want["energy_split"]["motor_losses_j"] == 0
+    _assert_split(page, "#route-totals", "battery_j", want)
+    shown = _shown(page, "#route-totals")
+    assert shown["energy_j"][0] == want["energy_j"] < want["battery_j"]  # the legs' work is kept beside it
+    assert shown["battery.used_fraction"][0] == want["battery"]["used_fraction"]
+    assert want["battery"]["used_j"] == want["battery_j"]  # the battery's use is in the battery's energy
+    assert want["note"] in page.inner_text("#route-totals")
+    assert page.get_attribute("#battery-hint", "data-model") == "electrical"
+    # The profile draws the battery's energy beside the legs' work, named in the legend, clear of the lines.
+    assert page.get_attribute("#profile", "data-battery-line") == "true"
+    plot = json.loads(page.get_attribute("#profile", "data-plot"))
+    labels = json.loads(page.get_attribute("#profile", "data-labels"))
+    assert {"legs' work", "from the battery", "battery"} <= {label["text"] for label in labels}
+    for i, a in enumerate(labels):
+        assert not _intersect(a, plot), (a, plot)
+        for b in labels[i + 1 :]:
+            assert not _intersect(a, b), (a, b)
+    assert plot["h"] > 0.4 * page.eval_on_selector("#profile", "c => c.clientHeight")
+    # The split's bar and its three parts: in the results' column, none over another, nothing scrolls sideways.
+    results = _rect(page.locator(".results").bounding_box())
+    bar = _rect(page.locator("#route-totals .split-bar").bounding_box())
+    assert results["x"] <= bar["x"] and bar["x"] + bar["w"] <= results["x"] + results["w"] and bar["w"] > 50
+    _boxes_apart(page, "#route-totals .split-parts li", ".split")
+    _boxes_apart(page, "#route-totals dd", ".results")
+    widths = page.evaluate("[document.documentElement.scrollWidth, window.innerWidth]")
+    assert widths[0] <= widths[1], widths
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / f"battery-route-{viewport['width']}.png"), full_page=True)
+
+    # A bad power: named in the message area, nothing sent, the route taken off.
+    asked = []
+    page.on("request", lambda req: asked.append(req.url) if req.method == "POST" else None)
+    assert _act(page, lambda: _set(page, "#idle_power_w", "-1")) == "error"
+    assert page.get_attribute("#message", "data-field") == "idle_power_w"
+    assert page.inner_text("#message") == "Invalid input 'idle_power_w' (electronics [W]) must be >= 0: -1"
+    assert asked == [] and "battery_j" not in _shown(page, "#route-totals")
+    # Emptied: the robot's own (none), asked again; the battery pays the legs' work and the page says why.
+    assert _act(page, lambda: _set(page, "#idle_power_w", "")) == "ready"
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert "idle_power_w" not in sent and len(asked) == 1 and page.is_hidden("#message")
+    shown = _shown(page, "#route-totals")
+    assert shown["battery_j"][0] == shown["energy_j"][0] and page.locator("#route-totals .split").count() == 0
+    assert "no electrical model" in page.inner_text("#route-totals")
+    assert page.get_attribute("#profile", "data-battery-line") == "false"
+    assert page.get_attribute("#battery-hint", "data-model") == "none"
+
+
+def test_the_robot_panel_shows_the_electrical_model_and_a_robot_file_adds_one(page, server, tmp_path):
+    # No model: the panel says so.
+    assert page.input_value("#robot") == "paper-30g"
+    assert page.get_attribute("#robot-electrical", "data-model") == "none"
+    assert page.inner_text("#robot-electrical") == "none: energies are the legs' mechanical work (the paper's)"
+    # The preset with a DC motor: its constants, which legs share it, and where each value comes from.
+    dc = httpx.get(f"{server}/robots/paper-30g-dc", timeout=30).json()["electrical"]
+    page.select_option("#robot", "paper-30g-dc")
+    shown = _shown(page, "#robot-info")
+    assert shown["robot.electrical.idle_power_w"] == (dc["idle_power_w"], "100.0 mW")
+    for field in ("resistance_ohm", "torque_constant_nm_per_a", "gear_ratio", "gearbox_efficiency"):
+        assert shown[f"robot.electrical.motor.{field}"][0] == dc["motor"][field], field
+    shared = page.locator("[data-key='robot.electrical.motor.shared_by']")
+    assert shared.inner_text() == "one motor for all six legs" and shared.get_attribute("data-shared-by") == "robot"
+    title = page.get_attribute("[data-key='robot.electrical.motor.resistance_ohm']", "title")
+    assert title == dc["provenance"]["motor.resistance_ohm"]
+    items = page.eval_on_selector_all("#robot-provenance li", "els => els.map(e => [e.dataset.field, e.textContent])")
+    assert [f for f, _ in items] == list(dc["provenance"]) and all(t.endswith(dc["provenance"][f]) for f, t in items)
+    # A robot file with "electrical": read into the form, sent with POST /robots, shown once it is picked.
+    robot_file = tmp_path / "web-volt.json"
+    robot_file.write_text(json.dumps({"name": "web-volt", "params": {}, "electrical": VOLT}))
+    page.click("#add-robot summary")
+    page.set_input_files("#robot-file", str(robot_file))
+    page.wait_for_function("() => document.getElementById('robot-params').value.includes('electrical')")
+    assert _act(page, lambda: page.click("#robot-button")) == "ready"
+    assert page.input_value("#robot") == "web-volt"
+    assert httpx.get(f"{server}/robots/web-volt", timeout=30).json()["electrical"] == VOLT
+    shown = _shown(page, "#robot-info")
+    assert shown["robot.electrical.idle_power_w"] == (0.2, "200.0 mW")
+    assert shown["robot.electrical.efficiency"] == (0.5, "0.5")
+    assert page.get_attribute("[data-key='robot.electrical.idle_power_w']", "title") == "measured on the bench"
+    assert page.get_attribute("#battery-hint", "data-model") == "electrical"
+    page.locator("#robot-info").scroll_into_view_if_needed()
+    page.screenshot(path=str(tmp_path / "robot-electrical-1280x800.png"))
+    # Its route: what the battery pays is the legs' work / 0.5 plus 0.2 W for the route's time, as shown.
+    page.select_option("#objective", "battery")
+    _route_up_the_hill(page, "0.01")
+    sent = json.loads(page.get_attribute("#route-totals", "data-request"))
+    assert sent["robot"] == "web-volt" and "idle_power_w" not in sent
+    want = httpx.post(f"{server}/route", json=sent, timeout=30).json()
+    assert want["battery_j"] == pytest.approx(want["energy_j"] / 0.5 + 0.2 * want["duration_s"], rel=1e-9)
+    _assert_split(page, "#route-totals", "battery_j", want)
+
+
+@pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
+def test_range_and_mission_show_the_battery_energy_split(page, server, electric_robot, viewport, tmp_path):
+    _sized(page, viewport)
+    page.select_option("#robot", electric_robot)
+    _set(page, "#battery", "0.0001")
+    page.check("input[name='mode'][value='range']")
+    assert _act(page, lambda: _click_map(page, *START)) == "ready"
+    page.wait_for_selector("#range-totals [data-key='round_trip.farthest.battery_j']")
+    for prefix, attribute in (("one_way", "data-request-one-way"), ("round_trip", "data-request-round-trip")):
+        sent = json.loads(page.get_attribute("#range-totals", attribute))
+        want = httpx.post(f"{server}/range", json=sent, timeout=30).json()
+        assert want["objective"] == "battery"
+        _assert_split(page, "#range-totals", f"{prefix}.farthest.battery_j", want["farthest"])
+    words = page.inner_text("#range-totals")
+    assert "in the battery's energy" in words and want["note"] in words  # what flat_range_m is
+    assert _shown(page, "#range-totals")["flat_range_m"][0] == want["flat_range_m"]
+    _boxes_apart(page, "#range-totals dd", ".results")
+    _boxes_apart(page, "#range-totals .split-parts li", ".split")
+    page.screenshot(path=str(tmp_path / f"battery-range-{viewport['width']}.png"), full_page=True)
+    # A mission: its battery energy split, each leg's battery energy, and the battery bar in the battery's energy.
+    assert _act(page, lambda: _set(page, "#battery", "0.001")) == "ready"
+    page.click("#clear")  # the next click sets the start again
+    _mission_clicked(page, START, MISSION)
+    done, sent = _plan_mission(page)
+    assert done == "ready"
+    want = httpx.post(f"{server}/mission", json=sent, timeout=30).json()
+    _assert_split(page, "#mission-totals", "battery_j", want)
+    _boxes_apart(page, "#mission-totals .split-parts li", ".split")
+    legs = _shown(page, "#mission-legs")
+    assert page.is_visible("#mission-legs th.battery-col")
+    for i, leg in enumerate(want["legs"]):
+        assert legs[f"legs.{i}.battery_j"][0] == leg["battery_j"] > leg["energy_j"]
+    segments = _segments(page)
+    assert [float(s["battery"]) for s in segments] == [leg["battery_j"] for leg in want["legs"]]
+    bar = page.locator("#battery-bar").bounding_box()
+    used = 1 - want["battery"]["left_j"] / want["battery"]["budget_j"]
+    assert sum(s["width"] for s in segments) == pytest.approx(used * (bar["width"] - 2), abs=len(segments) * 3 + 1)
+    if viewport is PHONE:
+        _fits_the_phone(page)
+        table = page.locator("#mission-legs").bounding_box()
+        assert table["x"] >= 0 and table["x"] + table["width"] <= PHONE["width"] + 0.5
+    page.mouse.move(0, 0)
+    page.screenshot(path=str(tmp_path / f"battery-mission-{viewport['width']}.png"), full_page=True)
