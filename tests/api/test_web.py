@@ -1412,7 +1412,12 @@ def test_the_maps_title_covers_no_marker_on_a_route_or_a_mission(page, server, v
 @pytest.mark.parametrize("viewport", [DESKTOP, PHONE], ids=["1280x800", "390x844"])
 def test_the_battery_inputs_are_wide_enough_for_their_values(page, viewport):
     _sized(page, viewport)
-    for selector, text in (("#battery", "0.00004"), ("#usable_fraction", "0.001"), ("#efficiency", "0.001")):
+    for selector, text in (
+        ("#battery", "0.00004"),
+        ("#usable_fraction", "0.001"),
+        ("#efficiency", "0.001"),
+        ("#idle_power_w", "0.0025"),
+    ):
         page.fill(selector, text)
         scroll, client = page.eval_on_selector(selector, "e => [e.scrollWidth, e.clientWidth]")
         assert scroll <= client, (selector, text, scroll, client)
@@ -1609,6 +1614,15 @@ def test_the_electronics_power_splits_the_routes_battery_energy(page, server, vi
         for b in labels[i + 1 :]:
             assert not _intersect(a, b), (a, b)
     assert plot["h"] > 0.4 * page.eval_on_selector("#profile", "c => c.clientHeight")
+    i = len(want["profile"]["distance_m"]) // 2  # the hover reads both energies at a vertex
+    page.locator("#profile").scroll_into_view_if_needed()
+    x = page.evaluate("d => window.hexcot.profileClientX(d)", want["profile"]["distance_m"][i])
+    box = page.locator("#profile").bounding_box()
+    page.mouse.move(x, box["y"] + box["height"] / 2)
+    data = page.eval_on_selector("#profile-readout", "e => ({...e.dataset, text: e.textContent})")
+    assert int(data["index"]) == i and float(data["battery"]) == want["profile"]["battery_j"][i]
+    assert float(data["energy"]) == want["profile"]["energy_j"][i] < float(data["battery"])
+    assert "from the battery so far" in data["text"]
     # The split's bar and its three parts: in the results' column, none over another, nothing scrolls sideways.
     results = _rect(page.locator(".results").bounding_box())
     bar = _rect(page.locator("#route-totals .split-bar").bounding_box())
@@ -1686,6 +1700,9 @@ def test_the_robot_panel_shows_the_electrical_model_and_a_robot_file_adds_one(pa
 def test_range_and_mission_show_the_battery_energy_split(page, server, electric_robot, viewport, tmp_path):
     _sized(page, viewport)
     page.select_option("#robot", electric_robot)
+    _boxes_apart(page, "#robot-info dd", ".controls")  # the electrical model's rows fit the settings' column
+    page.click("#robot-provenance summary")
+    _boxes_apart(page, "#robot-provenance li", ".controls")
     _set(page, "#battery", "0.0001")
     page.check("input[name='mode'][value='range']")
     assert _act(page, lambda: _click_map(page, *START)) == "ready"
