@@ -116,6 +116,9 @@ class MissionSummary(Record):
     energy_wh: float = quantity("the same [Wh]")
     battery_j: float = quantity("what the battery pays over all legs [J] (energy_j without an electrical model)")
     energy_split: EnergySplit = quantity("battery_j split: legs, motor losses, electronics [J]")
+    electrical: dict | None = quantity(
+        "the electrical model battery_j comes from (null: none, battery_j is the legs' mechanical work)"
+    )
     duration_s: float = quantity("time over all legs [s]")
     distance_m: float = quantity("along the surface over all legs [m]")
     cost: float = quantity("the objective's total over the legs [J or s]")
@@ -245,6 +248,7 @@ class Mission:
             energy_wh=self.energy_j / J_PER_WH,
             battery_j=self.battery_j,
             energy_split=self.energy_split,
+            electrical=None if not self.legs or self.legs[0].electrical is None else self.legs[0].electrical.to_dict(),
             duration_s=self.duration_s,
             distance_m=self.distance_m,
             cost=self.cost,

@@ -80,6 +80,9 @@ class RangeSummary(Record):
         "speed; null when unbounded"
     )
     note: str = quantity("what the energies and flat_range_m are")
+    electrical: dict | None = quantity(
+        "the electrical model the costs and the budget are in (null: none, the legs' mechanical work)"
+    )
 
 
 @dataclass(frozen=True)
@@ -207,6 +210,7 @@ class Range:
             farthest=self.farthest,
             flat_range_m=finite_or_none(self.flat_range_m),
             note=note,
+            electrical=None if self.electrical is None else self.electrical.to_dict(),
         )
 
     def to_dict(self, *, raster: bool = False) -> dict:

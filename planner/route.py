@@ -187,6 +187,10 @@ class RouteSummary(Record):
     connectivity: int = quantity("neighbours per cell: 4, 8, 16 or 32")
     vertices: int = quantity("vertices of the route")
     note: str = quantity("what the energies are")
+    electrical: dict | None = quantity(
+        "the electrical model battery_j comes from (idle_power_w, efficiency or motor); null: none, battery_j is "
+        "the legs' mechanical work"
+    )
     battery: BatteryReport | None = quantity("the battery use (null without a battery)")
     profile: RouteProfile | None = quantity(
         'per vertex and per segment (left out of Route.to_dict(profile=False); null with "profile": false)',
@@ -352,6 +356,7 @@ class Route:
             connectivity=self.connectivity,
             vertices=int(len(self.cells)),
             note=energy_note(self.electrical, self.efficiency),
+            electrical=None if self.electrical is None else self.electrical.to_dict(),
             battery=self.battery.report(self) if self.battery else None,
             profile=RouteProfile(
                 row=self.cells[:, 0].tolist(),

@@ -912,10 +912,10 @@ const SPLIT_PARTS = [
   ["electronics_j", "electronics", "#7b5ea7"],
 ];
 
-// Whether an answer (of /route, /range, a mission's leg) is in the battery's energy of an electrical model, from
-// its note: without a model the service's note says "no electrical model" (and battery_j = energy_j).
-function inBatteryTerms(note) {
-  return !String(note || "").includes("no electrical model");
+// Whether an answer (of /route, /range, /mission, a mission's leg) is in the battery's energy of an electrical
+// model: its "electrical" is the model, or null without one (then battery_j = energy_j).
+function inBatteryTerms(answer) {
+  return Boolean(answer) && answer.electrical !== null && answer.electrical !== undefined;
 }
 
 // What the battery paid, split: a stacked bar of the three parts, then each part's J (data-key
@@ -973,7 +973,7 @@ function renderRouteTotals() {
     note(dl, state.start && state.goal ? "no route for these points and settings" : "Click a start and a goal on the map.");
     return;
   }
-  const model = inBatteryTerms(r.note);
+  const model = inBatteryTerms(r);
   if (model) batteryRow(dl, "battery_j", r, true);
   row(dl, "energy", value("energy_j", r.energy_j, si(r.energy_j, "J")), " = ",
       value("energy_wh", r.energy_wh, si(r.energy_wh, "Wh")), " ", sub("the legs' work"));
@@ -1031,7 +1031,7 @@ function renderRangeTotals() {
   const first = state.ranges[0].answer;
   row(dl, "budget", value("budget_j", first.budget_j, si(first.budget_j, "J")), " = ",
       value("budget_wh", first.budget_wh, si(first.budget_wh, "Wh")));
-  const model = inBatteryTerms(first.note);
+  const model = inBatteryTerms(first);
   row(dl, "level ground", value("flat_range_m", first.flat_range_m, fmtLength(first.flat_range_m)), " ",
       sub(model ? "one way on level ground on the same budget, in the battery's energy: budget / (what the " +
         "battery pays per metre there: legs, motor losses, electronics)"
@@ -1162,10 +1162,9 @@ function renderBatteryBar(m) {
     : "No battery given: each segment is a leg's share of the mission's (battery) energy.";
 }
 
-// Whether a mission's energies are a battery's of an electrical model (its legs' notes say; no leg: its split).
+// Whether a mission's energies are a battery's of an electrical model.
 function missionModel(m) {
-  if (m.legs.length) return inBatteryTerms(m.legs[0].note);
-  return m.battery_j !== m.energy_j;
+  return inBatteryTerms(m);
 }
 
 function renderMission() {
@@ -1277,7 +1276,7 @@ function render() {
   const name = t ? t.name || t.id : "";
   if (routeMode && state.route) {
     const r = state.route;
-    const used = inBatteryTerms(r.note) ? `${si(r.battery_j, "J")} from the battery` : si(r.energy_j, "J");
+    const used = inBatteryTerms(r) ? `${si(r.battery_j, "J")} from the battery` : si(r.energy_j, "J");
     map.title = `${name}: ${used}, ${fmtLength(r.distance_m)}, ${fmtDuration(r.duration_s)}` +
       (!r.battery ? "" : r.battery.runs_out ? `, battery runs out after ${fmtLength(r.battery.runs_out_at.distance_m)}`
         : `, battery ${fmtPercent(r.battery.used_fraction)}`);
@@ -1664,7 +1663,7 @@ function profileReadout(event) {
   Object.assign(readout.dataset, { index: String(i), distance: String(p.distance_m[i]), height: String(p.z_m[i]),
                                    slope: slope === null ? "" : String(slope), energy: String(p.energy_j[i]) });
   const deg = slope === null ? "" : ` (${((slope * 180) / Math.PI).toFixed(1)}°)`;
-  const battery = inBatteryTerms(r.note) && p.battery_j ? p.battery_j[i] : null;
+  const battery = inBatteryTerms(r) && p.battery_j ? p.battery_j[i] : null;
   if (battery !== null) readout.dataset.battery = String(battery);
   readout.textContent = `${fmtLength(p.distance_m[i])} along · height ${fmtHeight(p.z_m[i])} · slope ` +
     `${slope === null ? "—" : `${fmtNumber(slope, 3)} rad${deg}`} · ${si(p.energy_j[i], "J")} ` +

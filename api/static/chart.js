@@ -111,7 +111,7 @@ export function drawProfile(canvas, route, cursor = null) {
     return;
   }
   const d = profile.distance_m, z = profile.z_m, e = profile.energy_j;
-  const model = !String(route.note || "").includes("no electrical model") && Array.isArray(profile.battery_j);
+  const model = route.electrical !== null && route.electrical !== undefined && Array.isArray(profile.battery_j);
   const b = model ? profile.battery_j : null;
   canvas.dataset.batteryLine = String(model);
   const budget = route.battery ? route.battery.budget_j : null;
