@@ -319,7 +319,12 @@ def range_features(rng: Range, terrain: Terrain) -> dict:
                 far.col,
                 far.x,
                 far.y,
-                {"distance_m": far.distance_m, "energy_j": far.energy_j, "duration_s": far.duration_s},
+                {
+                    "distance_m": far.distance_m,
+                    "energy_j": far.energy_j,
+                    "duration_s": far.duration_s,
+                    "battery_j": far.battery_j,
+                },
             )
         )
     return coords.finish({"type": "FeatureCollection", "features": features})

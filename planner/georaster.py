@@ -13,6 +13,8 @@ One multi-band float64 file, deflate-compressed, nodata NaN, each band named (it
   back, on the cells the round trip reaches (:attr:`Range.reachable`); NaN elsewhere.
 * time ranges, ``energy_to_reach_j`` (and for round trips ``energy_out_and_back_j``): the energy spent along those
   fastest paths [J].
+* With an electrical model (:mod:`hexcot.costmodel.electrical`) the energy bands are the battery's and named so:
+  ``battery_to_reach_j``, ``battery_out_and_back_j``.
 * ``movement_direction_deg`` [deg]: the direction of the move into each cell on its best way out from the start,
   counter-clockwise from east in [0, 360) (:meth:`Range.movement_direction_deg`, as GRASS r.walk's ``outdir``); NaN
   at the start and where the first band is NaN. Following the moves backwards from any cell leads to the start.
@@ -42,16 +44,17 @@ def range_bands(rng: Range) -> list[tuple[str, str, np.ndarray]]:
     cost = rng.cost_to_reach
     within = cost <= budget
     time = rng.objective == "time"
-    name, unit = ("duration", "s") if time else ("energy", "J")
+    paid = "battery" if rng.electrical is not None else "energy"  # the battery's energy with an electrical model
+    name, unit = ("duration", "s") if time else (paid, "J")
     bands = [(f"{name}_to_reach_{unit.lower()}", unit, np.where(within, cost, np.nan))]
     back = rng.cost_to_return
     if rng.round_trip and back is not None:
         bands.append((f"{name}_out_and_back_{unit.lower()}", unit, np.where(rng.reachable, cost + back, np.nan)))
     if time:
-        bands.append(("energy_to_reach_j", "J", np.where(within, rng.energy_to_reach, np.nan)))
+        bands.append((f"{paid}_to_reach_j", "J", np.where(within, rng.energy_to_reach, np.nan)))
         if rng.round_trip and rng.energy_to_return is not None:
             both = rng.energy_to_reach + rng.energy_to_return
-            bands.append(("energy_out_and_back_j", "J", np.where(rng.reachable, both, np.nan)))
+            bands.append((f"{paid}_out_and_back_j", "J", np.where(rng.reachable, both, np.nan)))
     direction = np.where(within, rng.movement_direction_deg(), np.nan)
     bands.append(("movement_direction_deg", "deg", direction))
     bands.append(("reachable", "1", rng.reachable.astype(np.float64)))
@@ -72,6 +75,8 @@ def _tags(rng: Range) -> dict[str, str]:
     else:
         out["HEXCOT_BUDGET_J"] = repr(rng.budget_j)
         out["HEXCOT_NOTE"] = "energies are mechanical energy at the legs [J]"
+    if rng.electrical is not None:
+        out["HEXCOT_NOTE"] = f"energies are the battery's [J]: {rng.electrical.describe()}"
     return out
 
 

@@ -430,7 +430,8 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         "--raster",
         metavar="OUT.tif",
         help="also write a GeoTIFF with the terrain's transform and CRS, atomically: bands energy_to_reach_j "
-        "(duration_to_reach_s with --duration-s; NaN where not reached), for --return the out-and-back cost, "
+        "(battery_to_reach_j for a robot with an electrical model, duration_to_reach_s with --duration-s; NaN "
+        "where not reached), for --return the out-and-back cost, "
         "movement_direction_deg (of the move into each cell, counter-clockwise from east, as GRASS r.walk's "
         "outdir) and reachable (1/0)",
     )

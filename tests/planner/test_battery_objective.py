@@ -156,3 +156,19 @@ def test_on_flat_ground_a_dc_motor_adds_its_copper_losses_from_the_table_s_torqu
     # one motor for the robot carries the tripod's summed torque: its winding losses are not negligible; a motor
     # per leg carries a third of it each, and the squares add to less than the square of the sum
     assert copper > (0.1 * route.energy_j if shared_by == "robot" else 0.0)
+
+
+def test_range_outputs_name_the_battery_s_energy(hill):
+    from hexcot.planner.geojson import range_features
+    from hexcot.planner.georaster import range_bands
+
+    model = ElectricalModel(0.05, efficiency=0.5)
+    rng = prepare(hill, electrical=model).reach(START, Battery(0.0005), round_trip=True)
+    names = [name for name, _, _ in range_bands(rng)]
+    assert names[:2] == ["battery_to_reach_j", "battery_out_and_back_j"]
+    assert rng.summary().electrical == model.to_dict()
+    far = [f for f in range_features(rng, hill)["features"] if f["properties"].get("role") == "farthest"]
+    assert far and far[0]["properties"]["battery_j"] == rng.farthest.battery_j
+    plain = prepare(hill).reach(START, Battery(0.0005))
+    assert [name for name, _, _ in range_bands(plain)][0] == "energy_to_reach_j"
+    assert plain.summary().electrical is None
