@@ -16,7 +16,8 @@ Model (Sec. II of the paper; choices recorded in docs/model.md):
   in-plane component balanced by the feet's in-plane forces at the centre-of-mass height h below the body, the
   roll and pitch moments vanish: sum N = m g cos, sum x N = -h F_x, sum y N = -h F_y (body frame, mid-stance
   feet). With h = 0 (the paper's planar model) this is the paper's 1/4, 1/2, 1/4 split. A negative share means
-  the robot tips; the loads are set at each touchdown for the heading of that step.
+  the robot tips; the loads are set at each touchdown for the heading of that step (a foot whose share would be
+  negative carries none while the heading settles), and tipping is judged at the heading of the steady state.
 * Stance feet are ground anchors A. Between the rigid leg tip P = hip + L0 e_l and A sit the leg's axial spring
   k_l, its hip spring k_r (a tangential stiffness k_r / L0^2 at the tip) and the surface's isotropic tangential
   spring k_s, in series (eq. 26). The series stiffness is diagonal in the leg frame (e_l along the leg, e_r
@@ -30,7 +31,9 @@ Model (Sec. II of the paper; choices recorded in docs/model.md):
 * Heading: free (eq. 8, the yaw integrates the legs' moment) or held by an ideal steering torque that does no
   work (yaw rate 0), the default: the free heading is unstable on slopes (docs/model.md, item 13). A held heading
   also holds the course: after each gait cycle the heading turns by minus the angle of that cycle's displacement
-  to the course, so the robot crabs into a cross-slope until it drifts no more (the crab angle).
+  to the course, so the robot crabs into a cross-slope until it drifts no more (the crab angle). Where that
+  damped update fails near the traverse limit, a secant solver on the settled drift of blocks of cycles at a
+  fixed heading takes over (:func:`run_one`; docs/model.md, item 17).
 * Sliding work is split along the course and across it by the friction force's components: mu F_n s_x^2 / |s|
   and mu F_n s_y^2 / |s| (they add up to mu F_n |s|).
 * Time integration: velocity Verlet with a fixed step, ``n_sub`` steps per tripod stance, the stance boundaries on
@@ -70,13 +73,16 @@ from numba import njit, prange
     P_COS_INC,
     P_COMH,
     P_MOTOR,
-) = range(18)
-N_PARAMS = 18
+    P_HEADING,
+) = range(19)
+N_PARAMS = 19
 # P_HOLD: 1.0 = heading held by an ideal steering torque (no work) that also holds the course, 0.0 = free yaw
 # (eq. 8). P_SIN_ALONG = sin(incline) cos(course), P_SIN_LAT = sin(incline) sin(course) (exactly 0 on the fall
 # line), P_COS_INC = cos(incline); P_COMH: centre-of-mass height above the feet [m] (0: no load transfer).
 # P_MOTOR: 1.0 = integrate the motor quantities (L_INPUT_POS_LEG, L_TAU2_LEG, L_TAU2_SHARED), 0.0 = skip them
 # (NaN in the ledger): only benchmarks/bench_table.py's same-run baseline turns them off.
+# P_HOLD = 2.0 holds the heading fixed at P_HEADING [rad] without correcting the course (the fixed-heading
+# reference of the crab solver: compliant.simulate_fixed_heading); otherwise P_HEADING is unused (0).
 
 # Columns of the per-step energy ledger. All energies in J for one step (one tripod stance).
 (
@@ -101,7 +107,8 @@ N_LEDGER = 14
 # pay without regeneration, L_TAU2_SHARED their torque squared). Every column is integrated by the trapezoid rule
 # over the step's time steps, from the unloaded touchdown (T = 0) to liftoff, like L_INPUT.
 
-# Exit status of a run. ST_TIPS: a foot's normal load would be negative (checked before walking);
+# Exit status of a run. ST_TIPS: at the heading of the steady state a foot's normal load would be negative
+# (model ssl-6: checked at the steady heading, not at the transient headings of the first cycles);
 # ST_COURSE: the crab angle needed to hold the course passed MAX_CRAB (the robot cannot hold its course).
 ST_CONVERGED, ST_CAP, ST_STALLED, ST_RUNAWAY, ST_TIPS, ST_COURSE = 0, 1, 2, 3, 4, 5
 MAX_CRAB = 1.2  # rad (69 deg): beyond this the robot walks more sideways than along its course
@@ -109,6 +116,19 @@ CRAB_GAIN = 0.6  # share of a cycle's drift angle the heading turns by: a damped
 # turn overshoots in the first cycles from rest, where the robot drifts more than it will at steady state)
 MAX_TURN = 0.1  # rad: the most the heading turns in one cycle (from rest the first cycles drift widely)
 SETTLING_CYCLES = 10  # on a cross-slope, a stall is judged only once the crab has settled or after this many
+# The secant crab solver (model ssl-6), run only where the per-cycle update above fails on a cross-slope (ST_COURSE,
+# ST_CAP, or stalled with the heading past the uphill fall line: run_one): the heading is held fixed for a block
+# of cycles until the sideways drift settles, then moved by a secant step on the settled drift angle against the
+# heading (docs/model.md, item 17).
+BLOCK_MIN = 4  # cycles per block at least
+BLOCK_MAX = 16  # cycles per block at most
+BLOCK_SETTLED = 0.05  # a block ends when its settled drift angle (Aitken's estimate from the last three cycles)
+# changes by at most this share of itself (+ BLOCK_ABS) from one cycle to the next
+AITKEN_MAX_RATIO = 0.97  # the extrapolation only for a drift that decays monotonically, by this ratio at most
+BLOCK_ABS = 2e-5  # rad
+SECANT_MAX_STEP = 0.3  # rad: the most one secant step turns the heading
+SECANT_SLOPE_MIN = 0.05  # a secant slope below this (or of the wrong sign) falls back to a unit slope
+SOLVER_CYCLE, SOLVER_SECANT, SOLVER_FIXED = 0, 1, 2
 
 # Columns of the optional per-time-step trace (single runs, for figures).
 T_TIME, T_X, T_Y, T_YAW, T_VX, T_VY, T_OMEGA, T_POWER, T_U_LEG, T_U_SURF = range(10)
@@ -363,11 +383,42 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
     """Run one parameter set from rest until steady state; fill ``ledger`` (steps x N_LEDGER).
 
     Steady state: the cycle-mean forward speed changes by <= tol (relative) between cycles, after at least
-    ``min_cycles``. Stops early when two successive cycle means are <= 0 (stalled: cannot advance) or one
-    exceeds ``runaway`` [m/s] (cannot hold its line downhill; sliding back that fast counts as stalled).
+    ``min_cycles``, and (holding a course) the cycle's drift angle is at most tol. Stops early when two successive
+    cycle means are <= 0 (stalled: cannot advance) or one exceeds ``runaway`` [m/s] (cannot hold its line downhill;
+    sliding back that fast counts as stalled).
     ``trace`` (rows x N_TRACE) is filled while it has rows (pass a 0-row array for none). Returns (number of steps
     run, status, trace rows written).
+
+    Holding a course, the heading is first corrected after every cycle (damped fixed point, :data:`CRAB_GAIN`);
+    where that walks past :data:`MAX_CRAB` (ST_COURSE: near the traverse limit it follows the slowly settling
+    drift of the first cycles), settles on no heading within the cycle cap (ST_CAP: it oscillates) or stalls with
+    the heading turned past the uphill fall line, the run is repeated from rest with the secant solver on settled
+    blocks of cycles.
+    A run the per-cycle update settles is therefore the same bits as in model ssl-5.
     """
+    mode = SOLVER_FIXED if p[P_HOLD] == 2.0 else SOLVER_CYCLE
+    n, status, k = _walk(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledger, trace, mode)
+    # Beyond tan(incline) = mu no heading gives a steady state (the feet's mean friction, at most mu m g cos(incline),
+    # cannot balance the weight's pull): no retry there.
+    grippy = math.hypot(p[P_SIN_ALONG], p[P_SIN_LAT]) <= p[P_MU] * p[P_COS_INC]
+    if mode == SOLVER_CYCLE and p[P_HOLD] != 0.0 and p[P_SIN_LAT] != 0.0 and grippy:
+        retry = status == ST_COURSE or status == ST_CAP
+        if status == ST_STALLED and n > 0:
+            # Stalled with the heading turned past the uphill fall line (at -c' from the course): the update
+            # overshot while the drift settled, and a heading between the course and the fall line may walk.
+            th = ledger[n - 1, L_YAW_END]
+            uphill = -math.atan2(p[P_SIN_LAT], p[P_SIN_ALONG])
+            retry = th * uphill > 0.0 and abs(th) > abs(uphill)
+        if retry:
+            n, status, k = _walk(
+                p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledger, trace, SOLVER_SECANT
+            )
+    return n, status, k
+
+
+@njit(cache=True, nogil=True)
+def _walk(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledger, trace, solver):
+    """One run from rest (:func:`run_one`) with the crab solver ``solver`` (SOLVER_*)."""
     m = p[P_MASS]
     inertia = p[P_INERTIA]
     freq = p[P_FREQ]
@@ -377,18 +428,18 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
     g_x = -m * G * p[P_SIN_ALONG]
     g_y = m * G * p[P_SIN_LAT]
     hold = p[P_HOLD] != 0.0
+    correct = hold and solver != SOLVER_FIXED and g_y != 0.0  # hold the course: the crab solver turns the heading
+    uphill = -math.atan2(p[P_SIN_LAT], p[P_SIN_ALONG])  # the heading up the fall line, from the course (in the plane)
     motor = p[P_MOTOR] != 0.0
     x = 0.0
     y = 0.0
-    th = 0.0
+    th = p[P_HEADING] if solver == SOLVER_FIXED else 0.0
     vx = 0.0
     vy = 0.0
     om = 0.0
     ax = np.zeros(3)
     ay = np.zeros(3)
     lc = _leg_constants(p, legs)
-    if min_foot_load(p, legs, tripods, 0.0) < 0.0:
-        return 0, ST_TIPS, 0
     row = np.zeros(N_TRACE)
     n_trace = trace.shape[0]
     k_trace = 0
@@ -398,11 +449,18 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
     n_nonpos = 0
     steps_done = 0
     drift = 0.0
+    # The secant solver's state: the block's cycles, the last cycle's drift angle, the previous block's end.
+    block = 0
+    last_drift = math.nan
+    drift_2 = math.nan
+    last_settled = math.nan
+    prev_th = math.nan
+    prev_drift = math.nan
     for step in range(max_steps):
         tripod = tripods[step % 2]
-        if _set_loads(p, legs, lc, tripod, th) < 0.0:
-            status = ST_TIPS
-            break
+        # Loads for this step's heading; a foot whose share would be negative carries none (while the heading
+        # settles it may pass through headings that would tip; the tip check is at the steady heading).
+        _set_loads(p, legs, lc, tripod, th)
         _touchdown(p, legs, tripod, x, y, th, ax, ay)
         # Unloaded at touchdown: only gravity acts.
         fx = 0.0
@@ -505,13 +563,53 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
             cycle_speed = cycle_dx * freq
             # Hold the course: turn the held heading by minus the cycle's drift angle. On the fall line with the
             # paper's symmetric gait there is none to speak of, and none is corrected (g_y == 0: today's model).
-            drift = math.atan2(cycle_dy, cycle_dx) if (hold and g_y != 0.0 and cycle_dx > 0.0) else 0.0
-            turn = CRAB_GAIN * drift
-            if turn > MAX_TURN:
-                turn = MAX_TURN
-            elif turn < -MAX_TURN:
-                turn = -MAX_TURN
-            th -= turn
+            if solver == SOLVER_FIXED:
+                drift = math.atan2(cycle_dy, cycle_dx) if cycle_dx > 0.0 else 0.0
+            else:
+                drift = math.atan2(cycle_dy, cycle_dx) if (correct and cycle_dx > 0.0) else 0.0
+            if solver == SOLVER_CYCLE:
+                turn = CRAB_GAIN * drift
+                if turn > MAX_TURN:
+                    turn = MAX_TURN
+                elif turn < -MAX_TURN:
+                    turn = -MAX_TURN
+                th -= turn
+            elif solver == SOLVER_SECANT and correct:
+                # Hold the heading for a block of cycles; the drift settles towards its steady value like a
+                # geometric series, whose limit Aitken's delta-squared extrapolation estimates from three cycles.
+                block += 1
+                settled_drift = drift
+                if block >= 3:
+                    d1 = last_drift - drift_2
+                    d2 = drift - last_drift
+                    if d1 != 0.0 and 0.0 < d2 / d1 < AITKEN_MAX_RATIO:
+                        settled_drift = drift - d2 * d2 / (d2 - d1)
+                block_settled = block >= BLOCK_MIN and (
+                    abs(settled_drift - last_settled) <= BLOCK_SETTLED * abs(settled_drift) + BLOCK_ABS
+                )
+                drift_2 = last_drift
+                last_drift = drift
+                last_settled = settled_drift
+                if cycle_dx > 0.0 and abs(drift) > tol and (block_settled or block >= BLOCK_MAX):
+                    slope = (settled_drift - prev_drift) / (th - prev_th) if th != prev_th else math.nan
+                    if not (slope >= SECANT_SLOPE_MIN):  # also NaN: the first block, or a flat or reversed drift
+                        slope = 1.0
+                    turn = settled_drift / slope
+                    if turn > SECANT_MAX_STEP:
+                        turn = SECANT_MAX_STEP
+                    elif turn < -SECANT_MAX_STEP:
+                        turn = -SECANT_MAX_STEP
+                    prev_th = th
+                    prev_drift = settled_drift
+                    # Never past the uphill fall line (there the robot no longer advances on its course): halve
+                    # the way to it instead.
+                    if (th - turn - uphill) * (th - uphill) < 0.0:
+                        th = 0.5 * (th + uphill)
+                    else:
+                        th -= turn
+                    block = 0
+                    last_drift = math.nan
+                    last_settled = math.nan
             if abs(th) > MAX_CRAB:
                 status = ST_COURSE
                 break
@@ -523,6 +621,8 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
                 status = ST_STALLED
                 break
             settled = g_y == 0.0 or n_cycles >= SETTLING_CYCLES or (cycle_dx > 0.0 and abs(drift) < 0.01)
+            if solver == SOLVER_FIXED:
+                settled = True
             if cycle_speed <= 0.0 and settled:
                 n_nonpos += 1
                 if n_nonpos >= 2:
@@ -531,9 +631,17 @@ def run_one(p, legs, tripods, n_sub, min_cycles, max_cycles, tol, runaway, ledge
             else:
                 n_nonpos = 0
             if n_cycles >= min_cycles and cycle_speed > 0.0:
-                if abs(cycle_speed - prev_cycle_speed) <= tol * abs(cycle_speed) and abs(drift) <= tol:
-                    status = ST_CONVERGED
+                steady = abs(cycle_speed - prev_cycle_speed) <= tol * abs(cycle_speed)
+                if solver == SOLVER_FIXED:
+                    # The fixed-heading reference: steady speed and a steady drift angle (reported, not zeroed).
+                    steady = steady and abs(drift - last_drift) <= tol
+                    last_drift = drift
+                if steady and (solver == SOLVER_FIXED or abs(drift) <= tol):
+                    # The tip check at the heading the robot holds in the steady state.
+                    status = ST_TIPS if min_foot_load(p, legs, tripods, th) < 0.0 else ST_CONVERGED
                     break
+            elif solver == SOLVER_FIXED:
+                last_drift = drift
             prev_cycle_speed = cycle_speed
     return steps_done, status, k_trace
 

@@ -194,6 +194,7 @@ def pack_params(
     row[K.P_SIN_LAT] = sin_lat
     row[K.P_COS_INC] = cos_inc
     row[K.P_COMH] = robot.com_height
+    row[K.P_HEADING] = 0.0
     return row
 
 
@@ -279,23 +280,54 @@ def simulate_trace(
 
 
 def infeasible_reason(params: np.ndarray, status: int, options: SimOptions = DEFAULT_OPTIONS) -> str:
-    """Why a run that did not reach a steady state on its course failed: "tips" (a foot's load would be
-    negative), "slides" (a standing tripod cannot hold the robot on the plane: simulated, see
-    :func:`hexcot.costmodel._kernels.slides`), else "stalls" (it cannot advance on the course)."""
-    if status == K.ST_TIPS:
-        return "tips"
+    """Why a run that did not reach a steady state on its course failed, in the order the physics gives way:
+    "slides" (a standing tripod cannot hold the robot on the plane: simulated, see
+    :func:`hexcot.costmodel._kernels.slides`), then "tips" (at the heading of its steady state a foot's load
+    would be negative, or, where the run found no steady state, standing on its course), else "stalls" (it cannot
+    advance on the course)."""
     # The standing test decides near the friction limit. Farther than SLIDE_BAND from it, the feet's Coulomb
     # capacity mu m g cos(incline) against the weight's pull m g sin(incline) decides alike (the simulated test
     # agrees there: tests/costmodel/test_plane.py), and the table build saves most of its standing tests.
     tan_incline = math.hypot(params[K.P_SIN_ALONG], params[K.P_SIN_LAT]) / params[K.P_COS_INC]
     mu = params[K.P_MU]
-    if tan_incline < (1.0 - SLIDE_BAND) * mu:
-        return "stalls"
+    tips = status == K.ST_TIPS or K.min_foot_load(params, K.LEGS, K.TRIPODS, 0.0) < 0.0
     if tan_incline > (1.0 + SLIDE_BAND) * mu:
         return "slides"
-    if K.slides(params, K.LEGS, K.TRIPODS, options.n_sub, SLIDE_TEST_SECONDS):
+    near = tan_incline >= (1.0 - SLIDE_BAND) * mu
+    if near and K.slides(params, K.LEGS, K.TRIPODS, options.n_sub, SLIDE_TEST_SECONDS):
         return "slides"
-    return "stalls"
+    return "tips" if tips else "stalls"
+
+
+def simulate_fixed_heading(
+    robot: RobotParams | None = None,
+    surface: Surface | None = None,
+    *,
+    incline: float,
+    course: float,
+    heading: float,
+    options: SimOptions = DEFAULT_OPTIONS,
+) -> tuple[SteadyState, float]:
+    """The steady state at a heading held fixed at ``heading`` [rad] (the crab, from the course) without correcting
+    the course, and its settled drift angle [rad] (the angle of a cycle's displacement to the course; > 0 to the
+    left). The reference the crab solver is tested against: the steady heading is the root of the drift angle.
+    ``SteadyState.feasible`` says whether a steady gait exists at that heading (drift or not)."""
+    robot = RobotParams() if robot is None else robot
+    surface = Surface() if surface is None else surface
+    plane = Plane(incline, course)
+    heading = check_number("heading", heading, error=ParameterError, unit="rad")
+    p = pack_params(robot, surface, plane, True)
+    p[K.P_HOLD] = 2.0
+    p[K.P_HEADING] = heading
+    ledger = np.zeros((2 * options.max_cycles, K.N_LEDGER))
+    n, status, _ = K.run_one(
+        p, K.LEGS, K.TRIPODS, options.n_sub, options.min_cycles, options.max_cycles, options.tol,
+        options.runaway_factor * robot.nominal_speed, ledger, np.zeros((0, K.N_TRACE)),
+    )  # fmt: skip
+    result = summarise_run(robot, surface, plane, p, ledger, n, status, options)
+    last = ledger[max(n - 2, 0) : n].sum(axis=0)
+    drift = math.atan2(last[K.L_DRIFT], last[K.L_DISTANCE]) if last[K.L_DISTANCE] > 0 else math.nan
+    return result, drift
 
 
 def _simulate(robot, surface, plane: Plane, options: SimOptions, trace_cycles: int) -> tuple[SteadyState, Trace | None]:

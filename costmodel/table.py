@@ -57,7 +57,7 @@ if TYPE_CHECKING:
 Value = float | np.ndarray
 """What a table query returns: a float for scalar arguments, else an array of their broadcast shape."""
 
-MODEL_VERSION = "ssl-5"
+MODEL_VERSION = "ssl-6"
 """Version of the locomotion model and table format the numbers come from. Bump it with any change to the
 physics or the numerics of costmodel.compliant / costmodel._kernels / costmodel.energy, or to the file's layout:
 a table from another version is refused on load, and tests/costmodel/test_table.py re-simulates shipped entries

@@ -149,3 +149,47 @@ def test_a_course_is_an_angle_any_finite_value_wraps(course):
     assert wrapped.cot == pytest.approx(simulate(RobotParams(), Surface(), incline=0.2, course=course).cot, rel=1e-12)
     with pytest.raises(ParameterError, match="'course' must be finite"):
         Plane(0.2, math.inf)
+
+
+TALL = RobotParams(com_height=0.05)
+ROLL_LIMIT = math.atan((TALL.width / 2 + TALL.leg_length) / TALL.com_height)  # half the track / com height
+PITCH_LIMIT = math.atan(TALL.hip_spacing / (2 * TALL.com_height))  # half the hip spacing (front to middle) / height
+
+
+@pytest.mark.parametrize("course, limit, below", [(0.0, PITCH_LIMIT, 0.98), (math.pi / 2, ROLL_LIMIT, 0.95)])
+def test_on_very_high_friction_a_tall_robot_tips_at_its_static_criterion(course, limit, below):
+    # mu = 50: the feet neither slide nor let the robot drift, so the steady crab is small and the walking robot
+    # tips where the standing one does: pitch straight up, roll straight across.
+    surface = Surface(50.0, 100.0)
+    walking = simulate(TALL, surface, incline=limit * below, course=course)
+    assert walking.feasible and abs(walking.crab) < 0.05
+    assert simulate(TALL, surface, incline=limit * 1.02, course=course).reason == "tips"
+
+
+@pytest.mark.parametrize("course, incline", [(0.0, 0.40), (math.pi / 2, 0.70), (math.pi / 2, math.atan(0.3 * 1.02))])
+def test_a_tall_robot_slides_before_it_tips_where_friction_gives_first(course, incline):
+    # On mu 0.3 the feet give way at tan(incline) = 0.3 (0.29 rad), before the tall robot's pitch (0.38 rad) and
+    # roll (0.675 rad) criteria: beyond both, and just beyond the friction limit (the simulated standing test), the
+    # reason is that it slides (model ssl-5 said "tips" beyond a tip criterion, whatever the friction).
+    assert PITCH_LIMIT < ROLL_LIMIT and math.atan(0.3) < PITCH_LIMIT
+    r = simulate(TALL, Surface(0.3, 100.0), incline=incline, course=course)
+    assert not r.feasible and r.reason == "slides"
+
+
+def test_the_tip_check_is_at_the_heading_of_the_steady_state():
+    # Across a slope on mu 0.5 the tall robot crabs into it; the crab turns its short pitch axis towards the fall
+    # line, so at 0.42 rad the steady gait unloads a foot (it tips) although standing on its course it would not.
+    surface = Surface(0.5, 100.0)
+    walks = simulate(TALL, surface, incline=0.38, course=math.pi / 2)
+    assert walks.feasible and walks.crab < -0.3
+    tips = simulate(TALL, surface, incline=0.42, course=math.pi / 2)
+    assert tips.reason == "tips" and tips.status == "tips" and tips.crab < -0.6
+    p = pack_params(TALL, surface, Plane(0.42, math.pi / 2))
+    assert K.min_foot_load(p, K.LEGS, K.TRIPODS, tips.crab) < 0 < K.min_foot_load(p, K.LEGS, K.TRIPODS, 0.0)
+
+
+def test_the_default_robot_slides_off_a_steep_cross_slope_rather_than_tipping():
+    # Model ssl-5 said "tips" from 1.061 rad on course pi/2 (its loads at the transient headings of a sliding
+    # robot); the feet give way first, at tan(incline) = mu.
+    for incline in (1.07, 1.2):
+        assert simulate(incline=incline, course=math.pi / 2).reason == "slides"
