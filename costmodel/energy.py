@@ -63,6 +63,11 @@ regeneration) [J]; ``tau2_leg`` the sum over the stance legs of the integral of 
 ``tau2_shared`` the integral of the stance legs' summed torque squared (a motor shared by the tripod, or by the
 whole robot: the same, as the massless swing legs carry no torque) [N^2 m^2 s]. NaN in the rigid model's ledger."""
 
+MIN_SPEED_FRACTION = 0.02
+"""A steady gait slower along its course than this share of the nominal speed (8.4 mm/s for the paper's robot)
+is a creep, infeasible ("stalls"; docs/model.md, item 11). Model ssl-5 needed only a positive speed; in its shipped
+tables the slowest feasible points walk at 4.9 % (grid) and 2.9 % (critical inclines) of the nominal speed."""
+
 STATUS_NAMES = {
     ST_CONVERGED: "converged",
     ST_CAP: "cycle cap reached",
@@ -231,8 +236,10 @@ def summarise(
     last = led[2 * n_cycles - 2 : 2 * n_cycles].sum(axis=0)
     distance = last[L_DISTANCE]
     speed = distance * robot.freq  # two steps last 1/f_c
-    # No steady state within the cycle cap (e.g. still accelerating downhill) is not a usable operating point.
-    feasible = status == ST_CONVERGED and speed > 0
+    # No steady state within the cycle cap (e.g. still accelerating downhill) is not a usable operating point, nor
+    # is a creep (model ssl-6): near the limit of a course walked up or across, the crab turns the robot up the fall
+    # line and its speed along the course falls to zero, its COT without bound.
+    feasible = status == ST_CONVERGED and speed >= MIN_SPEED_FRACTION * robot.nominal_speed
     if feasible:
         cot = cost_of_transport(last[L_INPUT], robot.mass, distance)
         cot_nr = cost_of_transport(last[L_INPUT_POS], robot.mass, distance)
