@@ -64,9 +64,10 @@ regeneration) [J]; ``tau2_leg`` the sum over the stance legs of the integral of 
 whole robot: the same, as the massless swing legs carry no torque) [N^2 m^2 s]. NaN in the rigid model's ledger."""
 
 MIN_SPEED_FRACTION = 0.02
-"""A steady gait slower along its course than this share of the nominal speed (8.4 mm/s for the paper's robot)
-is a creep, infeasible ("stalls"; docs/model.md, item 11). Model ssl-5 needed only a positive speed; in its shipped
-tables the slowest feasible points walk at 4.9 % (grid) and 2.9 % (critical inclines) of the nominal speed."""
+"""A steady gait of the compliant model slower along its course than this share of the nominal speed (8.4 mm/s
+for the paper's robot) is a creep, infeasible ("stalls"; docs/model.md, item 11). Model ssl-5 needed only a
+positive speed; in its shipped tables the slowest feasible points walk at 4.9 % (grid) and 2.9 % (critical
+inclines) of the nominal speed. The rigid ODE keeps a positive speed (its critical slope is the closed form's)."""
 
 STATUS_NAMES = {
     ST_CONVERGED: "converged",
@@ -239,7 +240,10 @@ def summarise(
     # No steady state within the cycle cap (e.g. still accelerating downhill) is not a usable operating point, nor
     # is a creep (model ssl-6): near the limit of a course walked up or across, the crab turns the robot up the fall
     # line and its speed along the course falls to zero, its COT without bound.
-    feasible = status == ST_CONVERGED and speed >= MIN_SPEED_FRACTION * robot.nominal_speed
+    # The rigid ODE holds no course (the fall line only) and keeps the paper's limit, a positive speed.
+    feasible = status == ST_CONVERGED and speed > 0
+    if model == "compliant":
+        feasible = feasible and speed >= MIN_SPEED_FRACTION * robot.nominal_speed
     if feasible:
         cot = cost_of_transport(last[L_INPUT], robot.mass, distance)
         cot_nr = cost_of_transport(last[L_INPUT_POS], robot.mass, distance)
