@@ -36,6 +36,7 @@ from hexcot.costmodel.catalog import grid_from_dict, table_key
 from hexcot.costmodel.errors import HexcotError, TableError
 from hexcot.costmodel.params import ROBOT_LIMITS, ROBOT_PRESETS, RobotParams, Surface
 from hexcot.costmodel.table import MODEL_VERSION, CotTable, TableGrid, build_table
+from hexcot.costmodel.util import check_number
 
 from .battery import Battery
 from .errors import PlannerError
@@ -44,7 +45,7 @@ MODES = ("grid", "list", "lhs")
 PARAM_FIELDS = tuple(f.name for f in fields(RobotParams))
 SPEC_KEYS = {"name", "robot", "parameters", "variants", "lhs", "grid", "surfaces", "routes", "ranges"}
 ROUTE_KEYS = {"name", "terrain", "start_m", "goal_m", "surface"}
-RANGE_KEYS = {"name", "terrain", "start_m", "surface", "capacity_wh", "usable_fraction", "efficiency"}
+RANGE_KEYS = {"name", "terrain", "start_m", "surface", "capacity_wh", "usable_fraction", "efficiency", "idle_power_w"}
 SURFACE_KEYS = {"name", "mu", "k_s_n_per_m"}
 UNITS = {
     "energy_j": "J",
@@ -88,13 +89,16 @@ class RouteSpec:
 
 @dataclass(frozen=True)
 class RangeSpec:
-    """A range of a study: a terrain, start [m], a battery, a surface preset."""
+    """A range of a study: a terrain, start [m], a battery, a surface preset, and the electronics' power [W]
+    (with it, the range spends the battery's energy: the battery's ``efficiency`` is then the drivetrain's,
+    :func:`hexcot.planner.battery.adopt_efficiency`)."""
 
     name: str
     terrain: str
     start_m: tuple[float, float]
     battery: Battery
     surface: str | None = None
+    idle_power_w: float | None = None
 
 
 @dataclass(frozen=True)
@@ -364,9 +368,12 @@ def _evaluations(data: dict, names: set[str], grid: TableGrid) -> tuple[tuple[Ro
                         _number(f"{where}.usable_fraction", e.get("usable_fraction", 1.0)),
                         _number(f"{where}.efficiency", e.get("efficiency", 1.0)),
                     )
+                    idle = e.get("idle_power_w")
+                    if idle is not None:
+                        idle = check_number(f"{where}.idle_power_w", idle, error=StudyError, ge=0, unit="W")
                 except HexcotError as exc:
                     raise StudyError(f"'{where}': {exc}") from None
-                ranges.append(RangeSpec(name, tname, start, battery, surface))
+                ranges.append(RangeSpec(name, tname, start, battery, surface, idle))
         seen = [e.name for e in (routes if kind == "routes" else ranges)]
         if len(set(seen)) != len(seen):
             raise _fail(kind, "must have distinct names", seen)
@@ -488,14 +495,15 @@ def summarise(table: CotTable, surfaces: Sequence[SurfaceSpec]) -> dict:
 
 def evaluate(spec: StudySpec, table: CotTable, terrains: dict) -> dict:
     """The routes' energy and time and the ranges' areas of one variant (NaN where there is no route)."""
+    from .battery import adopt_efficiency
     from .graph import prepare_query
     from .query import Query
 
     surf = {s.name: s.surface for s in spec.surfaces}
     graphs: dict = {}
 
-    def graph(terrain: str, surface: str | None):
-        query = Query.of(robot=table, surface=surf[surface] if surface else None)
+    def graph(terrain: str, surface: str | None, query: Query | None = None):
+        query = query or Query.of(robot=table, surface=surf[surface] if surface else None)
         if (terrain, query) not in graphs:
             graphs[terrain, query] = prepare_query(terrains[terrain], query)
         return graphs[terrain, query]
@@ -512,7 +520,11 @@ def evaluate(spec: StudySpec, table: CotTable, terrains: dict) -> dict:
         for trip in (False, True):
             name = f"range_{a.name}_{'round_trip_' if trip else ''}area_m2"
             try:
-                rng = graph(a.terrain, a.surface).reach(a.start_m, a.battery, round_trip=trip)
+                query, battery = adopt_efficiency(
+                    Query.of(robot=table, surface=surf[a.surface] if a.surface else None, idle_power_w=a.idle_power_w),
+                    a.battery,
+                )
+                rng = graph(a.terrain, a.surface, query).reach(a.start_m, battery, round_trip=trip)
                 values[name] = rng.area_m2
                 if not trip:
                     values[f"range_{a.name}_flat_range_m"] = float(rng.flat_range_m)

@@ -264,3 +264,19 @@ def test_critical_slope_follows_the_table_and_friction(cache):
         table = CotTable.load(cache / "tables" / f"{key}.npz")
         for j, s in enumerate(spec.surfaces):
             assert crit[i, j] == table.critical_slope(s.surface.mu, s.surface.k_s)
+
+
+def test_a_range_with_electronics_spends_the_battery_s_energy(cache):
+    """With ``idle_power_w`` a study's range is the battery's: level range = budget / (COT m g / eta + P / v),
+    the battery's efficiency taken as the drivetrain's."""
+    ranges = [{**SPEC["ranges"][0], "idle_power_w": 0.2, "efficiency": 0.5}]
+    data = spec_with(parameters={"mass": [0.03]}, routes=[], ranges=ranges)
+    spec = study.parse_spec(data)
+    ds = study.to_dataset(study.run_study(spec, cache))
+    cot = float(ds["flat_cot"].sel(surface="grippy")[0])
+    speed = float(ds["flat_speed_mps"].sel(surface="grippy")[0])
+    budget = 0.001 * 3600.0  # the battery's own energy: its efficiency is the drivetrain's now
+    expect = budget / (cot * 0.03 * G / 0.5 + 0.2 / speed)
+    assert float(ds["range_cone_flat_range_m"][0]) == pytest.approx(expect, rel=1e-9)
+    with pytest.raises(study.StudyError, match=r"'ranges\[0\]': 'ranges\[0\].idle_power_w' must be finite and >= 0"):
+        study.parse_spec(spec_with(ranges=[{**SPEC["ranges"][0], "idle_power_w": -1}]))
