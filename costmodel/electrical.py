@@ -38,8 +38,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import Any
 
+import numpy as np
+
 from .errors import ParameterError
 from .util import check_number
+
+FloatOrArray = float | np.ndarray
+"""A number, or an array of them (the chain applies elementwise)."""
 
 MOTOR_GROUPINGS = ("leg", "tripod", "robot")
 """Which legs share one motor: one motor per leg, one per tripod, or one for the whole robot (DASH-like). The
@@ -171,11 +176,16 @@ class ElectricalModel:
         return "robot" if self.motor is None else self.motor.shared_by
 
     def battery_j(
-        self, legs_pos_j: float, duration_s: float, *, legs_neg_j: float = 0.0, torque_sq: float = 0.0
-    ) -> float:
-        """The energy the battery pays [J] for a stretch: positive leg work ``legs_pos_j`` [J], braking work
-        ``legs_neg_j`` [J] credited (regeneration), the torque-squared integral ``torque_sq`` [N^2 m^2 s] of the
-        motor's grouping, walked in ``duration_s`` [s]."""
+        self,
+        legs_pos_j: FloatOrArray,
+        duration_s: FloatOrArray,
+        *,
+        legs_neg_j: FloatOrArray = 0.0,
+        torque_sq: FloatOrArray = 0.0,
+    ) -> FloatOrArray:
+        """The energy the battery pays [J] for a stretch (or, given arrays, for each of many): positive leg work
+        ``legs_pos_j`` [J], braking work ``legs_neg_j`` [J] credited (regeneration), the torque-squared integral
+        ``torque_sq`` [N^2 m^2 s] of the motor's grouping, walked in ``duration_s`` [s]."""
         return (
             legs_pos_j / self.drivetrain_efficiency
             - self.regen_fraction * legs_neg_j

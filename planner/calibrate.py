@@ -593,6 +593,7 @@ def track_steps(
             e = np.where(np.isfinite(cot), np.maximum(cot * robot.mass * G * d[m], robot.mass * G * rise[m]), np.inf)
         legs[m] = e
         if torque is not None:
+            assert shared_by is not None  # the torque integrals are read for a motor's grouping only
             incline, course = edge.plane(run[m], rise[m], cross[m])
             try:
                 tq = np.asarray(table.torque_sq(incline, course, mu[m], ks[m], shared_by=shared_by))
