@@ -56,3 +56,7 @@ class CalibrationError(PlannerError):
     """A log cannot be fitted (:mod:`hexcot.planner.calibrate`): the message names the log file, the field or
     column, the rule and the value (unsorted or repeated times, positions off the terrain, negative power, a unit
     that cannot be right, too few or too similar stretches to identify a parameter)."""
+
+
+class UncertaintyError(PlannerError):
+    """An uncertain input refused (planner.uncertainty): a spread, a distribution's support or a sample count."""

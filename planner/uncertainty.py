@@ -1,0 +1,785 @@
+"""Uncertain inputs and Monte Carlo ranges and routes: the chance of getting there and back.
+
+Every figure the planner gives is for one friction coefficient mu and one stiffness k_s per surface, one battery
+capacity and one electrical model. Here some of them are distributions (:class:`Distribution`: a normal with
+bounds, a uniform, or a list of samples), gathered in :class:`Uncertainty` with the number of samples and the
+seed. :func:`uncertain_range` and :func:`uncertain_route` draw N samples of every uncertain input from one
+``numpy.random.Generator`` seeded with the seed (common random numbers: each input has its own column of uniform
+draws, so the same seed gives the same result, and a wider spread moves every sample further from the nominal
+value along the same quantile), and run one exact search per sample on that sample's own edge costs (the COT
+table's curves on the sampled surface, the sampled electrical model). The terrain's parts of a graph (its surface
+classes, neighbour table, gradients and clear cells) are made once and shared by every sample; only the cost
+curves and the search weights are made per sample. Samples run in threads (the compiled search releases the GIL).
+
+What comes back: per cell the probability of reaching it (and of reaching it and returning, out and back) with
+the Monte Carlo standard error sqrt(p (1 - p) / N); for a route, the distribution of each sample's least-energy
+route's energy (mean, p5, p50, p95, with bootstrap standard errors from the same seed) and the probability that
+the sample's battery covers it (and the way back).
+
+Without uncertainty (:data:`NO_UNCERTAINTY`, or every spread zero) the answers are the nominal ones exactly.
+
+Examples
+--------
+>>> from hexcot.planner.uncertainty import Distribution, Uncertainty
+>>> Distribution.of("mu", {"mean": 0.5, "sd": 0.05, "min": 0.4, "max": 0.6})
+Distribution(kind='normal', mean=0.5, sd=0.05, lo=0.4, hi=0.6, values=())
+>>> Distribution.of("mu", {"uniform": [0.4, 0.6]}).mean
+0.5
+>>> Uncertainty(samples=64, seed=1, mu=Distribution.of("mu", {"mean": 0.5, "sd": 0.05})).uncertain
+True
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Iterable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field, replace
+from statistics import NormalDist
+from typing import Any
+
+import numpy as np
+
+from hexcot.costmodel.electrical import ElectricalModel
+from hexcot.costmodel.errors import HexcotError
+from hexcot.costmodel.params import Surface
+from hexcot.costmodel.table import CotTable
+
+from .battery import Battery
+from .costs import TableEdgeCost, battery_curves
+from .errors import NoRouteError, UncertaintyError
+from .graph import MAX_SETTLED, GridGraph, _assemble, _sample
+from .query import Query
+from .reach import Range, range_on
+from .route import Route, check_battery, route_on
+from .terrain import Point, Terrain
+
+__all__ = [
+    "DEFAULT_LEVELS",
+    "MAX_SAMPLES",
+    "NO_UNCERTAINTY",
+    "Distribution",
+    "EnergyQuantiles",
+    "Uncertainty",
+    "UncertainRange",
+    "UncertainRoute",
+    "uncertain_range",
+    "uncertain_route",
+]
+
+MAX_SAMPLES = 4096
+"""The most samples one call may ask for (each is one or two exact searches)."""
+
+DEFAULT_LEVELS = (0.5, 0.9, 0.95)
+"""The probability levels whose contours a range reports by default."""
+
+MAX_REL_SD = 1.0 / 3.0
+"""The largest relative spread of the battery's capacity: its normal is cut at +-3 sd, which stays > 0."""
+
+_NORMAL = NormalDist()
+_BOOTSTRAP = 200  # resamples for a quantile's standard error
+
+
+# ---- a distribution of one scalar ---------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Distribution:
+    """The distribution of one scalar: ``kind`` "normal" (``mean``, ``sd``, cut to [``lo``, ``hi``]), "uniform"
+    (on [``lo``, ``hi``]) or "samples" (each of ``values`` equally likely). Build it with :meth:`of` or the
+    class methods; :meth:`quantile` maps uniform draws in (0, 1) to values (inverse CDF), so common random numbers
+    carry from one spread to another."""
+
+    kind: str
+    mean: float
+    sd: float = 0.0
+    lo: float = -math.inf
+    hi: float = math.inf
+    values: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        if self.kind not in ("normal", "uniform", "samples"):
+            raise UncertaintyError(f"a distribution's 'kind' must be normal, uniform or samples: {self.kind!r}")
+
+    @classmethod
+    def normal(cls, name: str, mean: float, sd: float, lo: float = -math.inf, hi: float = math.inf) -> Distribution:
+        """A normal of ``mean`` and ``sd`` cut to [lo, hi] (``name`` names the input in errors)."""
+        mean = _finite(f"{name}.mean", mean)
+        sd = _finite(f"{name}.sd", sd)
+        if sd < 0:
+            raise UncertaintyError(f"'{name}.sd' must be >= 0: {sd!r}")
+        lo = -math.inf if lo is None else _number(f"{name}.min", lo)
+        hi = math.inf if hi is None else _number(f"{name}.max", hi)
+        if not lo <= mean <= hi:
+            raise UncertaintyError(f"'{name}.mean' must lie within min and max [{lo!r}, {hi!r}]: {mean!r}")
+        return cls("normal", float(mean), float(sd), float(lo), float(hi))
+
+    @classmethod
+    def uniform(cls, name: str, lo: float, hi: float) -> Distribution:
+        """A uniform on [lo, hi]."""
+        lo, hi = _finite(f"{name}.uniform[0]", lo), _finite(f"{name}.uniform[1]", hi)
+        if hi < lo:
+            raise UncertaintyError(f"'{name}.uniform' must be [lo, hi] with lo <= hi: {[lo, hi]!r}")
+        return cls("uniform", 0.5 * (lo + hi), (hi - lo) / math.sqrt(12.0), float(lo), float(hi))
+
+    @classmethod
+    def samples(cls, name: str, values: Iterable[float]) -> Distribution:
+        """Each of ``values`` equally likely (e.g. a calibration's bootstrap)."""
+        vals = tuple(_finite(f"{name}[{i}]", v) for i, v in enumerate(values))
+        if not vals:
+            raise UncertaintyError(f"'{name}' must list at least one sample: []")
+        arr = np.asarray(vals)
+        return cls("samples", float(arr.mean()), float(arr.std()), float(arr.min()), float(arr.max()), vals)
+
+    @classmethod
+    def of(cls, name: str, spec: Any) -> Distribution:
+        """From JSON: ``{"mean", "sd", "min", "max"}`` (min and max optional), ``{"uniform": [lo, hi]}``, or a
+        list of samples. UncertaintyError naming ``name``, the rule and the value otherwise."""
+        if isinstance(spec, Distribution):
+            return spec
+        if isinstance(spec, (list, tuple)):
+            return cls.samples(name, spec)
+        if isinstance(spec, dict):
+            if "uniform" in spec:
+                extra = sorted(set(spec) - {"uniform"})
+                bounds = spec["uniform"]
+                if extra or not isinstance(bounds, (list, tuple)) or len(bounds) != 2:
+                    raise UncertaintyError(f"'{name}' must be {{\"uniform\": [lo, hi]}}: {spec!r}"[:300])
+                return cls.uniform(name, bounds[0], bounds[1])
+            extra = sorted(set(spec) - {"mean", "sd", "min", "max"})
+            if extra or "mean" not in spec or "sd" not in spec:
+                raise UncertaintyError(
+                    f'\'{name}\' must be {{"mean": .., "sd": .., "min": .., "max": ..}} (min, max optional), '
+                    f'{{"uniform": [lo, hi]}} or a list of samples: {spec!r}'[:300]
+                )
+            return cls.normal(name, spec["mean"], spec["sd"], spec.get("min"), spec.get("max"))
+        raise UncertaintyError(f"'{name}' must be a distribution (an object or a list of samples): {spec!r}"[:300])
+
+    @property
+    def spread(self) -> bool:
+        """Whether it varies at all (False: every draw is ``mean``)."""
+        if self.kind == "normal":
+            return self.sd > 0 and self.lo < self.hi
+        return self.lo < self.hi
+
+    def quantile(self, u: np.ndarray) -> np.ndarray:
+        """The values at probabilities ``u`` in (0, 1) (the inverse CDF; exactly ``mean`` without spread)."""
+        u = np.asarray(u, dtype=float)
+        if not self.spread:
+            return np.full(u.shape, self.mean)
+        if self.kind == "uniform":
+            return self.lo + (self.hi - self.lo) * u
+        if self.kind == "samples":
+            vals = np.asarray(self.values)
+            return vals[np.minimum((u * vals.size).astype(np.int64), vals.size - 1)]
+        a = _NORMAL.cdf((self.lo - self.mean) / self.sd) if math.isfinite(self.lo) else 0.0
+        b = _NORMAL.cdf((self.hi - self.mean) / self.sd) if math.isfinite(self.hi) else 1.0
+        p = np.clip(a + (b - a) * u, 1e-15, 1 - 1e-15)
+        z = np.array([_NORMAL.inv_cdf(float(x)) for x in p.ravel()]).reshape(p.shape)
+        return np.clip(self.mean + self.sd * z, self.lo, self.hi)
+
+    def within(self, name: str, lo: float, hi: float, what: str) -> Distribution:
+        """The distribution with its support inside [lo, hi] (``what`` says whose range that is): a normal
+        without bounds is cut there; a mean, bound, or sample outside is refused."""
+        if not lo <= self.mean <= hi:
+            raise UncertaintyError(f"'{name}.mean' must lie within {what} [{lo:g}, {hi:g}]: {self.mean!r}")
+        if self.kind == "normal":
+            new_lo, new_hi = max(self.lo, lo), min(self.hi, hi)
+            for key, given in (("min", self.lo), ("max", self.hi)):
+                if math.isfinite(given) and not lo <= given <= hi:
+                    raise UncertaintyError(f"'{name}.{key}' must lie within {what} [{lo:g}, {hi:g}]: {given!r}")
+            return replace(self, lo=new_lo, hi=new_hi)
+        if self.lo < lo or self.hi > hi:
+            bad = self.lo if self.lo < lo else self.hi
+            raise UncertaintyError(f"'{name}' must lie within {what} [{lo:g}, {hi:g}]: {bad!r}")
+        return self
+
+    def to_dict(self) -> dict:
+        """As JSON, in the form :meth:`of` reads (a normal's missing bounds null)."""
+        if self.kind == "uniform":
+            return {"uniform": [self.lo, self.hi]}
+        if self.kind == "samples":
+            return {"samples": list(self.values)}
+        out: dict[str, float | None] = {"mean": self.mean, "sd": self.sd}
+        out["min"] = self.lo if math.isfinite(self.lo) else None
+        out["max"] = self.hi if math.isfinite(self.hi) else None
+        return out
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise UncertaintyError(f"'{name}' must be a number: {value!r}"[:300])
+    if math.isnan(value):
+        raise UncertaintyError(f"'{name}' must be a number: {value!r}")
+    return float(value)
+
+
+def _finite(name: str, value: Any) -> float:
+    value = _number(name, value)
+    if not math.isfinite(value):
+        raise UncertaintyError(f"'{name}' must be finite: {value!r}")
+    return value
+
+
+# ---- what is uncertain ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Uncertainty:
+    """What is uncertain, and how many samples to draw from which seed.
+
+    Attributes
+    ----------
+    samples : N, the number of Monte Carlo samples, 1 to :data:`MAX_SAMPLES`.
+    seed : the seed of the ``numpy.random.Generator`` (the same seed, the same result).
+    mu, k_s : the one surface's friction coefficient and stiffness [N/m] (needs one surface for every cell: the
+        query's ``surface``); None: the nominal surface's value.
+    capacity_rel_sd : the battery capacity's relative standard deviation (a normal of mean 1 cut at +-3 sd).
+    idle_power_w : the electrical model's idle power [W] (cut at 0); needs an electrical model or sets one.
+    efficiency : the drivetrain efficiency, battery to legs (cut to (0, 1]); with a motor model, its gearbox's.
+    workers : threads running samples (default: the machine's cores).
+    """
+
+    samples: int = 1
+    seed: int = 0
+    mu: Distribution | None = None
+    k_s: Distribution | None = None
+    capacity_rel_sd: float = 0.0
+    idle_power_w: Distribution | None = None
+    efficiency: Distribution | None = None
+    workers: int | None = field(default=None, compare=False)
+
+    def __post_init__(self):
+        if isinstance(self.samples, bool) or not isinstance(self.samples, (int, np.integer)):
+            raise UncertaintyError(f"'samples' must be an integer: {self.samples!r}")
+        if not 1 <= self.samples <= MAX_SAMPLES:
+            raise UncertaintyError(f"'samples' must be between 1 and {MAX_SAMPLES}: {self.samples!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise UncertaintyError(f"'seed' must be an integer >= 0: {self.seed!r}")
+        rel = _finite("capacity_rel_sd", self.capacity_rel_sd)
+        if not 0 <= rel <= MAX_REL_SD:
+            raise UncertaintyError(f"'capacity_rel_sd' must be in [0, {MAX_REL_SD:.4g}]: {rel!r}")
+        for name in ("mu", "k_s", "idle_power_w", "efficiency"):
+            value = getattr(self, name)
+            if value is not None and not isinstance(value, Distribution):
+                raise UncertaintyError(f"'{name}' must be a Distribution or None: {value!r}"[:300])
+        if self.workers is not None and (not isinstance(self.workers, int) or self.workers < 1):
+            raise UncertaintyError(f"'workers' must be an integer >= 1: {self.workers!r}")
+
+    @property
+    def uncertain(self) -> bool:
+        """Whether any input varies."""
+        spread = [d.spread for d in (self.mu, self.k_s, self.idle_power_w, self.efficiency) if d is not None]
+        return any(spread) or self.capacity_rel_sd > 0
+
+    def to_dict(self) -> dict:
+        """The inputs as JSON (units in the names)."""
+        return {
+            "samples": int(self.samples),
+            "seed": int(self.seed),
+            "mu": None if self.mu is None else self.mu.to_dict(),
+            "k_s_n_per_m": None if self.k_s is None else self.k_s.to_dict(),
+            "capacity_rel_sd": self.capacity_rel_sd,
+            "idle_power_w": None if self.idle_power_w is None else self.idle_power_w.to_dict(),
+            "efficiency": None if self.efficiency is None else self.efficiency.to_dict(),
+        }
+
+    @classmethod
+    def of(
+        cls,
+        *,
+        samples: int,
+        seed: int = 0,
+        surface: Surface | None = None,
+        mu_sd: float | None = None,
+        ks_rel_sd: float | None = None,
+        capacity_rel_sd: float | None = None,
+        idle_power_w: float | None = None,
+        idle_power_sd_w: float | None = None,
+        efficiency: float | None = None,
+        efficiency_sd: float | None = None,
+    ) -> Uncertainty:
+        """The CLI's spreads around nominal values: ``mu_sd`` absolute and ``ks_rel_sd`` relative around
+        ``surface``, ``idle_power_sd_w`` absolute around ``idle_power_w``, ``efficiency_sd`` absolute around
+        ``efficiency`` (each a normal; cut to the table's grid when the search checks it)."""
+        mu = ks = idle = eff = None
+        if mu_sd is not None or ks_rel_sd is not None:
+            if surface is None:
+                raise UncertaintyError(
+                    "'mu_sd' and 'ks_rel_sd' spread one surface for every cell: give the surface (--surface or --mu "
+                    "--ks)"
+                )
+            if mu_sd is not None:
+                mu = Distribution.normal("mu", surface.mu, _spread("mu_sd", mu_sd))
+            if ks_rel_sd is not None:
+                ks = Distribution.normal("k_s", surface.k_s, _spread("ks_rel_sd", ks_rel_sd) * surface.k_s, 0.0)
+        if idle_power_sd_w is not None:
+            idle = Distribution.normal("idle_power_w", idle_power_w or 0.0, _spread("idle_power_sd_w", idle_power_sd_w))
+        if efficiency_sd is not None:
+            eff = Distribution.normal("efficiency", 1.0 if efficiency is None else efficiency, efficiency_sd, 0.0, 1.0)
+        rel = 0.0 if capacity_rel_sd is None else _spread("capacity_rel_sd", capacity_rel_sd)
+        return cls(samples=samples, seed=seed, mu=mu, k_s=ks, capacity_rel_sd=rel, idle_power_w=idle, efficiency=eff)
+
+
+def _spread(name: str, value: float) -> float:
+    value = _finite(name, value)
+    if value < 0:
+        raise UncertaintyError(f"'{name}' must be >= 0: {value!r}")
+    return value
+
+
+NO_UNCERTAINTY = Uncertainty()
+"""One sample, nothing uncertain: the nominal answer."""
+
+
+# ---- the samples ----------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Draws:
+    """N samples of every input: the surfaces (None: the query's), the electrical models (None: the query's) and
+    the capacity factors (1: the nominal battery)."""
+
+    surfaces: tuple[Surface | None, ...]
+    electrical: tuple[ElectricalModel | None, ...]
+    capacity: np.ndarray
+
+
+def draw(unc: Uncertainty, query: Query) -> Draws:
+    """The samples of ``unc`` around ``query``'s nominal values: one Generator from the seed, one column of
+    uniform draws per input in a fixed order (mu, k_s, capacity, idle power, efficiency), drawn whether the input
+    is uncertain or not (common random numbers). Distributions are checked against the table's grid first."""
+    n = int(unc.samples)
+    u = np.random.default_rng(unc.seed).random((5, n))
+    u = np.clip(u, 1e-12, 1 - 1e-12)
+    mu_d, ks_d = _surface_distributions(unc, query)
+    surfaces: list[Surface | None] = [None] * n
+    if mu_d is not None or ks_d is not None:
+        assert query.surface is not None
+        mus = mu_d.quantile(u[0]) if mu_d is not None else np.full(n, query.surface.mu)
+        kss = ks_d.quantile(u[1]) if ks_d is not None else np.full(n, query.surface.k_s)
+        surfaces = [_surface(float(m), float(k)) for m, k in zip(mus, kss, strict=True)]
+    cap = np.ones(n)
+    if unc.capacity_rel_sd > 0:
+        cap = Distribution.normal("capacity", 1.0, unc.capacity_rel_sd, 1 - 3 * unc.capacity_rel_sd).quantile(u[2])
+        cap = np.minimum(cap, 1 + 3 * unc.capacity_rel_sd)
+    models: list[ElectricalModel | None] = [None] * n
+    if unc.idle_power_w is not None or unc.efficiency is not None:
+        models = _models(unc, query.electrical, u[3], u[4])
+    return Draws(tuple(surfaces), tuple(models), cap)
+
+
+def _surface(mu: float, k_s: float) -> Surface:
+    try:
+        return Surface(mu=mu, k_s=k_s)
+    except HexcotError as exc:
+        raise UncertaintyError(str(exc)) from None
+
+
+def _surface_distributions(unc: Uncertainty, query: Query) -> tuple[Distribution | None, Distribution | None]:
+    if unc.mu is None and unc.k_s is None:
+        return None, None
+    if query.surface is None:
+        raise UncertaintyError(
+            "an uncertain 'mu' or 'k_s' is for one surface on every cell: give the query a 'surface' (the terrain's "
+            "own surface layers cannot be sampled yet)"
+        )
+    table: CotTable | None = query.table
+    mu, ks = unc.mu, unc.k_s
+    if table is not None:
+        if mu is not None:
+            mu = mu.within("mu", float(table.mus[0]), float(table.mus[-1]), "the COT table's mu axis")
+        if ks is not None:
+            ks = ks.within("k_s", float(table.kss[0]), float(table.kss[-1]), "the COT table's k_s axis [N/m]")
+    else:
+        if mu is not None:
+            mu = mu.within("mu", 1e-9, math.inf, "a friction coefficient's range")
+        if ks is not None:
+            ks = ks.within("k_s", 1e-9, math.inf, "a stiffness's range [N/m]")
+    return mu, ks
+
+
+def _models(unc: Uncertainty, model: ElectricalModel | None, u_idle, u_eff) -> list[ElectricalModel | None]:
+    base = model if model is not None else ElectricalModel(provenance=(("idle_power_w", "sampled"),))
+    idle = eff = None
+    if unc.idle_power_w is not None:
+        idle = unc.idle_power_w.within("idle_power_w", 0.0, math.inf, "the idle power's range [W]").quantile(u_idle)
+    if unc.efficiency is not None:
+        eff = unc.efficiency.within("efficiency", 1e-6, 1.0, "an efficiency's range").quantile(u_eff)
+    out: list[ElectricalModel | None] = []
+    for i in range(len(u_idle)):
+        m = base
+        try:
+            if idle is not None:
+                m = replace(m, idle_power_w=float(idle[i]))
+            if eff is not None:
+                if m.motor is not None:
+                    m = replace(m, motor=replace(m.motor, gearbox_efficiency=float(eff[i])))
+                else:
+                    m = replace(m, efficiency=float(eff[i]))
+        except HexcotError as exc:
+            raise UncertaintyError(str(exc)) from None
+        out.append(m)
+    return out
+
+
+# ---- one graph per sample, the terrain's parts shared ----------------------------------------------------------------
+
+
+class SampleGraphs:
+    """Makes each sample's graph: the query's graph with the sample's surface and electrical model. The terrain's
+    parts (surface classes, neighbour table, gradients, clear cells) and the table's edge cost are made once; a
+    custom ``edge_cost`` falls back to :func:`~hexcot.planner.graph.prepare_query` per sample."""
+
+    def __init__(self, terrain: Terrain, query: Query, nominal: GridGraph):
+        self.terrain = terrain
+        self.query = query
+        self.nominal = nominal
+        self.shared = query.edge_cost is None
+
+    def graph(self, surface: Surface | None, electrical: ElectricalModel | None) -> GridGraph:
+        """The graph of one sample (the nominal graph itself when neither input is sampled)."""
+        if surface is None and electrical is None:
+            return self.nominal
+        q = self.query
+        changes: dict[str, Any] = {}
+        if surface is not None:
+            changes["surface"] = surface
+        if electrical is not None:
+            changes["electrical"] = electrical
+        q = replace(q, **changes)
+        if not self.shared:
+            from .graph import prepare_query
+
+            return prepare_query(self.terrain, q)
+        g = self.nominal
+        edge_cost = g.edge_cost
+        assert isinstance(edge_cost, TableEdgeCost)
+        surfaces = g.surfaces if surface is None else (surface,)
+        curves = _sample(edge_cost, list(surfaces), edge_cost.max_grade, q.regen)
+        if q.electrical is not None:
+            curves = battery_curves(curves, edge_cost, q.electrical, q.robot)
+        return _assemble(
+            self.terrain, q.robot, g.nbr, g.classes, tuple(surfaces), curves, q.objective, q.time_cost_w, g.clear,
+            edge_cost, g.grad, None, q,
+        )  # fmt: skip
+
+
+def _nominal_graph(terrain: Terrain, query: Query) -> GridGraph:
+    """The query's graph, made as :func:`prepare_query` makes it (the same numbers)."""
+    from .graph import prepare_query
+
+    return prepare_query(terrain, query)
+
+
+def _run(fn: Callable[[int], Any], n: int, workers: int | None) -> Iterable[Any]:
+    workers = min(n, workers or os.cpu_count() or 1)
+    if workers <= 1:
+        return map(fn, range(n))
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="hexcot-mc")
+    return _drain(pool, fn, n, workers)
+
+
+def _drain(pool: ThreadPoolExecutor, fn, n: int, workers: int):
+    """Results in order, at most 2 x workers samples in flight (the maps kept, not N graphs)."""
+    with pool:
+        futures = []
+        nxt = 0
+        for _ in range(n):
+            while nxt < n and len(futures) < 2 * workers:
+                futures.append(pool.submit(fn, nxt))
+                nxt += 1
+            yield futures.pop(0).result()
+
+
+def standard_error(p: np.ndarray | float, n: int) -> np.ndarray | float:
+    """The Monte Carlo standard error of a probability estimated from ``n`` samples: sqrt(p (1 - p) / n)."""
+    return np.sqrt(np.asarray(p) * (1 - np.asarray(p)) / n)
+
+
+# ---- ranges -------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class UncertainRange:
+    """A range under uncertainty: the nominal :class:`~hexcot.planner.Range` (as without uncertainty, bit for bit)
+    and, per cell, the fraction of the N samples in which the cell is reached within the sample's battery
+    (``probability_reach``) and, out and back, reached and returned from (``probability_return``).
+    """
+
+    nominal: Range
+    uncertainty: Uncertainty
+    probability_reach: np.ndarray
+    probability_return: np.ndarray | None
+    levels: tuple[float, ...] = DEFAULT_LEVELS
+
+    @property
+    def samples(self) -> int:
+        """N, the number of samples."""
+        return int(self.uncertainty.samples)
+
+    @property
+    def probability(self) -> np.ndarray:
+        """The probability the range is about: of returning (out and back) or of reaching (one way)."""
+        if self.nominal.round_trip:
+            assert self.probability_return is not None
+            return self.probability_return
+        return self.probability_reach
+
+    def standard_error(self) -> np.ndarray:
+        """Per cell, the standard error of :attr:`probability`: sqrt(p (1 - p) / N)."""
+        return np.asarray(standard_error(self.probability, self.samples))
+
+    def contour(self, level: float) -> np.ndarray:
+        """The cells whose probability is >= ``level``."""
+        return self.probability >= level
+
+    def contours(self, terrain: Terrain) -> dict:
+        """The contours at :attr:`levels` as GeoJSON polygons: {level: geometry}, with the areas."""
+        from .geojson import _Coords, mask_polygons
+
+        coords = _Coords(terrain)
+        out = {}
+        for level in self.levels:
+            mask = self.contour(level)
+            polygons = []
+            for rings in mask_polygons(mask, terrain):
+                out_rings = []
+                for ring in rings:
+                    u, v = coords.xy(ring[:, 0], ring[:, 1])
+                    out_rings.append([[a, b] for a, b in zip(u, v, strict=True)])
+                polygons.append(out_rings)
+            geometry = {"type": "MultiPolygon", "coordinates": polygons}
+            out[f"{level:g}"] = {
+                "level": level,
+                "area_m2": float(mask.sum()) * self.nominal.cell_area_m2,
+                "cells": int(mask.sum()),
+                "geometry": geometry,
+            }
+        return out
+
+    def summary(self) -> dict:
+        """The inputs, N and seed, the expected area [m^2] and the area at each level."""
+        p = self.probability
+        return {
+            **self.uncertainty.to_dict(),
+            "what": "probability of reaching and returning (out and back)"
+            if self.nominal.round_trip
+            else "probability of reaching",
+            "expected_area_m2": float(p.sum()) * self.nominal.cell_area_m2,
+            "levels": list(self.levels),
+            "area_m2_at_level": {f"{lv:g}": float((p >= lv).sum()) * self.nominal.cell_area_m2 for lv in self.levels},
+        }
+
+    def to_dict(self, terrain: Terrain, *, raster: bool = False) -> dict:
+        """The nominal range's JSON, with ``uncertainty`` (the inputs, the expected area), ``probability_contours``
+        (GeoJSON per level) and ``standard_error`` (the largest per-cell one, and the formula)."""
+        out = self.nominal.to_dict(raster=raster)
+        out["uncertainty"] = self.summary()
+        out["probability_contours"] = self.contours(terrain)
+        se = self.standard_error()
+        out["standard_error"] = {
+            "probability_max": float(se.max()) if se.size else 0.0,
+            "formula": "sqrt(p (1 - p) / N) per cell, N = samples",
+        }
+        return out
+
+
+def uncertain_range(
+    terrain: Terrain,
+    start: Point,
+    battery: Battery,
+    uncertainty: Uncertainty,
+    *,
+    query: Query,
+    round_trip: bool = False,
+    levels: Sequence[float] = DEFAULT_LEVELS,
+    max_settled: int = MAX_SETTLED,
+) -> UncertainRange:
+    """The range of ``battery`` from ``start`` under ``uncertainty``: the nominal range, and per cell the
+    probability of reaching it (out and back: and returning) over N samples, each an exact search on the sample's
+    own costs within the sample's battery."""
+    if not isinstance(uncertainty, Uncertainty):
+        raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
+    levels = _levels(levels)
+    draws = draw(uncertainty, query)
+    nominal_graph = _nominal_graph(terrain, query)
+    nominal = range_on(nominal_graph, start, battery, round_trip=round_trip, max_settled=max_settled)
+    graphs = SampleGraphs(terrain, query, nominal_graph)
+    src = int(nominal.start[0]) * terrain.shape[1] + int(nominal.start[1])
+    budget = battery.budget_j
+
+    def one(i: int) -> tuple[np.ndarray, np.ndarray | None]:
+        g = graphs.graph(draws.surfaces[i], draws.electrical[i])
+        if draws.electrical[i] is not None:
+            check_battery(g, battery)  # a sampled drivetrain and a battery's own efficiency are one too many
+        g = g.for_objective(g.budget_objective)
+        b = budget * float(draws.capacity[i])
+        out = g.search(src, max_cost=b, max_settled=max_settled)
+        reach = out.cost <= b
+        if not round_trip:
+            return reach, None
+        back = g.search(src, max_cost=b, reverse=True, max_settled=max_settled)
+        return reach, (out.cost + back.cost) <= b
+
+    n = int(uncertainty.samples)
+    reach_count = np.zeros(terrain.shape, dtype=np.int64)
+    return_count = np.zeros(terrain.shape, dtype=np.int64) if round_trip else None
+    for reach, both in _run(one, n, uncertainty.workers):
+        reach_count += reach
+        if return_count is not None:
+            return_count += both
+    p_reach = reach_count / n
+    p_return = None if return_count is None else return_count / n
+    for a in (p_reach, p_return):
+        if a is not None:
+            a.setflags(write=False)
+    return UncertainRange(nominal, uncertainty, p_reach, p_return, levels)
+
+
+def _levels(levels: Sequence[float]) -> tuple[float, ...]:
+    out = []
+    for i, lv in enumerate(levels):
+        lv = _finite(f"levels[{i}]", lv)
+        if not 0 < lv <= 1:
+            raise UncertaintyError(f"'levels[{i}]' must be in (0, 1]: {lv!r}")
+        out.append(lv)
+    if not out:
+        raise UncertaintyError("'levels' must list at least one probability: []")
+    return tuple(out)
+
+
+# ---- routes ---------------------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class EnergyQuantiles:
+    """The distribution of a route's battery energy over the samples [J]: mean, p5, p50, p95 (order statistics,
+    no interpolation; inf when a sample had no route), and their standard errors (the mean's sd / sqrt(N); the
+    quantiles' from a seeded bootstrap)."""
+
+    mean: float
+    p5: float
+    p50: float
+    p95: float
+    standard_error: dict
+
+    def to_dict(self) -> dict:
+        """As JSON (inf as null)."""
+        return {
+            "mean": _json(self.mean),
+            "p5": _json(self.p5),
+            "p50": _json(self.p50),
+            "p95": _json(self.p95),
+            "standard_error": {k: _json(v) for k, v in self.standard_error.items()},
+        }
+
+
+def _json(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _q(values: np.ndarray, p: float) -> float:
+    return float(np.quantile(values, p, method="inverted_cdf"))
+
+
+def energy_quantiles(values: np.ndarray, seed: int) -> EnergyQuantiles:
+    """:class:`EnergyQuantiles` of ``values`` (bootstrap generator seeded from ``seed``)."""
+    values = np.asarray(values, dtype=float)
+    n = values.size
+    same = bool(np.all(values == values[0]))
+    mean = float(values[0]) if same else float(math.fsum(values) / n) if np.isfinite(values).all() else math.inf
+    qs = {"p5": _q(values, 0.05), "p50": _q(values, 0.5), "p95": _q(values, 0.95)}
+    se: dict[str, float] = {}
+    if same:
+        se = {"mean": 0.0, "p5": 0.0, "p50": 0.0, "p95": 0.0}
+    else:
+        se["mean"] = float(values.std(ddof=1) / math.sqrt(n)) if np.isfinite(values).all() else math.inf
+        rng = np.random.default_rng([seed, 1])
+        boot = values[rng.integers(0, n, size=(_BOOTSTRAP, n))]
+        for key, p in (("p5", 0.05), ("p50", 0.5), ("p95", 0.95)):
+            b = np.quantile(boot, p, axis=1, method="inverted_cdf")
+            se[key] = float(b.std(ddof=1)) if np.isfinite(b).all() else math.inf
+    return EnergyQuantiles(mean, qs["p5"], qs["p50"], qs["p95"], se)
+
+
+@dataclass(frozen=True)
+class UncertainRoute:
+    """A route under uncertainty: the nominal :class:`~hexcot.planner.Route` (as without uncertainty), each
+    sample's least-cost route's battery energy [J] (``energies``; inf where a sample had none; out and back:
+    there and back), the sample's budget (``budgets``), and from them the quantiles and the probability that the
+    battery covers it."""
+
+    nominal: Route
+    uncertainty: Uncertainty
+    energies: np.ndarray
+    budgets: np.ndarray | None
+    round_trip: bool = False
+
+    @property
+    def quantiles(self) -> EnergyQuantiles:
+        """The energies' mean, p5, p50, p95 and their standard errors."""
+        return energy_quantiles(self.energies, int(self.uncertainty.seed))
+
+    @property
+    def success_probability(self) -> float | None:
+        """The fraction of samples whose battery covers the route (and the way back, out and back); None without
+        a battery."""
+        if self.budgets is None:
+            return None
+        return float(np.mean(self.energies <= self.budgets))
+
+    def to_dict(self, *, profile: bool = True) -> dict:
+        """The nominal route's JSON with ``uncertainty``, ``energy_quantiles_j``, ``success_probability`` and
+        ``standard_error``."""
+        out = self.nominal.to_dict(profile=profile)
+        p = self.success_probability
+        out["uncertainty"] = {**self.uncertainty.to_dict(), "round_trip": self.round_trip}
+        out["energy_quantiles_j"] = self.quantiles.to_dict()
+        out["success_probability"] = p
+        out["standard_error"] = {
+            "success_probability": None if p is None else float(standard_error(p, self.energies.size)),
+            "formula": "sqrt(p (1 - p) / N), N = samples",
+        }
+        return out
+
+
+def uncertain_route(
+    terrain: Terrain,
+    start: Point,
+    goal: Point,
+    uncertainty: Uncertainty,
+    *,
+    query: Query,
+    battery: Battery | None = None,
+    round_trip: bool = False,
+    max_settled: int = MAX_SETTLED,
+) -> UncertainRoute:
+    """The route from ``start`` to ``goal`` under ``uncertainty``: the nominal route (as :func:`plan_route`),
+    and over N samples the battery energy of each sample's own least-cost route (``round_trip``: plus its
+    least-cost way back), and the probability that the sample's battery covers it."""
+    if not isinstance(uncertainty, Uncertainty):
+        raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
+    draws = draw(uncertainty, query)
+    nominal_graph = _nominal_graph(terrain, query)
+    nominal = route_on(nominal_graph, start, goal, battery=battery, max_settled=max_settled)
+    graphs = SampleGraphs(terrain, query, nominal_graph)
+
+    def one(i: int) -> float:
+        g = graphs.graph(draws.surfaces[i], draws.electrical[i])
+        try:
+            e = route_on(g, start, goal, max_settled=max_settled).battery_j
+            if round_trip:
+                e += route_on(g, goal, start, max_settled=max_settled).battery_j
+        except NoRouteError:
+            return math.inf
+        return float(e)
+
+    energies = np.fromiter(_run(one, int(uncertainty.samples), uncertainty.workers), dtype=float)
+    energies.setflags(write=False)
+    budgets = None if battery is None else battery.budget_j * draws.capacity
+    return UncertainRoute(nominal, uncertainty, energies, budgets, round_trip)
+
+
+__all__ += ["Draws", "SampleGraphs", "draw", "energy_quantiles", "standard_error"]

@@ -1,0 +1,173 @@
+"""Monte Carlo ranges and routes under uncertain inputs (planner.uncertainty): seeded, on small terrains."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from hexcot.costmodel.params import Surface
+from hexcot.planner import Battery, Cell, Query, Terrain, reachable
+from hexcot.planner.costs import TableEdgeCost
+from hexcot.planner.errors import UncertaintyError
+from hexcot.planner.uncertainty import (
+    MAX_SAMPLES,
+    Distribution,
+    Uncertainty,
+    draw,
+    uncertain_range,
+    uncertain_route,
+)
+
+SURFACE = Surface(mu=0.5, k_s=1e5)
+DX = 0.05
+BUDGET_J = 0.043  # about 1.5 m on level ground at mu 0.5 (0.0285 J/m)
+
+
+@pytest.fixture(scope="module")
+def strip() -> Terrain:
+    return Terrain(np.zeros((9, 61)), DX)
+
+
+@pytest.fixture(scope="module")
+def query() -> Query:
+    return Query.of(surface=SURFACE)
+
+
+def _battery(budget_j: float) -> Battery:
+    return Battery(budget_j / 3600.0)
+
+
+def test_flat_mu_matches_closed_form(strip, query):
+    """P(reach the cell at distance r) = P(e(mu) r <= budget), e(mu) the table's level-ground energy per metre,
+    within 3 standard errors, for cells along the grid's row (where the graph's paths are exact)."""
+    mu = Distribution.normal("mu", 0.5, 0.1, 0.3, 0.7)
+    n = 100
+    rng = uncertain_range(strip, Cell(4, 0), _battery(BUDGET_J), Uncertainty(samples=n, seed=7, mu=mu), query=query)
+    # the closed form by quadrature over the cut normal
+    grid = np.linspace(0.3, 0.7, 4001)
+    pdf = np.exp(-0.5 * ((grid - 0.5) / 0.1) ** 2)
+    pdf /= np.trapezoid(pdf, grid)
+    cost = TableEdgeCost(query.table, query.robot)
+    per_m, _ = cost(np.ones_like(grid), np.zeros_like(grid), grid, np.full_like(grid, SURFACE.k_s))
+    checked = []
+    for col in (26, 30, 34, 38, 42):
+        r = col * DX
+        p_exact = float(np.trapezoid(pdf * (per_m * r <= BUDGET_J), grid))
+        p = float(rng.probability_reach[4, col])
+        se = math.sqrt(max(p_exact * (1 - p_exact), 1e-12) / n)
+        assert abs(p - p_exact) <= 3 * se + 1e-9, (col, p, p_exact, se)
+        checked.append(p)
+    assert checked[0] > 0.8 and checked[-1] < 0.2  # the cells span the transition: the test can fail
+    assert all(a >= b for a, b in zip(checked, checked[1:], strict=False))  # farther is never likelier
+
+
+def test_zero_spread_is_the_nominal_range(strip, query):
+    unc = Uncertainty(samples=4, seed=1, mu=Distribution.normal("mu", 0.5, 0.0), capacity_rel_sd=0.0)
+    battery = _battery(BUDGET_J)
+    got = uncertain_range(strip, Cell(4, 30), battery, unc, query=query, round_trip=True)
+    nominal = reachable(strip, Cell(4, 30), battery, query=query, round_trip=True)
+    assert np.array_equal(got.nominal.energy_to_reach, nominal.energy_to_reach)
+    assert np.array_equal(got.probability_return, nominal.reachable.astype(float))
+    one_way = nominal.energy_to_reach <= battery.budget_j
+    assert np.array_equal(got.probability_reach, one_way.astype(float))
+    assert set(np.unique(got.probability_reach)) <= {0.0, 1.0}
+
+
+def test_same_seed_same_maps_and_another_seed_differs(strip, query):
+    mu = Distribution.uniform("mu", 0.35, 0.65)
+    args = (strip, Cell(4, 0), _battery(BUDGET_J))
+    a = uncertain_range(*args, Uncertainty(samples=12, seed=5, mu=mu, capacity_rel_sd=0.1), query=query)
+    b = uncertain_range(*args, Uncertainty(samples=12, seed=5, mu=mu, capacity_rel_sd=0.1, workers=1), query=query)
+    c = uncertain_range(*args, Uncertainty(samples=12, seed=6, mu=mu, capacity_rel_sd=0.1), query=query)
+    assert np.array_equal(a.probability_reach, b.probability_reach)  # threads or not
+    assert not np.array_equal(a.probability_reach, c.probability_reach)
+
+
+def test_probabilities_monotone_in_the_budget(strip, query):
+    unc = Uncertainty(samples=12, seed=2, mu=Distribution.normal("mu", 0.5, 0.1, 0.3, 0.7), capacity_rel_sd=0.05)
+    maps = [
+        uncertain_range(strip, Cell(4, 30), _battery(b), unc, query=query, round_trip=True).probability_return
+        for b in (0.03, 0.05, 0.08)
+    ]
+    assert np.all(maps[1] >= maps[0]) and np.all(maps[2] >= maps[1])
+    assert maps[2].sum() > maps[0].sum()
+
+
+def test_contours_and_standard_error(strip, query):
+    unc = Uncertainty(samples=16, seed=3, mu=Distribution.normal("mu", 0.5, 0.1, 0.3, 0.7))
+    rng = uncertain_range(strip, Cell(4, 30), _battery(BUDGET_J), unc, query=query)
+    out = rng.to_dict(strip)
+    levels = out["probability_contours"]
+    assert list(levels) == ["0.5", "0.9", "0.95"]
+    areas = [levels[k]["area_m2"] for k in levels]
+    assert areas[0] >= areas[1] >= areas[2] > 0
+    assert levels["0.5"]["cells"] == int((rng.probability_reach >= 0.5).sum())
+    se = rng.standard_error()
+    p = rng.probability_reach
+    assert np.allclose(se, np.sqrt(p * (1 - p) / 16))
+    assert out["standard_error"]["probability_max"] == pytest.approx(float(se.max()))
+
+
+def test_route_quantiles_and_success(strip, query):
+    battery = _battery(BUDGET_J)
+    zero = Uncertainty(samples=5, seed=1, mu=Distribution.normal("mu", 0.5, 0.0))
+    got = uncertain_route(strip, Cell(4, 0), Cell(4, 40), zero, query=query, battery=battery)
+    q = got.quantiles
+    e = got.nominal.battery_j
+    assert q.mean == q.p5 == q.p50 == q.p95 == e  # zero spread: exactly the nominal energy
+    assert got.success_probability == (1.0 if e <= battery.budget_j else 0.0)
+    spread = Uncertainty(samples=24, seed=4, mu=Distribution.normal("mu", 0.5, 0.1, 0.3, 0.7))
+    got = uncertain_route(strip, Cell(4, 0), Cell(4, 16), spread, query=query, battery=battery, round_trip=True)
+    q = got.quantiles
+    assert q.p5 <= q.p50 <= q.p95 and q.p5 < q.p95
+    there_back = got.energies
+    assert got.success_probability == pytest.approx(float(np.mean(there_back <= battery.budget_j)))
+    out = got.to_dict(profile=False)
+    assert set(out["energy_quantiles_j"]) >= {"p5", "p50", "p95", "mean"}
+    assert 0 < out["success_probability"] < 1  # 2 x 0.8 m at 0.02-0.035 J/m on 0.043 J: some fail
+
+
+def test_draws_are_common_random_numbers(query):
+    narrow = draw(Uncertainty(samples=50, seed=9, mu=Distribution.normal("mu", 0.5, 0.05)), query)
+    wide = draw(Uncertainty(samples=50, seed=9, mu=Distribution.normal("mu", 0.5, 0.1)), query)
+    a = np.array([s.mu for s in narrow.surfaces]) - 0.5
+    b = np.array([s.mu for s in wide.surfaces]) - 0.5
+    assert np.all(np.sign(a) == np.sign(b)) and np.all(np.abs(b) >= np.abs(a))
+    mus = np.array([s.mu for s in wide.surfaces])
+    assert mus.min() >= float(query.table.mus[0])  # cut to the table's grid
+
+
+@pytest.mark.parametrize(
+    ("make", "match"),
+    [
+        (lambda: Distribution.normal("mu", 0.5, -0.1), r"'mu.sd' must be >= 0: -0.1"),
+        (lambda: Distribution.of("mu", {"mean": 0.05, "sd": 0.01}), None),  # refused by the table below
+        (lambda: Uncertainty(samples=MAX_SAMPLES + 1), rf"'samples' must be between 1 and {MAX_SAMPLES}"),
+        (lambda: Uncertainty(samples=4, capacity_rel_sd=-0.1), r"'capacity_rel_sd' must be in"),
+        (lambda: Uncertainty.of(samples=4, surface=SURFACE, mu_sd=-0.1), r"'mu_sd' must be >= 0: -0.1"),
+        (lambda: Distribution.of("mu", {"uniform": [0.6, 0.4]}), r"'mu.uniform' must be \[lo, hi\]"),
+        (lambda: Distribution.of("mu", {"mean": 0.5}), r"'mu' must be"),
+    ],
+)
+def test_refusals(make, match):
+    if match is None:
+        make()  # builds; the grid check is the search's
+        return
+    with pytest.raises(UncertaintyError, match=match):
+        make()
+
+
+def test_mu_below_the_table_is_refused(strip, query):
+    for spec, field in (({"mean": 0.05, "sd": 0.01}, "mu.mean"), ({"uniform": [0.05, 0.5]}, "mu"),
+                        ({"mean": 0.5, "sd": 0.1, "min": 0.05}, "mu.min")):  # fmt: skip
+        unc = Uncertainty(samples=2, mu=Distribution.of("mu", spec))
+        with pytest.raises(UncertaintyError, match=rf"'{field}' must lie within the COT table's mu axis \[0.1, "):
+            uncertain_range(strip, Cell(4, 0), _battery(BUDGET_J), unc, query=query)
+
+
+def test_mu_needs_one_surface(strip):
+    unc = Uncertainty(samples=2, mu=Distribution.normal("mu", 0.5, 0.1))
+    with pytest.raises(UncertaintyError, match="one surface on every cell"):
+        uncertain_range(strip, Cell(4, 0), _battery(BUDGET_J), unc, query=Query.of())
