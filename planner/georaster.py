@@ -19,6 +19,9 @@ One multi-band float64 file, deflate-compressed, nodata NaN, each band named (it
   counter-clockwise from east in [0, 360) (:meth:`Range.movement_direction_deg`, as GRASS r.walk's ``outdir``); NaN
   at the start and where the first band is NaN. Following the moves backwards from any cell leads to the start.
 * ``reachable`` [1 / 0]: the range's mask (1: reachable within the budget, out and back for a round trip).
+* A Monte Carlo range (``hexcot range --samples N``, :mod:`hexcot.planner.uncertainty`) adds
+  ``probability_reach`` [1] and, for a round trip, ``probability_return`` [1]: the share of the samples in which
+  the cell is reached (and returned from) within the sample's battery.
 """
 
 from __future__ import annotations
@@ -80,12 +83,14 @@ def _tags(rng: Range) -> dict[str, str]:
     return out
 
 
-def range_geotiff(rng: Range, terrain: Terrain) -> bytes:
+def range_geotiff(rng: Range, terrain: Terrain, extra_bands: tuple = ()) -> bytes:
     """The GeoTIFF file of a range (the module docstring's bands) on ``terrain``'s grid, transform and CRS (none
-    for a terrain without one: then the transform of its map metres), as bytes."""
+    for a terrain without one: then the transform of its map metres), as bytes. ``extra_bands``: more
+    (description, unit, H x W array) bands after those, e.g. a Monte Carlo range's ``probability_reach`` and
+    ``probability_return`` (:mod:`hexcot.planner.uncertainty`)."""
     if not isinstance(terrain, Terrain):
         raise PlannerError(f"'terrain' must be a planner.Terrain: {type(terrain).__name__}")
-    bands = range_bands(rng)
+    bands = range_bands(rng) + [(d, u, np.asarray(a, dtype=np.float64)) for d, u, a in extra_bands]
     if rng.reachable.shape != terrain.shape or rng.crs != terrain.crs:
         raise PlannerError(
             f"the range was not computed on this terrain: mask shape {rng.reachable.shape}, crs {rng.crs!r}; "
@@ -121,8 +126,8 @@ def range_geotiff(rng: Range, terrain: Terrain) -> bytes:
         return bytes(mem.read())
 
 
-def write_range_geotiff(rng: Range, terrain: Terrain, path) -> Path:
+def write_range_geotiff(rng: Range, terrain: Terrain, path, extra_bands: tuple = ()) -> Path:
     """Write :func:`range_geotiff` to ``path`` atomically (a temporary name beside it, renamed over it)."""
     path = Path(path)
-    atomic_write_bytes(path, range_geotiff(rng, terrain))
+    atomic_write_bytes(path, range_geotiff(rng, terrain, extra_bands))
     return path

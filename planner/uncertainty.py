@@ -313,11 +313,13 @@ class Uncertainty:
             if mu_sd is not None:
                 mu = Distribution.normal("mu", surface.mu, _spread("mu_sd", mu_sd))
             if ks_rel_sd is not None:
-                ks = Distribution.normal("k_s", surface.k_s, _spread("ks_rel_sd", ks_rel_sd) * surface.k_s, 0.0)
+                ks = Distribution.normal("k_s", surface.k_s, _spread("ks_rel_sd", ks_rel_sd) * surface.k_s)
         if idle_power_sd_w is not None:
             idle = Distribution.normal("idle_power_w", idle_power_w or 0.0, _spread("idle_power_sd_w", idle_power_sd_w))
         if efficiency_sd is not None:
-            eff = Distribution.normal("efficiency", 1.0 if efficiency is None else efficiency, efficiency_sd, 0.0, 1.0)
+            eff = Distribution.normal(
+                "efficiency", 1.0 if efficiency is None else efficiency, _spread("efficiency_sd", efficiency_sd)
+            )
         rel = 0.0 if capacity_rel_sd is None else _spread("capacity_rel_sd", capacity_rel_sd)
         return cls(samples=samples, seed=seed, mu=mu, k_s=ks, capacity_rel_sd=rel, idle_power_w=idle, efficiency=eff)
 
@@ -626,7 +628,23 @@ def uncertain_range(
     n = int(uncertainty.samples)
     reach_count = np.zeros(terrain.shape, dtype=np.int64)
     return_count = np.zeros(terrain.shape, dtype=np.int64) if round_trip else None
-    for reach, both in _run(one, n, uncertainty.workers):
+    if all(s is None for s in draws.surfaces) and all(m is None for m in draws.electrical):
+        # only the battery varies: one search (two out and back) to the largest budget serves every sample, the
+        # costs of the cells within each smaller budget being final in it
+        g = nominal_graph.for_objective(nominal_graph.budget_objective)
+        top = budget * float(draws.capacity.max())
+        out = g.search(src, max_cost=top, max_settled=max_settled).cost
+        back = g.search(src, max_cost=top, reverse=True, max_settled=max_settled).cost if round_trip else None
+        for factor in draws.capacity:
+            b = budget * float(factor)
+            reach_count += out <= b
+            if return_count is not None:
+                assert back is not None
+                return_count += (out + back) <= b
+        samples = iter(())
+    else:
+        samples = _run(one, n, uncertainty.workers)
+    for reach, both in samples:
         reach_count += reach
         if return_count is not None:
             return_count += both

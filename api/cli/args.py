@@ -360,3 +360,60 @@ def add_output_args(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument("--plot", metavar="OUT.png", help="also draw a map over the hillshaded terrain (PNG), atomically")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+
+
+def add_uncertainty_args(p: argparse.ArgumentParser, *, route: bool) -> None:
+    """The Monte Carlo flags of range and plan (planner.uncertainty): --samples, --seed, the spreads, --levels."""
+    g = p.add_argument_group(
+        "uncertain inputs (Monte Carlo: N exact searches, one per sample of the inputs)",
+    )
+    g.add_argument(
+        "--samples",
+        type=int_in("--samples", 1, 4096),
+        metavar="N",
+        help="draw N samples of the uncertain inputs below and search each exactly: "
+        + (
+            "the distribution of the route's battery energy and the probability that --battery-wh covers it"
+            if route
+            else "per cell the probability of reaching it (with --return: and returning)"
+        ),
+    )
+    g.add_argument("--seed", type=int_in("--seed", 0, 2**63 - 1), default=0, metavar="S", help="the samples' seed (0)")
+    g.add_argument(
+        "--mu-sd",
+        type=finite("--mu-sd"),
+        metavar="ABS",
+        help="the surface's friction coefficient: a normal of this standard deviation around --mu (or --surface's), "
+        "cut to the COT table's mu axis",
+    )
+    g.add_argument(
+        "--ks-sd",
+        type=finite("--ks-sd"),
+        metavar="REL",
+        help="the surface's stiffness k_s: a normal of this relative standard deviation, cut to the table's k_s axis",
+    )
+    g.add_argument(
+        "--capacity-sd",
+        type=finite("--capacity-sd"),
+        metavar="REL",
+        help="the battery's capacity: a normal of this relative standard deviation (at most 1/3), cut at +-3 sd",
+    )
+    g.add_argument(
+        "--idle-power-sd",
+        type=finite("--idle-power-sd"),
+        metavar="ABS",
+        help="the electronics' idle power: a normal of this standard deviation [W] around the model's (or "
+        "--idle-power-w), cut at 0",
+    )
+    g.add_argument(
+        "--efficiency-sd",
+        type=finite("--efficiency-sd"),
+        metavar="ABS",
+        help="the drivetrain efficiency: a normal of this standard deviation around the model's, cut to (0, 1]",
+    )
+    if not route:
+        g.add_argument(
+            "--levels",
+            metavar="P,P,..",
+            help="the probability levels of the contours (default 0.5,0.9,0.95)",
+        )

@@ -22,11 +22,12 @@ from .args import (
     add_output_args,
     add_point_args,
     add_terrain_args,
+    add_uncertainty_args,
     finite,
     para,
 )
 from .errors import EXIT_OK, CliError
-from .format import print_json, print_range, print_route, print_terrain_info, print_written
+from .format import print_json, print_range, print_route, print_terrain_info, print_written, quantity
 from .progress import load_kernels
 from .robots import add_robot_args, read_robot_file, resolve_table, robot_electrical
 
@@ -271,21 +272,28 @@ def _report(
     features: Callable[[_Result, Terrain], dict[str, Any]],
     summary: Callable[[_Result, Terrain, str, str], None],
     plot_as: str,
+    mc: _MonteCarlo | None = None,
 ) -> int:
     """What plan and range do with their result (a Route or a Range): write --geojson (``features(result,
     terrain)``) and --plot (plot_route with ``plot_as=result``), then print the result's to_dict() with the
-    surface, regen, terrain and files written under --json, else ``summary(result, terrain, surface)``."""
+    surface, regen, terrain and files written under --json, else ``summary(result, terrain, surface)``. With
+    --samples (``mc``) the Monte Carlo fields join the JSON, the bands the raster, the contours the GeoJSON and its
+    lines the summary."""
     written = {}
     if "raster" in q.outputs:  # range's --raster
         from hexcot.planner import Range
         from hexcot.planner.georaster import write_range_geotiff
 
         if isinstance(result, Range):
-            written["raster"] = str(write_range_geotiff(result, q.terrain, q.outputs["raster"]))
+            bands = () if mc is None else mc.bands
+            written["raster"] = str(write_range_geotiff(result, q.terrain, q.outputs["raster"], bands))
     if "geojson" in q.outputs:
         from hexcot.planner.geojson import write_geojson
 
-        written["geojson"] = str(write_geojson(features(result, q.terrain), q.outputs["geojson"]))
+        collection = features(result, q.terrain)
+        if mc is not None:
+            collection = {**collection, "features": [*collection["features"], *mc.features]}
+        written["geojson"] = str(write_geojson(collection, q.outputs["geojson"]))
     if "plot" in q.outputs:
         from hexcot.planner.plot import plot_route
 
@@ -301,12 +309,172 @@ def _report(
                 "regen": args.regen,
                 "terrain": q.terrain.info(),
                 "written": written,
+                **({} if mc is None else mc.fields),
             }
         )
         return EXIT_OK
     summary(result, q.terrain, q.surface + ("; braking work regenerated" if args.regen else ""), q.robot)
+    if mc is not None:
+        for line in mc.lines:
+            print(line)
     print_written(written)
     return EXIT_OK
+
+
+# ---- Monte Carlo: --samples ------------------------------------------------------------------------------------
+
+_SPREAD_FLAGS = {
+    "mu_sd": "--mu-sd",
+    "ks_rel_sd": "--ks-sd",
+    "capacity_rel_sd": "--capacity-sd",
+    "idle_power_sd_w": "--idle-power-sd",
+    "efficiency_sd": "--efficiency-sd",
+    "samples": "--samples",
+    "seed": "--seed",
+    "levels": "--levels",
+}
+
+
+@dataclass(frozen=True)
+class _MonteCarlo:
+    """What --samples adds to a report: JSON fields, GeoTIFF bands, GeoJSON features, summary lines."""
+
+    fields: dict[str, Any]
+    lines: list[str]
+    bands: tuple = ()
+    features: tuple = ()
+
+
+def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
+    """The query (an uncertain idle power or efficiency gives it an electrical model) and the Uncertainty the
+    Monte Carlo flags ask for, or None without --samples; CliError naming the flag."""
+    from dataclasses import replace
+
+    from hexcot.planner import PlannerError
+    from hexcot.planner.uncertainty import Uncertainty
+
+    spreads = {
+        "mu_sd": args.mu_sd,
+        "ks_rel_sd": args.ks_sd,
+        "capacity_rel_sd": args.capacity_sd,
+        "idle_power_sd_w": args.idle_power_sd,
+        "efficiency_sd": args.efficiency_sd,
+    }
+    if args.samples is None:
+        given = [_SPREAD_FLAGS[k] for k, v in spreads.items() if v is not None]
+        if given or getattr(args, "levels", None) is not None:
+            raise CliError(f"{', '.join(given) or '--levels'} need --samples N (the number of Monte Carlo samples)")
+        return q, None
+    if spreads["capacity_rel_sd"] is not None and q.battery is None:
+        raise CliError("--capacity-sd needs --battery-wh")
+    query, battery = q.query, q.battery
+    electrical = args.idle_power_sd is not None or args.efficiency_sd is not None
+    if electrical and query.electrical is None:
+        from hexcot.planner.battery import adopt_efficiency
+
+        query, battery = adopt_efficiency(query.with_(idle_power_w=args.idle_power_w or 0.0), battery)
+        q = replace(q, query=query, battery=battery)
+    model = query.electrical
+    try:
+        unc = Uncertainty.of(
+            samples=args.samples,
+            seed=args.seed,
+            surface=query.surface,
+            idle_power_w=None if model is None else model.idle_power_w,
+            efficiency=None if model is None else model.drivetrain_efficiency,
+            **spreads,
+        )
+    except PlannerError as exc:
+        raise CliError(_flagged(exc)) from None
+    return q, unc
+
+
+def _flagged(exc: Exception) -> str:
+    """An uncertainty error with the flag that set its field in front."""
+    text = str(exc)
+    for key, flag in _SPREAD_FLAGS.items():
+        if text.startswith(f"'{key}") or f"'{key}'" in text:
+            return f"{flag}: {text}"
+    for key, flag in (("mu", "--mu-sd"), ("k_s", "--ks-sd")):
+        if text.startswith((f"'{key}'", f"'{key}.")):
+            return f"{flag}: {text}"
+    return text
+
+
+def _levels(args: argparse.Namespace) -> tuple[float, ...]:
+    from hexcot.planner.uncertainty import DEFAULT_LEVELS
+
+    text = getattr(args, "levels", None)
+    if text is None:
+        return DEFAULT_LEVELS
+    try:
+        levels = tuple(float(t) for t in text.split(","))
+    except ValueError:
+        raise CliError(f"--levels must be probabilities separated by commas, e.g. 0.5,0.9,0.95: {text!r}") from None
+    if not all(0 < v <= 1 for v in levels):
+        raise CliError(f"--levels must be probabilities in (0, 1]: {text!r}")
+    return levels
+
+
+def _spread_text(unc: Any) -> str:
+    parts = []
+    for name, d in (("mu", unc.mu), ("k_s", unc.k_s), ("idle power", unc.idle_power_w), ("eta", unc.efficiency)):
+        if d is not None:
+            parts.append(f"{name} sd {d.sd:.3g}")
+    if unc.capacity_rel_sd:
+        parts.append(f"capacity sd {unc.capacity_rel_sd:.1%}")
+    return ", ".join(parts) or "nothing uncertain"
+
+
+def _range_mc(urng: Any, terrain: Terrain) -> _MonteCarlo:
+    out = urng.to_dict(terrain)
+    fields = {k: out[k] for k in ("uncertainty", "probability_contours", "standard_error")}
+    bands = [("probability_reach", "1", urng.probability_reach)]
+    if urng.probability_return is not None:
+        bands.append(("probability_return", "1", urng.probability_return))
+    features = tuple(
+        {
+            "type": "Feature",
+            "geometry": c["geometry"],
+            "properties": {"role": "probability_contour", "level": c["level"], "area_m2": c["area_m2"]},
+        }
+        for c in fields["probability_contours"].values()
+    )
+    summary = fields["uncertainty"]
+    what = "reaching and returning" if urng.nominal.round_trip else "reaching"
+    se = fields["standard_error"]["probability_max"]
+    areas = ", ".join(f"p >= {k}: {quantity(v, 'm^2')}" for k, v in summary["area_m2_at_level"].items())
+    lines = [
+        f"  uncertainty  {urng.samples} samples (seed {summary['seed']}): {_spread_text(urng.uncertainty)}",
+        f"  probability  of {what}: {areas}; expected area {quantity(summary['expected_area_m2'], 'm^2')}",
+        f"               standard error <= {se:.3g} per cell (sqrt(p (1 - p) / N))",
+    ]
+    return _MonteCarlo(fields, lines, tuple(bands), features)
+
+
+def _route_mc(uroute: Any) -> _MonteCarlo:
+    out = uroute.to_dict(profile=False)
+    fields = {k: out[k] for k in ("uncertainty", "energy_quantiles_j", "success_probability", "standard_error")}
+    q = fields["energy_quantiles_j"]
+    se = q["standard_error"]
+
+    def j(key: str) -> str:
+        v = q[key]
+        return "inf (no route in some samples)" if v is None else f"{quantity(v, 'J')} (se {se[key] or 0:.3g} J)"
+
+    way = " there and back" if uroute.round_trip else ""
+    lines = [
+        f"  uncertainty  {uroute.energies.size} samples (seed {uroute.uncertainty.seed}): "
+        f"{_spread_text(uroute.uncertainty)}",
+        f"  energy{way}  mean {j('mean')}, p5 {j('p5')}, p50 {j('p50')}, p95 {j('p95')}",
+    ]
+    p = fields["success_probability"]
+    if p is not None:
+        lines.append(
+            f"  success      the battery covers it{way} with probability {p:.3g} "
+            f"(se {fields['standard_error']['success_probability']:.3g})"
+        )
+    return _MonteCarlo(fields, lines)
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
@@ -316,9 +484,26 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
     q = _query(args)
     goal = _point(q.terrain, args, "goal")
+    q, unc = _uncertainty(args, q)
+    if args.round_trip and unc is None:
+        raise CliError("--return goes with --samples N here (the probability of getting there and back)")
+    mc = None
     with _surface_flags_named(args.mu is not None):
-        route = plan_route(q.terrain, q.start, goal, query=q.query, battery=q.battery)
-    return _report(args, q, route, features=route_feature, summary=print_route, plot_as="route")
+        if unc is None:
+            route = plan_route(q.terrain, q.start, goal, query=q.query, battery=q.battery)
+        else:
+            from hexcot.planner.uncertainty import uncertain_route
+
+            try:
+                uroute = uncertain_route(
+                    q.terrain, q.start, goal, unc, query=q.query, battery=q.battery, round_trip=args.round_trip
+                )
+            except HexcotError as exc:
+                if "must lie within" in str(exc):
+                    raise CliError(_flagged(exc)) from None
+                raise
+            route, mc = uroute.nominal, _route_mc(uroute)
+    return _report(args, q, route, features=route_feature, summary=print_route, plot_as="route", mc=mc)
 
 
 def cmd_range(args: argparse.Namespace) -> int:
@@ -331,8 +516,26 @@ def cmd_range(args: argparse.Namespace) -> int:
             "give --battery-wh WH (where the battery takes the robot, by least energy) or --duration-s S (where it "
             "gets within S seconds, by least time), one of the two"
         )
+    if args.samples is not None and args.duration_s is not None:
+        raise CliError("--samples goes with --battery-wh (the chance of reaching on the battery), not --duration-s")
+    levels = _levels(args)
     q = _query(args)
+    q, unc = _uncertainty(args, q)
     with _surface_flags_named(args.mu is not None):
+        if unc is not None:
+            from hexcot.planner.uncertainty import uncertain_range
+
+            assert q.battery is not None
+            try:
+                urng = uncertain_range(
+                    q.terrain, q.start, q.battery, unc, query=q.query, round_trip=args.round_trip, levels=levels
+                )
+            except HexcotError as exc:
+                if "must lie within" in str(exc):
+                    raise CliError(_flagged(exc)) from None
+                raise
+            mc = _range_mc(urng, q.terrain)
+            return _report(args, q, urng.nominal, features=range_features, summary=print_range, plot_as="rng", mc=mc)
         if args.duration_s is not None:
             rng = reachable(
                 q.terrain, q.start, query=q.query, objective="time", max_duration_s=args.duration_s,
@@ -393,6 +596,13 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
     add_cost_args(p, battery_required=False)
     add_robot_args(p)
     add_output_args(p)
+    add_uncertainty_args(p, route=True)
+    p.add_argument(
+        "--return",
+        dest="round_trip",
+        action="store_true",
+        help="with --samples: the probability that the battery covers the route and the least-energy way back",
+    )
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser(
@@ -433,8 +643,10 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         "(battery_to_reach_j for a robot with an electrical model, duration_to_reach_s with --duration-s; NaN "
         "where not reached), for --return the out-and-back cost, "
         "movement_direction_deg (of the move into each cell, counter-clockwise from east, as GRASS r.walk's "
-        "outdir) and reachable (1/0)",
+        "outdir) and reachable (1/0); with --samples also probability_reach (and with --return "
+        "probability_return)",
     )
+    add_uncertainty_args(p, route=False)
     p.set_defaults(func=cmd_range)
 
     p = sub.add_parser("terrain", help="terrain files (info)", description="Inspect terrain files.")

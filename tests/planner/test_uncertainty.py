@@ -171,3 +171,16 @@ def test_mu_needs_one_surface(strip):
     unc = Uncertainty(samples=2, mu=Distribution.normal("mu", 0.5, 0.1))
     with pytest.raises(UncertaintyError, match="one surface on every cell"):
         uncertain_range(strip, Cell(4, 0), _battery(BUDGET_J), unc, query=Query.of())
+
+
+def test_capacity_alone_thresholds_the_nominal_costs(strip, query):
+    """Only the battery uncertain: each sample's map is the nominal cost within the sample's budget."""
+    unc = Uncertainty(samples=40, seed=11, capacity_rel_sd=0.2)
+    battery = _battery(BUDGET_J)
+    got = uncertain_range(strip, Cell(4, 30), battery, unc, query=query, round_trip=True)
+    factors = draw(unc, query).capacity
+    assert factors.min() >= 1 - 3 * 0.2 and factors.max() <= 1 + 3 * 0.2 and factors.std() > 0.1
+    both = got.nominal.energy_to_reach + got.nominal.energy_to_return
+    want = np.mean([both <= battery.budget_j * f for f in factors], axis=0)
+    assert np.array_equal(got.probability_return, want)
+    assert 0 < got.probability_return[4, 30 + 15] < 1  # 0.75 m out and back: about the nominal budget's edge

@@ -1,0 +1,129 @@
+"""hexcot range / plan --samples: Monte Carlo flags, their JSON, raster bands and GeoJSON contours, and refusals
+naming the flag (planner.uncertainty)."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from hexcot.api.cli import main
+from hexcot.costmodel.params import Surface
+from hexcot.planner import Battery, Cell, Query, Terrain
+from hexcot.planner.io.npz import save_npz
+from hexcot.planner.uncertainty import Uncertainty, uncertain_range
+
+WH = 0.043 / 3600.0  # about 1.5 m on level ground at mu 0.5
+START = "4,30"
+
+
+@pytest.fixture(scope="module")
+def flat(tmp_path_factory):
+    path = tmp_path_factory.mktemp("mc") / "flat.npz"
+    save_npz(Terrain(np.zeros((9, 61)), 0.05), path)
+    return str(path)
+
+
+def run_json(capsys, argv):
+    assert main([*argv, "--json"]) == 0
+    out = capsys.readouterr()
+    assert out.err == ""
+    return json.loads(out.out)
+
+
+def base(flat, *more):
+    return ["range", flat, "--start", START, "--px", "--mu", "0.5", "--ks", "100000", "--battery-wh", repr(WH), *more]
+
+
+def test_range_samples_json_matches_the_library(capsys, flat):
+    out = run_json(capsys, [*base(flat, "--return"), "--samples", "8", "--seed", "3", "--mu-sd", "0.1"])
+    unc = Uncertainty.of(samples=8, seed=3, surface=Surface(mu=0.5, k_s=1e5), mu_sd=0.1)
+    from hexcot.planner import load_terrain
+
+    terrain = load_terrain(flat)
+    lib = uncertain_range(terrain, Cell(4, 30), Battery(WH), unc, query=Query.of(surface=Surface(0.5, 1e5)),
+                          round_trip=True)  # fmt: skip
+    contours = out["probability_contours"]
+    assert list(contours) == ["0.5", "0.9", "0.95"]
+    for level, c in contours.items():
+        assert c["cells"] == int((lib.probability_return >= float(level)).sum())
+    assert out["uncertainty"]["samples"] == 8 and out["uncertainty"]["mu"]["sd"] == 0.1
+    p = lib.probability_return
+    assert out["standard_error"]["probability_max"] == pytest.approx(float(np.sqrt(p * (1 - p) / 8).max()))
+    assert out["reachable_cells"] == int(lib.nominal.reachable.sum())  # the nominal range as without --samples
+
+
+def test_range_without_samples_is_unchanged(capsys, flat):
+    out = run_json(capsys, base(flat))
+    assert "probability_contours" not in out and "standard_error" not in out
+
+
+def test_range_raster_bands_and_geojson(capsys, flat, tmp_path):
+    tif, gj = tmp_path / "r.tif", tmp_path / "r.geojson"
+    argv = [*base(flat, "--return"), "--samples", "6", "--mu-sd", "0.1", "--raster", str(tif), "--geojson", str(gj)]
+    run_json(capsys, argv)
+    import rasterio
+
+    with rasterio.open(tif) as ds:
+        names = list(ds.descriptions)
+        p = ds.read(names.index("probability_return") + 1)
+    assert names[-2:] == ["probability_reach", "probability_return"]
+    assert p[4, 30] == 1.0 and p.min() == 0.0
+    roles = [f["properties"]["role"] for f in json.loads(gj.read_text())["features"]]
+    assert roles.count("probability_contour") == 3
+    run_json(capsys, [*base(flat), "--raster", str(tif)])
+    with rasterio.open(tif) as ds:
+        assert "probability_reach" not in ds.descriptions  # only with samples
+
+
+def test_range_human_output(capsys, flat):
+    assert main([*base(flat), "--samples", "4", "--mu-sd", "0.05", "--capacity-sd", "0.1"]) == 0
+    text = capsys.readouterr().out
+    assert "4 samples (seed 0): mu sd 0.05, capacity sd 10.0%" in text
+    assert "probability  of reaching: p >= 0.5:" in text and "standard error <=" in text
+
+
+def test_plan_samples_quantiles_and_success(capsys, flat):
+    argv = ["plan", flat, "--start", "4,0", "--goal", "4,16", "--px", "--mu", "0.5", "--ks", "100000",
+            "--battery-wh", repr(WH)]  # fmt: skip
+    out = run_json(capsys, [*argv, "--samples", "12", "--seed", "4", "--mu-sd", "0.1", "--return"])
+    q = out["energy_quantiles_j"]
+    assert q["p5"] <= q["p50"] <= q["p95"] and q["p5"] < q["p95"]
+    p = out["success_probability"]
+    assert 0 <= p <= 1
+    assert out["standard_error"]["success_probability"] == pytest.approx((p * (1 - p) / 12) ** 0.5)
+    zero = run_json(capsys, [*argv, "--samples", "3", "--mu-sd", "0"])
+    q = zero["energy_quantiles_j"]
+    assert q["p5"] == q["p50"] == q["p95"] == q["mean"] == zero["energy_j"]  # no electrical model: legs = battery
+    assert zero["success_probability"] == 1.0  # 0.8 m one way on 1.5 m of battery
+    assert main([*argv, "--samples", "3", "--mu-sd", "0.02"]) == 0
+    text = capsys.readouterr().out
+    assert "energy  mean" in text and "success      the battery covers it with probability" in text
+    assert main([*argv, "--return"]) == 2  # --return goes with --samples
+    assert "--return goes with --samples" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (["--samples", "4", "--mu-sd", "-0.1"], "--mu-sd: 'mu_sd' must be >= 0: -0.1"),
+        (["--mu-sd", "0.1"], "--mu-sd need --samples N"),
+        (["--samples", "5000"], "--samples must be in [1, 4096]: '5000'"),
+        (["--samples", "4", "--capacity-sd", "0.5"], "--capacity-sd: 'capacity_rel_sd' must be in"),
+        (["--samples", "4", "--mu-sd", "0.1", "--levels", "0.5,2"], "--levels must be probabilities in (0, 1]"),
+    ],
+)
+def test_refusals_name_the_flag(capsys, flat, extra, message):
+    try:
+        status = main([*base(flat), *extra])
+    except SystemExit as exc:  # argparse's own checks (--samples' bound) exit
+        status = exc.code
+    assert status == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_normal_at_the_tables_edge_is_cut_not_refused(capsys, flat):
+    argv = ["range", flat, "--start", START, "--px", "--mu", "0.1", "--ks", "100000", "--battery-wh", repr(WH)]
+    assert main([*argv, "--samples", "2", "--mu-sd", "0.05"]) == 0  # a normal without bounds is cut at 0.1
+    capsys.readouterr()
