@@ -418,9 +418,11 @@ def _levels(args: argparse.Namespace) -> tuple[float, ...]:
 
 def _spread_text(unc: Any) -> str:
     parts = []
-    for name, d in (("mu", unc.mu), ("k_s", unc.k_s), ("idle power", unc.idle_power_w), ("eta", unc.efficiency)):
+    named = (("mu", unc.mu, ""), ("k_s", unc.k_s, " N/m"), ("idle power", unc.idle_power_w, " W"),
+             ("eta", unc.efficiency, ""))  # fmt: skip
+    for name, d, unit in named:
         if d is not None:
-            parts.append(f"{name} sd {d.sd:.3g}")
+            parts.append(f"{name} sd {d.sd:.3g}{unit}")
     if unc.capacity_rel_sd:
         parts.append(f"capacity sd {unc.capacity_rel_sd:.1%}")
     return ", ".join(parts) or "nothing uncertain"

@@ -184,3 +184,16 @@ def test_capacity_alone_thresholds_the_nominal_costs(strip, query):
     want = np.mean([both <= battery.budget_j * f for f in factors], axis=0)
     assert np.array_equal(got.probability_return, want)
     assert 0 < got.probability_return[4, 30 + 15] < 1  # 0.75 m out and back: about the nominal budget's edge
+
+
+def test_more_spread_never_shrinks_the_uncertainty_band(strip, query):
+    """With common random numbers a wider mu spread moves every sample outwards along its quantile: the cells
+    some but not all samples reach (the band around the 0.5 contour) only grow."""
+    battery = _battery(BUDGET_J)
+    bands = []
+    for sd in (0.03, 0.06, 0.12):
+        unc = Uncertainty(samples=16, seed=8, mu=Distribution.normal("mu", 0.5, sd, 0.2, 0.8))
+        p = uncertain_range(strip, Cell(4, 30), battery, unc, query=query).probability_reach
+        bands.append((p > 0) & (p < 1))
+    assert np.all(bands[1] >= bands[0]) and np.all(bands[2] >= bands[1])
+    assert bands[2].sum() > bands[0].sum() > 0
