@@ -235,6 +235,36 @@ _IDLE: Any = number(
 )
 
 
+SERVICE_MAX_SAMPLES = 32
+"""The most Monte Carlo samples one request may ask for (``uncertainty.samples``): each is one or two exact
+searches, counted in the request's time budget."""
+
+
+class UncertaintySpec(_Request):
+    """Uncertain inputs (hexcot.planner.uncertainty): ``samples`` exact searches, each on a sample of the inputs
+    drawn from ``seed``; each spread a normal around the nominal value (the surface's mu and k_s, the battery's
+    capacity, the electrical model's idle power and drivetrain efficiency), cut to the COT table's grid."""
+
+    samples: StrictInt = Field(ge=1, le=SERVICE_MAX_SAMPLES, description="Monte Carlo samples N")
+    seed: StrictInt = Field(0, ge=0, le=2**63 - 1, description="the samples' seed (the same seed, the same answer)")
+    mu_sd: float | None = number(None, ge=0, le=1, description="the friction coefficient's standard deviation [-]")
+    ks_rel_sd: float | None = number(None, ge=0, le=10, description="k_s's relative standard deviation [-]")
+    capacity_rel_sd: float | None = number(
+        None, ge=0, le=1 / 3, description="the battery capacity's relative standard deviation [-], cut at +-3 sd"
+    )
+    idle_power_sd_w: float | None = number(None, ge=0, le=1e4, description="the idle power's standard deviation [W]")
+    efficiency_sd: float | None = number(
+        None, ge=0, le=1, description="the drivetrain efficiency's standard deviation [-]"
+    )
+
+
+_UNCERTAINTY = Field(
+    None,
+    description="uncertain inputs: per cell the probability of reaching (and returning), or the route's energy "
+    "quantiles and the probability that the battery covers it; needs a battery",
+)
+
+
 class RouteRequest(_Request):
     """``POST /route``: the least-energy (or least-time) route between two points of a terrain."""
 
@@ -284,6 +314,7 @@ class RouteRequest(_Request):
     idle_power_w: float | None = _IDLE
     regen: StrictBool = _REGEN
     profile: StrictBool = Field(True, description="include the per-vertex profile")
+    uncertainty: UncertaintySpec | None = _UNCERTAINTY
 
     @model_validator(mode="after")
     def _mix_needs_price(self):
@@ -354,6 +385,7 @@ class RangeRequest(_Request):
         "base64 GeoTIFF (cost to reach, movement direction, reachable mask; the terrain's transform and CRS). "
         "For the GeoTIFF file itself send 'Accept: image/tiff'",
     )
+    uncertainty: UncertaintySpec | None = _UNCERTAINTY
 
     @model_validator(mode="after")
     def _one_budget(self):
@@ -368,6 +400,8 @@ class RangeRequest(_Request):
                 raise ValueError("'max_duration_s' [s] is required with objective 'time'")
             if self.battery is not None:
                 raise ValueError("'battery' applies only to objective 'energy'; a time range takes 'max_duration_s'")
+            if self.uncertainty is not None:
+                raise ValueError("'uncertainty' applies to an energy range (a battery), not objective 'time'")
         return self
 
 
@@ -919,6 +953,16 @@ RouteOut = record_model(
             dict,
             Field(description="a GeoJSON Feature (LineString) of the route, planner.geojson.route_feature"),
         ),
+        "uncertainty": (dict | None, Field(None, description="with 'uncertainty': the inputs, N and the seed")),
+        "energy_quantiles_j": (
+            dict | None,
+            Field(None, description="with 'uncertainty': the battery energy's mean, p5, p50, p95 [J], standard errors"),
+        ),
+        "success_probability": (
+            float | None,
+            Field(None, description="with 'uncertainty' and a battery: the share of samples the battery covers"),
+        ),
+        "standard_error": (dict | None, Field(None, description="with 'uncertainty': Monte Carlo standard errors")),
     },
 )
 """``POST /route``'s answer: :class:`hexcot.planner.route.RouteSummary` (Route.to_dict) and the service's fields."""
@@ -967,6 +1011,18 @@ RangeOut = record_model(
             ),
         ),
         "raster": (RasterOut | None, Field(None, description="the range as a raster, when asked")),
+        "uncertainty": (
+            dict | None,
+            Field(None, description="with 'uncertainty': the inputs, N, the seed, the expected area [m^2]"),
+        ),
+        "probability_contours": (
+            dict | None,
+            Field(None, description="with 'uncertainty': per level (0.5, 0.9, 0.95) a GeoJSON MultiPolygon, area"),
+        ),
+        "standard_error": (
+            dict | None,
+            Field(None, description="with 'uncertainty': the largest per-cell standard error sqrt(p (1 - p) / N)"),
+        ),
     },
 )
 """``POST /range``'s answer: :class:`hexcot.planner.reach.RangeSummary` (Range.to_dict) and the service's fields."""
@@ -981,8 +1037,28 @@ MissionOut = record_model(
 fields."""
 
 SERVICE_FIELDS = {
-    "RouteOut": ("terrain", "robot", "surface", "settled_cells", "geojson"),
-    "RangeOut": ("terrain", "robot", "surface", "settled_cells", "geojson", "raster"),
+    "RouteOut": (
+        "terrain",
+        "robot",
+        "surface",
+        "settled_cells",
+        "geojson",
+        "uncertainty",
+        "energy_quantiles_j",
+        "success_probability",
+        "standard_error",
+    ),
+    "RangeOut": (
+        "terrain",
+        "robot",
+        "surface",
+        "settled_cells",
+        "geojson",
+        "raster",
+        "uncertainty",
+        "probability_contours",
+        "standard_error",
+    ),
     "MissionOut": ("terrain", "robot", "surface", "geojson"),
 }
 """The fields the service adds to each result's to_dict() (the rest are the planner's)."""

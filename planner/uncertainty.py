@@ -598,15 +598,17 @@ def uncertain_range(
     round_trip: bool = False,
     levels: Sequence[float] = DEFAULT_LEVELS,
     max_settled: int = MAX_SETTLED,
+    graph: GridGraph | None = None,
 ) -> UncertainRange:
     """The range of ``battery`` from ``start`` under ``uncertainty``: the nominal range, and per cell the
     probability of reaching it (out and back: and returning) over N samples, each an exact search on the sample's
-    own costs within the sample's battery."""
+    own costs within the sample's battery. ``graph``: the query's prepared graph, when the caller has it (a
+    service's cache); else it is prepared here."""
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
     levels = _levels(levels)
     draws = draw(uncertainty, query)
-    nominal_graph = _nominal_graph(terrain, query)
+    nominal_graph = _nominal_graph(terrain, query) if graph is None else graph
     nominal = range_on(nominal_graph, start, battery, round_trip=round_trip, max_settled=max_settled)
     graphs = SampleGraphs(terrain, query, nominal_graph)
     src = int(nominal.start[0]) * terrain.shape[1] + int(nominal.start[1])
@@ -773,14 +775,16 @@ def uncertain_route(
     battery: Battery | None = None,
     round_trip: bool = False,
     max_settled: int = MAX_SETTLED,
+    graph: GridGraph | None = None,
 ) -> UncertainRoute:
     """The route from ``start`` to ``goal`` under ``uncertainty``: the nominal route (as :func:`plan_route`),
     and over N samples the battery energy of each sample's own least-cost route (``round_trip``: plus its
-    least-cost way back), and the probability that the sample's battery covers it."""
+    least-cost way back), and the probability that the sample's battery covers it. ``graph``: as for
+    :func:`uncertain_range`."""
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
     draws = draw(uncertainty, query)
-    nominal_graph = _nominal_graph(terrain, query)
+    nominal_graph = _nominal_graph(terrain, query) if graph is None else graph
     nominal = route_on(nominal_graph, start, goal, battery=battery, max_settled=max_settled)
     graphs = SampleGraphs(terrain, query, nominal_graph)
 

@@ -4,6 +4,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from fastapi import APIRouter, Depends, Request, Response
 
 from hexcot.costmodel.util import jsonable
@@ -22,6 +24,38 @@ from ..resolve import planner_errors, resolve_point, resolve_query, resolve_surf
 from ..schemas import RangeOut, RangeRequest, RouteOut, RouteRequest
 
 router = APIRouter(tags=["plan"])
+
+
+def _uncertainty(spec, query, battery, field: str = "uncertainty"):
+    """The planner's Uncertainty for a request's ``uncertainty`` (None without one); 422 naming the field."""
+    if spec is None:
+        return query, None
+    from hexcot.planner import PlannerError
+    from hexcot.planner.errors import UncertaintyError
+    from hexcot.planner.uncertainty import Uncertainty
+
+    if spec.capacity_rel_sd is not None and battery is None:
+        raise ApiError(422, "invalid_input", "'capacity_rel_sd' needs a 'battery'", field=f"{field}.capacity_rel_sd")
+    if (spec.idle_power_sd_w is not None or spec.efficiency_sd is not None) and query.electrical is None:
+        query = query.with_(idle_power_w=0.0)  # an uncertain idle power or drivetrain: a model of them
+    model = query.electrical
+    spreads = spec.model_dump(exclude={"samples", "seed"})
+    try:
+        unc = Uncertainty.of(
+            samples=spec.samples,
+            seed=spec.seed,
+            surface=query.surface,
+            idle_power_w=None if model is None else model.idle_power_w,
+            efficiency=None if model is None else model.drivetrain_efficiency,
+            **spreads,
+        )
+    except UncertaintyError as exc:
+        name = next((k for k in spreads if f"'{k}" in str(exc)), None)
+        raise ApiError(422, "invalid_input", str(exc), field=f"{field}.{name}" if name else field) from None
+    except PlannerError as exc:
+        raise ApiError(422, "invalid_input", str(exc), field=field) from None
+    return query, replace(unc, workers=1)  # a request keeps to its query slot: its samples run in turn
+
 
 TIFF = "image/tiff"
 """The media type of a range's GeoTIFF (``Accept: image/tiff`` on ``POST /range``)."""
@@ -59,16 +93,29 @@ def route(
         idle_power_w=body.idle_power_w,
     )
     battery = Battery(**body.battery.model_dump()) if body.battery else None
+    query, unc = _uncertainty(body.uncertainty, query, battery)
     query, battery = adopt_efficiency(query, battery)  # a battery efficiency with idle_power_w alone
-    budget = RequestBudget(settings, settle_rate, 2 if battery is not None else 1)  # the way back is a search too
+    searches = 2 if battery is not None else 1  # the way back is a search too
+    if unc is not None:
+        searches += unc.samples
+    budget = RequestBudget(settings, settle_rate, searches)
+    mc = None
     with slots:
         graph = get_graph(graphs, record, terrain, query, edge_table_bytes=settings.edge_table_bytes)
         with planner_errors(budget):
             # The way back (point of no return) is costed in energy: graph.route derives that graph from this one's
             # sampled costs (GridGraph.for_objective), at no cost worth caching.
-            result = graph.route(start, goal, battery=battery, max_settled=budget.cells)
+            if unc is None:
+                result = graph.route(start, goal, battery=battery, max_settled=budget.cells)
+            else:
+                from hexcot.planner.uncertainty import uncertain_route
+
+                mc = uncertain_route(
+                    terrain, start, goal, unc, query=query, battery=battery, max_settled=budget.cells, graph=graph
+                )
+                result = mc.nominal
             geojson = route_feature(result, terrain)
-    out = result.to_dict(profile=body.profile)
+    out = result.to_dict(profile=body.profile) if mc is None else mc.to_dict(profile=body.profile)
     out.update(terrain=record.id, robot=rt.name, surface=surface_out, settled_cells=result.settled, geojson=geojson)
     out.setdefault("profile", None)
     return jsonable(out)
@@ -155,22 +202,40 @@ def battery_range(
         idle_power_w=body.idle_power_w,
     )
     battery = Battery(**body.battery.model_dump()) if body.battery is not None else None
+    query, unc = _uncertainty(body.uncertainty, query, battery)
     query, battery = adopt_efficiency(query, battery)  # a battery efficiency with idle_power_w alone
-    budget = RequestBudget(settings, settle_rate, 2 if body.round_trip else 1)
+    per_range = 2 if body.round_trip else 1
+    budget = RequestBudget(settings, settle_rate, per_range * (1 + (0 if unc is None else unc.samples)))
+    mc = None
     with slots:
         graph = get_graph(graphs, record, terrain, query, edge_table_bytes=settings.edge_table_bytes)
         with planner_errors(budget):
-            rng = graph.reach(
-                start,
-                battery,
-                max_duration_s=body.max_duration_s,
-                round_trip=body.round_trip,
-                max_settled=budget.cells,
-            )
+            if unc is None:
+                rng = graph.reach(
+                    start,
+                    battery,
+                    max_duration_s=body.max_duration_s,
+                    round_trip=body.round_trip,
+                    max_settled=budget.cells,
+                )
+            else:
+                from hexcot.planner.uncertainty import uncertain_range
+
+                assert battery is not None  # RangeRequest: uncertainty goes with a battery
+                mc = uncertain_range(
+                    terrain, start, battery, unc, query=query, round_trip=body.round_trip, max_settled=budget.cells,
+                    graph=graph,
+                )  # fmt: skip
+                rng = mc.nominal
             if tiff:
                 from hexcot.planner.georaster import range_geotiff
 
-                data = range_geotiff(rng, terrain)
+                bands: tuple = ()
+                if mc is not None:
+                    bands = (("probability_reach", "1", mc.probability_reach),)
+                    if mc.probability_return is not None:
+                        bands += (("probability_return", "1", mc.probability_return),)
+                data = range_geotiff(rng, terrain, bands)
             else:
                 geojson = range_features(rng, terrain)
         if tiff:
@@ -184,7 +249,7 @@ def battery_range(
                 },
             )
         raster = range_raster(rng, body.raster, terrain) if body.raster else None
-    out = rng.to_dict()
+    out = rng.to_dict() if mc is None else mc.to_dict(terrain)
     out.update(
         terrain=record.id,
         robot=rt.name,

@@ -1,0 +1,78 @@
+"""POST /range and POST /route with 'uncertainty': the Monte Carlo answers agree with the library, N is bounded,
+and bad spreads are 422s naming the field."""
+
+from __future__ import annotations
+
+import pytest
+from fastapi.testclient import TestClient
+
+from hexcot.api.app import create_app
+from hexcot.api.schemas import SERVICE_MAX_SAMPLES
+from hexcot.api.settings import Settings
+from hexcot.costmodel.params import surface_preset
+from hexcot.planner import Battery, Query, load_terrain
+from hexcot.planner.uncertainty import Uncertainty, uncertain_range, uncertain_route
+
+TERRAIN = "switchback_hill"
+START, GOAL = {"x": 0.25, "y": 3.0}, {"x": 1.5, "y": 3.0}
+
+
+@pytest.fixture(scope="module")
+def client(tmp_path_factory):
+    with TestClient(create_app(Settings(data_dir=tmp_path_factory.mktemp("data")))) as c:
+        yield c
+
+
+def test_range_probabilities_match_the_library(client):
+    unc = {"samples": 6, "seed": 2, "mu_sd": 0.1, "capacity_rel_sd": 0.05}
+    body = {"terrain": TERRAIN, "start": START, "battery": {"capacity_wh": 0.00004}, "round_trip": True,
+            "surface": {"preset": "grass"}, "uncertainty": unc}  # fmt: skip
+    r = client.post("/range", json=body)
+    assert r.status_code == 200, r.text
+    out = r.json()
+    hill = load_terrain(TERRAIN)
+    q = Query.of(surface="grass")
+    lib = uncertain_range(
+        hill, (0.25, 3.0), Battery(0.00004),
+        Uncertainty.of(samples=6, seed=2, surface=surface_preset("grass"), mu_sd=0.1, capacity_rel_sd=0.05),
+        query=q, round_trip=True,
+    )  # fmt: skip
+    for level, c in out["probability_contours"].items():
+        assert c["cells"] == int((lib.probability_return >= float(level)).sum())
+    assert out["uncertainty"]["samples"] == 6
+    assert out["standard_error"]["probability_max"] == pytest.approx(float(lib.standard_error().max()))
+    assert out["reachable_cells"] == int(lib.nominal.reachable.sum())
+    plain = client.post("/range", json={k: v for k, v in body.items() if k != "uncertainty"}).json()
+    assert plain["probability_contours"] is None and plain["reachable_cells"] == out["reachable_cells"]
+
+
+def test_route_quantiles_match_the_library(client):
+    body = {"terrain": TERRAIN, "start": START, "goal": GOAL, "battery": {"capacity_wh": 0.0001}, "profile": False,
+            "surface": {"preset": "grass"}, "uncertainty": {"samples": 5, "seed": 3, "mu_sd": 0.05}}  # fmt: skip
+    r = client.post("/route", json=body)
+    assert r.status_code == 200, r.text
+    out = r.json()
+    lib = uncertain_route(
+        load_terrain(TERRAIN), (0.25, 3.0), (1.5, 3.0),
+        Uncertainty.of(samples=5, seed=3, surface=surface_preset("grass"), mu_sd=0.05),
+        query=Query.of(surface="grass"), battery=Battery(0.0001),
+    )  # fmt: skip
+    assert out["energy_quantiles_j"]["p50"] == pytest.approx(lib.quantiles.p50, rel=1e-12)
+    assert out["success_probability"] == lib.success_probability
+
+
+@pytest.mark.parametrize(
+    ("unc", "field"),
+    [
+        ({"samples": SERVICE_MAX_SAMPLES + 1}, "samples"),
+        ({"samples": 4, "mu_sd": -0.1}, "mu_sd"),
+        ({"samples": 4, "capacity_rel_sd": 0.5}, "capacity_rel_sd"),
+        ({"samples": 0}, "samples"),
+    ],
+)
+def test_refusals_are_422_naming_the_field(client, unc, field):
+    body = {"terrain": TERRAIN, "start": START, "battery": {"capacity_wh": 0.00004}, "surface": {"preset": "grass"},
+            "uncertainty": unc}  # fmt: skip
+    r = client.post("/range", json=body)
+    assert r.status_code == 422, r.text
+    assert field in r.text and "uncertainty" in r.text
