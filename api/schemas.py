@@ -245,8 +245,12 @@ class UncertaintySpec(_Request):
     drawn from ``seed``; each spread a normal around the nominal value (the surface's mu and k_s, the battery's
     capacity, the electrical model's idle power and drivetrain efficiency), cut to the COT table's grid."""
 
-    samples: StrictInt = Field(ge=1, le=SERVICE_MAX_SAMPLES, description="Monte Carlo samples N")
-    seed: StrictInt = Field(0, ge=0, le=2**63 - 1, description="the samples' seed (the same seed, the same answer)")
+    samples: Annotated[StrictInt, BeforeValidator(_integral)] = Field(
+        ge=1, le=SERVICE_MAX_SAMPLES, description="Monte Carlo samples N"
+    )
+    seed: Annotated[StrictInt, BeforeValidator(_integral)] = Field(
+        0, ge=0, le=2**32 - 1, description="the samples' seed (the same seed, the same answer)"
+    )
     mu_sd: float | None = number(None, ge=0, le=1, description="the friction coefficient's standard deviation [-]")
     ks_rel_sd: float | None = number(None, ge=0, le=10, description="k_s's relative standard deviation [-]")
     capacity_rel_sd: float | None = number(
@@ -356,6 +360,7 @@ class RangeRequest(_Request):
                         "objective": {"const": "time"},
                         "max_duration_s": _NUMBER,
                         "battery": {"type": "null"},
+                        "uncertainty": {"type": "null"},
                     },
                 },
             ],

@@ -378,7 +378,7 @@ def add_uncertainty_args(p: argparse.ArgumentParser, *, route: bool) -> None:
             else "per cell the probability of reaching it (with --return: and returning)"
         ),
     )
-    g.add_argument("--seed", type=int_in("--seed", 0, 2**63 - 1), default=0, metavar="S", help="the samples' seed (0)")
+    g.add_argument("--seed", type=int_in("--seed", 0, 2**32 - 1), default=0, metavar="S", help="the samples' seed (0)")
     g.add_argument(
         "--mu-sd",
         type=finite("--mu-sd"),

@@ -34,12 +34,12 @@ def _uncertainty(spec, query, battery, field: str = "uncertainty"):
     from hexcot.planner.errors import UncertaintyError
     from hexcot.planner.uncertainty import Uncertainty
 
-    if spec.capacity_rel_sd is not None and battery is None:
-        raise ApiError(422, "invalid_input", "'capacity_rel_sd' needs a 'battery'", field=f"{field}.capacity_rel_sd")
     if (spec.idle_power_sd_w is not None or spec.efficiency_sd is not None) and query.electrical is None:
         query = query.with_(idle_power_w=0.0)  # an uncertain idle power or drivetrain: a model of them
     model = query.electrical
     spreads = spec.model_dump(exclude={"samples", "seed"})
+    if battery is None:
+        spreads["capacity_rel_sd"] = None  # a route without a battery: no budget to vary
     try:
         unc = Uncertainty.of(
             samples=spec.samples,

@@ -117,7 +117,10 @@ def _legend(part: UploadFile) -> Any:
     """The ``legend`` part: a JSON object {class: {mu, k_s, name}}, validated."""
     text = _small_text(part, "legend", LEGEND_MAX_BYTES)
     try:
-        return load_legend(json.loads(text))
+        data = json.loads(text)
+        if not isinstance(data, dict):  # found by the fuzzer: "0" reached load_legend as a path
+            raise json.JSONDecodeError(f"a JSON {type(data).__name__}, not an object", text, 0)
+        return load_legend(data)
     except json.JSONDecodeError as exc:
         raise ApiError(
             422, "invalid_input", f"'legend' must be a JSON object {{class: {{mu, k_s, name}}}}: {exc}", field="legend"

@@ -90,6 +90,10 @@ SEMANTIC = {
         ("invalid_input", "goal.lon"),
         # a battery 'efficiency' other than 1 for a robot whose electrical model has its own drivetrain
         ("invalid_input", "battery"),
+        # a mu or k_s spread on a terrain's own surface layers (one surface only); a sampled model out of range
+        ("invalid_input", "uncertainty.mu_sd"),
+        ("invalid_input", "uncertainty.ks_rel_sd"),
+        ("invalid_input", "uncertainty"),
     },
     "POST /range": _NOT_READY
     | {
@@ -101,6 +105,9 @@ SEMANTIC = {
         ("invalid_input", "surface.layers"),
         ("invalid_input", "start.lon"),  # a {lon, lat} point on a terrain without a CRS
         ("invalid_input", "battery"),  # a battery 'efficiency' beside a robot's own drivetrain
+        ("invalid_input", "uncertainty.mu_sd"),  # a mu or k_s spread on a terrain's own surface layers
+        ("invalid_input", "uncertainty.ks_rel_sd"),
+        ("invalid_input", "uncertainty"),  # a sampled electrical model out of range
     },
     # With 'course', 'slope' is a plane's incline and must be >= 0 (docs/api.md, GET /cot); another robot's table
     # may cover fewer surfaces than the default one the schema states.
