@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from statistics import NormalDist
 from typing import Any
@@ -103,8 +103,10 @@ class Distribution:
             raise UncertaintyError(f"a distribution's 'kind' must be normal, uniform or samples: {self.kind!r}")
 
     @classmethod
-    def normal(cls, name: str, mean: float, sd: float, lo: float = -math.inf, hi: float = math.inf) -> Distribution:
-        """A normal of ``mean`` and ``sd`` cut to [lo, hi] (``name`` names the input in errors)."""
+    def normal(
+        cls, name: str, mean: float, sd: float, lo: float | None = -math.inf, hi: float | None = math.inf
+    ) -> Distribution:
+        """A normal of ``mean`` and ``sd`` cut to [lo, hi] (None: unbounded; ``name`` names the input in errors)."""
         mean = _finite(f"{name}.mean", mean)
         sd = _finite(f"{name}.sd", sd)
         if sd < 0:
@@ -486,7 +488,7 @@ def _run(fn: Callable[[int], Any], n: int, workers: int | None) -> Iterable[Any]
 def _drain(pool: ThreadPoolExecutor, fn, n: int, workers: int):
     """Results in order, at most 2 x workers samples in flight (the maps kept, not N graphs)."""
     with pool:
-        futures = []
+        futures: list[Future] = []
         nxt = 0
         for _ in range(n):
             while nxt < n and len(futures) < 2 * workers:
@@ -643,12 +645,13 @@ def uncertain_range(
             if return_count is not None:
                 assert back is not None
                 return_count += (out + back) <= b
-        samples = iter(())
+        samples: Iterable[tuple[np.ndarray, np.ndarray | None]] = ()
     else:
         samples = _run(one, n, uncertainty.workers)
     for reach, both in samples:
         reach_count += reach
         if return_count is not None:
+            assert both is not None  # a round trip's samples carry their way back
             return_count += both
     p_reach = reach_count / n
     p_return = None if return_count is None else return_count / n

@@ -264,6 +264,16 @@ def _robot_name(args: argparse.Namespace) -> str:
     return f"of {Path(args.table).name}" if args.table else "paper-30g"
 
 
+@dataclass(frozen=True)
+class _MonteCarlo:
+    """What --samples adds to a report: JSON fields, GeoTIFF bands, GeoJSON features, summary lines."""
+
+    fields: dict[str, Any]
+    lines: list[str]
+    bands: tuple[Any, ...] = ()
+    features: tuple[dict[str, Any], ...] = ()
+
+
 def _report(
     args: argparse.Namespace,
     q: _Query,
@@ -290,9 +300,10 @@ def _report(
     if "geojson" in q.outputs:
         from hexcot.planner.geojson import write_geojson
 
-        collection = features(result, q.terrain)
-        if mc is not None:
-            collection = {**collection, "features": [*collection["features"], *mc.features]}
+        collection: dict[str, Any] = features(result, q.terrain)
+        contours: tuple[dict[str, Any], ...] = () if mc is None else mc.features
+        if contours:
+            collection = {**collection, "features": [*collection["features"], *contours]}
         written["geojson"] = str(write_geojson(collection, q.outputs["geojson"]))
     if "plot" in q.outputs:
         from hexcot.planner.plot import plot_route
@@ -333,16 +344,6 @@ _SPREAD_FLAGS = {
     "seed": "--seed",
     "levels": "--levels",
 }
-
-
-@dataclass(frozen=True)
-class _MonteCarlo:
-    """What --samples adds to a report: JSON fields, GeoTIFF bands, GeoJSON features, summary lines."""
-
-    fields: dict[str, Any]
-    lines: list[str]
-    bands: tuple = ()
-    features: tuple = ()
 
 
 def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
