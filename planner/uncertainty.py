@@ -50,6 +50,7 @@ from .battery import Battery
 from .costs import TableEdgeCost, battery_curves
 from .errors import NoRouteError, UncertaintyError
 from .graph import MAX_SETTLED, GridGraph, _assemble, _sample
+from .mission import Mission, plan_mission
 from .query import Query
 from .reach import Range, range_on
 from .route import Route, check_battery, route_on
@@ -807,4 +808,86 @@ def uncertain_route(
     return UncertainRoute(nominal, uncertainty, energies, budgets, round_trip)
 
 
-__all__ += ["Draws", "SampleGraphs", "draw", "energy_quantiles", "standard_error"]
+@dataclass(frozen=True)
+class UncertainMission:
+    """A mission under uncertainty: the nominal :class:`~hexcot.planner.mission.Mission` (planned as without
+    uncertainty: its order and dropped waypoints), the battery energy [J] its planned legs (the same cells) cost
+    under each sample's inputs (``energies``; inf where a sample cannot walk one of them), each sample's budget,
+    and from them the quantiles and the probability that the planned tour completes."""
+
+    nominal: Mission
+    uncertainty: Uncertainty
+    energies: np.ndarray
+    budgets: np.ndarray | None
+
+    @property
+    def quantiles(self) -> EnergyQuantiles:
+        """The energies' mean, p5, p50, p95 and their standard errors."""
+        return energy_quantiles(self.energies, int(self.uncertainty.seed))
+
+    @property
+    def success_probability(self) -> float | None:
+        """The fraction of samples whose battery covers the whole planned tour; None without a battery."""
+        if self.budgets is None:
+            return None
+        return float(np.mean(self.energies <= self.budgets))
+
+    def to_dict(self, *, profile: bool = False) -> dict:
+        """The nominal mission's JSON with ``uncertainty``, ``energy_quantiles_j``, ``success_probability`` and
+        ``standard_error``."""
+        out = self.nominal.to_dict(profile=profile)
+        p = self.success_probability
+        out["uncertainty"] = self.uncertainty.to_dict()
+        out["energy_quantiles_j"] = self.quantiles.to_dict()
+        out["success_probability"] = p
+        out["standard_error"] = {
+            "success_probability": None if p is None else float(standard_error(p, self.energies.size)),
+            "formula": "sqrt(p (1 - p) / N), N = samples",
+        }
+        return out
+
+
+def uncertain_mission(
+    terrain: Terrain,
+    start: Point,
+    waypoints: Sequence[Point],
+    uncertainty: Uncertainty,
+    *,
+    query: Query,
+    battery: Battery | None = None,
+    graph: GridGraph | None = None,
+    **mission: Any,
+) -> UncertainMission:
+    """The mission of :func:`~hexcot.planner.mission.plan_mission` (``mission``: its keywords, e.g.
+    ``return_to_start``, ``end``, ``order``, ``priorities``) planned on the nominal inputs, and over N samples the
+    battery energy of that planned tour, each leg's cells priced exactly on the sample's edge costs: the
+    probability that the tour completes is the share of samples whose battery (capacity sampled too) covers it.
+    ``graph``: as for :func:`uncertain_range`."""
+    if not isinstance(uncertainty, Uncertainty):
+        raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
+    draws = draw(uncertainty, query)
+    nominal_graph = _nominal_graph(terrain, query) if graph is None else graph
+    nominal = plan_mission(nominal_graph, start, waypoints, battery=battery, **mission)
+    paths = [leg.cells for leg in nominal.legs if len(leg.cells) > 1]
+    graphs = SampleGraphs(terrain, query, nominal_graph)
+
+    def one(i: int) -> float:
+        g = graphs.graph(draws.surfaces[i], draws.electrical[i])
+        total = float(sum(float(np.sum(g.segment_battery(cells))) for cells in paths))
+        return total if math.isfinite(total) else math.inf
+
+    energies = np.fromiter(_run(one, int(uncertainty.samples), uncertainty.workers), dtype=float)
+    energies.setflags(write=False)
+    budgets = None if battery is None else battery.budget_j * draws.capacity
+    return UncertainMission(nominal, uncertainty, energies, budgets)
+
+
+__all__ += [
+    "Draws",
+    "SampleGraphs",
+    "UncertainMission",
+    "draw",
+    "energy_quantiles",
+    "standard_error",
+    "uncertain_mission",
+]

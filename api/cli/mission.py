@@ -16,12 +16,13 @@ from .args import (
     add_output_args,
     add_point_args,
     add_terrain_args,
+    add_uncertainty_args,
     pair,
     para,
 )
 from .errors import EXIT_OK, CliError
 from .format import print_json, print_split, print_written, quantity, xy
-from .plan import _query, _surface_flags_named
+from .plan import _query, _route_mc, _surface_flags_named, _uncertainty
 from .progress import load_kernels
 from .robots import add_robot_args
 
@@ -143,19 +144,25 @@ def cmd_mission(args: argparse.Namespace) -> int:
     # GIL); large ones on numba's JIT, in parallel threads, which pays numba's 0.5 s start-up back
     searched = q.terrain.heights.size * (len(wps) + 2)
     aot = load_kernels(ahead_of_time=searched <= MISSION_AOT_CELLS)
+    q, unc = _uncertainty(args, q)
+    mc = None
     with _surface_flags_named(args.mu is not None):
         graph = prepare(q.terrain, q.query)
-        m = plan_mission(
-            graph,
-            q.start,
-            wps,
-            return_to_start=args.round_trip,
-            end=end,
-            order=args.order,
-            battery=q.battery,
-            priorities=args.priorities,
-            workers=1 if aot else None,
-        )
+        settings: dict[str, Any] = {
+            "return_to_start": args.round_trip,
+            "end": end,
+            "order": args.order,
+            "battery": q.battery,
+            "priorities": args.priorities,
+            "workers": 1 if aot else None,
+        }
+        if unc is None:
+            m = plan_mission(graph, q.start, wps, **settings)
+        else:  # the planned tour priced on every sample: the probability that it completes
+            from hexcot.planner.uncertainty import uncertain_mission
+
+            um = uncertain_mission(q.terrain, q.start, wps, unc, query=q.query, graph=graph, **settings)
+            m, mc = um.nominal, _route_mc(um)
     written: dict[str, Any] = {}
     if "geojson" in q.outputs:
         from hexcot.planner.geojson import write_geojson
@@ -167,9 +174,12 @@ def cmd_mission(args: argparse.Namespace) -> int:
         written["plot"] = str(plot_mission(q.terrain, m, path=q.outputs["plot"]))
     if args.json:
         info = {"robot": q.robot, "surface": q.surface, "terrain": q.terrain.info(), "written": written}
-        print_json({**m.to_dict(profile=True), **info})  # the legs with their profiles, as plan --json
+        extra = {} if mc is None else mc.fields
+        print_json({**m.to_dict(profile=True), **extra, **info})  # the legs with their profiles, as plan --json
         return EXIT_OK
     print_mission(m, q.terrain, q.surface, q.robot)
+    for line in [] if mc is None else mc.lines:
+        print(line)
     print_written(written)
     return EXIT_OK
 
@@ -222,4 +232,5 @@ def add_mission_command(sub: argparse._SubParsersAction[Parser]) -> None:
     add_cost_args(p, battery_required=False)
     add_robot_args(p)
     add_output_args(p)
+    add_uncertainty_args(p, route=True)
     p.set_defaults(func=cmd_mission)

@@ -465,7 +465,7 @@ def _route_mc(uroute: Any) -> _MonteCarlo:
         v = q[key]
         return "inf (no route in some samples)" if v is None else f"{quantity(v, 'J')} (se {se[key] or 0:.3g} J)"
 
-    way = " there and back" if uroute.round_trip else ""
+    way = " there and back" if getattr(uroute, "round_trip", False) else ""  # a mission's tour: its own way
     lines = [
         f"  uncertainty  {uroute.energies.size} samples (seed {uroute.uncertainty.seed}): "
         f"{_spread_text(uroute.uncertainty)}",

@@ -127,3 +127,14 @@ def test_a_normal_at_the_tables_edge_is_cut_not_refused(capsys, flat):
     argv = ["range", flat, "--start", START, "--px", "--mu", "0.1", "--ks", "100000", "--battery-wh", repr(WH)]
     assert main([*argv, "--samples", "2", "--mu-sd", "0.05"]) == 0  # a normal without bounds is cut at 0.1
     capsys.readouterr()
+
+
+def test_mission_samples_print_the_probability_that_the_planned_tour_completes(capsys, flat):
+    argv = ["mission", flat, "--start", START, "--px", "--waypoints", "4,20;4,40", "--return", "--mu", "0.5",
+            "--ks", "100000", "--battery-wh", repr(WH)]  # fmt: skip
+    argv += ["--samples", "8", "--seed", "3", "--capacity-sd", "0.1"]
+    out = run_json(capsys, argv)
+    assert 0.0 <= out["success_probability"] <= 1.0 and out["uncertainty"]["samples"] == 8
+    assert set(out["energy_quantiles_j"]) >= {"mean", "p5", "p50", "p95"}
+    assert main(argv) == 0
+    assert "success      the battery covers it with probability" in capsys.readouterr().out

@@ -16,6 +16,7 @@ from hexcot.planner.uncertainty import (
     Distribution,
     Uncertainty,
     draw,
+    uncertain_mission,
     uncertain_range,
     uncertain_route,
 )
@@ -197,3 +198,30 @@ def test_more_spread_never_shrinks_the_uncertainty_band(strip, query):
         bands.append((p > 0) & (p < 1))
     assert np.all(bands[1] >= bands[0]) and np.all(bands[2] >= bands[1])
     assert bands[2].sum() > bands[0].sum() > 0
+
+
+def test_a_missions_planned_tour_under_zero_spread_costs_its_nominal_battery_energy(strip, query):
+    unc = Uncertainty.of(samples=4, seed=2, surface=SURFACE, mu_sd=0.0)
+    wps = [Cell(4, 20), Cell(4, 40)]
+    m = uncertain_mission(strip, Cell(4, 5), wps, unc, query=query, battery=_battery(1.0), return_to_start=True)
+    assert np.allclose(m.energies, m.nominal.battery_j, rtol=1e-12, atol=0)
+    assert m.success_probability == 1.0
+    assert m.to_dict()["energy_quantiles_j"]["p50"] == pytest.approx(m.nominal.battery_j, rel=1e-12)
+
+
+def test_a_missions_success_is_the_share_of_sampled_batteries_that_cover_the_planned_tour(strip, query):
+    wps = [Cell(4, 20), Cell(4, 40)]
+    unc = Uncertainty.of(samples=64, seed=5, surface=SURFACE, capacity_rel_sd=0.2)
+    nominal = uncertain_mission(strip, Cell(4, 5), wps, Uncertainty.of(samples=1, seed=0, surface=SURFACE),
+                                query=query, return_to_start=True).nominal  # fmt: skip
+    budget = nominal.battery_j  # the nominal battery covers the tour exactly: about half the samples do
+    m = uncertain_mission(strip, Cell(4, 5), wps, unc, query=query, battery=_battery(budget), return_to_start=True)
+    caps = draw(unc, query).capacity
+    assert m.success_probability == float(np.mean(m.nominal.battery_j <= _battery(budget).budget_j * caps))
+    assert 0.2 < m.success_probability < 0.8
+    # mu uncertain, a low-friction sample walks the same tour at another cost; none is cheaper than gravity allows
+    low = uncertain_mission(
+        strip, Cell(4, 5), wps, Uncertainty.of(samples=8, seed=1, surface=SURFACE, mu_sd=0.1), query=query,
+        battery=_battery(budget), return_to_start=True,
+    )  # fmt: skip
+    assert low.energies.min() > 0 and not np.all(low.energies == low.energies[0])
