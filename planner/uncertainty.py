@@ -729,17 +729,14 @@ def energy_quantiles(values: np.ndarray, seed: int) -> EnergyQuantiles:
 
 
 @dataclass(frozen=True)
-class UncertainRoute:
-    """A route under uncertainty: the nominal :class:`~hexcot.planner.Route` (as without uncertainty), each
-    sample's least-cost route's battery energy [J] (``energies``; inf where a sample had none; out and back:
-    there and back), the sample's budget (``budgets``), and from them the quantiles and the probability that the
-    battery covers it."""
+class _SampledEnergies:
+    """What the Monte Carlo route and mission share: each sample's battery energy [J] of the thing asked
+    (``energies``; inf where a sample cannot walk it), each sample's budget (``budgets``; None without a battery),
+    and from them the quantiles and the probability that the battery covers it."""
 
-    nominal: Route
     uncertainty: Uncertainty
     energies: np.ndarray
     budgets: np.ndarray | None
-    round_trip: bool = False
 
     @property
     def quantiles(self) -> EnergyQuantiles:
@@ -748,18 +745,16 @@ class UncertainRoute:
 
     @property
     def success_probability(self) -> float | None:
-        """The fraction of samples whose battery covers the route (and the way back, out and back); None without
-        a battery."""
+        """The fraction of samples whose battery covers it; None without a battery."""
         if self.budgets is None:
             return None
         return float(np.mean(self.energies <= self.budgets))
 
-    def to_dict(self, *, profile: bool = True) -> dict:
-        """The nominal route's JSON with ``uncertainty``, ``energy_quantiles_j``, ``success_probability`` and
-        ``standard_error``."""
-        out = self.nominal.to_dict(profile=profile)
+    def _with_fields(self, out: dict, uncertainty: dict) -> dict:
+        """``out`` (the nominal result's JSON) with ``uncertainty``, ``energy_quantiles_j``,
+        ``success_probability`` and ``standard_error``."""
         p = self.success_probability
-        out["uncertainty"] = {**self.uncertainty.to_dict(), "round_trip": self.round_trip}
+        out["uncertainty"] = uncertainty
         out["energy_quantiles_j"] = self.quantiles.to_dict()
         out["success_probability"] = p
         out["standard_error"] = {
@@ -767,6 +762,23 @@ class UncertainRoute:
             "formula": "sqrt(p (1 - p) / N), N = samples",
         }
         return out
+
+
+@dataclass(frozen=True)
+class UncertainRoute(_SampledEnergies):
+    """A route under uncertainty: the nominal :class:`~hexcot.planner.Route` (as without uncertainty), each
+    sample's least-cost route's battery energy [J] (``energies``; inf where a sample had none; out and back:
+    there and back), the sample's budget (``budgets``), and from them the quantiles and the probability that the
+    battery covers it (and the way back, out and back)."""
+
+    nominal: Route
+    round_trip: bool = False
+
+    def to_dict(self, *, profile: bool = True) -> dict:
+        """The nominal route's JSON with ``uncertainty``, ``energy_quantiles_j``, ``success_probability`` and
+        ``standard_error``."""
+        unc = {**self.uncertainty.to_dict(), "round_trip": self.round_trip}
+        return self._with_fields(self.nominal.to_dict(profile=profile), unc)
 
 
 def uncertain_route(
@@ -805,46 +817,22 @@ def uncertain_route(
     energies = np.fromiter(_run(one, int(uncertainty.samples), uncertainty.workers), dtype=float)
     energies.setflags(write=False)
     budgets = None if battery is None else battery.budget_j * draws.capacity
-    return UncertainRoute(nominal, uncertainty, energies, budgets, round_trip)
+    return UncertainRoute(uncertainty, energies, budgets, nominal=nominal, round_trip=round_trip)
 
 
 @dataclass(frozen=True)
-class UncertainMission:
+class UncertainMission(_SampledEnergies):
     """A mission under uncertainty: the nominal :class:`~hexcot.planner.mission.Mission` (planned as without
     uncertainty: its order and dropped waypoints), the battery energy [J] its planned legs (the same cells) cost
     under each sample's inputs (``energies``; inf where a sample cannot walk one of them), each sample's budget,
     and from them the quantiles and the probability that the planned tour completes."""
 
     nominal: Mission
-    uncertainty: Uncertainty
-    energies: np.ndarray
-    budgets: np.ndarray | None
-
-    @property
-    def quantiles(self) -> EnergyQuantiles:
-        """The energies' mean, p5, p50, p95 and their standard errors."""
-        return energy_quantiles(self.energies, int(self.uncertainty.seed))
-
-    @property
-    def success_probability(self) -> float | None:
-        """The fraction of samples whose battery covers the whole planned tour; None without a battery."""
-        if self.budgets is None:
-            return None
-        return float(np.mean(self.energies <= self.budgets))
 
     def to_dict(self, *, profile: bool = False) -> dict:
         """The nominal mission's JSON with ``uncertainty``, ``energy_quantiles_j``, ``success_probability`` and
         ``standard_error``."""
-        out = self.nominal.to_dict(profile=profile)
-        p = self.success_probability
-        out["uncertainty"] = self.uncertainty.to_dict()
-        out["energy_quantiles_j"] = self.quantiles.to_dict()
-        out["success_probability"] = p
-        out["standard_error"] = {
-            "success_probability": None if p is None else float(standard_error(p, self.energies.size)),
-            "formula": "sqrt(p (1 - p) / N), N = samples",
-        }
-        return out
+        return self._with_fields(self.nominal.to_dict(profile=profile), self.uncertainty.to_dict())
 
 
 def uncertain_mission(
@@ -879,7 +867,7 @@ def uncertain_mission(
     energies = np.fromiter(_run(one, int(uncertainty.samples), uncertainty.workers), dtype=float)
     energies.setflags(write=False)
     budgets = None if battery is None else battery.budget_j * draws.capacity
-    return UncertainMission(nominal, uncertainty, energies, budgets)
+    return UncertainMission(uncertainty, energies, budgets, nominal=nominal)
 
 
 __all__ += [
