@@ -69,13 +69,14 @@ def _column(inc_axis, values, crit, crit_values, j, k, m, a):
 def interp4(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses, mus, logks, fill,
             out):  # fmt: skip
     """Interpolate ``values`` (incline x course x mu x k_s) at each query, written to ``out``, every corner column
-    read at the query's own incline (the default, "linear" reading; :func:`interp4_normalised` the other).
+        read at the query's own incline (the "linear" and the default "power" readings, which call it on rates and
+    speeds; :func:`interp4_normalised` the other).
 
-    ``fill`` where the incline lies outside the axis or above the critical incline interpolated at the query's
-    (course, mu, log k_s), where no corner column with a nonzero weight reaches the query's incline, or where
-    one that does holds an infinite value there (never interpolated into a number); otherwise the weighted mean
-    of the corner columns that reach it. Courses must be folded onto the axis and mu, log k_s lie within theirs
-    (the caller checks and raises).
+        ``fill`` where the incline lies outside the axis or above the critical incline interpolated at the query's
+        (course, mu, log k_s), where no corner column with a nonzero weight reaches the query's incline, or where
+        one that does holds an infinite value there (never interpolated into a number); otherwise the weighted mean
+        of the corner columns that reach it. Courses must be folded onto the axis and mu, log k_s lie within theirs
+        (the caller checks and raises).
     """
     for q in prange(incs.shape[0]):
         a = incs[q]

@@ -12,7 +12,8 @@ course x mu x k_s), per (course, mu, k_s) the critical incline and the values th
 
 The critical incline of a course and surface is the first infeasible incline above level ground, bisected on the
 simulator (every gentler incline on that course is feasible by construction; an isolated gait above it does not
-count). Queries interpolate linearly in incline, course, mu and log k_s. Each of a query's corner columns
+count). Queries interpolate multilinearly in incline, course, mu and log k_s, a quantity per metre walked (COT,
+torque squared) as its rate per second over the speed (:attr:`CotTable.interpolation`). Each of a query's corner columns
 (course, mu, k_s) is read up to its own critical incline, its last interval ending at the bisected limit with the
 values simulated there, so nothing feasible is lost to a coarse cell; a query steeper than the critical incline
 interpolated at its (course, mu, k_s) is impassable (``inf``, speed 0), and so is one whose every corner is past
@@ -118,8 +119,10 @@ DEFAULT_MUS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0, 1.2)
 # 20 N/m is a very soft surface (deep grass, loose sand); 1e5 N/m stands for rock and concrete.
 DEFAULT_KS = (20.0, 50.0, 100.0, 200.0, 500.0, 1e3, 2e3, 5e3, 1e4, 1e5)
 CRITICAL_BISECTIONS = 7  # 0.02 rad / 2^7 = 1.6e-4 rad
-INTERPOLATIONS = ("linear", "normalised")
-"""How a query reads its corner columns along the incline (:attr:`CotTable.interpolation`)."""
+INTERPOLATIONS = ("power", "linear", "normalised")
+"""How a query reads the table (:attr:`CotTable.interpolation`; docs/model.md, "How the table is read")."""
+_PER_METRE = ("cot_regen", "cot_no_regen", "cot_no_regen_leg", "tau2_leg", "tau2_shared")
+"""The quantities per metre walked, which the "power" reading interpolates per second (times the speed)."""
 
 
 def default_table_path() -> Path:
@@ -443,13 +446,19 @@ class CotTable:
     metadata: dict
     path: Path | None = None
     _logk: np.ndarray = field(default_factory=lambda: np.zeros(0), repr=False)
-    interpolation: str = "linear"
-    """How queries interpolate (:data:`INTERPOLATIONS`; docs/model.md, "Interpolation along the normalised
-    incline"): "linear" (the default) interpolates the stored quantities at the query's incline; "normalised"
-    reads every corner column at the query's fraction of its interpolated critical incline and the COT as the
-    stored COT less its exact gravity term, clipped at zero by a smooth rectifier where regeneration is discarded
-    (more accurate, measured by ``hexcot table check``, but several times slower to sample for many surfaces, and
-    not in the planner's ahead-of-time module). :meth:`with_interpolation` gives a copy with the other."""
+    interpolation: str = "power"
+    """How queries interpolate (:data:`INTERPOLATIONS`; docs/model.md, "How the table is read"), every reading
+    multilinear in (incline, course, mu, log k_s) with the same corner-column rule. "power" (the default, model
+    ssl-6): a quantity per metre walked is read as a rate per second over the speed, both interpolated (a COT
+    as the power it takes, m g v COT, over the speed), so a corner column near its limit, slow and costly per
+    metre, weighs in by the time it spends rather than by its distance; the COT is read as the stored COT less
+    its exact gravity term, clipped at zero by a smooth rectifier where regeneration is discarded; speed and
+    crab linearly. "linear": every stored quantity linearly (models up to ssl-5). "normalised": as "power", but
+    every corner column read at the query's fraction of its interpolated critical incline, so that every corner's
+    limit lands on the query's (the most accurate near the limits, where routes priced by "power" can still be
+    optimistic, but several times slower to sample for many surfaces, and not in the planner's ahead-of-time
+    module).
+    ``hexcot table check --interpolation`` measures each; :meth:`with_interpolation` gives a copy with another."""
     _derived: dict = field(default_factory=dict, repr=False, compare=False)  # _derived_arrays, made on first use
 
     def with_interpolation(self, interpolation: str) -> CotTable:
@@ -467,27 +476,39 @@ class CotTable:
 
     def _values(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """(grid values, values at the critical inclines) of a stored quantity or a derived one (``cot_rest``,
-        ``cot_width``, ``cot_width_leg``: :func:`_derived_arrays`)."""
-        if name in ("cot_rest", *_RECTIFIED.values()):
-            if not self._derived:
-                self._derived.update(_derived_arrays(self))
-            return self._derived[name]
-        return self.arrays[name], self.critical_values[name]
+        ``cot_width``, ``cot_width_leg`` and their rates ``rate:<name>``, the rates ``rate:tau2_*``:
+        :func:`_derived_arrays`)."""
+        if name in self.arrays:
+            return self.arrays[name], self.critical_values[name]
+        if not self._derived:
+            self._derived.update(_derived_arrays(self))
+        return self._derived[name]
 
-    def _combine(self, key: str, fill: float, run, inc: np.ndarray, crs: np.ndarray) -> np.ndarray:
+    def _combine(self, key: str, fill: float, run, inc: np.ndarray, crs: np.ndarray, speed=None) -> np.ndarray:
         """Quantity ``key`` (``fill`` where impassable) from the interpolations ``run(name, fill)`` at the planes
         (``inc``, ``crs``): as stored, or the COT from its interpolated rest and rectifier width
         (:func:`_derived_arrays`; impassable exactly where the stored COT's interpolation is, both inf there). The
         COT of a motor per leg without regeneration (``cot_no_regen_leg``) is read as the COT without it, with its
-        own width."""
-        if self.interpolation == "linear" or key not in ("cot_regen", *_RECTIFIED):
+        own width. The "power" and "normalised" readings interpolate each of these per second (``rate:<name>``) and
+        divide by the interpolated speed (impassable, inf, where that is not positive; ``speed``: that speed if the
+        caller has it already)."""
+        if self.interpolation == "linear" or key not in _PER_METRE:
             return run(key, fill)
+        speed = run("speed_mps", 0.0) if speed is None else speed
+        positive = speed > 0.0
+        safe = np.where(positive, speed, 1.0)
+
+        def per_metre(name):
+            return np.where(positive, run("rate:" + name, math.inf) / safe, math.inf)
+
+        if key not in ("cot_regen", *_RECTIFIED):
+            return per_metre(key)
         with np.errstate(invalid="ignore"):
             rise = rise_per_metre(inc, crs)
-        rest = run("cot_rest", math.inf) + np.where(np.isfinite(rise), rise, 0.0)  # NaN planes are impassable: inf
+        rest = per_metre("cot_rest") + np.where(np.isfinite(rise), rise, 0.0)  # NaN planes are impassable: inf
         if key == "cot_regen":
             return rest
-        return soft_positive(rest, run(_RECTIFIED[key], math.inf))
+        return soft_positive(rest, per_metre(_RECTIFIED[key]))
 
     @classmethod
     def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path) -> CotTable:
@@ -658,6 +679,7 @@ class CotTable:
         *,
         key: ArrayLike | None = None,
         bound: ArrayLike | None = None,
+        speed: np.ndarray | None = None,
     ) -> np.ndarray:
         """One quantity for many surfaces on many planes: ``out[s, p]`` for surface (``mu[s]``, ``k_s[s]``) on plane
         (``incline[p]``, ``course[p]``) [rad, rad, -, N/m], bit for bit what :meth:`cot` (``quantity`` "cot", or
@@ -667,7 +689,9 @@ class CotTable:
         and "tau2_leg", "tau2_shared" are :meth:`torque_sq` by leg and shared. ``key`` (per plane) and ``bound``
         (per surface), optional: where
         ``key[p] > bound[s]`` the pair is not computed and gets the impassable value (inf, or speed 0), e.g. planes
-        steeper than a surface can be walked on."""
+        steeper than a surface can be walked on. ``speed``, optional: what ``planes("speed", ...)`` returned for
+        the same arguments, which the default "power" reading of a quantity per metre then does not interpolate
+        again (the same bits)."""
         if quantity not in self.PLANE_QUANTITIES:
             raise ParameterError(f"'quantity' must be one of {sorted(self.PLANE_QUANTITIES)}: {quantity!r}")
         name, fill = self.PLANE_QUANTITIES[quantity]
@@ -697,7 +721,11 @@ class CotTable:
             )  # fmt: skip
             return out
 
-        return self._combine(name, fill, run, inc, crs)
+        if speed is not None and np.shape(speed) != (mu.size, inc.size):
+            raise ParameterError(
+                f"'speed' must be planes('speed', ...) of the same planes and surfaces: {np.shape(speed)}"
+            )
+        return self._combine(name, fill, run, inc, crs, speed)
 
     def cot(self, *args: ArrayLike, regen: bool = False) -> Value:
         """Steady-state cost of transport [-]; inf where impassable.
@@ -901,7 +929,8 @@ def _derived_arrays(table: CotTable) -> dict:
     :func:`soft_positive` of the COT with regeneration gives the stored COT without it, w = 2 sqrt(NR (NR - R))
     (0 where no motor work is negative), and ``cot_width_leg``, the same for the COT of a motor per leg
     (``cot_no_regen_leg``, >= NR). All reproduce the stored values at the grid points (to rounding). Entries the
-    queries never read (past a column's critical incline) are inf."""
+    queries never read (past a column's critical incline) are inf. For the "power" reading each of them, and
+    ``tau2_leg``, ``tau2_shared``, also as a rate, times the speed (``rate:<name>``; inf where not finite)."""
     R = table.arrays["cot_regen"]
     Rc = table.critical_values["cot_regen"]
     g = rise_per_metre(table.inclines[:, None], table.courses[None, :])[:, :, None, None]
@@ -921,9 +950,18 @@ def _derived_arrays(table: CotTable) -> dict:
         for name, (grid, crit, fin, finc) in parts.items():
             grid = np.where(fin, grid, math.inf)
             crit = np.where(finc, crit, math.inf)
-            grid.setflags(write=False)
-            crit.setflags(write=False)
             out[name] = (grid, crit)
+        v, vc = table.arrays["speed_mps"], table.critical_values["speed_mps"]
+        rated = dict(out)
+        rated.update({key: (table.arrays[key], table.critical_values[key]) for key in ("tau2_leg", "tau2_shared")})
+        for name, (grid, crit) in rated.items():
+            out["rate:" + name] = (
+                np.where(np.isfinite(grid), grid * v, math.inf),
+                np.where(np.isfinite(crit), crit * vc, math.inf),
+            )
+    for grid, crit in out.values():
+        grid.setflags(write=False)
+        crit.setflags(write=False)
     return out
 
 

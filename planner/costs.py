@@ -354,8 +354,8 @@ def _sample_table(edge_cost: TableEdgeCost, surfaces, along, cross, steep) -> tu
     kss = np.array([s.k_s for s in surfaces], dtype=float)
     table = edge_cost.table
     quantity = "cot_regen" if edge_cost.regen else "cot"
-    energy = table.planes(quantity, incline, course, mus, kss, key=flat_steep, bound=lim)
     time = table.planes("speed", incline, course, mus, kss, key=flat_steep, bound=lim)
+    energy = table.planes(quantity, incline, course, mus, kss, key=flat_steep, bound=lim, speed=time)
     n_nan, n_neg = _compiled.sampling().table_curves(energy, time, d, a, flat_steep, lim, edge_cost.robot.mass, G)
     if n_nan:
         raise PlannerError("'edge_cost' returned NaN; use np.inf for impassable steps")

@@ -57,7 +57,8 @@ class Query:
     ----------
     robot : the robot's parameters (the table's robot for the table's cost).
     robot_name : its preset or catalogue name, when it was given by name or is a preset (labels only).
-    table : the robot's COT table (None with a custom ``edge_cost``); compared by its checksum.
+    table : the robot's COT table (None with a custom ``edge_cost``); compared by its checksum and its reading
+        (:attr:`~hexcot.costmodel.table.CotTable.interpolation`).
     surface : one surface for every cell, or None: the terrain's own surface layers (or the default surface).
     objective : ``"energy"`` (the legs' work), ``"battery"`` (what the battery pays: the electrical model's chain),
         ``"time"`` or ``"mix"`` (energy + ``time_cost_w`` [W] x time).
@@ -172,7 +173,8 @@ class Query:
             edge_cost=edge_cost,
             robot_name=name,
             electrical=electrical,
-            table_checksum=None if table is None else str(table.metadata.get("checksum")),
+            # the reading is part of the table's identity: the same data read two ways price differently
+            table_checksum=None if table is None else f"{table.metadata.get('checksum')}/{table.interpolation}",
         )
 
     def __repr__(self) -> str:

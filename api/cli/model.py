@@ -304,10 +304,11 @@ def add_model_commands(sub: argparse._SubParsersAction[Parser]) -> None:
     c.add_argument("--seed", type=int, default=0, help="seed of the points (0)")
     c.add_argument(
         "--interpolation",
-        choices=("linear", "normalised"),
-        default="linear",
-        help="read the corner columns at the query's incline (linear, the default) or at its fraction of the "
-        "critical incline (normalised); docs/model.md",
+        choices=("power", "linear", "normalised"),
+        default="power",
+        help="how the table is read: per-metre quantities as power over speed (power, the default), every "
+        "quantity linearly (linear), or each corner column at the query's fraction of its critical incline "
+        "(normalised); docs/model.md, 'How the table is read'",
     )
     add_robot_args(c)
     c.add_argument("--json", action="store_true", help="print one JSON object")

@@ -28,6 +28,11 @@ def checked(small):
 
 @pytest.fixture(scope="module")
 def checked_linear(small):
+    return check_table(small.with_interpolation("linear"), 16, seed=3)
+
+
+@pytest.fixture(scope="module")
+def checked_power(small):
     return check_table(small, 16, seed=3)  # the default reading
 
 
@@ -58,10 +63,9 @@ def test_small_grid_agrees_with_the_simulator_within_its_own_thresholds(checked)
     far = s["far"]
     assert far["both_feasible"] >= 10
     # Thresholds of this coarse grid (0.05 rad inclines, pi/4 courses, 2 mu, 2 k_s), with margin over the measured
-    # values (model ssl-6: COT p50 10.5 %, max 213 %; speed max 12.2 %; critical incline 0.020 rad. Model ssl-5:
-    # 6.7 %, 87 % on a near-zero downhill COT, 8.6 %, 0.018 rad; its crab solver gave up earlier, at moderate COTs,
-    # where ssl-6's critical inclines reach COTs of up to 30 at the creep floor: docs/model.md, item 11).
-    assert far["cot_error"]["p50"] < 0.15 and far["cot_error"]["max"] < 2.5
+    # values (model ssl-6, the normalised reading: COT p50 6.6 %, max 32 %; speed max 12.2 %; critical incline
+    # 0.020 rad. Model ssl-5, per-metre normalised: 6.7 %, 87 % on a near-zero downhill COT, 8.6 %, 0.018 rad).
+    assert far["cot_error"]["p50"] < 0.1 and far["cot_error"]["max"] < 0.4
     assert far["speed_error"]["max"] < 0.15
     assert s["critical_incline_error_rad"]["max"] < 0.025
     assert far["feasible_read_as_impassable"] + far["impassable_read_as_feasible"] == 0
@@ -69,13 +73,27 @@ def test_small_grid_agrees_with_the_simulator_within_its_own_thresholds(checked)
 
 def test_the_normalised_reading_beats_the_linear_one_on_the_same_points(checked, checked_linear):
     # The same points and simulations; every corner column meeting its limit at the query's own critical incline
-    # cuts the worst speed error from 80 % to 12 %, and the COT's (with the gravity term and the rectifier) from
-    # 266 % to 213 % (model ssl-6; ssl-5: 9 % and 87 %); feasibility is decided alike.
+    # cuts the worst speed error from 80 % to 12 %, and the COT's (power over speed, with the gravity term and the
+    # rectifier) from 266 % to 32 % (model ssl-6); feasibility is decided alike.
     np.testing.assert_array_equal(checked.cot_sim, checked_linear.cot_sim)
     np.testing.assert_array_equal(checked.feasible_table, checked_linear.feasible_table)
     lin, norm = checked_linear.summary()["far"], checked.summary()["far"]
     assert lin["speed_error"]["max"] > 0.5 and norm["speed_error"]["max"] < 0.15
-    assert lin["cot_error"]["max"] > 2.0 and norm["cot_error"]["max"] < lin["cot_error"]["max"]
+    assert lin["cot_error"]["max"] > 2.0 and norm["cot_error"]["max"] < 0.4
+
+
+def test_the_power_reading_cuts_the_worst_cot_error_on_the_same_points(checked_power, checked_linear):
+    # The default reading: each corner column's COT as power over speed (a slow, costly corner near its limit weighs
+    # in by its speed), less the gravity term, rectified. Measured on these 16 points (model ssl-6): worst COT error
+    # 42 % against the linear reading's 266 % and the normalised one's 213 %, p95 34 % against 130 %; the speed is
+    # read linearly by both (the same numbers); feasibility is decided alike.
+    np.testing.assert_array_equal(checked_power.cot_sim, checked_linear.cot_sim)
+    np.testing.assert_array_equal(checked_power.feasible_table, checked_linear.feasible_table)
+    np.testing.assert_array_equal(checked_power.speed_table, checked_linear.speed_table)
+    lin, power = checked_linear.summary()["far"], checked_power.summary()["far"]
+    assert power["cot_error"]["max"] < 0.5 < 2.0 < lin["cot_error"]["max"]
+    assert power["cot_error"]["p95"] < 0.5 * lin["cot_error"]["p95"]
+    assert power["cot_error"]["p50"] < 0.1
 
 
 def test_errors_follow_the_definitions(checked):
@@ -89,12 +107,13 @@ def test_errors_follow_the_definitions(checked):
 
 
 def test_a_table_off_by_ten_percent_is_measured_so(small, checked_linear):
+    small = small.with_interpolation("linear")
     arrays = dict(small.arrays)
     arrays["cot_no_regen"] = small.arrays["cot_no_regen"] * 1.1
     values = dict(small.critical_values)
     values["cot_no_regen"] = small.critical_values["cot_no_regen"] * 1.1
     axes = (small.inclines, small.courses, small.mus, small.kss)
-    bad = CotTable._from_parts(axes, arrays, small.critical, values, small.metadata, None)
+    bad = CotTable._from_parts(axes, arrays, small.critical, values, small.metadata, None).with_interpolation("linear")
     worse = check_table(bad, 16, seed=3)
     np.testing.assert_array_equal(worse.cot_sim, checked_linear.cot_sim)  # the same points, the same simulations
     both = worse.both

@@ -114,7 +114,7 @@ def test_interpolation_is_exact_at_grid_points(table):
 
 
 def test_interpolation_is_linear_in_incline_course_and_log_ks(table):
-    lin = table  # the default reading
+    lin = table.with_interpolation("linear")
     j, k, m = 2, list(table.mus).index(0.5), list(table.kss).index(100.0)
     arr = table.arrays["cot_no_regen"]
     i = int(np.searchsorted(table.inclines, 0.1))
@@ -130,11 +130,46 @@ def test_interpolation_is_linear_in_incline_course_and_log_ks(table):
     )
 
 
+def test_power_interpolation_rules(table):
+    # The default reading: a per-metre quantity is its rate (times the speed) interpolated, over the interpolated
+    # speed; the COT with regeneration its rest (the stored COT less the gravity term) read so, plus the exact
+    # gravity term of the query's plane; the speed itself linearly.
+    assert table.interpolation == "power"
+    j, k, m = 2, list(table.mus).index(0.5), list(table.kss).index(100.0)
+    v = table.arrays["speed_mps"]
+    reg = table.arrays["cot_regen"]
+    tau = table.arrays["tau2_leg"]
+    i = int(np.searchsorted(table.inclines, 0.1))
+    a0, a1 = table.inclines[i], table.inclines[i + 1]
+    mid = 0.5 * (a0 + a1)
+    c = table.courses[j]
+    v0, v1 = v[i, j, k, m], v[i + 1, j, k, m]
+    assert table.speed(mid, c, 0.5, 100.0) == pytest.approx(0.5 * (v0 + v1), rel=1e-12)
+    r0, r1 = reg[i, j, k, m] - rise_per_metre(a0, c), reg[i + 1, j, k, m] - rise_per_metre(a1, c)
+    want = (r0 * v0 + r1 * v1) / (v0 + v1) + rise_per_metre(mid, c)
+    assert table.cot(mid, c, 0.5, 100.0, regen=True) == pytest.approx(want, rel=1e-12)
+    want = (tau[i, j, k, m] * v0 + tau[i + 1, j, k, m] * v1) / (v0 + v1)
+    assert table.torque_sq(mid, c, 0.5, 100.0, shared_by="leg") == pytest.approx(want, rel=1e-12)
+    # Across mu the corners weigh in by their speeds: a slow corner counts less than its distance weight.
+    lo, hi = v[i, j, k - 1, m], v[i, j, k, m]
+    t0, t1 = tau[i, j, k - 1, m], tau[i, j, k, m]
+    want = (0.5 * t0 * lo + 0.5 * t1 * hi) / (0.5 * lo + 0.5 * hi)
+    assert table.torque_sq(a0, c, 0.45, 100.0, shared_by="leg") == pytest.approx(want, rel=1e-12)
+    # At the grid points the stored values, to rounding; where regeneration is discarded the rectified rest.
+    nr = table.arrays["cot_no_regen"]
+    assert table.cot(a0, c, 0.5, 100.0) == pytest.approx(nr[i, j, k, m], rel=1e-12)
+    assert table.cot(a0, c, 0.5, 100.0, regen=True) == pytest.approx(reg[i, j, k, m], rel=1e-12, abs=1e-15)
+    # Past a column's limit the query is impassable, as in every reading.
+    crit = table.critical[j, k, m]
+    assert table.cot(crit + 0.01, c, 0.5, 100.0) == math.inf and table.speed(crit + 0.01, c, 0.5, 100.0) == 0.0
+
+
 def test_normalised_interpolation_rules(table):
     table = table.with_interpolation("normalised")
     # On a node's own column the incline is its own (the fraction of the column's limit is
     # the query's), so the speed is linear between grid inclines; the COT with regeneration is the interpolated
-    # rest (the stored COT less its gravity term) plus the exact gravity term of the query's plane.
+    # rest (the stored COT less its gravity term), read as its rate over the speed as in the "power" reading, plus
+    # the exact gravity term of the query's plane.
     j, k, m = 2, list(table.mus).index(0.5), list(table.kss).index(100.0)
     speed = table.arrays["speed_mps"]
     reg = table.arrays["cot_regen"]
@@ -145,7 +180,9 @@ def test_normalised_interpolation_rules(table):
     assert table.speed(mid, c, 0.5, 100.0) == pytest.approx(
         0.5 * (speed[i, j, k, m] + speed[i + 1, j, k, m]), rel=1e-12
     )
-    rest = 0.5 * (reg[i, j, k, m] - rise_per_metre(a0, c) + reg[i + 1, j, k, m] - rise_per_metre(a1, c))
+    v0, v1 = speed[i, j, k, m], speed[i + 1, j, k, m]
+    r0, r1 = reg[i, j, k, m] - rise_per_metre(a0, c), reg[i + 1, j, k, m] - rise_per_metre(a1, c)
+    rest = (r0 * v0 + r1 * v1) / (v0 + v1)
     assert table.cot(mid, c, 0.5, 100.0, regen=True) == pytest.approx(rest + rise_per_metre(mid, c), rel=1e-12)
     # Across mu: each corner column is read at the query's fraction of its own critical incline.
     mu = 0.45
@@ -211,7 +248,8 @@ def test_fall_line_calls_and_mirror_courses(table):
         assert table.cot(0.25, -course, 0.6, 300.0) == table.cot(0.25, course, 0.6, 300.0)
         assert table.crab(0.25, -course, 0.6, 300.0) == -table.crab(0.25, course, 0.6, 300.0)
     assert table.crab(0.25, math.pi / 2, 0.5, 100.0) < 0  # uphill on the right: turned right, into the slope
-    assert table.cot(0.2, 2 * math.pi + 0.3, 0.5, 100.0) == table.cot(0.2, 0.3, 0.5, 100.0)
+    # 2 pi + 0.3 folds onto 0.3 to within an ulp, which the exact gravity term of the default reading carries
+    assert table.cot(0.2, 2 * math.pi + 0.3, 0.5, 100.0) == pytest.approx(table.cot(0.2, 0.3, 0.5, 100.0), rel=1e-14)
     # the normalised reading: 2 pi + 0.3 folds to 0.3 up to the wrap's rounding, which its gravity term's cos sees
     norm = table.with_interpolation("normalised")
     assert norm.cot(0.2, 2 * math.pi + 0.3, 0.5, 100.0) == pytest.approx(norm.cot(0.2, 0.3, 0.5, 100.0), rel=1e-14)
@@ -439,9 +477,9 @@ def test_planes_skips_the_pairs_beyond_their_bound(table):
         table.planes("cot", incline, course, [0.5], [100.0], key=key[:2], bound=[1.0])
 
 
-def test_both_interpolations_keep_grid_points_and_planes_bits(table):
-    lin, table = table, table.with_interpolation("normalised")
-    assert table.interpolation == "normalised" and lin.interpolation == "linear"
+def test_every_interpolation_keeps_grid_points_and_planes_bits(table):
+    power, lin, table = table, table.with_interpolation("linear"), table.with_interpolation("normalised")
+    assert table.interpolation == "normalised" and lin.interpolation == "linear" and power.interpolation == "power"
     assert lin.with_interpolation("normalised").cot(0.31, 0.17, 0.454, 247.0) == table.cot(0.31, 0.17, 0.454, 247.0)
     with pytest.raises(ParameterError, match="'interpolation' must be one of"):
         table.with_interpolation("cubic")
@@ -449,12 +487,13 @@ def test_both_interpolations_keep_grid_points_and_planes_bits(table):
     inc, c, mu, ks = table.inclines[i], table.courses[j], table.mus[k], table.kss[m]
     assert lin.cot(inc, c, mu, ks) == table.arrays["cot_no_regen"][i, j, k, m]
     assert table.cot(inc, c, mu, ks) == pytest.approx(table.arrays["cot_no_regen"][i, j, k, m], rel=1e-12)
+    assert power.cot(inc, c, mu, ks) == pytest.approx(table.arrays["cot_no_regen"][i, j, k, m], rel=1e-12)
     rng = np.random.default_rng(7)
     inc = rng.uniform(0.0, 0.6, 400)
     crs = rng.uniform(-math.pi, math.pi, 400)
     mus = rng.uniform(0.1, 1.2, 5)
     kss = np.exp(rng.uniform(math.log(20.0), math.log(1e5), 5))
-    for t in (table, lin):
+    for t in (table, lin, power):
         for quantity in ("cot", "cot_regen", "speed"):
             got = t.planes(quantity, inc, crs, mus, kss)
             for s in range(mus.size):

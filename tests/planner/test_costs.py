@@ -36,10 +36,15 @@ def test_on_the_fall_line_the_curves_are_the_table(surface):
     kinks = np.tan(np.append(table.inclines, limits))
     near = np.min(np.abs(np.abs(along)[:, None] - kinks[None, :]), axis=1) < 1.01 * 5e-4
     err = np.abs(np.where(both, got, 0.0) - np.where(both, exact, 0.0))
-    # Away from a kink of the table (its nodes every 0.02 rad, the critical slope) linear interpolation over
-    # the 5e-4 grade step is within 1e-7 relative (measured ~3e-8); downhill the COT reaches 0: there absolute.
+    # Away from a kink of the table (its nodes every 0.02 rad, the critical slope) the curves' chords over the
+    # 5e-4 grade step follow the table's reading, which is rational between its nodes (power over speed, rectified
+    # downhill): within 1e-3 of max(exact, level ground) more than 0.01 rad below the limits (measured 1e-5 to
+    # 2.3e-4 over these surfaces), and within 1 % where the COT soars in the last 0.01 rad (measured 0.1-0.4 %).
     far = both & ~near
-    assert np.all(err[far] <= 1e-7 * exact[far] + 1e-12)
+    lim = np.tan(np.array(limits) - 0.01)
+    calm = far & np.where(along >= 0, along < lim[0], -along < lim[1])
+    assert np.all(err[calm] <= 1e-3 * np.maximum(exact[calm], flat))
+    assert np.all(err[far] <= 1e-2 * np.maximum(exact[far], flat))
     assert np.all(near[np.isfinite(exact) != np.isfinite(got)])  # impassable agrees, but at the very limit
 
 

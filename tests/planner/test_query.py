@@ -28,8 +28,8 @@ def test_the_newcomer_script_runs_with_names_presets_and_short_reprs():
     mission = plan_mission(terrain, (0.25, 3.0), [(3.0, 3.0), (5.0, 1.0)], return_to_start=True)  # a Terrain
     heavy = plan_route(terrain, (0.25, 3.0), (3.0, 3.0), robot="heavy-60g", surface="grass")  # names
     # the README's figures for the paper's robot (README.md, "Plan a route" and the out-and-back range)
-    assert route.energy_j == pytest.approx(0.9089, abs=5e-5) and len(route.cells) == 55
-    assert int(back.reachable.sum()) == 3824
+    assert route.energy_j == pytest.approx(0.8732, abs=5e-5) and len(route.cells) == 56
+    assert int(back.reachable.sum()) == 3854
     assert mission.order_method == "held-karp" and len(mission.legs) == 3
     # the heavy robot: its own shipped table (twice the mass), on grass (mu 0.5, k_s 100 N/m)
     assert heavy.mass_kg == ROBOTS["heavy-60g"].mass == 0.06
@@ -106,3 +106,10 @@ def test_terrain_names_and_paths_resolve_the_same_everywhere(tmp_path, monkeypat
     with pytest.raises(TerrainError, match="unsupported terrain suffix ''"):
         load_terrain("cone_hill")  # the file, not the sample (it has no suffix, so no loader takes it)
     assert isinstance(prepare("switchback_hill"), GridGraph)
+
+
+def test_one_table_read_two_ways_makes_two_queries():
+    # Graphs are cached by query: the same data read another way prices differently, so it is another query.
+    table = default_table()
+    assert Query.of(robot=table) == Query.of(robot=table)
+    assert Query.of(robot=table) != Query.of(robot=table.with_interpolation("linear"))
