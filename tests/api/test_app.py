@@ -542,8 +542,9 @@ def test_no_route_when_every_way_is_too_steep(client):
     # The cone's 0.59 rad flanks on the default surface (mu 0.5, atan = 0.464 rad) likewise.
     body = {**GOOD, "terrain": "cone_hill"}
     assert_error(client.post("/route", json=body), 422, "no_route", reason="too_steep_to_stand")
-    # On gravel (mu 0.45) the 0.38 rad flanks hold the robot but it cannot walk them on any course.
-    body = {**GOOD, "goal": {"row": 20, "col": 80}, "surface": {"preset": "gravel"}}
+    # On mu 0.42 the 0.38 rad flanks hold the robot (atan(mu) = 0.398 rad) but it cannot walk up them on any course
+    # (its limit there is 0.368 rad at most). On gravel (mu 0.45) it walks them across, 0.002 rad below its limit.
+    body = {**GOOD, "goal": {"row": 20, "col": 80}, "surface": {"mu": 0.42, "k_s": 2000.0}}
     assert_error(client.post("/route", json=body), 422, "no_route", reason="too_steep")
 
 

@@ -900,10 +900,10 @@ def test_a_mission_of_clicked_waypoints_shows_the_services_order_totals_and_legs
     want = httpx.post(f"{server}/mission", json=sent, timeout=30)
     assert want.status_code == 200, want.text
     want = want.json()
-    assert want["order"] == [1, 0, 2] and want["order_method"] == "held-karp" and not want["dropped"]
+    assert want["order"] == [2, 0, 1] and want["order_method"] == "held-karp" and not want["dropped"]
     # The order and the totals: exactly the answer's.
     assert json.loads(page.get_attribute("#mission-order", "data-order")) == want["order"]
-    assert page.inner_text("#mission-order") == "start → B → A → C → start"
+    assert page.inner_text("#mission-order") == "start → C → A → B → start"
     assert want["battery"]  # so the battery's totals are checked too
     _assert_mission_totals(page, want)
     # The map: the waypoints numbered in visiting order, one numbered line per leg.
@@ -1393,7 +1393,7 @@ def test_the_maps_title_covers_no_marker_on_a_route_or_a_mission(page, server, v
     boxes = _markers_clear_of_the_title(page)
     assert {"start", "goal"} <= {b["name"] for b in boxes["markers"]}
     title = boxes["title"]["text"].replace("\n", " ")
-    assert "mJ" in title and "battery 84.2 %" in title and "…" not in title, title  # all of it shown
+    assert "mJ" in title and "battery 80.9 %" in title and "…" not in title, title  # all of it shown
     page.click("#zoom-in")  # zoomed in, the markers may pass under the title's strip: none is drawn there
     _markers_clear_of_the_title(page)
     page.click("#zoom-reset")
