@@ -13,7 +13,7 @@ compiled on a 16^2 terrain with the same kind of layer first (outside the timing
 one full one-to-all search from the corner (`GridGraph.search(0, target=-1)`), the reference. Runs are repeated
 (``--repeat``) and the min and median reported: the machine is shared.
 
-    python benchmarks/bench_layers.py [--size 1024] [--repeat 3] [--cases one,classes,mu01,continuous]
+    python benchmarks/bench_layers.py [--size 1024] [--repeat 3] [--cases one,classes,mu01,continuous] [--reading R]
 
 Targets (issue 14): prepare <= 0.5 x one full search, and <= 300 MB peak above the imports, for each layered case.
 """
@@ -30,7 +30,11 @@ WORKER = r"""
 import json, resource, sys, time
 import numpy as np
 from hexcot.planner import Terrain, prepare
-case, n = sys.argv[1], int(sys.argv[2])
+case, n, reading = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+if reading:  # the table read another way (--reading): every query of this process gets that reading
+    import hexcot.planner.graph as graph_module
+    table = graph_module.default_table().with_interpolation(reading)
+    graph_module.default_table = lambda: table
 
 def field(n, seed, power):
     rng = np.random.default_rng(seed)
@@ -95,8 +99,8 @@ CASES = {
 }
 
 
-def run(case: str, n: int) -> dict | str:
-    proc = subprocess.run([sys.executable, "-c", WORKER, case, str(n)], capture_output=True, text=True)
+def run(case: str, n: int, reading: str = "") -> dict | str:
+    proc = subprocess.run([sys.executable, "-c", WORKER, case, str(n), reading], capture_output=True, text=True)
     if proc.returncode != 0:
         lines = proc.stderr.strip().splitlines()
         return lines[-1] if lines else f"exit {proc.returncode}"
@@ -116,6 +120,7 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=1024)
     ap.add_argument("--repeat", type=int, default=3, help="runs per case, each in a fresh process")
     ap.add_argument("--cases", default=",".join(CASES))
+    ap.add_argument("--reading", default="", help="the table's reading (power, linear, normalised; default: its own)")
     args = ap.parse_args()
     base_mb = baseline_rss()
     n = args.size
@@ -124,7 +129,7 @@ def main() -> None:
     for case in args.cases.split(","):
         if case not in CASES:
             sys.exit(f"--cases: unknown case {case!r}; choose from {', '.join(CASES)}")
-        runs = [run(case, n) for _ in range(max(args.repeat, 1))]
+        runs = [run(case, n, args.reading) for _ in range(max(args.repeat, 1))]
         errors = [r for r in runs if isinstance(r, str)]
         if errors:
             print(f"{CASES[case]}: prepare failed: {errors[0]}")

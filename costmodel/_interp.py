@@ -29,14 +29,15 @@ def _locate(axis, v):
     n = axis.shape[0]
     if not (v >= axis[0] and v <= axis[n - 1]):
         return -1, 0.0
-    lo = 0
-    hi = n - 1
-    while hi - lo > 1:
-        mid = (lo + hi) // 2
-        if axis[mid] <= v:
-            lo = mid
-        else:
-            hi = mid
+    # The largest lo <= n - 2 with axis[lo] <= v: guessed as if the axis were evenly spaced (it is, or nearly, in
+    # incline, course and log k_s), then walked to; the same lo, and so the same bits, as a bisection.
+    lo = int((v - axis[0]) / (axis[n - 1] - axis[0]) * (n - 1)) if n > 2 else 0
+    lo = min(max(lo, 0), n - 2)
+    while lo > 0 and axis[lo] > v:
+        lo -= 1
+    while lo < n - 2 and axis[lo + 1] <= v:
+        lo += 1
+    hi = lo + 1
     t = (v - axis[lo]) / (axis[hi] - axis[lo])
     return lo, t
 
@@ -336,6 +337,36 @@ def interp4_planes_normalised(inc_axis, course_axis, mu_axis, logk_axis, values,
                 out[s, p] = _corners(inc_axis, values, crit, crit_values, incs[p], j, tjs[p - lo], k, tk, m, tm, fill)
 
 
+def per_metre(rate, speed, rise, width, add_rise, rectify):
+    """A quantity per metre from its interpolated rate, in place (the "power" and "normalised" readings of
+    :class:`hexcot.costmodel.table.CotTable`): ``rate[s, p] / speed[s, p]`` (inf where the speed is not positive
+    or the rate is not finite), plus ``rise[p]`` if ``add_rise`` (the gravity term of a COT; a plane whose rise
+    is not finite adds 0), then, if ``rectify``, the COT without regeneration from it and the width
+    ``width[s, p] / speed[s, p]``: (r + sqrt(r^2 + w^2)) / 2, written without cancellation on either side (the
+    same operations as :func:`hexcot.costmodel.table.soft_positive`). Element by element, no temporaries: a
+    layered terrain's many surfaces sample their COT in the memory of its rate."""
+    for s in prange(rate.shape[0]):
+        for p in range(rate.shape[1]):
+            v = speed[s, p]
+            q = rate[s, p]
+            if not (v > 0.0) or math.isinf(q) or math.isnan(q):
+                rate[s, p] = math.inf
+                continue
+            r = q / v
+            if add_rise:
+                g = rise[p]
+                if not (math.isinf(g) or math.isnan(g)):
+                    r = r + g
+            if rectify:
+                w = width[s, p] / v
+                if math.isinf(w) or math.isnan(w):
+                    rate[s, p] = math.inf
+                    continue
+                h = math.sqrt(r * r + w * w)
+                r = 0.5 * (r + h) if r >= 0.0 else 0.5 * (w * w) / (h - r)
+            rate[s, p] = r
+
+
 def interp3(x_axis, y_axis, z_axis, values, xs, ys, zs, out):
     """Trilinear interpolation of ``values`` (x x y x z) at each query; queries must lie within the axes."""
     for q in range(xs.shape[0]):
@@ -366,8 +397,9 @@ KERNELS = (
     "interp4_normalised",
     "interp4_planes_normalised",
     "interp3",
+    "per_metre",
 )
-PARALLEL = ("interp4", "interp4_planes", "interp4_normalised", "interp4_planes_normalised")
+PARALLEL = ("interp4", "interp4_planes", "interp4_normalised", "interp4_planes_normalised", "per_metre")
 SMALL = 256
 """Query counts up to this run the plain-Python kernels (no numba import); more, the compiled ones."""
 

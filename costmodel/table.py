@@ -495,20 +495,16 @@ class CotTable:
         if self.interpolation == "linear" or key not in _PER_METRE:
             return run(key, fill)
         speed = run("speed_mps", 0.0) if speed is None else speed
-        positive = speed > 0.0
-        safe = np.where(positive, speed, 1.0)
-
-        def per_metre(name):
-            return np.where(positive, run("rate:" + name, math.inf) / safe, math.inf)
-
-        if key not in ("cot_regen", *_RECTIFIED):
-            return per_metre(key)
+        cot = key in ("cot_regen", *_RECTIFIED)
+        out = run("rate:" + ("cot_rest" if cot else key), math.inf)  # a fresh array: the kernel writes into it
+        width = run("rate:" + _RECTIFIED[key], math.inf) if key in _RECTIFIED else out
         with np.errstate(invalid="ignore"):
-            rise = rise_per_metre(inc, crs)
-        rest = per_metre("cot_rest") + np.where(np.isfinite(rise), rise, 0.0)  # NaN planes are impassable: inf
-        if key == "cot_regen":
-            return rest
-        return soft_positive(rest, per_metre(_RECTIFIED[key]))
+            rise = np.ascontiguousarray(rise_per_metre(inc, crs), dtype=float) if cot else inc
+        n = inc.size
+        kernel = (_interp.for_size(out.size) if out.ndim == 1 else _interp.compiled()).per_metre
+        ro = readonly
+        kernel(out.reshape(-1, n), ro(speed.reshape(-1, n)), ro(rise), ro(width.reshape(-1, n)), cot, key in _RECTIFIED)
+        return out
 
     @classmethod
     def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path) -> CotTable:

@@ -146,6 +146,7 @@ SPECS: dict[str, dict[str, str]] = {
     "costmodel": {
         "interp4": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8 f8:1!",
         "interp4_planes": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8:1 f8:1 f8 f8:2!",
+        "per_metre": "f8:2! f8:2 f8:1 f8:2 b1 b1",
     },
 }
 _SCALARS: dict[str, Callable[[Any], Any]] = {"f8": float, "i8": int, "b1": bool}

@@ -39,7 +39,9 @@ How the search prices edges:
   custom functions are not sampled).
 - The table's anisotropic cost: 5e-4 along x 0.01 across (~190k samples per surface; only the ~40 % within
   :meth:`TableEdgeCost.max_incline` are evaluated, the rest cannot be walked: ~0.02 s). On the fall line
-  ~3e-8 relative away from the kinks; across the slope, where walking costs under three times level ground,
+  within 1e-3 of the larger of the cost and the level cost more than 0.01 rad below the limits (measured 1e-5 to
+  2.3e-4: the table's default reading bends between its nodes, power over speed), 1 % closer to them; across
+  the slope, where walking costs under three times level ground,
   within 1e-4 of the level cost at the median and ~0.2-9 % at the 99th percentile
   (tests/planner/test_costs.py). Next to a critical incline the table's COT soars (to 30x level ground within
   0.01 rad) and the curves blur that rise; a route avoids those edges anyway.
