@@ -319,9 +319,16 @@ class RouteRequest(_Request):
     regen: StrictBool = _REGEN
     profile: StrictBool = Field(True, description="include the per-vertex profile")
     uncertainty: UncertaintySpec | None = _UNCERTAINTY
+    robust: StrictBool = Field(
+        False,
+        description="with 'uncertainty': answer with the robust route, the path (of the nominal route and every "
+        "sample's own) that arrives within the battery on the most samples when followed (ties: lowest p95 energy)",
+    )
 
     @model_validator(mode="after")
     def _mix_needs_price(self):
+        if self.robust and self.uncertainty is None:
+            raise ValueError("'robust' needs 'uncertainty' (the samples the route must arrive on)")
         if self.objective == "mix" and self.time_cost_w is None:
             raise ValueError("'time_cost_w' [W] is required with objective 'mix'")
         if self.objective != "mix" and self.time_cost_w is not None:
@@ -968,6 +975,14 @@ RouteOut = record_model(
             Field(None, description="with 'uncertainty' and a battery: the share of samples the battery covers"),
         ),
         "standard_error": (dict | None, Field(None, description="with 'uncertainty': Monte Carlo standard errors")),
+        "robust": (
+            dict | None,
+            Field(
+                None,
+                description="with 'robust': where the route (then the robust one) came from, the paths compared, "
+                "its energy quantiles and success probability followed on every sample, and the nominal route's",
+            ),
+        ),
     },
 )
 """``POST /route``'s answer: :class:`hexcot.planner.route.RouteSummary` (Route.to_dict) and the service's fields."""
@@ -1052,6 +1067,7 @@ SERVICE_FIELDS = {
         "energy_quantiles_j",
         "success_probability",
         "standard_error",
+        "robust",
     ),
     "RangeOut": (
         "terrain",

@@ -53,7 +53,7 @@ from .graph import MAX_SETTLED, GridGraph, _assemble, _sample
 from .mission import Mission, plan_mission
 from .query import Query
 from .reach import Range, range_on
-from .route import Route, check_battery, route_on
+from .route import Route, build_route, check_battery, route_on
 from .terrain import Point, Terrain
 
 __all__ = [
@@ -765,20 +765,83 @@ class _SampledEnergies:
 
 
 @dataclass(frozen=True)
+class RobustRoute:
+    """The robust route (:func:`uncertain_route` with ``robust=True``): among the nominal route and every sample's
+    own least-cost route (each out and back for a round trip), the one path that arrives within the battery on the
+    most samples when the robot follows it whatever the ground turns out to be, each candidate priced exactly on
+    every sample's edge costs; ties go to the lowest p95 battery energy, then to the nominal route. Without a
+    battery the lowest p95 energy decides.
+
+    ``route`` is that path on the nominal inputs (its profile, battery use and point of no return as
+    :func:`~hexcot.planner.plan_route` reports them), ``back`` its way back (round trip), ``energies`` its battery
+    energy [J] on each sample (there and back; inf where a sample cannot walk it), ``source`` where it came from
+    ("nominal" or "sample <i>", 0-based), ``candidates`` the distinct paths compared, and ``nominal_energies`` the
+    nominal route followed on every sample, for comparison."""
+
+    route: Route
+    back: Route | None
+    energies: np.ndarray
+    budgets: np.ndarray | None
+    source: str
+    candidates: int
+    nominal_energies: np.ndarray
+
+    @property
+    def success_probability(self) -> float | None:
+        """The share of samples whose battery covers this path (there and back); None without a battery."""
+        return None if self.budgets is None else float(np.mean(self.energies <= self.budgets))
+
+    @property
+    def nominal_success_probability(self) -> float | None:
+        """The same for the nominal route followed on every sample; None without a battery."""
+        return None if self.budgets is None else float(np.mean(self.nominal_energies <= self.budgets))
+
+    def to_dict(self, seed: int, nominal: Route) -> dict:
+        """JSON: where the path came from, the candidates, its energy quantiles and success probability on the
+        samples with standard errors, and the nominal route's (its energy on the nominal inputs, its success
+        followed on every sample). The route itself is the report's (:meth:`UncertainRoute.to_dict`)."""
+        n = self.energies.size
+        p, q = self.success_probability, self.nominal_success_probability
+        return {
+            "source": self.source,
+            "candidates": self.candidates,
+            "success_probability": p,
+            "energy_quantiles_j": energy_quantiles(self.energies, seed).to_dict(),
+            "nominal_energy_j": nominal.energy_j,
+            "nominal_battery_j": nominal.battery_j,
+            "nominal_success_probability": q,
+            "standard_error": {
+                "success_probability": None if p is None else float(standard_error(p, n)),
+                "nominal_success_probability": None if q is None else float(standard_error(q, n)),
+                "formula": "sqrt(p (1 - p) / N), N = samples",
+            },
+        }
+
+
+@dataclass(frozen=True)
 class UncertainRoute(_SampledEnergies):
     """A route under uncertainty: the nominal :class:`~hexcot.planner.Route` (as without uncertainty), each
     sample's least-cost route's battery energy [J] (``energies``; inf where a sample had none; out and back:
     there and back), the sample's budget (``budgets``), and from them the quantiles and the probability that the
-    battery covers it (and the way back, out and back)."""
+    battery covers it (and the way back, out and back); ``robust`` the :class:`RobustRoute` when asked for."""
 
     nominal: Route
     round_trip: bool = False
+    robust: RobustRoute | None = None
+
+    @property
+    def route(self) -> Route:
+        """The route to follow: the robust one when asked for, else the nominal one."""
+        return self.nominal if self.robust is None else self.robust.route
 
     def to_dict(self, *, profile: bool = True) -> dict:
-        """The nominal route's JSON with ``uncertainty``, ``energy_quantiles_j``, ``success_probability`` and
-        ``standard_error``."""
-        unc = {**self.uncertainty.to_dict(), "round_trip": self.round_trip}
-        return self._with_fields(self.nominal.to_dict(profile=profile), unc)
+        """:attr:`route`'s JSON (the robust route's when asked for) with ``uncertainty``, ``energy_quantiles_j`` and
+        ``success_probability`` (each sample's own least-cost route), ``standard_error``, and ``robust`` (null
+        unless asked for: :meth:`RobustRoute.to_dict`, with the nominal route's figures)."""
+        unc = {**self.uncertainty.to_dict(), "round_trip": self.round_trip, "robust": self.robust is not None}
+        out = self._with_fields(self.route.to_dict(profile=profile), unc)
+        out["robust"] = None if self.robust is None else self.robust.to_dict(int(self.uncertainty.seed), self.nominal)
+        return out
 
 
 def uncertain_route(
@@ -790,13 +853,15 @@ def uncertain_route(
     query: Query,
     battery: Battery | None = None,
     round_trip: bool = False,
+    robust: bool = False,
     max_settled: int = MAX_SETTLED,
     graph: GridGraph | None = None,
 ) -> UncertainRoute:
     """The route from ``start`` to ``goal`` under ``uncertainty``: the nominal route (as :func:`plan_route`),
     and over N samples the battery energy of each sample's own least-cost route (``round_trip``: plus its
-    least-cost way back), and the probability that the sample's battery covers it. ``graph``: as for
-    :func:`uncertain_range`."""
+    least-cost way back), and the probability that the sample's battery covers it. ``robust``: also the
+    :class:`RobustRoute`, a second pass over the samples pricing every candidate path on each (each sample's graph
+    is made twice; the searches are not repeated). ``graph``: as for :func:`uncertain_range`."""
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
     draws = draw(uncertainty, query)
@@ -804,20 +869,82 @@ def uncertain_route(
     nominal = route_on(nominal_graph, start, goal, battery=battery, max_settled=max_settled)
     graphs = SampleGraphs(terrain, query, nominal_graph)
 
-    def one(i: int) -> float:
+    def one(i: int) -> tuple[float, tuple[np.ndarray, ...]]:
         g = graphs.graph(draws.surfaces[i], draws.electrical[i])
         try:
-            e = route_on(g, start, goal, max_settled=max_settled).battery_j
+            out = route_on(g, start, goal, max_settled=max_settled)
+            e, paths = out.battery_j, (out.cells,)
             if round_trip:
-                e += route_on(g, goal, start, max_settled=max_settled).battery_j
+                back = route_on(g, goal, start, max_settled=max_settled)
+                e, paths = e + back.battery_j, (out.cells, back.cells)
         except NoRouteError:
-            return math.inf
-        return float(e)
+            return math.inf, ()
+        return float(e), paths if robust else ()
 
-    energies = np.fromiter(_run(one, int(uncertainty.samples), uncertainty.workers), dtype=float)
+    results = list(_run(one, int(uncertainty.samples), uncertainty.workers))
+    energies = np.array([e for e, _ in results], dtype=float)
     energies.setflags(write=False)
     budgets = None if battery is None else battery.budget_j * draws.capacity
-    return UncertainRoute(uncertainty, energies, budgets, nominal=nominal, round_trip=round_trip)
+    choice = None
+    if robust:
+        choice = _robust(nominal_graph, graphs, draws, nominal, [p for _, p in results], budgets, battery, round_trip,
+                         uncertainty, max_settled, goal, start)  # fmt: skip
+    return UncertainRoute(uncertainty, energies, budgets, nominal=nominal, round_trip=round_trip, robust=choice)
+
+
+def _robust(nominal_graph, graphs, draws, nominal, sample_paths, budgets, battery, round_trip, uncertainty,
+            max_settled, goal, start) -> RobustRoute:  # fmt: skip
+    """:class:`RobustRoute` from the candidates: the nominal route (and its least-cost way back) first, then each
+    sample's paths in sample order, duplicates dropped."""
+    first: tuple[np.ndarray, ...] = (nominal.cells,)
+    if round_trip:
+        first += (route_on(nominal_graph, goal, start, max_settled=max_settled).cells,)
+    candidates: list[tuple[np.ndarray, ...]] = []
+    sources: list[str] = []
+    seen: set[tuple[bytes, ...]] = set()
+    for name, paths in [("nominal", first)] + [(f"sample {i}", p) for i, p in enumerate(sample_paths)]:
+        key = tuple(np.ascontiguousarray(c).tobytes() for c in paths)
+        if paths and key not in seen:
+            seen.add(key)
+            candidates.append(paths)
+            sources.append(name)
+
+    def price(i: int) -> np.ndarray:
+        g = graphs.graph(draws.surfaces[i], draws.electrical[i])
+        out = np.empty(len(candidates))
+        for c, paths in enumerate(candidates):
+            total = sum(float(np.sum(g.segment_battery(cells))) for cells in paths if len(cells) > 1)
+            out[c] = total if math.isfinite(total) else math.inf
+        return out
+
+    table = np.column_stack(list(_run(price, int(uncertainty.samples), uncertainty.workers)))  # candidates x N
+    p95 = np.array([_q(row, 0.95) for row in table])
+    if budgets is None:
+        best = int(np.argmin(p95))  # argmin: the first of equals, the nominal route before the samples'
+    else:
+        success = np.mean(table <= budgets[None, :], axis=1)
+        order = np.lexsort((np.arange(len(candidates)), p95, -success))
+        best = int(order[0])
+    paths = candidates[best]
+    route = nominal if best == 0 else build_route(nominal_graph, paths[0], battery=battery, back_cost=_back_cost(
+        nominal_graph, paths[0], battery, max_settled))  # fmt: skip
+    back = build_route(nominal_graph, paths[1]) if round_trip else None
+    energies, nominal_energies = table[best].copy(), table[0].copy()
+    for a in (energies, nominal_energies):
+        a.setflags(write=False)
+    return RobustRoute(route, back, energies, budgets, sources[best], len(candidates), nominal_energies)
+
+
+def _back_cost(graph: GridGraph, cells: np.ndarray, battery: Battery | None, max_settled: int) -> np.ndarray | None:
+    """The battery energy of the way back from every cell to the route's start (its point of no return), as
+    :func:`~hexcot.planner.route.route_on` computes it; None without a battery."""
+    if battery is None:
+        return None
+    src = int(cells[0, 0]) * graph.shape[1] + int(cells[0, 1])
+    rev = graph.for_objective(graph.budget_objective).search(
+        src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled
+    )
+    return rev.cost
 
 
 @dataclass(frozen=True)
@@ -872,6 +999,7 @@ def uncertain_mission(
 
 __all__ += [
     "Draws",
+    "RobustRoute",
     "SampleGraphs",
     "UncertainMission",
     "draw",

@@ -477,6 +477,22 @@ def _route_mc(uroute: Any) -> _MonteCarlo:
             f"  success      the battery covers it{way} with probability {p:.3g} "
             f"(se {fields['standard_error']['success_probability']:.3g})"
         )
+    robust = out.get("robust")
+    if "robust" in out:  # a route's (a mission's tour has none): null unless --robust
+        fields["robust"] = robust
+    if robust is not None:
+        rq = robust["energy_quantiles_j"]
+        lines.append(
+            f"  robust       the route shown: {robust['source']}'s, of {robust['candidates']} distinct paths priced "
+            f"on every sample; p50 {quantity(rq['p50'], 'J') if rq['p50'] is not None else 'inf'}, "
+            f"p95 {quantity(rq['p95'], 'J') if rq['p95'] is not None else 'inf'}{way}"
+        )
+        rp, np_ = robust["success_probability"], robust["nominal_success_probability"]
+        if rp is not None:
+            lines.append(
+                f"  followed     the battery covers it{way} on {rp:.3g} of the samples (se "
+                f"{robust['standard_error']['success_probability']:.3g}); the nominal route followed: {np_:.3g}"
+            )
     return _MonteCarlo(fields, lines)
 
 
@@ -490,6 +506,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     q, unc = _uncertainty(args, q)
     if args.round_trip and unc is None:
         raise CliError("--return goes with --samples N here (the probability of getting there and back)")
+    if args.robust and unc is None:
+        raise CliError("--robust goes with --samples N (the route that arrives on the most samples)")
     mc = None
     with _surface_flags_named(args.mu is not None):
         if unc is None:
@@ -499,13 +517,15 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
             try:
                 uroute = uncertain_route(
-                    q.terrain, q.start, goal, unc, query=q.query, battery=q.battery, round_trip=args.round_trip
-                )
+                    q.terrain, q.start, goal, unc, query=q.query, battery=q.battery, round_trip=args.round_trip,
+                    robust=args.robust,
+                )  # fmt: skip
             except HexcotError as exc:
                 if "must lie within" in str(exc):
                     raise CliError(_flagged(exc)) from None
                 raise
-            route, mc = uroute.nominal, _route_mc(uroute)
+            # --robust: the route to follow is the robust one (the nominal route's figures are in the JSON's robust)
+            route, mc = uroute.route, _route_mc(uroute)
     return _report(args, q, route, features=route_feature, summary=print_route, plot_as="route", mc=mc)
 
 
@@ -605,6 +625,13 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         dest="round_trip",
         action="store_true",
         help="with --samples: the probability that the battery covers the route and the least-energy way back",
+    )
+    p.add_argument(
+        "--robust",
+        action="store_true",
+        help="with --samples: report the robust route instead of the nominal one: of the nominal route and every "
+        "sample's own, the path that arrives within the battery on the most samples when followed whatever the "
+        "ground turns out to be (ties: the lowest p95 energy)",
     )
     p.set_defaults(func=cmd_plan)
 

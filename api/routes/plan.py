@@ -111,9 +111,10 @@ def route(
                 from hexcot.planner.uncertainty import uncertain_route
 
                 mc = uncertain_route(
-                    terrain, start, goal, unc, query=query, battery=battery, max_settled=budget.cells, graph=graph
-                )
-                result = mc.nominal
+                    terrain, start, goal, unc, query=query, battery=battery, max_settled=budget.cells, graph=graph,
+                    robust=body.robust,
+                )  # fmt: skip
+                result = mc.route  # the robust route when asked for
             geojson = route_feature(result, terrain)
     out = result.to_dict(profile=body.profile) if mc is None else mc.to_dict(profile=body.profile)
     out.update(terrain=record.id, robot=rt.name, surface=surface_out, settled_cells=result.settled, geojson=geojson)

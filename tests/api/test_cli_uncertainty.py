@@ -138,3 +138,30 @@ def test_mission_samples_print_the_probability_that_the_planned_tour_completes(c
     assert set(out["energy_quantiles_j"]) >= {"mean", "p5", "p50", "p95"}
     assert main(argv) == 0
     assert "success      the battery covers it with probability" in capsys.readouterr().out
+
+
+def test_plan_robust_reports_the_route_that_arrives_on_the_most_samples(capsys, tmp_path):
+    # planner/test_uncertainty.py's ridge: on mu 0.45 the least-energy route climbs flanks that a robot on lower mu
+    # cannot walk; with --robust the route reported is the path that arrives on every sample.
+    import math
+
+    x = np.arange(40) * 0.05
+    h = np.tile(np.clip(0.05 - np.abs(x - 1.0) * math.tan(0.37), 0.0, None), (60, 1))
+    h[-4:, :] = 0.0
+    path = tmp_path / "ridge.npz"
+    save_npz(Terrain(h, 0.05), path)
+    argv = ["plan", str(path), "--start", "7,5", "--goal", "7,35", "--px", "--mu", "0.45", "--ks", "100",
+            "--battery-wh", "0.0002", "--samples", "16", "--seed", "3", "--mu-sd", "0.05"]  # fmt: skip
+    nominal = run_json(capsys, argv)
+    robust = run_json(capsys, [*argv, "--robust"])
+    assert nominal["robust"] is None and nominal["uncertainty"]["robust"] is False
+    r = robust["robust"]
+    assert robust["uncertainty"]["robust"] is True and r["nominal_energy_j"] == nominal["energy_j"]
+    assert r["success_probability"] == 1.0 > r["nominal_success_probability"]
+    assert robust["energy_j"] > nominal["energy_j"]  # the robust path, dearer on the nominal ground
+    assert robust["success_probability"] == nominal["success_probability"]  # each sample's own route: the same
+    assert main([*argv, "--robust"]) == 0
+    text = capsys.readouterr().out
+    assert "robust       the route shown: sample " in text and "the nominal route followed: " in text
+    assert main([*argv[:-6], "--robust"]) == 2  # --robust goes with --samples
+    assert "--robust goes with --samples" in capsys.readouterr().err

@@ -76,3 +76,24 @@ def test_refusals_are_422_naming_the_field(client, unc, field):
     r = client.post("/range", json=body)
     assert r.status_code == 422, r.text
     assert field in r.text and "uncertainty" in r.text
+
+
+def test_a_robust_route_is_the_librarys_and_needs_uncertainty(client):
+    body = {"terrain": TERRAIN, "start": START, "goal": GOAL, "battery": {"capacity_wh": 0.0001}, "profile": False,
+            "surface": {"preset": "grass"}, "uncertainty": {"samples": 5, "seed": 3, "mu_sd": 0.1}, "robust": True}  # fmt: skip
+    r = client.post("/route", json=body)
+    assert r.status_code == 200, r.text
+    out = r.json()
+    lib = uncertain_route(
+        load_terrain(TERRAIN), (0.25, 3.0), (1.5, 3.0),
+        Uncertainty.of(samples=5, seed=3, surface=surface_preset("grass"), mu_sd=0.1),
+        query=Query.of(surface="grass"), battery=Battery(0.0001), robust=True,
+    )  # fmt: skip
+    assert lib.robust is not None
+    assert out["robust"]["source"] == lib.robust.source and out["robust"]["candidates"] == lib.robust.candidates
+    assert out["robust"]["success_probability"] == lib.robust.success_probability
+    assert out["energy_j"] == pytest.approx(lib.route.energy_j, rel=1e-12)  # the answer is the route to follow
+    assert out["robust"]["success_probability"] >= out["robust"]["nominal_success_probability"]
+    assert client.post("/route", json={**body, "robust": False}).json()["robust"] is None
+    r = client.post("/route", json={k: v for k, v in body.items() if k != "uncertainty"})
+    assert r.status_code == 422 and "'robust' needs 'uncertainty'" in r.text, r.text

@@ -225,3 +225,47 @@ def test_a_missions_success_is_the_share_of_sampled_batteries_that_cover_the_pla
         battery=_battery(budget), return_to_start=True,
     )  # fmt: skip
     assert low.energies.min() > 0 and not np.all(low.energies == low.energies[0])
+
+
+@pytest.fixture(scope="module")
+def ridge() -> Terrain:
+    # A ridge 5 cm high with 0.37 rad flanks across the whole map but a flat gap along its bottom rows: on mu 0.45
+    # the least-energy route climbs it, 0.35 rad on its path, where a robot on mu below ~0.41 cannot walk.
+    x = np.arange(40) * DX
+    h = np.tile(np.clip(0.05 - np.abs(x - 1.0) * math.tan(0.37), 0.0, None), (60, 1))
+    h[-4:, :] = 0.0
+    return Terrain(h, DX)
+
+
+def test_the_robust_route_arrives_more_often_than_the_nominal_one(ridge):
+    query = Query.of(surface=Surface(0.45, 100.0))
+    unc = Uncertainty(samples=16, seed=3, mu=Distribution.normal("mu", 0.45, 0.05, 0.3, 0.6))
+    battery = Battery(0.0002)  # 0.72 J: every path here fits it where it can be walked
+    got = uncertain_route(ridge, (0.25, 2.6), (1.75, 2.6), unc, query=query, battery=battery, robust=True)
+    rb = got.robust
+    assert rb is not None and rb.candidates >= 2
+    # Followed whatever the ground turns out to be, the nominal route fails on the samples of low mu (2 of 16 with
+    # this seed); each sample's own route succeeds (another path each), and the robust path on all of them.
+    assert got.success_probability == 1.0
+    assert rb.nominal_success_probability == pytest.approx(14 / 16)
+    assert rb.success_probability == 1.0 > rb.nominal_success_probability
+    assert rb.source.startswith("sample ") and not np.array_equal(rb.route.cells, got.nominal.cells)
+    # Each candidate is priced exactly: the robust path's energy on every sample is that sample's graph's price of
+    # its cells, and the nominal path's inf exactly where the sample cannot walk it.
+    assert np.all(np.isfinite(rb.energies)) and int(np.sum(np.isinf(rb.nominal_energies))) == 2
+    assert rb.route.energy_j >= got.nominal.energy_j  # the nominal route is the cheapest on the nominal inputs
+    out = got.to_dict(profile=False)
+    assert out["uncertainty"]["robust"] is True and out["robust"]["source"] == rb.source
+    assert out["robust"]["success_probability"] == 1.0 and out["robust"]["standard_error"]["success_probability"] == 0
+    assert out["energy_j"] == rb.route.energy_j and got.route is rb.route  # the report is the route to follow
+    assert out["robust"]["nominal_energy_j"] == got.nominal.energy_j
+
+
+def test_without_spread_the_robust_route_is_the_nominal_one(ridge):
+    query = Query.of(surface=Surface(0.45, 100.0))
+    zero = Uncertainty(samples=4, seed=1, mu=Distribution.normal("mu", 0.45, 0.0))
+    got = uncertain_route(ridge, (0.25, 2.6), (1.75, 2.6), zero, query=query, battery=Battery(0.0002), robust=True)
+    assert got.robust.source == "nominal" and got.robust.candidates == 1
+    np.testing.assert_allclose(got.robust.energies, got.nominal.battery_j, rtol=1e-12)  # a sum in another order
+    assert got.robust.route is got.nominal
+    assert uncertain_route(ridge, (0.25, 2.6), (1.75, 2.6), zero, query=query).robust is None  # not asked for
