@@ -13,11 +13,14 @@ slope, monotonicity of feasibility, COT, speed near the critical slope).
 One section goes beyond the paper: slopes as surfaces (Figs. 10-12), hexcot's default robot (``RobotParams()``,
 with its load transfer) walking on a plane at any course: COT, speed and crab against the course, and where it
 stalls, slides or tips (docs/model.md items 15-19). The paper's figures and claims keep the paper's planar robot.
+Section 7 studies claim 7's level-ground gap (compliant legs far cheaper than rigid ones where the paper says
+"slightly"): one value at a time around the paper robot, the values the paper does not give and its stiffnesses.
 
 The package is split at its seams:
 
 * :mod:`~hexcot.costmodel.reproduce.studies`: the computations (sweep resolution, memoised runs, every study);
 * :mod:`~hexcot.costmodel.reproduce.figures`: Figs. 3-12, drawn on bare matplotlib Figures (no pyplot);
+* :mod:`~hexcot.costmodel.reproduce.level_gap`: claim 7's level-ground gap against the unstated values (section 7);
 * :mod:`~hexcot.costmodel.reproduce.claims`: the paper's claims as data, and their evaluation;
 * :mod:`~hexcot.costmodel.reproduce.report`: the Markdown report (prose in ``report.md.tmpl``) and the JSON.
 

@@ -334,15 +334,21 @@ def _cross_hexcot(v: Values) -> str:
 
 
 def _cross_note(v: Values) -> str:
-    stick = v["stick"]
+    stick, gap = v["stick"], v["level_gap"]
+    th = gap["threshold"]
     return (
         "Qualitatively the same (one crossover, compliant far costlier near its lower critical slope), but "
         "at small slopes hexcot's compliant legs are much cheaper, not slightly. Sliding is most of the "
         "cost on gentle slopes, and a compliant foot sticks for part of its stance (tripod mean "
         f"{pct(stick['compliant_0']['tripod_mean'], '.0f')} of a steady stance on the level, "
         f"{pct(stick['compliant_0.2']['tripod_mean'], '.0f')} at slope 0.2) while a rigid foot slides "
-        f"throughout (stiff limit: {pct(stick['stiff_0']['tripod_mean'], '.1f')}). The paper does not give "
-        "its hip positions, inertia or how its legs load, which set how long the feet stick."
+        f"throughout (stiff limit: {pct(stick['stiff_0']['tripod_mean'], '.1f')}). Section 7 varies what the "
+        "paper does not give (hip spacing and track, centre-of-mass height and so the load transfer, free "
+        f"heading): none moves the level-ground gap by more than {num(100.0 * gap['unknown_max_shift_0'], '.1f')} "
+        "percentage points. It is set by the legs' axial series stiffness 1/(1/k_l + 1/k_s), i.e. by the paper's "
+        f"own k_l and k_s: both {num(th['factor'], '.1f')} times stiffer close it to -15 %, but then the elastic loss "
+        f"on level ground is {pct(th['elastic_fraction_0'], '.1f')} of the input, not the paper's 15 % (claim 5). "
+        "hexcot's defaults stay the paper's values."
     )
 
 

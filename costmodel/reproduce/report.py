@@ -17,6 +17,7 @@ from string import Template
 from ..compliant import SimOptions
 from ._format import ends, num, pct, slopes
 from .figures import FIGURES
+from .level_gap import report_fields as level_gap_fields
 from .studies import DEFAULT_SLOPE, STIFF_FACTOR, STIFF_NSUB, YAW_SLOPES, Config
 
 PAPER = 'D. Zarrouk and R. S. Fearing, "Cost of Locomotion of a Dynamic Hexapedal Robot"'
@@ -62,6 +63,7 @@ def render_markdown(
     fields["frequency_rows"] = _frequency_rows(values["frequency"])
     fields |= _heading(values, cfg)
     fields |= _surfaces(values["surfaces"])
+    fields |= level_gap_fields(values["level_gap"])
     return template().substitute(fields) + "\n"
 
 
@@ -502,4 +504,5 @@ def json_payload(values: dict, claims: list[dict], cfg: Config, runtime_s: float
             "sweep": v["sweep"],
         },
         "surfaces": v["surfaces"],
+        "level_gap": v["level_gap"],
     }

@@ -21,6 +21,7 @@ from ..compliant import SimOptions, Trace, simulate, simulate_trace
 from ..energy import SteadyState
 from ..params import PAPER_MODE, RobotParams, Surface, normal_loads
 from ..rigid import simulate_rigid, simulate_rigid_trace
+from .level_gap import level_gap_study
 
 Progress = Callable[[str], None]
 """A progress callback: called with one short line of text per stage (``reproduce(..., progress=print)``)."""
@@ -915,6 +916,8 @@ def run_studies(cfg: Config, *, progress: Progress | None = None) -> Studies:
     v["fig7"] = _elastic_step_stats(elastic_trace, robot, surface, elastic_step)
     say("slopes as surfaces: COT, speed and crab against the course; the feasible region (default robot)")
     v["surfaces"] = surfaces_study(cfg)
+    say("the level-ground gap of claim 7: one value at a time around the paper robot")
+    v["level_gap"] = level_gap_study(cfg.slope_step, cfg.bisect_tol)
     return Studies(cfg, robot, surface, runs, free, v, traces, energy_run, elastic_trace, elastic_step)
 
 
