@@ -161,3 +161,17 @@ def test_reproduce_slopes_as_surfaces_default_robot_on_the_paper_surface(quick_r
     # The fall line's limits are the 1-D model's: the default robot's critical slope, and a little more downhill.
     lim = sf["fall_line_limits"]
     assert 0.40 < lim["up"][0] < lim["up"][1] < 0.42 < lim["down"][0] < atan_mu
+
+
+def test_reproduce_level_gap_section_and_claim_7_note(quick_run):
+    _, out = quick_run
+    text = (out / "reproduction.md").read_text(encoding="utf-8")
+    section = text[text.index("## 7. The level-ground gap") : text.index("## Observations on the simulator")]
+    assert "**So hexcot's defaults stay**" in section
+    payload = json.loads((out / "reproduction.json").read_text(encoding="utf-8"))
+    gap = payload["level_gap"]
+    assert gap["rows"][0]["group"] == "default" and not gap["rows"][0]["paper_like"]
+    assert gap["unknown_max_shift_0"] < 0.005  # hips, com height, free heading: < 0.5 percentage points
+    assert 2.0 < gap["threshold"]["factor"] < 6.0  # k_l and k_s x3.7 close the level gap to -15 %
+    note = next(c for c in payload["claims"] if c["id"] == "compliant_vs_rigid")["note"]
+    assert "Section 7" in note and "defaults stay" in note
