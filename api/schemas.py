@@ -324,11 +324,22 @@ class RouteRequest(_Request):
         description="with 'uncertainty': answer with the robust route, the path (of the nominal route and every "
         "sample's own) that arrives within the battery on the most samples when followed (ties: lowest p95 energy)",
     )
+    confidence: float | None = number(
+        None,
+        gt=0,
+        le=1,
+        description="with 'uncertainty' and 'battery': the point of no return at this confidence, the last vertex "
+        "from which the robot gets back to the start on at least this share of the samples",
+    )
 
     @model_validator(mode="after")
     def _mix_needs_price(self):
         if self.robust and self.uncertainty is None:
             raise ValueError("'robust' needs 'uncertainty' (the samples the route must arrive on)")
+        if self.confidence is not None and (self.uncertainty is None or self.battery is None):
+            raise ValueError(
+                "'confidence' needs 'uncertainty' and 'battery' (the point of no return at that confidence)"
+            )
         if self.objective == "mix" and self.time_cost_w is None:
             raise ValueError("'time_cost_w' [W] is required with objective 'mix'")
         if self.objective != "mix" and self.time_cost_w is not None:
@@ -983,6 +994,14 @@ RouteOut = record_model(
                 "its energy quantiles and success probability followed on every sample, and the nominal route's",
             ),
         ),
+        "no_return": (
+            dict | None,
+            Field(
+                None,
+                description="with 'confidence': the point of no return at that confidence and the probability of "
+                "getting back from each vertex",
+            ),
+        ),
     },
 )
 """``POST /route``'s answer: :class:`hexcot.planner.route.RouteSummary` (Route.to_dict) and the service's fields."""
@@ -1068,6 +1087,7 @@ SERVICE_FIELDS = {
         "success_probability",
         "standard_error",
         "robust",
+        "no_return",
     ),
     "RangeOut": (
         "terrain",

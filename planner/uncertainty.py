@@ -819,6 +819,36 @@ class RobustRoute:
 
 
 @dataclass(frozen=True)
+class NoReturn:
+    """The point of no return at a confidence (:func:`uncertain_route` with ``confidence``): per vertex of the
+    route followed, the share of samples on which the robot, having walked there on the sample's costs, can still
+    get back to the start on what the sample's battery has left (its least-cost way back on those costs), and the
+    last vertex where that share is at least ``confidence`` (None: not even the start)."""
+
+    confidence: float
+    probability: np.ndarray
+    index: int | None
+
+    def to_dict(self, route: Route) -> dict:
+        """JSON: the confidence, the point of no return (a vertex, as the battery report's), the probability at
+        each vertex and its standard errors' largest value."""
+        n = self.probability.size
+        vertex = None
+        if self.index is not None:
+            i = self.index
+            vertex = {
+                "index": i, "x": float(route.xy[i, 0]), "y": float(route.xy[i, 1]), "row": int(route.cells[i, 0]),
+                "col": int(route.cells[i, 1]), "distance_m": float(route.cum_distance_m[i]),
+            }  # fmt: skip
+        return {
+            "confidence": self.confidence,
+            "point_of_no_return": vertex,
+            "return_probability": [float(p) for p in self.probability],
+            "vertices": n,
+        }
+
+
+@dataclass(frozen=True)
 class UncertainRoute(_SampledEnergies):
     """A route under uncertainty: the nominal :class:`~hexcot.planner.Route` (as without uncertainty), each
     sample's least-cost route's battery energy [J] (``energies``; inf where a sample had none; out and back:
@@ -828,6 +858,7 @@ class UncertainRoute(_SampledEnergies):
     nominal: Route
     round_trip: bool = False
     robust: RobustRoute | None = None
+    no_return: NoReturn | None = None
 
     @property
     def route(self) -> Route:
@@ -839,8 +870,11 @@ class UncertainRoute(_SampledEnergies):
         ``success_probability`` (each sample's own least-cost route), ``standard_error``, and ``robust`` (null
         unless asked for: :meth:`RobustRoute.to_dict`, with the nominal route's figures)."""
         unc = {**self.uncertainty.to_dict(), "round_trip": self.round_trip, "robust": self.robust is not None}
+        if self.no_return is not None:
+            unc["confidence"] = self.no_return.confidence
         out = self._with_fields(self.route.to_dict(profile=profile), unc)
         out["robust"] = None if self.robust is None else self.robust.to_dict(int(self.uncertainty.seed), self.nominal)
+        out["no_return"] = None if self.no_return is None else self.no_return.to_dict(self.route)
         return out
 
 
@@ -854,6 +888,7 @@ def uncertain_route(
     battery: Battery | None = None,
     round_trip: bool = False,
     robust: bool = False,
+    confidence: float | None = None,
     max_settled: int = MAX_SETTLED,
     graph: GridGraph | None = None,
 ) -> UncertainRoute:
@@ -861,9 +896,17 @@ def uncertain_route(
     and over N samples the battery energy of each sample's own least-cost route (``round_trip``: plus its
     least-cost way back), and the probability that the sample's battery covers it. ``robust``: also the
     :class:`RobustRoute`, a second pass over the samples pricing every candidate path on each (each sample's graph
-    is made twice; the searches are not repeated). ``graph``: as for :func:`uncertain_range`."""
+    is made twice; the searches are not repeated). ``confidence`` (in (0, 1], with a battery): also the
+    :class:`NoReturn` of the route followed (the robust one if asked for), one more pass with one way-back search
+    per sample. ``graph``: as for :func:`uncertain_range`."""
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
+    if confidence is not None:
+        c = _number("confidence", confidence)
+        if not 0.0 < c <= 1.0:
+            raise UncertaintyError(f"'confidence' must be in (0, 1]: {confidence!r}")
+        if battery is None:
+            raise UncertaintyError("'confidence' needs a battery (the point of no return is the battery's)")
     draws = draw(uncertainty, query)
     nominal_graph = _nominal_graph(terrain, query) if graph is None else graph
     nominal = route_on(nominal_graph, start, goal, battery=battery, max_settled=max_settled)
@@ -889,7 +932,35 @@ def uncertain_route(
     if robust:
         choice = _robust(nominal_graph, graphs, draws, nominal, [p for _, p in results], budgets, battery, round_trip,
                          uncertainty, max_settled, goal, start)  # fmt: skip
-    return UncertainRoute(uncertainty, energies, budgets, nominal=nominal, round_trip=round_trip, robust=choice)
+    no_return = None
+    if confidence is not None and budgets is not None:
+        followed = nominal if choice is None else choice.route
+        no_return = _no_return(followed, graphs, draws, budgets, uncertainty, float(confidence), max_settled)
+    return UncertainRoute(
+        uncertainty, energies, budgets, nominal=nominal, round_trip=round_trip, robust=choice, no_return=no_return
+    )
+
+
+def _no_return(route: Route, graphs, draws, budgets, uncertainty, confidence: float, max_settled: int) -> NoReturn:
+    """:class:`NoReturn` of ``route``: on each sample's graph, the battery energy walked to each vertex plus the
+    least-cost way back from it (a reverse search from the start within the sample's budget) against the budget."""
+    cells = route.cells
+
+    def one(i: int) -> np.ndarray:
+        g = graphs.graph(draws.surfaces[i], draws.electrical[i])
+        walked = np.concatenate([[0.0], np.cumsum(g.segment_battery(cells))]) if len(cells) > 1 else np.zeros(1)
+        src = int(cells[0, 0]) * g.shape[1] + int(cells[0, 1])
+        back = g.for_objective(g.budget_objective).search(
+            src, reverse=True, max_cost=float(budgets[i]), max_settled=max_settled
+        )
+        with np.errstate(invalid="ignore"):
+            return (walked + back.cost[cells[:, 0], cells[:, 1]]) <= budgets[i]
+
+    ok = np.vstack(list(_run(one, int(uncertainty.samples), uncertainty.workers)))
+    probability = ok.mean(axis=0)
+    probability.setflags(write=False)
+    good = np.flatnonzero(probability >= confidence)
+    return NoReturn(confidence, probability, int(good[-1]) if good.size else None)
 
 
 def _robust(nominal_graph, graphs, draws, nominal, sample_paths, budgets, battery, round_trip, uncertainty,
@@ -999,6 +1070,7 @@ def uncertain_mission(
 
 __all__ += [
     "Draws",
+    "NoReturn",
     "RobustRoute",
     "SampleGraphs",
     "UncertainMission",

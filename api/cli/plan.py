@@ -24,6 +24,7 @@ from .args import (
     add_terrain_args,
     add_uncertainty_args,
     finite,
+    fraction,
     para,
 )
 from .errors import EXIT_OK, CliError
@@ -480,6 +481,7 @@ def _route_mc(uroute: Any) -> _MonteCarlo:
     robust = out.get("robust")
     if "robust" in out:  # a route's (a mission's tour has none): null unless --robust
         fields["robust"] = robust
+        fields["no_return"] = out["no_return"]
     if robust is not None:
         rq = robust["energy_quantiles_j"]
         lines.append(
@@ -493,6 +495,19 @@ def _route_mc(uroute: Any) -> _MonteCarlo:
                 f"  followed     the battery covers it{way} on {rp:.3g} of the samples (se "
                 f"{robust['standard_error']['success_probability']:.3g}); the nominal route followed: {np_:.3g}"
             )
+    nr = out.get("no_return")
+    if nr is not None:
+        v = nr["point_of_no_return"]
+        nominal = uroute.route.battery.point_of_no_return if uroute.route.battery is not None else None
+        where = (
+            "none: even at the start the way back fails on too many samples"
+            if v is None
+            else f"vertex {v['index']} ({v['x']:.6g}, {v['y']:.6g}) m, {quantity(v['distance_m'], 'm')} along"
+        )
+        lines.append(
+            f"  no return    with probability >= {nr['confidence']:g}: {where}"
+            + ("" if nominal is None else f" (on the nominal inputs: vertex {nominal})")
+        )
     return _MonteCarlo(fields, lines)
 
 
@@ -508,6 +523,10 @@ def cmd_plan(args: argparse.Namespace) -> int:
         raise CliError("--return goes with --samples N here (the probability of getting there and back)")
     if args.robust and unc is None:
         raise CliError("--robust goes with --samples N (the route that arrives on the most samples)")
+    if args.confidence is not None and (unc is None or q.battery is None):
+        raise CliError(
+            "--confidence goes with --samples N and --battery-wh (the point of no return at that confidence)"
+        )
     mc = None
     with _surface_flags_named(args.mu is not None):
         if unc is None:
@@ -518,7 +537,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
             try:
                 uroute = uncertain_route(
                     q.terrain, q.start, goal, unc, query=q.query, battery=q.battery, round_trip=args.round_trip,
-                    robust=args.robust,
+                    robust=args.robust, confidence=args.confidence,
                 )  # fmt: skip
             except HexcotError as exc:
                 if "must lie within" in str(exc):
@@ -632,6 +651,13 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         help="with --samples: report the robust route instead of the nominal one: of the nominal route and every "
         "sample's own, the path that arrives within the battery on the most samples when followed whatever the "
         "ground turns out to be (ties: the lowest p95 energy)",
+    )
+    p.add_argument(
+        "--confidence",
+        type=fraction("--confidence"),
+        metavar="C",
+        help="with --samples and --battery-wh: the point of no return at this confidence, the last vertex of the "
+        "route from which the robot gets back to the start on at least a share C of the samples (e.g. 0.95)",
     )
     p.set_defaults(func=cmd_plan)
 

@@ -112,7 +112,7 @@ def route(
 
                 mc = uncertain_route(
                     terrain, start, goal, unc, query=query, battery=battery, max_settled=budget.cells, graph=graph,
-                    robust=body.robust,
+                    robust=body.robust, confidence=body.confidence,
                 )  # fmt: skip
                 result = mc.route  # the robust route when asked for
             geojson = route_feature(result, terrain)

@@ -165,3 +165,23 @@ def test_plan_robust_reports_the_route_that_arrives_on_the_most_samples(capsys, 
     assert "robust       the route shown: sample " in text and "the nominal route followed: " in text
     assert main([*argv[:-6], "--robust"]) == 2  # --robust goes with --samples
     assert "--robust goes with --samples" in capsys.readouterr().err
+
+
+def test_plan_confidence_prints_the_point_of_no_return_at_that_confidence(capsys, flat):
+    argv = ["plan", flat, "--start", "4,0", "--goal", "4,40", "--px", "--mu", "0.5", "--ks", "100000",
+            "--battery-wh", repr(WH), "--samples", "24", "--seed", "5", "--mu-sd", "0.1"]  # fmt: skip
+    out = run_json(capsys, [*argv, "--confidence", "0.9"])
+    nr = out["no_return"]
+    pnr = nr["point_of_no_return"]
+    assert nr["confidence"] == 0.9 and out["uncertainty"]["confidence"] == 0.9
+    assert len(nr["return_probability"]) == nr["vertices"] == out["vertices"]
+    assert nr["return_probability"][pnr["index"]] >= 0.9 > max(nr["return_probability"][pnr["index"] + 1 :])
+    assert pnr["index"] < out["battery"]["point_of_no_return"]["index"]  # more cautious than the nominal one
+    assert run_json(capsys, argv)["no_return"] is None
+    assert main([*argv, "--confidence", "0.9"]) == 0
+    assert f"no return    with probability >= 0.9: vertex {pnr['index']} " in capsys.readouterr().out
+    assert main([*argv[:-6], "--confidence", "0.9"]) == 2
+    assert "--confidence goes with --samples N and --battery-wh" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exc:
+        main([*argv, "--confidence", "1.5"])
+    assert exc.value.code == 2 and "--confidence must be in (0, 1]: '1.5'" in capsys.readouterr().err

@@ -94,6 +94,9 @@ SEMANTIC = {
         ("invalid_input", "uncertainty.mu_sd"),
         ("invalid_input", "uncertainty.ks_rel_sd"),
         ("invalid_input", "uncertainty"),
+        # 'robust' without 'uncertainty'; 'confidence' without 'uncertainty' and a battery
+        ("invalid_input", "robust"),
+        ("invalid_input", "confidence"),
     },
     "POST /range": _NOT_READY
     | {

@@ -97,3 +97,22 @@ def test_a_robust_route_is_the_librarys_and_needs_uncertainty(client):
     assert client.post("/route", json={**body, "robust": False}).json()["robust"] is None
     r = client.post("/route", json={k: v for k, v in body.items() if k != "uncertainty"})
     assert r.status_code == 422 and "'robust' needs 'uncertainty'" in r.text, r.text
+
+
+def test_a_confident_point_of_no_return_is_the_librarys_and_needs_a_battery(client):
+    body = {"terrain": TERRAIN, "start": START, "goal": GOAL, "battery": {"capacity_wh": 0.00002}, "profile": False,
+            "surface": {"preset": "grass"}, "uncertainty": {"samples": 6, "seed": 2, "mu_sd": 0.1}, "confidence": 0.8}  # fmt: skip
+    r = client.post("/route", json=body)
+    assert r.status_code == 200, r.text
+    out = r.json()["no_return"]
+    lib = uncertain_route(
+        load_terrain(TERRAIN), (0.25, 3.0), (1.5, 3.0),
+        Uncertainty.of(samples=6, seed=2, surface=surface_preset("grass"), mu_sd=0.1),
+        query=Query.of(surface="grass"), battery=Battery(0.00002), confidence=0.8,
+    )  # fmt: skip
+    assert out["return_probability"] == list(lib.no_return.probability)
+    assert (out["point_of_no_return"] or {}).get("index") == lib.no_return.index
+    r = client.post("/route", json={k: v for k, v in body.items() if k != "battery"})
+    assert r.status_code == 422 and "'confidence' needs 'uncertainty' and 'battery'" in r.text, r.text
+    r = client.post("/route", json={**body, "confidence": 0})
+    assert r.status_code == 422 and "confidence" in r.text, r.text

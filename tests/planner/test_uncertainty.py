@@ -269,3 +269,43 @@ def test_without_spread_the_robust_route_is_the_nominal_one(ridge):
     np.testing.assert_allclose(got.robust.energies, got.nominal.battery_j, rtol=1e-12)  # a sum in another order
     assert got.robust.route is got.nominal
     assert uncertain_route(ridge, (0.25, 2.6), (1.75, 2.6), zero, query=query).robust is None  # not asked for
+
+
+def test_the_point_of_no_return_at_a_confidence_is_the_closed_form_on_flat_ground(strip, query):
+    # Flat ground, straight along a row: having walked d, the way back is d again, so vertex i is safe on a sample
+    # iff 2 COT(mu_s) m g d_i <= its budget; the probability at each vertex is the share of samples where it holds.
+    from hexcot.planner.graph import default_table
+
+    battery = _battery(BUDGET_J)
+    unc = Uncertainty(samples=24, seed=5, mu=Distribution.normal("mu", 0.5, 0.1, 0.3, 0.7))
+    got = uncertain_route(strip, Cell(4, 0), Cell(4, 40), unc, query=query, battery=battery, confidence=0.9)
+    nr = got.no_return
+    d = got.nominal.cum_distance_m
+    draws = draw(unc, query)
+    table = default_table()
+    per_m = np.array([table.cot(0.0, s.mu, s.k_s) for s in draws.surfaces]) * query.robot.mass * 9.81
+    want = np.mean(2.0 * per_m[:, None] * d[None, :] <= battery.budget_j * draws.capacity[:, None] + 1e-15, axis=0)
+    np.testing.assert_array_equal(nr.probability, want)
+    assert nr.probability[0] == 1.0 and nr.probability[-1] == 0.0 and 0.0 < nr.probability[15] < 1.0
+    assert nr.index == int(np.flatnonzero(want >= 0.9)[-1])
+    # more cautious than the nominal inputs' point of no return (vertex 13, 0.65 m, against 15, 0.75 m, here)
+    assert nr.index < got.nominal.battery.point_of_no_return
+    # A higher confidence never moves it further out; the JSON names the vertex.
+    assert got.no_return.index >= uncertain_route(
+        strip, Cell(4, 0), Cell(4, 40), unc, query=query, battery=battery, confidence=0.99
+    ).no_return.index
+    out = got.to_dict(profile=False)["no_return"]
+    assert out["confidence"] == 0.9 and out["point_of_no_return"]["index"] == nr.index
+    assert out["point_of_no_return"]["distance_m"] == pytest.approx(d[nr.index])
+
+
+def test_without_spread_the_confident_point_of_no_return_is_the_nominal_one(strip, query):
+    battery = _battery(BUDGET_J)
+    zero = Uncertainty(samples=3, seed=1, mu=Distribution.normal("mu", 0.5, 0.0))
+    got = uncertain_route(strip, Cell(4, 0), Cell(4, 40), zero, query=query, battery=battery, confidence=0.95)
+    assert set(np.unique(got.no_return.probability)) <= {0.0, 1.0}
+    assert got.no_return.index == got.nominal.battery.point_of_no_return is not None
+    with pytest.raises(UncertaintyError, match=r"'confidence' must be in \(0, 1\]: 1.5"):
+        uncertain_route(strip, Cell(4, 0), Cell(4, 40), zero, query=query, battery=battery, confidence=1.5)
+    with pytest.raises(UncertaintyError, match="'confidence' needs a battery"):
+        uncertain_route(strip, Cell(4, 0), Cell(4, 40), zero, query=query, confidence=0.9)
