@@ -25,7 +25,7 @@ from __future__ import annotations
 import itertools
 import math
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any, Literal
@@ -468,6 +468,7 @@ def plan_mission(
     priorities: Sequence[float] | np.ndarray | None = None,
     max_settled: int = MAX_SETTLED,
     workers: int | None = None,
+    left_out: Mapping[int, str] | None = None,
 ) -> Mission:
     """Plan a mission: the order of the waypoints, its legs and what the battery covers.
 
@@ -487,6 +488,9 @@ def plan_mission(
         the kept set has the highest total priority.
     max_settled : the most cells each of the mission's searches may settle (SearchLimitError beyond).
     workers : threads running the searches (default: one per CPU, at most one per point); 1 runs them in turn.
+    left_out : waypoints (their indices as given) to leave out, each with why: they are reported as dropped and
+        the others planned as above (the battery may drop more); an uncertain mission's confidence sets them
+        (:func:`hexcot.planner.uncertainty.uncertain_mission`).
 
     Raises
     ------
@@ -594,7 +598,11 @@ def plan_mission(
 
     # 2. The order (3. the battery may drop waypoints).
     dropped: list[Dropped] = []
-    if order == "given":
+    out = dict(left_out or {})
+    if out:
+        seq, method = _order_without(cost, energy, out, n, close, order, battery, e_node is not None)
+        dropped = [Dropped(i, cells[i].row, cells[i].col, out[i]) for i in sorted(out)]
+    elif order == "given":
         seq = list(range(n))
         method = "given"
     elif n <= EXACT_MAX:
@@ -605,7 +613,7 @@ def plan_mission(
         seq = heuristic_order(cost, n, close)
         method = "local-search"
     if battery is not None and tour_cost(energy, seq, n, close) > battery.budget_j:
-        if order == "best" and n <= EXACT_MAX:
+        if order == "best" and n <= EXACT_MAX and not out:
             mask = best_subset(energy, n, close, battery.budget_j, prio)
             if mask < 0:
                 raise MissionError(
@@ -616,7 +624,7 @@ def plan_mission(
         else:
             new = greedy_subset(energy, n, close, battery.budget_j, prio, seq)
         why = f"the battery ({battery.budget_j:.6g} J) cannot cover it with the others kept"
-        dropped = [Dropped(i, cells[i].row, cells[i].col, why) for i in seq if i not in new]
+        dropped += [Dropped(i, cells[i].row, cells[i].col, why) for i in seq if i not in new]
         seq = new
 
     # The legs: exact least-cost routes from the kept searches, with the battery as it stands at each leg.
@@ -658,6 +666,29 @@ def plan_mission(
         battery=battery,
         settled=settled,
     )
+
+
+def _order_without(
+    cost: np.ndarray,
+    energy: np.ndarray,
+    left_out: dict[int, str],
+    n: int,
+    close: str,
+    order: str,
+    battery: Battery | None,
+    has_end: bool,
+) -> tuple[list[int], str]:
+    """(order, method) of the waypoints not ``left_out``: as given, or the best tour of the others (exact up to
+    :data:`EXACT_MAX`, else the full set's local-search order with the left-out ones taken out)."""
+    if any(not isinstance(i, int) or not 0 <= i < n for i in left_out):
+        raise MissionError(f"'left_out' must name waypoints 0 to {n - 1}: {sorted(left_out)!r}")
+    kept = [i for i in range(n) if i not in left_out]
+    if order == "given":
+        return kept, "given"
+    if len(kept) <= EXACT_MAX:
+        budget = battery.budget_j if battery is not None else math.inf
+        return _subset_order(cost, energy, kept, n, close, budget, has_end), "held-karp"
+    return [i for i in heuristic_order(cost, n, close) if i in kept], "local-search"
 
 
 def _subset_order(

@@ -916,7 +916,8 @@ def uncertain_route(
         g = graphs.graph(draws.surfaces[i], draws.electrical[i])
         try:
             out = route_on(g, start, goal, max_settled=max_settled)
-            e, paths = out.battery_j, (out.cells,)
+            e = out.battery_j
+            paths: tuple[np.ndarray, ...] = (out.cells,)
             if round_trip:
                 back = route_on(g, goal, start, max_settled=max_settled)
                 e, paths = e + back.battery_j, (out.cells, back.cells)
@@ -1026,11 +1027,15 @@ class UncertainMission(_SampledEnergies):
     and from them the quantiles and the probability that the planned tour completes."""
 
     nominal: Mission
+    confidence: float | None = None
 
     def to_dict(self, *, profile: bool = False) -> dict:
-        """The nominal mission's JSON with ``uncertainty``, ``energy_quantiles_j``, ``success_probability`` and
-        ``standard_error``."""
-        return self._with_fields(self.nominal.to_dict(profile=profile), self.uncertainty.to_dict())
+        """The nominal mission's JSON with ``uncertainty`` (and the ``confidence`` its waypoints were dropped for),
+        ``energy_quantiles_j``, ``success_probability`` and ``standard_error``."""
+        unc = self.uncertainty.to_dict()
+        if self.confidence is not None:
+            unc["confidence"] = self.confidence
+        return self._with_fields(self.nominal.to_dict(profile=profile), unc)
 
 
 def uncertain_mission(
@@ -1042,20 +1047,36 @@ def uncertain_mission(
     query: Query,
     battery: Battery | None = None,
     graph: GridGraph | None = None,
+    confidence: float | None = None,
     **mission: Any,
 ) -> UncertainMission:
     """The mission of :func:`~hexcot.planner.mission.plan_mission` (``mission``: its keywords, e.g.
     ``return_to_start``, ``end``, ``order``, ``priorities``) planned on the nominal inputs, and over N samples the
     battery energy of that planned tour, each leg's cells priced exactly on the sample's edge costs: the
     probability that the tour completes is the share of samples whose battery (capacity sampled too) covers it.
-    ``graph``: as for :func:`uncertain_range`."""
+    ``confidence`` (in (0, 1], with a battery): while the planned tour completes on fewer than that share of the
+    samples, drop the waypoint whose leaving out raises the share most (ties: the lowest priority, then the first),
+    each candidate tour priced on every sample along the nominal graph's least-cost paths between its points;
+    the dropped ones are reported with the share that dropped them. ``graph``: as for :func:`uncertain_range`."""
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
+    if confidence is not None:
+        c = _number("confidence", confidence)
+        if not 0.0 < c <= 1.0:
+            raise UncertaintyError(f"'confidence' must be in (0, 1]: {confidence!r}")
+        if battery is None:
+            raise UncertaintyError("'confidence' needs a battery (the tour must fit it on that share of the samples)")
     draws = draw(uncertainty, query)
     nominal_graph = _nominal_graph(terrain, query) if graph is None else graph
     nominal = plan_mission(nominal_graph, start, waypoints, battery=battery, **mission)
-    paths = [leg.cells for leg in nominal.legs if len(leg.cells) > 1]
     graphs = SampleGraphs(terrain, query, nominal_graph)
+    budgets = None if battery is None else battery.budget_j * draws.capacity
+    if confidence is not None and budgets is not None:
+        left_out = _confident_drops(nominal, nominal_graph, graphs, draws, budgets, uncertainty, float(confidence),
+                                    mission.get("priorities"))  # fmt: skip
+        if left_out:
+            nominal = plan_mission(nominal_graph, start, waypoints, battery=battery, left_out=left_out, **mission)
+    paths = [leg.cells for leg in nominal.legs if len(leg.cells) > 1]
 
     def one(i: int) -> float:
         g = graphs.graph(draws.surfaces[i], draws.electrical[i])
@@ -1064,8 +1085,71 @@ def uncertain_mission(
 
     energies = np.fromiter(_run(one, int(uncertainty.samples), uncertainty.workers), dtype=float)
     energies.setflags(write=False)
-    budgets = None if battery is None else battery.budget_j * draws.capacity
-    return UncertainMission(uncertainty, energies, budgets, nominal=nominal)
+    return UncertainMission(uncertainty, energies, budgets, nominal=nominal, confidence=confidence)
+
+
+def _confident_drops(nominal: Mission, graph: GridGraph, graphs, draws, budgets, uncertainty, confidence: float,
+                     priorities) -> dict[int, str]:  # fmt: skip
+    """The waypoints to leave out (the nominal plan's drops and the new ones) so that the planned tour completes on
+    at least ``confidence`` of the samples (greedy, see :func:`uncertain_mission`), each with why; {} if the
+    nominal plan already does."""
+    from .mission import _order_without
+
+    n = len(nominal.waypoints)
+    pts = [nominal.start, *nominal.waypoints] + ([nominal.end] if nominal.end is not None else [])
+    nodes = [graph.node_of(c, "point")[1] for c in pts]
+    m = len(nodes)
+    paths: dict[tuple[int, int], np.ndarray] = {}
+    for a in range(m - 1 if nominal.end is not None else m):  # nothing starts at the end
+        res = graph.search(nodes[a], stops=[q for q in nodes if q != nodes[a]])
+        for b in range(m):
+            if b != a and math.isfinite(res.cost.flat[nodes[b]]):
+                paths[(a, b)] = graph.path(res, nodes[b])
+
+    def one(i: int) -> np.ndarray:  # every pair's path priced on sample i
+        g = graphs.graph(draws.surfaces[i], draws.electrical[i])
+        e = np.full((m, m), math.inf)
+        np.fill_diagonal(e, 0.0)
+        for (a, b), cells in paths.items():
+            total = float(np.sum(g.segment_battery(cells))) if len(cells) > 1 else 0.0
+            e[a, b] = total if math.isfinite(total) else math.inf
+        return e
+
+    priced = np.stack(list(_run(one, int(uncertainty.samples), uncertainty.workers)))  # N x m x m
+    close = "start" if nominal.return_to_start else ("end" if nominal.end is not None else "open")
+    order = "given" if nominal.order_method == "given" else "best"
+    prio = np.ones(n) if priorities is None else np.asarray(priorities, dtype=float)
+    battery = nominal.battery
+
+    def share(out: dict[int, str]) -> float:
+        seq, _ = _order_without(nominal.cost_matrix, nominal.energy_matrix, out, n, close, order, battery,
+                                nominal.end is not None)  # fmt: skip
+        stops = [0, *(i + 1 for i in seq)] + ([m - 1] if nominal.end is not None else ([0] if close == "start" else []))
+        tour = np.zeros(priced.shape[0])
+        for a, b in zip(stops[:-1], stops[1:], strict=True):
+            tour = tour + priced[:, a, b]
+        return float(np.mean(tour <= budgets))
+
+    out = {d.index: d.reason for d in nominal.dropped}
+    p = share(out)
+    left: dict[int, str] = {}
+    while p < confidence and len(out) < n:
+        best = None
+        for w in range(n):
+            if w in out:
+                continue
+            q = share({**out, w: ""})
+            key = (q, -prio[w], -w)
+            if best is None or key > best[0]:
+                best = (key, w, q)
+        assert best is not None
+        _, w, q = best
+        why = (f"at confidence {confidence:g} the battery covers the tour with it on {p:.3g} of the samples; "
+               f"without it on {q:.3g}")  # fmt: skip
+        out[w] = why
+        left[w] = why
+        p = q
+    return out if left else {}  # the nominal plan's own drops kept, with their reasons
 
 
 __all__ += [

@@ -17,6 +17,7 @@ from .args import (
     add_point_args,
     add_terrain_args,
     add_uncertainty_args,
+    fraction,
     pair,
     para,
 )
@@ -145,6 +146,8 @@ def cmd_mission(args: argparse.Namespace) -> int:
     searched = q.terrain.heights.size * (len(wps) + 2)
     aot = load_kernels(ahead_of_time=searched <= MISSION_AOT_CELLS)
     q, unc = _uncertainty(args, q)
+    if args.confidence is not None and (unc is None or q.battery is None):
+        raise CliError("--confidence goes with --samples N and --battery-wh (the tour must fit on that share)")
     mc = None
     with _surface_flags_named(args.mu is not None):
         graph = prepare(q.terrain, q.query)
@@ -161,7 +164,9 @@ def cmd_mission(args: argparse.Namespace) -> int:
         else:  # the planned tour priced on every sample: the probability that it completes
             from hexcot.planner.uncertainty import uncertain_mission
 
-            um = uncertain_mission(q.terrain, q.start, wps, unc, query=q.query, graph=graph, **settings)
+            um = uncertain_mission(
+                q.terrain, q.start, wps, unc, query=q.query, graph=graph, confidence=args.confidence, **settings
+            )
             m, mc = um.nominal, _route_mc(um)
     written: dict[str, Any] = {}
     if "geojson" in q.outputs:
@@ -233,4 +238,11 @@ def add_mission_command(sub: argparse._SubParsersAction[Parser]) -> None:
     add_robot_args(p)
     add_output_args(p)
     add_uncertainty_args(p, route=True)
+    p.add_argument(
+        "--confidence",
+        type=fraction("--confidence"),
+        metavar="C",
+        help="with --samples and --battery-wh: drop waypoints until the planned tour completes on at least a share C "
+        "of the samples (each time the one whose leaving out raises that share most)",
+    )
     p.set_defaults(func=cmd_mission)

@@ -185,3 +185,17 @@ def test_plan_confidence_prints_the_point_of_no_return_at_that_confidence(capsys
     with pytest.raises(SystemExit) as exc:
         main([*argv, "--confidence", "1.5"])
     assert exc.value.code == 2 and "--confidence must be in (0, 1]: '1.5'" in capsys.readouterr().err
+
+
+def test_mission_confidence_drops_waypoints_until_the_tour_completes_on_that_share(capsys, flat):
+    base = ["mission", flat, "--start", START, "--px", "--waypoints", "4,20;4,40", "--return", "--mu", "0.5",
+            "--ks", "100000"]  # fmt: skip
+    wh = run_json(capsys, base)["battery_j"] / 3600.0  # a battery that just covers the whole tour
+    argv = [*base, "--battery-wh", repr(wh), "--samples", "16", "--seed", "3", "--capacity-sd", "0.1"]
+    plain = run_json(capsys, argv)
+    sure = run_json(capsys, [*argv, "--confidence", "0.95"])
+    assert not plain["dropped"] and plain["success_probability"] < 0.95 <= sure["success_probability"]
+    assert len(sure["dropped"]) == 1 and "at confidence 0.95" in sure["dropped"][0]["reason"]
+    assert sure["uncertainty"]["confidence"] == 0.95
+    assert main([*argv[:-6], "--confidence", "0.95"]) == 2
+    assert "--confidence goes with --samples N and --battery-wh" in capsys.readouterr().err

@@ -80,7 +80,8 @@ def test_refusals_are_422_naming_the_field(client, unc, field):
 
 def test_a_robust_route_is_the_librarys_and_needs_uncertainty(client):
     body = {"terrain": TERRAIN, "start": START, "goal": GOAL, "battery": {"capacity_wh": 0.0001}, "profile": False,
-            "surface": {"preset": "grass"}, "uncertainty": {"samples": 5, "seed": 3, "mu_sd": 0.1}, "robust": True}  # fmt: skip
+            "surface": {"preset": "grass"}, "uncertainty": {"samples": 5, "seed": 3, "mu_sd": 0.1},
+            "robust": True}  # fmt: skip
     r = client.post("/route", json=body)
     assert r.status_code == 200, r.text
     out = r.json()
@@ -101,7 +102,8 @@ def test_a_robust_route_is_the_librarys_and_needs_uncertainty(client):
 
 def test_a_confident_point_of_no_return_is_the_librarys_and_needs_a_battery(client):
     body = {"terrain": TERRAIN, "start": START, "goal": GOAL, "battery": {"capacity_wh": 0.00002}, "profile": False,
-            "surface": {"preset": "grass"}, "uncertainty": {"samples": 6, "seed": 2, "mu_sd": 0.1}, "confidence": 0.8}  # fmt: skip
+            "surface": {"preset": "grass"}, "uncertainty": {"samples": 6, "seed": 2, "mu_sd": 0.1},
+            "confidence": 0.8}  # fmt: skip
     r = client.post("/route", json=body)
     assert r.status_code == 200, r.text
     out = r.json()["no_return"]

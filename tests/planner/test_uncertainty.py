@@ -291,9 +291,12 @@ def test_the_point_of_no_return_at_a_confidence_is_the_closed_form_on_flat_groun
     # more cautious than the nominal inputs' point of no return (vertex 13, 0.65 m, against 15, 0.75 m, here)
     assert nr.index < got.nominal.battery.point_of_no_return
     # A higher confidence never moves it further out; the JSON names the vertex.
-    assert got.no_return.index >= uncertain_route(
-        strip, Cell(4, 0), Cell(4, 40), unc, query=query, battery=battery, confidence=0.99
-    ).no_return.index
+    assert (
+        got.no_return.index
+        >= uncertain_route(
+            strip, Cell(4, 0), Cell(4, 40), unc, query=query, battery=battery, confidence=0.99
+        ).no_return.index
+    )
     out = got.to_dict(profile=False)["no_return"]
     assert out["confidence"] == 0.9 and out["point_of_no_return"]["index"] == nr.index
     assert out["point_of_no_return"]["distance_m"] == pytest.approx(d[nr.index])
@@ -309,3 +312,34 @@ def test_without_spread_the_confident_point_of_no_return_is_the_nominal_one(stri
         uncertain_route(strip, Cell(4, 0), Cell(4, 40), zero, query=query, battery=battery, confidence=1.5)
     with pytest.raises(UncertaintyError, match="'confidence' needs a battery"):
         uncertain_route(strip, Cell(4, 0), Cell(4, 40), zero, query=query, confidence=0.9)
+
+
+def test_a_mission_at_a_confidence_drops_the_waypoint_that_raises_its_success_most(strip, query):
+    wps = [Cell(4, 20), Cell(4, 40)]
+    one = Uncertainty.of(samples=1, seed=0, surface=SURFACE)
+    budget = uncertain_mission(strip, Cell(4, 5), wps, one, query=query, return_to_start=True).nominal.battery_j
+    unc = Uncertainty.of(samples=64, seed=5, surface=SURFACE, capacity_rel_sd=0.2)
+    plain = uncertain_mission(strip, Cell(4, 5), wps, unc, query=query, battery=_battery(budget), return_to_start=True)
+    assert not plain.nominal.dropped and plain.success_probability < 0.9  # the nominal battery just covers it
+    sure = uncertain_mission(
+        strip, Cell(4, 5), wps, unc, query=query, battery=_battery(budget), return_to_start=True, confidence=0.9
+    )
+    # On the row, the far waypoint is the one to leave: the near one lies on the way to it (leaving it saves nothing)
+    assert [d.index for d in sure.nominal.dropped] == [1] and sure.nominal.order == (0,)
+    assert "at confidence 0.9 the battery covers the tour with it on " in sure.nominal.dropped[0].reason
+    assert sure.success_probability >= 0.9 and sure.to_dict()["uncertainty"]["confidence"] == 0.9
+    caps = draw(unc, query).capacity
+    assert sure.success_probability == float(np.mean(sure.nominal.battery_j <= _battery(budget).budget_j * caps))
+    with pytest.raises(UncertaintyError, match="'confidence' needs a battery"):
+        uncertain_mission(strip, Cell(4, 5), wps, unc, query=query, return_to_start=True, confidence=0.9)
+
+
+def test_plan_mission_leaves_out_what_it_is_told_with_the_reason_given(strip, query):
+    from hexcot.planner import plan_mission
+    from hexcot.planner.mission import MissionError
+
+    m = plan_mission(strip, Cell(4, 5), [Cell(4, 20), Cell(4, 40), Cell(2, 30)], query=query,
+                     return_to_start=True, left_out={1: "told so"})  # fmt: skip
+    assert [(d.index, d.reason) for d in m.dropped] == [(1, "told so")] and sorted(m.order) == [0, 2]
+    with pytest.raises(MissionError, match="'left_out' must name waypoints 0 to 2"):
+        plan_mission(strip, Cell(4, 5), [Cell(4, 20), Cell(4, 40), Cell(2, 30)], query=query, left_out={3: "x"})
