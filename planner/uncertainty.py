@@ -34,7 +34,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Callable, Iterable, Sequence
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import dataclass, field, replace
 from statistics import NormalDist
 from typing import Any
@@ -602,11 +602,15 @@ def uncertain_range(
     levels: Sequence[float] = DEFAULT_LEVELS,
     max_settled: int = MAX_SETTLED,
     graph: GridGraph | None = None,
+    executor: Executor | None = None,
 ) -> UncertainRange:
     """The range of ``battery`` from ``start`` under ``uncertainty``: the nominal range, and per cell the
     probability of reaching it (out and back: and returning) over N samples, each an exact search on the sample's
     own costs within the sample's battery. ``graph``: the query's prepared graph, when the caller has it (a
-    service's cache); else it is prepared here."""
+    service's cache); else it is prepared here. ``executor``: run the samples there instead of in local threads,
+    e.g. a Dask cluster's (``Client.get_executor()``; :func:`hexcot.planner.study.study_executor`): the samples
+    are split into one share per worker (:func:`_range_share`, the terrain, query and battery sent once with each
+    share), each share returns its counts, and the maps are the same as on one machine, bit for bit."""
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
     levels = _levels(levels)
@@ -647,6 +651,21 @@ def uncertain_range(
                 assert back is not None
                 return_count += (out + back) <= b
         samples: Iterable[tuple[np.ndarray, np.ndarray | None]] = ()
+    elif executor is not None:
+        shares = _shares(n, executor)
+        futures = [
+            executor.submit(
+                _range_share, terrain, query, nominal.start, battery, uncertainty, round_trip, max_settled, idx
+            )  # fmt: skip
+            for idx in shares
+        ]
+        for f in futures:
+            share_reach, share_return = f.result()
+            reach_count += share_reach
+            if return_count is not None:
+                assert share_return is not None  # a round trip's shares count their way back
+                return_count += share_return
+        samples = ()
     else:
         samples = _run(one, n, uncertainty.workers)
     for reach, both in samples:
@@ -660,6 +679,46 @@ def uncertain_range(
         if a is not None:
             a.setflags(write=False)
     return UncertainRange(nominal, uncertainty, p_reach, p_return, levels)
+
+
+def _shares(n: int, executor: Executor) -> list[np.ndarray]:
+    """The sample indices 0..n-1 in one contiguous share per worker of ``executor`` (its ``_max_workers`` or a Dask
+    client's workers, else 2), at most n shares."""
+    workers = getattr(executor, "_max_workers", None)
+    client = getattr(executor, "_client", None)
+    if client is not None:
+        try:
+            workers = len(client.scheduler_info().get("workers", {}))
+        except Exception:  # a client that cannot say: the default below
+            workers = None
+    k = max(1, min(n, int(workers or 2)))
+    return [a for a in np.array_split(np.arange(n), k) if a.size]
+
+
+def _range_share(
+    terrain: Terrain, query: Query, start: Any, battery: Battery, uncertainty: Uncertainty, round_trip: bool,
+    max_settled: int, indices: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray | None]:  # fmt: skip
+    """The reach (and return) counts of the samples ``indices`` of :func:`uncertain_range`, computed where this
+    runs (a cluster's worker): the draws are made again from the seed (the same samples), the query's graph is
+    prepared once here, and each sample is searched exactly as in local threads."""
+    draws = draw(uncertainty, query)
+    graphs = SampleGraphs(terrain, query, _nominal_graph(terrain, query))
+    src = int(start[0]) * terrain.shape[1] + int(start[1])
+    reach = np.zeros(terrain.shape, dtype=np.int64)
+    back_count = np.zeros(terrain.shape, dtype=np.int64) if round_trip else None
+    for i in (int(j) for j in indices):
+        g = graphs.graph(draws.surfaces[i], draws.electrical[i])
+        if draws.electrical[i] is not None:
+            check_battery(g, battery)
+        g = g.for_objective(g.budget_objective)
+        b = battery.budget_j * float(draws.capacity[i])
+        out = g.search(src, max_cost=b, max_settled=max_settled)
+        reach += out.cost <= b
+        if back_count is not None:
+            back = g.search(src, max_cost=b, reverse=True, max_settled=max_settled)
+            back_count += (out.cost + back.cost) <= b
+    return reach, back_count
 
 
 def _levels(levels: Sequence[float]) -> tuple[float, ...]:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import sys
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -548,6 +549,25 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return _report(args, q, route, features=route_feature, summary=print_route, plot_as="route", mc=mc)
 
 
+def _uncertain_range_on(args: argparse.Namespace, q: _Query, unc: Any, levels: Any) -> Any:
+    """uncertain_range on local threads, or with --scheduler / --cluster local on a Dask cluster's workers."""
+    from hexcot.planner.uncertainty import uncertain_range
+
+    run = {"query": q.query, "round_trip": args.round_trip, "levels": levels}
+    battery = q.battery
+    assert battery is not None  # the caller checked: a Monte Carlo range needs --battery-wh
+    if args.scheduler is None and args.cluster == "pool":
+        return uncertain_range(q.terrain, q.start, battery, unc, **run)
+    from hexcot.planner.study import StudyError, study_executor
+
+    try:
+        with study_executor(scheduler=args.scheduler, cluster=args.cluster, workers=args.workers) as (pool, where):
+            print(f"hexcot range: the samples run on {where}", file=sys.stderr)
+            return uncertain_range(q.terrain, q.start, battery, unc, executor=pool, **run)
+    except StudyError as exc:
+        raise CliError(f"--scheduler/--cluster: {exc}") from None
+
+
 def cmd_range(args: argparse.Namespace) -> int:
     """``hexcot range``: the cells --battery-wh reaches from --start, one way or out and back."""
     from hexcot.planner import reachable
@@ -560,18 +580,16 @@ def cmd_range(args: argparse.Namespace) -> int:
         )
     if args.samples is not None and args.duration_s is not None:
         raise CliError("--samples goes with --battery-wh (the chance of reaching on the battery), not --duration-s")
+    if args.samples is None and (args.scheduler is not None or args.cluster != "pool" or args.workers is not None):
+        raise CliError("--scheduler, --cluster and --workers go with --samples N (where the samples run)")
     levels = _levels(args)
     q = _query(args)
     q, unc = _uncertainty(args, q)
     with _surface_flags_named(args.mu is not None):
         if unc is not None:
-            from hexcot.planner.uncertainty import uncertain_range
-
             assert q.battery is not None
             try:
-                urng = uncertain_range(
-                    q.terrain, q.start, q.battery, unc, query=q.query, round_trip=args.round_trip, levels=levels
-                )
+                urng = _uncertain_range_on(args, q, unc, levels)
             except HexcotError as exc:
                 if "must lie within" in str(exc):
                     raise CliError(_flagged(exc)) from None
@@ -703,6 +721,20 @@ def add_planner_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         "probability_return)",
     )
     add_uncertainty_args(p, route=False)
+    p.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="with --samples: run the samples on this running Dask scheduler's workers (one share each; the same "
+        "maps as local threads)",
+    )
+    p.add_argument(
+        "--cluster",
+        choices=("local", "pool"),
+        default="pool",
+        help="with --samples, without --scheduler: 'local' a local Dask cluster of processes, 'pool' (default) "
+        "local threads",
+    )
+    p.add_argument("--workers", type=int, metavar="N", help="worker processes of a local Dask cluster (default: cores)")
     p.set_defaults(func=cmd_range)
 
     p = sub.add_parser("terrain", help="terrain files (info)", description="Inspect terrain files.")

@@ -143,6 +143,48 @@ def test_table_built_on_a_local_cluster_is_bit_identical(cluster):
     assert remote.metadata["checksum"] == local.metadata["checksum"]
 
 
+def test_monte_carlo_samples_on_the_cluster_give_the_local_maps(cluster):
+    # issue 27: the samples of an uncertain range run on the cluster, one share per worker (the terrain, query and
+    # battery sent with each share); the same seed gives the same maps as local threads, bit for bit.
+    from hexcot.costmodel.params import Surface
+    from hexcot.planner import Battery, Cell, Query, Terrain
+    from hexcot.planner.uncertainty import Distribution, Uncertainty, uncertain_range
+
+    x = np.arange(40) * 0.05
+    h = np.tile(np.clip(0.05 - np.abs(x - 1.0) * math.tan(0.37), 0.0, None), (30, 1))  # a ridge (test_uncertainty)
+    terrain = Terrain(h, 0.05)
+    query = Query.of(surface=Surface(0.45, 100.0))
+    unc = Uncertainty(samples=6, seed=3, mu=Distribution.normal("mu", 0.45, 0.05, 0.3, 0.6), capacity_rel_sd=0.1)
+    battery = Battery(0.000008)  # 0.029 J: about 1 m on level ground, so the ridge at 1 m decides
+    local = uncertain_range(terrain, Cell(15, 5), battery, unc, query=query, round_trip=True)
+    remote = uncertain_range(
+        terrain, Cell(15, 5), battery, unc, query=query, round_trip=True, executor=cluster.get_executor()
+    )
+    np.testing.assert_array_equal(remote.probability_reach, local.probability_reach)
+    np.testing.assert_array_equal(remote.probability_return, local.probability_return)
+    assert 0.0 < float(local.probability_return.mean()) < float(local.probability_reach.mean()) < 1.0
+
+
+def test_cli_range_samples_on_a_running_cluster_print_the_local_answer(cluster, tmp_path, capsys):
+    from hexcot.planner import Terrain
+    from hexcot.planner.io.npz import save_npz
+
+    path = tmp_path / "flat.npz"
+    save_npz(Terrain(np.zeros((9, 41)), 0.05), path)
+    argv = ["range", str(path), "--start", "4,20", "--px", "--mu", "0.5", "--ks", "100000", "--battery-wh",
+            "0.000008", "--return", "--samples", "6", "--seed", "2", "--mu-sd", "0.1", "--json"]  # fmt: skip
+    assert main(argv) == 0
+    local = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--scheduler", cluster.scheduler.address]) == 0
+    out = capsys.readouterr()
+    assert "the samples run on the Dask cluster at " in out.err
+    remote = json.loads(out.out)
+    assert remote["probability_contours"] == local["probability_contours"]
+    assert remote["standard_error"] == local["standard_error"]
+    assert main(argv[:-7] + ["--json", "--scheduler", cluster.scheduler.address]) == 2  # needs --samples
+    assert "--scheduler, --cluster and --workers go with --samples N" in capsys.readouterr().err
+
+
 def test_study_on_the_cluster_equals_the_study_on_the_local_pool(cluster, tmp_path):
     spec = study.parse_spec(spec_with(parameters={"mass": [0.03, 0.045]}))
     pool = study.to_dataset(study.run_study(spec, tmp_path / "pool"))
