@@ -622,17 +622,7 @@ def uncertain_range(
     budget = battery.budget_j
 
     def one(i: int) -> tuple[np.ndarray, np.ndarray | None]:
-        g = graphs.graph(draws.surfaces[i], draws.electrical[i])
-        if draws.electrical[i] is not None:
-            check_battery(g, battery)  # a sampled drivetrain and a battery's own efficiency are one too many
-        g = g.for_objective(g.budget_objective)
-        b = budget * float(draws.capacity[i])
-        out = g.search(src, max_cost=b, max_settled=max_settled)
-        reach = out.cost <= b
-        if not round_trip:
-            return reach, None
-        back = g.search(src, max_cost=b, reverse=True, max_settled=max_settled)
-        return reach, (out.cost + back.cost) <= b
+        return _sample_reach(graphs, draws, i, battery, src, round_trip, max_settled)
 
     n = int(uncertainty.samples)
     reach_count = np.zeros(terrain.shape, dtype=np.int64)
@@ -708,17 +698,41 @@ def _range_share(
     reach = np.zeros(terrain.shape, dtype=np.int64)
     back_count = np.zeros(terrain.shape, dtype=np.int64) if round_trip else None
     for i in (int(j) for j in indices):
-        g = graphs.graph(draws.surfaces[i], draws.electrical[i])
-        if draws.electrical[i] is not None:
-            check_battery(g, battery)
-        g = g.for_objective(g.budget_objective)
-        b = battery.budget_j * float(draws.capacity[i])
-        out = g.search(src, max_cost=b, max_settled=max_settled)
-        reach += out.cost <= b
+        got, both = _sample_reach(graphs, draws, i, battery, src, round_trip, max_settled)
+        reach += got
         if back_count is not None:
-            back = g.search(src, max_cost=b, reverse=True, max_settled=max_settled)
-            back_count += (out.cost + back.cost) <= b
+            assert both is not None
+            back_count += both
     return reach, back_count
+
+
+def _sample_reach(
+    graphs: SampleGraphs, draws: Draws, i: int, battery: Battery, src: int, round_trip: bool, max_settled: int
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """Sample ``i`` of a range: the cells reached within its battery (and, out and back, reached and returned
+    from), one exact search each way on its own graph."""
+    g = graphs.graph(draws.surfaces[i], draws.electrical[i])
+    if draws.electrical[i] is not None:
+        check_battery(g, battery)  # a sampled drivetrain and a battery's own efficiency are one too many
+    g = g.for_objective(g.budget_objective)
+    b = battery.budget_j * float(draws.capacity[i])
+    out = g.search(src, max_cost=b, max_settled=max_settled)
+    reach = out.cost <= b
+    if not round_trip:
+        return reach, None
+    back = g.search(src, max_cost=b, reverse=True, max_settled=max_settled)
+    return reach, (out.cost + back.cost) <= b
+
+
+def _check_confidence(confidence: Any, battery: Battery | None, why: str) -> None:
+    """UncertaintyError unless ``confidence`` is None or a number in (0, 1] given with a battery."""
+    if confidence is None:
+        return
+    c = _number("confidence", confidence)
+    if not 0.0 < c <= 1.0:
+        raise UncertaintyError(f"'confidence' must be in (0, 1]: {confidence!r}")
+    if battery is None:
+        raise UncertaintyError(f"'confidence' needs a battery ({why})")
 
 
 def _levels(levels: Sequence[float]) -> tuple[float, ...]:
@@ -960,12 +974,7 @@ def uncertain_route(
     per sample. ``graph``: as for :func:`uncertain_range`."""
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
-    if confidence is not None:
-        c = _number("confidence", confidence)
-        if not 0.0 < c <= 1.0:
-            raise UncertaintyError(f"'confidence' must be in (0, 1]: {confidence!r}")
-        if battery is None:
-            raise UncertaintyError("'confidence' needs a battery (the point of no return is the battery's)")
+    _check_confidence(confidence, battery, "the point of no return is the battery's")
     draws = draw(uncertainty, query)
     nominal_graph = _nominal_graph(terrain, query) if graph is None else graph
     nominal = route_on(nominal_graph, start, goal, battery=battery, max_settled=max_settled)
@@ -1119,12 +1128,7 @@ def uncertain_mission(
     the dropped ones are reported with the share that dropped them. ``graph``: as for :func:`uncertain_range`."""
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
-    if confidence is not None:
-        c = _number("confidence", confidence)
-        if not 0.0 < c <= 1.0:
-            raise UncertaintyError(f"'confidence' must be in (0, 1]: {confidence!r}")
-        if battery is None:
-            raise UncertaintyError("'confidence' needs a battery (the tour must fit it on that share of the samples)")
+    _check_confidence(confidence, battery, "the tour must fit it on that share of the samples")
     draws = draw(uncertainty, query)
     nominal_graph = _nominal_graph(terrain, query) if graph is None else graph
     nominal = plan_mission(nominal_graph, start, waypoints, battery=battery, **mission)
