@@ -311,7 +311,53 @@ function rangeBody(roundTrip) {
   const body = { ...common(), start: state.start, round_trip: roundTrip, raster: "png" };
   const battery = batterySpec();
   if (battery) body.battery = battery;  // without one the service says it is required
+  const mc = uncertaintySpec();
+  if (mc) body.uncertainty = mc;
   return body;
+}
+
+// ---- uncertain friction (Monte Carlo ranges) ------------------------------------------------------------------
+
+// The probability levels a range's contours come at (the service's defaults) and the confidence slider's stops.
+const LEVELS = [0.5, 0.9, 0.95];
+const CONTOUR_COLOURS = { one_way: "#0b5394", round_trip: "#7a1fa2" };
+
+// The "uncertainty" of a range request: N samples of mu (a normal of the typed sd), or none with 0 samples.
+function uncertaintySpec() {
+  const samples = numberOf($("mc-samples"));
+  if (!(samples > 0)) return undefined;
+  const sd = typedNumber($("mc-mu-sd"));
+  return { samples, seed: 0, mu_sd: Number.isNaN(sd) ? null : sd };
+}
+
+function confidenceLevel() {
+  return LEVELS[Number($("mc-confidence").value)] ?? LEVELS[1];
+}
+
+// A contour's rings in map metres: as sent for a terrain without a CRS, projected from lon/lat on WGS 84 / UTM;
+// null for another CRS (the page cannot project it).
+function contourRings(geometry) {
+  const t = state.terrain;
+  if (t.crs && !state.utm) return null;
+  const rings = [];
+  for (const polygon of geometry.coordinates) {
+    for (const ring of polygon) rings.push(state.utm ? ring.map(([lon, lat]) => lonLatToUtm(lon, lat, state.utm)) : ring);
+  }
+  return rings;
+}
+
+// The map's contours at the chosen confidence: the one-way range's (reached) and the round trip's (reached and
+// returned from), from the answers on show.
+function rangeContours() {
+  if (state.mode !== "range" || !state.ranges) return [];
+  const level = confidenceLevel();
+  const out = [];
+  for (const [i, prefix, what] of [[0, "one_way", "reached"], [1, "round_trip", "back"]]) {
+    const c = state.ranges[i].answer.probability_contours?.[String(level)];
+    const rings = c ? contourRings(c.geometry) : null;
+    if (rings) out.push({ rings, colour: CONTOUR_COLOURS[prefix], text: `${what} with p ≥ ${level}`, prefix, c });
+  }
+  return out;
 }
 
 // A clicked point, rounded to a hundredth of a cell (the request stays readable; the cell is the same).
@@ -1059,6 +1105,7 @@ function renderRangeTotals() {
       batteryRow(dl, `${prefix}.farthest.battery_j`, far, model, "from the battery to get there");
     }
   }
+  renderContourTotals(dl);
   const beyond = RANGE_STYLE.oneWay.beyond;
   const head = document.createElement("div");
   head.className = "group beyond";
@@ -1069,6 +1116,32 @@ function renderRangeTotals() {
   head.append(swatch, document.createTextNode(beyond.label), sub("darkened on the map: the battery does not get there"));
   dl.append(head);
   if (first.note) note(dl, first.note, "about");
+}
+
+// The Monte Carlo rows of the range totals: per range, the area within its contour at the chosen confidence;
+// the contours' cells as data (for the tests: exactly the answer's).
+function renderContourTotals(dl) {
+  const first = state.ranges[0].answer;
+  delete dl.dataset.contours;
+  if (!first.uncertainty) return;
+  const level = confidenceLevel();
+  const head = document.createElement("div");
+  head.className = "group";
+  head.append(document.createTextNode(`uncertain friction: ${first.uncertainty.samples} samples, mu sd ` +
+    `${fmtNumber(first.uncertainty.mu.sd)}; at confidence ${level}`));
+  dl.append(head);
+  const cells = {};
+  for (const [i, prefix, what] of [[0, "one_way", "reached"], [1, "round_trip", "reached and back"]]) {
+    const c = state.ranges[i].answer.probability_contours[String(level)];
+    cells[prefix] = c.cells;
+    row(dl, what, value(`${prefix}.contour_area_m2`, c.area_m2, fmtArea(c.area_m2)), " ",
+        sub(`${c.cells} cells with p ≥ ${level}`));
+  }
+  const se = state.ranges[1].answer.standard_error.probability_max;
+  row(dl, "standard error", value("standard_error", se, `≤ ${fmtNumber(se, 2)}`), " ", sub("sqrt(p (1 - p) / N)"));
+  if (state.terrain.crs && !state.utm) note(dl, "The contours are in lon/lat of a CRS the page cannot project: " +
+    "not drawn (the range GeoJSON has them).", "about");
+  dl.dataset.contours = JSON.stringify({ level, ...cells });
 }
 
 // One row of the waypoint list: its letter, where it is, its visit (or "dropped"), its priority and its remove
@@ -1261,6 +1334,7 @@ function render() {
   map.goal = routeMode ? xyOf(state.goal) : null;
   map.route = routeMode ? state.route : null;
   map.ranges = mode === "range" && state.ranges ? state.ranges : [];
+  map.contours = rangeContours();
   map.mission = m;
   map.end = missionMode && finish() === "end" ? xyOf(state.end) : null;
   if (missionMode) {
@@ -1755,6 +1829,11 @@ function wire() {
     $(id).addEventListener("change", refresh);
   }
   $("idle_power_w").addEventListener("input", renderBatteryHint);
+  for (const id of ["mc-samples", "mc-mu-sd"]) $(id).addEventListener("change", refresh);
+  $("mc-confidence").addEventListener("input", () => {  // every level is in the answers: drawn again, not asked
+    $("mc-confidence-value").textContent = String(confidenceLevel());
+    render();
+  });
   $("mission-best").addEventListener("change", render);
   for (const input of document.querySelectorAll('input[name="finish"]')) {
     input.addEventListener("change", () => {
@@ -1838,6 +1917,8 @@ window.hexcot = {
   toMap: (clientX, clientY) => map.toMap(clientX, clientY),
   view: () => ({ ...map.zoom, ...map.view }),
   boxes: () => map.boxes,
+  contours: () => map.contours.map(({ prefix, text, rings }) => ({ prefix, text, rings: rings.length,
+                                                                  points: rings.reduce((n, r) => n + r.length, 0) })),
   profileClientX: (distance) => profileClientX($("profile"), distance),
   utmToLonLat: (x, y, crs) => utmToLonLat(x, y, utmZone(crs)),
   lonLatToUtm: (lon, lat, crs) => lonLatToUtm(lon, lat, utmZone(crs)),

@@ -124,6 +124,7 @@ export class MapView {
     this.goal = null;
     this.route = null;     // POST /route answer
     this.ranges = [];      // rangeLayer()s with their answers: [{layer, answer}]
+    this.contours = [];    // probability contours: [{rings: [[[x, y], ...], ...], colour, text}] [m]
     this.mission = null;   // POST /mission answer (with the legs' profiles)
     this.waypoints = [];   // [{x, y, label, visit, dropped, error}] [m]
     this.end = null;       // a mission's end point {x, y} [m]
@@ -275,6 +276,7 @@ export class MapView {
     ctx.clip();  // the map, below the title's strip
     this.drawTerrain(ctx);
     for (const { layer } of this.ranges) this.drawRange(ctx, layer);
+    for (const contour of this.contours) this.drawContour(ctx, contour);
     if (this.route) this.drawRoute(ctx, this.route);
     const legs = this.mission ? this.drawMission(ctx, this.mission) : [];
     const markers = this.drawPoints(ctx);
@@ -332,6 +334,25 @@ export class MapView {
       ctx.moveTo(x0 + c0 * sx, y0 + r0 * sy);
       ctx.lineTo(x0 + c1 * sx, y0 + r1 * sy);
     }
+    ctx.stroke();
+    ctx.restore();
+  }
+
+  // A probability contour (a Monte Carlo range's line at one level): its rings stroked, dashed, over the range.
+  drawContour(ctx, contour) {
+    ctx.save();
+    ctx.beginPath();
+    for (const ring of contour.rings) {
+      ring.forEach(([x, y], i) => {
+        const [cx, cy] = this.toCanvas(x, y);
+        if (i === 0) ctx.moveTo(cx, cy);
+        else ctx.lineTo(cx, cy);
+      });
+      ctx.closePath();
+    }
+    ctx.setLineDash([6, 3]);
+    ctx.lineWidth = 2.5;
+    ctx.strokeStyle = contour.colour;
     ctx.stroke();
     ctx.restore();
   }
@@ -586,6 +607,9 @@ export class MapView {
     for (const { answer, layer } of this.ranges) {
       rows.push({ kind: "swatch", style: { colour: layer.style.colour, fill: rangeFill(layer.style) },
                   text: `${layer.style.label}: ${fmtArea(answer.area_m2)}` });
+    }
+    for (const contour of this.contours) {
+      rows.push({ kind: "swatch", style: { colour: contour.colour, fill: "rgba(255, 255, 255, 0)" }, text: contour.text });
     }
     const veiled = this.ranges.find(({ layer }) => layer.style.beyond);
     if (veiled) {

@@ -1742,3 +1742,40 @@ def test_range_and_mission_show_the_battery_energy_split(page, server, electric_
         assert table["x"] >= 0 and table["x"] + table["width"] <= PHONE["width"] + 0.5
     page.mouse.move(0, 0)
     page.screenshot(path=str(tmp_path / f"battery-mission-{viewport['width']}.png"), full_page=True)
+
+
+def test_a_monte_carlo_range_draws_its_contours_at_the_chosen_confidence(page, server, tmp_path):
+    # issue 27's page: N samples of mu, each an exact range; the dashed lines at the slider's confidence are the
+    # service's contours, and the totals give their areas exactly as answered.
+    _set(page, "#battery", "0.00004")
+    page.select_option("#surface", "grass")
+    page.check("input[name='mode'][value='range']")
+    assert _act(page, lambda: _click_map(page, *START)) == "ready"
+    assert page.get_attribute("#range-totals", "data-contours") is None  # 0 samples: off
+    assert page.evaluate("window.hexcot.contours()") == []
+    page.fill("#mc-mu-sd", "0.1")
+    assert _act(page, lambda: _set(page, "#mc-samples", "6")) == "ready"
+    sent = json.loads(page.get_attribute("#range-totals", "data-request-round-trip"))
+    assert sent["uncertainty"] == {"samples": 6, "seed": 0, "mu_sd": 0.1}
+    want = httpx.post(f"{server}/range", json=sent, timeout=60).json()["probability_contours"]
+    one_way = json.loads(page.get_attribute("#range-totals", "data-request-one-way"))
+    want_one = httpx.post(f"{server}/range", json=one_way, timeout=60).json()["probability_contours"]
+    shown = json.loads(page.get_attribute("#range-totals", "data-contours"))
+    assert shown == {"level": 0.9, "one_way": want_one["0.9"]["cells"], "round_trip": want["0.9"]["cells"]}
+    totals = _shown(page, "#range-totals")
+    assert totals["round_trip.contour_area_m2"][0] == want["0.9"]["area_m2"] > 0
+    drawn = page.evaluate("window.hexcot.contours()")
+    assert [d["prefix"] for d in drawn] == ["one_way", "round_trip"]
+    rings = sum(len(polygon) for polygon in want["0.9"]["geometry"]["coordinates"])
+    assert drawn[1]["rings"] == rings and drawn[1]["text"] == "back with p ≥ 0.9"
+    assert "back with p ≥ 0.9" in page.evaluate("window.hexcot.boxes().legend.rows")
+    # The slider redraws from the same answers (no new request): 0.5 is a wider line than 0.95.
+    seq = page.evaluate("Number(document.body.dataset.seq)")
+    page.fill("#mc-confidence", "0")
+    page.dispatch_event("#mc-confidence", "input")
+    assert page.inner_text("#mc-confidence-value") == "0.5"
+    assert json.loads(page.get_attribute("#range-totals", "data-contours"))["round_trip"] == want["0.5"]["cells"]
+    assert page.evaluate("Number(document.body.dataset.seq)") == seq
+    assert want["0.5"]["cells"] >= want["0.9"]["cells"] >= want["0.95"]["cells"]
+    _map_is_drawn(page)
+    page.screenshot(path=str(tmp_path / "range-mc-1280x800.png"))
