@@ -252,6 +252,12 @@ class Uncertainty:
     idle_power_w: Distribution | None = None
     efficiency: Distribution | None = None
     workers: int | None = field(default=None, compare=False)
+    classes: Any = ()
+    """Per class of the terrain's legend, its mu and k_s distributions: a mapping {code: {"mu": spec, "k_s": spec}}
+    (each spec as :meth:`Distribution.of` takes it, either optional), kept as a tuple of (code, mu, k_s)."""
+    together: bool = False
+    """With ``classes``: whether the classes vary together (one uniform draw per sample shared by every class's
+    mu, one by every k_s: a wet day makes every surface slippery) or independently (each its own)."""
 
     def __post_init__(self):
         if isinstance(self.samples, bool) or not isinstance(self.samples, (int, np.integer)):
@@ -269,11 +275,19 @@ class Uncertainty:
                 raise UncertaintyError(f"'{name}' must be a Distribution or None: {value!r}"[:300])
         if self.workers is not None and (not isinstance(self.workers, int) or self.workers < 1):
             raise UncertaintyError(f"'workers' must be an integer >= 1: {self.workers!r}")
+        object.__setattr__(self, "classes", _class_spreads(self.classes))
+        if not isinstance(self.together, bool):
+            raise UncertaintyError(f"'together' must be true or false: {self.together!r}")
+        if self.classes and (self.mu is not None or self.k_s is not None):
+            raise UncertaintyError("give 'mu' and 'k_s' (one surface) or 'classes' (the legend's), not both")
 
     @property
     def uncertain(self) -> bool:
         """Whether any input varies."""
-        spread = [d.spread for d in (self.mu, self.k_s, self.idle_power_w, self.efficiency) if d is not None]
+        per_class = [d for _, m, k in self.classes for d in (m, k)]
+        spread = [
+            d.spread for d in (self.mu, self.k_s, self.idle_power_w, self.efficiency, *per_class) if d is not None
+        ]
         return any(spread) or self.capacity_rel_sd > 0
 
     def to_dict(self) -> dict:
@@ -286,6 +300,20 @@ class Uncertainty:
             "capacity_rel_sd": self.capacity_rel_sd,
             "idle_power_w": None if self.idle_power_w is None else self.idle_power_w.to_dict(),
             "efficiency": None if self.efficiency is None else self.efficiency.to_dict(),
+            **(
+                {
+                    "classes": {
+                        str(code): {
+                            "mu": None if m is None else m.to_dict(),
+                            "k_s_n_per_m": None if k is None else k.to_dict(),
+                        }
+                        for code, m, k in self.classes
+                    },
+                    "classes_vary": "together" if self.together else "independently",
+                }
+                if self.classes
+                else {}
+            ),
         }
 
     @classmethod
@@ -327,6 +355,26 @@ class Uncertainty:
         return cls(samples=samples, seed=seed, mu=mu, k_s=ks, capacity_rel_sd=rel, idle_power_w=idle, efficiency=eff)
 
 
+def _class_spreads(classes: Any) -> tuple[tuple[int, Distribution | None, Distribution | None], ...]:
+    """``Uncertainty.classes`` as a sorted tuple of (code, mu, k_s); UncertaintyError naming the entry."""
+    if isinstance(classes, tuple) and all(isinstance(c, tuple) and len(c) == 3 for c in classes):
+        return classes
+    if not isinstance(classes, dict):
+        raise UncertaintyError(f"'classes' must map class codes to {{'mu': .., 'k_s': ..}}: {classes!r}"[:300])
+    out = []
+    for key, entry in classes.items():
+        try:
+            code = int(key)
+        except (TypeError, ValueError):
+            raise UncertaintyError(f"'classes' keys must be integer class codes: {key!r}") from None
+        if not isinstance(entry, dict) or not entry or set(entry) - {"mu", "k_s"}:
+            raise UncertaintyError(f"'classes[{code}]' must hold 'mu' and/or 'k_s': {entry!r}"[:300])
+        mu = Distribution.of(f"classes[{code}].mu", entry["mu"]) if entry.get("mu") is not None else None
+        ks = Distribution.of(f"classes[{code}].k_s", entry["k_s"]) if entry.get("k_s") is not None else None
+        out.append((code, mu, ks))
+    return tuple(sorted(out, key=lambda c: c[0]))
+
+
 def _spread(name: str, value: float) -> float:
     value = _finite(name, value)
     if value < 0:
@@ -346,25 +394,40 @@ class Draws:
     """N samples of every input: the surfaces (None: the query's), the electrical models (None: the query's) and
     the capacity factors (1: the nominal battery)."""
 
-    surfaces: tuple[Surface | None, ...]
+    surfaces: tuple[Surface | tuple[Surface, ...] | None, ...]
     electrical: tuple[ElectricalModel | None, ...]
     capacity: np.ndarray
 
 
-def draw(unc: Uncertainty, query: Query) -> Draws:
+def draw(unc: Uncertainty, query: Query, terrain: Terrain | None = None, surfaces: Sequence[Surface] = ()) -> Draws:
     """The samples of ``unc`` around ``query``'s nominal values: one Generator from the seed, one column of
     uniform draws per input in a fixed order (mu, k_s, capacity, idle power, efficiency), drawn whether the input
-    is uncertain or not (common random numbers). Distributions are checked against the table's grid first."""
+    is uncertain or not (common random numbers), then, for ``classes``, two more per class (one pair shared by all
+    when they vary together). Distributions are checked against the table's grid first. With ``classes`` a sample's
+    surface is the tuple of the graph's ``surfaces`` (its surface classes, from ``terrain``'s legend) with each
+    uncertain class's drawn."""
     n = int(unc.samples)
-    u = np.random.default_rng(unc.seed).random((5, n))
+    rng = np.random.default_rng(unc.seed)
+    u = rng.random((5, n))
     u = np.clip(u, 1e-12, 1 - 1e-12)
+    if unc.classes:
+        per_sample = _class_surfaces(unc, query, terrain, tuple(surfaces), rng)
+        cap, models = _capacity_and_models(unc, query, u)
+        return Draws(per_sample, models, cap)
     mu_d, ks_d = _surface_distributions(unc, query)
-    surfaces: list[Surface | None] = [None] * n
+    one: list[Surface | None] = [None] * n
     if mu_d is not None or ks_d is not None:
         assert query.surface is not None
         mus = mu_d.quantile(u[0]) if mu_d is not None else np.full(n, query.surface.mu)
         kss = ks_d.quantile(u[1]) if ks_d is not None else np.full(n, query.surface.k_s)
-        surfaces = [_surface(float(m), float(k)) for m, k in zip(mus, kss, strict=True)]
+        one = [_surface(float(m), float(k)) for m, k in zip(mus, kss, strict=True)]
+    cap, models = _capacity_and_models(unc, query, u)
+    return Draws(tuple(one), models, cap)
+
+
+def _capacity_and_models(unc: Uncertainty, query: Query, u: np.ndarray):
+    """The capacity factors and electrical models of :func:`draw`, from its columns 2 to 4."""
+    n = u.shape[1]
     cap = np.ones(n)
     if unc.capacity_rel_sd > 0:
         cap = Distribution.normal("capacity", 1.0, unc.capacity_rel_sd, 1 - 3 * unc.capacity_rel_sd).quantile(u[2])
@@ -372,7 +435,56 @@ def draw(unc: Uncertainty, query: Query) -> Draws:
     models: list[ElectricalModel | None] = [None] * n
     if unc.idle_power_w is not None or unc.efficiency is not None:
         models = _models(unc, query.electrical, u[3], u[4])
-    return Draws(tuple(surfaces), tuple(models), cap)
+    return cap, tuple(models)
+
+
+def _class_surfaces(
+    unc: Uncertainty, query: Query, terrain: Terrain | None, surfaces: tuple[Surface, ...], rng
+) -> tuple[tuple[Surface, ...], ...]:
+    """Each sample's surface classes: the graph's ``surfaces`` with every uncertain legend class's drawn (the class
+    found by its nominal mu and k_s; two classes of one surface cannot vary apart)."""
+    n = int(unc.samples)
+    legend = getattr(terrain, "legend", None)
+    if query.surface is not None or not legend or not surfaces:
+        raise UncertaintyError(
+            "'classes' spreads the terrain's legend: give a terrain with 'classes' and 'legend' and no single "
+            "'surface'"
+        )
+    k = len(unc.classes)
+    extra = np.clip(rng.random((2 * k, n)), 1e-12, 1 - 1e-12)
+    table: CotTable | None = query.table
+    lo_mu, hi_mu = (float(table.mus[0]), float(table.mus[-1])) if table is not None else (1e-9, math.inf)
+    lo_ks, hi_ks = (float(table.kss[0]), float(table.kss[-1])) if table is not None else (1e-9, math.inf)
+    index = {(s.mu, s.k_s): j for j, s in enumerate(surfaces)}
+    columns: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    for c, (code, mu_d, ks_d) in enumerate(unc.classes):
+        if code not in legend:
+            raise UncertaintyError(f"'classes[{code}]': the terrain's legend has no class {code}: {sorted(legend)}")
+        entry = legend[code]
+        j = index.get((float(entry["mu"]), float(entry["k_s"])))
+        if j is None:
+            raise UncertaintyError(f"'classes[{code}]': class {code} is on no passable cell")
+        if j in columns:
+            raise UncertaintyError(
+                f"'classes[{code}]': another uncertain class has the same surface (mu {entry['mu']}, k_s "
+                f"{entry['k_s']}): one surface class cannot vary two ways"
+            )
+        row = 0 if unc.together else 2 * c
+        mus = np.full(n, float(entry["mu"]))
+        kss = np.full(n, float(entry["k_s"]))
+        if mu_d is not None:
+            mus = mu_d.within(f"classes[{code}].mu", lo_mu, hi_mu, "the COT table's mu axis").quantile(extra[row])
+        if ks_d is not None:
+            ks_d = ks_d.within(f"classes[{code}].k_s", lo_ks, hi_ks, "the COT table's k_s axis [N/m]")
+            kss = ks_d.quantile(extra[row + 1])
+        columns[j] = (mus, kss)
+    out = []
+    for i in range(n):
+        sample = list(surfaces)
+        for j, (mus, kss) in columns.items():
+            sample[j] = _surface(float(mus[i]), float(kss[i]))
+        out.append(tuple(sample))
+    return tuple(out)
 
 
 def _surface(mu: float, k_s: float) -> Surface:
@@ -443,25 +555,28 @@ class SampleGraphs:
         self.nominal = nominal
         self.shared = query.edge_cost is None
 
-    def graph(self, surface: Surface | None, electrical: ElectricalModel | None) -> GridGraph:
-        """The graph of one sample (the nominal graph itself when neither input is sampled)."""
+    def graph(self, surface: Surface | tuple[Surface, ...] | None, electrical: ElectricalModel | None) -> GridGraph:
+        """The graph of one sample (the nominal graph itself when neither input is sampled): ``surface`` the one
+        surface, or a tuple of the graph's surface classes (a legend's classes sampled)."""
         if surface is None and electrical is None:
             return self.nominal
         q = self.query
         changes: dict[str, Any] = {}
-        if surface is not None:
+        if surface is not None and not isinstance(surface, tuple):
             changes["surface"] = surface
         if electrical is not None:
             changes["electrical"] = electrical
         q = replace(q, **changes)
         if not self.shared:
+            if isinstance(surface, tuple):
+                raise UncertaintyError("'classes' spreads need the COT table's cost, not a custom 'edge_cost'")
             from .graph import prepare_query
 
             return prepare_query(self.terrain, q)
         g = self.nominal
         edge_cost = g.edge_cost
         assert isinstance(edge_cost, TableEdgeCost)
-        surfaces = g.surfaces if surface is None else (surface,)
+        surfaces = g.surfaces if surface is None else surface if isinstance(surface, tuple) else (surface,)
         curves = _sample(edge_cost, list(surfaces), edge_cost.max_grade, q.regen)
         if q.electrical is not None:
             curves = battery_curves(curves, edge_cost, q.electrical, q.robot)
@@ -614,8 +729,8 @@ def uncertain_range(
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
     levels = _levels(levels)
-    draws = draw(uncertainty, query)
     nominal_graph = _nominal_graph(terrain, query) if graph is None else graph
+    draws = draw(uncertainty, query, terrain, nominal_graph.surfaces)
     nominal = range_on(nominal_graph, start, battery, round_trip=round_trip, max_settled=max_settled)
     graphs = SampleGraphs(terrain, query, nominal_graph)
     src = int(nominal.start[0]) * terrain.shape[1] + int(nominal.start[1])
@@ -692,8 +807,9 @@ def _range_share(
     """The reach (and return) counts of the samples ``indices`` of :func:`uncertain_range`, computed where this
     runs (a cluster's worker): the draws are made again from the seed (the same samples), the query's graph is
     prepared once here, and each sample is searched exactly as in local threads."""
-    draws = draw(uncertainty, query)
-    graphs = SampleGraphs(terrain, query, _nominal_graph(terrain, query))
+    nominal_graph = _nominal_graph(terrain, query)
+    draws = draw(uncertainty, query, terrain, nominal_graph.surfaces)
+    graphs = SampleGraphs(terrain, query, nominal_graph)
     src = int(start[0]) * terrain.shape[1] + int(start[1])
     reach = np.zeros(terrain.shape, dtype=np.int64)
     back_count = np.zeros(terrain.shape, dtype=np.int64) if round_trip else None
@@ -975,8 +1091,8 @@ def uncertain_route(
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
     _check_confidence(confidence, battery, "the point of no return is the battery's")
-    draws = draw(uncertainty, query)
     nominal_graph = _nominal_graph(terrain, query) if graph is None else graph
+    draws = draw(uncertainty, query, terrain, nominal_graph.surfaces)
     nominal = route_on(nominal_graph, start, goal, battery=battery, max_settled=max_settled)
     graphs = SampleGraphs(terrain, query, nominal_graph)
 
@@ -1129,8 +1245,8 @@ def uncertain_mission(
     if not isinstance(uncertainty, Uncertainty):
         raise UncertaintyError(f"'uncertainty' must be an Uncertainty: {uncertainty!r}"[:300])
     _check_confidence(confidence, battery, "the tour must fit it on that share of the samples")
-    draws = draw(uncertainty, query)
     nominal_graph = _nominal_graph(terrain, query) if graph is None else graph
+    draws = draw(uncertainty, query, terrain, nominal_graph.surfaces)
     nominal = plan_mission(nominal_graph, start, waypoints, battery=battery, **mission)
     graphs = SampleGraphs(terrain, query, nominal_graph)
     budgets = None if battery is None else battery.budget_j * draws.capacity

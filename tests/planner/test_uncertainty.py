@@ -343,3 +343,61 @@ def test_plan_mission_leaves_out_what_it_is_told_with_the_reason_given(strip, qu
     assert [(d.index, d.reason) for d in m.dropped] == [(1, "told so")] and sorted(m.order) == [0, 2]
     with pytest.raises(MissionError, match="'left_out' must name waypoints 0 to 2"):
         plan_mission(strip, Cell(4, 5), [Cell(4, 20), Cell(4, 40), Cell(2, 30)], query=query, left_out={3: "x"})
+
+
+def _legend_strip(codes: np.ndarray) -> Terrain:
+    legend = {0: {"mu": 0.5, "k_s": 1e5, "name": "grass"}, 1: {"mu": 0.7, "k_s": 1e5, "name": "dry"}}
+    return Terrain(np.zeros(codes.shape), DX, classes=codes, legend=legend)
+
+
+def test_a_legend_class_spread_matches_the_closed_form_on_flat_ground():
+    # Every cell of class 0 (mu 0.5 +- 0.1): a cell at distance d is reached on a sample iff COT(mu_s) m g d <= B.
+    from hexcot.planner.graph import default_table
+
+    terrain = _legend_strip(np.zeros((9, 61), dtype=np.int64))
+    query = Query.of()
+    unc = Uncertainty(samples=24, seed=7, classes={0: {"mu": {"mean": 0.5, "sd": 0.1, "min": 0.3, "max": 0.7}}})
+    battery = _battery(BUDGET_J)
+    got = uncertain_range(terrain, Cell(4, 0), battery, unc, query=query)
+    from hexcot.planner.graph import prepare_query
+
+    surfaces = prepare_query(terrain, query).surfaces
+    draws = draw(unc, query, terrain, surfaces)
+    mus = np.array([s[0].mu for s in draws.surfaces])
+    assert mus.std() > 0.05 and np.all((mus >= 0.3) & (mus <= 0.7))
+    per_m = np.array([default_table().cot(0.0, m, 1e5) for m in mus]) * query.robot.mass * 9.81
+    d = np.arange(61) * DX
+    want = np.mean(per_m[:, None] * d[None, :] <= battery.budget_j + 1e-15, axis=0)
+    np.testing.assert_array_equal(got.probability_reach[4], want)
+    assert 0.0 < want[30] < 1.0
+
+
+def test_legend_classes_vary_together_or_independently_and_zero_spread_is_nominal():
+    codes = np.zeros((9, 61), dtype=np.int64)
+    codes[:, 30:] = 1
+    terrain = _legend_strip(codes)
+    query = Query.of()
+    from hexcot.planner.graph import prepare_query
+
+    surfaces = prepare_query(terrain, query).surfaces
+    spec = {0: {"mu": {"mean": 0.5, "sd": 0.1}}, 1: {"mu": {"mean": 0.7, "sd": 0.1}}}
+    together = draw(Uncertainty(samples=16, seed=2, classes=spec, together=True), query, terrain, surfaces)
+    apart = draw(Uncertainty(samples=16, seed=2, classes=spec), query, terrain, surfaces)
+    j0, j1 = (next(j for j, s in enumerate(surfaces) if s.mu == m) for m in (0.5, 0.7))
+    t0, t1 = (np.array([s[j].mu for s in together.surfaces]) for j in (j0, j1))
+    a0, a1 = (np.array([s[j].mu for s in apart.surfaces]) for j in (j0, j1))
+    # one draw per sample: the same quantile of each class's normal (each cut to the table's mu axis), so the two
+    # move together, rank for rank
+    np.testing.assert_array_equal(np.argsort(t0), np.argsort(t1))
+    np.testing.assert_allclose(t1 - t0, 0.2, atol=2e-3)
+    assert np.corrcoef(a0, a1)[0, 1] < 0.9 and np.array_equal(a0, t0)  # the first class's draws are the same
+    zero = Uncertainty(samples=3, seed=1, classes={1: {"mu": {"mean": 0.7, "sd": 0.0}}})
+    got = uncertain_range(terrain, Cell(4, 0), _battery(BUDGET_J), zero, query=query)
+    np.testing.assert_array_equal(got.probability_reach, got.nominal.reachable.astype(float))
+    with pytest.raises(UncertaintyError, match=r"'classes\[5\]': the terrain's legend has no class 5"):
+        uncertain_range(terrain, Cell(4, 0), _battery(BUDGET_J), Uncertainty(samples=2, classes={5: {"mu": [0.5, 0.6]}}),
+                        query=query)  # fmt: skip
+    with pytest.raises(UncertaintyError, match="'classes' spreads the terrain's legend"):
+        uncertain_range(terrain, Cell(4, 0), _battery(BUDGET_J), zero, query=Query.of(surface=SURFACE))
+    with pytest.raises(UncertaintyError, match="give 'mu' and 'k_s' \\(one surface\\) or 'classes'"):
+        Uncertainty(samples=2, mu=Distribution.normal("mu", 0.5, 0.1), classes={0: {"mu": {"mean": 0.5, "sd": 0.1}}})
