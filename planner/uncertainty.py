@@ -447,8 +447,7 @@ def _class_surfaces(
     legend = getattr(terrain, "legend", None)
     if query.surface is not None or not legend or not surfaces:
         raise UncertaintyError(
-            "'classes' spreads the terrain's legend: give a terrain with 'classes' and 'legend' and no single "
-            "'surface'"
+            "'classes' spreads the terrain's legend: give a terrain with 'classes' and 'legend' and no single 'surface'"
         )
     k = len(unc.classes)
     extra = np.clip(rng.random((2 * k, n)), 1e-12, 1 - 1e-12)

@@ -395,8 +395,8 @@ def test_legend_classes_vary_together_or_independently_and_zero_spread_is_nomina
     got = uncertain_range(terrain, Cell(4, 0), _battery(BUDGET_J), zero, query=query)
     np.testing.assert_array_equal(got.probability_reach, got.nominal.reachable.astype(float))
     with pytest.raises(UncertaintyError, match=r"'classes\[5\]': the terrain's legend has no class 5"):
-        uncertain_range(terrain, Cell(4, 0), _battery(BUDGET_J), Uncertainty(samples=2, classes={5: {"mu": [0.5, 0.6]}}),
-                        query=query)  # fmt: skip
+        bad = Uncertainty(samples=2, classes={5: {"mu": [0.5, 0.6]}})
+        uncertain_range(terrain, Cell(4, 0), _battery(BUDGET_J), bad, query=query)
     with pytest.raises(UncertaintyError, match="'classes' spreads the terrain's legend"):
         uncertain_range(terrain, Cell(4, 0), _battery(BUDGET_J), zero, query=Query.of(surface=SURFACE))
     with pytest.raises(UncertaintyError, match="give 'mu' and 'k_s' \\(one surface\\) or 'classes'"):
