@@ -563,18 +563,23 @@ def route_on(
     back = None
     if battery is not None:
         check_battery(graph, battery)
-        # The way back is costed in the battery's energy whatever the route's objective (the battery holds energy);
-        # never partial: that would misplace the point of no return.
-        rev = graph.for_objective(graph.budget_objective).search(
-            src,
-            reverse=True,
-            max_cost=battery.budget_j,
-            max_settled=max_settled,
-            over_limit="the search for the way back settled {settled} cells: over the "
-            "per-query limit 'max_settled' = {max_settled}",
-        )
-        back = rev.cost
+        back = way_back_cost(graph, src, battery, max_settled)
     return build_route(graph, cells, battery=battery, back_cost=back, settled=res.settled)
+
+
+def way_back_cost(graph: GridGraph, src: int, battery: Battery, max_settled: int = MAX_SETTLED) -> np.ndarray:
+    """The battery energy [J] of the least-cost way from every cell back to node ``src`` within the battery's
+    budget (inf beyond): what a route's point of no return is placed by. Costed in the battery's energy whatever
+    the route's objective (the battery holds energy); never partial: that would misplace the point of no return."""
+    rev = graph.for_objective(graph.budget_objective).search(
+        src,
+        reverse=True,
+        max_cost=battery.budget_j,
+        max_settled=max_settled,
+        over_limit="the search for the way back settled {settled} cells: over the "
+        "per-query limit 'max_settled' = {max_settled}",
+    )
+    return rev.cost
 
 
 def plan_route(

@@ -53,7 +53,7 @@ from .graph import MAX_SETTLED, GridGraph, _assemble, _sample
 from .mission import Mission, plan_mission
 from .query import Query
 from .reach import Range, range_on
-from .route import Route, build_route, check_battery, route_on
+from .route import Route, build_route, check_battery, route_on, way_back_cost
 from .terrain import Point, Terrain
 
 __all__ = [
@@ -1181,25 +1181,16 @@ def _robust(nominal_graph, graphs, draws, nominal, sample_paths, budgets, batter
         order = np.lexsort((np.arange(len(candidates)), p95, -success))
         best = int(order[0])
     paths = candidates[best]
-    route = nominal if best == 0 else build_route(nominal_graph, paths[0], battery=battery, back_cost=_back_cost(
-        nominal_graph, paths[0], battery, max_settled))  # fmt: skip
+    route = nominal
+    if best != 0:
+        src = int(paths[0][0, 0]) * nominal_graph.shape[1] + int(paths[0][0, 1])
+        back_cost = None if battery is None else way_back_cost(nominal_graph, src, battery, max_settled)
+        route = build_route(nominal_graph, paths[0], battery=battery, back_cost=back_cost)
     back = build_route(nominal_graph, paths[1]) if round_trip else None
     energies, nominal_energies = table[best].copy(), table[0].copy()
     for a in (energies, nominal_energies):
         a.setflags(write=False)
     return RobustRoute(route, back, energies, budgets, sources[best], len(candidates), nominal_energies)
-
-
-def _back_cost(graph: GridGraph, cells: np.ndarray, battery: Battery | None, max_settled: int) -> np.ndarray | None:
-    """The battery energy of the way back from every cell to the route's start (its point of no return), as
-    :func:`~hexcot.planner.route.route_on` computes it; None without a battery."""
-    if battery is None:
-        return None
-    src = int(cells[0, 0]) * graph.shape[1] + int(cells[0, 1])
-    rev = graph.for_objective(graph.budget_objective).search(
-        src, reverse=True, max_cost=battery.budget_j, max_settled=max_settled
-    )
-    return rev.cost
 
 
 @dataclass(frozen=True)

@@ -487,7 +487,7 @@ def _route_mc(uroute: Any) -> _MonteCarlo:
         rq = robust["energy_quantiles_j"]
         lines.append(
             f"  robust       the route shown: {robust['source']}'s, of {robust['candidates']} distinct paths priced "
-            f"on every sample; p50 {quantity(rq['p50'], 'J') if rq['p50'] is not None else 'inf'}, "
+            f"on every sample; battery p50 {quantity(rq['p50'], 'J') if rq['p50'] is not None else 'inf'}, "
             f"p95 {quantity(rq['p95'], 'J') if rq['p95'] is not None else 'inf'}{way}"
         )
         rp, np_ = robust["success_probability"], robust["nominal_success_probability"]
