@@ -5,7 +5,9 @@ that a name or a point means the same in each and every refusal has one wording.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 from collections.abc import Iterator
+from typing import Any
 
 from hexcot.costmodel.params import SURFACES, Surface
 from hexcot.costmodel.table import CotTable
@@ -131,3 +133,53 @@ def planner_errors(budget: RequestBudget) -> Iterator[None]:
         raise budget.error(exc) from None
     except PlannerError as exc:
         raise from_planner(exc) from None
+
+
+def resolve_uncertainty(spec, query: Query, battery, field: str = "uncertainty") -> tuple[Query, Any]:
+    """(the query, the planner's Uncertainty) for a request's ``uncertainty`` (None without one; an uncertain idle
+    power or drivetrain gives the query an electrical model); 422 naming the field."""
+    if spec is None:
+        return query, None
+    from hexcot.planner.errors import UncertaintyError
+    from hexcot.planner.uncertainty import Uncertainty
+
+    if (spec.idle_power_sd_w is not None or spec.efficiency_sd is not None) and query.electrical is None:
+        query = query.with_(idle_power_w=0.0)  # an uncertain idle power or drivetrain: a model of them
+    model = query.electrical
+    spreads = spec.model_dump(exclude={"samples", "seed"}, exclude_none=True)
+    if battery is None:
+        spreads.pop("capacity_rel_sd", None)  # a route without a battery: no budget to vary
+    try:
+        unc = Uncertainty.of(
+            samples=spec.samples,
+            seed=spec.seed,
+            surface=query.surface,
+            idle_power_w=None if model is None else model.idle_power_w,
+            efficiency=None if model is None else model.drivetrain_efficiency,
+            **spreads,
+        )
+    except UncertaintyError as exc:
+        raise ApiError(422, "invalid_input", str(exc), field=_named(exc, spreads, field)) from None
+    except PlannerError as exc:
+        raise ApiError(422, "invalid_input", str(exc), field=field) from None
+    return query, dataclasses.replace(unc, workers=1)  # a request keeps to its query slot: its samples run in turn
+
+
+def _named(exc: Exception, names, field: str) -> str:
+    """The request field an uncertainty error is about: ``field``.<the first of ``names`` it quotes>, else
+    ``field``."""
+    name = next((k for k in names if f"'{k}" in str(exc)), None)
+    return f"{field}.{name}" if name else field
+
+
+@contextlib.contextmanager
+def sampling_errors(spec, field: str = "uncertainty") -> Iterator[None]:
+    """Around the Monte Carlo search: an input found bad only against the terrain or the table (a legend class it
+    lacks, a distribution outside the table's axes) is a 422 naming the field, as :func:`resolve_uncertainty`'s."""
+    from hexcot.planner.errors import UncertaintyError
+
+    try:
+        yield
+    except UncertaintyError as exc:
+        names = spec.model_dump(exclude={"samples", "seed"}, exclude_none=True)
+        raise ApiError(422, "invalid_input", str(exc), field=_named(exc, names, field)) from None

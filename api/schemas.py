@@ -240,6 +240,18 @@ SERVICE_MAX_SAMPLES = 32
 searches, counted in the request's time budget."""
 
 
+Spread = dict[str, Any] | list[float]
+"""A distribution in JSON: ``{"mean", "sd", "min", "max"}`` (min and max optional), ``{"uniform": [lo, hi]}``, or a
+list of samples (hexcot.planner.uncertainty.Distribution.of)."""
+
+
+class ClassSpread(_Request):
+    """One legend class's uncertain surface: ``mu`` and ``k_s`` distributions (either may be left out)."""
+
+    mu: Spread | None = Field(None, description="the friction coefficient's distribution [-]")
+    k_s: Spread | None = Field(None, description="the tangential stiffness's distribution [N/m]")
+
+
 class UncertaintySpec(_Request):
     """Uncertain inputs (hexcot.planner.uncertainty): ``samples`` exact searches, each on a sample of the inputs
     drawn from ``seed``; each spread a normal around the nominal value (the surface's mu and k_s, the battery's
@@ -259,6 +271,17 @@ class UncertaintySpec(_Request):
     idle_power_sd_w: float | None = number(None, ge=0, le=1e4, description="the idle power's standard deviation [W]")
     efficiency_sd: float | None = number(
         None, ge=0, le=1, description="the drivetrain efficiency's standard deviation [-]"
+    )
+    classes_vary: Literal["independently", "together"] | None = Field(
+        None,
+        description="with 'classes': whether the legend classes vary independently (the default) or together (one "
+        "draw for all: a wet day makes every surface slippery)",
+    )
+    classes: dict[str, ClassSpread] | None = Field(
+        None,
+        description="per class code of the terrain's legend, its mu and k_s [N/m] distributions (on a terrain with "
+        "surface classes and no 'surface')",
+        examples=[{"1": {"mu": {"mean": 0.5, "sd": 0.05}}, "2": {"k_s": {"uniform": [5000, 20000]}}}],
     )
 
 
@@ -472,11 +495,25 @@ class MissionRequest(_Request):
     idle_power_w: float | None = _IDLE
     regen: StrictBool = _REGEN
     profile: StrictBool = Field(False, description="include each leg's per-vertex profile")
+    uncertainty: UncertaintySpec | None = Field(
+        None,
+        description="uncertain inputs: the planned tour's battery energy over the samples (each leg's path priced "
+        "exactly on each sample's edge costs) and, with a battery, the probability that it completes",
+    )
+    confidence: float | None = number(
+        None,
+        gt=0,
+        le=1,
+        description="with 'uncertainty' and 'battery': drop waypoints until the planned tour completes on at least "
+        "this share of the samples (each dropped one reported with the share that dropped it)",
+    )
 
     @model_validator(mode="after")
     def _consistent(self):
         if self.return_to_start and self.end is not None:
             raise ValueError("give 'end' or 'return_to_start', not both")
+        if self.confidence is not None and (self.uncertainty is None or self.battery is None):
+            raise ValueError("'confidence' needs 'uncertainty' and 'battery' (the tour must fit on that share)")
         if self.priorities is not None:
             if len(self.priorities) != len(self.waypoints):
                 raise ValueError(
@@ -1070,7 +1107,22 @@ MissionOut = record_model(
     MissionSummary,
     "MissionOut",
     before={**_WHO, **_SURFACE_USED},
-    after={"geojson": (dict, Field(description="FeatureCollection: one LineString per leg, numbered waypoint Points"))},
+    after={
+        "geojson": (dict, Field(description="FeatureCollection: one LineString per leg, numbered waypoint Points")),
+        "uncertainty": (
+            dict | None,
+            Field(None, description="with 'uncertainty': the inputs, N, the seed (and the confidence asked for)"),
+        ),
+        "energy_quantiles_j": (
+            dict | None,
+            Field(None, description="with 'uncertainty': the tour's battery energy's mean, p5, p50, p95 [J]"),
+        ),
+        "success_probability": (
+            float | None,
+            Field(None, description="with 'uncertainty' and a battery: the share of samples the tour completes on"),
+        ),
+        "standard_error": (dict | None, Field(None, description="with 'uncertainty': Monte Carlo standard errors")),
+    },
 )
 """``POST /mission``'s answer: :class:`hexcot.planner.mission.MissionSummary` (Mission.to_dict) and the service's
 fields."""
@@ -1100,6 +1152,15 @@ SERVICE_FIELDS = {
         "probability_contours",
         "standard_error",
     ),
-    "MissionOut": ("terrain", "robot", "surface", "geojson"),
+    "MissionOut": (
+        "terrain",
+        "robot",
+        "surface",
+        "geojson",
+        "uncertainty",
+        "energy_quantiles_j",
+        "success_probability",
+        "standard_error",
+    ),
 }
 """The fields the service adds to each result's to_dict() (the rest are the planner's)."""

@@ -57,6 +57,7 @@ from .route import Route, build_route, check_battery, route_on, way_back_cost
 from .terrain import Point, Terrain
 
 __all__ = [
+    "CLASSES_VARY",
     "DEFAULT_LEVELS",
     "MAX_SAMPLES",
     "NO_UNCERTAINTY",
@@ -67,6 +68,7 @@ __all__ = [
     "UncertainRoute",
     "uncertain_range",
     "uncertain_route",
+    "split_legend",
 ]
 
 MAX_SAMPLES = 4096
@@ -330,10 +332,20 @@ class Uncertainty:
         idle_power_sd_w: float | None = None,
         efficiency: float | None = None,
         efficiency_sd: float | None = None,
+        classes: Any = None,
+        classes_vary: str | None = None,
     ) -> Uncertainty:
         """The CLI's spreads around nominal values: ``mu_sd`` absolute and ``ks_rel_sd`` relative around
         ``surface``, ``idle_power_sd_w`` absolute around ``idle_power_w``, ``efficiency_sd`` absolute around
-        ``efficiency`` (each a normal; cut to the table's grid when the search checks it)."""
+        ``efficiency`` (each a normal; cut to the table's grid when the search checks it); ``classes`` the legend
+        classes' distributions ({code: {"mu": spec, "k_s": spec}}, e.g. from :func:`split_legend`) varying
+        ``classes_vary`` ("independently", the default, or "together")."""
+        if classes_vary is not None and classes_vary not in CLASSES_VARY:
+            raise UncertaintyError(f"'classes_vary' must be one of {list(CLASSES_VARY)}: {classes_vary!r}"[:300])
+        if classes_vary is not None and not classes:
+            raise UncertaintyError(
+                f"'classes_vary' {classes_vary!r} needs class spreads ('classes', or distributions in the legend)"
+            )
         mu = ks = idle = eff = None
         if mu_sd is not None or ks_rel_sd is not None:
             if surface is None:
@@ -352,7 +364,17 @@ class Uncertainty:
                 "efficiency", 1.0 if efficiency is None else efficiency, _spread("efficiency_sd", efficiency_sd)
             )
         rel = 0.0 if capacity_rel_sd is None else _spread("capacity_rel_sd", capacity_rel_sd)
-        return cls(samples=samples, seed=seed, mu=mu, k_s=ks, capacity_rel_sd=rel, idle_power_w=idle, efficiency=eff)
+        return cls(
+            samples=samples,
+            seed=seed,
+            mu=mu,
+            k_s=ks,
+            capacity_rel_sd=rel,
+            idle_power_w=idle,
+            efficiency=eff,
+            classes=classes or (),
+            together=classes_vary == "together",
+        )
 
 
 def _class_spreads(classes: Any) -> tuple[tuple[int, Distribution | None, Distribution | None], ...]:
@@ -373,6 +395,36 @@ def _class_spreads(classes: Any) -> tuple[tuple[int, Distribution | None, Distri
         ks = Distribution.of(f"classes[{code}].k_s", entry["k_s"]) if entry.get("k_s") is not None else None
         out.append((code, mu, ks))
     return tuple(sorted(out, key=lambda c: c[0]))
+
+
+def split_legend(legend: Any) -> tuple[Any, dict[str, dict[str, Distribution]]]:
+    """A legend whose classes may give ``mu`` and ``k_s`` as distributions (any form :meth:`Distribution.of`
+    reads: ``{"mean", "sd", "min", "max"}``, ``{"uniform": [lo, hi]}``, a list of samples): (the legend with each
+    distribution replaced by its mean, the nominal surface, and the distributions per class as
+    :attr:`Uncertainty.classes` takes them, ``{code: {"mu": .., "k_s": ..}}``, empty when every value is a number).
+    The nominal legend is validated where it is used (:func:`hexcot.planner.io.load_legend`); UncertaintyError
+    naming the class and the quantity for a malformed distribution."""
+    if not isinstance(legend, dict):
+        return legend, {}
+    nominal: dict[Any, Any] = {}
+    spreads: dict[str, dict[str, Distribution]] = {}
+    for code, entry in legend.items():
+        if not isinstance(entry, dict):
+            nominal[code] = entry
+            continue
+        item = dict(entry)
+        for key in ("mu", "k_s"):
+            value = entry.get(key)
+            if isinstance(value, (dict, list, tuple)):
+                d = Distribution.of(f"legend[{code}].{key}", value)
+                item[key] = d.mean
+                spreads.setdefault(str(code), {})[key] = d
+        nominal[code] = item
+    return nominal, spreads
+
+
+CLASSES_VARY = ("independently", "together")
+"""How the legend classes' spreads vary (:attr:`Uncertainty.together`): each its own draw, or one draw for all."""
 
 
 def _spread(name: str, value: float) -> float:

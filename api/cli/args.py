@@ -257,7 +257,9 @@ def add_terrain_args(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--legend",
         metavar="FILE.json",
-        help='with --classes: the classes\' surfaces, {"<class>": {"mu": .., "k_s": .. [N/m], "name": ..}}',
+        help='with --classes: the classes\' surfaces, {"<class>": {"mu": .., "k_s": .. [N/m], "name": ..}}; with '
+        '--samples, mu and k_s may be distributions: {"mean": .., "sd": .., "min": .., "max": ..}, '
+        '{"uniform": [lo, hi]} or a list of samples (their means otherwise)',
     )
 
 
@@ -410,6 +412,13 @@ def add_uncertainty_args(p: argparse.ArgumentParser, *, route: bool) -> None:
         type=finite("--efficiency-sd"),
         metavar="ABS",
         help="the drivetrain efficiency: a normal of this standard deviation around the model's, cut to (0, 1]",
+    )
+    g.add_argument(
+        "--classes-vary",
+        choices=("independently", "together"),
+        help='with --legend distributions of mu or k_s (e.g. "mu": {"mean": 0.5, "sd": 0.05}): whether the '
+        "classes vary independently (the default) or together (one draw for all: a wet day makes every surface "
+        "slippery)",
     )
     if not route:
         g.add_argument(

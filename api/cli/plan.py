@@ -76,6 +76,8 @@ def _load_terrain(args: argparse.Namespace) -> tuple[Terrain, str | Path]:
 
     source = terrain_source(args.terrain)
     options = {key: getattr(args, key) for key in _TERRAIN_FLAGS if getattr(args, key, None) is not None}
+    if "legend" in options:
+        options["legend"] = _legend(args)[0]
     try:
         return load_terrain(source, **options), source
     except TerrainError as exc:  # the loader names its options; say which flags they are
@@ -83,6 +85,23 @@ def _load_terrain(args: argparse.Namespace) -> tuple[Terrain, str | Path]:
         if flags:
             raise TerrainError(f"{exc} (flag {', '.join(flags)})") from None
         raise
+
+
+def _legend(args: argparse.Namespace) -> tuple[Any, dict]:
+    """--legend's JSON: (the legend with each distribution of mu or k_s replaced by its mean, the classes'
+    distributions for --samples, :func:`hexcot.planner.uncertainty.split_legend`); (None, {}) without --legend."""
+    path = getattr(args, "legend", None)
+    if path is None:
+        return None, {}
+    from hexcot.planner import PlannerError
+    from hexcot.planner.io import read_legend_json
+    from hexcot.planner.uncertainty import split_legend
+
+    raw = read_legend_json(path)  # TerrainError naming the file
+    try:
+        return split_legend(raw)
+    except PlannerError as exc:
+        raise CliError(f"--legend {path}: {exc}") from None
 
 
 # ---- the flags of plan and range, checked before any work --------------------------------------------------------
@@ -345,6 +364,8 @@ _SPREAD_FLAGS = {
     "samples": "--samples",
     "seed": "--seed",
     "levels": "--levels",
+    "classes_vary": "--classes-vary",
+    "classes": "--legend",
 }
 
 
@@ -363,8 +384,11 @@ def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
         "idle_power_sd_w": args.idle_power_sd,
         "efficiency_sd": args.efficiency_sd,
     }
+    classes = _legend(args)[1]  # the legend's distributions: its means without --samples
+    vary = getattr(args, "classes_vary", None)
     if args.samples is None:
         given = [_SPREAD_FLAGS[k] for k, v in spreads.items() if v is not None]
+        given += ["--classes-vary"] if vary is not None else []
         if given or getattr(args, "levels", None) is not None:
             raise CliError(f"{', '.join(given) or '--levels'} need --samples N (the number of Monte Carlo samples)")
         return q, None
@@ -385,6 +409,8 @@ def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
             surface=query.surface,
             idle_power_w=None if model is None else model.idle_power_w,
             efficiency=None if model is None else model.drivetrain_efficiency,
+            classes=classes or None,
+            classes_vary=vary,
             **spreads,
         )
     except PlannerError as exc:

@@ -3,6 +3,8 @@ with the legs as GeoJSON (:func:`hexcot.planner.mission.mission_features`)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 from fastapi import APIRouter, Depends
 
 from hexcot.costmodel.util import jsonable
@@ -16,7 +18,14 @@ from ..deps import GraphsDep, QuerySlotsDep, RobotsDep, SettingsDep, SettleRateD
 from ..errors import ApiError, from_planner, responses
 from ..graphs import get_graph
 from ..protocol import json_body
-from ..resolve import resolve_point, resolve_query, resolve_surface, resolve_terrain
+from ..resolve import (
+    resolve_point,
+    resolve_query,
+    resolve_surface,
+    resolve_terrain,
+    resolve_uncertainty,
+    sampling_errors,
+)
 from ..schemas import SERVICE_MAX_WAYPOINTS, MissionOut, MissionRequest
 
 router = APIRouter(tags=["plan"])
@@ -75,24 +84,32 @@ def mission(
         idle_power_w=body.idle_power_w,
     )
     battery = Battery(**body.battery.model_dump()) if body.battery else None
+    query, unc = resolve_uncertainty(body.uncertainty, query, battery)
     query, battery = adopt_efficiency(query, battery)  # a battery efficiency with idle_power_w alone
     searches = 1 + len(waypoints) + (1 if battery is not None else 0)
     budget = RequestBudget(settings, settle_rate, searches)
+    mc = None
     with slots:
         graph = get_graph(graphs, record, terrain, query, edge_table_bytes=settings.edge_table_bytes)
         try:
-            result = plan_mission(
-                graph,
-                start,
-                waypoints,
-                return_to_start=body.return_to_start,
-                end=end,
-                order=body.order,
-                battery=battery,
-                priorities=body.priorities,
-                max_settled=budget.cells,
-                workers=1,  # one request, one search slot: the service shares the CPUs among requests
-            )
+            plan: dict[str, Any] = {
+                "return_to_start": body.return_to_start,
+                "end": end,
+                "order": body.order,
+                "priorities": body.priorities,
+                "max_settled": budget.cells,
+                "workers": 1,  # one request, one search slot: the service shares the CPUs among requests
+            }
+            if unc is None:
+                result = plan_mission(graph, start, waypoints, battery=battery, **plan)
+            else:
+                from hexcot.planner.uncertainty import uncertain_mission
+
+                # The samples price the planned tour's paths (no searches): each costs one sampled graph's pricing.
+                with sampling_errors(body.uncertainty):
+                    mc = uncertain_mission(terrain, start, waypoints, unc, query=query, battery=battery, graph=graph,
+                                           confidence=body.confidence, **plan)  # fmt: skip
+                result = mc.nominal
             geojson = mission_features(result, terrain)
         except SearchLimitError as exc:
             raise budget.error(exc) from None
@@ -103,6 +120,6 @@ def mission(
             raise ApiError(422, "invalid_input", str(exc), field=field) from None
         except PlannerError as exc:
             raise from_planner(exc) from None
-    out = result.to_dict(profile=body.profile)
+    out = result.to_dict(profile=body.profile) if mc is None else mc.to_dict(profile=body.profile)
     out.update(terrain=record.id, robot=rt.name, surface=surface_out, geojson=geojson)
     return jsonable(out)

@@ -4,8 +4,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 from fastapi import APIRouter, Depends, Request, Response
 
 from hexcot.costmodel.util import jsonable
@@ -20,41 +18,18 @@ from ..errors import ApiError, responses
 from ..graphs import get_graph
 from ..images import range_raster
 from ..protocol import json_body
-from ..resolve import planner_errors, resolve_point, resolve_query, resolve_surface, resolve_terrain
+from ..resolve import (
+    planner_errors,
+    resolve_point,
+    resolve_query,
+    resolve_surface,
+    resolve_terrain,
+    resolve_uncertainty,
+    sampling_errors,
+)
 from ..schemas import RangeOut, RangeRequest, RouteOut, RouteRequest
 
 router = APIRouter(tags=["plan"])
-
-
-def _uncertainty(spec, query, battery, field: str = "uncertainty"):
-    """The planner's Uncertainty for a request's ``uncertainty`` (None without one); 422 naming the field."""
-    if spec is None:
-        return query, None
-    from hexcot.planner import PlannerError
-    from hexcot.planner.errors import UncertaintyError
-    from hexcot.planner.uncertainty import Uncertainty
-
-    if (spec.idle_power_sd_w is not None or spec.efficiency_sd is not None) and query.electrical is None:
-        query = query.with_(idle_power_w=0.0)  # an uncertain idle power or drivetrain: a model of them
-    model = query.electrical
-    spreads = spec.model_dump(exclude={"samples", "seed"})
-    if battery is None:
-        spreads["capacity_rel_sd"] = None  # a route without a battery: no budget to vary
-    try:
-        unc = Uncertainty.of(
-            samples=spec.samples,
-            seed=spec.seed,
-            surface=query.surface,
-            idle_power_w=None if model is None else model.idle_power_w,
-            efficiency=None if model is None else model.drivetrain_efficiency,
-            **spreads,
-        )
-    except UncertaintyError as exc:
-        name = next((k for k in spreads if f"'{k}" in str(exc)), None)
-        raise ApiError(422, "invalid_input", str(exc), field=f"{field}.{name}" if name else field) from None
-    except PlannerError as exc:
-        raise ApiError(422, "invalid_input", str(exc), field=field) from None
-    return query, replace(unc, workers=1)  # a request keeps to its query slot: its samples run in turn
 
 
 TIFF = "image/tiff"
@@ -93,7 +68,7 @@ def route(
         idle_power_w=body.idle_power_w,
     )
     battery = Battery(**body.battery.model_dump()) if body.battery else None
-    query, unc = _uncertainty(body.uncertainty, query, battery)
+    query, unc = resolve_uncertainty(body.uncertainty, query, battery)
     query, battery = adopt_efficiency(query, battery)  # a battery efficiency with idle_power_w alone
     searches = 2 if battery is not None else 1  # the way back is a search too
     if unc is not None:
@@ -110,10 +85,11 @@ def route(
             else:
                 from hexcot.planner.uncertainty import uncertain_route
 
-                mc = uncertain_route(
-                    terrain, start, goal, unc, query=query, battery=battery, max_settled=budget.cells, graph=graph,
-                    robust=body.robust, confidence=body.confidence,
-                )  # fmt: skip
+                with sampling_errors(body.uncertainty):
+                    mc = uncertain_route(
+                        terrain, start, goal, unc, query=query, battery=battery, max_settled=budget.cells, graph=graph,
+                        robust=body.robust, confidence=body.confidence,
+                    )  # fmt: skip
                 result = mc.route  # the robust route when asked for
             geojson = route_feature(result, terrain)
     out = result.to_dict(profile=body.profile) if mc is None else mc.to_dict(profile=body.profile)
@@ -203,7 +179,7 @@ def battery_range(
         idle_power_w=body.idle_power_w,
     )
     battery = Battery(**body.battery.model_dump()) if body.battery is not None else None
-    query, unc = _uncertainty(body.uncertainty, query, battery)
+    query, unc = resolve_uncertainty(body.uncertainty, query, battery)
     query, battery = adopt_efficiency(query, battery)  # a battery efficiency with idle_power_w alone
     per_range = 2 if body.round_trip else 1
     budget = RequestBudget(settings, settle_rate, per_range * (1 + (0 if unc is None else unc.samples)))
@@ -223,10 +199,11 @@ def battery_range(
                 from hexcot.planner.uncertainty import uncertain_range
 
                 assert battery is not None  # RangeRequest: uncertainty goes with a battery
-                mc = uncertain_range(
-                    terrain, start, battery, unc, query=query, round_trip=body.round_trip, max_settled=budget.cells,
-                    graph=graph,
-                )  # fmt: skip
+                with sampling_errors(body.uncertainty):
+                    mc = uncertain_range(
+                        terrain, start, battery, unc, query=query, round_trip=body.round_trip,
+                        max_settled=budget.cells, graph=graph,
+                    )  # fmt: skip
                 rng = mc.nominal
             if tiff:
                 from hexcot.planner.georaster import range_geotiff

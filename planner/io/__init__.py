@@ -9,7 +9,7 @@ grids are reprojected to UTM with a choice of :data:`RESAMPLING`; an aligned cla
 :class:`~hexcot.planner.TerrainError` with the file's path in front of the message.
 """
 
-from ._georef import DEFAULT_RESAMPLING, RESAMPLING, load_legend
+from ._georef import DEFAULT_RESAMPLING, RESAMPLING, load_legend, read_legend_json
 from .asc import load_asc
 from .geotiff import load_geotiff, save_geotiff
 from .npy import load_npy
@@ -30,6 +30,7 @@ __all__ = [
     "save_geotiff",
     "save_npz",
     "load_legend",
+    "read_legend_json",
     "RESAMPLING",
     "DEFAULT_RESAMPLING",
 ]

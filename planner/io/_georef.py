@@ -19,7 +19,7 @@ from ..errors import TerrainError
 from ..terrain import Terrain, _legend_mapping
 from ._common import PathLike, about, check_size, reading, scaled
 
-__all__ = ["RESAMPLING", "DEFAULT_RESAMPLING", "Grid", "check_resampling", "load_legend", "finish"]
+__all__ = ["RESAMPLING", "DEFAULT_RESAMPLING", "Grid", "check_resampling", "load_legend", "read_legend_json", "finish"]
 
 RESAMPLING = ("nearest", "bilinear", "cubic")
 """How a geographic grid's heights are resampled onto its UTM grid: ``nearest`` keeps every value a sample of the
@@ -70,17 +70,23 @@ def load_legend(source: PathLike | Mapping) -> Mapping[int, Mapping[str, Any]]:
     k_s a valid :class:`~hexcot.costmodel.params.Surface`). TerrainError naming the file otherwise."""
     if isinstance(source, Mapping):
         return _legend_mapping(source)
+    return _legend_mapping(read_legend_json(source))
+
+
+def read_legend_json(source: PathLike) -> Any:
+    """A legend file's JSON as read (at most :data:`LEGEND_MAX_BYTES`), not yet validated: :func:`load_legend`
+    validates it; :func:`hexcot.planner.uncertainty.split_legend` first takes out distributions of mu and k_s.
+    TerrainError naming the file for an unreadable, oversized or non-JSON file."""
     path = Path(source)
     with reading(path):
         if path.stat().st_size > LEGEND_MAX_BYTES:
             raise TerrainError(f"{path}: a legend file must be at most {LEGEND_MAX_BYTES} bytes")
         try:
-            data = json.loads(path.read_text(encoding="utf-8"))
+            return json.loads(path.read_text(encoding="utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as exc:
             raise TerrainError(
                 f"{path}: the legend must be a JSON object {{class: {{mu, k_s, name}}}}: {exc}"
             ) from None
-        return _legend_mapping(data)
 
 
 def _looks_like_degrees(grid: Grid) -> bool:

@@ -199,3 +199,72 @@ def test_mission_confidence_drops_waypoints_until_the_tour_completes_on_that_sha
     assert sure["uncertainty"]["confidence"] == 0.95
     assert main([*argv[:-6], "--confidence", "0.95"]) == 2
     assert "--confidence goes with --samples N and --battery-wh" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def classed(tmp_path_factory):
+    """A flat 9 x 61 GeoTIFF (0.05 m cells), its class raster (class 1 west of column 30, class 2 east) and a legend
+    whose class 1 gives mu as a distribution."""
+    import rasterio
+    from affine import Affine
+
+    folder = tmp_path_factory.mktemp("classed")
+    transform = Affine(0.05, 0, 500000.0, 0, -0.05, 4100000.0)
+    codes = np.where(np.arange(61)[None, :] < 30, 1, 2).repeat(9, axis=0).astype(np.uint8)
+    for name, data, dtype in (("dem.tif", np.zeros((9, 61)), "float64"), ("cls.tif", codes, "uint8")):
+        with rasterio.open(folder / name, "w", driver="GTiff", height=9, width=61, count=1, dtype=dtype,
+                           crs="EPSG:32614", transform=transform) as ds:  # fmt: skip
+            ds.write(data.astype(dtype), 1)
+    legend = {
+        "1": {"mu": {"mean": 0.5, "sd": 0.1, "min": 0.3, "max": 0.7}, "k_s": 1e5, "name": "grass"},
+        "2": {"mu": 0.7, "k_s": {"uniform": [5e4, 1e5]}, "name": "gravel"},
+    }
+    (folder / "legend.json").write_text(json.dumps(legend))
+    return folder
+
+
+def classed_argv(folder, *more):
+    return ["range", str(folder / "dem.tif"), "--classes", str(folder / "cls.tif"), "--legend",
+            str(folder / "legend.json"), "--start", "4,30", "--px", "--battery-wh", repr(WH), *more]  # fmt: skip
+
+
+def test_legend_distributions_are_sampled_with_samples_and_their_means_without(capsys, classed):
+    from hexcot.planner import load_terrain
+
+    nominal_legend = {1: {"mu": 0.5, "k_s": 1e5, "name": "grass"}, 2: {"mu": 0.7, "k_s": 75000.0, "name": "gravel"}}
+    terrain = load_terrain(classed / "dem.tif", classes=classed / "cls.tif", legend=nominal_legend)
+    plain = run_json(capsys, classed_argv(classed))
+    from hexcot.planner import reachable
+
+    assert plain["reachable_cells"] == int(reachable(terrain, Cell(4, 30), Battery(WH)).reachable.sum())
+    assert "probability_contours" not in plain
+    spreads = {"1": {"mu": {"mean": 0.5, "sd": 0.1, "min": 0.3, "max": 0.7}}, "2": {"k_s": {"uniform": [5e4, 1e5]}}}
+    for vary in ("independently", "together"):
+        out = run_json(capsys, [*classed_argv(classed), "--samples", "8", "--seed", "3", "--classes-vary", vary])
+        unc = Uncertainty(samples=8, seed=3, classes=spreads, together=vary == "together")
+        lib = uncertain_range(terrain, Cell(4, 30), Battery(WH), unc, query=Query.of())
+        got = {level: c["cells"] for level, c in out["probability_contours"].items()}
+        assert got == {level: int((lib.probability_reach >= float(level)).sum()) for level in got}
+        assert out["uncertainty"]["classes_vary"] == vary
+        assert out["uncertainty"]["classes"]["1"]["mu"]["sd"] == 0.1
+        assert out["uncertainty"]["classes"]["2"]["k_s_n_per_m"] == {"uniform": [5e4, 1e5]}
+    p = lib.probability_reach[4]
+    assert 0 < p[2] < 1 and p[30] == 1.0  # the grass half is uncertain at its far end; the start always reached
+
+
+def test_legend_distribution_refusals_name_the_flag(capsys, classed, tmp_path):
+    assert main([*classed_argv(classed), "--classes-vary", "together"]) == 2
+    assert "--classes-vary need --samples N" in capsys.readouterr().err
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"1": {"mu": {"mean": 0.5, "sd": -0.1}, "k_s": 1e5}, "2": {"mu": 0.7, "k_s": 1e5}}))
+    argv = classed_argv(classed)
+    argv[argv.index("--legend") + 1] = str(bad)
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"--legend {bad}: 'legend[1].mu.sd' must be >= 0: -0.1" in err
+    wide = tmp_path / "wide.json"  # a distribution outside the table's mu axis
+    wide.write_text(json.dumps({"1": {"mu": {"uniform": [0.05, 0.5]}, "k_s": 1e5}, "2": {"mu": 0.7, "k_s": 1e5}}))
+    argv[argv.index("--legend") + 1] = str(wide)
+    assert main([*argv, "--samples", "4"]) == 2
+    err = capsys.readouterr().err
+    assert "--legend: 'classes[1].mu' must lie within the COT table's mu axis [0.1, 1.2]: 0.05" in err

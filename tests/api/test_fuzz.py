@@ -94,6 +94,9 @@ SEMANTIC = {
         ("invalid_input", "uncertainty.mu_sd"),
         ("invalid_input", "uncertainty.ks_rel_sd"),
         ("invalid_input", "uncertainty"),
+        # a legend class spread on a terrain without that class, or outside the table's axes
+        ("invalid_input", "uncertainty.classes"),
+        ("invalid_input", "uncertainty.classes_vary"),
         # 'robust' without 'uncertainty'; 'confidence' without 'uncertainty' and a battery
         ("invalid_input", "robust"),
         ("invalid_input", "confidence"),
@@ -111,6 +114,8 @@ SEMANTIC = {
         ("invalid_input", "uncertainty.mu_sd"),  # a mu or k_s spread on a terrain's own surface layers
         ("invalid_input", "uncertainty.ks_rel_sd"),
         ("invalid_input", "uncertainty"),  # a sampled electrical model out of range
+        ("invalid_input", "uncertainty.classes"),  # a legend class the terrain lacks, a spread off the table
+        ("invalid_input", "uncertainty.classes_vary"),
     },
     # With 'course', 'slope' is a plane's incline and must be >= 0 (docs/api.md, GET /cot); another robot's table
     # may cover fewer surfaces than the default one the schema states.

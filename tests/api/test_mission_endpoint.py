@@ -119,3 +119,32 @@ def test_a_waypoint_on_an_island_is_no_route_naming_it(client):
     err = r.json()["error"]
     assert r.status_code == 422 and err["code"] == "no_route" and err["field"] == "waypoints[1]"
     assert err["reason"] == "waypoint_unreachable"
+
+
+def test_a_mission_under_uncertainty_is_the_librarys_and_a_confidence_drops_waypoints(client, hill):
+    from hexcot.costmodel.params import surface_preset
+    from hexcot.planner.uncertainty import Uncertainty, uncertain_mission
+
+    terrain, _ = hill
+    body = {**BODY, "waypoints": BODY["waypoints"][1:], "surface": {"preset": "grass"}}
+    nominal = client.post("/mission", json=body).json()
+    wh = nominal["battery_j"] / 3600.0  # a battery that just covers the tour
+    unc = {"samples": 12, "seed": 3, "mu_sd": 0.05, "capacity_rel_sd": 0.1}
+    body = {**body, "battery": {"capacity_wh": wh}, "uncertainty": unc}
+    r = client.post("/mission", json=body)
+    assert r.status_code == 200, r.text
+    out = r.json()
+    wps = [planner.Cell(r, c) for r, c in WAYPOINTS[1:]]
+    lib_unc = Uncertainty.of(samples=12, seed=3, surface=surface_preset("grass"), mu_sd=0.05, capacity_rel_sd=0.1)
+    q = planner.Query.of(surface="grass")
+    lib = uncertain_mission(terrain, planner.Cell(60, 5), wps, lib_unc, query=q, battery=planner.Battery(wh),
+                            return_to_start=True)  # fmt: skip
+    assert out["success_probability"] == lib.success_probability < 0.9 and not out["dropped"]
+    assert out["energy_quantiles_j"]["p95"] == pytest.approx(lib.quantiles.p95, rel=1e-12)
+    assert out["uncertainty"]["samples"] == 12 and out["uncertainty"]["mu"]["sd"] == 0.05
+    sure = client.post("/mission", json={**body, "confidence": 0.9}).json()
+    assert sure["success_probability"] >= 0.9 and sure["dropped"]
+    assert all("at confidence 0.9" in d["reason"] for d in sure["dropped"])
+    assert "success_probability" not in nominal or nominal["success_probability"] is None
+    bad = client.post("/mission", json={**BODY, "confidence": 0.9})
+    assert bad.status_code == 422 and "'confidence' needs 'uncertainty' and 'battery'" in bad.text

@@ -10,7 +10,7 @@ from hexcot.api.app import create_app
 from hexcot.api.schemas import SERVICE_MAX_SAMPLES
 from hexcot.api.settings import Settings
 from hexcot.costmodel.params import surface_preset
-from hexcot.planner import Battery, Query, load_terrain
+from hexcot.planner import Battery, Cell, Query, load_terrain
 from hexcot.planner.uncertainty import Uncertainty, uncertain_range, uncertain_route
 
 TERRAIN = "switchback_hill"
@@ -118,3 +118,43 @@ def test_a_confident_point_of_no_return_is_the_librarys_and_needs_a_battery(clie
     assert r.status_code == 422 and "'confidence' needs 'uncertainty' and 'battery'" in r.text, r.text
     r = client.post("/route", json={**body, "confidence": 0})
     assert r.status_code == 422 and "confidence" in r.text, r.text
+
+
+def test_range_with_legend_class_spreads_matches_the_library(client):
+    # rubble's legend: 0 concrete-like (mu 0.6), 1 gravel (0.45), 2 sand (0.4); gravel and sand uncertain
+    classes = {"1": {"mu": {"mean": 0.45, "sd": 0.08, "min": 0.3, "max": 0.6}}, "2": {"mu": {"uniform": [0.3, 0.5]}}}
+    hill = load_terrain("rubble")
+    start = {"row": 64, "col": 64}
+    for vary in ("independently", "together"):
+        unc = {"samples": 6, "seed": 4, "classes": classes, "classes_vary": vary}
+        body = {"terrain": "rubble", "start": start, "battery": {"capacity_wh": 0.0002}, "uncertainty": unc}
+        r = client.post("/range", json=body)
+        assert r.status_code == 200, r.text
+        out = r.json()
+        lib = uncertain_range(hill, Cell(64, 64),
+                              Battery(0.0002), Uncertainty(samples=6, seed=4, classes=classes,
+                                                           together=vary == "together"), query=Query.of())  # fmt: skip
+        p = lib.probability_reach
+        assert 0 < ((p > 0) & (p < 1)).sum()  # the spreads move the edge of the range
+        for level, c in out["probability_contours"].items():
+            assert c["cells"] == int((p >= float(level)).sum())
+        assert out["uncertainty"]["classes_vary"] == vary
+        assert out["uncertainty"]["classes"]["2"]["mu"] == {"uniform": [0.3, 0.5]}
+
+
+@pytest.mark.parametrize(
+    "unc, field, text",
+    [
+        ({"classes": {"1": {"mu": {"mean": 0.45, "sd": -0.1}}}}, "uncertainty.classes", "'classes[1].mu.sd' must be"),
+        ({"classes": {"7": {"mu": [0.4, 0.5]}}}, "uncertainty.classes", "the terrain's legend has no class 7"),
+        ({"classes": {"1": {"mu": {"uniform": [0.05, 0.5]}}}}, "uncertainty.classes", "within the COT table's mu axis"),
+        ({"classes_vary": "together"}, "uncertainty.classes_vary", "needs class spreads"),
+    ],
+)
+def test_bad_class_spreads_are_422s_naming_the_field(client, unc, field, text):
+    body = {"terrain": "rubble", "start": {"row": 64, "col": 64}, "battery": {"capacity_wh": 0.0002},
+            "uncertainty": {"samples": 2, **unc}}  # fmt: skip
+    r = client.post("/range", json=body)
+    assert r.status_code == 422, r.text
+    err = r.json()["error"]
+    assert err["field"] == field and text in err["message"], err

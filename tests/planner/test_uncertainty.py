@@ -16,6 +16,7 @@ from hexcot.planner.uncertainty import (
     Distribution,
     Uncertainty,
     draw,
+    split_legend,
     uncertain_mission,
     uncertain_range,
     uncertain_route,
@@ -401,3 +402,27 @@ def test_legend_classes_vary_together_or_independently_and_zero_spread_is_nomina
         uncertain_range(terrain, Cell(4, 0), _battery(BUDGET_J), zero, query=Query.of(surface=SURFACE))
     with pytest.raises(UncertaintyError, match="give 'mu' and 'k_s' \\(one surface\\) or 'classes'"):
         Uncertainty(samples=2, mu=Distribution.normal("mu", 0.5, 0.1), classes={0: {"mu": {"mean": 0.5, "sd": 0.1}}})
+
+
+def test_split_legend_gives_the_means_as_nominal_and_the_distributions_apart():
+    legend = {
+        "0": {"mu": {"mean": 0.5, "sd": 0.1, "min": 0.3}, "k_s": 1e5, "name": "grass"},
+        "1": {"mu": 0.7, "k_s": {"uniform": [5e4, 1.5e5]}},
+        "2": {"mu": [0.4, 0.5, 0.9], "k_s": 2e3},
+        "3": {"mu": 0.6, "k_s": 1e4},
+    }
+    nominal, spreads = split_legend(legend)
+    assert nominal["0"] == {"mu": 0.5, "k_s": 1e5, "name": "grass"} and nominal["3"] == legend["3"]
+    assert nominal["1"]["k_s"] == 1e5 and nominal["2"]["mu"] == pytest.approx(0.6)  # a uniform's midpoint, a mean
+    assert sorted(spreads) == ["0", "1", "2"] and set(spreads["1"]) == {"k_s"}
+    assert spreads["0"]["mu"] == Distribution.normal("mu", 0.5, 0.1, 0.3)
+    assert spreads["2"]["mu"].values == (0.4, 0.5, 0.9)
+    unc = Uncertainty.of(samples=4, classes=spreads, classes_vary="together")
+    assert unc.together and [c[0] for c in unc.classes] == [0, 1, 2]
+    assert split_legend({"0": {"mu": 0.5, "k_s": 1e5}}) == ({"0": {"mu": 0.5, "k_s": 1e5}}, {})
+    with pytest.raises(UncertaintyError, match=r"'legend\[0\].mu.sd' must be >= 0: -0.1"):
+        split_legend({"0": {"mu": {"mean": 0.5, "sd": -0.1}, "k_s": 1e5}})
+    with pytest.raises(UncertaintyError, match="'classes_vary' must be one of"):
+        Uncertainty.of(samples=4, classes=spreads, classes_vary="sometimes")
+    with pytest.raises(UncertaintyError, match="'classes_vary' 'together' needs class spreads"):
+        Uncertainty.of(samples=4, classes_vary="together")
