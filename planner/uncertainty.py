@@ -260,6 +260,13 @@ class Uncertainty:
     together: bool = False
     """With ``classes``: whether the classes vary together (one uniform draw per sample shared by every class's
     mu, one by every k_s: a wet day makes every surface slippery) or independently (each its own)."""
+    layer_mu_sd: float = 0.0
+    """On the terrain's own surfaces (its per-cell layers or legend, no single ``surface``): the sd of one normal
+    shift per sample added to every cell's mu (cut at +-3 sd, then to the table's mu axis): the layer's map is
+    kept, its level is uncertain."""
+    layer_ks_rel_sd: float = 0.0
+    """Likewise the relative sd of one normal factor per sample on every cell's k_s (at most 1/3, cut at +-3 sd, so
+    the factor stays > 0; then cut to the table's k_s axis)."""
 
     def __post_init__(self):
         if isinstance(self.samples, bool) or not isinstance(self.samples, (int, np.integer)):
@@ -282,6 +289,19 @@ class Uncertainty:
             raise UncertaintyError(f"'together' must be true or false: {self.together!r}")
         if self.classes and (self.mu is not None or self.k_s is not None):
             raise UncertaintyError("give 'mu' and 'k_s' (one surface) or 'classes' (the legend's), not both")
+        layer_mu = _finite("layer_mu_sd", self.layer_mu_sd)
+        layer_ks = _finite("layer_ks_rel_sd", self.layer_ks_rel_sd)
+        if layer_mu < 0:
+            raise UncertaintyError(f"'layer_mu_sd' must be >= 0: {layer_mu!r}")
+        if not 0 <= layer_ks <= MAX_REL_SD:
+            raise UncertaintyError(
+                f"'layer_ks_rel_sd' must be in [0, {MAX_REL_SD:.4g}] (a factor cut at +-3 sd stays > 0): {layer_ks!r}"
+            )
+        if (layer_mu or layer_ks) and (self.classes or self.mu is not None or self.k_s is not None):
+            raise UncertaintyError(
+                "give the layers' spreads ('layer_mu_sd', 'layer_ks_rel_sd'), one surface's ('mu', 'k_s') or the "
+                "legend classes' ('classes'), not two of them"
+            )
 
     @property
     def uncertain(self) -> bool:
@@ -290,7 +310,7 @@ class Uncertainty:
         spread = [
             d.spread for d in (self.mu, self.k_s, self.idle_power_w, self.efficiency, *per_class) if d is not None
         ]
-        return any(spread) or self.capacity_rel_sd > 0
+        return any(spread) or self.capacity_rel_sd > 0 or self.layer_mu_sd > 0 or self.layer_ks_rel_sd > 0
 
     def to_dict(self) -> dict:
         """The inputs as JSON (units in the names)."""
@@ -314,6 +334,11 @@ class Uncertainty:
                     "classes_vary": "together" if self.together else "independently",
                 }
                 if self.classes
+                else {}
+            ),
+            **(
+                {"layers": {"mu_sd": self.layer_mu_sd, "ks_rel_sd": self.layer_ks_rel_sd}}
+                if self.layer_mu_sd or self.layer_ks_rel_sd
                 else {}
             ),
         }
@@ -347,12 +372,19 @@ class Uncertainty:
                 f"'classes_vary' {classes_vary!r} needs class spreads ('classes', or distributions in the legend)"
             )
         mu = ks = idle = eff = None
-        if mu_sd is not None or ks_rel_sd is not None:
-            if surface is None:
-                raise UncertaintyError(
-                    "'mu_sd' and 'ks_rel_sd' spread one surface for every cell: give the surface (--surface or --mu "
-                    "--ks)"
-                )
+        layer_mu = layer_ks = 0.0
+        if (mu_sd is not None or ks_rel_sd is not None) and surface is None:
+            # the terrain's own surfaces (layers or legend): one shift of every cell's mu, one factor on its k_s
+            layer_mu = 0.0 if mu_sd is None else _spread("mu_sd", mu_sd)
+            if ks_rel_sd is not None:
+                layer_ks = _spread("ks_rel_sd", ks_rel_sd)
+                if layer_ks > MAX_REL_SD:
+                    raise UncertaintyError(
+                        f"'ks_rel_sd' on the terrain's own surfaces must be at most {MAX_REL_SD:.4g} (one factor on "
+                        f"every cell's k_s, cut at +-3 sd, stays > 0): {layer_ks!r}"
+                    )
+        elif mu_sd is not None or ks_rel_sd is not None:
+            assert surface is not None
             if mu_sd is not None:
                 mu = Distribution.normal("mu", surface.mu, _spread("mu_sd", mu_sd))
             if ks_rel_sd is not None:
@@ -374,6 +406,8 @@ class Uncertainty:
             efficiency=eff,
             classes=classes or (),
             together=classes_vary == "together",
+            layer_mu_sd=layer_mu,
+            layer_ks_rel_sd=layer_ks,
         )
 
 
@@ -457,7 +491,8 @@ def draw(unc: Uncertainty, query: Query, terrain: Terrain | None = None, surface
     is uncertain or not (common random numbers), then, for ``classes``, two more per class (one pair shared by all
     when they vary together). Distributions are checked against the table's grid first. With ``classes`` a sample's
     surface is the tuple of the graph's ``surfaces`` (its surface classes, from ``terrain``'s legend) with each
-    uncertain class's drawn."""
+    uncertain class's drawn; with ``layer_mu_sd`` or ``layer_ks_rel_sd`` the tuple of every one of them shifted
+    (mu) and scaled (k_s) by the sample's draws of columns 0 and 1."""
     n = int(unc.samples)
     rng = np.random.default_rng(unc.seed)
     u = rng.random((5, n))
@@ -466,6 +501,9 @@ def draw(unc: Uncertainty, query: Query, terrain: Terrain | None = None, surface
         per_sample = _class_surfaces(unc, query, terrain, tuple(surfaces), rng)
         cap, models = _capacity_and_models(unc, query, u)
         return Draws(per_sample, models, cap)
+    if unc.layer_mu_sd or unc.layer_ks_rel_sd:
+        cap, models = _capacity_and_models(unc, query, u)
+        return Draws(_layer_surfaces(unc, query, tuple(surfaces), u), models, cap)
     mu_d, ks_d = _surface_distributions(unc, query)
     one: list[Surface | None] = [None] * n
     if mu_d is not None or ks_d is not None:
@@ -536,6 +574,33 @@ def _class_surfaces(
             sample[j] = _surface(float(mus[i]), float(kss[i]))
         out.append(tuple(sample))
     return tuple(out)
+
+
+def _layer_surfaces(unc: Uncertainty, query: Query, surfaces: tuple[Surface, ...], u: np.ndarray):
+    """Each sample's surfaces when the terrain's own vary (:attr:`Uncertainty.layer_mu_sd`, ``layer_ks_rel_sd``):
+    every surface of the graph with the sample's one mu shift (draw column 0) and one k_s factor (column 1), cut
+    to the table's axes."""
+    if query.surface is not None or not surfaces:
+        raise UncertaintyError(
+            "'layer_mu_sd' and 'layer_ks_rel_sd' shift the terrain's own surfaces: give no single 'surface' (with "
+            "one, 'mu' and 'k_s' spread it)"
+        )
+    sd, rel = unc.layer_mu_sd, unc.layer_ks_rel_sd
+    shift = Distribution.normal("layer_mu_sd", 0.0, sd, -3 * sd, 3 * sd).quantile(u[0])
+    factor = Distribution.normal("layer_ks_rel_sd", 1.0, rel, 1 - 3 * rel, 1 + 3 * rel).quantile(u[1])
+    table: CotTable | None = query.table
+    lo_mu, hi_mu = (float(table.mus[0]), float(table.mus[-1])) if table is not None else (1e-9, math.inf)
+    lo_ks, hi_ks = (float(table.kss[0]), float(table.kss[-1])) if table is not None else (1e-9, math.inf)
+    return tuple(
+        tuple(
+            _surface(
+                float(np.clip(s.mu + shift[i], lo_mu, hi_mu)) if sd else s.mu,
+                float(np.clip(s.k_s * factor[i], lo_ks, hi_ks)) if rel else s.k_s,
+            )
+            for s in surfaces
+        )
+        for i in range(shift.size)
+    )
 
 
 def _surface(mu: float, k_s: float) -> Surface:
@@ -620,7 +685,10 @@ class SampleGraphs:
         q = replace(q, **changes)
         if not self.shared:
             if isinstance(surface, tuple):
-                raise UncertaintyError("'classes' spreads need the COT table's cost, not a custom 'edge_cost'")
+                raise UncertaintyError(
+                    "sampling the terrain's own surfaces ('classes', 'layer_mu_sd', 'layer_ks_rel_sd') needs the COT "
+                    "table's cost, not a custom 'edge_cost'"
+                )
             from .graph import prepare_query
 
             return prepare_query(self.terrain, q)

@@ -90,7 +90,7 @@ SEMANTIC = {
         ("invalid_input", "goal.lon"),
         # a battery 'efficiency' other than 1 for a robot whose electrical model has its own drivetrain
         ("invalid_input", "battery"),
-        # a mu or k_s spread on a terrain's own surface layers (one surface only); a sampled model out of range
+        # a k_s spread above 1/3 on a terrain's own surfaces; a sampled model out of range
         ("invalid_input", "uncertainty.mu_sd"),
         ("invalid_input", "uncertainty.ks_rel_sd"),
         ("invalid_input", "uncertainty"),
@@ -111,7 +111,7 @@ SEMANTIC = {
         ("invalid_input", "surface.layers"),
         ("invalid_input", "start.lon"),  # a {lon, lat} point on a terrain without a CRS
         ("invalid_input", "battery"),  # a battery 'efficiency' beside a robot's own drivetrain
-        ("invalid_input", "uncertainty.mu_sd"),  # a mu or k_s spread on a terrain's own surface layers
+        ("invalid_input", "uncertainty.mu_sd"),  # a k_s spread above 1/3 on a terrain's own surfaces
         ("invalid_input", "uncertainty.ks_rel_sd"),
         ("invalid_input", "uncertainty"),  # a sampled electrical model out of range
         ("invalid_input", "uncertainty.classes"),  # a legend class the terrain lacks, a spread off the table

@@ -158,3 +158,20 @@ def test_bad_class_spreads_are_422s_naming_the_field(client, unc, field, text):
     assert r.status_code == 422, r.text
     err = r.json()["error"]
     assert err["field"] == field and text in err["message"], err
+
+
+def test_a_spread_on_a_terrains_own_surfaces_shifts_them_all_as_the_library_does(client):
+    body = {"terrain": "rubble", "start": {"row": 64, "col": 64}, "battery": {"capacity_wh": 0.0002},
+            "uncertainty": {"samples": 6, "seed": 5, "mu_sd": 0.05, "ks_rel_sd": 0.2}}  # fmt: skip
+    r = client.post("/range", json=body)
+    assert r.status_code == 200, r.text
+    out = r.json()
+    assert out["uncertainty"]["layers"] == {"mu_sd": 0.05, "ks_rel_sd": 0.2}
+    lib = uncertain_range(load_terrain("rubble"), Cell(64, 64), Battery(0.0002),
+                          Uncertainty.of(samples=6, seed=5, mu_sd=0.05, ks_rel_sd=0.2), query=Query.of())  # fmt: skip
+    p = lib.probability_reach
+    assert ((p > 0) & (p < 1)).sum() > 0
+    for level, c in out["probability_contours"].items():
+        assert c["cells"] == int((p >= float(level)).sum())
+    r = client.post("/range", json={**body, "uncertainty": {"samples": 2, "ks_rel_sd": 0.5}})
+    assert r.status_code == 422 and r.json()["error"]["field"] == "uncertainty.ks_rel_sd"

@@ -426,3 +426,38 @@ def test_split_legend_gives_the_means_as_nominal_and_the_distributions_apart():
         Uncertainty.of(samples=4, classes=spreads, classes_vary="sometimes")
     with pytest.raises(UncertaintyError, match="'classes_vary' 'together' needs class spreads"):
         Uncertainty.of(samples=4, classes_vary="together")
+
+
+def test_a_surface_layer_shifted_as_a_whole_matches_the_closed_form_on_flat_ground():
+    # A flat strip whose mu layer is 0.5 on the west half and 0.7 on the east, k_s 1e5: one shift z per sample
+    # of every cell's mu (sd 0.08): the cell at distance d east is reached iff the sample's west and east COTs
+    # carry the robot there: per_m(0.5 + z) * d_west + per_m(0.7 + z) * d_east <= B.
+    from hexcot.planner.graph import default_table, prepare_query
+
+    mu = np.where(np.arange(61)[None, :] < 30, 0.5, 0.7).repeat(9, axis=0)
+    terrain = Terrain(np.zeros((9, 61)), DX, mu=mu, k_s=np.full((9, 61), 1e5))
+    query = Query.of()
+    unc = Uncertainty.of(samples=24, seed=11, mu_sd=0.08)
+    assert unc.layer_mu_sd == 0.08 and unc.mu is None and unc.to_dict()["layers"] == {"mu_sd": 0.08, "ks_rel_sd": 0.0}
+    battery = _battery(2 * BUDGET_J)
+    got = uncertain_range(terrain, Cell(4, 0), battery, unc, query=query)
+    surfaces = prepare_query(terrain, query).surfaces
+    draws = draw(unc, query, terrain, surfaces)
+    west = np.array([next(x.mu for x, s in zip(d, surfaces, strict=True) if s.mu == 0.5) for d in draws.surfaces])
+    east = np.array([next(x.mu for x, s in zip(d, surfaces, strict=True) if s.mu == 0.7) for d in draws.surfaces])
+    np.testing.assert_allclose(east - west, 0.2, atol=1e-12)  # one shift for the whole layer
+    assert 0.04 < np.std(west) < 0.12 and np.all(np.abs(west - 0.5) <= 3 * 0.08 + 1e-12)
+    table, weight = default_table(), query.robot.mass * 9.81
+    cot = lambda m: np.array([table.cot(0.0, float(x), 1e5) for x in m]) * weight
+    # Moving east along row 4: each step's cost is half of each cell's per-metre cost (the cell edge at col 29.5)
+    col = np.arange(61)
+    d_west = np.minimum(col, 29.5) * DX
+    d_east = np.maximum(col - 29.5, 0.0) * DX
+    need = cot(west)[:, None] * d_west[None, :] + cot(east)[:, None] * d_east[None, :]
+    want = np.mean(need <= battery.budget_j * (1 + 1e-12), axis=0)
+    np.testing.assert_array_equal(got.probability_reach[4], want)
+    assert ((want > 0) & (want < 1)).sum() >= 8  # the east half's far end is uncertain
+    with pytest.raises(UncertaintyError, match="'ks_rel_sd' on the terrain's own surfaces must be at most"):
+        Uncertainty.of(samples=2, ks_rel_sd=0.5)
+    with pytest.raises(UncertaintyError, match="shift the terrain's own surfaces: give no single 'surface'"):
+        draw(Uncertainty(samples=2, layer_mu_sd=0.1), Query.of(surface=SURFACE), terrain, surfaces)
