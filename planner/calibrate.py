@@ -941,6 +941,10 @@ class Calibration:
     condition_number: float
     logs: tuple[str, ...]
     stretch_s: float = STRETCH_S
+    correlation: tuple[tuple[float, ...], ...] = ()
+    """The parameters' correlation matrix (in the order of ``parameters``; identity rows for fixed ones), from the
+    fit's covariance by the delta method: what :meth:`hexcot.planner.uncertainty.Uncertainty.from_calibration`
+    samples jointly."""
 
     def parameter(self, name: str) -> Parameter:
         """The parameter called ``name``; KeyError naming the ones there are."""
@@ -975,6 +979,10 @@ class Calibration:
                 "warnings": list(self.warnings),
                 "logs": list(self.logs),
                 "electrical": self.electrical.to_dict(),
+                "correlation": {
+                    "parameters": [p.name for p in self.parameters],
+                    "matrix": [list(row) for row in self.correlation] or None,
+                },
                 "stretches": [s.to_dict() for s in self.stretches],
             }
         )
@@ -1148,7 +1156,42 @@ def calibrate(
     sources = tuple(dict.fromkeys(log.source for log, _ in logs))
     model = _model(electrical, params, sources, date, r2, len(stretches))
     held = _held_out(design, fitted, sources)
-    return Calibration(model, tuple(params), r2, fitted, held, tuple(warnings), cond, sources, float(stretch_s))
+    corr = _correlation(design.names, value, cov, params, motor)
+    return Calibration(model, tuple(params), r2, fitted, held, tuple(warnings), cond, sources, float(stretch_s), corr)
+
+
+def _correlation(names, value, cov, params, motor) -> tuple[tuple[float, ...], ...]:
+    """The correlation matrix of the reported ``params`` (their order), by the delta method from the fit's
+    covariance of ``names``: idle power as fitted; efficiency (or a motor's gearbox efficiency) 1 / inv_eta; a
+    motor's resistance c (N k_t)^2 / inv_eta^2. A fixed parameter is uncorrelated (its row and column of the
+    identity)."""
+    k = len(names)
+    inv = value.get("inv_eta")
+    nk = 0.0 if motor is None else (motor.gear_ratio * motor.torque_constant_nm_per_a) ** 2
+    rows = []
+    for p in params:
+        g = np.zeros(k)
+        if p.fitted:
+            if p.name == "idle_power_w":
+                g[names.index("idle")] = 1.0
+            elif p.name in ("efficiency", "gearbox_efficiency") and inv is not None:
+                g[names.index("inv_eta")] = -1.0 / inv**2
+            elif p.name == "resistance_ohm":
+                eta = next(q.value for q in params if q.name == "gearbox_efficiency")  # fitted (1 / inv) or fixed
+                g[names.index("copper")] = nk * eta**2
+                if inv is not None:
+                    g[names.index("inv_eta")] = -2.0 * value["copper"] * nk / inv**3
+        rows.append(g)
+    J = np.array(rows)
+    c = J @ cov @ J.T
+    sd = np.sqrt(np.maximum(np.diag(c), 0.0))
+    out = np.eye(len(params))
+    ok = sd > 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = c / np.outer(sd, sd)
+    out[np.ix_(ok, ok)] = np.clip(r[np.ix_(ok, ok)], -1.0, 1.0)
+    np.fill_diagonal(out, 1.0)
+    return tuple(tuple(float(v) for v in row) for row in out)
 
 
 def _model(

@@ -59,6 +59,7 @@ from .terrain import Point, Terrain
 __all__ = [
     "CLASSES_VARY",
     "DEFAULT_LEVELS",
+    "MODEL_INPUTS",
     "MAX_SAMPLES",
     "NO_UNCERTAINTY",
     "Distribution",
@@ -264,6 +265,12 @@ class Uncertainty:
     """On the terrain's own surfaces (its per-cell layers or legend, no single ``surface``): the sd of one normal
     shift per sample added to every cell's mu (cut at +-3 sd, then to the table's mu axis): the layer's map is
     kept, its level is uncertain."""
+    resistance_ohm: Distribution | None = None
+    """A DC motor model's winding resistance [ohm] (cut at 0)."""
+    model_correlation: tuple[tuple[float, ...], ...] = ()
+    """The correlation matrix of (idle power, efficiency, resistance), in that order (:data:`MODEL_INPUTS`), drawn
+    through a Gaussian copula (each keeps its own distribution); () or the identity: independent. A calibration's
+    (:meth:`from_calibration`)."""
     layer_ks_rel_sd: float = 0.0
     """Likewise the relative sd of one normal factor per sample on every cell's k_s (at most 1/3, cut at +-3 sd, so
     the factor stays > 0; then cut to the table's k_s axis)."""
@@ -278,7 +285,7 @@ class Uncertainty:
         rel = _finite("capacity_rel_sd", self.capacity_rel_sd)
         if not 0 <= rel <= MAX_REL_SD:
             raise UncertaintyError(f"'capacity_rel_sd' must be in [0, {MAX_REL_SD:.4g}]: {rel!r}")
-        for name in ("mu", "k_s", "idle_power_w", "efficiency"):
+        for name in ("mu", "k_s", "idle_power_w", "efficiency", "resistance_ohm"):
             value = getattr(self, name)
             if value is not None and not isinstance(value, Distribution):
                 raise UncertaintyError(f"'{name}' must be a Distribution or None: {value!r}"[:300])
@@ -289,6 +296,7 @@ class Uncertainty:
             raise UncertaintyError(f"'together' must be true or false: {self.together!r}")
         if self.classes and (self.mu is not None or self.k_s is not None):
             raise UncertaintyError("give 'mu' and 'k_s' (one surface) or 'classes' (the legend's), not both")
+        object.__setattr__(self, "model_correlation", _correlation_matrix(self.model_correlation))
         layer_mu = _finite("layer_mu_sd", self.layer_mu_sd)
         layer_ks = _finite("layer_ks_rel_sd", self.layer_ks_rel_sd)
         if layer_mu < 0:
@@ -308,7 +316,9 @@ class Uncertainty:
         """Whether any input varies."""
         per_class = [d for _, m, k in self.classes for d in (m, k)]
         spread = [
-            d.spread for d in (self.mu, self.k_s, self.idle_power_w, self.efficiency, *per_class) if d is not None
+            d.spread
+            for d in (self.mu, self.k_s, self.idle_power_w, self.efficiency, self.resistance_ohm, *per_class)
+            if d is not None
         ]
         return any(spread) or self.capacity_rel_sd > 0 or self.layer_mu_sd > 0 or self.layer_ks_rel_sd > 0
 
@@ -322,6 +332,17 @@ class Uncertainty:
             "capacity_rel_sd": self.capacity_rel_sd,
             "idle_power_w": None if self.idle_power_w is None else self.idle_power_w.to_dict(),
             "efficiency": None if self.efficiency is None else self.efficiency.to_dict(),
+            **({} if self.resistance_ohm is None else {"resistance_ohm": self.resistance_ohm.to_dict()}),
+            **(
+                {
+                    "model_correlation": {
+                        "inputs": list(MODEL_INPUTS),
+                        "matrix": [list(r) for r in self.model_correlation],
+                    }
+                }
+                if self.model_correlation
+                else {}
+            ),
             **(
                 {
                     "classes": {
@@ -342,6 +363,16 @@ class Uncertainty:
                 else {}
             ),
         }
+
+    @classmethod
+    def from_calibration(cls, calibration: Any, *, samples: int, seed: int = 0, **more: Any) -> Uncertainty:
+        """The electrical model's fitted parameters as a calibration reports them (a
+        :class:`~hexcot.planner.calibrate.Calibration`, or the JSON of ``hexcot calibrate --json``): each a normal
+        of its value and sd (idle power cut at 0, the efficiency or a motor's gearbox efficiency to (0, 1], a
+        motor's resistance at 0), drawn jointly with the fit's correlations; ``more``: the other fields (e.g.
+        ``mu``, ``capacity_rel_sd``). The query's electrical model should be the calibrated one (its other values
+        are kept)."""
+        return cls(samples=samples, seed=seed, **_from_calibration(calibration), **more)
 
     @classmethod
     def of(
@@ -411,6 +442,59 @@ class Uncertainty:
         )
 
 
+def _calibrated(cal: Any) -> tuple[dict[str, tuple[float, float]], dict[str, dict[str, float]]]:
+    """A calibration's fitted parameters {name: (value, sd)} and correlations {name: {name: r}} from a
+    :class:`~hexcot.planner.calibrate.Calibration` or its JSON (``hexcot calibrate --json``)."""
+    if hasattr(cal, "to_dict"):
+        cal = cal.to_dict()
+    if not isinstance(cal, dict):
+        raise UncertaintyError(f"'calibration' must be a calibration or its JSON object: {type(cal).__name__}")
+    fitted: dict[str, tuple[float, float]] = {}
+    for name in ("idle_power_w", "efficiency", "gearbox_efficiency", "resistance_ohm"):
+        sd = cal.get(f"{name}_sd")
+        if name in cal and sd is not None:
+            fitted[name] = (_finite(f"calibration.{name}", cal[name]), _finite(f"calibration.{name}_sd", sd))
+    if not fitted:
+        raise UncertaintyError(
+            "'calibration' has no fitted parameter with its sd (idle_power_w, efficiency, gearbox_efficiency, "
+            "resistance_ohm and their '_sd'): is it the JSON of hexcot calibrate --json?"
+        )
+    corr: dict[str, dict[str, float]] = {}
+    block = cal.get("correlation") or {}
+    names, matrix = block.get("parameters"), block.get("matrix")
+    if names and matrix:
+        for i, a in enumerate(names):
+            for j, b in enumerate(names):
+                corr.setdefault(a, {})[b] = _finite(f"calibration.correlation[{i}][{j}]", matrix[i][j])
+    return fitted, corr
+
+
+def _from_calibration(cal: Any) -> dict[str, Any]:
+    """The Uncertainty fields a calibration sets: each fitted parameter a normal of its value and sd (idle power
+    cut at 0, an efficiency to (0, 1], a resistance at 0), and their correlation matrix."""
+    fitted, corr = _calibrated(cal)
+    eff_name = "gearbox_efficiency" if "gearbox_efficiency" in fitted else "efficiency"
+    source = {"idle_power_w": "idle_power_w", "efficiency": eff_name, "resistance_ohm": "resistance_ohm"}
+    bounds = {"idle_power_w": (0.0, None), "efficiency": (1e-6, 1.0), "resistance_ohm": (0.0, None)}
+    out: dict[str, Any] = {}
+    for field_name, name in source.items():
+        if name in fitted:
+            value, sd = fitted[name]
+            if sd < 0:
+                raise UncertaintyError(f"'calibration.{name}_sd' must be >= 0: {sd!r}")
+            lo, hi = bounds[field_name]
+            out[field_name] = Distribution.normal(field_name, min(max(value, lo), hi or value), sd, lo, hi)
+    k = len(MODEL_INPUTS)
+    c = np.eye(k)
+    for i, a in enumerate(MODEL_INPUTS):
+        for j, b in enumerate(MODEL_INPUTS):
+            if i != j and source[a] in fitted and source[b] in fitted:
+                c[i, j] = corr.get(source[a], {}).get(source[b], 0.0)
+    if not np.array_equal(c, np.eye(k)):
+        out["model_correlation"] = tuple(tuple(float(v) for v in row) for row in c)
+    return out
+
+
 def _class_spreads(classes: Any) -> tuple[tuple[int, Distribution | None, Distribution | None], ...]:
     """``Uncertainty.classes`` as a sorted tuple of (code, mu, k_s); UncertaintyError naming the entry."""
     if isinstance(classes, tuple) and all(isinstance(c, tuple) and len(c) == 3 for c in classes):
@@ -461,6 +545,48 @@ CLASSES_VARY = ("independently", "together")
 """How the legend classes' spreads vary (:attr:`Uncertainty.together`): each its own draw, or one draw for all."""
 
 
+MODEL_INPUTS = ("idle_power_w", "efficiency", "resistance_ohm")
+"""The electrical model's sampled inputs, in the order of :attr:`Uncertainty.model_correlation`."""
+
+
+def _correlation_matrix(value: Any) -> tuple[tuple[float, ...], ...]:
+    """``model_correlation`` checked: () or a symmetric 3 x 3 positive definite matrix of unit diagonal."""
+    if value is None or (isinstance(value, tuple) and not value):
+        return ()
+    try:
+        c = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise UncertaintyError(f"'model_correlation' must be a 3 x 3 matrix of numbers: {value!r}"[:300]) from None
+    k = len(MODEL_INPUTS)
+    if c.shape != (k, k) or not np.all(np.isfinite(c)):
+        raise UncertaintyError(f"'model_correlation' must be a finite {k} x {k} matrix: {value!r}"[:300])
+    if not np.allclose(c, c.T, atol=1e-12) or not np.allclose(np.diag(c), 1.0, atol=1e-12) or np.any(abs(c) > 1):
+        raise UncertaintyError(
+            f"'model_correlation' must be symmetric with unit diagonal, within [-1, 1]: {value!r}"[:300]
+        )
+    if np.linalg.eigvalsh(c).min() <= -1e-12:
+        raise UncertaintyError(f"'model_correlation' must be positive semi-definite: {value!r}"[:300])
+    return tuple(tuple(float(v) for v in row) for row in c)
+
+
+def _copula(corr: tuple[tuple[float, ...], ...], u: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The uniform draws ``u`` (3 x n: idle power, efficiency, resistance) made correlated by a Gaussian copula of
+    ``corr`` (each row still uniform); unchanged without correlation (the same bits)."""
+    if not corr or np.array_equal(np.array(corr), np.eye(len(corr))):
+        return u[0], u[1], u[2]
+    c = np.array(corr)
+    try:  # lower triangular: the idle power keeps its own draw, the efficiency leans on it, ...
+        root = np.linalg.cholesky(c)
+    except np.linalg.LinAlgError:  # semi-definite (a perfect correlation): a symmetric square root
+        w, v = np.linalg.eigh(c)
+        root = v * np.sqrt(np.maximum(w, 0.0))
+    z = np.array([[_NORMAL.inv_cdf(float(x)) for x in row] for row in u])
+    zc = root @ z
+    out = np.array([[_NORMAL.cdf(float(x)) for x in row] for row in zc])
+    out = np.clip(out, 1e-12, 1 - 1e-12)
+    return out[0], out[1], out[2]
+
+
 def _spread(name: str, value: float) -> float:
     value = _finite(name, value)
     if value < 0:
@@ -495,7 +621,7 @@ def draw(unc: Uncertainty, query: Query, terrain: Terrain | None = None, surface
     (mu) and scaled (k_s) by the sample's draws of columns 0 and 1."""
     n = int(unc.samples)
     rng = np.random.default_rng(unc.seed)
-    u = rng.random((5, n))
+    u = rng.random((6, n))
     u = np.clip(u, 1e-12, 1 - 1e-12)
     if unc.classes:
         per_sample = _class_surfaces(unc, query, terrain, tuple(surfaces), rng)
@@ -523,8 +649,8 @@ def _capacity_and_models(unc: Uncertainty, query: Query, u: np.ndarray):
         cap = Distribution.normal("capacity", 1.0, unc.capacity_rel_sd, 1 - 3 * unc.capacity_rel_sd).quantile(u[2])
         cap = np.minimum(cap, 1 + 3 * unc.capacity_rel_sd)
     models: list[ElectricalModel | None] = [None] * n
-    if unc.idle_power_w is not None or unc.efficiency is not None:
-        models = _models(unc, query.electrical, u[3], u[4])
+    if unc.idle_power_w is not None or unc.efficiency is not None or unc.resistance_ohm is not None:
+        models = _models(unc, query.electrical, *_copula(unc.model_correlation, u[3:6]))
     return cap, tuple(models)
 
 
@@ -633,13 +759,17 @@ def _surface_distributions(unc: Uncertainty, query: Query) -> tuple[Distribution
     return mu, ks
 
 
-def _models(unc: Uncertainty, model: ElectricalModel | None, u_idle, u_eff) -> list[ElectricalModel | None]:
+def _models(unc: Uncertainty, model: ElectricalModel | None, u_idle, u_eff, u_res) -> list[ElectricalModel | None]:
     base = model if model is not None else ElectricalModel(provenance=(("idle_power_w", "sampled"),))
-    idle = eff = None
+    idle = eff = res = None
     if unc.idle_power_w is not None:
         idle = unc.idle_power_w.within("idle_power_w", 0.0, math.inf, "the idle power's range [W]").quantile(u_idle)
     if unc.efficiency is not None:
         eff = unc.efficiency.within("efficiency", 1e-6, 1.0, "an efficiency's range").quantile(u_eff)
+    if unc.resistance_ohm is not None:
+        if base.motor is None:
+            raise UncertaintyError("'resistance_ohm' is a DC motor's: the robot's electrical model has no 'motor'")
+        res = unc.resistance_ohm.within("resistance_ohm", 0.0, math.inf, "a resistance's range [ohm]").quantile(u_res)
     out: list[ElectricalModel | None] = []
     for i in range(len(u_idle)):
         m = base
@@ -651,6 +781,9 @@ def _models(unc: Uncertainty, model: ElectricalModel | None, u_idle, u_eff) -> l
                     m = replace(m, motor=replace(m.motor, gearbox_efficiency=float(eff[i])))
                 else:
                     m = replace(m, efficiency=float(eff[i]))
+            if res is not None:
+                assert m.motor is not None
+                m = replace(m, motor=replace(m.motor, resistance_ohm=float(res[i])))
         except HexcotError as exc:
             raise UncertaintyError(str(exc)) from None
         out.append(m)

@@ -414,6 +414,13 @@ def add_uncertainty_args(p: argparse.ArgumentParser, *, route: bool) -> None:
         help="the drivetrain efficiency: a normal of this standard deviation around the model's, cut to (0, 1]",
     )
     g.add_argument(
+        "--calibration",
+        metavar="CAL.json",
+        help="the JSON of hexcot calibrate --json: the robot's electrical model becomes the calibrated one, and its "
+        "fitted parameters (idle power, efficiency or a motor's resistance and gearbox efficiency) are drawn from "
+        "normals of their values and sds, jointly with the fit's correlations",
+    )
+    g.add_argument(
         "--classes-vary",
         choices=("independently", "together"),
         help='with --legend distributions of mu or k_s (e.g. "mu": {"mean": 0.5, "sd": 0.05}): whether the '

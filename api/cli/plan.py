@@ -365,6 +365,9 @@ _SPREAD_FLAGS = {
     "seed": "--seed",
     "levels": "--levels",
     "classes_vary": "--classes-vary",
+    "calibration": "--calibration",
+    "resistance_ohm": "--calibration",
+    "model_correlation": "--calibration",
     "classes": "--legend",
 }
 
@@ -386,15 +389,24 @@ def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
     }
     classes = _legend(args)[1]  # the legend's distributions: its means without --samples
     vary = getattr(args, "classes_vary", None)
+    calibration = getattr(args, "calibration", None)
     if args.samples is None:
         given = [_SPREAD_FLAGS[k] for k, v in spreads.items() if v is not None]
         given += ["--classes-vary"] if vary is not None else []
+        given += ["--calibration"] if calibration is not None else []
         if given or getattr(args, "levels", None) is not None:
             raise CliError(f"{', '.join(given) or '--levels'} need --samples N (the number of Monte Carlo samples)")
         return q, None
     if spreads["capacity_rel_sd"] is not None and q.battery is None:
         raise CliError("--capacity-sd needs --battery-wh")
+    if calibration is not None and (args.idle_power_sd is not None or args.efficiency_sd is not None):
+        raise CliError("--calibration gives the electrical model's spreads: not with --idle-power-sd, --efficiency-sd")
     query, battery = q.query, q.battery
+    report = None
+    if calibration is not None:
+        report, model = _calibration(calibration)
+        query = query.with_(electrical=model)  # the calibrated model, its fitted values sampled below
+        q = replace(q, query=query)
     electrical = args.idle_power_sd is not None or args.efficiency_sd is not None
     if electrical and query.electrical is None:
         from hexcot.planner.battery import adopt_efficiency
@@ -413,9 +425,47 @@ def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
             classes_vary=vary,
             **spreads,
         )
+        if report is not None:
+            fitted = Uncertainty.from_calibration(report, samples=args.samples, seed=args.seed)
+            unc = replace(
+                unc,
+                idle_power_w=fitted.idle_power_w,
+                efficiency=fitted.efficiency,
+                resistance_ohm=fitted.resistance_ohm,
+                model_correlation=fitted.model_correlation,
+            )
     except PlannerError as exc:
         raise CliError(_flagged(exc)) from None
     return q, unc
+
+
+CALIBRATION_MAX_BYTES = 64 << 20
+"""The largest --calibration file read (its stretches and residuals make it long) [bytes]."""
+
+
+def _calibration(path: str) -> tuple[dict, Any]:
+    """--calibration's JSON (``hexcot calibrate --json``) and its calibrated electrical model; CliError naming the
+    flag and the file."""
+    import json
+
+    from hexcot.costmodel.electrical import ElectricalModel
+
+    file = Path(path)
+    try:
+        if file.stat().st_size > CALIBRATION_MAX_BYTES:
+            raise CliError(f"--calibration {path}: larger than {CALIBRATION_MAX_BYTES} bytes")
+        data = json.loads(file.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise CliError(f"--calibration {path}: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CliError(f"--calibration {path}: not the JSON of hexcot calibrate --json: {exc}") from None
+    if not isinstance(data, dict) or not isinstance(data.get("electrical"), dict):
+        raise CliError(f"--calibration {path}: not the JSON of hexcot calibrate --json (no 'electrical' model)")
+    try:
+        model = ElectricalModel.from_dict(data["electrical"])
+    except HexcotError as exc:
+        raise CliError(f"--calibration {path}: its 'electrical' model: {exc}") from None
+    return data, model
 
 
 def _flagged(exc: Exception) -> str:

@@ -268,3 +268,33 @@ def test_legend_distribution_refusals_name_the_flag(capsys, classed, tmp_path):
     assert main([*argv, "--samples", "4"]) == 2
     err = capsys.readouterr().err
     assert "--legend: 'classes[1].mu' must lie within the COT table's mu axis [0.1, 1.2]: 0.05" in err
+
+
+def test_calibration_samples_the_fitted_model_jointly(capsys, flat, tmp_path):
+    from hexcot.costmodel.electrical import ElectricalModel
+    from hexcot.planner import load_terrain
+
+    model = ElectricalModel(idle_power_w=0.004, efficiency=0.5)
+    report = {"idle_power_w": 0.004, "idle_power_w_sd": 0.001, "efficiency": 0.5, "efficiency_sd": 0.05,
+              "correlation": {"parameters": ["idle_power_w", "efficiency"], "matrix": [[1, 0.8], [0.8, 1]]},
+              "electrical": model.to_dict(), "r2": 0.99}  # fmt: skip
+    path = tmp_path / "cal.json"
+    path.write_text(json.dumps(report))
+    wh = 3 * WH  # the battery pays the drivetrain and the electronics too
+    argv = [*base(flat, "--return"), "--samples", "8", "--seed", "2", "--calibration", str(path)]
+    argv[argv.index("--battery-wh") + 1] = repr(wh)
+    out = run_json(capsys, argv)
+    unc = Uncertainty.from_calibration(report, samples=8, seed=2)
+    q = Query.of(surface=Surface(0.5, 1e5), electrical=model)
+    lib = uncertain_range(load_terrain(flat), Cell(4, 30), Battery(wh), unc, query=q, round_trip=True)
+    p = lib.probability_return
+    assert ((p > 0) & (p < 1)).sum() > 0
+    for level, c in out["probability_contours"].items():
+        assert c["cells"] == int((p >= float(level)).sum())
+    assert out["uncertainty"]["model_correlation"]["matrix"][0][1] == 0.8
+    assert out["uncertainty"]["idle_power_w"]["sd"] == 0.001
+    assert main([*argv, "--idle-power-sd", "0.1"]) == 2
+    assert "--calibration gives the electrical model's spreads" in capsys.readouterr().err
+    path.write_text("{}")
+    assert main(argv) == 2
+    assert f"--calibration {path}: not the JSON of hexcot calibrate --json" in capsys.readouterr().err

@@ -405,3 +405,32 @@ def test_lonlat_logs_on_a_terrain_with_a_crs_are_projected(tmp_path, bump, table
     got = cal.track_steps(ll, utm, table)
     want = cal.track_steps(log, bump, table)
     np.testing.assert_allclose(got.legs_j.sum(), want.legs_j.sum(), rtol=1e-6)  # 12-digit degrees: ~1e-7 m
+
+
+def test_the_reported_correlation_matches_refits_on_independent_logs(bump, table):
+    # The delta-method correlation of (idle power, efficiency) against their spread over 12 calibrations, each on
+    # its own seeded log: fitted idle power and efficiency trade off (more idle power, less drivetrain loss).
+    reported, fits = [], []
+    for seed in range(12):
+        logs = _logs(bump, table, seed=seed, n=1, duration_s=200.0)
+        c = cal.calibrate([(log, bump) for log in logs], table=table, date="2026-12-21")
+        assert [p.name for p in c.parameters] == ["idle_power_w", "efficiency"]
+        m = np.array(c.correlation)
+        assert m.shape == (2, 2) and np.allclose(m, m.T) and np.all(np.diag(m) == 1.0)
+        reported.append(m[0, 1])
+        fits.append((c.parameter("idle_power_w").value, c.parameter("efficiency").value))
+    empirical = np.corrcoef(np.array(fits).T)[0, 1]
+    assert 0.5 < np.mean(reported) < 0.99 and abs(empirical - np.mean(reported)) < 0.2
+    d = c.to_dict()["correlation"]
+    assert d["parameters"] == ["idle_power_w", "efficiency"] and d["matrix"][0][1] == m[0, 1]
+
+
+def test_a_fixed_parameter_is_uncorrelated(bump, table):
+    true = ElectricalModel(idle_power_w=0.1, motor=MOTOR)
+    logs = _logs(bump, table, true, seed=1)
+    prior = ElectricalModel(idle_power_w=0.3, motor=Motor(1.0, 1e-3, 40.0, 0.7))
+    fixed = cal.calibrate([(log, bump) for log in logs], table=table, electrical=prior, fix_gearbox_efficiency=True)
+    names = [p.name for p in fixed.parameters]
+    m = np.array(fixed.correlation)
+    k = names.index("gearbox_efficiency")
+    assert np.array_equal(m[k], np.eye(len(names))[k]) and -1 < m[0, names.index("resistance_ohm")] < 1

@@ -461,3 +461,41 @@ def test_a_surface_layer_shifted_as_a_whole_matches_the_closed_form_on_flat_grou
         Uncertainty.of(samples=2, ks_rel_sd=0.5)
     with pytest.raises(UncertaintyError, match="shift the terrain's own surfaces: give no single 'surface'"):
         draw(Uncertainty(samples=2, layer_mu_sd=0.1), Query.of(surface=SURFACE), terrain, surfaces)
+
+
+def test_from_calibration_draws_the_fitted_parameters_jointly_with_their_correlation():
+    from hexcot.costmodel.electrical import ElectricalModel, Motor
+
+    report = {  # the fields of `hexcot calibrate --json` that matter here (a DC motor fit)
+        "idle_power_w": 0.1, "idle_power_w_sd": 0.01,
+        "resistance_ohm": 4.0, "resistance_ohm_sd": 0.4,
+        "gearbox_efficiency": 0.7, "gearbox_efficiency_sd": 0.05,
+        "correlation": {"parameters": ["idle_power_w", "resistance_ohm", "gearbox_efficiency"],
+                        "matrix": [[1.0, 0.0, 0.2], [0.0, 1.0, 0.9], [0.2, 0.9, 1.0]]},
+    }  # fmt: skip
+    unc = Uncertainty.from_calibration(report, samples=4000, seed=3)
+    assert unc.idle_power_w == Distribution.normal("idle_power_w", 0.1, 0.01, 0.0, None)
+    assert unc.efficiency.mean == 0.7 and unc.resistance_ohm.sd == 0.4
+    # MODEL_INPUTS order (idle, efficiency, resistance): the report's (idle, resistance, gearbox) rearranged
+    assert unc.model_correlation == ((1.0, 0.2, 0.0), (0.2, 1.0, 0.9), (0.0, 0.9, 1.0))
+    model = ElectricalModel(idle_power_w=0.1, motor=Motor(4.0, 1e-3, 40.0, 0.7))
+    d = draw(unc, Query.of(electrical=model))
+    idle = np.array([m.idle_power_w for m in d.electrical])
+    eta = np.array([m.motor.gearbox_efficiency for m in d.electrical])
+    res = np.array([m.motor.resistance_ohm for m in d.electrical])
+    r = np.corrcoef(np.stack([idle, eta, res]))
+    np.testing.assert_allclose(r, np.array(unc.model_correlation), atol=0.04)  # 4000 samples: se ~0.016
+    assert abs(idle.mean() - 0.1) < 3 * 0.01 / np.sqrt(4000) and abs(res.std() - 0.4) < 0.02
+    # without a correlation the draws are the independent ones, bit for bit
+    plain = Uncertainty.from_calibration({k: v for k, v in report.items() if k != "correlation"}, samples=50, seed=3)
+    indep = Uncertainty(samples=50, seed=3, idle_power_w=unc.idle_power_w, efficiency=unc.efficiency,
+                        resistance_ohm=unc.resistance_ohm)  # fmt: skip
+    assert draw(plain, Query.of(electrical=model)).electrical == draw(indep, Query.of(electrical=model)).electrical
+    with pytest.raises(UncertaintyError, match="'resistance_ohm' is a DC motor's"):
+        draw(unc, Query.of(electrical=ElectricalModel(idle_power_w=0.1, efficiency=0.5)))
+    with pytest.raises(UncertaintyError, match="no fitted parameter with its sd"):
+        Uncertainty.from_calibration({"r2": 0.99}, samples=2)
+    with pytest.raises(UncertaintyError, match="'model_correlation' must be symmetric"):
+        Uncertainty(samples=2, model_correlation=((1, 0.5, 0), (0, 1, 0), (0, 0, 1)))
+    with pytest.raises(UncertaintyError, match="positive semi-definite"):
+        Uncertainty(samples=2, model_correlation=((1, 0.9, -0.9), (0.9, 1, 0.9), (-0.9, 0.9, 1)))
