@@ -292,9 +292,10 @@ def add_cost_args(p: argparse.ArgumentParser, battery_required: bool, battery_he
     names = ", ".join(f"{n} (mu {s.surface.mu:g}, k_s {s.surface.k_s:g})" for n, s in SURFACES.items())
     p.add_argument(
         "--surface",
-        metavar="NAME",
-        help=f"one surface for every cell: {names}. Default: the terrain's own surface layers, or "
-        "the paper's contact where it has none",
+        metavar="NAME|FILE.json",
+        help=f'one surface for every cell: {names}; or a FILE.json {{"mu": .., "k_s": ..}}, each a number or '
+        'a distribution ({"mean": .., "sd": ..}, {"uniform": [lo, hi]}, a list) sampled with --samples (its mean '
+        "otherwise). Default: the terrain's own surface layers, or the paper's contact where it has none",
     )
     p.add_argument(
         "--mu",

@@ -158,6 +158,9 @@ def _surface(args: argparse.Namespace) -> tuple[Surface | None, str | None]:
     if args.surface is not None:
         if args.mu is not None or args.ks is not None:
             raise CliError("give --surface NAME or --mu MU --ks KS, not both")
+        if args.surface.lower().endswith(".json"):
+            s, _ = _surface_file(args.surface)
+            return s, f"{Path(args.surface).name} (mu {s.mu:g}, k_s {s.k_s:g} N/m)"
         try:
             s = surface_preset(args.surface)
         except ParameterError as exc:
@@ -168,6 +171,39 @@ def _surface(args: argparse.Namespace) -> tuple[Surface | None, str | None]:
     if args.mu is not None:
         return Surface(mu=args.mu, k_s=args.ks), f"mu {args.mu:g}, k_s {args.ks:g} N/m"
     return None, None
+
+
+SURFACE_FILE_MAX_BYTES = 1 << 20
+"""The largest --surface FILE.json read [bytes]."""
+
+
+def _surface_file(path: str) -> tuple[Surface, dict]:
+    """--surface FILE.json: ``{"mu": .., "k_s": .. [N/m], "name"?}``, each value a number or a distribution (as in a
+    legend: ``{"mean", "sd", "min", "max"}``, ``{"uniform": [lo, hi]}``, a list of samples): (the surface of the
+    values or the distributions' means, the distributions {"mu"?, "k_s"?} for --samples); CliError naming the file."""
+    import json
+
+    from hexcot.costmodel.params import Surface
+    from hexcot.planner import PlannerError
+    from hexcot.planner.uncertainty import split_legend
+
+    file = Path(path)
+    try:
+        if file.stat().st_size > SURFACE_FILE_MAX_BYTES:
+            raise CliError(f"--surface {path}: larger than {SURFACE_FILE_MAX_BYTES} bytes")
+        data = json.loads(file.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise CliError(f"--surface {path}: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CliError(f"--surface {path}: not JSON: {exc}") from None
+    if not isinstance(data, dict) or set(data) - {"mu", "k_s", "name"} or not {"mu", "k_s"} <= set(data):
+        raise CliError(f'--surface {path}: must be {{"mu": .., "k_s": .., "name": ..}} (name optional): {data!r}'[:300])
+    try:
+        nominal, spreads = split_legend({"surface": data})
+        surface = Surface(mu=nominal["surface"]["mu"], k_s=nominal["surface"]["k_s"])
+    except (PlannerError, HexcotError) as exc:
+        raise CliError(f"--surface {path}: {str(exc).replace('legend[surface].', '')}") from None
+    return surface, spreads.get("surface", {})
 
 
 def _surface_label(terrain: Terrain, label: str | None) -> str:
@@ -390,6 +426,8 @@ def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
     classes = _legend(args)[1]  # the legend's distributions: its means without --samples
     vary = getattr(args, "classes_vary", None)
     calibration = getattr(args, "calibration", None)
+    surface_file = args.surface if args.surface and args.surface.lower().endswith(".json") else None
+    file_spreads = _surface_file(surface_file)[1] if surface_file else {}  # its means without --samples
     if args.samples is None:
         given = [_SPREAD_FLAGS[k] for k, v in spreads.items() if v is not None]
         given += ["--classes-vary"] if vary is not None else []
@@ -425,6 +463,10 @@ def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
             classes_vary=vary,
             **spreads,
         )
+        if file_spreads:
+            if args.mu_sd is not None or args.ks_sd is not None:
+                raise CliError(f"--surface {surface_file} gives mu and k_s distributions: not with --mu-sd, --ks-sd")
+            unc = replace(unc, **_within_table(file_spreads, query, f"--surface {surface_file}"))
         if report is not None:
             fitted = Uncertainty.from_calibration(report, samples=args.samples, seed=args.seed)
             unc = replace(
@@ -437,6 +479,24 @@ def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
     except PlannerError as exc:
         raise CliError(_flagged(exc)) from None
     return q, unc
+
+
+def _within_table(spreads: dict, query: Any, flag: str) -> dict:
+    """A surface file's distributions {"mu"?, "k_s"?} checked against the query's COT table's axes now, so that a
+    refusal names the file (CliError)."""
+    from hexcot.planner import PlannerError
+    from hexcot.planner.graph import default_table
+
+    table = query.table if query.table is not None else default_table()
+    axes = {"mu": (table.mus, "the COT table's mu axis"), "k_s": (table.kss, "the COT table's k_s axis [N/m]")}
+    out = {"mu": None, "k_s": None}
+    for key, d in spreads.items():
+        axis, what = axes[key]
+        try:
+            out[key] = d.within(key, float(axis[0]), float(axis[-1]), what)
+        except PlannerError as exc:
+            raise CliError(f"{flag}: {exc}") from None
+    return out
 
 
 CALIBRATION_MAX_BYTES = 64 << 20

@@ -298,3 +298,41 @@ def test_calibration_samples_the_fitted_model_jointly(capsys, flat, tmp_path):
     path.write_text("{}")
     assert main(argv) == 2
     assert f"--calibration {path}: not the JSON of hexcot calibrate --json" in capsys.readouterr().err
+
+
+def test_a_surface_file_gives_distributions_sampled_with_samples_and_its_means_without(capsys, flat, tmp_path):
+    from hexcot.planner import load_terrain, reachable
+    from hexcot.planner.uncertainty import Distribution
+
+    spec = {"mu": {"mean": 0.5, "sd": 0.1, "min": 0.3, "max": 0.7}, "k_s": {"uniform": [5e4, 1e5]}, "name": "wet"}
+    path = tmp_path / "wet.json"
+    path.write_text(json.dumps(spec))
+    argv = ["range", flat, "--start", START, "--px", "--surface", str(path), "--battery-wh", repr(WH)]
+    plain = run_json(capsys, argv)
+    nominal = Surface(0.5, 7.5e4)
+    terrain = load_terrain(flat)
+    assert plain["reachable_cells"] == int(
+        reachable(terrain, Cell(4, 30), Battery(WH), query=Query.of(surface=nominal)).reachable.sum()
+    )
+    assert plain["surface"] == "wet.json (mu 0.5, k_s 75000 N/m)"
+    out = run_json(capsys, [*argv, "--samples", "8", "--seed", "4"])
+    unc = Uncertainty(samples=8, seed=4, mu=Distribution.of("mu", spec["mu"]), k_s=Distribution.of("k_s", spec["k_s"]))
+    lib = uncertain_range(terrain, Cell(4, 30), Battery(WH), unc, query=Query.of(surface=nominal))
+    p = lib.probability_reach
+    assert ((p > 0) & (p < 1)).sum() > 0
+    for level, c in out["probability_contours"].items():
+        assert c["cells"] == int((p >= float(level)).sum())
+    assert out["uncertainty"]["k_s_n_per_m"] == {"uniform": [5e4, 1e5]}
+    path.write_text(json.dumps({**spec, "k_s": {"uniform": [5e4, 1.2e5]}}))
+    assert main([*argv, "--samples", "8"]) == 2
+    assert f"--surface {path}: 'k_s' must lie within the COT table's k_s axis [N/m] [20, 100000]: 120000.0" in (
+        capsys.readouterr().err
+    )
+    assert main([*argv, "--samples", "8", "--mu-sd", "0.1"]) == 2
+    assert "gives mu and k_s distributions: not with --mu-sd" in capsys.readouterr().err
+    path.write_text(json.dumps({"mu": {"mean": 0.5, "sd": -1}, "k_s": 100}))
+    assert main(argv) == 2
+    assert f"--surface {path}: 'mu.sd' must be >= 0: -1" in capsys.readouterr().err
+    path.write_text(json.dumps({"mu": 0.5}))
+    assert main(argv) == 2
+    assert 'must be {"mu": .., "k_s": .., "name": ..}' in capsys.readouterr().err
