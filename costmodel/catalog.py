@@ -77,7 +77,10 @@ class Robot:
         }
 
 
-ROBOT_FILE_KEYS = ("name", "params", "description", "electrical")
+ROBOT_FILE_KEYS = ("name", "params", "description", "electrical", "uncertainty")
+"""The keys of a robot file's wrapped form. ``uncertainty`` (the fitted parameters' ``<name>_sd`` and
+``correlation``, as ``hexcot calibrate`` writes them) is the planner's to read
+(:meth:`hexcot.planner.uncertainty.Uncertainty.from_calibration`); here it is only checked to be an object."""
 """The keys of a robot file's wrapped form ``{"params": {...}, "electrical": {...}, ...}``."""
 
 
@@ -89,6 +92,8 @@ def parse_robot_json(data: Any) -> tuple[RobotParams, ElectricalModel | None, st
         raise ParameterError("a robot file must hold a JSON object of RobotParams fields")
     data = dict(data)
     electrical = data.pop("electrical", None)
+    if "params" in data and not isinstance(data.get("uncertainty", {}), dict):
+        raise ParameterError(f"a robot file's 'uncertainty' must be an object: {data['uncertainty']!r}"[:200])
     if "params" in data:
         extra = sorted(set(data) - set(ROBOT_FILE_KEYS))
         if extra or not isinstance(data["params"], dict):

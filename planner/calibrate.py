@@ -997,6 +997,20 @@ class Calibration:
         out["description"] = description
         out["params"] = params.to_dict()
         out["electrical"] = self.electrical.to_dict()
+        out["uncertainty"] = self.uncertainty()
+        return out
+
+    def uncertainty(self) -> dict:
+        """The fitted parameters' uncertainty as a robot file carries it: ``<name>_sd`` of each fitted parameter
+        and their ``correlation`` (what ``--samples`` with that robot file draws,
+        :meth:`hexcot.planner.uncertainty.Uncertainty.from_calibration`)."""
+        out: dict[str, Any] = {f"{p.name}_sd": p.sd for p in self.parameters if p.fitted}
+        fitted = [i for i, p in enumerate(self.parameters) if p.fitted]
+        if self.correlation:
+            out["correlation"] = {
+                "parameters": [self.parameters[i].name for i in fitted],
+                "matrix": [[self.correlation[i][j] for j in fitted] for i in fitted],
+            }
         return out
 
 

@@ -31,7 +31,7 @@ from .args import (
 from .errors import EXIT_OK, CliError
 from .format import print_json, print_range, print_route, print_terrain_info, print_written, quantity
 from .progress import load_kernels
-from .robots import add_robot_args, read_robot_file, resolve_table, robot_electrical
+from .robots import add_robot_args, read_robot_file, resolve_table, robot_electrical, robot_uncertainty
 
 if TYPE_CHECKING:
     from hexcot.costmodel.params import Surface
@@ -445,6 +445,10 @@ def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
         report, model = _calibration(calibration)
         query = query.with_(electrical=model)  # the calibrated model, its fitted values sampled below
         q = replace(q, query=query)
+    elif args.idle_power_sd is None and args.efficiency_sd is None:
+        block = robot_uncertainty(args)  # a calibrated robot file's: its model's fitted values drawn
+        if block is not None and query.electrical is not None:
+            report = {**_model_values(query.electrical), **block}
     electrical = args.idle_power_sd is not None or args.efficiency_sd is not None
     if electrical and query.electrical is None:
         from hexcot.planner.battery import adopt_efficiency
@@ -479,6 +483,16 @@ def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
     except PlannerError as exc:
         raise CliError(_flagged(exc)) from None
     return q, unc
+
+
+def _model_values(model: Any) -> dict:
+    """An electrical model's values by the calibration's parameter names (what its sds in a robot file are of)."""
+    out = {"idle_power_w": model.idle_power_w}
+    if model.motor is not None:
+        out.update(resistance_ohm=model.motor.resistance_ohm, gearbox_efficiency=model.motor.gearbox_efficiency)
+    else:
+        out["efficiency"] = model.drivetrain_efficiency
+    return out
 
 
 def _within_table(spreads: dict, query: Any, flag: str) -> dict:

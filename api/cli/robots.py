@@ -80,16 +80,28 @@ def read_robot_file(path: str) -> tuple[RobotParams, str, str, ElectricalModel |
     if not isinstance(data, dict):
         raise CliError(f"--robot-file {path}: must hold a JSON object of RobotParams fields")
     if "params" in data:
-        extra = sorted(set(data) - {"name", "params", "description", "electrical"})
+        extra = sorted(set(data) - {"name", "params", "description", "electrical", "uncertainty"})
         if extra or not isinstance(data["params"], dict):
             raise CliError(
                 f"--robot-file {path}: give RobotParams fields, or an object with 'params' (and 'electrical', "
-                f"'name', 'description'; not {extra})"
+                f"'uncertainty', 'name', 'description'; not {extra})"
             )
     params, electrical, name, description = parse_robot_json(data)  # a bad value: its field's own message
     if not isinstance(name, str) or not name:
         name = re.sub(r"[^a-z0-9_-]+", "-", Path(path).stem.lower()).strip("-_")[:64] or "robot"
     return params, name, description, electrical
+
+
+def robot_uncertainty(args: argparse.Namespace) -> dict | None:
+    """--robot-file's ``uncertainty`` (its electrical model's fitted parameters' sds and correlation, as
+    ``hexcot calibrate --out`` writes them), or None."""
+    path = getattr(args, "robot_file", None)
+    if not path:
+        return None
+    read_robot_file(path)  # the file's errors first, by its flag
+    with open(path, encoding="utf-8") as fh:
+        block = json.load(fh).get("uncertainty")
+    return block if isinstance(block, dict) and block else None
 
 
 def robot_electrical(args: argparse.Namespace) -> ElectricalModel | None:

@@ -98,3 +98,23 @@ def test_a_log_without_a_terrain_or_a_file_is_refused(files, capsys, tmp_path):
     argv = ["calibrate", "--robot-file", files["robot"], "--terrain", files["terrain"], "--log", "nope.csv"]
     assert main([*argv, "--out", str(tmp_path / "x")]) == 2
     assert "--log nope.csv: no such file or folder" in capsys.readouterr().err
+
+
+def test_the_calibrated_robot_file_carries_its_uncertainty_drawn_by_samples(files, capsys):
+    out = files["dir"] / "new3.json"
+    argv = ["calibrate", "--robot-file", files["robot"], "--terrain", files["terrain"], "--out", str(out), "--json"]
+    for log in files["logs"]:
+        argv += ["--log", log]
+    assert main(argv) == 0
+    fit = json.loads(capsys.readouterr().out)
+    block = json.loads(out.read_text())["uncertainty"]
+    assert block["idle_power_w_sd"] == fit["idle_power_w_sd"] and block["efficiency_sd"] == fit["efficiency_sd"]
+    assert block["correlation"] == fit["correlation"]
+    plan = ["plan", files["terrain"], "--start", "1,1", "--goal", "9,9", "--robot-file", str(out), "--objective",
+            "battery", "--battery-wh", "0.01", "--samples", "6", "--json"]  # fmt: skip
+    assert main(plan) == 0
+    got = json.loads(capsys.readouterr().out)["uncertainty"]
+    assert got["idle_power_w"]["sd"] == fit["idle_power_w_sd"] and got["efficiency"]["mean"] == fit["efficiency"]
+    assert got["model_correlation"]["matrix"][0][1] == fit["correlation"]["matrix"][0][1]
+    assert main([*plan[:-1], "--idle-power-sd", "0.01", "--json"]) == 0  # the flags' spreads instead
+    assert json.loads(capsys.readouterr().out)["uncertainty"].get("model_correlation") is None
