@@ -742,7 +742,7 @@ def _surface_distributions(unc: Uncertainty, query: Query) -> tuple[Distribution
     if query.surface is None:
         raise UncertaintyError(
             "an uncertain 'mu' or 'k_s' is for one surface on every cell: give the query a 'surface' (the terrain's "
-            "own surface layers cannot be sampled yet)"
+            "own surfaces take 'layer_mu_sd' and 'layer_ks_rel_sd', or per legend class 'classes')"
         )
     table: CotTable | None = query.table
     mu, ks = unc.mu, unc.k_s

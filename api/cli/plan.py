@@ -173,6 +173,22 @@ def _surface(args: argparse.Namespace) -> tuple[Surface | None, str | None]:
     return None, None
 
 
+def read_json_file(path: str, flag: str, max_bytes: int, what: str) -> Any:
+    """A flag's JSON file, at most ``max_bytes``; CliError naming the flag and the file (``what``: how to say it is
+    not the JSON expected)."""
+    import json
+
+    file = Path(path)
+    try:
+        if file.stat().st_size > max_bytes:
+            raise CliError(f"{flag} {path}: larger than {max_bytes} bytes")
+        return json.loads(file.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise CliError(f"{flag} {path}: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise CliError(f"{flag} {path}: {what}: {exc}") from None
+
+
 SURFACE_FILE_MAX_BYTES = 1 << 20
 """The largest --surface FILE.json read [bytes]."""
 
@@ -181,21 +197,11 @@ def _surface_file(path: str) -> tuple[Surface, dict]:
     """--surface FILE.json: ``{"mu": .., "k_s": .. [N/m], "name"?}``, each value a number or a distribution (as in a
     legend: ``{"mean", "sd", "min", "max"}``, ``{"uniform": [lo, hi]}``, a list of samples): (the surface of the
     values or the distributions' means, the distributions {"mu"?, "k_s"?} for --samples); CliError naming the file."""
-    import json
-
     from hexcot.costmodel.params import Surface
     from hexcot.planner import PlannerError
     from hexcot.planner.uncertainty import split_legend
 
-    file = Path(path)
-    try:
-        if file.stat().st_size > SURFACE_FILE_MAX_BYTES:
-            raise CliError(f"--surface {path}: larger than {SURFACE_FILE_MAX_BYTES} bytes")
-        data = json.loads(file.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise CliError(f"--surface {path}: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CliError(f"--surface {path}: not JSON: {exc}") from None
+    data = read_json_file(path, "--surface", SURFACE_FILE_MAX_BYTES, "not JSON")
     if not isinstance(data, dict) or set(data) - {"mu", "k_s", "name"} or not {"mu", "k_s"} <= set(data):
         raise CliError(f'--surface {path}: must be {{"mu": .., "k_s": .., "name": ..}} (name optional): {data!r}'[:300])
     try:
@@ -520,19 +526,9 @@ CALIBRATION_MAX_BYTES = 64 << 20
 def _calibration(path: str) -> tuple[dict, Any]:
     """--calibration's JSON (``hexcot calibrate --json``) and its calibrated electrical model; CliError naming the
     flag and the file."""
-    import json
-
     from hexcot.costmodel.electrical import ElectricalModel
 
-    file = Path(path)
-    try:
-        if file.stat().st_size > CALIBRATION_MAX_BYTES:
-            raise CliError(f"--calibration {path}: larger than {CALIBRATION_MAX_BYTES} bytes")
-        data = json.loads(file.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise CliError(f"--calibration {path}: {exc.strerror or exc}") from None
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CliError(f"--calibration {path}: not the JSON of hexcot calibrate --json: {exc}") from None
+    data = read_json_file(path, "--calibration", CALIBRATION_MAX_BYTES, "not the JSON of hexcot calibrate --json")
     if not isinstance(data, dict) or not isinstance(data.get("electrical"), dict):
         raise CliError(f"--calibration {path}: not the JSON of hexcot calibrate --json (no 'electrical' model)")
     try:
