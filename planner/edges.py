@@ -18,9 +18,75 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from numba import njit
 
 from .errors import PlannerError
 from .neighbours import NeighbourTable
+
+
+@njit(cache=True, nogil=True)
+def _move_edges(z, cls, dr, dc, touched, lit, run, max_grade, reverse, mus, kss, whole_u, whole_mu, whole_ks,
+                whole_rise, split_u):  # fmt: skip
+    """The edges of one move (d_row ``dr``, d_col ``dc``) in one pass over the grid, sorted for pricing.
+
+    An edge from u exists when the move stays in the grid and every cell it touches (``touched``: their offsets
+    from u, corner touches included) is passable, as the search's rule. Of those whose along-path grade
+    ``rise / run`` lies within ``max_grade`` (rise sign-flipped when ``reverse``), the ones whose length lies on
+    one class (the cells of ``lit``, the offsets of the pieces with a share of the length, all of one class) go
+    to ``whole_u`` with their surface's ``mus`` and ``kss`` and their rise, the others to ``split_u``. Returns
+    (number whole, number split); the grade test and the rise are numpy's arithmetic (IEEE, no fast-math)."""
+    H, W = z.shape
+    zf = z.ravel()
+    cf = cls.ravel()
+    nw = 0
+    ns = 0
+    for r in range(max(0, -dr), min(H, H - dr)):
+        for c in range(max(0, -dc), min(W, W - dc)):
+            u = r * W + c
+            if cf[u] < 0:
+                continue
+            ok = True
+            for j in range(touched.shape[0]):
+                if cf[u + touched[j]] < 0:
+                    ok = False
+                    break
+            if not ok:
+                continue
+            rise = zf[u + dr * W + dc] - zf[u]
+            if reverse:
+                rise = -rise
+            if not abs(rise / run) <= max_grade:
+                continue
+            c0 = cf[u + lit[0]]
+            one = True
+            for j in range(1, lit.shape[0]):
+                if cf[u + lit[j]] != c0:
+                    one = False
+                    break
+            if one:
+                whole_u[nw] = u
+                whole_mu[nw] = mus[c0]
+                whole_ks[nw] = kss[c0]
+                whole_rise[nw] = rise
+                nw += 1
+            else:
+                split_u[ns] = u
+                ns += 1
+    return nw, ns
+
+
+@njit(cache=True, nogil=True)
+def _scatter(energy, time, nodes, K, k, e, t):
+    """``e`` and ``t`` of the edges of move k from ``nodes`` into the tables (slot u*K + k): inf for both where
+    either is not finite, else each plus 0.0 (a -0.0 as a sum from 0 gives it)."""
+    for i in range(nodes.shape[0]):
+        a = nodes[i] * K + k
+        if np.isfinite(e[i]) and np.isfinite(t[i]):
+            energy[a] = e[i] + 0.0
+            time[a] = t[i] + 0.0
+        else:
+            energy[a] = np.inf
+            time[a] = np.inf
 
 
 @dataclass(frozen=True)
@@ -78,76 +144,146 @@ class ExactCosts:
     def _all(self, reverse: bool) -> tuple[np.ndarray, np.ndarray]:
         H, W = self.heights.shape
         K = self.nbr.offsets.shape[0]
-        energy = np.full((H * W, K), np.inf)
-        time = np.full((H * W, K), np.inf)
+        energy = np.full(H * W * K, np.inf)  # inf: no edge, where no move is priced
+        time = np.full(H * W * K, np.inf)
+        z = np.ascontiguousarray(self.heights, dtype=float)
+        cls = np.ascontiguousarray(self.classes, dtype=np.int64)
         for k in range(K):
-            us, _ = self._moves(k)
-            if us.size:
-                energy[us, k], time[us, k] = self.of(us, np.full(us.size, k), reverse=reverse)
-        energy = energy.ravel()
-        time = time.ravel()
+            self._price_move(k, reverse, z, cls, energy, time)
         for a in (energy, time):
             a.setflags(write=False)
         return energy, time
+
+    def _price_move(self, k: int, reverse: bool, z, cls, energy: np.ndarray, time: np.ndarray) -> None:
+        """Every edge of move k priced into the tables ``energy`` and ``time`` (H*W*K, node u's at u*K + k):
+        the grid scanned once in compiled code (:func:`_move_edges`), the edges on one surface priced in one call
+        of the user's function, the others (across a class boundary) piece by piece (:meth:`_pieces`)."""
+        H, W = self.heights.shape
+        nb = self.nbr
+        K = nb.offsets.shape[0]
+        n = int(nb.n_cells[k])
+        rel = (nb.cells[k, :n, 0] * W + nb.cells[k, :n, 1]).astype(np.int64)
+        lit = rel[nb.share[k, :n] > 0]
+        dr, dc = (int(v) for v in nb.offsets[k])
+        run = float(nb.run[k])
+        N = H * W
+        whole_u = np.empty(N, dtype=np.int64)
+        whole_mu = np.empty(N)
+        whole_ks = np.empty(N)
+        whole_rise = np.empty(N)
+        split_u = np.empty(N, dtype=np.int64)
+        mus = np.array([s.mu for s in self.surfaces], dtype=float)
+        kss = np.array([s.k_s for s in self.surfaces], dtype=float)
+        nw, ns = _move_edges(z, cls, dr, dc, rel, lit, run, float(self.max_grade), bool(reverse), mus, kss, whole_u,
+                             whole_mu, whole_ks, whole_rise, split_u)  # fmt: skip
+        us = whole_u[:nw]
+        if self.anisotropic:  # the cross grade's domain too: the numpy path, as for one edge
+            nodes = np.concatenate([us, split_u[:ns]])
+            e, t = self._of_move(nodes, k, reverse)
+            _scatter(energy, time, nodes, K, k, e, t)
+            return
+        if nw:
+            e, t = self._call(np.full(nw, run), whole_rise[:nw], whole_mu[:nw], whole_ks[:nw], None)
+            _scatter(energy, time, us, K, k, e, t)
+        if ns:
+            e, t = self._of_move(split_u[:ns], k, reverse)
+            _scatter(energy, time, split_u[:ns], K, k, e, t)
 
     def of(self, nodes: np.ndarray, moves: np.ndarray, *, reverse: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(energy, time) of the edges ``nodes[i]`` -> ``nodes[i] + offset[moves[i]]`` (the reversed edges when
         ``reverse``); every move must stay in the grid on passable cells (inf when its grades are out of the
         domain or the function says inf)."""
-        from .graph import cross_grades_of
-
         nodes = np.asarray(nodes, dtype=np.int64)
         moves = np.asarray(moves, dtype=np.int64)
+        energy = np.empty(nodes.shape)
+        time = np.empty(nodes.shape)
+        for k in np.unique(moves):
+            at = moves == k
+            energy[at], time[at] = self._of_move(nodes[at], int(k), reverse)
+        return energy, time
+
+    def _of_move(self, nodes: np.ndarray, k: int, reverse: bool) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`of` for edges of one move k: its geometry (offset, run, crossed cells and shares) is the move's,
+        not gathered per edge."""
+        from .graph import cross_grades_of
+
         W = self.heights.shape[1]
         nb = self.nbr
         z = self.heights.ravel()
         cls = self.classes.ravel()
-        off = nb.offsets[moves, 0] * W + nb.offsets[moves, 1]
-        rise = z[nodes + off] - z[nodes]
+        dr, dc = (int(v) for v in nb.offsets[k])
+        rise = z[nodes + (dr * W + dc)] - z[nodes]
         if reverse:
             rise = -rise
-        run = nb.run[moves].astype(float)
-        grade = rise / run
-        ok = np.abs(grade) <= self.max_grade
+        run = np.full(nodes.shape, float(nb.run[k]))
+        ok = np.abs(rise / run) <= self.max_grade
         cross = np.zeros(nodes.shape)
         if self.anisotropic:
-            cross = cross_grades_of(self.grad, nb, W, nodes, moves)
+            cross = cross_grades_of(self.grad, nb, W, nodes, np.full(nodes.shape, k))
             ok &= np.abs(cross) <= self.max_cross
         mus = np.array([s.mu for s in self.surfaces], dtype=float)
         kss = np.array([s.k_s for s in self.surfaces], dtype=float)
         M = nb.cells.shape[1]
-        # the class and share of every crossed cell (share 0: a corner touch, or padding beyond n_cells)
-        rel = nb.cells[moves]  # (n, M, 2)
-        piece_cls = cls[nodes[:, None] + rel[:, :, 0] * W + rel[:, :, 1]]
-        share = nb.share[moves] * (np.arange(M)[None, :] < nb.n_cells[moves][:, None])
+        # the move's crossed cells and shares (share 0: a corner touch, or padding beyond n_cells)
+        share = nb.share[k] * (np.arange(M) < nb.n_cells[k])
+        rel = nb.cells[k, :, 0] * W + nb.cells[k, :, 1]  # (M,) offsets from the start node
+        lit = np.flatnonzero(share > 0)  # the pieces the edge's length lies in
+        piece = cls[nodes[:, None] + rel[lit][None, :]]  # (n, pieces)
         energy = np.zeros(nodes.shape)
         time = np.zeros(nodes.shape)
-        for j in range(M):
-            # piece j stands for every piece of its class: the first of them (later ones are counted in it)
-            mine = piece_cls == piece_cls[:, j : j + 1]
-            first = (share[:, j] > 0) & ~np.any(mine[:, :j] & (share[:, :j] > 0), axis=1) & ok
-            if not first.any():
-                continue
-            s = np.where(mine & (share > 0), share, 0.0).sum(axis=1)
-            whole = np.all(mine | (share == 0), axis=1)  # the edge lies on one surface: the whole edge, exactly
-            s = np.where(whole, 1.0, s)[first]
-            c = piece_cls[first, j]
-            args = (s * run[first], s * rise[first], mus[c], kss[c])
-            e, t = self.edge_cost(*args, cross=cross[first]) if self.anisotropic else self.edge_cost(*args)
-            e = np.asarray(e, dtype=float)
-            t = np.asarray(t, dtype=float)
-            if e.shape != args[0].shape or t.shape != args[0].shape:
-                raise PlannerError("'edge_cost' must return two arrays shaped like its inputs")
-            if np.isnan(e).any() or np.isnan(t).any():
-                raise PlannerError("'edge_cost' returned NaN; use np.inf for impassable steps")
-            if (e < 0).any() or (t < 0).any():
-                raise PlannerError(
-                    "'edge_cost' returned a negative cost; exact search needs costs >= 0 "
-                    "(a regenerating robot's energy must be clipped at 0 for routing)"
-                )
-            energy[first] += e
-            time[first] += t
+        # An edge on one surface (every crossed piece of one class, as most are) is priced whole in one call: the
+        # same numbers as the piecewise rule gives it (share 1, the first piece's class).
+        whole = np.all(piece == piece[:, :1], axis=1)
+        one = whole & ok
+        if one.any():
+            c = piece[one, 0]
+            e, t = self._call(run[one], rise[one], mus[c], kss[c], cross[one])
+            energy[one] = e + 0.0  # + 0.0: a -0.0 as the piecewise sum from 0 gives it
+            time[one] = t + 0.0
+        split = ~whole & ok
+        if split.any():
+            piece_cls = cls[nodes[split][:, None] + rel[None, :]]
+            shares = np.broadcast_to(share, piece_cls.shape)
+            e, t = self._pieces(run[split], rise[split], cross[split], piece_cls, shares, mus, kss)
+            energy[split] = e
+            time[split] = t
         bad = ~ok | ~np.isfinite(energy) | ~np.isfinite(time)
         energy[bad] = np.inf
         time[bad] = np.inf
         return energy, time
+
+    def _pieces(self, run, rise, cross, piece_cls, share, mus, kss) -> tuple[np.ndarray, np.ndarray]:
+        """(energy, time) of edges that cross more than one surface: each class's share of the run and rise on
+        its own surface, one call per piece that is its class's first, summed in piece order."""
+        M = piece_cls.shape[1]
+        energy = np.zeros(run.shape)
+        time = np.zeros(run.shape)
+        for j in range(M):
+            # piece j stands for every piece of its class: the first of them (later ones are counted in it)
+            mine = piece_cls == piece_cls[:, j : j + 1]
+            first = (share[:, j] > 0) & ~np.any(mine[:, :j] & (share[:, :j] > 0), axis=1)
+            if not first.any():
+                continue
+            s = np.where(mine & (share > 0), share, 0.0).sum(axis=1)[first]
+            c = piece_cls[first, j]
+            e, t = self._call(s * run[first], s * rise[first], mus[c], kss[c], cross[first])
+            energy[first] += e
+            time[first] += t
+        return energy, time
+
+    def _call(self, run, rise, mu, k_s, cross) -> tuple[np.ndarray, np.ndarray]:
+        """The user's function on one batch of edge parts, its answer checked (shape, NaN, sign)."""
+        args = (run, rise, mu, k_s)
+        e, t = self.edge_cost(*args, cross=cross) if self.anisotropic else self.edge_cost(*args)
+        e = np.asarray(e, dtype=float)
+        t = np.asarray(t, dtype=float)
+        if e.shape != run.shape or t.shape != run.shape:
+            raise PlannerError("'edge_cost' must return two arrays shaped like its inputs")
+        if np.isnan(e).any() or np.isnan(t).any():
+            raise PlannerError("'edge_cost' returned NaN; use np.inf for impassable steps")
+        if (e < 0).any() or (t < 0).any():
+            raise PlannerError(
+                "'edge_cost' returned a negative cost; exact search needs costs >= 0 "
+                "(a regenerating robot's energy must be clipped at 0 for routing)"
+            )
+        return e, t

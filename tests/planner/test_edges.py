@@ -152,3 +152,60 @@ def test_a_cost_may_ask_to_be_sampled_instead(ramp):
     source = 20 * ramp.shape[1] + 3
     want = scipy_costs(ramp, g.nbr.offsets, g.nbr.run, source)
     assert (g.search(source).cost.ravel() > want * (1 + 1e-3)).any()  # the jump smoothed over a sample step
+
+
+def _scalar_price(f, nb, z, cls, mus, kss, u, k, W, reverse):
+    """One edge's exact price by the rule, one scalar at a time: the pieces of each class summed (share 1 when
+    the edge lies on one class), each class's part priced on its own surface, the parts summed in piece order."""
+    dr, dc = (int(v) for v in nb.offsets[k])
+    v = u + dr * W + dc
+    rise = (z[u] - z[v]) if reverse else (z[v] - z[u])
+    run = float(nb.run[k])
+    n = int(nb.n_cells[k])
+    pieces = [(int(cls[u + int(r) * W + int(c)]), float(nb.share[k, j])) for j, (r, c) in enumerate(nb.cells[k][:n])]
+    pieces = [(c, s) for c, s in pieces if s > 0]
+    whole = len({c for c, _ in pieces}) == 1
+    energy = time = 0.0
+    seen = []
+    for c, _ in pieces:
+        if c in seen:
+            continue
+        seen.append(c)
+        s = 1.0 if whole else sum(sh for cc, sh in pieces if cc == c)
+        e, t = f(np.array([s * run]), np.array([s * rise]), np.array([mus[c]]), np.array([kss[c]]))
+        energy += float(e[0])
+        time += float(t[0])
+    return energy, time
+
+
+@pytest.mark.parametrize("reverse", [False, True])
+def test_every_edge_on_a_class_layer_is_priced_by_the_rule_bit_for_bit(reverse):
+    # 5 classes in noisy blobs (many edges cross two or three), 16-connected: the batched pricing (whole edges in
+    # one call, split ones piece by piece) gives every edge the scalar rule's number exactly.
+    def f(run, rise, mu, k_s):
+        run, rise, mu, k_s = (np.asarray(a, dtype=float) for a in (run, rise, mu, k_s))
+        e = run * mu + np.abs(rise) * np.sqrt(k_s) * 1e-2 + rise**2
+        return e, e / (0.1 + mu)
+
+    rng = np.random.default_rng(4)
+    n = 14
+    classes = (np.add.outer(np.arange(n), np.arange(n)) // 5 + (rng.random((n, n)) < 0.2)) % 5
+    legend = {c: {"mu": 0.3 + 0.1 * c, "k_s": 100.0 * (c + 1), "name": f"c{c}"} for c in range(5)}
+    t = Terrain(rng.normal(0, 0.05, (n, n)), 0.5, classes=classes.astype(np.int64), legend=legend)
+    g = prepare(t, edge_cost=f, objective="time", connectivity=16)
+    exact = g.exact
+    energy, time = exact.costs(reverse)
+    nb, K = exact.nbr, exact.nbr.offsets.shape[0]
+    z, cls = t.heights.ravel(), exact.classes.ravel()
+    mus = [s.mu for s in exact.surfaces]
+    kss = [s.k_s for s in exact.surfaces]
+    split = 0
+    for k in range(K):
+        us, _ = exact._moves(k)
+        for u in us:
+            want = _scalar_price(f, nb, z, cls, mus, kss, int(u), k, n, reverse)
+            assert (energy[u * K + k], time[u * K + k]) == want, (u, k)
+        rel = nb.cells[k][: int(nb.n_cells[k])]
+        pc = cls[us[:, None] + rel[:, 0] * n + rel[:, 1]][:, nb.share[k][: int(nb.n_cells[k])] > 0]
+        split += int(np.sum(np.any(pc != pc[:, :1], axis=1)))
+    assert split > 300  # the split path is exercised, not only whole edges
