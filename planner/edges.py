@@ -76,6 +76,39 @@ def _move_edges(z, cls, dr, dc, touched, lit, run, max_grade, reverse, mus, kss,
 
 
 @njit(cache=True, nogil=True)
+def _split_parts(z, cls, nodes, dr, dc, lit, lit_share, reverse, j, out_idx, out_s, out_rise, out_cls):
+    """The parts that piece ``j`` of the lit pieces (``lit``: offsets from the start node, ``lit_share``: their
+    shares) prices for the edges from ``nodes`` (one move, each across more than one class): where piece j is
+    the first of its class, the edge's index, the class's share of the length (the shares of its pieces summed in
+    piece order), the edge's rise (sign-flipped when ``reverse``) and the class. Returns the number of parts."""
+    W = z.shape[1]
+    zf = z.ravel()
+    cf = cls.ravel()
+    m = 0
+    for i in range(nodes.shape[0]):
+        u = nodes[i]
+        c = cf[u + lit[j]]
+        first = True
+        for q in range(j):
+            if cf[u + lit[q]] == c:
+                first = False
+                break
+        if not first:
+            continue
+        share = 0.0
+        for q in range(lit.shape[0]):
+            if cf[u + lit[q]] == c:
+                share += lit_share[q]
+        rise = zf[u + dr * W + dc] - zf[u]
+        out_idx[m] = i
+        out_s[m] = share
+        out_rise[m] = -rise if reverse else rise
+        out_cls[m] = c
+        m += 1
+    return m
+
+
+@njit(cache=True, nogil=True)
 def _scatter(energy, time, nodes, K, k, e, t):
     """``e`` and ``t`` of the edges of move k from ``nodes`` into the tables (slot u*K + k): inf for both where
     either is not finite, else each plus 0.0 (a -0.0 as a sum from 0 gives it)."""
@@ -186,8 +219,37 @@ class ExactCosts:
             e, t = self._call(np.full(nw, run), whole_rise[:nw], whole_mu[:nw], whole_ks[:nw], None)
             _scatter(energy, time, us, K, k, e, t)
         if ns:
-            e, t = self._of_move(split_u[:ns], k, reverse)
+            e, t = self._split_prices(z, cls, split_u[:ns], k, reverse, mus, kss)
             _scatter(energy, time, split_u[:ns], K, k, e, t)
+
+    def _split_prices(self, z, cls, nodes, k, reverse, mus, kss) -> tuple[np.ndarray, np.ndarray]:
+        """(energy, time) of edges of move k across more than one class (isotropic): per lit piece j in order,
+        the parts of the classes whose first piece it is (:func:`_split_parts`), one call each, summed from 0 in
+        piece order: :meth:`_pieces`' rule and numbers."""
+        nb = self.nbr
+        W = self.heights.shape[1]
+        n = int(nb.n_cells[k])
+        rel = (nb.cells[k, :n, 0] * W + nb.cells[k, :n, 1]).astype(np.int64)
+        lit_mask = nb.share[k, :n] > 0
+        lit, lit_share = rel[lit_mask], np.ascontiguousarray(nb.share[k, :n][lit_mask], dtype=float)
+        dr, dc = (int(v) for v in nb.offsets[k])
+        run = float(nb.run[k])
+        size = nodes.shape[0]
+        energy = np.zeros(size)
+        time = np.zeros(size)
+        idx = np.empty(size, dtype=np.int64)
+        share = np.empty(size)
+        rise = np.empty(size)
+        c = np.empty(size, dtype=np.int64)
+        for j in range(lit.shape[0]):
+            m = _split_parts(z, cls, nodes, dr, dc, lit, lit_share, bool(reverse), j, idx, share, rise, c)
+            if m == 0:
+                continue
+            at, s = idx[:m], share[:m]
+            e, t = self._call(s * run, s * rise[:m], mus[c[:m]], kss[c[:m]], None)
+            energy[at] += e
+            time[at] += t
+        return energy, time
 
     def of(self, nodes: np.ndarray, moves: np.ndarray, *, reverse: bool = False) -> tuple[np.ndarray, np.ndarray]:
         """(energy, time) of the edges ``nodes[i]`` -> ``nodes[i] + offset[moves[i]]`` (the reversed edges when
