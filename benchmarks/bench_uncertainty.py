@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import time
 
@@ -84,7 +85,20 @@ def main() -> None:
         "rss_mb_before": round(before, 1),
         "one_graph_arrays_mb": round(graph_mb, 1),
     }
-    del graph
+    # The floor of a sample whose surface varies: its two exact searches (out to the budget, back), timed here on
+    # the nominal graph; N of them over the worker threads cannot take less, whatever is shared.
+    src = start.row * n + start.col
+    budget = battery.budget_j
+    g = graph.for_objective(graph.budget_objective)
+    t0 = time.perf_counter()
+    g.search(src, max_cost=budget)
+    g.search(src, max_cost=budget, reverse=True)
+    t_pair = time.perf_counter() - t0
+    workers = args.workers or os.cpu_count() or 1
+    floor = args.samples * t_pair / workers
+    report["two_searches_s"] = round(t_pair, 3)
+    report["floor_ratio_surface"] = round(floor / t_nominal, 1)
+    del graph, g
     cases = {
         "surface": Uncertainty(
             samples=args.samples,
@@ -112,6 +126,12 @@ def main() -> None:
         print(f"{name}: {args.samples} samples {dt:.2f} s = {dt / t_nominal:.1f} x one nominal range "
               f"({t_nominal:.2f} s); peak RSS {rss_mb():.0f} MB", flush=True)  # fmt: skip
     print(json.dumps(report, indent=2))
+    for name in args.cases.split(","):
+        r = report[name]["ratio_to_nominal"]
+        met = "met" if r <= 8 else "not met"
+        print(f"target {args.samples} samples <= 8 x one nominal range ({name}): {r} ({met})")
+    print(f"floor for the surface case: {args.samples} x the two searches ({t_pair:.3f} s) / {workers} workers = "
+          f"{floor:.2f} s = {floor / t_nominal:.1f} x one nominal range")  # fmt: skip
 
 
 if __name__ == "__main__":

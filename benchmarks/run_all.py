@@ -4,7 +4,7 @@ Each benchmark prints its own figures and baselines; this runner streams them an
 target (they contain "target" and "met"). ``benchmarks/load.py`` needs wrk (``apt-get install -y wrk``) and is
 skipped with a message without it. Runs take several minutes on 2 cores (the table build alone up to 2 minutes).
 
-    python benchmarks/run_all.py [--only sim,table,planner,layers,custom,cli,mission,study,calibrate,load]
+    python benchmarks/run_all.py [--only sim,table,planner,layers,custom,uncertainty,cli,mission,study,calibrate,load]
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ BENCHMARKS = {
     "planner": ["bench_planner.py"],
     "layers": ["bench_layers.py"],
     "custom": ["bench_custom_cost.py"],
+    "uncertainty": ["bench_uncertainty.py"],
     "cli": ["bench_cli.py"],
     "mission": ["bench_mission.py"],
     "study": ["bench_study.py"],
