@@ -42,11 +42,15 @@ def _locate(axis, v):
     return lo, t
 
 
-def _column(inc_axis, values, crit, crit_values, j, k, m, a):
-    """The value of column (j, k, m) at incline ``a``: linear between grid inclines, the last interval ending at
-    the column's critical incline with the value simulated there; NaN past the critical incline (the column does
-    not reach ``a``). An infinite value (e.g. a COC where no height is gained) comes back as it is."""
-    c = crit[j, k, m]
+def _column(inc_axis, values, nodes, node_values, j, k, m, a):
+    """The value of column (j, k, m) at incline ``a``: linear between grid inclines, the last interval (from the
+    grid incline below the column's critical incline to it) piecewise linear through the column's last-interval
+    nodes (``nodes[:, j, k, m]`` in increasing incline, the last one the critical incline, ``node_values`` the
+    values simulated there: :func:`hexcot.costmodel.table.bisect_critical`; nodes at or below the grid incline
+    are skipped); NaN past the critical incline (the column does not reach ``a``). An infinite value (e.g. a COC
+    where no height is gained) comes back as it is."""
+    last = nodes.shape[0] - 1
+    c = nodes[last, j, k, m]
     if not (a <= c):
         return math.nan
     i, t = _locate(inc_axis, a)
@@ -59,7 +63,16 @@ def _column(inc_axis, values, crit, crit_values, j, k, m, a):
         v1 = values[i + 1, j, k, m]
     else:
         x1 = c
-        v1 = crit_values[j, k, m]
+        v1 = node_values[last, j, k, m]
+        for e in range(last + 1):
+            xe = nodes[e, j, k, m]
+            if xe > a:  # the first node above a ends its interval
+                x1 = xe
+                v1 = node_values[e, j, k, m]
+                break
+            if xe > x0:  # a node at or below a, above the grid incline, starts it
+                x0 = xe
+                v0 = node_values[e, j, k, m]
     if x1 <= x0 or a == x0:
         return v0
     if a == x1:
@@ -67,7 +80,7 @@ def _column(inc_axis, values, crit, crit_values, j, k, m, a):
     return v0 + (a - x0) / (x1 - x0) * (v1 - v0)
 
 
-def interp4(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses, mus, logks, fill,
+def interp4(inc_axis, course_axis, mu_axis, logk_axis, values, nodes, node_values, incs, courses, mus, logks, fill,
             out):  # fmt: skip
     """Interpolate ``values`` (incline x course x mu x k_s) at each query, written to ``out``, every corner column
         read at the query's own incline (the "linear" and the default "power" readings, which call it on rates and
@@ -100,8 +113,8 @@ def interp4(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values
                     w = wj * wk * wm
                     if w == 0.0:
                         continue
-                    crit_q += w * crit[j + dj, k + dk, m + dm]
-                    v = _column(inc_axis, values, crit, crit_values, j + dj, k + dk, m + dm, a)
+                    crit_q += w * nodes[nodes.shape[0] - 1, j + dj, k + dk, m + dm]
+                    v = _column(inc_axis, values, nodes, node_values, j + dj, k + dk, m + dm, a)
                     if math.isinf(v):
                         infinite = True
                     elif not math.isnan(v):
@@ -110,7 +123,7 @@ def interp4(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values
         out[q] = acc / wsum if (wsum > 0.0 and a <= crit_q and not infinite) else fill
 
 
-def interp4_planes(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses, key, mus,
+def interp4_planes(inc_axis, course_axis, mu_axis, logk_axis, values, nodes, node_values, incs, courses, key, mus,
                    logks, bound, fill, out):  # fmt: skip
     """:func:`interp4` at every (surface, plane) pair, written to ``out[s, p]``: surface s is (``mus[s]``,
     ``logks[s]``), plane p (``incs[p]``, ``courses[p]``); ``fill``, not computed, where ``key[p] > bound[s]``
@@ -177,7 +190,7 @@ def interp4_planes(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit
                     wj = tj if dj == 1 else 1.0 - tj
                     if wj != 0.0:  # else never read
                         buf[p - lo, u, dj] = _column(
-                            inc_axis, values, crit, crit_values, j + dj, node_k[u], node_m[u], a
+                            inc_axis, values, nodes, node_values, j + dj, node_k[u], node_m[u], a
                         )
         for s in range(S):
             k = ks[s]
@@ -204,7 +217,7 @@ def interp4_planes(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit
                             w = wj * wk * wm
                             if w == 0.0:
                                 continue
-                            crit_q += w * crit[j + dj, k + dk, m + dm]
+                            crit_q += w * nodes[nodes.shape[0] - 1, j + dj, k + dk, m + dm]
                             v = buf[p - lo, node[(k + dk) * nm + m + dm], dj]
                             if math.isinf(v):
                                 infinite = True
@@ -225,7 +238,7 @@ def _scaled(a, crit_q, c):
     return c if b > c else b
 
 
-def interp4_normalised(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses, mus,
+def interp4_normalised(inc_axis, course_axis, mu_axis, logk_axis, values, nodes, node_values, incs, courses, mus,
                        logks, fill, out):  # fmt: skip
     """Interpolate ``values`` (incline x course x mu x k_s) at each query, written to ``out``.
 
@@ -245,10 +258,10 @@ def interp4_normalised(inc_axis, course_axis, mu_axis, logk_axis, values, crit, 
         if j < 0 or k < 0 or m < 0 or not (a >= inc_axis[0]):
             out[q] = fill
             continue
-        out[q] = _corners(inc_axis, values, crit, crit_values, a, j, tj, k, tk, m, tm, fill)
+        out[q] = _corners(inc_axis, values, nodes, node_values, a, j, tj, k, tk, m, tm, fill)
 
 
-def _corners(inc_axis, values, crit, crit_values, a, j, tj, k, tk, m, tm, fill):
+def _corners(inc_axis, values, nodes, node_values, a, j, tj, k, tk, m, tm, fill):
     """One query of :func:`interp4_normalised` at incline ``a`` in the cell (j, k, m) with weights (tj, tk, tm)."""
     crit_q = 0.0
     for dj in range(2):
@@ -259,7 +272,7 @@ def _corners(inc_axis, values, crit, crit_values, a, j, tj, k, tk, m, tm, fill):
                 wm = tm if dm == 1 else 1.0 - tm
                 w = wj * wk * wm
                 if w != 0.0:
-                    crit_q += w * crit[j + dj, k + dk, m + dm]
+                    crit_q += w * nodes[nodes.shape[0] - 1, j + dj, k + dk, m + dm]
     if not (a <= crit_q):
         return fill
     acc = 0.0
@@ -273,8 +286,8 @@ def _corners(inc_axis, values, crit, crit_values, a, j, tj, k, tk, m, tm, fill):
                 w = wj * wk * wm
                 if w == 0.0:
                     continue
-                c = crit[j + dj, k + dk, m + dm]
-                v = _column(inc_axis, values, crit, crit_values, j + dj, k + dk, m + dm, _scaled(a, crit_q, c))
+                c = nodes[nodes.shape[0] - 1, j + dj, k + dk, m + dm]
+                v = _column(inc_axis, values, nodes, node_values, j + dj, k + dk, m + dm, _scaled(a, crit_q, c))
                 if math.isinf(v):
                     return fill
                 if not math.isnan(v):
@@ -283,7 +296,7 @@ def _corners(inc_axis, values, crit, crit_values, a, j, tj, k, tk, m, tm, fill):
     return acc / wsum if wsum > 0.0 else fill
 
 
-def interp4_planes_normalised(inc_axis, course_axis, mu_axis, logk_axis, values, crit, crit_values, incs, courses,
+def interp4_planes_normalised(inc_axis, course_axis, mu_axis, logk_axis, values, nodes, node_values, incs, courses,
                               key, mus, logks, bound, fill, out):  # fmt: skip
     """:func:`interp4_normalised` at every (surface, plane) pair, written to ``out[s, p]``: surface s is
     (``mus[s]``, ``logks[s]``), plane p (``incs[p]``, ``courses[p]``); ``fill``, not computed, where
@@ -334,7 +347,7 @@ def interp4_planes_normalised(inc_axis, course_axis, mu_axis, logk_axis, values,
                 if j < 0 or k < 0 or m < 0 or not (key[p] <= bound[s]):
                     out[s, p] = fill
                     continue
-                out[s, p] = _corners(inc_axis, values, crit, crit_values, incs[p], j, tjs[p - lo], k, tk, m, tm, fill)
+                out[s, p] = _corners(inc_axis, values, nodes, node_values, incs[p], j, tjs[p - lo], k, tk, m, tm, fill)
 
 
 def per_metre(rate, speed, rise, width, add_rise, rectify):

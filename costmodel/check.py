@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ParameterError
-from .table import ARRAY_KEYS, CRITICAL_BISECTIONS, CRITICAL_KEYS, CotTable, _run_rows, bisect_critical
+from .table import ARRAY_KEYS, CRITICAL_KEYS, CRITICAL_RESOLUTION, CotTable, _run_rows, bisect_critical
 
 COT_FLOOR = 0.03
 """The COT error is relative to max(simulated COT, this) [-]."""
@@ -157,7 +157,7 @@ def sample_points(table: CotTable, n: int, seed: int) -> np.ndarray:
 def simulate_points(table: CotTable, points: np.ndarray, executor=None) -> tuple[dict, np.ndarray]:
     """The simulator at ``points`` (the table's robot and options) and the critical incline bisected at each
     point's (course, mu, k_s) by the build's rule (a scan over the table's inclines, then
-    :data:`~hexcot.costmodel.table.CRITICAL_BISECTIONS` bisections). Returns (per-point arrays of
+    bisections down to :data:`~hexcot.costmodel.table.CRITICAL_RESOLUTION`). Returns (per-point arrays of
     :data:`~hexcot.costmodel.table.ARRAY_KEYS`, critical inclines)."""
     from .compliant import SimOptions
 
@@ -173,7 +173,7 @@ def simulate_points(table: CotTable, points: np.ndarray, executor=None) -> tuple
     at_points = {key: res[key][:n] for key in ARRAY_KEYS}
     arrays = {key: res[key][n:].reshape(n_i, n) for key in ("feasible", *CRITICAL_KEYS)}
     arrays["feasible"] = arrays["feasible"].astype(bool)
-    crit, _ = bisect_critical(robot, table.inclines, points[:, 1:], arrays, options, executor)
+    crit, _, _ = bisect_critical(robot, table.inclines, points[:, 1:], arrays, options, executor)
     return at_points, crit
 
 
@@ -187,8 +187,7 @@ def check_table(table: CotTable, n: int = 40, seed: int = 0, *, executor=None) -
     cot_t = np.asarray(table.cot(inc, crs, mu, ks), dtype=float)
     speed_t = np.asarray(table.speed(inc, crs, mu, ks), dtype=float)
     crit_t = np.asarray(table.critical_incline(crs, mu, ks), dtype=float)
-    resolution = (table.inclines[1] - table.inclines[0]) / 2**CRITICAL_BISECTIONS
-    feasible_sim = sim["feasible"].astype(bool) & (inc <= crit_sim + resolution)
+    feasible_sim = sim["feasible"].astype(bool) & (inc <= crit_sim + CRITICAL_RESOLUTION)
     return TableCheck(
         points=points,
         cot_table=cot_t,

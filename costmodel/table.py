@@ -58,7 +58,7 @@ if TYPE_CHECKING:
 Value = float | np.ndarray
 """What a table query returns: a float for scalar arguments, else an array of their broadcast shape."""
 
-MODEL_VERSION = "ssl-6"
+MODEL_VERSION = "ssl-7"
 """Version of the locomotion model and table format the numbers come from. Bump it with any change to the
 physics or the numerics of costmodel.compliant / costmodel._kernels / costmodel.energy, or to the file's layout:
 a table from another version is refused on load, and tests/costmodel/test_table.py re-simulates shipped entries
@@ -108,17 +108,37 @@ _RECTIFIED = {"cot_no_regen": "cot_width", "cot_no_regen_leg": "cot_width_leg"}
 REASON_CODES: dict[str | None, int] = {None: 0, **{name: i + 1 for i, name in enumerate(REASONS)}}
 """``arrays["reason"]``: 0 feasible, 1 stalls, 2 slides, 3 tips (:data:`hexcot.costmodel.params.REASONS`)."""
 AXIS_KEYS = ("incline", "course", "mu", "k_s")
+NODE_KEYS = ("incline", *CRITICAL_KEYS)
+"""The last-interval nodes of each column (:attr:`CotTable.nodes`), stored as ``nodes_<key>``."""
 REQUIRED_KEYS = (
-    AXIS_KEYS + ARRAY_KEYS + ("critical_incline", "metadata") + tuple(f"critical_{k}" for k in CRITICAL_KEYS)
+    AXIS_KEYS
+    + ARRAY_KEYS
+    + ("critical_incline", "metadata")
+    + tuple(f"critical_{k}" for k in CRITICAL_KEYS)
+    + tuple(f"nodes_{k}" for k in NODE_KEYS)
 )
 
-DEFAULT_INCLINES = tuple(np.round(np.linspace(0.0, 0.6, 31), 12))
-DEFAULT_COURSES = tuple(np.round(np.linspace(0.0, math.pi, 9), 15)[:-1]) + (math.pi,)
+# Inclines 0.04 rad apart up to 0.28, 0.02 from 0.30 to 0.60, where the critical inclines of most surfaces lie
+# (their last interval read through the bisection's nodes; gentle planes are smooth): 24 values.
+DEFAULT_INCLINES = tuple(float(np.round(0.04 * n, 12)) for n in range(8)) + tuple(
+    float(np.round(0.3 + 0.02 * n, 12)) for n in range(16)
+)
+# Courses pi/8 apart, and pi/16 from pi/2 to 13 pi/16, where the COT without regeneration bends to zero just
+# downhill of a level traverse: 12 values.
+DEFAULT_COURSES = tuple(float(np.round(n * math.pi / 16, 15)) for n in (0, 2, 4, 6, 8, 9, 10, 11, 12, 13, 14)) + (
+    math.pi,
+)
 DEFAULT_MUS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 1.0, 1.2)
-# k_s in a 1-2-5 series (log-spaced to within a factor 1.25), so that the paper's 100 N/m is a grid point.
-# 20 N/m is a very soft surface (deep grass, loose sand); 1e5 N/m stands for rock and concrete.
-DEFAULT_KS = (20.0, 50.0, 100.0, 200.0, 500.0, 1e3, 2e3, 5e3, 1e4, 1e5)
-CRITICAL_BISECTIONS = 7  # 0.02 rad / 2^7 = 1.6e-4 rad
+# k_s in a 1-2-5 series (log-spaced to within a factor 1.25), so that the paper's 100 N/m is a grid point, with 30
+# N/m added where the COT is most convex in log k_s (soft ground) and 1e4 dropped (the stiff limit: 5e3 and 1e5 read
+# it to within 0.1 %). 20 N/m is a very soft surface (deep grass, loose sand); 1e5 N/m stands for rock and concrete.
+DEFAULT_KS = (20.0, 30.0, 50.0, 100.0, 200.0, 500.0, 1e3, 2e3, 5e3, 1e5)
+CRITICAL_RESOLUTION = 0.02 / 2**5
+"""A column's critical incline is bisected until its bracket is this narrow [rad] (6.25e-4: five bisections of a
+0.02 rad grid interval, six of a 0.04 one)."""
+CRITICAL_BISECTIONS = 7
+"""At most this many bisections per column (a bracket up to 0.08 rad wide), and so the number of last-interval
+nodes a column stores (:attr:`CotTable.nodes`)."""
 INTERPOLATIONS = ("power", "linear", "normalised")
 """How a query reads the table (:attr:`CotTable.interpolation`; docs/model.md, "How the table is read")."""
 _PER_METRE = ("cot_regen", "cot_no_regen", "cot_no_regen_leg", "tau2_leg", "tau2_shared")
@@ -249,26 +269,38 @@ def run_chunk(robot_dict: dict, rows: np.ndarray, options_dict: dict) -> dict:
     return out
 
 
-def _critical_inclines(robot, grid, arrays, options, executor) -> tuple[np.ndarray, dict]:
+def _critical_inclines(robot, grid, arrays, options, executor) -> tuple[np.ndarray, dict, dict]:
     """Per course and surface, the steepest incline at which the robot still walks that course, bisected on the
-    simulator, and the values simulated there (:func:`bisect_critical` on the grid's columns)."""
+    simulator, the values simulated there and the feasible bisection points below it (:func:`bisect_critical` on
+    the grid's columns)."""
     cols = grid.shape[1:]
     columns = np.array([(grid.courses[j], grid.mus[k], grid.kss[m]) for j, k, m in np.ndindex(*cols)])
     n_i = len(grid.inclines)
     flat = {key: arrays[key].reshape(n_i, -1) for key in ("feasible", *CRITICAL_KEYS)}
-    crit, values = bisect_critical(robot, np.asarray(grid.inclines), columns, flat, options, executor)
-    return crit.reshape(cols), {key: v.reshape(cols) for key, v in values.items()}
+    crit, values, nodes = bisect_critical(robot, np.asarray(grid.inclines), columns, flat, options, executor)
+    return (
+        crit.reshape(cols),
+        {key: v.reshape(cols) for key, v in values.items()},
+        {key: v.reshape((v.shape[0], *cols)) for key, v in nodes.items()},
+    )
 
 
-def bisect_critical(robot, inclines, columns, arrays, options, executor) -> tuple[np.ndarray, dict]:
-    """The critical incline of each column (course, mu, k_s) (rows of ``columns``), bisected on the simulator, and
-    the values simulated there.
+def bisect_critical(robot, inclines, columns, arrays, options, executor) -> tuple[np.ndarray, dict, dict]:
+    """The critical incline of each column (course, mu, k_s) (rows of ``columns``), bisected on the simulator, the
+    values simulated there, and the column's last-interval nodes.
 
     ``arrays`` holds the simulated ``feasible`` and :data:`CRITICAL_KEYS` at every incline of ``inclines`` (shape
     inclines x columns). Brackets come from them: the first infeasible incline above level ground and the feasible
-    one below it, bisected :data:`CRITICAL_BISECTIONS` times. A column feasible up to the top incline gets that
+    one below it, bisected until the bracket is no wider than :data:`CRITICAL_RESOLUTION` (at most
+    :data:`CRITICAL_BISECTIONS` times). A column feasible up to the top incline gets that
     incline (the true limit lies beyond); one infeasible already on level ground gets -1 (impassable at any
     incline). The table's build and :func:`hexcot.costmodel.check.check_table` share this rule.
+
+    The last-interval nodes (``nodes``: ``"incline"`` and each of :data:`CRITICAL_KEYS`, shape
+    :data:`CRITICAL_BISECTIONS` x columns) are the bisection's feasible midpoints, free by-products of it, in
+    increasing incline: the last is the critical incline and its values, the others lie between the grid incline
+    below it and it (where fewer midpoints were feasible, the first entries repeat that grid incline and its
+    values). The queries read a column's last interval through them (:func:`hexcot.costmodel._interp._column`).
     """
     feasible = arrays["feasible"]
     n_i = inclines.size
@@ -291,7 +323,11 @@ def bisect_critical(robot, inclines, columns, arrays, options, executor) -> tupl
             for key in CRITICAL_KEYS:
                 values[key][c] = arrays[key][i - 1, c]
     todo = [int(t) for t in np.flatnonzero(np.isnan(crit))]
+    found: list[list[tuple[float, dict]]] = [[] for _ in range(n_c)]  # the feasible midpoints of each column
+    lo0 = lo.copy()
+    values0 = {key: v.copy() for key, v in values.items()}
     for _ in range(CRITICAL_BISECTIONS):
+        todo = [t for t in todo if hi[t] - lo[t] > CRITICAL_RESOLUTION * (1.0 + 1e-9)]
         if not todo:
             break
         mids = np.array([0.5 * (lo[t] + hi[t]) for t in todo])
@@ -302,11 +338,21 @@ def bisect_critical(robot, inclines, columns, arrays, options, executor) -> tupl
                 lo[t] = mids[q]
                 for key in CRITICAL_KEYS:
                     values[key][t] = res[key][q]
+                found[t].append((float(mids[q]), {key: float(res[key][q]) for key in CRITICAL_KEYS}))
             else:
                 hi[t] = mids[q]
-    for t in todo:
-        crit[t] = lo[t]
-    return crit, values
+    nodes = {key: np.empty((CRITICAL_BISECTIONS, n_c)) for key in ("incline", *CRITICAL_KEYS)}
+    for c in range(n_c):
+        if np.isnan(crit[c]):
+            crit[c] = lo[c]
+        # the bisection's lo only rises, so the feasible midpoints come in order; pad in front with the grid
+        # incline below them (a bracketed column) or the critical incline itself (one that was not bisected)
+        pad = CRITICAL_BISECTIONS - len(found[c])
+        base = (lo0[c], values0) if np.isfinite(lo0[c]) else (crit[c], values)
+        nodes["incline"][:, c] = [base[0]] * pad + [x for x, _ in found[c]]
+        for key in CRITICAL_KEYS:
+            nodes[key][:, c] = [base[1][key][c]] * pad + [v[key] for _, v in found[c]]
+    return crit, values, nodes
 
 
 def _run_rows(robot, rows, options, executor, progress, chunk=32) -> dict:
@@ -394,7 +440,7 @@ def build_table(
     arrays["feasible"] = arrays["feasible"].astype(bool)
     arrays["cycles"] = arrays["cycles"].astype(np.int64)
     arrays["reason"] = arrays["reason"].astype(np.int8)
-    crit, crit_values = _critical_inclines(robot, grid, arrays, options, executor)
+    crit, crit_values, nodes = _critical_inclines(robot, grid, arrays, options, executor)
     duration = time.perf_counter() - t0
     metadata = {
         "model": "compliant SSL (Zarrouk & Fearing) on a plane, hexcot.costmodel.simulate",
@@ -415,16 +461,22 @@ def build_table(
         "numpy": np.__version__,
     }
     axes = tuple(np.asarray(a) for a in (grid.inclines, grid.courses, grid.mus, grid.kss))
-    return CotTable._from_parts(axes, arrays, crit, crit_values, metadata, path=None)
+    return CotTable._from_parts(axes, arrays, crit, crit_values, metadata, path=None, nodes=nodes)
 
 
 # ----------------------------------------------------------------------------------------------------------------
 # The table
 
 
-def _checksum(axes: Sequence[np.ndarray], arrays: dict, crit: np.ndarray, crit_values: dict) -> str:
+def _checksum(axes: Sequence[np.ndarray], arrays: dict, crit: np.ndarray, crit_values: dict, nodes: dict) -> str:
     h = hashlib.sha256()
-    for a in [*axes, *(arrays[k] for k in ARRAY_KEYS), crit, *(crit_values[k] for k in CRITICAL_KEYS)]:
+    for a in [
+        *axes,
+        *(arrays[k] for k in ARRAY_KEYS),
+        crit,
+        *(crit_values[k] for k in CRITICAL_KEYS),
+        *(nodes[k] for k in NODE_KEYS),
+    ]:
         b = np.ascontiguousarray(a)
         h.update(str(b.dtype.str).encode())
         h.update(str(b.shape).encode())
@@ -460,6 +512,10 @@ class CotTable:
     module).
     ``hexcot table check --interpolation`` measures each; :meth:`with_interpolation` gives a copy with another."""
     _derived: dict = field(default_factory=dict, repr=False, compare=False)  # _derived_arrays, made on first use
+    nodes: dict = field(default_factory=dict, repr=False)
+    """The last-interval nodes of every column (:func:`bisect_critical`): ``"incline"`` and each of
+    :data:`CRITICAL_KEYS`, shape (:data:`CRITICAL_BISECTIONS`, course, mu, k_s), the last entry the critical
+    incline and its values (``critical``, ``critical_values``)."""
 
     def with_interpolation(self, interpolation: str) -> CotTable:
         """The same table, its queries interpolating the other way (:attr:`interpolation`); the data are shared."""
@@ -475,11 +531,11 @@ class CotTable:
         return getattr(_interp.compiled() if n is None else _interp.for_size(n), name)
 
     def _values(self, name: str) -> tuple[np.ndarray, np.ndarray]:
-        """(grid values, values at the critical inclines) of a stored quantity or a derived one (``cot_rest``,
-        ``cot_width``, ``cot_width_leg`` and their rates ``rate:<name>``, the rates ``rate:tau2_*``:
-        :func:`_derived_arrays`)."""
+        """(grid values, values at the last-interval nodes, :attr:`nodes`) of a stored quantity or a derived one
+        (``cot_rest``, ``cot_width``, ``cot_width_leg`` and their rates ``rate:<name>``, the rates
+        ``rate:tau2_*``: :func:`_derived_arrays`)."""
         if name in self.arrays:
-            return self.arrays[name], self.critical_values[name]
+            return self.arrays[name], self.nodes[name]
         if not self._derived:
             self._derived.update(_derived_arrays(self))
         return self._derived[name]
@@ -507,13 +563,19 @@ class CotTable:
         return out
 
     @classmethod
-    def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path) -> CotTable:
+    def _from_parts(cls, axes, arrays, crit, crit_values, metadata, path, nodes=None) -> CotTable:
+        """The table of these parts, its checksum computed. ``nodes``: the last-interval nodes (:attr:`nodes`);
+        None: none but the critical incline (every entry the critical incline and its values)."""
+        if nodes is None:
+            shape = (CRITICAL_BISECTIONS, *crit.shape)
+            nodes = {"incline": np.broadcast_to(crit, shape).copy()}
+            nodes.update({k: np.broadcast_to(crit_values[k], shape).copy() for k in CRITICAL_KEYS})
         md = dict(metadata)
-        md["checksum"] = _checksum(axes, arrays, crit, crit_values)
-        for a in [*axes, crit, *arrays.values(), *crit_values.values()]:
+        md["checksum"] = _checksum(axes, arrays, crit, crit_values, nodes)
+        for a in [*axes, crit, *arrays.values(), *crit_values.values(), *nodes.values()]:
             a.setflags(write=False)
         inclines, courses, mus, kss = axes
-        return cls(inclines, courses, mus, kss, arrays, crit, crit_values, md, path, np.log(kss))
+        return cls(inclines, courses, mus, kss, arrays, crit, crit_values, md, path, np.log(kss), nodes=nodes)
 
     # -- file I/O ------------------------------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> Path:
@@ -530,6 +592,7 @@ class CotTable:
         }
         payload.update(self.arrays)
         payload.update({f"critical_{k}": v for k, v in self.critical_values.items()})
+        payload.update({f"nodes_{k}": v for k, v in self.nodes.items()})
 
         def write(tmp):
             with open(tmp, "wb") as fh:
@@ -587,8 +650,15 @@ class CotTable:
         for name, a in [("critical_incline", crit), *((f"critical_{k}", v) for k, v in crit_values.items())]:
             if a.shape != shape[1:]:
                 raise TableError(f"COT table {path}: {name!r} has shape {a.shape}, expected {shape[1:]}; {hint}")
+        nodes = {k: np.asarray(data[f"nodes_{k}"], dtype=float) for k in NODE_KEYS}
+        for k, a in nodes.items():
+            if a.shape != (CRITICAL_BISECTIONS, *shape[1:]):
+                raise TableError(
+                    f"COT table {path}: 'nodes_{k}' has shape {a.shape}, expected "
+                    f"{(CRITICAL_BISECTIONS, *shape[1:])}; {hint}"
+                )
         expected = metadata.get("checksum")
-        table = cls._from_parts(axes, arrays, crit, crit_values, metadata, path)
+        table = cls._from_parts(axes, arrays, crit, crit_values, metadata, path, nodes)
         if table.metadata["checksum"] != expected:
             raise TableError(
                 f"COT table {path} fails its checksum (stored {expected!r}); the file was altered or damaged; {hint}"
@@ -646,7 +716,7 @@ class CotTable:
             out = np.empty(flat[0].size)
             kernel(
                 ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(values),
-                ro(self.critical), ro(crit_values), ro(flat[0]), ro(flat[1]), ro(flat[2]), ro(lk), fill, out,
+                ro(self.nodes["incline"]), ro(crit_values), ro(flat[0]), ro(flat[1]), ro(flat[2]), ro(lk), fill, out,
             )  # fmt: skip
             return out
 
@@ -712,8 +782,9 @@ class CotTable:
             values, crit_values = self._values(name)
             out = np.empty((mu.size, inc.size))
             kernel(
-                ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(values), ro(self.critical),
-                ro(crit_values), ro(inc), ro(crs), ro(key), ro(mus), ro(logks), ro(bound), fill, out,
+                ro(self.inclines), ro(self.courses), ro(self.mus), ro(self._logk), ro(values),
+                ro(self.nodes["incline"]), ro(crit_values), ro(inc), ro(crs), ro(key), ro(mus), ro(logks), ro(bound),
+                fill, out,
             )  # fmt: skip
             return out
 
@@ -927,12 +998,13 @@ def _derived_arrays(table: CotTable) -> dict:
     (``cot_no_regen_leg``, >= NR). All reproduce the stored values at the grid points (to rounding). Entries the
     queries never read (past a column's critical incline) are inf. For the "power" reading each of them, and
     ``tau2_leg``, ``tau2_shared``, also as a rate, times the speed (``rate:<name>``; inf where not finite)."""
+    nodes = table.nodes
     R = table.arrays["cot_regen"]
-    Rc = table.critical_values["cot_regen"]
+    Rc = nodes["cot_regen"]
     g = rise_per_metre(table.inclines[:, None], table.courses[None, :])[:, :, None, None]
-    gc = rise_per_metre(np.maximum(table.critical, 0.0), table.courses[:, None, None])
+    gc = rise_per_metre(np.maximum(nodes["incline"], 0.0), table.courses[None, :, None, None])
     ok = np.isfinite(R) & np.isfinite(table.arrays["cot_no_regen"])
-    okc = np.isfinite(Rc) & np.isfinite(table.critical_values["cot_no_regen"])
+    okc = np.isfinite(Rc) & np.isfinite(nodes["cot_no_regen"])
 
     def width(nr, r):
         return 2.0 * np.sqrt(np.maximum(nr * (nr - r), 0.0))
@@ -941,15 +1013,15 @@ def _derived_arrays(table: CotTable) -> dict:
     with np.errstate(invalid="ignore"):
         parts = {"cot_rest": (R - g, Rc - gc, ok, okc)}
         for key, name in _RECTIFIED.items():
-            nr, nrc = table.arrays[key], table.critical_values[key]
+            nr, nrc = table.arrays[key], nodes[key]
             parts[name] = (width(nr, R), width(nrc, Rc), ok & np.isfinite(nr), okc & np.isfinite(nrc))
         for name, (grid, crit, fin, finc) in parts.items():
             grid = np.where(fin, grid, math.inf)
             crit = np.where(finc, crit, math.inf)
             out[name] = (grid, crit)
-        v, vc = table.arrays["speed_mps"], table.critical_values["speed_mps"]
+        v, vc = table.arrays["speed_mps"], nodes["speed_mps"]
         rated = dict(out)
-        rated.update({key: (table.arrays[key], table.critical_values[key]) for key in ("tau2_leg", "tau2_shared")})
+        rated.update({key: (table.arrays[key], nodes[key]) for key in ("tau2_leg", "tau2_shared")})
         for name, (grid, crit) in rated.items():
             out["rate:" + name] = (
                 np.where(np.isfinite(grid), grid * v, math.inf),
@@ -969,8 +1041,8 @@ def _parabola_argmin(x: np.ndarray, y: np.ndarray) -> float:
     best = float(x[i])
     if 0 < i < x.size - 1 and np.all(np.isfinite(y[i - 1 : i + 2])):
         y0, y1, y2 = y[i - 1 : i + 2]
-        denom = y0 - 2 * y1 + y2
+        a, b = x[i] - x[i - 1], x[i + 1] - x[i]  # the steps either side (the incline axis is not uniform)
+        denom = b * (y0 - y1) + a * (y2 - y1)
         if denom > 0:
-            h = x[i] - x[i - 1]
-            best = float(x[i] + 0.5 * h * (y0 - y2) / denom)
+            best = float(x[i] + 0.5 * (b * b * (y0 - y1) - a * a * (y2 - y1)) / denom)
     return best

@@ -144,8 +144,8 @@ SPECS: dict[str, dict[str, str]] = {
         "reweighted_min": "f8:3 f8:1 f8",
     },
     "costmodel": {
-        "interp4": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8 f8:1!",
-        "interp4_planes": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:3 f8:3 f8:1 f8:1 f8:1 f8:1 f8:1 f8:1 f8 f8:2!",
+        "interp4": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:4 f8:4 f8:1 f8:1 f8:1 f8:1 f8 f8:1!",
+        "interp4_planes": "f8:1 f8:1 f8:1 f8:1 f8:4 f8:4 f8:4 f8:1 f8:1 f8:1 f8:1 f8:1 f8:1 f8 f8:2!",
         "per_metre": "f8:2! f8:2 f8:1 f8:2 b1 b1",
     },
 }

@@ -63,8 +63,9 @@ def test_small_grid_agrees_with_the_simulator_within_its_own_thresholds(checked)
     far = s["far"]
     assert far["both_feasible"] >= 10
     # Thresholds of this coarse grid (0.05 rad inclines, pi/4 courses, 2 mu, 2 k_s), with margin over the measured
-    # values (model ssl-6, the normalised reading: COT p50 6.6 %, max 32 %; speed max 12.2 %; critical incline
-    # 0.020 rad. Model ssl-5, per-metre normalised: 6.7 %, 87 % on a near-zero downhill COT, 8.6 %, 0.018 rad).
+    # values (model ssl-7, the normalised reading: COT p50 3.6 %, max 32 %; speed max 3.4 %; critical incline
+    # 0.020 rad. Model ssl-6, without the last-interval nodes: 6.6 %, 32 %, 12.2 %, 0.020 rad. Model ssl-5,
+    # per-metre normalised: 6.7 %, 87 % on a near-zero downhill COT, 8.6 %, 0.018 rad).
     assert far["cot_error"]["p50"] < 0.1 and far["cot_error"]["max"] < 0.4
     assert far["speed_error"]["max"] < 0.15
     assert s["critical_incline_error_rad"]["max"] < 0.025
@@ -96,6 +97,24 @@ def test_the_power_reading_cuts_the_worst_cot_error_on_the_same_points(checked_p
     assert power["cot_error"]["p50"] < 0.1
 
 
+def test_the_last_interval_nodes_cut_the_normalised_readings_errors(small, checked):
+    # The same table without its last-interval nodes (each column's last interval one chord to the critical
+    # incline, as up to model ssl-6): on the same points the normalised reading, which reads corner columns close
+    # to their limits, is worse (measured: speed max 12.2 % against 3.4 %, COT p50 6.6 % against 3.6 %).
+    axes = (small.inclines, small.courses, small.mus, small.kss)
+    bare = CotTable._from_parts(
+        axes, dict(small.arrays), small.critical, dict(small.critical_values), small.metadata, None
+    )
+    assert np.all(bare.nodes["incline"] == small.critical[None])
+    inner = small.nodes["incline"][:-1] > small.nodes["incline"][0]
+    assert inner.sum() >= small.critical.size  # at least one node inside a last interval per column on average
+    without = check_table(bare.with_interpolation("normalised"), 16, seed=3)
+    np.testing.assert_array_equal(without.cot_sim, checked.cot_sim)  # the same points and simulations
+    far, far_bare = checked.summary()["far"], without.summary()["far"]
+    assert far["speed_error"]["max"] < 0.06 < 0.1 < far_bare["speed_error"]["max"]
+    assert far["cot_error"]["p50"] < 0.05 < far_bare["cot_error"]["p50"]
+
+
 def test_errors_follow_the_definitions(checked):
     both = checked.both
     e = checked.cot_error
@@ -112,8 +131,11 @@ def test_a_table_off_by_ten_percent_is_measured_so(small, checked_linear):
     arrays["cot_no_regen"] = small.arrays["cot_no_regen"] * 1.1
     values = dict(small.critical_values)
     values["cot_no_regen"] = small.critical_values["cot_no_regen"] * 1.1
+    nodes = dict(small.nodes)
+    nodes["cot_no_regen"] = small.nodes["cot_no_regen"] * 1.1
     axes = (small.inclines, small.courses, small.mus, small.kss)
-    bad = CotTable._from_parts(axes, arrays, small.critical, values, small.metadata, None).with_interpolation("linear")
+    bad = CotTable._from_parts(axes, arrays, small.critical, values, small.metadata, None, nodes)
+    bad = bad.with_interpolation("linear")
     worse = check_table(bad, 16, seed=3)
     np.testing.assert_array_equal(worse.cot_sim, checked_linear.cot_sim)  # the same points, the same simulations
     both = worse.both

@@ -15,6 +15,7 @@ from hexcot.costmodel.errors import ParameterError, TableError
 from hexcot.costmodel.params import RobotParams, Surface
 from hexcot.costmodel.table import (
     CRITICAL_BISECTIONS,
+    CRITICAL_RESOLUTION,
     MODEL_VERSION,
     REASON_CODES,
     CotTable,
@@ -25,7 +26,7 @@ from hexcot.costmodel.table import (
     soft_positive,
 )
 
-STEP = 0.02 / 2**CRITICAL_BISECTIONS  # the bisection's resolution on the default grid [rad]
+STEP = CRITICAL_RESOLUTION  # the bisection's resolution [rad]
 
 
 @pytest.fixture(scope="module")
@@ -50,8 +51,13 @@ def test_shipped_table_matches_current_robot_model_version_and_grid(table):
     g = TableGrid()
     np.testing.assert_array_equal(table.inclines, g.inclines)
     np.testing.assert_array_equal(table.courses, g.courses)
-    assert table.inclines[0] == 0 and table.inclines[-1] == 0.6 and np.max(np.diff(table.inclines)) <= 0.02 + 1e-12
+    assert table.inclines[0] == 0 and table.inclines[-1] == 0.6 and np.max(np.diff(table.inclines)) <= 0.04 + 1e-12
+    steep = table.inclines >= 0.3  # where most surfaces' critical inclines lie: 0.02 rad apart
+    assert np.max(np.diff(table.inclines[steep])) <= 0.02 + 1e-12
     assert table.courses[0] == 0 and table.courses[-1] == math.pi and table.courses.size >= 9
+    # pi/16 apart just downhill of the traverse, where the COT without regeneration bends to zero
+    across = (table.courses >= math.pi / 2) & (table.courses <= 13 * math.pi / 16 + 1e-12)
+    assert np.max(np.diff(table.courses[across])) <= math.pi / 16 + 1e-12
     assert table.slopes[0] == -0.6 and table.slopes[-1] == 0.6  # the fall line, both ways
     assert table.mus.size >= 8 and table.kss.size >= 8 and table.kss[0] == 20 and table.kss[-1] == 1e5
 
@@ -240,6 +246,39 @@ def test_the_last_interval_of_a_column_ends_at_its_bisected_critical_incline(tab
         assert table.cot(crit + 1e-9, course, 0.5, 100.0) == math.inf
 
 
+def test_the_last_interval_runs_through_the_bisections_feasible_points(table):
+    # The bisection's feasible midpoints are stored per column (free: they were simulated to find the limit), in
+    # increasing incline between the grid incline below the limit and the limit (the last node); the queries run
+    # through them: at a node the value simulated there, between two nodes the reading's interpolation of those
+    # two alone (power: rates over speeds).
+    nodes = table.nodes["incline"]
+    assert nodes.shape == (CRITICAL_BISECTIONS, *table.critical.shape)
+    np.testing.assert_array_equal(nodes[-1], table.critical)
+    assert np.all(np.diff(nodes, axis=0) >= 0)
+    for key in table.critical_values:
+        np.testing.assert_array_equal(table.nodes[key][-1], table.critical_values[key])
+    bracketed = (table.critical > 0) & (table.critical < table.inclines[-1])
+    below = table.inclines[np.searchsorted(table.inclines, table.critical, side="right") - 1]
+    assert np.all(nodes[:, bracketed] >= below[bracketed] - 1e-15)
+    inner = (nodes[:-1] > below) & (nodes[:-1] < nodes[-1])  # the nodes strictly inside a last interval
+    assert inner.sum() > table.critical.size  # on average more than one per column
+    k, m = list(table.mus).index(0.5), list(table.kss).index(100.0)
+    j = int(np.flatnonzero(inner[:, :, k, m].any(axis=0))[0])  # the first course with a node inside
+    e = int(np.flatnonzero(inner[:, j, k, m])[0])
+    x, c = nodes[e, j, k, m], table.courses[j]
+    assert table.cot(x, c, 0.5, 100.0) == pytest.approx(table.nodes["cot_no_regen"][e, j, k, m], rel=1e-12)
+    assert table.speed(x, c, 0.5, 100.0) == pytest.approx(table.nodes["speed_mps"][e, j, k, m], rel=1e-12)
+    lin = table.with_interpolation("linear")
+    x0 = max(below[j, k, m], *nodes[:e, j, k, m])
+    mid = 0.5 * (x0 + x)
+    want = 0.5 * (float(lin.cot(x0, c, 0.5, 100.0)) + table.nodes["cot_no_regen"][e, j, k, m])
+    assert lin.cot(mid, c, 0.5, 100.0) == pytest.approx(want, rel=1e-12)
+    # The nodes are the simulator's own values there.
+    r = simulate(RobotParams(), Surface(mu=0.5, k_s=100.0), incline=x, course=c)
+    assert r.feasible and table.nodes["cot_no_regen"][e, j, k, m] == pytest.approx(r.cot_no_regen, rel=1e-9)
+    assert table.nodes["speed_mps"][e, j, k, m] == pytest.approx(r.speed_mps, rel=1e-9)
+
+
 def test_fall_line_calls_and_mirror_courses(table):
     for slope in (-0.3, -0.1, 0.0, 0.15, 0.3):
         course = 0.0 if slope >= 0 else math.pi
@@ -415,6 +454,16 @@ def test_bad_files_are_refused_with_the_file_and_the_fix(small, tmp_path):
     _rewrite(path, tmp_path / "nomotor.npz", drop="tau2_shared")
     with pytest.raises(TableError, match=r"lacks \['tau2_shared'\]"):
         CotTable.load(tmp_path / "nomotor.npz")
+    # The previous layout (ssl-6: no last-interval nodes) is refused with the fix, by its version or its keys.
+    _rewrite(path, tmp_path / "ssl6.npz", drop="nodes_incline", metadata={"model_version": "ssl-6"})
+    with pytest.raises(TableError, match=r"ssl6.npz was built with model version 'ssl-6'.*rebuild it with: hexcot"):
+        CotTable.load(tmp_path / "ssl6.npz")
+    _rewrite(path, tmp_path / "nonodes.npz", drop="nodes_incline")
+    with pytest.raises(TableError, match=r"lacks \['nodes_incline'\]"):
+        CotTable.load(tmp_path / "nonodes.npz")
+    _rewrite(path, tmp_path / "tampered_nodes.npz", change=("nodes_cot_regen", 0.123))
+    with pytest.raises(TableError, match="fails its checksum"):
+        CotTable.load(tmp_path / "tampered_nodes.npz")
 
 
 def test_failed_save_leaves_the_old_file_and_no_temporary(small, tmp_path, monkeypatch):
