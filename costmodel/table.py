@@ -7,15 +7,16 @@ the uphill fall line (0 up, pi/2 across, pi down; -c is the mirror of c and is r
 Every entry is exactly what :func:`hexcot.costmodel.simulate` returns for that point (the build calls the same
 kernel and the same summary), including why an infeasible point is infeasible (``reason``: stalls, slides, tips).
 The file is one ``.npz`` written with ``allow_pickle=False``: the axes, one array per quantity (shape incline x
-course x mu x k_s), per (course, mu, k_s) the critical incline and the values there, and a JSON metadata string
+course x mu x k_s), per (course, mu, k_s) the critical incline and the values there, the bisection's feasible points
+below it (the column's last-interval nodes), and a JSON metadata string
 (robot, model version, grid, numerical options, build date and duration, SHA-256 checksum of the arrays).
 
 The critical incline of a course and surface is the first infeasible incline above level ground, bisected on the
 simulator (every gentler incline on that course is feasible by construction; an isolated gait above it does not
 count). Queries interpolate multilinearly in incline, course, mu and log k_s, a quantity per metre walked (COT,
 torque squared) as its rate per second over the speed (:attr:`CotTable.interpolation`). Each of a query's corner columns
-(course, mu, k_s) is read up to its own critical incline, its last interval ending at the bisected limit with the
-values simulated there, so nothing feasible is lost to a coarse cell; a query steeper than the critical incline
+(course, mu, k_s) is read up to its own critical incline, its last interval running through the bisection's
+feasible points to the bisected limit with the values simulated there, so nothing feasible is lost to a coarse cell; a query steeper than the critical incline
 interpolated at its (course, mu, k_s) is impassable (``inf``, speed 0), and so is one whose every corner is past
 its limit: never an extrapolated number. Corners past their limit drop out and the others' weights are
 renormalised. A query outside the mu or k_s range raises ParameterError giving the range. The 1-D calls
