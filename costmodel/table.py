@@ -14,13 +14,13 @@ below it (the column's last-interval nodes), and a JSON metadata string
 The critical incline of a course and surface is the first infeasible incline above level ground, bisected on the
 simulator (every gentler incline on that course is feasible by construction; an isolated gait above it does not
 count). Queries interpolate multilinearly in incline, course, mu and log k_s, a quantity per metre walked (COT,
-torque squared) as its rate per second over the speed (:attr:`CotTable.interpolation`). Each of a query's corner columns
-(course, mu, k_s) is read up to its own critical incline, its last interval running through the bisection's
-feasible points to the bisected limit with the values simulated there, so nothing feasible is lost to a coarse cell; a query steeper than the critical incline
-interpolated at its (course, mu, k_s) is impassable (``inf``, speed 0), and so is one whose every corner is past
-its limit: never an extrapolated number. Corners past their limit drop out and the others' weights are
-renormalised. A query outside the mu or k_s range raises ParameterError giving the range. The 1-D calls
-``cot(slope, mu, k_s)`` read the fall line: course 0 for slope >= 0, pi (downhill) below.
+torque squared) as its rate per second over the speed (:attr:`CotTable.interpolation`). Each of a query's corner
+columns (course, mu, k_s) is read up to its own critical incline, its last interval running through the bisection's
+feasible points to the bisected limit with the values simulated there, so nothing feasible is lost to a coarse cell;
+a query steeper than the critical incline interpolated at its (course, mu, k_s) is impassable (``inf``, speed 0),
+and so is one whose every corner is past its limit: never an extrapolated number. Corners past their limit drop out
+and the others' weights are renormalised. A query outside the mu or k_s range raises ParameterError giving the
+range. The 1-D calls ``cot(slope, mu, k_s)`` read the fall line: course 0 for slope >= 0, pi (downhill) below.
 
 References
 ----------
