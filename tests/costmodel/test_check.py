@@ -85,9 +85,9 @@ def test_the_normalised_reading_beats_the_linear_one_on_the_same_points(checked,
 
 def test_the_power_reading_cuts_the_worst_cot_error_on_the_same_points(checked_power, checked_linear):
     # The default reading: each corner column's COT as power over speed (a slow, costly corner near its limit weighs
-    # in by its speed), less the gravity term, rectified. Measured on these 16 points (model ssl-6): worst COT error
-    # 42 % against the linear reading's 266 % and the normalised one's 213 %, p95 34 % against 130 %; the speed is
-    # read linearly by both (the same numbers); feasibility is decided alike.
+    # in by its speed), less the gravity term, rectified. Measured on these 16 points (models ssl-6 and ssl-7): worst
+    # COT error 42 % against the linear reading's 266 % (the normalised one's: 32 %), p95 34 % against 130 %; the
+    # speed is read linearly by both (the same numbers); feasibility is decided alike.
     np.testing.assert_array_equal(checked_power.cot_sim, checked_linear.cot_sim)
     np.testing.assert_array_equal(checked_power.feasible_table, checked_linear.feasible_table)
     np.testing.assert_array_equal(checked_power.speed_table, checked_linear.speed_table)
