@@ -268,8 +268,9 @@ def add_model_commands(sub: argparse._SubParsersAction[Parser]) -> None:
         "build",
         help="sweep the grid and write the table (.npz)",
         description="Sweep the grid with the compliant-leg model and write the table atomically. "
-        "Default grid: slopes -0.6:0.6:0.02 rad, mu 0.1..1.2 (10 values), k_s 20..1e5 N/m "
-        "(10 values, 1-2-5 series).",
+        "Default grid (model ssl-7): inclines 0..0.6 rad (0.04 apart below 0.28, 0.02 above), courses 0..pi (pi/8 "
+        "apart, pi/16 from pi/2 to 13pi/16), mu 0.1..1.2 (10 values), k_s 20..1e5 N/m (10 values); each column's "
+        "critical incline bisected to 6.25e-4 rad, its feasible midpoints kept as last-interval nodes.",
     )
     g = b.add_mutually_exclusive_group()
     g.add_argument("--robot", default="paper-30g", help="robot preset (paper-30g)")

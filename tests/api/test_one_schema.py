@@ -108,7 +108,7 @@ def test_a_route_with_a_battery_agrees_everywhere(client, hill, capsys):
     assert lib["battery"]["point_of_no_return"] is not None and lib["profile"]["row"]  # every part is there
     same(service_only(api, schemas.RouteOut), lib)
     same(without(cli, CLI_FIELDS), lib)
-    assert lib["energy_j"] == pytest.approx(0.8731940483508349, rel=1e-12)  # the README's route
+    assert lib["energy_j"] == pytest.approx(0.8732337097792628, rel=1e-12)  # the README's route
 
 
 def test_an_out_and_back_range_agrees_everywhere(client, hill, capsys):
@@ -122,7 +122,7 @@ def test_an_out_and_back_range_agrees_everywhere(client, hill, capsys):
     assert lib["farthest"] is not None and lib["round_trip"] is True
     same(service_only(api, schemas.RangeOut), lib)
     same(without(cli, CLI_FIELDS), lib)
-    assert lib["area_m2"] == pytest.approx(9.635, rel=1e-12)  # the README's range
+    assert lib["area_m2"] == pytest.approx(9.625, rel=1e-12)  # the README's range
 
 
 def test_a_mission_agrees_everywhere(client, hill, capsys):
@@ -148,7 +148,7 @@ def test_a_mission_agrees_everywhere(client, hill, capsys):
     assert all(leg["profile"]["row"] for leg in lib["legs"])  # the CLI's --json has the legs' profiles
     same(service_only(api, schemas.MissionOut), lib)
     same(without(cli, CLI_MISSION_FIELDS), lib)
-    assert lib["order"] == [3, 2, 1] and lib["energy_j"] == pytest.approx(0.33468652723766446, rel=1e-12)
+    assert lib["order"] == [3, 2, 1] and lib["energy_j"] == pytest.approx(0.3349256611668144, rel=1e-12)
 
 
 @pytest.mark.parametrize(

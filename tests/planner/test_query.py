@@ -29,7 +29,7 @@ def test_the_newcomer_script_runs_with_names_presets_and_short_reprs():
     heavy = plan_route(terrain, (0.25, 3.0), (3.0, 3.0), robot="heavy-60g", surface="grass")  # names
     # the README's figures for the paper's robot (README.md, "Plan a route" and the out-and-back range)
     assert route.energy_j == pytest.approx(0.8732, abs=5e-5) and len(route.cells) == 56
-    assert int(back.reachable.sum()) == 3854
+    assert int(back.reachable.sum()) == 3850
     assert mission.order_method == "held-karp" and len(mission.legs) == 3
     # the heavy robot: its own shipped table (twice the mass), on grass (mu 0.5, k_s 100 N/m)
     assert heavy.mass_kg == ROBOTS["heavy-60g"].mass == 0.06

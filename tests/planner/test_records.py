@@ -39,7 +39,7 @@ def test_the_totals_are_one_list_each_a_route_property(hill):
     assert isinstance(t, RouteTotals) and list(t) == list(json_keys(RouteTotals))
     assert all(getattr(t, k) == getattr(route, k) for k in t)
     d = route.to_dict(profile=False)
-    assert list(d)[: len(t.keys())] == list(t) and t.energy_j == d["energy_j"] == pytest.approx(0.8731940483508349)
+    assert list(d)[: len(t.keys())] == list(t) and t.energy_j == d["energy_j"] == pytest.approx(0.8732337097792628)
 
 
 def test_battery_json_keeps_its_names_and_order(hill):
