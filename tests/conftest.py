@@ -4,10 +4,17 @@ module uses (``browser``: the system's headless Chromium, for tests/api/test_web
 ``HEXCOT_AOT=0``: CLI commands run in the tests (in process or as subprocesses, which inherit it) use numba's JIT
 and never build the ahead-of-time kernels into the user's cache; tests/planner/test_compiled.py builds them in a
 temporary folder and checks them against the JIT.
+
+Bytecode is cached even where ``PYTHONDONTWRITEBYTECODE`` is set (as in some sandboxes and CI images): without the
+cache every pytest-xdist worker rewrites the asserts of some 440 modules (the tests' and those of the hypothesis
+and schemathesis plugins, which pytest rewrites too) and every CLI or ``hexcot serve`` subprocess compiles hexcot's
+sources again, some 10 s per worker and a fraction of a second per subprocess, each run. The caches are the usual
+``__pycache__`` folders (git ignores them).
 """
 
 import os
 import shutil
+import sys
 import tempfile
 
 import fuzzing  # noqa: F401  (registers and loads the Hypothesis profile: fixed seed, stored examples)
@@ -16,6 +23,8 @@ import pytest
 
 matplotlib.use("Agg")
 os.environ["HEXCOT_AOT"] = "0"
+sys.dont_write_bytecode = False  # this process's test modules; the workers and subprocesses inherit the variable
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 SERIAL_MODULES = {
     "test_supervision.py",  # kills a worker under a load of its own and waits for the service to recover
