@@ -1,13 +1,20 @@
 """The ahead-of-time kernels (planner/_compiled.py): the same bits as the JIT, no numba at run time, safe fallbacks.
 
-The module is built once per test session into a temporary cache folder (some 20 s; the conftest turns the AOT
-path off everywhere else).
+The module is built into a temporary cache folder (some 20 s; the conftest turns the AOT path off everywhere
+else) and the build kept for the next session in the suite's own folder (:func:`kept_build`, never the user's
+cache), keyed by everything the build depends on: the module's name (the kernels' source, the specs, numpy, the
+interpreter), ``planner/_compiled.py`` itself and numba's version. Any change to them builds afresh, and a build
+always checks the first-run note; a session that finds the kept build copies it into its temporary cache, and
+the note is checked by a build that copies it (``test_a_first_run_says_it_compiles_and_then_loads_its_build``).
 """
 
+import hashlib
 import io
 import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,16 +26,47 @@ from hexcot.planner.samples import sample_path
 JACKSBORO = ["plan", str(sample_path("jacksboro")), "--start", "740000,4050000", "--goal", "755000,4060000"]
 
 
+FIRST_RUN_NOTE = "first run: compiling the search kernels ahead of time"
+
+
+def kept_build() -> Path:
+    """Where the suite keeps its AOT build between sessions (``$XDG_CACHE_HOME/hexcot-tests/aot``, not hexcot's
+    cache folder): a file named after :func:`_compiled.module_name` and a hash of ``_compiled.py`` and numba's
+    version, so that a change to the kernels, the specs, the builder or the compiler is built afresh."""
+    import numba
+
+    h = hashlib.sha256(Path(_compiled.__file__).read_bytes())
+    h.update(numba.__version__.encode())
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache")
+    suffix = _compiled.module_path().name[len(_compiled.module_name()) :]
+    return base / "hexcot-tests" / "aot" / f"{_compiled.module_name()}_{h.hexdigest()[:12]}{suffix}"
+
+
 @pytest.fixture(scope="module")
 def aot(tmp_path_factory):
-    """The AOT module built in a temporary cache folder, active for the test; the JIT again afterwards."""
+    """The AOT module in a temporary cache folder, built there (and kept, :func:`kept_build`) or copied from the
+    kept build; active for the test, the JIT again afterwards."""
     cache = tmp_path_factory.mktemp("hexcot-cache")
     mp = pytest.MonkeyPatch()
     mp.setenv("HEXCOT_CACHE_DIR", str(cache))
     mp.setenv("HEXCOT_AOT", "1")
+    kept = kept_build()
     notes = io.StringIO()
-    assert _compiled.activate(stream=notes), notes.getvalue()
-    assert "first run: compiling the search kernels ahead of time" in notes.getvalue()
+    if kept.is_file():
+        _compiled.module_path().parent.mkdir(parents=True)
+        shutil.copy2(kept, _compiled.module_path())
+        assert _compiled.activate(stream=notes) and notes.getvalue() == ""  # there: loaded, not built
+    else:
+        assert _compiled.activate(stream=notes), notes.getvalue()
+        assert FIRST_RUN_NOTE in notes.getvalue()
+        try:  # kept under a temporary name, then renamed: a second suite running at once reads a whole file
+            kept.parent.mkdir(parents=True, exist_ok=True)
+            part = kept.with_name(f".{kept.name}.{os.getpid()}")
+            shutil.copy2(_compiled.module_path(), part)
+            os.replace(part, kept)
+            _compiled.prune(kept.parent, kept)  # the suite's builds unused for a month
+        except OSError:  # a read-only home: the next session builds again
+            pass
     _compiled.deactivate()
     yield cache
     _compiled.deactivate()
@@ -136,6 +174,36 @@ def test_a_fresh_plan_with_the_module_imports_no_numba_and_prints_the_jit_route(
     jit = subprocess.run([sys.executable, "-c", code, *JACKSBORO], env=env, capture_output=True, text=True)
     assert jit.stderr.strip() == "True True", jit.stderr
     assert "energy" in fast.stdout and fast.stdout == jit.stdout
+
+
+def test_a_first_run_says_it_compiles_and_then_loads_its_build(aot, monkeypatch, tmp_path):
+    # activate's first run with the build itself replaced by a copy of the module (the fixture built or copied
+    # it; a real build checks the same note): the note names the folder, and the module it built is the one used
+    built = aot / "aot" / _compiled.module_path().name
+    monkeypatch.setenv("HEXCOT_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv("HEXCOT_AOT", "1")
+    calls = []
+
+    def build_module(path=None):
+        path = _compiled.module_path() if path is None else Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copy2(built, path)
+        calls.append(path)
+        return path
+
+    monkeypatch.setattr(_compiled, "build_module", build_module)
+    notes = io.StringIO()
+    try:
+        assert _compiled.activate(stream=notes) and _compiled.using_aot()
+    finally:
+        _compiled.deactivate()
+    assert calls == [tmp_path / "aot" / built.name]
+    assert FIRST_RUN_NOTE in notes.getvalue() and str(tmp_path / "aot") in notes.getvalue()
+    notes = io.StringIO()
+    try:  # the second run loads it silently
+        assert _compiled.activate(stream=notes) and notes.getvalue() == "" and len(calls) == 1
+    finally:
+        _compiled.deactivate()
 
 
 def test_the_module_name_follows_the_source_and_the_specs(monkeypatch):
