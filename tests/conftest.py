@@ -39,18 +39,33 @@ also taken against a deadline or a baseline of the same test, never a fixed coun
 
 
 HEAVY_FIRST = (
-    "test_readme.py",
     "test_web.py",
     "test_study.py",
-    *SERIAL_MODULES,
+    "test_readme.py",
+    "test_uncertainty.py",
+    *sorted(SERIAL_MODULES),  # sorted: the same order on every worker, whatever the hash seed
     "test_reproduce.py",
-    "test_compiled.py",
     "test_robots.py",
+    "test_check.py",
+    "test_cli_uncertainty.py",
+    "test_layers.py",
     "test_security_headers.py",
-    "test_fuzz.py",
+    "test_cli_robots.py",
+    "test_app.py",
+    "test_compiled.py",
+    "test_table.py",
+    "test_cli_plan.py",
 )
-"""The modules that take longest (`make test` lists the slowest tests), handed out first so that the two workers
-finish together rather than one waiting on the last long module."""
+"""The modules that take longest (`make test` lists the slowest tests), longest first (by their wall time in a
+suite run on 2 workers), handed out first so that the two workers finish together rather than one waiting on the
+last long module; the many short modules after them fill the gaps. pytest-xdist would otherwise hand out the
+groups with the most tests first (``--loadscope-reorder``, its default): a module of five long tests went last.
+:func:`pytest_configure` turns that off, so that the groups go in this order."""
+
+
+def pytest_configure(config):
+    if hasattr(config.option, "loadscopereorder"):  # pytest-xdist is there (``-p no:xdist`` takes it away)
+        config.option.loadscopereorder = False
 
 
 def pytest_collection_modifyitems(config, items):
