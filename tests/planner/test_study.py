@@ -185,9 +185,11 @@ def test_cli_range_samples_on_a_running_cluster_print_the_local_answer(cluster, 
     assert "--scheduler, --cluster and --workers go with --samples N" in capsys.readouterr().err
 
 
-def test_study_on_the_cluster_equals_the_study_on_the_local_pool(cluster, tmp_path):
+def test_study_on_the_cluster_equals_the_study_on_the_local_pool(cluster, cache, tmp_path):
     spec = study.parse_spec(spec_with(parameters={"mass": [0.03, 0.045]}))
-    pool = study.to_dataset(study.run_study(spec, tmp_path / "pool"))
+    # the local pool builds into the module's cache (test_critical_slope_follows_the_table_and_friction reads
+    # the same two tables from it); the cluster into a folder of its own, so that it builds both
+    pool = study.to_dataset(study.run_study(spec, cache))
     dask = study.run_study(spec, tmp_path / "dask", executor=cluster.get_executor())
     assert dask.built == 2
     assert study.to_dataset(dask).identical(pool)
