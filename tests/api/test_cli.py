@@ -106,11 +106,25 @@ def test_sim_plane_flags_that_do_not_go_together(argv, message, capsys):
         (["sim", "--freq", "1e-300"], "'freq' must be finite and >= 0.1 and <= 100 [Hz]: 1e-300"),
     ],
 )
-def test_bad_values_exit_nonzero_naming_the_flag(argv, flag):
+def test_bad_values_exit_nonzero_naming_the_flag(argv, flag, capsys):
+    # in process: the parsing and its messages are the CLI's own (an exception other than the exit would fail the
+    # test); the same through the real entry point: test_a_bad_value_through_the_entry_point_is_one_line
+    try:
+        status = main(argv)  # a value the checks refuse
+    except SystemExit as exit_:  # a value the parser refuses
+        status = exit_.code
+    assert status == 2
+    err = capsys.readouterr().err
+    assert flag in err and "Traceback" not in err
+    assert err.strip().splitlines()[-1].startswith("hexcot sim: error:")
+
+
+def test_a_bad_value_through_the_entry_point_is_one_line():
+    argv = ["sim", "--mass", "1e-300"]  # was a ZeroDivisionError
     proc = subprocess.run([sys.executable, "-m", "hexcot.api.cli", *argv], capture_output=True, text=True)
-    assert proc.returncode == 2
-    assert flag in proc.stderr and "Traceback" not in proc.stderr
-    assert proc.stderr.strip().splitlines()[-1].startswith("hexcot sim: error:")
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    line = "hexcot sim: error: 'mass' must be finite and >= 0.001 and <= 5 [kg]: 1e-300"
+    assert proc.stderr.strip().splitlines() == [line]
 
 
 ERR, BUG = "hexcot sim: error: ", "hexcot sim: internal error, please report: "
