@@ -4,10 +4,17 @@ module uses (``browser``: the system's headless Chromium, for tests/api/test_web
 ``HEXCOT_AOT=0``: CLI commands run in the tests (in process or as subprocesses, which inherit it) use numba's JIT
 and never build the ahead-of-time kernels into the user's cache; tests/planner/test_compiled.py builds them in a
 temporary folder and checks them against the JIT.
+
+Bytecode is cached even where ``PYTHONDONTWRITEBYTECODE`` is set (as in some sandboxes and CI images): without the
+cache every pytest-xdist worker rewrites the asserts of some 440 modules (the tests' and those of the hypothesis
+and schemathesis plugins, which pytest rewrites too) and every CLI or ``hexcot serve`` subprocess compiles hexcot's
+sources again, some 10 s per worker and a fraction of a second per subprocess, each run. The caches are the usual
+``__pycache__`` folders (git ignores them).
 """
 
 import os
 import shutil
+import sys
 import tempfile
 
 import fuzzing  # noqa: F401  (registers and loads the Hypothesis profile: fixed seed, stored examples)
@@ -16,6 +23,8 @@ import pytest
 
 matplotlib.use("Agg")
 os.environ["HEXCOT_AOT"] = "0"
+sys.dont_write_bytecode = False  # this process's test modules; the workers and subprocesses inherit the variable
+os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 SERIAL_MODULES = {
     "test_supervision.py",  # kills a worker under a load of its own and waits for the service to recover
@@ -30,18 +39,33 @@ also taken against a deadline or a baseline of the same test, never a fixed coun
 
 
 HEAVY_FIRST = (
-    "test_readme.py",
     "test_web.py",
     "test_study.py",
-    *SERIAL_MODULES,
+    "test_readme.py",
+    "test_uncertainty.py",
+    *sorted(SERIAL_MODULES),  # sorted: the same order on every worker, whatever the hash seed
     "test_reproduce.py",
-    "test_compiled.py",
     "test_robots.py",
+    "test_check.py",
+    "test_cli_uncertainty.py",
+    "test_layers.py",
     "test_security_headers.py",
-    "test_fuzz.py",
+    "test_cli_robots.py",
+    "test_app.py",
+    "test_compiled.py",
+    "test_table.py",
+    "test_cli_plan.py",
 )
-"""The modules that take longest (`make test` lists the slowest tests), handed out first so that the two workers
-finish together rather than one waiting on the last long module."""
+"""The modules that take longest (`make test` lists the slowest tests), longest first (by their wall time in a
+suite run on 2 workers), handed out first so that the two workers finish together rather than one waiting on the
+last long module; the many short modules after them fill the gaps. pytest-xdist would otherwise hand out the
+groups with the most tests first (``--loadscope-reorder``, its default): a module of five long tests went last.
+:func:`pytest_configure` turns that off, so that the groups go in this order."""
+
+
+def pytest_configure(config):
+    if hasattr(config.option, "loadscopereorder"):  # pytest-xdist is there (``-p no:xdist`` takes it away)
+        config.option.loadscopereorder = False
 
 
 def pytest_collection_modifyitems(config, items):
