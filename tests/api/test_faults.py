@@ -505,16 +505,24 @@ def test_the_measured_time_budget_bounds_the_search_time(tmp_path):
     # a one-way range on a large battery settles every cell: the search's worst case
     query = {"terrain": tid, "start": {"row": 350, "col": 350}, "battery": {"capacity_wh": 1.0}, "connectivity": 32}
     assert client.post("/range", json=query).status_code == 200  # prepares (and caches) the graph
-    t0 = time.perf_counter()
-    full = client.post("/range", json=query)
-    full_s = time.perf_counter() - t0
+
+    def timed(c):
+        t0 = time.perf_counter()
+        out = c.post("/range", json=query)
+        return time.perf_counter() - t0, out
+
+    # Each side the fastest of a few runs in turn: a loaded machine slows single runs by whole seconds, and
+    # interleaving them exposes both to the same load.
     budget = 0.02
     tight = _client(create_app(Settings(data_dir=tmp_path, time_budget_s=budget)))
     tight.app.state.graphs = client.app.state.graphs  # same prepared graph: time the search alone
     tight.app.state.store = client.app.state.store
-    t0 = time.perf_counter()
-    r = tight.post("/range", json=query)
-    tight_s = time.perf_counter() - t0
+    runs_full, runs_tight = [], []
+    for _ in range(3):
+        runs_full.append(timed(client))
+        runs_tight.append(timed(tight))
+    full_s, full = min(runs_full, key=lambda x: x[0])
+    tight_s, r = min(runs_tight, key=lambda x: x[0])
     assert r.status_code == 422 and r.json()["error"]["code"] == "over_limit", r.text
     assert full.status_code == 200 and full.json()["settled_cells"] > 400_000
     # the refusal costs the budget plus the request's own overhead, far less than the full search (which the
