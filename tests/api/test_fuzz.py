@@ -144,6 +144,14 @@ SEMANTIC = {
         ("invalid_input", "waypoints[].lon"),
         ("over_limit", None),
         ("invalid_input", "surface.layers"),
+        # 'confidence' without 'uncertainty' and a battery; the uncertainty refusals of /route and /range
+        ("invalid_input", "confidence"),
+        ("invalid_input", "battery"),
+        ("invalid_input", "uncertainty"),
+        ("invalid_input", "uncertainty.mu_sd"),
+        ("invalid_input", "uncertainty.ks_rel_sd"),
+        ("invalid_input", "uncertainty.classes"),
+        ("invalid_input", "uncertainty.classes_vary"),
     },
     # Rules between parameters (hip_spacing <= body_length / 2, alpha_0 + alpha_step < pi/2), a robot that cannot
     # walk (a simulation's verdict), a name taken by another robot, and the build queue's limit.
