@@ -41,7 +41,7 @@ def evaluate(table, truth_path: str):
     from hexcot.costmodel.check import NEAR_CRITICAL, SPEED_FLOOR_SHARE, TableCheck
     from hexcot.costmodel.table import CRITICAL_RESOLUTION
 
-    d = np.load(truth_path)
+    d = np.load(truth_path, allow_pickle=False)
     pts = d["points"]
     inc, crs, mu, ks = pts.T
     crit_sim = d["crit"]

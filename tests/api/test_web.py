@@ -762,7 +762,12 @@ def test_the_profile_shows_what_is_under_the_pointer_and_readable_units(page, se
             x = page.evaluate("d => window.hexcot.profileClientX(d)", profile["distance_m"][i])
             page.mouse.move(x, box["y"] + box["height"] / 2)
             data = page.eval_on_selector("#profile-readout", "e => ({...e.dataset, text: e.textContent})")
-            assert int(data["index"]) == i
+            # the vertex under the pointer: i, or a neighbour drawn within the same pixel (a short last segment)
+            got = int(data["index"])
+            if got != i:
+                x_got = page.evaluate("d => window.hexcot.profileClientX(d)", profile["distance_m"][got])
+                assert abs(got - i) == 1 and abs(x_got - x) < 1.0, (got, i, x_got, x)
+                i = got
             assert float(data["distance"]) == profile["distance_m"][i]
             assert float(data["height"]) == profile["z_m"][i]
             assert float(data["energy"]) == profile["energy_j"][i]

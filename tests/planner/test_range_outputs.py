@@ -112,7 +112,8 @@ def test_movement_direction_follows_the_predecessor_moves_back_to_the_start(roug
             assert 0.0 <= got[r, c] < 360.0
             k = int(np.argmin(np.abs((angles - got[r, c] + 180.0) % 360.0 - 180.0)))
             r, c = r - int(offs[k, 0]), c - int(offs[k, 1])
-            assert rng.energy_to_reach[r, c] <= rng.energy_to_reach[walked[-1]]  # costs fall towards the start
+            # costs fall towards the start (to the last bit: the reweighted sums may round 1 ulp the other way)
+            assert rng.energy_to_reach[r, c] <= rng.energy_to_reach[walked[-1]] * (1 + 1e-12)
             walked.append((r, c))
         path = g.path(res, int(rows[i]) * W + int(cols[i]))
         assert [tuple(p) for p in path] == walked[::-1]  # the best path, as the search's predecessors give it

@@ -478,7 +478,8 @@ def test_a_route_across_a_tilted_plane_costs_the_tables_traverse():
     d = 29 * 0.05
     assert across.distance_m == pytest.approx(d) and across.climb_m == pytest.approx(0.0, abs=1e-12)
     want = TABLE.cot(0.2, math.pi / 2, 0.5, 100.0) * ROBOT.mass * G * d
-    assert across.energy_j == pytest.approx(want, rel=1e-3)  # the 2-D curves' sampling (5e-4 x 0.01 in grade)
+    # the 2-D curves' sampling (5e-4 x 0.01 in grade) of a table whose courses are pi/16 apart around pi/2 (ssl-7)
+    assert across.energy_j == pytest.approx(want, rel=2e-3)
     assert across.energy_j > 1.5 * FLAT_J_PER_M * d
     np.testing.assert_allclose(across.seg_incline_rad, 0.2, atol=1e-12)
     np.testing.assert_allclose(np.abs(across.seg_course_rad), math.pi / 2, atol=1e-12)
