@@ -18,7 +18,6 @@ were measured so, on the samples 40 points seed 0, 200 seed 1 and 300 seed 7.
 from __future__ import annotations
 
 import argparse
-import math
 import time
 
 import numpy as np
@@ -38,31 +37,10 @@ def make(table_path: str | None, n: int, seed: int, out: str) -> None:
 
 def evaluate(table, truth_path: str):
     """The :class:`~hexcot.costmodel.check.TableCheck` of ``table`` (in its own reading) on a saved truth."""
-    from hexcot.costmodel.check import NEAR_CRITICAL, SPEED_FLOOR_SHARE, TableCheck
-    from hexcot.costmodel.table import CRITICAL_RESOLUTION
+    from hexcot.costmodel.check import compare
 
     d = np.load(truth_path, allow_pickle=False)
-    pts = d["points"]
-    inc, crs, mu, ks = pts.T
-    crit_sim = d["crit"]
-    cot_t = np.asarray(table.cot(inc, crs, mu, ks), dtype=float)
-    speed_t = np.asarray(table.speed(inc, crs, mu, ks), dtype=float)
-    crit_t = np.asarray(table.critical_incline(crs, mu, ks), dtype=float)
-    feasible = d["feasible"].astype(bool) & (inc <= crit_sim + CRITICAL_RESOLUTION)
-    return TableCheck(
-        points=pts,
-        cot_table=cot_t,
-        cot_sim=np.where(feasible, d["cot_no_regen"], math.inf),
-        speed_table=speed_t,
-        speed_sim=np.where(feasible, d["speed_mps"], 0.0),
-        feasible_table=np.isfinite(cot_t),
-        feasible_sim=feasible,
-        critical_table=crit_t,
-        critical_sim=crit_sim,
-        near=(np.abs(inc - crit_sim) <= NEAR_CRITICAL) & (crit_sim < table.inclines[-1]),
-        speed_floor=SPEED_FLOOR_SHARE * table.robot.nominal_speed,
-        seed=0,
-    )
+    return compare(table, d["points"], d, d["crit"])
 
 
 def _pct(d: dict) -> str:

@@ -183,6 +183,13 @@ def check_table(table: CotTable, n: int = 40, seed: int = 0, *, executor=None) -
         raise ParameterError(f"'n' must be an integer >= 1: {n!r}")
     points = sample_points(table, n, seed)
     sim, crit_sim = simulate_points(table, points, executor)
+    return compare(table, points, sim, crit_sim, seed)
+
+
+def compare(table: CotTable, points: np.ndarray, sim, crit_sim: np.ndarray, seed: int = 0) -> TableCheck:
+    """The :class:`TableCheck` of ``table`` at ``points`` (n x 4) against what the simulator said there: ``sim``
+    (a mapping with ``feasible``, ``cot_no_regen`` and ``speed_mps`` per point, e.g. a saved sample's npz) and the
+    bisected critical inclines ``crit_sim``; :func:`check_table`'s comparison, for samples simulated once."""
     inc, crs, mu, ks = points.T
     cot_t = np.asarray(table.cot(inc, crs, mu, ks), dtype=float)
     speed_t = np.asarray(table.speed(inc, crs, mu, ks), dtype=float)
