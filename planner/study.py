@@ -643,9 +643,10 @@ def study_executor(
     import os
 
     n = workers or os.cpu_count() or 1
+    # dashboard ":0": any free port (8787, the default, is taken when two local clusters run at once)
     with (
         LocalCluster(
-            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None, env={"NUMBA_NUM_THREADS": "1"}
+            n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0", env={"NUMBA_NUM_THREADS": "1"}
         ) as lc,
         Client(lc) as client,
     ):

@@ -59,7 +59,7 @@ def cluster():
     """A dask.distributed LocalCluster of 2 worker processes, 1 thread each."""
     distributed = pytest.importorskip("dask.distributed")
     with (
-        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc,
+        distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as lc,
         distributed.Client(lc) as client,
     ):
         yield client
