@@ -145,19 +145,11 @@ def resolve_uncertainty(spec, query: Query, battery, field: str = "uncertainty")
 
     if (spec.idle_power_sd_w is not None or spec.efficiency_sd is not None) and query.electrical is None:
         query = query.with_(idle_power_w=0.0)  # an uncertain idle power or drivetrain: a model of them
-    model = query.electrical
     spreads = spec.model_dump(exclude={"samples", "seed"}, exclude_none=True)
     if battery is None:
         spreads.pop("capacity_rel_sd", None)  # a route without a battery: no budget to vary
     try:
-        unc = Uncertainty.of(
-            samples=spec.samples,
-            seed=spec.seed,
-            surface=query.surface,
-            idle_power_w=None if model is None else model.idle_power_w,
-            efficiency=None if model is None else model.drivetrain_efficiency,
-            **spreads,
-        )
+        unc = Uncertainty.around(query, samples=spec.samples, seed=spec.seed, **spreads)
     except UncertaintyError as exc:
         raise ApiError(422, "invalid_input", str(exc), field=_named(exc, spreads, field)) from None
     except PlannerError as exc:

@@ -375,6 +375,21 @@ class Uncertainty:
         return cls(samples=samples, seed=seed, **_from_calibration(calibration), **more)
 
     @classmethod
+    def around(cls, query: Query, *, samples: int, seed: int = 0, **spreads: Any) -> Uncertainty:
+        """:meth:`of` around ``query``'s nominal values: its surface, and its electrical model's idle power and
+        drivetrain efficiency (the spreads' centres); ``spreads`` as :meth:`of` takes them (the CLI's flags and the
+        service's ``uncertainty`` fields)."""
+        model = query.electrical
+        return cls.of(
+            samples=samples,
+            seed=seed,
+            surface=query.surface,
+            idle_power_w=None if model is None else model.idle_power_w,
+            efficiency=None if model is None else model.drivetrain_efficiency,
+            **spreads,
+        )
+
+    @classmethod
     def of(
         cls,
         *,

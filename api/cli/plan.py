@@ -461,17 +461,9 @@ def _uncertainty(args: argparse.Namespace, q: _Query) -> tuple[_Query, Any]:
 
         query, battery = adopt_efficiency(query.with_(idle_power_w=args.idle_power_w or 0.0), battery)
         q = replace(q, query=query, battery=battery)
-    model = query.electrical
     try:
-        unc = Uncertainty.of(
-            samples=args.samples,
-            seed=args.seed,
-            surface=query.surface,
-            idle_power_w=None if model is None else model.idle_power_w,
-            efficiency=None if model is None else model.drivetrain_efficiency,
-            classes=classes or None,
-            classes_vary=vary,
-            **spreads,
+        unc = Uncertainty.around(
+            query, samples=args.samples, seed=args.seed, classes=classes or None, classes_vary=vary, **spreads
         )
         if file_spreads:
             if args.mu_sd is not None or args.ks_sd is not None:
